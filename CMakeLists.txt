@@ -1,0 +1,133 @@
+cmake_minimum_required(VERSION 3.16)
+project(urgr)
+
+set(CMAKE_CXX_STANDARD 17)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+if(NOT CMAKE_BUILD_TYPE)
+  set(CMAKE_BUILD_TYPE RelWithDebInfo)
+endif()
+add_compile_options(-Wall -Wextra)
+
+option(URGR_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSanitizer" OFF)
+if(URGR_SANITIZE)
+  add_compile_options(-fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=undefined)
+  add_link_options(-fsanitize=address,undefined)
+endif()
+
+set(URGR_ROS_COMPONENTS
+  roscpp std_msgs std_srvs sensor_msgs geometry_msgs nav_msgs visualization_msgs
+  image_transport cv_bridge camera_info_manager tf2 tf2_ros tf2_geometry_msgs nodelet rosbag)
+find_package(catkin REQUIRED COMPONENTS ${URGR_ROS_COMPONENTS} message_generation)
+find_package(OpenCV 4 REQUIRED COMPONENTS core imgproc imgcodecs videoio dnn)
+find_package(nlohmann_json 3 REQUIRED)
+find_package(yaml-cpp REQUIRED)
+
+# ---------------------------------------------------------------- messages
+add_message_files(FILES
+  GestureStamped.msg
+  StageTimings.msg
+  GestureLabel.msg
+  BehaviorState.msg
+  BmsCmd.msg
+  LED.msg
+  HighCmd.msg
+  # <messages: add new .msg files above this line>
+)
+generate_messages(DEPENDENCIES std_msgs sensor_msgs geometry_msgs)
+
+catkin_package(
+  INCLUDE_DIRS include
+  LIBRARIES urgr_core
+  CATKIN_DEPENDS message_runtime ${URGR_ROS_COMPONENTS}
+)
+
+# ---------------------------------------------------------------- core library (ROS-free)
+set(URGR_CORE_SOURCES
+  src/core/gesture.cpp
+  src/core/crop.cpp
+  src/core/model_sidecar.cpp
+  src/core/onnx_net.cpp
+  src/core/camera_model.cpp
+  src/core/frame_source.cpp
+  src/core/annotate.cpp
+  src/core/recognizer.cpp
+  src/core/super_resolver.cpp
+  src/core/gesture_classifier.cpp
+  # <core sources: add new src/core/*.cpp above this line>
+)
+add_library(urgr_core ${URGR_CORE_SOURCES})
+# No catkin include dirs here on purpose: the core must compile without ROS headers.
+target_include_directories(urgr_core PUBLIC include ${OpenCV_INCLUDE_DIRS})
+target_link_libraries(urgr_core PUBLIC ${OpenCV_LIBS} nlohmann_json::nlohmann_json yaml-cpp)
+set_target_properties(urgr_core PROPERTIES POSITION_INDEPENDENT_CODE ON)
+
+# ---------------------------------------------------------------- ROS wrappers, nodes, nodelets
+include_directories(include ${catkin_INCLUDE_DIRS} ${OpenCV_INCLUDE_DIRS})
+
+# The ROS glue shared by each node and its nodelet (one implementation, two ways to run it).
+add_library(urgr_ros
+  src/nodes/camera_ros.cpp
+  src/nodes/recognizer_ros.cpp
+  src/nodes/ros_params.cpp
+)
+target_link_libraries(urgr_ros urgr_core ${catkin_LIBRARIES})
+add_dependencies(urgr_ros ${PROJECT_NAME}_generate_messages_cpp)
+set_target_properties(urgr_ros PROPERTIES POSITION_INDEPENDENT_CODE ON)
+
+add_library(urgr_nodelets src/nodelets/camera_nodelet.cpp src/nodelets/recognizer_nodelet.cpp)
+target_link_libraries(urgr_nodelets urgr_ros ${catkin_LIBRARIES})
+
+add_executable(camera_node src/nodes/camera_node.cpp)
+target_link_libraries(camera_node urgr_ros ${catkin_LIBRARIES})
+add_executable(urgr_node src/nodes/urgr_node.cpp)
+target_link_libraries(urgr_node urgr_ros ${catkin_LIBRARIES})
+# <nodes: add new node targets above this line>
+
+# ---------------------------------------------------------------- command-line tools (no master)
+add_executable(urgr_image src/tools/urgr_image.cpp)
+target_link_libraries(urgr_image urgr_core)
+target_compile_definitions(urgr_image PRIVATE URGR_MODELS_DIR="${PROJECT_SOURCE_DIR}/models")
+# <tools: add new tool targets above this line>
+
+install(TARGETS urgr_core urgr_ros urgr_nodelets camera_node urgr_node urgr_image
+  ARCHIVE DESTINATION ${CATKIN_PACKAGE_LIB_DESTINATION}
+  LIBRARY DESTINATION ${CATKIN_PACKAGE_LIB_DESTINATION}
+  RUNTIME DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION})
+install(DIRECTORY include/urgr/ DESTINATION ${CATKIN_PACKAGE_INCLUDE_DESTINATION})
+install(DIRECTORY launch config models DESTINATION ${CATKIN_PACKAGE_SHARE_DESTINATION})
+install(FILES nodelet_plugins.xml DESTINATION ${CATKIN_PACKAGE_SHARE_DESTINATION})
+
+# ---------------------------------------------------------------- tests
+if(CATKIN_ENABLE_TESTING)
+  find_package(rostest REQUIRED)
+  find_package(GTest REQUIRED)
+
+  # Small ONNX test doubles, made by the test suite itself (never the shipped models).
+  set(URGR_TEST_MODELS_DIR ${CMAKE_BINARY_DIR}/test_models)
+  add_custom_command(
+    OUTPUT ${URGR_TEST_MODELS_DIR}/stamp
+    COMMAND /usr/bin/python3 ${PROJECT_SOURCE_DIR}/test/tools/make_test_models.py ${URGR_TEST_MODELS_DIR}
+    COMMAND ${CMAKE_COMMAND} -E touch ${URGR_TEST_MODELS_DIR}/stamp
+    DEPENDS ${PROJECT_SOURCE_DIR}/test/tools/make_test_models.py
+    COMMENT "Making small test ONNX models in ${URGR_TEST_MODELS_DIR}")
+  add_custom_target(urgr_test_models DEPENDS ${URGR_TEST_MODELS_DIR}/stamp)
+  add_dependencies(tests urgr_test_models)
+
+  catkin_add_gtest(test_core
+    test/test_gesture.cpp
+    test/test_crop.cpp
+    test/test_model_sidecar.cpp
+    test/test_camera_model.cpp
+    test/test_recognizer.cpp)
+  target_link_libraries(test_core urgr_core)
+  target_compile_definitions(test_core PRIVATE
+    URGR_SOURCE_DIR="${PROJECT_SOURCE_DIR}" URGR_TEST_MODELS_DIR="${URGR_TEST_MODELS_DIR}")
+
+  # The core must stay ROS-free: fail the tests if a ROS header sneaks in.
+  add_test(NAME core_is_ros_free
+    COMMAND ${PROJECT_SOURCE_DIR}/test/tools/check_core_is_ros_free.sh ${PROJECT_SOURCE_DIR})
+
+  add_rostest(test/recognizer_graph.test)
+  add_rostest(test/camera_folder.test)
+  # <tests: add new gtest/rostest targets above this line>
+endif()

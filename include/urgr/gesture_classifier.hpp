@@ -1,0 +1,40 @@
+// GViT (or a baseline classifier) exported by training/export_onnx.py, run through OpenCV DNN.
+#pragma once
+
+#include <array>
+#include <optional>
+#include <string>
+
+#include <opencv2/core.hpp>
+#include <opencv2/dnn.hpp>
+
+#include "urgr/gesture.hpp"
+#include "urgr/model_sidecar.hpp"
+
+namespace urgr {
+
+struct GestureScores {
+  Gesture gesture = Gesture::None;
+  float confidence = 0;                          // probability of `gesture`
+  std::array<float, kGestureCount> probabilities{};  // indexed by gesture id
+};
+
+class GestureClassifier {
+ public:
+  /// Loads `onnx_path` and its sidecar. Throws urgr::Error naming the file when either is missing or
+  /// corrupt, or the sidecar has no class list.
+  explicit GestureClassifier(const std::string& onnx_path);
+
+  /// Scores a BGR 8-bit crop (any size; resized to the input size as in training).
+  GestureScores classify(const cv::Mat& crop_bgr);
+
+  cv::Size inputSize() const { return {sidecar_.input.width, sidecar_.input.height}; }
+  const ModelSidecar& sidecar() const { return sidecar_; }
+
+ private:
+  ModelSidecar sidecar_;
+  cv::dnn::Net net_;
+  bool outputs_logits_ = true;
+};
+
+}  // namespace urgr

@@ -1,0 +1,80 @@
+// The whole per-frame pipeline of the paper: person detector -> crop rule -> HQ-Net (when the user is
+// far) -> GViT. The ROS node, the nodelet, urgr_image, urgr_eval and urgr_bench all run this one class.
+#pragma once
+
+#include <array>
+#include <memory>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include <opencv2/core.hpp>
+
+#include "urgr/camera_model.hpp"
+#include "urgr/gesture.hpp"
+#include "urgr/gesture_classifier.hpp"
+#include "urgr/person_detector.hpp"
+#include "urgr/super_resolver.hpp"
+
+namespace urgr {
+
+struct RecognizerConfig {
+  // Each stage's ONNX file (its JSON sidecar beside it). An empty path switches the stage off:
+  // no detector = the whole frame is the user (pre-cropped input); no HQ-Net = never enhance;
+  // no classifier = gesture NONE with confidence 0. A non-empty path that cannot be loaded throws.
+  std::string detector_model;
+  std::string hqnet_model;
+  std::string classifier_model;
+
+  PersonDetectorOptions detector;
+  double hqnet_max_diagonal_px = 230;  // HQ-Net runs when the user box diagonal is below this
+  double crop_ratio = 0;               // the crop rule's a; 0 = the classifier sidecar's (6.5 if none)
+  double person_height_m = 1.7;        // height prior for the range estimate
+  int min_image_size = 16;             // smaller frames are rejected: no person fits in them
+
+  /// Throws urgr::Error naming the first invalid field.
+  void validate() const;
+};
+
+struct StageMilliseconds {
+  double detect = 0, crop = 0, enhance = 0, classify = 0, total = 0;
+};
+
+struct Recognition {
+  std::vector<PersonDetection> persons;  // every person found, best first
+  int user = -1;                         // index into persons of the user; -1 when nobody was found
+  bool user_found() const { return user >= 0; }
+
+  bool classified = false;               // a classifier ran on the user's crop
+  GestureScores scores;                  // meaningful when classified
+  bool enhanced = false;                 // HQ-Net restored the crop
+  cv::Rect crop_region;                  // the crop fed to the nets, in frame pixels
+  UserPosition position{};               // NaN fields when the camera or the user is unknown
+  StageMilliseconds ms;
+};
+
+class Recognizer {
+ public:
+  /// Loads every configured model. Throws urgr::Error naming the first file that fails.
+  explicit Recognizer(const RecognizerConfig& config);
+  ~Recognizer();
+
+  /// One BGR 8-bit frame. `camera` may be null or invalid (then range and bearing are NaN).
+  /// Throws urgr::Error for an empty, too small or non-8UC3 frame; the pipeline state is unchanged.
+  Recognition recognize(const cv::Mat& bgr, const CameraIntrinsics* camera = nullptr);
+
+  /// Human-readable lines on which stages are off and why, for start-up logs and the demo.
+  std::vector<std::string> describeStages() const;
+
+  const RecognizerConfig& config() const { return config_; }
+  double cropRatio() const { return crop_ratio_; }
+
+ private:
+  RecognizerConfig config_;
+  double crop_ratio_ = 6.5;
+  std::unique_ptr<PersonDetector> detector_;
+  std::unique_ptr<SuperResolver> hqnet_;
+  std::unique_ptr<GestureClassifier> classifier_;
+};
+
+}  // namespace urgr

@@ -1,0 +1,25 @@
+# One recognition result for one camera image.
+# header.stamp    = stamp of the image it was computed from; header.frame_id = that image's frame.
+Header header
+
+# Gesture ids, in the label order of the paper authors' public code.
+uint8 NONE=0
+uint8 POINTING=1
+uint8 THUMBS_DOWN=2
+uint8 THUMBS_UP=3
+uint8 STOP=4
+uint8 BECKONING=5
+
+uint8 gesture                 # one of the constants above (NONE when no user or no classifier)
+string gesture_name           # "none", "pointing", "thumbs_down", "thumbs_up", "stop", "beckoning"
+float32 confidence            # probability of `gesture`, 0..1 (0 when no classifier ran)
+float32[] probabilities       # per class, indexed by the constants above; empty when no classifier ran
+bool user_found               # false: no person detected, the other user_* fields are meaningless
+sensor_msgs/RegionOfInterest user_roi   # the user's person box, in the source image's pixels
+float32 detection_score       # the detector's score of the user's box
+string arm                    # gesturing arm in the user's own terms: "left", "right", or "" unknown
+float32 distance              # metres to the user, estimated from box height and camera_info; NaN if unknown
+float32 bearing               # radians, REP-103 (positive = user to the camera's left); NaN if unknown
+bool enhanced                 # HQ-Net was applied to the crop
+uint16 persons                # how many people were detected in the frame
+StageTimings timings          # where the time went, for this frame

@@ -1,0 +1,7 @@
+# Milliseconds spent per stage of the recognizer on one frame (0 when a stage did not run).
+float32 convert_ms
+float32 detect_ms
+float32 crop_ms
+float32 enhance_ms
+float32 classify_ms
+float32 total_ms

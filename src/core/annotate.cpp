@@ -1,0 +1,49 @@
+#include "urgr/annotate.hpp"
+
+#include <cmath>
+#include <cstdio>
+
+#include <opencv2/imgproc.hpp>
+
+namespace urgr {
+namespace {
+
+void label(cv::Mat& image, const std::string& text, cv::Point origin, const cv::Scalar& color) {
+  const int font = cv::FONT_HERSHEY_SIMPLEX;
+  const double scale = 0.5;
+  int baseline = 0;
+  const cv::Size size = cv::getTextSize(text, font, scale, 1, &baseline);
+  origin.x = std::clamp(origin.x, 0, std::max(0, image.cols - size.width));
+  origin.y = std::clamp(origin.y, size.height + 2, std::max(size.height + 2, image.rows - baseline));
+  cv::rectangle(image, {origin.x, origin.y - size.height - 2}, {origin.x + size.width, origin.y + baseline},
+                cv::Scalar(0, 0, 0), cv::FILLED);
+  cv::putText(image, text, origin, font, scale, color, 1, cv::LINE_AA);
+}
+
+}  // namespace
+
+void drawRecognition(cv::Mat& bgr, const Recognition& recognition, double fps) {
+  for (std::size_t i = 0; i < recognition.persons.size(); ++i) {
+    if (static_cast<int>(i) == recognition.user) continue;
+    cv::rectangle(bgr, recognition.persons[i].box, kOtherBoxColor, 1);
+  }
+  char text[160];
+  if (recognition.user_found()) {
+    const auto& user = recognition.persons[static_cast<std::size_t>(recognition.user)];
+    cv::rectangle(bgr, user.box, kUserBoxColor, 2);
+    const char* gesture = recognition.classified ? gestureName(recognition.scores.gesture).data() : "no classifier";
+    std::snprintf(text, sizeof text, "%s %.0f%%", gesture, 100.0 * recognition.scores.confidence);
+    label(bgr, text, {static_cast<int>(user.box.x), static_cast<int>(user.box.y) - 4}, kUserBoxColor);
+    if (std::isfinite(recognition.position.range_m)) {
+      std::snprintf(text, sizeof text, "%.1f m%s", recognition.position.range_m, recognition.enhanced ? " HQ" : "");
+    } else {
+      std::snprintf(text, sizeof text, "? m%s", recognition.enhanced ? " HQ" : "");
+    }
+    label(bgr, text, {static_cast<int>(user.box.x), static_cast<int>(user.box.br().y) + 16}, kUserBoxColor);
+  }
+  std::snprintf(text, sizeof text, "persons %zu", recognition.persons.size());
+  if (fps > 0) std::snprintf(text, sizeof text, "persons %zu  %.1f Hz", recognition.persons.size(), fps);
+  label(bgr, text, {4, 16}, cv::Scalar(255, 255, 255));
+}
+
+}  // namespace urgr

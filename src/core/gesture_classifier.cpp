@@ -1,0 +1,48 @@
+#include "urgr/gesture_classifier.hpp"
+
+#include <algorithm>
+#include <cmath>
+
+#include "urgr/error.hpp"
+#include "urgr/onnx_net.hpp"
+
+namespace urgr {
+
+GestureClassifier::GestureClassifier(const std::string& onnx_path)
+    : sidecar_(ModelSidecar::load(ModelSidecar::pathFor(onnx_path))), net_(loadOnnxNet(onnx_path)) {
+  if (sidecar_.classes.empty()) throw Error("classifier sidecar " + sidecar_.path + ": has no \"classes\"");
+  if (sidecar_.output_kind == "class_probabilities") {
+    outputs_logits_ = false;
+  } else if (sidecar_.output_kind != "class_logits") {
+    throw Error("classifier sidecar " + sidecar_.path + ": \"output.kind\" must be \"class_logits\" or "
+                "\"class_probabilities\", got \"" + sidecar_.output_kind + "\"");
+  }
+}
+
+GestureScores GestureClassifier::classify(const cv::Mat& crop_bgr) {
+  net_.setInput(sidecar_.makeBlob(crop_bgr));
+  const cv::Mat out = net_.forward();
+  if (out.total() != sidecar_.classes.size()) {
+    throw Error("classifier " + sidecar_.onnx_file + ": produced " + std::to_string(out.total()) +
+                " scores but its sidecar lists " + std::to_string(sidecar_.classes.size()) + " classes");
+  }
+  const float* raw = out.ptr<float>();
+  std::vector<float> probabilities(raw, raw + out.total());
+  if (outputs_logits_) {
+    const float top = *std::max_element(probabilities.begin(), probabilities.end());
+    float sum = 0;
+    for (float& p : probabilities) sum += (p = std::exp(p - top));
+    for (float& p : probabilities) p /= sum;
+  }
+  GestureScores scores;
+  for (std::size_t i = 0; i < probabilities.size(); ++i) {
+    if (!std::isfinite(probabilities[i])) throw Error("classifier " + sidecar_.onnx_file + ": non-finite output");
+    scores.probabilities[static_cast<std::size_t>(gestureId(sidecar_.classes[i]))] += probabilities[i];
+  }
+  const auto best = std::max_element(scores.probabilities.begin(), scores.probabilities.end());
+  scores.gesture = kAllGestures[static_cast<std::size_t>(best - scores.probabilities.begin())];
+  scores.confidence = *best;
+  return scores;
+}
+
+}  // namespace urgr

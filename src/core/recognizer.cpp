@@ -1,0 +1,128 @@
+#include "urgr/recognizer.hpp"
+
+#include <chrono>
+#include <cmath>
+#include <sstream>
+
+#include "urgr/crop.hpp"
+#include "urgr/error.hpp"
+
+namespace urgr {
+namespace {
+
+double millisecondsSince(std::chrono::steady_clock::time_point start) {
+  return std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start).count();
+}
+
+void requireRange(const char* name, double value, double low, double high) {
+  if (!(value >= low && value <= high)) {
+    std::ostringstream msg;
+    msg << "recognizer parameter " << name << " must be in [" << low << ", " << high << "], got " << value;
+    throw Error(msg.str());
+  }
+}
+
+}  // namespace
+
+void RecognizerConfig::validate() const {
+  requireRange("detector score_threshold", detector.score_threshold, 0.0, 1.0);
+  requireRange("detector nms_threshold", detector.nms_threshold, 0.0, 1.0);
+  requireRange("detector threads", detector.threads, 0, 64);
+  requireRange("hqnet_max_diagonal_px", hqnet_max_diagonal_px, 0.0, 1e5);
+  if (crop_ratio != 0) requireRange("crop_ratio", crop_ratio, 0.5, 100.0);
+  requireRange("person_height_m", person_height_m, 0.3, 3.0);
+  requireRange("min_image_size", min_image_size, 1, 4096);
+}
+
+Recognizer::Recognizer(const RecognizerConfig& config) : config_(config) {
+  config_.validate();
+  if (!config_.detector_model.empty()) {
+    detector_ = std::make_unique<PersonDetector>(config_.detector_model, config_.detector);
+  }
+  if (!config_.hqnet_model.empty()) hqnet_ = std::make_unique<SuperResolver>(config_.hqnet_model);
+  if (!config_.classifier_model.empty()) {
+    classifier_ = std::make_unique<GestureClassifier>(config_.classifier_model);
+  }
+  if (config_.crop_ratio > 0) {
+    crop_ratio_ = config_.crop_ratio;
+  } else if (classifier_ && classifier_->sidecar().crop_a) {
+    crop_ratio_ = *classifier_->sidecar().crop_a;
+  } else {
+    crop_ratio_ = kDefaultCropRatio;
+  }
+}
+
+Recognizer::~Recognizer() = default;
+
+std::vector<std::string> Recognizer::describeStages() const {
+  std::vector<std::string> lines;
+  lines.push_back(detector_ ? "person detector: " + config_.detector_model
+                            : "person detector: OFF (no model configured): the whole frame is taken as the user");
+  lines.push_back(hqnet_ ? "HQ-Net: " + config_.hqnet_model + " (user box diagonal < " +
+                               std::to_string(static_cast<int>(config_.hqnet_max_diagonal_px)) + " px)"
+                         : "HQ-Net: OFF (no model configured): crops are classified unrestored");
+  lines.push_back(classifier_ ? "gesture classifier: " + config_.classifier_model
+                              : "gesture classifier: OFF (no model configured): every gesture reads NONE, confidence 0");
+  std::ostringstream crop;
+  crop << "crop rule: box + diag/" << crop_ratio_ << " on every side";
+  lines.push_back(crop.str());
+  return lines;
+}
+
+Recognition Recognizer::recognize(const cv::Mat& bgr, const CameraIntrinsics* camera) {
+  if (bgr.empty()) throw Error("empty frame");
+  if (bgr.type() != CV_8UC3) throw Error("frame must be 8-bit 3-channel BGR");
+  if (bgr.cols < config_.min_image_size || bgr.rows < config_.min_image_size) {
+    throw Error("frame of " + std::to_string(bgr.cols) + "x" + std::to_string(bgr.rows) +
+                " is smaller than min_image_size " + std::to_string(config_.min_image_size));
+  }
+  const auto start = std::chrono::steady_clock::now();
+  Recognition result;
+
+  auto stage = std::chrono::steady_clock::now();
+  if (detector_) {
+    result.persons = detector_->detect(bgr);
+  } else {
+    result.persons.push_back({cv::Rect2f(0, 0, static_cast<float>(bgr.cols), static_cast<float>(bgr.rows)), 1.0f});
+  }
+  result.ms.detect = millisecondsSince(stage);
+  if (!result.persons.empty()) result.user = 0;  // detections come best first
+
+  if (result.user_found()) {
+    const cv::Rect2f& box = result.persons[static_cast<std::size_t>(result.user)].box;
+    if (camera != nullptr && camera->valid()) {
+      const CameraIntrinsics frame_camera =
+          camera->width == bgr.cols && camera->height == bgr.rows ? *camera : camera->scaledTo(bgr.cols, bgr.rows);
+      result.position = estimateUserPosition(box, frame_camera, config_.person_height_m);
+    } else {
+      result.position = estimateUserPosition(box, CameraIntrinsics{}, config_.person_height_m);
+    }
+
+    if (hqnet_ || classifier_) {
+      // Crop straight to the size of the first net that will see it: one resize, as in training.
+      const bool enhance = hqnet_ && std::hypot(box.width, box.height) < config_.hqnet_max_diagonal_px;
+      stage = std::chrono::steady_clock::now();
+      result.crop_region = cropRegion(box, bgr.size(), crop_ratio_);
+      const cv::Size crop_size = enhance || !classifier_ ? hqnet_->inputSize() : classifier_->inputSize();
+      cv::Mat crop = cropUser(bgr, box, crop_size, crop_ratio_);
+      result.ms.crop = millisecondsSince(stage);
+
+      if (enhance) {
+        stage = std::chrono::steady_clock::now();
+        crop = hqnet_->enhance(crop);
+        result.enhanced = true;
+        result.ms.enhance = millisecondsSince(stage);
+      }
+      if (classifier_) {
+        stage = std::chrono::steady_clock::now();
+        result.scores = classifier_->classify(crop);
+        result.classified = true;
+        result.ms.classify = millisecondsSince(stage);
+      }
+    }
+  }
+  result.ms.total = millisecondsSince(start);
+  return result;
+}
+
+}  // namespace urgr

@@ -1,0 +1,24 @@
+// camera_node as a nodelet: frames go to a recognizer nodelet in the same manager without a copy.
+#include <nodelet/nodelet.h>
+#include <pluginlib/class_list_macros.hpp>
+
+#include "../nodes/camera_ros.hpp"
+
+namespace urgr {
+
+class CameraNodelet : public nodelet::Nodelet {
+ private:
+  void onInit() override {
+    try {
+      camera_ = std::make_unique<urgr_ros::CameraRos>(getNodeHandle(), getPrivateNodeHandle());
+    } catch (const std::exception& e) {
+      NODELET_FATAL("%s", e.what());
+      throw;
+    }
+  }
+  std::unique_ptr<urgr_ros::CameraRos> camera_;
+};
+
+}  // namespace urgr
+
+PLUGINLIB_EXPORT_CLASS(urgr::CameraNodelet, nodelet::Nodelet)

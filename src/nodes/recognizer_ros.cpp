@@ -1,0 +1,174 @@
+#include "recognizer_ros.hpp"
+
+#include <cmath>
+#include <limits>
+
+#include <cv_bridge/cv_bridge.h>
+#include <geometry_msgs/PointStamped.h>
+#include <geometry_msgs/TransformStamped.h>
+#include <sensor_msgs/image_encodings.h>
+
+#include "ros_params.hpp"
+#include "urgr/GestureStamped.h"
+#include "urgr/annotate.hpp"
+#include "urgr/error.hpp"
+
+namespace urgr_ros {
+namespace enc = sensor_msgs::image_encodings;
+
+urgr::RecognizerConfig readRecognizerConfig(const ros::NodeHandle& pnh) {
+  urgr::RecognizerConfig config;
+  config.detector_model = param(pnh, "detector_model", "");
+  config.hqnet_model = param(pnh, "hqnet_model", "");
+  config.classifier_model = param(pnh, "classifier_model", "");
+  config.detector.score_threshold = static_cast<float>(param(pnh, "score_threshold", 0.35));
+  config.detector.nms_threshold = static_cast<float>(param(pnh, "nms_threshold", 0.5));
+  config.detector.threads = param(pnh, "threads", 0);
+  config.hqnet_max_diagonal_px = param(pnh, "hqnet_max_diagonal_px", 230.0);
+  config.crop_ratio = param(pnh, "crop_ratio", 0.0);
+  config.person_height_m = param(pnh, "person_height_m", 1.7);
+  try {
+    config.validate();
+  } catch (const urgr::Error& e) {
+    throw urgr::Error(std::string(e.what()) + " (node " + pnh.getNamespace() + ")");
+  }
+  return config;
+}
+
+RecognizerRos::RecognizerRos(ros::NodeHandle nh, ros::NodeHandle pnh)
+    : nh_(nh), pnh_(pnh), transport_(nh) {
+  recognizer_ = std::make_unique<urgr::Recognizer>(readRecognizerConfig(pnh_));
+  for (const auto& line : recognizer_->describeStages()) ROS_INFO("urgr: %s", line.c_str());
+  user_frame_ = param(pnh_, "user_frame", "urgr_user");
+
+  gesture_pub_ = nh_.advertise<urgr::GestureStamped>("urgr/gesture", 10);
+  position_pub_ = nh_.advertise<geometry_msgs::PointStamped>("urgr/user_position", 10);
+  annotated_pub_ = transport_.advertise("urgr/image_annotated", 1);
+  info_sub_ = nh_.subscribe("camera/camera_info", 1, &RecognizerRos::onCameraInfo, this);
+  // Queue of one: a frame that arrives while the last one is processed replaces any older waiting
+  // frame, so the recognizer never falls behind the camera.
+  const image_transport::TransportHints hints(param(pnh_, "image_transport", "raw"), ros::TransportHints(), pnh_);
+  image_sub_ = transport_.subscribe("camera/image_raw", 1, &RecognizerRos::onImage, this, hints);
+}
+
+void RecognizerRos::onCameraInfo(const sensor_msgs::CameraInfoConstPtr& info) {
+  urgr::CameraIntrinsics camera;
+  camera.fx = info->K[0];
+  camera.fy = info->K[4];
+  camera.cx = info->K[2];
+  camera.cy = info->K[5];
+  camera.width = static_cast<int>(info->width);
+  camera.height = static_cast<int>(info->height);
+  std::lock_guard<std::mutex> lock(camera_mutex_);
+  camera_ = camera;
+}
+
+void RecognizerRos::onImage(const sensor_msgs::ImageConstPtr& image) {
+  if (!last_stamp_.isZero() && image->header.stamp == last_stamp_) {
+    ROS_WARN_THROTTLE(5, "urgr: frame with the stamp of the last one (%.3f) ignored: it was already processed",
+                      image->header.stamp.toSec());
+    return;
+  }
+  if (image->header.stamp < last_stamp_) {
+    ROS_WARN("urgr: image stamps jumped back by %.3f s (bag loop or clock reset)", (last_stamp_ - image->header.stamp).toSec());
+  }
+
+  const auto convert_start = ros::WallTime::now();
+  cv_bridge::CvImageConstPtr frame;
+  try {
+    // Colour and grey 8-bit images are converted; anything else (depth, 16-bit, Bayer...) is refused.
+    if (image->width == 0 || image->height == 0) throw urgr::Error("empty image");
+    if (!enc::isColor(image->encoding) && !enc::isMono(image->encoding)) {
+      throw urgr::Error("encoding " + image->encoding + " is not a colour or grey image");
+    }
+    if (enc::bitDepth(image->encoding) != 8) {
+      throw urgr::Error("encoding " + image->encoding + " is not 8-bit");
+    }
+    frame = cv_bridge::toCvShare(image, enc::BGR8);
+  } catch (const std::exception& e) {
+    ROS_WARN_THROTTLE(5, "urgr: frame %ux%u '%s' from %s skipped: %s", image->width, image->height,
+                      image->encoding.c_str(), image->header.frame_id.c_str(), e.what());
+    return;
+  }
+  const double convert_ms = (ros::WallTime::now() - convert_start).toSec() * 1000.0;
+
+  urgr::CameraIntrinsics camera;
+  {
+    std::lock_guard<std::mutex> lock(camera_mutex_);
+    camera = camera_;
+  }
+  urgr::Recognition result;
+  try {
+    result = recognizer_->recognize(frame->image, &camera);
+  } catch (const std::exception& e) {
+    ROS_WARN_THROTTLE(5, "urgr: frame %ux%u skipped: %s", image->width, image->height, e.what());
+    return;
+  }
+  last_stamp_ = image->header.stamp;
+
+  const ros::WallTime now = ros::WallTime::now();
+  if (!last_frame_wall_.isZero()) {
+    const double instant = 1.0 / std::max(1e-6, (now - last_frame_wall_).toSec());
+    fps_ = fps_ == 0 ? instant : 0.9 * fps_ + 0.1 * instant;
+  }
+  last_frame_wall_ = now;
+
+  urgr::GestureStamped msg;
+  msg.header = image->header;
+  msg.persons = static_cast<uint16_t>(std::min<std::size_t>(result.persons.size(), 65535));
+  msg.gesture = static_cast<uint8_t>(urgr::gestureId(result.scores.gesture));
+  msg.gesture_name = std::string(urgr::gestureName(result.scores.gesture));
+  msg.confidence = result.classified ? result.scores.confidence : 0.0f;
+  if (result.classified) msg.probabilities.assign(result.scores.probabilities.begin(), result.scores.probabilities.end());
+  msg.user_found = result.user_found();
+  const float nan = std::numeric_limits<float>::quiet_NaN();
+  msg.distance = nan;
+  msg.bearing = nan;
+  if (result.user_found()) {
+    const auto& user = result.persons[static_cast<std::size_t>(result.user)];
+    const cv::Rect box = cv::Rect(user.box) & cv::Rect(0, 0, frame->image.cols, frame->image.rows);
+    msg.user_roi.x_offset = static_cast<uint32_t>(box.x);
+    msg.user_roi.y_offset = static_cast<uint32_t>(box.y);
+    msg.user_roi.width = static_cast<uint32_t>(box.width);
+    msg.user_roi.height = static_cast<uint32_t>(box.height);
+    msg.detection_score = user.score;
+    if (std::isfinite(result.position.range_m)) {
+      msg.distance = static_cast<float>(result.position.range_m);
+      msg.bearing = static_cast<float>(result.position.bearing_rad);
+    }
+  }
+  msg.enhanced = result.enhanced;
+  msg.timings.convert_ms = static_cast<float>(convert_ms);
+  msg.timings.detect_ms = static_cast<float>(result.ms.detect);
+  msg.timings.crop_ms = static_cast<float>(result.ms.crop);
+  msg.timings.enhance_ms = static_cast<float>(result.ms.enhance);
+  msg.timings.classify_ms = static_cast<float>(result.ms.classify);
+  msg.timings.total_ms = static_cast<float>(result.ms.total + convert_ms);
+  gesture_pub_.publish(msg);
+
+  if (result.user_found() && std::isfinite(result.position.range_m)) {
+    geometry_msgs::PointStamped point;
+    point.header = image->header;
+    point.point.x = result.position.optical.x;
+    point.point.y = result.position.optical.y;
+    point.point.z = result.position.optical.z;
+    position_pub_.publish(point);
+    geometry_msgs::TransformStamped transform;
+    transform.header = image->header;
+    transform.child_frame_id = user_frame_;
+    transform.transform.translation.x = point.point.x;
+    transform.transform.translation.y = point.point.y;
+    transform.transform.translation.z = point.point.z;
+    transform.transform.rotation.w = 1.0;
+    tf_broadcaster_.sendTransform(transform);
+  }
+
+  // Drawing costs a copy and a few ms: only while somebody watches.
+  if (annotated_pub_.getNumSubscribers() > 0) {
+    cv_bridge::CvImage annotated(image->header, enc::BGR8, frame->image.clone());
+    urgr::drawRecognition(annotated.image, result, fps_);
+    annotated_pub_.publish(annotated.toImageMsg());
+  }
+}
+
+}  // namespace urgr_ros

@@ -1,0 +1,48 @@
+// urgr_node / urgr/RecognizerNodelet: runs the core Recognizer on camera/image_raw and publishes
+// urgr/gesture (+ urgr/image_annotated while subscribed, the user's position as PointStamped and tf).
+// See docs/PARAMETERS.md.
+#pragma once
+
+#include <memory>
+#include <mutex>
+
+#include <image_transport/image_transport.h>
+#include <ros/ros.h>
+#include <sensor_msgs/CameraInfo.h>
+#include <tf2_ros/transform_broadcaster.h>
+
+#include "urgr/recognizer.hpp"
+
+namespace urgr_ros {
+
+/// The recognizer configuration from private parameters (model paths, thresholds). Throws
+/// urgr::Error naming a parameter of the wrong type or out of range.
+urgr::RecognizerConfig readRecognizerConfig(const ros::NodeHandle& pnh);
+
+class RecognizerRos {
+ public:
+  /// Loads the models; throws urgr::Error naming the file or parameter at fault.
+  RecognizerRos(ros::NodeHandle nh, ros::NodeHandle pnh);
+
+ private:
+  void onImage(const sensor_msgs::ImageConstPtr& image);
+  void onCameraInfo(const sensor_msgs::CameraInfoConstPtr& info);
+
+  ros::NodeHandle nh_, pnh_;
+  std::unique_ptr<urgr::Recognizer> recognizer_;
+  image_transport::ImageTransport transport_;
+  image_transport::Subscriber image_sub_;
+  image_transport::Publisher annotated_pub_;
+  ros::Subscriber info_sub_;
+  ros::Publisher gesture_pub_, position_pub_;
+  tf2_ros::TransformBroadcaster tf_broadcaster_;
+  std::string user_frame_;
+
+  std::mutex camera_mutex_;
+  urgr::CameraIntrinsics camera_;
+  ros::Time last_stamp_;
+  double fps_ = 0;
+  ros::WallTime last_frame_wall_;
+};
+
+}  // namespace urgr_ros

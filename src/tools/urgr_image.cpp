@@ -1,0 +1,183 @@
+// urgr_image: the recognizer on still images, no ROS master needed (like apriltag_ros's single-image
+// detector). Prints one JSON object per image on stdout.
+//
+//   urgr_image [--models DIR] [--detector F] [--hqnet F] [--classifier F] [--camera-info FILE]
+//              [--hfov-deg D] [--annotate DIR] IMAGE...
+#include <cmath>
+#include <filesystem>
+#include <iostream>
+#include <string>
+#include <vector>
+
+#include <nlohmann/json.hpp>
+#include <opencv2/imgcodecs.hpp>
+#include <yaml-cpp/yaml.h>
+
+#include "urgr/annotate.hpp"
+#include "urgr/error.hpp"
+#include "urgr/recognizer.hpp"
+
+namespace {
+
+namespace fs = std::filesystem;
+using nlohmann::json;
+
+void usage(std::ostream& out) {
+  out << "usage: urgr_image [--models DIR] [--detector F] [--hqnet F] [--classifier F]\n"
+         "                  [--camera-info FILE] [--hfov-deg D] [--annotate DIR] IMAGE...\n"
+         "  --models DIR       folder with person_detector.onnx, hqnet.onnx, gvit.onnx (default: " URGR_MODELS_DIR ")\n"
+         "                     a model missing there switches its stage off (said on stderr)\n"
+         "  --detector/--hqnet/--classifier F   an explicit model file (must load); \"\" = stage off\n"
+         "  --camera-info FILE a ROS camera_info YAML (camera_calibration format) for distances\n"
+         "  --hfov-deg D       without --camera-info: assume a pinhole camera of this field of view (default 65)\n"
+         "  --annotate DIR     also write each image with the overlay drawn, as DIR/<name>.png\n"
+         "Prints one JSON object per image; exits 1 on an unreadable image or model, 2 on bad usage.\n";
+}
+
+urgr::CameraIntrinsics readCameraInfoYaml(const std::string& path) {
+  try {
+    const YAML::Node doc = YAML::LoadFile(path);
+    urgr::CameraIntrinsics camera;
+    camera.width = doc["image_width"].as<int>();
+    camera.height = doc["image_height"].as<int>();
+    const auto k = doc["camera_matrix"]["data"].as<std::vector<double>>();
+    if (k.size() != 9) throw urgr::Error("camera_matrix.data must hold 9 numbers");
+    camera.fx = k[0];
+    camera.cx = k[2];
+    camera.fy = k[4];
+    camera.cy = k[5];
+    if (!camera.valid()) throw urgr::Error("non-positive focal length or image size");
+    return camera;
+  } catch (const YAML::Exception& e) {
+    throw urgr::Error("camera info " + path + ": " + e.what());
+  } catch (const urgr::Error& e) {
+    throw urgr::Error("camera info " + path + ": " + e.what());
+  }
+}
+
+json box(const cv::Rect2f& b) { return json::array({b.x, b.y, b.width, b.height}); }
+
+json finiteOrNull(double value) { return std::isfinite(value) ? json(value) : json(nullptr); }
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  std::string models_dir = URGR_MODELS_DIR;
+  std::optional<std::string> detector, hqnet, classifier;
+  std::string camera_info, annotate_dir;
+  double hfov_deg = 65.0;
+  std::vector<std::string> images;
+  for (int i = 1; i < argc; ++i) {
+    const std::string arg = argv[i];
+    auto value = [&]() -> std::string {
+      if (i + 1 >= argc) {
+        std::cerr << "urgr_image: " << arg << " needs a value\n";
+        std::exit(2);
+      }
+      return argv[++i];
+    };
+    if (arg == "-h" || arg == "--help") {
+      usage(std::cout);
+      return 0;
+    } else if (arg == "--models") {
+      models_dir = value();
+    } else if (arg == "--detector") {
+      detector = value();
+    } else if (arg == "--hqnet") {
+      hqnet = value();
+    } else if (arg == "--classifier") {
+      classifier = value();
+    } else if (arg == "--camera-info") {
+      camera_info = value();
+    } else if (arg == "--hfov-deg") {
+      hfov_deg = std::atof(value().c_str());
+    } else if (arg == "--annotate") {
+      annotate_dir = value();
+    } else if (!arg.empty() && arg[0] == '-') {
+      std::cerr << "urgr_image: unknown option " << arg << "\n";
+      usage(std::cerr);
+      return 2;
+    } else {
+      images.push_back(arg);
+    }
+  }
+  if (images.empty()) {
+    usage(std::cerr);
+    return 2;
+  }
+
+  // A model named explicitly must load; one looked up in the models folder may be absent.
+  auto pick = [&](const std::optional<std::string>& explicit_path, const char* file, const char* stage) {
+    if (explicit_path) return *explicit_path;
+    const std::string path = (fs::path(models_dir) / file).string();
+    if (fs::exists(path)) return path;
+    std::cerr << "urgr_image: no " << path << ": " << stage << " off\n";
+    return std::string();
+  };
+  urgr::RecognizerConfig config;
+  config.detector_model = pick(detector, "person_detector.onnx", "person detection");
+  config.hqnet_model = pick(hqnet, "hqnet.onnx", "HQ-Net");
+  config.classifier_model = pick(classifier, "gvit.onnx", "gesture classification");
+
+  std::unique_ptr<urgr::Recognizer> recognizer;
+  urgr::CameraIntrinsics camera;
+  bool have_camera_file = false;
+  try {
+    recognizer = std::make_unique<urgr::Recognizer>(config);
+    if (!camera_info.empty()) {
+      camera = readCameraInfoYaml(camera_info);
+      have_camera_file = true;
+    }
+    if (!annotate_dir.empty()) fs::create_directories(annotate_dir);
+  } catch (const std::exception& e) {
+    std::cerr << "urgr_image: " << e.what() << "\n";
+    return 1;
+  }
+
+  int status = 0;
+  for (const std::string& path : images) {
+    const cv::Mat image = cv::imread(path, cv::IMREAD_COLOR);
+    if (image.empty()) {
+      std::cerr << "urgr_image: " << path << ": cannot read or decode the image\n";
+      status = 1;
+      continue;
+    }
+    try {
+      if (!have_camera_file) {
+        camera = urgr::CameraIntrinsics::fromFieldOfView(image.cols, image.rows, hfov_deg * M_PI / 180.0);
+      }
+      const urgr::Recognition r = recognizer->recognize(image, &camera);
+      json out;
+      out["image"] = path;
+      out["width"] = image.cols;
+      out["height"] = image.rows;
+      out["persons"] = json::array();
+      for (const auto& p : r.persons) out["persons"].push_back({{"box", box(p.box)}, {"score", p.score}});
+      out["user"] = r.user_found() ? json(r.user) : json(nullptr);
+      out["gesture"] = r.classified ? json(std::string(urgr::gestureName(r.scores.gesture))) : json(nullptr);
+      out["gesture_id"] = r.classified ? json(urgr::gestureId(r.scores.gesture)) : json(nullptr);
+      out["confidence"] = r.classified ? json(r.scores.confidence) : json(nullptr);
+      out["probabilities"] = json::object();
+      if (r.classified) {
+        for (auto g : urgr::kAllGestures) {
+          out["probabilities"][std::string(urgr::gestureName(g))] = r.scores.probabilities[urgr::gestureId(g)];
+        }
+      }
+      out["distance_m"] = finiteOrNull(r.position.range_m);
+      out["bearing_rad"] = finiteOrNull(r.position.bearing_rad);
+      out["enhanced"] = r.enhanced;
+      out["ms"] = {{"detect", r.ms.detect}, {"crop", r.ms.crop}, {"enhance", r.ms.enhance},
+                   {"classify", r.ms.classify}, {"total", r.ms.total}};
+      std::cout << out.dump() << std::endl;
+      if (!annotate_dir.empty()) {
+        cv::Mat drawn = image.clone();
+        urgr::drawRecognition(drawn, r, 0);
+        cv::imwrite((fs::path(annotate_dir) / fs::path(path).stem()).string() + ".png", drawn);
+      }
+    } catch (const std::exception& e) {
+      std::cerr << "urgr_image: " << path << ": " << e.what() << "\n";
+      status = 1;
+    }
+  }
+  return status;
+}
