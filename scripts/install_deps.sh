@@ -19,6 +19,8 @@ ROS_PACKAGES=(
 PYTHON_PACKAGES=(
   python3-torch python3-torchvision python3-onnx python3-opencv python3-numpy python3-tqdm
   python3-matplotlib python3-yaml
+  # real photos of people for the detector tests (test/tools/fetch_test_images.sh)
+  python3-skimage opencv-doc
 )
 GUI_PACKAGES=(rviz ros-image-view libimage-view-dev xvfb imagemagick)
 
