@@ -1,0 +1,102 @@
+#!/usr/bin/python3
+"""OpenCV DNN latency of ONNX models: median (and p90) of N forwards after warm-up, on random
+inputs of the graph's static input shapes, with a fixed number of OpenCV threads.
+
+  /usr/bin/python3 training/tools/bench_onnx.py models/hqnet.onnx models/gvit.onnx --threads 2
+  /usr/bin/python3 training/tools/bench_onnx.py --build gvit --size 96 --set patch=12   # unexported config
+Prints one line per model and, with --json, a JSON list.
+"""
+import argparse
+import json
+import os
+import sys
+import tempfile
+import time
+
+import cv2
+import numpy as np
+import onnx
+
+sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), ".."))
+
+
+def input_shapes(path):
+    graph = onnx.load(path).graph
+    initialisers = {i.name for i in graph.initializer}
+    shapes = {}
+    for value in graph.input:
+        if value.name in initialisers:
+            continue
+        dims = [d.dim_value for d in value.type.tensor_type.shape.dim]
+        if any(d <= 0 for d in dims):
+            raise SystemExit(f"{path}: input {value.name!r} has a dynamic shape {dims}; urgr exports static shapes")
+        shapes[value.name] = dims
+    return shapes
+
+
+def bench(path, threads, runs, warmup):
+    cv2.setNumThreads(threads)
+    net = cv2.dnn.readNetFromONNX(path)
+    rng = np.random.default_rng(0)
+    feeds = {name: rng.standard_normal(shape).astype(np.float32) for name, shape in input_shapes(path).items()}
+    times = []
+    for i in range(warmup + runs):
+        start = time.perf_counter()
+        for name, array in feeds.items():
+            net.setInput(array, name)
+        net.forward()
+        if i >= warmup:
+            times.append((time.perf_counter() - start) * 1000.0)
+    return {"model": path, "threads": threads, "runs": runs,
+            "median_ms": round(float(np.median(times)), 3), "p90_ms": round(float(np.percentile(times, 90)), 3),
+            "inputs": {k: v for k, v in input_shapes(path).items()}}
+
+
+def export_built(kind, size, overrides):
+    import torch
+    from urgr_train import export as exporter
+    from urgr_train.models import build_classifier, build_hqnet
+    config = {"image_size": size}
+    for item in overrides:
+        key, _, value = item.partition("=")
+        config[key] = json.loads(value) if value[:1] in "[{0123456789-" or value in ("true", "false") else value
+    torch.manual_seed(0)
+    model = build_hqnet(**config) if kind == "hqnet" else build_classifier(kind, **config)
+    path = os.path.join(tempfile.mkdtemp(prefix="urgr_bench_"), f"{kind}.onnx")
+    exporter.export_model(model.eval(), "hqnet" if kind == "hqnet" else "classifier", size, path)
+    return path
+
+
+def main():
+    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("onnx", nargs="*", help="ONNX files to time")
+    parser.add_argument("--build", choices=["hqnet", "gvit", "vit", "gcn", "cnn", "densenet"],
+                        help="build, export (untrained) and time this model instead of a file")
+    parser.add_argument("--size", type=int, default=96, help="input size for --build")
+    parser.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
+                        help="model config override for --build, e.g. patch=12 or gcn_channels=[8,16]")
+    parser.add_argument("--threads", type=int, default=2)
+    parser.add_argument("--runs", type=int, default=20)
+    parser.add_argument("--warmup", type=int, default=5)
+    parser.add_argument("--json", action="store_true", help="also print the results as one JSON list")
+    args = parser.parse_args()
+    paths = list(args.onnx)
+    if args.build:
+        paths.append(export_built(args.build, args.size, args.set))
+    if not paths:
+        parser.error("give ONNX files or --build")
+    results = []
+    for path in paths:
+        if not os.path.isfile(path):
+            raise SystemExit(f"bench_onnx: no such model file: {path}")
+        result = bench(path, args.threads, args.runs, args.warmup)
+        results.append(result)
+        label = f"{args.build} size {args.size} {' '.join(args.set)}" if args.build and path == paths[-1] else path
+        print(f"{label}: median {result['median_ms']} ms, p90 {result['p90_ms']} ms "
+              f"({args.threads} threads, {args.runs} runs)")
+    if args.json:
+        print(json.dumps(results))
+
+
+if __name__ == "__main__":
+    main()

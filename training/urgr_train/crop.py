@@ -1,0 +1,60 @@
+"""The crop rule shared with the C++ core (issue 2): extend the person box by diag/a pixels on every
+side (diag = the box diagonal), clamp to the frame, resize to the model input.
+Integer rule (the C++ side does the same): x0 = floor(x - m), y0 = floor(y - m),
+x1 = ceil(x + w + m), y1 = ceil(y + h + m), m = sqrt(w*w + h*h) / a, then clamp to [0, W] x [0, H]."""
+import math
+
+import cv2
+
+DEFAULT_A = 6.5
+# "runtime" is what the C++ core does (urgr::cropUser / ModelSidecar::makeBlob): area when the crop
+# shrinks in both directions, else bilinear. "cubic" is the paper's bicubic-upscaling SR baseline.
+RUNTIME_INTERPOLATION = "runtime"
+INTERPOLATIONS = ("runtime", "area", "linear", "cubic")
+
+
+def box_diagonal(person_box):
+    _, _, w, h = person_box
+    return math.sqrt(w * w + h * h)
+
+
+def crop_rect(person_box, frame_width, frame_height, a=DEFAULT_A):
+    """(x0, y0, width, height) of the crop in integer pixels; raises ValueError on a bad box/a or a
+    box entirely outside the frame."""
+    if not a > 0:
+        raise ValueError(f"crop rule: a must be > 0, got {a}")
+    if len(person_box) != 4:
+        raise ValueError(f"crop rule: person_box must be [x, y, w, h], got {person_box}")
+    x, y, w, h = (float(v) for v in person_box)
+    if not (w > 0 and h > 0) or not all(math.isfinite(v) for v in (x, y, w, h)):
+        raise ValueError(f"crop rule: person_box needs finite values and w, h > 0, got {person_box}")
+    margin = math.sqrt(w * w + h * h) / a
+    x0 = max(0, math.floor(x - margin))
+    y0 = max(0, math.floor(y - margin))
+    x1 = min(frame_width, math.ceil(x + w + margin))
+    y1 = min(frame_height, math.ceil(y + h + margin))
+    if x1 <= x0 or y1 <= y0:
+        raise ValueError(f"crop rule: person_box {person_box} lies outside the {frame_width}x{frame_height} frame")
+    return x0, y0, x1 - x0, y1 - y0
+
+
+def resize(image, width, height, interpolation=RUNTIME_INTERPOLATION):
+    """Stretch-resize to width x height with one of INTERPOLATIONS; no-op at the same size."""
+    if interpolation not in INTERPOLATIONS:
+        raise ValueError(f"resize: interpolation must be one of {INTERPOLATIONS}, got {interpolation!r}")
+    if image.shape[1] == width and image.shape[0] == height:
+        return image
+    if interpolation == RUNTIME_INTERPOLATION:
+        shrinking = image.shape[1] > width and image.shape[0] > height
+        flag = cv2.INTER_AREA if shrinking else cv2.INTER_LINEAR
+    else:
+        flag = {"area": cv2.INTER_AREA, "linear": cv2.INTER_LINEAR, "cubic": cv2.INTER_CUBIC}[interpolation]
+    return cv2.resize(image, (width, height), interpolation=flag)
+
+
+def crop_person(image, person_box, width, height, a=DEFAULT_A, interpolation=RUNTIME_INTERPOLATION):
+    """Crops `image` (HxWxC uint8) by the rule and stretch-resizes it to width x height."""
+    if image is None or image.ndim < 2 or image.size == 0:
+        raise ValueError("crop rule: empty image")
+    x0, y0, w, h = crop_rect(person_box, image.shape[1], image.shape[0], a)
+    return resize(image[y0:y0 + h, x0:x0 + w], width, height, interpolation)

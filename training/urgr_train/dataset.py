@@ -1,0 +1,202 @@
+"""The urgr dataset format (shared with the C++ side; training/README.md documents it): a folder with
+images and labels.jsonl, one JSON object per line. Two views of it:
+- GestureDataset: the person crop (crop rule) -> classifier input, with the gesture label;
+- HQPairDataset: HQ-Net (input, target) pairs: the webcam crop and the crop of `hr_image` (the same
+  scene through a zoomed lens) where a record has one, else the paper's degradation of a near crop.
+Augmentation is deterministic: every sample draws from a generator seeded by (seed, epoch, index)."""
+import json
+import math
+import os
+
+import cv2
+import numpy as np
+import torch
+from torch.utils.data import Dataset
+
+from . import GESTURES
+from .crop import DEFAULT_A, RUNTIME_INTERPOLATION, box_diagonal, crop_person, resize
+from .degradation import degrade
+from .preprocess import canny_edges, to_tensor
+
+REQUIRED_KEYS = ("image", "gesture", "distance_m", "person_box")
+DISTANCE_BINS = ((2, 5), (5, 10), (10, 15), (15, 20), (20, 25), (25, 28))
+
+
+def distance_bin(distance_m):
+    """Label of the evaluation bin of a distance ('2-5' ... '25-28'); the last bin includes 28."""
+    for low, high in DISTANCE_BINS:
+        if low <= distance_m < high or (high == DISTANCE_BINS[-1][1] and distance_m == high):
+            return f"{low}-{high}"
+    return "other"
+
+
+def read_labels(folder):
+    """Parses folder/labels.jsonl; raises ValueError naming the file and line of a bad record."""
+    path = os.path.join(folder, "labels.jsonl")
+    if not os.path.isfile(path):
+        raise FileNotFoundError(f"dataset: no labels file {path}")
+    records = []
+    with open(path, encoding="utf-8") as f:
+        for line_no, line in enumerate(f, 1):
+            if not line.strip():
+                continue
+            where = f"{path}:{line_no}"
+            try:
+                record = json.loads(line)
+            except json.JSONDecodeError as err:
+                raise ValueError(f"dataset: {where}: not JSON ({err})") from None
+            missing = [k for k in REQUIRED_KEYS if k not in record]
+            if missing:
+                raise ValueError(f"dataset: {where}: missing keys {missing}")
+            if record["gesture"] not in GESTURES:
+                raise ValueError(f"dataset: {where}: unknown gesture {record['gesture']!r}; expected one of {GESTURES}")
+            box = record["person_box"]
+            if not (isinstance(box, list) and len(box) == 4 and box[2] > 0 and box[3] > 0):
+                raise ValueError(f"dataset: {where}: person_box must be [x, y, w, h] with w, h > 0, got {box}")
+            record["_line"] = line_no
+            records.append(record)
+    if not records:
+        raise ValueError(f"dataset: {path} has no records")
+    return records
+
+
+def select_split(records, split):
+    """Records of one split ('train', 'val', 'test'); 'all' keeps every record."""
+    if split == "all":
+        return list(records)
+    return [r for r in records if r.get("split") == split]
+
+
+def load_image(folder, relative, record):
+    path = os.path.join(folder, relative)
+    image = cv2.imread(path, cv2.IMREAD_COLOR)
+    if image is None:
+        raise ValueError(f"dataset: cannot read image {path} (labels.jsonl line {record.get('_line')})")
+    return image
+
+
+class Augmenter:
+    """Box jitter (a detector's noise), horizontal flip (a mirrored arm is the same gesture),
+    brightness/contrast jitter. Disabled -> identity."""
+
+    def __init__(self, enabled, box_jitter=0.05, flip=0.5, photometric=0.15):
+        self.enabled, self.box_jitter, self.flip, self.photometric = enabled, box_jitter, flip, photometric
+
+    def jitter_box(self, box, rng):
+        if not self.enabled or self.box_jitter <= 0:
+            return list(box)
+        x, y, w, h = box
+        j = self.box_jitter
+        scale = 1.0 + rng.uniform(-j, j)
+        nw, nh = w * scale, h * scale
+        cx = x + w / 2 + rng.uniform(-j, j) * w
+        cy = y + h / 2 + rng.uniform(-j, j) * h
+        return [cx - nw / 2, cy - nh / 2, nw, nh]
+
+    def draw_flip(self, rng):
+        return self.enabled and rng.random() < self.flip
+
+    def photometric_jitter(self, image, rng):
+        if not self.enabled or self.photometric <= 0:
+            return image
+        p = self.photometric
+        gain = 1.0 + rng.uniform(-p, p)
+        offset = rng.uniform(-p, p) * 64.0
+        return np.clip(image.astype(np.float32) * gain + offset, 0, 255).astype(np.uint8)
+
+
+class _SeededDataset(Dataset):
+    def __init__(self, seed):
+        self.seed, self.epoch = seed, 0
+
+    def set_epoch(self, epoch):
+        self.epoch = epoch
+
+    def rng(self, index):
+        return np.random.default_rng([self.seed, self.epoch, index])
+
+
+class GestureDataset(_SeededDataset):
+    """Items: {'image': 3xSxS normalised, 'label', 'distance', 'diag' (person box diagonal in frame
+    pixels), 'index'} (+ 'edges' 1xSxS when with_edges, for HQ-Net applied by the trainer).
+    interpolation: how the crop is resized ('runtime' = as the C++ core, 'cubic' = the paper's
+    bicubic SR baseline)."""
+
+    def __init__(self, folder, split, size, a=DEFAULT_A, augment=False, seed=0, interpolation=RUNTIME_INTERPOLATION,
+                 with_edges=False, records=None):
+        super().__init__(seed)
+        self.folder, self.size, self.a = folder, size, a
+        self.records = select_split(records if records is not None else read_labels(folder), split)
+        if not self.records:
+            raise ValueError(f"dataset: {folder} has no records with split {split!r}")
+        self.augment = Augmenter(augment)
+        self.interpolation, self.with_edges = interpolation, with_edges
+
+    def __len__(self):
+        return len(self.records)
+
+    def __getitem__(self, index):
+        record = self.records[index]
+        rng = self.rng(index)
+        image = load_image(self.folder, record["image"], record)
+        box = self.augment.jitter_box(record["person_box"], rng)
+        crop = crop_person(image, box, self.size, self.size, self.a, self.interpolation)
+        if self.augment.draw_flip(rng):
+            crop = cv2.flip(crop, 1)
+        crop = self.augment.photometric_jitter(crop, rng)
+        item = {"image": to_tensor(crop), "label": GESTURES.index(record["gesture"]),
+                "distance": float(record["distance_m"]), "diag": box_diagonal(record["person_box"]),
+                "index": index}
+        if self.with_edges:
+            item["edges"] = torch.from_numpy(canny_edges(crop))[None]
+        return item
+
+
+class HQPairDataset(_SeededDataset):
+    """Items: {'input': 3xSxS, 'edges': 1xSxS, 'target': 3xSxS, 'distance', 'kind' ('hr' or
+    'degraded')}. A record with `hr_image` pairs its webcam crop with the hr crop: by `hr_person_box`
+    (a box in hr_image pixels, same crop rule) if given, else the whole hr_image (already cropped to
+    the webcam crop's region). A record without one gives a degradation pair (input =
+    degrade(crop), target = crop) when degrade_distance[0] <= distance_m <= degrade_distance[1]
+    (the paper trains on 2-8 m, where the crop is sharp enough to be a target); others are skipped."""
+
+    def __init__(self, folder, split, size, a=DEFAULT_A, augment=False, seed=0, jpeg_quality=(10, 40),
+                 degrade_distance=(2.0, 8.0), records=None):
+        super().__init__(seed)
+        self.folder, self.size, self.a = folder, size, a
+        self.jpeg_quality, self.degrade_distance = jpeg_quality, degrade_distance
+        candidates = select_split(records if records is not None else read_labels(folder), split)
+        self.records = [r for r in candidates if r.get("hr_image") or
+                        degrade_distance[0] <= r["distance_m"] <= degrade_distance[1]]
+        if not self.records:
+            raise ValueError(f"dataset: {folder} split {split!r} has no HQ-Net pairs (no hr_image and no "
+                             f"record at {degrade_distance[0]}-{degrade_distance[1]} m)")
+        self.augment = Augmenter(augment, photometric=0.0)
+
+    def __len__(self):
+        return len(self.records)
+
+    def __getitem__(self, index):
+        record = self.records[index]
+        rng = self.rng(index)
+        image = load_image(self.folder, record["image"], record)
+        crop = crop_person(image, record["person_box"], self.size, self.size, self.a)
+        if record.get("hr_image"):
+            hr = load_image(self.folder, record["hr_image"], record)
+            if record.get("hr_person_box"):
+                target = crop_person(hr, record["hr_person_box"], self.size, self.size, self.a)
+            else:
+                target = resize(hr, self.size, self.size)
+            degraded, kind = crop, "hr"
+        else:
+            quality = int(rng.integers(self.jpeg_quality[0], self.jpeg_quality[1] + 1))
+            target, degraded, kind = crop, degrade(crop, quality), "degraded"
+        if self.augment.draw_flip(rng):
+            target, degraded = cv2.flip(target, 1), cv2.flip(degraded, 1)
+        return {"input": to_tensor(degraded), "edges": torch.from_numpy(canny_edges(degraded))[None],
+                "target": to_tensor(target), "distance": float(record["distance_m"]), "kind": kind}
+
+
+def psnr_from_mse(mse_pixels):
+    """PSNR in dB for an MSE in 0..255 pixel units (L = 255)."""
+    return float("inf") if mse_pixels <= 0 else 10.0 * math.log10(255.0 ** 2 / mse_pixels)
