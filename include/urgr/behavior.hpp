@@ -1,0 +1,158 @@
+// The behaviour layer: recognized gestures in, a Go1 high-level command out, at every tick.
+// ROS-free: the node feeds it observations and the clock, and streams what update() returns.
+//
+// Safety rules it enforces (issue 6):
+// - only confident, stable gestures act: confidence >= threshold, k of the last n frames agree, and a
+//   gesture must be released (absent for release_frames frames) before it can trigger again;
+// - no observation for gesture_timeout_s: velocity zero, stand, history forgotten (so that after the
+//   recognizer comes back nothing moves until a new stable gesture);
+// - every motion ends by itself (side step duration, tilt hold, approach max duration);
+// - motion needs enable; e-stop and faults disable it and need a new enable; while disabled the robot
+//   stands (or stays lying); a stand-up in progress turns back into lying down;
+// - after lying down (mode 5) a motion first streams stand up (mode 6) for stand_up_time_s;
+// - every output goes through clampToGo1Ranges.
+//
+// Pointing side. GestureStamped.arm is the gesturing arm in the user's own terms. The user faces the
+// robot's camera, so the user's left hand is on the robot's right (and on the right of the unmirrored
+// image). "Move toward the side the user points to" therefore means: arm "left" -> the robot walks to
+// its right (vy < 0 in REP-103, y = robot's left); arm "right" -> vy > 0. This assumes the camera looks
+// along the robot's +x axis.
+//
+// Bearing. GestureStamped.bearing follows REP-103 (positive = user to the camera's left); a positive
+// Go1 yawSpeed turns the robot counter-clockwise (to its left), so yawSpeed = yaw_gain * bearing turns
+// toward the user.
+#pragma once
+
+#include <deque>
+#include <limits>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "urgr/behavior_command.hpp"
+#include "urgr/behavior_config.hpp"
+#include "urgr/gesture.hpp"
+
+namespace urgr {
+
+/// One recognizer result, as the behaviour layer needs it.
+struct GestureObservation {
+  Gesture gesture = Gesture::None;
+  double confidence = 0.0;
+  std::string arm;  // "left", "right" (the user's own), or "" when unknown
+  double distance_m = std::numeric_limits<double>::quiet_NaN();   // NaN when unknown
+  double bearing_rad = std::numeric_limits<double>::quiet_NaN();  // NaN when unknown
+};
+
+/// k-of-n agreement with release hysteresis over the stream of recognized gestures.
+class GestureFilter {
+ public:
+  explicit GestureFilter(const RecognitionParams& params);
+
+  /// Adds one frame. Returns the gesture that triggers on this frame: it just became stable (k of the
+  /// last n confident frames) and had been released since it last triggered.
+  std::optional<Gesture> push(Gesture gesture, double confidence);
+
+  /// The gesture that k of the last n frames agree on, if any (whether or not it may trigger).
+  std::optional<Gesture> stable() const;
+
+  /// How many of the last n frames confidently show `gesture`.
+  int votes(Gesture gesture) const;
+
+  /// Forgets all frames and re-arms every gesture.
+  void reset();
+
+ private:
+  RecognitionParams params_;
+  std::deque<std::optional<Gesture>> history_;  // newest at the back; nullopt = not confident
+  std::array<bool, kGestureCount> armed_{};
+};
+
+/// One logged change of the behaviour (or a trigger that was refused, where from == to).
+struct BehaviorTransition {
+  double time = 0.0;
+  std::string from;
+  std::string to;
+  std::string cause;
+};
+
+class BehaviorStateMachine {
+ public:
+  /// `config` must be valid (validateBehaviorConfig); throws urgr::Error otherwise.
+  BehaviorStateMachine(const BehaviorConfig& config, double now);
+
+  /// One recognizer result received at `now` (seconds, monotonic).
+  void observe(const GestureObservation& observation, double now);
+
+  /// The enable service. Enabling clears a fault, and is refused while the e-stop is active.
+  /// Returns false with `message` saying why when refused.
+  bool setEnabled(bool enabled, double now, std::string& message);
+
+  /// The e-stop topic: true stops and disables motion; releasing it does not re-enable.
+  void setEstop(bool active, double now);
+
+  /// A fault in the node (exception, bad message): stop, disable, and say why.
+  void setFault(const std::string& cause, double now);
+
+  /// Advances timers and the watchdog to `now` and returns the command to stream.
+  Go1Command update(double now);
+
+  /// "fault", "estop", "lying_down", "lying", "standing_up", "disabled", "standing", "side_step",
+  /// "tilt" or "approach".
+  std::string stateName() const;
+  const std::string& lastCause() const { return last_cause_; }
+  const std::string& lastGesture() const { return last_gesture_; }
+  double stateAge(double now) const { return now - state_since_; }
+  bool motionEnabled() const { return enabled_; }
+  bool estopActive() const { return estop_; }
+  const BehaviorConfig& config() const { return config_; }
+
+  /// The transitions since the last call, oldest first (the node logs them).
+  std::vector<BehaviorTransition> takeTransitions();
+
+ private:
+  enum class Posture { Standing, LyingDown, Lying, StandingUp };
+  enum class Activity { Idle, SideStep, Tilt, Approach };
+
+  struct Motion {
+    Activity activity = Activity::Idle;
+    Gesture gesture = Gesture::None;
+    double side = 0.0;  // +1 robot left, -1 robot right (side step only)
+  };
+
+  void trigger(Gesture gesture, const GestureObservation& observation, double now);
+  void startMotion(const Motion& motion, double now, const std::string& cause);
+  void stopMotion(double now, const std::string& cause);
+  void disableMotion(double now, const std::string& cause);
+  void setPosture(Posture posture, double now);
+  void note(double now, const std::string& cause);
+  bool userInfoFresh(double now) const;
+  std::optional<Motion> motionFor(Gesture gesture, const GestureObservation& observation, std::string& why) const;
+  Go1Command motionCommand(double now) const;
+
+  BehaviorConfig config_;
+  GestureFilter filter_;
+  bool enabled_ = false;
+  bool estop_ = false;
+  bool fault_ = false;
+  Posture posture_ = Posture::Standing;
+  double posture_since_ = 0.0;
+  Motion motion_;
+  double motion_since_ = 0.0;
+  std::optional<Motion> pending_;  // waits for the stand-up to finish
+
+  std::optional<double> last_observation_time_;
+  bool silent_ = false;  // the watchdog fired and no observation came since
+  double user_seen_time_ = -1e9;
+  double user_distance_ = std::numeric_limits<double>::quiet_NaN();
+  double user_bearing_ = std::numeric_limits<double>::quiet_NaN();
+  std::deque<std::string> recent_pointing_arms_;  // arms of the last n frames ("" when not pointing)
+
+  std::string last_state_name_;
+  std::string last_cause_;
+  std::string last_gesture_;
+  double state_since_ = 0.0;
+  std::vector<BehaviorTransition> transitions_;
+};
+
+}  // namespace urgr

@@ -1,0 +1,104 @@
+// Configuration of the behaviour layer: which gesture triggers which behaviour with which parameters,
+// how stable a gesture must be, and the safety timings. It is read from YAML text (config/behavior.yaml
+// is the default; docs/PARAMETERS.md documents every key) and validated against the Go1 ranges, so
+// that a bad value is an error at start that names the key and the value, never a surprise at run time.
+#pragma once
+
+#include <array>
+#include <string>
+#include <string_view>
+
+#include "urgr/behavior_command.hpp"
+#include "urgr/gesture.hpp"
+
+namespace urgr {
+
+enum class BehaviorKind {
+  Keep,      // change nothing (the paper's response to NONE)
+  Halt,      // stop whatever the robot is doing and stand
+  SideStep,  // walk sideways toward the pointed side for a time
+  Tilt,      // force stand with a pitch for a time
+  LieDown,   // stand down (mode 5); the next motion first stands up (mode 6)
+  Approach,  // walk toward the user, turning to keep them centred, until the standoff distance
+};
+
+/// "keep", "halt", "side_step", "tilt", "lie_down", "approach".
+std::string_view behaviorKindName(BehaviorKind kind);
+
+/// Where a side step goes when the recognizer could not tell which arm points.
+enum class UnknownArmSide { RobotLeft, RobotRight, Ignore };
+
+struct SideStepParams {
+  double speed_mps = 0.3;
+  double duration_s = 2.0;
+  UnknownArmSide unknown_arm = UnknownArmSide::RobotLeft;
+};
+
+struct TiltParams {
+  double pitch_rad = 0.3;  // Go1 euler[1]; positive pitches the nose down (REP-103, y axis left)
+  double hold_s = 2.0;
+};
+
+struct ApproachParams {
+  double speed_mps = 0.5;
+  double standoff_m = 2.0;
+  double yaw_gain = 1.0;        // yawSpeed = yaw_gain * bearing, rad/s per rad
+  double max_yaw_speed = 1.0;   // rad/s
+  double max_duration_s = 30.0;
+};
+
+/// The response to one gesture: `kind` says which of the parameter blocks applies.
+struct GestureResponse {
+  BehaviorKind kind = BehaviorKind::Keep;
+  SideStepParams side_step;
+  TiltParams tilt;
+  ApproachParams approach;
+};
+
+struct RecognitionParams {
+  double confidence_threshold = 0.8;  // a frame counts only with confidence >= this
+  int agreement_k = 4;                // a gesture is stable when k of the last n frames agree
+  int agreement_n = 5;
+  int release_frames = 3;             // frames without the gesture before it can trigger again
+};
+
+struct RobotParams {
+  Go1Gait gait = Go1Gait::Trot;
+  double body_height = 0.0;        // m, delta to the Go1 default
+  double foot_raise_height = 0.0;  // m, delta to the Go1 default
+};
+
+struct BehaviorConfig {
+  double rate_hz = 50.0;            // command stream rate
+  bool start_enabled = false;       // motion enabled at start (demos); otherwise call the enable service
+  double gesture_timeout_s = 0.5;   // no GestureStamped for this long: zero velocity and stand
+  double lie_down_time_s = 2.0;     // how long mode 5 is streamed before the robot counts as lying
+  double stand_up_time_s = 2.0;     // how long mode 6 is streamed before motion may start
+  RecognitionParams recognition;
+  RobotParams robot;
+  std::array<GestureResponse, kGestureCount> responses;  // indexed by gestureId()
+
+  const GestureResponse& response(Gesture gesture) const {
+    return responses[static_cast<std::size_t>(gestureId(gesture))];
+  }
+  GestureResponse& response(Gesture gesture) {
+    return responses[static_cast<std::size_t>(gestureId(gesture))];
+  }
+};
+
+/// The paper's mapping (section 4.8): pointing -> side step, thumbs-up -> tilt, thumbs-down -> lie
+/// down, beckoning -> approach, stop -> halt, none -> keep.
+BehaviorConfig defaultBehaviorConfig();
+
+/// Parses YAML text (keys as in config/behavior.yaml; omitted keys keep their defaults) and validates
+/// the result. Throws urgr::Error naming `source`, the key and the value for any malformed YAML,
+/// unknown key, wrong type or out-of-range value.
+BehaviorConfig parseBehaviorConfig(std::string_view yaml_text, const std::string& source);
+
+/// Reads and parses a YAML file; an unreadable file is an urgr::Error naming it.
+BehaviorConfig loadBehaviorConfig(const std::string& path);
+
+/// Throws urgr::Error (prefixed with `source`) for the first value outside its allowed range.
+void validateBehaviorConfig(const BehaviorConfig& config, const std::string& source);
+
+}  // namespace urgr

@@ -1,0 +1,436 @@
+#include "urgr/behavior.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+
+#include "urgr/error.hpp"
+
+namespace urgr {
+namespace {
+
+// The log keeps the newest transitions when nobody collects them (e.g. a test that only steps).
+constexpr std::size_t kMaxQueuedTransitions = 1000;
+
+std::string fixed(double value, int decimals = 2) {
+  char buffer[64];
+  std::snprintf(buffer, sizeof(buffer), "%.*f", decimals, value);
+  return buffer;
+}
+
+std::string name(Gesture gesture) { return std::string(gestureName(gesture)); }
+
+}  // namespace
+
+// ------------------------------------------------------------------------------------ GestureFilter
+
+GestureFilter::GestureFilter(const RecognitionParams& params) : params_(params) { reset(); }
+
+void GestureFilter::reset() {
+  history_.clear();
+  armed_.fill(true);
+}
+
+int GestureFilter::votes(Gesture gesture) const {
+  const std::size_t n = static_cast<std::size_t>(params_.agreement_n);
+  const std::size_t start = history_.size() > n ? history_.size() - n : 0;
+  return static_cast<int>(std::count(history_.begin() + static_cast<std::ptrdiff_t>(start), history_.end(),
+                                     std::optional<Gesture>(gesture)));
+}
+
+std::optional<Gesture> GestureFilter::stable() const {
+  for (Gesture gesture : kAllGestures) {
+    if (votes(gesture) >= params_.agreement_k) return gesture;  // k > n/2: at most one
+  }
+  return std::nullopt;
+}
+
+std::optional<Gesture> GestureFilter::push(Gesture gesture, double confidence) {
+  const bool confident = std::isfinite(confidence) && confidence >= params_.confidence_threshold;
+  history_.push_back(confident ? std::optional<Gesture>(gesture) : std::nullopt);
+  const std::size_t capacity =
+      static_cast<std::size_t>(std::max(params_.agreement_n, params_.release_frames));
+  while (history_.size() > capacity) history_.pop_front();
+
+  // Re-arm a gesture once it has been absent for release_frames frames and is no longer stable
+  // (with a short release window and a long agreement window it could otherwise retrigger at once).
+  const std::size_t release = static_cast<std::size_t>(params_.release_frames);
+  for (Gesture g : kAllGestures) {
+    auto& armed = armed_[static_cast<std::size_t>(gestureId(g))];
+    if (armed || history_.size() < release) continue;
+    const bool absent = std::none_of(history_.end() - static_cast<std::ptrdiff_t>(release), history_.end(),
+                                     [g](const std::optional<Gesture>& h) { return h == g; });
+    if (absent && votes(g) < params_.agreement_k) armed = true;
+  }
+
+  const auto now_stable = stable();
+  if (!now_stable) return std::nullopt;
+  auto& armed = armed_[static_cast<std::size_t>(gestureId(*now_stable))];
+  if (!armed) return std::nullopt;
+  armed = false;
+  return now_stable;
+}
+
+// ---------------------------------------------------------------------------- BehaviorStateMachine
+
+BehaviorStateMachine::BehaviorStateMachine(const BehaviorConfig& config, double now)
+    : config_((validateBehaviorConfig(config, "behaviour config"), config)),
+      filter_(config.recognition),
+      enabled_(config.start_enabled),
+      posture_since_(now),
+      state_since_(now) {
+  note(now, enabled_ ? "started with motion enabled (start_enabled)"
+                     : "started with motion disabled: call the enable service to allow motion");
+}
+
+std::string BehaviorStateMachine::stateName() const {
+  if (fault_) return "fault";
+  if (estop_) return "estop";
+  switch (posture_) {
+    case Posture::LyingDown: return "lying_down";
+    case Posture::Lying: return "lying";
+    case Posture::StandingUp: return "standing_up";
+    case Posture::Standing: break;
+  }
+  if (!enabled_) return "disabled";
+  switch (motion_.activity) {
+    case Activity::SideStep: return "side_step";
+    case Activity::Tilt: return "tilt";
+    case Activity::Approach: return "approach";
+    case Activity::Idle: break;
+  }
+  return "standing";
+}
+
+void BehaviorStateMachine::note(double now, const std::string& cause) {
+  const std::string state = stateName();
+  if (transitions_.size() >= kMaxQueuedTransitions) transitions_.erase(transitions_.begin());
+  transitions_.push_back({now, last_state_name_, state, cause});
+  if (state != last_state_name_) state_since_ = now;
+  last_state_name_ = state;
+  last_cause_ = cause;
+}
+
+std::vector<BehaviorTransition> BehaviorStateMachine::takeTransitions() {
+  std::vector<BehaviorTransition> out;
+  out.swap(transitions_);
+  return out;
+}
+
+bool BehaviorStateMachine::userInfoFresh(double now) const {
+  return now - user_seen_time_ < config_.gesture_timeout_s;
+}
+
+void BehaviorStateMachine::setPosture(Posture posture, double now) {
+  posture_ = posture;
+  posture_since_ = now;
+}
+
+void BehaviorStateMachine::observe(const GestureObservation& observation, double now) {
+  last_observation_time_ = now;
+  if (silent_) {
+    silent_ = false;
+    note(now, "gestures resumed: nothing moves until a new stable gesture");
+  }
+  if (std::isfinite(observation.distance_m) || std::isfinite(observation.bearing_rad)) {
+    user_seen_time_ = now;
+    user_distance_ = observation.distance_m;
+    user_bearing_ = observation.bearing_rad;
+  }
+  const double confidence = std::isfinite(observation.confidence) ? observation.confidence : 0.0;
+  const bool confident_pointing =
+      observation.gesture == Gesture::Pointing && confidence >= config_.recognition.confidence_threshold;
+  recent_pointing_arms_.push_back(confident_pointing ? observation.arm : std::string());
+  while (recent_pointing_arms_.size() > static_cast<std::size_t>(config_.recognition.agreement_n)) {
+    recent_pointing_arms_.pop_front();
+  }
+  if (const auto triggered = filter_.push(observation.gesture, confidence)) {
+    trigger(*triggered, observation, now);
+  }
+}
+
+std::optional<BehaviorStateMachine::Motion> BehaviorStateMachine::motionFor(
+    Gesture gesture, const GestureObservation& observation, std::string& why) const {
+  const GestureResponse& response = config_.response(gesture);
+  Motion motion;
+  motion.gesture = gesture;
+  switch (response.kind) {
+    case BehaviorKind::SideStep: {
+      motion.activity = Activity::SideStep;
+      // The triggering frame may not know the arm while earlier frames of the same hold did.
+      std::string arm = observation.arm;
+      for (auto it = recent_pointing_arms_.rbegin(); arm.empty() && it != recent_pointing_arms_.rend(); ++it) {
+        arm = *it;
+      }
+      if (arm == "left") {
+        motion.side = -1.0;  // the user's left is the robot's right (see behavior.hpp)
+      } else if (arm == "right") {
+        motion.side = +1.0;
+      } else if (response.side_step.unknown_arm == UnknownArmSide::RobotLeft) {
+        motion.side = +1.0;
+      } else if (response.side_step.unknown_arm == UnknownArmSide::RobotRight) {
+        motion.side = -1.0;
+      } else {
+        why = "the pointing arm is unknown and unknown_arm is 'ignore'";
+        return std::nullopt;
+      }
+      return motion;
+    }
+    case BehaviorKind::Tilt:
+      motion.activity = Activity::Tilt;
+      return motion;
+    case BehaviorKind::Approach:
+      motion.activity = Activity::Approach;
+      return motion;
+    case BehaviorKind::Keep:
+    case BehaviorKind::Halt:
+    case BehaviorKind::LieDown:
+      break;
+  }
+  why = "not a motion";
+  return std::nullopt;
+}
+
+void BehaviorStateMachine::trigger(Gesture gesture, const GestureObservation& observation, double now) {
+  const GestureResponse& response = config_.response(gesture);
+  if (response.kind == BehaviorKind::Keep) return;  // the paper: NONE keeps the current behaviour
+  last_gesture_ = name(gesture);
+  const std::string what = name(gesture) + " stable (" + std::to_string(filter_.votes(gesture)) + "/" +
+                           std::to_string(config_.recognition.agreement_n) + " frames, confidence " +
+                           fixed(observation.confidence) + ")";
+  if (!enabled_) {
+    note(now, what + " ignored: " + (fault_ ? "fault" : estop_ ? "e-stop active" : "motion disabled"));
+    return;
+  }
+  switch (response.kind) {
+    case BehaviorKind::Halt:
+      pending_.reset();
+      if (motion_.activity != Activity::Idle) {
+        stopMotion(now, what + ": halt");
+      } else {
+        note(now, what + ": halt (nothing was moving)");
+      }
+      return;
+    case BehaviorKind::LieDown:
+      if (posture_ == Posture::Lying || posture_ == Posture::LyingDown) {
+        note(now, what + ": already lying");
+        return;
+      }
+      pending_.reset();
+      motion_ = Motion{};
+      setPosture(Posture::LyingDown, now);
+      note(now, what + ": lying down (mode 5)");
+      return;
+    case BehaviorKind::SideStep:
+    case BehaviorKind::Tilt:
+    case BehaviorKind::Approach: {
+      std::string why;
+      const auto motion = motionFor(gesture, observation, why);
+      if (!motion) {
+        note(now, what + " ignored: " + why);
+        return;
+      }
+      switch (posture_) {
+        case Posture::Standing:
+          startMotion(*motion, now, what);
+          return;
+        case Posture::StandingUp:
+          pending_ = motion;
+          note(now, what + ": starts when the stand-up finishes");
+          return;
+        case Posture::Lying:
+        case Posture::LyingDown:
+          pending_ = motion;
+          setPosture(Posture::StandingUp, now);
+          note(now, what + ": standing up first (mode 6)");
+          return;
+      }
+      return;
+    }
+    case BehaviorKind::Keep:
+      return;
+  }
+}
+
+void BehaviorStateMachine::startMotion(const Motion& motion, double now, const std::string& cause) {
+  motion_ = motion;
+  motion_since_ = now;
+  const GestureResponse& r = config_.response(motion.gesture);
+  std::string what;
+  switch (motion.activity) {
+    case Activity::SideStep:
+      what = std::string("side step to the robot's ") + (motion.side > 0 ? "left" : "right") + " at " +
+             fixed(r.side_step.speed_mps) + " m/s for " + fixed(r.side_step.duration_s, 1) + " s";
+      break;
+    case Activity::Tilt:
+      what = "tilt pitch " + fixed(r.tilt.pitch_rad) + " rad for " + fixed(r.tilt.hold_s, 1) + " s";
+      break;
+    case Activity::Approach:
+      what = "approach at " + fixed(r.approach.speed_mps) + " m/s to " + fixed(r.approach.standoff_m, 1) +
+             " m (at most " + fixed(r.approach.max_duration_s, 0) + " s)";
+      break;
+    case Activity::Idle:
+      break;
+  }
+  note(now, cause + ": " + what);
+}
+
+void BehaviorStateMachine::stopMotion(double now, const std::string& cause) {
+  motion_ = Motion{};
+  note(now, cause);
+}
+
+void BehaviorStateMachine::disableMotion(double now, const std::string& cause) {
+  enabled_ = false;
+  pending_.reset();
+  motion_ = Motion{};
+  // Half stood up is the one posture that is neither safe nor stable: go back down.
+  if (posture_ == Posture::StandingUp) setPosture(Posture::LyingDown, now);
+  note(now, cause);
+}
+
+bool BehaviorStateMachine::setEnabled(bool enabled, double now, std::string& message) {
+  if (enabled) {
+    if (estop_) {
+      message = "refused: the e-stop is active; release it first";
+      return false;
+    }
+    if (enabled_ && !fault_) {
+      message = "motion already enabled";
+      return true;
+    }
+    fault_ = false;
+    enabled_ = true;
+    filter_.reset();  // a gesture held while disabled must become stable again before it acts
+    note(now, "enabled by the enable service");
+    message = "motion enabled";
+    return true;
+  }
+  if (!enabled_) {
+    message = "motion already disabled";
+    return true;
+  }
+  disableMotion(now, "disabled by the enable service");
+  message = "motion disabled";
+  return true;
+}
+
+void BehaviorStateMachine::setEstop(bool active, double now) {
+  if (active && !estop_) {
+    estop_ = true;
+    disableMotion(now, "e-stop: motion disabled");
+  } else if (!active && estop_) {
+    estop_ = false;
+    note(now, "e-stop released: motion stays disabled until the enable service is called");
+  }
+}
+
+void BehaviorStateMachine::setFault(const std::string& cause, double now) {
+  const std::string full = "fault: " + cause + ": motion disabled until the enable service is called";
+  if (fault_ && last_cause_ == full) return;  // one log line per distinct fault, not per message
+  fault_ = true;
+  disableMotion(now, full);
+}
+
+Go1Command BehaviorStateMachine::update(double now) {
+  if (last_observation_time_ && !silent_ && now - *last_observation_time_ >= config_.gesture_timeout_s) {
+    silent_ = true;
+    filter_.reset();
+    recent_pointing_arms_.clear();
+    pending_.reset();
+    const std::string cause = "gesture timeout: no GestureStamped for " + fixed(now - *last_observation_time_) + " s";
+    if (motion_.activity != Activity::Idle) {
+      stopMotion(now, cause + ": zero velocity, stand");
+    } else {
+      note(now, cause);
+    }
+  }
+
+  if (posture_ == Posture::LyingDown && now - posture_since_ >= config_.lie_down_time_s) {
+    setPosture(Posture::Lying, now);
+    note(now, "stand down finished");
+  }
+  if (posture_ == Posture::StandingUp && now - posture_since_ >= config_.stand_up_time_s) {
+    setPosture(Posture::Standing, now);
+    if (pending_ && enabled_) {
+      const Motion motion = *pending_;
+      pending_.reset();
+      startMotion(motion, now, "stand up finished, " + name(motion.gesture));
+    } else {
+      note(now, "stand up finished");
+    }
+  }
+
+  const double elapsed = now - motion_since_;
+  const GestureResponse& r = config_.response(motion_.gesture);
+  switch (motion_.activity) {
+    case Activity::SideStep:
+      if (elapsed >= r.side_step.duration_s) stopMotion(now, "side step finished after " + fixed(elapsed) + " s");
+      break;
+    case Activity::Tilt:
+      if (elapsed >= r.tilt.hold_s) stopMotion(now, "tilt finished after " + fixed(elapsed) + " s");
+      break;
+    case Activity::Approach:
+      if (elapsed >= r.approach.max_duration_s) {
+        stopMotion(now, "approach stopped: maximum duration " + fixed(r.approach.max_duration_s, 1) + " s reached");
+      } else if (userInfoFresh(now) && std::isfinite(user_distance_) && user_distance_ <= r.approach.standoff_m) {
+        stopMotion(now, "approach finished: user at " + fixed(user_distance_) + " m <= standoff " +
+                            fixed(r.approach.standoff_m) + " m");
+      }
+      break;
+    case Activity::Idle:
+      break;
+  }
+  return clampToGo1Ranges(motionCommand(now));
+}
+
+Go1Command BehaviorStateMachine::motionCommand(double now) const {
+  Go1Command command;
+  command.body_height = config_.robot.body_height;
+  command.foot_raise_height = config_.robot.foot_raise_height;
+  switch (posture_) {
+    case Posture::LyingDown:
+    case Posture::Lying:
+      command.mode = Go1Mode::StandDown;
+      return command;
+    case Posture::StandingUp:
+      command.mode = Go1Mode::StandUp;
+      return command;
+    case Posture::Standing:
+      break;
+  }
+  const GestureResponse& r = config_.response(motion_.gesture);
+  switch (motion_.activity) {
+    case Activity::Idle:
+      command.mode = Go1Mode::Idle;
+      return command;
+    case Activity::SideStep:
+      command.mode = Go1Mode::Walk;
+      command.gait = config_.robot.gait;
+      command.vy = motion_.side * r.side_step.speed_mps;
+      return command;
+    case Activity::Tilt:
+      command.mode = Go1Mode::ForceStand;
+      command.euler[1] = r.tilt.pitch_rad;
+      return command;
+    case Activity::Approach: {
+      command.mode = Go1Mode::Walk;
+      command.gait = config_.robot.gait;
+      if (!userInfoFresh(now)) return command;  // the user is lost: walk in place, never blindly
+      const double bearing = user_bearing_;
+      if (std::isfinite(bearing)) {
+        command.yaw_speed = std::clamp(r.approach.yaw_gain * bearing, -r.approach.max_yaw_speed,
+                                       r.approach.max_yaw_speed);
+      }
+      if (std::isfinite(user_distance_) && user_distance_ > r.approach.standoff_m) {
+        // Walk less the more the user is off to the side, none beyond 90 degrees: turn first.
+        const double heading_factor = std::isfinite(bearing) ? std::max(0.0, std::cos(bearing)) : 1.0;
+        command.vx = r.approach.speed_mps * heading_factor;
+      }
+      return command;
+    }
+  }
+  return command;
+}
+
+}  // namespace urgr
