@@ -31,6 +31,11 @@ add_message_files(FILES
   BmsCmd.msg
   LED.msg
   HighCmd.msg
+  Cartesian.msg
+  IMU.msg
+  MotorState.msg
+  BmsState.msg
+  HighState.msg
   # <messages: add new .msg files above this line>
 )
 generate_messages(DEPENDENCIES std_msgs sensor_msgs geometry_msgs)
@@ -53,6 +58,11 @@ set(URGR_CORE_SOURCES
   src/core/recognizer.cpp
   src/core/super_resolver.cpp
   src/core/gesture_classifier.cpp
+  src/core/person_detector.cpp
+  src/core/behavior_command.cpp
+  src/core/behavior_config.cpp
+  src/core/behavior.cpp
+  src/core/go1_sim.cpp
   # <core sources: add new src/core/*.cpp above this line>
 )
 add_library(urgr_core ${URGR_CORE_SOURCES})
@@ -120,6 +130,7 @@ if(CATKIN_ENABLE_TESTING)
     test/test_camera_model.cpp
     test/test_recognizer.cpp)
   target_link_libraries(test_core urgr_core)
+  add_dependencies(test_core ${PROJECT_NAME}_generate_messages_cpp)
   target_compile_definitions(test_core PRIVATE
     URGR_SOURCE_DIR="${PROJECT_SOURCE_DIR}" URGR_TEST_MODELS_DIR="${URGR_TEST_MODELS_DIR}")
 
@@ -127,7 +138,14 @@ if(CATKIN_ENABLE_TESTING)
   add_test(NAME core_is_ros_free
     COMMAND ${PROJECT_SOURCE_DIR}/test/tools/check_core_is_ros_free.sh ${PROJECT_SOURCE_DIR})
 
-  add_rostest(test/recognizer_graph.test)
+  add_rostest(test/recognizer_graph.test ARGS test_models:=${URGR_TEST_MODELS_DIR})
   add_rostest(test/camera_folder.test)
+  # Behaviour layer and Go1 simulator (issue 6).
+  catkin_add_gtest(test_behavior
+    test/test_behavior.cpp
+    test/test_behavior_config.cpp
+    test/test_behavior_go1_sim.cpp)
+  target_link_libraries(test_behavior urgr_core)
+  target_compile_definitions(test_behavior PRIVATE URGR_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
   # <tests: add new gtest/rostest targets above this line>
 endif()

@@ -31,6 +31,8 @@ CameraRos::CameraRos(ros::NodeHandle nh, ros::NodeHandle pnh)
   hfov_rad_ = param(pnh_, "hfov_deg", 65.0) * M_PI / 180.0;
   requireInRange(pnh_, "hfov_deg", hfov_rad_ * 180.0 / M_PI, 1.0, 179.0);
   retry_period_s_ = param(pnh_, "retry_period", 1.0);
+  wait_for_subscribers_ = param(pnh_, "wait_for_subscribers", 0);
+  requireInRange(pnh_, "wait_for_subscribers", wait_for_subscribers_, 0, 100);
   requireInRange(pnh_, "retry_period", retry_period_s_, 0.01, 60.0);
 
   source_ = urgr::FrameSource::open(source_spec_, options);
@@ -73,6 +75,8 @@ sensor_msgs::CameraInfo CameraRos::cameraInfoFor(int width, int height) {
 
 void CameraRos::tick(const ros::WallTimerEvent&) {
   if (ended_) return;
+  // Offline runs and tests want every frame: hold the first one until the consumers are connected.
+  if (published_ == 0 && static_cast<int>(publisher_.getNumSubscribers()) < wait_for_subscribers_) return;
   cv::Mat frame;
   // A folder may hold a few undecodable files: skip them within this tick rather than stall.
   for (int attempt = 0; attempt < 16; ++attempt) {

@@ -38,6 +38,7 @@ class CameraRos {
   int width_ = 0, height_ = 0;
   double hfov_rad_ = 0;
   double retry_period_s_ = 1.0;
+  int wait_for_subscribers_ = 0;
   ros::WallTime next_retry_;
   std::size_t published_ = 0;
   bool ended_ = false;

@@ -136,6 +136,11 @@ int main(int argc, char** argv) {
 
   int status = 0;
   for (const std::string& path : images) {
+    if (!fs::is_regular_file(path)) {
+      std::cerr << "urgr_image: " << path << ": no such file\n";
+      status = 1;
+      continue;
+    }
     const cv::Mat image = cv::imread(path, cv::IMREAD_COLOR);
     if (image.empty()) {
       std::cerr << "urgr_image: " << path << ": cannot read or decode the image\n";

@@ -1,0 +1,11 @@
+# urgr_node / urgr/RecognizerNodelet defaults. Every parameter is documented in docs/PARAMETERS.md.
+# Model paths are set by the launch files (they depend on where the package lives); an empty path
+# switches a stage off.
+score_threshold: 0.35        # person detector confidence to keep a box
+nms_threshold: 0.5           # IoU above which overlapping person boxes are merged
+threads: 2                   # OpenCV threads for the nets (the robot's CPU has few cores)
+hqnet_max_diagonal_px: 230.0 # HQ-Net restores the crop when the user's box diagonal is below this
+crop_ratio: 0.0              # the crop rule's a (box + diag/a per side); 0 = the classifier sidecar's
+person_height_m: 1.7         # height prior for the range estimate
+image_transport: raw         # raw | compressed (over Wi-Fi) | theora
+user_frame: urgr_user        # tf frame published at the user's estimated position

@@ -1,0 +1,33 @@
+<launch>
+  <!-- The embedded default (make demo): a clip through the whole graph and the simulated Go1, with a
+       monitor printing each recognized gesture and robot command and a summary at the end.
+       roslaunch urgr demo.launch [source:=clip] [rviz:=true]. Arguments: docs/PARAMETERS.md. -->
+  <arg name="source" default="/usr/share/doc/opencv-doc/examples/data/vtest.avi"/>
+  <arg name="labels" default=""/>
+  <arg name="rate" default="10"/>
+  <arg name="models_dir" default="$(find urgr)/models"/>
+  <arg name="detector_model" default="$(arg models_dir)/person_detector.onnx"/>
+  <arg name="hqnet_model" default="$(arg models_dir)/hqnet.onnx"/>
+  <arg name="classifier_model" default="$(arg models_dir)/gvit.onnx"/>
+  <arg name="behavior" default="true"/>
+  <arg name="rviz" default="false"/>
+
+  <include file="$(find urgr)/launch/recognizer.launch">
+    <arg name="source" value="$(arg source)"/>
+    <arg name="rate" value="$(arg rate)"/>
+    <arg name="detector_model" value="$(arg detector_model)"/>
+    <arg name="hqnet_model" value="$(arg hqnet_model)"/>
+    <arg name="classifier_model" value="$(arg classifier_model)"/>
+    <arg name="camera_required" value="true"/>
+  </include>
+  <group if="$(arg behavior)">
+    <include file="$(find urgr)/launch/behavior.launch">
+      <arg name="simulate" value="true"/>
+      <arg name="enable_on_start" value="true"/>
+    </include>
+  </group>
+  <node pkg="urgr" type="demo_monitor.py" name="demo_monitor" output="screen">
+    <param name="labels" value="$(arg labels)"/>
+  </node>
+  <node if="$(arg rviz)" pkg="rviz" type="rviz" name="rviz" args="-d $(find urgr)/config/urgr.rviz"/>
+</launch>

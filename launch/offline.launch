@@ -1,0 +1,26 @@
+<launch>
+  <!-- Replays a rosbag through the recognizer on the bag's clock.
+       roslaunch urgr offline.launch bag:=/path/to/run.bag [image_topic:=/camera/image_raw] [rate:=1]
+       Arguments: docs/PARAMETERS.md. -->
+  <arg name="bag"/>
+  <arg name="rate" default="1.0"/>
+  <arg name="image_topic" default="/camera/image_raw"/>
+  <arg name="camera_info_topic" default="/camera/camera_info"/>
+  <arg name="models_dir" default="$(find urgr)/models"/>
+  <arg name="image_transport" default="raw"/>
+  <arg name="rviz" default="false"/>
+  <param name="use_sim_time" value="true"/>
+
+  <node pkg="rosbag" type="play" name="player" args="--clock --delay=2 --rate=$(arg rate) $(arg bag)" required="true" output="screen">
+    <remap from="$(arg image_topic)" to="camera/image_raw"/>
+    <remap from="$(arg camera_info_topic)" to="camera/camera_info"/>
+  </node>
+  <node pkg="urgr" type="urgr_node" name="urgr" output="screen" required="true">
+    <rosparam command="load" file="$(find urgr)/config/recognizer.yaml"/>
+    <param name="detector_model" value="$(arg models_dir)/person_detector.onnx"/>
+    <param name="hqnet_model" value="$(arg models_dir)/hqnet.onnx"/>
+    <param name="classifier_model" value="$(arg models_dir)/gvit.onnx"/>
+    <param name="image_transport" value="$(arg image_transport)"/>
+  </node>
+  <node if="$(arg rviz)" pkg="rviz" type="rviz" name="rviz" args="-d $(find urgr)/config/urgr.rviz"/>
+</launch>

@@ -1,0 +1,55 @@
+<launch>
+  <!-- Camera + recognizer, as two nodes or (nodelets:=true) two nodelets in one process so frames
+       pass without a copy. Included by urgr.launch, demo.launch; arguments in docs/PARAMETERS.md. -->
+  <arg name="source" default="0"/>
+  <arg name="loop" default="false"/>
+  <arg name="rate" default="30"/>
+  <arg name="exit_at_end" default="true"/>
+  <arg name="camera_info_url" default=""/>
+  <arg name="models_dir" default="$(find urgr)/models"/>
+  <arg name="detector_model" default="$(arg models_dir)/person_detector.onnx"/>
+  <arg name="hqnet_model" default="$(arg models_dir)/hqnet.onnx"/>
+  <arg name="classifier_model" default="$(arg models_dir)/gvit.onnx"/>
+  <arg name="score_threshold" default="0.35"/>
+  <arg name="image_transport" default="raw"/>
+  <arg name="nodelets" default="false"/>
+  <arg name="camera_required" default="false"/>
+
+  <group unless="$(arg nodelets)">
+    <node pkg="urgr" type="camera_node" name="camera" output="screen" required="$(arg camera_required)">
+      <rosparam command="load" file="$(find urgr)/config/camera.yaml"/>
+      <param name="source" value="$(arg source)"/>
+      <param name="loop" value="$(arg loop)"/>
+      <param name="rate" value="$(arg rate)"/>
+      <param name="exit_at_end" value="$(arg exit_at_end)"/>
+      <param name="camera_info_url" value="$(arg camera_info_url)"/>
+    </node>
+    <node pkg="urgr" type="urgr_node" name="urgr" output="screen" required="true">
+      <rosparam command="load" file="$(find urgr)/config/recognizer.yaml"/>
+      <param name="detector_model" value="$(arg detector_model)"/>
+      <param name="hqnet_model" value="$(arg hqnet_model)"/>
+      <param name="classifier_model" value="$(arg classifier_model)"/>
+      <param name="score_threshold" value="$(arg score_threshold)"/>
+      <param name="image_transport" value="$(arg image_transport)"/>
+    </node>
+  </group>
+
+  <group if="$(arg nodelets)">
+    <node pkg="nodelet" type="nodelet" name="urgr_manager" args="manager" output="screen" required="true"/>
+    <node pkg="nodelet" type="nodelet" name="camera" args="load urgr/CameraNodelet urgr_manager" output="screen">
+      <rosparam command="load" file="$(find urgr)/config/camera.yaml"/>
+      <param name="source" value="$(arg source)"/>
+      <param name="loop" value="$(arg loop)"/>
+      <param name="rate" value="$(arg rate)"/>
+      <param name="camera_info_url" value="$(arg camera_info_url)"/>
+    </node>
+    <node pkg="nodelet" type="nodelet" name="urgr" args="load urgr/RecognizerNodelet urgr_manager" output="screen">
+      <rosparam command="load" file="$(find urgr)/config/recognizer.yaml"/>
+      <param name="detector_model" value="$(arg detector_model)"/>
+      <param name="hqnet_model" value="$(arg hqnet_model)"/>
+      <param name="classifier_model" value="$(arg classifier_model)"/>
+      <param name="score_threshold" value="$(arg score_threshold)"/>
+      <param name="image_transport" value="$(arg image_transport)"/>
+    </node>
+  </group>
+</launch>

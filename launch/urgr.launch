@@ -1,0 +1,23 @@
+<launch>
+  <!-- On the robot: webcam -> recognizer -> behaviour -> Go1 high_cmd / cmd_vel.
+       roslaunch urgr urgr.launch source:=/dev/video0 camera_info_url:=file:///...
+       Arguments: docs/PARAMETERS.md. Motion stays disabled until `rosservice call /behavior/enable true`. -->
+  <arg name="source" default="0"/>
+  <arg name="camera_info_url" default=""/>
+  <arg name="models_dir" default="$(find urgr)/models"/>
+  <arg name="nodelets" default="true"/>
+  <arg name="image_transport" default="raw"/>
+  <arg name="behavior" default="true"/>
+  <arg name="rviz" default="false"/>
+
+  <include file="$(find urgr)/launch/recognizer.launch">
+    <arg name="source" value="$(arg source)"/>
+    <arg name="camera_info_url" value="$(arg camera_info_url)"/>
+    <arg name="models_dir" value="$(arg models_dir)"/>
+    <arg name="nodelets" value="$(arg nodelets)"/>
+    <arg name="image_transport" value="$(arg image_transport)"/>
+    <arg name="exit_at_end" value="false"/>
+  </include>
+  <include if="$(arg behavior)" file="$(find urgr)/launch/behavior.launch"/>
+  <node if="$(arg rviz)" pkg="rviz" type="rviz" name="rviz" args="-d $(find urgr)/config/urgr.rviz"/>
+</launch>

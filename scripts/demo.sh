@@ -1,0 +1,38 @@
+#!/usr/bin/env bash
+# make demo: the whole graph on the embedded default clip, the simulated Go1, and a summary.
+#   scripts/demo.sh [BUILD_DIR] [extra roslaunch args, e.g. rviz:=true]
+set -eo pipefail
+build=${1:-build}
+shift || true
+root=$(cd "$(dirname "$0")/.." && pwd)
+cd "$root"
+
+# The rendered demo clip with ground truth when it exists, else a real street clip from opencv-doc.
+clip_dir=test/fixtures/demo
+if [[ -f "$clip_dir/labels.jsonl" ]]; then
+  source_arg="$root/$(ls -d "$clip_dir"/frames 2>/dev/null || ls "$clip_dir"/*.avi | head -1)"
+  labels_arg="$root/$clip_dir/labels.jsonl"
+else
+  source_arg=/usr/share/doc/opencv-doc/examples/data/vtest.avi
+  labels_arg=""
+  echo "demo: no rendered demo clip in $clip_dir yet; using opencv-doc's vtest.avi (real people, no gestures, no labels)"
+fi
+[[ -e "$source_arg" ]] || { echo "demo: clip $source_arg is missing (scripts/install_deps.sh installs opencv-doc)" >&2; exit 1; }
+
+# Run what models/ holds and say plainly what is missing.
+args=()
+for stage in detector_model:person_detector.onnx:"person detection" hqnet_model:hqnet.onnx:"HQ-Net enhancement" classifier_model:gvit.onnx:"gesture classification"; do
+  IFS=: read -r arg file what <<<"$stage"
+  if [[ -f "models/$file" ]]; then
+    args+=("$arg:=$root/models/$file")
+  else
+    echo "demo: models/$file is missing: $what is OFF in this demo"
+    args+=("$arg:=")
+  fi
+done
+
+# shellcheck disable=SC1091
+source "$build/devel/setup.bash"
+export ROS_HOME=${ROS_HOME:-$(mktemp -d /tmp/urgr-demo-ros.XXXXXX)}
+echo "demo: roslaunch urgr demo.launch source:=$source_arg ${args[*]} $*"
+exec roslaunch urgr demo.launch source:="$source_arg" labels:="$labels_arg" "${args[@]}" "$@"

@@ -1,0 +1,45 @@
+#!/usr/bin/env bash
+# Every test of urgr: gtest and rostest through ctest, then the Python training tests.
+# Exit status is non-zero when any test fails (catkin_make run_tests would exit 0: not used).
+#   scripts/run_tests.sh [BUILD_DIR]
+set -uo pipefail
+build=${1:-build}
+root=$(cd "$(dirname "$0")/.." && pwd)
+cd "$root"
+
+# Tests must not touch the user's ~/.ros (logs, camera calibrations).
+export ROS_HOME=$(mktemp -d /tmp/urgr-test-ros.XXXXXX)
+trap 'rm -rf "$ROS_HOME"' EXIT
+if ! getent hosts localhost >/dev/null; then
+  echo "run_tests: 'localhost' does not resolve; rostest needs it (add it to /etc/hosts)" >&2
+  exit 1
+fi
+
+failed=()
+step() {  # step NAME COMMAND...: run, report, remember failures, go on
+  local name=$1; shift
+  echo "=== $name: $*"
+  local start=$SECONDS
+  if "$@"; then echo "=== $name: passed ($((SECONDS - start)) s)"; else echo "=== $name: FAILED ($((SECONDS - start)) s)"; failed+=("$name"); fi
+}
+
+step build-tests cmake --build "$build" --target tests -j2
+rm -rf "$build/test_results"
+step ctest bash -c "cd '$build' && ctest --output-on-failure"
+if [[ -d "$build/test_results" ]]; then
+  step catkin_test_results catkin_test_results "$build/test_results"
+fi
+for suite in training/tests training/synth/tests; do
+  if [[ -d "$suite" ]]; then
+    step "python:$suite" /usr/bin/python3 -m unittest discover -s "$suite" -v
+  fi
+done
+if [[ -x training/tests/smoke_train.sh ]]; then
+  step smoke-training training/tests/smoke_train.sh
+fi
+
+if ((${#failed[@]})); then
+  echo "run_tests: FAILED: ${failed[*]}"
+  exit 1
+fi
+echo "run_tests: all test steps passed"

@@ -1,0 +1,12 @@
+#!/usr/bin/env bash
+# The core library must build without ROS: fail when a ROS header is included from it.
+set -euo pipefail
+root=${1:?usage: check_core_is_ros_free.sh SOURCE_DIR}
+hits=$(grep -nE '#include *[<"](ros/|ros\.h|std_msgs|sensor_msgs|geometry_msgs|cv_bridge|image_transport|tf2|nodelet|urgr/[A-Z])' \
+  "$root"/include/urgr/*.hpp "$root"/src/core/*.cpp || true)
+if [[ -n "$hits" ]]; then
+  echo "ROS headers in the core library (move this code to src/nodes/):"
+  echo "$hits"
+  exit 1
+fi
+echo "core is ROS-free: $(ls "$root"/include/urgr/*.hpp "$root"/src/core/*.cpp | wc -l) files checked"
