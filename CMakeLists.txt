@@ -111,6 +111,12 @@ install(FILES nodelet_plugins.xml DESTINATION ${CATKIN_PACKAGE_SHARE_DESTINATION
 if(CATKIN_ENABLE_TESTING)
   find_package(rostest REQUIRED)
   find_package(GTest REQUIRED)
+  # catkin_add_gtest links gtest without its main(); every urgr test binary uses gtest's main and
+  # the core library. Use this instead of catkin_add_gtest.
+  function(urgr_add_gtest target)
+    catkin_add_gtest(${target} ${ARGN})
+    target_link_libraries(${target} urgr_core GTest::gtest_main)
+  endfunction()
 
   # Small ONNX test doubles, made by the test suite itself (never the shipped models).
   set(URGR_TEST_MODELS_DIR ${CMAKE_BINARY_DIR}/test_models)
@@ -123,7 +129,7 @@ if(CATKIN_ENABLE_TESTING)
   add_custom_target(urgr_test_models DEPENDS ${URGR_TEST_MODELS_DIR}/stamp)
   add_dependencies(tests urgr_test_models)
 
-  catkin_add_gtest(test_core
+  urgr_add_gtest(test_core
     test/test_gesture.cpp
     test/test_crop.cpp
     test/test_model_sidecar.cpp
@@ -141,11 +147,25 @@ if(CATKIN_ENABLE_TESTING)
   add_rostest(test/recognizer_graph.test ARGS test_models:=${URGR_TEST_MODELS_DIR})
   add_rostest(test/camera_folder.test)
   # Behaviour layer and Go1 simulator (issue 6).
-  catkin_add_gtest(test_behavior
+  urgr_add_gtest(test_behavior
     test/test_behavior.cpp
     test/test_behavior_config.cpp
     test/test_behavior_go1_sim.cpp)
   target_link_libraries(test_behavior urgr_core)
   target_compile_definitions(test_behavior PRIVATE URGR_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+  # Real photos of people for the detector tests, copied from Debian packages (never committed).
+  set(URGR_TEST_IMAGES_DIR ${CMAKE_BINARY_DIR}/test_images)
+  add_custom_command(
+    OUTPUT ${URGR_TEST_IMAGES_DIR}/stamp
+    COMMAND ${PROJECT_SOURCE_DIR}/test/tools/fetch_test_images.sh ${URGR_TEST_IMAGES_DIR}
+    COMMAND ${CMAKE_COMMAND} -E touch ${URGR_TEST_IMAGES_DIR}/stamp
+    DEPENDS ${PROJECT_SOURCE_DIR}/test/tools/fetch_test_images.sh
+    COMMENT "Copying real test photos into ${URGR_TEST_IMAGES_DIR}")
+  add_custom_target(urgr_test_images DEPENDS ${URGR_TEST_IMAGES_DIR}/stamp)
+  add_dependencies(tests urgr_test_images)
+  urgr_add_gtest(test_person_detector test/test_person_detector.cpp)
+  target_link_libraries(test_person_detector urgr_core GTest::Main)
+  target_compile_definitions(test_person_detector PRIVATE
+    URGR_SOURCE_DIR="${PROJECT_SOURCE_DIR}" URGR_TEST_IMAGES_DIR="${URGR_TEST_IMAGES_DIR}")
   # <tests: add new gtest/rostest targets above this line>
 endif()
