@@ -19,6 +19,10 @@ struct PersonDetectorOptions {
   float score_threshold = 0.35f;
   float nms_threshold = 0.5f;
   int threads = 0;  // OpenCV threads for this net; 0 leaves OpenCV's global setting
+  // Square net input side in pixels; 0 = the sidecar's (416). Other sizes only where the sidecar says
+  // the graph accepts them ("input.any_size_multiple_of"); 320 runs about 1.7x faster but misses more
+  // small people.
+  int input_size = 0;
 };
 
 class PersonDetector {
