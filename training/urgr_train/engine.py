@@ -115,6 +115,11 @@ def make_loader(dataset, batch_size, sampler, workers, drop_last):
                       drop_last=drop_last, pin_memory=False, persistent_workers=False)
 
 
+def validation_loader(dataset, batch_size, workers):
+    """The whole validation set in order (validation runs on the logging rank only)."""
+    return make_loader(dataset, batch_size, SequentialSampler(dataset), workers, drop_last=False)
+
+
 def learning_rate_factor(step, warmup, total, schedule):
     if warmup > 0 and step < warmup:
         return (step + 1) / warmup

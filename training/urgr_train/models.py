@@ -394,6 +394,10 @@ class HQNet(nn.Module):
         self.up1 = nn.ConvTranspose2d(c, c, 2, stride=2)
         self.dec1 = conv_bn_selu(2 * c, c)
         self.out = nn.Conv2d(c, 3, 3, padding=1)
+        # Start as the identity (zero residual): training begins at the unrestored input's error
+        # instead of a random image's.
+        nn.init.zeros_(self.out.weight)
+        nn.init.zeros_(self.out.bias)
 
     def attention_modules(self):
         return [self.attn_path[-1].attn]

@@ -1,0 +1,133 @@
+#!/usr/bin/python3
+"""Train GViT (URGR paper, section 3.4) or a baseline classifier with cross-entropy on person crops.
+
+Single process:   /usr/bin/python3 training/train_gvit.py --data DATASET --out runs/gvit
+Several (DDP):    torchrun --nproc_per_node=N training/train_gvit.py --data DATASET --out runs/gvit [--device cuda]
+Ablation:         --model gvit|vit|gcn|cnn|densenet   x   --sr-model none|bicubic|hqnet --hqnet-checkpoint runs/hqnet/best.pt
+best.pt keeps the highest validation accuracy.
+"""
+import argparse
+import os
+import sys
+
+import torch
+import torch.nn.functional as F
+
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+from urgr_train import GESTURES, engine  # noqa: E402
+from urgr_train.dataset import GestureDataset  # noqa: E402
+from urgr_train.models import CLASSIFIER_NAMES, build_classifier  # noqa: E402
+from urgr_train.sr import DEFAULT_SR_MAX_DIAG, SR_MODES, dataset_description, enhance_batch, load_hqnet  # noqa: E402
+
+
+def parse_args(argv=None):
+    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    engine.add_common_arguments(parser, default_epochs=30)
+    m = parser.add_argument_group("classifier (see training/MODEL_CHOICES.md)")
+    m.add_argument("--model", choices=CLASSIFIER_NAMES, default="gvit")
+    m.add_argument("--image-size", type=int, default=96, help="square input size")
+    m.add_argument("--gcn-channels", type=engine.int_list, default=[16, 32], help="GViT: channels of the two GC layers")
+    m.add_argument("--patch", type=int, default=12, help="GViT/ViT: kernel = stride of the conv that makes the token grid")
+    m.add_argument("--dim", type=int, default=64, help="GViT/ViT: transformer width")
+    m.add_argument("--depth", type=int, default=3, help="GViT/ViT: transformer blocks")
+    m.add_argument("--heads", type=int, default=2, help="GViT/ViT: attention heads")
+    m.add_argument("--mlp-ratio", type=float, default=2.0)
+    m.add_argument("--dropout", type=float, default=engine.PAPER_DROPOUT,
+                   help="GViT: between the GC layers; GCN/CNN: between stages; DenseNet: drop_rate")
+    m.add_argument("--vit-dropout", type=float, default=0.1, help="GViT/ViT: transformer dropout")
+    m.add_argument("--pool", choices=["cls", "mean"], default="cls", help="GViT/ViT: class token or token mean")
+    m.add_argument("--gcn-stage-channels", type=engine.int_list, default=[16, 32, 64, 64], help="GCN baseline")
+    m.add_argument("--cnn-channels", type=engine.int_list, default=[16, 32, 64, 64, 128], help="CNN baseline")
+    m.add_argument("--growth-rate", type=int, default=12, help="DenseNet baseline")
+    m.add_argument("--block-config", type=engine.int_list, default=[4, 8, 12, 8], help="DenseNet baseline")
+    m.add_argument("--num-init-features", type=int, default=32, help="DenseNet baseline")
+    m.add_argument("--label-smoothing", type=float, default=0.0)
+    s = parser.add_argument_group("super-resolution in front of the classifier")
+    s.add_argument("--sr-model", choices=SR_MODES, default="none",
+                   help="none: the runtime resize; bicubic: bicubic resize of the crop; hqnet: HQ-Net on far users")
+    s.add_argument("--hqnet-checkpoint", help="HQ-Net checkpoint (train_hqnet.py best.pt) for --sr-model hqnet")
+    s.add_argument("--sr-max-diag", type=float, default=DEFAULT_SR_MAX_DIAG,
+                   help="HQ-Net runs when the person box diagonal (frame pixels) is below this")
+    args = parser.parse_args(argv)
+    if args.sr_model == "hqnet" and not args.hqnet_checkpoint:
+        parser.error("--sr-model hqnet needs --hqnet-checkpoint")
+    return args
+
+
+def model_config(args):
+    common = {"image_size": args.image_size, "dropout": args.dropout, "num_classes": len(GESTURES)}
+    if args.model in ("gvit", "vit"):
+        common.update(patch=args.patch, dim=args.dim, depth=args.depth, heads=args.heads,
+                      mlp_ratio=args.mlp_ratio, vit_dropout=args.vit_dropout, pool=args.pool)
+        if args.model == "gvit":
+            if len(args.gcn_channels) != 2:
+                raise SystemExit("--gcn-channels needs two numbers (the two GC layers)")
+            common["gcn_channels"] = list(args.gcn_channels)
+    elif args.model == "gcn":
+        common["gcn_stage_channels"] = list(args.gcn_stage_channels)
+    elif args.model == "cnn":
+        common["cnn_channels"] = list(args.cnn_channels)
+    else:
+        common.update(growth_rate=args.growth_rate, block_config=list(args.block_config),
+                      num_init_features=args.num_init_features)
+    return common
+
+
+class SrFront:
+    """Applies the chosen SR to a batch on the device (HQ-Net on far users, requantised)."""
+
+    def __init__(self, mode, checkpoint, max_diag, image_size, device):
+        self.mode, self.max_diag, self.hqnet = mode, max_diag, None
+        if mode == "hqnet":
+            self.hqnet, state = load_hqnet(checkpoint, device)
+            if state["config"]["image_size"] != image_size:
+                raise SystemExit(f"HQ-Net {checkpoint} works at {state['config']['image_size']} px but the "
+                                 f"classifier at {image_size}; train them at the same --image-size")
+
+    def __call__(self, batch, device):
+        images = batch["image"].to(device)
+        if self.hqnet is None:
+            return images
+        return enhance_batch(images, batch["edges"].to(device), batch["diag"].to(device), self.hqnet,
+                             self.max_diag)[0]
+
+
+def main(argv=None):
+    args = parse_args(argv)
+    ctx = engine.Context(args.device)
+    engine.seed_everything(args.seed + ctx.rank)
+    interpolation = "cubic" if args.sr_model == "bicubic" else "runtime"
+    common = dict(size=args.image_size, a=args.crop_a, seed=args.seed, interpolation=interpolation,
+                  with_edges=args.sr_model == "hqnet")
+    train_set = GestureDataset(args.data, args.train_split, augment=not args.no_augment, **common)
+    val_set = GestureDataset(args.data, args.val_split, augment=False, **common)
+    config = model_config(args)
+    model = build_classifier(args.model, **config)
+    sr = SrFront(args.sr_model, args.hqnet_checkpoint, args.sr_max_diag, args.image_size, ctx.device)
+    val_loader = engine.validation_loader(val_set, args.batch_size, args.workers)
+
+    def step_loss(net, batch):
+        logits = net(sr(batch, ctx.device))
+        return F.cross_entropy(logits, batch["label"].to(ctx.device), label_smoothing=args.label_smoothing)
+
+    def validate(net):
+        total, correct, loss = 0, 0, 0.0
+        for batch in val_loader:
+            labels = batch["label"].to(ctx.device)
+            logits = net(sr(batch, ctx.device))
+            loss += F.cross_entropy(logits, labels, reduction="sum").item()
+            correct += (logits.argmax(1) == labels).sum().item()
+            total += labels.numel()
+        return {"loss": loss / total, "metric": correct / total}
+
+    meta = {"task": "classifier", "model_name": args.model, "config": config, "classes": list(GESTURES),
+            "sr": {"mode": args.sr_model, "hqnet_checkpoint": args.hqnet_checkpoint, "max_diag": args.sr_max_diag},
+            "data": dataset_description(args.data, len(train_set), len(val_set))}
+    best = engine.fit(args, ctx, model, train_set, step_loss, validate, meta, higher_is_better=True)
+    if ctx.is_main and best:
+        print(f"best: epoch {best['epoch']} accuracy {best['metric']:.4f} -> {os.path.join(args.out, 'best.pt')}")
+    ctx.close()
+
+
+if __name__ == "__main__":
+    main()
