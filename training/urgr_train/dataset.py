@@ -161,9 +161,10 @@ class HQPairDataset(_SeededDataset):
     (the paper trains on 2-8 m, where the crop is sharp enough to be a target); others are skipped."""
 
     def __init__(self, folder, split, size, a=DEFAULT_A, augment=False, seed=0, jpeg_quality=(10, 40),
-                 degrade_distance=(2.0, 8.0), records=None):
+                 degrade_distance=(2.0, 8.0), records=None, input_interpolation=RUNTIME_INTERPOLATION):
         super().__init__(seed)
         self.folder, self.size, self.a = folder, size, a
+        self.input_interpolation = input_interpolation
         self.jpeg_quality, self.degrade_distance = jpeg_quality, degrade_distance
         candidates = select_split(records if records is not None else read_labels(folder), split)
         self.records = [r for r in candidates if r.get("hr_image") or
@@ -180,8 +181,8 @@ class HQPairDataset(_SeededDataset):
         record = self.records[index]
         rng = self.rng(index)
         image = load_image(self.folder, record["image"], record)
-        crop = crop_person(image, record["person_box"], self.size, self.size, self.a)
         if record.get("hr_image"):
+            crop = crop_person(image, record["person_box"], self.size, self.size, self.a, self.input_interpolation)
             hr = load_image(self.folder, record["hr_image"], record)
             if record.get("hr_person_box"):
                 target = crop_person(hr, record["hr_person_box"], self.size, self.size, self.a)
@@ -189,6 +190,7 @@ class HQPairDataset(_SeededDataset):
                 target = resize(hr, self.size, self.size)
             degraded, kind = crop, "hr"
         else:
+            crop = crop_person(image, record["person_box"], self.size, self.size, self.a)
             quality = int(rng.integers(self.jpeg_quality[0], self.jpeg_quality[1] + 1))
             target, degraded, kind = crop, degrade(crop, quality), "degraded"
         if self.augment.draw_flip(rng):

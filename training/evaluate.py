@@ -1,0 +1,194 @@
+#!/usr/bin/python3
+"""Evaluate a classifier checkpoint (accuracy overall, per distance bin and per arm, confusion
+matrices) with an SR front (none / bicubic / HQ-Net), and/or an HQ-Net checkpoint (MSE and PSNR of
+HQ-Net against bicubic and the plain runtime resize). Writes JSON and Markdown.
+
+  /usr/bin/python3 training/evaluate.py --data DATASET --split test --classifier runs/gvit/best.pt \
+      --sr-model hqnet --hqnet-checkpoint runs/hqnet/best.pt --out-json eval.json --out-md eval.md
+  /usr/bin/python3 training/evaluate.py --data DATASET --split test --hqnet-checkpoint runs/hqnet/best.pt --sr-only
+MSE is on pixels scaled to [0, 1]; PSNR = 10 log10(1 / MSE).
+"""
+import argparse
+import json
+import os
+import sys
+
+import torch
+import torch.nn.functional as F
+
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+from urgr_train import GESTURES  # noqa: E402
+from urgr_train.dataset import DISTANCE_BINS, GestureDataset, HQPairDataset, distance_bin, psnr_from_mse  # noqa: E402
+from urgr_train.engine import load_checkpoint, validation_loader  # noqa: E402
+from urgr_train.models import build_classifier  # noqa: E402
+from urgr_train.preprocess import to_pixels  # noqa: E402
+from urgr_train.sr import DEFAULT_SR_MAX_DIAG, SR_MODES, enhance_batch, load_hqnet  # noqa: E402
+
+BIN_LABELS = [f"{lo}-{hi}" for lo, hi in DISTANCE_BINS]
+
+
+def parse_args(argv=None):
+    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--data", required=True)
+    parser.add_argument("--split", default="test")
+    parser.add_argument("--classifier", help="classifier checkpoint (train_gvit.py best.pt)")
+    parser.add_argument("--sr-model", choices=SR_MODES, default="none")
+    parser.add_argument("--hqnet-checkpoint", help="HQ-Net checkpoint: SR front and/or PSNR evaluation")
+    parser.add_argument("--sr-max-diag", type=float, default=DEFAULT_SR_MAX_DIAG)
+    parser.add_argument("--sr-only", action="store_true", help="only the HQ-Net PSNR/MSE evaluation")
+    parser.add_argument("--crop-a", type=float, default=6.5)
+    parser.add_argument("--batch-size", type=int, default=32)
+    parser.add_argument("--workers", type=int, default=2)
+    parser.add_argument("--device", choices=["cpu", "cuda"], default="cpu")
+    parser.add_argument("--out-json", help="write the results here (default: print)")
+    parser.add_argument("--out-md", help="write a Markdown report here")
+    args = parser.parse_args(argv)
+    if args.sr_model == "hqnet" and not args.hqnet_checkpoint:
+        parser.error("--sr-model hqnet needs --hqnet-checkpoint")
+    if not args.sr_only and not args.classifier:
+        parser.error("give --classifier (or --sr-only with --hqnet-checkpoint)")
+    if args.sr_only and not args.hqnet_checkpoint:
+        parser.error("--sr-only needs --hqnet-checkpoint")
+    return args
+
+
+def confusion(pairs):
+    m = [[0] * len(GESTURES) for _ in GESTURES]
+    for true, pred in pairs:
+        m[true][pred] += 1
+    return m
+
+
+def accuracy_of(pairs):
+    return (sum(t == p for t, p in pairs) / len(pairs)) if pairs else None
+
+
+def evaluate_classifier(args, device):
+    state = load_checkpoint(args.classifier)
+    if state.get("task") != "classifier":
+        raise SystemExit(f"{args.classifier} is not a classifier checkpoint")
+    model = build_classifier(state["model_name"], **state["config"])
+    model.load_state_dict(state["model"])
+    model.to(device).eval()
+    size = state["config"]["image_size"]
+    hqnet = None
+    if args.sr_model == "hqnet":
+        hqnet, hq_state = load_hqnet(args.hqnet_checkpoint, device)
+        if hq_state["config"]["image_size"] != size:
+            raise SystemExit("HQ-Net and classifier input sizes differ")
+    dataset = GestureDataset(args.data, args.split, size, a=args.crop_a,
+                             interpolation="cubic" if args.sr_model == "bicubic" else "runtime",
+                             with_edges=args.sr_model == "hqnet")
+    rows = []
+    with torch.no_grad():
+        for batch in validation_loader(dataset, args.batch_size, args.workers):
+            images = batch["image"].to(device)
+            enhanced = torch.zeros(images.shape[0], dtype=torch.bool)
+            if hqnet is not None:
+                images, enhanced = enhance_batch(images, batch["edges"].to(device), batch["diag"].to(device),
+                                                 hqnet, args.sr_max_diag)
+            predictions = model(images).argmax(1).cpu()
+            for i in range(len(predictions)):
+                rows.append((int(batch["label"][i]), int(predictions[i]), float(batch["distance"][i]),
+                             int(batch["index"][i]), bool(enhanced[i])))
+    per_bin = {}
+    for label in BIN_LABELS:
+        pairs = [(t, p) for t, p, d, _, _ in rows if distance_bin(d) == label]
+        per_bin[label] = {"count": len(pairs), "accuracy": accuracy_of(pairs), "confusion": confusion(pairs)}
+    per_arm = {}
+    for arm in ("left", "right"):
+        pairs = [(t, p) for t, p, _, i, _ in rows if dataset.records[i].get("arm") == arm]
+        if pairs:
+            per_arm[arm] = {"count": len(pairs), "accuracy": accuracy_of(pairs)}
+    pairs = [(t, p) for t, p, *_ in rows]
+    return {"checkpoint": os.path.abspath(args.classifier), "model": state["model_name"], "config": state["config"],
+            "sr_model": args.sr_model, "sr_max_diag": args.sr_max_diag if args.sr_model == "hqnet" else None,
+            "enhanced_fraction": sum(r[4] for r in rows) / len(rows), "count": len(rows),
+            "accuracy": accuracy_of(pairs), "confusion": confusion(pairs), "per_distance_bin": per_bin,
+            "per_arm": per_arm, "classes": list(GESTURES)}
+
+
+def evaluate_sr(args, device):
+    hqnet, state = load_hqnet(args.hqnet_checkpoint, device)
+    size = state["config"]["image_size"]
+    common = dict(size=size, a=args.crop_a)
+    runtime = HQPairDataset(args.data, args.split, **common)
+    cubic = HQPairDataset(args.data, args.split, input_interpolation="cubic", **common)
+    sums = {}
+
+    def add(kind, method, se, n):
+        entry = sums.setdefault(kind, {}).setdefault(method, [0.0, 0])
+        entry[0] += se
+        entry[1] += n
+
+    with torch.no_grad():
+        for batch, cubic_batch in zip(validation_loader(runtime, args.batch_size, args.workers),
+                                      validation_loader(cubic, args.batch_size, args.workers)):
+            target = to_pixels(batch["target"]) / 255.0
+            outputs = {"runtime_resize": batch["input"], "bicubic": cubic_batch["input"],
+                       "hqnet": hqnet(batch["input"].to(device), batch["edges"].to(device)).cpu()}
+            for method, out in outputs.items():
+                se = F.mse_loss(to_pixels(out) / 255.0, target, reduction="none").mean(dim=(1, 2, 3))
+                for i, kind in enumerate(batch["kind"]):
+                    for k in (kind, "all"):
+                        add(k, method, float(se[i]), 1)
+    result = {"checkpoint": os.path.abspath(args.hqnet_checkpoint), "image_size": size, "pairs": {}}
+    for kind, methods in sums.items():
+        result["pairs"][kind] = {m: {"count": n, "mse": se / n, "psnr_db": psnr_from_mse(se / n * 255.0 ** 2)}
+                                 for m, (se, n) in methods.items()}
+    return result
+
+
+def markdown(results):
+    lines = []
+    c = results.get("classification")
+    if c:
+        lines += [f"## Classification: {c['model']} with SR '{c['sr_model']}' ({c['count']} samples)", "",
+                  f"Overall accuracy: **{100 * c['accuracy']:.1f}%**"
+                  + (f" (HQ-Net applied to {100 * c['enhanced_fraction']:.0f}% of crops)" if c["sr_model"] == "hqnet" else ""),
+                  "", "| distance (m) | samples | accuracy |", "|---|---|---|"]
+        for label, b in c["per_distance_bin"].items():
+            acc = "-" if b["accuracy"] is None else f"{100 * b['accuracy']:.1f}%"
+            lines.append(f"| {label} | {b['count']} | {acc} |")
+        for arm, a in c["per_arm"].items():
+            lines.append(f"| {arm} arm | {a['count']} | {100 * a['accuracy']:.1f}% |")
+        for title, matrix in [("all distances", c["confusion"])] + [
+                (f"{k} m", c["per_distance_bin"][k]["confusion"]) for k in ("15-20", "20-25")]:
+            lines += ["", f"Confusion matrix, {title} (rows: true, columns: predicted)", "",
+                      "| | " + " | ".join(GESTURES) + " |", "|---" * (len(GESTURES) + 1) + "|"]
+            lines += [f"| {GESTURES[i]} | " + " | ".join(str(v) for v in row) + " |" for i, row in enumerate(matrix)]
+        lines.append("")
+    s = results.get("super_resolution")
+    if s:
+        lines += [f"## Super-resolution at {s['image_size']} px", "",
+                  "| pairs | method | count | MSE | PSNR (dB) |", "|---|---|---|---|---|"]
+        for kind, methods in s["pairs"].items():
+            for method, v in methods.items():
+                lines.append(f"| {kind} | {method} | {v['count']} | {v['mse']:.5f} | {v['psnr_db']:.2f} |")
+        lines.append("")
+    return "\n".join(lines)
+
+
+def main(argv=None):
+    args = parse_args(argv)
+    device = torch.device("cuda" if args.device == "cuda" else "cpu")
+    results = {"data": os.path.abspath(args.data), "split": args.split}
+    if not args.sr_only:
+        results["classification"] = evaluate_classifier(args, device)
+    if args.hqnet_checkpoint:
+        results["super_resolution"] = evaluate_sr(args, device)
+    text = json.dumps(results, indent=2)
+    if args.out_json:
+        with open(args.out_json, "w", encoding="utf-8") as f:
+            f.write(text + "\n")
+    else:
+        print(text)
+    report = markdown(results)
+    if args.out_md:
+        with open(args.out_md, "w", encoding="utf-8") as f:
+            f.write(report)
+    print(report)
+
+
+if __name__ == "__main__":
+    main()
