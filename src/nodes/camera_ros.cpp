@@ -76,7 +76,13 @@ sensor_msgs::CameraInfo CameraRos::cameraInfoFor(int width, int height) {
 void CameraRos::tick(const ros::WallTimerEvent&) {
   if (ended_) return;
   // Offline runs and tests want every frame: hold the first one until the consumers are connected.
-  if (published_ == 0 && static_cast<int>(publisher_.getNumSubscribers()) < wait_for_subscribers_) return;
+  // CameraPublisher counts the larger of its image and info subscriptions, so once enough are seen,
+  // give the other topic's connections half a second to settle.
+  if (published_ == 0 && wait_for_subscribers_ > 0) {
+    if (static_cast<int>(publisher_.getNumSubscribers()) < wait_for_subscribers_) return;
+    if (subscribers_seen_.isZero()) subscribers_seen_ = ros::WallTime::now();
+    if (ros::WallTime::now() - subscribers_seen_ < ros::WallDuration(0.5)) return;
+  }
   cv::Mat frame;
   // A folder may hold a few undecodable files: skip them within this tick rather than stall.
   for (int attempt = 0; attempt < 16; ++attempt) {

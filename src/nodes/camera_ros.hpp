@@ -40,6 +40,7 @@ class CameraRos {
   double retry_period_s_ = 1.0;
   int wait_for_subscribers_ = 0;
   ros::WallTime next_retry_;
+  ros::WallTime subscribers_seen_;
   std::size_t published_ = 0;
   bool ended_ = false;
 };
