@@ -14,6 +14,7 @@
   <arg name="image_transport" default="raw"/>
   <arg name="nodelets" default="false"/>
   <arg name="camera_required" default="false"/>
+  <arg name="wait_for_subscribers" default="0"/>
 
   <group unless="$(arg nodelets)">
     <node pkg="urgr" type="camera_node" name="camera" output="screen" required="$(arg camera_required)">
@@ -23,6 +24,7 @@
       <param name="rate" value="$(arg rate)"/>
       <param name="exit_at_end" value="$(arg exit_at_end)"/>
       <param name="camera_info_url" value="$(arg camera_info_url)"/>
+      <param name="wait_for_subscribers" value="$(arg wait_for_subscribers)"/>
     </node>
     <node pkg="urgr" type="urgr_node" name="urgr" output="screen" required="true">
       <rosparam command="load" file="$(find urgr)/config/recognizer.yaml"/>
@@ -42,6 +44,7 @@
       <param name="loop" value="$(arg loop)"/>
       <param name="rate" value="$(arg rate)"/>
       <param name="camera_info_url" value="$(arg camera_info_url)"/>
+      <param name="wait_for_subscribers" value="$(arg wait_for_subscribers)"/>
     </node>
     <node pkg="nodelet" type="nodelet" name="urgr" args="load urgr/RecognizerNodelet urgr_manager" output="screen">
       <rosparam command="load" file="$(find urgr)/config/recognizer.yaml"/>
