@@ -91,12 +91,38 @@ add_executable(camera_node src/nodes/camera_node.cpp)
 target_link_libraries(camera_node urgr_ros ${catkin_LIBRARIES})
 add_executable(urgr_node src/nodes/urgr_node.cpp)
 target_link_libraries(urgr_node urgr_ros ${catkin_LIBRARIES})
+# Behaviour layer and Go1 simulator (issue 6). With URGR_WITH_UNITREE_LEGGED_MSGS and the package
+# found, both speak unitree_legged_msgs/HighCmd + HighState instead of urgr's field-identical copies.
+option(URGR_WITH_UNITREE_LEGGED_MSGS "Publish unitree_legged_msgs/HighCmd when the package is found" ON)
+set(URGR_GO1_MSG_TARGETS behavior_node go1_sim_node)
+add_executable(behavior_node src/nodes/behavior_node.cpp)
+add_executable(go1_sim_node src/nodes/go1_sim_node.cpp)
+if(URGR_WITH_UNITREE_LEGGED_MSGS)
+  find_package(unitree_legged_msgs QUIET)
+endif()
+foreach(target ${URGR_GO1_MSG_TARGETS})
+  target_link_libraries(${target} urgr_ros ${catkin_LIBRARIES})
+  add_dependencies(${target} ${PROJECT_NAME}_generate_messages_cpp)
+  if(URGR_WITH_UNITREE_LEGGED_MSGS AND unitree_legged_msgs_FOUND)
+    target_include_directories(${target} PRIVATE ${unitree_legged_msgs_INCLUDE_DIRS})
+    target_compile_definitions(${target} PRIVATE URGR_WITH_UNITREE_LEGGED_MSGS)
+  endif()
+endforeach()
+if(URGR_WITH_UNITREE_LEGGED_MSGS AND unitree_legged_msgs_FOUND)
+  message(STATUS "urgr: behavior_node and go1_sim_node use unitree_legged_msgs/HighCmd and HighState")
+else()
+  message(STATUS "urgr: behavior_node and go1_sim_node use urgr/HighCmd and urgr/HighState")
+endif()
+install(TARGETS behavior_node go1_sim_node RUNTIME DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION})
 # <nodes: add new node targets above this line>
 
 # ---------------------------------------------------------------- command-line tools (no master)
 add_executable(urgr_image src/tools/urgr_image.cpp)
 target_link_libraries(urgr_image urgr_core)
 target_compile_definitions(urgr_image PRIVATE URGR_MODELS_DIR="${PROJECT_SOURCE_DIR}/models")
+add_executable(urgr_bench src/tools/urgr_bench.cpp)
+target_link_libraries(urgr_bench urgr_core)
+target_compile_definitions(urgr_bench PRIVATE URGR_MODELS_DIR="${PROJECT_SOURCE_DIR}/models")
 # <tools: add new tool targets above this line>
 
 install(TARGETS urgr_core urgr_ros urgr_nodelets camera_node urgr_node urgr_image
@@ -146,6 +172,7 @@ if(CATKIN_ENABLE_TESTING)
 
   add_rostest(test/recognizer_graph.test ARGS test_models:=${URGR_TEST_MODELS_DIR})
   add_rostest(test/camera_folder.test)
+  add_rostest(test/nodelets.test ARGS test_models:=${URGR_TEST_MODELS_DIR})
   # Behaviour layer and Go1 simulator (issue 6).
   urgr_add_gtest(test_behavior
     test/test_behavior.cpp
