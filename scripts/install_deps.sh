@@ -2,6 +2,7 @@
 # The one place that lists what urgr needs from Debian. Idempotent: installs only what is missing.
 #   scripts/install_deps.sh            runtime + build + test + training packages
 #   URGR_DEPS_GUI=1 scripts/install_deps.sh   also rviz, image_view, Xvfb (for the overlay test / rviz)
+#   URGR_DEPS_SYNTH=1 scripts/install_deps.sh also the photo backdrops of training/synth (~160 MB)
 set -euo pipefail
 
 # Build, run and test the ROS 1 package (see ../shared/PLATFORM.md for why each is here).
@@ -23,9 +24,12 @@ PYTHON_PACKAGES=(
   python3-skimage opencv-doc
 )
 GUI_PACKAGES=(rviz ros-image-view libimage-view-dev xvfb imagemagick)
+# Photo backdrops read at generation time by training/synth (licence per photo in its labels).
+SYNTH_PACKAGES=(lomiri-wallpapers-16.04 plasma-workspace-wallpapers mate-backgrounds opencv-doc)
 
 wanted=("${ROS_PACKAGES[@]}" "${PYTHON_PACKAGES[@]}")
 if [[ "${URGR_DEPS_GUI:-0}" == 1 ]]; then wanted+=("${GUI_PACKAGES[@]}"); fi
+if [[ "${URGR_DEPS_SYNTH:-0}" == 1 ]]; then wanted+=("${SYNTH_PACKAGES[@]}"); fi
 
 missing=()
 for pkg in "${wanted[@]}"; do

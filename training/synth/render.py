@@ -1,0 +1,300 @@
+"""Vectorised ray casting of primitive lists, shading and ground shadows.
+
+Each primitive is intersected only with the rays inside its own projected bounding box, which keeps a
+figure of ~45 primitives at a few tens of milliseconds whatever its distance.
+"""
+import math
+
+import numpy as np
+
+from . import primitives as P
+from .body import PART_FINGER, PART_HEAD, PART_HAIR
+
+
+class Light:
+    """Sun (or lamp) direction toward the light in world coordinates, colours in linear RGB."""
+
+    def __init__(self, direction, sun, sky, ground):
+        self.direction = np.asarray(direction, dtype=np.float64) / np.linalg.norm(direction)
+        self.sun, self.sky, self.ground = (np.asarray(c, dtype=np.float32) for c in (sun, sky, ground))
+
+
+class Figure:
+    """Primitives in world coordinates plus the body->world transform (for stable cloth texture)."""
+
+    def __init__(self, prims_body, mats, R, T):
+        self.R, self.T = np.asarray(R, dtype=np.float64), np.asarray(T, dtype=np.float64)
+        self.prims = [p.transformed(self.R, self.T) for p in prims_body]
+        self.mats = mats
+
+    def distance_from(self, cam):
+        return float(np.linalg.norm(cam.world_to_cam(self.T + np.array([0, 0, 0.9]))))
+
+
+def _cam_prim(p, cam):
+    """Primitive parameters in camera coordinates."""
+    if p.kind == "cone":
+        return cam.world_to_cam(p.a), cam.world_to_cam(p.b)
+    return cam.world_to_cam(p.c), cam.R @ p.R
+
+
+def _screen_rect(lo, hi, cam):
+    """Pixel rectangle covering a world AABB, or None if it is behind the camera."""
+    xs = np.array([[lo[0], lo[1], lo[2]], [hi[0], lo[1], lo[2]], [lo[0], hi[1], lo[2]], [hi[0], hi[1], lo[2]],
+                   [lo[0], lo[1], hi[2]], [hi[0], lo[1], hi[2]], [lo[0], hi[1], hi[2]], [hi[0], hi[1], hi[2]]])
+    pc = cam.world_to_cam(xs)
+    if np.any(pc[:, 2] < 0.05):
+        return None
+    uv = cam.project_cam(pc)
+    return uv[:, 0].min(), uv[:, 1].min(), uv[:, 0].max(), uv[:, 1].max()
+
+
+def figure_rect(fig, cam):
+    """Integer pixel rectangle (x0, y0, x1, y1) of the figure clamped to the image, or None."""
+    rects = [r for r in (_screen_rect(*p.aabb(), cam) for p in fig.prims) if r is not None]
+    if not rects:
+        return None
+    r = np.array(rects)
+    x0, y0 = max(0, int(math.floor(r[:, 0].min()))), max(0, int(math.floor(r[:, 1].min())))
+    x1, y1 = min(cam.width, int(math.ceil(r[:, 2].max()))), min(cam.height, int(math.ceil(r[:, 3].max())))
+    if x1 <= x0 or y1 <= y0:
+        return None
+    return x0, y0, x1, y1
+
+
+def _intersect(p, pc, o, d, want_normal=True):
+    if p.kind == "cone":
+        return P.round_cone(o[0], o[1], o[2], d[0], d[1], d[2], pc[0], pc[1], p.ra, p.rb, want_normal)
+    fn = P.ellipsoid if p.kind == "ell" else P.box
+    return fn(o[0], o[1], o[2], d[0], d[1], d[2], pc[0], pc[1], p.r, want_normal)
+
+
+def cast(fig, cam, rect, ss):
+    """Primary rays over rect (x0, y0, x1, y1) at ss samples per pixel side.
+    Returns depth t, normals (camera frame), primitive index (-1 = miss) and the ray directions."""
+    x0, y0, x1, y1 = rect
+    w, h = x1 - x0, y1 - y0
+    dx, dy, dz = cam.ray_dirs(x0, y0, w, h, ss)
+    H, W = dx.shape
+    t = np.full((H, W), np.inf, dtype=np.float32)
+    nx = np.zeros((H, W), dtype=np.float32)
+    ny = np.zeros_like(nx)
+    nz = np.zeros_like(nx)
+    pid = np.full((H, W), -1, dtype=np.int16)
+    zero = (0.0, 0.0, 0.0)
+    for k, p in enumerate(fig.prims):
+        r = _screen_rect(*p.aabb(), cam)
+        if r is None:
+            continue
+        a0 = max(0, int(math.floor((r[0] - x0) * ss)))
+        b0 = max(0, int(math.floor((r[1] - y0) * ss)))
+        a1 = min(W, int(math.ceil((r[2] - x0) * ss)) + 1)
+        b1 = min(H, int(math.ceil((r[3] - y0) * ss)) + 1)
+        if a1 <= a0 or b1 <= b0:
+            continue
+        sl = (slice(b0, b1), slice(a0, a1))
+        tk, nxk, nyk, nzk = _intersect(p, _cam_prim(p, cam), zero, (dx[sl], dy[sl], dz[sl]))
+        closer = tk < t[sl]
+        if not closer.any():
+            continue
+        t[sl] = np.where(closer, tk, t[sl])
+        nx[sl] = np.where(closer, nxk, nx[sl])
+        ny[sl] = np.where(closer, nyk, ny[sl])
+        nz[sl] = np.where(closer, nzk, nz[sl])
+        pid[sl] = np.where(closer, k, pid[sl])
+    return t, (nx, ny, nz), pid, (dx, dy, dz)
+
+
+def srgb_to_lin(c):
+    return np.power(np.clip(c, 0, 1), 2.2)
+
+
+def lin_to_srgb(c):
+    return np.power(np.clip(c, 0, 1), 1 / 2.2)
+
+
+def _pattern(mat, q, n_pix):
+    """Albedo (linear) per hit pixel from the material and body-frame hit positions q (N, 3)."""
+    base = srgb_to_lin(mat["albedo"]).astype(np.float32)
+    alt = srgb_to_lin(mat["albedo2"]).astype(np.float32)
+    ph = mat["phase"]
+    sc = mat["scale"]
+    x, y, z = q[:, 0], q[:, 1], q[:, 2]
+    # Smooth low-frequency variation (folds, wear) from a few fixed sine waves.
+    wob = (np.sin(x * 9.1 + y * 3.3 + z * 5.7 + ph[0]) + np.sin(x * 4.3 - z * 11.9 + ph[1]) * 0.7 +
+           np.sin(y * 13.7 + z * 7.1 + ph[2]) * 0.5 + np.sin((x + z) * 31.0 + ph[3]) * 0.3) / 2.5
+    shade = 1.0 + mat["noise"] * wob
+    kind = mat["pattern"]
+    if kind == "stripes":
+        m = (np.sin(z * sc * 6.0 + ph[4]) > 0.2).astype(np.float32)
+        col = base[None] * (1 - m[:, None]) + alt[None] * m[:, None]
+    elif kind == "checks":
+        m = ((np.sin(x * sc * 4 + ph[4]) > 0) ^ (np.sin(z * sc * 4 + ph[5]) > 0)).astype(np.float32) * 0.6
+        col = base[None] * (1 - m[:, None]) + alt[None] * m[:, None]
+    elif kind == "print":
+        m = (np.sin(x * sc * 2.1 + ph[4]) * np.sin(z * sc * 1.7 + ph[5]) *
+             np.sin(y * sc * 1.3 + ph[6]) > 0.25).astype(np.float32)
+        col = base[None] * (1 - m[:, None]) + alt[None] * m[:, None]
+    elif kind == "denim":
+        fine = np.sin((x + z) * 900.0) * np.sin((x - z) * 700.0 + y * 800.0)
+        col = base[None] * (1.0 + 0.08 * fine[:, None])
+        shade = shade * (1.0 + 0.25 * np.clip(np.sin(z * 3.0 + ph[4]) - 0.6, 0, 1))  # fading
+    elif kind == "skin":
+        col = np.broadcast_to(base[None], (n_pix, 3)) * (1 + 0.03 * np.sin(x * 60 + z * 40 + ph[4]))[:, None]
+    else:
+        fine = np.sin(x * 350 + ph[5]) * np.sin(z * 410 + y * 220 + ph[6])
+        col = base[None] * (1 + 0.06 * fine[:, None])
+    return (col * shade[:, None]).astype(np.float32)
+
+
+def shade(fig, cam, light, t, normals, pid, dirs, exposure):
+    """Linear RGB (H, W, 3) and coverage (H, W) of a cast figure."""
+    hit = pid >= 0
+    H, W = pid.shape
+    rgb = np.zeros((H, W, 3), dtype=np.float32)
+    if not hit.any():
+        return rgb, hit.astype(np.float32)
+    ids = pid[hit].astype(np.int64)
+    tt = t[hit]
+    pc = np.stack([dirs[0][hit] * tt, dirs[1][hit] * tt, dirs[2][hit] * tt], 1).astype(np.float64)
+    n_cam = np.stack([normals[0][hit], normals[1][hit], normals[2][hit]], 1).astype(np.float64)
+    pw = pc @ cam.R + cam.C
+    nw = n_cam @ cam.R
+    q = (pw - fig.T) @ fig.R
+    # Material per pixel (cones switch material beyond their split fraction).
+    prims = fig.prims
+    mat_a = np.array([p.mat for p in prims])[ids]
+    mat_b = np.array([p.mat2 for p in prims])[ids]
+    splits = np.array([p.split for p in prims], dtype=np.float64)
+    has_split = splits[ids] < 1.5
+    mat = mat_a
+    if has_split.any():
+        A = np.array([p.a if p.kind == "cone" else np.zeros(3) for p in prims])
+        B = np.array([p.b if p.kind == "cone" else np.ones(3) for p in prims])
+        ba = (B - A)[ids]
+        s = np.einsum("ij,ij->i", pw - A[ids], ba) / np.maximum(np.einsum("ij,ij->i", ba, ba), 1e-9)
+        mat = np.where(has_split & (s > splits[ids]), mat_b, mat_a)
+    albedo = np.zeros((len(ids), 3), dtype=np.float32)
+    spec_k = np.zeros(len(ids), dtype=np.float32)
+    for m in np.unique(mat):
+        sel = mat == m
+        albedo[sel] = _pattern(fig.mats[m], q[sel], int(sel.sum()))
+        spec_k[sel] = fig.mats[m]["spec"]
+    _face(fig, ids, pw, albedo)
+    L = light.direction
+    ndl = np.clip(nw @ L, 0, None).astype(np.float32)
+    up = nw[:, 2].astype(np.float32)
+    # Crude occlusion: surfaces facing down and the fingers' insides get less sky.
+    parts = np.array([p.part for p in prims])[ids]
+    occl = np.where(parts == PART_FINGER, 0.75, 1.0).astype(np.float32)
+    diffuse = (light.sun[None] * ndl[:, None] +
+               light.sky[None] * (0.55 + 0.45 * up)[:, None] * occl[:, None] +
+               light.ground[None] * (0.5 - 0.5 * up)[:, None] * occl[:, None])
+    view = -pc / np.linalg.norm(pc, axis=1, keepdims=True)
+    half = view @ cam.R + L
+    half /= np.linalg.norm(half, axis=1, keepdims=True)
+    spec = spec_k * np.power(np.clip(np.einsum("ij,ij->i", nw, half), 0, 1), 24).astype(np.float32)
+    col = albedo * diffuse + spec[:, None] * light.sun[None]
+    rgb[hit] = col * exposure
+    return rgb, hit.astype(np.float32)
+
+
+def _face(fig, ids, pw, albedo):
+    """Eyes, brows and mouth painted on the head ellipsoid so faces are not blank up close."""
+    heads = [k for k, p in enumerate(fig.prims) if p.part == PART_HEAD and p.kind == "ell"]
+    if not heads:
+        return
+    k = heads[0]
+    sel = ids == k
+    if not sel.any():
+        return
+    p = fig.prims[k]
+    q = ((pw[sel] - p.c) @ p.R) / p.r
+    front = q[:, 1] > 0.55
+    eye = front & (((np.abs(q[:, 0]) - 0.36) / 0.13) ** 2 + ((q[:, 2] - 0.12) / 0.07) ** 2 < 1)
+    brow = front & (np.abs(np.abs(q[:, 0]) - 0.36) < 0.17) & (np.abs(q[:, 2] - 0.27) < 0.035)
+    mouth = front & (np.abs(q[:, 0]) < 0.25) & (np.abs(q[:, 2] + 0.45) < 0.04)
+    a = albedo[sel]
+    a[eye] *= 0.25
+    a[brow] *= 0.45
+    a[mouth] *= np.array([0.65, 0.45, 0.45], dtype=np.float32)
+    albedo[sel] = a
+
+
+def downsample(arr, ss):
+    if ss == 1:
+        return arr
+    h, w = arr.shape[0] // ss, arr.shape[1] // ss
+    return arr.reshape(h, ss, w, ss, *arr.shape[2:]).mean(axis=(1, 3))
+
+
+def render_figure(fig, cam, light, exposure, max_ss=4, target_px=220):
+    """Premultiplied linear RGB, coverage, and the integer rect in cam's image, or None if off-screen."""
+    rect = figure_rect(fig, cam)
+    if rect is None:
+        return None
+    x0, y0, x1, y1 = rect
+    # Supersample small figures so thin limbs get correct partial coverage (anti-aliasing).
+    full = _screen_rect(*_fig_aabb(fig), cam)
+    height_px = (full[3] - full[1]) if full is not None else (y1 - y0)
+    ss = int(np.clip(round(target_px / max(height_px, 1.0)), 1, max_ss))
+    t, normals, pid, dirs = cast(fig, cam, rect, ss)
+    rgb, cov = shade(fig, cam, light, t, normals, pid, dirs, exposure)
+    return downsample(rgb, ss), downsample(cov, ss), rect
+
+
+def _fig_aabb(fig):
+    los, his = zip(*(p.aabb() for p in fig.prims))
+    return np.min(los, axis=0), np.max(his, axis=0)
+
+
+def ground_shadow(figs, cam, light_dir, rect=None, ss=1):
+    """Fraction of each pixel's ground point whose path toward light_dir is blocked by the figures.
+    Fingers are skipped (sub-pixel in shadows)."""
+    if light_dir[2] <= 0.05:
+        return None, None
+    boxes = []
+    for fig in figs:
+        for p in fig.prims:
+            if p.part == PART_FINGER:
+                continue
+            c, r = p.bound_sphere()
+            g = c - light_dir * (c[2] / light_dir[2])
+            spread = r / max(light_dir[2], 0.2) + 0.02
+            lo = np.array([min(g[0], c[0]) - spread, min(g[1], c[1]) - spread, 0.0])
+            hi = np.array([max(g[0], c[0]) + spread, max(g[1], c[1]) + spread, 0.0])
+            sr = _screen_rect(lo, hi, cam)
+            if sr is not None:
+                boxes.append((p, sr))
+    if not boxes:
+        return None, None
+    b = np.array([s for _, s in boxes])
+    x0 = max(0, int(math.floor(b[:, 0].min())))
+    y0 = max(0, int(math.floor(b[:, 1].min())))
+    x1 = min(cam.width, int(math.ceil(b[:, 2].max())) + 1)
+    y1 = min(cam.height, int(math.ceil(b[:, 3].max())) + 1)
+    if x1 <= x0 or y1 <= y0:
+        return None, None
+    dx, dy, dz = cam.ray_dirs(x0, y0, x1 - x0, y1 - y0, ss)
+    # World z of the ray direction: only rays going down reach the ground.
+    dwz = dx * cam.R[0, 2] + dy * cam.R[1, 2] + dz * cam.R[2, 2]
+    tg = np.where(dwz < -1e-4, -cam.height_m / np.minimum(dwz, -1e-4), np.inf).astype(np.float32)
+    ground = np.isfinite(tg) & (tg < 500)
+    tg = np.where(ground, tg, 0)
+    ox, oy, oz = dx * tg, dy * tg, dz * tg
+    L = cam.dir_world_to_cam(light_dir)
+    blocked = np.zeros(dx.shape, dtype=bool)
+    H, W = dx.shape
+    for p, sr in boxes:
+        a0 = max(0, int(math.floor((sr[0] - x0) * ss)))
+        b0 = max(0, int(math.floor((sr[1] - y0) * ss)))
+        a1 = min(W, int(math.ceil((sr[2] - x0) * ss)) + 1)
+        b1 = min(H, int(math.ceil((sr[3] - y0) * ss)) + 1)
+        if a1 <= a0 or b1 <= b0:
+            continue
+        sl = (slice(b0, b1), slice(a0, a1))
+        tk, _, _, _ = _intersect(p, _cam_prim(p, cam), (ox[sl], oy[sl], oz[sl]), (L[0], L[1], L[2]),
+                                 want_normal=False)
+        blocked[sl] |= np.isfinite(tk)
+    mask = downsample((blocked & ground).astype(np.float32), ss)
+    return mask, (x0, y0, x1, y1)

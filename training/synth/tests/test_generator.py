@@ -1,0 +1,145 @@
+"""Tests of the synthetic data generator.  Run: /usr/bin/python3 -m unittest discover -s training/synth/tests"""
+import contextlib
+import io
+import json
+import math
+import os
+import sys
+import tempfile
+import unittest
+
+import numpy as np
+
+sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__)))))
+
+from synth import backgrounds, generate, primitives, scene  # noqa: E402
+from synth.body import GESTURES  # noqa: E402
+
+
+def _run_cli(args):
+    err = io.StringIO()
+    out = io.StringIO()
+    with contextlib.redirect_stderr(err), contextlib.redirect_stdout(out):
+        rc = generate.main(args)
+    return rc, json.loads(out.getvalue().strip().splitlines()[-1])
+
+
+class PrimitiveTest(unittest.TestCase):
+    def test_round_cone_hits_lie_on_the_surface_and_misses_never_touch_it(self):
+        rng = np.random.default_rng(0)
+        d = rng.normal(size=(20000, 3))
+        d /= np.linalg.norm(d, axis=1, keepdims=True)
+        o = rng.normal(size=(20000, 3)) * 2
+        a, b = np.array([0.1, 0.2, 0.3]), np.array([0.5, -0.3, 0.4])
+        for ra, rb in ((0.3, 0.1), (0.1, 0.3), (0.2, 0.2)):
+            outside = primitives.sd_round_cone(o, a, b, ra, rb) > 0
+            t, nx, ny, nz = primitives.round_cone(o[:, 0], o[:, 1], o[:, 2], d[:, 0], d[:, 1], d[:, 2], a, b, ra, rb)
+            hit = np.isfinite(t) & outside
+            self.assertGreater(hit.sum(), 50)
+            p = o[hit] + t[hit, None] * d[hit]
+            self.assertLess(np.abs(primitives.sd_round_cone(p, a, b, ra, rb)).max(), 1e-9)
+            miss = ~np.isfinite(t) & outside
+            ts = np.linspace(0, 6, 300)
+            pts = o[miss][:, None, :] + ts[None, :, None] * d[miss][:, None, :]
+            closest = primitives.sd_round_cone(pts.reshape(-1, 3), a, b, ra, rb).reshape(-1, 300).min(axis=1)
+            self.assertGreater(closest.min(), -0.01)
+
+
+class SampleTest(unittest.TestCase):
+    opts = scene.Options(distance_min=2, distance_max=28, hr_size=128)
+
+    def test_one_seed_gives_the_same_image(self):
+        a = scene.render_sample(12345, "train", self.opts)
+        b = scene.render_sample(12345, "train", self.opts)
+        np.testing.assert_array_equal(a["image"], b["image"])
+        np.testing.assert_array_equal(a["hr_image"], b["hr_image"])
+        self.assertEqual(json.dumps(a["label"], sort_keys=True), json.dumps(b["label"], sort_keys=True))
+        c = scene.render_sample(12346, "train", self.opts)
+        self.assertFalse(np.array_equal(a["image"], c["image"]))
+
+    def test_labels_follow_the_dataset_format_and_crop_rule(self):
+        for seed in range(6):
+            s = scene.render_sample(seed, "val", self.opts)
+            L = s["label"]
+            self.assertEqual(s["image"].shape, (480, 640, 3))
+            self.assertEqual(s["hr_image"].shape, (128, 128, 3))
+            self.assertIn(L["gesture"], GESTURES)
+            self.assertEqual(L["arm"] is None, L["gesture"] == "none")
+            self.assertTrue(2.0 <= L["distance_m"] <= 28.0)
+            x, y, w, h = L["person_box"]
+            self.assertTrue(0 <= x and 0 <= y and x + w <= 640 and y + h <= 480 and w > 0 and h > 0)
+            e = math.hypot(w, h) / 6.5
+            cx0, cy0, cw, ch = L["hr_crop"]
+            self.assertAlmostEqual(cx0, max(0.0, x - e), places=1)
+            self.assertAlmostEqual(cx0 + cw, min(640.0, x + w + e), places=1)
+            self.assertAlmostEqual(cy0, max(0.0, y - e), places=1)
+            for k in ("fx", "fy", "cx", "cy", "height_m", "pitch_rad"):
+                self.assertIn(k, L["camera"])
+            self.assertEqual(L["split"], "val")
+            self.assertTrue(L["background_licence"])
+
+    def test_far_people_are_small_and_near_people_large(self):
+        far = scene.render_sample(7, "train", scene.Options(24, 25, 0, edge_p={}))
+        near = scene.render_sample(7, "train", scene.Options(5, 5.5, 0, edge_p={}))
+        self.assertLess(far["label"]["person_box"][3], 80)
+        self.assertGreater(near["label"]["person_box"][3], 150)
+
+    def test_bad_options_are_rejected_with_the_value_named(self):
+        with self.assertRaisesRegex(ValueError, "distance"):
+            scene.Options(distance_min=10, distance_max=5)
+        with self.assertRaisesRegex(ValueError, "waving"):
+            scene.Options(gesture="waving")
+        with self.assertRaisesRegex(ValueError, "split"):
+            scene.render_sample(1, "training", self.opts)
+
+
+class SplitTest(unittest.TestCase):
+    def test_backdrops_of_different_splits_never_overlap(self):
+        ids = {s: {p[0] for p in backgrounds.PHOTOS if p[8] == s} for s in backgrounds.SPLITS}
+        self.assertFalse(ids["train"] & ids["test"] or ids["train"] & ids["val"] or ids["val"] & ids["test"])
+        for s in backgrounds.SPLITS:
+            self.assertTrue(ids[s], "split %s has no photo backdrops" % s)
+        residues = {s: {r for r in range(20) if backgrounds.procedural_split(r) == s} for s in backgrounds.SPLITS}
+        self.assertFalse(residues["train"] & residues["test"])
+        for seed in range(10):
+            s = scene.render_sample(generate.sample_seed(0, "test", seed), "test", scene.Options(hr_size=0))
+            self.assertNotIn(s["label"]["background"], ids["train"])
+            if s["label"]["background"].startswith("procedural/"):
+                self.assertEqual(backgrounds.procedural_split(int(s["label"]["background"].rsplit("/", 1)[1])), "test")
+
+    def test_seeds_differ_between_splits(self):
+        self.assertNotEqual(generate.sample_seed(0, "train", 5), generate.sample_seed(0, "test", 5))
+        self.assertEqual(generate.sample_seed(3, "val", 9), generate.sample_seed(3, "val", 9))
+
+
+class CliTest(unittest.TestCase):
+    def test_resume_skips_finished_samples_and_workers_do_not_change_images(self):
+        with tempfile.TemporaryDirectory() as d1, tempfile.TemporaryDirectory() as d2:
+            base = ["--seed", "4", "--split", "train", "--hr-size", "64", "--distance-max", "12"]
+            rc, r = _run_cli(["--out", d1, "--count", "2", "--workers", "1"] + base)
+            self.assertEqual((rc, r["made"]), (0, 2))
+            # A torn last line (crash mid-append) must be dropped and that sample redone.
+            with open(os.path.join(d1, "labels.jsonl"), "a") as f:
+                f.write('{"image": "images/trunc')
+            rc, r = _run_cli(["--out", d1, "--count", "3", "--workers", "1"] + base)
+            self.assertEqual((rc, r["made"], r["skipped"]), (0, 1, 2))
+            rc, r = _run_cli(["--out", d2, "--count", "3", "--workers", "2"] + base)
+            self.assertEqual((rc, r["made"]), (0, 3))
+            with open(os.path.join(d1, "labels.jsonl")) as f:
+                labels = [json.loads(line) for line in f]
+            self.assertEqual(sorted(x["index"] for x in labels), [0, 1, 2])
+            for x in labels:
+                for key in ("image", "hr_image"):
+                    with open(os.path.join(d1, x[key]), "rb") as f1, open(os.path.join(d2, x[key]), "rb") as f2:
+                        self.assertEqual(f1.read(), f2.read(), x[key])
+            self.assertFalse([n for n in os.listdir(os.path.join(d1, "images")) if ".tmp" in n])
+
+    def test_bad_arguments_exit_with_a_message(self):
+        err = io.StringIO()
+        with contextlib.redirect_stderr(err), self.assertRaises(SystemExit):
+            generate.main(["--out", "/tmp/x", "--count", "1", "--edge-p", "gloves=1.5"])
+        self.assertIn("gloves", err.getvalue())
+
+
+if __name__ == "__main__":
+    unittest.main()
