@@ -74,7 +74,8 @@ class PhotoCache:
             if raw.shape[1] > _MAX_PHOTO_W:
                 k = _MAX_PHOTO_W / raw.shape[1]
                 raw = cv2.resize(raw, (_MAX_PHOTO_W, int(round(raw.shape[0] * k))), interpolation=cv2.INTER_AREA)
-            im = raw
+            # A half-size copy keeps the area-average resize of wide windows cheap.
+            im = (raw, cv2.resize(raw, (raw.shape[1] // 2, raw.shape[0] // 2), interpolation=cv2.INTER_AREA))
             self._img[path] = im
         return im
 
@@ -85,8 +86,8 @@ class PhotoBackdrop:
     def __init__(self, entry, img, rng, cam_w, cam_h, fy, cy, pitch_range):
         self.entry = entry
         self.id, self.path, self.licence, self.hz, self.ground, self.xr, self.max_d, self.indoor, _ = entry
-        self.img = img
-        ph, pw = img.shape[:2]
+        self.img, self.half = img
+        ph, pw = self.img.shape[:2]
         k_max = min(pw / cam_w, ph / cam_h)
         self.k = float(rng.uniform(0.45, 1.0) * k_max)
         self.x0 = float(rng.uniform(0, pw - cam_w * self.k))
@@ -114,8 +115,11 @@ class PhotoBackdrop:
         src = self.img
         if sx > 1.2 or sy > 1.2:
             # Shrinking: area-average the covering window (sub-pixel offset of under one photo pixel).
-            X0, Y0 = int(round(px0)), int(round(py0))
-            X1, Y1 = int(round(px0 + self.k * w)), int(round(py0 + self.k * h))
+            f = 1.0
+            if sx > 2.4 and sy > 2.4:
+                src, f = self.half, 0.5
+            X0, Y0 = int(round(px0 * f)), int(round(py0 * f))
+            X1, Y1 = int(round((px0 + self.k * w) * f)), int(round((py0 + self.k * h) * f))
             X0, Y0 = max(0, min(X0, src.shape[1] - 2)), max(0, min(Y0, src.shape[0] - 2))
             X1, Y1 = max(X0 + 1, min(X1, src.shape[1])), max(Y0 + 1, min(Y1, src.shape[0]))
             out = cv2.resize(src[Y0:Y1, X0:X1], (out_w, out_h), interpolation=cv2.INTER_AREA)

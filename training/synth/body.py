@@ -218,8 +218,8 @@ def gesture_arm(gesture, rng):
     if gesture in ("thumbs_up", "thumbs_down"):
         up = gesture == "thumbs_up"
         if rng.random() < 0.6:  # elbow bent, fist in front of the chest
-            u = _n([_U(rng, 0.1, 0.5), _U(rng, 0.1, 0.6), -1])
-            v = _n([_U(rng, -0.2, 0.5), 1, _U(rng, -0.1, 0.5) if up else _U(rng, -0.3, 0.3)])
+            u = _n([_U(rng, 0.15, 0.6), _U(rng, 0.1, 0.6), -1])
+            v = _n([_U(rng, 0.15, 0.9), 1, _U(rng, -0.1, 0.5) if up else _U(rng, -0.3, 0.3)])
         else:  # arm reaching forward / forward-out
             u = _n([_U(rng, 0.2, 0.8), 1, _U(rng, -0.7, 0.0)])
             v = _n(u + np.array([0, 0, _U(rng, 0.0, 0.4)]) + rng.normal(0, 0.08, 3))
@@ -227,7 +227,7 @@ def gesture_arm(gesture, rng):
         return ArmPose(u=u, v=v, f=f, t=np.array([0, _U(rng, -0.2, 0.2), 1.0 if up else -1.0]),
                        curls=FIST, curls2=FIST2, thumb="up")
     if gesture == "stop":
-        if rng.random() < 0.7:
+        if rng.random() < 0.8:
             u = _n([_U(rng, 0.0, 0.4), 1, _U(rng, -0.3, 0.3)])
             v = _n(u + rng.normal(0, 0.05, 3))
         else:
@@ -431,12 +431,12 @@ def build_figure(body, pose, rng):
                      [0.16 * s * g * body.hips, 0.105 * s * g, 0.115 * s], pelvis_mat))
     if body.skirt:
         knee_z = hip_z - l_thigh * 0.95
-        prims.append(cone([0, 0, hip_z + 0.05], [0, 0.03, max(knee_z, 0.15)], 0.16 * s * g * body.hips,
-                          0.23 * s * g, pants))
-    prims.append(ell(up([0, 0.005 * s + body.belly * 0.03, z_of(0.615)]), Rt,
-                     [0.145 * s * g, (0.1 + body.belly * 0.04) * s * g, 0.12 * s], top))
-    chest_c = up([0, 0.0, z_of(0.72)])
-    prims.append(ell(chest_c, Rt, [0.165 * s * g * body.shoulder, 0.11 * s * g, 0.15 * s], top))
+        top_r = 0.14 * s * g * body.hips
+        prims.append(cone([0, 0, hip_z + 0.02], [0, 0.02, max(knee_z + 0.08, 0.2)], top_r, top_r * 1.22, pants))
+    prims.append(ell(up([0, 0.005 * s + body.belly * 0.025, z_of(0.605)]), Rt,
+                     [0.14 * s * g, (0.095 + body.belly * 0.04) * s * g, 0.11 * s], top))
+    chest_c = up([0, 0.0, z_of(0.705)])
+    prims.append(ell(chest_c, Rt, [0.165 * s * g * body.shoulder, 0.105 * s * g, 0.165 * s], top))
     sh_z = z_of(0.815)
     sh_w = 0.1 * H * body.shoulder * (0.85 + 0.15 * g)
     shoulders = {1: up([sh_w, -0.005, sh_z]), -1: up([-sh_w, -0.005, sh_z])}

@@ -49,9 +49,14 @@ def _screen_rect(lo, hi, cam):
     return uv[:, 0].min(), uv[:, 1].min(), uv[:, 0].max(), uv[:, 1].max()
 
 
-def figure_rect(fig, cam):
+def prim_rects(fig, cam):
+    """Projected rectangle of every primitive (None where behind the camera)."""
+    return [_screen_rect(*p.aabb(), cam) for p in fig.prims]
+
+
+def figure_rect(fig, cam, rects=None):
     """Integer pixel rectangle (x0, y0, x1, y1) of the figure clamped to the image, or None."""
-    rects = [r for r in (_screen_rect(*p.aabb(), cam) for p in fig.prims) if r is not None]
+    rects = [r for r in (prim_rects(fig, cam) if rects is None else rects) if r is not None]
     if not rects:
         return None
     r = np.array(rects)
@@ -69,7 +74,7 @@ def _intersect(p, pc, o, d, want_normal=True):
     return fn(o[0], o[1], o[2], d[0], d[1], d[2], pc[0], pc[1], p.r, want_normal)
 
 
-def cast(fig, cam, rect, ss):
+def cast(fig, cam, rect, ss, rects=None):
     """Primary rays over rect (x0, y0, x1, y1) at ss samples per pixel side.
     Returns depth t, normals (camera frame), primitive index (-1 = miss) and the ray directions."""
     x0, y0, x1, y1 = rect
@@ -82,8 +87,9 @@ def cast(fig, cam, rect, ss):
     nz = np.zeros_like(nx)
     pid = np.full((H, W), -1, dtype=np.int16)
     zero = (0.0, 0.0, 0.0)
-    for k, p in enumerate(fig.prims):
-        r = _screen_rect(*p.aabb(), cam)
+    if rects is None:
+        rects = prim_rects(fig, cam)
+    for k, (p, r) in enumerate(zip(fig.prims, rects)):
         if r is None:
             continue
         a0 = max(0, int(math.floor((r[0] - x0) * ss)))
@@ -230,27 +236,24 @@ def downsample(arr, ss):
 
 def render_figure(fig, cam, light, exposure, max_ss=4, target_px=220):
     """Premultiplied linear RGB, coverage, and the integer rect in cam's image, or None if off-screen."""
-    rect = figure_rect(fig, cam)
+    rects = prim_rects(fig, cam)
+    rect = figure_rect(fig, cam, rects)
     if rect is None:
         return None
     x0, y0, x1, y1 = rect
     # Supersample small figures so thin limbs get correct partial coverage (anti-aliasing).
-    full = _screen_rect(*_fig_aabb(fig), cam)
-    height_px = (full[3] - full[1]) if full is not None else (y1 - y0)
+    valid = np.array([r for r in rects if r is not None])
+    height_px = valid[:, 3].max() - valid[:, 1].min()
     ss = int(np.clip(round(target_px / max(height_px, 1.0)), 1, max_ss))
-    t, normals, pid, dirs = cast(fig, cam, rect, ss)
+    t, normals, pid, dirs = cast(fig, cam, rect, ss, rects)
     rgb, cov = shade(fig, cam, light, t, normals, pid, dirs, exposure)
     return downsample(rgb, ss), downsample(cov, ss), rect
 
 
-def _fig_aabb(fig):
-    los, his = zip(*(p.aabb() for p in fig.prims))
-    return np.min(los, axis=0), np.max(his, axis=0)
-
-
-def ground_shadow(figs, cam, light_dir, rect=None, ss=1):
+def ground_shadow(figs, cam, light_dir, ss=1, max_z=None):
     """Fraction of each pixel's ground point whose path toward light_dir is blocked by the figures.
-    Fingers are skipped (sub-pixel in shadows)."""
+    Fingers are skipped (sub-pixel in shadows); max_z keeps only primitives centred below that height
+    (the contact shadow comes from the legs and feet)."""
     if light_dir[2] <= 0.05:
         return None, None
     boxes = []
@@ -259,6 +262,8 @@ def ground_shadow(figs, cam, light_dir, rect=None, ss=1):
             if p.part == PART_FINGER:
                 continue
             c, r = p.bound_sphere()
+            if max_z is not None and c[2] > max_z:
+                continue
             g = c - light_dir * (c[2] / light_dir[2])
             spread = r / max(light_dir[2], 0.2) + 0.02
             lo = np.array([min(g[0], c[0]) - spread, min(g[1], c[1]) - spread, 0.0])

@@ -176,10 +176,11 @@ def crop_rect(box, width, height, a=CROP_A):
 
 
 def _apply_shadows(img, cam, figs, light, ground_row, strength, ao_strength):
-    for direction, k, blur in ((light.direction, strength, 1.2), (np.array([0.0, 0.0, 1.0]), ao_strength, 3.0)):
+    for direction, k, blur, max_z in ((light.direction, strength, 1.2, None),
+                                      (np.array([0.0, 0.0, 1.0]), ao_strength, 3.0, 0.6)):
         if k <= 0.01:
             continue
-        mask, rect = R.ground_shadow(figs, cam, direction)
+        mask, rect = R.ground_shadow(figs, cam, direction, max_z=max_z)
         if mask is None:
             continue
         x0, y0, x1, y1 = rect

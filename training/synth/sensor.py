@@ -56,10 +56,13 @@ def apply(img, p, zoomed=False, zoom_factor=1.0):
         yy, xx = np.mgrid[0:h, 0:w].astype(np.float32)
         r2 = ((xx - w / 2) / (w / 2)) ** 2 + ((yy - h / 2) / (h / 2)) ** 2
         out = out * (1 - p["vignette"] * 0.5 * r2)[..., None]
-    rng = np.random.default_rng(p["noise_seed"] + (1 if zoomed else 0))
     scale = 0.25 if zoomed else 1.0
     sigma = np.sqrt(p["shot"] * np.clip(out, 0, 1) + p["read"] ** 2) * scale
-    out = out + rng.standard_normal(out.shape, dtype=np.float32) * sigma
+    # cv2's generator is several times faster than numpy's here and is deterministic once seeded.
+    noise = np.empty(out.shape, dtype=np.float32)
+    cv2.setRNGSeed(p["noise_seed"] + (1 if zoomed else 0))
+    cv2.randn(noise, 0.0, 1.0)
+    out = out + noise * sigma
     u8 = (np.clip(out, 0, 1) * 255 + 0.5).astype(np.uint8)
     if not zoomed and p["jpeg"] < 95:
         ok, buf = cv2.imencode(".jpg", u8[..., ::-1], [cv2.IMWRITE_JPEG_QUALITY, p["jpeg"]])
