@@ -16,7 +16,7 @@ import torch.nn.functional as F
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 from urgr_train import GESTURES, engine  # noqa: E402
 from urgr_train.dataset import GestureDataset  # noqa: E402
-from urgr_train.models import CLASSIFIER_NAMES, build_classifier  # noqa: E402
+from urgr_train.models import CLASSIFIER_NAMES, DEFAULT_GVIT as D, build_classifier  # noqa: E402
 from urgr_train.sr import DEFAULT_SR_MAX_DIAG, SR_MODES, dataset_description, enhance_batch, load_hqnet  # noqa: E402
 
 
@@ -25,17 +25,17 @@ def parse_args(argv=None):
     engine.add_common_arguments(parser, default_epochs=30)
     m = parser.add_argument_group("classifier (see training/MODEL_CHOICES.md)")
     m.add_argument("--model", choices=CLASSIFIER_NAMES, default="gvit")
-    m.add_argument("--image-size", type=int, default=96, help="square input size")
-    m.add_argument("--gcn-channels", type=engine.int_list, default=[16, 32], help="GViT: channels of the two GC layers")
-    m.add_argument("--patch", type=int, default=12, help="GViT/ViT: kernel = stride of the conv that makes the token grid")
-    m.add_argument("--dim", type=int, default=64, help="GViT/ViT: transformer width")
-    m.add_argument("--depth", type=int, default=3, help="GViT/ViT: transformer blocks")
-    m.add_argument("--heads", type=int, default=2, help="GViT/ViT: attention heads")
-    m.add_argument("--mlp-ratio", type=float, default=2.0)
+    m.add_argument("--image-size", type=int, default=D["image_size"], help="square input size")
+    m.add_argument("--gcn-channels", type=engine.int_list, default=D["gcn_channels"], help="GViT: channels of the two GC layers")
+    m.add_argument("--patch", type=int, default=D["patch"], help="GViT/ViT: kernel = stride of the conv that makes the token grid")
+    m.add_argument("--dim", type=int, default=D["dim"], help="GViT/ViT: transformer width")
+    m.add_argument("--depth", type=int, default=D["depth"], help="GViT/ViT: transformer blocks")
+    m.add_argument("--heads", type=int, default=D["heads"], help="GViT/ViT: attention heads")
+    m.add_argument("--mlp-ratio", type=float, default=D["mlp_ratio"])
     m.add_argument("--dropout", type=float, default=engine.PAPER_DROPOUT,
                    help="GViT: between the GC layers; GCN/CNN: between stages; DenseNet: drop_rate")
-    m.add_argument("--vit-dropout", type=float, default=0.1, help="GViT/ViT: transformer dropout")
-    m.add_argument("--pool", choices=["cls", "mean"], default="cls", help="GViT/ViT: class token or token mean")
+    m.add_argument("--vit-dropout", type=float, default=D["vit_dropout"], help="GViT/ViT: transformer dropout")
+    m.add_argument("--pool", choices=["cls", "mean"], default=D["pool"], help="GViT/ViT: class token or token mean")
     m.add_argument("--gcn-stage-channels", type=engine.int_list, default=[16, 32, 64, 64], help="GCN baseline")
     m.add_argument("--cnn-channels", type=engine.int_list, default=[16, 32, 64, 64, 128], help="CNN baseline")
     m.add_argument("--growth-rate", type=int, default=12, help="DenseNet baseline")

@@ -17,7 +17,7 @@ import torch.nn.functional as F
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 from urgr_train import engine  # noqa: E402
 from urgr_train.dataset import HQPairDataset, psnr_from_mse  # noqa: E402
-from urgr_train.models import build_hqnet  # noqa: E402
+from urgr_train.models import DEFAULT_HQNET as D, build_hqnet  # noqa: E402
 from urgr_train.sr import dataset_description  # noqa: E402
 
 # The normalised range [-1, 1] spans 255 pixel values: MSE in pixels = MSE * 127.5^2.
@@ -28,12 +28,12 @@ def parse_args(argv=None):
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     engine.add_common_arguments(parser, default_epochs=30)
     m = parser.add_argument_group("HQ-Net architecture (see training/MODEL_CHOICES.md)")
-    m.add_argument("--image-size", type=int, default=96, help="square input/output size (multiple of 8)")
-    m.add_argument("--width", type=int, default=8, help="base channel width of the image paths and decoder")
-    m.add_argument("--edge-width", type=int, default=8, help="channel width of the Canny-edge path")
-    m.add_argument("--latent", type=engine.int_list, default=[16, 32, 64],
+    m.add_argument("--image-size", type=int, default=D["image_size"], help="square input/output size (multiple of 8)")
+    m.add_argument("--width", type=int, default=D["width"], help="base channel width of the image paths and decoder")
+    m.add_argument("--edge-width", type=int, default=D["edge_width"], help="channel width of the Canny-edge path")
+    m.add_argument("--latent", type=engine.int_list, default=D["latent"],
                    help="latent channels edge,attention,auto-encoder (paper: 284,552,2048)")
-    m.add_argument("--attn-heads", type=int, default=2)
+    m.add_argument("--attn-heads", type=int, default=D["attn_heads"])
     m.add_argument("--dropout", type=float, default=engine.PAPER_DROPOUT, help="Dropout2d on the joined latent")
     d = parser.add_argument_group("pairs")
     d.add_argument("--jpeg-min", type=int, default=10, help="lowest JPEG quality of the degradation")

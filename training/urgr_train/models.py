@@ -18,6 +18,11 @@ import torchvision
 from . import GESTURES
 
 CLASSIFIER_NAMES = ("gvit", "gcn", "vit", "densenet", "cnn")
+# The defaults of the training scripts, chosen for the 2-core budget (training/MODEL_CHOICES.md).
+DEFAULT_GVIT = {"image_size": 96, "gcn_channels": [16, 32], "patch": 12, "dim": 64, "depth": 3, "heads": 2,
+                "mlp_ratio": 2.0, "dropout": 0.4, "vit_dropout": 0.1, "pool": "cls"}
+DEFAULT_HQNET = {"image_size": 96, "width": 8, "edge_width": 8, "latent": [16, 32, 64], "attn_heads": 2,
+                 "dropout": 0.4}
 
 
 # ---------------------------------------------------------------------------------------------
@@ -403,15 +408,35 @@ class HQNet(nn.Module):
         return [self.attn_path[-1].attn]
 
     def forward(self, image, edges):
+        return self.restore(image, edges)[0]
+
+    def restore(self, image, edges):
+        """(restored image, attention-path latent); the latent is a second output of the exported
+        graph so that parity tests see the attention directly, not damped by the decoder."""
         e1 = self.enc1(image)
         e2 = self.enc2(e1)
         e3 = self.enc3(e2)
-        latent = torch.cat([self.edge_path(edges), self.attn_path(image), self.enc4(e3)], dim=1)
+        attention = self.attn_path(image)
+        latent = torch.cat([self.edge_path(edges), attention, self.enc4(e3)], dim=1)
         x = self.bottleneck(self.dropout(latent))
         x = self.dec3(torch.cat([self.up3(x), e3], dim=1))
         x = self.dec2(torch.cat([self.up2(x), e2], dim=1))
         x = self.dec1(torch.cat([self.up1(x), e1], dim=1))
-        return image + self.out(x)
+        return image + self.out(x), attention
+
+
+class HQNetWithAttention(nn.Module):
+    """HQ-Net as exported: outputs 'restored' and 'attention' (the attention-path latent)."""
+
+    def __init__(self, hqnet):
+        super().__init__()
+        self.hqnet = hqnet
+
+    def attention_modules(self):
+        return self.hqnet.attention_modules()
+
+    def forward(self, image, edges):
+        return self.hqnet.restore(image, edges)
 
 
 # ---------------------------------------------------------------------------------------------

@@ -1,0 +1,122 @@
+#!/usr/bin/python3
+"""Export a trained HQ-Net or classifier checkpoint to ONNX for OpenCV 4.6 DNN, with its JSON
+sidecar, and verify it: cv2.dnn (Debian's OpenCV 4.6, the same library as the C++ side) must match
+PyTorch within --tolerance on a random input and on the parity crop, and the parity crop's
+attention must be peaked enough that a dropped attention scale would show. Writes the parity
+fixture the C++ test reads (test/fixtures/nets/<name>_parity.*).
+
+  /usr/bin/python3 training/export_onnx.py --checkpoint runs/hqnet/best.pt            # -> models/hqnet.onnx/.json
+  /usr/bin/python3 training/export_onnx.py --checkpoint runs/gvit/best.pt --metrics eval.json
+Exits non-zero (and leaves no sidecar) when a check fails.
+"""
+import argparse
+import datetime
+import json
+import os
+import subprocess
+import sys
+
+import cv2
+import onnx
+import torch
+
+HERE = os.path.dirname(os.path.abspath(__file__))
+REPO = os.path.dirname(HERE)
+sys.path.insert(0, HERE)
+from urgr_train import degradation  # noqa: E402
+from urgr_train.engine import load_checkpoint  # noqa: E402
+from urgr_train.export import OPSET, build_sidecar, export_and_verify, write_sidecar  # noqa: E402
+from urgr_train.models import build_classifier, build_hqnet  # noqa: E402
+
+TRAINING_ARG_KEYS = ("epochs", "max_steps", "batch_size", "lr", "weight_decay", "warmup_steps", "schedule",
+                     "seed", "crop_a", "no_augment", "jpeg_min", "jpeg_max", "degrade_distance", "sr_model",
+                     "sr_max_diag", "label_smoothing", "train_split", "val_split")
+
+
+def parse_args(argv=None):
+    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--checkpoint", required=True, help="train_hqnet.py / train_gvit.py checkpoint")
+    parser.add_argument("--name", help="model name and file stem (default: hqnet, or gvit for GViT, else the baseline name)")
+    parser.add_argument("--out-dir", default=os.path.join(REPO, "models"), help="where <name>.onnx/.json go")
+    parser.add_argument("--fixture-dir", default=os.path.join(REPO, "test", "fixtures", "nets"),
+                        help="where the parity fixture goes ('' for none)")
+    parser.add_argument("--fixture-image", help="BGR image used as the parity crop (resized to the input); "
+                                                "default: a generated stick figure")
+    parser.add_argument("--metrics", help="evaluate.py JSON to copy into the sidecar's metrics")
+    parser.add_argument("--description", default="", help="free text for the sidecar's training block")
+    parser.add_argument("--tolerance", type=float, default=1e-4, help="max abs diff OpenCV vs PyTorch")
+    parser.add_argument("--min-scale-sensitivity", type=float, default=10.0,
+                        help="fail unless dropping the attention scale moves the parity output by this many tolerances")
+    parser.add_argument("--allow-uniform-attention", action="store_true",
+                        help="export even when the parity crop's attention is near-uniform (weak parity test)")
+    return parser.parse_args(argv)
+
+
+def git_commit():
+    try:
+        return subprocess.run(["git", "-C", REPO, "rev-parse", "HEAD"], capture_output=True, text=True,
+                              check=True).stdout.strip()
+    except (OSError, subprocess.CalledProcessError):
+        return None
+
+
+def main(argv=None):
+    args = parse_args(argv)
+    state = load_checkpoint(args.checkpoint)
+    task = state.get("task")
+    if task == "hqnet":
+        model, kind = build_hqnet(**state["config"]), "hqnet"
+    elif task == "classifier":
+        model, kind = build_classifier(state["model_name"], **state["config"]), "classifier"
+    else:
+        raise SystemExit(f"{args.checkpoint}: not a urgr training checkpoint (task {task!r})")
+    model.load_state_dict(state["model"])
+    model.eval()
+    name = args.name or state["model_name"]
+    size = state["config"]["image_size"]
+    os.makedirs(args.out_dir, exist_ok=True)
+    onnx_path = os.path.join(args.out_dir, f"{name}.onnx")
+    sidecar_path = os.path.join(args.out_dir, f"{name}.json")
+    crop = None
+    if args.fixture_image:
+        crop = cv2.imread(args.fixture_image, cv2.IMREAD_COLOR)
+        if crop is None:
+            raise SystemExit(f"cannot read --fixture-image {args.fixture_image}")
+        crop = cv2.resize(crop, (size, size), interpolation=cv2.INTER_AREA)
+    if os.path.exists(sidecar_path):
+        os.remove(sidecar_path)  # never leave a sidecar that describes a previous model
+    try:
+        report = export_and_verify(model, kind, name, onnx_path, size, tolerance=args.tolerance,
+                                   min_sensitivity_factor=args.min_scale_sensitivity,
+                                   allow_uniform=args.allow_uniform_attention,
+                                   fixture_dir=args.fixture_dir or None, crop=crop)
+    except RuntimeError as err:
+        raise SystemExit(f"export_onnx: {err}")
+    saved_args = state.get("args", {})
+    training = {"description": args.description, "task": task, "checkpoint": os.path.abspath(args.checkpoint),
+                "epoch": state.get("epoch"), "steps": state.get("step"), "data": state.get("data"),
+                "hyperparameters": {k: saved_args[k] for k in TRAINING_ARG_KEYS if k in saved_args}}
+    if kind == "hqnet":
+        training["degradation"] = degradation.description()
+    if state.get("sr"):
+        training["sr_front"] = state["sr"]
+    metrics = {"validation": state.get("val"), "best_validation": state.get("best")}
+    if args.metrics:
+        with open(args.metrics, encoding="utf-8") as f:
+            metrics["evaluation"] = json.load(f)
+    provenance = {"exported_by": "training/export_onnx.py", "git_commit": git_commit(),
+                  "exported_at": datetime.datetime.now(datetime.timezone.utc).isoformat(timespec="seconds"),
+                  "torch": torch.__version__, "onnx": onnx.__version__, "opset": OPSET,
+                  "opencv_checked": cv2.__version__, "opencv_max_abs_diff": report["opencv_max_abs_diff"],
+                  "attention_uniformity": report["attention_uniformity"],
+                  "attention_scale_sensitivity": report["attention_scale_sensitivity"],
+                  "graph_fixes": report["graph_fixes"], "parity_fixture": report["fixture"]}
+    sidecar = build_sidecar(name, os.path.basename(onnx_path), onnx_path, kind, size, state["config"],
+                            training=training, metrics=metrics, provenance=provenance,
+                            crop_a=saved_args.get("crop_a", 6.5))
+    write_sidecar(sidecar_path, sidecar)
+    print(f"wrote {onnx_path} ({os.path.getsize(onnx_path) / 1e6:.2f} MB) and {sidecar_path}")
+
+
+if __name__ == "__main__":
+    main()
