@@ -10,8 +10,9 @@ import numpy as np
 
 GESTURES = ["none", "pointing", "thumbs_down", "thumbs_up", "stop", "beckoning"]
 
-# Part tags (used by shading and shadow culling).
-PART_BODY, PART_HEAD, PART_HAIR, PART_HAND, PART_FINGER, PART_PROP = range(6)
+# Part tags (used by shading and shadow culling).  Furniture (the chair of a sitting person) is split
+# off into its own object by the scene so the person box does not include it.
+PART_BODY, PART_HEAD, PART_HAIR, PART_HAND, PART_FINGER, PART_PROP, PART_FURNITURE = range(7)
 
 NONE_POSES = ["relaxed", "pockets", "crossed", "phone_front", "phone_ear", "hips", "waving_other",
               "carry_box", "carry_bag", "chin", "both_up", "behind_back"]
@@ -375,12 +376,12 @@ def build_figure(body, pose, rng):
         hip_z = seat_h + leg_r * 0.9
         ank = [np.array([sx * _U(rng, 0.1, 0.18), _U(rng, 0.35, 0.5), ankle_h]) for sx in (1, -1)]
         poles = [np.array([0, 1.0, 1.0])] * 2
-        prims += [boxp([0, 0.05, seat_h - 0.025], np.eye(3), [0.23, 0.22, 0.025], body.prop),
-                  boxp([0, -0.19, seat_h + 0.24], np.eye(3), [0.22, 0.02, 0.2], body.prop)]
+        prims += [boxp([0, 0.05, seat_h - 0.025], np.eye(3), [0.23, 0.22, 0.025], body.prop, PART_FURNITURE),
+                  boxp([0, -0.19, seat_h + 0.24], np.eye(3), [0.22, 0.02, 0.2], body.prop, PART_FURNITURE)]
         for lx in (-0.2, 0.2):
             for ly in (-0.17, 0.24):
                 prims.append(boxp([lx, ly, (seat_h - 0.05) / 2], np.eye(3), [0.018, 0.018, (seat_h - 0.05) / 2],
-                                  body.prop))
+                                  body.prop, PART_FURNITURE))
     elif pose.stance == "walk":
         step = _U(rng, 0.18, 0.34)
         ank = [np.array([0.1, step, ankle_h + 0.01]), np.array([-0.1, -step, ankle_h + 0.05])]

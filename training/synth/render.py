@@ -8,7 +8,7 @@ import math
 import numpy as np
 
 from . import primitives as P
-from .body import PART_FINGER, PART_HEAD, PART_HAIR
+from .body import PART_FINGER, PART_FURNITURE, PART_HEAD
 
 
 class Light:
@@ -235,7 +235,8 @@ def downsample(arr, ss):
 
 
 def render_figure(fig, cam, light, exposure, max_ss=4, target_px=220):
-    """Premultiplied linear RGB, coverage, and the integer rect in cam's image, or None if off-screen."""
+    """Premultiplied linear RGB, coverage, the integer rect in cam's image and the coverage without
+    furniture (what a person detector boxes), or None if off-screen."""
     rects = prim_rects(fig, cam)
     rect = figure_rect(fig, cam, rects)
     if rect is None:
@@ -247,7 +248,9 @@ def render_figure(fig, cam, light, exposure, max_ss=4, target_px=220):
     ss = int(np.clip(round(target_px / max(height_px, 1.0)), 1, max_ss))
     t, normals, pid, dirs = cast(fig, cam, rect, ss, rects)
     rgb, cov = shade(fig, cam, light, t, normals, pid, dirs, exposure)
-    return downsample(rgb, ss), downsample(cov, ss), rect
+    furniture = np.array([p.part == PART_FURNITURE for p in fig.prims] + [False])
+    body_cov = cov * ~furniture[pid]  # pid -1 indexes the trailing False
+    return downsample(rgb, ss), downsample(cov, ss), rect, downsample(body_cov, ss)
 
 
 def ground_shadow(figs, cam, light_dir, ss=1, max_z=None):

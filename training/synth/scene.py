@@ -144,18 +144,21 @@ def _light(rng, stats, indoor, poor):
 
 
 def _compose(bg, layers, cam_w, cam_h):
-    """Back-to-front compositing of figure layers (premultiplied linear rgb, coverage, rect) over an
-    sRGB backdrop.  Returns the image and each layer's visible coverage (after nearer layers)."""
+    """Back-to-front compositing of figure layers (premultiplied linear rgb, coverage, rect, coverage
+    without furniture) over an sRGB backdrop.  Returns the image and each layer's visible person
+    coverage (after nearer layers)."""
     img = bg.copy()
     covs = []
-    for rgb, cov, (x0, y0, x1, y1) in layers:
+    for rgb, cov, (x0, y0, x1, y1), body_cov in layers:
         c = cov[..., None]
         col = R.lin_to_srgb(rgb / np.maximum(c, 1e-6))
         img[y0:y1, x0:x1] = img[y0:y1, x0:x1] * (1 - c) + col * c
         full = np.zeros((cam_h, cam_w), dtype=np.float32)
         full[y0:y1, x0:x1] = cov
         covs = [v * (1 - full) for v in covs]
-        covs.append(full)
+        full_body = np.zeros((cam_h, cam_w), dtype=np.float32)
+        full_body[y0:y1, x0:x1] = body_cov
+        covs.append(full_body)
     return img, covs
 
 
@@ -273,7 +276,7 @@ def render_sample(seed, split, opts):
         others.append((f, "occluder"))
 
     params = sensor.sample_params(rng, edge["poor_light"])
-    people = [target] + [f for f, role in others if role != "occluder"]
+    people = [target] + [f for f, role in others if role in ("bystander", "passer")]
     sun_share = float(np.mean(light.sun) / (np.mean(light.sun) + np.mean(light.sky) + 1e-6))
     shadow_k = float(np.clip(sun_share * rng.uniform(0.7, 1.0), 0.1, 0.75))
     ao_k = float(rng.uniform(0.25, 0.45))
@@ -294,9 +297,9 @@ def render_sample(seed, split, opts):
         vis = covs[ids.index(0)] if 0 in ids else None
         amodal = None
         if 0 in ids:
-            rgb, cov, (x0, y0, x1, y1) = layers[ids.index(0)]
+            _, _, (x0, y0, x1, y1), body_cov = layers[ids.index(0)]
             amodal = np.zeros((view_cam.height, view_cam.width), dtype=np.float32)
-            amodal[y0:y1, x0:x1] = cov
+            amodal[y0:y1, x0:x1] = body_cov
         return img, vis, amodal
 
     bg = backdrop.render(0, 0, WIDTH, HEIGHT, WIDTH, HEIGHT) if is_photo else backdrop.render(cam, light)
