@@ -63,6 +63,8 @@ set(URGR_CORE_SOURCES
   src/core/behavior_config.cpp
   src/core/behavior.cpp
   src/core/go1_sim.cpp
+  src/core/evaluation.cpp
+  src/core/dataset.cpp
   # <core sources: add new src/core/*.cpp above this line>
 )
 add_library(urgr_core ${URGR_CORE_SOURCES})
@@ -194,5 +196,7 @@ if(CATKIN_ENABLE_TESTING)
   target_link_libraries(test_person_detector urgr_core GTest::Main)
   target_compile_definitions(test_person_detector PRIVATE
     URGR_SOURCE_DIR="${PROJECT_SOURCE_DIR}" URGR_TEST_IMAGES_DIR="${URGR_TEST_IMAGES_DIR}")
+  # Evaluation metrics and the dataset folder format (issue 7).
+  urgr_add_gtest(test_evaluation test/test_evaluation.cpp test/test_dataset.cpp)
   # <tests: add new gtest/rostest targets above this line>
 endif()

@@ -1,0 +1,250 @@
+#include <cmath>
+#include <filesystem>
+#include <fstream>
+#include <limits>
+#include <sstream>
+
+#include <gtest/gtest.h>
+#include <nlohmann/json.hpp>
+
+#include "urgr/error.hpp"
+#include "urgr/evaluation.hpp"
+
+namespace {
+
+namespace fs = std::filesystem;
+using urgr::Gesture;
+
+constexpr double kNoDistance = std::numeric_limits<double>::quiet_NaN();
+
+urgr::FrameOutcome frame(Gesture truth, Gesture predicted, double distance, bool user_found = true) {
+  urgr::FrameOutcome f;
+  f.id = "f";
+  f.truth = truth;
+  f.predicted = user_found ? predicted : Gesture::None;
+  f.true_distance_m = distance;
+  f.user_found = user_found;
+  f.classified = user_found;
+  f.stage_ms = {{"total", 10.0}};
+  return f;
+}
+
+urgr::FrameOutcome dropped(Gesture truth, double distance) {
+  urgr::FrameOutcome f = frame(truth, Gesture::None, distance, false);
+  f.dropped = true;
+  f.stage_ms.clear();
+  return f;
+}
+
+std::size_t id(Gesture g) { return static_cast<std::size_t>(urgr::gestureId(g)); }
+
+std::string readFile(const fs::path& path) {
+  std::ifstream in(path);
+  std::stringstream text;
+  text << in.rdbuf();
+  return text.str();
+}
+
+// A known mix: 3 m (bin 2-5): 2 frames, 1 right; 12 m (10-15): 3 frames, 2 right, one not detected;
+// 27 m and exactly 28 m (25-28): both right; 40 m: outside every bin; one without distance; one
+// dropped at 3 m.
+urgr::Evaluation knownEvaluation() {
+  urgr::Evaluation e;
+  e.add(frame(Gesture::Stop, Gesture::Stop, 3.2));
+  e.add(frame(Gesture::Stop, Gesture::ThumbsUp, 3.9));
+  e.add(frame(Gesture::Pointing, Gesture::Pointing, 12.0));
+  e.add(frame(Gesture::Pointing, Gesture::Pointing, 14.99));
+  e.add(frame(Gesture::Beckoning, Gesture::Beckoning, 12.5, /*user_found=*/false));  // undetected: predicted none
+  e.add(frame(Gesture::ThumbsDown, Gesture::ThumbsDown, 27.0));
+  e.add(frame(Gesture::None, Gesture::None, 28.0));
+  e.add(frame(Gesture::ThumbsUp, Gesture::Stop, 40.0));
+  e.add(frame(Gesture::ThumbsUp, Gesture::ThumbsUp, kNoDistance));
+  e.add(dropped(Gesture::Stop, 3.0));
+  e.addUnlabelled();
+  e.addUnlabelled();
+  return e;
+}
+
+TEST(Evaluation, ExactConfusionMatrixAndCounts) {
+  const auto s = knownEvaluation().summarize();
+  EXPECT_EQ(s.labelled, 10);
+  EXPECT_EQ(s.processed, 9);
+  EXPECT_EQ(s.dropped, 1);
+  EXPECT_EQ(s.unlabelled, 2);
+  EXPECT_EQ(s.correct, 6);
+  EXPECT_EQ(s.detected, 8);
+  EXPECT_EQ(s.without_distance, 1);
+  EXPECT_EQ(s.outside_bins, 1);
+  ASSERT_TRUE(s.accuracy);
+  EXPECT_DOUBLE_EQ(*s.accuracy, 6.0 / 9.0);
+  EXPECT_DOUBLE_EQ(*s.detection_rate, 8.0 / 9.0);
+  EXPECT_DOUBLE_EQ(*s.drop_rate, 0.1);
+
+  urgr::ConfusionMatrix expected{};
+  expected[id(Gesture::Stop)][id(Gesture::Stop)] = 1;
+  expected[id(Gesture::Stop)][id(Gesture::ThumbsUp)] = 1;
+  expected[id(Gesture::Pointing)][id(Gesture::Pointing)] = 2;
+  expected[id(Gesture::Beckoning)][id(Gesture::None)] = 1;
+  expected[id(Gesture::ThumbsDown)][id(Gesture::ThumbsDown)] = 1;
+  expected[id(Gesture::None)][id(Gesture::None)] = 1;
+  expected[id(Gesture::ThumbsUp)][id(Gesture::Stop)] = 1;
+  expected[id(Gesture::ThumbsUp)][id(Gesture::ThumbsUp)] = 1;
+  EXPECT_EQ(s.confusion, expected);
+}
+
+TEST(Evaluation, PerBinAccuracyDetectionAndClosedLastBin) {
+  const auto s = knownEvaluation().summarize();
+  ASSERT_EQ(s.per_bin.size(), 6u);
+  const auto& near = s.per_bin[0];
+  EXPECT_EQ(near.bin.label(), "2-5");
+  EXPECT_EQ(near.frames, 2);
+  EXPECT_EQ(near.dropped, 1);
+  EXPECT_DOUBLE_EQ(*near.accuracy, 0.5);
+  EXPECT_DOUBLE_EQ(*near.detection_rate, 1.0);
+  EXPECT_FALSE(s.per_bin[1].accuracy) << "an empty bin has no accuracy, not 0";
+  const auto& mid = s.per_bin[2];
+  EXPECT_EQ(mid.frames, 3);
+  EXPECT_DOUBLE_EQ(*mid.accuracy, 2.0 / 3.0);
+  EXPECT_DOUBLE_EQ(*mid.detection_rate, 2.0 / 3.0);
+  EXPECT_EQ(mid.confusion[id(Gesture::Beckoning)][id(Gesture::None)], 1);
+  const auto& far = s.per_bin[5];
+  EXPECT_EQ(far.bin.label(), "25-28");
+  EXPECT_EQ(far.frames, 2) << "28.0 m belongs to the last bin";
+  EXPECT_DOUBLE_EQ(*far.accuracy, 1.0);
+
+  ASSERT_EQ(s.per_metre.size(), 28u);
+  EXPECT_EQ(s.per_metre[3].frames, 2);
+  EXPECT_EQ(s.per_metre[12].frames, 2);
+  EXPECT_EQ(s.per_metre[14].frames, 1);
+  EXPECT_EQ(s.per_metre[27].frames, 1) << "28.0 m is past the last per-metre bin [27, 28)";
+}
+
+TEST(Evaluation, PerClassPrecisionRecallF1) {
+  const auto s = knownEvaluation().summarize();
+  const auto& stop = s.per_class[id(Gesture::Stop)];  // truth: stop, thumbs_up; predicted as stop: stop, thumbs_up
+  EXPECT_EQ(stop.support, 2);
+  EXPECT_EQ(stop.predicted, 2);
+  EXPECT_DOUBLE_EQ(*stop.precision, 0.5);
+  EXPECT_DOUBLE_EQ(*stop.recall, 0.5);
+  EXPECT_DOUBLE_EQ(*stop.f1, 0.5);
+  const auto& none = s.per_class[id(Gesture::None)];  // 1 true none + the undetected beckoning
+  EXPECT_DOUBLE_EQ(*none.precision, 0.5);
+  EXPECT_DOUBLE_EQ(*none.recall, 1.0);
+  EXPECT_NEAR(*none.f1, 2.0 / 3.0, 1e-12);
+  const auto& beckoning = s.per_class[id(Gesture::Beckoning)];
+  EXPECT_FALSE(beckoning.precision) << "never predicted: precision undefined";
+  EXPECT_DOUBLE_EQ(*beckoning.recall, 0.0);
+  EXPECT_FALSE(beckoning.f1);
+}
+
+TEST(Evaluation, BinsAreConfigurable) {
+  urgr::EvaluationOptions options;
+  options.bins = urgr::parseDistanceBins("0-10,10-30");
+  options.per_metre_max = 5;
+  urgr::Evaluation e(options);
+  e.add(frame(Gesture::Stop, Gesture::Stop, 9.99));
+  e.add(frame(Gesture::Stop, Gesture::None, 10.0));
+  e.add(frame(Gesture::Stop, Gesture::Stop, 30.0));
+  const auto s = e.summarize();
+  ASSERT_EQ(s.per_bin.size(), 2u);
+  EXPECT_EQ(s.per_bin[0].frames, 1);
+  EXPECT_EQ(s.per_bin[1].frames, 2);
+  EXPECT_DOUBLE_EQ(*s.per_bin[1].accuracy, 0.5);
+  EXPECT_EQ(s.per_metre.size(), 5u);
+}
+
+TEST(Evaluation, BadBinsNameTheBin) {
+  const auto message = [](const std::string& text) {
+    try {
+      urgr::parseDistanceBins(text);
+    } catch (const urgr::Error& e) {
+      return std::string(e.what());
+    }
+    return std::string();
+  };
+  EXPECT_NE(message("2-5,4-8").find("4-8"), std::string::npos);
+  EXPECT_NE(message("5-2").find("5-2"), std::string::npos);
+  EXPECT_NE(message("abc").find("abc"), std::string::npos);
+  EXPECT_NE(message("2-5x").find("2-5x"), std::string::npos);
+  EXPECT_NE(message("").find("no bin"), std::string::npos);
+  EXPECT_EQ(urgr::parseDistanceBins("2.5-5").front().label(), "2.5-5");
+}
+
+TEST(Evaluation, LatencyMedianAndP95OnlyOverFramesWhereTheStageRan) {
+  urgr::Evaluation e;
+  for (int i = 1; i <= 20; ++i) {
+    auto f = frame(Gesture::Stop, Gesture::Stop, 5);
+    f.stage_ms = {{"total", static_cast<double>(i)}};
+    if (i <= 4) f.stage_ms["enhance"] = 100.0 * i;
+    e.add(f);
+  }
+  e.add(dropped(Gesture::Stop, 5));
+  const auto s = e.summarize();
+  EXPECT_EQ(s.latency_ms.at("total").count, 20);
+  EXPECT_DOUBLE_EQ(s.latency_ms.at("total").median, 10.5);
+  EXPECT_DOUBLE_EQ(s.latency_ms.at("total").p95, 19.05);
+  EXPECT_DOUBLE_EQ(s.latency_ms.at("total").max, 20);
+  EXPECT_EQ(s.latency_ms.at("enhance").count, 4);
+  EXPECT_DOUBLE_EQ(s.latency_ms.at("enhance").median, 250);
+  EXPECT_EQ(s.latency_ms.count("classify"), 0u);
+}
+
+TEST(Evaluation, PercentileInterpolatesLikeNumpy) {
+  EXPECT_DOUBLE_EQ(urgr::percentile({3, 1, 2}, 0.5), 2);
+  EXPECT_DOUBLE_EQ(urgr::percentile({1, 2, 3, 4}, 0.5), 2.5);
+  EXPECT_DOUBLE_EQ(urgr::percentile({7}, 0.95), 7);
+  EXPECT_THROW(urgr::percentile({}, 0.5), urgr::Error);
+}
+
+TEST(Evaluation, EmptyEvaluationHasNoRates) {
+  urgr::Evaluation e;
+  e.addUnlabelled();
+  const auto s = e.summarize();
+  EXPECT_FALSE(s.accuracy);
+  EXPECT_FALSE(s.macro_f1);
+  const auto j = urgr::summaryToJson(s, {});
+  EXPECT_TRUE(j["accuracy"].is_null());
+  EXPECT_EQ(j["frames"]["unlabelled"], 1);
+}
+
+TEST(Evaluation, ReportFilesMatchTheSummary) {
+  const fs::path folder = fs::temp_directory_path() / ("urgr_test_report_" + std::to_string(::getpid()));
+  fs::remove_all(folder);
+  urgr::writeReport(folder.string(), knownEvaluation(), {{"input", "known.bag"}, {"mode", "test"}});
+  for (const char* name : {"report.json", "summary.md", "frames.csv", "per_bin.csv", "per_metre.csv", "per_class.csv",
+                           "confusion.csv", "confusion_per_bin.csv", "latency.csv"}) {
+    EXPECT_TRUE(fs::is_regular_file(folder / name)) << name;
+  }
+  const auto report = nlohmann::json::parse(readFile(folder / "report.json"));
+  EXPECT_EQ(report["format"], "urgr-eval-report");
+  EXPECT_EQ(report["run"]["input"], "known.bag");
+  EXPECT_EQ(report["confusion"][id(Gesture::Pointing)][id(Gesture::Pointing)], 2);
+  EXPECT_EQ(report["per_bin"][0]["bin"], "2-5");
+  EXPECT_DOUBLE_EQ(report["per_bin"][0]["accuracy"].get<double>(), 0.5);
+  EXPECT_TRUE(report["per_bin"][1]["accuracy"].is_null());
+  EXPECT_EQ(report["frames"]["dropped"], 1);
+
+  const std::string confusion = readFile(folder / "confusion.csv");
+  EXPECT_EQ(confusion.substr(0, confusion.find('\n')),
+            "true\\predicted,none,pointing,thumbs_down,thumbs_up,stop,beckoning");
+  EXPECT_NE(confusion.find("\nstop,0,0,0,1,1,0\n"), std::string::npos) << confusion;
+  const std::string per_bin = readFile(folder / "per_bin.csv");
+  EXPECT_NE(per_bin.find("\n2-5,2,5,2,1,0.5,2,1,1\n"), std::string::npos) << per_bin;
+  const std::string frames = readFile(folder / "frames.csv");
+  EXPECT_EQ(std::count(frames.begin(), frames.end(), '\n'), 11) << "a header and one line per labelled frame";
+  const std::string md = readFile(folder / "summary.md");
+  EXPECT_NE(md.find("66.7%"), std::string::npos) << md;
+  EXPECT_NE(md.find("2 without a label"), std::string::npos) << md;
+  fs::remove_all(folder);
+}
+
+TEST(Evaluation, UnwritableReportFolderNamesIt) {
+  try {
+    urgr::writeReport("/proc/urgr_no_such_place/report", knownEvaluation(), {});
+    FAIL() << "expected urgr::Error";
+  } catch (const urgr::Error& e) {
+    EXPECT_NE(std::string(e.what()).find("/proc/urgr_no_such_place"), std::string::npos) << e.what();
+  }
+}
+
+}  // namespace
