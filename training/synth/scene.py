@@ -199,6 +199,30 @@ def _apply_shadows(img, cam, figs, light, ground_row, strength, ao_strength):
         img[Y0:Y1, X0:X1] *= (1 - k * m)[..., None]
 
 
+def draw_view(view_cam, bg_img, ground_v, target, others, light, shadow_k, ao_k):
+    """The target and the other objects ((figure, role) pairs) with their ground shadows over a
+    backdrop image.  Returns the sRGB image, the target's visible person coverage and its amodal
+    coverage (both None when the target is off-screen)."""
+    img = bg_img.copy()
+    casters = [target] + [f for f, _ in others]
+    _apply_shadows(img, view_cam, casters, light, ground_v, shadow_k, ao_k)
+    figs = [target] + [f for f, _ in others]
+    order = sorted(range(len(figs)), key=lambda i: -figs[i].distance_from(view_cam))
+    layers, ids = [], []
+    for i in order:
+        out = R.render_figure(figs[i], view_cam, light, 1.0)
+        if out is not None:
+            layers.append(out)
+            ids.append(i)
+    img, covs = _compose(img, layers, view_cam.width, view_cam.height)
+    if 0 not in ids:
+        return img, None, None
+    _, _, (x0, y0, x1, y1), body_cov = layers[ids.index(0)]
+    amodal = np.zeros((view_cam.height, view_cam.width), dtype=np.float32)
+    amodal[y0:y1, x0:x1] = body_cov
+    return img, covs[ids.index(0)], amodal
+
+
 def render_sample(seed, split, opts):
     """Returns {"image": uint8 RGB 480x640x3, "hr_image": uint8 RGB or None, "label": dict}."""
     if split not in bgs.SPLITS:
@@ -276,31 +300,12 @@ def render_sample(seed, split, opts):
         others.append((f, "occluder"))
 
     params = sensor.sample_params(rng, edge["poor_light"])
-    people = [target] + [f for f, role in others if role in ("bystander", "passer")]
     sun_share = float(np.mean(light.sun) / (np.mean(light.sun) + np.mean(light.sky) + 1e-6))
     shadow_k = float(np.clip(sun_share * rng.uniform(0.7, 1.0), 0.1, 0.75))
     ao_k = float(rng.uniform(0.25, 0.45))
 
-    def draw(view_cam, bg_img, ground_v, occluders_on=True):
-        img = bg_img.copy()
-        casters = people + ([f for f, role in others if role == "occluder"] if occluders_on else [])
-        _apply_shadows(img, view_cam, casters, light, ground_v, shadow_k, ao_k)
-        figs = [target] + [f for f, role in others if occluders_on or role != "occluder"]
-        order = sorted(range(len(figs)), key=lambda i: -figs[i].distance_from(view_cam))
-        layers, ids = [], []
-        for i in order:
-            out = R.render_figure(figs[i], view_cam, light, 1.0)
-            if out is not None:
-                layers.append(out)
-                ids.append(i)
-        img, covs = _compose(img, layers, view_cam.width, view_cam.height)
-        vis = covs[ids.index(0)] if 0 in ids else None
-        amodal = None
-        if 0 in ids:
-            _, _, (x0, y0, x1, y1), body_cov = layers[ids.index(0)]
-            amodal = np.zeros((view_cam.height, view_cam.width), dtype=np.float32)
-            amodal[y0:y1, x0:x1] = body_cov
-        return img, vis, amodal
+    def draw(view_cam, bg_img, ground_v):
+        return draw_view(view_cam, bg_img, ground_v, target, others, light, shadow_k, ao_k)
 
     bg = backdrop.render(0, 0, WIDTH, HEIGHT, WIDTH, HEIGHT) if is_photo else backdrop.render(cam, light)
     photo_dim = float(rng.uniform(0.1, 0.35)) if (is_photo and edge["poor_light"]) else 1.0
@@ -331,7 +336,7 @@ def render_sample(seed, split, opts):
         else:
             hbg = backdrop.render(hcam, light)
             hground = None
-        hframe, _, _ = draw(hcam, hbg, hground, occluders_on=True)
+        hframe, _, _ = draw(hcam, hbg, hground)
         hr = sensor.apply(hframe, params, zoomed=True)
 
     label = {

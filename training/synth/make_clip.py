@@ -1,0 +1,113 @@
+#!/usr/bin/python3
+"""Render the demo clip: one person at several distances performing every gesture, with pauses (the
+none class) between gestures, seen by a fixed low robot camera; plus labels.jsonl keyed by frame index.
+
+  /usr/bin/python3 training/synth/make_clip.py --out test/fixtures/demo
+
+Writes OUT/frames/frame_00000.jpg ... (640x480) and OUT/labels.jsonl with one line per frame:
+{"frame": i, "image": "frames/frame_00000.jpg", "gesture", "arm", "distance_m", "person_box", "camera",
+"background", "seed"}.  Backdrops are procedural (test-split ids) so the committed clip carries no
+third-party image.  Deterministic for a given --seed.
+"""
+import argparse
+import json
+import math
+import os
+import sys
+
+if __package__ in (None, ""):  # run as a script: make the synth package importable
+    sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
+
+import cv2  # noqa: E402
+import numpy as np  # noqa: E402
+
+from synth import backgrounds as bgs  # noqa: E402
+from synth import body as B  # noqa: E402
+from synth import render as R  # noqa: E402
+from synth import scene, sensor  # noqa: E402
+from synth.camera import Camera  # noqa: E402
+
+GESTURE_ORDER = ["pointing", "thumbs_down", "thumbs_up", "stop", "beckoning"]
+
+
+def segments(distances, hold, pause):
+    """(distance, gesture, arm, frames) in clip order: a pause before every gesture and at the end."""
+    out = []
+    for k, d in enumerate(distances):
+        arm = "right" if k % 2 == 0 else "left"
+        for g in GESTURE_ORDER:
+            out.append((d, "none", None, pause))
+            out.append((d, g, arm, hold))
+        out.append((d, "none", None, pause))
+    return out
+
+
+def main(argv=None):
+    p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("--out", required=True)
+    p.add_argument("--seed", type=int, default=2024)
+    p.add_argument("--distances", type=float, nargs="+", default=[4, 8, 12, 16, 20, 24])
+    p.add_argument("--hold", type=int, default=6, help="frames per gesture")
+    p.add_argument("--pause", type=int, default=3, help="frames of no gesture between gestures")
+    p.add_argument("--quality", type=int, default=82, help="JPEG quality of the frames")
+    a = p.parse_args(argv)
+    if a.hold < 1 or a.pause < 1 or not all(1.0 <= d <= 40.0 for d in a.distances):
+        p.error("--hold/--pause must be >= 1 and distances within 1-40 m")
+    frames_dir = os.path.join(a.out, "frames")
+    os.makedirs(frames_dir, exist_ok=True)
+    for name in os.listdir(frames_dir):
+        if name.startswith("frame_") and name.endswith(".jpg"):
+            os.remove(os.path.join(frames_dir, name))
+
+    rng = np.random.default_rng(a.seed)
+    person = B.Body(rng)
+    fov, cam_h = 62.0, 0.55  # a Go1-style head camera: low, looking slightly up
+    fx = 320.0 / math.tan(math.radians(fov) / 2)
+    test_ids = [r for r in range(20) if bgs.procedural_split(r) == "test"]
+    frame = 0
+    lines = []
+    scene_cache = {}
+    for d, gesture, arm, n_frames in segments(a.distances, a.hold, a.pause):
+        if d not in scene_cache:
+            k = len(scene_cache)
+            backdrop = bgs.ProceduralBackdrop(20 * (a.seed + 31 * k) + test_ids[k % len(test_ids)], d)
+            lo, hi = scene._pitch_range(cam_h, min(a.distances), math.atan2(240, fx))
+            cam = Camera(fx, fx, 320, 240, 640, 480, cam_h, 0.5 * (lo + hi))
+            light = scene._light(rng, backdrop.stats(), backdrop.indoor, False)
+            az = math.radians(rng.uniform(-12, 12))
+            if backdrop.indoor:
+                az = float(np.clip(az, -0.8 * (backdrop.half_w - 0.8) / d, 0.8 * (backdrop.half_w - 0.8) / d))
+            # One camera per distance: exposure and white balance stay fixed, only the noise changes.
+            params = sensor.sample_params(rng)
+            params.update(jpeg=90, motion_len=0.0, defocus=0.0, shot=0.0008, read=0.004)
+            scene_cache[d] = (backdrop, cam, backdrop.render(cam, light), light, az, params)
+        backdrop, cam, bg, light, az, params = scene_cache[d]
+        pose, _ = B.sample_pose(rng, gesture, arm or "right")
+        if gesture == "none":
+            pose, _ = B.sample_pose(rng, "none", "right")
+            pose.right, pose.left = B.relaxed_arm(rng), B.relaxed_arm(rng)  # a pause: arms down
+        prims = B.build_figure(person, pose, rng)
+        for _ in range(n_frames):
+            # Small sway and a fresh noise draw per frame, so held gestures are not frozen copies.
+            sway = rng.normal(0, 0.015, 2)
+            pos = (d * math.sin(az) + sway[0], d * math.cos(az) + sway[1])
+            fig = R.Figure(prims, person.mats, scene._rotz(scene._facing_camera(*pos) + 0.1 * math.sin(frame / 7.0)),
+                           np.array([pos[0], pos[1], 0.0]))
+            img, vis, _ = scene.draw_view(cam, bg, None, fig, [], light, 0.5, 0.35)
+            box = scene._box_of(vis)
+            params["noise_seed"] = int(rng.integers(0, 2 ** 31 - 1))
+            u8 = sensor.apply(img, params)
+            name = "frames/frame_%05d.jpg" % frame
+            cv2.imwrite(os.path.join(a.out, name), u8[..., ::-1], [cv2.IMWRITE_JPEG_QUALITY, a.quality])
+            lines.append({"frame": frame, "image": name, "gesture": gesture, "arm": arm, "distance_m": d,
+                          "person_box": box, "camera": cam.label(), "background": backdrop.id, "seed": a.seed})
+            frame += 1
+    with open(os.path.join(a.out, "labels.jsonl"), "w") as f:
+        for line in lines:
+            f.write(json.dumps(line, sort_keys=True) + "\n")
+    size = sum(os.path.getsize(os.path.join(frames_dir, n)) for n in os.listdir(frames_dir))
+    print(json.dumps({"frames": frame, "bytes": size, "out": a.out}))
+
+
+if __name__ == "__main__":
+    main()
