@@ -1,0 +1,139 @@
+#!/usr/bin/python3
+"""Smoke test of the whole training pipeline from a clean clone (< 3 min on 2 cores):
+tiny generated dataset -> a few steps of train_hqnet.py and train_gvit.py (loss must fall) ->
+resume -> GViT on HQ-Net output -> evaluate.py -> export_onnx.py (cv2.dnn parity) -> the exports load
+and run in cv2.dnn as their sidecars describe -> a 2-process DDP run (gloo) through torchrun.
+
+  /usr/bin/python3 training/tests/smoke_train.py [--keep DIR] [--no-ddp]
+Exit status 0 on success; on failure the failing step and its output are printed.
+"""
+import argparse
+import csv
+import json
+import os
+import shutil
+import subprocess
+import sys
+import tempfile
+import time
+
+import numpy as np
+
+HERE = os.path.dirname(os.path.abspath(__file__))
+TRAINING = os.path.dirname(HERE)
+PY = "/usr/bin/python3"
+
+
+class SmokeFailure(Exception):
+    pass
+
+
+def run(step, cmd, env=None):
+    started = time.time()
+    result = subprocess.run(cmd, capture_output=True, text=True, env={**os.environ, **(env or {})})
+    if result.returncode != 0:
+        raise SmokeFailure(f"{step}: exit {result.returncode}\n$ {' '.join(cmd)}\n{result.stdout[-3000:]}\n{result.stderr[-3000:]}")
+    print(f"ok   {step} ({time.time() - started:.1f} s)", flush=True)
+    return result.stdout
+
+
+def train_losses(run_dir):
+    with open(os.path.join(run_dir, "log.csv"), newline="") as f:
+        return [float(r["loss"]) for r in csv.DictReader(f) if r["phase"] == "train"]
+
+
+def check_falls(step, losses, fraction):
+    if len(losses) < 6:
+        raise SmokeFailure(f"{step}: only {len(losses)} train-loss rows in log.csv")
+    first, last = np.mean(losses[:3]), np.mean(losses[-3:])
+    if not last < fraction * first:
+        raise SmokeFailure(f"{step}: loss did not fall enough: first {first:.5f}, last {last:.5f} (need < {fraction} x first)")
+    print(f"ok   {step}: loss {first:.5f} -> {last:.5f}", flush=True)
+
+
+def check_opencv_loads(models_dir, name):
+    import cv2
+    sidecar = json.load(open(os.path.join(models_dir, f"{name}.json")))
+    net = cv2.dnn.readNetFromONNX(os.path.join(models_dir, sidecar["onnx"]))
+    w, h = sidecar["input"]["width"], sidecar["input"]["height"]
+    net.setInput(np.zeros((1, 3, h, w), np.float32), sidecar["input"]["name"])
+    if "preprocess" in sidecar:
+        net.setInput(np.zeros((1, 1, h, w), np.float32), sidecar["preprocess"]["canny"]["input"])
+    out = net.forward(sidecar["output"]["names"][0])
+    if not np.isfinite(out).all():
+        raise SmokeFailure(f"{name}: cv2.dnn output is not finite")
+    print(f"ok   cv2.dnn loads and runs {name}.onnx -> {tuple(out.shape)}", flush=True)
+
+
+def main():
+    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--keep", help="work in this folder and keep it (default: a temporary folder, removed)")
+    parser.add_argument("--no-ddp", action="store_true", help="skip the torchrun DDP step")
+    args = parser.parse_args()
+    work = args.keep or tempfile.mkdtemp(prefix="urgr_smoke_")
+    os.makedirs(work, exist_ok=True)
+    started = time.time()
+    env = {"OMP_NUM_THREADS": "2"}
+    data, models, fixtures = (os.path.join(work, d) for d in ("data", "models", "fixtures"))
+    # 32 px models keep this fast on a busy 2-core machine; export/parity of the default sizes is
+    # covered by test_export.py and make_test_models.py --default-architecture.
+    common = ["--data", data, "--workers", "0", "--no-progress", "--no-augment", "--log-every", "1",
+              "--warmup-steps", "2", "--image-size", "32", "--threads", "2"]
+    small_hqnet = ["--width", "4", "--edge-width", "4", "--latent", "8,8,16"]
+    try:
+        run("tiny dataset", [PY, os.path.join(HERE, "tiny_dataset.py"), data, "--per-class", "6"])
+        # Full-batch steps on a fixed, unaugmented set: the loss must fall monotonically-ish.
+        hq = os.path.join(work, "hqnet")
+        run("train_hqnet.py", [PY, os.path.join(TRAINING, "train_hqnet.py"), *common, *small_hqnet, "--out", hq,
+                               "--epochs", "8", "--batch-size", "32", "--lr", "0.005", "--jpeg-min", "20",
+                               "--jpeg-max", "20"], env)
+        check_falls("HQ-Net loss", train_losses(hq), 0.95)
+        gv = os.path.join(work, "gvit")
+        gvit_small = ["--patch", "8"]
+        run("train_gvit.py", [PY, os.path.join(TRAINING, "train_gvit.py"), *common, *gvit_small, "--out", gv,
+                              "--epochs", "10", "--batch-size", "32", "--lr", "0.002"], env)
+        check_falls("GViT loss", train_losses(gv), 0.9)
+        run("train_gvit.py --resume", [PY, os.path.join(TRAINING, "train_gvit.py"), *common, *gvit_small,
+                                       "--out", gv, "--epochs", "11", "--batch-size", "32", "--lr", "0.002",
+                                       "--resume", os.path.join(gv, "last.pt")], env)
+        if len(train_losses(gv)) != 11:
+            raise SmokeFailure(f"resume: expected 11 train rows in log.csv, found {len(train_losses(gv))}")
+        run("train_gvit.py --sr-model hqnet", [PY, os.path.join(TRAINING, "train_gvit.py"), *common,
+                                               "--out", os.path.join(work, "gvit_sr"), "--max-steps", "2",
+                                               "--batch-size", "8", "--sr-model", "hqnet", "--model", "gcn",
+                                               "--hqnet-checkpoint", os.path.join(hq, "best.pt")], env)
+        report = os.path.join(work, "eval.json")
+        run("evaluate.py", [PY, os.path.join(TRAINING, "evaluate.py"), "--data", data, "--split", "val",
+                            "--classifier", os.path.join(gv, "best.pt"), "--sr-model", "hqnet",
+                            "--hqnet-checkpoint", os.path.join(hq, "best.pt"), "--workers", "0",
+                            "--out-json", report, "--out-md", os.path.join(work, "eval.md")], env)
+        results = json.load(open(report))
+        if not 0 <= results["classification"]["accuracy"] <= 1 or "hqnet" not in results["super_resolution"]["pairs"]["all"]:
+            raise SmokeFailure("evaluate.py: report lacks accuracy or HQ-Net PSNR")
+        for ckpt, name in ((os.path.join(hq, "best.pt"), "hqnet"), (os.path.join(gv, "best.pt"), "gvit")):
+            run(f"export_onnx.py {name}", [PY, os.path.join(TRAINING, "export_onnx.py"), "--checkpoint", ckpt,
+                                           "--name", name, "--out-dir", models, "--fixture-dir", fixtures,
+                                           "--allow-uniform-attention", "--metrics", report])
+            check_opencv_loads(models, name)
+        if not args.no_ddp:
+            torchrun = shutil.which("torchrun")
+            if torchrun is None:
+                raise SmokeFailure("torchrun not found (python3-torch ships it); use --no-ddp to skip")
+            # --redirects/--tee 1: Debian's torch 1.13 on Python 3.11 crashes on the default value 0.
+            run("torchrun DDP (2 processes, gloo)",
+                [torchrun, "--standalone", "--nproc_per_node=2", "--redirects", "1", "--tee", "1",
+                 "--log_dir", os.path.join(work, "torchrun_logs"), os.path.join(TRAINING, "train_gvit.py"),
+                 *common[:-2], "--threads", "1", "--out", os.path.join(work, "gvit_ddp"), "--max-steps", "2",
+                 "--batch-size", "8", "--model", "vit", "--patch", "8"], {"OMP_NUM_THREADS": "1"})
+    except SmokeFailure as failure:
+        print(f"FAIL {failure}", file=sys.stderr)
+        return 1
+    finally:
+        if not args.keep:
+            shutil.rmtree(work, ignore_errors=True)
+    print(f"smoke_train: all steps passed in {time.time() - started:.0f} s")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
