@@ -170,11 +170,13 @@ def _box_of(cov, thr=0.3):
 
 
 def crop_rect(box, width, height, a=CROP_A):
-    """The crop rule of issue 2: person box grown by diag / a on every side, clamped to the frame."""
+    """The crop rule of issue 2 in its integer form (as the C++ core and training/urgr_train/crop.py
+    apply it): margin m = diag / a; x0 = floor(x - m), x1 = ceil(x + w + m), clamped to the frame.
+    The zoomed pair covers exactly this rectangle, so it aligns pixel for pixel with the webcam crop."""
     x, y, w, h = box
-    e = math.hypot(w, h) / a
-    x0, y0 = max(0.0, x - e), max(0.0, y - e)
-    x1, y1 = min(float(width), x + w + e), min(float(height), y + h + e)
+    m = math.hypot(w, h) / a
+    x0, y0 = max(0, math.floor(x - m)), max(0, math.floor(y - m))
+    x1, y1 = min(width, math.ceil(x + w + m)), min(height, math.ceil(y + h + m))
     return x0, y0, x1 - x0, y1 - y0
 
 
@@ -356,7 +358,7 @@ def render_sample(seed, split, opts):
         "occluder": occ_kind,
         "bystanders": sum(1 for _, r in others if r == "bystander"),
         "person_height_m": round(body.H, 3),
-        "hr_crop": [round(v, 2) for v in crop],
+        "hr_crop": [int(v) for v in crop],
         "hr_size": [opts.hr_size, opts.hr_size] if hr is not None else None,
         "sensor": {k: (round(v, 4) if isinstance(v, float) else v) for k, v in params.items() if k != "noise_seed"},
     }

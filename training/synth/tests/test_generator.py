@@ -8,6 +8,7 @@ import sys
 import tempfile
 import unittest
 
+import cv2
 import numpy as np
 
 sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__)))))
@@ -68,15 +69,27 @@ class SampleTest(unittest.TestCase):
             self.assertTrue(2.0 <= L["distance_m"] <= 28.0)
             x, y, w, h = L["person_box"]
             self.assertTrue(0 <= x and 0 <= y and x + w <= 640 and y + h <= 480 and w > 0 and h > 0)
-            e = math.hypot(w, h) / 6.5
+            m = math.hypot(w, h) / 6.5
             cx0, cy0, cw, ch = L["hr_crop"]
-            self.assertAlmostEqual(cx0, max(0.0, x - e), places=1)
-            self.assertAlmostEqual(cx0 + cw, min(640.0, x + w + e), places=1)
-            self.assertAlmostEqual(cy0, max(0.0, y - e), places=1)
+            self.assertEqual(cx0, max(0, math.floor(x - m)))
+            self.assertEqual(cx0 + cw, min(640, math.ceil(x + w + m)))
+            self.assertEqual(cy0, max(0, math.floor(y - m)))
+            self.assertEqual(cy0 + ch, min(480, math.ceil(y + h + m)))
             for k in ("fx", "fy", "cx", "cy", "height_m", "pitch_rad"):
                 self.assertIn(k, L["camera"])
             self.assertEqual(L["split"], "val")
             self.assertTrue(L["background_licence"])
+
+    def test_zoomed_pair_shows_the_same_region_as_the_webcam_crop(self):
+        for seed in range(4):
+            s = scene.render_sample(seed, "train", scene.Options(hr_size=128, edge_p={}))
+            x, y, w, h = s["label"]["hr_crop"]
+            lr = s["image"][y:y + h, x:x + w].astype(np.float32)
+            hr = cv2.resize(s["hr_image"], (w, h), interpolation=cv2.INTER_AREA).astype(np.float32)
+            shift = max(2, w // 4)
+            aligned = np.abs(lr - hr).mean()
+            shifted = np.abs(lr[:, shift:] - hr[:, :-shift]).mean()
+            self.assertLess(aligned, 0.6 * shifted, "seed %d" % seed)
 
     def test_far_people_are_small_and_near_people_large(self):
         far = scene.render_sample(7, "train", scene.Options(24, 25, 0, edge_p={}))
