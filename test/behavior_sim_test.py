@@ -2,7 +2,8 @@
 """behavior_node driving go1_sim_node: each gesture's behaviour, flicker, watchdog, recognizer restart.
 
 Run by the behavior_*.test launch files with the scenario name as first argument:
-  beckoning | pointing | thumbs_down | tilt_and_stop | flicker | watchdog | restart
+  beckoning | pointing | thumbs_down | tilt_and_stop | flicker | watchdog | restart | safety |
+  disabled_start
 """
 import math
 import os
@@ -15,6 +16,8 @@ import unittest
 
 import rospy
 import rostest
+from std_srvs.srv import SetBool
+from urgr.msg import GestureStamped
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 from behavior_harness import (GESTURES, Harness, high_cmd_moves, load_behavior_config,  # noqa: E402
@@ -248,7 +251,74 @@ class Restart(SimTestCase):
                 publisher.wait(5)
 
 
+def enable(on):
+    rospy.wait_for_service("behavior/enable", 10.0)
+    return rospy.ServiceProxy("behavior/enable", SetBool)(on)
+
+
+class Safety(SimTestCase):
+    user_xy = (40.0, 0.0)
+
+    def walk(self):
+        self.h.hold("none", 0.5)  # release whatever the previous test left held
+        walking = self.h.hold("beckoning", 5.0, until=lambda: self.h.speed()[0] > 0.4)
+        self.assertTrue(walking, "never walked; state %s" % self.h.state_name())
+
+    def test_bad_message_faults_into_a_streamed_stop(self):
+        self.walk()
+        bad = GestureStamped()
+        bad.gesture = 9  # no such gesture
+        bad.confidence = 0.99
+        self.h.gesture_pub.publish(bad)
+        faulted = self.h.wait(1.0, until=lambda: self.h.state_name() == "fault")
+        self.assertTrue(faulted, "state %s" % self.h.state_name())
+        self.assertIn("gesture id 9", self.h.state.cause)
+        self.h.wait(0.1)
+        # Still streaming, and every command is a stop, even though good gestures keep coming.
+        start = time.monotonic()
+        self.h.hold("beckoning", 1.0)
+        high_cmds, twists = self.h.commands_since(start)
+        self.assertGreater(len(high_cmds), 0.5 / PERIOD)
+        self.assertFalse(any(high_cmd_moves(m) for m in high_cmds))
+        self.assertFalse(any(twist_moves(m) for m in twists))
+        self.assertTrue(enable(True).success)
+        self.assertTrue(self.h.wait(0.5, until=lambda: self.h.state_name() == "standing"), self.h.state_name())
+
+    def test_estop_stops_at_once_and_needs_enable(self):
+        self.walk()
+        self.h.estop_pub.publish(True)
+        t_estop = time.monotonic()
+        stopped = self.h.hold("beckoning", 1.0, until=lambda: self.h.state_name() == "estop")
+        self.assertTrue(stopped)
+        with self.h.lock:
+            first_zero = next((t for t, m in self.h.high_cmds if t >= t_estop and not high_cmd_moves(m)), None)
+        self.assertIsNotNone(first_zero)
+        rospy.loginfo("e-stop -> zero velocity on high_cmd: %.3f s", first_zero - t_estop)
+        self.assertLess(first_zero - t_estop, PERIOD + 0.05)
+        self.assertFalse(enable(True).success, "enable must be refused while the e-stop is active")
+        self.h.estop_pub.publish(False)
+        self.assertTrue(self.h.wait(0.5, until=lambda: self.h.state_name() == "disabled"), self.h.state_name())
+        self.h.hold("beckoning", 1.5)
+        self.assert_still(0.5, "e-stop released without enable")
+        self.assertTrue(enable(True).success)
+        self.h.hold("none", 0.5)
+        moving = self.h.hold("beckoning", 5.0, until=lambda: self.h.speed()[0] > 0.2)
+        self.assertTrue(moving, "enable did not restore motion")
+
+
+class DisabledStart(SimTestCase):
+    def test_starts_disabled_until_enabled(self):
+        self.assertEqual(self.h.state_name(), "disabled")
+        self.h.hold("beckoning", 2.0)
+        self.assertEqual(self.h.state_name(), "disabled")
+        self.assert_still(0.5, "motion before enable")
+        self.assertTrue(enable(True).success)
+        moving = self.h.hold("beckoning", 5.0, until=lambda: self.h.speed()[0] > 0.2)
+        self.assertTrue(moving, "no motion after enable")
+
+
 SCENARIOS = {
+    "safety": Safety, "disabled_start": DisabledStart,
     "beckoning": Beckoning, "pointing": Pointing, "thumbs_down": ThumbsDown, "tilt_and_stop": TiltAndStop,
     "flicker": Flicker, "watchdog": Watchdog, "restart": Restart,
 }
