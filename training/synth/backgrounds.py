@@ -86,8 +86,14 @@ class PhotoBackdrop:
     def __init__(self, entry, img, rng, cam_w, cam_h, fy, cy, pitch_range):
         self.entry = entry
         self.id, self.path, self.licence, self.hz, self.ground, self.xr, self.max_d, self.indoor, _ = entry
+        self.xr = tuple(self.xr)
         self.img, self.half = img
         ph, pw = self.img.shape[:2]
+        # A mirrored photo is as valid a scene (horizon and ground unchanged): twice the backdrops.
+        self.flip = bool(rng.random() < 0.5)
+        if self.flip:
+            self.xr = (1.0 - self.xr[1], 1.0 - self.xr[0])
+        self.tone = (rng.uniform(0.8, 1.15) * rng.uniform(0.95, 1.05, 3)).astype(np.float32)
         k_max = min(pw / cam_w, ph / cam_h)
         self.k = float(rng.uniform(0.45, 1.0) * k_max)
         self.x0 = float(rng.uniform(0, pw - cam_w * self.k))
@@ -112,6 +118,8 @@ class PhotoBackdrop:
         """sRGB float image of image-pixel rectangle (x, y, w, h) resampled to out_w x out_h."""
         sx, sy = self.k * w / out_w, self.k * h / out_h
         px0, py0 = self.x0 + self.k * x, self.y0 + self.k * y
+        if self.flip:  # x0 is in mirrored-photo coordinates: read the mirror region, flip the result
+            px0 = self.img.shape[1] - (px0 + self.k * w)
         src = self.img
         if sx > 1.2 or sy > 1.2:
             # Shrinking: area-average the covering window (sub-pixel offset of under one photo pixel).
@@ -127,7 +135,9 @@ class PhotoBackdrop:
             M = np.array([[sx, 0, px0 + 0.5 * sx - 0.5], [0, sy, py0 + 0.5 * sy - 0.5]], dtype=np.float64)
             out = cv2.warpAffine(src, M, (out_w, out_h), flags=cv2.INTER_LINEAR | cv2.WARP_INVERSE_MAP,
                                  borderMode=cv2.BORDER_REFLECT)
-        return out[..., ::-1].astype(np.float32) / 255.0
+        if self.flip:
+            out = out[:, ::-1]
+        return np.clip(out[..., ::-1].astype(np.float32) * (self.tone / 255.0), 0, 1)
 
     def stats(self):
         """Mean linear colour of the sky part and of the ground part of the crop (for light matching)."""

@@ -352,6 +352,7 @@ def render_sample(seed, split, opts):
         "background": backdrop.id,
         "background_licence": backdrop.licence,
         "background_kind": "photo" if is_photo else ("room" if backdrop.indoor else "outdoor"),
+        "background_mirrored": bool(is_photo and backdrop.flip),
         "split": split,
         "none_pose": none_pose,
         "edge_cases": sorted(k for k, v in edge.items() if v),

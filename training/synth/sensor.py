@@ -10,13 +10,13 @@ def sample_params(rng, poor_light=False):
         "gain": float(rng.uniform(0.75, 1.3)),
         "gamma": float(rng.uniform(0.85, 1.15)),
         "wb": rng.uniform(0.92, 1.08, 3).tolist(),
-        "defocus": float(rng.uniform(0.3, 1.3)) if rng.random() < 0.5 else 0.0,
-        "motion_len": float(rng.uniform(1.5, 6.0)) if rng.random() < 0.25 else 0.0,
+        "defocus": float(rng.uniform(0.3, 0.9)) if rng.random() < 0.4 else 0.0,
+        "motion_len": float(rng.uniform(1.5, 4.5)) if rng.random() < 0.2 else 0.0,
         "motion_angle": float(rng.uniform(0, 180)),
         "shot": float(rng.uniform(0.0003, 0.003)),
         "read": float(rng.uniform(0.0, 0.012)),
         "vignette": float(rng.uniform(0.0, 0.35)),
-        "jpeg": int(rng.integers(35, 96)),
+        "jpeg": int(rng.integers(50, 96)),
         "noise_seed": int(rng.integers(0, 2 ** 31 - 1)),
     }
     if poor_light:
