@@ -59,6 +59,7 @@ set(URGR_CORE_SOURCES
   src/core/super_resolver.cpp
   src/core/gesture_classifier.cpp
   src/core/person_detector.cpp
+  src/core/person_finder.cpp
   src/core/behavior_command.cpp
   src/core/behavior_config.cpp
   src/core/behavior.cpp
@@ -125,6 +126,12 @@ target_compile_definitions(urgr_image PRIVATE URGR_MODELS_DIR="${PROJECT_SOURCE_
 add_executable(urgr_bench src/tools/urgr_bench.cpp)
 target_link_libraries(urgr_bench urgr_core)
 target_compile_definitions(urgr_bench PRIVATE URGR_MODELS_DIR="${PROJECT_SOURCE_DIR}/models")
+# Person detector: recall by distance (plain pass vs small-person strategy) and latency per input size.
+foreach(tool detector_eval bench_detector)
+  add_executable(urgr_${tool} src/tools/${tool}.cpp)
+  target_link_libraries(urgr_${tool} urgr_core)
+  target_compile_definitions(urgr_${tool} PRIVATE URGR_MODELS_DIR="${PROJECT_SOURCE_DIR}/models")
+endforeach()
 # <tools: add new tool targets above this line>
 
 install(TARGETS urgr_core urgr_ros urgr_nodelets camera_node urgr_node urgr_image
@@ -182,18 +189,20 @@ if(CATKIN_ENABLE_TESTING)
     test/test_behavior_go1_sim.cpp)
   target_link_libraries(test_behavior urgr_core)
   target_compile_definitions(test_behavior PRIVATE URGR_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
-  # Real photos of people for the detector tests, copied from Debian packages (never committed).
+  # Real photos of people for the detector tests, copied from Debian packages (never committed), and
+  # frames with a real pedestrian cut-out rendered at 20 m (scripts/detector_render.py).
   set(URGR_TEST_IMAGES_DIR ${CMAKE_BINARY_DIR}/test_images)
   add_custom_command(
     OUTPUT ${URGR_TEST_IMAGES_DIR}/stamp
     COMMAND ${PROJECT_SOURCE_DIR}/test/tools/fetch_test_images.sh ${URGR_TEST_IMAGES_DIR}
+    COMMAND /usr/bin/python3 ${PROJECT_SOURCE_DIR}/scripts/detector_render.py --images ${URGR_TEST_IMAGES_DIR}
+            --out ${URGR_TEST_IMAGES_DIR}/rendered --distances 20 --per-distance 6
     COMMAND ${CMAKE_COMMAND} -E touch ${URGR_TEST_IMAGES_DIR}/stamp
-    DEPENDS ${PROJECT_SOURCE_DIR}/test/tools/fetch_test_images.sh
-    COMMENT "Copying real test photos into ${URGR_TEST_IMAGES_DIR}")
+    DEPENDS ${PROJECT_SOURCE_DIR}/test/tools/fetch_test_images.sh ${PROJECT_SOURCE_DIR}/scripts/detector_render.py
+    COMMENT "Copying real test photos into ${URGR_TEST_IMAGES_DIR}, rendering far people")
   add_custom_target(urgr_test_images DEPENDS ${URGR_TEST_IMAGES_DIR}/stamp)
   add_dependencies(tests urgr_test_images)
-  urgr_add_gtest(test_person_detector test/test_person_detector.cpp)
-  target_link_libraries(test_person_detector urgr_core GTest::Main)
+  urgr_add_gtest(test_person_detector test/test_person_detector.cpp test/test_person_finder.cpp)
   target_compile_definitions(test_person_detector PRIVATE
     URGR_SOURCE_DIR="${PROJECT_SOURCE_DIR}" URGR_TEST_IMAGES_DIR="${URGR_TEST_IMAGES_DIR}")
   # Evaluation metrics and the dataset folder format (issue 7).

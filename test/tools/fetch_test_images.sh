@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
 # Copies the real photos of people used by the detector tests out of Debian packages into DEST:
 #   astronaut.png (Eileen Collins, NASA, public domain) and camera.png (CC0, Lav Varshney) from
-#   python3-skimage's data folder, vtest.avi (real pedestrians, 768x576) from opencv-doc.
+#   python3-skimage's data folder, vtest.avi (real pedestrians, 768x576) and two people-free street
+#   photos used as render backgrounds (leuvenA.jpg, building.jpg) from opencv-doc.
 # They are not committed: the tests take them from the installed packages (scripts/install_deps.sh).
 # Where a package is not installed, its .deb is fetched with `apt-get download` (no root needed)
 # into ${URGR_CACHE:-~/.cache/urgr}/debs and unpacked there.
@@ -30,5 +31,7 @@ skimage_data=/usr/lib/python3/dist-packages/skimage/data
 for name in astronaut.png camera.png; do
   cp -f "$(from_package python3-skimage "$skimage_data/$name")" "$dest/$name"
 done
-cp -f "$(from_package opencv-doc /usr/share/doc/opencv-doc/examples/data/vtest.avi)" "$dest/vtest.avi"
-echo "fetch_test_images: astronaut.png camera.png vtest.avi in $dest"
+for name in vtest.avi leuvenA.jpg building.jpg; do
+  cp -f "$(from_package opencv-doc "/usr/share/doc/opencv-doc/examples/data/$name")" "$dest/$name"
+done
+echo "fetch_test_images: astronaut.png camera.png vtest.avi leuvenA.jpg building.jpg in $dest"

@@ -1,0 +1,111 @@
+// Finding and keeping the user at up to ~28 m: a 1.75 m person at 25 m is ~40 px tall in a 640x480
+// frame and ~35 px after the stretch to the 416 net input, where one full-frame pass often misses
+// them. PersonFinder runs the detector on several regions per frame:
+//   - a full-frame pass (every frame while nobody is the user, every Nth frame once the user is tracked),
+//   - overlapping zoomed tiles, a few per frame in round-robin order (the whole frame every few frames),
+//   - a zoomed window around the user's predicted box, every frame while the user is tracked,
+// merges the boxes, keeps identities across frames (IoU / centre distance to a constant-velocity
+// prediction) and chooses the user: the tracked user first, else by policy (highest score or largest
+// box). A bystander gets their own identity and does not take over while the user's track lives.
+#pragma once
+
+#include <functional>
+#include <string>
+#include <vector>
+
+#include <opencv2/core.hpp>
+
+#include "urgr/person_detector.hpp"
+
+namespace urgr {
+
+enum class UserPolicy { HighestScore, LargestBox };
+
+/// "highest_score" or "largest_box"; throws urgr::Error naming the value otherwise.
+UserPolicy userPolicyFromName(const std::string& name);
+const char* userPolicyName(UserPolicy policy);
+
+struct PersonFinderOptions {
+  bool small_person_search = true;  // false: one full-frame pass per frame (the plain detector)
+  int full_frame_every = 4;         // while the user is tracked, the full-frame pass runs every Nth frame
+  int tile_rows = 3;                // zoomed tile grid over the frame (tiles keep the frame's aspect)
+  int tile_cols = 3;
+  double tile_overlap = 0.25;       // fraction of a tile shared with its neighbour (> a far person's size)
+  int tiles_per_frame = 2;          // tiles scanned per frame while no user is tracked
+  int tiles_per_frame_tracked = 1;  // ... and while the user is tracked (newcomers far away; 0 = none)
+  double window_scale = 5.0;        // tracked window height = this x the user's box height (a 3x window
+                                    // upsamples a far person so much that the net misses them)
+  int min_window_height = 160;      // px; the tracked window never zooms in further than this
+  double merge_iou = 0.5;           // boxes of overlapping passes above this IoU are one person
+  double match_iou = 0.2;           // a box continues a track above this IoU with the track's prediction,
+  double match_centre = 0.75;       // or with its centre within this x the track's height of it
+  int max_missed = 8;               // frames a track survives unseen where it was searched for
+  UserPolicy policy = UserPolicy::HighestScore;  // who becomes the user when nobody is tracked
+
+  /// Throws urgr::Error naming the first invalid field and its value.
+  void validate() const;
+};
+
+struct TrackedPerson {
+  int id = -1;          // stable identity, 0, 1, 2, ... in order of first sighting
+  cv::Rect2f box;       // this frame's box, frame pixels
+  float score = 0;
+  int frames_seen = 0;  // frames this identity has been detected in
+};
+
+struct FoundPeople {
+  std::vector<TrackedPerson> persons;  // people detected in this frame, best score first
+  int user = -1;                       // index into persons of the user; -1 when the user is not seen now
+  int user_id = -1;                    // the user's identity (kept through short misses); -1 when none
+  int people_seen = 0;                 // distinct identities since construction or reset()
+  int passes = 0;                      // detector passes run on this frame
+  std::vector<cv::Rect> regions;       // the regions searched on this frame (for overlays and tests)
+};
+
+class PersonFinder {
+ public:
+  /// Boxes in frame pixels of the people inside `region` of `bgr` (PersonDetector::detectIn).
+  using DetectFn = std::function<std::vector<PersonDetection>(const cv::Mat& bgr, const cv::Rect& region)>;
+
+  /// Runs `detector`, which must outlive the finder. Throws urgr::Error on invalid options.
+  PersonFinder(PersonDetector& detector, const PersonFinderOptions& options);
+  PersonFinder(DetectFn detect, const PersonFinderOptions& options);
+
+  /// One frame of a sequence (BGR 8-bit). Throws urgr::Error on an empty or non-8UC3 frame.
+  FoundPeople find(const cv::Mat& bgr);
+
+  /// Forgets every identity and the user (e.g. after the camera moved a lot or a new session).
+  void reset();
+
+  const PersonFinderOptions& options() const { return options_; }
+
+ private:
+  struct Track {
+    int id;
+    cv::Rect2f box;       // last seen
+    cv::Point2f velocity; // centre motion per frame
+    float score;
+    int frames_seen = 1;
+    int missed = 0;       // consecutive frames unseen although its predicted centre was searched
+    int unseen = 0;       // consecutive frames unseen at all
+  };
+
+  struct Region {
+    cv::Rect rect;
+    bool tile;  // a tile drops boxes cut by its inner edges; the full frame and user window keep all
+  };
+  /// This frame's regions; advances the round-robin tile cursor.
+  std::vector<Region> planRegions(cv::Size frame);
+  cv::Rect2f predicted(const Track& track) const;
+
+  DetectFn detect_;
+  PersonFinderOptions options_;
+  std::vector<Track> tracks_;
+  int next_id_ = 0;
+  int user_id_ = -1;
+  long frame_index_ = 0;
+  int next_tile_ = 0;
+  cv::Size frame_size_;
+};
+
+}  // namespace urgr

@@ -1,0 +1,257 @@
+#include "urgr/person_finder.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <sstream>
+
+#include "urgr/error.hpp"
+
+namespace urgr {
+namespace {
+
+template <typename T>
+void requireRange(const char* name, T value, T low, T high) {
+  if (!(value >= low && value <= high)) {
+    std::ostringstream msg;
+    msg << "person finder parameter " << name << " must be in [" << low << ", " << high << "], got " << value;
+    throw Error(msg.str());
+  }
+}
+
+double iou(const cv::Rect2f& a, const cv::Rect2f& b) {
+  const double inter = (a & b).area();
+  const double uni = a.area() + b.area() - inter;
+  return uni > 0 ? inter / uni : 0.0;
+}
+
+cv::Point2f centre(const cv::Rect2f& r) { return {r.x + r.width / 2, r.y + r.height / 2}; }
+
+/// A box that ends on a tile's inner edge is a person cut by the tile: a neighbouring tile or the
+/// full-frame pass sees them whole, and the cut box would otherwise survive as a second person.
+bool cutByRegion(const cv::Rect2f& box, const cv::Rect& region, cv::Size frame) {
+  const float margin = 2.0f;
+  return (region.x > 0 && box.x <= region.x + margin) || (region.y > 0 && box.y <= region.y + margin) ||
+         (region.x + region.width < frame.width && box.x + box.width >= region.x + region.width - margin) ||
+         (region.y + region.height < frame.height && box.y + box.height >= region.y + region.height - margin);
+}
+
+/// Greedy merge, best score first: drops a box that overlaps a kept one above `merge_iou` or lies
+/// mostly inside it (a zoomed pass may find a part of someone the full pass found whole).
+std::vector<PersonDetection> merge(std::vector<PersonDetection> boxes, double merge_iou) {
+  std::stable_sort(boxes.begin(), boxes.end(),
+                   [](const PersonDetection& a, const PersonDetection& b) { return a.score > b.score; });
+  std::vector<PersonDetection> kept;
+  for (const auto& candidate : boxes) {
+    bool duplicate = false;
+    for (const auto& k : kept) {
+      const double inter = (candidate.box & k.box).area();
+      if (iou(candidate.box, k.box) > merge_iou || inter > 0.8 * std::min(candidate.box.area(), k.box.area())) {
+        duplicate = true;
+        break;
+      }
+    }
+    if (!duplicate) kept.push_back(candidate);
+  }
+  return kept;
+}
+
+}  // namespace
+
+UserPolicy userPolicyFromName(const std::string& name) {
+  if (name == "highest_score") return UserPolicy::HighestScore;
+  if (name == "largest_box") return UserPolicy::LargestBox;
+  throw Error("person finder parameter user_policy must be \"highest_score\" or \"largest_box\", got \"" + name + "\"");
+}
+
+const char* userPolicyName(UserPolicy policy) {
+  return policy == UserPolicy::HighestScore ? "highest_score" : "largest_box";
+}
+
+void PersonFinderOptions::validate() const {
+  requireRange("full_frame_every", full_frame_every, 1, 1000);
+  requireRange("tile_rows", tile_rows, 1, 8);
+  requireRange("tile_cols", tile_cols, 1, 8);
+  requireRange("tile_overlap", tile_overlap, 0.0, 0.75);
+  requireRange("tiles_per_frame", tiles_per_frame, 0, 64);
+  requireRange("tiles_per_frame_tracked", tiles_per_frame_tracked, 0, 64);
+  requireRange("window_scale", window_scale, 1.2, 20.0);
+  requireRange("min_window_height", min_window_height, 16, 4096);
+  requireRange("merge_iou", merge_iou, 0.05, 1.0);
+  requireRange("match_iou", match_iou, 0.01, 1.0);
+  requireRange("match_centre", match_centre, 0.0, 5.0);
+  requireRange("max_missed", max_missed, 0, 1000);
+}
+
+PersonFinder::PersonFinder(PersonDetector& detector, const PersonFinderOptions& options)
+    : PersonFinder([&detector](const cv::Mat& bgr, const cv::Rect& region) { return detector.detectIn(bgr, region); },
+                   options) {}
+
+PersonFinder::PersonFinder(DetectFn detect, const PersonFinderOptions& options)
+    : detect_(std::move(detect)), options_(options) {
+  options_.validate();
+  if (!detect_) throw Error("person finder: no detector given");
+}
+
+void PersonFinder::reset() {
+  tracks_.clear();
+  next_id_ = 0;
+  user_id_ = -1;
+  frame_index_ = 0;
+  next_tile_ = 0;
+}
+
+cv::Rect2f PersonFinder::predicted(const Track& track) const {
+  const float steps = static_cast<float>(track.unseen + 1);
+  return {track.box.x + track.velocity.x * steps, track.box.y + track.velocity.y * steps, track.box.width,
+          track.box.height};
+}
+
+std::vector<PersonFinder::Region> PersonFinder::planRegions(cv::Size frame) {
+  const cv::Rect whole(0, 0, frame.width, frame.height);
+  const auto user = std::find_if(tracks_.begin(), tracks_.end(), [&](const Track& t) { return t.id == user_id_; });
+  const bool tracking = user != tracks_.end();
+  bool full_frame = !options_.small_person_search || !tracking || frame_index_ % options_.full_frame_every == 0;
+  std::vector<Region> regions;
+  if (full_frame) regions.push_back({whole, false});
+  if (!options_.small_person_search) return regions;
+
+  if (tracking) {
+    // Same aspect as the frame, so the zoomed person is distorted as in a full-frame pass.
+    const cv::Rect2f box = predicted(*user);
+    const double height = std::max<double>(options_.min_window_height, options_.window_scale * box.height);
+    const double width = height * frame.width / frame.height;
+    if (height < frame.height && width < frame.width) {
+      const cv::Point2f c = centre(box);
+      const int x = static_cast<int>(std::clamp(c.x - width / 2, 0.0, frame.width - width));
+      const int y = static_cast<int>(std::clamp(c.y - height / 2, 0.0, frame.height - height));
+      regions.push_back({cv::Rect(x, y, static_cast<int>(width), static_cast<int>(height)), false});
+    } else if (!full_frame) {
+      regions.push_back({whole, false});  // a near user: the window would be the frame itself
+    }
+  }
+  const int tiles = options_.tile_rows * options_.tile_cols;
+  if (tiles == 1) return regions;
+  const int scan = std::min(tiles, tracking ? options_.tiles_per_frame_tracked : options_.tiles_per_frame);
+  const double tw = frame.width / (options_.tile_cols - (options_.tile_cols - 1) * options_.tile_overlap);
+  const double th = frame.height / (options_.tile_rows - (options_.tile_rows - 1) * options_.tile_overlap);
+  for (int k = 0; k < scan; ++k) {
+    const int tile = (next_tile_ + k) % tiles;
+    const int row = tile / options_.tile_cols, col = tile % options_.tile_cols;
+    const int x0 = static_cast<int>(std::lround(col * tw * (1 - options_.tile_overlap)));
+    const int y0 = static_cast<int>(std::lround(row * th * (1 - options_.tile_overlap)));
+    const int x1 = col == options_.tile_cols - 1 ? frame.width : static_cast<int>(std::lround(x0 + tw));
+    const int y1 = row == options_.tile_rows - 1 ? frame.height : static_cast<int>(std::lround(y0 + th));
+    regions.push_back({cv::Rect(x0, y0, x1 - x0, y1 - y0), true});
+  }
+  next_tile_ = (next_tile_ + scan) % tiles;
+  return regions;
+}
+
+FoundPeople PersonFinder::find(const cv::Mat& bgr) {
+  if (bgr.empty() || bgr.type() != CV_8UC3) throw Error("person finder: expects a non-empty 8-bit 3-channel BGR frame");
+  if (frame_size_ != bgr.size()) {
+    reset();  // another camera or resolution: old boxes mean nothing here
+    frame_size_ = bgr.size();
+  }
+  FoundPeople out;
+  std::vector<PersonDetection> all;
+  for (const Region& region : planRegions(bgr.size())) {
+    out.regions.push_back(region.rect);
+    ++out.passes;
+    for (const auto& d : detect_(bgr, region.rect)) {
+      if (region.tile && cutByRegion(d.box, region.rect, bgr.size())) continue;
+      all.push_back(d);
+    }
+  }
+  const std::vector<PersonDetection> people = merge(std::move(all), options_.merge_iou);
+
+  // Match detections to tracks: every (track, detection) pair that qualifies, best first. IoU pairs
+  // outrank centre-distance pairs, which only rescue small boxes that moved more than their width.
+  struct Pair {
+    double quality;
+    std::size_t track, person;
+  };
+  std::vector<Pair> pairs;
+  for (std::size_t t = 0; t < tracks_.size(); ++t) {
+    const cv::Rect2f p = predicted(tracks_[t]);
+    for (std::size_t d = 0; d < people.size(); ++d) {
+      const cv::Rect2f& box = people[d].box;
+      const double overlap = iou(p, box);
+      if (overlap >= options_.match_iou) {
+        pairs.push_back({1.0 + overlap, t, d});
+        continue;
+      }
+      const cv::Point2f delta = centre(p) - centre(box);
+      const double distance = std::hypot(delta.x, delta.y);
+      const double ratio = box.height / std::max(1.0f, p.height);
+      const double limit = options_.match_centre * p.height;
+      if (distance <= limit && ratio > 0.67 && ratio < 1.5) pairs.push_back({1.0 - distance / (limit + 1e-9), t, d});
+    }
+  }
+  std::sort(pairs.begin(), pairs.end(), [](const Pair& a, const Pair& b) { return a.quality > b.quality; });
+  std::vector<int> track_of(people.size(), -1);
+  std::vector<bool> track_used(tracks_.size(), false);
+  for (const Pair& pair : pairs) {
+    if (track_used[pair.track] || track_of[pair.person] >= 0) continue;
+    track_used[pair.track] = true;
+    track_of[pair.person] = static_cast<int>(pair.track);
+  }
+
+  for (std::size_t t = 0; t < tracks_.size(); ++t) {
+    if (track_used[t]) continue;
+    Track& track = tracks_[t];
+    const cv::Point2f c = centre(predicted(track));
+    const bool searched = std::any_of(out.regions.begin(), out.regions.end(), [&](const cv::Rect& r) {
+      return c.x >= r.x && c.x < r.x + r.width && c.y >= r.y && c.y < r.y + r.height;
+    });
+    if (searched) ++track.missed;
+    ++track.unseen;
+  }
+  for (std::size_t d = 0; d < people.size(); ++d) {
+    if (track_of[d] >= 0) {
+      Track& track = tracks_[static_cast<std::size_t>(track_of[d])];
+      const cv::Point2f step = (centre(people[d].box) - centre(track.box)) / static_cast<float>(track.unseen + 1);
+      track.velocity = 0.5f * track.velocity + 0.5f * step;
+      track.box = people[d].box;
+      track.score = people[d].score;
+      ++track.frames_seen;
+      track.missed = track.unseen = 0;
+    } else {
+      track_of[d] = static_cast<int>(tracks_.size());
+      tracks_.push_back({next_id_++, people[d].box, {0, 0}, people[d].score});
+    }
+  }
+  // A track dies when missed where we looked, or when unseen for long (outside every region).
+  std::vector<int> id_of(people.size());  // by identity: the cull below moves tracks around
+  for (std::size_t d = 0; d < people.size(); ++d) id_of[d] = tracks_[static_cast<std::size_t>(track_of[d])].id;
+  // A track dies when missed where we looked, or when unseen for long (outside every region).
+  const int max_unseen = options_.max_missed * (options_.full_frame_every + 1);
+  tracks_.erase(std::remove_if(tracks_.begin(), tracks_.end(),
+                               [&](const Track& t) { return t.missed > options_.max_missed || t.unseen > max_unseen; }),
+                tracks_.end());
+
+  const bool user_alive = std::any_of(tracks_.begin(), tracks_.end(), [&](const Track& t) { return t.id == user_id_; });
+  if (!user_alive) {
+    user_id_ = -1;
+    double best = -1;
+    for (std::size_t d = 0; d < people.size(); ++d) {
+      const double merit = options_.policy == UserPolicy::HighestScore ? people[d].score : people[d].box.area();
+      if (merit > best) {
+        best = merit;
+        user_id_ = id_of[d];
+      }
+    }
+  }
+
+  for (std::size_t d = 0; d < people.size(); ++d) {
+    const auto track = std::find_if(tracks_.begin(), tracks_.end(), [&](const Track& t) { return t.id == id_of[d]; });
+    out.persons.push_back({id_of[d], people[d].box, people[d].score, track->frames_seen});
+    if (id_of[d] == user_id_) out.user = static_cast<int>(d);
+  }
+  out.user_id = user_id_;
+  out.people_seen = next_id_;
+  ++frame_index_;
+  return out;
+}
+
+}  // namespace urgr

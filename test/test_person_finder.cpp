@@ -1,0 +1,280 @@
+// PersonFinder: search plan, identities, user choice. Most tests drive it with a fake detector that
+// sees a scripted world and, like the real one, misses people that are too small in its input; the
+// last test runs the real detector on rendered far people (scripts/detector_render.py output).
+#include <filesystem>
+#include <fstream>
+
+#include <gtest/gtest.h>
+#include <nlohmann/json.hpp>
+#include <opencv2/imgcodecs.hpp>
+
+#include "urgr/error.hpp"
+#include "urgr/person_detector.hpp"
+#include "urgr/person_finder.hpp"
+
+namespace {
+
+namespace fs = std::filesystem;
+
+const cv::Size kFrame(640, 480);
+
+struct Actor {
+  cv::Rect2f box;
+  float score;
+  bool visible = true;
+};
+
+// Finds every visible actor lying wholly inside the region and at least `min_net_px` tall once the
+// region is stretched to a 416-pixel net input (the real detector's weakness with small people).
+struct FakeDetector {
+  explicit FakeDetector(std::vector<Actor> scripted = {}) : actors(std::move(scripted)) {}
+  std::vector<Actor> actors;
+  double min_net_px = 50;
+  int calls = 0;
+
+  std::vector<urgr::PersonDetection> operator()(const cv::Mat&, const cv::Rect& region) {
+    ++calls;
+    std::vector<urgr::PersonDetection> out;
+    for (const auto& a : actors) {
+      const bool inside = (cv::Rect2f(region) & a.box).area() >= a.box.area() * 0.999f;
+      if (a.visible && inside && a.box.height * 416.0 / region.height >= min_net_px) out.push_back({a.box, a.score});
+    }
+    return out;
+  }
+};
+
+urgr::PersonFinder::DetectFn wrap(FakeDetector& fake) {
+  return [&fake](const cv::Mat& bgr, const cv::Rect& region) { return fake(bgr, region); };
+}
+
+const cv::Mat& blankFrame() {
+  static const cv::Mat frame(kFrame, CV_8UC3, cv::Scalar::all(100));
+  return frame;
+}
+
+std::string errorOf(const urgr::PersonFinderOptions& options) {
+  FakeDetector fake;
+  try {
+    urgr::PersonFinder finder(wrap(fake), options);
+  } catch (const urgr::Error& e) {
+    return e.what();
+  }
+  return "";
+}
+
+TEST(PersonFinder, InvalidOptionsAreErrorsNamingTheParameter) {
+  urgr::PersonFinderOptions options;
+  options.full_frame_every = 0;
+  EXPECT_NE(errorOf(options).find("full_frame_every"), std::string::npos);
+  options = {};
+  options.tile_overlap = 0.9;
+  EXPECT_NE(errorOf(options).find("tile_overlap"), std::string::npos);
+  options = {};
+  options.window_scale = 0.5;
+  EXPECT_NE(errorOf(options).find("window_scale"), std::string::npos);
+  EXPECT_THROW(urgr::userPolicyFromName("closest"), urgr::Error);
+  EXPECT_EQ(urgr::userPolicyFromName("largest_box"), urgr::UserPolicy::LargestBox);
+  EXPECT_STREQ(urgr::userPolicyName(urgr::UserPolicy::HighestScore), "highest_score");
+}
+
+TEST(PersonFinder, BadFramesAreErrors) {
+  FakeDetector fake;
+  urgr::PersonFinder finder(wrap(fake), {});
+  EXPECT_THROW(finder.find(cv::Mat()), urgr::Error);
+  EXPECT_THROW(finder.find(cv::Mat(48, 64, CV_8UC1, cv::Scalar(0))), urgr::Error);
+  EXPECT_EQ(fake.calls, 0);
+}
+
+TEST(PersonFinder, PlainModeIsOneFullFramePass) {
+  FakeDetector fake({{{300, 200, 30, 70}, 0.8f}});
+  urgr::PersonFinderOptions options;
+  options.small_person_search = false;
+  urgr::PersonFinder finder(wrap(fake), options);
+  for (int i = 0; i < 3; ++i) {
+    const auto found = finder.find(blankFrame());
+    EXPECT_EQ(found.passes, 1);
+    ASSERT_EQ(found.regions.size(), 1u);
+    EXPECT_EQ(found.regions[0], cv::Rect(0, 0, 640, 480));
+    ASSERT_EQ(found.user, 0);
+  }
+}
+
+TEST(PersonFinder, TilesOverlapAndCoverTheFrameWithinOneScan) {
+  FakeDetector fake;
+  urgr::PersonFinderOptions options;  // 3x3 tiles, 2 per frame while nobody is tracked
+  urgr::PersonFinder finder(wrap(fake), options);
+  cv::Mat covered(kFrame, CV_8U, cv::Scalar(0));
+  std::vector<cv::Rect> tiles;
+  for (int frame = 0; frame < 5; ++frame) {
+    const auto found = finder.find(blankFrame());
+    EXPECT_EQ(found.passes, 3) << "full frame + 2 tiles while searching";
+    for (std::size_t r = 1; r < found.regions.size(); ++r) tiles.push_back(found.regions[r]);
+  }
+  ASSERT_GE(tiles.size(), 9u);
+  for (std::size_t i = 0; i < 9; ++i) covered(tiles[i]).setTo(255);
+  EXPECT_EQ(cv::countNonZero(covered), kFrame.area());
+  // Neighbours share at least tile_overlap of a tile: a 48 px tall far person fits in the overlap.
+  EXPECT_GE((tiles[0] & tiles[1]).width, static_cast<int>(0.25 * tiles[0].width) - 1);
+  EXPECT_GE((tiles[0] & tiles[3]).height, 48);
+  EXPECT_EQ(tiles[0].width * 3, tiles[0].height * 4) << "tiles keep the frame's aspect";
+}
+
+TEST(PersonFinder, SmallPersonMissedByThePlainPassIsFoundByTilesAndThenTracked) {
+  FakeDetector fake({{{412, 300, 16, 40}, 0.6f}});  // ~35 px in the full-frame net input: missed there
+  urgr::PersonFinderOptions plain;
+  plain.small_person_search = false;
+  urgr::PersonFinder plain_finder(wrap(fake), plain);
+  for (int i = 0; i < 6; ++i) EXPECT_EQ(plain_finder.find(blankFrame()).user, -1);
+
+  urgr::PersonFinder finder(wrap(fake), {});
+  int first = -1;
+  for (int i = 0; i < 12; ++i) {
+    const auto found = finder.find(blankFrame());
+    if (found.user >= 0 && first < 0) first = i;
+    if (first >= 0 && i > first) {
+      // Tracked: found every frame through the zoomed window, full frame only every 4th frame.
+      ASSERT_EQ(found.user, 0) << "frame " << i;
+      EXPECT_EQ(found.user_id, 0);
+      EXPECT_LE(found.passes, 3);
+    }
+  }
+  ASSERT_GE(first, 0);
+  EXPECT_LE(first, 4) << "one scan of 9 tiles at 2 per frame";
+}
+
+TEST(PersonFinder, BystanderWalkingThroughDoesNotStealTheUser) {
+  FakeDetector fake({{{300, 200, 40, 100}, 0.7f}});
+  urgr::PersonFinder finder(wrap(fake), {});
+  for (int i = 0; i < 5; ++i) ASSERT_EQ(finder.find(blankFrame()).user_id, 0);
+
+  // A taller, more confident bystander walks from left to right in front of the user, hiding them
+  // for a few frames.
+  fake.actors.push_back({{60, 190, 48, 115}, 0.9f});
+  for (int i = 0; i < 40; ++i) {
+    Actor& bystander = fake.actors[1];
+    bystander.box.x = 60 + 15.0f * i;
+    fake.actors[0].visible = (bystander.box & fake.actors[0].box).area() < 0.5f * fake.actors[0].box.area();
+    const auto found = finder.find(blankFrame());
+    EXPECT_EQ(found.user_id, 0) << "frame " << i;
+    if (found.user >= 0) {
+      EXPECT_NEAR(found.persons[static_cast<std::size_t>(found.user)].box.x, 300, 1) << "frame " << i;
+    }
+  }
+  const auto last = finder.find(blankFrame());
+  EXPECT_EQ(last.people_seen, 2);
+  ASSERT_GE(last.user, 0);
+  EXPECT_NEAR(last.persons[static_cast<std::size_t>(last.user)].box.x, 300, 1);
+}
+
+TEST(PersonFinder, PolicyChoosesAmongNewPeople) {
+  FakeDetector fake({{{100, 100, 40, 100}, 0.9f}, {{400, 100, 80, 200}, 0.6f}});
+  urgr::PersonFinderOptions options;
+  options.policy = urgr::UserPolicy::HighestScore;
+  urgr::PersonFinder by_score(wrap(fake), options);
+  auto found = by_score.find(blankFrame());
+  ASSERT_GE(found.user, 0);
+  EXPECT_EQ(found.persons[static_cast<std::size_t>(found.user)].box.x, 100);
+  EXPECT_EQ(found.people_seen, 2);
+
+  options.policy = urgr::UserPolicy::LargestBox;
+  urgr::PersonFinder by_size(wrap(fake), options);
+  found = by_size.find(blankFrame());
+  ASSERT_GE(found.user, 0);
+  EXPECT_EQ(found.persons[static_cast<std::size_t>(found.user)].box.x, 400);
+}
+
+TEST(PersonFinder, UserGoneLongerThanMaxMissedHandsOverToTheNextPerson) {
+  FakeDetector fake({{{100, 100, 40, 100}, 0.9f}, {{400, 100, 40, 100}, 0.6f}});
+  urgr::PersonFinderOptions options;
+  options.max_missed = 3;
+  urgr::PersonFinder finder(wrap(fake), options);
+  EXPECT_EQ(finder.find(blankFrame()).user_id, 0);
+  fake.actors[0].visible = false;
+  int handed_over_at = -1;
+  for (int i = 0; i < 20 && handed_over_at < 0; ++i) {
+    const auto found = finder.find(blankFrame());
+    if (found.user_id != 0) handed_over_at = i;
+    EXPECT_EQ(found.user, found.user_id == 0 ? -1 : 0) << "a user not seen now has no box this frame";
+  }
+  ASSERT_GE(handed_over_at, 3) << "the user survives max_missed frames where searched";
+  EXPECT_LE(handed_over_at, 16);
+  EXPECT_EQ(finder.find(blankFrame()).user_id, 1);
+  finder.reset();
+  EXPECT_EQ(finder.find(blankFrame()).people_seen, 1);
+}
+
+TEST(PersonFinder, MovingUserKeepsIdentityWithCentreMatching) {
+  // A small user walking fast sideways (more than a box width per frame): IoU with the last box is
+  // zero, the constant-velocity prediction plus centre distance keeps the identity.
+  FakeDetector fake({{{100, 300, 16, 40}, 0.8f}});
+  fake.min_net_px = 1;
+  urgr::PersonFinder finder(wrap(fake), {});
+  for (int i = 0; i < 20; ++i) {
+    fake.actors[0].box.x = 100 + 20.0f * i;
+    const auto found = finder.find(blankFrame());
+    EXPECT_EQ(found.user_id, 0) << "frame " << i;
+    EXPECT_EQ(found.people_seen, 1) << "frame " << i;
+  }
+}
+
+// --- the real detector on rendered far people ------------------------------------------------
+
+struct Rendered {
+  cv::Mat image;
+  cv::Rect2f box;
+  double distance_m;
+};
+
+std::vector<Rendered> renderedAt(double distance_m) {
+  const fs::path folder = fs::path(URGR_TEST_IMAGES_DIR) / "rendered";
+  std::ifstream labels(folder / "labels.jsonl");
+  EXPECT_TRUE(labels.good()) << (folder / "labels.jsonl") << " missing: scripts/detector_render.py makes it";
+  std::vector<Rendered> out;
+  std::string line;
+  while (std::getline(labels, line)) {
+    const auto doc = nlohmann::json::parse(line);
+    if (std::abs(doc["distance_m"].get<double>() - distance_m) > 0.5) continue;
+    const auto b = doc["person_box"];
+    out.push_back({cv::imread((folder / doc["image"].get<std::string>()).string()),
+                   cv::Rect2f(b[0].get<float>(), b[1].get<float>(), b[2].get<float>(), b[3].get<float>()),
+                   doc["distance_m"].get<double>()});
+  }
+  return out;
+}
+
+double iou(const cv::Rect2f& a, const cv::Rect2f& b) {
+  const double inter = (a & b).area();
+  return inter / (a.area() + b.area() - inter);
+}
+
+TEST(PersonFinderRealDetector, RenderedPersonAt20MetresIsFoundByTheStrategy) {
+  urgr::PersonDetector detector(std::string(URGR_SOURCE_DIR) + "/models/person_detector.onnx", {});
+  const auto scenes = renderedAt(20);
+  ASSERT_GE(scenes.size(), 3u);
+  int plain_hits = 0, strategy_hits = 0;
+  for (const auto& scene : scenes) {
+    ASSERT_FALSE(scene.image.empty());
+    ASSERT_LT(scene.box.height, 50) << "a 20 m person is ~44 px tall at 65 deg HFOV";
+    for (const auto& d : detector.detect(scene.image)) {
+      if (iou(d.box, scene.box) >= 0.5) {
+        ++plain_hits;
+        break;
+      }
+    }
+    // A still user, as while gesturing: found when a box covers them in any of the 4 frames after
+    // one scan of the tiles (one full-frame period), the criterion of urgr_detector_eval.
+    urgr::PersonFinder finder(detector, {});
+    bool hit = false;
+    for (int frame = 0; frame < 6; ++frame) {
+      const auto found = finder.find(scene.image);
+      for (const auto& p : found.persons) hit = hit || (frame >= 2 && iou(p.box, scene.box) >= 0.5);
+    }
+    strategy_hits += hit;
+  }
+  std::cout << "rendered 20 m person: plain pass found " << plain_hits << "/" << scenes.size()
+            << ", strategy found " << strategy_hits << "/" << scenes.size() << "\n";
+  EXPECT_EQ(strategy_hits, static_cast<int>(scenes.size()));
+  EXPECT_GE(strategy_hits, plain_hits);
+}
+
+}  // namespace
