@@ -93,7 +93,7 @@ def main(argv=None):
             pos = (d * math.sin(az) + sway[0], d * math.cos(az) + sway[1])
             fig = R.Figure(prims, person.mats, scene._rotz(scene._facing_camera(*pos) + 0.1 * math.sin(frame / 7.0)),
                            np.array([pos[0], pos[1], 0.0]))
-            img, vis, _ = scene.draw_view(cam, bg, None, fig, [], light, 0.5, 0.35)
+            img, vis, _, _ = scene.draw_view(cam, bg, None, fig, [], light, 0.5, 0.35)
             box = scene._box_of(vis)
             params["noise_seed"] = int(rng.integers(0, 2 ** 31 - 1))
             u8 = sensor.apply(img, params)

@@ -204,7 +204,7 @@ def _apply_shadows(img, cam, figs, light, ground_row, strength, ao_strength):
 def draw_view(view_cam, bg_img, ground_v, target, others, light, shadow_k, ao_k):
     """The target and the other objects ((figure, role) pairs) with their ground shadows over a
     backdrop image.  Returns the sRGB image, the target's visible person coverage and its amodal
-    coverage (both None when the target is off-screen)."""
+    coverage (both None when the target is off-screen), and the visible boxes of the other people."""
     img = bg_img.copy()
     casters = [target] + [f for f, _ in others]
     _apply_shadows(img, view_cam, casters, light, ground_v, shadow_k, ao_k)
@@ -217,12 +217,14 @@ def draw_view(view_cam, bg_img, ground_v, target, others, light, shadow_k, ao_k)
             layers.append(out)
             ids.append(i)
     img, covs = _compose(img, layers, view_cam.width, view_cam.height)
+    people = [b for b in (_box_of(covs[k]) for k, i in enumerate(ids)
+                          if i > 0 and others[i - 1][1] in ("bystander", "passer")) if b is not None]
     if 0 not in ids:
-        return img, None, None
+        return img, None, None, people
     _, _, (x0, y0, x1, y1), body_cov = layers[ids.index(0)]
     amodal = np.zeros((view_cam.height, view_cam.width), dtype=np.float32)
     amodal[y0:y1, x0:x1] = body_cov
-    return img, covs[ids.index(0)], amodal
+    return img, covs[ids.index(0)], amodal, people
 
 
 def render_sample(seed, split, opts):
@@ -312,7 +314,7 @@ def render_sample(seed, split, opts):
     bg = backdrop.render(0, 0, WIDTH, HEIGHT, WIDTH, HEIGHT) if is_photo else backdrop.render(cam, light)
     photo_dim = float(rng.uniform(0.1, 0.35)) if (is_photo and edge["poor_light"]) else 1.0
     bg = bg * photo_dim
-    frame, vis, amodal = draw(cam, bg, ground_row)
+    frame, vis, amodal, other_boxes = draw(cam, bg, ground_row)
     box = _box_of(vis) if vis is not None else None
     full_box = _box_of(amodal) if amodal is not None else None
     if full_box is not None and (box is None or box[2] * box[3] < 0.4 * full_box[2] * full_box[3]):
@@ -320,7 +322,7 @@ def render_sample(seed, split, opts):
         others = [(f, r) for f, r in others if r == "bystander"]
         occ_kind = None
         edge["occluder"] = edge["passer"] = False
-        frame, vis, amodal = draw(cam, bg, ground_row)
+        frame, vis, amodal, other_boxes = draw(cam, bg, ground_row)
         box = _box_of(vis)
     if box is None:
         raise RuntimeError("seed %d: the person is outside the frame (distance %.1f m)" % (seed, d))
@@ -338,7 +340,7 @@ def render_sample(seed, split, opts):
         else:
             hbg = backdrop.render(hcam, light)
             hground = None
-        hframe, _, _ = draw(hcam, hbg, hground)
+        hframe = draw(hcam, hbg, hground)[0]
         hr = sensor.apply(hframe, params, zoomed=True)
 
     label = {
@@ -358,6 +360,7 @@ def render_sample(seed, split, opts):
         "edge_cases": sorted(k for k, v in edge.items() if v),
         "occluder": occ_kind,
         "bystanders": sum(1 for _, r in others if r == "bystander"),
+        "other_person_boxes": other_boxes,
         "person_height_m": round(body.H, 3),
         "hr_crop": [int(v) for v in crop],
         "hr_size": [opts.hr_size, opts.hr_size] if hr is not None else None,
