@@ -40,7 +40,7 @@ def randomise(model, seed):
                 module.weight.copy_(torch.rand(module.num_features, generator=generator) + 0.5)
                 module.bias.copy_(torch.rand(module.num_features, generator=generator) * 0.2 - 0.1)
         if hasattr(model, "out"):
-            model.out.weight.copy_(torch.randn(model.out.weight.shape, generator=generator) * 0.5)
+            model.out.weight.copy_(torch.randn(model.out.weight.shape, generator=generator) * 0.1)
             model.out.bias.copy_(torch.randn(model.out.bias.shape, generator=generator) * 0.05)
     return model
 
