@@ -21,7 +21,7 @@ from urgr_train.sr import DEFAULT_SR_MAX_DIAG, SR_MODES, dataset_description, en
 
 
 def parse_args(argv=None):
-    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser = argparse.ArgumentParser(description=__doc__, formatter_class=engine.HelpFormatter)
     engine.add_common_arguments(parser, default_epochs=30)
     m = parser.add_argument_group("classifier (see training/MODEL_CHOICES.md)")
     m.add_argument("--model", choices=CLASSIFIER_NAMES, default="gvit")
@@ -31,7 +31,7 @@ def parse_args(argv=None):
     m.add_argument("--dim", type=int, default=D["dim"], help="GViT/ViT: transformer width")
     m.add_argument("--depth", type=int, default=D["depth"], help="GViT/ViT: transformer blocks")
     m.add_argument("--heads", type=int, default=D["heads"], help="GViT/ViT: attention heads")
-    m.add_argument("--mlp-ratio", type=float, default=D["mlp_ratio"])
+    m.add_argument("--mlp-ratio", type=float, default=D["mlp_ratio"], help="GViT/ViT: MLP hidden width / dim")
     m.add_argument("--dropout", type=float, default=engine.PAPER_DROPOUT,
                    help="GViT: between the GC layers; GCN/CNN: between stages; DenseNet: drop_rate")
     m.add_argument("--vit-dropout", type=float, default=D["vit_dropout"], help="GViT/ViT: transformer dropout")
@@ -41,7 +41,7 @@ def parse_args(argv=None):
     m.add_argument("--growth-rate", type=int, default=12, help="DenseNet baseline")
     m.add_argument("--block-config", type=engine.int_list, default=[4, 8, 12, 8], help="DenseNet baseline")
     m.add_argument("--num-init-features", type=int, default=32, help="DenseNet baseline")
-    m.add_argument("--label-smoothing", type=float, default=0.0)
+    m.add_argument("--label-smoothing", type=float, default=0.0, help="cross-entropy label smoothing")
     s = parser.add_argument_group("super-resolution in front of the classifier")
     s.add_argument("--sr-model", choices=SR_MODES, default="none",
                    help="none: the runtime resize; bicubic: bicubic resize of the crop; hqnet: HQ-Net on far users")

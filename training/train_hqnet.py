@@ -25,7 +25,7 @@ PIXELS_PER_UNIT = 127.5
 
 
 def parse_args(argv=None):
-    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser = argparse.ArgumentParser(description=__doc__, formatter_class=engine.HelpFormatter)
     engine.add_common_arguments(parser, default_epochs=30)
     m = parser.add_argument_group("HQ-Net architecture (see training/MODEL_CHOICES.md)")
     m.add_argument("--image-size", type=int, default=D["image_size"], help="square input/output size (multiple of 8)")
@@ -33,7 +33,7 @@ def parse_args(argv=None):
     m.add_argument("--edge-width", type=int, default=D["edge_width"], help="channel width of the Canny-edge path")
     m.add_argument("--latent", type=engine.int_list, default=D["latent"],
                    help="latent channels edge,attention,auto-encoder (paper: 284,552,2048)")
-    m.add_argument("--attn-heads", type=int, default=D["attn_heads"])
+    m.add_argument("--attn-heads", type=int, default=D["attn_heads"], help="heads of the attention path")
     m.add_argument("--dropout", type=float, default=engine.PAPER_DROPOUT, help="Dropout2d on the joined latent")
     d = parser.add_argument_group("pairs")
     d.add_argument("--jpeg-min", type=int, default=10, help="lowest JPEG quality of the degradation")

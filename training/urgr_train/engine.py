@@ -26,6 +26,10 @@ PAPER_DROPOUT = 0.4
 LOG_FIELDS = ["epoch", "step", "phase", "loss", "val_loss", "val_metric", "lr", "elapsed_s"]
 
 
+class HelpFormatter(argparse.RawDescriptionHelpFormatter, argparse.ArgumentDefaultsHelpFormatter):
+    """Keeps the module docstring's layout and shows every flag's default."""
+
+
 class Context:
     """Where this process trains: rank/world size, device, whether it is the logging rank."""
 
@@ -58,19 +62,19 @@ def add_common_arguments(parser, default_epochs):
     g = parser.add_argument_group("training (defaults from the paper where it gives them)")
     g.add_argument("--data", required=True, help="dataset folder with labels.jsonl")
     g.add_argument("--out", required=True, help="run folder: checkpoints, log.csv, config")
-    g.add_argument("--train-split", default="train")
-    g.add_argument("--val-split", default="val")
-    g.add_argument("--epochs", type=int, default=default_epochs)
+    g.add_argument("--train-split", default="train", help="records with this split train")
+    g.add_argument("--val-split", default="val", help="records with this split validate")
+    g.add_argument("--epochs", type=int, default=default_epochs, help="passes over the training split")
     g.add_argument("--max-steps", type=int, default=0, help="stop after this many optimiser steps (0: no limit)")
-    g.add_argument("--batch-size", type=int, default=PAPER_BATCH, help="per process")
-    g.add_argument("--lr", type=float, default=PAPER_LR)
-    g.add_argument("--weight-decay", type=float, default=PAPER_WEIGHT_DECAY)
+    g.add_argument("--batch-size", type=int, default=PAPER_BATCH, help="per process (paper: 16)")
+    g.add_argument("--lr", type=float, default=PAPER_LR, help="peak AdamW learning rate (paper)")
+    g.add_argument("--weight-decay", type=float, default=PAPER_WEIGHT_DECAY, help="AdamW weight decay (paper)")
     g.add_argument("--warmup-steps", type=int, default=200, help="linear learning-rate warm-up")
-    g.add_argument("--schedule", choices=["cosine", "constant"], default="cosine")
+    g.add_argument("--schedule", choices=["cosine", "constant"], default="cosine", help="after warm-up")
     g.add_argument("--clip-grad", type=float, default=1.0, help="max gradient norm (0: off)")
-    g.add_argument("--seed", type=int, default=0)
+    g.add_argument("--seed", type=int, default=0, help="seeds weights, sample order and augmentation")
     g.add_argument("--workers", type=int, default=2, help="DataLoader worker processes")
-    g.add_argument("--device", choices=["cpu", "cuda"], default="cpu")
+    g.add_argument("--device", choices=["cpu", "cuda"], default="cpu", help="under torchrun: cuda uses LOCAL_RANK's GPU")
     g.add_argument("--threads", type=int, default=0, help="torch CPU threads per process (0: torch default)")
     g.add_argument("--resume", help="checkpoint (last.pt) to continue from")
     g.add_argument("--log-every", type=int, default=10, help="steps between train-loss rows in log.csv")
