@@ -9,8 +9,14 @@ background: the vtest median background or opencv-doc street photos, with mild s
 This is not the synthetic-data generator of training/synth (gesturing mannequins); it exists so that
 the detector is measured on real human appearance at every distance.
 
+With --real-footage it writes instead the hand-labelled vtest frames themselves, resized to 640x480
+and shrunk by each --scales factor (the shrunk frame centred on a 640x480 canvas of its mean colour, so
+the people stay real pixels, only smaller), one labels.jsonl line per labelled person; distance_m is then the pinhole
+distance of a 1.75 m person of that box height.
+
 Writes DEST/labels.jsonl in the project's dataset format (person_box, distance_m, camera, ...).
   scripts/detector_render.py --images build/test_images --out DEST [--distances 2-28] [--per-distance 10]
+  scripts/detector_render.py --images build/test_images --out DEST --real-footage [--scales 1,0.5,0.35]
 """
 import argparse
 import json
@@ -92,7 +98,7 @@ def render(rng, distance, cutout, background):
     y, x = rng.integers(0, image.shape[0] - ch + 1), rng.integers(0, image.shape[1] - cw + 1)
     frame = cv2.resize(image[y:y + ch, x:x + cw], (WIDTH, HEIGHT), interpolation=cv2.INTER_AREA).astype(np.float32)
 
-    fx = (WIDTH / 2) / math.tan(math.radians(HFOV_DEG / 2))
+    fx = focal_px()
     height_m = rng.uniform(1.6, 1.9)
     h = fx * height_m / distance
     w = h * patch.shape[1] / patch.shape[0]
@@ -114,6 +120,38 @@ def render(rng, distance, cutout, background):
     return frame, box, camera, height_m, name
 
 
+def focal_px():
+    return (WIDTH / 2) / math.tan(math.radians(HFOV_DEG / 2))
+
+
+def real_footage(frames, out, scales):
+    """The labelled vtest frames at 640x480 and shrunk copies; returns the number of labelled people."""
+    lines = 0
+    with open(os.path.join(out, "labels.jsonl"), "w") as labels:
+        for index, boxes in VTEST_PEOPLE.items():
+            frame = frames[index]
+            sx, sy = WIDTH / frame.shape[1], HEIGHT / frame.shape[0]
+            base = cv2.resize(frame, (WIDTH, HEIGHT), interpolation=cv2.INTER_AREA)
+            for scale in scales:
+                w, h = int(round(WIDTH * scale)), int(round(HEIGHT * scale))
+                small = cv2.resize(base, (w, h), interpolation=cv2.INTER_AREA) if scale < 1 else base
+                left, top = (WIDTH - w) // 2, (HEIGHT - h) // 2
+                fill = [float(v) for v in small.reshape(-1, 3).mean(axis=0)]
+                image = cv2.copyMakeBorder(small, top, HEIGHT - h - top, left, WIDTH - w - left, cv2.BORDER_CONSTANT,
+                                           value=fill)
+                name = f"vtest{index:03d}_x{scale:.2f}.png"
+                cv2.imwrite(os.path.join(out, name), image)
+                kx, ky = sx * w / WIDTH, sy * h / HEIGHT
+                for (x, y, bw, bh) in boxes:
+                    box = [left + x * kx, top + y * ky, bw * kx, bh * ky]
+                    labels.write(json.dumps({
+                        "image": name, "gesture": "none", "distance_m": round(focal_px() * 1.75 / box[3], 2),
+                        "person_box": [round(v, 2) for v in box], "arm": None, "background": "vtest.avi",
+                        "split": "test", "vtest_frame": index, "scale": scale}) + "\n")
+                    lines += 1
+    return lines
+
+
 def parse_distances(text):
     if "-" in text:
         low, high = (int(v) for v in text.split("-"))
@@ -128,9 +166,16 @@ def main():
     parser.add_argument("--distances", default="2-28", help="'2-28' (1 m bins, jittered +-0.5 m) or '20,25'")
     parser.add_argument("--per-distance", type=int, default=10)
     parser.add_argument("--seed", type=int, default=1)
+    parser.add_argument("--real-footage", action="store_true")
+    parser.add_argument("--scales", default="1,0.5,0.35")
     args = parser.parse_args()
 
     frames = read_video(os.path.join(args.images, "vtest.avi"))
+    if args.real_footage:
+        os.makedirs(args.out, exist_ok=True)
+        count = real_footage(frames, args.out, [float(v) for v in args.scales.split(",")])
+        print(f"detector_render: {count} labelled real people in {args.out}")
+        return 0
     vtest_background, people = cutouts(frames)
     if len(people) < 4:
         raise SystemExit(f"detector_render: only {len(people)} usable cut-outs from vtest.avi")
