@@ -132,6 +132,15 @@ foreach(tool detector_eval bench_detector)
   target_link_libraries(urgr_${tool} urgr_core)
   target_compile_definitions(urgr_${tool} PRIVATE URGR_MODELS_DIR="${PROJECT_SOURCE_DIR}/models")
 endforeach()
+# Offline evaluation and dataset <-> bag conversion (issue 7): rosbag readers, so they link the ROS libraries.
+foreach(tool urgr_eval urgr_dataset_bag)
+  add_executable(${tool} src/tools/${tool}.cpp)
+  target_link_libraries(${tool} urgr_core ${catkin_LIBRARIES})
+  add_dependencies(${tool} ${PROJECT_NAME}_generate_messages_cpp)
+  target_compile_definitions(${tool} PRIVATE URGR_MODELS_DIR="${PROJECT_SOURCE_DIR}/models"
+                                             URGR_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+endforeach()
+install(TARGETS urgr_eval urgr_dataset_bag RUNTIME DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION})
 # <tools: add new tool targets above this line>
 
 install(TARGETS urgr_core urgr_ros urgr_nodelets camera_node urgr_node urgr_image
@@ -207,5 +216,12 @@ if(CATKIN_ENABLE_TESTING)
     URGR_SOURCE_DIR="${PROJECT_SOURCE_DIR}" URGR_TEST_IMAGES_DIR="${URGR_TEST_IMAGES_DIR}")
   # Evaluation metrics and the dataset folder format (issue 7).
   urgr_add_gtest(test_evaluation test/test_evaluation.cpp test/test_dataset.cpp)
+  # Evaluation metrics and the dataset folder format (issue 7).
+  urgr_add_gtest(test_evaluation test/test_evaluation.cpp test/test_dataset.cpp)
+  # urgr_eval on a bag the test writes (a colour classifier it controls), dataset <-> bag round trip.
+  add_dependencies(tests urgr_eval urgr_dataset_bag ${PROJECT_NAME}_generate_messages_py)
+  add_test(NAME eval_tools
+    COMMAND ${CATKIN_DEVEL_PREFIX}/env.sh /usr/bin/python3 ${PROJECT_SOURCE_DIR}/test/eval_tools_test.py
+            $<TARGET_FILE_DIR:urgr_eval>)
   # <tests: add new gtest/rostest targets above this line>
 endif()

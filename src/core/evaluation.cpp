@@ -88,7 +88,7 @@ std::string percent(const std::optional<double>& value) {
 
 std::string milliseconds(double value) {
   std::ostringstream out;
-  out << std::fixed << std::setprecision(1) << value;
+  out << std::fixed << std::setprecision(2) << value;
   return out.str();
 }
 

@@ -1,0 +1,513 @@
+// urgr_eval: accuracy of the recognizer on labelled frames, no ROS master needed. Reads a rosbag
+// (an image topic + urgr/GestureLabel ground truth stamped like the frames it labels, optional
+// camera_info) or a dataset folder (images + labels.jsonl), runs the same core Recognizer as
+// urgr_node on every frame in order, and writes a report folder (report.json, CSVs, summary.md and,
+// through scripts/plot_report.py, PNG plots).
+//
+//   urgr_eval (--bag FILE | --dataset DIR) [--out DIR] [--models DIR] [--detector F] [--hqnet F]
+//             [--classifier F] [--image-topic T] [--label-topic T] [--camera-info-topic T]
+//             [--bins LIST] [--split S] [--hfov-deg D] [--threads N] [--no-plots]
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <chrono>
+#include <cmath>
+#include <filesystem>
+#include <iomanip>
+#include <iostream>
+#include <limits>
+#include <map>
+#include <sstream>
+#include <string>
+#include <vector>
+
+#include <cv_bridge/cv_bridge.h>
+#include <nlohmann/json.hpp>
+#include <opencv2/core/utility.hpp>
+#include <opencv2/imgcodecs.hpp>
+#include <rosbag/bag.h>
+#include <rosbag/view.h>
+#include <sensor_msgs/CameraInfo.h>
+#include <sensor_msgs/CompressedImage.h>
+#include <sensor_msgs/Image.h>
+#include <sensor_msgs/image_encodings.h>
+
+#include "urgr/GestureLabel.h"
+#include "urgr/dataset.hpp"
+#include "urgr/error.hpp"
+#include "urgr/evaluation.hpp"
+#include "urgr/recognizer.hpp"
+
+namespace {
+
+namespace fs = std::filesystem;
+namespace enc = sensor_msgs::image_encodings;
+using nlohmann::json;
+using Clock = std::chrono::steady_clock;
+
+constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
+
+void usage(std::ostream& out) {
+  out << "usage: urgr_eval (--bag FILE | --dataset DIR) [--out DIR] [--models DIR] [--detector F]\n"
+         "                 [--hqnet F] [--classifier F] [--image-topic T] [--label-topic T]\n"
+         "                 [--camera-info-topic T] [--bins LIST] [--split S] [--hfov-deg D]\n"
+         "                 [--threads N] [--no-plots]\n"
+         "  --bag FILE           rosbag with images and urgr/GestureLabel ground truth (same header.stamp)\n"
+         "  --dataset DIR        dataset folder: images + labels.jsonl (training/README.md)\n"
+         "  --out DIR            report folder (default: urgr_eval_report)\n"
+         "  --models DIR         folder with person_detector.onnx, hqnet.onnx, gvit.onnx (default: " URGR_MODELS_DIR ")\n"
+         "                       a model missing there switches its stage off (said on stderr)\n"
+         "  --detector/--hqnet/--classifier F   an explicit model file (must load); \"\" = stage off\n"
+         "  --image-topic T      sensor_msgs/Image or CompressedImage topic (default /camera/image_raw)\n"
+         "  --label-topic T      urgr/GestureLabel topic (default /urgr/label)\n"
+         "  --camera-info-topic T  sensor_msgs/CameraInfo topic for distances (default /camera/camera_info)\n"
+         "  --bins LIST          distance bins in metres (default 2-5,5-10,10-15,15-20,20-25,25-28)\n"
+         "  --split S            dataset: only records of this split (train/val/test; default: all)\n"
+         "  --hfov-deg D         without camera_info: assume a pinhole camera of this field of view (default 65)\n"
+         "  --threads N          OpenCV threads (default 0 = OpenCV's choice)\n"
+         "  --no-plots           do not run scripts/plot_report.py\n"
+         "Exits 1 on an unreadable input or model (reason on stderr), 2 on bad usage.\n";
+}
+
+struct Options {
+  std::string bag, dataset, out = "urgr_eval_report", models_dir = URGR_MODELS_DIR;
+  std::optional<std::string> detector, hqnet, classifier;
+  std::string image_topic = "/camera/image_raw", label_topic = "/urgr/label", info_topic = "/camera/camera_info";
+  std::string bins, split;
+  double hfov_deg = 65.0;
+  int threads = 0;
+  bool plots = true;
+};
+
+std::string rooted(const std::string& topic) { return topic.empty() || topic[0] == '/' ? topic : "/" + topic; }
+
+// A one-line progress bar on a terminal; nothing when stderr is a file or pipe (logs, CI).
+class Progress {
+ public:
+  explicit Progress(std::size_t total) : total_(total), enabled_(::isatty(STDERR_FILENO) == 1), start_(Clock::now()) {}
+  void update(std::size_t done) {
+    if (!enabled_) return;
+    const auto now = Clock::now();
+    if (done < total_ && now - last_ < std::chrono::milliseconds(200)) return;
+    last_ = now;
+    const double elapsed = std::chrono::duration<double>(now - start_).count();
+    const double fps = elapsed > 0 ? done / elapsed : 0;
+    const int width = 30;
+    const int filled = total_ ? static_cast<int>(width * done / total_) : width;
+    std::cerr << "\r[" << std::string(filled, '#') << std::string(width - filled, ' ') << "] " << done << "/" << total_
+              << std::fixed << std::setprecision(1) << "  " << fps << " fps";
+    if (fps > 0 && done < total_) std::cerr << "  ETA " << static_cast<int>((total_ - done) / fps) << " s";
+    std::cerr << "   " << std::flush;
+    if (done >= total_) std::cerr << "\n";
+  }
+
+ private:
+  std::size_t total_;
+  bool enabled_;
+  Clock::time_point start_, last_;
+};
+
+double msSince(Clock::time_point start) {
+  return std::chrono::duration<double, std::milli>(Clock::now() - start).count();
+}
+
+// Runs the recognizer on one frame and fills the outcome; a frame the recognizer refuses is
+// dropped, as urgr_node drops it.
+void recognizeInto(urgr::Recognizer& recognizer, const cv::Mat& bgr, const urgr::CameraIntrinsics& camera,
+                   urgr::FrameOutcome& outcome, std::map<std::string, long>& drop_reasons) {
+  urgr::Recognition r;
+  try {
+    r = recognizer.recognize(bgr, &camera);
+  } catch (const urgr::Error& e) {
+    outcome.dropped = true;
+    ++drop_reasons[e.what()];
+    return;
+  }
+  outcome.user_found = r.user_found();
+  outcome.classified = r.classified;
+  outcome.enhanced = r.enhanced;
+  outcome.predicted = r.classified ? r.scores.gesture : urgr::Gesture::None;
+  outcome.confidence = r.classified ? r.scores.confidence : 0.0;
+  outcome.estimated_distance_m = r.position.range_m;
+  outcome.stage_ms["detect"] = r.ms.detect;
+  outcome.stage_ms["total"] = r.ms.total;
+  if (r.user_found() && (r.ms.crop > 0 || r.classified || r.enhanced)) outcome.stage_ms["crop"] = r.ms.crop;
+  if (r.enhanced) outcome.stage_ms["enhance"] = r.ms.enhance;
+  if (r.classified) outcome.stage_ms["classify"] = r.ms.classify;
+}
+
+std::string stampText(const ros::Time& stamp) {
+  std::ostringstream out;
+  out << stamp.sec << "." << std::setw(9) << std::setfill('0') << stamp.nsec;
+  return out.str();
+}
+
+// The bag's topics and their types, for error messages.
+std::string describeTopics(const rosbag::Bag& bag) {
+  rosbag::View all(bag);
+  std::map<std::string, std::string> topics;
+  for (const auto* connection : all.getConnections()) topics[connection->topic] = connection->datatype;
+  if (topics.empty()) return "the bag holds no messages";
+  std::string text = "its topics:";
+  for (const auto& [topic, type] : topics) text += " " + topic + " (" + type + ")";
+  return text;
+}
+
+std::string topicType(const rosbag::Bag& bag, const std::string& topic) {
+  rosbag::View view(bag, rosbag::TopicQuery(topic));
+  const auto connections = view.getConnections();
+  return connections.empty() ? "" : connections.front()->datatype;
+}
+
+// sensor_msgs/Image (8-bit colour or grey, like urgr_node accepts) or CompressedImage -> BGR.
+cv::Mat toBgr(const rosbag::MessageInstance& m, ros::Time& stamp) {
+  if (const auto image = m.instantiate<sensor_msgs::Image>()) {
+    stamp = image->header.stamp;
+    if (image->width == 0 || image->height == 0) throw urgr::Error("empty image");
+    if ((!enc::isColor(image->encoding) && !enc::isMono(image->encoding)) || enc::bitDepth(image->encoding) != 8) {
+      throw urgr::Error("encoding " + image->encoding + " is not an 8-bit colour or grey image");
+    }
+    try {
+      return cv_bridge::toCvCopy(image, enc::BGR8)->image;
+    } catch (const cv_bridge::Exception& e) {
+      throw urgr::Error(std::string("cannot convert the image: ") + e.what());
+    }
+  }
+  if (const auto compressed = m.instantiate<sensor_msgs::CompressedImage>()) {
+    stamp = compressed->header.stamp;
+    const cv::Mat bgr = cv::imdecode(compressed->data, cv::IMREAD_COLOR);
+    if (bgr.empty()) throw urgr::Error("cannot decode the " + compressed->format + " image");
+    return bgr;
+  }
+  throw urgr::Error("not a sensor_msgs/Image or CompressedImage");
+}
+
+urgr::CameraIntrinsics fallbackCamera(const cv::Mat& bgr, double hfov_deg) {
+  return urgr::CameraIntrinsics::fromFieldOfView(bgr.cols, bgr.rows, hfov_deg * M_PI / 180.0);
+}
+
+struct RunStats {
+  std::size_t frames = 0;
+  std::size_t unreadable = 0;  // dataset images that could not be read: an input error
+  std::map<std::string, long> drop_reasons;
+};
+
+RunStats evaluateBag(const Options& o, urgr::Recognizer& recognizer, urgr::Evaluation& evaluation, json& context) {
+  rosbag::Bag bag;
+  try {
+    bag.open(o.bag, rosbag::bagmode::Read);
+  } catch (const rosbag::BagException& e) {
+    throw urgr::Error("bag " + o.bag + ": " + e.what());
+  }
+  const std::string image_topic = rooted(o.image_topic), label_topic = rooted(o.label_topic),
+                    info_topic = rooted(o.info_topic);
+  const std::string image_type = topicType(bag, image_topic), label_type = topicType(bag, label_topic);
+  if (image_type.empty()) throw urgr::Error("bag " + o.bag + " has no image topic " + image_topic + "; " + describeTopics(bag));
+  if (image_type != "sensor_msgs/Image" && image_type != "sensor_msgs/CompressedImage") {
+    throw urgr::Error("bag " + o.bag + ": " + image_topic + " is " + image_type +
+                      ", not sensor_msgs/Image or sensor_msgs/CompressedImage");
+  }
+  if (label_type.empty()) {
+    throw urgr::Error("bag " + o.bag + " has no label topic " + label_topic + " (urgr/GestureLabel); " + describeTopics(bag));
+  }
+  if (label_type != "urgr/GestureLabel") {
+    throw urgr::Error("bag " + o.bag + ": " + label_topic + " is " + label_type + ", not urgr/GestureLabel");
+  }
+  const bool have_info = topicType(bag, info_topic) == "sensor_msgs/CameraInfo";
+  if (!have_info) {
+    std::cerr << "urgr_eval: no sensor_msgs/CameraInfo on " << info_topic << ": distances assume a pinhole camera of "
+              << o.hfov_deg << " deg horizontal field of view\n";
+  }
+
+  std::map<ros::Time, urgr::GestureLabel> labels;
+  for (const auto& m : rosbag::View(bag, rosbag::TopicQuery(label_topic))) {
+    const auto label = m.instantiate<urgr::GestureLabel>();
+    if (!label) continue;
+    if (!urgr::gestureFromId(label->gesture)) {
+      throw urgr::Error("bag " + o.bag + ": label at stamp " + stampText(label->header.stamp) + " has gesture id " +
+                        std::to_string(label->gesture) + ", not one of 0..5");
+    }
+    if (!labels.emplace(label->header.stamp, *label).second) {
+      std::cerr << "urgr_eval: two labels with stamp " << stampText(label->header.stamp) << ": the first one is used\n";
+    }
+  }
+
+  std::vector<std::string> topics = {image_topic};
+  if (have_info) topics.push_back(info_topic);
+  rosbag::View frames_view(bag, rosbag::TopicQuery(image_topic));
+  Progress progress(frames_view.size());
+  RunStats stats;
+  std::optional<urgr::CameraIntrinsics> bag_camera;
+  std::map<ros::Time, bool> seen_labels;
+  for (const auto& m : rosbag::View(bag, rosbag::TopicQuery(topics))) {
+    if (m.getTopic() == info_topic) {
+      if (const auto info = m.instantiate<sensor_msgs::CameraInfo>()) {
+        urgr::CameraIntrinsics camera{info->K[0], info->K[4], info->K[2], info->K[5],
+                                      static_cast<int>(info->width), static_cast<int>(info->height)};
+        if (camera.valid()) bag_camera = camera;
+      }
+      continue;
+    }
+    ++stats.frames;
+    ros::Time stamp;
+    cv::Mat bgr;
+    const auto convert_start = Clock::now();
+    std::string convert_error;
+    try {
+      bgr = toBgr(m, stamp);
+    } catch (const urgr::Error& e) {
+      convert_error = e.what();
+    }
+    const double convert_ms = msSince(convert_start);
+    const auto label = labels.find(stamp);
+    if (label == labels.end()) {
+      // Unlabelled frames still run: a recognizer with state (tracking) must see every frame.
+      if (convert_error.empty()) {
+        try {
+          recognizer.recognize(bgr, bag_camera ? &*bag_camera : nullptr);
+        } catch (const urgr::Error&) {
+        }
+      }
+      evaluation.addUnlabelled();
+      progress.update(stats.frames);
+      continue;
+    }
+    seen_labels[stamp] = true;
+    urgr::FrameOutcome outcome;
+    outcome.id = stampText(stamp);
+    outcome.truth = *urgr::gestureFromId(label->second.gesture);
+    outcome.true_distance_m = std::isfinite(label->second.distance) ? label->second.distance : kNaN;
+    outcome.arm = label->second.arm;
+    if (!convert_error.empty()) {
+      outcome.dropped = true;
+      ++stats.drop_reasons[convert_error];
+    } else {
+      const urgr::CameraIntrinsics camera = bag_camera ? *bag_camera : fallbackCamera(bgr, o.hfov_deg);
+      recognizeInto(recognizer, bgr, camera, outcome, stats.drop_reasons);
+      if (!outcome.dropped) outcome.stage_ms["convert"] = convert_ms;
+    }
+    evaluation.add(outcome);
+    progress.update(stats.frames);
+  }
+  const long orphan_labels = static_cast<long>(labels.size() - seen_labels.size());
+  context["bag"] = {{"image_topic", image_topic}, {"image_type", image_type}, {"label_topic", label_topic},
+                    {"camera_info_topic", have_info ? json(info_topic) : json(nullptr)},
+                    {"labels", labels.size()}, {"labels_without_frame", orphan_labels}};
+  if (orphan_labels > 0) {
+    std::cerr << "urgr_eval: " << orphan_labels << " labels have no frame with their stamp in " << image_topic << "\n";
+  }
+  return stats;
+}
+
+RunStats evaluateDataset(const Options& o, urgr::Recognizer& recognizer, urgr::Evaluation& evaluation, json& context) {
+  const urgr::Dataset dataset = urgr::Dataset::read(o.dataset);
+  for (const auto& warning : dataset.warnings) std::cerr << "urgr_eval: " << warning << "\n";
+  std::vector<const urgr::DatasetRecord*> records;
+  for (const auto& r : dataset.records) {
+    if (o.split.empty() || r.split == o.split) records.push_back(&r);
+  }
+  if (records.empty()) {
+    throw urgr::Error("dataset " + o.dataset + ": no record" + (o.split.empty() ? "" : " of split \"" + o.split + "\""));
+  }
+  Progress progress(records.size());
+  RunStats stats;
+  for (const urgr::DatasetRecord* r : records) {
+    ++stats.frames;
+    urgr::FrameOutcome outcome;
+    outcome.id = r->image;
+    outcome.truth = r->gesture;
+    outcome.true_distance_m = r->distance_m;
+    outcome.arm = r->arm;
+    const std::string path = dataset.pathOf(r->image);
+    const auto read_start = Clock::now();
+    const cv::Mat bgr = cv::imread(path, cv::IMREAD_COLOR);
+    const double read_ms = msSince(read_start);
+    if (bgr.empty()) {
+      if (stats.unreadable++ < 5) std::cerr << "urgr_eval: " << path << ": cannot read or decode the image\n";
+      outcome.dropped = true;
+      ++stats.drop_reasons["unreadable image file"];
+    } else {
+      recognizeInto(recognizer, bgr, r->camera ? *r->camera : fallbackCamera(bgr, o.hfov_deg), outcome,
+                    stats.drop_reasons);
+      if (!outcome.dropped) outcome.stage_ms["convert"] = read_ms;
+    }
+    evaluation.add(outcome);
+    progress.update(stats.frames);
+  }
+  context["dataset"] = {{"records", dataset.records.size()}, {"evaluated", records.size()},
+                        {"split", o.split.empty() ? json(nullptr) : json(o.split)}};
+  return stats;
+}
+
+// scripts/plot_report.py beside the sources: PNG plots into the report folder.
+void runPlots(const std::string& out) {
+  const std::string script = std::string(URGR_SOURCE_DIR) + "/scripts/plot_report.py";
+  if (!fs::exists(script)) {
+    std::cerr << "urgr_eval: no " << script << ": no plots\n";
+    return;
+  }
+  std::cout.flush();  // the child's lines must come after ours
+  const pid_t pid = ::fork();
+  if (pid == 0) {
+    ::execl("/usr/bin/python3", "/usr/bin/python3", script.c_str(), out.c_str(), static_cast<char*>(nullptr));
+    std::cerr << "urgr_eval: cannot run /usr/bin/python3 " << script << "\n";
+    ::_exit(127);
+  }
+  int status = 0;
+  if (pid < 0 || ::waitpid(pid, &status, 0) < 0) {
+    std::cerr << "urgr_eval: cannot run " << script << ": no plots\n";
+    return;
+  }
+  const int code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+  if (code == 3) {
+    std::cerr << "urgr_eval: matplotlib is missing for /usr/bin/python3 (apt install python3-matplotlib): no plots\n";
+  } else if (code != 0) {
+    std::cerr << "urgr_eval: " << script << " failed (exit " << code << "): no plots\n";
+  }
+}
+
+std::string percentText(const std::optional<double>& value) {
+  if (!value) return "-";
+  std::ostringstream out;
+  out << std::fixed << std::setprecision(1) << 100.0 * *value << "%";
+  return out.str();
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  Options o;
+  for (int i = 1; i < argc; ++i) {
+    const std::string arg = argv[i];
+    auto value = [&]() -> std::string {
+      if (i + 1 >= argc) {
+        std::cerr << "urgr_eval: " << arg << " needs a value\n";
+        std::exit(2);
+      }
+      return argv[++i];
+    };
+    auto number = [&](double low, double high) {
+      const std::string text = value();
+      char* end = nullptr;
+      const double v = std::strtod(text.c_str(), &end);
+      if (text.empty() || *end != '\0' || !(v >= low && v <= high)) {
+        std::cerr << "urgr_eval: " << arg << " must be a number in [" << low << ", " << high << "], got \"" << text << "\"\n";
+        std::exit(2);
+      }
+      return v;
+    };
+    if (arg == "-h" || arg == "--help") {
+      usage(std::cout);
+      return 0;
+    } else if (arg == "--bag") {
+      o.bag = value();
+    } else if (arg == "--dataset") {
+      o.dataset = value();
+    } else if (arg == "--out") {
+      o.out = value();
+    } else if (arg == "--models") {
+      o.models_dir = value();
+    } else if (arg == "--detector") {
+      o.detector = value();
+    } else if (arg == "--hqnet") {
+      o.hqnet = value();
+    } else if (arg == "--classifier") {
+      o.classifier = value();
+    } else if (arg == "--image-topic") {
+      o.image_topic = value();
+    } else if (arg == "--label-topic") {
+      o.label_topic = value();
+    } else if (arg == "--camera-info-topic") {
+      o.info_topic = value();
+    } else if (arg == "--bins") {
+      o.bins = value();
+    } else if (arg == "--split") {
+      o.split = value();
+    } else if (arg == "--hfov-deg") {
+      o.hfov_deg = number(1, 179);
+    } else if (arg == "--threads") {
+      o.threads = static_cast<int>(number(0, 64));
+    } else if (arg == "--no-plots") {
+      o.plots = false;
+    } else {
+      std::cerr << "urgr_eval: unknown argument " << arg << "\n";
+      usage(std::cerr);
+      return 2;
+    }
+  }
+  if (o.bag.empty() == o.dataset.empty()) {
+    std::cerr << "urgr_eval: give exactly one of --bag FILE or --dataset DIR\n";
+    usage(std::cerr);
+    return 2;
+  }
+  urgr::EvaluationOptions eval_options;
+  try {
+    if (!o.bins.empty()) eval_options.bins = urgr::parseDistanceBins(o.bins);
+  } catch (const urgr::Error& e) {
+    std::cerr << "urgr_eval: --bins: " << e.what() << "\n";
+    return 2;
+  }
+
+  // A model named explicitly must load; one looked up in the models folder may be absent.
+  auto pick = [&](const std::optional<std::string>& explicit_path, const char* file, const char* stage) {
+    if (explicit_path) return *explicit_path;
+    const std::string path = (fs::path(o.models_dir) / file).string();
+    if (fs::exists(path)) return path;
+    std::cerr << "urgr_eval: no " << path << ": " << stage << " off\n";
+    return std::string();
+  };
+  urgr::RecognizerConfig config;
+  config.detector_model = pick(o.detector, "person_detector.onnx", "person detection");
+  config.hqnet_model = pick(o.hqnet, "hqnet.onnx", "HQ-Net");
+  config.classifier_model = pick(o.classifier, "gvit.onnx", "gesture classification");
+  config.detector.threads = o.threads;
+  if (o.threads > 0) cv::setNumThreads(o.threads);
+
+  json context;
+  context["tool"] = "urgr_eval";
+  context["mode"] = o.bag.empty() ? "dataset" : "bag";
+  context["input"] = fs::absolute(o.bag.empty() ? o.dataset : o.bag).string();
+  context["models"] = {{"detector", config.detector_model}, {"hqnet", config.hqnet_model},
+                       {"classifier", config.classifier_model}};
+  const auto start = Clock::now();
+  try {
+    urgr::Recognizer recognizer(config);
+    json stages = json::array();
+    for (const auto& line : recognizer.describeStages()) {
+      std::cerr << "urgr_eval: " << line << "\n";
+      stages.push_back(line);
+    }
+    context["stages"] = stages;
+    urgr::Evaluation evaluation(eval_options);
+    const RunStats stats = o.bag.empty() ? evaluateDataset(o, recognizer, evaluation, context)
+                                         : evaluateBag(o, recognizer, evaluation, context);
+    const double seconds = std::chrono::duration<double>(Clock::now() - start).count();
+    context["frames_read"] = stats.frames;
+    context["seconds"] = seconds;
+    context["frames_per_second"] = seconds > 0 ? stats.frames / seconds : 0.0;
+    context["drop_reasons"] = stats.drop_reasons;
+    urgr::writeReport(o.out, evaluation, context);
+
+    const urgr::EvaluationSummary s = evaluation.summarize();
+    std::cout << "urgr_eval: " << stats.frames << " frames in " << std::fixed << std::setprecision(1) << seconds
+              << " s; " << s.labelled << " labelled, " << s.unlabelled << " had no label (not scored), " << s.dropped
+              << " dropped\n";
+    for (const auto& [reason, count] : stats.drop_reasons) std::cout << "  dropped " << count << " x: " << reason << "\n";
+    std::cout << "urgr_eval: accuracy " << percentText(s.accuracy) << " (" << s.correct << "/" << s.processed
+              << "), detection rate " << percentText(s.detection_rate) << "\n";
+    for (const auto& bin : s.per_bin) {
+      std::cout << "  " << std::setw(7) << bin.bin.label() << " m: " << std::setw(6) << percentText(bin.accuracy)
+                << " of " << bin.frames << "\n";
+    }
+    std::cout << "urgr_eval: report in " << fs::absolute(o.out).string() << "\n";
+    if (o.plots) runPlots(o.out);
+    if (stats.unreadable > 0) {
+      std::cerr << "urgr_eval: " << stats.unreadable << " image files could not be read (counted as dropped)\n";
+      return 1;
+    }
+  } catch (const std::exception& e) {
+    std::cerr << "urgr_eval: " << e.what() << "\n";
+    return 1;
+  }
+  return 0;
+}
