@@ -216,8 +216,6 @@ if(CATKIN_ENABLE_TESTING)
     URGR_SOURCE_DIR="${PROJECT_SOURCE_DIR}" URGR_TEST_IMAGES_DIR="${URGR_TEST_IMAGES_DIR}")
   # Evaluation metrics and the dataset folder format (issue 7).
   urgr_add_gtest(test_evaluation test/test_evaluation.cpp test/test_dataset.cpp)
-  # Evaluation metrics and the dataset folder format (issue 7).
-  urgr_add_gtest(test_evaluation test/test_evaluation.cpp test/test_dataset.cpp)
   # urgr_eval on a bag the test writes (a colour classifier it controls), dataset <-> bag round trip.
   add_dependencies(tests urgr_eval urgr_dataset_bag ${PROJECT_NAME}_generate_messages_py)
   add_test(NAME eval_tools
