@@ -198,6 +198,10 @@ if(CATKIN_ENABLE_TESTING)
     test/test_behavior_go1_sim.cpp)
   target_link_libraries(test_behavior urgr_core)
   target_compile_definitions(test_behavior PRIVATE URGR_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+  foreach(scenario beckoning pointing thumbs_down tilt_and_stop flicker watchdog restart safety
+                   disabled_start bad_config)
+    add_rostest(test/behavior_${scenario}.test DEPENDENCIES behavior_node go1_sim_node)
+  endforeach()
   # Real photos of people for the detector tests, copied from Debian packages (never committed), and
   # frames with a real pedestrian cut-out rendered at 20 m (scripts/detector_render.py).
   set(URGR_TEST_IMAGES_DIR ${CMAKE_BINARY_DIR}/test_images)
