@@ -12,7 +12,8 @@ GESTURES = ["none", "pointing", "thumbs_down", "thumbs_up", "stop", "beckoning"]
 
 # Part tags (used by shading and shadow culling).  Furniture (the chair of a sitting person) is split
 # off into its own object by the scene so the person box does not include it.
-PART_BODY, PART_HEAD, PART_HAIR, PART_HAND, PART_FINGER, PART_PROP, PART_FURNITURE = range(7)
+# Torso ellipsoids are shaded with blended normals so their union reads as one smooth trunk.
+PART_BODY, PART_HEAD, PART_HAIR, PART_HAND, PART_FINGER, PART_PROP, PART_FURNITURE, PART_TORSO = range(8)
 
 NONE_POSES = ["relaxed", "pockets", "crossed", "phone_front", "phone_ear", "hips", "waving_other",
               "carry_box", "carry_bag", "chin", "both_up", "behind_back"]
@@ -131,10 +132,10 @@ class Body:
     def __init__(self, rng, gloves=False):
         self.H = float(np.clip(rng.normal(1.72, 0.09), 1.50, 1.98))
         self.s = self.H / 1.75
-        self.girth = float(rng.uniform(0.85, 1.3))
+        self.girth = float(rng.uniform(0.85, 1.22))
         self.shoulder = float(rng.uniform(0.9, 1.12))
         self.hips = float(rng.uniform(0.9, 1.2))
-        self.belly = float(rng.uniform(0.0, 1.0) ** 2)
+        self.belly = float(rng.uniform(0.0, 1.0) ** 3)
         self.limb = float(rng.uniform(0.85, 1.2)) * (0.5 + 0.5 * self.girth)
         self.hand_scale = self.s * float(rng.uniform(0.92, 1.08))
         self.mats = []
@@ -429,15 +430,16 @@ def build_figure(body, pose, rng):
 
     pelvis_mat = pants
     prims.append(ell([0, -0.005 * s, hip_z + 0.04 * s], np.eye(3),
-                     [0.16 * s * g * body.hips, 0.105 * s * g, 0.115 * s], pelvis_mat))
+                     [0.155 * s * g * body.hips, 0.1 * s * g, 0.12 * s], pelvis_mat, PART_TORSO))
     if body.skirt:
         knee_z = hip_z - l_thigh * 0.95
         top_r = 0.14 * s * g * body.hips
         prims.append(cone([0, 0, hip_z + 0.02], [0, 0.02, max(knee_z + 0.08, 0.2)], top_r, top_r * 1.22, pants))
-    prims.append(ell(up([0, 0.005 * s + body.belly * 0.025, z_of(0.605)]), Rt,
-                     [0.14 * s * g, (0.095 + body.belly * 0.04) * s * g, 0.11 * s], top))
-    chest_c = up([0, 0.0, z_of(0.705)])
-    prims.append(ell(chest_c, Rt, [0.165 * s * g * body.shoulder, 0.105 * s * g, 0.165 * s], top))
+    prims.append(ell(up([0, 0.005 * s + body.belly * 0.025, z_of(0.615)]), Rt,
+                     [0.135 * s * g, (0.092 + body.belly * 0.04) * s * g, 0.12 * s], top, PART_TORSO))
+    # Widest at the armpits, narrowing to the waist.
+    chest_c = up([0, 0.0, z_of(0.728)])
+    prims.append(ell(chest_c, Rt, [0.152 * s * g * body.shoulder, 0.1 * s * g, 0.19 * s], top, PART_TORSO))
     sh_z = z_of(0.815)
     sh_w = 0.1 * H * body.shoulder * (0.85 + 0.15 * g)
     shoulders = {1: up([sh_w, -0.005, sh_z]), -1: up([-sh_w, -0.005, sh_z])}

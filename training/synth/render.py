@@ -8,7 +8,7 @@ import math
 import numpy as np
 
 from . import primitives as P
-from .body import PART_FINGER, PART_FURNITURE, PART_HEAD
+from .body import PART_FINGER, PART_FURNITURE, PART_HEAD, PART_TORSO
 
 
 class Light:
@@ -153,7 +153,56 @@ def _pattern(mat, q, n_pix):
     return (col * shade[:, None]).astype(np.float32)
 
 
-def shade(fig, cam, light, t, normals, pid, dirs, exposure):
+def sun_visibility(fig, cam, light, t, normals, pid, dirs, rect, ss):
+    """1 where a lit surface point sees the sun past the figure's other parts, else 0 (self-shadowing:
+    an arm across the chest, the head over the neck).  Each primitive is tested only on the pixels
+    its shadow can reach: the projection of its bounding sphere swept away from the light across the
+    figure."""
+    H, W = pid.shape
+    vis = np.ones((H, W), dtype=np.float32)
+    L = cam.dir_world_to_cam(light.direction)
+    ndl = normals[0] * L[0] + normals[1] * L[1] + normals[2] * L[2]
+    lit = (pid >= 0) & (ndl > 0)
+    if not lit.any():
+        return vis
+    tt = np.where(lit, t, 0.0).astype(np.float32)
+    eps = 0.004  # metres: leave the surface before testing
+    ox = dirs[0] * tt + normals[0] * eps
+    oy = dirs[1] * tt + normals[1] * eps
+    oz = dirs[2] * tt + normals[2] * eps
+    lo, hi = _fig_bounds(fig)
+    reach = float(np.linalg.norm(hi - lo))
+    x0, y0 = rect[0], rect[1]
+    blocked = np.zeros((H, W), dtype=bool)
+    for p in fig.prims:
+        if p.part == PART_FINGER:
+            continue
+        c, r = p.bound_sphere()
+        far = c - light.direction * reach
+        sr = _screen_rect(np.minimum(c, far) - r, np.maximum(c, far) + r, cam)
+        if sr is None:
+            a0, b0, a1, b1 = 0, 0, W, H
+        else:
+            a0 = max(0, int(math.floor((sr[0] - x0) * ss)))
+            b0 = max(0, int(math.floor((sr[1] - y0) * ss)))
+            a1 = min(W, int(math.ceil((sr[2] - x0) * ss)) + 1)
+            b1 = min(H, int(math.ceil((sr[3] - y0) * ss)) + 1)
+        if a1 <= a0 or b1 <= b0 or not lit[b0:b1, a0:a1].any():
+            continue
+        sl = (slice(b0, b1), slice(a0, a1))
+        tk, _, _, _ = _intersect(p, _cam_prim(p, cam), (ox[sl], oy[sl], oz[sl]), (L[0], L[1], L[2]),
+                                 want_normal=False)
+        blocked[sl] |= np.isfinite(tk)
+    vis[blocked & lit] = 0.0
+    return vis
+
+
+def _fig_bounds(fig):
+    los, his = zip(*(p.aabb() for p in fig.prims))
+    return np.min(los, axis=0), np.max(his, axis=0)
+
+
+def shade(fig, cam, light, t, normals, pid, dirs, exposure, sun_vis=None):
     """Linear RGB (H, W, 3) and coverage (H, W) of a cast figure."""
     hit = pid >= 0
     H, W = pid.shape
@@ -166,6 +215,7 @@ def shade(fig, cam, light, t, normals, pid, dirs, exposure):
     n_cam = np.stack([normals[0][hit], normals[1][hit], normals[2][hit]], 1).astype(np.float64)
     pw = pc @ cam.R + cam.C
     nw = n_cam @ cam.R
+    _blend_torso_normals(fig, ids, pw, nw)
     q = (pw - fig.T) @ fig.R
     # Material per pixel (cones switch material beyond their split fraction).
     prims = fig.prims
@@ -189,6 +239,8 @@ def shade(fig, cam, light, t, normals, pid, dirs, exposure):
     _face(fig, ids, pw, albedo)
     L = light.direction
     ndl = np.clip(nw @ L, 0, None).astype(np.float32)
+    if sun_vis is not None:
+        ndl = ndl * sun_vis[hit]
     up = nw[:, 2].astype(np.float32)
     # Crude occlusion: surfaces facing down and the fingers' insides get less sky.
     parts = np.array([p.part for p in prims])[ids]
@@ -203,6 +255,33 @@ def shade(fig, cam, light, t, normals, pid, dirs, exposure):
     col = albedo * diffuse + spec[:, None] * light.sun[None]
     rgb[hit] = col * exposure
     return rgb, hit.astype(np.float32)
+
+
+def _blend_torso_normals(fig, ids, pw, nw, sharpness=5.0):
+    """Replace the normals on the torso ellipsoids by a weighted blend of all their normals (weights
+    fall off with each ellipsoid's implicit value), hiding the creases where they intersect."""
+    torso = [k for k, p in enumerate(fig.prims) if p.part == PART_TORSO]
+    if len(torso) < 2:
+        return
+    sel = np.isin(ids, torso)
+    if not sel.any():
+        return
+    p = pw[sel]
+    acc = np.zeros_like(p)
+    for k in torso:
+        e = fig.prims[k]
+        q = ((p - e.c) @ e.R) / e.r
+        s = np.einsum("ij,ij->i", q, q)
+        g = (q / e.r) @ e.R.T
+        g /= np.maximum(np.linalg.norm(g, axis=1, keepdims=True), 1e-9)
+        acc += g * np.exp(-sharpness * np.maximum(s - 1.0, 0.0))[:, None]
+    # Push the normals toward the trunk's own axes (a superellipsoid's shading): flatter front, back and
+    # sides with rounded edges instead of a ball's gradient.
+    axes = fig.prims[torso[-1]].R
+    local = acc @ axes
+    local = np.sign(local) * np.abs(local) ** 0.75
+    acc = local @ axes.T
+    nw[sel] = acc / np.maximum(np.linalg.norm(acc, axis=1, keepdims=True), 1e-9)
 
 
 def _face(fig, ids, pw, albedo):
@@ -234,7 +313,7 @@ def downsample(arr, ss):
     return arr.reshape(h, ss, w, ss, *arr.shape[2:]).mean(axis=(1, 3))
 
 
-def render_figure(fig, cam, light, exposure, max_ss=4, target_px=220):
+def render_figure(fig, cam, light, exposure, max_ss=4, target_px=220, self_shadow=True):
     """Premultiplied linear RGB, coverage, the integer rect in cam's image and the coverage without
     furniture (what a person detector boxes), or None if off-screen."""
     rects = prim_rects(fig, cam)
@@ -247,7 +326,8 @@ def render_figure(fig, cam, light, exposure, max_ss=4, target_px=220):
     height_px = valid[:, 3].max() - valid[:, 1].min()
     ss = int(np.clip(round(target_px / max(height_px, 1.0)), 1, max_ss))
     t, normals, pid, dirs = cast(fig, cam, rect, ss, rects)
-    rgb, cov = shade(fig, cam, light, t, normals, pid, dirs, exposure)
+    sun_vis = sun_visibility(fig, cam, light, t, normals, pid, dirs, rect, ss) if self_shadow else None
+    rgb, cov = shade(fig, cam, light, t, normals, pid, dirs, exposure, sun_vis)
     furniture = np.array([p.part == PART_FURNITURE for p in fig.prims] + [False])
     body_cov = cov * ~furniture[pid]  # pid -1 indexes the trailing False
     return downsample(rgb, ss), downsample(cov, ss), rect, downsample(body_cov, ss)
