@@ -237,6 +237,7 @@ def shade(fig, cam, light, t, normals, pid, dirs, exposure, sun_vis=None):
         albedo[sel] = _pattern(fig.mats[m], q[sel], int(sel.sum()))
         spec_k[sel] = fig.mats[m]["spec"]
     _face(fig, ids, pw, albedo)
+    _cloth_folds(fig, mat, q, nw)
     L = light.direction
     ndl = np.clip(nw @ L, 0, None).astype(np.float32)
     if sun_vis is not None:
@@ -282,6 +283,28 @@ def _blend_torso_normals(fig, ids, pw, nw, sharpness=5.0):
     local = np.sign(local) * np.abs(local) ** 0.75
     acc = local @ axes.T
     nw[sel] = acc / np.maximum(np.linalg.norm(acc, axis=1, keepdims=True), 1e-9)
+
+
+_FOLD_WAVES = np.array([[0.3, 0.2, 38.0], [-0.25, 0.4, 27.0], [0.5, -0.3, 52.0], [9.0, 31.0, 6.0]])
+
+
+def _cloth_folds(fig, mat, q, nw, strength=0.22):
+    """Bump the normals of cloth (not skin or hair) with a few fixed waves in body coordinates: soft
+    creases that move with the body."""
+    cloth = np.array([fig.mats[m]["pattern"] not in ("skin",) and fig.mats[m]["spec"] < 0.1
+                      for m in range(len(fig.mats))])
+    sel = cloth[mat]
+    if not sel.any():
+        return
+    p = q[sel]
+    bump = np.zeros_like(p)
+    for k in _FOLD_WAVES:
+        bump += np.sin(p @ k)[:, None] * (k / np.linalg.norm(k))[None]
+    bump = (bump @ fig.R.T) * strength / len(_FOLD_WAVES)
+    n = nw[sel]
+    bump -= n * np.einsum("ij,ij->i", bump, n)[:, None]  # keep it in the tangent plane
+    n = n + bump
+    nw[sel] = n / np.linalg.norm(n, axis=1, keepdims=True)
 
 
 def _face(fig, ids, pw, albedo):
