@@ -8,7 +8,7 @@ import torch.nn.functional as F
 
 sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), ".."))
 from urgr_train.models import (BicubicResize, GraphAggregate, GraphConv, GViT, HQNet,  # noqa: E402
-                               bicubic_matrix, build_classifier, dense_normalised_adjacency)
+                               bicubic_matrix, build_classifier, dense_normalised_adjacency, exported_form)
 
 
 class GraphConvTest(unittest.TestCase):
@@ -16,11 +16,14 @@ class GraphConvTest(unittest.TestCase):
         torch.manual_seed(1)
         h, w, c = 5, 7, 3
         features = torch.randn(1, c, h, w, dtype=torch.float64)
-        fast = GraphAggregate(c).double()(features)
+        aggregate = GraphAggregate(c).double()
         adjacency = dense_normalised_adjacency(h, w)
         nodes = features[0].reshape(c, h * w).T          # [N, C], row-major pixel order
         dense = (adjacency @ nodes).T.reshape(1, c, h, w)
-        self.assertLess((fast - dense).abs().max().item(), 1e-12)
+        # Both the training (box-sum) form and the exported (fixed depthwise conv) form.
+        self.assertLess((aggregate(features) - dense).abs().max().item(), 1e-12)
+        with exported_form():
+            self.assertLess((aggregate(features) - dense).abs().max().item(), 1e-12)
 
     def test_dense_adjacency_degrees_at_border(self):
         e = dense_normalised_adjacency(3, 3)

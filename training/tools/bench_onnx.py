@@ -1,8 +1,8 @@
 #!/usr/bin/python3
 """OpenCV DNN latency of ONNX models: median (and p90) of N forwards after warm-up, on random
 inputs of the graph's static input shapes, with a fixed number of OpenCV threads. Also the median
-process CPU time per forward: on a machine shared with other jobs, wall time inflates but the
-1-thread CPU time stays close to the quiet-machine latency.
+process CPU time per forward and the p10/min of the wall times: on a machine shared with other jobs
+the median inflates, while min/p10 (runs that got the cores) approach the quiet-machine latency.
 
   /usr/bin/python3 training/tools/bench_onnx.py models/hqnet.onnx models/gvit.onnx --threads 2
   /usr/bin/python3 training/tools/bench_onnx.py --build gvit --size 96 --set patch=12   # unexported config
@@ -52,6 +52,7 @@ def bench(path, threads, runs, warmup):
             cpu_times.append((time.process_time() - start_cpu) * 1000.0)
     return {"model": path, "threads": threads, "runs": runs,
             "median_ms": round(float(np.median(times)), 3), "p90_ms": round(float(np.percentile(times, 90)), 3),
+            "min_ms": round(float(np.min(times)), 3), "p10_ms": round(float(np.percentile(times, 10)), 3),
             "median_cpu_ms": round(float(np.median(cpu_times)), 3), "load_average_1min": os.getloadavg()[0],
             "inputs": {k: v for k, v in input_shapes(path).items()}}
 
@@ -96,7 +97,8 @@ def main():
         result = bench(path, args.threads, args.runs, args.warmup)
         results.append(result)
         label = f"{args.build} size {args.size} {' '.join(args.set)}" if args.build and path == paths[-1] else path
-        print(f"{label}: median {result['median_ms']} ms, p90 {result['p90_ms']} ms, CPU time "
+        print(f"{label}: median {result['median_ms']} ms, p90 {result['p90_ms']} ms, p10 {result['p10_ms']} ms, "
+              f"min {result['min_ms']} ms, CPU time "
               f"{result['median_cpu_ms']} ms ({args.threads} threads, {args.runs} runs, "
               f"load {result['load_average_1min']:.1f})")
     if args.json:

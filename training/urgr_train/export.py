@@ -9,7 +9,7 @@ import numpy as np
 import torch
 
 from . import GESTURES
-from .models import HQNet, HQNetWithAttention
+from .models import HQNet, HQNetWithAttention, exported_form
 from .onnx_tools import opencv_forward, postprocess, sha256_of
 
 HQNET_INPUTS = ("input", "edges")
@@ -55,13 +55,13 @@ def export_model(model, kind, size, path, inputs=None):
 
 
 def torch_forward(model, inputs):
-    with torch.no_grad():
+    with torch.no_grad(), exported_form():
         return model(*inputs).numpy()
 
 
 def graph_outputs(model, kind, inputs):
     """PyTorch values of every graph output, in output_names(kind) order."""
-    with torch.no_grad():
+    with torch.no_grad(), exported_form():
         out = graph_module(model, kind)(*inputs)
     return [t.numpy() for t in (out if isinstance(out, tuple) else (out,))]
 

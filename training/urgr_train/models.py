@@ -87,11 +87,16 @@ def dense_normalised_adjacency(h, w):
 
 class GraphAggregate(nn.Module):
     """D^-1/2 E D^-1/2 H on the pixel lattice, exact at the borders: (A H)_i = s_i sum_j s_j H_j with
-    s = deg^-1/2, i.e. scale by s, a fixed 3x3 all-ones-but-centre depthwise conv (zero padding, so
-    missing neighbours add nothing), scale by s again. The degree map is computed in the graph from a
-    ones map shaped like the input (the same fixed conv over ones counts the neighbours): OpenCV 4.6
-    cannot multiply by a constant per-pixel map (its Scale layer rejects [1,1,H,W] and its conv
-    fusion breaks on [1,C,H,W]), but multiplies two computed tensors with channel broadcast exactly."""
+    s = deg^-1/2, i.e. scale by s, sum the 8 neighbours (zero padding, so missing neighbours add
+    nothing), scale by s again.
+    Exported graph: the neighbour sum is a fixed 3x3 all-ones-but-centre depthwise conv, and the
+    degree map is computed in the graph from a ones map shaped like the input (the same conv over
+    ones counts the neighbours): OpenCV 4.6 cannot multiply by a constant per-pixel map (its Scale
+    layer rejects [1,1,H,W] and its conv fusion breaks on [1,C,H,W]), but multiplies two computed
+    tensors with channel broadcast exactly.
+    Training (eager): the same sum as a 3x3 box sum minus the centre (avg_pool2d, several times
+    faster than a grouped conv's backward on CPU) and a cached degree map; equal up to float
+    rounding (tests/test_models.py)."""
 
     def __init__(self, channels):
         super().__init__()
@@ -100,12 +105,45 @@ class GraphAggregate(nn.Module):
         kernel[:, :, 1, 1] = 0.0
         self.register_buffer("kernel", kernel)
         self.register_buffer("degree_kernel", kernel[:1].clone())
+        self._inv_sqrt_deg_cache = {}
 
-    def forward(self, x):
+    def _graph_form(self, x):
         ones = x[:, 0:1] * 0.0 + 1.0
         inv_sqrt_deg = torch.rsqrt(F.conv2d(ones, self.degree_kernel, padding=1))
         x = F.conv2d(x * inv_sqrt_deg, self.kernel, padding=1, groups=self.channels)
         return x * inv_sqrt_deg
+
+    def _inv_sqrt_deg(self, x):
+        key = (x.shape[-2], x.shape[-1], x.device, x.dtype)
+        if key not in self._inv_sqrt_deg_cache:
+            ones = torch.ones(1, 1, key[0], key[1], device=x.device, dtype=x.dtype)
+            self._inv_sqrt_deg_cache[key] = torch.rsqrt(F.conv2d(ones, self.degree_kernel.to(x.dtype), padding=1))
+        return self._inv_sqrt_deg_cache[key]
+
+    def _eager_form(self, x):
+        s = self._inv_sqrt_deg(x)
+        y = x * s
+        neighbours = F.avg_pool2d(y, 3, stride=1, padding=1, count_include_pad=True) * 9.0 - y
+        return neighbours * s
+
+    exported_form = False  # set by exported_form(): PyTorch references computed as the graph does
+
+    def forward(self, x):
+        if GraphAggregate.exported_form or torch.onnx.is_in_onnx_export() or torch.jit.is_tracing():
+            return self._graph_form(x)
+        return self._eager_form(x)
+
+
+class exported_form:
+    """Context in which every GraphAggregate computes exactly the exported graph's ops (for the
+    reference outputs that parity fixtures store)."""
+
+    def __enter__(self):
+        self.saved = GraphAggregate.exported_form
+        GraphAggregate.exported_form = True
+
+    def __exit__(self, *exc):
+        GraphAggregate.exported_form = self.saved
 
 
 class GraphConv(nn.Module):
