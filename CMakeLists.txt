@@ -117,6 +117,12 @@ else()
   message(STATUS "urgr: behavior_node and go1_sim_node use urgr/HighCmd and urgr/HighState")
 endif()
 install(TARGETS behavior_node go1_sim_node RUNTIME DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION})
+# Live evaluation (issue 7): matches urgr/gesture to urgr/GestureLabel by stamp, report at shutdown.
+add_executable(evaluator_node src/nodes/evaluator_node.cpp)
+target_link_libraries(evaluator_node urgr_ros ${catkin_LIBRARIES})
+add_dependencies(evaluator_node ${PROJECT_NAME}_generate_messages_cpp)
+target_compile_definitions(evaluator_node PRIVATE URGR_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+install(TARGETS evaluator_node RUNTIME DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION})
 # <nodes: add new node targets above this line>
 
 # ---------------------------------------------------------------- command-line tools (no master)
@@ -225,5 +231,15 @@ if(CATKIN_ENABLE_TESTING)
   add_test(NAME eval_tools
     COMMAND ${CATKIN_DEVEL_PREFIX}/env.sh /usr/bin/python3 ${PROJECT_SOURCE_DIR}/test/eval_tools_test.py
             $<TARGET_FILE_DIR:urgr_eval>)
+  # The colour classifier as a file for the live evaluator rostest.
+  set(URGR_EVAL_TEST_MODELS_DIR ${CMAKE_BINARY_DIR}/test_models_eval)
+  add_custom_command(
+    OUTPUT ${URGR_EVAL_TEST_MODELS_DIR}/colour_classifier.onnx
+    COMMAND /usr/bin/python3 ${PROJECT_SOURCE_DIR}/test/tools/make_colour_classifier.py ${URGR_EVAL_TEST_MODELS_DIR}
+    DEPENDS ${PROJECT_SOURCE_DIR}/test/tools/make_colour_classifier.py
+    COMMENT "Making the colour test classifier in ${URGR_EVAL_TEST_MODELS_DIR}")
+  add_custom_target(urgr_eval_test_models DEPENDS ${URGR_EVAL_TEST_MODELS_DIR}/colour_classifier.onnx)
+  add_dependencies(tests urgr_eval_test_models evaluator_node)
+  add_rostest(test/evaluator_live.test ARGS eval_models:=${URGR_EVAL_TEST_MODELS_DIR})
   # <tests: add new gtest/rostest targets above this line>
 endif()

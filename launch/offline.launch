@@ -9,6 +9,10 @@
   <arg name="models_dir" default="$(find urgr)/models"/>
   <arg name="image_transport" default="raw"/>
   <arg name="rviz" default="false"/>
+  <!-- evaluate:=true: score urgr/gesture against the bag's urgr/GestureLabel (issue 7) -->
+  <arg name="evaluate" default="false"/>
+  <arg name="label_topic" default="/urgr/label"/>
+  <arg name="report_dir" default="$(optenv PWD .)/urgr_live_report"/>
   <param name="use_sim_time" value="true"/>
 
   <node pkg="rosbag" type="play" name="player" args="--clock --delay=2 --rate=$(arg rate) $(arg bag)" required="true" output="screen">
@@ -21,6 +25,10 @@
     <param name="hqnet_model" value="$(arg models_dir)/hqnet.onnx"/>
     <param name="classifier_model" value="$(arg models_dir)/gvit.onnx"/>
     <param name="image_transport" value="$(arg image_transport)"/>
+  </node>
+  <node if="$(arg evaluate)" pkg="urgr" type="evaluator_node" name="evaluator" output="screen">
+    <remap from="urgr/label" to="$(arg label_topic)"/>
+    <param name="report_dir" value="$(arg report_dir)"/>
   </node>
   <node if="$(arg rviz)" pkg="rviz" type="rviz" name="rviz" args="-d $(find urgr)/config/urgr.rviz"/>
 </launch>

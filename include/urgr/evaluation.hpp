@@ -134,6 +134,11 @@ nlohmann::json summaryToJson(const EvaluationSummary& summary, const nlohmann::j
 /// file that cannot be written.
 void writeReport(const std::string& folder, const Evaluation& evaluation, const nlohmann::json& context);
 
+/// Runs `script` (scripts/plot_report.py) with /usr/bin/python3 on a report folder to draw its PNG
+/// plots. Returns "" on success, else why there are no plots (script missing, matplotlib missing
+/// for /usr/bin/python3, the script failed), for the caller to say.
+std::string plotReport(const std::string& folder, const std::string& script);
+
 /// The short Markdown summary (also summary.md).
 std::string summaryMarkdown(const EvaluationSummary& summary, const nlohmann::json& context);
 

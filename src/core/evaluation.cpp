@@ -1,5 +1,8 @@
 #include "urgr/evaluation.hpp"
 
+#include <sys/wait.h>
+#include <unistd.h>
+
 #include <algorithm>
 #include <cmath>
 #include <filesystem>
@@ -380,6 +383,22 @@ void writeReport(const std::string& folder, const Evaluation& evaluation, const 
     latency << name << "," << st.count << "," << st.median << "," << st.p95 << "," << st.mean << "," << st.max << "\n";
   }
   write("latency.csv", latency.str());
+}
+
+std::string plotReport(const std::string& folder, const std::string& script) {
+  if (!fs::exists(script)) return "no " + script;
+  const pid_t pid = ::fork();
+  if (pid == 0) {
+    ::execl("/usr/bin/python3", "/usr/bin/python3", script.c_str(), folder.c_str(), static_cast<char*>(nullptr));
+    ::_exit(127);
+  }
+  int status = 0;
+  if (pid < 0 || ::waitpid(pid, &status, 0) < 0) return "cannot run /usr/bin/python3 " + script;
+  const int code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+  if (code == 0) return "";
+  if (code == 3) return "matplotlib is missing for /usr/bin/python3 (apt install python3-matplotlib)";
+  if (code == 127) return "cannot run /usr/bin/python3 " + script;
+  return script + " failed (exit " + std::to_string(code) + ")";
 }
 
 }  // namespace urgr

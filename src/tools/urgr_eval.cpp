@@ -7,7 +7,6 @@
 //   urgr_eval (--bag FILE | --dataset DIR) [--out DIR] [--models DIR] [--detector F] [--hqnet F]
 //             [--classifier F] [--image-topic T] [--label-topic T] [--camera-info-topic T]
 //             [--bins LIST] [--split S] [--hfov-deg D] [--threads N] [--no-plots]
-#include <sys/wait.h>
 #include <unistd.h>
 
 #include <chrono>
@@ -339,33 +338,6 @@ RunStats evaluateDataset(const Options& o, urgr::Recognizer& recognizer, urgr::E
   return stats;
 }
 
-// scripts/plot_report.py beside the sources: PNG plots into the report folder.
-void runPlots(const std::string& out) {
-  const std::string script = std::string(URGR_SOURCE_DIR) + "/scripts/plot_report.py";
-  if (!fs::exists(script)) {
-    std::cerr << "urgr_eval: no " << script << ": no plots\n";
-    return;
-  }
-  std::cout.flush();  // the child's lines must come after ours
-  const pid_t pid = ::fork();
-  if (pid == 0) {
-    ::execl("/usr/bin/python3", "/usr/bin/python3", script.c_str(), out.c_str(), static_cast<char*>(nullptr));
-    std::cerr << "urgr_eval: cannot run /usr/bin/python3 " << script << "\n";
-    ::_exit(127);
-  }
-  int status = 0;
-  if (pid < 0 || ::waitpid(pid, &status, 0) < 0) {
-    std::cerr << "urgr_eval: cannot run " << script << ": no plots\n";
-    return;
-  }
-  const int code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
-  if (code == 3) {
-    std::cerr << "urgr_eval: matplotlib is missing for /usr/bin/python3 (apt install python3-matplotlib): no plots\n";
-  } else if (code != 0) {
-    std::cerr << "urgr_eval: " << script << " failed (exit " << code << "): no plots\n";
-  }
-}
-
 std::string percentText(const std::optional<double>& value) {
   if (!value) return "-";
   std::ostringstream out;
@@ -500,7 +472,11 @@ int main(int argc, char** argv) {
                 << " of " << bin.frames << "\n";
     }
     std::cout << "urgr_eval: report in " << fs::absolute(o.out).string() << "\n";
-    if (o.plots) runPlots(o.out);
+    if (o.plots) {
+      std::cout.flush();  // the script's lines come after ours
+      const std::string why = urgr::plotReport(o.out, std::string(URGR_SOURCE_DIR) + "/scripts/plot_report.py");
+      if (!why.empty()) std::cerr << "urgr_eval: no plots: " << why << "\n";
+    }
     if (stats.unreadable > 0) {
       std::cerr << "urgr_eval: " << stats.unreadable << " image files could not be read (counted as dropped)\n";
       return 1;
