@@ -155,9 +155,26 @@ def main(argv=None):
     done = read_done(labels_path)
     todo = [i for i in range(a.count) if "images/" + sample_name(a.split, a.seed, i) not in done]
     skipped = a.count - len(todo)
-    with open(os.path.join(a.out, "generator.json"), "w") as f:
-        json.dump({"generator": "urgr training/synth", "options": opts.describe(), "split": a.split,
-                   "seed": a.seed, "count": a.count}, f, indent=1)
+    runs_path = os.path.join(a.out, "generator.json")
+    runs = {}
+    if os.path.exists(runs_path):
+        try:
+            with open(runs_path) as f:
+                runs = json.load(f)
+        except (OSError, ValueError) as e:
+            sys.exit("generate: %s is unreadable (%s); fix or remove it" % (runs_path, e))
+    key = "%s/%d" % (a.split, a.seed)
+    wanted = opts.describe()
+    if key in runs and runs[key]["options"] != wanted:
+        # Image names depend only on split, seed and index: resuming with other options would mix two
+        # datasets under one name.
+        sys.exit("generate: %s already holds split %s seed %d made with other options %s; use another "
+                 "--out or --seed" % (a.out, a.split, a.seed, json.dumps(runs[key]["options"], sort_keys=True)))
+    runs[key] = {"generator": "urgr training/synth", "options": wanted, "count": max(a.count, runs.get(key, {}).get("count", 0))}
+    tmp = runs_path + ".tmp"
+    with open(tmp, "w") as f:
+        json.dump(runs, f, indent=1, sort_keys=True)
+    os.replace(tmp, runs_path)
     t0 = time.time()
     made = failed = 0
     last_print = 0.0

@@ -147,6 +147,16 @@ class CliTest(unittest.TestCase):
                         self.assertEqual(f1.read(), f2.read(), x[key])
             self.assertFalse([n for n in os.listdir(os.path.join(d1, "images")) if ".tmp" in n])
 
+    def test_resuming_with_other_options_is_refused(self):
+        with tempfile.TemporaryDirectory() as d:
+            base = ["--out", d, "--count", "1", "--seed", "2", "--hr-size", "0", "--workers", "1"]
+            self.assertEqual(_run_cli(base)[0], 0)
+            err = io.StringIO()
+            with contextlib.redirect_stderr(err), self.assertRaises(SystemExit) as cm:
+                generate.main(base + ["--edge-case", "gloves"])
+            self.assertIn("other options", str(cm.exception))
+            self.assertEqual(_run_cli(base + ["--seed", "3"])[0], 0)  # another seed is another dataset
+
     def test_bad_arguments_exit_with_a_message(self):
         err = io.StringIO()
         with contextlib.redirect_stderr(err), self.assertRaises(SystemExit):
