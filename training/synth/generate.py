@@ -25,7 +25,7 @@ from synth import scene  # noqa: E402
 from synth.backgrounds import SPLITS  # noqa: E402
 
 _SPLIT_INDEX = {s: i for i, s in enumerate(SPLITS)}
-_RETRIES = 3
+_RETRIES = 8
 
 
 def sample_seed(base_seed, split, index, attempt=0):

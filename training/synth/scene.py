@@ -326,6 +326,9 @@ def render_sample(seed, split, opts):
         box = _box_of(vis)
     if box is None:
         raise RuntimeError("seed %d: the person is outside the frame (distance %.1f m)" % (seed, d))
+    missing = [e for e in opts.force_edge if not edge[e]]
+    if missing:  # e.g. no room for a passer-by at 3 m, or it hid the person: the caller draws a new seed
+        raise RuntimeError("seed %d: forced edge case %s could not be staged" % (seed, ", ".join(missing)))
     image = sensor.apply(frame, params)
 
     hr = None
