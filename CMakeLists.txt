@@ -123,6 +123,11 @@ target_link_libraries(evaluator_node urgr_ros ${catkin_LIBRARIES})
 add_dependencies(evaluator_node ${PROJECT_NAME}_generate_messages_cpp)
 target_compile_definitions(evaluator_node PRIVATE URGR_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 install(TARGETS evaluator_node RUNTIME DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION})
+# Dataset recorder (issue 7): operator-set gesture + distance, frames saved in the dataset format.
+add_executable(recorder_node src/nodes/recorder_node.cpp)
+target_link_libraries(recorder_node urgr_ros ${catkin_LIBRARIES})
+add_dependencies(recorder_node ${PROJECT_NAME}_generate_messages_cpp)
+install(TARGETS recorder_node RUNTIME DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION})
 # <nodes: add new node targets above this line>
 
 # ---------------------------------------------------------------- command-line tools (no master)
@@ -241,5 +246,7 @@ if(CATKIN_ENABLE_TESTING)
   add_custom_target(urgr_eval_test_models DEPENDS ${URGR_EVAL_TEST_MODELS_DIR}/colour_classifier.onnx)
   add_dependencies(tests urgr_eval_test_models evaluator_node)
   add_rostest(test/evaluator_live.test ARGS eval_models:=${URGR_EVAL_TEST_MODELS_DIR})
+  add_dependencies(tests recorder_node)
+  add_rostest(test/recorder.test ARGS eval_models:=${URGR_EVAL_TEST_MODELS_DIR})
   # <tests: add new gtest/rostest targets above this line>
 endif()
