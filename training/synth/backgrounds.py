@@ -301,7 +301,8 @@ class ProceduralBackdrop:
         m = surf == 1
         u, v = px[m], py[m]
         lamp = (np.abs((u / self.lamp_grid) % 1 - 0.5) < 0.12) & (np.abs((v / self.lamp_grid) % 1 - 0.5) < 0.2)
-        out[m] = lin(self.ceiling_col)[None] * (0.55 + 2.5 * lamp[:, None])
+        # Ceiling and lamps scale with the room's light (a dim room has dim lamps); 0.5 = a normal room.
+        out[m] = lin(self.ceiling_col)[None] * (0.55 + 2.5 * lamp[:, None]) * (self._room_ambient(light) / 0.5)
         # Walls (back = 2, right = 3, left = 4).
         for sidx, normal in ((2, np.array([0, -1.0, 0])), (3, np.array([-1.0, 0, 0])), (4, np.array([1.0, 0, 0]))):
             m = surf == sidx

@@ -151,6 +151,11 @@ def main(argv=None):
     a, opts = parse_args(sys.argv[1:] if argv is None else argv)
     os.makedirs(os.path.join(a.out, "images"), exist_ok=True)
     os.makedirs(os.path.join(a.out, "hr"), exist_ok=True)
+    for sub in ("images", "hr"):  # temporaries of writes that an interruption cut short
+        folder = os.path.join(a.out, sub)
+        for name in os.listdir(folder):
+            if ".jpg.tmp" in name:
+                os.remove(os.path.join(folder, name))
     labels_path = os.path.join(a.out, "labels.jsonl")
     done = read_done(labels_path)
     todo = [i for i in range(a.count) if "images/" + sample_name(a.split, a.seed, i) not in done]
@@ -203,6 +208,12 @@ def main(argv=None):
                                      % (a.split, skipped + made, a.count, skipped, failed, rate, eta // 60, eta % 60))
                     sys.stderr.flush()
                     last_print = now
+        except BaseException:
+            if pool is not None:  # interrupted: stop the workers now (finished samples are kept)
+                pool.terminate()
+                pool.join()
+                pool = None
+            raise
         finally:
             if pool is not None:
                 pool.close()

@@ -125,7 +125,7 @@ def _light(rng, stats, indoor, poor):
     sky_lin, ground_lin, mean_lin = stats
     key = float(np.clip(mean_lin, 0.04, 0.45))
     if poor:
-        key *= float(rng.uniform(0.08, 0.3))
+        key *= float(rng.uniform(0.03, 0.1))
     tint = sky_lin / max(float(np.mean(sky_lin)), 1e-4)
     tint = np.clip(tint, 0.6, 1.5)
     if indoor:
@@ -312,7 +312,7 @@ def render_sample(seed, split, opts):
         return draw_view(view_cam, bg_img, ground_v, target, others, light, shadow_k, ao_k)
 
     bg = backdrop.render(0, 0, WIDTH, HEIGHT, WIDTH, HEIGHT) if is_photo else backdrop.render(cam, light)
-    photo_dim = float(rng.uniform(0.1, 0.35)) if (is_photo and edge["poor_light"]) else 1.0
+    photo_dim = float(rng.uniform(0.05, 0.2)) if (is_photo and edge["poor_light"]) else 1.0
     bg = bg * photo_dim
     frame, vis, amodal, other_boxes = draw(cam, bg, ground_row)
     box = _box_of(vis) if vis is not None else None

@@ -20,9 +20,9 @@ def sample_params(rng, poor_light=False):
         "noise_seed": int(rng.integers(0, 2 ** 31 - 1)),
     }
     if poor_light:
-        p["gain"] *= float(rng.uniform(1.5, 3.0))  # auto-exposure pushes the gain: more noise
-        p["shot"] *= 4.0
-        p["read"] += float(rng.uniform(0.01, 0.03))
+        p["gain"] *= float(rng.uniform(1.0, 1.5))  # auto-exposure pushes the gain, not all the way
+        p["shot"] *= 6.0
+        p["read"] += float(rng.uniform(0.012, 0.035))
     return p
 
 
