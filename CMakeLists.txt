@@ -248,5 +248,11 @@ if(CATKIN_ENABLE_TESTING)
   add_rostest(test/evaluator_live.test ARGS eval_models:=${URGR_EVAL_TEST_MODELS_DIR})
   add_dependencies(tests recorder_node)
   add_rostest(test/recorder.test ARGS eval_models:=${URGR_EVAL_TEST_MODELS_DIR})
+  add_rostest(test/overlay.test ARGS eval_models:=${URGR_EVAL_TEST_MODELS_DIR})
+  # rviz with config/urgr.rviz under Xvfb: screenshot shows the user's box (skipped without Xvfb/rviz).
+  add_test(NAME rviz_screenshot
+    COMMAND ${CATKIN_DEVEL_PREFIX}/env.sh ${PROJECT_SOURCE_DIR}/test/tools/rviz_screenshot.sh ${URGR_EVAL_TEST_MODELS_DIR}
+            ${CMAKE_BINARY_DIR}/test_results/rviz_overlay.png)
+  set_tests_properties(rviz_screenshot PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 120)
   # <tests: add new gtest/rostest targets above this line>
 endif()

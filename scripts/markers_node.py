@@ -1,0 +1,126 @@
+#!/usr/bin/python3
+"""markers_node: what rviz shows besides the image (urgr/markers, visualization_msgs/MarkerArray):
+  - the user's estimated 3-D position (urgr/user_position) as a sphere with its distance written above,
+  - the behaviour state (behavior/state) as text over the robot,
+  - the commanded velocity (cmd_vel) as an arrow from the robot.
+Markers expire (~lifetime) so a silent topic makes its marker vanish instead of showing stale data.
+Optionally (~camera_mount = [x, y, z] metres in ~robot_frame) publishes the static transform
+robot_frame -> camera frame (optical: z forward, x right, y down), so the user's position, given in
+the camera's optical frame, is drawn where it is relative to the robot. See docs/PARAMETERS.md."""
+import math
+
+import rospy
+import tf2_ros
+from geometry_msgs.msg import Point, PointStamped, TransformStamped, Twist
+from std_msgs.msg import ColorRGBA
+from visualization_msgs.msg import Marker, MarkerArray
+
+from urgr.msg import BehaviorState
+
+USER_ID, USER_TEXT_ID, STATE_ID, VELOCITY_ID = range(4)
+
+
+def colour(r, g, b, a=1.0):
+    return ColorRGBA(r=r, g=g, b=b, a=a)
+
+
+class MarkersNode:
+    def __init__(self):
+        self.robot_frame = rospy.get_param("~robot_frame", "base_link")
+        self.lifetime = float(rospy.get_param("~lifetime", 1.0))
+        self.arrow_scale = float(rospy.get_param("~arrow_scale", 1.0))
+        if not 0 < self.lifetime <= 60:
+            raise ValueError("parameter ~lifetime must be in (0, 60] s, got %s" % self.lifetime)
+        if not 0 < self.arrow_scale <= 100:
+            raise ValueError("parameter ~arrow_scale must be in (0, 100], got %s" % self.arrow_scale)
+        self.pub = rospy.Publisher("urgr/markers", MarkerArray, queue_size=10)
+        mount = rospy.get_param("~camera_mount", [])
+        if mount:
+            self.publish_camera_mount(mount, rospy.get_param("~camera_frame", "camera_optical_frame"))
+        rospy.Subscriber("urgr/user_position", PointStamped, self.on_user, queue_size=5)
+        rospy.Subscriber("behavior/state", BehaviorState, self.on_state, queue_size=5)
+        rospy.Subscriber("cmd_vel", Twist, self.on_cmd_vel, queue_size=5)
+
+    def publish_camera_mount(self, mount, camera_frame):
+        if not (isinstance(mount, list) and len(mount) == 3 and all(isinstance(v, (int, float)) for v in mount)):
+            raise ValueError("parameter ~camera_mount must be [x, y, z] in metres, got %r" % (mount,))
+        t = TransformStamped()
+        t.header.stamp = rospy.Time.now()
+        t.header.frame_id = self.robot_frame
+        t.child_frame_id = camera_frame
+        t.transform.translation.x, t.transform.translation.y, t.transform.translation.z = mount
+        # robot (x forward, y left, z up) -> optical (z forward, x right, y down): roll -90, yaw -90 deg
+        t.transform.rotation.x, t.transform.rotation.y, t.transform.rotation.z, t.transform.rotation.w = (
+            -0.5, 0.5, -0.5, 0.5)
+        self.static_tf = tf2_ros.StaticTransformBroadcaster()
+        self.static_tf.sendTransform(t)
+
+    def marker(self, header, marker_id, kind):
+        m = Marker()
+        m.header = header
+        m.ns = "urgr"
+        m.id = marker_id
+        m.type = kind
+        m.action = Marker.ADD
+        m.pose.orientation.w = 1.0
+        m.lifetime = rospy.Duration(self.lifetime)
+        return m
+
+    def on_user(self, msg):
+        sphere = self.marker(msg.header, USER_ID, Marker.SPHERE)
+        sphere.pose.position = msg.point
+        sphere.scale.x = sphere.scale.y = sphere.scale.z = 0.5
+        sphere.color = colour(0.0, 0.86, 0.0, 0.8)  # urgr::kUserBoxColor, as in the image overlay
+        text = self.marker(msg.header, USER_TEXT_ID, Marker.TEXT_VIEW_FACING)
+        # the optical frame's y points down: "above the user" is -y
+        text.pose.position = Point(x=msg.point.x, y=msg.point.y - 1.2, z=msg.point.z)
+        text.scale.z = 0.4
+        text.color = colour(1, 1, 1)
+        distance = math.sqrt(msg.point.x ** 2 + msg.point.y ** 2 + msg.point.z ** 2)
+        text.text = "user %.1f m" % distance
+        self.pub.publish(MarkerArray(markers=[sphere, text]))
+
+    def on_state(self, msg):
+        header = msg.header
+        header.frame_id = self.robot_frame
+        text = self.marker(header, STATE_ID, Marker.TEXT_VIEW_FACING)
+        text.pose.position.z = 0.8
+        text.scale.z = 0.25
+        alarm = msg.estop or msg.state == "fault"
+        text.color = colour(1, 0.2, 0.2) if alarm else colour(1, 1, 0.3) if msg.motion_enabled else colour(0.7, 0.7, 0.7)
+        words = [msg.state.upper()]
+        if msg.last_gesture:
+            words.append("(%s)" % msg.last_gesture)
+        if msg.estop:
+            words.append("E-STOP")
+        elif not msg.motion_enabled:
+            words.append("motion off")
+        text.text = " ".join(words)
+        self.pub.publish(MarkerArray(markers=[text]))
+
+    def on_cmd_vel(self, msg):
+        arrow = self.marker(rospy.Header(stamp=rospy.Time.now(), frame_id=self.robot_frame), VELOCITY_ID,
+                            Marker.ARROW)
+        speed = math.hypot(msg.linear.x, msg.linear.y)
+        if speed < 1e-3:
+            arrow.action = Marker.DELETE  # standing still: no arrow
+        else:
+            arrow.points = [Point(0, 0, 0.3),
+                            Point(msg.linear.x * self.arrow_scale, msg.linear.y * self.arrow_scale, 0.3)]
+            arrow.scale.x, arrow.scale.y, arrow.scale.z = 0.05, 0.1, 0.1  # shaft, head width, head length
+            arrow.color = colour(0.2, 0.5, 1.0)
+        self.pub.publish(MarkerArray(markers=[arrow]))
+
+
+def main():
+    rospy.init_node("urgr_markers")
+    try:
+        MarkersNode()
+    except ValueError as e:
+        rospy.logfatal("urgr_markers: %s", e)
+        raise SystemExit(1)
+    rospy.spin()
+
+
+if __name__ == "__main__":
+    main()
