@@ -52,6 +52,7 @@ set(URGR_CORE_SOURCES
   src/core/crop.cpp
   src/core/model_sidecar.cpp
   src/core/onnx_net.cpp
+  src/core/degradation.cpp
   src/core/camera_model.cpp
   src/core/frame_source.cpp
   src/core/annotate.cpp
@@ -189,7 +190,8 @@ if(CATKIN_ENABLE_TESTING)
     test/test_crop.cpp
     test/test_model_sidecar.cpp
     test/test_camera_model.cpp
-    test/test_recognizer.cpp)
+    test/test_recognizer.cpp
+    test/test_nets.cpp)
   target_link_libraries(test_core urgr_core)
   add_dependencies(test_core ${PROJECT_NAME}_generate_messages_cpp)
   target_compile_definitions(test_core PRIVATE

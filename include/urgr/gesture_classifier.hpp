@@ -4,6 +4,7 @@
 #include <array>
 #include <optional>
 #include <string>
+#include <vector>
 
 #include <opencv2/core.hpp>
 #include <opencv2/dnn.hpp>
@@ -27,6 +28,9 @@ class GestureClassifier {
 
   /// Scores a BGR 8-bit crop (any size; resized to the input size as in training).
   GestureScores classify(const cv::Mat& crop_bgr);
+
+  /// The graph's raw output (logits or probabilities, in the sidecar's class order).
+  std::vector<float> rawScores(const cv::Mat& crop_bgr);
 
   cv::Size inputSize() const { return {sidecar_.input.width, sidecar_.input.height}; }
   const ModelSidecar& sidecar() const { return sidecar_; }

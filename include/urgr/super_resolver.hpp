@@ -4,6 +4,7 @@
 
 #include <optional>
 #include <string>
+#include <vector>
 
 #include <opencv2/core.hpp>
 #include <opencv2/dnn.hpp>
@@ -28,6 +29,10 @@ class SuperResolver {
   /// The restored crop, BGR 8-bit, at the model's output size.
   cv::Mat enhance(const cv::Mat& crop_bgr);
 
+  /// Every output the sidecar names ("restored" first, then diagnostics such as "attention"), as the
+  /// raw float tensors of the graph: what the parity tests compare with PyTorch.
+  std::vector<cv::Mat> forwardTensors(const cv::Mat& crop_bgr);
+
   cv::Size inputSize() const { return {sidecar_.input.width, sidecar_.input.height}; }
   const ModelSidecar& sidecar() const { return sidecar_; }
 
@@ -36,6 +41,8 @@ class SuperResolver {
   static cv::Mat cannyBlob(const cv::Mat& crop_bgr, const CannySpec& spec);
 
  private:
+  void setInputs(const cv::Mat& crop_bgr);
+
   ModelSidecar sidecar_;
   cv::dnn::Net net_;
   std::optional<CannySpec> canny_;

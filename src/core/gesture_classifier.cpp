@@ -19,15 +19,19 @@ GestureClassifier::GestureClassifier(const std::string& onnx_path)
   }
 }
 
-GestureScores GestureClassifier::classify(const cv::Mat& crop_bgr) {
-  net_.setInput(sidecar_.makeBlob(crop_bgr));
-  const cv::Mat out = net_.forward();
+std::vector<float> GestureClassifier::rawScores(const cv::Mat& crop_bgr) {
+  net_.setInput(sidecar_.makeBlob(crop_bgr), sidecar_.input.name);
+  const cv::Mat out = sidecar_.output_names.empty() ? net_.forward() : net_.forward(sidecar_.output_names.front());
   if (out.total() != sidecar_.classes.size()) {
     throw Error("classifier " + sidecar_.onnx_file + ": produced " + std::to_string(out.total()) +
                 " scores but its sidecar lists " + std::to_string(sidecar_.classes.size()) + " classes");
   }
   const float* raw = out.ptr<float>();
-  std::vector<float> probabilities(raw, raw + out.total());
+  return std::vector<float>(raw, raw + out.total());
+}
+
+GestureScores GestureClassifier::classify(const cv::Mat& crop_bgr) {
+  std::vector<float> probabilities = rawScores(crop_bgr);
   if (outputs_logits_) {
     const float top = *std::max_element(probabilities.begin(), probabilities.end());
     float sum = 0;

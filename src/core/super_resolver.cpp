@@ -57,9 +57,8 @@ cv::Mat SuperResolver::cannyBlob(const cv::Mat& crop_bgr, const CannySpec& spec)
   return blob;
 }
 
-cv::Mat SuperResolver::enhance(const cv::Mat& crop_bgr) {
-  const cv::Mat image_blob = sidecar_.makeBlob(crop_bgr);
-  net_.setInput(image_blob, sidecar_.input.name);
+void SuperResolver::setInputs(const cv::Mat& crop_bgr) {
+  net_.setInput(sidecar_.makeBlob(crop_bgr), sidecar_.input.name);
   if (canny_) {
     cv::Mat sized = crop_bgr;
     if (crop_bgr.size() != inputSize()) {
@@ -68,6 +67,22 @@ cv::Mat SuperResolver::enhance(const cv::Mat& crop_bgr) {
     }
     net_.setInput(cannyBlob(sized, *canny_), canny_->input_name);
   }
+}
+
+std::vector<cv::Mat> SuperResolver::forwardTensors(const cv::Mat& crop_bgr) {
+  setInputs(crop_bgr);
+  std::vector<cv::Mat> outputs;
+  if (output_names_.empty()) {
+    outputs.push_back(net_.forward().clone());
+  } else {
+    net_.forward(outputs, output_names_);
+  }
+  return outputs;
+}
+
+cv::Mat SuperResolver::enhance(const cv::Mat& crop_bgr) {
+  setInputs(crop_bgr);
+  // Only the restored image: diagnostic outputs are not computed at run time.
   const cv::Mat out = output_names_.empty() ? net_.forward() : net_.forward(output_names_.front());
   if (out.dims != 4 || out.size[0] != 1 || out.size[1] != 3 || out.size[2] != output_.height ||
       out.size[3] != output_.width) {
