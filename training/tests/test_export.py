@@ -20,6 +20,11 @@ from urgr_train.models import GViT, HQNet  # noqa: E402
 from urgr_train.onnx_tools import opencv_forward, sha256_of  # noqa: E402
 
 
+def read_json(path):
+    with open(path, encoding="utf-8") as f:
+        return json.load(f)
+
+
 class ExportTest(unittest.TestCase):
     def setUp(self):
         self.dir = tempfile.mkdtemp(prefix="urgr_export_test_")
@@ -50,22 +55,22 @@ class ExportTest(unittest.TestCase):
         subprocess.run(["/usr/bin/python3", os.path.join(REPO, "test", "tools", "make_test_models.py"), out],
                        check=True, capture_output=True)
         for name in ("hqnet", "gvit"):
-            sidecar = json.load(open(os.path.join(out, f"{name}.json")))
-            fixture = json.load(open(os.path.join(out, f"{name}_parity.json")))
+            sidecar = read_json(os.path.join(out, f"{name}.json"))
+            fixture = read_json(os.path.join(out, f"{name}_parity.json"))
             self.assertEqual(sidecar["format"], "urgr-model-sidecar")
             self.assertEqual(sidecar["onnx_sha256"], sha256_of(os.path.join(out, f"{name}.onnx")))
             self.assertEqual(fixture["onnx_sha256"], sidecar["onnx_sha256"])
             self.assertGreater(fixture["attention_scale_sensitivity"], 10 * fixture["tolerance_max_abs"])
-        gvit = json.load(open(os.path.join(out, "gvit.json")))
+        gvit = read_json(os.path.join(out, "gvit.json"))
         self.assertEqual(gvit["classes"], GESTURES)
         self.assertEqual(gvit["output"]["kind"], "class_logits")
-        hq = json.load(open(os.path.join(out, "hqnet.json")))
+        hq = read_json(os.path.join(out, "hqnet.json"))
         self.assertEqual(hq["preprocess"]["canny"]["input"], "edges")
         self.assertEqual(hq["output"]["names"][0], "restored")
         # The raw expected output reproduces in cv2.dnn from the committed PNG + the sidecar's steps.
         import cv2
         from urgr_train.preprocess import canny_edges, to_tensor
-        fixture = json.load(open(os.path.join(out, "hqnet_parity.json")))
+        fixture = read_json(os.path.join(out, "hqnet_parity.json"))
         crop = cv2.imread(os.path.join(out, fixture["input_png"]))
         expected = np.fromfile(os.path.join(out, fixture["output"]["raw_f32_le"]), "<f4").reshape(fixture["output"]["shape"])
         got = opencv_forward(os.path.join(out, "hqnet.onnx"),

@@ -1,0 +1,82 @@
+"""Dataset format: parsing errors name file and line, splits, deterministic augmentation, HQ-Net pairs."""
+import json
+import os
+import sys
+import tempfile
+import unittest
+
+import torch
+
+HERE = os.path.dirname(os.path.abspath(__file__))
+sys.path.insert(0, os.path.dirname(HERE))
+sys.path.insert(0, HERE)
+from tiny_dataset import generate  # noqa: E402
+from urgr_train.dataset import GestureDataset, HQPairDataset, distance_bin, read_labels  # noqa: E402
+
+
+class DatasetTest(unittest.TestCase):
+    @classmethod
+    def setUpClass(cls):
+        cls.folder = tempfile.mkdtemp(prefix="urgr_dataset_test_")
+        generate(cls.folder, per_class=4, seed=3)
+
+    def write_labels(self, lines):
+        folder = tempfile.mkdtemp(prefix="urgr_bad_labels_")
+        with open(os.path.join(folder, "labels.jsonl"), "w") as f:
+            f.write("\n".join(lines) + "\n")
+        return folder
+
+    def test_bad_records_name_file_and_line(self):
+        good = {"image": "a.png", "gesture": "stop", "distance_m": 3.0, "person_box": [1, 2, 3, 4]}
+        cases = [("{not json", "not JSON"),
+                 (json.dumps({**good, "gesture": "wave"}), "unknown gesture"),
+                 (json.dumps({k: v for k, v in good.items() if k != "distance_m"}), "missing keys"),
+                 (json.dumps({**good, "person_box": [1, 2, 0, 4]}), "person_box")]
+        for line, message in cases:
+            folder = self.write_labels([json.dumps(good), line])
+            with self.assertRaises(ValueError) as ctx:
+                read_labels(folder)
+            self.assertIn(message, str(ctx.exception))
+            self.assertIn("labels.jsonl:2", str(ctx.exception))
+        with self.assertRaises(FileNotFoundError):
+            read_labels(tempfile.mkdtemp())
+
+    def test_missing_image_is_named(self):
+        folder = self.write_labels([json.dumps({"image": "nope.png", "gesture": "stop", "distance_m": 3.0,
+                                                "person_box": [1, 2, 3, 4], "split": "train"})])
+        with self.assertRaises(ValueError) as ctx:
+            GestureDataset(folder, "train", 32)[0]
+        self.assertIn("nope.png", str(ctx.exception))
+
+    def test_splits_and_deterministic_augmentation(self):
+        train = GestureDataset(self.folder, "train", 32, augment=True, seed=5)
+        val = GestureDataset(self.folder, "val", 32)
+        self.assertEqual(len(train) + len(val), 24)
+        again = GestureDataset(self.folder, "train", 32, augment=True, seed=5)
+        self.assertTrue(torch.equal(train[3]["image"], again[3]["image"]))
+        other_epoch = GestureDataset(self.folder, "train", 32, augment=True, seed=5)
+        other_epoch.set_epoch(1)
+        self.assertFalse(all(torch.equal(train[i]["image"], other_epoch[i]["image"]) for i in range(len(train))))
+        plain = GestureDataset(self.folder, "train", 32)
+        self.assertTrue(torch.equal(plain[0]["image"], GestureDataset(self.folder, "train", 32)[0]["image"]))
+
+    def test_hq_pairs_use_hr_image_or_degradation(self):
+        pairs = HQPairDataset(self.folder, "all", 32)
+        kinds = {pairs[i]["kind"] for i in range(len(pairs))}
+        self.assertEqual(kinds, {"hr", "degraded"})
+        for i in range(len(pairs)):
+            item = pairs[i]
+            self.assertEqual(tuple(item["input"].shape), (3, 32, 32))
+            self.assertEqual(tuple(item["edges"].shape), (1, 32, 32))
+            if item["kind"] == "degraded":
+                self.assertTrue(2.0 <= item["distance"] <= 8.0)
+
+    def test_distance_bins(self):
+        self.assertEqual(distance_bin(2.0), "2-5")
+        self.assertEqual(distance_bin(24.99), "20-25")
+        self.assertEqual(distance_bin(28.0), "25-28")
+        self.assertEqual(distance_bin(1.0), "other")
+
+
+if __name__ == "__main__":
+    unittest.main()
