@@ -7,6 +7,7 @@ set -uo pipefail
 models=${1:?usage: rviz_screenshot.sh EVAL_MODELS_DIR [SHOT.png]}
 shot=${2:-$(mktemp -d /tmp/urgr-rviz.XXXXXX)/rviz_overlay.png}
 here=$(cd "$(dirname "$0")" && pwd)
+mkdir -p "$(dirname "$shot")"
 for tool in Xvfb rviz import; do
   if ! command -v "$tool" >/dev/null; then
     echo "rviz_screenshot: SKIPPED: $tool is not installed (URGR_DEPS_GUI=1 scripts/install_deps.sh)"
