@@ -31,7 +31,10 @@ class DatasetTest(unittest.TestCase):
         cases = [("{not json", "not JSON"),
                  (json.dumps({**good, "gesture": "wave"}), "unknown gesture"),
                  (json.dumps({k: v for k, v in good.items() if k != "distance_m"}), "missing keys"),
-                 (json.dumps({**good, "person_box": [1, 2, 0, 4]}), "person_box")]
+                 (json.dumps({**good, "person_box": [1, 2, 0, 4]}), "person_box"),
+                 (json.dumps({**good, "person_box": None}), "person_box is null"),
+                 (json.dumps({**good, "person_box": ["a", 2, 3, 4]}), "person_box"),
+                 (json.dumps({**good, "distance_m": "far"}), "distance_m")]
         for line, message in cases:
             folder = self.write_labels([json.dumps(good), line])
             with self.assertRaises(ValueError) as ctx:
@@ -76,6 +79,7 @@ class DatasetTest(unittest.TestCase):
         self.assertEqual(distance_bin(24.99), "20-25")
         self.assertEqual(distance_bin(28.0), "25-28")
         self.assertEqual(distance_bin(1.0), "other")
+        self.assertEqual(distance_bin(float("nan")), "unknown")
 
 
 if __name__ == "__main__":

@@ -23,7 +23,10 @@ DISTANCE_BINS = ((2, 5), (5, 10), (10, 15), (15, 20), (20, 25), (25, 28))
 
 
 def distance_bin(distance_m):
-    """Label of the evaluation bin of a distance ('2-5' ... '25-28'); the last bin includes 28."""
+    """Label of the evaluation bin of a distance ('2-5' ... '25-28'; the last bin includes 28),
+    'unknown' for NaN (distance_m null), 'other' outside 2-28 m."""
+    if math.isnan(distance_m):
+        return "unknown"
     for low, high in DISTANCE_BINS:
         if low <= distance_m < high or (high == DISTANCE_BINS[-1][1] and distance_m == high):
             return f"{low}-{high}"
@@ -51,8 +54,17 @@ def read_labels(folder):
             if record["gesture"] not in GESTURES:
                 raise ValueError(f"dataset: {where}: unknown gesture {record['gesture']!r}; expected one of {GESTURES}")
             box = record["person_box"]
-            if not (isinstance(box, list) and len(box) == 4 and box[2] > 0 and box[3] > 0):
+            if box is None:
+                raise ValueError(f"dataset: {where}: person_box is null; training crops by the box, so label "
+                                 f"the boxes first (e.g. with the person detector)")
+            if not (isinstance(box, list) and len(box) == 4 and all(isinstance(v, (int, float)) for v in box)
+                    and box[2] > 0 and box[3] > 0):
                 raise ValueError(f"dataset: {where}: person_box must be [x, y, w, h] with w, h > 0, got {box}")
+            distance = record["distance_m"]
+            if distance is None:
+                record["distance_m"] = float("nan")  # unknown: no distance bin, never a degradation pair
+            elif not isinstance(distance, (int, float)):
+                raise ValueError(f"dataset: {where}: distance_m must be a number or null, got {distance!r}")
             record["_line"] = line_no
             records.append(record)
     if not records:
