@@ -60,7 +60,7 @@ def accuracy_vs_distance(report, out):
     ax.set_title("Gesture recognition success rate vs distance" +
                  ("" if overall is None else " (overall %.1f%%)" % (100 * overall)))
     ax.grid(alpha=0.3)
-    ax.legend(loc="lower left", fontsize=8)
+    ax.legend(loc="best", fontsize=8)
     fig.tight_layout()
     fig.savefig(os.path.join(out, "accuracy_vs_distance.png"), dpi=120)
     plt.close(fig)
