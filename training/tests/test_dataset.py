@@ -1,6 +1,7 @@
 """Dataset format: parsing errors name file and line, splits, deterministic augmentation, HQ-Net pairs."""
 import json
 import os
+import shutil
 import sys
 import tempfile
 import unittest
@@ -11,7 +12,8 @@ HERE = os.path.dirname(os.path.abspath(__file__))
 sys.path.insert(0, os.path.dirname(HERE))
 sys.path.insert(0, HERE)
 from tiny_dataset import generate  # noqa: E402
-from urgr_train.dataset import GestureDataset, HQPairDataset, distance_bin, read_labels  # noqa: E402
+from urgr_train.crop import crop_rect  # noqa: E402
+from urgr_train.dataset import GestureDataset, HQPairDataset, distance_bin, hr_region, read_labels  # noqa: E402
 
 
 class DatasetTest(unittest.TestCase):
@@ -20,8 +22,13 @@ class DatasetTest(unittest.TestCase):
         cls.folder = tempfile.mkdtemp(prefix="urgr_dataset_test_")
         generate(cls.folder, per_class=4, seed=3)
 
+    @classmethod
+    def tearDownClass(cls):
+        shutil.rmtree(cls.folder, ignore_errors=True)
+
     def write_labels(self, lines):
         folder = tempfile.mkdtemp(prefix="urgr_bad_labels_")
+        self.addCleanup(shutil.rmtree, folder, ignore_errors=True)
         with open(os.path.join(folder, "labels.jsonl"), "w") as f:
             f.write("\n".join(lines) + "\n")
         return folder
@@ -41,8 +48,10 @@ class DatasetTest(unittest.TestCase):
                 read_labels(folder)
             self.assertIn(message, str(ctx.exception))
             self.assertIn("labels.jsonl:2", str(ctx.exception))
+        empty = tempfile.mkdtemp()
+        self.addCleanup(shutil.rmtree, empty, ignore_errors=True)
         with self.assertRaises(FileNotFoundError):
-            read_labels(tempfile.mkdtemp())
+            read_labels(empty)
 
     def test_missing_image_is_named(self):
         folder = self.write_labels([json.dumps({"image": "nope.png", "gesture": "stop", "distance_m": 3.0,
@@ -73,6 +82,21 @@ class DatasetTest(unittest.TestCase):
             self.assertEqual(tuple(item["edges"].shape), (1, 32, 32))
             if item["kind"] == "degraded":
                 self.assertTrue(2.0 <= item["distance"] <= 8.0)
+
+    def test_hr_crop_maps_the_crop_into_hr_pixels(self):
+        import numpy as np
+        hr = np.arange(256 * 256 * 3, dtype=np.uint32).reshape(256, 256, 3).astype(np.uint8)
+        box = [212, 192, 17, 41]
+        rect = list(crop_rect(box, 640, 480, 6.5))
+        record = {"person_box": box, "hr_crop": rect}
+        self.assertEqual(hr_region(hr, record, (480, 640, 3), 6.5).shape, hr.shape)  # same rule: whole image
+        # A larger a gives a smaller crop: a centred sub-region of the hr image.
+        part = hr_region(hr, record, (480, 640, 3), 13.0)
+        self.assertLess(part.shape[0], 256)
+        self.assertLess(part.shape[1], 256)
+        with self.assertRaises(ValueError):
+            hr_region(hr, {"person_box": box, "hr_crop": [500, 400, 10, 10]}, (480, 640, 3), 6.5)
+        self.assertEqual(hr_region(hr, {"person_box": box}, (480, 640, 3), 6.5).shape, hr.shape)
 
     def test_distance_bins(self):
         self.assertEqual(distance_bin(2.0), "2-5")

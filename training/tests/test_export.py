@@ -2,6 +2,7 @@
 attention check, the parity fixture and sidecar contents."""
 import json
 import os
+import shutil
 import subprocess
 import sys
 import tempfile
@@ -28,6 +29,7 @@ def read_json(path):
 class ExportTest(unittest.TestCase):
     def setUp(self):
         self.dir = tempfile.mkdtemp(prefix="urgr_export_test_")
+        self.addCleanup(shutil.rmtree, self.dir, ignore_errors=True)
 
     def test_untrained_gvit_has_no_identity_nodes_and_matches(self):
         torch.manual_seed(0)

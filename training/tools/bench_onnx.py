@@ -114,14 +114,13 @@ def main():
         if not os.path.isfile(path):
             raise SystemExit(f"bench_onnx: no such model file: {path}")
         entries.append((path, path))
-    if args.config:
-        folder = tempfile.mkdtemp(prefix="urgr_bench_")
+    if not entries and not args.config:
+        parser.error("give ONNX files and/or --config")
+    with tempfile.TemporaryDirectory(prefix="urgr_bench_") as folder:
         for spec in args.config:
             kind, config = parse_config(spec)
             entries.append((spec, export_config(kind, config, folder)))
-    if not entries:
-        parser.error("give ONNX files and/or --config")
-    results = bench(entries, args.threads, args.runs, args.warmup)
+        results = bench(entries, args.threads, args.runs, args.warmup)
     width = max(len(r["model"]) for r in results)
     print(f"OpenCV {cv2.__version__}, {args.threads} thread(s), {args.runs} runs each, round-robin, "
           f"load average {results[0]['load_average_1min']}")

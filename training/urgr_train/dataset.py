@@ -14,7 +14,7 @@ import torch
 from torch.utils.data import Dataset
 
 from . import GESTURES
-from .crop import DEFAULT_A, RUNTIME_INTERPOLATION, box_diagonal, crop_person, resize
+from .crop import DEFAULT_A, RUNTIME_INTERPOLATION, box_diagonal, crop_person, crop_rect, resize
 from .degradation import degrade
 from .preprocess import canny_edges, to_tensor
 
@@ -164,11 +164,34 @@ class GestureDataset(_SeededDataset):
         return item
 
 
+def hr_region(hr, record, frame_shape, a):
+    """The part of `hr_image` that shows the webcam crop of `record`:
+    - with `hr_crop` [x, y, w, h] (the frame region that hr_image renders, stretched to its size),
+      the crop rectangle mapped into hr pixels (the whole image when the two agree);
+    - with `hr_person_box` (a box in hr_image pixels), the crop rule applied to it;
+    - else the whole hr_image (taken as already cropped to the webcam crop's region)."""
+    if record.get("hr_crop"):
+        cx, cy, cw, ch = crop_rect(record["person_box"], frame_shape[1], frame_shape[0], a)
+        hx, hy, hw, hh = record["hr_crop"]
+        sx, sy = hr.shape[1] / hw, hr.shape[0] / hh
+        x0 = max(0, int(round((cx - hx) * sx)))
+        y0 = max(0, int(round((cy - hy) * sy)))
+        x1 = min(hr.shape[1], int(round((cx + cw - hx) * sx)))
+        y1 = min(hr.shape[0], int(round((cy + ch - hy) * sy)))
+        if x1 <= x0 or y1 <= y0:
+            raise ValueError(f"dataset: hr_crop {record['hr_crop']} does not overlap the crop of person_box "
+                             f"{record['person_box']} (labels.jsonl line {record.get('_line')})")
+        return hr[y0:y1, x0:x1]
+    if record.get("hr_person_box"):
+        x0, y0, w, h = crop_rect(record["hr_person_box"], hr.shape[1], hr.shape[0], a)
+        return hr[y0:y0 + h, x0:x0 + w]
+    return hr
+
+
 class HQPairDataset(_SeededDataset):
     """Items: {'input': 3xSxS, 'edges': 1xSxS, 'target': 3xSxS, 'distance', 'kind' ('hr' or
-    'degraded')}. A record with `hr_image` pairs its webcam crop with the hr crop: by `hr_person_box`
-    (a box in hr_image pixels, same crop rule) if given, else the whole hr_image (already cropped to
-    the webcam crop's region). A record without one gives a degradation pair (input =
+    'degraded')}. A record with `hr_image` pairs its webcam crop with the matching part of the hr
+    image (hr_region: via `hr_crop` or `hr_person_box`, else the whole image). A record without one gives a degradation pair (input =
     degrade(crop), target = crop) when degrade_distance[0] <= distance_m <= degrade_distance[1]
     (the paper trains on 2-8 m, where the crop is sharp enough to be a target); others are skipped."""
 
@@ -196,10 +219,7 @@ class HQPairDataset(_SeededDataset):
         if record.get("hr_image"):
             crop = crop_person(image, record["person_box"], self.size, self.size, self.a, self.input_interpolation)
             hr = load_image(self.folder, record["hr_image"], record)
-            if record.get("hr_person_box"):
-                target = crop_person(hr, record["hr_person_box"], self.size, self.size, self.a)
-            else:
-                target = resize(hr, self.size, self.size)
+            target = resize(hr_region(hr, record, image.shape, self.a), self.size, self.size)
             degraded, kind = crop, "hr"
         else:
             crop = crop_person(image, record["person_box"], self.size, self.size, self.a)
