@@ -1,0 +1,74 @@
+#!/usr/bin/python3
+"""Measures the running graph (issue 8): how many camera frames got a GestureStamped, the gesture
+rate, and the latency from image stamp to GestureStamped arrival (median, p95).
+
+  scripts/measure_graph.sh [BUILD] [SECONDS] [RATE]   starts camera_node + urgr_node and runs this node
+  rosrun urgr measure_graph.py _duration:=30           against a graph that is already running
+
+Prints a table and, last, one JSON line.
+"""
+import json
+import statistics
+import threading
+
+import rospy
+from sensor_msgs.msg import Image
+
+from urgr.msg import GestureStamped
+
+
+def percentile(values, q):
+    values = sorted(values)
+    return values[min(len(values) - 1, int(round(q * (len(values) - 1))))] if values else float("nan")
+
+
+def main():
+    rospy.init_node("measure_graph")
+    duration = rospy.get_param("~duration", 30.0)
+    warmup = rospy.get_param("~warmup", 5.0)
+    lock = threading.Lock()
+    frames, gestures = {}, {}
+    state = {"recording": False}
+
+    def on_image(msg):
+        with lock:
+            if state["recording"]:
+                frames[msg.header.stamp] = rospy.Time.now()
+
+    def on_gesture(msg):
+        with lock:
+            if state["recording"]:
+                gestures[msg.header.stamp] = (rospy.Time.now() - msg.header.stamp).to_sec()
+
+    rospy.Subscriber("camera/image_raw", Image, on_image, queue_size=100, buff_size=2 ** 24)
+    rospy.Subscriber("urgr/gesture", GestureStamped, on_gesture, queue_size=100)
+    rospy.sleep(warmup)
+    with lock:
+        state["recording"] = True
+    start = rospy.Time.now()
+    rospy.sleep(duration)
+    with lock:
+        state["recording"] = False
+    rospy.sleep(1.0)  # answers to the last frames are still on their way
+    span = (rospy.Time.now() - start).to_sec() - 1.0
+    with lock:
+        answered = [s for s in frames if s in gestures]
+        latencies = [gestures[s] for s in answered]
+        result = {
+            "duration_s": span,
+            "camera_frames": len(frames),
+            "camera_hz": len(frames) / span,
+            "gestures": len(gestures),
+            "gesture_hz": len(gestures) / span,
+            "frames_answered": len(answered),
+            "frames_dropped": len(frames) - len(answered),
+            "latency_median_ms": 1000 * statistics.median(latencies) if latencies else None,
+            "latency_p95_ms": 1000 * percentile(latencies, 0.95) if latencies else None,
+        }
+    for key, value in result.items():
+        print("%-18s %s" % (key, "%.1f" % value if isinstance(value, float) else value))
+    print(json.dumps(result))
+
+
+if __name__ == "__main__":
+    main()

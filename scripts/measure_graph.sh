@@ -1,0 +1,22 @@
+#!/usr/bin/env bash
+# The running graph at camera rate: camera_node (looping the demo clip at RATE Hz) into urgr_node, and
+# scripts/measure_graph.py counting frames, gestures and stamp-to-gesture latency for SECONDS.
+#   scripts/measure_graph.sh [BUILD_DIR] [SECONDS=30] [RATE=30] [extra recognizer.launch args, e.g. nodelets:=true]
+set -eo pipefail
+build=${1:-build}; seconds=${2:-30}; rate=${3:-30}
+shift $(( $# < 3 ? $# : 3 )) || true
+root=$(cd "$(dirname "$0")/.." && pwd)
+# shellcheck disable=SC1091
+source "$root/$build/devel/setup.bash" 2>/dev/null || source "$build/devel/setup.bash"
+export ROS_HOME=${ROS_HOME:-$(mktemp -d /tmp/urgr-graph-ros.XXXXXX)}
+args=()
+for stage in detector_model:person_detector.onnx hqnet_model:hqnet.onnx classifier_model:gvit.onnx; do
+  IFS=: read -r arg file <<<"$stage"
+  [[ -f "$root/models/$file" ]] && args+=("$arg:=$root/models/$file") || args+=("$arg:=")
+done
+roslaunch urgr recognizer.launch source:="$root/test/fixtures/demo/frames" loop:=true rate:="$rate" \
+  "${args[@]}" "$@" > "$ROS_HOME/graph.log" 2>&1 &
+launch=$!
+trap 'kill -INT $launch 2>/dev/null; wait $launch 2>/dev/null' EXIT
+for _ in $(seq 60); do rostopic list >/dev/null 2>&1 && break; sleep 0.5; done
+rosrun urgr measure_graph.py _duration:="$seconds"
