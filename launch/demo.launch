@@ -11,6 +11,8 @@
   <arg name="classifier_model" default="$(arg models_dir)/gvit.onnx"/>
   <arg name="behavior" default="true"/>
   <arg name="rviz" default="false"/>
+  <!-- Where the camera sits on the robot (base_link, metres): the Go1's front head camera by default. -->
+  <arg name="camera_mount" default="[0.28, 0.0, 0.05]"/>
 
   <include file="$(find urgr)/launch/recognizer.launch">
     <arg name="source" value="$(arg source)"/>
@@ -28,6 +30,9 @@
   </group>
   <node pkg="urgr" type="demo_monitor.py" name="demo_monitor" output="screen">
     <param name="labels" value="$(arg labels)"/>
+  </node>
+  <node pkg="urgr" type="markers_node.py" name="markers" output="screen">
+    <rosparam param="camera_mount" subst_value="true">$(arg camera_mount)</rosparam>
   </node>
   <node if="$(arg rviz)" pkg="rviz" type="rviz" name="rviz" args="-d $(find urgr)/config/urgr.rviz"/>
 </launch>

@@ -43,7 +43,8 @@ void drawRecognition(cv::Mat& bgr, const Recognition& recognition, double fps) {
   }
   std::snprintf(text, sizeof text, "persons %zu", recognition.persons.size());
   if (fps > 0) std::snprintf(text, sizeof text, "persons %zu  %.1f Hz", recognition.persons.size(), fps);
-  label(bgr, text, {4, 16}, cv::Scalar(255, 255, 255));
+  // Bottom left: the user's labels sit above and below the box, often near the top of the frame.
+  label(bgr, text, {4, bgr.rows - 6}, cv::Scalar(255, 255, 255));
 }
 
 }  // namespace urgr
