@@ -7,14 +7,16 @@ fixture the C++ test reads (test/fixtures/nets/<name>_parity.*).
 
   /usr/bin/python3 training/export_onnx.py --checkpoint runs/hqnet/best.pt            # -> models/hqnet.onnx/.json
   /usr/bin/python3 training/export_onnx.py --checkpoint runs/gvit/best.pt --metrics eval.json
-Exits non-zero (and leaves no sidecar) when a check fails.
+Exits non-zero, replacing nothing, when a check fails.
 """
 import argparse
 import datetime
 import json
 import os
+import shutil
 import subprocess
 import sys
+import tempfile
 
 import cv2
 import onnx
@@ -83,15 +85,26 @@ def main(argv=None):
         if crop is None:
             raise SystemExit(f"cannot read --fixture-image {args.fixture_image}")
         crop = cv2.resize(crop, (size, size), interpolation=cv2.INTER_AREA)
-    if os.path.exists(sidecar_path):
-        os.remove(sidecar_path)  # never leave a sidecar that describes a previous model
+    # Export and fixtures go to a staging folder first: a failed check leaves the previous model, its
+    # sidecar and its fixtures untouched.
+    staging = tempfile.mkdtemp(prefix=f".{name}_export_", dir=args.out_dir)
     try:
-        report = export_and_verify(model, kind, name, onnx_path, size, tolerance=args.tolerance,
+        staged_onnx = os.path.join(staging, f"{name}.onnx")
+        report = export_and_verify(model, kind, name, staged_onnx, size, tolerance=args.tolerance,
                                    min_sensitivity_factor=args.min_scale_sensitivity,
                                    allow_uniform=args.allow_uniform_attention,
-                                   fixture_dir=args.fixture_dir or None, crop=crop)
+                                   fixture_dir=os.path.join(staging, "fixture") if args.fixture_dir else None,
+                                   crop=crop)
+        os.replace(staged_onnx, onnx_path)
+        if args.fixture_dir:
+            os.makedirs(args.fixture_dir, exist_ok=True)
+            for file_name in os.listdir(os.path.join(staging, "fixture")):
+                shutil.move(os.path.join(staging, "fixture", file_name), os.path.join(args.fixture_dir, file_name))
+            report["fixture"] = os.path.join(args.fixture_dir, f"{name}_parity.json")
     except RuntimeError as err:
-        raise SystemExit(f"export_onnx: {err}")
+        raise SystemExit(f"export_onnx: {err} (nothing in {args.out_dir} was replaced)")
+    finally:
+        shutil.rmtree(staging, ignore_errors=True)
     saved_args = state.get("args", {})
     training = {"description": args.description, "task": task, "checkpoint": os.path.abspath(args.checkpoint),
                 "epoch": state.get("epoch"), "steps": state.get("step"), "data": state.get("data"),
@@ -115,7 +128,8 @@ def main(argv=None):
                             training=training, metrics=metrics, provenance=provenance,
                             crop_a=saved_args.get("crop_a", 6.5))
     write_sidecar(sidecar_path, sidecar)
-    print(f"wrote {onnx_path} ({os.path.getsize(onnx_path) / 1e6:.2f} MB) and {sidecar_path}")
+    print(f"wrote {onnx_path} ({os.path.getsize(onnx_path) / 1e6:.2f} MB) and {sidecar_path}"
+          + (f"; parity fixture {report['fixture']}" if report["fixture"] else ""))
 
 
 if __name__ == "__main__":
