@@ -176,11 +176,13 @@ if(CATKIN_ENABLE_TESTING)
 
   # Small ONNX test doubles, made by the test suite itself (never the shipped models).
   set(URGR_TEST_MODELS_DIR ${CMAKE_BINARY_DIR}/test_models)
+  # The test models are built by the training code: remake them when it changes.
+  file(GLOB URGR_TRAINING_SOURCES CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/training/urgr_train/*.py)
   add_custom_command(
     OUTPUT ${URGR_TEST_MODELS_DIR}/stamp
     COMMAND /usr/bin/python3 ${PROJECT_SOURCE_DIR}/test/tools/make_test_models.py ${URGR_TEST_MODELS_DIR}
     COMMAND ${CMAKE_COMMAND} -E touch ${URGR_TEST_MODELS_DIR}/stamp
-    DEPENDS ${PROJECT_SOURCE_DIR}/test/tools/make_test_models.py
+    DEPENDS ${PROJECT_SOURCE_DIR}/test/tools/make_test_models.py ${URGR_TRAINING_SOURCES}
     COMMENT "Making small test ONNX models in ${URGR_TEST_MODELS_DIR}")
   add_custom_target(urgr_test_models DEPENDS ${URGR_TEST_MODELS_DIR}/stamp)
   add_dependencies(tests urgr_test_models)
@@ -256,5 +258,15 @@ if(CATKIN_ENABLE_TESTING)
     COMMAND ${CATKIN_DEVEL_PREFIX}/env.sh ${PROJECT_SOURCE_DIR}/test/tools/rviz_screenshot.sh ${URGR_EVAL_TEST_MODELS_DIR}
             ${CMAKE_BINARY_DIR}/test_results/rviz_overlay.png)
   set_tests_properties(rviz_screenshot PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 120)
+  # Fuzz regressions (issue 9): every committed fuzz finding and seed (fuzz/regressions, fuzz/corpus)
+  # replayed through the libFuzzer targets' own entry points; the eval bags through the urgr_eval binary.
+  urgr_add_gtest(test_fuzz_regressions test/test_fuzz_regressions.cpp fuzz/core_targets.cpp fuzz/eval_bag.cpp)
+  target_include_directories(test_fuzz_regressions PRIVATE fuzz)
+  target_link_libraries(test_fuzz_regressions ${catkin_LIBRARIES})
+  add_dependencies(test_fuzz_regressions ${PROJECT_NAME}_generate_messages_cpp urgr_eval urgr_test_models
+                   urgr_eval_test_models)
+  target_compile_definitions(test_fuzz_regressions PRIVATE URGR_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
+    URGR_TEST_MODELS_DIR="${URGR_TEST_MODELS_DIR}" URGR_EVAL_TEST_MODELS_DIR="${URGR_EVAL_TEST_MODELS_DIR}"
+    URGR_EVAL_BINARY="$<TARGET_FILE:urgr_eval>")
   # <tests: add new gtest/rostest targets above this line>
 endif()

@@ -34,9 +34,8 @@ for suite in training/tests training/synth/tests; do
     step "python:$suite" /usr/bin/python3 -m unittest discover -s "$suite" -v
   fi
 done
-if [[ -x training/tests/smoke_train.sh ]]; then
-  step smoke-training training/tests/smoke_train.sh
-fi
+# A few steps of each trainer on a tiny generated set; the loss must fall and the export must load.
+step smoke-training /usr/bin/python3 training/tests/smoke_train.py
 
 if ((${#failed[@]})); then
   echo "run_tests: FAILED: ${failed[*]}"
