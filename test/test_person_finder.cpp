@@ -32,19 +32,22 @@ struct FakeDetector {
   double min_net_px = 50;
   int calls = 0;
 
-  std::vector<urgr::PersonDetection> operator()(const cv::Mat&, const cv::Rect& region) {
+  std::vector<urgr::PersonDetection> operator()(const cv::Mat&, const cv::Rect& region, float min_score) {
     ++calls;
     std::vector<urgr::PersonDetection> out;
     for (const auto& a : actors) {
       const bool inside = (cv::Rect2f(region) & a.box).area() >= a.box.area() * 0.999f;
-      if (a.visible && inside && a.box.height * 416.0 / region.height >= min_net_px) out.push_back({a.box, a.score});
+      const bool strong = a.score >= (min_score > 0 ? min_score : 0.35f);
+      if (a.visible && inside && strong && a.box.height * 416.0 / region.height >= min_net_px) {
+        out.push_back({a.box, a.score});
+      }
     }
     return out;
   }
 };
 
 urgr::PersonFinder::DetectFn wrap(FakeDetector& fake) {
-  return [&fake](const cv::Mat& bgr, const cv::Rect& region) { return fake(bgr, region); };
+  return [&fake](const cv::Mat& bgr, const cv::Rect& region, float min_score) { return fake(bgr, region, min_score); };
 }
 
 const cv::Mat& blankFrame() {
@@ -201,6 +204,20 @@ TEST(PersonFinder, UserGoneLongerThanMaxMissedHandsOverToTheNextPerson) {
   EXPECT_EQ(finder.find(blankFrame()).user_id, 1);
   finder.reset();
   EXPECT_EQ(finder.find(blankFrame()).people_seen, 1);
+}
+
+TEST(PersonFinder, TrackedUserIsFollowedThroughWeakerDetectionsInTheWindowOnly) {
+  FakeDetector fake({{{300, 200, 30, 70}, 0.6f}, {{100, 200, 30, 70}, 0.3f}});  // the second: too weak to start
+  urgr::PersonFinder finder(wrap(fake), {});
+  auto found = finder.find(blankFrame());
+  ASSERT_EQ(found.persons.size(), 1u);
+  fake.actors[0].score = 0.3f;  // the user turns away: weaker, but above window_score_threshold 0.25
+  for (int i = 0; i < 8; ++i) {
+    found = finder.find(blankFrame());
+    ASSERT_GE(found.user, 0) << "frame " << i;
+    EXPECT_EQ(found.persons[static_cast<std::size_t>(found.user)].box.x, 300);
+    EXPECT_EQ(found.people_seen, 1) << "the weak stranger never becomes a person";
+  }
 }
 
 TEST(PersonFinder, MovingUserKeepsIdentityWithCentreMatching) {

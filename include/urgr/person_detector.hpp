@@ -42,6 +42,10 @@ class PersonDetector {
   /// pixels. Used by the small-person search (tiles, tracked window).
   std::vector<PersonDetection> detectIn(const cv::Mat& bgr, const cv::Rect& region);
 
+  /// Same with another score threshold for this call, in (0, 1] (the small-person search accepts
+  /// weaker boxes in the window around a tracked user: someone is known to be there).
+  std::vector<PersonDetection> detectIn(const cv::Mat& bgr, const cv::Rect& region, float score_threshold);
+
   cv::Size inputSize() const;
 
  private:

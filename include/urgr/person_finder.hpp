@@ -36,6 +36,7 @@ struct PersonFinderOptions {
   double window_scale = 5.0;        // tracked window height = this x the user's box height (a 3x window
                                     // upsamples a far person so much that the net misses them)
   int min_window_height = 160;      // px; the tracked window never zooms in further than this
+  float window_score_threshold = 0.25f;  // the window accepts weaker boxes: the user is known to be there
   double merge_iou = 0.5;           // boxes of overlapping passes above this IoU are one person
   double match_iou = 0.2;           // a box continues a track above this IoU with the track's prediction,
   double match_centre = 0.75;       // or with its centre within this x the track's height of it
@@ -64,8 +65,10 @@ struct FoundPeople {
 
 class PersonFinder {
  public:
-  /// Boxes in frame pixels of the people inside `region` of `bgr` (PersonDetector::detectIn).
-  using DetectFn = std::function<std::vector<PersonDetection>(const cv::Mat& bgr, const cv::Rect& region)>;
+  /// Boxes in frame pixels of the people inside `region` of `bgr` scoring at least `score_threshold`
+  /// (0: the detector's own threshold), as PersonDetector::detectIn.
+  using DetectFn = std::function<std::vector<PersonDetection>(const cv::Mat& bgr, const cv::Rect& region,
+                                                              float score_threshold)>;
 
   /// Runs `detector`, which must outlive the finder. Throws urgr::Error on invalid options.
   PersonFinder(PersonDetector& detector, const PersonFinderOptions& options);
@@ -92,7 +95,8 @@ class PersonFinder {
 
   struct Region {
     cv::Rect rect;
-    bool tile;  // a tile drops boxes cut by its inner edges; the full frame and user window keep all
+    bool tile;    // a tile drops boxes cut by its inner edges; the full frame and user window keep all
+    bool window;  // the tracked user's window (weaker boxes accepted)
   };
   /// This frame's regions; advances the round-robin tile cursor.
   std::vector<Region> planRegions(cv::Size frame);

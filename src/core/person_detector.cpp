@@ -86,8 +86,8 @@ struct PersonDetector::Impl {
 
   /// Decodes one stride level: sigmoid scores [N, classes], GFL distributions [N, 4*(reg_max+1)]
   /// over an fw x fh grid (row-major). Boxes are in net-input pixels.
-  void decodeLevel(const cv::Mat& scores, const cv::Mat& boxes, int stride, std::vector<cv::Rect2d>& out_boxes,
-                   std::vector<float>& out_scores) const {
+  void decodeLevel(const cv::Mat& scores, const cv::Mat& boxes, int stride, float threshold,
+                   std::vector<cv::Rect2d>& out_boxes, std::vector<float>& out_scores) const {
     const int fw = (sidecar.input.width + stride - 1) / stride;
     const int fh = (sidecar.input.height + stride - 1) / stride;
     const int cells = fw * fh;
@@ -101,7 +101,7 @@ struct PersonDetector::Impl {
     const float* dist = boxes.ptr<float>();
     for (int i = 0; i < cells; ++i) {
       const float p = score[static_cast<std::size_t>(i) * num_classes + person_class];
-      if (!(p >= options.score_threshold)) continue;
+      if (!(p >= threshold)) continue;
       double side[4];
       for (int s = 0; s < 4; ++s) {
         const float* logits = dist + (static_cast<std::size_t>(i) * 4 + s) * bins;
@@ -121,7 +121,7 @@ struct PersonDetector::Impl {
     }
   }
 
-  std::vector<PersonDetection> run(const cv::Mat& image, cv::Point2d offset) {
+  std::vector<PersonDetection> run(const cv::Mat& image, cv::Point2d offset, float threshold) {
     const cv::Mat blob = sidecar.makeBlob(image);
     std::vector<cv::Mat> results;
     const int saved_threads = cv::getNumThreads();
@@ -139,10 +139,10 @@ struct PersonDetector::Impl {
     std::vector<float> scores;
     const std::size_t levels = strides.size();
     for (std::size_t level = 0; level < levels; ++level) {
-      decodeLevel(results[level], results[levels + level], strides[level], boxes, scores);
+      decodeLevel(results[level], results[levels + level], strides[level], threshold, boxes, scores);
     }
     std::vector<int> keep;
-    cv::dnn::NMSBoxes(boxes, scores, options.score_threshold, options.nms_threshold, keep);
+    cv::dnn::NMSBoxes(boxes, scores, threshold, options.nms_threshold, keep);
     const double sx = static_cast<double>(image.cols) / sidecar.input.width;
     const double sy = static_cast<double>(image.rows) / sidecar.input.height;
     std::vector<PersonDetection> found;
@@ -197,7 +197,7 @@ PersonDetector::PersonDetector(const std::string& onnx_path, const PersonDetecto
     }
   }
   impl_->run(cv::Mat(impl_->sidecar.input.height, impl_->sidecar.input.width, CV_8UC3, cv::Scalar::all(127)),
-             cv::Point2d());
+             cv::Point2d(), options.score_threshold);
 }
 
 PersonDetector::~PersonDetector() = default;
@@ -208,10 +208,18 @@ std::vector<PersonDetection> PersonDetector::detect(const cv::Mat& bgr) {
   if (bgr.empty() || bgr.type() != CV_8UC3) {
     throw Error("person detector: expects a non-empty 8-bit 3-channel BGR frame");
   }
-  return impl_->run(bgr, cv::Point2d());
+  return impl_->run(bgr, cv::Point2d(), impl_->options.score_threshold);
 }
 
 std::vector<PersonDetection> PersonDetector::detectIn(const cv::Mat& bgr, const cv::Rect& region) {
+  return detectIn(bgr, region, impl_->options.score_threshold);
+}
+
+std::vector<PersonDetection> PersonDetector::detectIn(const cv::Mat& bgr, const cv::Rect& region,
+                                                      float score_threshold) {
+  if (!(score_threshold > 0.0f && score_threshold <= 1.0f)) {
+    throw Error("person detector: score threshold must be in (0, 1], got " + std::to_string(score_threshold));
+  }
   if (bgr.empty() || bgr.type() != CV_8UC3) {
     throw Error("person detector: expects a non-empty 8-bit 3-channel BGR frame");
   }
@@ -221,7 +229,7 @@ std::vector<PersonDetection> PersonDetector::detectIn(const cv::Mat& bgr, const 
                 std::to_string(region.width) + "x" + std::to_string(region.height) + " lies outside the " +
                 std::to_string(bgr.cols) + "x" + std::to_string(bgr.rows) + " frame");
   }
-  return impl_->run(bgr(clipped), cv::Point2d(clipped.x, clipped.y));
+  return impl_->run(bgr(clipped), cv::Point2d(clipped.x, clipped.y), score_threshold);
 }
 
 cv::Size PersonDetector::inputSize() const { return {impl_->sidecar.input.width, impl_->sidecar.input.height}; }

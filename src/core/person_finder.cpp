@@ -35,18 +35,25 @@ bool cutByRegion(const cv::Rect2f& box, const cv::Rect& region, cv::Size frame) 
          (region.y + region.height < frame.height && box.y + box.height >= region.y + region.height - margin);
 }
 
+struct Candidate {
+  PersonDetection detection;
+  bool window_only;  // found only by the user's window, at its lower threshold
+};
+
 /// Greedy merge, best score first: drops a box that overlaps a kept one above `merge_iou` or lies
 /// mostly inside it (a zoomed pass may find a part of someone the full pass found whole).
-std::vector<PersonDetection> merge(std::vector<PersonDetection> boxes, double merge_iou) {
+std::vector<Candidate> merge(std::vector<Candidate> boxes, double merge_iou) {
   std::stable_sort(boxes.begin(), boxes.end(),
-                   [](const PersonDetection& a, const PersonDetection& b) { return a.score > b.score; });
-  std::vector<PersonDetection> kept;
+                   [](const Candidate& a, const Candidate& b) { return a.detection.score > b.detection.score; });
+  std::vector<Candidate> kept;
   for (const auto& candidate : boxes) {
+    const cv::Rect2f& box = candidate.detection.box;
     bool duplicate = false;
-    for (const auto& k : kept) {
-      const double inter = (candidate.box & k.box).area();
-      if (iou(candidate.box, k.box) > merge_iou || inter > 0.8 * std::min(candidate.box.area(), k.box.area())) {
+    for (auto& k : kept) {
+      const double inter = (box & k.detection.box).area();
+      if (iou(box, k.detection.box) > merge_iou || inter > 0.8 * std::min(box.area(), k.detection.box.area())) {
         duplicate = true;
+        k.window_only = k.window_only && candidate.window_only;
         break;
       }
     }
@@ -76,6 +83,7 @@ void PersonFinderOptions::validate() const {
   requireRange("tiles_per_frame_tracked", tiles_per_frame_tracked, 0, 64);
   requireRange("window_scale", window_scale, 1.2, 20.0);
   requireRange("min_window_height", min_window_height, 16, 4096);
+  requireRange("window_score_threshold", window_score_threshold, 0.01f, 1.0f);
   requireRange("merge_iou", merge_iou, 0.05, 1.0);
   requireRange("match_iou", match_iou, 0.01, 1.0);
   requireRange("match_centre", match_centre, 0.0, 5.0);
@@ -83,8 +91,11 @@ void PersonFinderOptions::validate() const {
 }
 
 PersonFinder::PersonFinder(PersonDetector& detector, const PersonFinderOptions& options)
-    : PersonFinder([&detector](const cv::Mat& bgr, const cv::Rect& region) { return detector.detectIn(bgr, region); },
-                   options) {}
+    : PersonFinder(
+          [&detector](const cv::Mat& bgr, const cv::Rect& region, float score_threshold) {
+            return score_threshold > 0 ? detector.detectIn(bgr, region, score_threshold) : detector.detectIn(bgr, region);
+          },
+          options) {}
 
 PersonFinder::PersonFinder(DetectFn detect, const PersonFinderOptions& options)
     : detect_(std::move(detect)), options_(options) {
@@ -112,7 +123,7 @@ std::vector<PersonFinder::Region> PersonFinder::planRegions(cv::Size frame) {
   const bool tracking = user != tracks_.end();
   bool full_frame = !options_.small_person_search || !tracking || frame_index_ % options_.full_frame_every == 0;
   std::vector<Region> regions;
-  if (full_frame) regions.push_back({whole, false});
+  if (full_frame) regions.push_back({whole, false, false});
   if (!options_.small_person_search) return regions;
 
   if (tracking) {
@@ -124,9 +135,9 @@ std::vector<PersonFinder::Region> PersonFinder::planRegions(cv::Size frame) {
       const cv::Point2f c = centre(box);
       const int x = static_cast<int>(std::clamp(c.x - width / 2, 0.0, frame.width - width));
       const int y = static_cast<int>(std::clamp(c.y - height / 2, 0.0, frame.height - height));
-      regions.push_back({cv::Rect(x, y, static_cast<int>(width), static_cast<int>(height)), false});
+      regions.push_back({cv::Rect(x, y, static_cast<int>(width), static_cast<int>(height)), false, true});
     } else if (!full_frame) {
-      regions.push_back({whole, false});  // a near user: the window would be the frame itself
+      regions.push_back({whole, false, false});  // a near user: the window would be the frame itself
     }
   }
   const int tiles = options_.tile_rows * options_.tile_cols;
@@ -141,7 +152,7 @@ std::vector<PersonFinder::Region> PersonFinder::planRegions(cv::Size frame) {
     const int y0 = static_cast<int>(std::lround(row * th * (1 - options_.tile_overlap)));
     const int x1 = col == options_.tile_cols - 1 ? frame.width : static_cast<int>(std::lround(x0 + tw));
     const int y1 = row == options_.tile_rows - 1 ? frame.height : static_cast<int>(std::lround(y0 + th));
-    regions.push_back({cv::Rect(x0, y0, x1 - x0, y1 - y0), true});
+    regions.push_back({cv::Rect(x0, y0, x1 - x0, y1 - y0), true, false});
   }
   next_tile_ = (next_tile_ + scan) % tiles;
   return regions;
@@ -154,16 +165,16 @@ FoundPeople PersonFinder::find(const cv::Mat& bgr) {
     frame_size_ = bgr.size();
   }
   FoundPeople out;
-  std::vector<PersonDetection> all;
+  std::vector<Candidate> all;
   for (const Region& region : planRegions(bgr.size())) {
     out.regions.push_back(region.rect);
     ++out.passes;
-    for (const auto& d : detect_(bgr, region.rect)) {
+    for (const auto& d : detect_(bgr, region.rect, region.window ? options_.window_score_threshold : 0.0f)) {
       if (region.tile && cutByRegion(d.box, region.rect, bgr.size())) continue;
-      all.push_back(d);
+      all.push_back({d, region.window});
     }
   }
-  const std::vector<PersonDetection> people = merge(std::move(all), options_.merge_iou);
+  const std::vector<Candidate> candidates = merge(std::move(all), options_.merge_iou);
 
   // Match detections to tracks: every (track, detection) pair that qualifies, best first. IoU pairs
   // outrank centre-distance pairs, which only rescue small boxes that moved more than their width.
@@ -174,8 +185,10 @@ FoundPeople PersonFinder::find(const cv::Mat& bgr) {
   std::vector<Pair> pairs;
   for (std::size_t t = 0; t < tracks_.size(); ++t) {
     const cv::Rect2f p = predicted(tracks_[t]);
-    for (std::size_t d = 0; d < people.size(); ++d) {
-      const cv::Rect2f& box = people[d].box;
+    for (std::size_t d = 0; d < candidates.size(); ++d) {
+      // A weak box of the user's window may only continue the user: it starts or feeds nobody else.
+      if (candidates[d].window_only && tracks_[t].id != user_id_) continue;
+      const cv::Rect2f& box = candidates[d].detection.box;
       const double overlap = iou(p, box);
       if (overlap >= options_.match_iou) {
         pairs.push_back({1.0 + overlap, t, d});
@@ -189,12 +202,19 @@ FoundPeople PersonFinder::find(const cv::Mat& bgr) {
     }
   }
   std::sort(pairs.begin(), pairs.end(), [](const Pair& a, const Pair& b) { return a.quality > b.quality; });
-  std::vector<int> track_of(people.size(), -1);
+  std::vector<int> matched(candidates.size(), -1);
   std::vector<bool> track_used(tracks_.size(), false);
   for (const Pair& pair : pairs) {
-    if (track_used[pair.track] || track_of[pair.person] >= 0) continue;
+    if (track_used[pair.track] || matched[pair.person] >= 0) continue;
     track_used[pair.track] = true;
-    track_of[pair.person] = static_cast<int>(pair.track);
+    matched[pair.person] = static_cast<int>(pair.track);
+  }
+  std::vector<PersonDetection> people;
+  std::vector<int> track_of;
+  for (std::size_t d = 0; d < candidates.size(); ++d) {
+    if (candidates[d].window_only && matched[d] < 0) continue;
+    people.push_back(candidates[d].detection);
+    track_of.push_back(matched[d]);
   }
 
   for (std::size_t t = 0; t < tracks_.size(); ++t) {
@@ -221,7 +241,6 @@ FoundPeople PersonFinder::find(const cv::Mat& bgr) {
       tracks_.push_back({next_id_++, people[d].box, {0, 0}, people[d].score});
     }
   }
-  // A track dies when missed where we looked, or when unseen for long (outside every region).
   std::vector<int> id_of(people.size());  // by identity: the cull below moves tracks around
   for (std::size_t d = 0; d < people.size(); ++d) id_of[d] = tracks_[static_cast<std::size_t>(track_of[d])].id;
   // A track dies when missed where we looked, or when unseen for long (outside every region).

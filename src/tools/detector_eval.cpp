@@ -3,7 +3,7 @@
 // several lines may name the same image, one per labelled person).
 //
 //   urgr_detector_eval --dataset DIR [--model F] [--frames 8] [--input-size N] [--threads 2]
-//                      [--bin-m 1] [--iou 0.5] [--window-scale S] [--min-window PX]
+//                      [--bin-m 1] [--iou 0.5] [--window-scale S] [--min-window PX] [--window-threshold T]
 //                      [--tiles-per-frame N] [--tile-grid N] [--verbose]
 // The strategy sees each image as a still sequence of --frames frames (a user standing to gesture);
 // a person counts as found by it when a box with IoU >= --iou covers them in any of the last 4
@@ -50,7 +50,7 @@ bool covered(const cv::Rect2f& truth, const std::vector<cv::Rect2f>& boxes, doub
 
 int usage() {
   std::cerr << "usage: urgr_detector_eval --dataset DIR [--model F] [--frames 8] [--input-size N] [--threads 2]\n"
-               "                          [--bin-m 1] [--iou 0.5] [--window-scale S] [--min-window PX]\n"
+               "                          [--bin-m 1] [--iou 0.5] [--window-scale S] [--min-window PX] [--window-threshold T]\n"
                "                          [--tiles-per-frame N] [--tile-grid N] [--verbose]\n";
   return 2;
 }
@@ -79,6 +79,7 @@ int main(int argc, char** argv) {
       else if (arg == "--iou") iou_threshold = std::stod(next());
       else if (arg == "--window-scale") finder_options.window_scale = std::stod(next());
       else if (arg == "--min-window") finder_options.min_window_height = std::stoi(next());
+      else if (arg == "--window-threshold") finder_options.window_score_threshold = std::stof(next());
       else if (arg == "--tiles-per-frame") finder_options.tiles_per_frame = std::stoi(next());
       else if (arg == "--tile-grid") finder_options.tile_rows = finder_options.tile_cols = std::stoi(next());
       else if (arg == "--verbose") verbose = true;
