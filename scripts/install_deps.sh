@@ -3,6 +3,7 @@
 #   scripts/install_deps.sh            runtime + build + test + training packages
 #   URGR_DEPS_GUI=1 scripts/install_deps.sh   also rviz, image_view, Xvfb (for the overlay test / rviz)
 #   URGR_DEPS_SYNTH=1 scripts/install_deps.sh also the photo backdrops of training/synth (~160 MB)
+#   URGR_DEPS_FUZZ=1 scripts/install_deps.sh  also clang + libFuzzer runtime (scripts/fuzz.sh)
 set -euo pipefail
 
 # Build, run and test the ROS 1 package (see ../shared/PLATFORM.md for why each is here).
@@ -26,10 +27,13 @@ PYTHON_PACKAGES=(
 GUI_PACKAGES=(rviz ros-image-view libimage-view-dev xvfb imagemagick)
 # Photo backdrops read at generation time by training/synth (licence per photo in its labels).
 SYNTH_PACKAGES=(lomiri-wallpapers-16.04 plasma-workspace-wallpapers mate-backgrounds opencv-doc)
+# libFuzzer targets of fuzz/ (clang's -fsanitize=fuzzer runtime is in libclang-rt-14-dev).
+FUZZ_PACKAGES=(clang libclang-rt-14-dev)
 
 wanted=("${ROS_PACKAGES[@]}" "${PYTHON_PACKAGES[@]}")
 if [[ "${URGR_DEPS_GUI:-0}" == 1 ]]; then wanted+=("${GUI_PACKAGES[@]}"); fi
 if [[ "${URGR_DEPS_SYNTH:-0}" == 1 ]]; then wanted+=("${SYNTH_PACKAGES[@]}"); fi
+if [[ "${URGR_DEPS_FUZZ:-0}" == 1 ]]; then wanted+=("${FUZZ_PACKAGES[@]}"); fi
 
 missing=()
 for pkg in "${wanted[@]}"; do

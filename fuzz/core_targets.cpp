@@ -1,0 +1,320 @@
+#include "core_targets.hpp"
+
+#include <unistd.h>
+
+#include <array>
+#include <cmath>
+#include <filesystem>
+#include <fstream>
+#include <memory>
+#include <numeric>
+
+#include <opencv2/core.hpp>
+
+#include "fuzz_input.hpp"
+#include "urgr/annotate.hpp"
+#include "urgr/behavior.hpp"
+#include "urgr/behavior_config.hpp"
+#include "urgr/crop.hpp"
+#include "urgr/error.hpp"
+#include "urgr/gesture_classifier.hpp"
+#include "urgr/model_sidecar.hpp"
+#include "urgr/person_detector.hpp"
+#include "urgr/recognizer.hpp"
+#include "urgr/super_resolver.hpp"
+
+namespace urgr_fuzz {
+namespace {
+
+namespace fs = std::filesystem;
+
+void require(bool condition, const std::string& what) {
+  if (!condition) throw InvariantViolation(what);
+}
+
+std::string rectText(const cv::Rect2f& r) {
+  return "[" + std::to_string(r.x) + ", " + std::to_string(r.y) + ", " + std::to_string(r.width) + ", " +
+         std::to_string(r.height) + "]";
+}
+
+// A scratch folder for sidecars written beside a model, removed when the process ends.
+class ScratchDir {
+ public:
+  ScratchDir() {
+    std::string pattern = (fs::temp_directory_path() / "urgr-fuzz-XXXXXX").string();
+    if (::mkdtemp(pattern.data()) == nullptr) throw std::runtime_error("cannot create a scratch folder");
+    path_ = pattern;
+  }
+  ~ScratchDir() {
+    std::error_code ignored;
+    fs::remove_all(path_, ignored);
+  }
+  const fs::path& path() const { return path_; }
+
+ private:
+  fs::path path_;
+};
+
+const fs::path& scratch() {
+  static ScratchDir dir;
+  return dir.path();
+}
+
+// Writes `sidecar_text` as the sidecar of a link to `model`, so the loader reads the fuzzed document
+// with a real graph; returns the ONNX path to load.
+std::string modelWithSidecar(const std::string& model, const std::string& sidecar_text) {
+  const fs::path onnx = scratch() / "model.onnx";
+  if (!fs::is_symlink(onnx) || fs::read_symlink(onnx) != model) {
+    fs::remove(onnx);
+    fs::create_symlink(model, onnx);
+  }
+  std::ofstream(scratch() / "model.json", std::ios::binary | std::ios::trunc) << sidecar_text;
+  return onnx.string();
+}
+
+cv::Mat testPattern(int width, int height) {
+  cv::Mat image(height, width, CV_8UC3);
+  cv::randu(image, cv::Scalar::all(0), cv::Scalar::all(256));
+  return image;
+}
+
+void checkScores(const urgr::GestureScores& scores, const std::string& where) {
+  float sum = 0;
+  for (float p : scores.probabilities) {
+    require(std::isfinite(p) && p >= 0.0f && p <= 1.0001f, where + ": probability out of [0, 1]");
+    sum += p;
+  }
+  require(std::fabs(sum - 1.0f) < 1e-3f, where + ": probabilities sum to " + std::to_string(sum));
+  require(scores.confidence >= 0.0f && scores.confidence <= 1.0001f, where + ": confidence out of [0, 1]");
+}
+
+}  // namespace
+
+// ---------------------------------------------------------------- model sidecar JSON
+void fuzzSidecar(const std::uint8_t* data, std::size_t size, const ModelDirs& dirs) {
+  const std::string text(reinterpret_cast<const char*>(data), size);
+  urgr::ModelSidecar sidecar;
+  try {
+    sidecar = urgr::ModelSidecar::parse(text, "fuzz.json");
+  } catch (const urgr::Error&) {
+    return;
+  }
+  const auto& input = sidecar.input;
+  require(input.width > 0 && input.height > 0 && input.channels == 3, "parsed sidecar has a bad input size");
+  require(input.scale > 0 && std::isfinite(input.scale), "parsed sidecar has a bad scale");
+  for (double s : input.std) require(s != 0.0, "parsed sidecar has a zero std");
+
+  // The blob must have the declared shape (skipped for inputs too large to allocate in a fuzz loop).
+  if (static_cast<long long>(input.width) * input.height <= (1 << 20)) {
+    const cv::Mat blob = sidecar.makeBlob(testPattern(7, 5));
+    require(blob.dims == 4 && blob.size[0] == 1 && blob.size[1] == 3 && blob.size[2] == input.height &&
+                blob.size[3] == input.width,
+            "makeBlob shape differs from the sidecar's input");
+  }
+
+  // The model-specific readers of the same document, each with a real graph beside it.
+  const cv::Mat crop = testPattern(40, 56);
+  try {
+    if (sidecar.output_kind == "image") {
+      urgr::SuperResolver hqnet(modelWithSidecar(dirs.test_models + "/hqnet.onnx", text));
+      const cv::Mat restored = hqnet.enhance(crop);
+      require(restored.type() == CV_8UC3 && !restored.empty(), "HQ-Net output is not a BGR image");
+    } else if (sidecar.output_kind == "class_logits" || sidecar.output_kind == "class_probabilities") {
+      urgr::GestureClassifier classifier(modelWithSidecar(dirs.test_models + "/gvit.onnx", text));
+      checkScores(classifier.classify(crop), "classifier");
+    } else if (sidecar.output_kind == "nanodet_gfl") {
+      urgr::PersonDetector detector(modelWithSidecar(dirs.shipped_models + "/person_detector.onnx", text), {});
+      for (const auto& person : detector.detect(crop)) {
+        require(person.box.x >= 0 && person.box.y >= 0 && person.box.br().x <= crop.cols + 1e-3f &&
+                    person.box.br().y <= crop.rows + 1e-3f,
+                "detection " + rectText(person.box) + " outside the frame");
+      }
+    }
+  } catch (const urgr::Error&) {
+  }
+}
+
+// ---------------------------------------------------------------- behaviour YAML
+void fuzzBehaviorYaml(const std::uint8_t* data, std::size_t size) {
+  const std::string text(reinterpret_cast<const char*>(data), size);
+  urgr::BehaviorConfig config;
+  try {
+    config = urgr::parseBehaviorConfig(text, "fuzz.yaml");
+  } catch (const urgr::Error&) {
+    return;
+  }
+  // What the parser accepts must pass validation on its own and drive the state machine safely:
+  // every gesture held stably, then silence, must give commands inside the Go1 ranges and a stop.
+  urgr::validateBehaviorConfig(config, "fuzz.yaml (revalidated)");
+  double now = 100.0;
+  urgr::BehaviorStateMachine machine(config, now);
+  std::string message;
+  machine.setEnabled(true, now, message);
+  const double period = 1.0 / config.rate_hz;
+  for (urgr::Gesture gesture : urgr::kAllGestures) {
+    for (int frame = 0; frame < config.recognition.agreement_n + 2; ++frame) {
+      urgr::GestureObservation seen;
+      seen.gesture = gesture;
+      seen.confidence = 1.0;
+      seen.arm = frame % 2 ? "left" : "";
+      seen.distance_m = 10.0;
+      seen.bearing_rad = 0.2;
+      machine.observe(seen, now);
+      const urgr::Go1Command command = machine.update(now);
+      const urgr::Go1Command clamped = urgr::clampToGo1Ranges(command);
+      require(command.vx == clamped.vx && command.vy == clamped.vy && command.yaw_speed == clamped.yaw_speed &&
+                  command.euler == clamped.euler && command.body_height == clamped.body_height,
+              "state machine output outside the Go1 ranges");
+      now += period;
+    }
+  }
+  now += config.gesture_timeout_s + period;
+  require(!machine.update(now).hasVelocity(), "velocity after the gesture timeout");
+}
+
+// ---------------------------------------------------------------- crop rule
+void fuzzCrop(const std::uint8_t* data, std::size_t size) {
+  FuzzInput in(data, size);
+  const cv::Rect2f box(in.take<float>(), in.take<float>(), in.take<float>(), in.take<float>());
+  const cv::Size frame_size(static_cast<int>(in.takeInRange(0, 2048)), static_cast<int>(in.takeInRange(0, 2048)));
+  // Half the inputs use a plausible ratio, the other half any double bit pattern.
+  const double a = in.takeBool() ? in.take<double>() : static_cast<double>(in.takeInRange(1, 4000)) / 100.0;
+  const cv::Size output_size(static_cast<int>(in.takeInRange(-2, 300)), static_cast<int>(in.takeInRange(-2, 300)));
+
+  cv::Rect region;
+  try {
+    region = urgr::cropRegion(box, frame_size, a);
+  } catch (const urgr::Error&) {
+    return;
+  }
+  const std::string where = "cropRegion(" + rectText(box) + ", " + std::to_string(frame_size.width) + "x" +
+                            std::to_string(frame_size.height) + ", a=" + std::to_string(a) + ")";
+  require(region.width >= 0 && region.height >= 0, where + ": negative size");
+  if (!region.empty()) {
+    require(region.x >= 0 && region.y >= 0 && region.x + region.width <= frame_size.width &&
+                region.y + region.height <= frame_size.height,
+            where + ": region outside the frame");
+    // The margin only grows the box: whatever of the box lies in the frame lies in the region.
+    const double bx0 = std::clamp<double>(box.x, 0, frame_size.width);
+    const double by0 = std::clamp<double>(box.y, 0, frame_size.height);
+    const double bx1 = std::clamp<double>(static_cast<double>(box.x) + box.width, 0, frame_size.width);
+    const double by1 = std::clamp<double>(static_cast<double>(box.y) + box.height, 0, frame_size.height);
+    if (bx1 > bx0 && by1 > by0) {
+      require(region.x <= bx0 && region.y <= by0 && region.x + region.width >= bx1 && region.y + region.height >= by1,
+              where + ": region does not contain the box");
+    }
+  }
+  if (frame_size.area() == 0) return;
+  const cv::Mat frame = testPattern(frame_size.width, frame_size.height);
+  try {
+    const cv::Mat crop = urgr::cropUser(frame, box, output_size, a);
+    require(crop.size() == output_size && crop.type() == CV_8UC3, where + ": crop has the wrong size or type");
+  } catch (const urgr::Error&) {
+    require(region.empty() || output_size.width <= 0 || output_size.height <= 0,
+            where + ": cropUser refused a non-empty region");
+  }
+}
+
+// ---------------------------------------------------------------- recognizer
+namespace {
+
+// Pipelines the fuzzer picks from: each stage on and off, the test nets and the shipped detector.
+urgr::RecognizerConfig pipeline(int index, const ModelDirs& dirs) {
+  urgr::RecognizerConfig config;
+  const std::string test = dirs.test_models + "/", shipped = dirs.shipped_models + "/";
+  switch (index) {
+    case 0: break;  // no models: the whole frame is the user
+    case 1: config.hqnet_model = test + "hqnet.onnx"; config.classifier_model = test + "gvit.onnx"; break;
+    case 2: config.classifier_model = test + "gvit.onnx"; config.crop_ratio = 0.5; break;
+    case 3: config.hqnet_model = test + "hqnet.onnx"; config.min_image_size = 1; break;
+    case 4:
+      config.detector_model = shipped + "person_detector.onnx";
+      config.hqnet_model = test + "hqnet.onnx";
+      config.classifier_model = test + "gvit.onnx";
+      config.detector.score_threshold = 0.05f;  // many boxes, also poor ones at the frame edges
+      break;
+    default:  // the shipped detector at its own threshold, straight into the classifier
+      config.detector_model = shipped + "person_detector.onnx";
+      config.classifier_model = test + "gvit.onnx";
+      break;
+  }
+  return config;
+}
+constexpr int kPipelines = 6;
+
+urgr::Recognizer& recognizerFor(int index, const ModelDirs& dirs) {
+  static std::array<std::unique_ptr<urgr::Recognizer>, kPipelines> cache;
+  auto& slot = cache[static_cast<std::size_t>(index)];
+  // A model that does not load is a broken fuzz set-up, not a finding: let the exception say which.
+  if (!slot) slot = std::make_unique<urgr::Recognizer>(pipeline(index, dirs));
+  return *slot;
+}
+
+}  // namespace
+
+void fuzzRecognizer(const std::uint8_t* data, std::size_t size, const ModelDirs& dirs) {
+  FuzzInput in(data, size);
+  const int index = static_cast<int>(in.takeInRange(0, kPipelines - 1));
+  const int width = static_cast<int>(in.takeInRange(0, 1024));
+  const int height = static_cast<int>(in.takeInRange(0, 1024));
+  constexpr std::array<int, 7> depths = {CV_8U, CV_8S, CV_16U, CV_16S, CV_32S, CV_32F, CV_64F};
+  // Most frames are 8UC3 (what gets past the type check); the rest any depth and 1..4 channels.
+  const bool bgr = in.takeBool();
+  const int depth = bgr ? CV_8U : depths[static_cast<std::size_t>(in.takeInRange(0, depths.size() - 1))];
+  const int channels = bgr ? 3 : static_cast<int>(in.takeInRange(1, 4));
+  const bool as_view = in.takeBool();  // a non-continuous view into a larger buffer
+  urgr::CameraIntrinsics camera;
+  const int camera_kind = static_cast<int>(in.takeInRange(0, 2));
+  if (camera_kind == 1) {
+    camera = urgr::CameraIntrinsics::fromFieldOfView(std::max(width, 1), std::max(height, 1), 1.1);
+  } else if (camera_kind == 2) {  // whatever a camera_info may carry
+    camera.fx = in.take<double>();
+    camera.fy = in.take<double>();
+    camera.cx = in.take<double>();
+    camera.cy = in.take<double>();
+    camera.width = in.take<std::int32_t>();
+    camera.height = in.take<std::int32_t>();
+  }
+  const std::string pixels = in.takeRest();
+
+  const int type = CV_MAKETYPE(depth, channels);
+  const int pad = as_view ? 3 : 0;
+  cv::Mat buffer(height + pad, width + 2 * pad, type, cv::Scalar::all(0));
+  if (!pixels.empty()) {
+    // The pixel bytes, repeated to fill the frame.
+    for (int row = 0; row < buffer.rows; ++row) {
+      std::uint8_t* p = buffer.ptr<std::uint8_t>(row);
+      const std::size_t row_bytes = buffer.cols * buffer.elemSize();
+      for (std::size_t i = 0; i < row_bytes; ++i) {
+        p[i] = static_cast<std::uint8_t>(pixels[(row * row_bytes + i) % pixels.size()]);
+      }
+    }
+  }
+  const cv::Mat frame = as_view ? buffer(cv::Rect(pad, pad, width, height)) : buffer;
+
+  urgr::Recognizer& recognizer = recognizerFor(index, dirs);
+  urgr::Recognition result;
+  try {
+    result = recognizer.recognize(frame, camera_kind == 0 ? nullptr : &camera);
+  } catch (const urgr::Error&) {
+    return;
+  }
+  require(type == CV_8UC3, "a non-8UC3 frame was accepted");
+  require(result.user >= -1 && result.user < static_cast<int>(result.persons.size()), "user index out of range");
+  for (const auto& person : result.persons) {
+    const cv::Rect2f& b = person.box;
+    require(std::isfinite(b.x) && std::isfinite(b.y) && b.width > 0 && b.height > 0 && b.x >= 0 && b.y >= 0 &&
+                b.br().x <= width + 1e-3f && b.br().y <= height + 1e-3f,
+            "person box " + rectText(b) + " outside the " + std::to_string(width) + "x" + std::to_string(height) +
+                " frame");
+  }
+  if (result.classified) checkScores(result.scores, "recognizer");
+  if (!result.crop_region.empty()) {
+    require((result.crop_region & cv::Rect(0, 0, width, height)) == result.crop_region, "crop region outside the frame");
+  }
+  // The annotated image the node publishes while someone watches.
+  cv::Mat annotated = frame.clone();
+  urgr::drawRecognition(annotated, result, 12.5);
+}
+
+}  // namespace urgr_fuzz

@@ -1,0 +1,5 @@
+rate_hz: 100
+recognition: {agreement_k: 2, agreement_n: 3}
+gestures:
+  thumbs_up: {behavior: side_step, speed_mps: 0.5}
+  pointing: {behavior: keep}

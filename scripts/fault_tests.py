@@ -1,0 +1,536 @@
+#!/usr/bin/python3
+"""Faults against the running graph (issue 9): camera -> urgr_node -> behavior_node -> go1_sim_node, each
+fault injected while the simulated Go1 walks (or stands), and for each what the robot did and what was
+logged. Every scenario gets its own roscore on a free port; the nodes are this build's binaries.
+
+The recognizer runs the suite's colour test classifier (test/tools/make_colour_classifier.py) with a
+sharpened sidecar (mean 0.5, std 0.1: a solid prototype colour reads as its gesture with confidence
+~1.0), so a red frame is a confident "pointing" and the robot side-steps; test/fault_behavior.yaml
+makes that side step last 60 s, so it is still walking when the fault comes.
+
+  scripts/fault_tests.sh [BUILD_DIR] [--scenarios a,b] [--json FILE]     (sources BUILD_DIR/devel)
+  /usr/bin/python3 scripts/fault_tests.py --scenario NAME --work DIR      (one scenario, run by the above)
+"""
+import argparse
+import json
+import math
+import os
+import shutil
+import signal
+import socket
+import subprocess
+import sys
+import tempfile
+import threading
+import time
+
+ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+PYTHON = "/usr/bin/python3"
+RED, BLACK = (0, 0, 255), (0, 0, 0)  # BGR: pointing, none for the colour classifier
+GESTURE_TIMEOUT_S, RATE_HZ = 0.5, 50.0  # test/fault_behavior.yaml
+STOP_LIMIT_S = GESTURE_TIMEOUT_S + 1.0 / RATE_HZ
+
+SCENARIOS = ["camera_unplugged", "frames_faster", "stamp_past", "stamp_future", "recognizer_restart",
+             "master_restart", "bag_5x", "bag_loop", "model_garbage"]
+
+
+# ---------------------------------------------------------------------------------------- scenario side
+class Graph:
+    """Starts and kills this build's nodes (rosrun) and watches every topic the robot depends on."""
+
+    def __init__(self, work):
+        import rospy
+        from geometry_msgs.msg import Twist
+        from nav_msgs.msg import Odometry
+        from rosgraph_msgs.msg import Log
+        from urgr.msg import GestureStamped
+
+        self.rospy = rospy
+        self.work = work
+        self.lock = threading.Lock()
+        self.procs = {}
+        self.cmd_vel = []    # (monotonic, moving)
+        self.gestures = []   # (monotonic, stamp seconds, gesture id, confidence)
+        self.odom = []       # (monotonic, planar speed)
+        self.logs = []       # (monotonic, node, level, text)
+        rospy.init_node("fault_probe", anonymous=True, disable_signals=True)
+        rospy.Subscriber("cmd_vel", Twist, self._on_cmd_vel, queue_size=200)
+        rospy.Subscriber("urgr/gesture", GestureStamped, self._on_gesture, queue_size=200)
+        rospy.Subscriber("odom", Odometry, self._on_odom, queue_size=200)
+        rospy.Subscriber("/rosout_agg", Log, self._on_log, queue_size=500)
+        self.classifier = sharp_colour_classifier(work)
+
+    # ---- topics
+    def _on_cmd_vel(self, msg):
+        moving = msg.linear.x != 0 or msg.linear.y != 0 or msg.angular.z != 0
+        with self.lock:
+            self.cmd_vel.append((time.monotonic(), moving))
+
+    def _on_gesture(self, msg):
+        with self.lock:
+            self.gestures.append((time.monotonic(), msg.header.stamp.to_sec(), msg.gesture, msg.confidence))
+
+    def _on_odom(self, msg):
+        with self.lock:
+            self.odom.append((time.monotonic(), math.hypot(msg.twist.twist.linear.x, msg.twist.twist.linear.y)))
+
+    def _on_log(self, msg):
+        if msg.name.startswith("/fault_probe"):
+            return
+        with self.lock:
+            self.logs.append((time.monotonic(), msg.name, msg.level, msg.msg))
+
+    # ---- nodes
+    def start(self, name, node_type, params, extra_args=()):
+        for key, value in params.items():
+            self.rospy.set_param("/%s/%s" % (name, key), value)
+        log = open(os.path.join(self.work, name + ".log"), "a")
+        self.procs[name] = subprocess.Popen(["rosrun", "urgr", node_type, "__name:=" + name, *extra_args],
+                                            stdout=log, stderr=subprocess.STDOUT, start_new_session=True)
+        return self.procs[name]
+
+    def kill(self, name, sig=signal.SIGKILL):
+        proc = self.procs.pop(name)
+        os.kill(proc.pid, sig)
+        proc.wait(timeout=10)
+
+    def stop_all(self):
+        for name in list(self.procs):
+            proc = self.procs.pop(name)
+            if proc.poll() is None:
+                os.kill(proc.pid, signal.SIGINT)
+                try:
+                    proc.wait(timeout=5)
+                except subprocess.TimeoutExpired:
+                    os.kill(proc.pid, signal.SIGKILL)
+                    proc.wait()
+
+    def start_robot(self):
+        self.start("go1_sim", "go1_sim_node", {"command_timeout": 0.25})
+        self.start("behavior_node", "behavior_node", {"config_file": os.path.join(ROOT, "test", "fault_behavior.yaml")})
+
+    def start_recognizer(self, **overrides):
+        params = {"detector_model": "", "hqnet_model": "", "classifier_model": self.classifier, "threads": 1}
+        params.update(overrides)
+        return self.start("urgr", "urgr_node", params)
+
+    def start_camera(self, video, rate=30.0):
+        return self.start("camera", "camera_node", {"source": video, "loop": True, "rate": float(rate), "width": 640,
+                                                    "height": 480, "exit_at_end": False})
+
+    # ---- observations
+    def moving_since(self, t):
+        with self.lock:
+            return any(moving for (when, moving) in self.cmd_vel if when >= t)
+
+    def wait_for(self, predicate, timeout):
+        deadline = time.monotonic() + timeout
+        while time.monotonic() < deadline:
+            if predicate():
+                return True
+            time.sleep(0.02)
+        return False
+
+    def wait_walking(self, timeout=40.0):
+        start = time.monotonic()
+        if not self.wait_for(lambda: self.moving_since(start), timeout):
+            raise RuntimeError("the robot never started walking (no pointing recognized within %.0f s)" % timeout)
+        time.sleep(1.0)  # walking steadily
+
+    def stop_reaction(self, t_fault, settle=2.0):
+        """After a fault at t_fault: when cmd_vel went to zero, relative to the fault and to the last
+        gesture that reached the behaviour node's topic, and whether it stayed zero."""
+        time.sleep(settle)
+        with self.lock:
+            cmds = [(t, m) for (t, m) in self.cmd_vel if t >= t_fault]
+            last_gesture = max([t for (t, *_rest) in self.gestures if t <= t_fault + settle] or [float("nan")])
+            odom_end = [s for (t, s) in self.odom if t >= t_fault + settle - 0.3]
+        first_zero = next((t for (t, m) in cmds if not m), None)
+        later_motion = first_zero is not None and any(m for (t, m) in cmds if t > first_zero)
+        result = {"zero_after_fault_ms": None if first_zero is None else round(1000 * (first_zero - t_fault)),
+                  "zero_after_last_gesture_ms": None if first_zero is None or math.isnan(last_gesture)
+                  else round(1000 * (first_zero - max(last_gesture, t_fault - 10))),
+                  "moved_again": later_motion,
+                  "sim_speed_end": round(max(odom_end or [0.0]), 3)}
+        result["stopped_in_time"] = (first_zero is not None and not later_motion and
+                                     result["zero_after_last_gesture_ms"] is not None and
+                                     result["zero_after_last_gesture_ms"] <= 1000 * STOP_LIMIT_S + 30)
+        return result
+
+    def logged_since(self, t, limit=4, min_level=2):
+        seen, out = set(), []
+        with self.lock:
+            for (when, node, level, text) in self.logs:
+                key = (node, text[:60])
+                if when >= t and level >= min_level and key not in seen:
+                    seen.add(key)
+                    out.append("%s %s: %s" % ({1: "DEBUG", 2: "INFO", 4: "WARN", 8: "ERROR", 16: "FATAL"}.get(level, level),
+                                              node, text[:150]))
+        return out[:limit]
+
+    def count_logs_since(self, t, min_level=4):
+        with self.lock:
+            return sum(1 for (when, _n, level, _m) in self.logs if when >= t and level >= min_level)
+
+
+def sharp_colour_classifier(work):
+    """The colour test classifier with mean 0.5 / std 0.1: confidences ~1.0 instead of ~0.4."""
+    subprocess.run([PYTHON, os.path.join(ROOT, "test", "tools", "make_colour_classifier.py"), work], check=True,
+                   stdout=subprocess.DEVNULL)
+    path = os.path.join(work, "colour_classifier.json")
+    with open(path) as f:
+        sidecar = json.load(f)
+    sidecar["input"].update({"mean": [0.5, 0.5, 0.5], "std": [0.1, 0.1, 0.1]})
+    with open(path, "w") as f:
+        json.dump(sidecar, f)
+    return os.path.join(work, "colour_classifier.onnx")
+
+
+def solid_video(path, colour, frames=60):
+    import cv2
+    import numpy as np
+    writer = cv2.VideoWriter(path, cv2.VideoWriter_fourcc(*"MJPG"), 30, (640, 480))
+    frame = np.full((480, 640, 3), colour, np.uint8)
+    for _ in range(frames):
+        writer.write(frame)
+    writer.release()
+    return path
+
+
+def image_message(colour, stamp):
+    from sensor_msgs.msg import Image
+    msg = Image()
+    msg.header.stamp = stamp
+    msg.header.frame_id = "camera_optical_frame"
+    msg.width, msg.height, msg.encoding, msg.step = 160, 120, "bgr8", 160 * 3
+    msg.data = bytes(colour) * (160 * 120)
+    return msg
+
+
+def percentile(values, q):
+    values = sorted(values)
+    return values[min(len(values) - 1, int(q * len(values)))] if values else float("nan")
+
+
+# ---- the scenarios: each returns {"fault", "robot", "logged", "ok", ...}
+def walking_graph(g, work):
+    g.start_robot()
+    g.start_recognizer()
+    g.start_camera(solid_video(os.path.join(work, "red.avi"), RED))
+    g.wait_walking()
+
+
+def camera_unplugged(g, work):
+    walking_graph(g, work)
+    t = time.monotonic()
+    g.kill("camera")
+    r = g.stop_reaction(t)
+    return {"fault": "camera_node SIGKILLed while the robot side-steps (no more frames)",
+            "robot": describe_stop(r), "ok": r["stopped_in_time"], "measure": r, "logged": g.logged_since(t)}
+
+
+def frames_faster(g, work):
+    """The real person detector (slow) behind a 30 Hz camera: the queue of one must drop frames, not lag."""
+    g.start_robot()
+    g.start_recognizer(detector_model=os.path.join(ROOT, "models", "person_detector.onnx"))
+    g.start_camera(solid_video(os.path.join(work, "red.avi"), RED), rate=30.0)
+    g.wait_for(lambda: len(g.gestures) > 0, 60)
+    t = time.monotonic()
+    time.sleep(12.0)
+    with g.lock:
+        got = [(w, s) for (w, s, _g, _c) in g.gestures if w >= t]
+    # The stamps are ROS wall time (no sim time); receipt times are monotonic: shift them to wall time.
+    offset = time.time() - time.monotonic()
+    latency = [1000 * (w + offset - s) for (w, s) in got]
+    third = max(1, len(latency) // 3)
+    stamps = [s for (_w, s) in got]
+    duplicates = len(stamps) - len(set(stamps))
+    rate = len(got) / 12.0
+    early, late = percentile(latency[:third], 0.5), percentile(latency[-third:], 0.5)
+    moved = g.moving_since(t)
+    ok = duplicates == 0 and late < early + 200 and not moved and rate < 30
+    return {"fault": "camera at 30 Hz into the shipped detector (slower than 30 Hz here)",
+            "robot": "never moved (no person in the frames: gesture none)" if not moved else "MOVED",
+            "ok": ok, "logged": g.logged_since(t),
+            "measure": {"recognized_hz": round(rate, 1), "camera_hz": 30, "duplicate_stamps": duplicates,
+                        "latency_ms_p50_first_third": round(early), "latency_ms_p50_last_third": round(late),
+                        "latency_ms_max": round(max(latency or [float("nan")]))}}
+
+
+def stamp_offset(g, work, offset_s, label):
+    """Black frames (none) at 30 Hz from now-stamped images, then a burst of pointing frames whose
+    stamps are offset_s away from now: does the robot act on them?"""
+    import rospy
+    from sensor_msgs.msg import Image
+    g.start_robot()
+    g.start_recognizer()
+    pub = rospy.Publisher("camera/image_raw", Image, queue_size=1)
+    g.wait_for(lambda: pub.get_num_connections() > 0, 30)
+
+    def stream(colour, seconds, offset=0.0):
+        end = time.monotonic() + seconds
+        while time.monotonic() < end:
+            pub.publish(image_message(colour, rospy.Time.from_sec(time.time() + offset)))
+            time.sleep(1 / 30.0)
+
+    stream(BLACK, 3.0)
+    t = time.monotonic()
+    stream(RED, 1.0, offset_s)
+    moved = g.moving_since(t)
+    stream(BLACK, 1.5)  # back to now-stamped frames
+    warnings = g.count_logs_since(t)
+    with g.lock:
+        processed = sum(1 for (w, s, gid, _c) in g.gestures if w >= t and gid == 1)
+    r = g.stop_reaction(time.monotonic(), settle=0.5) if moved else {}
+    return {"fault": "1 s of pointing frames stamped %s" % label,
+            "robot": ("ACTED on the %s-stamped gestures (side step)" % label) if moved else "never moved",
+            "ok": not moved, "logged": g.logged_since(t),
+            "measure": {"pointing_gestures_published": processed, "warnings_logged": warnings, **r}}
+
+
+def stamp_past(g, work):
+    return stamp_offset(g, work, -3600.0, "1 h in the past")
+
+
+def stamp_future(g, work):
+    return stamp_offset(g, work, 3600.0, "1 h in the future")
+
+
+def recognizer_restart(g, work):
+    walking_graph(g, work)
+    t = time.monotonic()
+    g.kill("urgr")
+    r = g.stop_reaction(t)
+    time.sleep(1.0)
+    t_restart = time.monotonic()
+    g.start_recognizer()
+    g.wait_for(lambda: g.moving_since(t_restart), 30)
+    with g.lock:
+        first_gesture = min([w for (w, *_r) in g.gestures if w >= t_restart] or [float("nan")])
+        first_motion = min([w for (w, m) in g.cmd_vel if w >= t_restart and m] or [float("nan")])
+        before_new = [gid for (w, _s, gid, _c) in g.gestures if t_restart <= w <= first_motion]
+    r.update({"restart_to_first_gesture_ms": round(1000 * (first_gesture - t_restart)) if first_gesture == first_gesture else None,
+              "gestures_before_motion": len(before_new),
+              "moved_after_restart": first_motion == first_motion})
+    ok = r["stopped_in_time"] and (not r["moved_after_restart"] or r["gestures_before_motion"] >= 4)
+    return {"fault": "urgr_node SIGKILLed mid-walk, restarted 3 s later (user still pointing)",
+            "robot": describe_stop(r) + ("; after the restart it walked again only after %d new pointing frames"
+                                         % r["gestures_before_motion"] if r["moved_after_restart"]
+                                         else "; stayed still after the restart"),
+            "ok": ok, "measure": r, "logged": g.logged_since(t)}
+
+
+def master_restart(g, work):
+    walking_graph(g, work)
+    master = os.environ["URGR_FAULT_MASTER_PID"]
+    t = time.monotonic()
+    os.kill(int(master), signal.SIGKILL)
+    time.sleep(3.0)
+    still_walking = g.moving_since(time.monotonic() - 0.5)
+    t_kill = time.monotonic()
+    g.kill("camera")
+    r = g.stop_reaction(t_kill)
+    r["walked_on_without_master"] = still_walking
+    return {"fault": "roscore SIGKILLed mid-walk; 3 s later the camera is killed too",
+            "robot": ("kept obeying over the existing connections; " if still_walking else "stopped with the master; ")
+            + "after the camera kill: " + describe_stop(r),
+            "ok": r["stopped_in_time"], "measure": r, "logged": ["(no master: /rosout is gone)"]}
+
+
+def write_bag(path, seconds=3.0, rate=30.0):
+    """3 s of frames: pointing for the first half, none after, stamps 30 Hz from a fixed time."""
+    import rosbag
+    import rospy
+    base = 1000.0
+    with rosbag.Bag(path, "w") as bag:
+        n = int(seconds * rate)
+        for i in range(n):
+            stamp = rospy.Time.from_sec(base + i / rate)
+            bag.write("/camera/image_raw", image_message(RED if i < n // 2 else BLACK, stamp), stamp)
+    return path
+
+
+def bag_play(g, work, args, label, play_seconds=None):
+    g.start_robot()
+    g.start_recognizer()
+    bag = write_bag(os.path.join(work, "frames.bag"))
+    time.sleep(3.0)  # behaviour node and recognizer up
+    t = time.monotonic()
+    player = subprocess.Popen(["rosbag", "play", "-q", *args, bag], stdout=subprocess.DEVNULL,
+                              stderr=subprocess.STDOUT, start_new_session=True)
+    if play_seconds is None:
+        player.wait(timeout=60)
+    else:
+        time.sleep(play_seconds)
+        os.kill(player.pid, signal.SIGINT)
+        player.wait(timeout=10)
+    t_end = time.monotonic()
+    r = g.stop_reaction(t_end)
+    with g.lock:
+        stamps = [s for (w, s, _g, _c) in g.gestures if w >= t]
+    passes, duplicates_within, current = 1, 0, set()
+    previous = None
+    for s in stamps:
+        if previous is not None and s < previous:
+            passes += 1
+            current = set()
+        if s in current:
+            duplicates_within += 1
+        current.add(s)
+        previous = s
+    repeated_across = len(stamps) - len(set(stamps)) - duplicates_within
+    r.update({"frames_in_bag": 90, "gestures": len(stamps), "passes": passes,
+              "stamps_processed_twice_in_one_pass": duplicates_within,
+              "stamps_processed_again_in_a_later_pass": repeated_across,
+              "moved": g.moving_since(t)})
+    ok = duplicates_within == 0 and r["stopped_in_time"]
+    return {"fault": label, "robot": ("side-stepped on the bag's pointing; after the play ended: " if r["moved"]
+                                      else "never moved; ") + describe_stop(r),
+            "ok": ok, "measure": r, "logged": g.logged_since(t)}
+
+
+def bag_5x(g, work):
+    return bag_play(g, work, ["-r", "5"], "rosbag play -r 5 of a 3 s bag (pointing then none)")
+
+
+def bag_loop(g, work):
+    return bag_play(g, work, ["-l"], "rosbag play --loop of the same bag for 8 s, then play stopped", 8.0)
+
+
+def model_garbage(g, work):
+    g.start_robot()
+    g.start_camera(solid_video(os.path.join(work, "red.avi"), RED))
+    cases = []
+    garbage = os.path.join(work, "garbage")
+    os.makedirs(garbage, exist_ok=True)
+    # The colour classifier's files, then each one damaged.
+    shutil.copy(g.classifier, garbage)
+    shutil.copy(g.classifier[:-5] + ".json", garbage)
+    onnx = os.path.join(garbage, "colour_classifier.onnx")
+    with open(onnx, "rb") as f:
+        good = f.read()
+    t = time.monotonic()
+    for label, content, target in [("random bytes", os.urandom(len(good)), onnx),
+                                   ("truncated to half", good[:len(good) // 2], onnx),
+                                   ("sidecar JSON replaced by garbage", b"{\"format\": \"urgr-model-si\x00\xff", onnx[:-5] + ".json")]:
+        shutil.copy(g.classifier, onnx)
+        shutil.copy(g.classifier[:-5] + ".json", onnx[:-5] + ".json")
+        with open(target, "wb") as f:
+            f.write(content)
+        t_case = time.monotonic()
+        proc = g.start_recognizer(classifier_model=onnx)
+        try:
+            code = proc.wait(timeout=30)
+        except subprocess.TimeoutExpired:
+            code = "still running"
+        g.procs.pop("urgr", None)
+        with open(os.path.join(work, "urgr.log"), errors="replace") as f:
+            fatal = [line.strip() for line in f if "FATAL" in line]
+        cases.append({"model": label, "exit": code, "fatal": fatal[-1][:200] if fatal else None,
+                      "seconds": round(time.monotonic() - t_case, 1)})
+    moved = g.moving_since(t)
+    ok = not moved and all(c["exit"] == 1 and c["fatal"] for c in cases)
+    return {"fault": "classifier model replaced by garbage before urgr_node starts (3 ways)",
+            "robot": "never moved (no gesture ever published)" if not moved else "MOVED",
+            "ok": ok, "measure": {"cases": cases}, "logged": [c["fatal"] or "(nothing)" for c in cases]}
+
+
+def describe_stop(r):
+    if r.get("zero_after_fault_ms") is None:
+        return "NEVER STOPPED"
+    text = "zero velocity %d ms after the last gesture (%d ms after the fault; limit %d ms)" % (
+        r["zero_after_last_gesture_ms"], r["zero_after_fault_ms"], round(1000 * STOP_LIMIT_S))
+    if r.get("moved_again"):
+        text += ", then MOVED AGAIN"
+    return text
+
+
+def run_scenario(name, work):
+    g = Graph(work)
+    try:
+        result = globals()[name](g, work)
+    except Exception as e:  # a scenario that cannot run is reported as such, not as a pass
+        result = {"fault": name, "robot": "scenario error: %s" % e, "ok": False, "logged": []}
+    finally:
+        g.stop_all()
+    result["scenario"] = name
+    print("RESULT " + json.dumps(result), flush=True)
+
+
+# ---------------------------------------------------------------------------------------- driver side
+def free_port():
+    with socket.socket() as s:
+        s.bind(("localhost", 0))
+        return s.getsockname()[1]
+
+
+def drive(scenarios, json_path):
+    results = []
+    for name in scenarios:
+        work = tempfile.mkdtemp(prefix="urgr-fault-%s-" % name)
+        port = free_port()
+        env = dict(os.environ, ROS_MASTER_URI="http://localhost:%d" % port, ROS_HOME=work)
+        master = subprocess.Popen(["roscore", "-p", str(port)], env=env, stdout=open(os.path.join(work, "roscore.log"), "w"),
+                                  stderr=subprocess.STDOUT, start_new_session=True)
+        # Wait for the master's rosout (the probe subscribes /rosout_agg).
+        deadline = time.monotonic() + 20
+        while time.monotonic() < deadline:
+            if subprocess.run(["rostopic", "list"], env=env, capture_output=True).returncode == 0:
+                break
+            time.sleep(0.3)
+        env["URGR_FAULT_MASTER_PID"] = str(master.pid)
+        print("fault: %s (logs in %s)" % (name, work), flush=True)
+        start = time.monotonic()
+        try:
+            out = subprocess.run([PYTHON, os.path.abspath(__file__), "--scenario", name, "--work", work], env=env,
+                                 capture_output=True, text=True, timeout=240).stdout
+            line = next((l for l in out.splitlines() if l.startswith("RESULT ")), None)
+            result = json.loads(line[7:]) if line else {"scenario": name, "fault": name, "ok": False,
+                                                         "robot": "scenario printed no result", "logged": []}
+        except subprocess.TimeoutExpired:
+            result = {"scenario": name, "fault": name, "ok": False, "robot": "scenario timed out", "logged": []}
+        result["seconds"] = round(time.monotonic() - start)
+        result["work"] = work
+        if master.poll() is None:
+            os.killpg(master.pid, signal.SIGINT)
+            try:
+                master.wait(timeout=10)
+            except subprocess.TimeoutExpired:
+                os.killpg(master.pid, signal.SIGKILL)
+        results.append(result)
+        print("  %s: %s" % ("ok" if result["ok"] else "UNSAFE/FAILED", result["robot"]), flush=True)
+    print_table(results)
+    if json_path:
+        with open(json_path, "w") as f:
+            json.dump(results, f, indent=2)
+    return 0 if all(r["ok"] for r in results) else 1
+
+
+def print_table(results):
+    print("\n| fault | robot reaction (measured) | logged | ok |\n|---|---|---|---|")
+    for r in results:
+        logged = "<br>".join(x.replace("|", "/") for x in r.get("logged", [])[:3]) or "-"
+        print("| %s: %s | %s | %s | %s |" % (r["scenario"], r["fault"], r["robot"], logged, "yes" if r["ok"] else "**NO**"))
+    for r in results:
+        if r.get("measure"):
+            print("%s: %s" % (r["scenario"], json.dumps(r["measure"])))
+
+
+def main():
+    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--scenario", help="run one scenario (inside a master the driver started)")
+    parser.add_argument("--work", help="the scenario's scratch folder")
+    parser.add_argument("--scenarios", default=",".join(SCENARIOS), help="comma-separated, default: all")
+    parser.add_argument("--json", help="also write the results here")
+    args = parser.parse_args()
+    if args.scenario:
+        run_scenario(args.scenario, args.work)
+        return 0
+    unknown = [s for s in args.scenarios.split(",") if s not in SCENARIOS]
+    if unknown:
+        parser.error("unknown scenario(s) %s; known: %s" % (", ".join(unknown), ", ".join(SCENARIOS)))
+    return drive(args.scenarios.split(","), args.json)
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,36 @@
+#!/usr/bin/env bash
+# Soak test (issue 9): the demo graph (camera on the looping demo clip, recognizer with the shipped
+# models, behaviour node, simulated Go1) for a bounded time, monitored by scripts/soak.py: RSS of every
+# node each sample, gesture rate and latency over time, RSS growth and log storms at the end.
+#   scripts/soak.sh [BUILD_DIR (default build)] [MINUTES (default 60)] [SAMPLE_SECONDS (default 60)]
+# Run by hand (not in make test); the report lands in BUILD_DIR/soak_report/.
+set -eo pipefail
+root=$(cd "$(dirname "$0")/.." && pwd)
+build=${1:-$root/build}
+minutes=${2:-60}
+sample=${3:-60}
+[[ -f $build/devel/setup.bash ]] || { echo "soak: $build/devel/setup.bash missing: build first" >&2; exit 2; }
+clip=$root/test/fixtures/demo/frames
+[[ -d $clip ]] || clip=/usr/share/doc/opencv-doc/examples/data/vtest.avi
+# shellcheck disable=SC1091
+source "$build/devel/setup.bash"
+export ROS_HOME=$(mktemp -d /tmp/urgr-soak-ros.XXXXXX)
+port=$(/usr/bin/python3 -c 'import socket; s=socket.socket(); s.bind(("localhost",0)); print(s.getsockname()[1])')
+export ROS_MASTER_URI=http://localhost:$port
+pids=()
+cleanup() {
+  for pid in "${pids[@]}"; do kill -INT "$pid" 2>/dev/null || true; done
+  for pid in "${pids[@]}"; do wait "$pid" 2>/dev/null || true; done
+  rm -rf "$ROS_HOME"
+}
+trap cleanup EXIT
+echo "soak: $minutes min on $clip (master $ROS_MASTER_URI, logs in $ROS_HOME/log)"
+nice -n 10 roscore -p "$port" >"$ROS_HOME/roscore.out" 2>&1 & pids+=($!)
+sleep 3
+nice -n 10 roslaunch urgr recognizer.launch source:="$clip" loop:=true rate:=10 exit_at_end:=false \
+  >"$ROS_HOME/recognizer.out" 2>&1 & pids+=($!)
+nice -n 10 roslaunch urgr behavior.launch simulate:=true enable_on_start:=true >"$ROS_HOME/behavior.out" 2>&1 & pids+=($!)
+status=0
+nice -n 10 /usr/bin/python3 "$root/scripts/soak.py" --minutes "$minutes" --sample-seconds "$sample" \
+  --out "$build/soak_report" || status=$?
+exit $status
