@@ -17,11 +17,20 @@ GestureClassifier::GestureClassifier(const std::string& onnx_path)
     throw Error("classifier sidecar " + sidecar_.path + ": \"output.kind\" must be \"class_logits\" or "
                 "\"class_probabilities\", got \"" + sidecar_.output_kind + "\"");
   }
+  // Run once now: a graph that loads but does not fit its sidecar (input size, class count) must fail
+  // at start-up, naming the files, not on the first frame.
+  rawScores(cv::Mat(inputSize(), CV_8UC3, cv::Scalar::all(127)));
 }
 
 std::vector<float> GestureClassifier::rawScores(const cv::Mat& crop_bgr) {
-  net_.setInput(sidecar_.makeBlob(crop_bgr), sidecar_.input.name);
-  const cv::Mat out = sidecar_.output_names.empty() ? net_.forward() : net_.forward(sidecar_.output_names.front());
+  cv::Mat out;
+  try {
+    net_.setInput(sidecar_.makeBlob(crop_bgr), sidecar_.input.name);
+    out = sidecar_.output_names.empty() ? net_.forward() : net_.forward(sidecar_.output_names.front());
+  } catch (const cv::Exception& e) {
+    throw Error("classifier " + sidecar_.onnx_file + ": inference failed; does " + sidecar_.path +
+                " describe this graph? (" + e.msg + ")");
+  }
   if (out.total() != sidecar_.classes.size()) {
     throw Error("classifier " + sidecar_.onnx_file + ": produced " + std::to_string(out.total()) +
                 " scores but its sidecar lists " + std::to_string(sidecar_.classes.size()) + " classes");

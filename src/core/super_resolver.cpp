@@ -42,6 +42,8 @@ SuperResolver::SuperResolver(const std::string& onnx_path)
     fail(std::string("a field has the wrong type (") + e.what() + ")");
   }
   for (const auto& name : sidecar_.output_names) output_names_.emplace_back(name);
+  // Run once now: a graph that loads but does not fit its sidecar must fail at start-up, not per frame.
+  enhance(cv::Mat(inputSize(), CV_8UC3, cv::Scalar::all(127)));
 }
 
 cv::Mat SuperResolver::cannyBlob(const cv::Mat& crop_bgr, const CannySpec& spec) {
@@ -81,9 +83,15 @@ std::vector<cv::Mat> SuperResolver::forwardTensors(const cv::Mat& crop_bgr) {
 }
 
 cv::Mat SuperResolver::enhance(const cv::Mat& crop_bgr) {
-  setInputs(crop_bgr);
-  // Only the restored image: diagnostic outputs are not computed at run time.
-  const cv::Mat out = output_names_.empty() ? net_.forward() : net_.forward(output_names_.front());
+  cv::Mat out;
+  try {
+    setInputs(crop_bgr);
+    // Only the restored image: diagnostic outputs are not computed at run time.
+    out = output_names_.empty() ? net_.forward() : net_.forward(output_names_.front());
+  } catch (const cv::Exception& e) {
+    throw Error("HQ-Net " + sidecar_.onnx_file + ": inference failed; does " + sidecar_.path +
+                " describe this graph? (" + e.msg + ")");
+  }
   if (out.dims != 4 || out.size[0] != 1 || out.size[1] != 3 || out.size[2] != output_.height ||
       out.size[3] != output_.width) {
     throw Error("HQ-Net " + sidecar_.onnx_file + ": output shape differs from its sidecar's \"output\"");
