@@ -21,6 +21,8 @@ ROS_PACKAGES=(
 PYTHON_PACKAGES=(
   python3-torch python3-torchvision python3-onnx python3-opencv python3-numpy python3-tqdm
   python3-matplotlib python3-yaml
+  # OpenBLAS as the system BLAS: Debian's torch otherwise runs its matmuls on the reference BLAS (~20x slower)
+  libopenblas0-openmp
   # real photos of people for the detector tests (test/tools/fetch_test_images.sh)
   python3-skimage opencv-doc
 )

@@ -19,7 +19,7 @@ import torch.nn.functional as F
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 from urgr_train import GESTURES  # noqa: E402
 from urgr_train.dataset import DISTANCE_BINS, GestureDataset, HQPairDataset, distance_bin, psnr_from_mse  # noqa: E402
-from urgr_train.engine import load_checkpoint, validation_loader  # noqa: E402
+from urgr_train.engine import configure_cpu, load_checkpoint, validation_loader  # noqa: E402
 from urgr_train.models import build_classifier  # noqa: E402
 from urgr_train.preprocess import to_pixels  # noqa: E402
 from urgr_train.sr import DEFAULT_SR_MAX_DIAG, SR_MODES, enhance_batch, load_hqnet  # noqa: E402
@@ -40,6 +40,7 @@ def parse_args(argv=None):
     parser.add_argument("--batch-size", type=int, default=32)
     parser.add_argument("--workers", type=int, default=2)
     parser.add_argument("--device", choices=["cpu", "cuda"], default="cpu")
+    parser.add_argument("--threads", type=int, default=1, help="torch CPU threads (0: torch default)")
     parser.add_argument("--out-json", help="write the results here (default: print)")
     parser.add_argument("--out-md", help="write a Markdown report here")
     args = parser.parse_args(argv)
@@ -171,6 +172,7 @@ def markdown(results):
 
 def main(argv=None):
     args = parse_args(argv)
+    configure_cpu(args.threads)
     device = torch.device("cuda" if args.device == "cuda" else "cpu")
     results = {"data": os.path.abspath(args.data), "split": args.split}
     if not args.sr_only:

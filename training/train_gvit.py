@@ -93,6 +93,7 @@ class SrFront:
 
 def main(argv=None):
     args = parse_args(argv)
+    engine.configure_cpu(args.threads, args.release_memory)
     ctx = engine.Context(args.device)
     engine.seed_everything(args.seed + ctx.rank)
     interpolation = "cubic" if args.sr_model == "bicubic" else "runtime"

@@ -75,6 +75,7 @@ def evaluate_pairs(model, loader, device):
 
 def main(argv=None):
     args = parse_args(argv)
+    engine.configure_cpu(args.threads, args.release_memory)
     ctx = engine.Context(args.device)
     engine.seed_everything(args.seed + ctx.rank)
     train_set, val_set = make_datasets(args)

@@ -3,10 +3,12 @@ torchrun environment (WORLD_SIZE/RANK/LOCAL_RANK; gloo on CPU, NCCL on CUDA), se
 AdamW with warm-up + cosine schedule, tqdm progress, CSV log, validation every epoch, last/best
 checkpoints and resume."""
 import argparse
+import ctypes
 import csv
 import math
 import os
 import random
+import sys
 import time
 
 import numpy as np
@@ -75,7 +77,12 @@ def add_common_arguments(parser, default_epochs):
     g.add_argument("--seed", type=int, default=0, help="seeds weights, sample order and augmentation")
     g.add_argument("--workers", type=int, default=2, help="DataLoader worker processes")
     g.add_argument("--device", choices=["cpu", "cuda"], default="cpu", help="under torchrun: cuda uses LOCAL_RANK's GPU")
-    g.add_argument("--threads", type=int, default=0, help="torch CPU threads per process (0: torch default)")
+    g.add_argument("--threads", type=int, default=1,
+                   help="torch CPU threads per process (0: torch default). 1 is fastest on 2 shared cores: "
+                        "2 OpenMP threads made a GViT step 3-6x slower under load (training/README.md)")
+    g.add_argument("--release-memory", action="store_true",
+                   help="let glibc return freed memory to the OS (its default); without this flag the heap "
+                        "keeps it, which avoids the page faults that made CPU steps ~3x slower")
     g.add_argument("--resume", help="checkpoint (last.pt) to continue from")
     g.add_argument("--log-every", type=int, default=10, help="steps between train-loss rows in log.csv")
     g.add_argument("--crop-a", type=float, default=6.5, help="crop rule: margin = diag / a on every side")
@@ -88,6 +95,47 @@ def int_list(text):
         return [int(v) for v in text.split(",") if v.strip()]
     except ValueError:
         raise argparse.ArgumentTypeError(f"expected comma-separated integers, got {text!r}") from None
+
+
+# glibc mallopt parameters (malloc.h)
+_M_TRIM_THRESHOLD, _M_MMAP_MAX = -1, -4
+_REFERENCE_BLAS = "/blas/libblas.so"  # Debian's reference BLAS lives in .../blas/; OpenBLAS in .../openblas-*/
+
+
+def configure_cpu(threads, release_memory=False):
+    """CPU settings measured to matter on the 2-core machine (training/README.md, 'Speed'):
+    - torch threads (1 by default);
+    - keep freed memory in the heap: the nets' activations are tens of MB per tensor, which glibc
+      gets from mmap and returns on free, so every op page-faults its output in again (a 16->64
+      1x1 conv at batch 16: 550 ms with the faults, 11 ms without). No mmap + no trim makes the
+      heap reuse the pages; the peak footprint is the same. Inherited by DataLoader workers.
+    - warns when torch runs on Debian's reference BLAS (the transformer's matmuls ~20x slower)."""
+    if threads > 0:
+        torch.set_num_threads(threads)
+    if not release_memory and sys.platform.startswith("linux"):
+        try:
+            libc = ctypes.CDLL("libc.so.6")
+            libc.mallopt(_M_MMAP_MAX, 0)
+            libc.mallopt(_M_TRIM_THRESHOLD, 2 ** 31 - 1)
+        except (OSError, AttributeError):  # not glibc: nothing to tune
+            pass
+    blas = loaded_blas()
+    if blas and _REFERENCE_BLAS in blas:
+        print(f"warning: torch uses the reference BLAS {blas}; training is ~2x slower than with OpenBLAS "
+              f"(apt-get install libopenblas0-openmp, listed in scripts/install_deps.sh)", file=sys.stderr)
+
+
+def loaded_blas():
+    """Path of the libblas this process has mapped (Linux), None if unknown."""
+    try:
+        with open("/proc/self/maps", encoding="utf-8") as maps:
+            for line in maps:
+                path = line.split()[-1]
+                if "libblas.so" in path or "libopenblas" in path:
+                    return os.path.realpath(path)
+    except OSError:
+        pass
+    return None
 
 
 def seed_everything(seed):
@@ -174,8 +222,6 @@ def fit(args, ctx, model, train_set, step_loss, validate, meta, higher_is_better
     {'loss': float, 'metric': float} on the logging rank. meta (model name, config, data
     description) is stored in every checkpoint for export. Returns the best validation record."""
     os.makedirs(args.out, exist_ok=True)
-    if args.threads > 0:
-        torch.set_num_threads(args.threads)
     model.to(ctx.device)
     optimiser = torch.optim.AdamW(model.parameters(), lr=args.lr, weight_decay=args.weight_decay)
     start_epoch, step, best = 0, 0, None
