@@ -20,8 +20,8 @@ struct PersonDetectorOptions {
   float nms_threshold = 0.5f;
   int threads = 0;  // OpenCV threads for this net; 0 leaves OpenCV's global setting
   // Square net input side in pixels; 0 = the sidecar's (416). Other sizes only where the sidecar says
-  // the graph accepts them ("input.any_size_multiple_of"); 320 runs about 1.7x faster but misses more
-  // small people.
+  // the graph accepts them ("input.any_size_multiple_of"). 320 runs about 2x faster; its plain pass
+  // found 16 of the 27 labelled real pedestrians of the recall test against 20 at 416.
   int input_size = 0;
 };
 

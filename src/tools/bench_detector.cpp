@@ -3,9 +3,11 @@
 //
 //   urgr_bench_detector [--model F] [--sizes 416,320] [--threads 2] [--runs 50] [--warmup 5] [--image F]
 // Without --image the frame is a fixed 640x480 noise image (the timing does not depend on content
-// except the few boxes decoded).
+// except the few boxes decoded). The CPU column is the process CPU time per call summed over threads:
+// unlike wall time it hardly grows when other processes compete for the cores.
 #include <algorithm>
 #include <chrono>
+#include <ctime>
 #include <iomanip>
 #include <iostream>
 #include <sstream>
@@ -63,22 +65,29 @@ int main(int argc, char** argv) {
       frame = cv::imread(image_path, cv::IMREAD_COLOR);
       if (frame.empty()) throw urgr::Error("cannot read image " + image_path);
     }
-    std::cout << "| input | median ms | p95 ms | runs | threads |\n|---|---|---|---|---|\n";
+    std::cout << "| input | median ms | p95 ms | median CPU ms (all threads) | runs | threads |\n"
+                 "|---|---|---|---|---|---|\n";
     std::stringstream sizes(sizes_text);
     std::string size;
     while (std::getline(sizes, size, ',')) {
       urgr::PersonDetectorOptions options;
       options.input_size = std::stoi(size);
       urgr::PersonDetector detector(model, options);
-      std::vector<double> ms;
+      std::vector<double> ms, cpu_ms;
       for (int r = 0; r < warmup + runs; ++r) {
         const auto start = std::chrono::steady_clock::now();
+        const std::clock_t cpu_start = std::clock();
         detector.detect(frame);
+        const double cpu = 1000.0 * static_cast<double>(std::clock() - cpu_start) / CLOCKS_PER_SEC;
         const double elapsed = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start).count();
-        if (r >= warmup) ms.push_back(elapsed);
+        if (r >= warmup) {
+          ms.push_back(elapsed);
+          cpu_ms.push_back(cpu);
+        }
       }
       std::cout << "| " << options.input_size << " | " << std::fixed << std::setprecision(1) << percentile(ms, 0.5)
-                << " | " << percentile(ms, 0.95) << " | " << runs << " | " << threads << " |\n";
+                << " | " << percentile(ms, 0.95) << " | " << percentile(cpu_ms, 0.5) << " | " << runs << " | "
+                << threads << " |\n";
     }
   } catch (const std::exception& e) {
     std::cerr << "urgr_bench_detector: " << e.what() << "\n";
