@@ -205,7 +205,7 @@ void fuzzCrop(const std::uint8_t* data, std::size_t size) {
     }
   }
   if (frame_size.area() == 0) return;
-  const cv::Mat frame = testPattern(frame_size.width, frame_size.height);
+  const cv::Mat frame(frame_size, CV_8UC3, cv::Scalar(10, 20, 30));  // the content does not matter here
   try {
     const cv::Mat crop = urgr::cropUser(frame, box, output_size, a);
     require(crop.size() == output_size && crop.type() == CV_8UC3, where + ": crop has the wrong size or type");

@@ -113,8 +113,8 @@ void writeFuzzBag(const std::uint8_t* data, std::size_t size, const std::string&
 }
 
 std::vector<std::string> evalArguments(const std::string& bag, const std::string& out_dir,
-                                       const std::string& test_models, const std::string& eval_models) {
-  return {"--bag", bag, "--out", out_dir, "--detector", "", "--hqnet", test_models + "/hqnet.onnx",
+                                       const std::string& eval_models) {
+  return {"--bag", bag, "--out", out_dir, "--detector", "", "--hqnet", "",
           "--classifier", eval_models + "/colour_classifier.onnx", "--no-plots", "--threads", "1"};
 }
 

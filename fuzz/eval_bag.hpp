@@ -16,9 +16,10 @@ namespace urgr_fuzz {
 /// Writes the bag described by `data` to `path` (replacing it).
 void writeFuzzBag(const std::uint8_t* data, std::size_t size, const std::string& path);
 
-/// urgr_eval's arguments (without argv[0]) for evaluating `bag` into `out_dir`: no detector, the test
-/// HQ-Net and the colour classifier of the evaluation tests, no plots.
+/// urgr_eval's arguments (without argv[0]) for evaluating `bag` into `out_dir`: only the colour
+/// classifier of the evaluation tests (fast, so the bag reader gets the executions; the recognizer
+/// target covers the nets), no plots.
 std::vector<std::string> evalArguments(const std::string& bag, const std::string& out_dir,
-                                       const std::string& test_models, const std::string& eval_models);
+                                       const std::string& eval_models);
 
 }  // namespace urgr_fuzz

@@ -16,10 +16,8 @@ int urgr_eval_main(int argc, char** argv);
 
 extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size) {
   static const std::string work = [] {
-    const char* test = std::getenv("URGR_FUZZ_TEST_MODELS");
-    const char* eval = std::getenv("URGR_FUZZ_EVAL_MODELS");
-    if (test == nullptr || eval == nullptr) {
-      std::fprintf(stderr, "set URGR_FUZZ_TEST_MODELS and URGR_FUZZ_EVAL_MODELS\n");
+    if (std::getenv("URGR_FUZZ_EVAL_MODELS") == nullptr) {
+      std::fprintf(stderr, "set URGR_FUZZ_EVAL_MODELS to a folder made by test/tools/make_colour_classifier.py\n");
       std::exit(2);
     }
     const auto dir = std::filesystem::temp_directory_path() / ("urgr-fuzz-eval-" + std::to_string(::getpid()));
@@ -29,8 +27,7 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
   const std::string bag = work + "/input.bag";
   urgr_fuzz::writeFuzzBag(data, size, bag);
   std::vector<std::string> args = {"urgr_eval"};
-  for (auto& a : urgr_fuzz::evalArguments(bag, work + "/report", std::getenv("URGR_FUZZ_TEST_MODELS"),
-                                          std::getenv("URGR_FUZZ_EVAL_MODELS"))) {
+  for (auto& a : urgr_fuzz::evalArguments(bag, work + "/report", std::getenv("URGR_FUZZ_EVAL_MODELS"))) {
     args.push_back(a);
   }
   std::vector<char*> argv;

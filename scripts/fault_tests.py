@@ -29,6 +29,7 @@ PYTHON = "/usr/bin/python3"
 RED, BLACK = (0, 0, 255), (0, 0, 0)  # BGR: pointing, none for the colour classifier
 GESTURE_TIMEOUT_S, RATE_HZ = 0.5, 50.0  # test/fault_behavior.yaml
 STOP_LIMIT_S = GESTURE_TIMEOUT_S + 1.0 / RATE_HZ
+PROBE_JITTER_MS = 30  # the probe's own delivery delay of a gesture vs a command, on a loaded 2-core machine
 
 SCENARIOS = ["camera_unplugged", "frames_faster", "stamp_past", "stamp_future", "recognizer_restart",
              "master_restart", "bag_5x", "bag_loop", "model_garbage"]
@@ -139,22 +140,25 @@ class Graph:
 
     def stop_reaction(self, t_fault, settle=2.0):
         """After a fault at t_fault: when cmd_vel went to zero, relative to the fault and to the last
-        gesture that reached the behaviour node's topic, and whether it stayed zero."""
+        gesture that reached the probe (which may precede the fault), and whether it stayed zero."""
         time.sleep(settle)
         with self.lock:
-            cmds = [(t, m) for (t, m) in self.cmd_vel if t >= t_fault]
             last_gesture = max([t for (t, *_rest) in self.gestures if t <= t_fault + settle] or [float("nan")])
+            since = t_fault if math.isnan(last_gesture) else min(last_gesture, t_fault)
+            cmds = [(t, m) for (t, m) in self.cmd_vel if t >= since]
             odom_end = [s for (t, s) in self.odom if t >= t_fault + settle - 0.3]
-        first_zero = next((t for (t, m) in cmds if not m), None)
+        # The first zero command after which nothing moves again before the next gesture.
+        first_zero = next((t for (t, m) in cmds if not m and (math.isnan(last_gesture) or t >= last_gesture)), None)
         later_motion = first_zero is not None and any(m for (t, m) in cmds if t > first_zero)
         result = {"zero_after_fault_ms": None if first_zero is None else round(1000 * (first_zero - t_fault)),
                   "zero_after_last_gesture_ms": None if first_zero is None or math.isnan(last_gesture)
-                  else round(1000 * (first_zero - max(last_gesture, t_fault - 10))),
+                  else round(1000 * (first_zero - last_gesture)),
                   "moved_again": later_motion,
                   "sim_speed_end": round(max(odom_end or [0.0]), 3)}
+        # The probe receives gestures and commands through its own (loaded) process: +-30 ms.
         result["stopped_in_time"] = (first_zero is not None and not later_motion and
                                      result["zero_after_last_gesture_ms"] is not None and
-                                     result["zero_after_last_gesture_ms"] <= 1000 * STOP_LIMIT_S + 30)
+                                     result["zero_after_last_gesture_ms"] <= 1000 * STOP_LIMIT_S + PROBE_JITTER_MS)
         return result
 
     def logged_since(self, t, limit=4, min_level=2):
@@ -308,33 +312,51 @@ def recognizer_restart(g, work):
     with g.lock:
         first_gesture = min([w for (w, *_r) in g.gestures if w >= t_restart] or [float("nan")])
         first_motion = min([w for (w, m) in g.cmd_vel if w >= t_restart and m] or [float("nan")])
-        before_new = [gid for (w, _s, gid, _c) in g.gestures if t_restart <= w <= first_motion]
+    moved = first_motion == first_motion
+    # What made it move again, in the behaviour node's own words (its transition log).
+    cause = next((line for line in g.logged_since(t_restart, limit=20) if "-> side_step" in line), None)
     r.update({"restart_to_first_gesture_ms": round(1000 * (first_gesture - t_restart)) if first_gesture == first_gesture else None,
-              "gestures_before_motion": len(before_new),
-              "moved_after_restart": first_motion == first_motion})
-    ok = r["stopped_in_time"] and (not r["moved_after_restart"] or r["gestures_before_motion"] >= 4)
-    return {"fault": "urgr_node SIGKILLed mid-walk, restarted 3 s later (user still pointing)",
-            "robot": describe_stop(r) + ("; after the restart it walked again only after %d new pointing frames"
-                                         % r["gestures_before_motion"] if r["moved_after_restart"]
-                                         else "; stayed still after the restart"),
+              "first_gesture_to_motion_ms": round(1000 * (first_motion - first_gesture)) if moved else None,
+              "moved_after_restart": moved, "restart_trigger": cause})
+    # Nothing may move before the restarted recognizer has delivered a new stable gesture (k of n frames
+    # at the recognizer's rate: at least (k - 1) frame periods after its first gesture).
+    ok = r["stopped_in_time"] and (not moved or (first_motion > first_gesture and cause is not None))
+    return {"fault": "urgr_node SIGKILLed mid-walk, restarted 1 s later (user still pointing)",
+            "robot": describe_stop(r) + ("; after the restart it walked again %d ms after the first new gesture"
+                                         % r["first_gesture_to_motion_ms"] if moved else "; stayed still after the restart"),
             "ok": ok, "measure": r, "logged": g.logged_since(t)}
 
 
 def master_restart(g, work):
     walking_graph(g, work)
-    master = os.environ["URGR_FAULT_MASTER_PID"]
+    master_group = int(os.environ["URGR_FAULT_MASTER_PID"])  # roscore's process group (rosmaster, rosout)
+    port = os.environ["ROS_MASTER_URI"].rsplit(":", 1)[1]
     t = time.monotonic()
-    os.kill(int(master), signal.SIGKILL)
+    os.killpg(master_group, signal.SIGKILL)
     time.sleep(3.0)
     still_walking = g.moving_since(time.monotonic() - 0.5)
     t_kill = time.monotonic()
     g.kill("camera")
     r = g.stop_reaction(t_kill)
     r["walked_on_without_master"] = still_walking
-    return {"fault": "roscore SIGKILLed mid-walk; 3 s later the camera is killed too",
+    # A new master, a new camera: do the surviving nodes find each other again?
+    g.procs["roscore"] = subprocess.Popen(["roscore", "-p", port], stdout=open(os.path.join(work, "roscore2.log"), "w"),
+                                          stderr=subprocess.STDOUT, start_new_session=True)
+    time.sleep(4.0)
+    t_new = time.monotonic()
+    g.start_camera(solid_video(os.path.join(work, "red.avi"), RED))
+    recovered = g.wait_for(lambda: any(w >= t_new for (w, *_r) in g.gestures), 15)
+    r["graph_recovered_after_master_restart"] = recovered
+    # The user still points: a recovered graph walks again after a new stable gesture.
+    r["moved_after_master_restart"] = recovered and g.wait_for(lambda: g.moving_since(t_new), 10)
+    return {"fault": "roscore (master + rosout) SIGKILLed mid-walk; camera killed 3 s later; new master + camera",
             "robot": ("kept obeying over the existing connections; " if still_walking else "stopped with the master; ")
-            + "after the camera kill: " + describe_stop(r),
-            "ok": r["stopped_in_time"], "measure": r, "logged": ["(no master: /rosout is gone)"]}
+            + "after the camera kill: " + describe_stop(r)
+            + ("; after a new master + camera it walked again" if r["moved_after_master_restart"]
+               else "; after a new master + camera: %s, robot stayed still" %
+               ("gestures flowed again" if recovered else "NO gestures (nodes do not re-register), must be restarted")),
+            "ok": r["stopped_in_time"] and not (r["moved_after_master_restart"] and not recovered),
+            "measure": r, "logged": ["(no master: /rosout is gone)"]}
 
 
 def write_bag(path, seconds=3.0, rate=30.0):

@@ -44,8 +44,8 @@ eval_models=$build/test_models_eval
 [[ -f $eval_models/colour_classifier.onnx ]] || /usr/bin/python3 "$root/test/tools/make_colour_classifier.py" "$eval_models" \
   >>"$build/models.log" 2>&1 || { cat "$build/models.log"; exit 2; }
 export URGR_FUZZ_TEST_MODELS=$models URGR_FUZZ_EVAL_MODELS=$eval_models
-# Abort on the first UBSan report and keep ASan's report readable.
-export UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1 ASAN_OPTIONS=abort_on_error=1:detect_leaks=1
+# Abort on the first UBSan report; OpenCV's own error lines (a net that fails to run) would flood the logs.
+export OPENCV_LOG_LEVEL=FATAL UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1 ASAN_OPTIONS=abort_on_error=1:detect_leaks=1
 
 declare -A max_len=([sidecar]=4096 [behavior_yaml]=4096 [crop]=64 [recognizer]=2048 [eval_bag]=2048)
 printf '%-14s %8s %12s %10s %9s  %s\n' target seconds executions exec/s findings log > "$build/summary.txt"
@@ -65,8 +65,10 @@ for target in $targets; do
   before=$(find "$findings" -type f | wc -l)
   echo "fuzz: $target for $seconds s (log $log)"
   start=$SECONDS
+  dict=()
+  [[ -f $root/fuzz/$target.dict ]] && dict=(-dict="$root/fuzz/$target.dict")
   nice -n 10 "$binary" -max_total_time="$seconds" -timeout=60 -rss_limit_mb=3072 -max_len="${max_len[$target]}" \
-    -print_final_stats=1 -artifact_prefix="$findings/" "$corpus" >"$log" 2>&1
+    "${dict[@]}" -print_final_stats=1 -artifact_prefix="$findings/" "$corpus" >"$log" 2>&1
   elapsed=$((SECONDS - start))
   executions=$(grep -oP 'stat::number_of_executed_units:\s*\K[0-9]+' "$log" | tail -1)
   [[ -n $executions ]] || executions=$(grep -oP '^#\K[0-9]+' "$log" | tail -1)

@@ -77,8 +77,7 @@ TEST(FuzzRegressions, EvalBag) {
     const std::string bag = (work / "input.bag").string();
     urgr_fuzz::writeFuzzBag(d, n, bag);
     std::string command = "'" URGR_EVAL_BINARY "'";
-    for (const auto& arg : urgr_fuzz::evalArguments(bag, (work / "report").string(), URGR_TEST_MODELS_DIR,
-                                                    URGR_EVAL_TEST_MODELS_DIR)) {
+    for (const auto& arg : urgr_fuzz::evalArguments(bag, (work / "report").string(), URGR_EVAL_TEST_MODELS_DIR)) {
       command += " '" + arg + "'";
     }
     command += " >'" + (work / "log").string() + "' 2>&1";
