@@ -82,7 +82,8 @@ ModelSidecar ModelSidecar::parse(const std::string& text, const std::string& ori
     fail(origin, std::string("not valid JSON (") + e.what() + ")");
   }
   if (!doc.is_object()) fail(origin, "top level must be a JSON object");
-  if (doc.value("format", std::string()) != "urgr-model-sidecar") {
+  // Compared as JSON: a "format" of another type is the same error, not a json::type_error.
+  if (!doc.contains("format") || doc["format"] != "urgr-model-sidecar") {
     fail(origin, "\"format\" must be \"urgr-model-sidecar\"");
   }
   if (!doc.contains("version") || !doc["version"].is_number_integer() || doc["version"].get<int>() != 1) {
