@@ -14,6 +14,7 @@
 #include "urgr/gesture.hpp"
 #include "urgr/gesture_classifier.hpp"
 #include "urgr/person_detector.hpp"
+#include "urgr/person_finder.hpp"
 #include "urgr/super_resolver.hpp"
 
 namespace urgr {
@@ -27,6 +28,7 @@ struct RecognizerConfig {
   std::string classifier_model;
 
   PersonDetectorOptions detector;
+  PersonFinderOptions finder;          // small-person search, identities and the user policy
   double hqnet_max_diagonal_px = 230;  // HQ-Net runs when the user box diagonal is below this
   double crop_ratio = 0;               // the crop rule's a; 0 = the classifier sidecar's (6.5 if none)
   double person_height_m = 1.7;        // height prior for the range estimate
@@ -44,6 +46,9 @@ struct Recognition {
   std::vector<PersonDetection> persons;  // every person found, best first
   int user = -1;                         // index into persons of the user; -1 when nobody was found
   bool user_found() const { return user >= 0; }
+  int user_id = -1;                      // the user's identity across frames; -1 when none
+  int people_seen = 0;                   // distinct people since start or reset()
+  std::vector<cv::Rect> search_regions;  // where the detector looked on this frame
 
   bool classified = false;               // a classifier ran on the user's crop
   GestureScores scores;                  // meaningful when classified
@@ -63,6 +68,9 @@ class Recognizer {
   /// Throws urgr::Error for an empty, too small or non-8UC3 frame; the pipeline state is unchanged.
   Recognition recognize(const cv::Mat& bgr, const CameraIntrinsics* camera = nullptr);
 
+  /// Forgets tracked people and the user: for unrelated images (a dataset) or after a camera jump.
+  void reset();
+
   /// Human-readable lines on which stages are off and why, for start-up logs and the demo.
   std::vector<std::string> describeStages() const;
 
@@ -73,6 +81,7 @@ class Recognizer {
   RecognizerConfig config_;
   double crop_ratio_ = 6.5;
   std::unique_ptr<PersonDetector> detector_;
+  std::unique_ptr<PersonFinder> finder_;  // runs detector_ over the regions of each frame
   std::unique_ptr<SuperResolver> hqnet_;
   std::unique_ptr<GestureClassifier> classifier_;
 };

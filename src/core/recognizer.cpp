@@ -32,12 +32,14 @@ void RecognizerConfig::validate() const {
   if (crop_ratio != 0) requireRange("crop_ratio", crop_ratio, 0.5, 100.0);
   requireRange("person_height_m", person_height_m, 0.3, 3.0);
   requireRange("min_image_size", min_image_size, 1, 4096);
+  finder.validate();
 }
 
 Recognizer::Recognizer(const RecognizerConfig& config) : config_(config) {
   config_.validate();
   if (!config_.detector_model.empty()) {
     detector_ = std::make_unique<PersonDetector>(config_.detector_model, config_.detector);
+    finder_ = std::make_unique<PersonFinder>(*detector_, config_.finder);
   }
   if (!config_.hqnet_model.empty()) hqnet_ = std::make_unique<SuperResolver>(config_.hqnet_model);
   if (!config_.classifier_model.empty()) {
@@ -54,9 +56,15 @@ Recognizer::Recognizer(const RecognizerConfig& config) : config_(config) {
 
 Recognizer::~Recognizer() = default;
 
+void Recognizer::reset() {
+  if (finder_) finder_->reset();
+}
+
 std::vector<std::string> Recognizer::describeStages() const {
   std::vector<std::string> lines;
-  lines.push_back(detector_ ? "person detector: " + config_.detector_model
+  lines.push_back(detector_ ? "person detector: " + config_.detector_model +
+                                (config_.finder.small_person_search ? " (small-person search: tiles + tracked window)"
+                                                                    : " (one full-frame pass)")
                             : "person detector: OFF (no model configured): the whole frame is taken as the user");
   lines.push_back(hqnet_ ? "HQ-Net: " + config_.hqnet_model + " (user box diagonal < " +
                                std::to_string(static_cast<int>(config_.hqnet_max_diagonal_px)) + " px)"
@@ -80,13 +88,18 @@ Recognition Recognizer::recognize(const cv::Mat& bgr, const CameraIntrinsics* ca
   Recognition result;
 
   auto stage = std::chrono::steady_clock::now();
-  if (detector_) {
-    result.persons = detector_->detect(bgr);
+  if (finder_) {
+    FoundPeople found = finder_->find(bgr);
+    for (const TrackedPerson& person : found.persons) result.persons.push_back({person.box, person.score});
+    result.user = found.user;
+    result.user_id = found.user_id;
+    result.people_seen = found.people_seen;
+    result.search_regions = std::move(found.regions);
   } else {
     result.persons.push_back({cv::Rect2f(0, 0, static_cast<float>(bgr.cols), static_cast<float>(bgr.rows)), 1.0f});
+    result.user = 0;
   }
   result.ms.detect = millisecondsSince(stage);
-  if (!result.persons.empty()) result.user = 0;  // detections come best first
 
   if (result.user_found()) {
     const cv::Rect2f& box = result.persons[static_cast<std::size_t>(result.user)].box;

@@ -62,6 +62,8 @@ void usage(std::ostream& out) {
          "  --camera-info-topic T  sensor_msgs/CameraInfo topic for distances (default /camera/camera_info)\n"
          "  --bins LIST          distance bins in metres (default 2-5,5-10,10-15,15-20,20-25,25-28)\n"
          "  --split S            dataset: only records of this split (train/val/test; default: all)\n"
+         "  --sequence           dataset: records are consecutive frames of one clip (keep tracking the user\n"
+         "                       between them); by default each image is recognized on its own\n"
          "  --hfov-deg D         without camera_info: assume a pinhole camera of this field of view (default 65)\n"
          "  --threads N          OpenCV threads (default 0 = OpenCV's choice)\n"
          "  --no-plots           do not run scripts/plot_report.py\n"
@@ -76,6 +78,7 @@ struct Options {
   double hfov_deg = 65.0;
   int threads = 0;
   bool plots = true;
+  bool sequence = false;  // dataset: the records are consecutive frames (keep tracking between them)
 };
 
 std::string rooted(const std::string& topic) { return topic.empty() || topic[0] == '/' ? topic : "/" + topic; }
@@ -326,6 +329,8 @@ RunStats evaluateDataset(const Options& o, urgr::Recognizer& recognizer, urgr::E
       outcome.dropped = true;
       ++stats.drop_reasons["unreadable image file"];
     } else {
+      // Unrelated images must not inherit each other's tracked user; a clip's frames should.
+      if (!o.sequence) recognizer.reset();
       recognizeInto(recognizer, bgr, r->camera ? *r->camera : fallbackCamera(bgr, o.hfov_deg), outcome,
                     stats.drop_reasons);
       if (!outcome.dropped) outcome.stage_ms["convert"] = read_ms;
@@ -373,6 +378,8 @@ int main(int argc, char** argv) {
       return 0;
     } else if (arg == "--bag") {
       o.bag = value();
+    } else if (arg == "--sequence") {
+      o.sequence = true;
     } else if (arg == "--dataset") {
       o.dataset = value();
     } else if (arg == "--out") {
@@ -438,6 +445,7 @@ int main(int argc, char** argv) {
   json context;
   context["tool"] = "urgr_eval";
   context["mode"] = o.bag.empty() ? "dataset" : "bag";
+  context["sequence"] = !o.bag.empty() || o.sequence;
   context["input"] = fs::absolute(o.bag.empty() ? o.dataset : o.bag).string();
   context["models"] = {{"detector", config.detector_model}, {"hqnet", config.hqnet_model},
                        {"classifier", config.classifier_model}};

@@ -151,6 +151,7 @@ int main(int argc, char** argv) {
       if (!have_camera_file) {
         camera = urgr::CameraIntrinsics::fromFieldOfView(image.cols, image.rows, hfov_deg * M_PI / 180.0);
       }
+      recognizer->reset();  // independent photos: no tracked user carries over from the last one
       const urgr::Recognition r = recognizer->recognize(image, &camera);
       json out;
       out["image"] = path;
@@ -159,6 +160,8 @@ int main(int argc, char** argv) {
       out["persons"] = json::array();
       for (const auto& p : r.persons) out["persons"].push_back({{"box", box(p.box)}, {"score", p.score}});
       out["user"] = r.user_found() ? json(r.user) : json(nullptr);
+      out["search_regions"] = json::array();
+      for (const auto& region : r.search_regions) out["search_regions"].push_back({region.x, region.y, region.width, region.height});
       out["gesture"] = r.classified ? json(std::string(urgr::gestureName(r.scores.gesture))) : json(nullptr);
       out["gesture_id"] = r.classified ? json(urgr::gestureId(r.scores.gesture)) : json(nullptr);
       out["confidence"] = r.classified ? json(r.scores.confidence) : json(nullptr);
