@@ -37,6 +37,7 @@ def parse_args(argv=None):
     parser.add_argument("--sr-max-diag", type=float, default=DEFAULT_SR_MAX_DIAG)
     parser.add_argument("--sr-only", action="store_true", help="only the HQ-Net PSNR/MSE evaluation")
     parser.add_argument("--crop-a", type=float, default=6.5)
+    parser.add_argument("--cache", metavar="DIR", help="crop cache folder (as train_gvit.py --cache)")
     parser.add_argument("--batch-size", type=int, default=32)
     parser.add_argument("--workers", type=int, default=2)
     parser.add_argument("--device", choices=["cpu", "cuda"], default="cpu")
@@ -79,7 +80,8 @@ def evaluate_classifier(args, device):
             raise SystemExit("HQ-Net and classifier input sizes differ")
     dataset = GestureDataset(args.data, args.split, size, a=args.crop_a,
                              interpolation="cubic" if args.sr_model == "bicubic" else "runtime",
-                             with_edges=args.sr_model == "hqnet")
+                             with_edges=args.sr_model == "hqnet", cache_dir=args.cache,
+                             cache_workers=max(1, args.workers))
     rows = []
     with torch.no_grad():
         for batch in validation_loader(dataset, args.batch_size, args.workers):
@@ -112,7 +114,7 @@ def evaluate_classifier(args, device):
 def evaluate_sr(args, device):
     hqnet, state = load_hqnet(args.hqnet_checkpoint, device)
     size = state["config"]["image_size"]
-    common = dict(size=size, a=args.crop_a)
+    common = dict(size=size, a=args.crop_a, cache_dir=args.cache, cache_workers=max(1, args.workers))
     runtime = HQPairDataset(args.data, args.split, **common)
     cubic = HQPairDataset(args.data, args.split, input_interpolation="cubic", **common)
     sums = {}

@@ -16,7 +16,7 @@ sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 from urgr_train import GESTURES, engine  # noqa: E402
 from urgr_train.dataset import GestureDataset  # noqa: E402
 from urgr_train.models import CLASSIFIER_NAMES, DEFAULT_GVIT as D, build_classifier  # noqa: E402
-from urgr_train.sr import DEFAULT_SR_MAX_DIAG, SR_MODES, dataset_description, enhance_batch, load_hqnet  # noqa: E402
+from urgr_train.sr import DEFAULT_SR_MAX_DIAG, SR_MODES, SrMemo, dataset_description, enhance_batch, load_hqnet  # noqa: E402
 
 
 def parse_args(argv=None):
@@ -47,9 +47,17 @@ def parse_args(argv=None):
     s.add_argument("--hqnet-checkpoint", help="HQ-Net checkpoint (train_hqnet.py best.pt) for --sr-model hqnet")
     s.add_argument("--sr-max-diag", type=float, default=DEFAULT_SR_MAX_DIAG,
                    help="HQ-Net runs when the person box diagonal (frame pixels) is below this")
+    s.add_argument("--sr-memo-draws", type=int, default=0, metavar="K",
+                   help="run HQ-Net once per checkpoint on K epochs' augmentation draws and train on those "
+                        "(epoch e reads draw e %% K; validation on one unaugmented pass) instead of on every "
+                        "step; needs --cache, stored there (0: HQ-Net at every step)")
     args = parser.parse_args(argv)
     if args.sr_model == "hqnet" and not args.hqnet_checkpoint:
         parser.error("--sr-model hqnet needs --hqnet-checkpoint")
+    if args.sr_memo_draws < 0:
+        parser.error("--sr-memo-draws must be >= 0")
+    if args.sr_memo_draws and (args.sr_model != "hqnet" or not args.cache):
+        parser.error("--sr-memo-draws needs --sr-model hqnet and --cache")
     return args
 
 
@@ -98,30 +106,42 @@ def main(argv=None):
     engine.seed_everything(args.seed + ctx.rank)
     interpolation = "cubic" if args.sr_model == "bicubic" else "runtime"
     common = dict(size=args.image_size, a=args.crop_a, seed=args.seed, interpolation=interpolation,
-                  with_edges=args.sr_model == "hqnet")
+                  with_edges=args.sr_model == "hqnet", cache_dir=args.cache, cache_workers=max(1, args.workers))
     train_set = GestureDataset(args.data, args.train_split, augment=not args.no_augment, **common)
     val_set = GestureDataset(args.data, args.val_split, augment=False, **common)
     config = model_config(args)
     model = build_classifier(args.model, **config)
     sr = SrFront(args.sr_model, args.hqnet_checkpoint, args.sr_max_diag, args.image_size, ctx.device)
+    if args.sr_memo_draws:
+        # Rank 0 builds the memos (one HQ-Net pass each), the other ranks then read them.
+        if ctx.is_main:
+            SrMemo(train_set, sr, args.hqnet_checkpoint, args.sr_memo_draws, device=ctx.device, workers=args.workers)
+            SrMemo(val_set, sr, args.hqnet_checkpoint, 1, device=ctx.device, workers=args.workers)
+        ctx.barrier()
+        train_set = SrMemo(train_set, sr, args.hqnet_checkpoint, args.sr_memo_draws, log=None)
+        val_set = SrMemo(val_set, sr, args.hqnet_checkpoint, 1, log=None)
+        inputs = lambda batch, device: batch["image"].to(device)  # noqa: E731 - the SR is in the memo
+    else:
+        inputs = sr
     val_loader = engine.validation_loader(val_set, args.batch_size, args.workers)
 
     def step_loss(net, batch):
-        logits = net(sr(batch, ctx.device))
+        logits = net(inputs(batch, ctx.device))
         return F.cross_entropy(logits, batch["label"].to(ctx.device), label_smoothing=args.label_smoothing)
 
     def validate(net):
         total, correct, loss = 0, 0, 0.0
         for batch in val_loader:
             labels = batch["label"].to(ctx.device)
-            logits = net(sr(batch, ctx.device))
+            logits = net(inputs(batch, ctx.device))
             loss += F.cross_entropy(logits, labels, reduction="sum").item()
             correct += (logits.argmax(1) == labels).sum().item()
             total += labels.numel()
         return {"loss": loss / total, "metric": correct / total}
 
     meta = {"task": "classifier", "model_name": args.model, "config": config, "classes": list(GESTURES),
-            "sr": {"mode": args.sr_model, "hqnet_checkpoint": args.hqnet_checkpoint, "max_diag": args.sr_max_diag},
+            "sr": {"mode": args.sr_model, "hqnet_checkpoint": args.hqnet_checkpoint, "max_diag": args.sr_max_diag,
+                   "memo_draws": args.sr_memo_draws},
             "data": dataset_description(args.data, len(train_set), len(val_set))}
     best = engine.fit(args, ctx, model, train_set, step_loss, validate, meta, higher_is_better=True)
     if ctx.is_main and best:

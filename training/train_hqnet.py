@@ -54,7 +54,8 @@ def model_config(args):
 
 def make_datasets(args):
     common = dict(size=args.image_size, a=args.crop_a, seed=args.seed,
-                  jpeg_quality=(args.jpeg_min, args.jpeg_max), degrade_distance=tuple(args.degrade_distance))
+                  jpeg_quality=(args.jpeg_min, args.jpeg_max), degrade_distance=tuple(args.degrade_distance),
+                  cache_dir=args.cache, cache_workers=max(1, args.workers))
     train = HQPairDataset(args.data, args.train_split, augment=not args.no_augment, **common)
     val = HQPairDataset(args.data, args.val_split, augment=False, **common)
     return train, val

@@ -1,8 +1,9 @@
 #!/usr/bin/python3
 """Smoke test of the whole training pipeline from a clean clone (< 3 min on 2 cores):
 tiny generated dataset -> a few steps of train_hqnet.py and train_gvit.py (loss must fall) ->
-resume -> GViT on HQ-Net output -> evaluate.py -> export_onnx.py (cv2.dnn parity) -> the exports load
-and run in cv2.dnn as their sidecars describe -> a 2-process DDP run (gloo) through torchrun.
+resume -> GViT on HQ-Net output, online and from the crop cache + SR memo -> evaluate.py (with the
+cache) -> export_onnx.py (cv2.dnn parity) -> the exports load and run in cv2.dnn as their sidecars
+describe -> a 2-process DDP run (gloo) through torchrun.
 
   /usr/bin/python3 training/tests/smoke_train.py [--keep DIR] [--no-ddp]
 Exit status 0 on success; on failure the failing step and its output are printed.
@@ -74,7 +75,7 @@ def main():
     os.makedirs(work, exist_ok=True)
     started = time.time()
     env = {"OMP_NUM_THREADS": "2"}
-    data, models, fixtures = (os.path.join(work, d) for d in ("data", "models", "fixtures"))
+    data, models, fixtures, cache = (os.path.join(work, d) for d in ("data", "models", "fixtures", "cache"))
     # 32 px models keep this fast on a busy 2-core machine; export/parity of the default sizes is
     # covered by test_export.py and make_test_models.py --default-architecture.
     common = ["--data", data, "--workers", "0", "--no-progress", "--no-augment", "--log-every", "1",
@@ -102,10 +103,17 @@ def main():
                                                "--out", os.path.join(work, "gvit_sr"), "--max-steps", "2",
                                                "--batch-size", "8", "--sr-model", "hqnet", "--model", "gcn",
                                                "--hqnet-checkpoint", os.path.join(hq, "best.pt")], env)
+        run("train_gvit.py --cache --sr-memo-draws 2", [PY, os.path.join(TRAINING, "train_gvit.py"), *common,
+                                                        "--out", os.path.join(work, "gvit_memo"), "--max-steps", "3",
+                                                        "--batch-size", "8", "--sr-model", "hqnet", "--model", "gcn",
+                                                        "--hqnet-checkpoint", os.path.join(hq, "best.pt"),
+                                                        "--cache", cache, "--sr-memo-draws", "2"], env)
+        if not any(name.startswith("sr-") for d in os.listdir(cache) for name in os.listdir(os.path.join(cache, d))):
+            raise SmokeFailure(f"--sr-memo-draws: no SR memo in {cache}")
         report = os.path.join(work, "eval.json")
         run("evaluate.py", [PY, os.path.join(TRAINING, "evaluate.py"), "--data", data, "--split", "val",
                             "--classifier", os.path.join(gv, "best.pt"), "--sr-model", "hqnet",
-                            "--hqnet-checkpoint", os.path.join(hq, "best.pt"), "--workers", "0",
+                            "--hqnet-checkpoint", os.path.join(hq, "best.pt"), "--workers", "0", "--cache", cache,
                             "--out-json", report, "--out-md", os.path.join(work, "eval.md")], env)
         results = json.load(open(report))
         if not 0 <= results["classification"]["accuracy"] <= 1 or "hqnet" not in results["super_resolution"]["pairs"]["all"]:

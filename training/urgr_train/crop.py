@@ -52,9 +52,17 @@ def resize(image, width, height, interpolation=RUNTIME_INTERPOLATION):
     return cv2.resize(image, (width, height), interpolation=flag)
 
 
-def crop_person(image, person_box, width, height, a=DEFAULT_A, interpolation=RUNTIME_INTERPOLATION):
-    """Crops `image` (HxWxC uint8) by the rule and stretch-resizes it to width x height."""
+def crop_person(image, person_box, width, height, a=DEFAULT_A, interpolation=RUNTIME_INTERPOLATION,
+                origin=(0, 0), frame_size=None):
+    """Crops `image` (HxWxC uint8) by the rule and stretch-resizes it to width x height.
+    `image` may be a part of the frame (a crop cache region): `origin` is its top-left corner in the
+    frame and `frame_size` (width, height) the frame's, which the rule clamps to."""
     if image is None or image.ndim < 2 or image.size == 0:
         raise ValueError("crop rule: empty image")
-    x0, y0, w, h = crop_rect(person_box, image.shape[1], image.shape[0], a)
+    frame_w, frame_h = frame_size if frame_size is not None else (image.shape[1], image.shape[0])
+    x0, y0, w, h = crop_rect(person_box, frame_w, frame_h, a)
+    x0, y0 = x0 - origin[0], y0 - origin[1]
+    if x0 < 0 or y0 < 0 or x0 + w > image.shape[1] or y0 + h > image.shape[0]:
+        raise ValueError(f"crop rule: the crop of {person_box} leaves the {image.shape[1]}x{image.shape[0]} "
+                         f"region at {origin} of the frame")
     return resize(image[y0:y0 + h, x0:x0 + w], width, height, interpolation)

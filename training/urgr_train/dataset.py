@@ -3,7 +3,9 @@ images and labels.jsonl, one JSON object per line. Two views of it:
 - GestureDataset: the person crop (crop rule) -> classifier input, with the gesture label;
 - HQPairDataset: HQ-Net (input, target) pairs: the webcam crop and the crop of `hr_image` (the same
   scene through a zoomed lens) where a record has one, else the paper's degradation of a near crop.
-Augmentation is deterministic: every sample draws from a generator seeded by (seed, epoch, index)."""
+Augmentation is deterministic: every sample draws from a generator seeded by (seed, epoch, index).
+With a crop cache (cache_dir, crop_cache.py) both read the frame regions decoded once instead of the
+image files; the crops are the same bytes."""
 import json
 import math
 import os
@@ -15,6 +17,7 @@ from torch.utils.data import Dataset
 
 from . import GESTURES
 from .crop import DEFAULT_A, RUNTIME_INTERPOLATION, box_diagonal, crop_person, crop_rect, resize
+from .crop_cache import CropCache
 from .degradation import degrade
 from .preprocess import canny_edges, to_tensor
 
@@ -90,8 +93,9 @@ def load_image(folder, relative, record):
 class Augmenter:
     """Box jitter (a detector's noise), horizontal flip (a mirrored arm is the same gesture),
     brightness/contrast jitter. Disabled -> identity."""
+    BOX_JITTER = 0.05  # also the bound that crop caches cover
 
-    def __init__(self, enabled, box_jitter=0.05, flip=0.5, photometric=0.15):
+    def __init__(self, enabled, box_jitter=BOX_JITTER, flip=0.5, photometric=0.15):
         self.enabled, self.box_jitter, self.flip, self.photometric = enabled, box_jitter, flip, photometric
 
     def jitter_box(self, box, rng):
@@ -120,12 +124,28 @@ class Augmenter:
 class _SeededDataset(Dataset):
     def __init__(self, seed):
         self.seed, self.epoch = seed, 0
+        self.cache = None
 
     def set_epoch(self, epoch):
         self.epoch = epoch
 
     def rng(self, index):
         return np.random.default_rng([self.seed, self.epoch, index])
+
+    def use_cache(self, cache_dir, records, split, cache_workers):
+        """Reads frames from the crop cache of `records` (the whole split) under cache_dir, built
+        when missing or stale."""
+        self.cache = CropCache.open(cache_dir, self.folder, records, split, self.a, Augmenter.BOX_JITTER,
+                                    self.size, workers=cache_workers)
+        self.cache.check(self.a, self.augment.box_jitter if self.augment.enabled else 0.0, self.size)
+
+    def frame(self, record):
+        """(pixels, origin of the pixels in the frame, frame (width, height)): the whole image, or
+        its cached region."""
+        if self.cache is not None:
+            return self.cache.frame(record)
+        image = load_image(self.folder, record["image"], record)
+        return image, (0, 0), (image.shape[1], image.shape[0])
 
 
 class GestureDataset(_SeededDataset):
@@ -135,7 +155,7 @@ class GestureDataset(_SeededDataset):
     bicubic SR baseline)."""
 
     def __init__(self, folder, split, size, a=DEFAULT_A, augment=False, seed=0, interpolation=RUNTIME_INTERPOLATION,
-                 with_edges=False, records=None):
+                 with_edges=False, records=None, cache_dir=None, cache_workers=2):
         super().__init__(seed)
         self.folder, self.size, self.a = folder, size, a
         self.records = select_split(records if records is not None else read_labels(folder), split)
@@ -143,6 +163,8 @@ class GestureDataset(_SeededDataset):
             raise ValueError(f"dataset: {folder} has no records with split {split!r}")
         self.augment = Augmenter(augment)
         self.interpolation, self.with_edges = interpolation, with_edges
+        if cache_dir:
+            self.use_cache(cache_dir, self.records, split, cache_workers)
 
     def __len__(self):
         return len(self.records)
@@ -150,9 +172,9 @@ class GestureDataset(_SeededDataset):
     def __getitem__(self, index):
         record = self.records[index]
         rng = self.rng(index)
-        image = load_image(self.folder, record["image"], record)
+        image, origin, frame_size = self.frame(record)
         box = self.augment.jitter_box(record["person_box"], rng)
-        crop = crop_person(image, box, self.size, self.size, self.a, self.interpolation)
+        crop = crop_person(image, box, self.size, self.size, self.a, self.interpolation, origin, frame_size)
         if self.augment.draw_flip(rng):
             crop = cv2.flip(crop, 1)
         crop = self.augment.photometric_jitter(crop, rng)
@@ -196,7 +218,8 @@ class HQPairDataset(_SeededDataset):
     (the paper trains on 2-8 m, where the crop is sharp enough to be a target); others are skipped."""
 
     def __init__(self, folder, split, size, a=DEFAULT_A, augment=False, seed=0, jpeg_quality=(10, 40),
-                 degrade_distance=(2.0, 8.0), records=None, input_interpolation=RUNTIME_INTERPOLATION):
+                 degrade_distance=(2.0, 8.0), records=None, input_interpolation=RUNTIME_INTERPOLATION,
+                 cache_dir=None, cache_workers=2):
         super().__init__(seed)
         self.folder, self.size, self.a = folder, size, a
         self.input_interpolation = input_interpolation
@@ -208,6 +231,8 @@ class HQPairDataset(_SeededDataset):
             raise ValueError(f"dataset: {folder} split {split!r} has no HQ-Net pairs (no hr_image and no "
                              f"record at {degrade_distance[0]}-{degrade_distance[1]} m)")
         self.augment = Augmenter(augment, photometric=0.0)
+        if cache_dir:
+            self.use_cache(cache_dir, candidates, split, cache_workers)
 
     def __len__(self):
         return len(self.records)
@@ -215,14 +240,19 @@ class HQPairDataset(_SeededDataset):
     def __getitem__(self, index):
         record = self.records[index]
         rng = self.rng(index)
-        image = load_image(self.folder, record["image"], record)
+        image, origin, frame_size = self.frame(record)
         if record.get("hr_image"):
-            crop = crop_person(image, record["person_box"], self.size, self.size, self.a, self.input_interpolation)
-            hr = load_image(self.folder, record["hr_image"], record)
-            target = resize(hr_region(hr, record, image.shape, self.a), self.size, self.size)
+            crop = crop_person(image, record["person_box"], self.size, self.size, self.a, self.input_interpolation,
+                               origin, frame_size)
+            if self.cache is not None:
+                target = self.cache.hr_target(record)
+            else:
+                hr = load_image(self.folder, record["hr_image"], record)
+                target = resize(hr_region(hr, record, (frame_size[1], frame_size[0]), self.a), self.size, self.size)
             degraded, kind = crop, "hr"
         else:
-            crop = crop_person(image, record["person_box"], self.size, self.size, self.a)
+            crop = crop_person(image, record["person_box"], self.size, self.size, self.a, origin=origin,
+                               frame_size=frame_size)
             quality = int(rng.integers(self.jpeg_quality[0], self.jpeg_quality[1] + 1))
             target, degraded, kind = crop, degrade(crop, quality), "degraded"
         if self.augment.draw_flip(rng):

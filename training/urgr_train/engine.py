@@ -86,6 +86,10 @@ def add_common_arguments(parser, default_epochs):
     g.add_argument("--resume", help="checkpoint (last.pt) to continue from")
     g.add_argument("--log-every", type=int, default=10, help="steps between train-loss rows in log.csv")
     g.add_argument("--crop-a", type=float, default=6.5, help="crop rule: margin = diag / a on every side")
+    g.add_argument("--cache", metavar="DIR",
+                   help="crop cache folder (e.g. /work/data/cache): frames are decoded once into the regions "
+                        "the crops can touch, built here when missing or stale (training/cache_crops.py); "
+                        "the crops are the same bytes as without it")
     g.add_argument("--no-augment", action="store_true", help="disable box jitter / flip / photometric jitter")
     g.add_argument("--no-progress", action="store_true", help="no tqdm progress bar")
 

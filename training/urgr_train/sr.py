@@ -3,13 +3,19 @@ HQ-Net runs only when the person box diagonal is under a threshold (the authors'
 and its output goes through uint8 pixels before the classifier (urgr::SuperResolver returns an
 8-bit image). 'bicubic' is applied when the crop is resized (dataset interpolation 'cubic')."""
 import hashlib
+import json
 import os
+import time
 
+import numpy as np
 import torch
+from torch.utils.data import DataLoader, Dataset
 
+from . import GESTURES
+from .crop import box_diagonal
 from .engine import load_checkpoint
 from .models import build_hqnet
-from .preprocess import requantise
+from .preprocess import requantise, to_pixels, to_tensor
 
 SR_MODES = ("none", "bicubic", "hqnet")
 DEFAULT_SR_MAX_DIAG = 230.0
@@ -41,3 +47,78 @@ def dataset_description(folder, train_count=None, val_count=None):
     digest = hashlib.sha256(open(labels, "rb").read()).hexdigest() if os.path.isfile(labels) else None
     return {"folder": os.path.abspath(folder), "labels_sha256": digest, "train_records": train_count,
             "val_records": val_count}
+
+
+def file_sha256(path):
+    digest = hashlib.sha256()
+    with open(path, "rb") as f:
+        for block in iter(lambda: f.read(1 << 20), b""):
+            digest.update(block)
+    return digest.hexdigest()
+
+
+class SrMemo(Dataset):
+    """The classifier inputs after the SR front (HQ-Net on far users, requantised to uint8 as at run
+    time), computed once per HQ-Net checkpoint instead of at every step: `variants` epochs of the
+    dataset's own augmentation draws (epoch v of `dataset`, v < variants) are run through `front`
+    and stored; training epoch e reads variant e % variants. For e < variants the inputs are those of
+    HQ-Net run online (up to float rounding of a different batch: +-1 pixel level, rarely); later
+    epochs reuse those draws. Stored beside the dataset's crop cache as sr-<key16>.u8 + .json, keyed
+    by the checkpoint's sha256, the crop cache, seed, augmentation, interpolation, size and max_diag.
+    Items: {'image', 'label', 'distance', 'diag', 'index'} as GestureDataset gives them."""
+
+    def __init__(self, dataset, front, checkpoint, variants, batch_size=64, workers=0, device="cpu", log=print):
+        if dataset.cache is None:
+            raise ValueError("SR memo: the dataset needs a crop cache (--cache)")
+        if variants < 1:
+            raise ValueError(f"SR memo: variants must be >= 1, got {variants}")
+        self.dataset, self.variants, self.epoch = dataset, variants, 0
+        size = dataset.size
+        spec = {"format": "urgr-sr-memo", "version": 1, "hqnet_sha256": file_sha256(checkpoint),
+                "crop_cache": dataset.cache.meta["key"], "seed": dataset.seed, "augment": dataset.augment.enabled,
+                "interpolation": dataset.interpolation, "size": size, "max_diag": front.max_diag,
+                "variants": variants, "records": len(dataset)}
+        key = hashlib.sha256(json.dumps(spec, sort_keys=True).encode()).hexdigest()
+        self.path = os.path.join(dataset.cache.path, f"sr-{key[:16]}.u8")
+        shape = (variants, len(dataset), size, size, 3)
+        if not os.path.isfile(self.path + ".json"):
+            self._build(front, shape, spec, batch_size, workers, device, log)
+        self.images = np.memmap(self.path, dtype=np.uint8, mode="r", shape=shape)
+
+    def _build(self, front, shape, spec, batch_size, workers, device, log):
+        tmp = f"{self.path}.tmp{os.getpid()}"
+        images = np.memmap(tmp, dtype=np.uint8, mode="w+", shape=shape)
+        started = time.time()
+        if log:
+            log(f"SR memo: running the SR front on {shape[1]} crops x {shape[0]} augmentation draws -> {self.path}")
+        saved_epoch = self.dataset.epoch
+        with torch.no_grad():
+            for variant in range(shape[0]):
+                self.dataset.set_epoch(variant)
+                row = 0
+                for batch in DataLoader(self.dataset, batch_size=batch_size, shuffle=False, num_workers=workers):
+                    pixels = to_pixels(front(batch, device)).to(torch.uint8).permute(0, 2, 3, 1).cpu().numpy()
+                    images[variant, row:row + len(pixels)] = pixels
+                    row += len(pixels)
+                if log:
+                    log(f"SR memo: draw {variant + 1}/{shape[0]} done ({time.time() - started:.0f} s)")
+        self.dataset.set_epoch(saved_epoch)
+        images.flush()
+        del images
+        os.replace(tmp, self.path)
+        with open(self.path + ".json.tmp", "w", encoding="utf-8") as f:
+            json.dump({**spec, "build_seconds": round(time.time() - started, 1)}, f, indent=1)
+        os.replace(self.path + ".json.tmp", self.path + ".json")
+
+    def set_epoch(self, epoch):
+        self.epoch = epoch
+
+    def __len__(self):
+        return len(self.dataset)
+
+    def __getitem__(self, index):
+        record = self.dataset.records[index]
+        return {"image": to_tensor(np.asarray(self.images[self.epoch % self.variants, index])),
+                "label": GESTURES.index(record["gesture"]), "distance": float(record["distance_m"]),
+                "diag": box_diagonal(record["person_box"]), "index": index}
+
