@@ -2,12 +2,15 @@
 # Regenerates the shipped HQ-Net and GViT from nothing: synthetic data, training, held-out evaluation,
 # export to models/. Every stage resumes where it stopped (generation skips finished samples, training
 # resumes from last.pt), so a run may be split across sessions or machines.
-#   training/make_default_models.sh [DATA_DIR] [RUNS_DIR]
+#   training/make_default_models.sh [DATA_DIR] [RUNS_DIR] [CACHE_DIR]
 # Sizes come from the environment, e.g. TRAIN_COUNT=50000 EPOCHS_GVIT=30 training/make_default_models.sh
+# CACHE_DIR (default: beside DATA_DIR, .../cache) holds the crop caches (~80 KB per sample) and the
+# GViT's SR memo (SR_MEMO_DRAWS x 28 KB per train sample); training/README.md 'Speed on a CPU'.
 set -euo pipefail
 root=$(cd "$(dirname "$0")/.." && pwd)
 data=${1:-$root/data/synth}
 runs=${2:-$root/runs}
+cache=${3:-$(dirname "$data")/cache}
 PY=/usr/bin/python3
 TRAIN_COUNT=${TRAIN_COUNT:-50000}
 VAL_COUNT=${VAL_COUNT:-2000}
@@ -15,6 +18,7 @@ TEST_COUNT=${TEST_COUNT:-3000}
 WORKERS=${WORKERS:-2}
 EPOCHS_HQNET=${EPOCHS_HQNET:-10}
 EPOCHS_GVIT=${EPOCHS_GVIT:-30}
+SR_MEMO_DRAWS=${SR_MEMO_DRAWS:-3}
 EXPORT=${EXPORT:-1}
 mkdir -p "$data" "$runs"
 stage() { echo "=== $(date -u +%H:%M:%S) $*"; }
@@ -26,17 +30,23 @@ stage "generate test ($TEST_COUNT)";   nice -n 10 $PY "$root/training/synth/gene
 stage "generate train ($TRAIN_COUNT)"; nice -n 10 $PY "$root/training/synth/generate.py" --out "$data" --split train --seed 1000 --count "$TRAIN_COUNT" --workers "$WORKERS"
 [[ "${GENERATE_ONLY:-0}" == 1 ]] && { stage "generated only (GENERATE_ONLY=1)"; exit 0; }
 
+# Every frame decoded once (a no-op when the caches match the labels and images).
+stage "crop caches in $cache"
+nice -n 10 $PY "$root/training/cache_crops.py" --data "$data" --cache "$cache" --split train val test --workers "$WORKERS"
 resume() { [[ -f "$1/last.pt" ]] && echo "--resume $1/last.pt" || true; }
 stage "train HQ-Net"
 # shellcheck disable=SC2046
-nice -n 10 $PY "$root/training/train_hqnet.py" --data "$data" --out "$runs/hqnet" --epochs "$EPOCHS_HQNET" $(resume "$runs/hqnet")
-stage "train GViT on HQ-Net output"
+nice -n 10 $PY "$root/training/train_hqnet.py" --data "$data" --out "$runs/hqnet" --epochs "$EPOCHS_HQNET" \
+  --cache "$cache" --workers 1 $(resume "$runs/hqnet")
+stage "train GViT on HQ-Net output (HQ-Net run once on $SR_MEMO_DRAWS augmentation draws)"
 # shellcheck disable=SC2046
 nice -n 10 $PY "$root/training/train_gvit.py" --data "$data" --out "$runs/gvit" --epochs "$EPOCHS_GVIT" \
-  --sr-model hqnet --hqnet-checkpoint "$runs/hqnet/best.pt" $(resume "$runs/gvit")
+  --sr-model hqnet --hqnet-checkpoint "$runs/hqnet/best.pt" --cache "$cache" --workers 0 \
+  --sr-memo-draws "$SR_MEMO_DRAWS" $(resume "$runs/gvit")
 stage "evaluate on the held-out test split"
 nice -n 10 $PY "$root/training/evaluate.py" --data "$data" --split test --classifier "$runs/gvit/best.pt" \
-  --sr-model hqnet --hqnet-checkpoint "$runs/hqnet/best.pt" --out-json "$runs/eval.json" --out-md "$runs/eval.md"
+  --sr-model hqnet --hqnet-checkpoint "$runs/hqnet/best.pt" --cache "$cache" \
+  --out-json "$runs/eval.json" --out-md "$runs/eval.md"
 if [[ "$EXPORT" == 1 ]]; then
   stage "export to models/"
   $PY "$root/training/export_onnx.py" --checkpoint "$runs/hqnet/best.pt" --metrics "$runs/eval.json" \
