@@ -79,7 +79,7 @@ def add_common_arguments(parser, default_epochs):
     g.add_argument("--device", choices=["cpu", "cuda"], default="cpu", help="under torchrun: cuda uses LOCAL_RANK's GPU")
     g.add_argument("--threads", type=int, default=1,
                    help="torch CPU threads per process (0: torch default). 1 is fastest on 2 shared cores: "
-                        "2 OpenMP threads made a GViT step 3-6x slower under load (training/README.md)")
+                        "2 OpenMP threads made a GViT step 6x slower under load (training/README.md)")
     g.add_argument("--release-memory", action="store_true",
                    help="let glibc return freed memory to the OS (its default); without this flag the heap "
                         "keeps it, which avoids the page faults that made CPU steps ~3x slower")
