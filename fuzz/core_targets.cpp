@@ -176,7 +176,7 @@ void fuzzBehaviorYaml(const std::uint8_t* data, std::size_t size) {
 void fuzzCrop(const std::uint8_t* data, std::size_t size) {
   FuzzInput in(data, size);
   const cv::Rect2f box(in.take<float>(), in.take<float>(), in.take<float>(), in.take<float>());
-  const cv::Size frame_size(static_cast<int>(in.takeInRange(0, 2048)), static_cast<int>(in.takeInRange(0, 2048)));
+  const cv::Size frame_size(static_cast<int>(in.takeInRange(0, 65535)), static_cast<int>(in.takeInRange(0, 65535)));
   // Half the inputs use a plausible ratio, the other half any double bit pattern.
   const double a = in.takeBool() ? in.take<double>() : static_cast<double>(in.takeInRange(1, 4000)) / 100.0;
   const cv::Size output_size(static_cast<int>(in.takeInRange(-2, 300)), static_cast<int>(in.takeInRange(-2, 300)));
@@ -204,8 +204,9 @@ void fuzzCrop(const std::uint8_t* data, std::size_t size) {
               where + ": region does not contain the box");
     }
   }
-  if (frame_size.area() == 0) return;
-  const cv::Mat frame(frame_size, CV_8UC3, cv::Scalar(10, 20, 30));  // the content does not matter here
+  // cropUser on frames up to a megapixel: the edges matter here, not the size (nor the content).
+  if (frame_size.area() == 0 || frame_size.area() > (1 << 20)) return;
+  const cv::Mat frame(frame_size, CV_8UC3, cv::Scalar(10, 20, 30));
   try {
     const cv::Mat crop = urgr::cropUser(frame, box, output_size, a);
     require(crop.size() == output_size && crop.type() == CV_8UC3, where + ": crop has the wrong size or type");

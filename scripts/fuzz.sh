@@ -48,7 +48,7 @@ export URGR_FUZZ_TEST_MODELS=$models URGR_FUZZ_EVAL_MODELS=$eval_models
 export OPENCV_LOG_LEVEL=FATAL UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1 ASAN_OPTIONS=abort_on_error=1:detect_leaks=1
 
 declare -A max_len=([sidecar]=4096 [behavior_yaml]=4096 [crop]=64 [recognizer]=2048 [eval_bag]=2048)
-printf '%-14s %8s %12s %10s %9s  %s\n' target seconds executions exec/s findings log > "$build/summary.txt"
+printf '%-14s %8s %12s %8s %9s %6s  %s\n' target seconds executions exec/s findings slow log > "$build/summary.txt"
 status=0
 for target in $targets; do
   binary=$build/fuzz_$target
@@ -62,7 +62,11 @@ for target in $targets; do
   cp -n "$root/fuzz/corpus/$target"/* "$corpus"/ 2>/dev/null
   [[ -d $root/fuzz/regressions/$target ]] && cp -n "$root/fuzz/regressions/$target"/* "$corpus"/ 2>/dev/null
   log=$build/$target.log
-  before=$(find "$findings" -type f | wc -l)
+  # Findings: crash-, leak-, timeout-, oom- files; slow-unit- files (over 10 s) are listed apart.
+  count_findings() { find "$findings" -type f ! -name 'slow-unit-*' | wc -l; }
+  count_slow() { find "$findings" -type f -name 'slow-unit-*' | wc -l; }
+  before=$(count_findings)
+  slow_before=$(count_slow)
   echo "fuzz: $target for $seconds s (log $log)"
   start=$SECONDS
   dict=()
@@ -72,10 +76,11 @@ for target in $targets; do
   elapsed=$((SECONDS - start))
   executions=$(grep -oP 'stat::number_of_executed_units:\s*\K[0-9]+' "$log" | tail -1)
   [[ -n $executions ]] || executions=$(grep -oP '^#\K[0-9]+' "$log" | tail -1)
-  found=$(( $(find "$findings" -type f | wc -l) - before ))
+  found=$(( $(count_findings) - before ))
+  slow=$(( $(count_slow) - slow_before ))
   ((found > 0)) && status=1
-  printf '%-14s %8s %12s %10s %9s  %s\n' "$target" "$elapsed" "${executions:-0}" \
-    "$(( ${executions:-0} / (elapsed > 0 ? elapsed : 1) ))" "$found" "$log" >> "$build/summary.txt"
+  printf '%-14s %8s %12s %8s %9s %6s  %s\n' "$target" "$elapsed" "${executions:-0}" \
+    "$(( ${executions:-0} / (elapsed > 0 ? elapsed : 1) ))" "$found" "$slow" "$log" >> "$build/summary.txt"
   if ((found > 0)); then
     grep -m3 -E 'ERROR|runtime error|terminate called|what\(\)' "$log" | sed 's/^/    /'
     find "$findings" -type f -newer "$build/build.log" | sed 's/^/    finding: /'

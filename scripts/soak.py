@@ -43,8 +43,7 @@ class Monitor:
             return
         with self.lock:
             self.logs[msg.name] += 1
-            if msg.level >= Log.WARN:
-                self.log_texts[(msg.name, msg.msg[:80])] += 1
+            self.log_texts[(msg.name, msg.level, msg.msg[:100])] += 1
 
     def take(self):
         with self.lock:
@@ -128,6 +127,8 @@ def main():
             sample = {"minute": round(minute, 2), "gestures_per_s": round(len(gestures) / args.sample_seconds, 2),
                       "latency_ms_p50": round(percentile(latency, 0.5), 1), "latency_ms_p95": round(percentile(latency, 0.95), 1),
                       "recognizer_ms_p50": round(percentile(total, 0.5), 1), "log_lines": dict(logs), "rss_mb": {}}
+            for node, pid in node_pids().items():  # a node that starts late joins here
+                first_pids.setdefault(node, pid)
             for node, pid in first_pids.items():
                 mb = rss_mb(pid)
                 if mb is None:
@@ -143,6 +144,7 @@ def main():
                 minute, sample["gestures_per_s"], sample["latency_ms_p50"], sample["latency_ms_p95"],
                 " ".join("%s=%.0fMB" % (n.split("/")[-1], m) for n, m in sorted(sample["rss_mb"].items()))), flush=True)
 
+    rates = [s["gestures_per_s"] for s in samples]
     per_minute = args.sample_seconds / 60.0
     storms = {}
     for sample in samples:
@@ -155,10 +157,12 @@ def main():
                         "max_mb": round(max(p[1] for p in points), 1),
                         "growth_mb": round(points[-1][1] - points[0][1], 1),
                         "slope_mb_per_hour": round(slope_per_hour(points), 1)}
-    top_warnings = [{"node": n, "text": t, "count": c} for (n, t), c in monitor.log_texts.most_common(5)]
+    levels = {Log.DEBUG: "DEBUG", Log.INFO: "INFO", Log.WARN: "WARN", Log.ERROR: "ERROR", Log.FATAL: "FATAL"}
+    top_lines = [{"node": n, "level": levels.get(l, l), "text": t, "count": c}
+                 for (n, l, t), c in monitor.log_texts.most_common(8)]
     report = {"minutes": round((time.time() - start) / 60.0, 2), "sample_seconds": args.sample_seconds,
               "nodes": sorted(first_pids), "died": sorted(died), "rss": growth, "log_storms": storms,
-              "top_warnings": top_warnings, "samples": samples}
+              "top_log_lines": top_lines, "samples": samples}
     with open(os.path.join(args.out, "report.json"), "w") as f:
         json.dump(report, f, indent=2)
 
@@ -167,17 +171,19 @@ def main():
     for node, g in sorted(growth.items()):
         print("| %s | %.1f | %.1f | %.1f | %+.1f | %+.1f |" % (node, g["first_mb"], g["last_mb"], g["max_mb"],
                                                            g["growth_mb"], g["slope_mb_per_hour"]))
-    rates = [s["gestures_per_s"] for s in samples]
     lat = [s["latency_ms_p50"] for s in samples]
     if samples:
         print("gesture rate %.2f..%.2f /s; latency p50 %.1f ms (first sample) -> %.1f ms (last)" % (
             min(rates), max(rates), lat[0], lat[-1]))
     print("log storms (> %d lines/min from one node): %s" % (STORM_LINES_PER_MINUTE, storms or "none"))
-    for w in top_warnings:
-        print("  warning x%d %s: %s" % (w["count"], w["node"], w["text"]))
+    print("most repeated log lines:")
+    for w in top_lines:
+        print("  x%d %s %s: %s" % (w["count"], w["level"], w["node"], w["text"]))
     print("nodes that died: %s" % (sorted(died) or "none"))
     print("report: %s" % os.path.abspath(args.out))
-    bad = died or storms or any(g["growth_mb"] > args.max_growth_mb for g in growth.values())
+    if not any(rates):
+        print("soak: FAILED: no gesture was published during the run (the graph is not running)")
+    bad = died or storms or not any(rates) or any(g["growth_mb"] > args.max_growth_mb for g in growth.values())
     return 1 if bad else 0
 
 
