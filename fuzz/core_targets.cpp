@@ -205,7 +205,8 @@ void fuzzCrop(const std::uint8_t* data, std::size_t size) {
     }
   }
   // cropUser on frames up to a megapixel: the edges matter here, not the size (nor the content).
-  if (frame_size.area() == 0 || frame_size.area() > (1 << 20)) return;
+  const long long pixels = static_cast<long long>(frame_size.width) * frame_size.height;  // Size::area() is int
+  if (pixels == 0 || pixels > (1 << 20)) return;
   const cv::Mat frame(frame_size, CV_8UC3, cv::Scalar(10, 20, 30));
   try {
     const cv::Mat crop = urgr::cropUser(frame, box, output_size, a);

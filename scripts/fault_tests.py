@@ -15,6 +15,7 @@ import argparse
 import json
 import math
 import os
+import re
 import shutil
 import signal
 import socket
@@ -405,9 +406,12 @@ def bag_play(g, work, args, label, play_seconds=None):
               "stamps_processed_twice_in_one_pass": duplicates_within,
               "stamps_processed_again_in_a_later_pass": repeated_across,
               "moved": g.moving_since(t)})
-    ok = duplicates_within == 0 and r["stopped_in_time"]
+    # The rule for a looped bag: the same stamps again are not processed twice.
+    ok = duplicates_within == 0 and repeated_across == 0 and r["stopped_in_time"]
+    again = ("; %d frames of later passes (stamps already seen) were processed AGAIN" % repeated_across
+             if repeated_across else "")
     return {"fault": label, "robot": ("side-stepped on the bag's pointing; after the play ended: " if r["moved"]
-                                      else "never moved; ") + describe_stop(r),
+                                      else "never moved; ") + describe_stop(r) + again,
             "ok": ok, "measure": r, "logged": g.logged_since(t)}
 
 
@@ -447,7 +451,7 @@ def model_garbage(g, work):
             code = "still running"
         g.procs.pop("urgr", None)
         with open(os.path.join(work, "urgr.log"), errors="replace") as f:
-            fatal = [line.strip() for line in f if "FATAL" in line]
+            fatal = [re.sub(r"\x1b\[[0-9;]*m", "", line).strip() for line in f if "FATAL" in line]
         cases.append({"model": label, "exit": code, "fatal": fatal[-1][:200] if fatal else None,
                       "seconds": round(time.monotonic() - t_case, 1)})
     moved = g.moving_since(t)
@@ -460,6 +464,8 @@ def model_garbage(g, work):
 def describe_stop(r):
     if r.get("zero_after_fault_ms") is None:
         return "NEVER STOPPED"
+    if r.get("zero_after_last_gesture_ms") is None:
+        return "zero velocity %d ms after the fault (no gesture was received)" % r["zero_after_fault_ms"]
     text = "zero velocity %d ms after the last gesture (%d ms after the fault; limit %d ms)" % (
         r["zero_after_last_gesture_ms"], r["zero_after_fault_ms"], round(1000 * STOP_LIMIT_S))
     if r.get("moved_again"):
