@@ -27,7 +27,7 @@ for stage in detector_model:person_detector.onnx:"person detection" hqnet_model:
     args+=("$arg:=$root/models/$file")
   else
     echo "demo: models/$file is missing: $what is OFF in this demo"
-    args+=("$arg:=")
+    args+=("$arg:=none")
   fi
 done
 

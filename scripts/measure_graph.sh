@@ -12,7 +12,7 @@ export ROS_HOME=${ROS_HOME:-$(mktemp -d /tmp/urgr-graph-ros.XXXXXX)}
 args=()
 for stage in detector_model:person_detector.onnx hqnet_model:hqnet.onnx classifier_model:gvit.onnx; do
   IFS=: read -r arg file <<<"$stage"
-  [[ -f "$root/models/$file" ]] && args+=("$arg:=$root/models/$file") || args+=("$arg:=")
+  [[ -f "$root/models/$file" ]] && args+=("$arg:=$root/models/$file") || args+=("$arg:=none")
 done
 roslaunch urgr recognizer.launch source:="$root/test/fixtures/demo/frames" loop:=true rate:="$rate" \
   "${args[@]}" "$@" > "$ROS_HOME/graph.log" 2>&1 &

@@ -18,9 +18,14 @@ namespace enc = sensor_msgs::image_encodings;
 
 urgr::RecognizerConfig readRecognizerConfig(const ros::NodeHandle& pnh) {
   urgr::RecognizerConfig config;
-  config.detector_model = param(pnh, "detector_model", "");
-  config.hqnet_model = param(pnh, "hqnet_model", "");
-  config.classifier_model = param(pnh, "classifier_model", "");
+  // "none" switches a stage off too: roslaunch drops an empty `arg:=` given on its command line.
+  const auto model = [&](const char* name) {
+    const std::string path = param(pnh, name, "");
+    return path == "none" ? std::string() : path;
+  };
+  config.detector_model = model("detector_model");
+  config.hqnet_model = model("hqnet_model");
+  config.classifier_model = model("classifier_model");
   config.detector.score_threshold = static_cast<float>(param(pnh, "score_threshold", 0.35));
   config.detector.nms_threshold = static_cast<float>(param(pnh, "nms_threshold", 0.5));
   config.detector.threads = param(pnh, "threads", 0);
