@@ -199,6 +199,9 @@ if(CATKIN_ENABLE_TESTING)
   target_compile_definitions(test_core PRIVATE
     URGR_SOURCE_DIR="${PROJECT_SOURCE_DIR}" URGR_TEST_MODELS_DIR="${URGR_TEST_MODELS_DIR}")
 
+  # make demo, shortened: the clip through the whole graph ends with its summary.
+  add_test(NAME demo_smoke COMMAND ${PROJECT_SOURCE_DIR}/test/tools/demo_smoke.sh ${CMAKE_BINARY_DIR})
+
   # The core must stay ROS-free: fail the tests if a ROS header sneaks in.
   add_test(NAME core_is_ros_free
     COMMAND ${PROJECT_SOURCE_DIR}/test/tools/check_core_is_ros_free.sh ${PROJECT_SOURCE_DIR})
