@@ -34,5 +34,9 @@ done
 # shellcheck disable=SC1091
 source "$build/devel/setup.bash"
 export ROS_HOME=${ROS_HOME:-$(mktemp -d /tmp/urgr-demo-ros.XXXXXX)}
+# roslaunch advertises this machine by its hostname; where that name does not resolve, use localhost.
+if [[ -z "${ROS_HOSTNAME:-}${ROS_IP:-}" ]] && ! getent hosts "$(hostname)" >/dev/null; then
+  export ROS_HOSTNAME=localhost
+fi
 echo "demo: roslaunch urgr demo.launch source:=$source_arg ${args[*]} $*"
 exec roslaunch urgr demo.launch source:="$source_arg" labels:="$labels_arg" "${args[@]}" "$@"

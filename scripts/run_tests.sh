@@ -10,6 +10,10 @@ cd "$root"
 # Tests must not touch the user's ~/.ros (logs, camera calibrations).
 export ROS_HOME=$(mktemp -d /tmp/urgr-test-ros.XXXXXX)
 trap 'rm -rf "$ROS_HOME"' EXIT
+# Everything under test is on this machine: name it localhost, so that a host whose own name does
+# not resolve (a fresh chroot, a container) still runs the rostests.
+export ROS_HOSTNAME=localhost
+export ROS_MASTER_URI=http://localhost:11311
 if ! getent hosts localhost >/dev/null; then
   echo "run_tests: 'localhost' does not resolve; rostest needs it (add it to /etc/hosts)" >&2
   exit 1
