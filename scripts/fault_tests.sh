@@ -6,6 +6,7 @@
 #            bag_5x bag_loop model_garbage. Exit status 1 when any fault left the robot unsafe.
 set -eo pipefail
 root=$(cd "$(dirname "$0")/.." && pwd)
+if [[ ${1:-} == -h || ${1:-} == --help ]]; then exec /usr/bin/python3 "$root/scripts/fault_tests.py" --help; fi
 build=$root/build
 if [[ $# -gt 0 && $1 != --* ]]; then build=$1; shift; fi
 [[ -f $build/devel/setup.bash ]] || { echo "fault_tests: $build/devel/setup.bash missing: build first" >&2; exit 2; }
