@@ -29,9 +29,16 @@ class SmokeFailure(Exception):
     pass
 
 
+STEP_TIMEOUT_S = 600  # a hung step (e.g. a DDP rendezvous that never completes) fails instead of blocking CI
+
+
 def run(step, cmd, env=None):
     started = time.time()
-    result = subprocess.run(cmd, capture_output=True, text=True, env={**os.environ, **(env or {})})
+    try:
+        result = subprocess.run(cmd, capture_output=True, text=True, env={**os.environ, **(env or {})},
+                                timeout=STEP_TIMEOUT_S)
+    except subprocess.TimeoutExpired as expired:
+        raise SmokeFailure(f"{step}: no result after {STEP_TIMEOUT_S} s\n$ {' '.join(cmd)}\n{(expired.stdout or '')[-2000:]}")
     if result.returncode != 0:
         raise SmokeFailure(f"{step}: exit {result.returncode}\n$ {' '.join(cmd)}\n{result.stdout[-3000:]}\n{result.stderr[-3000:]}")
     print(f"ok   {step} ({time.time() - started:.1f} s)", flush=True)
@@ -132,7 +139,10 @@ def main():
                 [torchrun, "--standalone", "--nproc_per_node=2", "--redirects", "1", "--tee", "1",
                  "--log_dir", os.path.join(work, "torchrun_logs"), os.path.join(TRAINING, "train_gvit.py"),
                  *common[:-2], "--threads", "1", "--out", os.path.join(work, "gvit_ddp"), "--max-steps", "2",
-                 "--batch-size", "8", "--model", "vit", "--patch", "8"], {"OMP_NUM_THREADS": "1"})
+                 "--batch-size", "8", "--model", "vit", "--patch", "8"],
+                # gloo finds its interface through the host name, which need not resolve (a chroot,
+                # a container): the smoke run is local, so loopback.
+                {"OMP_NUM_THREADS": "1", "GLOO_SOCKET_IFNAME": "lo"})
     except SmokeFailure as failure:
         print(f"FAIL {failure}", file=sys.stderr)
         return 1
