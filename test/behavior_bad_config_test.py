@@ -11,6 +11,7 @@ import tempfile
 import time
 import unittest
 
+import roslib
 import rospy
 import rostest
 
@@ -30,10 +31,14 @@ BAD_CONFIGS = [
 ]
 
 
+# The binary itself, as roslaunch finds it: rosrun would skip it where the build folder is <package>/build.
+BEHAVIOR_NODE = roslib.packages.find_node("urgr", "behavior_node")[0]
+
+
 def run_node(config_path, seconds):
     """Starts behavior_node; returns (exit code or None if still running after `seconds`, stderr)."""
     process = subprocess.Popen(
-        ["rosrun", "urgr", "behavior_node", "_config_file:=" + config_path, "__name:=behavior_config_check"],
+        [BEHAVIOR_NODE, "_config_file:=" + config_path, "__name:=behavior_config_check"],
         stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     deadline = time.monotonic() + seconds
     while time.monotonic() < deadline and process.poll() is None:
