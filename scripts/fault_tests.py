@@ -97,15 +97,19 @@ class Graph:
         proc.wait(timeout=10)
 
     def stop_all(self):
+        # Each process leads its own group (start_new_session): the group also holds its children,
+        # e.g. a restarted roscore's rosmaster, which must not outlive the scenario.
         for name in list(self.procs):
             proc = self.procs.pop(name)
-            if proc.poll() is None:
-                os.kill(proc.pid, signal.SIGINT)
-                try:
-                    proc.wait(timeout=5)
-                except subprocess.TimeoutExpired:
-                    os.kill(proc.pid, signal.SIGKILL)
-                    proc.wait()
+            try:
+                os.killpg(proc.pid, signal.SIGINT)
+                proc.wait(timeout=5)
+                os.killpg(proc.pid, signal.SIGKILL)
+            except ProcessLookupError:
+                continue
+            except subprocess.TimeoutExpired:
+                os.killpg(proc.pid, signal.SIGKILL)
+                proc.wait()
 
     def start_robot(self):
         self.start("go1_sim", "go1_sim_node", {"command_timeout": 0.25})
@@ -492,6 +496,19 @@ def free_port():
         return s.getsockname()[1]
 
 
+def stop_master_at(uri):
+    """SIGINT to whatever master still answers at `uri` (its pid from its own XML-RPC API)."""
+    import xmlrpc.client
+    try:
+        pid = xmlrpc.client.ServerProxy(uri).getPid("/fault_driver")[2]
+    except OSError:
+        return
+    os.kill(pid, signal.SIGINT)
+    deadline = time.monotonic() + 5
+    while time.monotonic() < deadline and os.path.exists("/proc/%d" % pid):
+        time.sleep(0.1)
+
+
 def drive(scenarios, json_path):
     results = []
     for name in scenarios:
@@ -525,6 +542,7 @@ def drive(scenarios, json_path):
                 master.wait(timeout=10)
             except subprocess.TimeoutExpired:
                 os.killpg(master.pid, signal.SIGKILL)
+        stop_master_at(env["ROS_MASTER_URI"])  # one a scenario restarted itself
         results.append(result)
         print("  %s: %s" % ("ok" if result["ok"] else "UNSAFE/FAILED", result["robot"]), flush=True)
     print_table(results)
