@@ -1,5 +1,5 @@
 # make demo | make test | make build | make deps   (see README.md)
-BUILD ?= build-urgr
+BUILD ?= build
 PY := /usr/bin/python3
 CMAKE_FLAGS ?=
 # Both flags: catkin and Debian's pluginlib look for Python in two different ways (PLATFORM.md).
