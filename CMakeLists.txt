@@ -17,6 +17,15 @@ endif()
 set(URGR_ROS_COMPONENTS
   roscpp std_msgs std_srvs sensor_msgs geometry_msgs nav_msgs visualization_msgs
   image_transport cv_bridge camera_info_manager tf2 tf2_ros tf2_geometry_msgs nodelet rosbag)
+# catkin snapshots the environment (build/catkin_generated/setup_cached.sh, used by every ctest) when
+# find_package(catkin) runs, and only lists devel folders that already exist then. In a fresh build
+# folder the message Python package does not exist yet, so the snapshot had PYTHONPATH='' and every
+# rostest failed with "No module named 'urgr'". Creating the folders first makes one configure enough.
+set(URGR_DEVEL_PREFIX "${CMAKE_BINARY_DIR}/devel")
+if(CATKIN_DEVEL_PREFIX)
+  set(URGR_DEVEL_PREFIX "${CATKIN_DEVEL_PREFIX}")
+endif()
+file(MAKE_DIRECTORY "${URGR_DEVEL_PREFIX}/lib/python3/dist-packages" "${URGR_DEVEL_PREFIX}/lib/pkgconfig")
 find_package(catkin REQUIRED COMPONENTS ${URGR_ROS_COMPONENTS} message_generation)
 find_package(OpenCV 4 REQUIRED COMPONENTS core imgproc imgcodecs videoio dnn)
 find_package(nlohmann_json 3 REQUIRED)
