@@ -19,6 +19,8 @@ if ! getent hosts localhost >/dev/null; then
   exit 1
 fi
 
+# A hung step must fail the run, not eat CI's 90 minutes: the Python steps run under timeout(1)
+# (exit 124 = timed out); ctest has a limit per test.
 failed=()
 step() {  # step NAME COMMAND...: run, report, remember failures, go on
   local name=$1; shift
@@ -29,20 +31,20 @@ step() {  # step NAME COMMAND...: run, report, remember failures, go on
 
 step build-tests cmake --build "$build" --target tests -j2
 rm -rf "$build/test_results"
-step ctest bash -c "cd '$build' && ctest --output-on-failure"
+step ctest bash -c "cd '$build' && ctest --output-on-failure --timeout 900"
 if [[ -d "$build/test_results" ]]; then
   step catkin_test_results catkin_test_results "$build/test_results"
 fi
 for suite in training/tests training/synth/tests; do
   if [[ -d "$suite" ]]; then
-    step "python:$suite" /usr/bin/python3 -m unittest discover -s "$suite" -v
+    step "python:$suite" timeout --kill-after=30 900 /usr/bin/python3 -m unittest discover -s "$suite" -v
   fi
 done
 # A few steps of each trainer on a tiny generated set; the loss must fall and the export must load.
-step smoke-training /usr/bin/python3 training/tests/smoke_train.py
+step smoke-training timeout --kill-after=30 1500 /usr/bin/python3 training/tests/smoke_train.py
 
 if ((${#failed[@]})); then
-  echo "run_tests: FAILED: ${failed[*]}"
+  echo "run_tests: FAILED: ${failed[*]} ($SECONDS s)"
   exit 1
 fi
-echo "run_tests: all test steps passed"
+echo "run_tests: all test steps passed ($SECONDS s)"

@@ -189,7 +189,9 @@ def main(argv=None):
             results = map(_work, todo)
             pool = None
         else:
-            pool = mp.get_context("fork").Pool(a.workers, _init_worker, (a.out, a.seed, a.split, opts))
+            # spawn, not fork: OpenCV here runs on TBB, and a TBB scheduler copied by fork can deadlock
+            # the child (the CI run hung here once the parent had rendered in-process).
+            pool = mp.get_context("spawn").Pool(a.workers, _init_worker, (a.out, a.seed, a.split, opts))
             results = pool.imap_unordered(_work, todo, chunksize=2)
         try:
             for index, label, err in results:
