@@ -13,6 +13,8 @@ import csv
 import json
 import os
 import shutil
+import signal
+import socket
 import subprocess
 import sys
 import tempfile
@@ -34,15 +36,26 @@ STEP_TIMEOUT_S = 600  # a hung step (e.g. a DDP rendezvous that never completes)
 
 def run(step, cmd, env=None):
     started = time.time()
+    # Own process group: on a timeout the whole tree goes (torchrun's workers too). Killing only the
+    # direct child left grandchildren holding the output pipes, and the wait for them never ended.
+    proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                            env={**os.environ, **(env or {})}, start_new_session=True)
     try:
-        result = subprocess.run(cmd, capture_output=True, text=True, env={**os.environ, **(env or {})},
-                                timeout=STEP_TIMEOUT_S)
-    except subprocess.TimeoutExpired as expired:
-        raise SmokeFailure(f"{step}: no result after {STEP_TIMEOUT_S} s\n$ {' '.join(cmd)}\n{(expired.stdout or '')[-2000:]}")
-    if result.returncode != 0:
-        raise SmokeFailure(f"{step}: exit {result.returncode}\n$ {' '.join(cmd)}\n{result.stdout[-3000:]}\n{result.stderr[-3000:]}")
+        stdout, stderr = proc.communicate(timeout=STEP_TIMEOUT_S)
+    except subprocess.TimeoutExpired:
+        os.killpg(proc.pid, signal.SIGKILL)
+        stdout, stderr = proc.communicate()
+        raise SmokeFailure(f"{step}: no result after {STEP_TIMEOUT_S} s\n$ {' '.join(cmd)}\n{stdout[-2000:]}\n{stderr[-2000:]}")
+    if proc.returncode != 0:
+        raise SmokeFailure(f"{step}: exit {proc.returncode}\n$ {' '.join(cmd)}\n{stdout[-3000:]}\n{stderr[-3000:]}")
     print(f"ok   {step} ({time.time() - started:.1f} s)", flush=True)
-    return result.stdout
+    return stdout
+
+
+def free_local_port():
+    with socket.socket(socket.AF_INET, socket.SOCK_STREAM) as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
 
 
 def train_losses(run_dir):
@@ -136,12 +149,14 @@ def main():
                 raise SmokeFailure("torchrun not found (python3-torch ships it); use --no-ddp to skip")
             # --redirects/--tee 1: Debian's torch 1.13 on Python 3.11 crashes on the default value 0.
             run("torchrun DDP (2 processes, gloo)",
-                [torchrun, "--standalone", "--nproc_per_node=2", "--redirects", "1", "--tee", "1",
+                [torchrun, "--nnodes=1", "--nproc_per_node=2", "--master_addr=127.0.0.1",
+                 f"--master_port={free_local_port()}", "--redirects", "1", "--tee", "1",
                  "--log_dir", os.path.join(work, "torchrun_logs"), os.path.join(TRAINING, "train_gvit.py"),
                  *common[:-2], "--threads", "1", "--out", os.path.join(work, "gvit_ddp"), "--max-steps", "2",
                  "--batch-size", "8", "--model", "vit", "--patch", "8"],
-                # gloo finds its interface through the host name, which need not resolve (a chroot,
-                # a container): the smoke run is local, so loopback.
+                # Static rendezvous on 127.0.0.1, not --standalone: that one hands the workers this
+                # host's name as the master address, and in a chroot or container the name need not
+                # resolve (the workers then retried until the step's timeout). gloo too: loopback.
                 {"OMP_NUM_THREADS": "1", "GLOO_SOCKET_IFNAME": "lo"})
     except SmokeFailure as failure:
         print(f"FAIL {failure}", file=sys.stderr)
