@@ -1,5 +1,6 @@
 # make demo | make test | make build | make deps   (see README.md)
-BUILD ?= build
+# Not `build`: rosrun skips every executable under <package>/build/, so `rosrun urgr urgr_node` failed.
+BUILD ?= build-urgr
 PY := /usr/bin/python3
 CMAKE_FLAGS ?=
 # Both flags: catkin and Debian's pluginlib look for Python in two different ways (PLATFORM.md).

@@ -2,7 +2,7 @@
 # make demo: the whole graph on the embedded default clip, the simulated Go1, and a summary.
 #   scripts/demo.sh [BUILD_DIR] [extra roslaunch args, e.g. rviz:=true]
 set -eo pipefail
-build=${1:-build}
+build=${1:-build-urgr}
 shift || true
 root=$(cd "$(dirname "$0")/.." && pwd)
 cd "$root"

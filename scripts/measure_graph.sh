@@ -3,7 +3,7 @@
 # scripts/measure_graph.py counting frames, gestures and stamp-to-gesture latency for SECONDS.
 #   scripts/measure_graph.sh [BUILD_DIR] [SECONDS=30] [RATE=30] [extra recognizer.launch args, e.g. nodelets:=true]
 set -eo pipefail
-build=${1:-build}; seconds=${2:-30}; rate=${3:-30}
+build=${1:-build-urgr}; seconds=${2:-30}; rate=${3:-30}
 shift $(( $# < 3 ? $# : 3 )) || true
 root=$(cd "$(dirname "$0")/.." && pwd)
 # shellcheck disable=SC1091

@@ -3,7 +3,7 @@
 # Exit status is non-zero when any test fails (catkin_make run_tests would exit 0: not used).
 #   scripts/run_tests.sh [BUILD_DIR]
 set -uo pipefail
-build=${1:-build}
+build=${1:-build-urgr}
 root=$(cd "$(dirname "$0")/.." && pwd)
 cd "$root"
 
