@@ -6,6 +6,8 @@
 rate_hz: 50                 # high_cmd / cmd_vel / behavior/state stream rate (1..500)
 start_enabled: false        # true only for demos: otherwise call the behavior/enable service
 gesture_timeout_s: 0.5      # no urgr/gesture for this long: zero velocity, stand
+max_gesture_age_s: 0.5      # a gesture whose frame stamp is older than this (ROS time) counts as none
+max_future_stamp_s: 0.1     # ... or stamped further than this ahead of ROS time (clock skew)
 
 recognition:
   confidence_threshold: 0.8 # a frame counts only with at least this confidence

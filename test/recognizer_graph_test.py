@@ -1,13 +1,23 @@
 #!/usr/bin/python3
-"""urgr_node end to end: stamps carried through, odd images converted or refused, node survives."""
+"""urgr_node end to end: stamps carried through, odd images converted or refused, node survives; a
+frame stamped at or before the newest processed one (a looped bag) or ahead of ROS time is never
+processed, unless ROS time itself jumped back (sim time: rosbag play --clock --loop).
+
+recognizer_graph.test runs on sim time: this test owns /clock (like rosbag play --clock), so it can
+move ROS time back. Waits use the monotonic clock."""
+import threading
+import time
 import unittest
 
 import numpy as np
 import rospy
 import rostest
+from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import Image
 
 from urgr.msg import GestureStamped
+
+CLOCK_START = 10000.0  # sim time at the start; every frame stamp below is before it unless noted
 
 
 def make_image(stamp, encoding, width, height, channels, dtype=np.uint8):
@@ -23,40 +33,85 @@ def make_image(stamp, encoding, width, height, channels, dtype=np.uint8):
     return msg
 
 
+class SimClock:
+    """Publishes /clock at 100 Hz: CLOCK_START + elapsed seconds, plus an offset that may jump back."""
+
+    def __init__(self):
+        self.pub = rospy.Publisher("/clock", Clock, queue_size=10)
+        self.start = time.monotonic()
+        self.offset = 0.0
+        self.lock = threading.Lock()
+        threading.Thread(target=self._run, daemon=True).start()
+
+    def now(self):
+        with self.lock:
+            return CLOCK_START + self.offset + time.monotonic() - self.start
+
+    def jump(self, seconds):
+        with self.lock:
+            self.offset += seconds
+
+    def _run(self):
+        while not rospy.is_shutdown():
+            self.pub.publish(Clock(clock=rospy.Time.from_sec(self.now())))
+            time.sleep(0.01)
+
+
 class RecognizerGraphTest(unittest.TestCase):
+    clock = None
+    next_secs = 100  # stamps grow across the tests: urgr_node never processes a stamp twice
+
+    @classmethod
+    def setUpClass(cls):
+        cls.clock = SimClock()
+
     def setUp(self):
         self.received = []
         self.sub = rospy.Subscriber("urgr/gesture", GestureStamped, self.received.append, queue_size=100)
         self.pub = rospy.Publisher("camera/image_raw", Image, queue_size=1, latch=False)
-        deadline = rospy.Time.now() + rospy.Duration(30)
-        while (self.pub.get_num_connections() == 0 or self.sub.get_num_connections() == 0) and rospy.Time.now() < deadline:
-            rospy.sleep(0.1)
+        deadline = time.monotonic() + 30
+        while (self.pub.get_num_connections() == 0 or self.sub.get_num_connections() == 0) and time.monotonic() < deadline:
+            time.sleep(0.1)
         self.assertGreater(self.pub.get_num_connections(), 0, "urgr_node never subscribed to camera/image_raw")
 
-    def send(self, msg):
-        """Publishes one frame and waits until the node had time to answer it (queue of one)."""
+    def stamps(self, n):
+        first = RecognizerGraphTest.next_secs
+        RecognizerGraphTest.next_secs += n + 10
+        return list(range(first, first + n))
+
+    def send(self, msg, wait=5.0):
+        """Publishes one frame and waits until the node answered it (queue of one), or `wait` s."""
+        before = self.answers(msg.header.stamp.secs)
         self.pub.publish(msg)
-        deadline = rospy.Time.now() + rospy.Duration(5)
-        while rospy.Time.now() < deadline:
-            if any(g.header.stamp == msg.header.stamp for g in self.received):
+        deadline = time.monotonic() + wait
+        while time.monotonic() < deadline:
+            if self.answers(msg.header.stamp.secs) > before:
                 return True
-            rospy.sleep(0.05)
+            time.sleep(0.05)
         return False
 
+    def frame(self, secs):
+        return make_image(rospy.Time(secs), "bgr8", 64, 48, 3)
+
+    def answers(self, secs):
+        return [g.header.stamp.secs for g in self.received].count(secs)
+
     def test_stamps_and_bad_input(self):
+        s = self.stamps(9)
         cases = [  # (stamp secs, encoding, width, height, channels, dtype, expect a GestureStamped)
-            (101, "bgr8", 160, 120, 3, np.uint8, True),
-            (102, "rgb8", 160, 120, 3, np.uint8, True),
-            (103, "mono8", 160, 120, 1, np.uint8, True),
-            (104, "bgra8", 160, 120, 4, np.uint8, True),
-            (105, "16UC1", 160, 120, 1, np.uint16, False),
-            (106, "32FC1", 160, 120, 1, np.float32, False),
-            (107, "bgr8", 0, 0, 3, np.uint8, False),
-            (108, "bgr8", 1, 1, 3, np.uint8, False),
-            (109, "bgr8", 160, 120, 3, np.uint8, True),  # a good frame after the bad ones
+            (s[0], "bgr8", 160, 120, 3, np.uint8, True),
+            (s[1], "rgb8", 160, 120, 3, np.uint8, True),
+            (s[2], "mono8", 160, 120, 1, np.uint8, True),
+            (s[3], "bgra8", 160, 120, 4, np.uint8, True),
+            (s[4], "16UC1", 160, 120, 1, np.uint16, False),
+            (s[5], "32FC1", 160, 120, 1, np.float32, False),
+            (s[6], "bgr8", 0, 0, 3, np.uint8, False),
+            (s[7], "bgr8", 1, 1, 3, np.uint8, False),
+            (s[8], "bgr8", 160, 120, 3, np.uint8, True),  # a good frame after the bad ones
         ]
         for secs, encoding, width, height, channels, dtype, expected in cases:
-            answered = self.send(make_image(rospy.Time(secs), encoding, width, height, channels, dtype))
+            answered = self.send(make_image(rospy.Time(secs), encoding, width, height, channels, dtype),
+                                 5.0 if expected else 2.0)
             self.assertEqual(answered, expected, "%s %dx%d: expected %s" % (encoding, width, height,
                                                                          "a gesture" if expected else "no gesture"))
         stamps = [g.header.stamp.secs for g in self.received]
@@ -71,11 +126,39 @@ class RecognizerGraphTest(unittest.TestCase):
             self.assertEqual(g.persons, 1)
 
     def test_same_stamp_is_not_processed_twice(self):
-        first = make_image(rospy.Time(201), "bgr8", 64, 48, 3)
-        self.assertTrue(self.send(first))
-        self.send(make_image(rospy.Time(201), "bgr8", 64, 48, 3))
-        rospy.sleep(0.5)
-        self.assertEqual([g.header.stamp.secs for g in self.received].count(201), 1)
+        secs = self.stamps(1)[0]
+        self.assertTrue(self.send(self.frame(secs)))
+        self.send(self.frame(secs), 1.0)
+        time.sleep(0.5)
+        self.assertEqual(self.answers(secs), 1)
+
+    def test_looped_stamps_are_not_processed_again(self):
+        s = self.stamps(4)
+        for secs in s[:3]:  # the first pass
+            self.assertTrue(self.send(self.frame(secs)), "frame %d of the first pass" % secs)
+        for secs in s[:3]:  # the bag loops without --clock: the same stamps again, ROS time goes on
+            self.assertFalse(self.send(self.frame(secs), 1.0), "frame %d processed again after the loop" % secs)
+        self.assertTrue(self.send(self.frame(s[3])), "a stamp past the newest one is processed")
+        self.assertEqual([self.answers(secs) for secs in s], [1, 1, 1, 1])
+
+    def test_frame_from_the_future_is_not_processed_and_blocks_nothing(self):
+        future = int(self.clock.now() + 3600)
+        self.assertFalse(self.send(self.frame(future), 1.5), "a frame stamped 1 h ahead of ROS time was processed")
+        secs = self.stamps(1)[0]
+        self.assertTrue(self.send(self.frame(secs)), "the future frame must not hold back the live ones")
+
+    def test_ros_time_jumping_back_starts_a_new_timeline(self):
+        s = self.stamps(3)
+        for secs in s:
+            self.assertTrue(self.send(self.frame(secs)))
+        self.assertFalse(self.send(self.frame(s[0]), 1.0), "no jump yet: an old stamp is refused")
+        # rosbag play --clock --loop: ROS time back to the bag's start, the same stamps again.
+        self.clock.jump(-3.0)
+        time.sleep(0.3)  # urgr_node's ROS time follows /clock
+        for secs in s:
+            self.assertTrue(self.send(self.frame(secs)), "frame %d of the new timeline" % secs)
+        self.assertEqual([self.answers(secs) for secs in s], [2, 2, 2], "each pass processed once")
+        self.assertFalse(self.send(self.frame(s[1]), 1.0), "within the new pass, nothing twice")
 
 
 if __name__ == "__main__":

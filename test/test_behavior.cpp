@@ -1,6 +1,7 @@
 // The behaviour state machine and its gesture filter, driven with a synthetic clock.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <random>
 
@@ -373,6 +374,189 @@ TEST(Behavior, EveryTransitionHasACause) {
   const auto transitions = d.machine.takeTransitions();
   ASSERT_GE(transitions.size(), 6u);
   for (const auto& t : transitions) EXPECT_FALSE(t.cause.empty()) << t.from << " -> " << t.to;
+}
+
+// ------------------------------------------------------------------------- stamps and ROS time
+
+// Like the node: each gesture carries the stamp of its frame; ROS time runs with the steady clock
+// plus `ros_offset` (a bag loop with --clock moves the offset back).
+class StampedDriver {
+ public:
+  explicit StampedDriver(BehaviorConfig config = Driver::enabledConfig()) : machine(config, 0.0) {}
+
+  double rosNow() const { return now + ros_offset; }
+
+  // Frames at kFrame whose stamps are `stamp_offset` away from ROS time, ticks at kTick, for `seconds`.
+  void hold(const GestureObservation& observation, double seconds, double stamp_offset = 0.0) {
+    run(seconds, &observation, stamp_offset);
+  }
+  void silence(double seconds) { run(seconds, nullptr, 0.0); }
+
+  double now = 1000.0;
+  double ros_offset = 5000.0;
+  BehaviorStateMachine machine;
+  double first_motion = -1.0;  // steady time of the first tick with a velocity
+  double last_fresh = -1.0;    // steady time of the last gesture judged fresh
+  Go1Command last;
+
+ private:
+  void run(double seconds, const GestureObservation* observation, double stamp_offset) {
+    const double end = now + seconds;
+    while (now + 1e-9 < end) {
+      now += 0.002;
+      if (observation && std::fmod(now + 1e-9, kFrame) < 0.002) {
+        const StampCheck check = machine.observeStamped(*observation, rosNow() + stamp_offset, rosNow(), now);
+        if (check.verdict == StampVerdict::Fresh) last_fresh = now;
+      }
+      if (std::fmod(now + 1e-9, kTick) < 0.002) {
+        machine.observeRosTime(rosNow(), now);
+        last = machine.update(now);
+        if (last.hasVelocity() && first_motion < 0) first_motion = now;
+      }
+    }
+  }
+};
+
+TEST(GestureStamps, JudgedAgainstTheLimits) {
+  const BehaviorConfig c = defaultBehaviorConfig();  // max age 0.5 s, 0.1 s into the future
+  EXPECT_EQ(checkGestureStamp(100.0, 100.0, c).verdict, StampVerdict::Fresh);
+  EXPECT_EQ(checkGestureStamp(99.51, 100.0, c).verdict, StampVerdict::Fresh);
+  EXPECT_EQ(checkGestureStamp(99.49, 100.0, c).verdict, StampVerdict::TooOld);
+  EXPECT_EQ(checkGestureStamp(100.09, 100.0, c).verdict, StampVerdict::Fresh);
+  EXPECT_EQ(checkGestureStamp(100.11, 100.0, c).verdict, StampVerdict::FromFuture);
+  EXPECT_EQ(checkGestureStamp(0.0, 1.7e9, c).verdict, StampVerdict::TooOld) << "an unset stamp";
+  EXPECT_EQ(checkGestureStamp(1.7e9, 0.0, c).verdict, StampVerdict::FromFuture) << "sim time before /clock";
+  EXPECT_EQ(checkGestureStamp(std::nan(""), 100.0, c).verdict, StampVerdict::TooOld);
+  EXPECT_NEAR(checkGestureStamp(97.0, 100.0, c).age_s, 3.0, 1e-9);
+  EXPECT_NE(describeStampCheck(checkGestureStamp(97.0, 100.0, c), c).find("3.000 s"), std::string::npos);
+}
+
+TEST(GestureStamps, StaleGesturesNeverMoveTheRobot) {
+  StampedDriver d;
+  d.hold(obs(Gesture::Pointing), 3.0, -3600.0);
+  EXPECT_LT(d.first_motion, 0.0) << "gestures of 1 h old frames moved the robot";
+  d.hold(obs(Gesture::Pointing), 0.5);
+  EXPECT_GT(d.first_motion, 0.0) << "the same gestures, now-stamped, move it";
+}
+
+TEST(GestureStamps, FutureGesturesNeverMoveTheRobot) {
+  StampedDriver d;
+  d.hold(obs(Gesture::Pointing), 3.0, 3600.0);
+  EXPECT_LT(d.first_motion, 0.0) << "gestures stamped 1 h ahead moved the robot";
+  d.hold(obs(Gesture::Pointing), 0.5, 0.05);  // within the clock skew tolerated
+  EXPECT_GT(d.first_motion, 0.0);
+}
+
+TEST(GestureStamps, StaleGesturesCountAsSilence) {
+  StampedDriver d;
+  d.hold(obs(Gesture::Pointing, 0.95, "left"), 1.0);
+  ASSERT_TRUE(d.last.hasVelocity());
+  const double last_fresh = d.last_fresh;
+  // The frames keep coming, but from a stalled pipeline: each is 2 s old.
+  d.hold(obs(Gesture::Pointing, 0.95, "left"), 1.0, -2.0);
+  EXPECT_FALSE(d.last.hasVelocity());
+  EXPECT_EQ(d.machine.stateName(), "standing");
+  const auto transitions = d.machine.takeTransitions();
+  const auto stop = std::find_if(transitions.begin(), transitions.end(),
+                                 [](const BehaviorTransition& t) { return t.from == "side_step" && t.to == "standing"; });
+  ASSERT_NE(stop, transitions.end());
+  EXPECT_LE(stop->time - last_fresh, d.machine.config().gesture_timeout_s + kTick + 1e-6);
+  EXPECT_NE(stop->cause.find("ignored"), std::string::npos) << stop->cause;
+  EXPECT_NE(stop->cause.find("2.000 s old"), std::string::npos) << stop->cause;
+  EXPECT_FALSE(stop->quiet) << "a stop is always logged";
+}
+
+TEST(GestureStamps, RosTimeJumpingBackStopsAndNeedsANewStableGesture) {
+  BehaviorConfig config = Driver::enabledConfig();
+  config.response(Gesture::Pointing).side_step.duration_s = 60.0;
+  StampedDriver d(config);
+  d.hold(obs(Gesture::Pointing), 1.0);
+  ASSERT_TRUE(d.last.hasVelocity());
+  d.ros_offset -= 3.0;  // rosbag play --clock --loop: back to the bag's start
+  d.machine.observeRosTime(d.rosNow(), d.now);
+  EXPECT_FALSE(d.machine.update(d.now).hasVelocity()) << "the jump itself stops the robot";
+  EXPECT_NE(d.machine.lastCause().find("ROS time jumped back by 3.000 s"), std::string::npos) << d.machine.lastCause();
+  // The new pass: the same gesture, stamped on the new timeline, must become stable again.
+  const int k = d.machine.config().recognition.agreement_k;
+  for (int i = 0; i < k - 1; ++i) {
+    d.now += kFrame;
+    d.machine.observeStamped(obs(Gesture::Pointing), d.rosNow(), d.rosNow(), d.now);
+    EXPECT_FALSE(d.machine.update(d.now).hasVelocity()) << "frame " << i + 1 << " of the new pass";
+  }
+  d.now += kFrame;
+  d.machine.observeStamped(obs(Gesture::Pointing), d.rosNow(), d.rosNow(), d.now);
+  EXPECT_TRUE(d.machine.update(d.now).hasVelocity());
+}
+
+TEST(GestureStamps, RosTimeGoingForwardOrStandingStillChangesNothing) {
+  BehaviorConfig config = Driver::enabledConfig();
+  config.response(Gesture::Pointing).side_step.duration_s = 60.0;
+  StampedDriver d(config);
+  d.hold(obs(Gesture::Pointing), 1.0);
+  d.machine.observeRosTime(d.rosNow(), d.now);  // a paused /clock reports the same time again
+  d.ros_offset += 100.0;
+  d.hold(obs(Gesture::Pointing), 0.5);
+  EXPECT_TRUE(d.last.hasVelocity());
+}
+
+TEST(Behavior, SlowGesturesDoNotStormTheLog) {
+  // A recognizer at 1 Hz, slower than 1 / gesture_timeout_s: a timeout and a resume per frame.
+  Driver d;
+  d.machine.takeTransitions();
+  int logged = 0, quiet = 0;
+  double first_logged_timeout = -1.0;
+  for (int second = 0; second < 60; ++second) {
+    d.now += 1.0;
+    d.machine.observe(obs(Gesture::None), d.now);
+    for (double t = 0.02; t < 1.0; t += kTick) d.machine.update(d.now + t);
+    for (const auto& t : d.machine.takeTransitions()) {
+      (t.quiet ? quiet : logged)++;
+      if (!t.quiet && first_logged_timeout < 0 && t.cause.find("gesture timeout") != std::string::npos) {
+        first_logged_timeout = t.time;
+      }
+    }
+  }
+  EXPECT_NEAR(first_logged_timeout, 1.5, kTick + 1e-6) << "the first timeout is logged at once";
+  EXPECT_GE(logged + quiet, 110) << "every timeout and resume is still a transition";
+  EXPECT_LE(logged, 2 * static_cast<int>(60 / kRepeatedGapLogInterval) + 2) << logged << " lines in a minute";
+  EXPECT_NE(d.machine.lastCause().find("gesture timeout"), std::string::npos);
+}
+
+TEST(Behavior, RepeatedTimeoutsAreSummarised) {
+  Driver d;
+  for (int second = 0; second < 25; ++second) {
+    d.now += 1.0;
+    d.machine.observe(obs(Gesture::None), d.now);
+    for (double t = 0.02; t < 1.0; t += kTick) d.machine.update(d.now + t);
+  }
+  std::vector<std::string> logged;
+  for (const auto& t : d.machine.takeTransitions()) {
+    if (!t.quiet && t.cause.find("gesture timeout") != std::string::npos) logged.push_back(t.cause);
+  }
+  ASSERT_GE(logged.size(), 2u);
+  EXPECT_NE(logged[1].find("more timeouts"), std::string::npos) << logged[1];
+  EXPECT_NE(logged[1].find("less often than every gesture_timeout_s"), std::string::npos) << logged[1];
+}
+
+TEST(BehaviorConfig, ShippedStampLimitsAreTheDefaults) {
+  const BehaviorConfig shipped = loadBehaviorConfig(std::string(URGR_SOURCE_DIR) + "/config/behavior.yaml");
+  EXPECT_EQ(shipped.max_gesture_age_s, defaultBehaviorConfig().max_gesture_age_s);
+  EXPECT_EQ(shipped.max_future_stamp_s, defaultBehaviorConfig().max_future_stamp_s);
+}
+
+TEST(BehaviorConfig, StampLimitsAreReadAndChecked) {
+  const BehaviorConfig c = parseBehaviorConfig("max_gesture_age_s: 1.5\nmax_future_stamp_s: 0.0\n", "test");
+  EXPECT_DOUBLE_EQ(c.max_gesture_age_s, 1.5);
+  EXPECT_DOUBLE_EQ(c.max_future_stamp_s, 0.0);
+  EXPECT_THROW(parseBehaviorConfig("max_gesture_age_s: 0\n", "test"), Error);
+  EXPECT_THROW(parseBehaviorConfig("max_gesture_age_s: -1\n", "test"), Error);
+  EXPECT_THROW(parseBehaviorConfig("max_future_stamp_s: -0.1\n", "test"), Error);
+  try {
+    parseBehaviorConfig("max_future_stamp_s: 20\n", "test.yaml");
+    FAIL() << "no error";
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find("max_future_stamp_s"), std::string::npos) << e.what();
+  }
 }
 
 TEST(Behavior, InvalidConfigIsRejected) {

@@ -6,6 +6,12 @@
 //   gesture must be released (absent for release_frames frames) before it can trigger again;
 // - no observation for gesture_timeout_s: velocity zero, stand, history forgotten (so that after the
 //   recognizer comes back nothing moves until a new stable gesture);
+// - a gesture whose stamp is older than max_gesture_age_s or ahead of ROS time by more than
+//   max_future_stamp_s is no observation (a replayed bag, a camera with a wrong clock, a stalled link);
+// - ROS time going backwards (sim time: a bag loop, a restarted simulator) stops the robot and forgets
+//   the vote: gestures of the old timeline never combine with the new one;
+// - a gesture timeout while nothing moves, and the resume after it, are logged once per
+//   kRepeatedGapLogInterval (a recognizer slower than 1 / gesture_timeout_s would log a pair per frame);
 // - every motion ends by itself (side step duration, tilt hold, approach max duration);
 // - motion needs enable; e-stop and faults disable it and need a new enable; while disabled the robot
 //   stands (or stays lying); a stand-up in progress turns back into lying down;
@@ -74,15 +80,42 @@ struct BehaviorTransition {
   std::string from;
   std::string to;
   std::string cause;
+  bool quiet = false;  // a repeat the node does not log: counted in the next logged line of its kind
 };
+
+/// Idle gesture timeouts (and their resumes) closer together than this are counted, not logged.
+constexpr double kRepeatedGapLogInterval = 10.0;
+
+/// A GestureStamped's header stamp against ROS time at its receipt.
+enum class StampVerdict { Fresh, TooOld, FromFuture };
+
+struct StampCheck {
+  StampVerdict verdict = StampVerdict::Fresh;
+  double age_s = 0.0;  // ROS time at receipt minus the stamp; negative: stamped in the future
+};
+
+/// Both arguments are seconds on the ROS clock (sim time when a bag plays with --clock).
+StampCheck checkGestureStamp(double stamp, double ros_now, const BehaviorConfig& config);
+
+/// "GestureStamped ignored: stamped 3.20 s ago (max_gesture_age_s 0.50)..." for a log line.
+std::string describeStampCheck(const StampCheck& check, const BehaviorConfig& config);
 
 class BehaviorStateMachine {
  public:
   /// `config` must be valid (validateBehaviorConfig); throws urgr::Error otherwise.
   BehaviorStateMachine(const BehaviorConfig& config, double now);
 
-  /// One recognizer result received at `now` (seconds, monotonic).
+  /// One recognizer result received at `now` (seconds, monotonic), already judged fresh.
   void observe(const GestureObservation& observation, double now);
+
+  /// A GestureStamped with its header `stamp`, received at ROS time `ros_now` and steady time `now`.
+  /// Fresh: observed. Too old or from the future: ignored, as if it had never come (so the gesture
+  /// timeout stops the robot), and counted for the timeout's log line. Returns the verdict.
+  StampCheck observeStamped(const GestureObservation& observation, double stamp, double ros_now, double now);
+
+  /// ROS time `ros_now` at steady time `now`; the node reports it on every tick and message. ROS time
+  /// going backwards: zero velocity, stand, vote forgotten, nothing moves until a new stable gesture.
+  void observeRosTime(double ros_now, double now);
 
   /// The enable service. Enabling clears a fault, and is refused while the e-stop is active.
   /// Returns false with `message` saying why when refused.
@@ -125,7 +158,8 @@ class BehaviorStateMachine {
   void stopMotion(double now, const std::string& cause);
   void disableMotion(double now, const std::string& cause);
   void setPosture(Posture posture, double now);
-  void note(double now, const std::string& cause);
+  void note(double now, const std::string& cause, bool quiet = false);
+  void forgetGestures();
   bool userInfoFresh(double now) const;
   std::optional<Motion> motionFor(Gesture gesture, const GestureObservation& observation, std::string& why) const;
   Go1Command motionCommand(double now) const;
@@ -143,6 +177,13 @@ class BehaviorStateMachine {
 
   std::optional<double> last_observation_time_;
   bool silent_ = false;  // the watchdog fired and no observation came since
+  std::optional<double> last_ros_time_;
+  int ignored_since_observation_ = 0;  // stale or future gestures since the last fresh one
+  StampCheck last_ignored_;
+  // Log throttling of idle timeout/resume pairs (kRepeatedGapLogInterval).
+  double last_gap_logged_ = -std::numeric_limits<double>::infinity();
+  int unlogged_gaps_ = 0;
+  bool gap_quiet_ = false;  // the current silence was not logged, so its resume is not either
   double user_seen_time_ = -1e9;
   double user_distance_ = std::numeric_limits<double>::quiet_NaN();
   double user_bearing_ = std::numeric_limits<double>::quiet_NaN();

@@ -72,6 +72,11 @@ struct BehaviorConfig {
   double rate_hz = 50.0;            // command stream rate
   bool start_enabled = false;       // motion enabled at start (demos); otherwise call the enable service
   double gesture_timeout_s = 0.5;   // no GestureStamped for this long: zero velocity and stand
+  // A GestureStamped is judged by its header stamp (the camera frame's time) against ROS time at
+  // receipt: older than max_gesture_age_s, or more than max_future_stamp_s ahead (clock skew between
+  // machines), it describes no hand the camera sees now and counts as no gesture at all.
+  double max_gesture_age_s = 0.5;
+  double max_future_stamp_s = 0.1;
   double lie_down_time_s = 2.0;     // how long mode 5 is streamed before the robot counts as lying
   double stand_up_time_s = 2.0;     // how long mode 6 is streamed before motion may start
   RecognitionParams recognition;

@@ -71,6 +71,33 @@ std::optional<Gesture> GestureFilter::push(Gesture gesture, double confidence) {
   return now_stable;
 }
 
+// ------------------------------------------------------------------------------------- stamps
+
+StampCheck checkGestureStamp(double stamp, double ros_now, const BehaviorConfig& config) {
+  StampCheck check;
+  check.age_s = ros_now - stamp;
+  if (!std::isfinite(check.age_s) || check.age_s > config.max_gesture_age_s) {
+    check.verdict = StampVerdict::TooOld;
+  } else if (-check.age_s > config.max_future_stamp_s) {
+    check.verdict = StampVerdict::FromFuture;
+  }
+  return check;
+}
+
+std::string describeStampCheck(const StampCheck& check, const BehaviorConfig& config) {
+  switch (check.verdict) {
+    case StampVerdict::TooOld:
+      return "GestureStamped ignored: stamped " + fixed(check.age_s, 3) + " s before ROS time now (max_gesture_age_s " +
+             fixed(config.max_gesture_age_s) + "): a replayed bag, a camera clock behind, or a slow recognizer";
+    case StampVerdict::FromFuture:
+      return "GestureStamped ignored: stamped " + fixed(-check.age_s, 3) + " s after ROS time now (max_future_stamp_s " +
+             fixed(config.max_future_stamp_s) + "): a camera clock ahead, or ROS time not running (use_sim_time without /clock)";
+    case StampVerdict::Fresh:
+      break;
+  }
+  return "GestureStamped fresh: stamped " + fixed(check.age_s, 3) + " s before ROS time now";
+}
+
 // ---------------------------------------------------------------------------- BehaviorStateMachine
 
 BehaviorStateMachine::BehaviorStateMachine(const BehaviorConfig& config, double now)
@@ -102,10 +129,10 @@ std::string BehaviorStateMachine::stateName() const {
   return "standing";
 }
 
-void BehaviorStateMachine::note(double now, const std::string& cause) {
+void BehaviorStateMachine::note(double now, const std::string& cause, bool quiet) {
   const std::string state = stateName();
   if (transitions_.size() >= kMaxQueuedTransitions) transitions_.erase(transitions_.begin());
-  transitions_.push_back({now, last_state_name_, state, cause});
+  transitions_.push_back({now, last_state_name_, state, cause, quiet});
   if (state != last_state_name_) state_since_ = now;
   last_state_name_ = state;
   last_cause_ = cause;
@@ -126,11 +153,46 @@ void BehaviorStateMachine::setPosture(Posture posture, double now) {
   posture_since_ = now;
 }
 
+void BehaviorStateMachine::forgetGestures() {
+  filter_.reset();
+  recent_pointing_arms_.clear();
+  pending_.reset();
+}
+
+StampCheck BehaviorStateMachine::observeStamped(const GestureObservation& observation, double stamp,
+                                                double ros_now, double now) {
+  observeRosTime(ros_now, now);
+  const StampCheck check = checkGestureStamp(stamp, ros_now, config_);
+  if (check.verdict == StampVerdict::Fresh) {
+    observe(observation, now);
+  } else {
+    ++ignored_since_observation_;
+    last_ignored_ = check;
+  }
+  return check;
+}
+
+void BehaviorStateMachine::observeRosTime(double ros_now, double now) {
+  const std::optional<double> previous = last_ros_time_;
+  last_ros_time_ = ros_now;
+  if (!previous || ros_now >= *previous) return;
+  forgetGestures();
+  const std::string cause = "ROS time jumped back by " + fixed(*previous - ros_now, 3) +
+                            " s (bag loop or restarted clock): gestures forgotten, nothing moves until a new "
+                            "stable gesture";
+  if (motion_.activity != Activity::Idle) {
+    stopMotion(now, cause + "; zero velocity, stand");
+  } else {
+    note(now, cause);
+  }
+}
+
 void BehaviorStateMachine::observe(const GestureObservation& observation, double now) {
   last_observation_time_ = now;
+  ignored_since_observation_ = 0;
   if (silent_) {
     silent_ = false;
-    note(now, "gestures resumed: nothing moves until a new stable gesture");
+    note(now, "gestures resumed: nothing moves until a new stable gesture", gap_quiet_);
   }
   if (std::isfinite(observation.distance_m) || std::isfinite(observation.bearing_rad)) {
     user_seen_time_ = now;
@@ -335,13 +397,32 @@ void BehaviorStateMachine::setFault(const std::string& cause, double now) {
 Go1Command BehaviorStateMachine::update(double now) {
   if (last_observation_time_ && !silent_ && now - *last_observation_time_ >= config_.gesture_timeout_s) {
     silent_ = true;
-    filter_.reset();
-    recent_pointing_arms_.clear();
-    pending_.reset();
-    const std::string cause = "gesture timeout: no GestureStamped for " + fixed(now - *last_observation_time_) + " s";
+    forgetGestures();
+    std::string cause = "gesture timeout: no fresh GestureStamped for " + fixed(now - *last_observation_time_) + " s";
+    if (ignored_since_observation_ > 0) {
+      cause += " (" + std::to_string(ignored_since_observation_) + " ignored; the last one " +
+               (last_ignored_.verdict == StampVerdict::FromFuture
+                    ? "stamped " + fixed(-last_ignored_.age_s, 3) + " s in the future"
+                    : "stamped " + fixed(last_ignored_.age_s, 3) + " s old") +
+               ")";
+    }
     if (motion_.activity != Activity::Idle) {
+      gap_quiet_ = false;
+      last_gap_logged_ = now;
       stopMotion(now, cause + ": zero velocity, stand");
+    } else if (now - last_gap_logged_ < kRepeatedGapLogInterval) {
+      gap_quiet_ = true;
+      ++unlogged_gaps_;
+      note(now, cause, /*quiet=*/true);
     } else {
+      if (unlogged_gaps_ > 0) {
+        cause += "; " + std::to_string(unlogged_gaps_) + " more timeouts in the " + fixed(now - last_gap_logged_, 1) +
+                 " s before, not logged: gestures come less often than every gesture_timeout_s (" +
+                 fixed(config_.gesture_timeout_s) + " s), so none can become stable";
+      }
+      gap_quiet_ = false;
+      unlogged_gaps_ = 0;
+      last_gap_logged_ = now;
       note(now, cause);
     }
   }

@@ -207,6 +207,8 @@ void validateBehaviorConfig(const BehaviorConfig& config, const std::string& sou
                                     " must be at least two command periods (2 / rate_hz = " +
                                     formatNumber(2.0 / config.rate_hz) + " s)");
   }
+  v.positive("max_gesture_age_s", config.max_gesture_age_s, 60.0, "s between a frame's stamp and its gesture's receipt");
+  v.range("max_future_stamp_s", config.max_future_stamp_s, 0.0, 10.0, "s of clock skew tolerated");
   v.positive("posture.lie_down_time_s", config.lie_down_time_s, 10.0, "");
   v.positive("posture.stand_up_time_s", config.stand_up_time_s, 10.0, "");
 
@@ -288,11 +290,13 @@ BehaviorConfig parseBehaviorConfig(std::string_view yaml_text, const std::string
   try {
     reader.requireMap(root, "");
     reader.rejectUnknownKeys(root, "",
-                             {"rate_hz", "start_enabled", "gesture_timeout_s", "recognition", "posture",
-                              "robot", "gestures"});
+                             {"rate_hz", "start_enabled", "gesture_timeout_s", "max_gesture_age_s",
+                              "max_future_stamp_s", "recognition", "posture", "robot", "gestures"});
     reader.readDouble(root, "", "rate_hz", config.rate_hz);
     reader.readBool(root, "", "start_enabled", config.start_enabled);
     reader.readDouble(root, "", "gesture_timeout_s", config.gesture_timeout_s);
+    reader.readDouble(root, "", "max_gesture_age_s", config.max_gesture_age_s);
+    reader.readDouble(root, "", "max_future_stamp_s", config.max_future_stamp_s);
 
     if (const YAML::Node node = root["recognition"]) {
       reader.requireMap(node, "recognition");

@@ -3,7 +3,8 @@
 //
 // Streams high_cmd, cmd_vel and behavior/state at the configured rate, always: the Go1 bridge repeats
 // the last command it received forever, so silence would keep the robot walking. Time for the state
-// machine is the steady clock (immune to clock jumps and to a paused /clock).
+// machine's timers is the steady clock (immune to clock jumps and to a paused /clock); ROS time (sim
+// time with a bag) is only passed along with each gesture's stamp, to judge how old the gesture is.
 #include <signal.h>
 
 #include <chrono>
@@ -104,7 +105,12 @@ class BehaviorNode {
         const bool user = msg->user_found;
         observation.distance_m = user && msg->distance > 0.0f ? msg->distance : std::nan("");
         observation.bearing_rad = user ? msg->bearing : std::nan("");
-        machine_.observe(observation, now);
+        const auto check = machine_.observeStamped(observation, msg->header.stamp.toSec(), ros::Time::now().toSec(), now);
+        if (check.verdict != urgr::StampVerdict::Fresh) {
+          ROS_WARN_THROTTLE(5, "behavior: %s", urgr::describeStampCheck(check, machine_.config()).c_str());
+          logTransitions();
+          return;  // an ignored gesture is silence: the watchdog keeps its deadline
+        }
       }
       watchdog_timer_.stop();
       watchdog_timer_.setPeriod(ros::WallDuration(machine_.config().gesture_timeout_s));
@@ -132,6 +138,7 @@ class BehaviorNode {
   void publishCurrent() {
     urgr::Go1Command command;  // a stop, unless the state machine says otherwise
     try {
+      machine_.observeRosTime(ros::Time::now().toSec(), steadyNow());
       command = machine_.update(steadyNow());
     } catch (const std::exception& e) {
       machine_.setFault(std::string("exception in the state machine: ") + e.what(), steadyNow());
@@ -166,6 +173,7 @@ class BehaviorNode {
 
   void logTransitions() {
     for (const auto& t : machine_.takeTransitions()) {
+      if (t.quiet) continue;  // a repeat, counted in the next line of its kind
       if (t.from == t.to) {
         ROS_INFO("behavior: [%s] %s", t.to.c_str(), t.cause.c_str());
       } else {

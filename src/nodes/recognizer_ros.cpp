@@ -62,6 +62,11 @@ RecognizerRos::RecognizerRos(ros::NodeHandle nh, ros::NodeHandle pnh)
   recognizer_ = std::make_unique<urgr::Recognizer>(readRecognizerConfig(pnh_));
   for (const auto& line : recognizer_->describeStages()) ROS_INFO("urgr: %s", line.c_str());
   user_frame_ = param(pnh_, "user_frame", "urgr_user");
+  max_future_stamp_ = param(pnh_, "max_future_stamp", max_future_stamp_);
+  if (!(max_future_stamp_ >= 0.0 && max_future_stamp_ <= 3600.0)) {
+    throw urgr::Error("~max_future_stamp = " + std::to_string(max_future_stamp_) + " must be in [0, 3600] s (node " +
+                      pnh_.getNamespace() + ")");
+  }
 
   gesture_pub_ = nh_.advertise<urgr::GestureStamped>("urgr/gesture", 10);
   position_pub_ = nh_.advertise<geometry_msgs::PointStamped>("urgr/user_position", 10);
@@ -85,15 +90,50 @@ void RecognizerRos::onCameraInfo(const sensor_msgs::CameraInfoConstPtr& info) {
   camera_ = camera;
 }
 
+bool RecognizerRos::acceptStamp(const ros::Time& stamp) {
+  const ros::Time ros_now = ros::Time::now();
+  if (ros_now < last_ros_time_) {
+    // Sim time went back (rosbag play --clock --loop, a restarted simulator): every node's "now" is
+    // on a new timeline, so its frames are new, even with stamps seen before. The behaviour node
+    // stops the robot at the same jump and waits for a new stable gesture.
+    ROS_WARN("urgr: ROS time jumped back by %.3f s (bag loop with --clock or a restarted clock): tracking reset, "
+             "frames are processed again from stamp %.3f", (last_ros_time_ - ros_now).toSec(), stamp.toSec());
+    newest_stamp_ = ros::Time();
+    behind_ = false;
+    refused_behind_ = 0;
+    recognizer_->reset();
+  }
+  last_ros_time_ = ros_now;
+
+  if ((stamp - ros_now).toSec() > max_future_stamp_) {
+    // Processed, it would become the newest stamp and hold back every live frame until then.
+    ROS_WARN_THROTTLE(5, "urgr: frame stamped %.3f s ahead of ROS time (%.3f) not processed (~max_future_stamp %.2f s)%s",
+                      (stamp - ros_now).toSec(), ros_now.toSec(), max_future_stamp_,
+                      ros_now.isZero() ? ": ROS time is 0, use_sim_time without a /clock?" : "");
+    return false;
+  }
+  if (!newest_stamp_.isZero() && stamp <= newest_stamp_) {
+    if (!behind_) {
+      // Once per run of refused frames (and at most every 5 s: a camera that repeats every stamp).
+      ROS_WARN_THROTTLE(5, "urgr: frame stamped %.3f is %.3f s behind the newest processed frame (%.3f)%s: not processed; frames "
+               "are skipped until their stamps pass it or ROS time jumps back",
+               stamp.toSec(), (newest_stamp_ - stamp).toSec(), newest_stamp_.toSec(),
+               stamp == newest_stamp_ ? ", the same stamp (already processed)" : " (bag loop or camera clock reset)");
+      behind_ = true;
+    }
+    ++refused_behind_;
+    return false;
+  }
+  if (behind_) {
+    ROS_INFO_THROTTLE(5, "urgr: stamps passed the newest processed frame again after %d skipped frames", refused_behind_);
+    behind_ = false;
+    refused_behind_ = 0;
+  }
+  return true;
+}
+
 void RecognizerRos::onImage(const sensor_msgs::ImageConstPtr& image) {
-  if (!last_stamp_.isZero() && image->header.stamp == last_stamp_) {
-    ROS_WARN_THROTTLE(5, "urgr: frame with the stamp of the last one (%.3f) ignored: it was already processed",
-                      image->header.stamp.toSec());
-    return;
-  }
-  if (image->header.stamp < last_stamp_) {
-    ROS_WARN("urgr: image stamps jumped back by %.3f s (bag loop or clock reset)", (last_stamp_ - image->header.stamp).toSec());
-  }
+  if (!acceptStamp(image->header.stamp)) return;
 
   const auto convert_start = ros::WallTime::now();
   cv_bridge::CvImageConstPtr frame;
@@ -126,7 +166,7 @@ void RecognizerRos::onImage(const sensor_msgs::ImageConstPtr& image) {
     ROS_WARN_THROTTLE(5, "urgr: frame %ux%u skipped: %s", image->width, image->height, e.what());
     return;
   }
-  last_stamp_ = image->header.stamp;
+  newest_stamp_ = image->header.stamp;
 
   const ros::WallTime now = ros::WallTime::now();
   if (!last_frame_wall_.isZero()) {

@@ -26,6 +26,9 @@ class RecognizerRos {
 
  private:
   void onImage(const sensor_msgs::ImageConstPtr& image);
+  /// False for a frame that must not be processed: stamped at or before the newest processed frame
+  /// (seen already: a looped bag, a camera clock reset) or ahead of ROS time. Logs once per jump.
+  bool acceptStamp(const ros::Time& stamp);
   void onCameraInfo(const sensor_msgs::CameraInfoConstPtr& info);
 
   ros::NodeHandle nh_, pnh_;
@@ -40,7 +43,11 @@ class RecognizerRos {
 
   std::mutex camera_mutex_;
   urgr::CameraIntrinsics camera_;
-  ros::Time last_stamp_;
+  ros::Time newest_stamp_;     // of the newest processed frame
+  ros::Time last_ros_time_;    // ROS time at the last frame: going back means a new timeline
+  double max_future_stamp_ = 0.1;
+  bool behind_ = false;        // frames are being refused as already seen; logged when it starts
+  int refused_behind_ = 0;
   double fps_ = 0;
   ros::WallTime last_frame_wall_;
 };

@@ -11,6 +11,7 @@
 
 #include <chrono>
 #include <cmath>
+#include <cstring>
 #include <filesystem>
 #include <iomanip>
 #include <iostream>
@@ -25,6 +26,8 @@
 #include <opencv2/core/utility.hpp>
 #include <opencv2/imgcodecs.hpp>
 #include <rosbag/bag.h>
+#include <ros/message_traits.h>
+#include <ros/serialization.h>
 #include <rosbag/view.h>
 #include <sensor_msgs/CameraInfo.h>
 #include <sensor_msgs/CompressedImage.h>
@@ -161,6 +164,111 @@ std::string topicType(const rosbag::Bag& bag, const std::string& topic) {
   return connections.empty() ? "" : connections.front()->datatype;
 }
 
+// A message larger than this is not a camera frame of any sensible camera (a 4K RGB image is 25 MB).
+constexpr std::uint32_t kMaxMessageBytes = 128u << 20;
+
+// Walks a serialized message without allocating: every string and array length must fit in the bytes
+// left. The ROS deserializer allocates an array's declared length before it checks that the bytes are
+// there, so one flipped length byte in a 13.6 KB bag cost 1.4 GB and 12.8 s before "Buffer Overrun"
+// (fuzz/regressions/eval_bag/corrupt_length_1_4GB_buffer_overrun); a larger one is an out-of-memory kill.
+class SerializedLayout {
+ public:
+  SerializedLayout(const std::uint8_t* data, std::size_t size) : data_(data), left_(size) {}
+
+  void skip(std::size_t bytes, const char* field) {
+    if (bytes > left_) {
+      throw urgr::Error(std::string("field ") + field + " needs " + std::to_string(bytes) + " bytes, the message has " +
+                        std::to_string(left_) + " left");
+    }
+    data_ += bytes;
+    left_ -= bytes;
+  }
+  std::uint32_t length(const char* field) {
+    const std::uint8_t* at = data_;
+    skip(4, field);
+    std::uint32_t value = 0;
+    std::memcpy(&value, at, 4);  // little endian, as ROS serializes
+    return value;
+  }
+  void string(const char* field) { skip(length(field), field); }
+  void array(std::size_t element_bytes, const char* field) {
+    const std::uint32_t count = length(field);
+    if (count > left_ / element_bytes) {
+      throw urgr::Error(std::string("field ") + field + " declares " + std::to_string(count) + " elements of " +
+                        std::to_string(element_bytes) + " byte(s), the message has " + std::to_string(left_) +
+                        " bytes left");
+    }
+    skip(count * element_bytes, field);
+  }
+  void header() {
+    skip(4 + 8, "header.seq/stamp");
+    string("header.frame_id");
+  }
+
+ private:
+  const std::uint8_t* data_;
+  std::size_t left_;
+};
+
+template <class M>
+bool isType(const rosbag::MessageInstance& m) {
+  return m.getMD5Sum() == ros::message_traits::MD5Sum<M>::value();
+}
+
+// Throws urgr::Error naming the bag, topic and bag time when a message urgr_eval would deserialize
+// is larger than kMaxMessageBytes or declares a string or array longer than its own bytes.
+void checkSerialized(const rosbag::MessageInstance& m, const std::string& bag_path) {
+  const auto where = [&] {
+    std::ostringstream out;
+    out << "bag " << bag_path << ": message on " << m.getTopic() << " (" << m.getDataType() << ") at bag time "
+        << m.getTime().sec << "." << std::setw(9) << std::setfill('0') << m.getTime().nsec;
+    return out.str();
+  };
+  const bool image = isType<sensor_msgs::Image>(m), compressed = isType<sensor_msgs::CompressedImage>(m),
+             info = isType<sensor_msgs::CameraInfo>(m), label = isType<urgr::GestureLabel>(m);
+  if (!image && !compressed && !info && !label) return;  // never instantiated: the type does not match
+  std::vector<std::uint8_t> bytes;
+  try {
+    const std::uint32_t size = m.size();
+    if (size > kMaxMessageBytes) {
+      throw urgr::Error(where() + " is " + std::to_string(size) + " bytes, more than " +
+                        std::to_string(kMaxMessageBytes >> 20) + " MiB: a corrupt bag");
+    }
+    bytes.resize(size);
+    ros::serialization::OStream stream(bytes.data(), size);
+    m.write(stream);
+  } catch (const urgr::Error&) {
+    throw;
+  } catch (const std::exception& e) {  // rosbag's own read errors (a cut chunk) and stream overruns
+    throw urgr::Error(where() + " cannot be read: " + e.what());
+  }
+  try {
+    SerializedLayout layout(bytes.data(), bytes.size());
+    layout.header();
+    if (image) {
+      layout.skip(4 + 4, "height/width");
+      layout.string("encoding");
+      layout.skip(1 + 4, "is_bigendian/step");
+      layout.array(1, "data");
+    } else if (compressed) {
+      layout.string("format");
+      layout.array(1, "data");
+    } else if (info) {
+      layout.skip(4 + 4, "height/width");
+      layout.string("distortion_model");
+      layout.array(8, "D");
+      layout.skip(8 * (9 + 9 + 12) + 4 + 4 + 4 * 4 + 1, "K/R/P/binning/roi");
+    } else {
+      layout.skip(1, "gesture");
+      layout.string("gesture_name");
+      layout.skip(4, "distance");
+      layout.string("arm");
+    }
+  } catch (const urgr::Error& e) {
+    throw urgr::Error(where() + " is corrupt: " + e.what());
+  }
+}
+
 // sensor_msgs/Image (8-bit colour or grey, like urgr_node accepts) or CompressedImage -> BGR.
 cv::Mat toBgr(const rosbag::MessageInstance& m, ros::Time& stamp) {
   if (const auto image = m.instantiate<sensor_msgs::Image>()) {
@@ -177,7 +285,13 @@ cv::Mat toBgr(const rosbag::MessageInstance& m, ros::Time& stamp) {
   }
   if (const auto compressed = m.instantiate<sensor_msgs::CompressedImage>()) {
     stamp = compressed->header.stamp;
-    const cv::Mat bgr = cv::imdecode(compressed->data, cv::IMREAD_COLOR);
+    if (compressed->data.empty()) throw urgr::Error("empty " + compressed->format + " image");
+    cv::Mat bgr;
+    try {
+      bgr = cv::imdecode(compressed->data, cv::IMREAD_COLOR);
+    } catch (const cv::Exception& e) {
+      throw urgr::Error("cannot decode the " + compressed->format + " image: " + e.what());
+    }
     if (bgr.empty()) throw urgr::Error("cannot decode the " + compressed->format + " image");
     return bgr;
   }
@@ -223,6 +337,7 @@ RunStats evaluateBag(const Options& o, urgr::Recognizer& recognizer, urgr::Evalu
 
   std::map<ros::Time, urgr::GestureLabel> labels;
   for (const auto& m : rosbag::View(bag, rosbag::TopicQuery(label_topic))) {
+    checkSerialized(m, o.bag);
     const auto label = m.instantiate<urgr::GestureLabel>();
     if (!label) continue;
     if (!urgr::gestureFromId(label->gesture)) {
@@ -242,6 +357,7 @@ RunStats evaluateBag(const Options& o, urgr::Recognizer& recognizer, urgr::Evalu
   std::optional<urgr::CameraIntrinsics> bag_camera;
   std::map<ros::Time, bool> seen_labels;
   for (const auto& m : rosbag::View(bag, rosbag::TopicQuery(topics))) {
+    checkSerialized(m, o.bag);
     if (m.getTopic() == info_topic) {
       if (const auto info = m.instantiate<sensor_msgs::CameraInfo>()) {
         urgr::CameraIntrinsics camera{info->K[0], info->K[4], info->K[2], info->K[5],
