@@ -6,8 +6,9 @@ attention must be peaked enough that a dropped attention scale would show. Write
 fixture the C++ test reads (test/fixtures/nets/<name>_parity.*).
 
   /usr/bin/python3 training/export_onnx.py --checkpoint runs/hqnet/best.pt            # -> models/hqnet.onnx/.json
-  /usr/bin/python3 training/export_onnx.py --checkpoint runs/gvit/best.pt --metrics eval.json
-Exits non-zero, replacing nothing, when a check fails.
+  /usr/bin/python3 training/export_onnx.py --checkpoint runs/gvit/best.pt --metrics eval.json --min-val-accuracy 0.9
+Exits non-zero, replacing nothing, when a check fails (--min-val-accuracy: a classifier whose
+checkpoint validated below it is refused).
 """
 import argparse
 import datetime
@@ -49,6 +50,9 @@ def parse_args(argv=None):
     parser.add_argument("--tolerance", type=float, default=1e-4, help="max abs diff OpenCV vs PyTorch")
     parser.add_argument("--min-scale-sensitivity", type=float, default=10.0,
                         help="fail unless dropping the attention scale moves the parity output by this many tolerances")
+    parser.add_argument("--min-val-accuracy", type=float, default=0.0,
+                        help="classifiers: refuse the export when the checkpoint's validation accuracy is below "
+                             "this (0: no check); a weak classifier in models/ makes urgr_node publish wrong gestures")
     parser.add_argument("--allow-uniform-attention", action="store_true",
                         help="export even when the parity crop's attention is near-uniform (weak parity test)")
     return parser.parse_args(argv)
@@ -62,6 +66,19 @@ def git_commit():
         return None
 
 
+def check_validation_accuracy(path, state, minimum):
+    """Refuses (SystemExit naming the file and the value) a classifier checkpoint whose validation
+    accuracy is below `minimum` or unknown; minimum <= 0 checks nothing."""
+    if minimum <= 0:
+        return
+    if state.get("task") != "classifier":
+        raise SystemExit(f"export_onnx: --min-val-accuracy applies to classifier checkpoints, {path} is {state.get('task')!r}")
+    accuracy = (state.get("val") or {}).get("metric")
+    if accuracy is None or not accuracy >= minimum:
+        raise SystemExit(f"export_onnx: {path} has validation accuracy {accuracy} < --min-val-accuracy {minimum}; "
+                         f"not exported, nothing replaced")
+
+
 def main(argv=None):
     args = parse_args(argv)
     state = load_checkpoint(args.checkpoint)
@@ -72,6 +89,7 @@ def main(argv=None):
         model, kind = build_classifier(state["model_name"], **state["config"]), "classifier"
     else:
         raise SystemExit(f"{args.checkpoint}: not a urgr training checkpoint (task {task!r})")
+    check_validation_accuracy(args.checkpoint, state, args.min_val_accuracy)
     model.load_state_dict(state["model"])
     model.eval()
     name = args.name or state["model_name"]

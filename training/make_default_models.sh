@@ -20,6 +20,7 @@ EPOCHS_HQNET=${EPOCHS_HQNET:-10}
 EPOCHS_GVIT=${EPOCHS_GVIT:-30}
 SR_MEMO_DRAWS=${SR_MEMO_DRAWS:-3}
 EXPORT=${EXPORT:-1}
+MIN_EXPORT_VAL_ACC=${MIN_EXPORT_VAL_ACC:-0.9}   # a weaker GViT is kept in RUNS_DIR, not shipped
 mkdir -p "$data" "$runs"
 stage() { echo "=== $(date -u +%H:%M:%S) $*"; }
 
@@ -48,10 +49,11 @@ nice -n 10 $PY "$root/training/evaluate.py" --data "$data" --split test --classi
   --sr-model hqnet --hqnet-checkpoint "$runs/hqnet/best.pt" --cache "$cache" \
   --out-json "$runs/eval.json" --out-md "$runs/eval.md"
 if [[ "$EXPORT" == 1 ]]; then
-  stage "export to models/"
+  stage "export to models/ (GViT first: below MIN_EXPORT_VAL_ACC=$MIN_EXPORT_VAL_ACC validation accuracy nothing is exported)"
+  $PY "$root/training/export_onnx.py" --checkpoint "$runs/gvit/best.pt" --name gvit --metrics "$runs/eval.json" \
+    --min-val-accuracy "$MIN_EXPORT_VAL_ACC" \
+    --description "GViT trained on urgr synthetic data ($TRAIN_COUNT train samples, seed 1000)"
   $PY "$root/training/export_onnx.py" --checkpoint "$runs/hqnet/best.pt" --metrics "$runs/eval.json" \
     --description "HQ-Net trained on urgr synthetic data ($TRAIN_COUNT train samples, seed 1000)"
-  $PY "$root/training/export_onnx.py" --checkpoint "$runs/gvit/best.pt" --name gvit --metrics "$runs/eval.json" \
-    --description "GViT trained on urgr synthetic data ($TRAIN_COUNT train samples, seed 1000)"
 fi
 stage "done: $runs/eval.md"

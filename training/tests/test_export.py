@@ -19,6 +19,7 @@ from urgr_train import GESTURES  # noqa: E402
 from urgr_train.export import export_and_verify, scale_sensitivity, model_inputs_for_crop, parity_crop  # noqa: E402
 from urgr_train.models import GViT, HQNet  # noqa: E402
 from urgr_train.onnx_tools import opencv_forward, sha256_of  # noqa: E402
+import export_onnx  # noqa: E402
 
 
 def read_json(path):
@@ -51,6 +52,27 @@ class ExportTest(unittest.TestCase):
         self.assertEqual(scale_sensitivity(model, model_inputs_for_crop("classifier", parity_crop(32))), 0.0)
         with self.assertRaises(RuntimeError):
             export_and_verify(model, "classifier", "g", os.path.join(self.dir, "u.onnx"), 32, log=lambda *_: None)
+
+    def _classifier_checkpoint(self, accuracy):
+        torch.manual_seed(0)
+        config = {"image_size": 32, "gcn_channels": [4, 8], "patch": 8, "dim": 16, "depth": 1, "heads": 2}
+        path = os.path.join(self.dir, "best.pt")
+        torch.save({"task": "classifier", "model_name": "gvit", "config": config, "model": GViT(**config).state_dict(),
+                    "val": {"epoch": 0, "metric": accuracy}, "args": {}}, path)
+        return path
+
+    def test_classifier_below_min_val_accuracy_is_not_exported(self):
+        # make_default_models.sh relies on this gate: a 30%-accurate GViT in models/ would make
+        # urgr_node publish wrong gestures as recognitions.
+        checkpoint = self._classifier_checkpoint(0.30)
+        out = os.path.join(self.dir, "models")
+        argv = ["--checkpoint", checkpoint, "--out-dir", out, "--fixture-dir", "", "--allow-uniform-attention"]
+        with self.assertRaises(SystemExit) as refused:
+            export_onnx.main(argv + ["--min-val-accuracy", "0.9"])
+        self.assertIn("validation accuracy 0.3 < --min-val-accuracy 0.9", str(refused.exception))
+        self.assertFalse(os.path.exists(os.path.join(out, "gvit.onnx")))
+        export_onnx.main(argv + ["--min-val-accuracy", "0.25"])
+        self.assertTrue(os.path.isfile(os.path.join(out, "gvit.onnx")))
 
     def test_make_test_models_writes_valid_models_and_fixtures(self):
         out = os.path.join(self.dir, "models")
