@@ -19,9 +19,14 @@ from urgr_train.models import CLASSIFIER_NAMES, DEFAULT_GVIT as D, build_classif
 from urgr_train.sr import DEFAULT_SR_MAX_DIAG, SR_MODES, SrMemo, dataset_description, enhance_batch, load_hqnet  # noqa: E402
 
 
+# The paper's lr 0.00485 kept GViT at chance (16-17% validation accuracy for 4 epochs) on the synthetic
+# set at batch 16; 0.001 learns (training/README.md, 'Findings').
+GVIT_LR = 0.001
+
+
 def parse_args(argv=None):
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=engine.HelpFormatter)
-    engine.add_common_arguments(parser, default_epochs=30)
+    engine.add_common_arguments(parser, default_epochs=30, default_lr=GVIT_LR)
     m = parser.add_argument_group("classifier (see training/MODEL_CHOICES.md)")
     m.add_argument("--model", choices=CLASSIFIER_NAMES, default="gvit")
     m.add_argument("--image-size", type=int, default=D["image_size"], help="square input size")

@@ -60,7 +60,7 @@ class Context:
             dist.destroy_process_group()
 
 
-def add_common_arguments(parser, default_epochs):
+def add_common_arguments(parser, default_epochs, default_lr=PAPER_LR):
     g = parser.add_argument_group("training (defaults from the paper where it gives them)")
     g.add_argument("--data", required=True, help="dataset folder with labels.jsonl")
     g.add_argument("--out", required=True, help="run folder: checkpoints, log.csv, config")
@@ -69,7 +69,7 @@ def add_common_arguments(parser, default_epochs):
     g.add_argument("--epochs", type=int, default=default_epochs, help="passes over the training split")
     g.add_argument("--max-steps", type=int, default=0, help="stop after this many optimiser steps (0: no limit)")
     g.add_argument("--batch-size", type=int, default=PAPER_BATCH, help="per process (paper: 16)")
-    g.add_argument("--lr", type=float, default=PAPER_LR, help="peak AdamW learning rate (paper)")
+    g.add_argument("--lr", type=float, default=default_lr, help=f"peak AdamW learning rate (paper: {PAPER_LR})")
     g.add_argument("--weight-decay", type=float, default=PAPER_WEIGHT_DECAY, help="AdamW weight decay (paper)")
     g.add_argument("--warmup-steps", type=int, default=200, help="linear learning-rate warm-up")
     g.add_argument("--schedule", choices=["cosine", "constant"], default="cosine", help="after warm-up")
