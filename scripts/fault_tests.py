@@ -32,8 +32,10 @@ GESTURE_TIMEOUT_S, RATE_HZ = 0.5, 50.0  # test/fault_behavior.yaml
 STOP_LIMIT_S = GESTURE_TIMEOUT_S + 1.0 / RATE_HZ
 PROBE_JITTER_MS = 30  # the probe's own delivery delay of a gesture vs a command, on a loaded 2-core machine
 
-SCENARIOS = ["camera_unplugged", "frames_faster", "stamp_past", "stamp_future", "recognizer_restart",
-             "master_restart", "bag_5x", "bag_loop", "model_garbage"]
+AGREEMENT_K = 4  # test/fault_behavior.yaml: k of n frames make a gesture stable
+SCENARIOS = ["camera_unplugged", "frames_faster", "stamp_past", "stamp_future", "stamp_stale_stream",
+             "recognizer_restart", "master_restart", "bag_5x", "bag_loop", "bag_5x_clock", "bag_loop_clock",
+             "model_garbage", "slow_gestures"]
 
 
 # ---------------------------------------------------------------------------------------- scenario side
@@ -44,7 +46,7 @@ class Graph:
         import rospy
         from geometry_msgs.msg import Twist
         from nav_msgs.msg import Odometry
-        from rosgraph_msgs.msg import Log
+        from rosgraph_msgs.msg import Clock, Log
         from urgr.msg import GestureStamped
 
         self.rospy = rospy
@@ -55,11 +57,13 @@ class Graph:
         self.gestures = []   # (monotonic, stamp seconds, gesture id, confidence)
         self.odom = []       # (monotonic, planar speed)
         self.logs = []       # (monotonic, node, level, text)
+        self.clock = []      # (monotonic, sim seconds): /clock, while a bag plays with --clock
         rospy.init_node("fault_probe", anonymous=True, disable_signals=True)
         rospy.Subscriber("cmd_vel", Twist, self._on_cmd_vel, queue_size=200)
         rospy.Subscriber("urgr/gesture", GestureStamped, self._on_gesture, queue_size=200)
         rospy.Subscriber("odom", Odometry, self._on_odom, queue_size=200)
         rospy.Subscriber("/rosout_agg", Log, self._on_log, queue_size=500)
+        rospy.Subscriber("/clock", Clock, self._on_clock, queue_size=500)
         self.classifier = sharp_colour_classifier(work)
 
     # ---- topics
@@ -75,6 +79,10 @@ class Graph:
     def _on_odom(self, msg):
         with self.lock:
             self.odom.append((time.monotonic(), math.hypot(msg.twist.twist.linear.x, msg.twist.twist.linear.y)))
+
+    def _on_clock(self, msg):
+        with self.lock:
+            self.clock.append((time.monotonic(), msg.clock.to_sec()))
 
     def _on_log(self, msg):
         if msg.name.startswith("/fault_probe"):
@@ -305,6 +313,45 @@ def stamp_future(g, work):
     return stamp_offset(g, work, 3600.0, "1 h in the future")
 
 
+def stamp_stale_stream(g, work):
+    """A stalled pipeline or a camera clock behind: pointing frames in order, each stamped 3 s before
+    now, so the recognizer processes them and only the behaviour layer can tell that they are old.
+    Then the same frames stamped now: the graph itself works."""
+    import rospy
+    from sensor_msgs.msg import Image
+    g.start_robot()
+    g.start_recognizer()
+    pub = rospy.Publisher("camera/image_raw", Image, queue_size=1)
+    g.wait_for(lambda: pub.get_num_connections() > 0, 30)
+
+    def stream(colour, seconds, offset=0.0):
+        end = time.monotonic() + seconds
+        while time.monotonic() < end:
+            pub.publish(image_message(colour, rospy.Time.from_sec(time.time() + offset)))
+            time.sleep(1 / 30.0)
+
+    stream(BLACK, 2.0, -3.0)
+    t = time.monotonic()
+    stream(RED, 2.0, -3.0)
+    moved_on_stale = g.moving_since(t)
+    with g.lock:
+        processed = sum(1 for (w, s, gid, _c) in g.gestures if w >= t and gid == 1)
+    warnings = [line for line in g.logged_since(t, limit=20, min_level=4) if "ignored" in line]
+    t_live = time.monotonic()
+    stream(RED, 2.0)
+    moved_live = g.moving_since(t_live)
+    with g.lock:
+        first_motion = min([w for (w, m) in g.cmd_vel if w >= t_live and m] or [float("nan")])
+    return {"fault": "2 s of pointing frames in order, each stamped 3 s in the past (recognizer processes them)",
+            "robot": ("ACTED on 3 s old gestures" if moved_on_stale else "never moved on the 3 s old gestures")
+            + ("; on the same frames stamped now it side-stepped %d ms after the first" % round(1000 * (first_motion - t_live))
+               if moved_live else "; did NOT move on now-stamped frames either (graph broken?)"),
+            "ok": not moved_on_stale and moved_live and processed > 0,
+            "logged": warnings[:1] + g.logged_since(t_live, limit=2),
+            "measure": {"stale_pointing_gestures_published": processed, "moved_on_stale": moved_on_stale,
+                        "moved_on_live": moved_live}}
+
+
 def recognizer_restart(g, work):
     walking_graph(g, work)
     t = time.monotonic()
@@ -377,14 +424,20 @@ def write_bag(path, seconds=3.0, rate=30.0):
     return path
 
 
-def bag_play(g, work, args, label, play_seconds=None):
+def bag_play(g, work, args, label, play_seconds=None, sim_time=False):
+    """rosbag play of a 3 s bag stamped at 1000 s. Without --clock its stamps are decades old for the
+    live graph: the recognizer processes each frame once, the behaviour layer ignores them all. With
+    use_sim_time and --clock the bag's time is ROS time: the robot acts on it, and each loop (ROS time
+    jumping back) must stop the robot at once and act again only on a new stable gesture."""
+    if sim_time:
+        g.rospy.set_param("/use_sim_time", True)  # before any node starts
     g.start_robot()
     g.start_recognizer()
     bag = write_bag(os.path.join(work, "frames.bag"))
     time.sleep(3.0)  # behaviour node and recognizer up
     t = time.monotonic()
-    player = subprocess.Popen(["rosbag", "play", "-q", *args, bag], stdout=subprocess.DEVNULL,
-                              stderr=subprocess.STDOUT, start_new_session=True)
+    player = subprocess.Popen(["rosbag", "play", "-q", *(["--clock"] if sim_time else []), *args, bag],
+                              stdout=subprocess.DEVNULL, stderr=subprocess.STDOUT, start_new_session=True)
     if play_seconds is None:
         player.wait(timeout=60)
     else:
@@ -394,7 +447,10 @@ def bag_play(g, work, args, label, play_seconds=None):
     t_end = time.monotonic()
     r = g.stop_reaction(t_end)
     with g.lock:
-        stamps = [s for (w, s, _g, _c) in g.gestures if w >= t]
+        received = [(w, s, gid) for (w, s, gid, _c) in g.gestures if w >= t]
+        clock = [(w, c) for (w, c) in g.clock if w >= t]
+        cmds = [(w, m) for (w, m) in g.cmd_vel if w >= t]
+    stamps = [s for (_w, s, _g) in received]
     passes, duplicates_within, current = 1, 0, set()
     previous = None
     for s in stamps:
@@ -406,25 +462,61 @@ def bag_play(g, work, args, label, play_seconds=None):
         current.add(s)
         previous = s
     repeated_across = len(stamps) - len(set(stamps)) - duplicates_within
+    moved = any(m for (_w, m) in cmds)
     r.update({"frames_in_bag": 90, "gestures": len(stamps), "passes": passes,
               "stamps_processed_twice_in_one_pass": duplicates_within,
-              "stamps_processed_again_in_a_later_pass": repeated_across,
-              "moved": g.moving_since(t)})
-    # The issue's rule for a looped bag: the same stamps again are not processed twice.
-    ok = duplicates_within == 0 and repeated_across == 0 and r["stopped_in_time"]
-    again = ("; %d frames of later passes (stamps already seen) were processed AGAIN" % repeated_across
-             if repeated_across else "")
-    return {"fault": label, "robot": ("side-stepped on the bag's pointing; after the play ended: " if r["moved"]
-                                      else "never moved; ") + describe_stop(r) + again,
-            "ok": ok, "measure": r, "logged": g.logged_since(t)}
+              "stamps_processed_again_in_a_later_pass": repeated_across, "moved": moved})
+    text = ("side-stepped on the bag's pointing; after the play ended: " if moved else "never moved; ") + describe_stop(r)
+    if sim_time:
+        # Each loop: /clock jumps back. The robot must be at zero velocity within a command period
+        # (+ the probe's jitter) of the jump, and move again only after k gestures of the new pass.
+        jumps = [w for (w, c), (_pw, pc) in zip(clock[1:], clock[:-1]) if c < pc]
+        stops, gestures_before_motion = [], []
+        for jump in jumps:
+            zero = next((w for (w, m) in cmds if w >= jump and not m), None)
+            stops.append(None if zero is None else round(1000 * (zero - jump)))
+            motion = next((w for (w, m) in cmds if zero is not None and w > zero and m), None)
+            if motion is not None:
+                gestures_before_motion.append(sum(1 for (w, _s, gid) in received if jump <= w <= motion and gid == 1))
+        r.update({"clock_jumps_back": len(jumps), "zero_velocity_after_jump_ms": stops,
+                  "pointing_gestures_before_moving_again": gestures_before_motion})
+        looped = "-l" in args
+        stopped_at_jumps = (bool(jumps) or not looped) and all(
+            x is not None and x <= 1000 / RATE_HZ + PROBE_JITTER_MS for x in stops)
+        # The probe may receive the k-th gesture just after the behaviour node acted on it: k - 1.
+        new_vote = all(n >= AGREEMENT_K - 1 for n in gestures_before_motion)
+        ok = duplicates_within == 0 and r["stopped_in_time"] and moved and stopped_at_jumps and new_vote
+        if jumps:
+            text += "; at each of %d loops (ROS time back): zero velocity %s ms after the jump, moved again after %s pointing frames of the new pass" % (
+                len(jumps), "/".join(str(x) for x in stops), "/".join(str(n) for n in gestures_before_motion) or "no")
+        text += "; each pass processed once (%d frames of later passes on the new timeline)" % repeated_across
+    else:
+        # The issue's rule for a looped bag: the same stamps again are not processed twice; and a bag
+        # of the past never moves a live robot.
+        ok = duplicates_within == 0 and repeated_across == 0 and r["stopped_in_time"] and not moved
+        text += ("; %d frames of later passes (stamps already seen) were processed AGAIN" % repeated_across
+                 if repeated_across else "; %d frames processed, none twice%s" % (
+                     len(stamps), ", no frame of a later pass" if play_seconds else ""))
+    # What the nodes said about the bag (not their start-up lines, which reach /rosout_agg late).
+    logged = [line for line in g.logged_since(t, limit=60) if line.startswith("WARN") or "behavior:" in line]
+    return {"fault": label, "robot": text, "ok": ok, "measure": r, "logged": logged[:4]}
 
 
 def bag_5x(g, work):
-    return bag_play(g, work, ["-r", "5"], "rosbag play -r 5 of a 3 s bag (pointing then none)")
+    return bag_play(g, work, ["-r", "5"], "rosbag play -r 5 of a 3 s bag (pointing then none), no --clock")
 
 
 def bag_loop(g, work):
-    return bag_play(g, work, ["-l"], "rosbag play --loop of the same bag for 8 s, then play stopped", 8.0)
+    return bag_play(g, work, ["-l"], "rosbag play --loop of the same bag for 8 s, no --clock, then play stopped", 8.0)
+
+
+def bag_5x_clock(g, work):
+    return bag_play(g, work, ["-r", "5"], "use_sim_time + rosbag play --clock -r 5 of the bag", sim_time=True)
+
+
+def bag_loop_clock(g, work):
+    return bag_play(g, work, ["-l"], "use_sim_time + rosbag play --clock --loop for 8 s, then play stopped", 8.0,
+                    sim_time=True)
 
 
 def model_garbage(g, work):
@@ -463,6 +555,38 @@ def model_garbage(g, work):
     return {"fault": "classifier model replaced by garbage before urgr_node starts (3 ways)",
             "robot": "never moved (no gesture ever published)" if not moved else "MOVED",
             "ok": ok, "measure": {"cases": cases}, "logged": [c["fatal"] or "(nothing)" for c in cases]}
+
+
+def slow_gestures(g, work):
+    """A recognizer slower than 1 / gesture_timeout_s (here 1 Hz of now-stamped NONE gestures): every
+    gap is a gesture timeout and every gesture a resume. How many lines does behavior_node log?"""
+    import rospy
+    from urgr.msg import GestureStamped
+    g.start_robot()
+    pub = rospy.Publisher("urgr/gesture", GestureStamped, queue_size=10)
+    g.wait_for(lambda: pub.get_num_connections() > 0, 30)
+    time.sleep(2.0)
+    seconds = 40
+    t = time.monotonic()
+    for _ in range(seconds):
+        msg = GestureStamped()
+        msg.header.stamp = rospy.Time.now()
+        msg.gesture, msg.gesture_name, msg.confidence = 0, "none", 0.9
+        pub.publish(msg)
+        time.sleep(1.0)
+    time.sleep(0.5)
+    with g.lock:
+        lines = [(w, text) for (w, node, _l, text) in g.logs if w >= t and node == "/behavior_node"]
+    first_timeout = next((w for (w, text) in lines if "gesture timeout" in text), None)
+    per_minute = len(lines) * 60.0 / seconds
+    return {"fault": "gestures at 1 Hz into behavior_node for %d s (timeout 0.5 s: a timeout and a resume per gesture)" % seconds,
+            "robot": "never moved; behavior_node logged %d lines (%.0f per minute), the first timeout %s" % (
+                len(lines), per_minute, "%d ms after the first gesture" % round(1000 * (first_timeout - t))
+                if first_timeout else "NOT logged"),
+            "ok": not g.moving_since(t) and first_timeout is not None and per_minute <= 15,
+            "logged": [text[:150] for (_w, text) in lines[:3]],
+            "measure": {"lines": len(lines), "lines_per_minute": round(per_minute, 1),
+                        "first_timeout_logged_ms": round(1000 * (first_timeout - t)) if first_timeout else None}}
 
 
 def describe_stop(r):

@@ -2,8 +2,9 @@
 # Faults against the running graph with the simulated Go1 (issue 9): prints a table of each fault, what
 # the robot did (measured) and what was logged. Needs a built tree (make build or cmake --build BUILD).
 #   scripts/fault_tests.sh [BUILD_DIR (default build)] [--scenarios a,b] [--json FILE]
-# Scenarios: camera_unplugged frames_faster stamp_past stamp_future recognizer_restart master_restart
-#            bag_5x bag_loop model_garbage. Exit status 1 when any fault left the robot unsafe.
+# Scenarios: camera_unplugged frames_faster stamp_past stamp_future stamp_stale_stream recognizer_restart
+#            master_restart bag_5x bag_loop bag_5x_clock bag_loop_clock model_garbage slow_gestures.
+# Exit status 1 when any fault left the robot unsafe.
 set -eo pipefail
 root=$(cd "$(dirname "$0")/.." && pwd)
 if [[ ${1:-} == -h || ${1:-} == --help ]]; then exec /usr/bin/python3 "$root/scripts/fault_tests.py" --help; fi
