@@ -56,7 +56,7 @@ class Graph:
         self.cmd_vel = []    # (monotonic, moving)
         self.gestures = []   # (monotonic, stamp seconds, gesture id, confidence)
         self.odom = []       # (monotonic, planar speed)
-        self.logs = []       # (monotonic, node, level, text)
+        self.logs = []       # (monotonic, node, level, text, the line's own stamp in wall seconds)
         self.clock = []      # (monotonic, sim seconds): /clock, while a bag plays with --clock
         rospy.init_node("fault_probe", anonymous=True, disable_signals=True)
         rospy.Subscriber("cmd_vel", Twist, self._on_cmd_vel, queue_size=200)
@@ -88,7 +88,7 @@ class Graph:
         if msg.name.startswith("/fault_probe"):
             return
         with self.lock:
-            self.logs.append((time.monotonic(), msg.name, msg.level, msg.msg))
+            self.logs.append((time.monotonic(), msg.name, msg.level, msg.msg, msg.header.stamp.to_sec()))
 
     # ---- nodes
     def start(self, name, node_type, params, extra_args=()):
@@ -177,7 +177,7 @@ class Graph:
     def logged_since(self, t, limit=4, min_level=2):
         seen, out = set(), []
         with self.lock:
-            for (when, node, level, text) in self.logs:
+            for (when, node, level, text, _stamp) in self.logs:
                 key = (node, text[:60])
                 if when >= t and level >= min_level and key not in seen:
                     seen.add(key)
@@ -187,7 +187,7 @@ class Graph:
 
     def count_logs_since(self, t, min_level=4):
         with self.lock:
-            return sum(1 for (when, _n, level, _m) in self.logs if when >= t and level >= min_level)
+            return sum(1 for (when, _n, level, _m, _s) in self.logs if when >= t and level >= min_level)
 
 
 def sharp_colour_classifier(work):
@@ -568,25 +568,27 @@ def slow_gestures(g, work):
     time.sleep(2.0)
     seconds = 40
     t = time.monotonic()
+    t_wall = time.time()  # log lines carry their node's wall-clock stamp; /rosout_agg delivers them late
     for _ in range(seconds):
         msg = GestureStamped()
         msg.header.stamp = rospy.Time.now()
         msg.gesture, msg.gesture_name, msg.confidence = 0, "none", 0.9
         pub.publish(msg)
         time.sleep(1.0)
-    time.sleep(0.5)
+    time.sleep(3.0)  # the last lines reach /rosout_agg
     with g.lock:
-        lines = [(w, text) for (w, node, _l, text) in g.logs if w >= t and node == "/behavior_node"]
-    first_timeout = next((w for (w, text) in lines if "gesture timeout" in text), None)
+        lines = [(stamp, text) for (_w, node, _l, text, stamp) in g.logs
+                 if node == "/behavior_node" and t_wall <= stamp <= t_wall + seconds]
+    first_timeout = next((stamp for (stamp, text) in lines if "gesture timeout" in text), None)
     per_minute = len(lines) * 60.0 / seconds
     return {"fault": "gestures at 1 Hz into behavior_node for %d s (timeout 0.5 s: a timeout and a resume per gesture)" % seconds,
             "robot": "never moved; behavior_node logged %d lines (%.0f per minute), the first timeout %s" % (
-                len(lines), per_minute, "%d ms after the first gesture" % round(1000 * (first_timeout - t))
+                len(lines), per_minute, "logged %d ms after the first publish (includes the new connection's set-up)" % round(1000 * (first_timeout - t_wall))
                 if first_timeout else "NOT logged"),
             "ok": not g.moving_since(t) and first_timeout is not None and per_minute <= 15,
             "logged": [text[:150] for (_w, text) in lines[:3]],
             "measure": {"lines": len(lines), "lines_per_minute": round(per_minute, 1),
-                        "first_timeout_logged_ms": round(1000 * (first_timeout - t)) if first_timeout else None}}
+                        "first_timeout_after_first_publish_ms": round(1000 * (first_timeout - t_wall)) if first_timeout else None}}
 
 
 def describe_stop(r):
