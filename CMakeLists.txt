@@ -76,6 +76,7 @@ set(URGR_CORE_SOURCES
   src/core/go1_sim.cpp
   src/core/evaluation.cpp
   src/core/dataset.cpp
+  src/core/pipelined_recognizer.cpp
   # <core sources: add new src/core/*.cpp above this line>
 )
 add_library(urgr_core ${URGR_CORE_SOURCES})
@@ -280,5 +281,10 @@ if(CATKIN_ENABLE_TESTING)
   target_compile_definitions(test_fuzz_regressions PRIVATE URGR_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
     URGR_TEST_MODELS_DIR="${URGR_TEST_MODELS_DIR}" URGR_EVAL_TEST_MODELS_DIR="${URGR_EVAL_TEST_MODELS_DIR}"
     URGR_EVAL_BINARY="$<TARGET_FILE:urgr_eval>")
+  # The recognizer pipelined over two threads (issue 8): same results, same order as the sequential one.
+  urgr_add_gtest(test_pipelined_recognizer test/test_pipelined_recognizer.cpp)
+  add_dependencies(test_pipelined_recognizer urgr_test_models)
+  target_compile_definitions(test_pipelined_recognizer PRIVATE
+    URGR_SOURCE_DIR="${PROJECT_SOURCE_DIR}" URGR_TEST_MODELS_DIR="${URGR_TEST_MODELS_DIR}")
   # <tests: add new gtest/rostest targets above this line>
 endif()

@@ -46,7 +46,19 @@ class PersonDetector {
   /// weaker boxes in the window around a tracked user: someone is known to be there).
   std::vector<PersonDetection> detectIn(const cv::Mat& bgr, const cv::Rect& region, float score_threshold);
 
+  /// Same at another square net input side (`input_size` 0 = this detector's own), which must have
+  /// been prepared with prepareInputSize(). A small zoomed region (the tracked user's window) needs
+  /// fewer net pixels than the whole frame: 256 costs ~40 % of 416.
+  std::vector<PersonDetection> detectIn(const cv::Mat& bgr, const cv::Rect& region, float score_threshold,
+                                        int input_size);
+
+  /// Loads a second net for `input_size` (its own cv::dnn::Net: switching one net between shapes
+  /// re-allocates it on every switch) and runs it once. Throws urgr::Error when the sidecar does not
+  /// allow that size. 0 or the detector's own size does nothing.
+  void prepareInputSize(int input_size);
+
   cv::Size inputSize() const;
+  float scoreThreshold() const;
 
  private:
   struct Impl;

@@ -3,7 +3,8 @@
 // them. PersonFinder runs the detector on several regions per frame:
 //   - a full-frame pass (every frame while nobody is the user, every Nth frame once the user is tracked),
 //   - overlapping zoomed tiles, a few per frame in round-robin order (the whole frame every few frames),
-//   - a zoomed window around the user's predicted box, every frame while the user is tracked,
+//   - a zoomed window around the user's predicted box, every frame while the user is tracked, at a
+//     smaller net input (the user fills a fixed share of the window, so few net pixels suffice),
 // merges the boxes, keeps identities across frames (IoU / centre distance to a constant-velocity
 // prediction) and chooses the user: the tracked user first, else by policy (highest score or largest
 // box). A bystander gets their own identity and does not take over while the user's track lives.
@@ -32,10 +33,15 @@ struct PersonFinderOptions {
   int tile_cols = 3;
   double tile_overlap = 0.25;       // fraction of a tile shared with its neighbour (> a far person's size)
   int tiles_per_frame = 2;          // tiles scanned per frame while no user is tracked
-  int tiles_per_frame_tracked = 1;  // ... and while the user is tracked (newcomers far away; 0 = none)
+  int tiles_per_frame_tracked = 0;  // ... and while the user is tracked (far newcomers; they cannot take
+                                    // over from the user anyway, and a 416 tile pass per frame was half
+                                    // the tracked CPU cost: README, Speed)
   double window_scale = 5.0;        // tracked window height = this x the user's box height (a 3x window
                                     // upsamples a far person so much that the net misses them)
   int min_window_height = 160;      // px; the tracked window never zooms in further than this
+  int window_input_size = 256;      // detector input side for the tracked window (0 = the detector's own):
+                                    // the window is 5 user heights tall, so the user is input/5 px tall
+                                    // in the net whatever their distance; 256 costs ~40 % of 416
   float window_score_threshold = 0.25f;  // the window accepts weaker boxes: the user is known to be there
   double merge_iou = 0.5;           // boxes of overlapping passes above this IoU are one person
   double match_iou = 0.2;           // a box continues a track above this IoU with the track's prediction,
@@ -69,10 +75,16 @@ class PersonFinder {
   /// (0: the detector's own threshold), as PersonDetector::detectIn.
   using DetectFn = std::function<std::vector<PersonDetection>(const cv::Mat& bgr, const cv::Rect& region,
                                                               float score_threshold)>;
+  /// Same, at a net input side of `input_size` (0: the detector's own).
+  using SizedDetectFn = std::function<std::vector<PersonDetection>(const cv::Mat& bgr, const cv::Rect& region,
+                                                                   float score_threshold, int input_size)>;
 
-  /// Runs `detector`, which must outlive the finder. Throws urgr::Error on invalid options.
+  /// Runs `detector`, which must outlive the finder (and prepares its window input size). Throws
+  /// urgr::Error on invalid options, e.g. a window_input_size the detector's sidecar does not allow.
   PersonFinder(PersonDetector& detector, const PersonFinderOptions& options);
+  /// A detector that ignores input sizes (test doubles).
   PersonFinder(DetectFn detect, const PersonFinderOptions& options);
+  PersonFinder(SizedDetectFn detect, const PersonFinderOptions& options);
 
   /// One frame of a sequence (BGR 8-bit). Throws urgr::Error on an empty or non-8UC3 frame.
   FoundPeople find(const cv::Mat& bgr);
@@ -97,12 +109,13 @@ class PersonFinder {
     cv::Rect rect;
     bool tile;    // a tile drops boxes cut by its inner edges; the full frame and user window keep all
     bool window;  // the tracked user's window (weaker boxes accepted)
+    int input_size;  // detector net input side; 0 = the detector's own
   };
   /// This frame's regions; advances the round-robin tile cursor.
   std::vector<Region> planRegions(cv::Size frame);
   cv::Rect2f predicted(const Track& track) const;
 
-  DetectFn detect_;
+  SizedDetectFn detect_;
   PersonFinderOptions options_;
   std::vector<Track> tracks_;
   int next_id_ = 0;

@@ -68,6 +68,20 @@ class Recognizer {
   /// Throws urgr::Error for an empty, too small or non-8UC3 frame; the pipeline state is unchanged.
   Recognition recognize(const cv::Mat& bgr, const CameraIntrinsics* camera = nullptr);
 
+  /// recognize() in its two stages, for PipelinedRecognizer. locate() is the stateful part (person
+  /// search and identities, range estimate, the crop) and must see the frames in order;
+  /// enhanceAndClassify() runs HQ-Net and the classifier on that crop and shares no state with
+  /// locate(), so the nets of frame t may run on another thread while frame t+1 is located.
+  struct Located {
+    Recognition result;  // everything but the nets' output; ms.detect, ms.crop filled
+    cv::Mat crop;        // the user's crop at the first net's input size; empty when no net runs
+    bool enhance = false;
+  };
+  /// Throws urgr::Error as recognize().
+  Located locate(const cv::Mat& bgr, const CameraIntrinsics* camera = nullptr);
+  /// Throws urgr::Error when a net fails.
+  Recognition enhanceAndClassify(Located located);
+
   /// Forgets tracked people and the user: for unrelated images (a dataset) or after a camera jump.
   void reset();
 

@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 #include <limits>
+#include <map>
 
 #include <opencv2/dnn.hpp>
 #include <opencv2/imgproc.hpp>
@@ -43,8 +44,15 @@ std::vector<std::string> names(const ModelSidecar& sidecar, const json& output, 
 }  // namespace
 
 struct PersonDetector::Impl {
+  /// One net input size: the sidecar's input spec resized to it, and its own net.
+  struct Variant {
+    ModelSidecar sidecar;
+    cv::dnn::Net net;
+  };
   ModelSidecar sidecar;  // input spec resized to the net input actually used
   cv::dnn::Net net;
+  std::map<int, Variant> other_sizes;  // prepared by prepareInputSize()
+  std::string onnx_path;
   PersonDetectorOptions options;
   std::vector<int> strides;
   int reg_max = 0;
@@ -70,26 +78,30 @@ struct PersonDetector::Impl {
     outputs.insert(outputs.end(), boxes.begin(), boxes.end());
   }
 
-  void chooseInputSize(const std::string& onnx_path) {
-    if (options.input_size == 0) return;
-    const json& input = sidecar.raw.at("input");
+  /// Resizes `spec`'s input to `size` x `size` where the sidecar allows it; throws naming the size.
+  static void resizeInput(ModelSidecar& spec, int size, const std::string& onnx_path) {
+    const json& input = spec.raw.at("input");
     const int multiple = input.value("any_size_multiple_of", 0);
-    const int trained = sidecar.input.width;
-    const bool allowed = options.input_size == trained && options.input_size == sidecar.input.height;
-    if (!allowed && (multiple <= 0 || options.input_size % multiple != 0 || options.input_size < multiple)) {
-      throw Error("person detector " + onnx_path + ": input_size " + std::to_string(options.input_size) +
+    const int trained = spec.input.width;
+    const bool allowed = size == trained && size == spec.input.height;
+    if (!allowed && (multiple <= 0 || size % multiple != 0 || size < multiple)) {
+      throw Error("person detector " + onnx_path + ": input_size " + std::to_string(size) +
                   " is not supported (the sidecar allows " +
                   (multiple > 0 ? "multiples of " + std::to_string(multiple) : std::to_string(trained) + " only") + ")");
     }
-    sidecar.input.width = sidecar.input.height = options.input_size;
+    spec.input.width = spec.input.height = size;
+  }
+
+  void chooseInputSize(const std::string& path) {
+    if (options.input_size != 0) resizeInput(sidecar, options.input_size, path);
   }
 
   /// Decodes one stride level: sigmoid scores [N, classes], GFL distributions [N, 4*(reg_max+1)]
   /// over an fw x fh grid (row-major). Boxes are in net-input pixels.
-  void decodeLevel(const cv::Mat& scores, const cv::Mat& boxes, int stride, float threshold,
-                   std::vector<cv::Rect2d>& out_boxes, std::vector<float>& out_scores) const {
-    const int fw = (sidecar.input.width + stride - 1) / stride;
-    const int fh = (sidecar.input.height + stride - 1) / stride;
+  void decodeLevel(const ModelInputSpec& input, const cv::Mat& scores, const cv::Mat& boxes, int stride,
+                   float threshold, std::vector<cv::Rect2d>& out_boxes, std::vector<float>& out_scores) const {
+    const int fw = (input.width + stride - 1) / stride;
+    const int fh = (input.height + stride - 1) / stride;
     const int cells = fw * fh;
     const int bins = reg_max + 1;
     if (scores.dims != 3 || boxes.dims != 3 || scores.size[1] != cells || boxes.size[1] != cells ||
@@ -122,13 +134,18 @@ struct PersonDetector::Impl {
   }
 
   std::vector<PersonDetection> run(const cv::Mat& image, cv::Point2d offset, float threshold) {
-    const cv::Mat blob = sidecar.makeBlob(image);
+    return run(sidecar, net, image, offset, threshold);
+  }
+
+  std::vector<PersonDetection> run(const ModelSidecar& spec, cv::dnn::Net& variant_net, const cv::Mat& image,
+                                   cv::Point2d offset, float threshold) {
+    const cv::Mat blob = spec.makeBlob(image);
     std::vector<cv::Mat> results;
     const int saved_threads = cv::getNumThreads();
     if (options.threads > 0) cv::setNumThreads(options.threads);
     try {
-      net.setInput(blob, sidecar.input.name);
-      net.forward(results, outputs);
+      variant_net.setInput(blob, spec.input.name);
+      variant_net.forward(results, outputs);
     } catch (const cv::Exception& e) {
       if (options.threads > 0) cv::setNumThreads(saved_threads);
       throw Error("person detector " + sidecar.onnx_file + ": inference failed (" + e.msg + ")");
@@ -139,12 +156,12 @@ struct PersonDetector::Impl {
     std::vector<float> scores;
     const std::size_t levels = strides.size();
     for (std::size_t level = 0; level < levels; ++level) {
-      decodeLevel(results[level], results[levels + level], strides[level], threshold, boxes, scores);
+      decodeLevel(spec.input, results[level], results[levels + level], strides[level], threshold, boxes, scores);
     }
     std::vector<int> keep;
     cv::dnn::NMSBoxes(boxes, scores, threshold, options.nms_threshold, keep);
-    const double sx = static_cast<double>(image.cols) / sidecar.input.width;
-    const double sy = static_cast<double>(image.rows) / sidecar.input.height;
+    const double sx = static_cast<double>(image.cols) / spec.input.width;
+    const double sy = static_cast<double>(image.rows) / spec.input.height;
     std::vector<PersonDetection> found;
     for (int k : keep) {
       // Clamp to the image: GFL distances may reach past the border for people cut by it.
@@ -187,6 +204,7 @@ PersonDetector::PersonDetector(const std::string& onnx_path, const PersonDetecto
   impl_->readOutputSpec();
   impl_->chooseInputSize(onnx_path);
   impl_->sidecar.onnx_file = onnx_path;  // the file we load, for messages
+  impl_->onnx_path = onnx_path;
   impl_->net = loadOnnxNet(onnx_path);
   // Run once now, so that a graph that loads but cannot run (or has other outputs) fails at start-up.
   const auto names = impl_->net.getUnconnectedOutLayersNames();
@@ -217,6 +235,29 @@ std::vector<PersonDetection> PersonDetector::detectIn(const cv::Mat& bgr, const 
 
 std::vector<PersonDetection> PersonDetector::detectIn(const cv::Mat& bgr, const cv::Rect& region,
                                                       float score_threshold) {
+  return detectIn(bgr, region, score_threshold, 0);
+}
+
+void PersonDetector::prepareInputSize(int input_size) {
+  if (input_size < 0) throw Error("person detector: input_size must be >= 0, got " + std::to_string(input_size));
+  if (input_size == 0 || input_size == impl_->sidecar.input.width || impl_->other_sizes.count(input_size) > 0) return;
+  Impl::Variant variant{impl_->sidecar, loadOnnxNet(impl_->onnx_path)};
+  Impl::resizeInput(variant.sidecar, input_size, impl_->onnx_path);
+  impl_->run(variant.sidecar, variant.net, cv::Mat(input_size, input_size, CV_8UC3, cv::Scalar::all(127)),
+             cv::Point2d(), impl_->options.score_threshold);
+  impl_->other_sizes.emplace(input_size, std::move(variant));
+}
+
+std::vector<PersonDetection> PersonDetector::detectIn(const cv::Mat& bgr, const cv::Rect& region,
+                                                      float score_threshold, int input_size) {
+  Impl::Variant* variant = nullptr;
+  if (input_size != 0 && input_size != impl_->sidecar.input.width) {
+    const auto found = impl_->other_sizes.find(input_size);
+    if (found == impl_->other_sizes.end()) {
+      throw Error("person detector: input_size " + std::to_string(input_size) + " was not prepared (prepareInputSize)");
+    }
+    variant = &found->second;
+  }
   if (!(score_threshold > 0.0f && score_threshold <= 1.0f)) {
     throw Error("person detector: score threshold must be in (0, 1], got " + std::to_string(score_threshold));
   }
@@ -229,8 +270,13 @@ std::vector<PersonDetection> PersonDetector::detectIn(const cv::Mat& bgr, const 
                 std::to_string(region.width) + "x" + std::to_string(region.height) + " lies outside the " +
                 std::to_string(bgr.cols) + "x" + std::to_string(bgr.rows) + " frame");
   }
+  if (variant != nullptr) {
+    return impl_->run(variant->sidecar, variant->net, bgr(clipped), cv::Point2d(clipped.x, clipped.y), score_threshold);
+  }
   return impl_->run(bgr(clipped), cv::Point2d(clipped.x, clipped.y), score_threshold);
 }
+
+float PersonDetector::scoreThreshold() const { return impl_->options.score_threshold; }
 
 cv::Size PersonDetector::inputSize() const { return {impl_->sidecar.input.width, impl_->sidecar.input.height}; }
 

@@ -83,6 +83,7 @@ void PersonFinderOptions::validate() const {
   requireRange("tiles_per_frame_tracked", tiles_per_frame_tracked, 0, 64);
   requireRange("window_scale", window_scale, 1.2, 20.0);
   requireRange("min_window_height", min_window_height, 16, 4096);
+  requireRange("window_input_size", window_input_size, 0, 4096);
   requireRange("window_score_threshold", window_score_threshold, 0.01f, 1.0f);
   requireRange("merge_iou", merge_iou, 0.05, 1.0);
   requireRange("match_iou", match_iou, 0.01, 1.0);
@@ -92,12 +93,27 @@ void PersonFinderOptions::validate() const {
 
 PersonFinder::PersonFinder(PersonDetector& detector, const PersonFinderOptions& options)
     : PersonFinder(
-          [&detector](const cv::Mat& bgr, const cv::Rect& region, float score_threshold) {
-            return score_threshold > 0 ? detector.detectIn(bgr, region, score_threshold) : detector.detectIn(bgr, region);
+          [&detector](const cv::Mat& bgr, const cv::Rect& region, float score_threshold, int input_size) {
+            return detector.detectIn(bgr, region, score_threshold > 0 ? score_threshold : detector.scoreThreshold(),
+                                     input_size);
           },
-          options) {}
+          options) {
+  if (options_.small_person_search) {
+    try {
+      detector.prepareInputSize(options_.window_input_size);
+    } catch (const Error& e) {
+      throw Error(std::string("person finder parameter window_input_size: ") + e.what());
+    }
+  }
+}
 
 PersonFinder::PersonFinder(DetectFn detect, const PersonFinderOptions& options)
+    : PersonFinder(detect ? SizedDetectFn([detect](const cv::Mat& bgr, const cv::Rect& region, float score_threshold,
+                                                   int) { return detect(bgr, region, score_threshold); })
+                          : SizedDetectFn(),
+                   options) {}
+
+PersonFinder::PersonFinder(SizedDetectFn detect, const PersonFinderOptions& options)
     : detect_(std::move(detect)), options_(options) {
   options_.validate();
   if (!detect_) throw Error("person finder: no detector given");
@@ -123,7 +139,7 @@ std::vector<PersonFinder::Region> PersonFinder::planRegions(cv::Size frame) {
   const bool tracking = user != tracks_.end();
   bool full_frame = !options_.small_person_search || !tracking || frame_index_ % options_.full_frame_every == 0;
   std::vector<Region> regions;
-  if (full_frame) regions.push_back({whole, false, false});
+  if (full_frame) regions.push_back({whole, false, false, 0});
   if (!options_.small_person_search) return regions;
 
   if (tracking) {
@@ -135,9 +151,12 @@ std::vector<PersonFinder::Region> PersonFinder::planRegions(cv::Size frame) {
       const cv::Point2f c = centre(box);
       const int x = static_cast<int>(std::clamp(c.x - width / 2, 0.0, frame.width - width));
       const int y = static_cast<int>(std::clamp(c.y - height / 2, 0.0, frame.height - height));
-      regions.push_back({cv::Rect(x, y, static_cast<int>(width), static_cast<int>(height)), false, true});
+      regions.push_back({cv::Rect(x, y, static_cast<int>(width), static_cast<int>(height)), false, true,
+                         options_.window_input_size});
     } else if (!full_frame) {
-      regions.push_back({whole, false, false});  // a near user: the window would be the frame itself
+      // A near user: their window would be the frame itself. A plain pass over it, but at the window's
+      // net input: the user is over 1/window_scale of the frame tall, so still >= input/window_scale px.
+      regions.push_back({whole, false, false, options_.window_input_size});
     }
   }
   const int tiles = options_.tile_rows * options_.tile_cols;
@@ -152,7 +171,7 @@ std::vector<PersonFinder::Region> PersonFinder::planRegions(cv::Size frame) {
     const int y0 = static_cast<int>(std::lround(row * th * (1 - options_.tile_overlap)));
     const int x1 = col == options_.tile_cols - 1 ? frame.width : static_cast<int>(std::lround(x0 + tw));
     const int y1 = row == options_.tile_rows - 1 ? frame.height : static_cast<int>(std::lround(y0 + th));
-    regions.push_back({cv::Rect(x0, y0, x1 - x0, y1 - y0), true, false});
+    regions.push_back({cv::Rect(x0, y0, x1 - x0, y1 - y0), true, false, 0});
   }
   next_tile_ = (next_tile_ + scan) % tiles;
   return regions;
@@ -169,7 +188,8 @@ FoundPeople PersonFinder::find(const cv::Mat& bgr) {
   for (const Region& region : planRegions(bgr.size())) {
     out.regions.push_back(region.rect);
     ++out.passes;
-    for (const auto& d : detect_(bgr, region.rect, region.window ? options_.window_score_threshold : 0.0f)) {
+    const float threshold = region.window ? options_.window_score_threshold : 0.0f;
+    for (const auto& d : detect_(bgr, region.rect, threshold, region.input_size)) {
       if (region.tile && cutByRegion(d.box, region.rect, bgr.size())) continue;
       all.push_back({d, region.window});
     }

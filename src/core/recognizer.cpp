@@ -78,14 +78,18 @@ std::vector<std::string> Recognizer::describeStages() const {
 }
 
 Recognition Recognizer::recognize(const cv::Mat& bgr, const CameraIntrinsics* camera) {
+  return enhanceAndClassify(locate(bgr, camera));
+}
+
+Recognizer::Located Recognizer::locate(const cv::Mat& bgr, const CameraIntrinsics* camera) {
   if (bgr.empty()) throw Error("empty frame");
   if (bgr.type() != CV_8UC3) throw Error("frame must be 8-bit 3-channel BGR");
   if (bgr.cols < config_.min_image_size || bgr.rows < config_.min_image_size) {
     throw Error("frame of " + std::to_string(bgr.cols) + "x" + std::to_string(bgr.rows) +
                 " is smaller than min_image_size " + std::to_string(config_.min_image_size));
   }
-  const auto start = std::chrono::steady_clock::now();
-  Recognition result;
+  Located located;
+  Recognition& result = located.result;
 
   auto stage = std::chrono::steady_clock::now();
   if (finder_) {
@@ -113,29 +117,36 @@ Recognition Recognizer::recognize(const cv::Mat& bgr, const CameraIntrinsics* ca
 
     if (hqnet_ || classifier_) {
       // Crop straight to the size of the first net that will see it: one resize, as in training.
-      const bool enhance = hqnet_ && std::hypot(box.width, box.height) < config_.hqnet_max_diagonal_px;
+      located.enhance = hqnet_ && std::hypot(box.width, box.height) < config_.hqnet_max_diagonal_px;
       stage = std::chrono::steady_clock::now();
       result.crop_region = cropRegion(box, bgr.size(), crop_ratio_);
-      const cv::Size crop_size = enhance || !classifier_ ? hqnet_->inputSize() : classifier_->inputSize();
-      cv::Mat crop = cropUser(bgr, box, crop_size, crop_ratio_);
+      const cv::Size crop_size = located.enhance || !classifier_ ? hqnet_->inputSize() : classifier_->inputSize();
+      located.crop = cropUser(bgr, box, crop_size, crop_ratio_);
       result.ms.crop = millisecondsSince(stage);
-
-      if (enhance) {
-        stage = std::chrono::steady_clock::now();
-        crop = hqnet_->enhance(crop);
-        result.enhanced = true;
-        result.ms.enhance = millisecondsSince(stage);
-      }
-      if (classifier_) {
-        stage = std::chrono::steady_clock::now();
-        result.scores = classifier_->classify(crop);
-        result.classified = true;
-        result.ms.classify = millisecondsSince(stage);
-      }
     }
   }
-  result.ms.total = millisecondsSince(start);
-  return result;
+  result.ms.total = result.ms.detect + result.ms.crop;
+  return located;
+}
+
+Recognition Recognizer::enhanceAndClassify(Located located) {
+  Recognition& result = located.result;
+  if (located.crop.empty()) return std::move(result);
+  cv::Mat crop = std::move(located.crop);
+  if (located.enhance) {
+    const auto stage = std::chrono::steady_clock::now();
+    crop = hqnet_->enhance(crop);
+    result.enhanced = true;
+    result.ms.enhance = millisecondsSince(stage);
+  }
+  if (classifier_) {
+    const auto stage = std::chrono::steady_clock::now();
+    result.scores = classifier_->classify(crop);
+    result.classified = true;
+    result.ms.classify = millisecondsSince(stage);
+  }
+  result.ms.total += result.ms.enhance + result.ms.classify;
+  return std::move(result);
 }
 
 }  // namespace urgr

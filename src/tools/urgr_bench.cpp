@@ -1,9 +1,13 @@
-// urgr_bench: times the core Recognizer stage by stage over N frames (a clip, an image folder, or
-// frames it renders itself), and prints median / p95 per stage, sustained frames per second, CPU use
-// and peak RSS. The last line of its output is one JSON object with those figures.
+// urgr_bench: times the core Recognizer stage by stage over N frames (a clip, an image folder, a
+// labelled dataset, or frames it renders itself), and prints median / p95 per stage, sustained frames
+// per second, CPU use and peak RSS. The last line of its output is one JSON object with those figures.
+// --pipelined runs the PipelinedRecognizer (person search and nets on two threads) instead of the
+// sequential one; --dataset also scores the user box against the labels (the accuracy guard of the
+// speed settings: the user found with IoU >= 0.5, per distance).
 //
-//   urgr_bench [--models DIR] [--source CLIP|FOLDER] [--frames N] [--warmup N] [--threads N]
-//              [--reference CMD]
+//   urgr_bench [--models DIR] [--source CLIP|FOLDER | --dataset DIR] [--frames N] [--warmup N]
+//              [--threads N] [--pipelined] [--window-input N] [--window-scale S] [--detector-input N]
+//              [--tiles-tracked N] [--full-every N] [--plain] [--reference CMD]
 #include <sys/resource.h>
 
 #include <algorithm>
@@ -11,7 +15,9 @@
 #include <cstdio>
 #include <filesystem>
 #include <iostream>
+#include <fstream>
 #include <map>
+#include <mutex>
 #include <string>
 #include <vector>
 
@@ -20,8 +26,10 @@
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 
+#include "urgr/dataset.hpp"
 #include "urgr/error.hpp"
 #include "urgr/frame_source.hpp"
+#include "urgr/pipelined_recognizer.hpp"
 #include "urgr/recognizer.hpp"
 
 namespace {
@@ -74,11 +82,36 @@ std::vector<cv::Mat> syntheticFrames() {
   return frames;
 }
 
+/// The 1-minute load average: every timing on a shared machine is reported with it.
+double loadAverage() {
+  std::ifstream file("/proc/loadavg");
+  double load = -1;
+  file >> load;
+  return load;
+}
+
+double iou(const cv::Rect2f& a, const cv::Rect2d& b) {
+  const cv::Rect2d a2(a.x, a.y, a.width, a.height);
+  const double inter = (a2 & b).area();
+  const double uni = a2.area() + b.area() - inter;
+  return uni > 0 ? inter / uni : 0.0;
+}
+
+int usage(std::ostream& out, int code) {
+  out << "usage: urgr_bench [--models DIR] [--source CLIP|FOLDER | --dataset DIR] [--frames N] [--warmup N]\n"
+         "                  [--threads N] [--pipelined] [--window-input N] [--window-scale S] [--detector-input N]\n"
+         "                  [--tiles-tracked N] [--full-every N] [--plain]\n"
+         "                  [--reference 'CMD'  (a reference pipeline printing a JSON line with \"fps\")]\n";
+  return code;
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
-  std::string models_dir = URGR_MODELS_DIR, source, reference;
+  std::string models_dir = URGR_MODELS_DIR, source, dataset_dir, reference;
   int frames_wanted = 200, warmup = 10, threads = 2;
+  bool pipelined = false;
+  urgr::RecognizerConfig config;
   for (int i = 1; i < argc; ++i) {
     const std::string arg = argv[i];
     auto value = [&]() -> std::string {
@@ -88,21 +121,37 @@ int main(int argc, char** argv) {
       }
       return argv[++i];
     };
+    auto integer = [&]() {
+      const std::string text = value();
+      try {
+        return std::stoi(text);
+      } catch (const std::exception&) {
+        std::cerr << "urgr_bench: " << arg << " needs an integer, got '" << text << "'\n";
+        std::exit(2);
+      }
+    };
     if (arg == "--models") models_dir = value();
     else if (arg == "--source") source = value();
-    else if (arg == "--frames") frames_wanted = std::stoi(value());
-    else if (arg == "--warmup") warmup = std::stoi(value());
-    else if (arg == "--threads") threads = std::stoi(value());
+    else if (arg == "--dataset") dataset_dir = value();
+    else if (arg == "--frames") frames_wanted = integer();
+    else if (arg == "--warmup") warmup = integer();
+    else if (arg == "--threads") threads = integer();
+    else if (arg == "--pipelined") pipelined = true;
+    else if (arg == "--window-input") config.finder.window_input_size = integer();
+    else if (arg == "--detector-input") config.detector.input_size = integer();
+    else if (arg == "--window-scale") config.finder.window_scale = std::atof(value().c_str());
+    else if (arg == "--tiles-tracked") config.finder.tiles_per_frame_tracked = integer();
+    else if (arg == "--full-every") config.finder.full_frame_every = integer();
+    else if (arg == "--plain") config.finder.small_person_search = false;
     else if (arg == "--reference") reference = value();
-    else {
-      std::cerr << "usage: urgr_bench [--models DIR] [--source CLIP|FOLDER] [--frames N] [--warmup N] [--threads N]\n"
-                   "                  [--reference 'CMD'  (a reference pipeline printing a JSON line with \"fps\")]\n";
-      return arg == "-h" || arg == "--help" ? 0 : 2;
-    }
+    else if (arg == "-h" || arg == "--help") return usage(std::cout, 0);
+    else return usage(std::cerr, 2);
+  }
+  if (frames_wanted < 1 || warmup < 0 || threads < 1 || (!source.empty() && !dataset_dir.empty())) {
+    return usage(std::cerr, 2);
   }
   cv::setNumThreads(threads);
 
-  urgr::RecognizerConfig config;
   auto model = [&](const char* file) {
     const auto path = fs::path(models_dir) / file;
     return fs::exists(path) ? path.string() : std::string();
@@ -112,12 +161,21 @@ int main(int argc, char** argv) {
   config.classifier_model = model("gvit.onnx");
 
   try {
-    urgr::Recognizer recognizer(config);
-    for (const auto& line : recognizer.describeStages()) std::cout << "# " << line << "\n";
-
+    const double load_start = loadAverage();
     // Decoding is timed too: frames are kept encoded in memory, as a camera driver hands them over.
     std::vector<std::vector<uchar>> encoded;
-    if (source.empty()) {
+    std::vector<urgr::DatasetRecord> labels;  // one per encoded frame with --dataset
+    if (!dataset_dir.empty()) {
+      const urgr::Dataset dataset = urgr::Dataset::read(dataset_dir);
+      for (const auto& record : dataset.records) {
+        if (static_cast<int>(encoded.size()) >= frames_wanted) break;
+        const std::string path = dataset.pathOf(record.image);
+        std::ifstream file(path, std::ios::binary);
+        if (!file) throw urgr::Error("dataset " + dataset_dir + ": cannot read " + path);
+        encoded.emplace_back(std::istreambuf_iterator<char>(file), std::istreambuf_iterator<char>());
+        labels.push_back(record);
+      }
+    } else if (source.empty()) {
       for (const auto& f : syntheticFrames()) {
         encoded.emplace_back();
         cv::imencode(".jpg", f, encoded.back());
@@ -137,41 +195,127 @@ int main(int argc, char** argv) {
 
     const urgr::CameraIntrinsics camera = urgr::CameraIntrinsics::fromFieldOfView(640, 480, 65.0 * M_PI / 180.0);
     std::map<std::string, std::vector<double>> ms;
-    for (int n = 0; n < warmup; ++n) recognizer.recognize(cv::imdecode(encoded[n % encoded.size()], cv::IMREAD_COLOR), &camera);
-    const double cpu_start = cpuSeconds();
-    const auto wall_start = Clock::now();
-    for (int n = 0; n < frames_wanted; ++n) {
-      const auto t0 = Clock::now();
-      const cv::Mat frame = cv::imdecode(encoded[n % encoded.size()], cv::IMREAD_COLOR);
-      const double decode = std::chrono::duration<double, std::milli>(Clock::now() - t0).count();
-      const urgr::Recognition r = recognizer.recognize(frame, &camera);
-      ms["decode"].push_back(decode);
+    std::vector<double> decode_ms(static_cast<std::size_t>(frames_wanted));
+    struct Score {
+      int frames = 0, user_found = 0;
+    };
+    std::map<double, Score> recall;  // by labelled distance
+    std::string first_error;
+    std::mutex results_mutex;  // the pipelined recognizer delivers on its worker thread
+    auto record = [&](int n, const urgr::Recognition& r, double latency) {
+      std::lock_guard<std::mutex> lock(results_mutex);
+      ms["decode"].push_back(decode_ms[static_cast<std::size_t>(n)]);
       ms["detect"].push_back(r.ms.detect);
       ms["crop"].push_back(r.ms.crop);
       if (r.enhanced) ms["hqnet"].push_back(r.ms.enhance);
       if (r.classified) ms["gvit"].push_back(r.ms.classify);
-      ms["total"].push_back(decode + r.ms.total);
+      ms["total"].push_back(decode_ms[static_cast<std::size_t>(n)] + r.ms.total);
+      ms["latency"].push_back(decode_ms[static_cast<std::size_t>(n)] + latency);
+      if (!labels.empty()) {
+        const auto& label = labels[static_cast<std::size_t>(n) % labels.size()];
+        if (!label.person_box) return;
+        Score& score = recall[label.distance_m];
+        ++score.frames;
+        score.user_found += r.user_found() && iou(r.persons[static_cast<std::size_t>(r.user)].box, *label.person_box) >= 0.5;
+      }
+    };
+    // Frame n of the timed run, or (timed = false) of the warm-up.
+    auto decode = [&](int n, bool timed) {
+      const auto t0 = Clock::now();
+      cv::Mat frame = cv::imdecode(encoded[static_cast<std::size_t>(n) % encoded.size()], cv::IMREAD_COLOR);
+      if (timed) decode_ms[static_cast<std::size_t>(n)] = std::chrono::duration<double, std::milli>(Clock::now() - t0).count();
+      return frame;
+    };
+
+    std::unique_ptr<urgr::Recognizer> sequential;
+    std::unique_ptr<urgr::PipelinedRecognizer> pipeline;
+    bool recording = false;
+    if (pipelined) {
+      pipeline = std::make_unique<urgr::PipelinedRecognizer>(config, [&](urgr::PipelinedResult&& result) {
+        if (!recording) return;
+        if (!result.ok()) {
+          std::lock_guard<std::mutex> lock(results_mutex);
+          if (first_error.empty()) first_error = result.error;
+          return;
+        }
+        record(static_cast<int>(result.tag), result.recognition, result.latency_ms);
+      });
+    } else {
+      sequential = std::make_unique<urgr::Recognizer>(config);
     }
+    urgr::Recognizer& recognizer = pipelined ? *pipeline->recognizer() : *sequential;
+    std::cout << "# mode: " << (pipelined ? "pipelined (person search | HQ-Net + GViT on a second thread)" : "sequential")
+              << ", " << threads << " OpenCV thread(s), tracked window input "
+              << (config.finder.window_input_size > 0 ? std::to_string(config.finder.window_input_size) : "= detector's")
+              << ", tiles per tracked frame " << config.finder.tiles_per_frame_tracked << ", full frame every "
+              << config.finder.full_frame_every << " tracked frames\n";
+    for (const auto& line : recognizer.describeStages()) std::cout << "# " << line << "\n";
+
+    for (int n = 0; n < warmup; ++n) {
+      const cv::Mat frame = decode(n, false);
+      if (pipelined) pipeline->submit(frame, &camera); else recognizer.recognize(frame, &camera);
+    }
+    if (pipelined) pipeline->flush();
+    recognizer.reset();  // the scored sequence starts with nobody tracked, like a new session
+    recording = true;
+    const double cpu_start = cpuSeconds();
+    const auto wall_start = Clock::now();
+    for (int n = 0; n < frames_wanted; ++n) {
+      const cv::Mat frame = decode(n, true);
+      if (pipelined) {
+        pipeline->submit(frame, &camera, static_cast<std::uint64_t>(n));
+      } else {
+        const auto t0 = Clock::now();
+        const urgr::Recognition r = recognizer.recognize(frame, &camera);
+        record(n, r, std::chrono::duration<double, std::milli>(Clock::now() - t0).count());
+      }
+    }
+    if (pipelined) pipeline->flush();
     const double wall = std::chrono::duration<double>(Clock::now() - wall_start).count();
     const double cpu = cpuSeconds() - cpu_start;
+    if (!first_error.empty()) throw urgr::Error("a frame failed: " + first_error);
 
     json out;
     out["frames"] = frames_wanted;
     out["distinct_frames"] = encoded.size();
     out["threads"] = threads;
-    out["source"] = source.empty() ? "synthetic" : source;
+    out["mode"] = pipelined ? "pipelined" : "sequential";
+    out["source"] = !dataset_dir.empty() ? dataset_dir : source.empty() ? "synthetic" : source;
+    out["finder"] = {{"small_person_search", config.finder.small_person_search},
+                     {"window_input_size", config.finder.window_input_size},
+                     {"window_scale", config.finder.window_scale},
+                     {"detector_input_size", config.detector.input_size},
+                     {"tiles_per_frame_tracked", config.finder.tiles_per_frame_tracked},
+                     {"full_frame_every", config.finder.full_frame_every}};
     std::printf("%-8s %9s %9s %9s %7s\n", "stage", "median_ms", "p95_ms", "mean_ms", "count");
-    for (const char* stage : {"decode", "detect", "crop", "hqnet", "gvit", "total"}) {
+    for (const char* stage : {"decode", "detect", "crop", "hqnet", "gvit", "total", "latency"}) {
       const Stats s = summarise(ms[stage]);
       std::printf("%-8s %9.2f %9.2f %9.2f %7zu\n", stage, s.median, s.p95, s.mean, ms[stage].size());
       out["stages"][stage] = {{"median_ms", s.median}, {"p95_ms", s.p95}, {"mean_ms", s.mean}, {"count", ms[stage].size()}};
     }
     out["fps"] = frames_wanted / wall;
     out["cpu_percent"] = 100.0 * cpu / wall;
+    out["cpu_ms_per_frame"] = 1000.0 * cpu / frames_wanted;
     out["peak_rss_mb"] = peakRssMb();
+    out["loadavg_start"] = load_start;
+    out["loadavg_end"] = loadAverage();
     out["models"] = {{"detector", config.detector_model}, {"hqnet", config.hqnet_model}, {"classifier", config.classifier_model}};
-    std::printf("sustained %.1f frames/s, CPU %.0f%%, peak RSS %.0f MB\n", out["fps"].get<double>(),
-                out["cpu_percent"].get<double>(), out["peak_rss_mb"].get<double>());
+    std::printf("sustained %.1f frames/s, CPU %.0f%% (%.1f ms per frame), peak RSS %.0f MB, load average %.2f -> %.2f\n",
+                out["fps"].get<double>(), out["cpu_percent"].get<double>(), out["cpu_ms_per_frame"].get<double>(),
+                out["peak_rss_mb"].get<double>(), load_start, out["loadavg_end"].get<double>());
+    if (!recall.empty()) {
+      int frames = 0, found = 0;
+      std::printf("%-12s %7s %10s\n", "distance_m", "frames", "user_found");
+      for (const auto& [distance, score] : recall) {
+        std::printf("%-12.1f %7d %10.3f\n", distance, score.frames, static_cast<double>(score.user_found) / score.frames);
+        out["user_recall_by_distance"][std::to_string(static_cast<int>(std::lround(distance)))] =
+            static_cast<double>(score.user_found) / score.frames;
+        frames += score.frames;
+        found += score.user_found;
+      }
+      out["user_recall"] = static_cast<double>(found) / frames;
+      std::printf("user found (IoU >= 0.5 with the label) in %.3f of %d labelled frames\n", out["user_recall"].get<double>(), frames);
+    }
 
     if (!reference.empty()) {
       // The reference prints one JSON line with "fps" last; the speed ratio is the headline figure.

@@ -1,0 +1,89 @@
+// The Recognizer spread over two threads: the person search of frame t+1 runs in the caller's thread
+// while HQ-Net + GViT of frame t run on a worker, so the two largest stages use both cores (each net on
+// one OpenCV thread is as fast as on two at these sizes: training/MODEL_CHOICES.md). Results come out
+// in submission order, each with the caller's tag, and every submitted frame gets exactly one result:
+// a recognition, or the error of the stage that failed on it.
+#pragma once
+
+#include <chrono>
+#include <condition_variable>
+#include <cstdint>
+#include <deque>
+#include <exception>
+#include <functional>
+#include <memory>
+#include <mutex>
+#include <string>
+#include <thread>
+
+#include "urgr/recognizer.hpp"
+
+namespace urgr {
+
+struct PipelinedResult {
+  std::uint64_t sequence = 0;  // 0, 1, 2, ... in submit() order
+  std::uint64_t tag = 0;       // the caller's, e.g. the image stamp
+  Recognition recognition;     // meaningful when ok()
+  std::string error;           // what the failing stage threw; empty when ok()
+  double latency_ms = 0;       // submit() call to delivery
+
+  bool ok() const { return error.empty(); }
+  /// The recognition; throws urgr::Error with the stage's message when that frame failed.
+  const Recognition& get() const;
+};
+
+class PipelinedRecognizer {
+ public:
+  using ResultCallback = std::function<void(PipelinedResult&& result)>;
+  using LocateStage = std::function<Recognizer::Located(const cv::Mat& bgr, const CameraIntrinsics* camera)>;
+  using NetStage = std::function<Recognition(Recognizer::Located located)>;
+
+  /// Loads the models as Recognizer does (throws urgr::Error naming the file). `on_result` runs on
+  /// the worker thread, one call at a time, in submission order. config.detector.threads is ignored:
+  /// both stages run on the process-wide cv::setNumThreads() (1 spreads the stages best over 2 cores).
+  PipelinedRecognizer(const RecognizerConfig& config, ResultCallback on_result);
+  /// The two stages given directly (tests inject slow or failing stages).
+  PipelinedRecognizer(LocateStage locate, NetStage nets, ResultCallback on_result);
+  /// Delivers every frame still in flight, then stops the worker.
+  ~PipelinedRecognizer();
+  PipelinedRecognizer(const PipelinedRecognizer&) = delete;
+  PipelinedRecognizer& operator=(const PipelinedRecognizer&) = delete;
+
+  /// Locates the user in `bgr` now, in this thread, and queues the nets for the worker; blocks while
+  /// the worker has not yet taken the previous frame (at most two frames in flight). A bad frame is
+  /// not thrown here: its result carries the error, in its place. Throws urgr::Error when the result
+  /// callback threw on an earlier frame (that frame's result was not delivered).
+  std::uint64_t submit(const cv::Mat& bgr, const CameraIntrinsics* camera = nullptr, std::uint64_t tag = 0);
+
+  /// Waits until every submitted frame has been delivered. Throws as submit().
+  void flush();
+
+  /// The sequential recognizer behind the stages (null when built from stage functions); call its
+  /// reset() only between flush() and the next submit().
+  Recognizer* recognizer() { return recognizer_.get(); }
+
+ private:
+  struct Job {
+    PipelinedResult result;
+    Recognizer::Located located;
+    std::chrono::steady_clock::time_point submitted;
+  };
+  void work();
+  void rethrowCallbackFailure();
+
+  std::unique_ptr<Recognizer> recognizer_;
+  LocateStage locate_;
+  NetStage nets_;
+  ResultCallback on_result_;
+
+  std::mutex mutex_;
+  std::condition_variable changed_;
+  std::deque<Job> queue_;   // located frames waiting for the nets (at most one)
+  bool busy_ = false;       // the worker is running the nets or the callback
+  bool stopping_ = false;
+  std::string callback_failure_;
+  std::uint64_t next_sequence_ = 0;
+  std::thread worker_;      // last: starts once everything above exists
+};
+
+}  // namespace urgr

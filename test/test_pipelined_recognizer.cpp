@@ -1,0 +1,295 @@
+// PipelinedRecognizer (issue 8): the same results in the same order as the sequential Recognizer, one
+// result per submitted frame whatever a stage throws, and the two stages really overlap. Also the
+// smaller detector input of the tracked window that makes the search cheap enough to pipeline.
+#include <atomic>
+#include <chrono>
+#include <filesystem>
+#include <thread>
+
+#include <gtest/gtest.h>
+#include <opencv2/imgcodecs.hpp>
+
+#include "urgr/error.hpp"
+#include "urgr/person_detector.hpp"
+#include "urgr/person_finder.hpp"
+#include "urgr/pipelined_recognizer.hpp"
+
+namespace {
+
+namespace fs = std::filesystem;
+using Clock = std::chrono::steady_clock;
+
+const std::string kDetector = URGR_SOURCE_DIR "/models/person_detector.onnx";
+
+urgr::RecognizerConfig fullConfig() {
+  urgr::RecognizerConfig config;
+  config.detector_model = kDetector;
+  config.hqnet_model = URGR_TEST_MODELS_DIR "/hqnet.onnx";
+  config.classifier_model = URGR_TEST_MODELS_DIR "/gvit.onnx";
+  return config;
+}
+
+// Consecutive demo-clip frames across the clip's cut from 4 m to 8 m: the search from scratch, the
+// tracked window, a new identity, HQ-Net (the 8 m user) and its skipping (the 4 m user) all take part.
+std::vector<cv::Mat> demoFrames() {
+  std::vector<cv::Mat> frames;
+  {
+    for (int i = 40; i < 54; ++i) {
+      char name[64];
+      std::snprintf(name, sizeof name, "/test/fixtures/demo/frames/frame_%05d.jpg", i);
+      frames.push_back(cv::imread(std::string(URGR_SOURCE_DIR) + name, cv::IMREAD_COLOR));
+      EXPECT_FALSE(frames.back().empty()) << name;
+    }
+  }
+  return frames;
+}
+
+void expectSameRecognition(const urgr::Recognition& a, const urgr::Recognition& b, std::size_t frame) {
+  SCOPED_TRACE("frame " + std::to_string(frame));
+  ASSERT_EQ(a.persons.size(), b.persons.size());
+  for (std::size_t p = 0; p < a.persons.size(); ++p) {
+    EXPECT_EQ(a.persons[p].box, b.persons[p].box);
+    EXPECT_EQ(a.persons[p].score, b.persons[p].score);
+  }
+  EXPECT_EQ(a.user, b.user);
+  EXPECT_EQ(a.user_id, b.user_id);
+  EXPECT_EQ(a.people_seen, b.people_seen);
+  EXPECT_EQ(a.search_regions, b.search_regions);
+  EXPECT_EQ(a.crop_region, b.crop_region);
+  EXPECT_EQ(a.enhanced, b.enhanced);
+  ASSERT_EQ(a.classified, b.classified);
+  EXPECT_EQ(a.scores.gesture, b.scores.gesture);
+  for (std::size_t k = 0; k < a.scores.probabilities.size(); ++k) {
+    EXPECT_NEAR(a.scores.probabilities[k], b.scores.probabilities[k], 1e-5) << "class " << k;
+  }
+}
+
+TEST(PipelinedRecognizer, SameResultsInTheSameOrderAsTheSequentialRecognizer) {
+  const auto frames = demoFrames();
+  urgr::RecognizerConfig config = fullConfig();
+  urgr::Recognizer sequential(config);
+  std::vector<urgr::Recognition> expected;
+  for (const auto& frame : frames) expected.push_back(sequential.recognize(frame));
+
+  std::vector<urgr::PipelinedResult> delivered;
+  {
+    urgr::PipelinedRecognizer pipelined(config, [&](urgr::PipelinedResult&& r) { delivered.push_back(std::move(r)); });
+    for (std::size_t i = 0; i < frames.size(); ++i) pipelined.submit(frames[i], nullptr, 1000 + i);
+    pipelined.flush();
+    EXPECT_EQ(delivered.size(), frames.size()) << "flush() returned before every frame was delivered";
+  }
+  ASSERT_EQ(delivered.size(), frames.size());
+  int users = 0, enhanced = 0, near_unenhanced = 0;
+  for (std::size_t i = 0; i < frames.size(); ++i) {
+    EXPECT_EQ(delivered[i].sequence, i);
+    EXPECT_EQ(delivered[i].tag, 1000 + i);
+    ASSERT_TRUE(delivered[i].ok()) << delivered[i].error;
+    expectSameRecognition(delivered[i].get(), expected[i], i);
+    users += expected[i].user_found();
+    enhanced += expected[i].enhanced;
+    near_unenhanced += expected[i].classified && !expected[i].enhanced;
+  }
+  // Otherwise the comparison above would prove little.
+  EXPECT_GE(users, 10) << "the detector should find the demo user in most of these frames";
+  EXPECT_GT(enhanced, 0) << "no far user went through HQ-Net";
+  EXPECT_GT(near_unenhanced, 0) << "no near user skipped HQ-Net";
+}
+
+TEST(PipelinedRecognizer, BadFramesGetTheirErrorInTheirPlace) {
+  urgr::RecognizerConfig config;  // no detector: the whole frame is the user (cheap)
+  config.classifier_model = URGR_TEST_MODELS_DIR "/gvit.onnx";
+  std::vector<urgr::PipelinedResult> delivered;
+  urgr::PipelinedRecognizer pipelined(config, [&](urgr::PipelinedResult&& r) { delivered.push_back(std::move(r)); });
+  const cv::Mat good(120, 160, CV_8UC3, cv::Scalar(20, 120, 200));
+  pipelined.submit(good);
+  pipelined.submit(cv::Mat());
+  pipelined.submit(cv::Mat(120, 160, CV_8UC1, cv::Scalar(7)));
+  pipelined.submit(good);
+  pipelined.submit(cv::Mat(4, 4, CV_8UC3));
+  pipelined.flush();
+  ASSERT_EQ(delivered.size(), 5u);
+  EXPECT_TRUE(delivered[0].ok());
+  EXPECT_TRUE(delivered[0].get().classified);
+  EXPECT_NE(delivered[1].error.find("empty frame"), std::string::npos) << delivered[1].error;
+  EXPECT_NE(delivered[2].error.find("8-bit 3-channel"), std::string::npos) << delivered[2].error;
+  EXPECT_TRUE(delivered[3].ok());
+  EXPECT_NE(delivered[4].error.find("min_image_size"), std::string::npos) << delivered[4].error;
+  EXPECT_THROW(delivered[1].get(), urgr::Error);
+  for (std::size_t i = 0; i < delivered.size(); ++i) EXPECT_EQ(delivered[i].sequence, i);
+}
+
+urgr::Recognizer::Located locatedFrame(const cv::Mat& bgr, const urgr::CameraIntrinsics*) {
+  urgr::Recognizer::Located located;
+  located.crop = bgr;
+  located.result.user = 0;
+  return located;
+}
+
+TEST(PipelinedRecognizer, ANetStageFaultIsAnErrorResultNeverAHangOrALostFrame) {
+  std::vector<urgr::PipelinedResult> delivered;
+  {
+    urgr::PipelinedRecognizer pipelined(
+        locatedFrame,
+        [](urgr::Recognizer::Located located) {
+          const int value = located.crop.at<cv::Vec3b>(0, 0)[0];
+          if (value == 2) throw urgr::Error("classifier exploded");
+          if (value == 3) CV_Error(cv::Error::StsBadArg, "bad blob");
+          if (value == 4) throw std::runtime_error("out of memory");
+          return located.result;
+        },
+        [&](urgr::PipelinedResult&& r) { delivered.push_back(std::move(r)); });
+    for (int v = 0; v < 6; ++v) pipelined.submit(cv::Mat(8, 8, CV_8UC3, cv::Scalar::all(v)), nullptr, v);
+    // No flush(): the destructor must still deliver every frame in flight.
+  }
+  ASSERT_EQ(delivered.size(), 6u);
+  for (int v = 0; v < 6; ++v) EXPECT_EQ(delivered[v].tag, static_cast<std::uint64_t>(v));
+  EXPECT_TRUE(delivered[0].ok() && delivered[1].ok() && delivered[5].ok());
+  EXPECT_NE(delivered[2].error.find("classifier exploded"), std::string::npos);
+  EXPECT_NE(delivered[3].error.find("bad blob"), std::string::npos) << delivered[3].error;
+  EXPECT_NE(delivered[4].error.find("out of memory"), std::string::npos);
+  try {
+    delivered[3].get();
+    ADD_FAILURE() << "get() of a failed frame must throw";
+  } catch (const urgr::Error& e) {
+    EXPECT_NE(std::string(e.what()).find("frame 3"), std::string::npos) << e.what();
+  }
+}
+
+TEST(PipelinedRecognizer, AThrowingResultCallbackIsReportedByTheNextCall) {
+  int calls = 0;
+  urgr::PipelinedRecognizer pipelined(
+      locatedFrame, [](urgr::Recognizer::Located located) { return located.result; },
+      [&](urgr::PipelinedResult&& r) {
+        ++calls;
+        if (r.sequence == 1) throw std::runtime_error("publisher gone");
+      });
+  const cv::Mat frame(8, 8, CV_8UC3, cv::Scalar::all(1));
+  pipelined.submit(frame);
+  pipelined.submit(frame);
+  try {
+    pipelined.flush();
+    ADD_FAILURE() << "flush() must report the callback failure";
+  } catch (const urgr::Error& e) {
+    EXPECT_NE(std::string(e.what()).find("publisher gone"), std::string::npos) << e.what();
+  }
+  pipelined.submit(frame);  // reported once; the pipeline goes on
+  pipelined.flush();
+  EXPECT_EQ(calls, 3);
+}
+
+TEST(PipelinedRecognizer, TheTwoStagesRunAtTheSameTime) {
+  const auto stage = std::chrono::milliseconds(40);
+  const int frames = 10;
+  std::atomic<int> delivered{0};
+  const auto start = Clock::now();
+  {
+    urgr::PipelinedRecognizer pipelined(
+        [&](const cv::Mat& bgr, const urgr::CameraIntrinsics* camera) {
+          std::this_thread::sleep_for(stage);
+          return locatedFrame(bgr, camera);
+        },
+        [&](urgr::Recognizer::Located located) {
+          std::this_thread::sleep_for(stage);
+          return located.result;
+        },
+        [&](urgr::PipelinedResult&&) { ++delivered; });
+    const cv::Mat frame(8, 8, CV_8UC3);
+    for (int i = 0; i < frames; ++i) pipelined.submit(frame);
+    pipelined.flush();
+  }
+  const double elapsed = std::chrono::duration<double, std::milli>(Clock::now() - start).count();
+  EXPECT_EQ(delivered.load(), frames);
+  // Sequential: 10 x (40 + 40) = 800 ms; overlapped: (10 + 1) x 40 = 440 ms plus scheduling.
+  EXPECT_LT(elapsed, 680.0) << "the stages did not overlap";
+}
+
+TEST(PersonFinderWindowInput, TheTrackedWindowPassRunsAtTheWindowInputSize) {
+  std::vector<std::pair<bool, int>> passes;  // (window-sized region?, input size)
+  const cv::Rect2f user(300, 200, 20, 50);
+  urgr::PersonFinderOptions options;
+  options.window_input_size = 224;
+  urgr::PersonFinder finder(
+      [&](const cv::Mat&, const cv::Rect& region, float, int input_size) {
+        passes.push_back({region.height < 480, input_size});
+        std::vector<urgr::PersonDetection> found;
+        if ((cv::Rect2f(region) & user).area() >= user.area() * 0.999f) found.push_back({user, 0.9f});
+        return found;
+      },
+      options);
+  const cv::Mat frame(480, 640, CV_8UC3, cv::Scalar::all(90));
+  finder.find(frame);  // nobody tracked yet: full frame + tiles, all at the detector's own size
+  for (const auto& pass : passes) EXPECT_EQ(pass.second, 0);
+  passes.clear();
+  const auto found = finder.find(frame);  // the user is tracked now: their window joins
+  ASSERT_GE(found.user, 0);
+  int window_passes = 0;
+  for (std::size_t i = 0; i < passes.size(); ++i) {
+    const bool is_window = found.regions[i].height == 250;  // 5 x the user's 50 px
+    window_passes += is_window;
+    EXPECT_EQ(passes[i].second, is_window ? 224 : 0) << "region " << found.regions[i];
+  }
+  EXPECT_EQ(window_passes, 1);
+}
+
+TEST(PersonFinderWindowInput, ANearUsersWholeFramePassRunsAtTheWindowInputSizeToo) {
+  std::vector<int> sizes;
+  const cv::Rect2f user(300, 150, 50, 120);  // window 5 x 120 px > the frame: the frame is the window
+  urgr::PersonFinderOptions options;
+  options.window_input_size = 224;
+  options.tiles_per_frame_tracked = 0;
+  urgr::PersonFinder finder(
+      [&](const cv::Mat&, const cv::Rect&, float, int input_size) {
+        sizes.push_back(input_size);
+        return std::vector<urgr::PersonDetection>{{user, 0.9f}};
+      },
+      options);
+  const cv::Mat frame(480, 640, CV_8UC3, cv::Scalar::all(90));
+  finder.find(frame);  // frame 0: the full-frame pass finds the user
+  for (int f = 1; f < 4; ++f) {
+    sizes.clear();
+    const auto found = finder.find(frame);
+    ASSERT_GE(found.user, 0);
+    ASSERT_EQ(found.regions.size(), 1u) << "frame " << f;
+    EXPECT_EQ(found.regions[0], cv::Rect(0, 0, 640, 480));
+    EXPECT_EQ(sizes, std::vector<int>{224}) << "frame " << f;
+  }
+  sizes.clear();
+  finder.find(frame);  // every full_frame_every-th frame: the full-frame pass at the detector's own size
+  EXPECT_EQ(sizes, std::vector<int>{0});
+}
+
+TEST(PersonFinderWindowInput, SizesTheDetectorSidecarRefusesAreErrorsNamingTheValue) {
+  urgr::PersonDetector detector(kDetector, {});
+  urgr::PersonFinderOptions options;
+  options.window_input_size = 250;  // not a multiple of 32
+  try {
+    urgr::PersonFinder finder(detector, options);
+    ADD_FAILURE() << "window_input_size 250 must be refused";
+  } catch (const urgr::Error& e) {
+    EXPECT_NE(std::string(e.what()).find("window_input_size"), std::string::npos) << e.what();
+    EXPECT_NE(std::string(e.what()).find("250"), std::string::npos) << e.what();
+  }
+  const cv::Mat frame(480, 640, CV_8UC3, cv::Scalar::all(90));
+  EXPECT_THROW(detector.detectIn(frame, cv::Rect(0, 0, 320, 240), 0.3f, 288), urgr::Error) << "not prepared";
+  detector.prepareInputSize(288);
+  EXPECT_NO_THROW(detector.detectIn(frame, cv::Rect(0, 0, 320, 240), 0.3f, 288));
+}
+
+TEST(PersonFinderWindowInput, ASmallWindowInputStillFindsTheRenderedPersonAt20Metres) {
+  // A far user stays found through a still sequence once the small window input tracks them.
+  const fs::path image = fs::path(URGR_SOURCE_DIR) / "test/fixtures/demo/frames/frame_00230.jpg";  // 20 m
+  const cv::Mat frame = cv::imread(image.string(), cv::IMREAD_COLOR);
+  ASSERT_FALSE(frame.empty()) << image;
+  urgr::PersonDetector detector(kDetector, {});
+  urgr::PersonFinderOptions options;
+  options.window_input_size = 256;
+  urgr::PersonFinder finder(detector, options);
+  int found_while_tracked = 0;
+  for (int f = 0; f < 8; ++f) {
+    const auto found = finder.find(frame);
+    if (f >= 2) found_while_tracked += found.user >= 0;  // the window runs from the second frame on
+  }
+  EXPECT_GE(found_while_tracked, 5) << "the user at 20 m was lost once the 256-pixel window took over";
+}
+
+}  // namespace
