@@ -21,6 +21,7 @@
 #include <opencv2/core/utility.hpp>
 #include <opencv2/imgcodecs.hpp>
 
+#include "command_line.hpp"
 #include "urgr/error.hpp"
 #include "urgr/person_detector.hpp"
 #include "urgr/person_finder.hpp"
@@ -48,11 +49,10 @@ bool covered(const cv::Rect2f& truth, const std::vector<cv::Rect2f>& boxes, doub
   return std::any_of(boxes.begin(), boxes.end(), [&](const cv::Rect2f& b) { return iou(b, truth) >= threshold; });
 }
 
-int usage() {
-  std::cerr << "usage: urgr_detector_eval --dataset DIR [--model F] [--frames 8] [--input-size N] [--threads 2]\n"
+void usage(std::ostream& out) {
+  out << "usage: urgr_detector_eval --dataset DIR [--model F] [--frames 8] [--input-size N] [--threads 2]\n"
                "                          [--bin-m 1] [--iou 0.5] [--window-scale S] [--min-window PX] [--window-threshold T]\n"
                "                          [--tiles-per-frame N] [--tile-grid N] [--verbose]\n";
-  return 2;
 }
 
 }  // namespace
@@ -63,33 +63,28 @@ int main(int argc, char** argv) {
   double bin_m = 1, iou_threshold = 0.5;
   bool verbose = false;
   urgr::PersonFinderOptions finder_options;
-  for (int i = 1; i < argc; ++i) {
-    const std::string arg = argv[i];
-    auto next = [&]() -> std::string {
-      if (i + 1 >= argc) throw urgr::Error("option " + arg + " needs a value");
-      return argv[++i];
-    };
-    try {
-      if (arg == "--dataset") dataset = next();
-      else if (arg == "--model") model = next();
-      else if (arg == "--frames") frames = std::stoi(next());
-      else if (arg == "--input-size") input_size = std::stoi(next());
-      else if (arg == "--threads") threads = std::stoi(next());
-      else if (arg == "--bin-m") bin_m = std::stod(next());
-      else if (arg == "--iou") iou_threshold = std::stod(next());
-      else if (arg == "--window-scale") finder_options.window_scale = std::stod(next());
-      else if (arg == "--min-window") finder_options.min_window_height = std::stoi(next());
-      else if (arg == "--window-threshold") finder_options.window_score_threshold = std::stof(next());
-      else if (arg == "--tiles-per-frame") finder_options.tiles_per_frame = std::stoi(next());
-      else if (arg == "--tile-grid") finder_options.tile_rows = finder_options.tile_cols = std::stoi(next());
-      else if (arg == "--verbose") verbose = true;
-      else return usage();
-    } catch (const std::exception& e) {
-      std::cerr << "urgr_detector_eval: " << e.what() << "\n";
-      return usage();
-    }
+  urgr::tools::CommandLine args("urgr_detector_eval", argc, argv, usage);
+  while (args.next()) {
+    const std::string& arg = args.arg();
+    if (arg == "-h" || arg == "--help") {
+      usage(std::cout);
+      return 0;
+    } else if (arg == "--dataset") dataset = args.value();
+    else if (arg == "--model") model = args.value();
+    else if (arg == "--frames") frames = args.integer(4, 1000000);
+    else if (arg == "--input-size") input_size = args.integer(0, 4096);
+    else if (arg == "--threads") threads = args.integer(0, 64);
+    else if (arg == "--bin-m") bin_m = args.number(0.01, 100);
+    else if (arg == "--iou") iou_threshold = args.number(0, 1);
+    else if (arg == "--window-scale") finder_options.window_scale = args.number(0, 1000);
+    else if (arg == "--min-window") finder_options.min_window_height = args.integer(0, 100000);
+    else if (arg == "--window-threshold") finder_options.window_score_threshold = static_cast<float>(args.number(0, 1));
+    else if (arg == "--tiles-per-frame") finder_options.tiles_per_frame = args.integer(0, 1000);
+    else if (arg == "--tile-grid") finder_options.tile_rows = finder_options.tile_cols = args.integer(1, 100);
+    else if (arg == "--verbose") verbose = true;
+    else args.unknown();
   }
-  if (dataset.empty() || frames < 4 || !(bin_m > 0)) return usage();
+  if (dataset.empty()) args.fail("--dataset is required");
 
   try {
     cv::setNumThreads(threads);

@@ -28,6 +28,7 @@
 #include <sensor_msgs/image_encodings.h>
 #include <std_msgs/String.h>
 
+#include "command_line.hpp"
 #include "urgr/GestureLabel.h"
 #include "urgr/dataset.hpp"
 #include "urgr/error.hpp"
@@ -220,49 +221,30 @@ int bagToDataset(const Options& o) {
 int main(int argc, char** argv) {
   Options o;
   std::vector<std::string> positional;
-  for (int i = 1; i < argc; ++i) {
-    const std::string arg = argv[i];
-    auto value = [&]() -> std::string {
-      if (i + 1 >= argc) {
-        std::cerr << "urgr_dataset_bag: " << arg << " needs a value\n";
-        std::exit(2);
-      }
-      return argv[++i];
-    };
-    auto number = [&](double low, double high) {
-      const std::string text = value();
-      char* end = nullptr;
-      const double v = std::strtod(text.c_str(), &end);
-      if (text.empty() || *end != '\0' || !(v >= low && v <= high)) {
-        std::cerr << "urgr_dataset_bag: " << arg << " must be a number in [" << low << ", " << high << "], got \""
-                  << text << "\"\n";
-        std::exit(2);
-      }
-      return v;
-    };
+  urgr::tools::CommandLine args("urgr_dataset_bag", argc, argv, usage);
+  while (args.next()) {
+    const std::string& arg = args.arg();
     if (arg == "-h" || arg == "--help") {
       usage(std::cout);
       return 0;
     } else if (arg == "--rate") {
-      o.rate = number(0.001, 10000);
+      o.rate = args.number(0.001, 10000);
     } else if (arg == "--start") {
-      o.start = number(0.001, 4e9);
+      o.start = args.number(0.001, 4e9);
     } else if (arg == "--hfov-deg") {
-      o.hfov_deg = number(1, 179);
+      o.hfov_deg = args.number(1, 179);
     } else if (arg == "--split") {
-      o.split = value();
+      o.split = args.value();
     } else if (arg == "--frame-id") {
-      o.frame_id = value();
+      o.frame_id = args.value();
     } else if (arg == "--image-topic") {
-      o.image_topic = value();
+      o.image_topic = args.value();
     } else if (arg == "--label-topic") {
-      o.label_topic = value();
+      o.label_topic = args.value();
     } else if (arg == "--camera-info-topic") {
-      o.info_topic = value();
-    } else if (!arg.empty() && arg[0] == '-') {
-      std::cerr << "urgr_dataset_bag: unknown option " << arg << "\n";
-      usage(std::cerr);
-      return 2;
+      o.info_topic = args.value();
+    } else if (args.isFlag()) {
+      args.unknown();
     } else {
       positional.push_back(arg);
     }

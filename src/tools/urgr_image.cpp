@@ -13,6 +13,7 @@
 #include <opencv2/imgcodecs.hpp>
 #include <yaml-cpp/yaml.h>
 
+#include "command_line.hpp"
 #include "urgr/annotate.hpp"
 #include "urgr/error.hpp"
 #include "urgr/recognizer.hpp"
@@ -67,36 +68,28 @@ int main(int argc, char** argv) {
   std::string camera_info, annotate_dir;
   double hfov_deg = 65.0;
   std::vector<std::string> images;
-  for (int i = 1; i < argc; ++i) {
-    const std::string arg = argv[i];
-    auto value = [&]() -> std::string {
-      if (i + 1 >= argc) {
-        std::cerr << "urgr_image: " << arg << " needs a value\n";
-        std::exit(2);
-      }
-      return argv[++i];
-    };
+  urgr::tools::CommandLine args("urgr_image", argc, argv, usage);
+  while (args.next()) {
+    const std::string& arg = args.arg();
     if (arg == "-h" || arg == "--help") {
       usage(std::cout);
       return 0;
     } else if (arg == "--models") {
-      models_dir = value();
+      models_dir = args.value();
     } else if (arg == "--detector") {
-      detector = value();
+      detector = args.value();
     } else if (arg == "--hqnet") {
-      hqnet = value();
+      hqnet = args.value();
     } else if (arg == "--classifier") {
-      classifier = value();
+      classifier = args.value();
     } else if (arg == "--camera-info") {
-      camera_info = value();
+      camera_info = args.value();
     } else if (arg == "--hfov-deg") {
-      hfov_deg = std::atof(value().c_str());
+      hfov_deg = args.number(1, 179);
     } else if (arg == "--annotate") {
-      annotate_dir = value();
-    } else if (!arg.empty() && arg[0] == '-') {
-      std::cerr << "urgr_image: unknown option " << arg << "\n";
-      usage(std::cerr);
-      return 2;
+      annotate_dir = args.value();
+    } else if (args.isFlag()) {
+      args.unknown();
     } else {
       images.push_back(arg);
     }
