@@ -6,6 +6,7 @@
 #include <opencv2/imgproc.hpp>
 #include <sensor_msgs/image_encodings.h>
 
+#include "camera_info_conversion.hpp"
 #include "ros_params.hpp"
 #include "urgr/camera_model.hpp"
 #include "urgr/error.hpp"
@@ -61,16 +62,7 @@ sensor_msgs::CameraInfo CameraRos::cameraInfoFor(int width, int height) {
     ROS_WARN_THROTTLE(10, "camera calibration is for %ux%u but frames are %dx%d; using the field-of-view model",
                       info.width, info.height, width, height);
   }
-  const auto camera = urgr::CameraIntrinsics::fromFieldOfView(width, height, hfov_rad_);
-  info = sensor_msgs::CameraInfo();
-  info.width = width;
-  info.height = height;
-  info.distortion_model = "plumb_bob";
-  info.D.assign(5, 0.0);
-  info.K = {camera.fx, 0, camera.cx, 0, camera.fy, camera.cy, 0, 0, 1};
-  info.R = {1, 0, 0, 0, 1, 0, 0, 0, 1};
-  info.P = {camera.fx, 0, camera.cx, 0, 0, camera.fy, camera.cy, 0, 0, 0, 1, 0};
-  return info;
+  return cameraInfoFromIntrinsics(urgr::CameraIntrinsics::fromFieldOfView(width, height, hfov_rad_));
 }
 
 void CameraRos::tick(const ros::WallTimerEvent&) {

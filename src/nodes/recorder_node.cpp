@@ -26,6 +26,7 @@
 #include <sensor_msgs/image_encodings.h>
 #include <std_srvs/SetBool.h>
 
+#include "camera_info_conversion.hpp"
 #include "ros_params.hpp"
 #include "urgr/GestureStamped.h"
 #include "urgr/dataset.hpp"
@@ -196,8 +197,7 @@ class RecorderNode {
 
   void onInfo(const sensor_msgs::CameraInfoConstPtr& info) {
     std::lock_guard<std::mutex> lock(mutex_);
-    urgr::CameraIntrinsics c{info->K[0], info->K[4], info->K[2], info->K[5], static_cast<int>(info->width),
-                             static_cast<int>(info->height)};
+    const urgr::CameraIntrinsics c = urgr_ros::intrinsicsFromCameraInfo(*info);
     if (c.valid()) camera_ = c;
   }
 

@@ -29,6 +29,7 @@
 #include <std_msgs/String.h>
 
 #include "command_line.hpp"
+#include "../nodes/camera_info_conversion.hpp"
 #include "urgr/GestureLabel.h"
 #include "urgr/dataset.hpp"
 #include "urgr/error.hpp"
@@ -63,15 +64,8 @@ struct Options {
 };
 
 sensor_msgs::CameraInfo cameraInfo(const urgr::CameraIntrinsics& c, const std_msgs::Header& header) {
-  sensor_msgs::CameraInfo info;
+  sensor_msgs::CameraInfo info = urgr_ros::cameraInfoFromIntrinsics(c);
   info.header = header;
-  info.width = static_cast<uint32_t>(c.width);
-  info.height = static_cast<uint32_t>(c.height);
-  info.distortion_model = "plumb_bob";
-  info.D.assign(5, 0.0);
-  info.K = {c.fx, 0, c.cx, 0, c.fy, c.cy, 0, 0, 1};
-  info.R = {1, 0, 0, 0, 1, 0, 0, 0, 1};
-  info.P = {c.fx, 0, c.cx, 0, 0, c.fy, c.cy, 0, 0, 0, 1, 0};
   return info;
 }
 
@@ -178,8 +172,7 @@ int bagToDataset(const Options& o) {
   for (const auto& m : frames) {
     if (m.getTopic() == o.info_topic) {
       if (const auto info = m.instantiate<sensor_msgs::CameraInfo>()) {
-        const urgr::CameraIntrinsics c{info->K[0], info->K[4], info->K[2], info->K[5], static_cast<int>(info->width),
-                                       static_cast<int>(info->height)};
+        const urgr::CameraIntrinsics c = urgr_ros::intrinsicsFromCameraInfo(*info);
         if (c.valid()) camera = c;
       }
       continue;
