@@ -254,7 +254,7 @@ if(CATKIN_ENABLE_TESTING)
     COMMAND ${CATKIN_DEVEL_PREFIX}/env.sh /usr/bin/python3 ${PROJECT_SOURCE_DIR}/test/eval_tools_test.py
             $<TARGET_FILE_DIR:urgr_eval>)
   # Every command-line tool refuses a bad flag or value with exit 2 and a message naming it.
-  add_dependencies(tests urgr_image urgr_detector_eval urgr_dataset_bag)
+  add_dependencies(tests urgr_image urgr_detector_eval urgr_dataset_bag urgr_eval)
   add_test(NAME tools_cli
     COMMAND /usr/bin/python3 ${PROJECT_SOURCE_DIR}/test/tools_cli_test.py $<TARGET_FILE_DIR:urgr_image>)
   # The colour classifier as a file for the live evaluator rostest.

@@ -17,6 +17,7 @@ NUMERIC_FLAG = {
     "urgr_image": ("--hfov-deg", "500"),
     "urgr_detector_eval": ("--frames", "2"),
     "urgr_dataset_bag": ("--rate", "-1"),
+    "urgr_eval": ("--threads", "65"),
 }
 
 

@@ -34,6 +34,8 @@
 #include <sensor_msgs/Image.h>
 #include <sensor_msgs/image_encodings.h>
 
+#include "../nodes/camera_info_conversion.hpp"
+#include "command_line.hpp"
 #include "urgr/GestureLabel.h"
 #include "urgr/dataset.hpp"
 #include "urgr/error.hpp"
@@ -360,8 +362,7 @@ RunStats evaluateBag(const Options& o, urgr::Recognizer& recognizer, urgr::Evalu
     checkSerialized(m, o.bag);
     if (m.getTopic() == info_topic) {
       if (const auto info = m.instantiate<sensor_msgs::CameraInfo>()) {
-        urgr::CameraIntrinsics camera{info->K[0], info->K[4], info->K[2], info->K[5],
-                                      static_cast<int>(info->width), static_cast<int>(info->height)};
+        const urgr::CameraIntrinsics camera = urgr_ros::intrinsicsFromCameraInfo(*info);
         if (camera.valid()) bag_camera = camera;
       }
       continue;
@@ -470,64 +471,46 @@ std::string percentText(const std::optional<double>& value) {
 
 int main(int argc, char** argv) {
   Options o;
-  for (int i = 1; i < argc; ++i) {
-    const std::string arg = argv[i];
-    auto value = [&]() -> std::string {
-      if (i + 1 >= argc) {
-        std::cerr << "urgr_eval: " << arg << " needs a value\n";
-        std::exit(2);
-      }
-      return argv[++i];
-    };
-    auto number = [&](double low, double high) {
-      const std::string text = value();
-      char* end = nullptr;
-      const double v = std::strtod(text.c_str(), &end);
-      if (text.empty() || *end != '\0' || !(v >= low && v <= high)) {
-        std::cerr << "urgr_eval: " << arg << " must be a number in [" << low << ", " << high << "], got \"" << text << "\"\n";
-        std::exit(2);
-      }
-      return v;
-    };
+  urgr::tools::CommandLine args("urgr_eval", argc, argv, usage);
+  while (args.next()) {
+    const std::string& arg = args.arg();
     if (arg == "-h" || arg == "--help") {
       usage(std::cout);
       return 0;
     } else if (arg == "--bag") {
-      o.bag = value();
+      o.bag = args.value();
     } else if (arg == "--sequence") {
       o.sequence = true;
     } else if (arg == "--dataset") {
-      o.dataset = value();
+      o.dataset = args.value();
     } else if (arg == "--out") {
-      o.out = value();
+      o.out = args.value();
     } else if (arg == "--models") {
-      o.models_dir = value();
+      o.models_dir = args.value();
     } else if (arg == "--detector") {
-      o.detector = value();
+      o.detector = args.value();
     } else if (arg == "--hqnet") {
-      o.hqnet = value();
+      o.hqnet = args.value();
     } else if (arg == "--classifier") {
-      o.classifier = value();
+      o.classifier = args.value();
     } else if (arg == "--image-topic") {
-      o.image_topic = value();
+      o.image_topic = args.value();
     } else if (arg == "--label-topic") {
-      o.label_topic = value();
+      o.label_topic = args.value();
     } else if (arg == "--camera-info-topic") {
-      o.info_topic = value();
+      o.info_topic = args.value();
     } else if (arg == "--bins") {
-      o.bins = value();
+      o.bins = args.value();
     } else if (arg == "--split") {
-      o.split = value();
+      o.split = args.value();
     } else if (arg == "--hfov-deg") {
-      o.hfov_deg = number(1, 179);
+      o.hfov_deg = args.number(1, 179);
     } else if (arg == "--threads") {
-      o.threads = static_cast<int>(number(0, 64));
+      o.threads = args.integer(0, 64);
     } else if (arg == "--no-plots") {
       o.plots = false;
     } else {
-      std::cerr << "urgr_eval: unknown argument " << arg << "\n";
-      usage(std::cerr);
-      return 2;
+      args.unknown();
     }
   }
   if (o.bag.empty() == o.dataset.empty()) {
