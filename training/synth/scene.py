@@ -227,8 +227,30 @@ def draw_view(view_cam, bg_img, ground_v, target, others, light, shadow_k, ao_k)
     return img, covs[ids.index(0)], amodal, people
 
 
-def render_sample(seed, split, opts):
-    """Returns {"image": uint8 RGB 480x640x3, "hr_image": uint8 RGB or None, "label": dict}."""
+def hand_box(fig, right, cam):
+    """[x, y, w, h] in frame pixels (float, not clamped, amodal: occluders ignored) of the right or left
+    hand of `fig`: the projected bounds of its hand and finger primitives, assigned to a side by their
+    body-frame x (+x is the figure's right)."""
+    corners = []
+    for p in fig.prims:
+        if p.part not in (B.PART_HAND, B.PART_FINGER):
+            continue
+        lo, hi = p.aabb()
+        on_right = (fig.R.T @ (0.5 * (lo + hi) - fig.T))[0] > 0
+        if on_right == right:
+            corners += [[x, y, z] for x in (lo[0], hi[0]) for y in (lo[1], hi[1]) for z in (lo[2], hi[2])]
+    if not corners:
+        raise RuntimeError("hand_box: the figure has no %s hand primitives" % ("right" if right else "left"))
+    uv = cam.project_world(np.array(corners))
+    (u0, v0), (u1, v1) = uv.min(0), uv.max(0)
+    return [round(float(u0), 2), round(float(v0), 2), round(float(u1 - u0), 2), round(float(v1 - v0), 2)]
+
+
+def render_sample(seed, split, opts, hand_box_only=False):
+    """Returns {"image": uint8 RGB 480x640x3, "hr_image": uint8 RGB or None, "label": dict}.
+    hand_box_only: stop once the target figure is posed and return {"hand_box": ...} (the label's
+    value, None for NONE) without rendering: adds hand boxes to records generated before the label
+    had them (add_hand_boxes.py)."""
     if split not in bgs.SPLITS:
         raise ValueError("split must be one of %s, got %r" % (bgs.SPLITS, split))
     rng = np.random.default_rng(seed)
@@ -279,6 +301,10 @@ def render_sample(seed, split, opts):
     light = _light(rng, backdrop.stats(), backdrop.indoor, edge["poor_light"])
     face = _facing_camera(*pos) + float(rng.normal(0, 0.3))
     target, none_pose, body = _person_figure(rng, gesture, arm, pos, face, edge)
+    # The gesturing hand (training can learn where to look; training/README.md 'Findings').
+    gesture_hand = None if gesture == "none" else hand_box(target, arm == "right", cam)
+    if hand_box_only:
+        return {"hand_box": gesture_hand}
 
     others = []  # (figure, role)
     if edge["bystanders"] or edge["multi_gesturers"]:
@@ -351,6 +377,7 @@ def render_sample(seed, split, opts):
         "distance_m": round(d, 3),
         "person_box": box,
         "person_box_full": full_box,
+        "hand_box": gesture_hand,
         "arm": None if gesture == "none" else arm,
         "camera": cam.label(),
         "seed": int(seed),

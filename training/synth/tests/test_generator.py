@@ -13,7 +13,7 @@ import numpy as np
 
 sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__)))))
 
-from synth import backgrounds, generate, primitives, scene  # noqa: E402
+from synth import add_hand_boxes, backgrounds, generate, primitives, scene  # noqa: E402
 from synth.body import GESTURES  # noqa: E402
 
 
@@ -91,6 +91,24 @@ class SampleTest(unittest.TestCase):
             shifted = np.abs(lr[:, shift:] - hr[:, :-shift]).mean()
             self.assertLess(aligned, 0.6 * shifted, "seed %d" % seed)
 
+    def test_hand_box_is_the_gesturing_hand(self):
+        # A pointing arm reaches sideways: its hand lies at the far side of the person box, on the
+        # image left for the right arm of a person facing the camera, at shoulder height.
+        for arm, side in (("right", -1), ("left", 1)):
+            for seed in range(2):
+                opts = scene.Options(4, 5, 0, edge_p={}, gesture="pointing", arm=arm)
+                label = scene.render_sample(seed, "train", opts)["label"]
+                x, y, w, h = label["person_box"]
+                hx, hy, hw, hh = label["hand_box"]
+                self.assertGreater(side * (hx + hw / 2 - (x + w / 2)), 0.3 * w, (arm, seed))
+                self.assertLess(abs(hy + hh / 2 - (y + 0.2 * h)), 0.15 * h, (arm, seed))
+                self.assertTrue(0 < hw < 0.3 * h and 0 < hh < 0.3 * h, (arm, seed))
+                # Posing alone (add_hand_boxes.py) gives the rendered label's box.
+                self.assertEqual(scene.render_sample(seed, "train", opts, hand_box_only=True)["hand_box"],
+                                 label["hand_box"])
+        none = scene.render_sample(0, "train", scene.Options(4, 5, 0, edge_p={}, gesture="none"))["label"]
+        self.assertIsNone(none["hand_box"])
+
     def test_far_people_are_small_and_near_people_large(self):
         far = scene.render_sample(7, "train", scene.Options(24, 25, 0, edge_p={}))
         near = scene.render_sample(7, "train", scene.Options(5, 5.5, 0, edge_p={}))
@@ -146,6 +164,27 @@ class CliTest(unittest.TestCase):
                     with open(os.path.join(d1, x[key]), "rb") as f1, open(os.path.join(d2, x[key]), "rb") as f2:
                         self.assertEqual(f1.read(), f2.read(), x[key])
             self.assertFalse([n for n in os.listdir(os.path.join(d1, "images")) if ".tmp" in n])
+
+    def test_add_hand_boxes_restores_the_generated_boxes(self):
+        with tempfile.TemporaryDirectory() as d:
+            rc, _ = _run_cli(["--out", d, "--count", "2", "--workers", "1", "--seed", "5", "--split", "val",
+                              "--hr-size", "0", "--distance-max", "12"])
+            self.assertEqual(rc, 0)
+            labels = os.path.join(d, "labels.jsonl")
+            with open(labels) as f:
+                made = [json.loads(line) for line in f]
+            with open(labels, "w") as f:
+                for x in made:
+                    f.write(json.dumps({k: v for k, v in x.items() if k != "hand_box"}) + "\n")
+            with contextlib.redirect_stdout(io.StringIO()):
+                add_hand_boxes.main(["--data", d])
+            with open(labels) as f:
+                restored = [json.loads(line) for line in f]
+            self.assertEqual([x["hand_box"] for x in restored], [x["hand_box"] for x in made])
+            os.remove(os.path.join(d, "generator.json"))
+            with self.assertRaises(SystemExit) as missing:
+                add_hand_boxes.main(["--data", d])
+            self.assertIn("generator.json", str(missing.exception))
 
     def test_resuming_with_other_options_is_refused(self):
         with tempfile.TemporaryDirectory() as d:
