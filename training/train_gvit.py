@@ -31,6 +31,9 @@ def parse_args(argv=None):
     m.add_argument("--model", choices=CLASSIFIER_NAMES, default="gvit")
     m.add_argument("--image-size", type=int, default=D["image_size"], help="square input size")
     m.add_argument("--gcn-channels", type=engine.int_list, default=D["gcn_channels"], help="GViT: channels of the two GC layers")
+    m.add_argument("--gcn-self-loops", action="store_true",
+                   help="GViT: each pixel is its own neighbour in the GC layers (E + I; the paper has no self "
+                        "loops); training/README.md 'Findings'")
     m.add_argument("--patch", type=int, default=D["patch"], help="GViT/ViT: kernel = stride of the conv that makes the token grid")
     m.add_argument("--dim", type=int, default=D["dim"], help="GViT/ViT: transformer width")
     m.add_argument("--depth", type=int, default=D["depth"], help="GViT/ViT: transformer blocks")
@@ -75,6 +78,8 @@ def model_config(args):
             if len(args.gcn_channels) != 2:
                 raise SystemExit("--gcn-channels needs two numbers (the two GC layers)")
             common["gcn_channels"] = list(args.gcn_channels)
+            if args.gcn_self_loops:
+                common["gcn_self_loops"] = True
     elif args.model == "gcn":
         common["gcn_stage_channels"] = list(args.gcn_stage_channels)
     elif args.model == "cnn":

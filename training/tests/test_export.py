@@ -42,6 +42,13 @@ class ExportTest(unittest.TestCase):
         self.assertNotIn("Identity", {n.op_type for n in onnx.load(path).graph.node})
         self.assertLessEqual(report["opencv_max_abs_diff"], 1e-4)
 
+    def test_gvit_with_self_loops_matches_in_opencv(self):
+        torch.manual_seed(0)
+        model = GViT(image_size=32, gcn_channels=(4, 8), patch=8, dim=16, depth=1, heads=2, gcn_self_loops=True).eval()
+        report = export_and_verify(model, "classifier", "g", os.path.join(self.dir, "s.onnx"), 32, allow_uniform=True,
+                                   log=lambda *_: None)
+        self.assertLessEqual(report["opencv_max_abs_diff"], 1e-4)
+
     def test_uniform_attention_is_refused(self):
         torch.manual_seed(0)
         model = GViT(image_size=32, gcn_channels=(4, 8), patch=8, dim=16, depth=1, heads=2).eval()

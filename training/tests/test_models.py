@@ -25,6 +25,20 @@ class GraphConvTest(unittest.TestCase):
         with exported_form():
             self.assertLess((aggregate(features) - dense).abs().max().item(), 1e-12)
 
+    def test_self_loop_aggregation_equals_dense_adjacency_with_identity(self):
+        torch.manual_seed(3)
+        h, w, c = 5, 6, 2
+        features = torch.randn(1, c, h, w, dtype=torch.float64)
+        aggregate = GraphAggregate(c, self_loops=True).double()
+        adjacency = dense_normalised_adjacency(h, w, self_loops=True)
+        self.assertAlmostEqual(adjacency[0, 0].item(), 1 / 4, places=12)  # a corner: itself + 3 neighbours
+        nodes = features[0].reshape(c, h * w).T
+        dense = (adjacency @ nodes).T.reshape(1, c, h, w)
+        self.assertLess((aggregate(features) - dense).abs().max().item(), 1e-12)
+        with exported_form():
+            self.assertLess((aggregate(features) - dense).abs().max().item(), 1e-12)
+        self.assertGreater((GraphAggregate(c).double()(features) - dense).abs().max().item(), 1e-3)
+
     def test_dense_adjacency_degrees_at_border(self):
         e = dense_normalised_adjacency(3, 3)
         # The centre of a 3x3 image has 8 neighbours, each corner has 3: weight 1/sqrt(8*3).

@@ -70,8 +70,9 @@ class BicubicResize(nn.Module):
 # ---------------------------------------------------------------------------------------------
 # Graph convolution over the 8-neighbour pixel lattice
 # ---------------------------------------------------------------------------------------------
-def dense_normalised_adjacency(h, w):
-    """The explicit D^-1/2 E D^-1/2 over the h*w pixel graph (row-major node order); for tests."""
+def dense_normalised_adjacency(h, w, self_loops=False):
+    """The explicit D^-1/2 E D^-1/2 over the h*w pixel graph (row-major node order; E + I with
+    self_loops); for tests."""
     n = h * w
     e = torch.zeros(n, n, dtype=torch.float64)
     for y in range(h):
@@ -79,7 +80,7 @@ def dense_normalised_adjacency(h, w):
             for dy in (-1, 0, 1):
                 for dx in (-1, 0, 1):
                     yy, xx = y + dy, x + dx
-                    if (dy or dx) and 0 <= yy < h and 0 <= xx < w:
+                    if (dy or dx or self_loops) and 0 <= yy < h and 0 <= xx < w:
                         e[y * w + x, yy * w + xx] = 1.0
     d_inv_sqrt = e.sum(1).rsqrt()
     return d_inv_sqrt[:, None] * e * d_inv_sqrt[None, :]
@@ -96,13 +97,16 @@ class GraphAggregate(nn.Module):
     tensors with channel broadcast exactly.
     Training (eager): the same sum as a 3x3 box sum minus the centre (avg_pool2d, several times
     faster than a grouped conv's backward on CPU) and a cached degree map; equal up to float
-    rounding (tests/test_models.py)."""
+    rounding (tests/test_models.py).
+    With self_loops the pixel itself is a neighbour too (E + I, degrees 4/6/9): not the paper's graph,
+    which leaves a pixel's own value out of its GC layer ('Findings' in training/README.md)."""
 
-    def __init__(self, channels):
+    def __init__(self, channels, self_loops=False):
         super().__init__()
-        self.channels = channels
+        self.channels, self.self_loops = channels, self_loops
         kernel = torch.ones(channels, 1, 3, 3)
-        kernel[:, :, 1, 1] = 0.0
+        if not self_loops:
+            kernel[:, :, 1, 1] = 0.0
         self.register_buffer("kernel", kernel)
         self.register_buffer("degree_kernel", kernel[:1].clone())
         self._inv_sqrt_deg_cache = {}
@@ -123,7 +127,9 @@ class GraphAggregate(nn.Module):
     def _eager_form(self, x):
         s = self._inv_sqrt_deg(x)
         y = x * s
-        neighbours = F.avg_pool2d(y, 3, stride=1, padding=1, count_include_pad=True) * 9.0 - y
+        neighbours = F.avg_pool2d(y, 3, stride=1, padding=1, count_include_pad=True) * 9.0
+        if not self.self_loops:
+            neighbours = neighbours - y
         return neighbours * s
 
     exported_form = False  # set by exported_form(): PyTorch references computed as the graph does
@@ -150,9 +156,9 @@ class GraphConv(nn.Module):
     """One GC layer of the paper: sigma(D^-1/2 E D^-1/2 H W) with sigma = GLU over channels
     (W is a 1x1 conv to 2*c_out channels, GLU halves them)."""
 
-    def __init__(self, c_in, c_out):
+    def __init__(self, c_in, c_out, self_loops=False):
         super().__init__()
-        self.aggregate = GraphAggregate(c_in)
+        self.aggregate = GraphAggregate(c_in, self_loops)
         self.weight = nn.Conv2d(c_in, 2 * c_out, 1)
 
     def forward(self, x):
@@ -274,14 +280,14 @@ class GViT(nn.Module):
 
     def __init__(self, image_size=96, in_channels=3, gcn_channels=(16, 32), patch=8, dim=64,
                  depth=3, heads=4, mlp_ratio=2.0, dropout=0.4, vit_dropout=0.1, pool="cls",
-                 num_classes=len(GESTURES)):
+                 num_classes=len(GESTURES), gcn_self_loops=False):
         super().__init__()
         if image_size % patch:
             raise ValueError(f"image_size {image_size} is not a multiple of patch {patch}")
         c1, c2 = gcn_channels
-        self.gc1 = GraphConv(in_channels, c1)
+        self.gc1 = GraphConv(in_channels, c1, gcn_self_loops)
         self.gc_dropout = nn.Dropout(dropout)
-        self.gc2 = GraphConv(c1, c2)
+        self.gc2 = GraphConv(c1, c2, gcn_self_loops)
         self.to_vit = nn.Conv2d(c2, dim, kernel_size=patch, stride=patch)
         grid = image_size // patch
         self.vit = ViTEncoder(grid, grid, dim, depth, heads, mlp_ratio, vit_dropout, num_classes, pool)
@@ -487,7 +493,7 @@ def build_classifier(name, **config):
         raise ValueError(f"unknown classifier {name!r}; choose one of {', '.join(CLASSIFIER_NAMES)}")
     if name == "gvit":
         allowed = {"image_size", "in_channels", "gcn_channels", "patch", "dim", "depth", "heads",
-                   "mlp_ratio", "dropout", "vit_dropout", "pool", "num_classes"}
+                   "mlp_ratio", "dropout", "vit_dropout", "pool", "num_classes", "gcn_self_loops"}
         config = {k: v for k, v in config.items() if k in allowed}
     return builders[name](**config)
 
