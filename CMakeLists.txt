@@ -77,6 +77,7 @@ set(URGR_CORE_SOURCES
   src/core/evaluation.cpp
   src/core/dataset.cpp
   src/core/pipelined_recognizer.cpp
+  src/core/heap_tuning.cpp
   # <core sources: add new src/core/*.cpp above this line>
 )
 add_library(urgr_core ${URGR_CORE_SOURCES})

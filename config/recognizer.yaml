@@ -4,6 +4,7 @@
 score_threshold: 0.35        # person detector confidence to keep a box
 nms_threshold: 0.5           # IoU above which overlapping person boxes are merged
 threads: 2                   # OpenCV threads for the nets (the robot's CPU has few cores)
+pipelined: true              # person search | HQ-Net + GViT of the previous frame on a second thread
 detector_input_size: 0        # detector net input side; 0 = the sidecar's 416 (320: ~1.7x faster, misses far people)
 small_person_search: true     # zoomed tiles + a window around the tracked user (finds 25 m users)
 user_policy: highest_score    # who becomes the user when nobody is tracked: highest_score | largest_box

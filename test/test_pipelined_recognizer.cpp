@@ -231,7 +231,7 @@ TEST(PersonFinderWindowInput, TheTrackedWindowPassRunsAtTheWindowInputSize) {
   EXPECT_EQ(window_passes, 1);
 }
 
-TEST(PersonFinderWindowInput, ANearUsersWholeFramePassRunsAtTheWindowInputSizeToo) {
+TEST(PersonFinderWindowInput, ANearUsersWholeFramePassKeepsTheDetectorsOwnSize) {
   std::vector<int> sizes;
   const cv::Rect2f user(300, 150, 50, 120);  // window 5 x 120 px > the frame: the frame is the window
   urgr::PersonFinderOptions options;
@@ -251,11 +251,8 @@ TEST(PersonFinderWindowInput, ANearUsersWholeFramePassRunsAtTheWindowInputSizeTo
     ASSERT_GE(found.user, 0);
     ASSERT_EQ(found.regions.size(), 1u) << "frame " << f;
     EXPECT_EQ(found.regions[0], cv::Rect(0, 0, 640, 480));
-    EXPECT_EQ(sizes, std::vector<int>{224}) << "frame " << f;
+    EXPECT_EQ(sizes, std::vector<int>{0}) << "frame " << f;
   }
-  sizes.clear();
-  finder.find(frame);  // every full_frame_every-th frame: the full-frame pass at the detector's own size
-  EXPECT_EQ(sizes, std::vector<int>{0});
 }
 
 TEST(PersonFinderWindowInput, SizesTheDetectorSidecarRefusesAreErrorsNamingTheValue) {
@@ -275,21 +272,21 @@ TEST(PersonFinderWindowInput, SizesTheDetectorSidecarRefusesAreErrorsNamingTheVa
   EXPECT_NO_THROW(detector.detectIn(frame, cv::Rect(0, 0, 320, 240), 0.3f, 288));
 }
 
-TEST(PersonFinderWindowInput, ASmallWindowInputStillFindsTheRenderedPersonAt20Metres) {
+TEST(PersonFinderWindowInput, A320WindowInputStillFindsTheDemoUserAt20Metres) {
   // A far user stays found through a still sequence once the small window input tracks them.
   const fs::path image = fs::path(URGR_SOURCE_DIR) / "test/fixtures/demo/frames/frame_00230.jpg";  // 20 m
   const cv::Mat frame = cv::imread(image.string(), cv::IMREAD_COLOR);
   ASSERT_FALSE(frame.empty()) << image;
   urgr::PersonDetector detector(kDetector, {});
   urgr::PersonFinderOptions options;
-  options.window_input_size = 256;
+  options.window_input_size = 320;  // the documented cheaper window
   urgr::PersonFinder finder(detector, options);
   int found_while_tracked = 0;
   for (int f = 0; f < 8; ++f) {
     const auto found = finder.find(frame);
     if (f >= 2) found_while_tracked += found.user >= 0;  // the window runs from the second frame on
   }
-  EXPECT_GE(found_while_tracked, 5) << "the user at 20 m was lost once the 256-pixel window took over";
+  EXPECT_GE(found_while_tracked, 5) << "the user at 20 m was lost once the smaller window input took over";
 }
 
 }  // namespace

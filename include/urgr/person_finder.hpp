@@ -33,15 +33,15 @@ struct PersonFinderOptions {
   int tile_cols = 3;
   double tile_overlap = 0.25;       // fraction of a tile shared with its neighbour (> a far person's size)
   int tiles_per_frame = 2;          // tiles scanned per frame while no user is tracked
-  int tiles_per_frame_tracked = 0;  // ... and while the user is tracked (far newcomers; they cannot take
-                                    // over from the user anyway, and a 416 tile pass per frame was half
-                                    // the tracked CPU cost: README, Speed)
+  int tiles_per_frame_tracked = 1;  // ... and while the user is tracked (far newcomers; 0 = none: a third
+                                    // less CPU, same user recall, fewer bystanders found: README, Speed)
   double window_scale = 5.0;        // tracked window height = this x the user's box height (a 3x window
                                     // upsamples a far person so much that the net misses them)
   int min_window_height = 160;      // px; the tracked window never zooms in further than this
-  int window_input_size = 256;      // detector input side for the tracked window (0 = the detector's own):
-                                    // the window is 5 user heights tall, so the user is input/5 px tall
-                                    // in the net whatever their distance; 256 costs ~40 % of 416
+  int window_input_size = 0;        // detector input side for the tracked window (0 = the detector's own).
+                                    // The window is window_scale user heights tall, so the user is input/5
+                                    // px tall in the net at any distance; 320 costs ~60 % of 416 but found
+                                    // the demo user at 20 m in fewer frames (README, Speed)
   float window_score_threshold = 0.25f;  // the window accepts weaker boxes: the user is known to be there
   double merge_iou = 0.5;           // boxes of overlapping passes above this IoU are one person
   double match_iou = 0.2;           // a box continues a track above this IoU with the track's prediction,

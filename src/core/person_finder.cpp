@@ -154,9 +154,9 @@ std::vector<PersonFinder::Region> PersonFinder::planRegions(cv::Size frame) {
       regions.push_back({cv::Rect(x, y, static_cast<int>(width), static_cast<int>(height)), false, true,
                          options_.window_input_size});
     } else if (!full_frame) {
-      // A near user: their window would be the frame itself. A plain pass over it, but at the window's
-      // net input: the user is over 1/window_scale of the frame tall, so still >= input/window_scale px.
-      regions.push_back({whole, false, false, options_.window_input_size});
+      // A near user: their window would be the frame itself. A plain pass at the detector's own input
+      // (at the window's smaller input the 4 m users of the demo clip were found in fewer frames).
+      regions.push_back({whole, false, false, 0});
     }
   }
   const int tiles = options_.tile_rows * options_.tile_cols;

@@ -7,7 +7,8 @@
 //
 //   urgr_bench [--models DIR] [--source CLIP|FOLDER | --dataset DIR] [--frames N] [--warmup N]
 //              [--threads N] [--pipelined] [--window-input N] [--window-scale S] [--detector-input N]
-//              [--tiles-tracked N] [--full-every N] [--plain] [--reference CMD]
+//              [--tiles-tracked N] [--full-every N] [--plain] [--release-memory] [--reference CMD]
+// --release-memory leaves glibc's default of giving freed memory back (urgr/heap_tuning.hpp).
 #include <sys/resource.h>
 
 #include <algorithm>
@@ -29,6 +30,7 @@
 #include "urgr/dataset.hpp"
 #include "urgr/error.hpp"
 #include "urgr/frame_source.hpp"
+#include "urgr/heap_tuning.hpp"
 #include "urgr/pipelined_recognizer.hpp"
 #include "urgr/recognizer.hpp"
 
@@ -100,7 +102,7 @@ double iou(const cv::Rect2f& a, const cv::Rect2d& b) {
 int usage(std::ostream& out, int code) {
   out << "usage: urgr_bench [--models DIR] [--source CLIP|FOLDER | --dataset DIR] [--frames N] [--warmup N]\n"
          "                  [--threads N] [--pipelined] [--window-input N] [--window-scale S] [--detector-input N]\n"
-         "                  [--tiles-tracked N] [--full-every N] [--plain]\n"
+         "                  [--tiles-tracked N] [--full-every N] [--plain] [--release-memory]\n"
          "                  [--reference 'CMD'  (a reference pipeline printing a JSON line with \"fps\")]\n";
   return code;
 }
@@ -110,7 +112,7 @@ int usage(std::ostream& out, int code) {
 int main(int argc, char** argv) {
   std::string models_dir = URGR_MODELS_DIR, source, dataset_dir, reference;
   int frames_wanted = 200, warmup = 10, threads = 2;
-  bool pipelined = false;
+  bool pipelined = false, release_memory = false;
   urgr::RecognizerConfig config;
   for (int i = 1; i < argc; ++i) {
     const std::string arg = argv[i];
@@ -143,6 +145,7 @@ int main(int argc, char** argv) {
     else if (arg == "--tiles-tracked") config.finder.tiles_per_frame_tracked = integer();
     else if (arg == "--full-every") config.finder.full_frame_every = integer();
     else if (arg == "--plain") config.finder.small_person_search = false;
+    else if (arg == "--release-memory") release_memory = true;
     else if (arg == "--reference") reference = value();
     else if (arg == "-h" || arg == "--help") return usage(std::cout, 0);
     else return usage(std::cerr, 2);
@@ -151,6 +154,7 @@ int main(int argc, char** argv) {
     return usage(std::cerr, 2);
   }
   cv::setNumThreads(threads);
+  if (!release_memory && !urgr::keepFreedMemoryInHeap()) std::cerr << "urgr_bench: mallopt refused, heap left as is\n";
 
   auto model = [&](const char* file) {
     const auto path = fs::path(models_dir) / file;
@@ -280,6 +284,7 @@ int main(int argc, char** argv) {
     out["distinct_frames"] = encoded.size();
     out["threads"] = threads;
     out["mode"] = pipelined ? "pipelined" : "sequential";
+    out["heap_keeps_freed_memory"] = !release_memory;
     out["source"] = !dataset_dir.empty() ? dataset_dir : source.empty() ? "synthetic" : source;
     out["finder"] = {{"small_person_search", config.finder.small_person_search},
                      {"window_input_size", config.finder.window_input_size},
