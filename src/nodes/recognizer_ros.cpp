@@ -6,12 +6,14 @@
 #include <cv_bridge/cv_bridge.h>
 #include <geometry_msgs/PointStamped.h>
 #include <geometry_msgs/TransformStamped.h>
+#include <opencv2/core/utility.hpp>
 #include <sensor_msgs/image_encodings.h>
 
 #include "ros_params.hpp"
 #include "urgr/GestureStamped.h"
 #include "urgr/annotate.hpp"
 #include "urgr/error.hpp"
+#include "urgr/heap_tuning.hpp"
 
 namespace urgr_ros {
 namespace enc = sensor_msgs::image_encodings;
@@ -59,8 +61,19 @@ urgr::RecognizerConfig readRecognizerConfig(const ros::NodeHandle& pnh) {
 
 RecognizerRos::RecognizerRos(ros::NodeHandle nh, ros::NodeHandle pnh)
     : nh_(nh), pnh_(pnh), transport_(nh) {
-  recognizer_ = std::make_unique<urgr::Recognizer>(readRecognizerConfig(pnh_));
-  for (const auto& line : recognizer_->describeStages()) ROS_INFO("urgr: %s", line.c_str());
+  const urgr::RecognizerConfig config = readRecognizerConfig(pnh_);
+  if (!urgr::keepFreedMemoryInHeap()) ROS_WARN("urgr: mallopt refused: freed memory goes back to the kernel (slower)");
+  // Pipelined: the person search of a frame runs in this callback while HQ-Net + GViT of the previous
+  // frame run on a second thread, so both cores work; results are published in frame order.
+  if (param(pnh_, "pipelined", true)) {
+    if (config.detector.threads > 0) cv::setNumThreads(config.detector.threads);  // both stages share it
+    pipeline_ = std::make_unique<urgr::PipelinedRecognizer>(
+        config, [this](urgr::PipelinedResult&& result) { onPipelinedResult(std::move(result)); });
+  } else {
+    recognizer_ = std::make_unique<urgr::Recognizer>(config);
+  }
+  for (const auto& line : recognizer().describeStages()) ROS_INFO("urgr: %s", line.c_str());
+  ROS_INFO("urgr: %s", pipeline_ ? "pipelined: person search | HQ-Net + GViT on a second thread" : "sequential");
   user_frame_ = param(pnh_, "user_frame", "urgr_user");
   max_future_stamp_ = param(pnh_, "max_future_stamp", max_future_stamp_);
   if (!(max_future_stamp_ >= 0.0 && max_future_stamp_ <= 3600.0)) {
@@ -101,7 +114,8 @@ bool RecognizerRos::acceptStamp(const ros::Time& stamp) {
     newest_stamp_ = ros::Time();
     behind_ = false;
     refused_behind_ = 0;
-    recognizer_->reset();
+    if (pipeline_) pipeline_->flush();  // the frames of the old timeline leave before tracking resets
+    recognizer().reset();
   }
   last_ros_time_ = ros_now;
 
@@ -159,6 +173,23 @@ void RecognizerRos::onImage(const sensor_msgs::ImageConstPtr& image) {
     std::lock_guard<std::mutex> lock(camera_mutex_);
     camera = camera_;
   }
+  if (pipeline_) {
+    const std::uint64_t tag = next_tag_++;
+    {
+      std::lock_guard<std::mutex> lock(in_flight_mutex_);
+      in_flight_[tag] = {image, frame, convert_ms};
+    }
+    try {
+      pipeline_->submit(frame->image, &camera, tag);
+    } catch (const std::exception& e) {  // publishing an earlier result failed; this frame was not taken
+      std::lock_guard<std::mutex> lock(in_flight_mutex_);
+      in_flight_.erase(tag);
+      ROS_ERROR_THROTTLE(5, "urgr: %s", e.what());
+      return;
+    }
+    newest_stamp_ = image->header.stamp;
+    return;
+  }
   urgr::Recognition result;
   try {
     result = recognizer_->recognize(frame->image, &camera);
@@ -167,7 +198,28 @@ void RecognizerRos::onImage(const sensor_msgs::ImageConstPtr& image) {
     return;
   }
   newest_stamp_ = image->header.stamp;
+  publish({image, frame, convert_ms}, result);
+}
 
+void RecognizerRos::onPipelinedResult(urgr::PipelinedResult&& result) {
+  Frame frame;
+  {
+    std::lock_guard<std::mutex> lock(in_flight_mutex_);
+    const auto found = in_flight_.find(result.tag);
+    if (found == in_flight_.end()) return;
+    frame = std::move(found->second);
+    in_flight_.erase(found);
+  }
+  if (!result.ok()) {
+    ROS_WARN_THROTTLE(5, "urgr: frame %ux%u skipped: %s", frame.image->width, frame.image->height, result.error.c_str());
+    return;
+  }
+  publish(frame, result.recognition);
+}
+
+void RecognizerRos::publish(const Frame& frame, const urgr::Recognition& result) {
+  const sensor_msgs::ImageConstPtr& image = frame.image;
+  const double convert_ms = frame.convert_ms;
   const ros::WallTime now = ros::WallTime::now();
   if (!last_frame_wall_.isZero()) {
     const double instant = 1.0 / std::max(1e-6, (now - last_frame_wall_).toSec());
@@ -188,7 +240,7 @@ void RecognizerRos::onImage(const sensor_msgs::ImageConstPtr& image) {
   msg.bearing = nan;
   if (result.user_found()) {
     const auto& user = result.persons[static_cast<std::size_t>(result.user)];
-    const cv::Rect box = cv::Rect(user.box) & cv::Rect(0, 0, frame->image.cols, frame->image.rows);
+    const cv::Rect box = cv::Rect(user.box) & cv::Rect(0, 0, frame.bgr->image.cols, frame.bgr->image.rows);
     msg.user_roi.x_offset = static_cast<uint32_t>(box.x);
     msg.user_roi.y_offset = static_cast<uint32_t>(box.y);
     msg.user_roi.width = static_cast<uint32_t>(box.width);
@@ -227,7 +279,7 @@ void RecognizerRos::onImage(const sensor_msgs::ImageConstPtr& image) {
 
   // Drawing costs a copy and a few ms: only while somebody watches.
   if (annotated_pub_.getNumSubscribers() > 0) {
-    cv_bridge::CvImage annotated(image->header, enc::BGR8, frame->image.clone());
+    cv_bridge::CvImage annotated(image->header, enc::BGR8, frame.bgr->image.clone());
     urgr::drawRecognition(annotated.image, result, fps_);
     annotated_pub_.publish(annotated.toImageMsg());
   }

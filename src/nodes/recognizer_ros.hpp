@@ -3,14 +3,18 @@
 // See docs/PARAMETERS.md.
 #pragma once
 
+#include <cstdint>
+#include <map>
 #include <memory>
 #include <mutex>
 
+#include <cv_bridge/cv_bridge.h>
 #include <image_transport/image_transport.h>
 #include <ros/ros.h>
 #include <sensor_msgs/CameraInfo.h>
 #include <tf2_ros/transform_broadcaster.h>
 
+#include "urgr/pipelined_recognizer.hpp"
 #include "urgr/recognizer.hpp"
 
 namespace urgr_ros {
@@ -30,6 +34,15 @@ class RecognizerRos {
   /// (seen already: a looped bag, a camera clock reset) or ahead of ROS time. Logs once per jump.
   bool acceptStamp(const ros::Time& stamp);
   void onCameraInfo(const sensor_msgs::CameraInfoConstPtr& info);
+  /// A frame between conversion and its published result.
+  struct Frame {
+    sensor_msgs::ImageConstPtr image;
+    cv_bridge::CvImageConstPtr bgr;
+    double convert_ms = 0;
+  };
+  void publish(const Frame& frame, const urgr::Recognition& result);
+  void onPipelinedResult(urgr::PipelinedResult&& result);  // on the pipeline's worker thread
+  urgr::Recognizer& recognizer() { return pipeline_ ? *pipeline_->recognizer() : *recognizer_; }
 
   ros::NodeHandle nh_, pnh_;
   std::unique_ptr<urgr::Recognizer> recognizer_;
@@ -50,6 +63,12 @@ class RecognizerRos {
   int refused_behind_ = 0;
   double fps_ = 0;
   ros::WallTime last_frame_wall_;
+
+  std::mutex in_flight_mutex_;
+  std::map<std::uint64_t, Frame> in_flight_;  // submitted to pipeline_, by tag
+  std::uint64_t next_tag_ = 0;
+  // Last: destroyed first, it delivers the frames in flight through the members above.
+  std::unique_ptr<urgr::PipelinedRecognizer> pipeline_;  // ~pipelined (null: recognizer_ in the callback)
 };
 
 }  // namespace urgr_ros
