@@ -2,6 +2,7 @@
 # The running graph at camera rate: camera_node (looping the demo clip at RATE Hz) into urgr_node, and
 # scripts/measure_graph.py counting frames, gestures and stamp-to-gesture latency for SECONDS.
 #   scripts/measure_graph.sh [BUILD_DIR] [SECONDS=30] [RATE=30] [extra recognizer.launch args, e.g. nodelets:=true]
+# URGR_MODELS=DIR takes the nets from DIR instead of models/ (e.g. make_test_models.py --default-architecture).
 set -eo pipefail
 build=${1:-build-urgr}; seconds=${2:-30}; rate=${3:-30}
 shift $(( $# < 3 ? $# : 3 )) || true
@@ -9,10 +10,11 @@ root=$(cd "$(dirname "$0")/.." && pwd)
 # shellcheck disable=SC1091
 source "$root/$build/devel/setup.bash" 2>/dev/null || source "$build/devel/setup.bash"
 export ROS_HOME=${ROS_HOME:-$(mktemp -d /tmp/urgr-graph-ros.XXXXXX)}
+models=${URGR_MODELS:-$root/models}
 args=()
 for stage in detector_model:person_detector.onnx hqnet_model:hqnet.onnx classifier_model:gvit.onnx; do
   IFS=: read -r arg file <<<"$stage"
-  [[ -f "$root/models/$file" ]] && args+=("$arg:=$root/models/$file") || args+=("$arg:=none")
+  [[ -f "$models/$file" ]] && args+=("$arg:=$models/$file") || args+=("$arg:=none")
 done
 roslaunch urgr recognizer.launch source:="$root/test/fixtures/demo/frames" loop:=true rate:="$rate" \
   "${args[@]}" "$@" > "$ROS_HOME/graph.log" 2>&1 &
