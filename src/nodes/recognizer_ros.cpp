@@ -9,6 +9,7 @@
 #include <opencv2/core/utility.hpp>
 #include <sensor_msgs/image_encodings.h>
 
+#include "camera_info_conversion.hpp"
 #include "ros_params.hpp"
 #include "urgr/GestureStamped.h"
 #include "urgr/annotate.hpp"
@@ -92,13 +93,7 @@ RecognizerRos::RecognizerRos(ros::NodeHandle nh, ros::NodeHandle pnh)
 }
 
 void RecognizerRos::onCameraInfo(const sensor_msgs::CameraInfoConstPtr& info) {
-  urgr::CameraIntrinsics camera;
-  camera.fx = info->K[0];
-  camera.fy = info->K[4];
-  camera.cx = info->K[2];
-  camera.cy = info->K[5];
-  camera.width = static_cast<int>(info->width);
-  camera.height = static_cast<int>(info->height);
+  const urgr::CameraIntrinsics camera = intrinsicsFromCameraInfo(*info);
   std::lock_guard<std::mutex> lock(camera_mutex_);
   camera_ = camera;
 }
