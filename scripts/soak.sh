@@ -2,11 +2,11 @@
 # Soak test (issue 9): the demo graph (camera on the looping demo clip, recognizer with the shipped
 # models, behaviour node, simulated Go1) for a bounded time, monitored by scripts/soak.py: RSS of every
 # node each sample, gesture rate and latency over time, RSS growth and log storms at the end.
-#   scripts/soak.sh [BUILD_DIR (default build)] [MINUTES (default 60)] [SAMPLE_SECONDS (default 60)]
+#   scripts/soak.sh [BUILD_DIR (default build-urgr)] [MINUTES (default 60)] [SAMPLE_SECONDS (default 60)]
 # Run by hand (not in make test); the report lands in BUILD_DIR/soak_report/.
 set -eo pipefail
 root=$(cd "$(dirname "$0")/.." && pwd)
-build=${1:-$root/build}
+build=${1:-$root/build-urgr}
 minutes=${2:-60}
 sample=${3:-60}
 [[ -f $build/devel/setup.bash ]] || { echo "soak: $build/devel/setup.bash missing: build first" >&2; exit 2; }
