@@ -1,6 +1,8 @@
 #include <unistd.h>
 
+#include <cerrno>
 #include <cmath>
+#include <cstring>
 #include <filesystem>
 #include <fstream>
 #include <sstream>
@@ -188,6 +190,26 @@ TEST_F(DatasetTest, AtomicWriteReplacesWholeFilesAndNamesUnwritablePaths) {
     EXPECT_NE(std::string(e.what()).find("missing"), std::string::npos) << e.what();
   }
   EXPECT_THROW(urgr::writeImageAtomically((folder_ / "x.unknownext").string(), pattern(1)), urgr::Error);
+}
+
+TEST_F(DatasetTest, AFullDiskIsAClearErrorNamingTheFile) {
+  // /dev/full answers every write with ENOSPC: the labels file pointed at it is a disk that filled up
+  // after the image was written.
+  if (!fs::exists("/dev/full")) GTEST_SKIP() << "no /dev/full here";
+  fs::create_directories(folder_);
+  fs::create_symlink("/dev/full", folder_ / "labels.jsonl");
+  urgr::DatasetWriter writer(folder_.string());
+  urgr::DatasetRecord record;
+  record.gesture = urgr::Gesture::Stop;
+  record.distance_m = 3;
+  try {
+    writer.add("full.png", pattern(4), record);
+    FAIL() << "expected urgr::Error on a full disk";
+  } catch (const urgr::Error& e) {
+    const std::string message = e.what();
+    EXPECT_NE(message.find("labels.jsonl"), std::string::npos) << message;
+    EXPECT_NE(message.find(std::strerror(ENOSPC)), std::string::npos) << message;
+  }
 }
 
 }  // namespace
