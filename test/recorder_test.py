@@ -45,6 +45,13 @@ class RecorderTest(unittest.TestCase):
             rospy.sleep(0.02)
         rospy.sleep(0.1)  # the recorder matches the answer to its copy of the frame
 
+    def wait_for_records(self, count, timeout_s=10):
+        deadline = rospy.Time.now() + rospy.Duration(timeout_s)
+        while rospy.Time.now() < deadline:
+            if os.path.exists(os.path.join(self.folder, "labels.jsonl")) and len([x for x in self.lines() if x]) >= count:
+                return
+            rospy.sleep(0.05)
+
     def lines(self):
         with open(os.path.join(self.folder, "labels.jsonl"), "rb") as f:
             return f.read().decode().split("\n")
@@ -57,6 +64,7 @@ class RecorderTest(unittest.TestCase):
         self.assertTrue(self.record(True).success)
         for i in range(5):
             self.send(2 + i, 20 * i)
+        self.wait_for_records(5)  # a loaded machine may still be writing the last one
         self.assertTrue(self.record(False).success)
         self.send(20, 10)  # stopped: not saved
         records = [json.loads(line) for line in self.lines() if line]

@@ -208,28 +208,42 @@ class RecorderNode {
       save(image, nullptr);
       return;
     }
-    // Keep a few frames until the recognizer's answer for them arrives.
-    pending_.push_back(image);
-    while (pending_.size() > 30) pending_.pop_front();
+    // The frame and the recognizer's answer for it come over two connections, in either order (under
+    // load the answer often wins): whichever comes first waits here for the other, matched by stamp.
+    for (auto it = pending_gestures_.begin(); it != pending_gestures_.end(); ++it) {
+      if ((*it)->header.stamp != image->header.stamp) continue;
+      const urgr::GestureStampedConstPtr gesture = *it;
+      pending_gestures_.erase(pending_gestures_.begin(), it + 1);
+      saveMatched(image, *gesture);
+      return;
+    }
+    pending_images_.push_back(image);
+    while (pending_images_.size() > kPendingMax) pending_images_.pop_front();
   }
 
   void onGesture(const urgr::GestureStampedConstPtr& gesture) {
     std::lock_guard<std::mutex> lock(mutex_);
     if (!recording_) return;
-    for (auto it = pending_.begin(); it != pending_.end(); ++it) {
+    for (auto it = pending_images_.begin(); it != pending_images_.end(); ++it) {
       if ((*it)->header.stamp != gesture->header.stamp) continue;
       const sensor_msgs::ImageConstPtr image = *it;
-      pending_.erase(pending_.begin(), it + 1);
-      if (!gesture->user_found) {
-        ++no_person_;
-        ROS_WARN_THROTTLE(5, "recorder: no person detected in the frame: not saved (%ld so far)", no_person_);
-        if (require_person_) return;
-        save(image, nullptr);
-        return;
-      }
-      save(image, gesture.get());
+      pending_images_.erase(pending_images_.begin(), it + 1);
+      saveMatched(image, *gesture);
       return;
     }
+    pending_gestures_.push_back(gesture);
+    while (pending_gestures_.size() > kPendingMax) pending_gestures_.pop_front();
+  }
+
+  void saveMatched(const sensor_msgs::ImageConstPtr& image, const urgr::GestureStamped& gesture) {
+    if (!gesture.user_found) {
+      ++no_person_;
+      ROS_WARN_THROTTLE(5, "recorder: no person detected in the frame: not saved (%ld so far)", no_person_);
+      if (require_person_) return;
+      save(image, nullptr);
+      return;
+    }
+    save(image, &gesture);
   }
 
   void save(const sensor_msgs::ImageConstPtr& image, const urgr::GestureStamped* gesture) {
@@ -287,7 +301,9 @@ class RecorderNode {
   double distance_m_ = 0;
   std::string arm_;
   urgr::CameraIntrinsics camera_;
-  std::deque<sensor_msgs::ImageConstPtr> pending_;
+  static constexpr std::size_t kPendingMax = 30;  // ~1 s of frames at 30 Hz
+  std::deque<sensor_msgs::ImageConstPtr> pending_images_;
+  std::deque<urgr::GestureStampedConstPtr> pending_gestures_;
   ros::Time last_save_;
   std::size_t existing_ = 0;
   long saved_ = 0, no_person_ = 0;
