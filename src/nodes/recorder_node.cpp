@@ -210,29 +210,39 @@ class RecorderNode {
     }
     // The frame and the recognizer's answer for it come over two connections, in either order (under
     // load the answer often wins): whichever comes first waits here for the other, matched by stamp.
-    for (auto it = pending_gestures_.begin(); it != pending_gestures_.end(); ++it) {
-      if ((*it)->header.stamp != image->header.stamp) continue;
-      const urgr::GestureStampedConstPtr gesture = *it;
-      pending_gestures_.erase(pending_gestures_.begin(), it + 1);
+    if (const auto gesture = takeMatch(pending_gestures_, image->header.stamp)) {
       saveMatched(image, *gesture);
-      return;
+    } else {
+      keep(pending_images_, image);
     }
-    pending_images_.push_back(image);
-    while (pending_images_.size() > kPendingMax) pending_images_.pop_front();
   }
 
   void onGesture(const urgr::GestureStampedConstPtr& gesture) {
     std::lock_guard<std::mutex> lock(mutex_);
     if (!recording_) return;
-    for (auto it = pending_images_.begin(); it != pending_images_.end(); ++it) {
-      if ((*it)->header.stamp != gesture->header.stamp) continue;
-      const sensor_msgs::ImageConstPtr image = *it;
-      pending_images_.erase(pending_images_.begin(), it + 1);
+    if (const auto image = takeMatch(pending_images_, gesture->header.stamp)) {
       saveMatched(image, *gesture);
-      return;
+    } else {
+      keep(pending_gestures_, gesture);
     }
-    pending_gestures_.push_back(gesture);
-    while (pending_gestures_.size() > kPendingMax) pending_gestures_.pop_front();
+  }
+
+  /// The waiting message stamped `stamp` (null if none); it and every older one leave the queue.
+  template <typename Ptr>
+  static Ptr takeMatch(std::deque<Ptr>& queue, const ros::Time& stamp) {
+    for (auto it = queue.begin(); it != queue.end(); ++it) {
+      if ((*it)->header.stamp != stamp) continue;
+      Ptr match = *it;
+      queue.erase(queue.begin(), it + 1);
+      return match;
+    }
+    return nullptr;
+  }
+
+  template <typename Ptr>
+  static void keep(std::deque<Ptr>& queue, const Ptr& message) {
+    queue.push_back(message);
+    while (queue.size() > kPendingMax) queue.pop_front();
   }
 
   void saveMatched(const sensor_msgs::ImageConstPtr& image, const urgr::GestureStamped& gesture) {
