@@ -66,3 +66,39 @@ def crop_person(image, person_box, width, height, a=DEFAULT_A, interpolation=RUN
         raise ValueError(f"crop rule: the crop of {person_box} leaves the {image.shape[1]}x{image.shape[0]} "
                          f"region at {origin} of the frame")
     return resize(image[y0:y0 + h, x0:x0 + w], width, height, interpolation)
+
+
+# ---------------------------------------------------------------------------------------------
+# The hand crop rule of the hand stage (hand locator -> hand classifier; training/README.md 'Hand
+# stage'). The C++ core's urgr::handRegion / urgr::cropHand are the same.
+# ---------------------------------------------------------------------------------------------
+def round_half_up(value):
+    """floor(v + 0.5): the same in C++ (std::floor) for every value, unlike Python's round()."""
+    return math.floor(value + 0.5)
+
+
+def hand_rect(centre, box_height, side_over_box_height):
+    """(x0, y0, side, side): the square of side `side_over_box_height` x the person box height centred
+    on `centre` (x, y) in frame pixels, in integer pixels; it may reach past the frame."""
+    if not (box_height > 0 and side_over_box_height > 0) or not all(math.isfinite(v) for v in centre):
+        raise ValueError(f"hand crop rule: needs a finite centre and box height > 0, got {centre}, {box_height}")
+    side = max(1, round_half_up(side_over_box_height * box_height))
+    return round_half_up(centre[0] - side / 2), round_half_up(centre[1] - side / 2), side, side
+
+
+def crop_hand(image, rect, size, origin=(0, 0), frame_size=None):
+    """The square `rect` of the frame, the part past the frame's edge filled by repeating its edge
+    pixels, resized to size x size by the runtime rule. `image` may be a region of the frame at
+    `origin` (a crop cache region) that holds every in-frame pixel of `rect`."""
+    frame_w, frame_h = frame_size if frame_size is not None else (image.shape[1], image.shape[0])
+    x0, y0, w, h = rect
+    ix0, iy0 = max(0, x0), max(0, y0)
+    ix1, iy1 = min(frame_w, x0 + w), min(frame_h, y0 + h)
+    if ix1 <= ix0 or iy1 <= iy0:
+        raise ValueError(f"hand crop rule: {rect} lies outside the {frame_w}x{frame_h} frame")
+    rx0, ry0 = ix0 - origin[0], iy0 - origin[1]
+    if rx0 < 0 or ry0 < 0 or rx0 + (ix1 - ix0) > image.shape[1] or ry0 + (iy1 - iy0) > image.shape[0]:
+        raise ValueError(f"hand crop rule: {rect} leaves the {image.shape[1]}x{image.shape[0]} region at {origin}")
+    inside = image[ry0:ry0 + (iy1 - iy0), rx0:rx0 + (ix1 - ix0)]
+    padded = cv2.copyMakeBorder(inside, iy0 - y0, y0 + h - iy1, ix0 - x0, x0 + w - ix1, cv2.BORDER_REPLICATE)
+    return resize(padded, size, size)

@@ -1,0 +1,74 @@
+"""The hand stage (training/README.md 'Hand stage'): the nets of the two-stage recogniser that the
+'Findings' called for, since classifiers of the whole person crop never found the hand.
+- HandLocator: person crop -> `heatmap` (G x G logits over the crop region: where the gesturing hand
+  is), `logits` (a 6-class guess from the person crop alone, diagnostic) and `features` (the
+  person-level context for the classifier: which arm, where it points).
+- HandClassifier: a square crop of the frame around the located hand (`hand`) + the locator's
+  `features` (`person_features`) -> the 6 gesture logits.
+Plain conv/BN/ReLU, global mean and linear layers only: OpenCV 4.6 DNN runs their ONNX exactly."""
+import torch
+import torch.nn as nn
+
+DEFAULT_HAND_LOCATOR = {"image_size": 96, "stem_channels": [32, 64], "deep_channels": [96, 128]}
+DEFAULT_HAND_CLASSIFIER = {"image_size": 64, "channels": [32, 64, 128, 128], "features": 128, "hidden": 128,
+                           "dropout": 0.2}
+# Side of the hand crop / person box height: the hand's extent is 0.08-0.15 x the box height
+# (5th-95th percentile of the synthetic set), so 0.28 keeps the whole hand in view under locator error.
+DEFAULT_HAND_SIDE = 0.28
+
+
+def conv_bn_relu(c_in, c_out, stride):
+    return nn.Sequential(nn.Conv2d(c_in, c_out, 3, stride, 1, bias=False), nn.BatchNorm2d(c_out), nn.ReLU(inplace=True))
+
+
+class HandLocator(nn.Module):
+    """Two stride-2 stages to the heat-map grid (image_size / 4), two more to the features."""
+
+    def __init__(self, image_size=96, stem_channels=(32, 64), deep_channels=(96, 128), num_classes=6):
+        super().__init__()
+        if image_size % 16:
+            raise ValueError(f"hand locator: image_size must be a multiple of 16, got {image_size}")
+        s0, s1 = stem_channels
+        d0, d1 = deep_channels
+        self.image_size, self.grid, self.feature_size = image_size, image_size // 4, d1
+        self.stem = nn.Sequential(conv_bn_relu(3, s0, 2), conv_bn_relu(s0, s0, 1), conv_bn_relu(s0, s1, 2),
+                                  conv_bn_relu(s1, s1, 1), conv_bn_relu(s1, s1, 1))
+        self.heat = nn.Conv2d(s1, 1, 1)
+        self.deep = nn.Sequential(conv_bn_relu(s1, d0, 2), conv_bn_relu(d0, d0, 1), conv_bn_relu(d0, d1, 2),
+                                  conv_bn_relu(d1, d1, 1))
+        self.cls = nn.Linear(d1, num_classes)
+
+    def forward(self, x):
+        f = self.stem(x)
+        heatmap = torch.flatten(self.heat(f), 1)
+        features = self.deep(f).mean((2, 3))
+        return heatmap, self.cls(features), features
+
+
+class HandClassifier(nn.Module):
+    """A small CNN on the hand crop (stride 1 first: the thumb is a few pixels wide), its pooled
+    features concatenated with the locator's."""
+
+    def __init__(self, image_size=64, channels=(32, 64, 128, 128), features=128, hidden=128, dropout=0.2,
+                 num_classes=6):
+        super().__init__()
+        c0, c1, c2, c3 = channels
+        self.image_size, self.feature_size = image_size, features
+        self.trunk = nn.Sequential(conv_bn_relu(3, c0, 1), conv_bn_relu(c0, c0, 2), conv_bn_relu(c0, c1, 1),
+                                   conv_bn_relu(c1, c1, 2), conv_bn_relu(c1, c2, 1), conv_bn_relu(c2, c2, 2),
+                                   conv_bn_relu(c2, c3, 2))
+        self.head = nn.Sequential(nn.Linear(c3 + features, hidden), nn.ReLU(inplace=True), nn.Dropout(dropout),
+                                  nn.Linear(hidden, num_classes))
+
+    def forward(self, hand, person_features):
+        return self.head(torch.cat([self.trunk(hand).mean((2, 3)), person_features], 1))
+
+
+def build_hand_locator(**config):
+    cfg = dict(DEFAULT_HAND_LOCATOR, **config)
+    return HandLocator(cfg["image_size"], tuple(cfg["stem_channels"]), tuple(cfg["deep_channels"]))
+
+
+def build_hand_classifier(**config):
+    cfg = dict(DEFAULT_HAND_CLASSIFIER, **config)
+    return HandClassifier(cfg["image_size"], tuple(cfg["channels"]), cfg["features"], cfg["hidden"], cfg["dropout"])
