@@ -6,6 +6,8 @@ HQ-Net against bicubic and the plain runtime resize). Writes JSON and Markdown.
   /usr/bin/python3 training/evaluate.py --data DATASET --split test --classifier runs/gvit/best.pt \
       --sr-model hqnet --hqnet-checkpoint runs/hqnet/best.pt --out-json eval.json --out-md eval.md
   /usr/bin/python3 training/evaluate.py --data DATASET --split test --hqnet-checkpoint runs/hqnet/best.pt --sr-only
+  /usr/bin/python3 training/evaluate.py --data DATASET --split test --hand-locator runs/hand_locator/best.pt \
+      --hand-classifier runs/hand_classifier/best.pt --cache CACHE     (the hand stage, train_hand.py)
 MSE is on pixels scaled to [0, 1]; PSNR = 10 log10(1 / MSE).
 """
 import argparse
@@ -32,6 +34,8 @@ def parse_args(argv=None):
     parser.add_argument("--data", required=True)
     parser.add_argument("--split", default="test")
     parser.add_argument("--classifier", help="classifier checkpoint (train_gvit.py best.pt)")
+    parser.add_argument("--hand-locator", help="hand stage: locator checkpoint (train_hand.py --stage locator)")
+    parser.add_argument("--hand-classifier", help="hand stage: classifier checkpoint (train_hand.py --stage classifier)")
     parser.add_argument("--sr-model", choices=SR_MODES, default="none")
     parser.add_argument("--hqnet-checkpoint", help="HQ-Net checkpoint: SR front and/or PSNR evaluation")
     parser.add_argument("--sr-max-diag", type=float, default=DEFAULT_SR_MAX_DIAG)
@@ -47,8 +51,12 @@ def parse_args(argv=None):
     args = parser.parse_args(argv)
     if args.sr_model == "hqnet" and not args.hqnet_checkpoint:
         parser.error("--sr-model hqnet needs --hqnet-checkpoint")
-    if not args.sr_only and not args.classifier:
-        parser.error("give --classifier (or --sr-only with --hqnet-checkpoint)")
+    if bool(args.hand_locator) != bool(args.hand_classifier):
+        parser.error("the hand stage needs both --hand-locator and --hand-classifier")
+    if args.classifier and args.hand_locator:
+        parser.error("give --classifier or the hand stage, not both")
+    if not args.sr_only and not args.classifier and not args.hand_locator:
+        parser.error("give --classifier, --hand-locator + --hand-classifier, or --sr-only with --hqnet-checkpoint")
     if args.sr_only and not args.hqnet_checkpoint:
         parser.error("--sr-only needs --hqnet-checkpoint")
     return args
@@ -94,21 +102,52 @@ def evaluate_classifier(args, device):
             for i in range(len(predictions)):
                 rows.append((int(batch["label"][i]), int(predictions[i]), float(batch["distance"][i]),
                              int(batch["index"][i]), bool(enhanced[i])))
+    return {"checkpoint": os.path.abspath(args.classifier), "model": state["model_name"], "config": state["config"],
+            "sr_model": args.sr_model, "sr_max_diag": args.sr_max_diag if args.sr_model == "hqnet" else None,
+            "enhanced_fraction": sum(r[4] for r in rows) / len(rows), **breakdown(rows, dataset.records)}
+
+
+def breakdown(rows, records):
+    """Accuracy and confusion overall, per distance bin, per arm and per generator edge case, from
+    rows (true, predicted, distance, record index, enhanced)."""
     per_bin = {}
     for label in BIN_LABELS:
         pairs = [(t, p) for t, p, d, _, _ in rows if distance_bin(d) == label]
         per_bin[label] = {"count": len(pairs), "accuracy": accuracy_of(pairs), "confusion": confusion(pairs)}
     per_arm = {}
     for arm in ("left", "right"):
-        pairs = [(t, p) for t, p, _, i, _ in rows if dataset.records[i].get("arm") == arm]
+        pairs = [(t, p) for t, p, _, i, _ in rows if records[i].get("arm") == arm]
         if pairs:
             per_arm[arm] = {"count": len(pairs), "accuracy": accuracy_of(pairs)}
+    per_edge_case = {}
+    for name in sorted({c for r in records for c in r.get("edge_cases") or []}):
+        pairs = [(t, p) for t, p, _, i, _ in rows if name in (records[i].get("edge_cases") or [])]
+        per_edge_case[name] = {"count": len(pairs), "accuracy": accuracy_of(pairs)}
     pairs = [(t, p) for t, p, *_ in rows]
-    return {"checkpoint": os.path.abspath(args.classifier), "model": state["model_name"], "config": state["config"],
-            "sr_model": args.sr_model, "sr_max_diag": args.sr_max_diag if args.sr_model == "hqnet" else None,
-            "enhanced_fraction": sum(r[4] for r in rows) / len(rows), "count": len(rows),
-            "accuracy": accuracy_of(pairs), "confusion": confusion(pairs), "per_distance_bin": per_bin,
-            "per_arm": per_arm, "classes": list(GESTURES)}
+    return {"count": len(rows), "accuracy": accuracy_of(pairs), "confusion": confusion(pairs),
+            "per_distance_bin": per_bin, "per_arm": per_arm, "per_edge_case": per_edge_case, "classes": list(GESTURES)}
+
+
+def evaluate_hand_stage(args):
+    """The hand stage as the runtime runs it: located hand -> hand crop -> classifier."""
+    from urgr_train.hand_stage import classifier_dataset, hit_rate, load_hand_checkpoint
+    locator, _ = load_hand_checkpoint(args.hand_locator, "hand_locator")
+    net, state = load_hand_checkpoint(args.hand_classifier, "hand_classifier")
+    side = state["hand_crop"]["side_over_box_height"]
+    dataset, (centres, _, _, person_logits) = classifier_dataset(
+        args.data, args.split, locator, state["config"]["image_size"], side, args.crop_a, args.cache)
+    rows = []
+    with torch.no_grad():
+        for batch in validation_loader(dataset, args.batch_size, 0):
+            predictions = net(batch["hand"], batch["features"]).argmax(1)
+            rows += [(int(batch["label"][i]), int(predictions[i]), float(batch["distance"][i]), int(batch["index"][i]),
+                      False) for i in range(len(predictions))]
+    labels = torch.tensor([GESTURES.index(r["gesture"]) for r in dataset.records])
+    return {"checkpoint": os.path.abspath(args.hand_classifier), "locator_checkpoint": os.path.abspath(args.hand_locator),
+            "model": "hand stage (locator + hand classifier)", "config": state["config"], "sr_model": "none",
+            "sr_max_diag": None, "enhanced_fraction": 0.0, "hand_hit_rate": hit_rate(dataset.records, centres, side),
+            "locator_person_crop_accuracy": (person_logits.argmax(1) == labels).float().mean().item(),
+            **breakdown(rows, dataset.records)}
 
 
 def evaluate_sr(args, device):
@@ -155,6 +194,13 @@ def markdown(results):
             lines.append(f"| {label} | {b['count']} | {acc} |")
         for arm, a in c["per_arm"].items():
             lines.append(f"| {arm} arm | {a['count']} | {100 * a['accuracy']:.1f}% |")
+        for name, e in c.get("per_edge_case", {}).items():
+            acc = "-" if e["accuracy"] is None else f"{100 * e['accuracy']:.1f}%"
+            lines.append(f"| edge case: {name} | {e['count']} | {acc} |")
+        if "hand_hit_rate" in c:
+            lines += ["", f"Hand located (centre within a quarter of the hand crop of the labelled hand): "
+                      f"{100 * c['hand_hit_rate']:.1f}% of gesture samples; the locator's own person-crop guess: "
+                      f"{100 * c['locator_person_crop_accuracy']:.1f}%"]
         for title, matrix in [("all distances", c["confusion"])] + [
                 (f"{k} m", c["per_distance_bin"][k]["confusion"]) for k in ("15-20", "20-25")]:
             lines += ["", f"Confusion matrix, {title} (rows: true, columns: predicted)", "",
@@ -177,7 +223,9 @@ def main(argv=None):
     configure_cpu(args.threads)
     device = torch.device("cuda" if args.device == "cuda" else "cpu")
     results = {"data": os.path.abspath(args.data), "split": args.split}
-    if not args.sr_only:
+    if args.hand_locator:
+        results["classification"] = evaluate_hand_stage(args)
+    elif not args.sr_only:
         results["classification"] = evaluate_classifier(args, device)
     if args.hqnet_checkpoint:
         results["super_resolution"] = evaluate_sr(args, device)

@@ -1,0 +1,147 @@
+"""The hand stage's data path: the hand crop rule (rounding, edge replication, regions of the frame),
+the heat-map target and its arg-max read-back, cached hand crops equal to crops of the image files,
+and a locator -> classifier training round on a tiny set."""
+import json
+import math
+import os
+import shutil
+import sys
+import tempfile
+import unittest
+
+import cv2
+import numpy as np
+import torch
+
+HERE = os.path.dirname(os.path.abspath(__file__))
+sys.path.insert(0, os.path.dirname(HERE))
+sys.path.insert(0, HERE)
+from tiny_dataset import generate  # noqa: E402
+from urgr_train.crop import crop_hand, hand_rect, round_half_up  # noqa: E402
+from urgr_train.hand_dataset import HandClassifierDataset, HandLocatorDataset, heat_argmax_point, heat_target  # noqa: E402
+from urgr_train.hand_models import build_hand_classifier, build_hand_locator  # noqa: E402
+from urgr_train.hand_stage import hit_rate, locate  # noqa: E402
+
+
+def add_hand_boxes(folder):
+    """Gives every gesture record a hand box in the top-right quarter of its person box."""
+    path = os.path.join(folder, "labels.jsonl")
+    records = [json.loads(line) for line in open(path, encoding="utf-8")]
+    with open(path, "w", encoding="utf-8") as f:
+        for r in records:
+            x, y, w, h = r["person_box"]
+            r["hand_box"] = None if r["gesture"] == "none" else [x + 0.6 * w, y + 0.1 * h, 0.25 * w, 0.25 * h]
+            f.write(json.dumps(r) + "\n")
+
+
+class HandCropRuleTest(unittest.TestCase):
+    def test_rect_rounds_half_up_and_scales_with_the_box(self):
+        self.assertEqual(round_half_up(2.5), 3)
+        self.assertEqual(round_half_up(-2.5), -2)
+        self.assertEqual(round_half_up(4.5), 5)  # Python's round() gives 4 (half to even); C++ floor(v + 0.5) 5
+        self.assertEqual(hand_rect((50.0, 40.0), 100.0, 0.28), (36, 26, 28, 28))
+        self.assertEqual(hand_rect((50.2, 40.7), 10.0, 0.28), (49, 39, 3, 3))
+        self.assertEqual(hand_rect((0.0, 0.0), 1.0, 0.28)[2], 1)  # never an empty square
+        with self.assertRaises(ValueError):
+            hand_rect((float("nan"), 1.0), 100.0, 0.28)
+
+    def test_inside_the_frame_it_is_a_plain_crop(self):
+        frame = np.random.default_rng(0).integers(0, 255, (120, 160, 3), dtype=np.uint8)
+        got = crop_hand(frame, (30, 20, 64, 64), 64)
+        np.testing.assert_array_equal(got, frame[20:84, 30:94])
+
+    def test_past_the_edge_the_edge_pixels_repeat(self):
+        frame = np.random.default_rng(1).integers(0, 255, (120, 160, 3), dtype=np.uint8)
+        got = crop_hand(frame, (-5, 110, 20, 20), 20)
+        np.testing.assert_array_equal(got[0:10, 5:], frame[110:120, 0:15])
+        np.testing.assert_array_equal(got[19, 0], frame[119, 0])     # corner past both edges
+        np.testing.assert_array_equal(got[19, 10], frame[119, 5])    # below the bottom edge
+        np.testing.assert_array_equal(got[3, 2], frame[113, 0])      # left of the left edge
+        with self.assertRaises(ValueError):
+            crop_hand(frame, (200, 10, 20, 20), 20)
+
+    def test_a_region_of_the_frame_gives_the_same_crop(self):
+        frame = np.random.default_rng(2).integers(0, 255, (120, 160, 3), dtype=np.uint8)
+        for rect in [(-7, -3, 30, 30), (100, 90, 40, 40), (10, 10, 9, 9)]:
+            whole = crop_hand(frame, rect, 16)
+            x0, y0 = max(0, rect[0]) , max(0, rect[1])
+            region = frame[y0:, x0:]
+            np.testing.assert_array_equal(crop_hand(region, rect, 16, (x0, y0), (160, 120)), whole)
+
+
+class HeatTargetTest(unittest.TestCase):
+    def test_peak_at_the_hand_and_read_back_within_half_a_cell(self):
+        rect = (10, 20, 96, 144)
+        for centre in [(30.0, 50.0), (100.0, 150.0), (11.0, 163.0)]:
+            target, has = heat_target(centre, rect, 24, flip=False)
+            self.assertTrue(has)
+            self.assertAlmostEqual(float(target.sum()), 1.0, places=5)
+            x, y = heat_argmax_point(target, rect, 24)
+            self.assertLessEqual(abs(x - centre[0]), 0.5 * 96 / 24 + 1e-6)
+            self.assertLessEqual(abs(y - centre[1]), 0.5 * 144 / 24 + 1e-6)
+
+    def test_flip_mirrors_the_target_and_none_or_outside_has_none(self):
+        rect = (0, 0, 96, 96)
+        plain, _ = heat_target((20.0, 30.0), rect, 24, flip=False)
+        flipped, _ = heat_target((20.0, 30.0), rect, 24, flip=True)
+        torch.testing.assert_close(flipped.view(24, 24), plain.view(24, 24).flip(1))
+        self.assertFalse(heat_target(None, rect, 24, False)[1])
+        self.assertFalse(heat_target((120.0, 30.0), rect, 24, False)[1])
+
+
+class HandDatasetTest(unittest.TestCase):
+    @classmethod
+    def setUpClass(cls):
+        cls.folder = tempfile.mkdtemp(prefix="urgr_hand_data_")
+        generate(cls.folder, per_class=4, seed=5)
+        add_hand_boxes(cls.folder)
+        cls.cache = tempfile.mkdtemp(prefix="urgr_hand_cache_")
+
+    @classmethod
+    def tearDownClass(cls):
+        shutil.rmtree(cls.folder, ignore_errors=True)
+        shutil.rmtree(cls.cache, ignore_errors=True)
+
+    def test_cached_crops_equal_crops_of_the_image_files(self):
+        for cache in (None, self.cache):
+            person = HandLocatorDataset(self.folder, "train", 32, 8, augment=True, seed=3, cache_dir=cache)
+            n = len(person)
+            centres = np.array([[r["person_box"][0] + 5.0, r["person_box"][1] + 3.0] for r in person.records])
+            hands = HandClassifierDataset(self.folder, "train", 16, 0.28, (centres, torch.zeros(n, 4)), augment=True,
+                                          seed=3, cache_dir=cache)
+            person.set_epoch(2)
+            hands.set_epoch(2)
+            items = [(person[i]["image"], person[i]["heat"], hands[i]["hand"]) for i in range(n)]
+            if cache is None:
+                plain = items
+        for (a, b, c), (x, y, z) in zip(plain, items):
+            torch.testing.assert_close(a, x)
+            torch.testing.assert_close(b, y)
+            torch.testing.assert_close(c, z)
+
+    def test_a_locator_learns_where_the_hand_is_and_the_stage_runs_end_to_end(self):
+        torch.manual_seed(0)
+        data = HandLocatorDataset(self.folder, "train", 32, 8, augment=False, cache_dir=self.cache)
+        net = build_hand_locator(image_size=32, stem_channels=[8, 8], deep_channels=[8, 8])
+        # A generous hit radius (0.25 x 0.8 x box height): the 8-cell grid over these tiny crops is coarse.
+        before = hit_rate(data.records, locate(net.eval(), data)[0], 0.8)
+        opt = torch.optim.Adam(net.parameters(), 0.01)
+        batch = next(iter(torch.utils.data.DataLoader(data, batch_size=len(data))))
+        net.train()
+        for _ in range(150):
+            heat, logits, _ = net(batch["image"])
+            has = batch["has_hand"]
+            loss = -(batch["heat"][has] * torch.log_softmax(heat[has], 1)).sum(1).mean()
+            opt.zero_grad(); loss.backward(); opt.step()
+        centres, features, peaks, _ = locate(net.eval(), data)
+        after = hit_rate(data.records, centres, 0.8)
+        self.assertGreater(after, max(0.8, before))  # a fixed spot in every box: learnable, and learned
+        hands = HandClassifierDataset(self.folder, "train", 16, 0.28, (centres.numpy(), features), cache_dir=self.cache)
+        classifier = build_hand_classifier(image_size=16, channels=[4, 4, 8, 8], features=8, hidden=8).eval()
+        item = hands[0]
+        self.assertEqual(classifier(item["hand"][None], item["features"][None]).shape, (1, 6))
+        self.assertTrue(torch.all((peaks > 0) & (peaks <= 1)))
+
+
+if __name__ == "__main__":
+    unittest.main()

@@ -1,0 +1,133 @@
+#!/usr/bin/python3
+"""Train the hand stage (training/README.md 'Hand stage'): the two-stage recogniser that finds the
+gesturing hand in the person crop, then classifies a crop of the frame around it.
+
+  1. locator:    /usr/bin/python3 training/train_hand.py --stage locator --data DATASET --out runs/hand_locator --cache CACHE
+  2. classifier: /usr/bin/python3 training/train_hand.py --stage classifier --data DATASET --out runs/hand_classifier \
+                     --cache CACHE --locator runs/hand_locator/best.pt
+  3. numbers:    /usr/bin/python3 training/evaluate.py --data DATASET --split test --cache CACHE \
+                     --hand-locator runs/hand_locator/best.pt --hand-classifier runs/hand_classifier/best.pt
+The locator learns the hand's position (a heat map over the crop, cross-entropy against a Gaussian at
+the labelled `hand_box` centre) and a person-crop gesture guess; the classifier trains on the
+locator's own predictions (half the time the true centre), jittered, so it sees what the runtime
+sees. best.pt keeps the highest validation metric: the locator's hand hit rate, the classifier's
+accuracy. Under torchrun the scripts' DDP applies (engine.py)."""
+import argparse
+import os
+import sys
+
+import torch
+import torch.nn.functional as F
+
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+from urgr_train import GESTURES, engine  # noqa: E402
+from urgr_train.hand_dataset import HandLocatorDataset  # noqa: E402
+from urgr_train.hand_models import (DEFAULT_HAND_CLASSIFIER as DC, DEFAULT_HAND_LOCATOR as DL,  # noqa: E402
+                                    DEFAULT_HAND_SIDE, build_hand_classifier, build_hand_locator)
+from urgr_train.hand_stage import HIT_RADIUS, classifier_dataset, hit_rate, load_hand_checkpoint, locate  # noqa: E402
+from urgr_train.sr import dataset_description  # noqa: E402
+
+
+def parse_args(argv=None):
+    parser = argparse.ArgumentParser(description=__doc__, formatter_class=engine.HelpFormatter)
+    parser.add_argument("--stage", choices=["locator", "classifier"], required=True)
+    engine.add_common_arguments(parser, default_epochs=4, default_lr=0.002)
+    # Small conv nets: the batch and decay of the prototype (training/experiments/2026-12-hands), not GViT's.
+    parser.set_defaults(batch_size=32, weight_decay=1e-4, workers=0)
+    h = parser.add_argument_group("hand stage")
+    h.add_argument("--locator", help="locator checkpoint (train_hand.py --stage locator best.pt), for --stage classifier")
+    h.add_argument("--locator-size", type=int, default=DL["image_size"], help="locator input (person crop) size")
+    h.add_argument("--stem-channels", type=engine.int_list, default=DL["stem_channels"], help="locator: to the heat-map grid")
+    h.add_argument("--deep-channels", type=engine.int_list, default=DL["deep_channels"], help="locator: to the features")
+    h.add_argument("--hand-size", type=int, default=DC["image_size"], help="classifier input (hand crop) size")
+    h.add_argument("--hand-channels", type=engine.int_list, default=DC["channels"], help="classifier trunk")
+    h.add_argument("--hidden", type=int, default=DC["hidden"], help="classifier head width")
+    h.add_argument("--dropout", type=float, default=DC["dropout"], help="classifier head dropout")
+    h.add_argument("--hand-side", type=float, default=DEFAULT_HAND_SIDE, help="hand crop side / person box height")
+    h.add_argument("--heat-weight", type=float, default=1.0, help="locator: weight of the heat-map loss")
+    h.add_argument("--true-centre-fraction", type=float, default=0.5,
+                   help="classifier: share of training crops around the labelled hand instead of the located one")
+    h.add_argument("--centre-jitter", type=float, default=0.12, help="classifier: centre noise, x crop side (sigma)")
+    h.add_argument("--no-hand-flip", action="store_true", help="classifier: no horizontal flips of the hand crop")
+    args = parser.parse_args(argv)
+    if args.stage == "classifier" and not args.locator:
+        parser.error("--stage classifier needs --locator")
+    return args
+
+
+def train_locator(args, ctx):
+    cfg = {"image_size": args.locator_size, "stem_channels": list(args.stem_channels),
+           "deep_channels": list(args.deep_channels)}
+    model = build_hand_locator(**cfg)
+    common = dict(size=args.locator_size, grid=model.grid, a=args.crop_a, seed=args.seed, cache_dir=args.cache,
+                  cache_workers=max(1, args.workers))
+    train_set = HandLocatorDataset(args.data, args.train_split, augment=not args.no_augment, **common)
+    val_set = HandLocatorDataset(args.data, args.val_split, augment=False, **common)
+
+    def step_loss(net, batch):
+        heat, logits, _ = net(batch["image"])
+        has = batch["has_hand"]
+        heat_loss = -(batch["heat"][has] * F.log_softmax(heat[has], 1)).sum(1).mean() if has.any() else heat.sum() * 0
+        return args.heat_weight * heat_loss + F.cross_entropy(logits, batch["label"])
+
+    def validate(net):
+        centres, _, _, logits = locate(net, val_set)
+        labels = torch.tensor([GESTURES.index(r["gesture"]) for r in val_set.records])
+        loss = F.cross_entropy(logits, labels).item()
+        hits = hit_rate(val_set.records, centres, args.hand_side)
+        acc = (logits.argmax(1) == labels).float().mean().item()
+        print(f"  locator val: hand hit rate {hits:.4f}, person-crop accuracy {acc:.4f}", flush=True)
+        return {"loss": loss, "metric": hits, "person_crop_accuracy": acc}
+
+    meta = {"task": "hand_locator", "kind": "hand_locator", "config": cfg, "classes": list(GESTURES),
+            "hit_radius": HIT_RADIUS, "data": dataset_description(args.data, len(train_set), len(val_set))}
+    return engine.fit(args, ctx, model, train_set, step_loss, validate, meta, higher_is_better=True)
+
+
+def train_classifier(args, ctx):
+    locator, loc_state = load_hand_checkpoint(args.locator, "hand_locator")
+    cfg = {"image_size": args.hand_size, "channels": list(args.hand_channels), "features": locator.feature_size,
+           "hidden": args.hidden, "dropout": args.dropout}
+    model = build_hand_classifier(**cfg)
+    common = dict(a=args.crop_a, cache_dir=args.cache)
+    train_set, _ = classifier_dataset(args.data, args.train_split, locator, args.hand_size, args.hand_side,
+                                      augment=not args.no_augment, seed=args.seed,
+                                      true_centre_fraction=args.true_centre_fraction,
+                                      centre_jitter=args.centre_jitter, flip=not args.no_hand_flip, **common)
+    val_set, _ = classifier_dataset(args.data, args.val_split, locator, args.hand_size, args.hand_side, **common)
+    val_loader = engine.validation_loader(val_set, 64, 0)
+
+    def step_loss(net, batch):
+        return F.cross_entropy(net(batch["hand"], batch["features"]), batch["label"])
+
+    def validate(net):
+        total, correct, loss = 0, 0, 0.0
+        for batch in val_loader:
+            logits = net(batch["hand"], batch["features"])
+            loss += F.cross_entropy(logits, batch["label"], reduction="sum").item()
+            correct += (logits.argmax(1) == batch["label"]).sum().item()
+            total += batch["label"].numel()
+        return {"loss": loss / total, "metric": correct / total}
+
+    meta = {"task": "hand_classifier", "kind": "hand_classifier", "config": cfg, "classes": list(GESTURES),
+            "hand_crop": {"rule": "square_side_over_box_height", "side_over_box_height": args.hand_side,
+                          "centre": "hand_locator_argmax", "border": "replicate"},
+            "locator": {"checkpoint": os.path.abspath(args.locator), "epoch": loc_state.get("epoch"),
+                        "val": loc_state.get("val"), "config": loc_state["config"]},
+            "data": dataset_description(args.data, len(train_set), len(val_set))}
+    return engine.fit(args, ctx, model, train_set, step_loss, validate, meta, higher_is_better=True)
+
+
+def main(argv=None):
+    args = parse_args(argv)
+    engine.configure_cpu(args.threads, args.release_memory)
+    ctx = engine.Context(args.device)
+    engine.seed_everything(args.seed + ctx.rank)
+    best = train_locator(args, ctx) if args.stage == "locator" else train_classifier(args, ctx)
+    if ctx.is_main and best:
+        print(f"best: epoch {best['epoch']} metric {best['metric']:.4f} -> {os.path.join(args.out, 'best.pt')}")
+    ctx.close()
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,166 @@
+"""Datasets of the hand stage (hand_models.py; training/README.md 'Hand stage').
+- HandLocatorDataset: the person crop (the crop rule, as GestureDataset) and the heat-map target:
+  a Gaussian (sigma HEAT_SIGMA cells) at the gesturing hand's centre (`hand_box`, written by the
+  synthetic generator) on the G x G grid laid over the crop region; no target for NONE or a hand
+  outside the crop.
+- HandClassifierDataset: the hand crop of the frame (crop.hand_rect / crop.crop_hand, the runtime's
+  rule) around a centre per record - the locator's prediction (what the runtime sees) or, in
+  training, half the time the true hand centre - jittered in training, plus the locator's features.
+Both read a crop cache whose regions are wide enough for every hand crop (HAND_CACHE_JITTER)."""
+import math
+
+import cv2
+import numpy as np
+import torch
+
+from . import GESTURES
+from .crop import DEFAULT_A, crop_hand, crop_person, crop_rect, hand_rect
+from .dataset import Augmenter, _SeededDataset, read_labels, select_split
+from .preprocess import to_tensor
+
+HEAT_SIGMA = 0.8
+# The crop cache's jitter bound for the hand stage: the cached region then reaches about 0.3 x the
+# box height past the crop rectangle, which holds a hand crop (side 0.28 x box height, +-15% scale)
+# centred anywhere in the crop rectangle, plus the centre jitter (clamped to CENTRE_JITTER_MAX).
+HAND_CACHE_JITTER = 0.6
+CENTRE_JITTER_MAX = 0.3
+
+
+def hand_centre(record):
+    box = record.get("hand_box")
+    return None if not box else (box[0] + box[2] / 2.0, box[1] + box[3] / 2.0)
+
+
+def heat_target(centre, rect, grid, flip):
+    """(G*G target distribution, has_target) for a hand centre in frame pixels and the crop rect."""
+    if centre is None:
+        return torch.zeros(grid * grid), False
+    x0, y0, w, h = rect
+    u, v = (centre[0] - x0) / w * grid, (centre[1] - y0) / h * grid
+    if not (0 <= u <= grid and 0 <= v <= grid):
+        return torch.zeros(grid * grid), False
+    if flip:
+        u = grid - u
+    cells = torch.arange(grid, dtype=torch.float32) + 0.5
+    ys, xs = torch.meshgrid(cells, cells, indexing="ij")
+    g = torch.exp(-((xs - u) ** 2 + (ys - v) ** 2) / (2 * HEAT_SIGMA ** 2)).flatten()
+    return g / g.sum(), True
+
+
+def heat_argmax_point(heatmap, rect, grid):
+    """The frame point of the arg-max cell (the runtime's rule: first max, cell centre)."""
+    k = int(torch.argmax(heatmap))
+    row, col = divmod(k, grid)
+    x0, y0, w, h = rect
+    return x0 + (col + 0.5) / grid * w, y0 + (row + 0.5) / grid * h
+
+
+class _HandBase(_SeededDataset):
+    def __init__(self, folder, split, size, a, augment, seed, records, cache_dir, cache_workers):
+        super().__init__(seed)
+        self.folder, self.size, self.a = folder, size, a
+        self.records = select_split(records if records is not None else read_labels(folder), split)
+        if not self.records:
+            raise ValueError(f"dataset: {folder} has no records with split {split!r}")
+        self.augment = Augmenter(augment)
+        if cache_dir:
+            self.use_cache(cache_dir, self.records, split, cache_workers)
+
+    def use_cache(self, cache_dir, records, split, cache_workers):
+        from .crop_cache import CropCache
+        # Without hr_image and with target size 0: the hand stage reads no HQ-Net targets, so the cache
+        # need not decode them, and the locator (person crop) and the classifier (hand crop) share it.
+        frames_only = [{k: v for k, v in r.items() if k != "hr_image"} for r in records]
+        self.cache = CropCache.open(cache_dir, self.folder, frames_only, f"hand-{split}", self.a, HAND_CACHE_JITTER,
+                                    0, workers=cache_workers)
+        self.cache.check(self.a, HAND_CACHE_JITTER)
+
+    def __len__(self):
+        return len(self.records)
+
+
+class HandLocatorDataset(_HandBase):
+    """Items: {'image', 'heat' (G*G), 'has_hand', 'rect' (the crop rectangle in frame pixels), 'label',
+    'distance', 'index'}."""
+
+    def __init__(self, folder, split, size, grid, a=DEFAULT_A, augment=False, seed=0, records=None, cache_dir=None,
+                 cache_workers=2):
+        super().__init__(folder, split, size, a, augment, seed, records, cache_dir, cache_workers)
+        self.grid = grid
+
+    def __getitem__(self, index):
+        record = self.records[index]
+        rng = self.rng(index)
+        image, origin, frame_size = self.frame(record)
+        box = self.augment.jitter_box(record["person_box"], rng)
+        crop = crop_person(image, box, self.size, self.size, self.a, "runtime", origin, frame_size)
+        flip = self.augment.draw_flip(rng)
+        if flip:
+            crop = cv2.flip(crop, 1)
+        crop = self.augment.photometric_jitter(crop, rng)
+        rect = crop_rect(box, frame_size[0], frame_size[1], self.a)
+        heat, has = heat_target(hand_centre(record), rect, self.grid, flip)
+        return {"image": to_tensor(crop), "heat": heat, "has_hand": has, "rect": torch.tensor(rect, dtype=torch.float64),
+                "label": GESTURES.index(record["gesture"]),
+                "distance": float(record["distance_m"]), "index": index}
+
+
+class HandClassifierDataset(_HandBase):
+    """Items: {'hand', 'features', 'label', 'distance', 'index'}. `located` = (centres [N, 2] frame
+    pixels, features [N, F]) from the locator on this split's unaugmented crops."""
+
+    def __init__(self, folder, split, size, side_over_box_height, located, a=DEFAULT_A, augment=False, seed=0,
+                 records=None, cache_dir=None, cache_workers=2, true_centre_fraction=0.5, centre_jitter=0.12,
+                 scale_jitter=0.15, flip=True):
+        super().__init__(folder, split, size, a, augment, seed, records, cache_dir, cache_workers)
+        self.side, (self.centres, self.features) = side_over_box_height, located
+        if len(self.centres) != len(self.records):
+            raise ValueError(f"hand dataset: {len(self.centres)} located centres for {len(self.records)} records")
+        self.true_centre_fraction, self.centre_jitter = true_centre_fraction, centre_jitter
+        self.scale_jitter, self.flip = scale_jitter, flip
+
+    def hand_square(self, index, rng):
+        record = self.records[index]
+        box_h = float(record["person_box"][3])
+        centre = tuple(float(v) for v in self.centres[index])
+        scale = 1.0
+        if self.augment.enabled:
+            true = hand_centre(record)
+            if true is not None and rng.random() < self.true_centre_fraction:
+                centre = true
+            side = self.side * box_h
+            dx, dy = np.clip(rng.normal(0, self.centre_jitter, 2), -CENTRE_JITTER_MAX, CENTRE_JITTER_MAX) * side
+            centre = (centre[0] + dx, centre[1] + dy)
+            scale = math.exp(rng.uniform(-self.scale_jitter, self.scale_jitter))
+        return hand_rect(centre, box_h * scale, self.side)
+
+    def __getitem__(self, index):
+        record = self.records[index]
+        rng = self.rng(index)
+        image, origin, frame_size = self.frame(record)
+        rect = self.hand_square(index, rng)
+        if self.cache is not None:  # keep the square inside the cached region (only a far jitter leaves it)
+            rect = _shift_into(rect, origin, image.shape, frame_size)
+        hand = crop_hand(image, rect, self.size, origin, frame_size)
+        if self.augment.enabled and self.flip and self.augment.draw_flip(rng):
+            hand = cv2.flip(hand, 1)
+        hand = self.augment.photometric_jitter(hand, rng)
+        return {"hand": to_tensor(hand), "features": self.features[index], "label": GESTURES.index(record["gesture"]),
+                "distance": float(record["distance_m"]), "index": index}
+
+
+def _shift_into(rect, origin, region_shape, frame_size):
+    """Moves the in-frame part of `rect` inside the cached region where it would leave it."""
+    x0, y0, w, h = rect
+    rx0, ry0 = origin
+    rx1, ry1 = rx0 + region_shape[1], ry0 + region_shape[0]
+    fx1, fy1 = frame_size
+    if x0 < rx0 and rx0 > 0:
+        x0 = rx0
+    if y0 < ry0 and ry0 > 0:
+        y0 = ry0
+    if x0 + w > rx1 and rx1 < fx1:
+        x0 = rx1 - w
+    if y0 + h > ry1 and ry1 < fy1:
+        y0 = ry1 - h
+    return x0, y0, w, h

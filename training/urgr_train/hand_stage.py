@@ -1,0 +1,68 @@
+"""The hand stage end to end in PyTorch, as the runtime runs it: locator on the person crop ->
+arg-max cell -> hand crop of the frame -> classifier. Shared by train_hand.py and evaluate.py."""
+import math
+import os
+
+import torch
+import torch.nn.functional as F
+
+from .engine import load_checkpoint, validation_loader
+from .hand_dataset import HandClassifierDataset, HandLocatorDataset, hand_centre, heat_argmax_point
+from .hand_models import build_hand_classifier, build_hand_locator
+
+# A located hand counts as found when its centre is within this fraction of the hand crop's side of
+# the labelled centre: the hand (0.08-0.15 x box height) then lies wholly inside the 0.28 crop.
+HIT_RADIUS = 0.25
+
+
+def load_hand_checkpoint(path, task):
+    """(eval-mode net, checkpoint dict) of a train_hand.py checkpoint of `task`."""
+    state = load_checkpoint(path)
+    if state.get("task") != task:
+        raise SystemExit(f"{path}: a {state.get('task')!r} checkpoint, expected {task!r}")
+    build = build_hand_locator if task == "hand_locator" else build_hand_classifier
+    net = build(**state["config"])
+    net.load_state_dict(state["model"])
+    return net.eval(), state
+
+
+@torch.no_grad()
+def locate(locator, dataset, batch_size=64):
+    """(centres [N, 2] frame pixels, features [N, F], peak probability [N], person logits [N, 6]) of
+    the locator on the unaugmented person crops of a HandLocatorDataset, in record order."""
+    centres, features, peaks, logits = [], [], [], []
+    for batch in validation_loader(dataset, batch_size, 0):
+        heat, guess, feat = locator(batch["image"])
+        for k in range(heat.shape[0]):
+            centres.append(heat_argmax_point(heat[k], batch["rect"][k].tolist(), locator.grid))
+        features.append(feat)
+        peaks.append(F.softmax(heat, 1).max(1).values)
+        logits.append(guess)
+    return torch.tensor(centres, dtype=torch.float64), torch.cat(features), torch.cat(peaks), torch.cat(logits)
+
+
+def hit_rate(records, centres, side_over_box_height):
+    """Share of records with a labelled hand whose located centre is within HIT_RADIUS x the hand
+    crop's side of it."""
+    hits, total = 0, 0
+    for record, c in zip(records, centres.tolist()):
+        true = hand_centre(record)
+        if true is None:
+            continue
+        total += 1
+        radius = HIT_RADIUS * side_over_box_height * record["person_box"][3]
+        hits += math.hypot(c[0] - true[0], c[1] - true[1]) <= radius
+    return hits / max(1, total)
+
+
+def classifier_dataset(data, split, locator, hand_size, hand_side, a, cache_dir, augment=False, seed=0, **options):
+    """(HandClassifierDataset on the locator's predictions for `split`, locator outputs of `locate`)."""
+    person = HandLocatorDataset(data, split, locator.image_size, locator.grid, a=a, cache_dir=cache_dir)
+    located = locate(locator, person)
+    dataset = HandClassifierDataset(data, split, hand_size, hand_side, (located[0].numpy(), located[1]), a=a,
+                                    augment=augment, seed=seed, records=person.records, cache_dir=cache_dir, **options)
+    return dataset, located
+
+
+def checkpoint_paths(*paths):
+    return [os.path.abspath(p) for p in paths]
