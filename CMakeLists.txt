@@ -78,6 +78,7 @@ set(URGR_CORE_SOURCES
   src/core/dataset.cpp
   src/core/pipelined_recognizer.cpp
   src/core/heap_tuning.cpp
+  src/core/hand_stage.cpp
   # <core sources: add new src/core/*.cpp above this line>
 )
 add_library(urgr_core ${URGR_CORE_SOURCES})
@@ -290,6 +291,12 @@ if(CATKIN_ENABLE_TESTING)
   urgr_add_gtest(test_pipelined_recognizer test/test_pipelined_recognizer.cpp)
   add_dependencies(test_pipelined_recognizer urgr_test_models)
   target_compile_definitions(test_pipelined_recognizer PRIVATE
+    URGR_SOURCE_DIR="${PROJECT_SOURCE_DIR}" URGR_TEST_MODELS_DIR="${URGR_TEST_MODELS_DIR}")
+  # The hand stage (issue 5): hand crop rule vs the Python rule, both nets vs PyTorch, sidecar checks,
+  # the recognizer (sequential and pipelined) with it.
+  urgr_add_gtest(test_hand_stage test/test_hand_stage.cpp)
+  add_dependencies(test_hand_stage urgr_test_models)
+  target_compile_definitions(test_hand_stage PRIVATE
     URGR_SOURCE_DIR="${PROJECT_SOURCE_DIR}" URGR_TEST_MODELS_DIR="${URGR_TEST_MODELS_DIR}")
   # <tests: add new gtest/rostest targets above this line>
 endif()

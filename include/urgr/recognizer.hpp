@@ -13,6 +13,7 @@
 #include "urgr/camera_model.hpp"
 #include "urgr/gesture.hpp"
 #include "urgr/gesture_classifier.hpp"
+#include "urgr/hand_stage.hpp"
 #include "urgr/person_detector.hpp"
 #include "urgr/person_finder.hpp"
 #include "urgr/super_resolver.hpp"
@@ -26,6 +27,10 @@ struct RecognizerConfig {
   std::string detector_model;
   std::string hqnet_model;
   std::string classifier_model;
+  // The hand stage (hand_stage.hpp), the other gesture classifier: both files or neither, and not
+  // together with classifier_model.
+  std::string hand_locator_model;
+  std::string hand_classifier_model;
 
   PersonDetectorOptions detector;
   PersonFinderOptions finder;          // small-person search, identities and the user policy
@@ -39,7 +44,8 @@ struct RecognizerConfig {
 };
 
 struct StageMilliseconds {
-  double detect = 0, crop = 0, enhance = 0, classify = 0, total = 0;
+  // locate_hand: the hand locator, the hand crop rule; classify: GViT, or the hand classifier.
+  double detect = 0, crop = 0, enhance = 0, locate_hand = 0, classify = 0, total = 0;
 };
 
 struct Recognition {
@@ -50,10 +56,13 @@ struct Recognition {
   int people_seen = 0;                   // distinct people since start or reset()
   std::vector<cv::Rect> search_regions;  // where the detector looked on this frame
 
-  bool classified = false;               // a classifier ran on the user's crop
+  bool classified = false;               // a classifier ran on the user's crop (or hand crop)
   GestureScores scores;                  // meaningful when classified
   bool enhanced = false;                 // HQ-Net restored the crop
   cv::Rect crop_region;                  // the crop fed to the nets, in frame pixels
+  bool hand_located = false;             // the hand stage ran: the two fields below are meaningful
+  cv::Rect hand_region;                  // the hand crop, frame pixels (may reach past the frame's edge)
+  float hand_confidence = 0;             // the hand locator's peak probability (diagnostic)
   UserPosition position{};               // NaN fields when the camera or the user is unknown
   StageMilliseconds ms;
 };
@@ -76,6 +85,9 @@ class Recognizer {
     Recognition result;  // everything but the nets' output; ms.detect, ms.crop filled
     cv::Mat crop;        // the user's crop at the first net's input size; empty when no net runs
     bool enhance = false;
+    // The hand stage crops the full-resolution frame, not the person crop: a copy of the part it can
+    // read, since the caller may reuse the frame's buffer before enhanceAndClassify() runs.
+    FramePart hand_frame_part;
   };
   /// Throws urgr::Error as recognize().
   Located locate(const cv::Mat& bgr, const CameraIntrinsics* camera = nullptr);
@@ -98,6 +110,7 @@ class Recognizer {
   std::unique_ptr<PersonFinder> finder_;  // runs detector_ over the regions of each frame
   std::unique_ptr<SuperResolver> hqnet_;
   std::unique_ptr<GestureClassifier> classifier_;
+  std::unique_ptr<HandStage> hand_;
 };
 
 }  // namespace urgr

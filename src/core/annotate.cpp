@@ -31,6 +31,7 @@ void drawRecognition(cv::Mat& bgr, const Recognition& recognition, double fps) {
   if (recognition.user_found()) {
     const auto& user = recognition.persons[static_cast<std::size_t>(recognition.user)];
     cv::rectangle(bgr, user.box, kUserBoxColor, 2);
+    if (recognition.hand_located) cv::rectangle(bgr, recognition.hand_region, kHandBoxColor, 1);
     const char* gesture = recognition.classified ? gestureName(recognition.scores.gesture).data() : "no classifier";
     std::snprintf(text, sizeof text, "%s %.0f%%", gesture, 100.0 * recognition.scores.confidence);
     label(bgr, text, {static_cast<int>(user.box.x), static_cast<int>(user.box.y) - 4}, kUserBoxColor);

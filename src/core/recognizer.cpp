@@ -32,6 +32,15 @@ void RecognizerConfig::validate() const {
   if (crop_ratio != 0) requireRange("crop_ratio", crop_ratio, 0.5, 100.0);
   requireRange("person_height_m", person_height_m, 0.3, 3.0);
   requireRange("min_image_size", min_image_size, 1, 4096);
+  if (hand_locator_model.empty() != hand_classifier_model.empty()) {
+    throw Error("recognizer: the hand stage needs both hand_locator_model and hand_classifier_model, got only " +
+                (hand_locator_model.empty() ? "hand_classifier_model \"" + hand_classifier_model + "\""
+                                            : "hand_locator_model \"" + hand_locator_model + "\""));
+  }
+  if (!classifier_model.empty() && !hand_locator_model.empty()) {
+    throw Error("recognizer: classifier_model \"" + classifier_model + "\" and the hand stage (hand_locator_model \"" +
+                hand_locator_model + "\") are two gesture classifiers: choose one classifier");
+  }
   finder.validate();
 }
 
@@ -45,10 +54,15 @@ Recognizer::Recognizer(const RecognizerConfig& config) : config_(config) {
   if (!config_.classifier_model.empty()) {
     classifier_ = std::make_unique<GestureClassifier>(config_.classifier_model);
   }
+  if (!config_.hand_locator_model.empty()) {
+    hand_ = std::make_unique<HandStage>(config_.hand_locator_model, config_.hand_classifier_model);
+  }
   if (config_.crop_ratio > 0) {
     crop_ratio_ = config_.crop_ratio;
   } else if (classifier_ && classifier_->sidecar().crop_a) {
     crop_ratio_ = *classifier_->sidecar().crop_a;
+  } else if (hand_ && hand_->locator().sidecar().crop_a) {
+    crop_ratio_ = *hand_->locator().sidecar().crop_a;
   } else {
     crop_ratio_ = kDefaultCropRatio;
   }
@@ -69,8 +83,13 @@ std::vector<std::string> Recognizer::describeStages() const {
   lines.push_back(hqnet_ ? "HQ-Net: " + config_.hqnet_model + " (user box diagonal < " +
                                std::to_string(static_cast<int>(config_.hqnet_max_diagonal_px)) + " px)"
                          : "HQ-Net: OFF (no model configured): crops are classified unrestored");
-  lines.push_back(classifier_ ? "gesture classifier: " + config_.classifier_model
-                              : "gesture classifier: OFF (no model configured): every gesture reads NONE, confidence 0");
+  if (classifier_) {
+    lines.push_back("gesture classifier: " + config_.classifier_model + " (whole person crop)");
+  } else if (hand_) {
+    lines.push_back("gesture classifier: " + hand_->describe());
+  } else {
+    lines.push_back("gesture classifier: OFF (no model configured): every gesture reads NONE, confidence 0");
+  }
   std::ostringstream crop;
   crop << "crop rule: box + diag/" << crop_ratio_ << " on every side";
   lines.push_back(crop.str());
@@ -115,13 +134,16 @@ Recognizer::Located Recognizer::locate(const cv::Mat& bgr, const CameraIntrinsic
       result.position = estimateUserPosition(box, CameraIntrinsics{}, config_.person_height_m);
     }
 
-    if (hqnet_ || classifier_) {
+    if (hqnet_ || classifier_ || hand_) {
       // Crop straight to the size of the first net that will see it: one resize, as in training.
       located.enhance = hqnet_ && std::hypot(box.width, box.height) < config_.hqnet_max_diagonal_px;
       stage = std::chrono::steady_clock::now();
       result.crop_region = cropRegion(box, bgr.size(), crop_ratio_);
-      const cv::Size crop_size = located.enhance || !classifier_ ? hqnet_->inputSize() : classifier_->inputSize();
+      const cv::Size crop_size = located.enhance || !(classifier_ || hand_)
+                                     ? hqnet_->inputSize()
+                                     : (classifier_ ? classifier_->inputSize() : hand_->locator().inputSize());
       located.crop = cropUser(bgr, box, crop_size, crop_ratio_);
+      if (hand_) located.hand_frame_part = hand_->keepFramePart(bgr, result.crop_region, box.height);
       result.ms.crop = millisecondsSince(stage);
     }
   }
@@ -144,8 +166,20 @@ Recognition Recognizer::enhanceAndClassify(Located located) {
     result.scores = classifier_->classify(crop);
     result.classified = true;
     result.ms.classify = millisecondsSince(stage);
+  } else if (hand_) {
+    auto stage = std::chrono::steady_clock::now();
+    const double box_height = result.persons[static_cast<std::size_t>(result.user)].box.height;
+    const LocatedHand hand = hand_->locateHand(crop, result.crop_region, box_height, located.hand_frame_part);
+    result.hand_located = true;
+    result.hand_region = hand.region;
+    result.hand_confidence = hand.location.confidence;
+    result.ms.locate_hand = millisecondsSince(stage);
+    stage = std::chrono::steady_clock::now();
+    result.scores = hand_->classify(hand);
+    result.classified = true;
+    result.ms.classify = millisecondsSince(stage);
   }
-  result.ms.total += result.ms.enhance + result.ms.classify;
+  result.ms.total += result.ms.enhance + result.ms.locate_hand + result.ms.classify;
   return std::move(result);
 }
 

@@ -1,31 +1,56 @@
 #!/usr/bin/python3
-"""Make small, randomly initialised (seeded) but valid HQ-Net and GViT ONNX models with sidecars
-and parity fixtures, for C++ tests that need "a model", not a trained one. Every model is verified
-in cv2.dnn against PyTorch (max abs diff <= 1e-4) before it is written, and its attention is
-sharpened so that the parity fixtures would reveal a dropped attention scale.
+"""Make small, randomly initialised (seeded) but valid HQ-Net, GViT and hand stage (hand locator,
+hand classifier) ONNX models with sidecars and parity fixtures, for C++ tests that need "a model",
+not a trained one. Every model is verified in cv2.dnn against PyTorch (max abs diff <= 1e-4) before
+it is written, and its attention is sharpened so that the parity fixtures would reveal a dropped
+attention scale. Also writes hand_crop_cases.json: the Python hand crop rule (urgr_train/crop.py) on
+a seeded frame, rectangles and pixels, for the C++ rule to match.
 
   /usr/bin/python3 test/tools/make_test_models.py OUT_DIR [--seed 0] [--size 32]
   /usr/bin/python3 test/tools/make_test_models.py OUT_DIR --default-architecture   # shipped sizes/widths
-  /usr/bin/python3 test/tools/make_test_models.py models --default-architecture --fixture-dir test/fixtures/nets
-      (the untrained placeholder in models/ until issue 5 trains the real ones)
-Writes OUT_DIR/{hqnet,gvit}.onnx + .json and OUT_DIR/{hqnet,gvit}_parity.* (see training/README.md).
+  /usr/bin/python3 test/tools/make_test_models.py models --default-architecture --fixture-dir test/fixtures/nets \
+      --no-hand-stage   (the untrained placeholder in models/ until issue 5 trains the real ones)
+Writes OUT_DIR/{hqnet,gvit,hand_locator,hand_classifier}.onnx + .json, OUT_DIR/<name>_parity.* (see
+training/README.md) and OUT_DIR/hand_crop_cases.json + hand_crop_*.png.
 """
 import argparse
+import json
 import os
 import sys
 import time
 
+import numpy as np
 import torch
 
 REPO = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 sys.path.insert(0, os.path.join(REPO, "training"))
 from urgr_train.export import build_sidecar, export_and_verify, sharpen_attention, write_sidecar  # noqa: E402
+from urgr_train.crop import crop_hand, hand_rect  # noqa: E402
+from urgr_train.hand_models import (DEFAULT_HAND_CLASSIFIER, DEFAULT_HAND_LOCATOR, DEFAULT_HAND_SIDE,  # noqa: E402
+                                    build_hand_classifier, build_hand_locator)
 from urgr_train.models import DEFAULT_GVIT, DEFAULT_HQNET, build_classifier, build_hqnet  # noqa: E402
 
 TINY_GVIT = {"gcn_channels": [4, 8], "patch": 8, "dim": 16, "depth": 1, "heads": 2, "mlp_ratio": 2.0,
              "dropout": 0.0, "vit_dropout": 0.0, "pool": "cls"}
 TINY_HQNET = {"width": 4, "edge_width": 4, "latent": [4, 8, 8], "attn_heads": 2, "dropout": 0.0}
+# Grid 8, 12 features; the classifier's 16-px input is smaller than most hand crops (area) and larger
+# than some (bilinear), so the tests see both resize paths.
+TINY_HAND_LOCATOR = {"image_size": 32, "stem_channels": [4, 8], "deep_channels": [8, 12]}
+TINY_HAND_CLASSIFIER = {"image_size": 16, "channels": [4, 8, 8, 8], "hidden": 8, "dropout": 0.0}
 ATTENTION_GAIN = 64.0
+
+# (centre, box height, side_over_box_height, output size) on a 64 x 48 frame: inside, every edge and
+# corner past the frame, a square larger than the frame, halves in both roundings, the 1-px minimum,
+# no resize, shrinking (area) and growing (bilinear).
+HAND_CROP_FRAME = (64, 48)
+HAND_CROP_CASES = [
+    ((30.0, 20.0), 40.0, 0.5, 16), ((30.3, 20.7), 30.0, 0.28, 16), ((31.0, 24.0), 32.0, 0.5, 16),
+    ((2.0, 3.0), 40.0, 0.5, 16), ((62.5, 46.5), 40.0, 0.5, 16), ((1.0, 24.0), 25.0, 0.4, 12),
+    ((40.0, 47.9), 25.0, 0.4, 12), ((63.9, 0.1), 60.0, 0.3, 20), ((32.0, 24.0), 200.0, 0.5, 16),
+    ((20.0, 16.0), 38.0, 0.25, 16), ((20.25, 16.75), 18.0, 0.5, 16), ((10.0, 10.0), 10.0, 0.01, 4),
+    ((5.5, 40.5), 9.0, 1.0, 9), ((0.0, 0.0), 12.0, 1.0, 5), ((64.0, 48.0), 12.0, 1.0, 30),
+    ((2.5, 1.5), 20.0, 0.5, 16),  # cx - side/2 = -2.5 -> x0 -2 (std::round and Python's round differ)
+]
 
 
 def randomise(model, seed):
@@ -45,7 +70,39 @@ def randomise(model, seed):
     return model
 
 
-def make(out_dir, seed, size, default_architecture, fixture_dir=None):
+def write_hand_crop_cases(out_dir, seed):
+    """hand_crop_cases.json + the frame and each case's expected crop as PNG (lossless)."""
+    import cv2
+    width, height = HAND_CROP_FRAME
+    frame = np.random.default_rng(seed).integers(0, 256, (height, width, 3), dtype=np.uint8)
+    cv2.imwrite(os.path.join(out_dir, "hand_crop_frame.png"), frame)
+    cases = []
+    for index, (centre, box_height, k, size) in enumerate(HAND_CROP_CASES):
+        rect = hand_rect(centre, box_height, k)
+        png = f"hand_crop_{index:02d}.png"
+        cv2.imwrite(os.path.join(out_dir, png), crop_hand(frame, rect, size))
+        cases.append({"centre": list(centre), "box_height": box_height, "side_over_box_height": k, "size": size,
+                      "rect": list(rect), "crop_png": png})
+    doc = {"format": "urgr-hand-crop-cases", "version": 1, "frame_png": "hand_crop_frame.png",
+           "frame": [width, height], "reference": "training/urgr_train/crop.py hand_rect + crop_hand",
+           "cases": cases}
+    with open(os.path.join(out_dir, "hand_crop_cases.json"), "w", encoding="utf-8") as f:
+        json.dump(doc, f, indent=2)
+        f.write("\n")
+
+
+def hand_models(default_architecture, size):
+    """(name, kind, config, model) of the hand locator and the hand classifier, the classifier taking
+    the locator's feature count."""
+    locator_config = dict(DEFAULT_HAND_LOCATOR) if default_architecture else {**TINY_HAND_LOCATOR, "image_size": size}
+    locator = build_hand_locator(**locator_config)
+    classifier_config = dict(DEFAULT_HAND_CLASSIFIER) if default_architecture else dict(TINY_HAND_CLASSIFIER)
+    classifier_config["features"] = locator.feature_size
+    return [("hand_locator", "hand_locator", locator_config, locator),
+            ("hand_classifier", "hand_classifier", classifier_config, build_hand_classifier(**classifier_config))]
+
+
+def make(out_dir, seed, size, default_architecture, fixture_dir=None, hand_stage=True):
     os.makedirs(out_dir, exist_ok=True)
     fixture_dir = fixture_dir or out_dir
     written = []
@@ -71,6 +128,40 @@ def make(out_dir, seed, size, default_architecture, fixture_dir=None):
                                             "attention_scale_sensitivity": report["attention_scale_sensitivity"]})
         write_sidecar(os.path.join(out_dir, f"{name}.json"), sidecar)
         written.append(onnx_path)
+    if hand_stage:
+        written += make_hand_stage(out_dir, fixture_dir, seed, size, default_architecture, description)
+    return written
+
+
+def make_hand_stage(out_dir, fixture_dir, seed, size, default_architecture, description):
+    torch.manual_seed(seed)
+    written = []
+    for name, kind, config, model in hand_models(default_architecture, size):
+        model = randomise(model.eval(), seed)
+        onnx_path = os.path.join(out_dir, f"{name}.onnx")
+        report = export_and_verify(model, kind, name, onnx_path, config["image_size"], fixture_dir=fixture_dir)
+        sidecar = build_sidecar(name, f"{name}.onnx", onnx_path, kind, config["image_size"], config,
+                                training={"description": description, "seed": seed},
+                                provenance={"exported_by": "test/tools/make_test_models.py",
+                                            "opencv_max_abs_diff": report["opencv_max_abs_diff"]},
+                                grid=getattr(model, "grid", None), feature_size=model.feature_size,
+                                side_over_box_height=DEFAULT_HAND_SIDE)
+        write_sidecar(os.path.join(out_dir, f"{name}.json"), sidecar)
+        written.append(onnx_path)
+        features = model.feature_size
+    if not default_architecture:
+        # A hand classifier from "another training run": it takes 4 more features than the locator
+        # gives, which the runtime must refuse at start-up.
+        config = {**TINY_HAND_CLASSIFIER, "features": features + 4}
+        model = randomise(build_hand_classifier(**config).eval(), seed)
+        onnx_path = os.path.join(out_dir, "hand_classifier_other_features.onnx")
+        export_and_verify(model, "hand_classifier", "hand_classifier_other_features", onnx_path, config["image_size"])
+        write_sidecar(os.path.join(out_dir, "hand_classifier_other_features.json"),
+                      build_sidecar("hand_classifier", os.path.basename(onnx_path), onnx_path, "hand_classifier",
+                                    config["image_size"], config, training={"description": description, "seed": seed},
+                                    feature_size=model.feature_size, side_over_box_height=DEFAULT_HAND_SIDE))
+        written.append(onnx_path)
+    write_hand_crop_cases(out_dir, seed)
     return written
 
 
@@ -82,13 +173,16 @@ def main():
     parser.add_argument("--default-architecture", action="store_true",
                         help="the training defaults (input size and widths of the shipped models) instead of tiny ones")
     parser.add_argument("--fixture-dir", help="where the parity fixtures go (default: OUT_DIR)")
+    parser.add_argument("--no-hand-stage", action="store_true",
+                        help="only HQ-Net and GViT (e.g. the placeholder models/, which has no hand stage)")
     args = parser.parse_args()
     if args.size % 8:
         parser.error("--size must be a multiple of 8")
     torch.set_num_threads(2)
     started = time.time()
     try:
-        paths = make(args.out_dir, args.seed, args.size, args.default_architecture, args.fixture_dir)
+        paths = make(args.out_dir, args.seed, args.size, args.default_architecture, args.fixture_dir,
+                     hand_stage=not args.no_hand_stage)
     except RuntimeError as err:
         raise SystemExit(f"make_test_models: {err}")
     print(f"wrote {', '.join(paths)} in {time.time() - started:.1f} s")

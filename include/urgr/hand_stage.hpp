@@ -1,0 +1,129 @@
+// The two-stage gesture classifier (issue 5, training/README.md 'Hand stage'): classifiers of the whole
+// person crop never found the hand (a few pixels of a 96-px crop), so a locator first finds the
+// gesturing hand in the person crop, and a classifier then reads a square crop of the full-resolution
+// frame around it, together with the locator's person-level features (which arm, where it points).
+// Both nets are exported by training/export_onnx.py; their sidecars describe how they fit together.
+#pragma once
+
+#include <string>
+#include <vector>
+
+#include <opencv2/core.hpp>
+#include <opencv2/dnn.hpp>
+
+#include "urgr/gesture_classifier.hpp"
+#include "urgr/model_sidecar.hpp"
+
+namespace urgr {
+
+struct HandLocation {
+  cv::Point2d centre;                 // frame pixels: the point of the heat map's peak cell
+  int cell = -1;                      // the peak's row-major index (row = y), first maximum on ties
+  float confidence = 0;               // the peak's softmax probability over the grid (diagnostic)
+  std::vector<float> features;        // the locator's `features`, as the hand classifier takes them
+  std::vector<float> person_logits;   // the locator's guess from the person crop alone (diagnostic)
+};
+
+/// models/hand_locator.onnx: person crop -> heat map over a G x G grid laid over the crop region,
+/// person-crop logits and features.
+class HandLocator {
+ public:
+  /// Loads `onnx_path` and its sidecar and runs it once. Throws urgr::Error naming the file when
+  /// either is missing or corrupt, the sidecar is not a hand locator's, or the graph's outputs do not
+  /// have the sizes the sidecar gives.
+  explicit HandLocator(const std::string& onnx_path);
+
+  /// The graph's outputs heatmap [1, G*G], logits [1, classes], features [1, F] for a BGR 8-bit person
+  /// crop (any size; resized to the input as in training): what the parity tests compare.
+  std::vector<cv::Mat> forwardTensors(const cv::Mat& crop_bgr);
+
+  /// The hand in a person crop cut from `crop_region` (frame pixels, urgr::cropRegion()).
+  HandLocation locate(const cv::Mat& crop_bgr, const cv::Rect& crop_region);
+
+  /// The frame point cell (row i, col j) stands for: (x0 + (j + 0.5) / G * w, y0 + (i + 0.5) / G * h).
+  cv::Point2d cellCentre(int cell, const cv::Rect& crop_region) const;
+
+  int grid() const { return grid_; }
+  int featureSize() const { return feature_size_; }
+  cv::Size inputSize() const { return {sidecar_.input.width, sidecar_.input.height}; }
+  const ModelSidecar& sidecar() const { return sidecar_; }
+
+ private:
+  ModelSidecar sidecar_;
+  cv::dnn::Net net_;
+  std::vector<cv::String> output_names_;  // heatmap, logits, features
+  int grid_ = 0;
+  int feature_size_ = 0;
+};
+
+/// models/hand_classifier.onnx: hand crop + the locator's features -> gesture logits.
+class HandClassifier {
+ public:
+  /// Loads `onnx_path` and its sidecar and runs it once. Throws urgr::Error naming the file when
+  /// either is missing or corrupt, or the sidecar lacks a valid "hand_crop" or "inputs" block.
+  explicit HandClassifier(const std::string& onnx_path);
+
+  /// The graph's logits (sidecar class order) for a BGR 8-bit hand crop and the locator's features.
+  /// Throws urgr::Error when person_features does not have featureSize() values.
+  std::vector<float> rawScores(const cv::Mat& hand_bgr, const std::vector<float>& person_features);
+  /// Softmax of rawScores(), indexed by gesture id, as GestureClassifier::classify().
+  GestureScores classify(const cv::Mat& hand_bgr, const std::vector<float>& person_features);
+
+  double sideOverBoxHeight() const { return side_over_box_height_; }
+  int inputSize() const { return sidecar_.input.width; }
+  int featureSize() const { return feature_size_; }
+  const ModelSidecar& sidecar() const { return sidecar_; }
+
+ private:
+  ModelSidecar sidecar_;
+  cv::dnn::Net net_;
+  std::string features_input_;
+  std::string output_name_;
+  int feature_size_ = 0;
+  double side_over_box_height_ = 0;
+};
+
+/// A part of a frame kept for the hand crop: `pixels` copied from `origin` of a frame of `frame_size`.
+struct FramePart {
+  cv::Mat pixels;
+  cv::Point origin;
+  cv::Size frame_size;
+};
+
+/// The hand located in the person crop and its crop of the frame, ready for the hand classifier.
+struct LocatedHand {
+  HandLocation location;
+  cv::Rect region;  // the hand crop rule's square, frame pixels (may reach past the frame)
+  cv::Mat crop;     // that square at the hand classifier's input size
+};
+
+/// Locator and classifier, checked at start-up to fit each other.
+class HandStage {
+ public:
+  /// Loads both models. Throws urgr::Error naming the file(s) when one fails to load or they do not
+  /// fit (the locator's feature count differs from the classifier's person_features size).
+  HandStage(const std::string& locator_onnx, const std::string& classifier_onnx);
+
+  /// The part of `frame` any hand crop of a user in `crop_region` with a box `box_height` px tall can
+  /// read (its centre lies in the crop region), copied: the caller may reuse the frame's buffer.
+  FramePart keepFramePart(const cv::Mat& frame, const cv::Rect& crop_region, double box_height) const;
+
+  /// Locator on the person crop, then the hand crop rule on `frame_part` (keepFramePart() of the frame).
+  LocatedHand locateHand(const cv::Mat& person_crop, const cv::Rect& crop_region, double box_height,
+                         const FramePart& frame_part);
+
+  /// The hand classifier on a located hand.
+  GestureScores classify(const LocatedHand& hand);
+
+  /// One line for start-up logs: the files, grid, hand crop rule.
+  std::string describe() const;
+
+  HandLocator& locator() { return locator_; }
+  HandClassifier& classifier() { return classifier_; }
+
+ private:
+  HandLocator locator_;
+  HandClassifier classifier_;
+};
+
+}  // namespace urgr

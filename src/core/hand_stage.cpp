@@ -1,0 +1,233 @@
+#include "urgr/hand_stage.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <sstream>
+
+#include "urgr/crop.hpp"
+#include "urgr/error.hpp"
+#include "urgr/onnx_net.hpp"
+
+namespace urgr {
+namespace {
+
+using nlohmann::json;
+
+[[noreturn]] void fail(const ModelSidecar& sidecar, const std::string& what) {
+  throw Error("model sidecar " + sidecar.path + ": " + what);
+}
+
+const json& block(const ModelSidecar& sidecar, const char* key) {
+  if (!sidecar.raw.contains(key) || !sidecar.raw[key].is_object()) {
+    fail(sidecar, std::string("missing the \"") + key + "\" block");
+  }
+  return sidecar.raw[key];
+}
+
+int positiveInt(const ModelSidecar& sidecar, const json& object, const char* key, const std::string& where) {
+  if (!object.contains(key) || !object[key].is_number_integer() || object[key].get<long long>() <= 0 ||
+      object[key].get<long long>() > 1 << 20) {
+    fail(sidecar, "\"" + where + key + "\" must be a positive integer, got " +
+                      (object.contains(key) ? object[key].dump() : std::string("nothing")));
+  }
+  return object[key].get<int>();
+}
+
+std::string requireText(const ModelSidecar& sidecar, const json& object, const char* key, const std::string& where,
+                        const std::string& expected = "") {
+  if (!object.contains(key) || !object[key].is_string() || object[key].get<std::string>().empty()) {
+    fail(sidecar, "\"" + where + key + "\" must be a non-empty string");
+  }
+  const std::string value = object[key].get<std::string>();
+  if (!expected.empty() && value != expected) {
+    fail(sidecar, "\"" + where + key + "\" must be \"" + expected + "\", got \"" + value + "\"");
+  }
+  return value;
+}
+
+void requireModel(const ModelSidecar& sidecar, const std::string& model) {
+  if (sidecar.model != model) fail(sidecar, "\"model\" must be \"" + model + "\", got \"" + sidecar.model + "\"");
+  if (sidecar.classes.empty()) fail(sidecar, "has no \"classes\"");
+}
+
+std::vector<float> values(const cv::Mat& tensor) {
+  const float* p = tensor.ptr<float>();
+  return std::vector<float>(p, p + tensor.total());
+}
+
+}  // namespace
+
+HandLocator::HandLocator(const std::string& onnx_path)
+    : sidecar_(ModelSidecar::load(ModelSidecar::pathFor(onnx_path))), net_(loadOnnxNet(onnx_path)) {
+  requireModel(sidecar_, "hand_locator");
+  const json& output = block(sidecar_, "output");
+  requireText(sidecar_, output, "kind", "output.", "hand_heatmap");
+  if (sidecar_.output_names.size() != 3) {
+    fail(sidecar_, "\"output.names\" must list the 3 outputs heatmap, logits, features");
+  }
+  output_names_.assign(sidecar_.output_names.begin(), sidecar_.output_names.end());
+  grid_ = positiveInt(sidecar_, output, "grid", "output.");
+  feature_size_ = positiveInt(sidecar_, output, "features", "output.");
+  // Run once now: a graph that does not fit its sidecar must fail at start-up, naming the files.
+  const auto outputs = forwardTensors(cv::Mat(inputSize(), CV_8UC3, cv::Scalar::all(127)));
+  const std::size_t expected[] = {static_cast<std::size_t>(grid_) * static_cast<std::size_t>(grid_),
+                                  sidecar_.classes.size(), static_cast<std::size_t>(feature_size_)};
+  for (std::size_t i = 0; i < 3; ++i) {
+    if (outputs[i].total() != expected[i]) {
+      throw Error("hand locator " + sidecar_.onnx_file + ": output \"" + output_names_[i] + "\" has " +
+                  std::to_string(outputs[i].total()) + " values but its sidecar " + sidecar_.path + " implies " +
+                  std::to_string(expected[i]));
+    }
+  }
+}
+
+std::vector<cv::Mat> HandLocator::forwardTensors(const cv::Mat& crop_bgr) {
+  std::vector<cv::Mat> outputs;
+  try {
+    net_.setInput(sidecar_.makeBlob(crop_bgr), sidecar_.input.name);
+    net_.forward(outputs, output_names_);
+  } catch (const cv::Exception& e) {
+    throw Error("hand locator " + sidecar_.onnx_file + ": inference failed; does " + sidecar_.path +
+                " describe this graph? (" + e.msg + ")");
+  }
+  // forward() may hand back views of the net's buffers; the next frame would overwrite them.
+  for (cv::Mat& output : outputs) output = output.clone();
+  return outputs;
+}
+
+cv::Point2d HandLocator::cellCentre(int cell, const cv::Rect& crop_region) const {
+  const int row = cell / grid_;
+  const int col = cell % grid_;
+  return {crop_region.x + (col + 0.5) / grid_ * crop_region.width,
+          crop_region.y + (row + 0.5) / grid_ * crop_region.height};
+}
+
+HandLocation HandLocator::locate(const cv::Mat& crop_bgr, const cv::Rect& crop_region) {
+  if (crop_region.empty()) throw Error("hand locator: empty crop region");
+  const std::vector<cv::Mat> outputs = forwardTensors(crop_bgr);
+  const std::vector<float> heatmap = values(outputs[0]);
+  for (float v : heatmap) {
+    if (!std::isfinite(v)) throw Error("hand locator " + sidecar_.onnx_file + ": non-finite heat map");
+  }
+  HandLocation location;
+  const auto peak = std::max_element(heatmap.begin(), heatmap.end());  // the first of equal maxima
+  location.cell = static_cast<int>(peak - heatmap.begin());
+  double sum = 0;
+  for (float v : heatmap) sum += std::exp(static_cast<double>(v) - *peak);
+  location.confidence = static_cast<float>(1.0 / sum);
+  location.centre = cellCentre(location.cell, crop_region);
+  location.person_logits = values(outputs[1]);
+  location.features = values(outputs[2]);
+  return location;
+}
+
+HandClassifier::HandClassifier(const std::string& onnx_path)
+    : sidecar_(ModelSidecar::load(ModelSidecar::pathFor(onnx_path))), net_(loadOnnxNet(onnx_path)) {
+  requireModel(sidecar_, "hand_classifier");
+  if (sidecar_.output_kind != "class_logits") {
+    fail(sidecar_, "\"output.kind\" must be \"class_logits\", got \"" + sidecar_.output_kind + "\"");
+  }
+  output_name_ = sidecar_.output_names.empty() ? std::string() : sidecar_.output_names.front();
+  if (sidecar_.input.width != sidecar_.input.height) {
+    fail(sidecar_, "the hand crop is square: \"input.width\" and \"input.height\" must be equal");
+  }
+  const json& hand_crop = block(sidecar_, "hand_crop");
+  requireText(sidecar_, hand_crop, "rule", "hand_crop.", "square_side_over_box_height");
+  requireText(sidecar_, hand_crop, "centre", "hand_crop.", "hand_locator_argmax");
+  requireText(sidecar_, hand_crop, "border", "hand_crop.", "replicate");
+  if (!hand_crop.contains("side_over_box_height") || !hand_crop["side_over_box_height"].is_number() ||
+      !(hand_crop["side_over_box_height"].get<double>() > 0.0) || !(hand_crop["side_over_box_height"].get<double>() <= 10.0)) {
+    fail(sidecar_, "\"hand_crop.side_over_box_height\" must be a number in (0, 10]");
+  }
+  side_over_box_height_ = hand_crop["side_over_box_height"].get<double>();
+  const json& inputs = block(sidecar_, "inputs");
+  if (!inputs.contains("person_features") || !inputs["person_features"].is_object()) {
+    fail(sidecar_, "missing \"inputs.person_features\"");
+  }
+  features_input_ = requireText(sidecar_, inputs["person_features"], "name", "inputs.person_features.");
+  feature_size_ = positiveInt(sidecar_, inputs["person_features"], "size", "inputs.person_features.");
+  rawScores(cv::Mat(inputSize(), inputSize(), CV_8UC3, cv::Scalar::all(127)),
+            std::vector<float>(static_cast<std::size_t>(feature_size_), 0.0f));
+}
+
+std::vector<float> HandClassifier::rawScores(const cv::Mat& hand_bgr, const std::vector<float>& person_features) {
+  if (person_features.size() != static_cast<std::size_t>(feature_size_)) {
+    throw Error("hand classifier " + sidecar_.onnx_file + ": takes " + std::to_string(feature_size_) +
+                " person features, got " + std::to_string(person_features.size()));
+  }
+  cv::Mat out;
+  try {
+    net_.setInput(sidecar_.makeBlob(hand_bgr), sidecar_.input.name);
+    net_.setInput(cv::Mat(1, feature_size_, CV_32F, const_cast<float*>(person_features.data())).clone(), features_input_);
+    out = output_name_.empty() ? net_.forward() : net_.forward(output_name_);
+  } catch (const cv::Exception& e) {
+    throw Error("hand classifier " + sidecar_.onnx_file + ": inference failed; does " + sidecar_.path +
+                " describe this graph? (" + e.msg + ")");
+  }
+  if (out.total() != sidecar_.classes.size()) {
+    throw Error("hand classifier " + sidecar_.onnx_file + ": produced " + std::to_string(out.total()) +
+                " scores but its sidecar lists " + std::to_string(sidecar_.classes.size()) + " classes");
+  }
+  return values(out);
+}
+
+GestureScores HandClassifier::classify(const cv::Mat& hand_bgr, const std::vector<float>& person_features) {
+  std::vector<float> probabilities = rawScores(hand_bgr, person_features);
+  const float top = *std::max_element(probabilities.begin(), probabilities.end());
+  float sum = 0;
+  for (float& p : probabilities) sum += (p = std::exp(p - top));
+  GestureScores scores;
+  for (std::size_t i = 0; i < probabilities.size(); ++i) {
+    const float p = probabilities[i] / sum;
+    if (!std::isfinite(p)) throw Error("hand classifier " + sidecar_.onnx_file + ": non-finite output");
+    scores.probabilities[static_cast<std::size_t>(gestureId(sidecar_.classes[i]))] += p;
+  }
+  const auto best = std::max_element(scores.probabilities.begin(), scores.probabilities.end());
+  scores.gesture = kAllGestures[static_cast<std::size_t>(best - scores.probabilities.begin())];
+  scores.confidence = *best;
+  return scores;
+}
+
+HandStage::HandStage(const std::string& locator_onnx, const std::string& classifier_onnx)
+    : locator_(locator_onnx), classifier_(classifier_onnx) {
+  if (locator_.featureSize() != classifier_.featureSize()) {
+    throw Error("hand stage: the hand locator " + locator_.sidecar().path + " gives " +
+                std::to_string(locator_.featureSize()) + " features but the hand classifier " +
+                classifier_.sidecar().path + " takes " + std::to_string(classifier_.featureSize()) +
+                " person_features: export the two from one training run");
+  }
+}
+
+FramePart HandStage::keepFramePart(const cv::Mat& frame, const cv::Rect& crop_region, double box_height) const {
+  // The hand square is centred in the crop region, so it reaches at most one side (+ rounding) past it.
+  const int reach = handRegion({0, 0}, box_height, classifier_.sideOverBoxHeight()).width + 1;
+  const cv::Rect grown(crop_region.x - reach, crop_region.y - reach, crop_region.width + 2 * reach,
+                       crop_region.height + 2 * reach);
+  const cv::Rect kept = grown & cv::Rect(cv::Point(0, 0), frame.size());
+  if (kept.empty()) throw Error("hand stage: the crop region lies outside the frame");
+  return {frame(kept).clone(), kept.tl(), frame.size()};
+}
+
+LocatedHand HandStage::locateHand(const cv::Mat& person_crop, const cv::Rect& crop_region, double box_height,
+                                  const FramePart& frame_part) {
+  LocatedHand hand;
+  hand.location = locator_.locate(person_crop, crop_region);
+  hand.region = handRegion(hand.location.centre, box_height, classifier_.sideOverBoxHeight());
+  hand.crop = cropHand(frame_part.pixels, hand.region, classifier_.inputSize(), frame_part.origin, frame_part.frame_size);
+  return hand;
+}
+
+GestureScores HandStage::classify(const LocatedHand& hand) {
+  return classifier_.classify(hand.crop, hand.location.features);
+}
+
+std::string HandStage::describe() const {
+  std::ostringstream line;
+  line << "hand stage: locator " << locator_.sidecar().onnx_file << " (" << locator_.grid() << "x" << locator_.grid()
+       << " heat map) -> hand crop " << classifier_.sideOverBoxHeight() << " x box height -> hand classifier "
+       << classifier_.sidecar().onnx_file << " (" << classifier_.inputSize() << " px, " << classifier_.featureSize()
+       << " person features)";
+  return line.str();
+}
+
+}  // namespace urgr

@@ -1,0 +1,444 @@
+// The hand stage (issue 5): the hand crop rule against the Python rule (hand_crop_cases.json, written
+// by test/tools/make_test_models.py from training/urgr_train/crop.py), both nets against PyTorch, the
+// start-up checks of the two sidecars, and the Recognizer (sequential and pipelined) running it.
+#include <cmath>
+#include <filesystem>
+#include <fstream>
+#include <functional>
+#include <numeric>
+
+#include <gtest/gtest.h>
+#include <nlohmann/json.hpp>
+#include <opencv2/imgcodecs.hpp>
+
+#include "urgr/annotate.hpp"
+#include "urgr/crop.hpp"
+#include "urgr/error.hpp"
+#include "urgr/hand_stage.hpp"
+#include "urgr/pipelined_recognizer.hpp"
+#include "urgr/recognizer.hpp"
+
+namespace {
+
+namespace fs = std::filesystem;
+using nlohmann::json;
+
+const fs::path kTestModels(URGR_TEST_MODELS_DIR);
+const fs::path kShippedModels = fs::path(URGR_SOURCE_DIR) / "models";
+const fs::path kShippedFixtures = fs::path(URGR_SOURCE_DIR) / "test" / "fixtures" / "nets";
+const std::string kLocator = (kTestModels / "hand_locator.onnx").string();
+const std::string kClassifier = (kTestModels / "hand_classifier.onnx").string();
+
+json readJson(const fs::path& path) {
+  std::ifstream in(path);
+  if (!in) throw std::runtime_error("cannot read " + path.string());
+  return json::parse(in);
+}
+
+void writeJson(const fs::path& path, const json& doc) { std::ofstream(path) << doc.dump(2); }
+
+std::string errorOf(const std::function<void()>& action) {
+  try {
+    action();
+  } catch (const urgr::Error& e) {
+    return e.what();
+  }
+  return "";
+}
+
+double maxAbsDiff(const cv::Mat& tensor, const std::vector<float>& expected) {
+  EXPECT_EQ(tensor.total(), expected.size());
+  if (tensor.total() != expected.size()) return INFINITY;
+  double worst = 0;
+  for (std::size_t i = 0; i < expected.size(); ++i) {
+    worst = std::max(worst, std::abs(double(tensor.ptr<float>()[i]) - expected[i]));
+  }
+  return worst;
+}
+
+std::string sha256Of(const fs::path& path) {
+  const std::string cmd = "sha256sum '" + path.string() + "'";
+  std::FILE* pipe = popen(cmd.c_str(), "r");
+  char buffer[80] = {};
+  const bool ok = pipe && std::fgets(buffer, sizeof buffer, pipe);
+  if (pipe) pclose(pipe);
+  return ok ? std::string(buffer, 64) : std::string();
+}
+
+/// A copy of the test models' hand stage in a fresh folder, to break one file at a time.
+fs::path copyOfTheHandModels(const std::string& name) {
+  const fs::path dir = fs::path(::testing::TempDir()) / ("urgr_hand_" + name);
+  fs::remove_all(dir);
+  fs::create_directories(dir);
+  for (const char* file : {"hand_locator.onnx", "hand_locator.json", "hand_classifier.onnx", "hand_classifier.json"}) {
+    fs::copy_file(kTestModels / file, dir / file);
+  }
+  return dir;
+}
+
+// ------------------------------------------------------------------------------------- crop rule
+
+TEST(HandCropRule, MatchesThePythonRulePixelForPixel) {
+  const json doc = readJson(kTestModels / "hand_crop_cases.json");
+  const cv::Mat frame = cv::imread((kTestModels / doc["frame_png"].get<std::string>()).string(), cv::IMREAD_COLOR);
+  ASSERT_EQ(frame.size(), cv::Size(doc["frame"][0].get<int>(), doc["frame"][1].get<int>()));
+  ASSERT_GE(doc["cases"].size(), 12u);
+  int past_the_frame = 0;
+  for (const json& c : doc["cases"]) {
+    SCOPED_TRACE(c.dump());
+    const cv::Rect rect = urgr::handRegion({c["centre"][0].get<double>(), c["centre"][1].get<double>()},
+                                           c["box_height"].get<double>(), c["side_over_box_height"].get<double>());
+    const auto want = c["rect"].get<std::vector<int>>();
+    ASSERT_EQ(rect, cv::Rect(want[0], want[1], want[2], want[3]));
+    past_the_frame += (rect & cv::Rect(cv::Point(0, 0), frame.size())) != rect;
+    const cv::Mat expected = cv::imread((kTestModels / c["crop_png"].get<std::string>()).string(), cv::IMREAD_COLOR);
+    const cv::Mat got = urgr::cropHand(frame, rect, c["size"].get<int>());
+    ASSERT_EQ(got.size(), expected.size());
+    EXPECT_EQ(cv::norm(got, expected, cv::NORM_INF), 0);
+    // The same from a part of the frame that holds the square's in-frame pixels (what Located keeps).
+    const cv::Rect part = (rect & cv::Rect(cv::Point(0, 0), frame.size()));
+    const cv::Mat from_part = urgr::cropHand(frame(part).clone(), rect, c["size"].get<int>(), part.tl(), frame.size());
+    EXPECT_EQ(cv::norm(from_part, expected, cv::NORM_INF), 0);
+  }
+  EXPECT_GE(past_the_frame, 8) << "the cases must cover the edges and corners";
+}
+
+TEST(HandCropRule, RoundsHalvesUpAsFloorOfPlusHalf) {
+  // side = floor(0.25 * 38 + 0.5) = 10 (9.5 up); x0 = floor(2.5 - 5 + 0.5) = -2 (std::round gives -3).
+  EXPECT_EQ(urgr::handRegion({2.5, 20.0}, 38.0, 0.25), cv::Rect(-2, 15, 10, 10));
+  EXPECT_EQ(urgr::handRegion({10, 10}, 1.0, 0.1).size(), cv::Size(1, 1)) << "at least one pixel";
+}
+
+TEST(HandCropRule, BadInputIsAnErrorNamingTheValue) {
+  EXPECT_NE(errorOf([] { urgr::handRegion({NAN, 3}, 40, 0.28); }).find("centre"), std::string::npos);
+  EXPECT_NE(errorOf([] { urgr::handRegion({3, 3}, 0, 0.28); }).find("box height 0"), std::string::npos);
+  EXPECT_NE(errorOf([] { urgr::handRegion({3, 3}, 40, -1); }).find("side_over_box_height -1"), std::string::npos);
+  EXPECT_THROW(urgr::handRegion({1e12, 3}, 40, 0.28), urgr::Error);
+  const cv::Mat frame(48, 64, CV_8UC3, cv::Scalar::all(9));
+  EXPECT_NE(errorOf([&] { urgr::cropHand(frame, {70, 10, 5, 5}, 16); }).find("outside the 64x48 frame"), std::string::npos);
+  EXPECT_THROW(urgr::cropHand(frame, {10, 10, 5, 5}, 0), urgr::Error);
+  EXPECT_THROW(urgr::cropHand(cv::Mat(), {10, 10, 5, 5}, 16), urgr::Error);
+  // A part of the frame that lacks some in-frame pixels of the square.
+  EXPECT_NE(errorOf([&] { urgr::cropHand(frame(cv::Rect(0, 0, 20, 20)), {15, 15, 10, 10}, 16, {0, 0}, frame.size()); })
+                .find("leaves the 20x20 part"),
+            std::string::npos);
+}
+
+// ------------------------------------------------------------------------------------- parity
+
+struct ParityCase {
+  fs::path model;
+  fs::path fixture;
+};
+
+// The test models always; the shipped ones when models/ has them (their fixture must then exist).
+std::vector<ParityCase> parityCases(const std::string& name) {
+  std::vector<ParityCase> cases{{kTestModels / (name + ".onnx"), kTestModels / (name + "_parity.json")}};
+  if (fs::exists(kShippedModels / (name + ".onnx"))) {
+    cases.push_back({kShippedModels / (name + ".onnx"), kShippedFixtures / (name + "_parity.json")});
+  }
+  return cases;
+}
+
+TEST(HandNetParity, LocatorMatchesPyTorch) {
+  for (const auto& c : parityCases("hand_locator")) {
+    SCOPED_TRACE(c.model.string());
+    ASSERT_TRUE(fs::exists(c.fixture)) << "no parity fixture for " << c.model;
+    const json fixture = readJson(c.fixture);
+    ASSERT_EQ(fixture["onnx_sha256"].get<std::string>(), sha256Of(c.model)) << "the fixture belongs to another export";
+    const double tolerance = fixture["tolerance_max_abs"].get<double>();
+    urgr::HandLocator locator(c.model.string());
+    ASSERT_EQ(locator.grid(), fixture["grid"].get<int>());
+    const cv::Mat crop = cv::imread((c.fixture.parent_path() / fixture["input_png"].get<std::string>()).string(), cv::IMREAD_COLOR);
+    ASSERT_FALSE(crop.empty());
+    const auto outputs = locator.forwardTensors(crop);
+    ASSERT_EQ(outputs.size(), 3u);
+    const json& want = fixture["output"];
+    const double heatmap = maxAbsDiff(outputs[0], want["heatmap"].get<std::vector<float>>());
+    const double logits = maxAbsDiff(outputs[1], want["logits"]["logits"].get<std::vector<float>>());
+    const double features = maxAbsDiff(outputs[2], want["features"].get<std::vector<float>>());
+    std::cout << "hand_locator parity " << c.model << ": max abs diff heatmap " << heatmap << ", logits " << logits
+              << ", features " << features << "\n";
+    EXPECT_LE(heatmap, tolerance);
+    EXPECT_LE(logits, tolerance);
+    EXPECT_LE(features, tolerance);
+    const urgr::HandLocation location = locator.locate(crop, cv::Rect(0, 0, crop.cols, crop.rows));
+    EXPECT_EQ(location.cell, want["peak_cell"].get<int>());
+    EXPECT_NEAR(location.confidence, want["peak_probability"].get<double>(), 1e-5);
+    EXPECT_EQ(location.features.size(), static_cast<std::size_t>(locator.featureSize()));
+  }
+}
+
+TEST(HandNetParity, ClassifierMatchesPyTorch) {
+  for (const auto& c : parityCases("hand_classifier")) {
+    SCOPED_TRACE(c.model.string());
+    ASSERT_TRUE(fs::exists(c.fixture)) << "no parity fixture for " << c.model;
+    const json fixture = readJson(c.fixture);
+    ASSERT_EQ(fixture["onnx_sha256"].get<std::string>(), sha256Of(c.model)) << "the fixture belongs to another export";
+    urgr::HandClassifier classifier(c.model.string());
+    const cv::Mat hand = cv::imread((c.fixture.parent_path() / fixture["input_png"].get<std::string>()).string(), cv::IMREAD_COLOR);
+    ASSERT_FALSE(hand.empty());
+    const auto features = fixture["person_features"].get<std::vector<float>>();
+    const auto logits = classifier.rawScores(hand, features);
+    const auto expected = fixture["output"]["logits"].get<std::vector<float>>();
+    ASSERT_EQ(logits.size(), expected.size());
+    double worst = 0;
+    for (std::size_t i = 0; i < logits.size(); ++i) worst = std::max(worst, std::abs(double(logits[i]) - expected[i]));
+    std::cout << "hand_classifier parity " << c.model << ": max abs diff " << worst << "\n";
+    EXPECT_LE(worst, fixture["tolerance_max_abs"].get<double>());
+    EXPECT_EQ(std::string(urgr::gestureName(classifier.classify(hand, features).gesture)),
+              fixture["output"]["class"].get<std::string>());
+    // The features matter: other features, other logits (a classifier ignoring its second input fails).
+    std::vector<float> other(features.size(), 0.0f);
+    const auto changed = classifier.rawScores(hand, other);
+    EXPECT_GT(std::abs(changed[0] - logits[0]) + std::abs(changed[1] - logits[1]), 1e-4);
+  }
+}
+
+TEST(HandLocator, CellCentresTileTheCropRegionRowMajor) {
+  urgr::HandLocator locator(kLocator);
+  const int g = locator.grid();
+  const cv::Rect region(100, 50, 80, 160);
+  const cv::Point2d first = locator.cellCentre(0, region);
+  EXPECT_DOUBLE_EQ(first.x, 100 + 0.5 / g * 80);
+  EXPECT_DOUBLE_EQ(first.y, 50 + 0.5 / g * 160);
+  const cv::Point2d second_row = locator.cellCentre(g + 2, region);  // row 1, column 2
+  EXPECT_DOUBLE_EQ(second_row.x, 100 + 2.5 / g * 80);
+  EXPECT_DOUBLE_EQ(second_row.y, 50 + 1.5 / g * 160);
+  const cv::Point2d last = locator.cellCentre(g * g - 1, region);
+  EXPECT_DOUBLE_EQ(last.x, 180 - 0.5 / g * 80);
+  EXPECT_DOUBLE_EQ(last.y, 210 - 0.5 / g * 160);
+}
+
+// ------------------------------------------------------------------------------------- sidecars
+
+TEST(HandStageSidecars, FeatureCountsThatDifferAreRefusedNamingBothFiles) {
+  const std::string other = (kTestModels / "hand_classifier_other_features.onnx").string();
+  const std::string error = errorOf([&] { urgr::HandStage(kLocator, other); });
+  EXPECT_NE(error.find("hand_locator.json"), std::string::npos) << error;
+  EXPECT_NE(error.find("hand_classifier_other_features.json"), std::string::npos) << error;
+  EXPECT_NE(error.find("person_features"), std::string::npos) << error;
+  EXPECT_NO_THROW(urgr::HandStage(kLocator, kClassifier));
+}
+
+TEST(HandStageSidecars, MissingOrWrongBlocksAreNamed) {
+  struct Breakage {
+    const char* file;
+    std::function<void(json&)> edit;
+    const char* expected;
+  };
+  const std::vector<Breakage> breakages = {
+      {"hand_classifier.json", [](json& d) { d.erase("hand_crop"); }, "\"hand_crop\""},
+      {"hand_classifier.json", [](json& d) { d["hand_crop"]["rule"] = "diag_over_a"; }, "hand_crop.rule"},
+      {"hand_classifier.json", [](json& d) { d["hand_crop"]["side_over_box_height"] = 0; }, "hand_crop.side_over_box_height"},
+      {"hand_classifier.json", [](json& d) { d["hand_crop"]["border"] = "constant"; }, "hand_crop.border"},
+      {"hand_classifier.json", [](json& d) { d.erase("inputs"); }, "\"inputs\""},
+      {"hand_classifier.json", [](json& d) { d["inputs"]["person_features"]["size"] = -3; }, "inputs.person_features.size"},
+      {"hand_classifier.json", [](json& d) { d.erase("classes"); }, "classes"},
+      {"hand_classifier.json", [](json& d) { d["model"] = "gvit"; }, "\"model\" must be \"hand_classifier\""},
+      {"hand_locator.json", [](json& d) { d["output"].erase("grid"); }, "output.grid"},
+      {"hand_locator.json", [](json& d) { d["output"]["grid"] = d["output"]["grid"].get<int>() + 1; }, "heatmap"},
+      {"hand_locator.json", [](json& d) { d["output"]["features"] = 7; }, "features"},
+      {"hand_locator.json", [](json& d) { d["output"]["kind"] = "class_logits"; }, "output.kind"},
+      {"hand_locator.json", [](json& d) { d.erase("classes"); }, "classes"},
+  };
+  for (const Breakage& b : breakages) {
+    const fs::path dir = copyOfTheHandModels("blocks");
+    json doc = readJson(dir / b.file);
+    b.edit(doc);
+    writeJson(dir / b.file, doc);
+    const std::string error =
+        errorOf([&] { urgr::HandStage((dir / "hand_locator.onnx").string(), (dir / "hand_classifier.onnx").string()); });
+    SCOPED_TRACE(std::string(b.file) + ": " + error);
+    EXPECT_NE(error.find((dir / b.file).string()), std::string::npos) << "names the file";
+    EXPECT_NE(error.find(b.expected), std::string::npos) << "names the field";
+  }
+}
+
+TEST(HandStageSidecars, SwappedOrMissingFilesAreNamed) {
+  EXPECT_NE(errorOf([] { urgr::HandStage(kClassifier, kLocator); }).find("\"model\" must be \"hand_locator\""),
+            std::string::npos);
+  EXPECT_NE(errorOf([] { urgr::HandStage("/nonexistent/hand_locator.onnx", kClassifier); }).find("/nonexistent/hand_locator"),
+            std::string::npos);
+  const fs::path dir = copyOfTheHandModels("corrupt");
+  std::ofstream(dir / "hand_classifier.onnx") << "not an onnx graph";
+  EXPECT_NE(errorOf([&] { urgr::HandStage(kLocator, (dir / "hand_classifier.onnx").string()); })
+                .find((dir / "hand_classifier.onnx").string()),
+            std::string::npos);
+}
+
+TEST(HandStageSidecars, RecognizerNeedsBothHandModelsAndOnlyOneClassifier) {
+  urgr::RecognizerConfig config;
+  config.hand_locator_model = kLocator;
+  std::string error = errorOf([&] { urgr::Recognizer recognizer(config); });
+  EXPECT_NE(error.find("hand_classifier_model"), std::string::npos) << error;
+  config = {};
+  config.hand_classifier_model = kClassifier;
+  error = errorOf([&] { urgr::Recognizer recognizer(config); });
+  EXPECT_NE(error.find("hand_locator_model"), std::string::npos) << error;
+  config.hand_locator_model = kLocator;
+  config.classifier_model = (kTestModels / "gvit.onnx").string();
+  error = errorOf([&] { urgr::Recognizer recognizer(config); });
+  EXPECT_NE(error.find("choose one classifier"), std::string::npos) << error;
+}
+
+// ------------------------------------------------------------------------------------- recognizer
+
+cv::Mat noiseFrame(int width, int height, int seed) {
+  cv::Mat image(height, width, CV_8UC3);
+  cv::RNG(seed).fill(image, cv::RNG::UNIFORM, 0, 256);
+  return image;
+}
+
+urgr::RecognizerConfig handConfig() {
+  urgr::RecognizerConfig config;
+  config.hand_locator_model = kLocator;
+  config.hand_classifier_model = kClassifier;
+  return config;
+}
+
+/// The hand stage worked out by hand from the full frame, for the recognizer to match.
+struct ExpectedHand {
+  cv::Rect region;
+  urgr::GestureScores scores;
+};
+ExpectedHand expectedHand(const cv::Mat& frame, const urgr::Recognition& r, double crop_ratio) {
+  urgr::HandLocator locator(kLocator);
+  urgr::HandClassifier classifier(kClassifier);
+  const cv::Rect2f box = r.persons[static_cast<std::size_t>(r.user)].box;
+  const cv::Mat crop = urgr::cropUser(frame, box, locator.inputSize(), crop_ratio);
+  const urgr::HandLocation location = locator.locate(crop, urgr::cropRegion(box, frame.size(), crop_ratio));
+  const cv::Rect region = urgr::handRegion(location.centre, box.height, classifier.sideOverBoxHeight());
+  return {region, classifier.classify(urgr::cropHand(frame, region, classifier.inputSize()), location.features)};
+}
+
+void expectSameScores(const urgr::GestureScores& a, const urgr::GestureScores& b) {
+  EXPECT_EQ(a.gesture, b.gesture);
+  for (std::size_t k = 0; k < urgr::kGestureCount; ++k) EXPECT_NEAR(a.probabilities[k], b.probabilities[k], 1e-6) << k;
+}
+
+TEST(RecognizerHandStage, TheGestureComesFromTheHandClassifierOnTheLocatedHand) {
+  urgr::Recognizer recognizer(handConfig());
+  const cv::Mat frame = noiseFrame(120, 160, 3);
+  const urgr::Recognition r = recognizer.recognize(frame);
+  ASSERT_TRUE(r.classified);
+  ASSERT_TRUE(r.hand_located);
+  EXPECT_FALSE(r.enhanced);
+  const cv::Point hand_centre(r.hand_region.x + r.hand_region.width / 2, r.hand_region.y + r.hand_region.height / 2);
+  EXPECT_TRUE(r.crop_region.contains(hand_centre)) << r.hand_region << " in " << r.crop_region;
+  EXPECT_EQ(r.hand_region.width, static_cast<int>(std::floor(0.28 * 160 + 0.5)));
+  EXPECT_GT(r.hand_confidence, 0.0f);
+  EXPECT_LE(r.hand_confidence, 1.0f);
+  const float sum = std::accumulate(r.scores.probabilities.begin(), r.scores.probabilities.end(), 0.0f);
+  EXPECT_NEAR(sum, 1.0f, 1e-4f);
+  const ExpectedHand expected = expectedHand(frame, r, recognizer.cropRatio());
+  EXPECT_EQ(r.hand_region, expected.region);
+  expectSameScores(r.scores, expected.scores);
+  EXPECT_GT(r.ms.locate_hand, 0);
+  EXPECT_GT(r.ms.classify, 0);
+  bool described = false;
+  for (const auto& line : recognizer.describeStages()) described |= line.find("hand stage") != std::string::npos;
+  EXPECT_TRUE(described);
+}
+
+// A real person in a demo frame: the crop region is a part of the frame, and hand squares near its
+// edge read frame pixels beyond it.
+cv::Mat demoFrame(int index) {
+  char name[80];
+  std::snprintf(name, sizeof name, "%s/test/fixtures/demo/frames/frame_%05d.jpg", URGR_SOURCE_DIR, index);
+  cv::Mat frame = cv::imread(name, cv::IMREAD_COLOR);
+  EXPECT_FALSE(frame.empty()) << name;
+  return frame;
+}
+
+urgr::RecognizerConfig fullHandConfig() {
+  urgr::RecognizerConfig config = handConfig();
+  config.detector_model = (kShippedModels / "person_detector.onnx").string();
+  config.hqnet_model = (kTestModels / "hqnet.onnx").string();
+  return config;
+}
+
+TEST(RecognizerHandStage, LocateKeepsWhatTheHandCropNeedsWhenTheFrameBufferIsReused) {
+  urgr::Recognizer recognizer(fullHandConfig());
+  cv::Mat frame = demoFrame(44);
+  const urgr::Recognition reference = recognizer.recognize(frame);
+  ASSERT_TRUE(reference.hand_located) << "the detector must find the demo clip's user";
+  const ExpectedHand expected = expectedHand(frame, reference, recognizer.cropRatio());
+  // HQ-Net changes the person crop the locator sees, so the region is checked without it below.
+  EXPECT_TRUE(reference.crop_region.contains((reference.hand_region.tl() + reference.hand_region.br()) / 2));
+
+  recognizer.reset();
+  urgr::Recognizer::Located located = recognizer.locate(frame);
+  frame.setTo(cv::Scalar::all(0));  // the caller reuses its buffer before the nets run
+  const urgr::Recognition late = recognizer.enhanceAndClassify(std::move(located));
+  EXPECT_EQ(late.hand_region, reference.hand_region);
+  expectSameScores(late.scores, reference.scores);
+  if (!reference.enhanced) {
+    EXPECT_EQ(reference.hand_region, expected.region);
+    expectSameScores(reference.scores, expected.scores);
+  }
+}
+
+TEST(RecognizerHandStage, WithoutHqNetMatchesTheRuleOnTheFullFrame) {
+  urgr::RecognizerConfig config = fullHandConfig();
+  config.hqnet_model.clear();
+  urgr::Recognizer recognizer(config);
+  for (int index : {10, 44, 120, 250}) {
+    SCOPED_TRACE("frame " + std::to_string(index));
+    const cv::Mat frame = demoFrame(index);
+    recognizer.reset();
+    const urgr::Recognition r = recognizer.recognize(frame);
+    if (!r.user_found()) continue;
+    ASSERT_TRUE(r.hand_located);
+    const ExpectedHand expected = expectedHand(frame, r, recognizer.cropRatio());
+    EXPECT_EQ(r.hand_region, expected.region);
+    expectSameScores(r.scores, expected.scores);
+  }
+}
+
+TEST(RecognizerHandStage, PipelinedGivesTheSequentialResults) {
+  std::vector<cv::Mat> frames;
+  for (int i = 40; i < 50; ++i) frames.push_back(demoFrame(i));
+  const urgr::RecognizerConfig config = fullHandConfig();
+  urgr::Recognizer sequential(config);
+  std::vector<urgr::Recognition> expected;
+  for (const auto& frame : frames) expected.push_back(sequential.recognize(frame));
+
+  std::vector<urgr::PipelinedResult> delivered;
+  {
+    urgr::PipelinedRecognizer pipelined(config, [&](urgr::PipelinedResult&& r) { delivered.push_back(std::move(r)); });
+    cv::Mat buffer;  // one buffer for every frame, as a camera driver reuses its own
+    for (const auto& frame : frames) {
+      frame.copyTo(buffer);
+      pipelined.submit(buffer);
+    }
+    pipelined.flush();
+  }
+  ASSERT_EQ(delivered.size(), frames.size());
+  int located = 0;
+  for (std::size_t i = 0; i < frames.size(); ++i) {
+    SCOPED_TRACE("frame " + std::to_string(i));
+    const urgr::Recognition& got = delivered[i].get();
+    EXPECT_EQ(got.crop_region, expected[i].crop_region);
+    ASSERT_EQ(got.hand_located, expected[i].hand_located);
+    located += got.hand_located;
+    EXPECT_EQ(got.hand_region, expected[i].hand_region);
+    EXPECT_NEAR(got.hand_confidence, expected[i].hand_confidence, 1e-6);
+    expectSameScores(got.scores, expected[i].scores);
+  }
+  EXPECT_GE(located, 5);
+}
+
+TEST(RecognizerHandStage, TheOverlayDrawsTheHandSquare) {
+  urgr::Recognizer recognizer(handConfig());
+  const cv::Mat frame(160, 120, CV_8UC3, cv::Scalar::all(30));
+  const urgr::Recognition r = recognizer.recognize(frame);
+  ASSERT_TRUE(r.hand_located);
+  cv::Mat overlay = frame.clone();
+  urgr::drawRecognition(overlay, r, 0);
+  cv::Mat hand_colour;
+  cv::inRange(overlay, urgr::kHandBoxColor, urgr::kHandBoxColor, hand_colour);
+  EXPECT_GT(cv::countNonZero(hand_colour), r.hand_region.width);
+}
+
+}  // namespace
