@@ -1,5 +1,5 @@
 #!/usr/bin/python3
-"""Export a trained HQ-Net or classifier checkpoint to ONNX for OpenCV 4.6 DNN, with its JSON
+"""Export a trained HQ-Net, classifier or hand stage checkpoint to ONNX for OpenCV 4.6 DNN, with its JSON
 sidecar, and verify it: cv2.dnn (Debian's OpenCV 4.6, the same library as the C++ side) must match
 PyTorch within --tolerance on a random input and on the parity crop, and the parity crop's
 attention must be peaked enough that a dropped attention scale would show. Writes the parity
@@ -7,8 +7,11 @@ fixture the C++ test reads (test/fixtures/nets/<name>_parity.*).
 
   /usr/bin/python3 training/export_onnx.py --checkpoint runs/hqnet/best.pt            # -> models/hqnet.onnx/.json
   /usr/bin/python3 training/export_onnx.py --checkpoint runs/gvit/best.pt --metrics eval.json --min-val-accuracy 0.9
-Exits non-zero, replacing nothing, when a check fails (--min-val-accuracy: a classifier whose
-checkpoint validated below it is refused).
+  /usr/bin/python3 training/export_onnx.py --checkpoint runs/hand_locator/best.pt     # -> models/hand_locator.*
+  /usr/bin/python3 training/export_onnx.py --checkpoint runs/hand_classifier/best.pt --min-val-accuracy 0.9
+      (the hand stage: export both nets of one train_hand.py run; urgr_node checks that they fit)
+Exits non-zero, replacing nothing, when a check fails (--min-val-accuracy: a classifier or hand
+classifier whose checkpoint validated below it is refused).
 """
 import argparse
 import datetime
@@ -28,18 +31,25 @@ REPO = os.path.dirname(HERE)
 sys.path.insert(0, HERE)
 from urgr_train import degradation  # noqa: E402
 from urgr_train.engine import load_checkpoint  # noqa: E402
-from urgr_train.export import OPSET, build_sidecar, export_and_verify, write_sidecar  # noqa: E402
+from urgr_train.export import HAND_CROP_RULE, OPSET, build_sidecar, export_and_verify, write_sidecar  # noqa: E402
+from urgr_train.hand_models import build_hand_classifier, build_hand_locator  # noqa: E402
 from urgr_train.models import build_classifier, build_hqnet  # noqa: E402
 
 TRAINING_ARG_KEYS = ("epochs", "max_steps", "batch_size", "lr", "weight_decay", "warmup_steps", "schedule",
                      "seed", "crop_a", "no_augment", "jpeg_min", "jpeg_max", "degrade_distance", "sr_model",
-                     "sr_max_diag", "label_smoothing", "train_split", "val_split")
+                     "sr_max_diag", "label_smoothing", "train_split", "val_split", "hand_side", "heat_weight",
+                     "true_centre_fraction", "centre_jitter", "no_hand_flip")
+HAND_TASKS = ("hand_locator", "hand_classifier")
+# Checkpoints whose validation metric is a gesture accuracy (the hand locator's is its hand hit rate).
+ACCURACY_TASKS = ("classifier", "hand_classifier")
 
 
 def parse_args(argv=None):
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    parser.add_argument("--checkpoint", required=True, help="train_hqnet.py / train_gvit.py checkpoint")
-    parser.add_argument("--name", help="model name and file stem (default: hqnet, or gvit for GViT, else the baseline name)")
+    parser.add_argument("--checkpoint", required=True,
+                        help="train_hqnet.py / train_gvit.py / train_hand.py (locator or classifier) checkpoint")
+    parser.add_argument("--name", help="model name and file stem (default: hqnet, gvit, the baseline's name, "
+                                       "hand_locator or hand_classifier)")
     parser.add_argument("--out-dir", default=os.path.join(REPO, "models"), help="where <name>.onnx/.json go")
     parser.add_argument("--fixture-dir", default=os.path.join(REPO, "test", "fixtures", "nets"),
                         help="where the parity fixture goes ('' for none)")
@@ -71,12 +81,22 @@ def check_validation_accuracy(path, state, minimum):
     accuracy is below `minimum` or unknown; minimum <= 0 checks nothing."""
     if minimum <= 0:
         return
-    if state.get("task") != "classifier":
-        raise SystemExit(f"export_onnx: --min-val-accuracy applies to classifier checkpoints, {path} is {state.get('task')!r}")
+    if state.get("task") not in ACCURACY_TASKS:
+        raise SystemExit(f"export_onnx: --min-val-accuracy applies to {' and '.join(ACCURACY_TASKS)} checkpoints, "
+                         f"{path} is {state.get('task')!r}")
     accuracy = (state.get("val") or {}).get("metric")
     if accuracy is None or not accuracy >= minimum:
         raise SystemExit(f"export_onnx: {path} has validation accuracy {accuracy} < --min-val-accuracy {minimum}; "
                          f"not exported, nothing replaced")
+
+
+def hand_side_of(path, state):
+    """The hand classifier checkpoint's hand crop side / box height (what it was trained on)."""
+    hand_crop = state.get("hand_crop") or {}
+    if hand_crop.get("rule", HAND_CROP_RULE) != HAND_CROP_RULE or "side_over_box_height" not in hand_crop:
+        raise SystemExit(f"export_onnx: {path} has no {HAND_CROP_RULE!r} hand_crop with side_over_box_height "
+                         f"(got {hand_crop!r}); the runtime could not cut its input")
+    return hand_crop["side_over_box_height"]
 
 
 def main(argv=None):
@@ -87,13 +107,17 @@ def main(argv=None):
         model, kind = build_hqnet(**state["config"]), "hqnet"
     elif task == "classifier":
         model, kind = build_classifier(state["model_name"], **state["config"]), "classifier"
+    elif task in HAND_TASKS:
+        build = build_hand_locator if task == "hand_locator" else build_hand_classifier
+        model, kind = build(**state["config"]), task
     else:
         raise SystemExit(f"{args.checkpoint}: not a urgr training checkpoint (task {task!r})")
     check_validation_accuracy(args.checkpoint, state, args.min_val_accuracy)
+    side_over_box_height = hand_side_of(args.checkpoint, state) if kind == "hand_classifier" else None
     model.load_state_dict(state["model"])
     model.eval()
-    name = args.name or state["model_name"]
-    size = state["config"]["image_size"]
+    name = args.name or state.get("model_name") or task
+    size = model.image_size if kind in HAND_TASKS else state["config"]["image_size"]
     os.makedirs(args.out_dir, exist_ok=True)
     onnx_path = os.path.join(args.out_dir, f"{name}.onnx")
     sidecar_path = os.path.join(args.out_dir, f"{name}.json")
@@ -131,6 +155,9 @@ def main(argv=None):
         training["degradation"] = degradation.description()
     if state.get("sr"):
         training["sr_front"] = state["sr"]
+    if state.get("locator"):
+        # The locator whose features this classifier was trained on: export it from the same run.
+        training["locator"] = state["locator"]
     metrics = {"validation": state.get("val"), "best_validation": state.get("best")}
     if args.metrics:
         with open(args.metrics, encoding="utf-8") as f:
@@ -144,7 +171,9 @@ def main(argv=None):
                   "graph_fixes": report["graph_fixes"], "parity_fixture": report["fixture"]}
     sidecar = build_sidecar(name, os.path.basename(onnx_path), onnx_path, kind, size, state["config"],
                             training=training, metrics=metrics, provenance=provenance,
-                            crop_a=saved_args.get("crop_a", 6.5))
+                            crop_a=saved_args.get("crop_a", 6.5), grid=getattr(model, "grid", None),
+                            feature_size=getattr(model, "feature_size", None),
+                            side_over_box_height=side_over_box_height)
     write_sidecar(sidecar_path, sidecar)
     print(f"wrote {onnx_path} ({os.path.getsize(onnx_path) / 1e6:.2f} MB) and {sidecar_path}"
           + (f"; parity fixture {report['fixture']}" if report["fixture"] else ""))

@@ -1,5 +1,6 @@
-"""ONNX export of HQ-Net and the classifiers for OpenCV 4.6 DNN, its verification against PyTorch,
-the attention-uniformity check, and the JSON sidecar."""
+"""ONNX export of HQ-Net, the classifiers and the hand stage's two nets for OpenCV 4.6 DNN, its
+verification against PyTorch, the attention-uniformity check, and the JSON sidecar.
+Kinds: "hqnet", "classifier" (GViT and the baselines), "hand_locator", "hand_classifier"."""
 import json
 import math
 import os
@@ -17,20 +18,32 @@ HQNET_OUTPUT = "restored"
 HQNET_ATTENTION_OUTPUT = "attention"
 CLASSIFIER_INPUT = "input"
 CLASSIFIER_OUTPUT = "logits"
+HAND_LOCATOR_OUTPUTS = ("heatmap", "logits", "features")
+HAND_CLASSIFIER_INPUTS = ("hand", "person_features")
+HAND_CROP_RULE = "square_side_over_box_height"
 OPSET = 11
 
 
-def dummy_inputs(kind, size, seed=0):
+def dummy_inputs(kind, size, seed=0, feature_size=None):
+    """Random graph inputs; the hand classifier's person_features are non-negative, as the locator's
+    (a mean of ReLU outputs) are."""
     generator = torch.Generator().manual_seed(seed)
     image = torch.rand(1, 3, size, size, generator=generator) * 2.0 - 1.0
     if kind == "hqnet":
         edges = (torch.rand(1, 1, size, size, generator=generator) > 0.85).float()
         return (image, edges)
+    if kind == "hand_classifier":
+        return (image, torch.rand(1, feature_size, generator=generator) * 2.0)
     return (image,)
 
 
+def input_names(kind):
+    return {"hqnet": list(HQNET_INPUTS), "hand_classifier": list(HAND_CLASSIFIER_INPUTS)}.get(kind, [CLASSIFIER_INPUT])
+
+
 def output_names(kind):
-    return [HQNET_OUTPUT, HQNET_ATTENTION_OUTPUT] if kind == "hqnet" else [CLASSIFIER_OUTPUT]
+    return {"hqnet": [HQNET_OUTPUT, HQNET_ATTENTION_OUTPUT],
+            "hand_locator": list(HAND_LOCATOR_OUTPUTS)}.get(kind, [CLASSIFIER_OUTPUT])
 
 
 def graph_module(model, kind):
@@ -41,15 +54,14 @@ def graph_module(model, kind):
 
 
 def export_model(model, kind, size, path, inputs=None):
-    """Exports `model` (eval mode) at a static batch-1 size; kind is 'hqnet' or 'classifier'.
+    """Exports `model` (eval mode) at a static batch-1 size; kind is one of the module docstring's.
     Post-processes the graph for OpenCV (see onnx_tools.postprocess)."""
     model.eval()
-    inputs = inputs if inputs is not None else dummy_inputs(kind, size)
-    input_names = list(HQNET_INPUTS) if kind == "hqnet" else [CLASSIFIER_INPUT]
+    inputs = inputs if inputs is not None else dummy_inputs(kind, size, feature_size=getattr(model, "feature_size", None))
     with warnings.catch_warnings():
         # The class token's batch is read as a Python int on purpose (a constant 1 in the graph).
         warnings.filterwarnings("ignore", category=torch.jit.TracerWarning)
-        torch.onnx.export(graph_module(model, kind), tuple(inputs), str(path), input_names=input_names,
+        torch.onnx.export(graph_module(model, kind), tuple(inputs), str(path), input_names=input_names(kind),
                           output_names=output_names(kind), opset_version=OPSET, do_constant_folding=True)
     return postprocess(str(path))
 
@@ -69,8 +81,7 @@ def graph_outputs(model, kind, inputs):
 def compare_with_opencv(model, kind, path, inputs):
     """Max abs difference between PyTorch and cv2.dnn over all outputs of the ONNX at `path`."""
     expected = graph_outputs(model, kind, inputs)
-    names = HQNET_INPUTS if kind == "hqnet" else (CLASSIFIER_INPUT,)
-    got = opencv_forward(path, {n: t.numpy() for n, t in zip(names, inputs)}, output_names(kind))
+    got = opencv_forward(path, {n: t.numpy() for n, t in zip(input_names(kind), inputs)}, output_names(kind))
     worst = 0.0
     for name, g, e in zip(output_names(kind), got, expected):
         if g.shape != e.shape:
@@ -112,22 +123,54 @@ def sharpen_attention(model, gain):
             m.qkv.bias[: 2 * d] *= root
 
 
+def hand_crop_block(side_over_box_height):
+    """The hand classifier sidecar's "hand_crop": how the runtime cuts its input (crop.hand_rect /
+    crop.crop_hand; the C++ core's urgr::handRegion / urgr::cropHand)."""
+    if not (isinstance(side_over_box_height, (int, float)) and 0 < side_over_box_height <= 10):
+        raise ValueError(f"hand crop: side_over_box_height must be a number in (0, 10], got {side_over_box_height!r}")
+    return {"rule": HAND_CROP_RULE, "side_over_box_height": float(side_over_box_height),
+            "centre": "hand_locator_argmax", "border": "replicate",
+            "rounding": "side = max(1, floor(k * box_height + 0.5)); x0 = floor(cx - side / 2 + 0.5), y0 likewise",
+            "source": "the full-resolution frame, not the person crop; resized by the input block's interpolation"}
+
+
 def build_sidecar(model_name, onnx_file, onnx_path, kind, size, config, training=None, metrics=None,
-                  provenance=None, crop_a=6.5):
-    """The urgr-model-sidecar (version 1) for an exported model; see training/README.md."""
+                  provenance=None, crop_a=6.5, grid=None, feature_size=None, side_over_box_height=None):
+    """The urgr-model-sidecar (version 1) for an exported model; see training/README.md. The hand
+    locator needs `grid` and `feature_size`, the hand classifier `feature_size` and
+    `side_over_box_height`."""
     from . import preprocess
     normalisation = {"color_order": preprocess.COLOR_ORDER, "layout": "NCHW", "scale": preprocess.SCALE,
                      "mean": [preprocess.MEAN] * 3, "std": [preprocess.STD] * 3}
     sidecar = {
         "format": "urgr-model-sidecar", "version": 1, "model": model_name,
         "onnx": onnx_file, "onnx_sha256": sha256_of(onnx_path),
-        "input": {"name": CLASSIFIER_INPUT if kind != "hqnet" else HQNET_INPUTS[0], "width": size,
+        "input": {"name": input_names(kind)[0], "width": size,
                   "height": size, "channels": 3, **normalisation, "resize": "stretch",
                   "interpolation": "area_if_shrinking_both_else_linear"},
         "crop": {"rule": "diag_over_a", "a": crop_a, "rounding": "outward (floor origin, ceil end), clamped"},
         "architecture": config,
     }
-    if kind == "hqnet":
+    if kind in ("hand_locator", "hand_classifier") and not (isinstance(feature_size, int) and feature_size > 0):
+        raise ValueError(f"{model_name}: a {kind} sidecar needs the feature size, got {feature_size!r}")
+    if kind == "hand_locator":
+        if not (isinstance(grid, int) and grid > 0):
+            raise ValueError(f"{model_name}: a hand_locator sidecar needs the grid size, got {grid!r}")
+        sidecar["output"] = {"names": output_names(kind), "kind": "hand_heatmap", "grid": grid, "features": feature_size,
+                             "heatmap": "G*G logits, row-major (row = y) over the crop region; cell (i, j) stands for "
+                                        "(x0 + (j + 0.5) / G * w, y0 + (i + 0.5) / G * h); the hand = the first maximum",
+                             "diagnostic_outputs": {"logits": "the gesture guessed from the person crop alone"},
+                             "softmax": "outside the graph"}
+        sidecar["classes"] = list(GESTURES)
+    elif kind == "hand_classifier":
+        # No "crop" block: this net never sees the person crop (the locator's sidecar has the crop rule).
+        del sidecar["crop"]
+        sidecar["hand_crop"] = hand_crop_block(side_over_box_height)
+        sidecar["inputs"] = {"person_features": {"name": HAND_CLASSIFIER_INPUTS[1], "size": feature_size,
+                                                 "source": "the hand locator's features output, unchanged"}}
+        sidecar["output"] = {"names": [CLASSIFIER_OUTPUT], "kind": "class_logits", "softmax": "outside the graph"}
+        sidecar["classes"] = list(GESTURES)
+    elif kind == "hqnet":
         sidecar["output"] = {"names": output_names(kind), "kind": "image", "width": size, "height": size,
                              "channels": 3, **normalisation,
                              "to_pixels": "pixel = clamp(round((y * std + mean) / scale), 0, 255)",
@@ -182,22 +225,61 @@ def parity_crop(size, seed=7):
     return image
 
 
-def model_inputs_for_crop(kind, crop):
+def parity_hand_crop(size, seed=11):
+    """A deterministic hand-like test crop (BGR uint8): a fist with a raised thumb on a textured
+    background, for the hand classifier's parity fixture."""
+    import cv2
+    rng = np.random.default_rng(seed)
+    yy, xx = np.mgrid[0:size, 0:size]
+    image = np.stack([110 + 50 * yy / size, 70 + 60 * xx / size, 90 + 30 * (xx + yy) / (2 * size)], -1)
+    image = np.clip(image + rng.normal(0, 8, image.shape), 0, 255).astype(np.uint8)
+    s = size / 64.0
+    p = lambda x, y: (int(round(x * s)), int(round(y * s)))  # noqa: E731
+    skin = (110, 150, 210)
+    cv2.line(image, p(32, 63), p(32, 44), (60, 60, 150), max(1, int(10 * s)))   # sleeve / forearm
+    cv2.ellipse(image, p(32, 36), (max(2, int(11 * s)), max(2, int(9 * s))), 0, 0, 360, skin, -1)  # fist
+    cv2.line(image, p(38, 30), p(41, 16), skin, max(1, int(5 * s)))               # thumb up
+    for k in range(3):
+        cv2.line(image, p(24, 31 + 4 * k), p(36, 31 + 4 * k), (80, 110, 170), 1)  # finger folds
+    return image
+
+
+def parity_features(feature_size, seed=13):
+    """A deterministic stand-in for the locator's features (non-negative, as theirs) for the hand
+    classifier's parity fixture, which is exported on its own."""
+    return torch.rand(1, feature_size, generator=torch.Generator().manual_seed(seed)) * 2.0
+
+
+def model_inputs_for_crop(kind, crop, features=None):
+    """The graph inputs for a BGR crop (and, for the hand classifier, its person_features [1, F])."""
     from .preprocess import canny_edges, to_tensor
     image = to_tensor(crop)[None]
     if kind == "hqnet":
         return (image, torch.from_numpy(canny_edges(crop))[None, None])
+    if kind == "hand_classifier":
+        if features is None:
+            raise ValueError("the hand classifier's inputs need person_features")
+        return (image, features)
     return (image,)
 
 
+def logits_record(logits):
+    logits = np.asarray(logits, np.float64).reshape(-1)
+    probabilities = np.exp(logits - logits.max())
+    probabilities /= probabilities.sum()
+    return {"logits": [float(v) for v in logits], "probabilities": [float(v) for v in probabilities],
+            "argmax": int(logits.argmax()), "class": GESTURES[int(logits.argmax())]}
+
+
 def write_parity_fixture(fixture_dir, name, kind, model, onnx_path, crop, opencv_diff, tolerance,
-                         uniformity, sensitivity):
+                         uniformity, sensitivity, features=None):
     """<name>_parity.json (+ _input.png, and for HQ-Net _edges.png, _output.f32, _output.png):
-    the committed input crop and the PyTorch output the C++ side must reproduce."""
+    the committed input crop and the PyTorch output the C++ side must reproduce. The hand
+    classifier's fixture also holds the person_features it was given."""
     import cv2
     from .preprocess import canny_edges, to_image
     os.makedirs(fixture_dir, exist_ok=True)
-    inputs = model_inputs_for_crop(kind, crop)
+    inputs = model_inputs_for_crop(kind, crop, features)
     outputs = graph_outputs(model, kind, inputs)
     expected = outputs[0]
     input_png = f"{name}_parity_input.png"
@@ -227,13 +309,18 @@ def write_parity_fixture(fixture_dir, name, kind, model, onnx_path, crop, opencv
                               "raw_f32_le": attention_raw,
                               "note": "second graph output: the attention path's latent, compared so that a "
                                       "wrong attention cannot hide behind the decoder"})
+    elif kind == "hand_locator":
+        heatmap, logits, feats = (o.reshape(-1).astype(np.float64) for o in outputs)
+        peak = np.exp(heatmap - heatmap.max())
+        doc.update(grid=int(model.grid), output={
+            "heatmap": [float(v) for v in heatmap], "peak_cell": int(heatmap.argmax()),
+            "peak_probability": float(peak.max() / peak.sum()),
+            "logits": logits_record(logits), "features": [float(v) for v in feats]})
+    elif kind == "hand_classifier":
+        doc.update(person_features=[float(v) for v in inputs[1].reshape(-1)],
+                   output={"name": CLASSIFIER_OUTPUT, **logits_record(expected[0])})
     else:
-        logits = expected[0].astype(np.float64)
-        probabilities = np.exp(logits - logits.max())
-        probabilities /= probabilities.sum()
-        doc.update(output={"name": CLASSIFIER_OUTPUT, "logits": [float(v) for v in logits],
-                           "probabilities": [float(v) for v in probabilities],
-                           "argmax": int(logits.argmax()), "class": GESTURES[int(logits.argmax())]})
+        doc.update(output={"name": CLASSIFIER_OUTPUT, **logits_record(expected[0])})
     path = os.path.join(fixture_dir, f"{name}_parity.json")
     with open(path, "w", encoding="utf-8") as f:
         json.dump(doc, f, indent=2)
@@ -241,19 +328,27 @@ def write_parity_fixture(fixture_dir, name, kind, model, onnx_path, crop, opencv
     return path
 
 
+def default_parity_crop(kind, size):
+    return parity_hand_crop(size) if kind == "hand_classifier" else parity_crop(size)
+
+
 def export_and_verify(model, kind, name, onnx_path, size, tolerance=1e-4, min_sensitivity_factor=10.0,
-                      allow_uniform=False, fixture_dir=None, crop=None, log=print):
+                      allow_uniform=False, fixture_dir=None, crop=None, features=None, log=print):
     """Exports, verifies in cv2.dnn (random input and the parity crop, max abs diff <= tolerance),
     checks that the parity crop's attention would reveal a dropped attention scale, writes the
     parity fixture. Near-uniform attention is judged by its effect, not by entropy alone: the output
     must move by >= min_sensitivity_factor * tolerance when the scale is dropped (the entropy is
-    printed and recorded too). Returns a report dict; raises RuntimeError when a check fails."""
+    printed and recorded too). The hand classifier's parity input also takes `features` ([1, F];
+    default parity_features). Returns a report dict; raises RuntimeError when a check fails."""
     model.eval()
     graph_fixes = export_model(model, kind, size, onnx_path)
-    crop = crop if crop is not None else parity_crop(size)
-    crop_inputs = model_inputs_for_crop(kind, crop)
+    crop = crop if crop is not None else default_parity_crop(kind, size)
+    feature_size = getattr(model, "feature_size", None)
+    if kind == "hand_classifier" and features is None:
+        features = parity_features(feature_size)
+    crop_inputs = model_inputs_for_crop(kind, crop, features)
     diffs = [compare_with_opencv(model, kind, onnx_path, inputs)[0]
-             for inputs in (dummy_inputs(kind, size), crop_inputs)]
+             for inputs in (dummy_inputs(kind, size, feature_size=feature_size), crop_inputs)]
     diff = max(diffs)
     log(f"{name}: OpenCV vs PyTorch max abs diff {diff:.3g} (tolerance {tolerance:g})")
     if not diff <= tolerance:
@@ -272,7 +367,7 @@ def export_and_verify(model, kind, name, onnx_path, size, tolerance=1e-4, min_se
     fixture = None
     if fixture_dir:
         fixture = write_parity_fixture(fixture_dir, name, kind, model, onnx_path, crop, diff, tolerance,
-                                       uniformity, sensitivity)
+                                       uniformity, sensitivity, features)
         log(f"{name}: parity fixture {fixture}")
     return {"graph_fixes": graph_fixes, "opencv_max_abs_diff": diff, "attention_uniformity": uniformity,
             "attention_scale_sensitivity": sensitivity, "fixture": fixture}
