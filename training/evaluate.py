@@ -90,7 +90,7 @@ def evaluate_classifier(args, device):
                              interpolation="cubic" if args.sr_model == "bicubic" else "runtime",
                              with_edges=args.sr_model == "hqnet", cache_dir=args.cache,
                              cache_workers=max(1, args.workers))
-    rows = []
+    rows, confidences = [], []
     with torch.no_grad():
         for batch in validation_loader(dataset, args.batch_size, args.workers):
             images = batch["image"].to(device)
@@ -98,18 +98,38 @@ def evaluate_classifier(args, device):
             if hqnet is not None:
                 images, enhanced = enhance_batch(images, batch["edges"].to(device), batch["diag"].to(device),
                                                  hqnet, args.sr_max_diag)
-            predictions = model(images).argmax(1).cpu()
+            probabilities = F.softmax(model(images), 1).cpu()
+            predictions = probabilities.argmax(1)
+            confidences += probabilities.max(1).values.tolist()
             for i in range(len(predictions)):
                 rows.append((int(batch["label"][i]), int(predictions[i]), float(batch["distance"][i]),
                              int(batch["index"][i]), bool(enhanced[i])))
     return {"checkpoint": os.path.abspath(args.classifier), "model": state["model_name"], "config": state["config"],
             "sr_model": args.sr_model, "sr_max_diag": args.sr_max_diag if args.sr_model == "hqnet" else None,
-            "enhanced_fraction": sum(r[4] for r in rows) / len(rows), **breakdown(rows, dataset.records)}
+            "enhanced_fraction": sum(r[4] for r in rows) / len(rows), **breakdown(rows, dataset.records, confidences)}
 
 
-def breakdown(rows, records):
+# Confidence thresholds for the selective rows; 0.8 is behavior.yaml's confidence_threshold.
+SELECTIVE_THRESHOLDS = (0.5, 0.8, 0.9)
+
+
+def selective(rows, confidences):
+    """Per threshold t: the share of samples with confidence >= t (coverage), the accuracy on them,
+    and how often a NONE sample was read as a gesture at >= t (what could move the robot)."""
+    out = {}
+    for t in SELECTIVE_THRESHOLDS:
+        kept = [(r[0], r[1]) for r, c in zip(rows, confidences) if c >= t]
+        none_rows = [(r, c) for r, c in zip(rows, confidences) if r[0] == 0]
+        false_actions = sum(1 for r, c in none_rows if c >= t and r[1] != 0)
+        out[f"{t:g}"] = {"coverage": len(kept) / max(1, len(rows)), "accuracy": accuracy_of(kept),
+                         "none_read_as_gesture": false_actions / max(1, len(none_rows))}
+    return out
+
+
+def breakdown(rows, records, confidences=None):
     """Accuracy and confusion overall, per distance bin, per arm and per generator edge case, from
-    rows (true, predicted, distance, record index, enhanced)."""
+    rows (true, predicted, distance, record index, enhanced); selective rows when the top-class
+    probabilities are given."""
     per_bin = {}
     for label in BIN_LABELS:
         pairs = [(t, p) for t, p, d, _, _ in rows if distance_bin(d) == label]
@@ -124,8 +144,11 @@ def breakdown(rows, records):
         pairs = [(t, p) for t, p, _, i, _ in rows if name in (records[i].get("edge_cases") or [])]
         per_edge_case[name] = {"count": len(pairs), "accuracy": accuracy_of(pairs)}
     pairs = [(t, p) for t, p, *_ in rows]
-    return {"count": len(rows), "accuracy": accuracy_of(pairs), "confusion": confusion(pairs),
-            "per_distance_bin": per_bin, "per_arm": per_arm, "per_edge_case": per_edge_case, "classes": list(GESTURES)}
+    result = {"count": len(rows), "accuracy": accuracy_of(pairs), "confusion": confusion(pairs),
+              "per_distance_bin": per_bin, "per_arm": per_arm, "per_edge_case": per_edge_case, "classes": list(GESTURES)}
+    if confidences is not None:
+        result["selective"] = selective(rows, confidences)
+    return result
 
 
 def evaluate_hand_stage(args):
@@ -136,10 +159,12 @@ def evaluate_hand_stage(args):
     side = state["hand_crop"]["side_over_box_height"]
     dataset, (centres, _, _, person_logits) = classifier_dataset(
         args.data, args.split, locator, state["config"]["image_size"], side, args.crop_a, args.cache)
-    rows = []
+    rows, confidences = [], []
     with torch.no_grad():
         for batch in validation_loader(dataset, args.batch_size, 0):
-            predictions = net(batch["hand"], batch["features"]).argmax(1)
+            probabilities = F.softmax(net(batch["hand"], batch["features"]), 1)
+            predictions = probabilities.argmax(1)
+            confidences += probabilities.max(1).values.tolist()
             rows += [(int(batch["label"][i]), int(predictions[i]), float(batch["distance"][i]), int(batch["index"][i]),
                       False) for i in range(len(predictions))]
     labels = torch.tensor([GESTURES.index(r["gesture"]) for r in dataset.records])
@@ -147,7 +172,7 @@ def evaluate_hand_stage(args):
             "model": "hand stage (locator + hand classifier)", "config": state["config"], "sr_model": "none",
             "sr_max_diag": None, "enhanced_fraction": 0.0, "hand_hit_rate": hit_rate(dataset.records, centres, side),
             "locator_person_crop_accuracy": (person_logits.argmax(1) == labels).float().mean().item(),
-            **breakdown(rows, dataset.records)}
+            **breakdown(rows, dataset.records, confidences)}
 
 
 def evaluate_sr(args, device):
@@ -197,6 +222,11 @@ def markdown(results):
         for name, e in c.get("per_edge_case", {}).items():
             acc = "-" if e["accuracy"] is None else f"{100 * e['accuracy']:.1f}%"
             lines.append(f"| edge case: {name} | {e['count']} | {acc} |")
+        if "selective" in c:
+            lines += ["", "| confidence at least | coverage | accuracy on those | NONE read as a gesture |", "|---|---|---|---|"]
+            for t, v in c["selective"].items():
+                acc = "-" if v["accuracy"] is None else f"{100 * v['accuracy']:.1f}%"
+                lines.append(f"| {t} | {100 * v['coverage']:.1f}% | {acc} | {100 * v['none_read_as_gesture']:.1f}% |")
         if "hand_hit_rate" in c:
             lines += ["", f"Hand located (centre within a quarter of the hand crop of the labelled hand): "
                       f"{100 * c['hand_hit_rate']:.1f}% of gesture samples; the locator's own person-crop guess: "
