@@ -1,15 +1,16 @@
 # urgr_node / urgr/RecognizerNodelet defaults. Every parameter is documented in docs/PARAMETERS.md.
 # Model paths are set by the launch files (they depend on where the package lives); an empty path
-# switches a stage off.
+# switches a stage off. The gesture classifier is classifier_model (GViT) or the hand stage
+# (hand_locator_model + hand_classifier_model; launch arg hand_stage:=true), never both.
 score_threshold: 0.35        # person detector confidence to keep a box
 nms_threshold: 0.5           # IoU above which overlapping person boxes are merged
 threads: 2                   # OpenCV threads for the nets (the robot's CPU has few cores)
-pipelined: true              # person search | HQ-Net + GViT of the previous frame on a second thread
+pipelined: true              # person search | HQ-Net + the classifier of the previous frame on a second thread
 detector_input_size: 0        # detector net input side; 0 = the sidecar's 416 (320: ~1.7x faster, misses far people)
 small_person_search: true     # zoomed tiles + a window around the tracked user (finds 25 m users)
 user_policy: highest_score    # who becomes the user when nobody is tracked: highest_score | largest_box
 hqnet_max_diagonal_px: 230.0 # HQ-Net restores the crop when the user's box diagonal is below this
-crop_ratio: 0.0              # the crop rule's a (box + diag/a per side); 0 = the classifier sidecar's
+crop_ratio: 0.0              # the crop rule's a (box + diag/a per side); 0 = the classifier (or hand locator) sidecar's
 person_height_m: 1.7         # height prior for the range estimate
 image_transport: raw         # raw | compressed (over Wi-Fi) | theora
 user_frame: urgr_user        # tf frame published at the user's estimated position

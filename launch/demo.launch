@@ -8,7 +8,11 @@
   <arg name="models_dir" default="$(find urgr)/models"/>
   <arg name="detector_model" default="$(arg models_dir)/person_detector.onnx"/>
   <arg name="hqnet_model" default="$(arg models_dir)/hqnet.onnx"/>
-  <arg name="classifier_model" default="$(arg models_dir)/gvit.onnx"/>
+  <!-- hand_stage:=true: the two-stage gesture classifier (hand locator + hand classifier) instead of GViT. -->
+  <arg name="hand_stage" default="false"/>
+  <arg name="classifier_model" default="$(eval '' if hand_stage else models_dir + '/gvit.onnx')"/>
+  <arg name="hand_locator_model" default="$(eval models_dir + '/hand_locator.onnx' if hand_stage else '')"/>
+  <arg name="hand_classifier_model" default="$(eval models_dir + '/hand_classifier.onnx' if hand_stage else '')"/>
   <arg name="behavior" default="true"/>
   <arg name="rviz" default="false"/>
   <!-- Where the camera sits on the robot (base_link, metres): the Go1's front head camera by default. -->
@@ -20,6 +24,8 @@
     <arg name="detector_model" value="$(arg detector_model)"/>
     <arg name="hqnet_model" value="$(arg hqnet_model)"/>
     <arg name="classifier_model" value="$(arg classifier_model)"/>
+    <arg name="hand_locator_model" value="$(arg hand_locator_model)"/>
+    <arg name="hand_classifier_model" value="$(arg hand_classifier_model)"/>
     <arg name="camera_required" value="true"/>
   </include>
   <group if="$(arg behavior)">

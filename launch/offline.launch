@@ -7,6 +7,7 @@
   <arg name="image_topic" default="/camera/image_raw"/>
   <arg name="camera_info_topic" default="/camera/camera_info"/>
   <arg name="models_dir" default="$(find urgr)/models"/>
+  <arg name="hand_stage" default="false"/>
   <arg name="image_transport" default="raw"/>
   <arg name="rviz" default="false"/>
   <!-- evaluate:=true: score urgr/gesture against the bag's urgr/GestureLabel (issue 7) -->
@@ -23,7 +24,9 @@
     <rosparam command="load" file="$(find urgr)/config/recognizer.yaml"/>
     <param name="detector_model" value="$(arg models_dir)/person_detector.onnx"/>
     <param name="hqnet_model" value="$(arg models_dir)/hqnet.onnx"/>
-    <param name="classifier_model" value="$(arg models_dir)/gvit.onnx"/>
+    <param name="classifier_model" value="$(eval '' if hand_stage else models_dir + '/gvit.onnx')"/>
+    <param name="hand_locator_model" value="$(eval models_dir + '/hand_locator.onnx' if hand_stage else '')"/>
+    <param name="hand_classifier_model" value="$(eval models_dir + '/hand_classifier.onnx' if hand_stage else '')"/>
     <param name="image_transport" value="$(arg image_transport)"/>
   </node>
   <node if="$(arg evaluate)" pkg="urgr" type="evaluator_node" name="evaluator" output="screen">

@@ -9,7 +9,11 @@
   <arg name="models_dir" default="$(find urgr)/models"/>
   <arg name="detector_model" default="$(arg models_dir)/person_detector.onnx"/>
   <arg name="hqnet_model" default="$(arg models_dir)/hqnet.onnx"/>
-  <arg name="classifier_model" default="$(arg models_dir)/gvit.onnx"/>
+  <!-- hand_stage:=true: the two-stage gesture classifier (hand locator + hand classifier) instead of GViT. -->
+  <arg name="hand_stage" default="false"/>
+  <arg name="classifier_model" default="$(eval '' if hand_stage else models_dir + '/gvit.onnx')"/>
+  <arg name="hand_locator_model" default="$(eval models_dir + '/hand_locator.onnx' if hand_stage else '')"/>
+  <arg name="hand_classifier_model" default="$(eval models_dir + '/hand_classifier.onnx' if hand_stage else '')"/>
   <arg name="score_threshold" default="0.35"/>
   <arg name="image_transport" default="raw"/>
   <arg name="nodelets" default="false"/>
@@ -31,6 +35,8 @@
       <param name="detector_model" value="$(arg detector_model)"/>
       <param name="hqnet_model" value="$(arg hqnet_model)"/>
       <param name="classifier_model" value="$(arg classifier_model)"/>
+      <param name="hand_locator_model" value="$(arg hand_locator_model)"/>
+      <param name="hand_classifier_model" value="$(arg hand_classifier_model)"/>
       <param name="score_threshold" value="$(arg score_threshold)"/>
       <param name="image_transport" value="$(arg image_transport)"/>
     </node>
@@ -51,6 +57,8 @@
       <param name="detector_model" value="$(arg detector_model)"/>
       <param name="hqnet_model" value="$(arg hqnet_model)"/>
       <param name="classifier_model" value="$(arg classifier_model)"/>
+      <param name="hand_locator_model" value="$(arg hand_locator_model)"/>
+      <param name="hand_classifier_model" value="$(arg hand_classifier_model)"/>
       <param name="score_threshold" value="$(arg score_threshold)"/>
       <param name="image_transport" value="$(arg image_transport)"/>
     </node>

@@ -5,6 +5,7 @@
   <arg name="source" default="0"/>
   <arg name="camera_info_url" default=""/>
   <arg name="models_dir" default="$(find urgr)/models"/>
+  <arg name="hand_stage" default="false"/>
   <arg name="nodelets" default="true"/>
   <arg name="image_transport" default="raw"/>
   <arg name="behavior" default="true"/>
@@ -16,6 +17,7 @@
     <arg name="source" value="$(arg source)"/>
     <arg name="camera_info_url" value="$(arg camera_info_url)"/>
     <arg name="models_dir" value="$(arg models_dir)"/>
+    <arg name="hand_stage" value="$(arg hand_stage)"/>
     <arg name="nodelets" value="$(arg nodelets)"/>
     <arg name="image_transport" value="$(arg image_transport)"/>
     <arg name="exit_at_end" value="false"/>

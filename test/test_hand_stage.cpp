@@ -341,6 +341,25 @@ TEST(RecognizerHandStage, TheGestureComesFromTheHandClassifierOnTheLocatedHand) 
   EXPECT_TRUE(described);
 }
 
+TEST(RecognizerHandStage, MatchesTheWholeStageInPyTorch) {
+  // hand_stage_case.json: locator -> argmax cell -> hand_rect -> crop_hand -> classifier, all in Python.
+  const json doc = readJson(kTestModels / "hand_stage_case.json");
+  const cv::Mat frame = cv::imread((kTestModels / doc["frame_png"].get<std::string>()).string(), cv::IMREAD_COLOR);
+  ASSERT_FALSE(frame.empty());
+  urgr::Recognizer recognizer(handConfig());
+  const urgr::Recognition r = recognizer.recognize(frame);
+  ASSERT_TRUE(r.hand_located);
+  EXPECT_EQ(r.persons[0].box, cv::Rect2f(0, 0, frame.cols, frame.rows)) << "the case assumes a whole-frame box";
+  const auto rect = doc["hand_rect"].get<std::vector<int>>();
+  EXPECT_EQ(r.hand_region, cv::Rect(rect[0], rect[1], rect[2], rect[3]));
+  const auto probabilities = doc["probabilities"].get<std::vector<double>>();
+  for (std::size_t i = 0; i < urgr::kGestureCount; ++i) {
+    EXPECT_NEAR(r.scores.probabilities[i], probabilities[i], 1e-4) << urgr::gestureName(urgr::kAllGestures[i]);
+  }
+  const auto best = std::max_element(probabilities.begin(), probabilities.end()) - probabilities.begin();
+  EXPECT_EQ(urgr::gestureId(r.scores.gesture), best);
+}
+
 // A real person in a demo frame: the crop region is a part of the frame, and hand squares near its
 // edge read frame pixels beyond it.
 cv::Mat demoFrame(int index) {

@@ -1,5 +1,7 @@
 // The whole per-frame pipeline of the paper: person detector -> crop rule -> HQ-Net (when the user is
-// far) -> GViT. The ROS node, the nodelet, urgr_image, urgr_eval and urgr_bench all run this one class.
+// far) -> GViT, or instead of GViT the hand stage (hand locator on the crop -> hand crop of the frame ->
+// hand classifier; hand_stage.hpp). The ROS node, the nodelet, urgr_image, urgr_eval and urgr_bench all
+// run this one class.
 #pragma once
 
 #include <array>

@@ -29,6 +29,8 @@ urgr::RecognizerConfig readRecognizerConfig(const ros::NodeHandle& pnh) {
   config.detector_model = model("detector_model");
   config.hqnet_model = model("hqnet_model");
   config.classifier_model = model("classifier_model");
+  config.hand_locator_model = model("hand_locator_model");
+  config.hand_classifier_model = model("hand_classifier_model");
   config.detector.score_threshold = static_cast<float>(param(pnh, "score_threshold", 0.35));
   config.detector.nms_threshold = static_cast<float>(param(pnh, "nms_threshold", 0.5));
   config.detector.threads = param(pnh, "threads", 0);
@@ -74,7 +76,7 @@ RecognizerRos::RecognizerRos(ros::NodeHandle nh, ros::NodeHandle pnh)
     recognizer_ = std::make_unique<urgr::Recognizer>(config);
   }
   for (const auto& line : recognizer().describeStages()) ROS_INFO("urgr: %s", line.c_str());
-  ROS_INFO("urgr: %s", pipeline_ ? "pipelined: person search | HQ-Net + GViT on a second thread" : "sequential");
+  ROS_INFO("urgr: %s", pipeline_ ? "pipelined: person search | HQ-Net + the gesture classifier on a second thread" : "sequential");
   user_frame_ = param(pnh_, "user_frame", "urgr_user");
   max_future_stamp_ = param(pnh_, "max_future_stamp", max_future_stamp_);
   if (!(max_future_stamp_ >= 0.0 && max_future_stamp_ <= 3600.0)) {
@@ -251,7 +253,8 @@ void RecognizerRos::publish(const Frame& frame, const urgr::Recognition& result)
   msg.timings.detect_ms = static_cast<float>(result.ms.detect);
   msg.timings.crop_ms = static_cast<float>(result.ms.crop);
   msg.timings.enhance_ms = static_cast<float>(result.ms.enhance);
-  msg.timings.classify_ms = static_cast<float>(result.ms.classify);
+  // The message has one field for gesture classification: with the hand stage, locator + hand classifier.
+  msg.timings.classify_ms = static_cast<float>(result.ms.locate_hand + result.ms.classify);
   msg.timings.total_ms = static_cast<float>(result.ms.total + convert_ms);
   gesture_pub_.publish(msg);
 

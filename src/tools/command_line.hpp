@@ -5,9 +5,13 @@
 
 #include <cerrno>
 #include <cstdlib>
+#include <filesystem>
 #include <iostream>
 #include <limits>
+#include <optional>
 #include <string>
+
+#include "urgr/recognizer.hpp"
 
 namespace urgr::tools {
 
@@ -79,6 +83,52 @@ class CommandLine {
   void (*usage_)(std::ostream&);
   int index_ = 0;
   std::string arg_;
+};
+
+/// --classifier F, --hand-locator F, --hand-classifier F: the two kinds of gesture classifier.
+struct ClassifierFlags {
+  std::optional<std::string> classifier, hand_locator, hand_classifier;
+
+  /// Takes the current flag when it is one of the three (reading its value); false otherwise.
+  template <typename ReadValue>
+  bool take(const std::string& flag, ReadValue&& value) {
+    if (flag == "--classifier") {
+      classifier = value();
+    } else if (flag == "--hand-locator") {
+      hand_locator = value();
+    } else if (flag == "--hand-classifier") {
+      hand_classifier = value();
+    } else {
+      return false;
+    }
+    return true;
+  }
+
+  /// Sets config's classifier models. Files named by a flag must load (a hand model named alone, or
+  /// with --classifier, is the Recognizer's error). Without flags: models_dir's gvit.onnx, else its
+  /// hand_locator.onnx + hand_classifier.onnx when it holds both, else none (said on stderr).
+  void apply(const char* tool, const std::string& models_dir, urgr::RecognizerConfig& config) const {
+    if (classifier || hand_locator || hand_classifier) {
+      config.classifier_model = classifier.value_or("");
+      config.hand_locator_model = hand_locator.value_or("");
+      config.hand_classifier_model = hand_classifier.value_or("");
+      return;
+    }
+    namespace fs = std::filesystem;
+    const fs::path gvit = fs::path(models_dir) / "gvit.onnx";
+    const fs::path locator = fs::path(models_dir) / "hand_locator.onnx";
+    const fs::path hand = fs::path(models_dir) / "hand_classifier.onnx";
+    const bool hand_stage = fs::exists(locator) && fs::exists(hand);
+    if (fs::exists(gvit)) {
+      config.classifier_model = gvit.string();
+      if (hand_stage) std::cerr << tool << ": " << models_dir << " also has the hand stage; --hand-locator/--hand-classifier pick it\n";
+    } else if (hand_stage) {
+      config.hand_locator_model = locator.string();
+      config.hand_classifier_model = hand.string();
+    } else {
+      std::cerr << tool << ": no " << gvit.string() << " (nor hand_locator.onnx + hand_classifier.onnx): gesture classification off\n";
+    }
+  }
 };
 
 }  // namespace urgr::tools

@@ -5,8 +5,8 @@
 // sequential one; --dataset also scores the user box against the labels (the accuracy guard of the
 // speed settings: the user found with IoU >= 0.5, per distance).
 //
-//   urgr_bench [--models DIR] [--source CLIP|FOLDER | --dataset DIR] [--frames N] [--warmup N]
-//              [--threads N] [--pipelined] [--window-input N] [--window-scale S] [--detector-input N]
+//   urgr_bench [--models DIR] [--classifier F | --hand-locator F --hand-classifier F]
+//              [--source CLIP|FOLDER | --dataset DIR] [--frames N] [--warmup N] [--threads N] [--pipelined] [--window-input N] [--window-scale S] [--detector-input N]
 //              [--tiles-tracked N] [--full-every N] [--plain] [--release-memory] [--reference CMD]
 // --release-memory leaves glibc's default of giving freed memory back (urgr/heap_tuning.hpp).
 #include <sys/resource.h>
@@ -27,6 +27,7 @@
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 
+#include "command_line.hpp"
 #include "urgr/dataset.hpp"
 #include "urgr/error.hpp"
 #include "urgr/frame_source.hpp"
@@ -100,7 +101,8 @@ double iou(const cv::Rect2f& a, const cv::Rect2d& b) {
 }
 
 int usage(std::ostream& out, int code) {
-  out << "usage: urgr_bench [--models DIR] [--source CLIP|FOLDER | --dataset DIR] [--frames N] [--warmup N]\n"
+  out << "usage: urgr_bench [--models DIR] [--classifier F | --hand-locator F --hand-classifier F]\n"
+         "                  [--source CLIP|FOLDER | --dataset DIR] [--frames N] [--warmup N]\n"
          "                  [--threads N] [--pipelined] [--window-input N] [--window-scale S] [--detector-input N]\n"
          "                  [--tiles-tracked N] [--full-every N] [--plain] [--release-memory]\n"
          "                  [--reference 'CMD'  (a reference pipeline printing a JSON line with \"fps\")]\n";
@@ -114,6 +116,7 @@ int main(int argc, char** argv) {
   int frames_wanted = 200, warmup = 10, threads = 2;
   bool pipelined = false, release_memory = false;
   urgr::RecognizerConfig config;
+  urgr::tools::ClassifierFlags classifier_flags;
   for (int i = 1; i < argc; ++i) {
     const std::string arg = argv[i];
     auto value = [&]() -> std::string {
@@ -133,6 +136,7 @@ int main(int argc, char** argv) {
       }
     };
     if (arg == "--models") models_dir = value();
+    else if (classifier_flags.take(arg, value)) continue;
     else if (arg == "--source") source = value();
     else if (arg == "--dataset") dataset_dir = value();
     else if (arg == "--frames") frames_wanted = integer();
@@ -162,7 +166,7 @@ int main(int argc, char** argv) {
   };
   config.detector_model = model("person_detector.onnx");
   config.hqnet_model = model("hqnet.onnx");
-  config.classifier_model = model("gvit.onnx");
+  classifier_flags.apply("urgr_bench", models_dir, config);
 
   try {
     const double load_start = loadAverage();
@@ -212,7 +216,9 @@ int main(int argc, char** argv) {
       ms["detect"].push_back(r.ms.detect);
       ms["crop"].push_back(r.ms.crop);
       if (r.enhanced) ms["hqnet"].push_back(r.ms.enhance);
-      if (r.classified) ms["gvit"].push_back(r.ms.classify);
+      // hand_loc: the hand locator and the hand crop rule; hand_cls: the hand classifier.
+      if (r.hand_located) ms["hand_loc"].push_back(r.ms.locate_hand);
+      if (r.classified) ms[r.hand_located ? "hand_cls" : "gvit"].push_back(r.ms.classify);
       ms["total"].push_back(decode_ms[static_cast<std::size_t>(n)] + r.ms.total);
       ms["latency"].push_back(decode_ms[static_cast<std::size_t>(n)] + latency);
       if (!labels.empty()) {
@@ -293,7 +299,7 @@ int main(int argc, char** argv) {
                      {"tiles_per_frame_tracked", config.finder.tiles_per_frame_tracked},
                      {"full_frame_every", config.finder.full_frame_every}};
     std::printf("%-8s %9s %9s %9s %7s\n", "stage", "median_ms", "p95_ms", "mean_ms", "count");
-    for (const char* stage : {"decode", "detect", "crop", "hqnet", "gvit", "total", "latency"}) {
+    for (const char* stage : {"decode", "detect", "crop", "hqnet", "gvit", "hand_loc", "hand_cls", "total", "latency"}) {
       const Stats s = summarise(ms[stage]);
       std::printf("%-8s %9.2f %9.2f %9.2f %7zu\n", stage, s.median, s.p95, s.mean, ms[stage].size());
       out["stages"][stage] = {{"median_ms", s.median}, {"p95_ms", s.p95}, {"mean_ms", s.mean}, {"count", ms[stage].size()}};
@@ -304,7 +310,8 @@ int main(int argc, char** argv) {
     out["peak_rss_mb"] = peakRssMb();
     out["loadavg_start"] = load_start;
     out["loadavg_end"] = loadAverage();
-    out["models"] = {{"detector", config.detector_model}, {"hqnet", config.hqnet_model}, {"classifier", config.classifier_model}};
+    out["models"] = {{"detector", config.detector_model}, {"hqnet", config.hqnet_model}, {"classifier", config.classifier_model},
+                     {"hand_locator", config.hand_locator_model}, {"hand_classifier", config.hand_classifier_model}};
     std::printf("sustained %.1f frames/s, CPU %.0f%% (%.1f ms per frame), peak RSS %.0f MB, load average %.2f -> %.2f\n",
                 out["fps"].get<double>(), out["cpu_percent"].get<double>(), out["cpu_ms_per_frame"].get<double>(),
                 out["peak_rss_mb"].get<double>(), load_start, out["loadavg_end"].get<double>());

@@ -53,15 +53,18 @@ constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
 
 void usage(std::ostream& out) {
   out << "usage: urgr_eval (--bag FILE | --dataset DIR) [--out DIR] [--models DIR] [--detector F]\n"
-         "                 [--hqnet F] [--classifier F] [--image-topic T] [--label-topic T]\n"
+         "                 [--hqnet F] [--classifier F | --hand-locator F --hand-classifier F]\n"
+         "                 [--image-topic T] [--label-topic T]\n"
          "                 [--camera-info-topic T] [--bins LIST] [--split S] [--hfov-deg D]\n"
          "                 [--threads N] [--no-plots]\n"
          "  --bag FILE           rosbag with images and urgr/GestureLabel ground truth (same header.stamp)\n"
          "  --dataset DIR        dataset folder: images + labels.jsonl (training/README.md)\n"
          "  --out DIR            report folder (default: urgr_eval_report)\n"
          "  --models DIR         folder with person_detector.onnx, hqnet.onnx, gvit.onnx (default: " URGR_MODELS_DIR ")\n"
-         "                       a model missing there switches its stage off (said on stderr)\n"
+         "                       a model missing there switches its stage off (said on stderr); without gvit.onnx,\n"
+         "                       its hand_locator.onnx + hand_classifier.onnx (the hand stage) when it has both\n"
          "  --detector/--hqnet/--classifier F   an explicit model file (must load); \"\" = stage off\n"
+         "  --hand-locator F --hand-classifier F  the hand stage instead of --classifier (both must load)\n"
          "  --image-topic T      sensor_msgs/Image or CompressedImage topic (default /camera/image_raw)\n"
          "  --label-topic T      urgr/GestureLabel topic (default /urgr/label)\n"
          "  --camera-info-topic T  sensor_msgs/CameraInfo topic for distances (default /camera/camera_info)\n"
@@ -77,7 +80,8 @@ void usage(std::ostream& out) {
 
 struct Options {
   std::string bag, dataset, out = "urgr_eval_report", models_dir = URGR_MODELS_DIR;
-  std::optional<std::string> detector, hqnet, classifier;
+  std::optional<std::string> detector, hqnet;
+  urgr::tools::ClassifierFlags classifier_flags;
   std::string image_topic = "/camera/image_raw", label_topic = "/urgr/label", info_topic = "/camera/camera_info";
   std::string bins, split;
   double hfov_deg = 65.0;
@@ -140,6 +144,7 @@ void recognizeInto(urgr::Recognizer& recognizer, const cv::Mat& bgr, const urgr:
   outcome.stage_ms["total"] = r.ms.total;
   if (r.user_found() && (r.ms.crop > 0 || r.classified || r.enhanced)) outcome.stage_ms["crop"] = r.ms.crop;
   if (r.enhanced) outcome.stage_ms["enhance"] = r.ms.enhance;
+  if (r.hand_located) outcome.stage_ms["locate_hand"] = r.ms.locate_hand;
   if (r.classified) outcome.stage_ms["classify"] = r.ms.classify;
 }
 
@@ -491,8 +496,7 @@ int main(int argc, char** argv) {
       o.detector = args.value();
     } else if (arg == "--hqnet") {
       o.hqnet = args.value();
-    } else if (arg == "--classifier") {
-      o.classifier = args.value();
+    } else if (o.classifier_flags.take(arg, [&] { return args.value(); })) {
     } else if (arg == "--image-topic") {
       o.image_topic = args.value();
     } else if (arg == "--label-topic") {
@@ -537,7 +541,7 @@ int main(int argc, char** argv) {
   urgr::RecognizerConfig config;
   config.detector_model = pick(o.detector, "person_detector.onnx", "person detection");
   config.hqnet_model = pick(o.hqnet, "hqnet.onnx", "HQ-Net");
-  config.classifier_model = pick(o.classifier, "gvit.onnx", "gesture classification");
+  o.classifier_flags.apply("urgr_eval", o.models_dir, config);
   config.detector.threads = o.threads;
   if (o.threads > 0) cv::setNumThreads(o.threads);
 
@@ -547,7 +551,8 @@ int main(int argc, char** argv) {
   context["sequence"] = !o.bag.empty() || o.sequence;
   context["input"] = fs::absolute(o.bag.empty() ? o.dataset : o.bag).string();
   context["models"] = {{"detector", config.detector_model}, {"hqnet", config.hqnet_model},
-                       {"classifier", config.classifier_model}};
+                       {"classifier", config.classifier_model}, {"hand_locator", config.hand_locator_model},
+                       {"hand_classifier", config.hand_classifier_model}};
   const auto start = Clock::now();
   try {
     urgr::Recognizer recognizer(config);

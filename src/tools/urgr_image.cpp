@@ -1,8 +1,8 @@
 // urgr_image: the recognizer on still images, no ROS master needed (like apriltag_ros's single-image
 // detector). Prints one JSON object per image on stdout.
 //
-//   urgr_image [--models DIR] [--detector F] [--hqnet F] [--classifier F] [--camera-info FILE]
-//              [--hfov-deg D] [--annotate DIR] IMAGE...
+//   urgr_image [--models DIR] [--detector F] [--hqnet F] [--classifier F | --hand-locator F --hand-classifier F]
+//              [--camera-info FILE] [--hfov-deg D] [--annotate DIR] IMAGE...
 #include <cmath>
 #include <filesystem>
 #include <iostream>
@@ -24,11 +24,13 @@ namespace fs = std::filesystem;
 using nlohmann::json;
 
 void usage(std::ostream& out) {
-  out << "usage: urgr_image [--models DIR] [--detector F] [--hqnet F] [--classifier F]\n"
+  out << "usage: urgr_image [--models DIR] [--detector F] [--hqnet F] [--classifier F | --hand-locator F --hand-classifier F]\n"
          "                  [--camera-info FILE] [--hfov-deg D] [--annotate DIR] IMAGE...\n"
          "  --models DIR       folder with person_detector.onnx, hqnet.onnx, gvit.onnx (default: " URGR_MODELS_DIR ")\n"
-         "                     a model missing there switches its stage off (said on stderr)\n"
+         "                     a model missing there switches its stage off (said on stderr); without gvit.onnx,\n"
+         "                     its hand_locator.onnx + hand_classifier.onnx (the hand stage) when it has both\n"
          "  --detector/--hqnet/--classifier F   an explicit model file (must load); \"\" = stage off\n"
+         "  --hand-locator F --hand-classifier F  the hand stage instead of --classifier (both must load)\n"
          "  --camera-info FILE a ROS camera_info YAML (camera_calibration format) for distances\n"
          "  --hfov-deg D       without --camera-info: assume a pinhole camera of this field of view (default 65)\n"
          "  --annotate DIR     also write each image with the overlay drawn, as DIR/<name>.png\n"
@@ -64,7 +66,8 @@ json finiteOrNull(double value) { return std::isfinite(value) ? json(value) : js
 
 int main(int argc, char** argv) {
   std::string models_dir = URGR_MODELS_DIR;
-  std::optional<std::string> detector, hqnet, classifier;
+  std::optional<std::string> detector, hqnet;
+  urgr::tools::ClassifierFlags classifier_flags;
   std::string camera_info, annotate_dir;
   double hfov_deg = 65.0;
   std::vector<std::string> images;
@@ -80,8 +83,7 @@ int main(int argc, char** argv) {
       detector = args.value();
     } else if (arg == "--hqnet") {
       hqnet = args.value();
-    } else if (arg == "--classifier") {
-      classifier = args.value();
+    } else if (classifier_flags.take(arg, [&] { return args.value(); })) {
     } else if (arg == "--camera-info") {
       camera_info = args.value();
     } else if (arg == "--hfov-deg") {
@@ -110,7 +112,7 @@ int main(int argc, char** argv) {
   urgr::RecognizerConfig config;
   config.detector_model = pick(detector, "person_detector.onnx", "person detection");
   config.hqnet_model = pick(hqnet, "hqnet.onnx", "HQ-Net");
-  config.classifier_model = pick(classifier, "gvit.onnx", "gesture classification");
+  classifier_flags.apply("urgr_image", models_dir, config);
 
   std::unique_ptr<urgr::Recognizer> recognizer;
   urgr::CameraIntrinsics camera;
@@ -167,8 +169,12 @@ int main(int argc, char** argv) {
       out["distance_m"] = finiteOrNull(r.position.range_m);
       out["bearing_rad"] = finiteOrNull(r.position.bearing_rad);
       out["enhanced"] = r.enhanced;
+      out["hand"] = r.hand_located ? json{{"region", {r.hand_region.x, r.hand_region.y, r.hand_region.width,
+                                                      r.hand_region.height}},
+                                          {"confidence", r.hand_confidence}}
+                                   : json(nullptr);
       out["ms"] = {{"detect", r.ms.detect}, {"crop", r.ms.crop}, {"enhance", r.ms.enhance},
-                   {"classify", r.ms.classify}, {"total", r.ms.total}};
+                   {"locate_hand", r.ms.locate_hand}, {"classify", r.ms.classify}, {"total", r.ms.total}};
       std::cout << out.dump() << std::endl;
       if (!annotate_dir.empty()) {
         cv::Mat drawn = image.clone();

@@ -25,7 +25,7 @@ import torch
 REPO = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 sys.path.insert(0, os.path.join(REPO, "training"))
 from urgr_train.export import build_sidecar, export_and_verify, sharpen_attention, write_sidecar  # noqa: E402
-from urgr_train.crop import crop_hand, hand_rect  # noqa: E402
+from urgr_train.crop import crop_hand, crop_person, hand_rect  # noqa: E402
 from urgr_train.hand_models import (DEFAULT_HAND_CLASSIFIER, DEFAULT_HAND_LOCATOR, DEFAULT_HAND_SIDE,  # noqa: E402
                                     build_hand_classifier, build_hand_locator)
 from urgr_train.models import DEFAULT_GVIT, DEFAULT_HQNET, build_classifier, build_hqnet  # noqa: E402
@@ -91,6 +91,43 @@ def write_hand_crop_cases(out_dir, seed):
         f.write("\n")
 
 
+def write_hand_stage_case(out_dir, locator, classifier, side_over_box_height, seed):
+    """hand_stage_case.json: the whole hand stage in PyTorch on a seeded frame whose person box is the
+    whole frame (the Recognizer without a detector): the hand square and the logits the C++ side must
+    give. Frames whose heat-map peak is within 1e-3 of the runner-up are skipped (float noise could
+    move an argmax that close)."""
+    import cv2
+    from urgr_train.preprocess import to_tensor
+    width, height = 120, 160
+    box = (0, 0, width, height)
+    for frame_seed in range(seed, seed + 50):
+        frame = np.random.default_rng(frame_seed).integers(0, 256, (height, width, 3), dtype=np.uint8)
+        frame = cv2.GaussianBlur(frame, (0, 0), 3)  # structure at the nets' scale, not only pixel noise
+        crop = crop_person(frame, box, locator.image_size, locator.image_size)
+        with torch.no_grad():
+            heat, _, features = locator(to_tensor(crop)[None])
+        top2 = torch.topk(heat[0], 2).values
+        if float(top2[0] - top2[1]) > 1e-3:
+            break
+    else:
+        raise RuntimeError("no frame with a clear heat-map peak for hand_stage_case.json")
+    cell = int(heat[0].argmax())
+    row, col = divmod(cell, locator.grid)
+    # The crop region of a whole-frame box is the frame (clamped), so the cell centres span the frame.
+    centre = ((col + 0.5) / locator.grid * width, (row + 0.5) / locator.grid * height)
+    rect = hand_rect(centre, height, side_over_box_height)
+    hand = crop_hand(frame, rect, classifier.image_size)
+    with torch.no_grad():
+        logits = classifier(to_tensor(hand)[None], features)[0].double()
+    cv2.imwrite(os.path.join(out_dir, "hand_stage_frame.png"), frame)
+    doc = {"format": "urgr-hand-stage-case", "version": 1, "frame_png": "hand_stage_frame.png",
+           "person_box": list(box), "peak_cell": cell, "centre": list(centre), "hand_rect": list(rect),
+           "logits": logits.tolist(), "probabilities": torch.softmax(logits, 0).tolist()}
+    with open(os.path.join(out_dir, "hand_stage_case.json"), "w", encoding="utf-8") as f:
+        json.dump(doc, f, indent=2)
+        f.write("\n")
+
+
 def hand_models(default_architecture, size):
     """(name, kind, config, model) of the hand locator and the hand classifier, the classifier taking
     the locator's feature count."""
@@ -135,9 +172,10 @@ def make(out_dir, seed, size, default_architecture, fixture_dir=None, hand_stage
 
 def make_hand_stage(out_dir, fixture_dir, seed, size, default_architecture, description):
     torch.manual_seed(seed)
-    written = []
+    written, models = [], {}
     for name, kind, config, model in hand_models(default_architecture, size):
         model = randomise(model.eval(), seed)
+        models[kind] = model
         onnx_path = os.path.join(out_dir, f"{name}.onnx")
         report = export_and_verify(model, kind, name, onnx_path, config["image_size"], fixture_dir=fixture_dir)
         sidecar = build_sidecar(name, f"{name}.onnx", onnx_path, kind, config["image_size"], config,
@@ -162,6 +200,7 @@ def make_hand_stage(out_dir, fixture_dir, seed, size, default_architecture, desc
                                     feature_size=model.feature_size, side_over_box_height=DEFAULT_HAND_SIDE))
         written.append(onnx_path)
     write_hand_crop_cases(out_dir, seed)
+    write_hand_stage_case(out_dir, models["hand_locator"], models["hand_classifier"], DEFAULT_HAND_SIDE, seed)
     return written
 
 
