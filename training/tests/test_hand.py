@@ -16,7 +16,7 @@ import torch
 HERE = os.path.dirname(os.path.abspath(__file__))
 sys.path.insert(0, os.path.dirname(HERE))
 sys.path.insert(0, HERE)
-from tiny_dataset import generate  # noqa: E402
+from tiny_dataset import FRAME_W, generate  # noqa: E402
 from urgr_train.crop import crop_hand, hand_rect, round_half_up  # noqa: E402
 from urgr_train.hand_dataset import HandClassifierDataset, HandLocatorDataset, heat_argmax_point, heat_target  # noqa: E402
 from urgr_train.hand_models import build_hand_classifier, build_hand_locator  # noqa: E402
@@ -118,6 +118,17 @@ class HandDatasetTest(unittest.TestCase):
             torch.testing.assert_close(a, x)
             torch.testing.assert_close(b, y)
             torch.testing.assert_close(c, z)
+
+    def test_a_labelled_hand_past_the_frame_edge_is_not_cropped(self):
+        records = [dict(r) for r in HandLocatorDataset(self.folder, "train", 32, 8).records]
+        for r in records:
+            if r["hand_box"]:
+                r["hand_box"] = [FRAME_W + 40.0, 10.0, 8.0, 8.0]  # an arm the frame cuts
+        centres = np.array([[r["person_box"][0] + 2.0, r["person_box"][1] + 2.0] for r in records])
+        hands = HandClassifierDataset(self.folder, "train", 16, 0.28, (centres, torch.zeros(len(records), 4)),
+                                      augment=True, records=records, true_centre_fraction=1.0)
+        for i in range(len(hands)):
+            self.assertEqual(tuple(hands[i]["hand"].shape), (3, 16, 16))
 
     def test_a_locator_learns_where_the_hand_is_and_the_stage_runs_end_to_end(self):
         torch.manual_seed(0)

@@ -119,14 +119,16 @@ class HandClassifierDataset(_HandBase):
         self.true_centre_fraction, self.centre_jitter = true_centre_fraction, centre_jitter
         self.scale_jitter, self.flip = scale_jitter, flip
 
-    def hand_square(self, index, rng):
+    def hand_square(self, index, rng, frame_size):
         record = self.records[index]
         box_h = float(record["person_box"][3])
         centre = tuple(float(v) for v in self.centres[index])
         scale = 1.0
         if self.augment.enabled:
             true = hand_centre(record)
-            if true is not None and rng.random() < self.true_centre_fraction:
+            # A labelled hand past the frame's edge (an arm the frame cuts) is no crop to learn from.
+            inside = true is not None and 0 <= true[0] < frame_size[0] and 0 <= true[1] < frame_size[1]
+            if inside and rng.random() < self.true_centre_fraction:
                 centre = true
             side = self.side * box_h
             dx, dy = np.clip(rng.normal(0, self.centre_jitter, 2), -CENTRE_JITTER_MAX, CENTRE_JITTER_MAX) * side
@@ -138,7 +140,7 @@ class HandClassifierDataset(_HandBase):
         record = self.records[index]
         rng = self.rng(index)
         image, origin, frame_size = self.frame(record)
-        rect = self.hand_square(index, rng)
+        rect = self.hand_square(index, rng, frame_size)
         if self.cache is not None:  # keep the square inside the cached region (only a far jitter leaves it)
             rect = _shift_into(rect, origin, image.shape, frame_size)
         hand = crop_hand(image, rect, self.size, origin, frame_size)
