@@ -46,7 +46,8 @@ struct RecognizerConfig {
 };
 
 struct StageMilliseconds {
-  // locate_hand: the hand locator, the hand crop rule; classify: GViT, or the hand classifier.
+  // crop: the crop rule (with the hand stage also the copy of the frame part the hand crop reads);
+  // locate_hand: the hand locator and the hand crop rule; classify: GViT, or the hand classifier.
   double detect = 0, crop = 0, enhance = 0, locate_hand = 0, classify = 0, total = 0;
 };
 
