@@ -76,6 +76,12 @@ fs::path copyOfTheHandModels(const std::string& name) {
   return dir;
 }
 
+cv::Mat noiseFrame(int width, int height, int seed) {
+  cv::Mat image(height, width, CV_8UC3);
+  cv::RNG(seed).fill(image, cv::RNG::UNIFORM, 0, 256);
+  return image;
+}
+
 // ------------------------------------------------------------------------------------- crop rule
 
 TEST(HandCropRule, MatchesThePythonRulePixelForPixel) {
@@ -240,6 +246,7 @@ TEST(HandStageSidecars, MissingOrWrongBlocksAreNamed) {
       {"hand_locator.json", [](json& d) { d["output"]["grid"] = d["output"]["grid"].get<int>() + 1; }, "heatmap"},
       {"hand_locator.json", [](json& d) { d["output"]["features"] = 7; }, "features"},
       {"hand_locator.json", [](json& d) { d["output"]["kind"] = "class_logits"; }, "output.kind"},
+      {"hand_locator.json", [](json& d) { d["output"]["names"] = {"heatmap", "logits"}; }, "\"features\" is missing"},
       {"hand_locator.json", [](json& d) { d.erase("classes"); }, "classes"},
   };
   for (const Breakage& b : breakages) {
@@ -253,6 +260,20 @@ TEST(HandStageSidecars, MissingOrWrongBlocksAreNamed) {
     EXPECT_NE(error.find((dir / b.file).string()), std::string::npos) << "names the file";
     EXPECT_NE(error.find(b.expected), std::string::npos) << "names the field";
   }
+}
+
+TEST(HandStageSidecars, LocatorOutputsAreReadByNameInAnyListedOrder) {
+  const fs::path dir = copyOfTheHandModels("order");
+  json doc = readJson(dir / "hand_locator.json");
+  doc["output"]["names"] = {"features", "heatmap", "logits"};
+  writeJson(dir / "hand_locator.json", doc);
+  urgr::HandLocator reordered((dir / "hand_locator.onnx").string());
+  urgr::HandLocator original(kLocator);
+  const cv::Mat crop = noiseFrame(40, 40, 5);
+  const auto a = reordered.forwardTensors(crop);
+  const auto b = original.forwardTensors(crop);
+  ASSERT_EQ(a.size(), 3u);
+  for (std::size_t i = 0; i < 3; ++i) EXPECT_EQ(cv::norm(a[i], b[i], cv::NORM_INF), 0) << i;
 }
 
 TEST(HandStageSidecars, SwappedOrMissingFilesAreNamed) {
@@ -283,12 +304,6 @@ TEST(HandStageSidecars, RecognizerNeedsBothHandModelsAndOnlyOneClassifier) {
 }
 
 // ------------------------------------------------------------------------------------- recognizer
-
-cv::Mat noiseFrame(int width, int height, int seed) {
-  cv::Mat image(height, width, CV_8UC3);
-  cv::RNG(seed).fill(image, cv::RNG::UNIFORM, 0, 256);
-  return image;
-}
 
 urgr::RecognizerConfig handConfig() {
   urgr::RecognizerConfig config;

@@ -51,7 +51,7 @@ class HandLocator {
  private:
   ModelSidecar sidecar_;
   cv::dnn::Net net_;
-  std::vector<cv::String> output_names_;  // heatmap, logits, features
+  std::vector<cv::String> output_names_;  // heatmap, logits, features (graph output names)
   int grid_ = 0;
   int feature_size_ = 0;
 };

@@ -62,10 +62,14 @@ HandLocator::HandLocator(const std::string& onnx_path)
   requireModel(sidecar_, "hand_locator");
   const json& output = block(sidecar_, "output");
   requireText(sidecar_, output, "kind", "output.", "hand_heatmap");
-  if (sidecar_.output_names.size() != 3) {
-    fail(sidecar_, "\"output.names\" must list the 3 outputs heatmap, logits, features");
+  // Read by name, in this order, whatever order the sidecar lists them in.
+  for (const char* name : {"heatmap", "logits", "features"}) {
+    if (std::find(sidecar_.output_names.begin(), sidecar_.output_names.end(), name) == sidecar_.output_names.end()) {
+      fail(sidecar_, std::string("\"output.names\" must list the outputs heatmap, logits, features; \"") + name +
+                         "\" is missing");
+    }
+    output_names_.push_back(name);
   }
-  output_names_.assign(sidecar_.output_names.begin(), sidecar_.output_names.end());
   grid_ = positiveInt(sidecar_, output, "grid", "output.");
   feature_size_ = positiveInt(sidecar_, output, "features", "output.");
   // Run once now: a graph that does not fit its sidecar must fail at start-up, naming the files.
