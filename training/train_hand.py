@@ -49,6 +49,10 @@ def parse_args(argv=None):
                    help="classifier: share of training crops around the labelled hand instead of the located one")
     h.add_argument("--centre-jitter", type=float, default=0.12, help="classifier: centre noise, x crop side (sigma)")
     h.add_argument("--no-hand-flip", action="store_true", help="classifier: no horizontal flips of the hand crop")
+    h.add_argument("--aux-weight", type=float, default=0.5,
+                   help="classifier: weight of the hand-only auxiliary head's loss (0: no auxiliary head)")
+    h.add_argument("--feature-drop", type=float, default=0.3,
+                   help="classifier: share of samples whose locator features are zeroed in training")
     args = parser.parse_args(argv)
     if args.stage == "classifier" and not args.locator:
         parser.error("--stage classifier needs --locator")
@@ -87,7 +91,7 @@ def train_locator(args, ctx):
 def train_classifier(args, ctx):
     locator, loc_state = load_hand_checkpoint(args.locator, "hand_locator")
     cfg = {"image_size": args.hand_size, "channels": list(args.hand_channels), "features": locator.feature_size,
-           "hidden": args.hidden, "dropout": args.dropout}
+           "hidden": args.hidden, "dropout": args.dropout, "aux_head": args.aux_weight > 0}
     model = build_hand_classifier(**cfg)
     common = dict(a=args.crop_a, cache_dir=args.cache)
     train_set, _ = classifier_dataset(args.data, args.train_split, locator, args.hand_size, args.hand_side,
@@ -98,7 +102,11 @@ def train_classifier(args, ctx):
     val_loader = engine.validation_loader(val_set, 64, 0)
 
     def step_loss(net, batch):
-        return F.cross_entropy(net(batch["hand"], batch["features"]), batch["label"])
+        logits, hand_logits = net(batch["hand"], batch["features"], True, args.feature_drop)
+        loss = F.cross_entropy(logits, batch["label"])
+        if hand_logits is not None:
+            loss = loss + args.aux_weight * F.cross_entropy(hand_logits, batch["label"])
+        return loss
 
     def validate(net):
         total, correct, loss = 0, 0, 0.0

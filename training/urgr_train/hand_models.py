@@ -11,7 +11,7 @@ import torch.nn as nn
 
 DEFAULT_HAND_LOCATOR = {"image_size": 96, "stem_channels": [32, 64], "deep_channels": [96, 128]}
 DEFAULT_HAND_CLASSIFIER = {"image_size": 64, "channels": [32, 64, 128, 128], "features": 128, "hidden": 128,
-                           "dropout": 0.2}
+                           "dropout": 0.2, "aux_head": True}
 # Side of the hand crop / person box height: the hand's extent is 0.08-0.15 x the box height
 # (5th-95th percentile of the synthetic set), so 0.28 keeps the whole hand in view under locator error.
 DEFAULT_HAND_SIDE = 0.28
@@ -47,10 +47,14 @@ class HandLocator(nn.Module):
 
 class HandClassifier(nn.Module):
     """A small CNN on the hand crop (stride 1 first: the thumb is a few pixels wide), its pooled
-    features concatenated with the locator's."""
+    features concatenated with the locator's.
+    aux_head: a second head on the hand crop alone, trained beside the main one and not exported.
+    Without it the net settled on the locator's features (the person-crop guess, 66% on val) and
+    the hand branch added nothing (66.1%, training/README.md 'Hand stage'); the auxiliary loss makes
+    the hand branch learn the hand shape on its own."""
 
     def __init__(self, image_size=64, channels=(32, 64, 128, 128), features=128, hidden=128, dropout=0.2,
-                 num_classes=6):
+                 aux_head=False, num_classes=6):
         super().__init__()
         c0, c1, c2, c3 = channels
         self.image_size, self.feature_size = image_size, features
@@ -59,9 +63,20 @@ class HandClassifier(nn.Module):
                                    conv_bn_relu(c2, c3, 2))
         self.head = nn.Sequential(nn.Linear(c3 + features, hidden), nn.ReLU(inplace=True), nn.Dropout(dropout),
                                   nn.Linear(hidden, num_classes))
+        self.hand_head = nn.Linear(c3, num_classes) if aux_head else None
 
-    def forward(self, hand, person_features):
-        return self.head(torch.cat([self.trunk(hand).mean((2, 3)), person_features], 1))
+    def forward(self, hand, person_features, with_aux=False, feature_drop=0.0):
+        """Logits (what is exported); with_aux (training): (logits, hand-only logits or None), and
+        feature_drop zeroes the whole locator feature vector of that share of the samples, so the
+        main head cannot lean on it alone."""
+        pooled = self.trunk(hand).mean((2, 3))
+        if self.training and feature_drop > 0:
+            keep = torch.rand(person_features.shape[0], 1, device=person_features.device) >= feature_drop
+            person_features = person_features * keep.to(person_features.dtype)
+        logits = self.head(torch.cat([pooled, person_features], 1))
+        if not with_aux:
+            return logits
+        return logits, (self.hand_head(pooled) if self.hand_head is not None else None)
 
 
 def build_hand_locator(**config):
@@ -71,4 +86,5 @@ def build_hand_locator(**config):
 
 def build_hand_classifier(**config):
     cfg = dict(DEFAULT_HAND_CLASSIFIER, **config)
-    return HandClassifier(cfg["image_size"], tuple(cfg["channels"]), cfg["features"], cfg["hidden"], cfg["dropout"])
+    return HandClassifier(cfg["image_size"], tuple(cfg["channels"]), cfg["features"], cfg["hidden"], cfg["dropout"],
+                          cfg.get("aux_head", False))
