@@ -219,6 +219,7 @@ if(CATKIN_ENABLE_TESTING)
     COMMAND ${PROJECT_SOURCE_DIR}/test/tools/check_core_is_ros_free.sh ${PROJECT_SOURCE_DIR})
 
   add_rostest(test/recognizer_graph.test ARGS test_models:=${URGR_TEST_MODELS_DIR})
+  add_rostest(test/recognizer_graph_hand.test ARGS test_models:=${URGR_TEST_MODELS_DIR})
   add_rostest(test/camera_folder.test)
   add_rostest(test/nodelets.test ARGS test_models:=${URGR_TEST_MODELS_DIR})
   # Behaviour layer and Go1 simulator (issue 6).
