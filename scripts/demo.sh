@@ -19,9 +19,25 @@ else
 fi
 [[ -e "$source_arg" ]] || { echo "demo: clip $source_arg is missing (scripts/install_deps.sh installs opencv-doc)" >&2; exit 1; }
 
-# Run what models/ holds and say plainly what is missing.
+# Run what models/ holds and say plainly what is missing. Without gvit.onnx the hand stage (hand
+# locator + hand classifier) classifies when both of its models are there.
 args=()
-for stage in detector_model:person_detector.onnx:"person detection" hqnet_model:hqnet.onnx:"HQ-Net enhancement" classifier_model:gvit.onnx:"gesture classification"; do
+stages=(detector_model:person_detector.onnx:"person detection" hqnet_model:hqnet.onnx:"HQ-Net enhancement")
+if [[ ! -f models/gvit.onnx && -f models/hand_locator.onnx && -f models/hand_classifier.onnx ]]; then
+  args+=(hand_stage:=true)
+  echo "demo: gesture classification by the hand stage (models/hand_locator.onnx + models/hand_classifier.onnx)"
+  /usr/bin/python3 - models/hand_classifier.json <<'PY' || true
+import json, sys
+e = json.load(open(sys.argv[1])).get("metrics", {}).get("evaluation", {})
+c = e.get("classification", {})
+if c.get("accuracy") is not None:
+    print(f"demo: these models are EXPERIMENTAL: {100 * c['accuracy']:.1f}% on the held-out synthetic "
+          f"{e.get('split', '?')} split ({c.get('count', '?')} samples), never measured on real people (models/README.md)")
+PY
+else
+  stages+=(classifier_model:gvit.onnx:"gesture classification")
+fi
+for stage in "${stages[@]}"; do
   IFS=: read -r arg file what <<<"$stage"
   if [[ -f "models/$file" ]]; then
     args+=("$arg:=$root/models/$file")

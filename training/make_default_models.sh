@@ -1,6 +1,7 @@
 #!/usr/bin/env bash
-# Regenerates the shipped HQ-Net and GViT from nothing: synthetic data, training, held-out evaluation,
-# export to models/. Every stage resumes where it stopped (generation skips finished samples, training
+# Regenerates the shipped gesture models from nothing: synthetic data, training, held-out evaluation,
+# export to models/. CLASSIFIER=hand (the default) trains the hand stage (hand locator + hand
+# classifier, train_hand.py; training/README.md 'Hand stage'); CLASSIFIER=gvit the paper's HQ-Net + GViT. Every stage resumes where it stopped (generation skips finished samples, training
 # resumes from last.pt), so a run may be split across sessions or machines.
 #   training/make_default_models.sh [DATA_DIR] [RUNS_DIR] [CACHE_DIR]
 # Sizes come from the environment, e.g. TRAIN_COUNT=50000 EPOCHS_GVIT=30 training/make_default_models.sh
@@ -20,7 +21,10 @@ EPOCHS_HQNET=${EPOCHS_HQNET:-10}
 EPOCHS_GVIT=${EPOCHS_GVIT:-30}
 SR_MEMO_DRAWS=${SR_MEMO_DRAWS:-3}
 EXPORT=${EXPORT:-1}
-MIN_EXPORT_VAL_ACC=${MIN_EXPORT_VAL_ACC:-0.9}   # a weaker GViT is kept in RUNS_DIR, not shipped
+MIN_EXPORT_VAL_ACC=${MIN_EXPORT_VAL_ACC:-0.9}   # a weaker classifier is kept in RUNS_DIR, not shipped
+CLASSIFIER=${CLASSIFIER:-hand}
+EPOCHS_LOCATOR=${EPOCHS_LOCATOR:-5}
+EPOCHS_HAND=${EPOCHS_HAND:-8}
 mkdir -p "$data" "$runs"
 stage() { echo "=== $(date -u +%H:%M:%S) $*"; }
 
@@ -31,10 +35,38 @@ stage "generate test ($TEST_COUNT)";   nice -n 10 $PY "$root/training/synth/gene
 stage "generate train ($TRAIN_COUNT)"; nice -n 10 $PY "$root/training/synth/generate.py" --out "$data" --split train --seed 1000 --count "$TRAIN_COUNT" --workers "$WORKERS"
 [[ "${GENERATE_ONLY:-0}" == 1 ]] && { stage "generated only (GENERATE_ONLY=1)"; exit 0; }
 
+resume() { [[ -f "$1/last.pt" ]] && echo "--resume $1/last.pt" || true; }
+if [[ "$CLASSIFIER" == hand ]]; then
+  # The hand stage builds its own crop cache (regions wide enough for the hand crops) on first use.
+  stage "train the hand locator"
+  # shellcheck disable=SC2046
+  nice -n 10 $PY "$root/training/train_hand.py" --stage locator --data "$data" --cache "$cache" \
+    --out "$runs/hand_locator" --epochs "$EPOCHS_LOCATOR" --workers 1 --no-progress $(resume "$runs/hand_locator")
+  stage "train the hand classifier on the locator's predictions"
+  # shellcheck disable=SC2046
+  nice -n 10 $PY "$root/training/train_hand.py" --stage classifier --data "$data" --cache "$cache" \
+    --out "$runs/hand_classifier" --locator "$runs/hand_locator/best.pt" --epochs "$EPOCHS_HAND" --workers 1 \
+    --no-progress $(resume "$runs/hand_classifier")
+  for split in val test; do
+    stage "evaluate the hand stage on $split"
+    nice -n 10 $PY "$root/training/evaluate.py" --data "$data" --split $split --cache "$cache" \
+      --hand-locator "$runs/hand_locator/best.pt" --hand-classifier "$runs/hand_classifier/best.pt" \
+      --out-json "$runs/eval_hand_$split.json" --out-md "$runs/eval_hand_$split.md"
+  done
+  if [[ "$EXPORT" == 1 ]]; then
+    stage "export to models/ (the classifier first: below MIN_EXPORT_VAL_ACC=$MIN_EXPORT_VAL_ACC nothing is exported)"
+    $PY "$root/training/export_onnx.py" --checkpoint "$runs/hand_classifier/best.pt" --metrics "$runs/eval_hand_test.json" \
+      --min-val-accuracy "$MIN_EXPORT_VAL_ACC" --description "hand classifier trained on urgr synthetic data (seed 1000)"
+    $PY "$root/training/export_onnx.py" --checkpoint "$runs/hand_locator/best.pt" --metrics "$runs/eval_hand_test.json" \
+      --description "hand locator trained on urgr synthetic data (seed 1000)"
+  fi
+  stage "done: $runs/eval_hand_test.md"
+  exit 0
+fi
+
 # Every frame decoded once (a no-op when the caches match the labels and images).
 stage "crop caches in $cache"
 nice -n 10 $PY "$root/training/cache_crops.py" --data "$data" --cache "$cache" --split train val test --workers "$WORKERS"
-resume() { [[ -f "$1/last.pt" ]] && echo "--resume $1/last.pt" || true; }
 stage "train HQ-Net"
 # shellcheck disable=SC2046
 nice -n 10 $PY "$root/training/train_hqnet.py" --data "$data" --out "$runs/hqnet" --epochs "$EPOCHS_HQNET" \
