@@ -3,7 +3,10 @@
 
 Subscribes urgr/gesture (and, when the behaviour layer runs, high_cmd and behavior/state). With
 ~labels (a labels.jsonl whose lines carry "frame" and "gesture"), it also scores the recognitions
-against the clip's ground truth, matching by the camera's frame sequence number.
+against the clip's ground truth. A gesture is matched to its frame by stamp through camera_info
+(published with every frame, same stamp): roscpp rewrites header.seq with each publisher's own count,
+so the seq of camera_info is the frame's index in the clip, while the seq of urgr/gesture counts
+urgr_node's messages (fewer, when frames are dropped).
 """
 import json
 import math
@@ -11,6 +14,8 @@ import statistics
 import threading
 
 import rospy
+
+from sensor_msgs.msg import CameraInfo
 
 from urgr.msg import BehaviorState, GestureStamped, HighCmd
 
@@ -28,6 +33,9 @@ class DemoMonitor:
         self.motion_commands = 0
         self.states = []
         self.labels = self.load_labels(rospy.get_param("~labels", ""))
+        self.frame_of_stamp = {}  # camera stamp (ns) -> frame index in the clip
+        if self.labels is not None:
+            rospy.Subscriber("camera/camera_info", CameraInfo, self.on_camera_info, queue_size=100)
         rospy.Subscriber("urgr/gesture", GestureStamped, self.on_gesture, queue_size=50)
         rospy.Subscriber("high_cmd", HighCmd, self.on_command, queue_size=50)
         rospy.Subscriber("behavior/state", BehaviorState, self.on_state, queue_size=50)
@@ -44,6 +52,10 @@ class DemoMonitor:
                     labels[int(record["frame"])] = record["gesture"]
         rospy.loginfo("demo: scoring against %d labelled frames from %s", len(labels), path)
         return labels
+
+    def on_camera_info(self, msg):
+        with self.lock:
+            self.frame_of_stamp[msg.header.stamp.to_nsec()] = msg.header.seq
 
     def elapsed(self):
         now = rospy.get_time()
@@ -109,7 +121,8 @@ class DemoMonitor:
             else:
                 print("robot commands    : none (behaviour layer not running)")
             if self.labels is not None:
-                scored = [(m.gesture_name, self.labels[m.header.seq]) for _, m in self.gestures if m.header.seq in self.labels]
+                frames = [self.frame_of_stamp.get(m.header.stamp.to_nsec()) for _, m in self.gestures]
+                scored = [(m.gesture_name, self.labels[f]) for (_, m), f in zip(self.gestures, frames) if f in self.labels]
                 if scored:
                     correct = sum(1 for got, want in scored if got == want)
                     print("accuracy vs labels: %.1f%% of %d labelled frames" % (100.0 * correct / len(scored), len(scored)))

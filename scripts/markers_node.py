@@ -55,6 +55,14 @@ class MarkersNode:
         self.static_tf = tf2_ros.StaticTransformBroadcaster()
         self.static_tf.sendTransform(t)
 
+    def send(self, markers):
+        try:
+            self.pub.publish(MarkerArray(markers=markers))
+        except rospy.ROSException:
+            # A callback that runs while the node shuts down finds the topic closed: nothing to draw.
+            if not rospy.is_shutdown():
+                raise
+
     def marker(self, header, marker_id, kind):
         m = Marker()
         m.header = header
@@ -78,7 +86,7 @@ class MarkersNode:
         text.color = colour(1, 1, 1)
         distance = math.sqrt(msg.point.x ** 2 + msg.point.y ** 2 + msg.point.z ** 2)
         text.text = "user %.1f m" % distance
-        self.pub.publish(MarkerArray(markers=[sphere, text]))
+        self.send([sphere, text])
 
     def on_state(self, msg):
         header = msg.header
@@ -96,7 +104,7 @@ class MarkersNode:
         elif not msg.motion_enabled:
             words.append("motion off")
         text.text = " ".join(words)
-        self.pub.publish(MarkerArray(markers=[text]))
+        self.send([text])
 
     def on_cmd_vel(self, msg):
         arrow = self.marker(rospy.Header(stamp=rospy.Time.now(), frame_id=self.robot_frame), VELOCITY_ID,
@@ -109,7 +117,7 @@ class MarkersNode:
                             Point(msg.linear.x * self.arrow_scale, msg.linear.y * self.arrow_scale, 0.3)]
             arrow.scale.x, arrow.scale.y, arrow.scale.z = 0.05, 0.1, 0.1  # shaft, head width, head length
             arrow.color = colour(0.2, 0.5, 1.0)
-        self.pub.publish(MarkerArray(markers=[arrow]))
+        self.send([arrow])
 
 
 def main():
