@@ -20,6 +20,12 @@ struct GestureScores {
   std::array<float, kGestureCount> probabilities{};  // indexed by gesture id
 };
 
+/// Scores from a classifier graph's raw output in `classes` order: softmax first when `logits`
+/// (else the values are taken as probabilities), then summed per gesture id. Throws urgr::Error
+/// naming `model` on a non-finite value.
+GestureScores scoresFromOutput(std::vector<float> raw, const std::vector<Gesture>& classes, bool logits,
+                               const std::string& model);
+
 class GestureClassifier {
  public:
   /// Loads `onnx_path` and its sidecar. Throws urgr::Error naming the file when either is missing or

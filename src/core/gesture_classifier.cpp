@@ -39,23 +39,27 @@ std::vector<float> GestureClassifier::rawScores(const cv::Mat& crop_bgr) {
   return std::vector<float>(raw, raw + out.total());
 }
 
-GestureScores GestureClassifier::classify(const cv::Mat& crop_bgr) {
-  std::vector<float> probabilities = rawScores(crop_bgr);
-  if (outputs_logits_) {
-    const float top = *std::max_element(probabilities.begin(), probabilities.end());
+GestureScores scoresFromOutput(std::vector<float> raw, const std::vector<Gesture>& classes, bool logits,
+                               const std::string& model) {
+  if (logits) {
+    const float top = *std::max_element(raw.begin(), raw.end());
     float sum = 0;
-    for (float& p : probabilities) sum += (p = std::exp(p - top));
-    for (float& p : probabilities) p /= sum;
+    for (float& p : raw) sum += (p = std::exp(p - top));
+    for (float& p : raw) p /= sum;
   }
   GestureScores scores;
-  for (std::size_t i = 0; i < probabilities.size(); ++i) {
-    if (!std::isfinite(probabilities[i])) throw Error("classifier " + sidecar_.onnx_file + ": non-finite output");
-    scores.probabilities[static_cast<std::size_t>(gestureId(sidecar_.classes[i]))] += probabilities[i];
+  for (std::size_t i = 0; i < raw.size(); ++i) {
+    if (!std::isfinite(raw[i])) throw Error(model + ": non-finite output");
+    scores.probabilities[static_cast<std::size_t>(gestureId(classes[i]))] += raw[i];
   }
   const auto best = std::max_element(scores.probabilities.begin(), scores.probabilities.end());
   scores.gesture = kAllGestures[static_cast<std::size_t>(best - scores.probabilities.begin())];
   scores.confidence = *best;
   return scores;
+}
+
+GestureScores GestureClassifier::classify(const cv::Mat& crop_bgr) {
+  return scoresFromOutput(rawScores(crop_bgr), sidecar_.classes, outputs_logits_, "classifier " + sidecar_.onnx_file);
 }
 
 }  // namespace urgr

@@ -176,20 +176,8 @@ std::vector<float> HandClassifier::rawScores(const cv::Mat& hand_bgr, const std:
 }
 
 GestureScores HandClassifier::classify(const cv::Mat& hand_bgr, const std::vector<float>& person_features) {
-  std::vector<float> probabilities = rawScores(hand_bgr, person_features);
-  const float top = *std::max_element(probabilities.begin(), probabilities.end());
-  float sum = 0;
-  for (float& p : probabilities) sum += (p = std::exp(p - top));
-  GestureScores scores;
-  for (std::size_t i = 0; i < probabilities.size(); ++i) {
-    const float p = probabilities[i] / sum;
-    if (!std::isfinite(p)) throw Error("hand classifier " + sidecar_.onnx_file + ": non-finite output");
-    scores.probabilities[static_cast<std::size_t>(gestureId(sidecar_.classes[i]))] += p;
-  }
-  const auto best = std::max_element(scores.probabilities.begin(), scores.probabilities.end());
-  scores.gesture = kAllGestures[static_cast<std::size_t>(best - scores.probabilities.begin())];
-  scores.confidence = *best;
-  return scores;
+  return scoresFromOutput(rawScores(hand_bgr, person_features), sidecar_.classes, true,
+                          "hand classifier " + sidecar_.onnx_file);
 }
 
 HandStage::HandStage(const std::string& locator_onnx, const std::string& classifier_onnx)
