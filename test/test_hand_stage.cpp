@@ -11,6 +11,7 @@
 #include <nlohmann/json.hpp>
 #include <opencv2/imgcodecs.hpp>
 
+#include "parity_helpers.hpp"
 #include "urgr/annotate.hpp"
 #include "urgr/crop.hpp"
 #include "urgr/error.hpp"
@@ -21,6 +22,8 @@
 namespace {
 
 namespace fs = std::filesystem;
+using urgr_test::maxAbsDiff;
+using urgr_test::sha256Of;
 using nlohmann::json;
 
 const fs::path kTestModels(URGR_TEST_MODELS_DIR);
@@ -44,25 +47,6 @@ std::string errorOf(const std::function<void()>& action) {
     return e.what();
   }
   return "";
-}
-
-double maxAbsDiff(const cv::Mat& tensor, const std::vector<float>& expected) {
-  EXPECT_EQ(tensor.total(), expected.size());
-  if (tensor.total() != expected.size()) return INFINITY;
-  double worst = 0;
-  for (std::size_t i = 0; i < expected.size(); ++i) {
-    worst = std::max(worst, std::abs(double(tensor.ptr<float>()[i]) - expected[i]));
-  }
-  return worst;
-}
-
-std::string sha256Of(const fs::path& path) {
-  const std::string cmd = "sha256sum '" + path.string() + "'";
-  std::FILE* pipe = popen(cmd.c_str(), "r");
-  char buffer[80] = {};
-  const bool ok = pipe && std::fgets(buffer, sizeof buffer, pipe);
-  if (pipe) pclose(pipe);
-  return ok ? std::string(buffer, 64) : std::string();
 }
 
 /// A copy of the test models' hand stage in a fresh folder, to break one file at a time.

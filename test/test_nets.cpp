@@ -10,6 +10,7 @@
 #include <nlohmann/json.hpp>
 #include <opencv2/imgcodecs.hpp>
 
+#include "parity_helpers.hpp"
 #include "urgr/crop.hpp"
 #include "urgr/degradation.hpp"
 #include "urgr/gesture_classifier.hpp"
@@ -18,6 +19,8 @@
 namespace {
 
 namespace fs = std::filesystem;
+using urgr_test::maxAbsDiff;
+using urgr_test::sha256Of;
 using nlohmann::json;
 
 const fs::path kFixtures = fs::path(URGR_SOURCE_DIR) / "test" / "fixtures" / "nets";
@@ -35,25 +38,6 @@ std::vector<float> readFloats(const fs::path& path) {
   float v;
   while (in.read(reinterpret_cast<char*>(&v), sizeof v)) values.push_back(v);  // little-endian host
   return values;
-}
-
-double maxAbsDiff(const cv::Mat& tensor, const std::vector<float>& expected) {
-  EXPECT_EQ(tensor.total(), expected.size());
-  if (tensor.total() != expected.size()) return INFINITY;
-  const float* got = tensor.ptr<float>();
-  double worst = 0;
-  for (std::size_t i = 0; i < expected.size(); ++i) worst = std::max(worst, std::abs(double(got[i]) - expected[i]));
-  return worst;
-}
-
-std::string sha256Of(const fs::path& path) {
-  // The fixture names the model it belongs to; shelling out keeps a hash implementation out of the core.
-  const std::string cmd = "sha256sum '" + path.string() + "'";
-  std::FILE* pipe = popen(cmd.c_str(), "r");
-  char buffer[80] = {};
-  const bool ok = pipe && std::fgets(buffer, sizeof buffer, pipe);
-  if (pipe) pclose(pipe);
-  return ok ? std::string(buffer, 64) : std::string();
 }
 
 // Where parity fixtures live beside a model they match: the test models always; the shipped models

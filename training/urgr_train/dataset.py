@@ -126,6 +126,14 @@ class _SeededDataset(Dataset):
         self.seed, self.epoch = seed, 0
         self.cache = None
 
+    @staticmethod
+    def select_records(folder, split, records):
+        """The records of `split` (from `records`, else folder/labels.jsonl); ValueError when none."""
+        selected = select_split(records if records is not None else read_labels(folder), split)
+        if not selected:
+            raise ValueError(f"dataset: {folder} has no records with split {split!r}")
+        return selected
+
     def set_epoch(self, epoch):
         self.epoch = epoch
 
@@ -158,9 +166,7 @@ class GestureDataset(_SeededDataset):
                  with_edges=False, records=None, cache_dir=None, cache_workers=2):
         super().__init__(seed)
         self.folder, self.size, self.a = folder, size, a
-        self.records = select_split(records if records is not None else read_labels(folder), split)
-        if not self.records:
-            raise ValueError(f"dataset: {folder} has no records with split {split!r}")
+        self.records = self.select_records(folder, split, records)
         self.augment = Augmenter(augment)
         self.interpolation, self.with_edges = interpolation, with_edges
         if cache_dir:

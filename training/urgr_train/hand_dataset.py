@@ -15,7 +15,7 @@ import torch
 
 from . import GESTURES
 from .crop import DEFAULT_A, crop_hand, crop_person, crop_rect, hand_rect
-from .dataset import Augmenter, _SeededDataset, read_labels, select_split
+from .dataset import Augmenter, _SeededDataset
 from .preprocess import to_tensor
 
 HEAT_SIGMA = 0.8
@@ -59,9 +59,7 @@ class _HandBase(_SeededDataset):
     def __init__(self, folder, split, size, a, augment, seed, records, cache_dir, cache_workers):
         super().__init__(seed)
         self.folder, self.size, self.a = folder, size, a
-        self.records = select_split(records if records is not None else read_labels(folder), split)
-        if not self.records:
-            raise ValueError(f"dataset: {folder} has no records with split {split!r}")
+        self.records = self.select_records(folder, split, records)
         self.augment = Augmenter(augment)
         if cache_dir:
             self.use_cache(cache_dir, self.records, split, cache_workers)
