@@ -2,14 +2,12 @@
 the heat-map target and its arg-max read-back, cached hand crops equal to crops of the image files,
 and a locator -> classifier training round on a tiny set."""
 import json
-import math
 import os
 import shutil
 import sys
 import tempfile
 import unittest
 
-import cv2
 import numpy as np
 import torch
 

@@ -1,7 +1,6 @@
 """The hand stage end to end in PyTorch, as the runtime runs it: locator on the person crop ->
 arg-max cell -> hand crop of the frame -> classifier. Shared by train_hand.py and evaluate.py."""
 import math
-import os
 
 import torch
 import torch.nn.functional as F
@@ -62,7 +61,3 @@ def classifier_dataset(data, split, locator, hand_size, hand_side, a, cache_dir,
     dataset = HandClassifierDataset(data, split, hand_size, hand_side, (located[0].numpy(), located[1]), a=a,
                                     augment=augment, seed=seed, records=person.records, cache_dir=cache_dir, **options)
     return dataset, located
-
-
-def checkpoint_paths(*paths):
-    return [os.path.abspath(p) for p in paths]
