@@ -23,7 +23,7 @@ sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 from urgr_train import GESTURES, engine  # noqa: E402
 from urgr_train.hand_dataset import HandLocatorDataset  # noqa: E402
 from urgr_train.hand_models import (DEFAULT_HAND_CLASSIFIER as DC, DEFAULT_HAND_LOCATOR as DL,  # noqa: E402
-                                    DEFAULT_HAND_SIDE, build_hand_classifier, build_hand_locator)
+                                    DEFAULT_HAND_SIDE, FUSIONS, build_hand_classifier, build_hand_locator)
 from urgr_train.hand_stage import HIT_RADIUS, classifier_dataset, hit_rate, load_hand_checkpoint, locate  # noqa: E402
 from urgr_train.sr import dataset_description  # noqa: E402
 
@@ -35,6 +35,9 @@ def parse_args(argv=None):
     # Small conv nets: the batch and decay of the prototype (training/experiments/2026-12-hands), not GViT's.
     parser.set_defaults(batch_size=32, weight_decay=1e-4, workers=0)
     h = parser.add_argument_group("hand stage")
+    h.add_argument("--init-from", metavar="CHECKPOINT",
+                   help="start from this checkpoint's weights (same stage and architecture; optimiser, epoch and "
+                        "schedule start afresh, unlike --resume): e.g. a locator trained on fewer records")
     h.add_argument("--locator", help="locator checkpoint (train_hand.py --stage locator best.pt), for --stage classifier")
     h.add_argument("--locator-size", type=int, default=DL["image_size"], help="locator input (person crop) size")
     h.add_argument("--stem-channels", type=engine.int_list, default=DL["stem_channels"], help="locator: to the heat-map grid")
@@ -51,6 +54,10 @@ def parse_args(argv=None):
     h.add_argument("--no-hand-flip", action="store_true", help="classifier: no horizontal flips of the hand crop")
     h.add_argument("--aux-weight", type=float, default=0.5,
                    help="classifier: weight of the hand-only auxiliary head's loss (0: no auxiliary head)")
+    h.add_argument("--fusion", choices=FUSIONS, default=DC["fusion"],
+                   help="classifier: how hand crop and locator features combine (hand_models.FUSIONS)")
+    h.add_argument("--no-person-head-init", action="store_true",
+                   help="classifier, --fusion sum: start the person head at random, not as the locator's guess")
     h.add_argument("--feature-drop", type=float, default=0.3,
                    help="classifier: share of samples whose locator features are zeroed in training")
     args = parser.parse_args(argv)
@@ -59,10 +66,22 @@ def parse_args(argv=None):
     return args
 
 
+def warm_start(model, checkpoint, task, config):
+    """Loads the weights of `checkpoint` into `model`; refuses another task or architecture."""
+    if not checkpoint:
+        return
+    _, state = load_hand_checkpoint(checkpoint, task)
+    if state["config"] != config:
+        raise SystemExit(f"--init-from {checkpoint}: its architecture {state['config']} differs from this run's {config}")
+    model.load_state_dict(state["model"])
+    print(f"initialised from {checkpoint} (epoch {state.get('epoch')}, val {state.get('val', {}).get('metric')})", flush=True)
+
+
 def train_locator(args, ctx):
     cfg = {"image_size": args.locator_size, "stem_channels": list(args.stem_channels),
            "deep_channels": list(args.deep_channels)}
     model = build_hand_locator(**cfg)
+    warm_start(model, args.init_from, "hand_locator", cfg)
     common = dict(size=args.locator_size, grid=model.grid, a=args.crop_a, seed=args.seed, cache_dir=args.cache,
                   cache_workers=max(1, args.workers))
     train_set = HandLocatorDataset(args.data, args.train_split, augment=not args.no_augment, **common)
@@ -91,8 +110,11 @@ def train_locator(args, ctx):
 def train_classifier(args, ctx):
     locator, loc_state = load_hand_checkpoint(args.locator, "hand_locator")
     cfg = {"image_size": args.hand_size, "channels": list(args.hand_channels), "features": locator.feature_size,
-           "hidden": args.hidden, "dropout": args.dropout, "aux_head": args.aux_weight > 0}
+           "hidden": args.hidden, "dropout": args.dropout, "aux_head": args.aux_weight > 0, "fusion": args.fusion}
     model = build_hand_classifier(**cfg)
+    if args.fusion == "sum" and not args.no_person_head_init:
+        model.init_person_head(locator)
+    warm_start(model, args.init_from, "hand_classifier", cfg)
     common = dict(a=args.crop_a, cache_dir=args.cache)
     train_set, _ = classifier_dataset(args.data, args.train_split, locator, args.hand_size, args.hand_side,
                                       augment=not args.no_augment, seed=args.seed,

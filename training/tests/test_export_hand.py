@@ -85,6 +85,22 @@ class HandExportTest(unittest.TestCase):
         other = opencv_forward(path, {"hand": to_tensor(hand)[None].numpy(), "person_features": features * 0}, ["logits"])[0]
         self.assertGreater(float(np.abs(other - got).max()), 1e-3)
 
+    def test_a_sum_fusion_classifier_matches_in_opencv_and_uses_both_inputs(self):
+        model = with_batchnorm_statistics(build_hand_classifier(fusion="sum", **CLASSIFIER))
+        with torch.no_grad():  # a random tiny trunk varies little with its input: make the hand term visible
+            model.hand_head[-1].weight.mul_(100)
+        path = os.path.join(self.dir, "hand_classifier.onnx")
+        report = export_and_verify(model, "hand_classifier", "hand_classifier", path, 16, fixture_dir=self.dir, **QUIET)
+        self.assertLessEqual(report["opencv_max_abs_diff"], 1e-4)
+        fixture = read_json(report["fixture"])
+        features = np.asarray(fixture["person_features"], np.float32)[None]
+        hand = to_tensor(cv2.imread(os.path.join(self.dir, fixture["input_png"])))[None].numpy()
+        got = opencv_forward(path, {"hand": hand, "person_features": features}, ["logits"])[0]
+        without_features = opencv_forward(path, {"hand": hand, "person_features": features * 0}, ["logits"])[0]
+        without_hand = opencv_forward(path, {"hand": hand * 0, "person_features": features}, ["logits"])[0]
+        self.assertGreater(float(np.abs(without_features - got).max()), 1e-3)
+        self.assertGreater(float(np.abs(without_hand - got).max()), 1e-3)
+
     def test_sidecars_carry_what_the_runtime_checks(self):
         locator = with_batchnorm_statistics(build_hand_locator(**LOCATOR))
         classifier = with_batchnorm_statistics(build_hand_classifier(**CLASSIFIER))

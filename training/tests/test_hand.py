@@ -152,5 +152,48 @@ class HandDatasetTest(unittest.TestCase):
         self.assertTrue(torch.all((peaks > 0) & (peaks <= 1)))
 
 
+class SumFusionTest(unittest.TestCase):
+    def setUp(self):
+        torch.manual_seed(0)
+        self.locator = build_hand_locator(image_size=32, stem_channels=[4, 8], deep_channels=[8, 12]).eval()
+        self.config = dict(image_size=16, channels=[4, 4, 8, 8], features=12, hidden=8, fusion="sum")
+
+    def test_the_logits_are_the_hand_head_plus_the_locator_guess_after_init(self):
+        classifier = build_hand_classifier(**self.config).eval()
+        classifier.init_person_head(self.locator)
+        with torch.no_grad():  # a random tiny trunk varies little with its input: make the hand term visible
+            classifier.hand_head[-1].weight.mul_(100)
+        crop = torch.rand(2, 3, 32, 32)
+        _, guess, features = self.locator(crop)
+        hand = torch.rand(2, 3, 16, 16)
+        logits, hand_logits = classifier(hand, features, with_aux=True)
+        torch.testing.assert_close(logits - hand_logits, guess)
+        # The hand branch is a separate term: changing the hand crop changes only hand_logits' share.
+        logits2, hand_logits2 = classifier(torch.rand(2, 3, 16, 16), features, with_aux=True)
+        torch.testing.assert_close(logits2 - hand_logits2, guess)
+        self.assertGreater(float((hand_logits2 - hand_logits).abs().max()), 1e-4)
+
+    def test_an_unknown_fusion_is_refused(self):
+        with self.assertRaises(ValueError):
+            build_hand_classifier(**dict(self.config, fusion="product"))
+
+    def test_warm_start_loads_weights_and_refuses_another_architecture(self):
+        import train_hand
+        folder = tempfile.mkdtemp(prefix="urgr_warm_start_test_")
+        self.addCleanup(shutil.rmtree, folder, ignore_errors=True)
+        cfg = {"image_size": 32, "stem_channels": [4, 8], "deep_channels": [8, 12]}
+        path = os.path.join(folder, "best.pt")
+        torch.save({"task": "hand_locator", "config": cfg, "model": self.locator.state_dict(), "epoch": 3}, path)
+        fresh = build_hand_locator(**cfg)
+        train_hand.warm_start(fresh, path, "hand_locator", cfg)
+        for name, value in self.locator.state_dict().items():
+            torch.testing.assert_close(fresh.state_dict()[name], value)
+        with self.assertRaises(SystemExit):
+            train_hand.warm_start(build_hand_locator(**dict(cfg, deep_channels=[8, 16])), path, "hand_locator",
+                                  dict(cfg, deep_channels=[8, 16]))
+        with self.assertRaises(SystemExit):
+            train_hand.warm_start(fresh, path, "hand_classifier", cfg)
+
+
 if __name__ == "__main__":
     unittest.main()

@@ -11,7 +11,13 @@ import torch.nn as nn
 
 DEFAULT_HAND_LOCATOR = {"image_size": 96, "stem_channels": [32, 64], "deep_channels": [96, 128]}
 DEFAULT_HAND_CLASSIFIER = {"image_size": 64, "channels": [32, 64, 128, 128], "features": 128, "hidden": 128,
-                           "dropout": 0.2, "aux_head": True}
+                           "dropout": 0.2, "aux_head": True, "fusion": "concat"}
+# How the classifier combines the hand crop with the locator's features:
+#   concat: one MLP head on [hand features, locator features] (hand1, hand2);
+#   sum:    logits = hand head(hand features) + person head(locator features), each head also trained
+#           on its own (train_hand.py), so the hand branch must carry evidence by itself instead of
+#           the joint head settling on the locator's features (training/README.md 'Hand stage').
+FUSIONS = ("concat", "sum")
 # Side of the hand crop / person box height: the hand's extent is 0.08-0.15 x the box height
 # (5th-95th percentile of the synthetic set), so 0.28 keeps the whole hand in view under locator error.
 DEFAULT_HAND_SIDE = 0.28
@@ -54,16 +60,24 @@ class HandClassifier(nn.Module):
     the hand branch learn the hand shape on its own."""
 
     def __init__(self, image_size=64, channels=(32, 64, 128, 128), features=128, hidden=128, dropout=0.2,
-                 aux_head=False, num_classes=6):
+                 aux_head=False, num_classes=6, fusion="concat"):
         super().__init__()
+        if fusion not in FUSIONS:
+            raise ValueError(f"hand classifier: fusion must be one of {FUSIONS}, got {fusion!r}")
         c0, c1, c2, c3 = channels
+        self.fusion = fusion
         self.image_size, self.feature_size = image_size, features
         self.trunk = nn.Sequential(conv_bn_relu(3, c0, 1), conv_bn_relu(c0, c0, 2), conv_bn_relu(c0, c1, 1),
                                    conv_bn_relu(c1, c1, 2), conv_bn_relu(c1, c2, 1), conv_bn_relu(c2, c2, 2),
                                    conv_bn_relu(c2, c3, 2))
-        self.head = nn.Sequential(nn.Linear(c3 + features, hidden), nn.ReLU(inplace=True), nn.Dropout(dropout),
-                                  nn.Linear(hidden, num_classes))
-        self.hand_head = nn.Linear(c3, num_classes) if aux_head else None
+        if fusion == "concat":
+            self.head = nn.Sequential(nn.Linear(c3 + features, hidden), nn.ReLU(inplace=True), nn.Dropout(dropout),
+                                      nn.Linear(hidden, num_classes))
+            self.hand_head = nn.Linear(c3, num_classes) if aux_head else None
+        else:
+            self.hand_head = nn.Sequential(nn.Linear(c3, hidden), nn.ReLU(inplace=True), nn.Dropout(dropout),
+                                           nn.Linear(hidden, num_classes))
+            self.person_head = nn.Linear(features, num_classes)
 
     def forward(self, hand, person_features, with_aux=False, feature_drop=0.0):
         """Logits (what is exported); with_aux (training): (logits, hand-only logits or None), and
@@ -73,10 +87,22 @@ class HandClassifier(nn.Module):
         if self.training and feature_drop > 0:
             keep = torch.rand(person_features.shape[0], 1, device=person_features.device) >= feature_drop
             person_features = person_features * keep.to(person_features.dtype)
+        if self.fusion == "sum":
+            hand_logits = self.hand_head(pooled)
+            logits = hand_logits + self.person_head(person_features)
+            return (logits, hand_logits) if with_aux else logits
         logits = self.head(torch.cat([pooled, person_features], 1))
         if not with_aux:
             return logits
         return logits, (self.hand_head(pooled) if self.hand_head is not None else None)
+
+    def init_person_head(self, locator):
+        """sum fusion: start the person head as the locator's own person-crop guess (the same linear
+        map of the same features), so training begins at the locator's accuracy and the hand head
+        learns what the person crop does not show."""
+        with torch.no_grad():
+            self.person_head.weight.copy_(locator.cls.weight)
+            self.person_head.bias.copy_(locator.cls.bias)
 
 
 def build_hand_locator(**config):
@@ -87,4 +113,4 @@ def build_hand_locator(**config):
 def build_hand_classifier(**config):
     cfg = dict(DEFAULT_HAND_CLASSIFIER, **config)
     return HandClassifier(cfg["image_size"], tuple(cfg["channels"]), cfg["features"], cfg["hidden"], cfg["dropout"],
-                          cfg.get("aux_head", False))
+                          cfg.get("aux_head", False), fusion=cfg.get("fusion", "concat"))
