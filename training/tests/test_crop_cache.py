@@ -133,6 +133,10 @@ class CropCacheTest(unittest.TestCase):
         plain = GestureDataset(folder, "val", SIZE)
         for i in range(len(plain)):
             self.assertTrue(torch.equal(plain[i]["image"], moved[i]["image"]))
+        # A subset of the split gets its own cache and leaves the full one alone (a run may have it open).
+        subset = GestureDataset(folder, "val", SIZE, records=moved.records[:2], cache_dir=cache_dir, cache_workers=1)
+        self.assertNotEqual(subset.cache.path, moved.cache.path)
+        self.assertTrue(os.path.exists(moved.cache.path))
         # Another split's cache is left alone; a rewritten image file changes the key as well.
         train = GestureDataset(folder, "train", SIZE, cache_dir=cache_dir, cache_workers=1)
         image = os.path.join(folder, record["image"])

@@ -16,7 +16,8 @@ Layout of one cache (a folder DIR/<split>-<key16>/, written under a temporary na
   hr.u8       [n_hr, size, size, 3] uint8 HQ-Net targets
 The key hashes the split's records (their JSON and line numbers), the size and mtime of every image
 they name, the crop rule's a, the jitter bound, the target size and the format version, so any change
-of labels, images or parameters selects a fresh cache; older caches of the split are removed."""
+of labels, images or parameters selects a fresh cache; an older cache of the same split and folder is
+removed when the new one covers its records (not when a subset of the split is opened)."""
 import hashlib
 import json
 import math
@@ -127,6 +128,27 @@ def build(folder, records, path, a, jitter, size, workers=2, log=print):
     return tmp, offset, n_hr, time.time() - started
 
 
+def _remove_superseded(cache_dir, path, folder, split, records):
+    """Removes the older caches of the same split of the same dataset folder whose records this new
+    cache covers (labels or images changed, or the labels file grew), so disk use does not pile up.
+    A cache of records this one lacks (a run on the full split while a diagnostic opens a subset) is
+    kept: deleting it would pull the files from under the run that has it open."""
+    lines = {r.get("_line") for r in records}
+    for name in os.listdir(cache_dir):
+        other = os.path.join(cache_dir, name)
+        if not name.startswith(f"{split}-") or other == path or ".tmp" in name:
+            continue
+        try:
+            with open(os.path.join(other, "meta.json"), encoding="utf-8") as f:
+                meta = json.load(f)
+            with np.load(os.path.join(other, "index.npz")) as index:
+                covered = set(int(v) for v in index["line"]) <= lines
+        except (OSError, ValueError, KeyError):
+            continue  # unreadable (e.g. half-written by another process): not ours to judge
+        if meta.get("data") == os.path.abspath(folder) and covered:
+            shutil.rmtree(other, ignore_errors=True)
+
+
 class CropCache:
     """The cache of one split; open() builds it when missing or stale (see the module doc)."""
 
@@ -170,9 +192,7 @@ class CropCache:
             os.replace(tmp, path)
         except OSError:  # another process (a DDP rank) renamed its identical build first
             shutil.rmtree(tmp, ignore_errors=True)
-        for name in os.listdir(cache_dir):  # stale caches of the same split (labels or images changed)
-            if name.startswith(f"{split}-") and name != os.path.basename(path) and ".tmp" not in name:
-                shutil.rmtree(os.path.join(cache_dir, name), ignore_errors=True)
+        _remove_superseded(cache_dir, path, folder, split, records)
         if log:
             log(f"crop cache: {len(records)} records, {region_bytes / 2 ** 20:.0f} MiB regions, "
                 f"{n_hr} hr targets in {seconds:.0f} s")
