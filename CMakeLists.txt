@@ -79,6 +79,8 @@ set(URGR_CORE_SOURCES
   src/core/pipelined_recognizer.cpp
   src/core/heap_tuning.cpp
   src/core/hand_stage.cpp
+  src/core/async_person_search.cpp
+  src/core/exception_text.cpp
   # <core sources: add new src/core/*.cpp above this line>
 )
 add_library(urgr_core ${URGR_CORE_SOURCES})
@@ -289,7 +291,9 @@ if(CATKIN_ENABLE_TESTING)
     URGR_TEST_MODELS_DIR="${URGR_TEST_MODELS_DIR}" URGR_EVAL_TEST_MODELS_DIR="${URGR_EVAL_TEST_MODELS_DIR}"
     URGR_EVAL_BINARY="$<TARGET_FILE:urgr_eval>")
   # The recognizer pipelined over two threads (issue 8): same results, same order as the sequential one.
-  urgr_add_gtest(test_pipelined_recognizer test/test_pipelined_recognizer.cpp)
+  # The person search on every Nth frame and on its own thread: predicted boxes between searches,
+  # one result per frame, no user once the newest search is too old.
+  urgr_add_gtest(test_pipelined_recognizer test/test_pipelined_recognizer.cpp test/test_search_schedule.cpp)
   add_dependencies(test_pipelined_recognizer urgr_test_models)
   target_compile_definitions(test_pipelined_recognizer PRIVATE
     URGR_SOURCE_DIR="${PROJECT_SOURCE_DIR}" URGR_TEST_MODELS_DIR="${URGR_TEST_MODELS_DIR}")

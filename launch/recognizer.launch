@@ -15,6 +15,9 @@
   <arg name="hand_locator_model" default="$(eval models_dir + '/hand_locator.onnx' if hand_stage else '')"/>
   <arg name="hand_classifier_model" default="$(eval models_dir + '/hand_classifier.onnx' if hand_stage else '')"/>
   <arg name="score_threshold" default="0.35"/>
+  <!-- When the person search runs (issue 8); "" = config/recognizer.yaml's value. -->
+  <arg name="async_search" default=""/>
+  <arg name="detect_every" default=""/>
   <arg name="image_transport" default="raw"/>
   <arg name="nodelets" default="false"/>
   <arg name="camera_required" default="false"/>
@@ -38,6 +41,8 @@
       <param name="hand_locator_model" value="$(arg hand_locator_model)"/>
       <param name="hand_classifier_model" value="$(arg hand_classifier_model)"/>
       <param name="score_threshold" value="$(arg score_threshold)"/>
+      <param if="$(eval arg('async_search') != '')" name="async_search" type="bool" value="$(arg async_search)"/>
+      <param if="$(eval arg('detect_every') != '')" name="detect_every" type="int" value="$(arg detect_every)"/>
       <param name="image_transport" value="$(arg image_transport)"/>
     </node>
   </group>
@@ -60,6 +65,8 @@
       <param name="hand_locator_model" value="$(arg hand_locator_model)"/>
       <param name="hand_classifier_model" value="$(arg hand_classifier_model)"/>
       <param name="score_threshold" value="$(arg score_threshold)"/>
+      <param if="$(eval arg('async_search') != '')" name="async_search" type="bool" value="$(arg async_search)"/>
+      <param if="$(eval arg('detect_every') != '')" name="detect_every" type="int" value="$(arg detect_every)"/>
       <param name="image_transport" value="$(arg image_transport)"/>
     </node>
   </group>

@@ -1,6 +1,7 @@
 #!/usr/bin/python3
 """Measures the running graph (issue 8): how many camera frames got a GestureStamped, the gesture
-rate, and the latency from image stamp to GestureStamped arrival (median, p95).
+rate, the latency from image stamp to GestureStamped arrival (median, p95), how many gestures had
+the user, and the recognizer process's peak RSS (~rss_node, default /urgr; /urgr_manager with nodelets).
 
   scripts/measure_graph.sh [BUILD] [SECONDS] [RATE]   starts camera_node + urgr_node and runs this node
   rosrun urgr measure_graph.py _duration:=30           against a graph that is already running
@@ -10,7 +11,10 @@ Prints a table and, last, one JSON line.
 import json
 import statistics
 import threading
+import xmlrpc.client
 
+import rosgraph
+import rosnode
 import rospy
 from sensor_msgs.msg import Image
 
@@ -22,12 +26,26 @@ def percentile(values, q):
     return values[min(len(values) - 1, int(round(q * (len(values) - 1))))] if values else float("nan")
 
 
+def peak_rss_mb(node):
+    """VmHWM of the process running `node`, or None when it cannot be asked (not running, elsewhere)."""
+    try:
+        uri = rosnode.get_api_uri(rosgraph.Master(rospy.get_name()), node, skip_cache=True)
+        _, _, pid = xmlrpc.client.ServerProxy(uri).getPid(rospy.get_name())
+        with open("/proc/%d/status" % pid) as status:
+            for line in status:
+                if line.startswith("VmHWM:"):
+                    return int(line.split()[1]) / 1024.0
+    except (OSError, ValueError, TypeError, xmlrpc.client.Error, rosnode.ROSNodeIOException):
+        pass
+    return None
+
+
 def main():
     rospy.init_node("measure_graph")
     duration = rospy.get_param("~duration", 30.0)
     warmup = rospy.get_param("~warmup", 5.0)
     lock = threading.Lock()
-    frames, gestures = {}, {}
+    frames, gestures, with_user = {}, {}, set()
     state = {"recording": False}
 
     def on_image(msg):
@@ -39,6 +57,8 @@ def main():
         with lock:
             if state["recording"]:
                 gestures[msg.header.stamp] = (rospy.Time.now() - msg.header.stamp).to_sec()
+                if msg.user_found:
+                    with_user.add(msg.header.stamp)
 
     rospy.Subscriber("camera/image_raw", Image, on_image, queue_size=100, buff_size=2 ** 24)
     rospy.Subscriber("urgr/gesture", GestureStamped, on_gesture, queue_size=100)
@@ -64,7 +84,10 @@ def main():
             "frames_dropped": len(frames) - len(answered),
             "latency_median_ms": 1000 * statistics.median(latencies) if latencies else None,
             "latency_p95_ms": 1000 * percentile(latencies, 0.95) if latencies else None,
+            "gestures_with_user": len(with_user),
+            "with_user_fraction": len(with_user) / len(gestures) if gestures else None,
         }
+    result["peak_rss_mb"] = peak_rss_mb(rospy.get_param("~rss_node", "/urgr"))
     for key, value in result.items():
         print("%-18s %s" % (key, "%.1f" % value if isinstance(value, float) else value))
     print(json.dumps(result))

@@ -3,6 +3,8 @@
 # scripts/measure_graph.py counting frames, gestures and stamp-to-gesture latency for SECONDS.
 #   scripts/measure_graph.sh [BUILD_DIR] [SECONDS=30] [RATE=30] [extra recognizer.launch args, e.g. nodelets:=true]
 # URGR_MODELS=DIR takes the nets from DIR instead of models/ (e.g. make_test_models.py --default-architecture).
+# The gesture classifier is DIR's gvit.onnx, else its hand stage (hand_locator.onnx + hand_classifier.onnx),
+# as the tools choose. The person search schedule: e.g. async_search:=true or detect_every:=3.
 set -eo pipefail
 build=${1:-build-urgr}; seconds=${2:-30}; rate=${3:-30}
 shift $(( $# < 3 ? $# : 3 )) || true
@@ -12,7 +14,11 @@ source "$root/$build/devel/setup.bash" 2>/dev/null || source "$build/devel/setup
 export ROS_HOME=${ROS_HOME:-$(mktemp -d /tmp/urgr-graph-ros.XXXXXX)}
 models=${URGR_MODELS:-$root/models}
 args=()
-for stage in detector_model:person_detector.onnx hqnet_model:hqnet.onnx classifier_model:gvit.onnx; do
+stages="detector_model:person_detector.onnx hqnet_model:hqnet.onnx classifier_model:gvit.onnx"
+if [[ ! -f "$models/gvit.onnx" && -f "$models/hand_locator.onnx" && -f "$models/hand_classifier.onnx" ]]; then
+  stages+=" hand_locator_model:hand_locator.onnx hand_classifier_model:hand_classifier.onnx"
+fi
+for stage in $stages; do
   IFS=: read -r arg file <<<"$stage"
   [[ -f "$models/$file" ]] && args+=("$arg:=$models/$file") || args+=("$arg:=none")
 done

@@ -28,7 +28,8 @@ const char* userPolicyName(UserPolicy policy);
 
 struct PersonFinderOptions {
   bool small_person_search = true;  // false: one full-frame pass per frame (the plain detector)
-  int full_frame_every = 4;         // while the user is tracked, the full-frame pass runs every Nth frame
+  int full_frame_every = 4;         // while the user is tracked, the full-frame pass runs every Nth search
+                                    // (every Nth frame when every frame is searched; so do the tiles' turns)
   int tile_rows = 3;                // zoomed tile grid over the frame (tiles keep the frame's aspect)
   int tile_cols = 3;
   double tile_overlap = 0.25;       // fraction of a tile shared with its neighbour (> a far person's size)
@@ -46,7 +47,8 @@ struct PersonFinderOptions {
   double merge_iou = 0.5;           // boxes of overlapping passes above this IoU are one person
   double match_iou = 0.2;           // a box continues a track above this IoU with the track's prediction,
   double match_centre = 0.75;       // or with its centre within this x the track's height of it
-  int max_missed = 8;               // frames a track survives unseen where it was searched for
+  int max_missed = 8;               // frames a track survives unseen where it was searched for (frames, not
+                                    // searches: a search after unsearched frames counts them all)
   UserPolicy policy = UserPolicy::HighestScore;  // who becomes the user when nobody is tracked
 
   /// Throws urgr::Error naming the first invalid field and its value.
@@ -58,6 +60,7 @@ struct TrackedPerson {
   cv::Rect2f box;       // this frame's box, frame pixels
   float score = 0;
   int frames_seen = 0;  // frames this identity has been detected in
+  cv::Point2f velocity; // the track's centre motion per frame (constant-velocity prediction)
 };
 
 struct FoundPeople {
@@ -67,7 +70,15 @@ struct FoundPeople {
   int people_seen = 0;                 // distinct identities since construction or reset()
   int passes = 0;                      // detector passes run on this frame
   std::vector<cv::Rect> regions;       // the regions searched on this frame (for overlays and tests)
+  cv::Size frame;                      // size of the frame searched
+  int frames_since_search = 0;         // 0: searched on this frame; n: predictFound() n frames on
 };
+
+/// The people of `searched` (a find() result) on the frame `frames_ahead` frames later, without a
+/// detector pass: every box moved by its track's velocity times `frames_ahead` (`follow_motion`
+/// false: left where it was found); no regions, no passes. A person whose box would leave the frame
+/// is dropped (the user too: then there is no user, `user_id` stays).
+FoundPeople predictFound(const FoundPeople& searched, int frames_ahead, bool follow_motion);
 
 class PersonFinder {
  public:
@@ -86,8 +97,10 @@ class PersonFinder {
   PersonFinder(DetectFn detect, const PersonFinderOptions& options);
   PersonFinder(SizedDetectFn detect, const PersonFinderOptions& options);
 
-  /// One frame of a sequence (BGR 8-bit). Throws urgr::Error on an empty or non-8UC3 frame.
-  FoundPeople find(const cv::Mat& bgr);
+  /// One frame of a sequence (BGR 8-bit). `frames_since_last_find` > 1 when the frames between were
+  /// not searched (detect_every, the asynchronous search): the tracks' predictions step that far.
+  /// Throws urgr::Error on an empty or non-8UC3 frame, or a step below 1.
+  FoundPeople find(const cv::Mat& bgr, int frames_since_last_find = 1);
 
   /// Forgets every identity and the user (e.g. after the camera moved a lot or a new session).
   void reset();

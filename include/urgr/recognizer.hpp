@@ -22,6 +22,25 @@
 
 namespace urgr {
 
+/// When the person search runs (issue 8): it costs 1-2.3 detector passes of 60-80 ms, the nets after
+/// it ~7 ms, so searching less often than every frame lets every camera frame get a gesture.
+struct PersonSearchSchedule {
+  // The search runs on every Nth frame only (1 = every frame); on the frames between, the user's box
+  // is the last search's, moved by its track's velocity (deterministic: evaluation, tests).
+  int detect_every = 1;
+  bool predict_motion = true;  // false: between searches the boxes stay where the search found them
+  // PipelinedRecognizer only: the search runs on its own thread on the newest frame (older ones are
+  // dropped, never queued); every frame is located with the newest completed search, predicted
+  // forward. Needs detect_every 1.
+  bool asynchronous = false;
+  // Asynchronous: a frame whose newest completed search is older than this (seconds from that
+  // search's frame to this frame), or failed, has no user: a stale box never keeps a gesture alive.
+  double max_age_s = 0.5;
+
+  /// Throws urgr::Error naming the first invalid field.
+  void validate() const;
+};
+
 struct RecognizerConfig {
   // Each stage's ONNX file (its JSON sidecar beside it). An empty path switches the stage off:
   // no detector = the whole frame is the user (pre-cropped input); no HQ-Net = never enhance;
@@ -36,6 +55,7 @@ struct RecognizerConfig {
 
   PersonDetectorOptions detector;
   PersonFinderOptions finder;          // small-person search, identities and the user policy
+  PersonSearchSchedule search;         // on which frames the person search runs
   double hqnet_max_diagonal_px = 230;  // HQ-Net runs when the user box diagonal is below this
   double crop_ratio = 0;               // the crop rule's a; 0 = the classifier sidecar's (6.5 if none)
   double person_height_m = 1.7;        // height prior for the range estimate
@@ -57,7 +77,12 @@ struct Recognition {
   bool user_found() const { return user >= 0; }
   int user_id = -1;                      // the user's identity across frames; -1 when none
   int people_seen = 0;                   // distinct people since start or reset()
-  std::vector<cv::Rect> search_regions;  // where the detector looked on this frame
+  std::vector<cv::Rect> search_regions;  // where the detector looked on this frame (none between searches)
+  int search_age_frames = 0;             // 0: the person search ran on this frame; n: the boxes are those
+                                         // of the search n frames earlier, predicted to this frame
+  double search_age_ms = 0;              // asynchronous search: from that search's frame to this one
+  bool search_stale = false;             // asynchronous search: no usable search (none yet, older than
+                                         // max_age_s, failed, other frame size): no user on this frame
 
   bool classified = false;               // a classifier ran on the user's crop (or hand crop)
   GestureScores scores;                  // meaningful when classified
@@ -74,6 +99,9 @@ class Recognizer {
  public:
   /// Loads every configured model. Throws urgr::Error naming the first file that fails.
   explicit Recognizer(const RecognizerConfig& config);
+  /// The person detector given as a function (test doubles) instead of config.detector_model, which
+  /// must be empty; the small-person search runs it as it runs the real one.
+  Recognizer(const RecognizerConfig& config, PersonFinder::DetectFn detector);
   ~Recognizer();
 
   /// One BGR 8-bit frame. `camera` may be null or invalid (then range and bearing are NaN).
@@ -92,12 +120,22 @@ class Recognizer {
     // read, since the caller may reuse the frame's buffer before enhanceAndClassify() runs.
     FramePart hand_frame_part;
   };
-  /// Throws urgr::Error as recognize().
+  /// Throws urgr::Error as recognize(). With search.detect_every N > 1 the search runs on every Nth
+  /// frame (the first, and whenever the frame size changes) and the frames between get its boxes
+  /// predicted forward (predictFound).
   Located locate(const cv::Mat& bgr, const CameraIntrinsics* camera = nullptr);
+  /// locate() in its two parts, for the asynchronous search (PipelinedRecognizer). search() is the
+  /// person search alone (the stateful part: call it from one thread, frames in order;
+  /// `frames_since_last_search` as PersonFinder::find); without a detector the whole frame is the user.
+  FoundPeople search(const cv::Mat& bgr, int frames_since_last_search = 1);
+  /// The rest of locate() on people found by search() (or predicted from it): the frame checks, range
+  /// estimate and crop; ms.detect 0. Shares no state with search(). Throws urgr::Error as recognize().
+  Located locateFound(const cv::Mat& bgr, const CameraIntrinsics* camera, const FoundPeople& people) const;
   /// Throws urgr::Error when a net fails.
   Recognition enhanceAndClassify(Located located);
 
-  /// Forgets tracked people and the user: for unrelated images (a dataset) or after a camera jump.
+  /// Forgets tracked people, the user and the last search: for unrelated images (a dataset) or after a
+  /// camera jump.
   void reset();
 
   /// Human-readable lines on which stages are off and why, for start-up logs and the demo.
@@ -114,6 +152,9 @@ class Recognizer {
   std::unique_ptr<SuperResolver> hqnet_;
   std::unique_ptr<GestureClassifier> classifier_;
   std::unique_ptr<HandStage> hand_;
+  // search.detect_every > 1: the newest search and the frames located since.
+  std::optional<FoundPeople> last_search_;
+  int frames_since_search_ = 0;
 };
 
 }  // namespace urgr

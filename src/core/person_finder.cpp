@@ -177,13 +177,40 @@ std::vector<PersonFinder::Region> PersonFinder::planRegions(cv::Size frame) {
   return regions;
 }
 
-FoundPeople PersonFinder::find(const cv::Mat& bgr) {
+FoundPeople predictFound(const FoundPeople& searched, int frames_ahead, bool follow_motion) {
+  if (frames_ahead < 0) throw Error("person finder: cannot predict " + std::to_string(frames_ahead) + " frames back");
+  FoundPeople out;
+  out.user_id = searched.user_id;
+  out.people_seen = searched.people_seen;
+  out.frame = searched.frame;
+  out.frames_since_search = searched.frames_since_search + frames_ahead;
+  const cv::Rect2f whole(0, 0, static_cast<float>(searched.frame.width), static_cast<float>(searched.frame.height));
+  const float steps = follow_motion ? static_cast<float>(frames_ahead) : 0.0f;
+  for (std::size_t p = 0; p < searched.persons.size(); ++p) {
+    TrackedPerson person = searched.persons[p];
+    person.box.x += person.velocity.x * steps;
+    person.box.y += person.velocity.y * steps;
+    if ((person.box & whole).area() <= 0) continue;  // walked out of the picture
+    if (static_cast<int>(p) == searched.user) out.user = static_cast<int>(out.persons.size());
+    out.persons.push_back(person);
+  }
+  return out;
+}
+
+FoundPeople PersonFinder::find(const cv::Mat& bgr, int frames_since_last_find) {
   if (bgr.empty() || bgr.type() != CV_8UC3) throw Error("person finder: expects a non-empty 8-bit 3-channel BGR frame");
+  if (frames_since_last_find < 1) {
+    throw Error("person finder: frames_since_last_find must be at least 1, got " + std::to_string(frames_since_last_find));
+  }
   if (frame_size_ != bgr.size()) {
     reset();  // another camera or resolution: old boxes mean nothing here
     frame_size_ = bgr.size();
   }
+  // Unsearched frames in between: every track went that many more frames unseen (not missed: nobody
+  // looked), so its prediction and its next velocity update span the whole gap.
+  for (Track& track : tracks_) track.unseen += frames_since_last_find - 1;
   FoundPeople out;
+  out.frame = bgr.size();
   std::vector<Candidate> all;
   for (const Region& region : planRegions(bgr.size())) {
     out.regions.push_back(region.rect);
@@ -244,7 +271,10 @@ FoundPeople PersonFinder::find(const cv::Mat& bgr) {
     const bool searched = std::any_of(out.regions.begin(), out.regions.end(), [&](const cv::Rect& r) {
       return c.x >= r.x && c.x < r.x + r.width && c.y >= r.y && c.y < r.y + r.height;
     });
-    if (searched) ++track.missed;
+    // missed counts frames, so a lost user is handed over after as long whatever the search rate
+    // (counted per search, a stale user track outlived a whole 24-frame scene of the demo at
+    // detect_every 3: its window searched the wrong place and the new user could not take over).
+    if (searched) track.missed += frames_since_last_find;
     ++track.unseen;
   }
   for (std::size_t d = 0; d < people.size(); ++d) {
@@ -284,7 +314,7 @@ FoundPeople PersonFinder::find(const cv::Mat& bgr) {
 
   for (std::size_t d = 0; d < people.size(); ++d) {
     const auto track = std::find_if(tracks_.begin(), tracks_.end(), [&](const Track& t) { return t.id == id_of[d]; });
-    out.persons.push_back({id_of[d], people[d].box, people[d].score, track->frames_seen});
+    out.persons.push_back({id_of[d], people[d].box, people[d].score, track->frames_seen, track->velocity});
     if (id_of[d] == user_id_) out.user = static_cast<int>(d);
   }
   out.user_id = user_id_;

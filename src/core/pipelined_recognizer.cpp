@@ -5,22 +5,10 @@
 #include <opencv2/core.hpp>
 
 #include "urgr/error.hpp"
+#include "urgr/exception_text.hpp"
 
 namespace urgr {
 namespace {
-
-/// The message of whatever a stage threw: urgr::Error, cv::Exception, any std::exception.
-std::string describe(std::exception_ptr failure) {
-  try {
-    std::rethrow_exception(std::move(failure));
-  } catch (const cv::Exception& e) {
-    return "OpenCV: " + e.msg;
-  } catch (const std::exception& e) {
-    return e.what();
-  } catch (...) {
-    return "unknown exception";
-  }
-}
 
 /// cv::setNumThreads() is process-wide: a detector switching it around every pass (threads > 0) would
 /// re-create the thread pool under the nets running on the other thread. Both stages use the global
@@ -39,10 +27,31 @@ const Recognition& PipelinedResult::get() const {
 
 PipelinedRecognizer::PipelinedRecognizer(const RecognizerConfig& config, ResultCallback on_result)
     : recognizer_(std::make_unique<Recognizer>(withGlobalThreads(config))),
-      locate_([this](const cv::Mat& bgr, const CameraIntrinsics* camera) { return recognizer_->locate(bgr, camera); }),
       nets_([this](Recognizer::Located located) { return recognizer_->enhanceAndClassify(std::move(located)); }),
-      on_result_(std::move(on_result)) {
+      on_result_(std::move(on_result)),
+      schedule_(config.search) {
   if (!on_result_) throw Error("pipelined recognizer: no result callback given");
+  if (schedule_.asynchronous) {
+    locate_found_ = [this](const cv::Mat& bgr, const CameraIntrinsics* camera, const FoundPeople& people) {
+      return recognizer_->locateFound(bgr, camera, people);
+    };
+    search_ = std::make_unique<AsyncPersonSearch>(
+        [this](const cv::Mat& bgr, int frames_since_last_search) { return recognizer_->search(bgr, frames_since_last_search); });
+  } else {
+    locate_ = [this](const cv::Mat& bgr, const CameraIntrinsics* camera) { return recognizer_->locate(bgr, camera); };
+  }
+  worker_ = std::thread(&PipelinedRecognizer::work, this);
+}
+
+PipelinedRecognizer::PipelinedRecognizer(SearchStage search, LocateFoundStage locate_found, NetStage nets,
+                                         const PersonSearchSchedule& schedule, ResultCallback on_result)
+    : locate_found_(std::move(locate_found)), nets_(std::move(nets)), on_result_(std::move(on_result)), schedule_(schedule) {
+  schedule_.asynchronous = true;
+  schedule_.validate();
+  if (!search || !locate_found_ || !nets_ || !on_result_) {
+    throw Error("pipelined recognizer: a stage or the result callback is missing");
+  }
+  search_ = std::make_unique<AsyncPersonSearch>(std::move(search));
   worker_ = std::thread(&PipelinedRecognizer::work, this);
 }
 
@@ -53,6 +62,7 @@ PipelinedRecognizer::PipelinedRecognizer(LocateStage locate, NetStage nets, Resu
 }
 
 PipelinedRecognizer::~PipelinedRecognizer() {
+  search_.reset();
   {
     std::lock_guard<std::mutex> lock(mutex_);
     stopping_ = true;
@@ -78,9 +88,9 @@ std::uint64_t PipelinedRecognizer::submit(const cv::Mat& bgr, const CameraIntrin
   job.result.tag = tag;
   job.result.sequence = next_sequence_++;
   try {
-    job.located = locate_(bgr, camera);
+    job.located = search_ ? locateWithNewestSearch(bgr, camera, job.result.sequence, job.submitted) : locate_(bgr, camera);
   } catch (...) {
-    job.result.error = describe(std::current_exception());
+    job.result.error = exceptionText(std::current_exception());
   }
   std::unique_lock<std::mutex> lock(mutex_);
   changed_.wait(lock, [&] { return queue_.empty(); });
@@ -93,6 +103,38 @@ void PipelinedRecognizer::flush() {
   std::unique_lock<std::mutex> lock(mutex_);
   changed_.wait(lock, [&] { return queue_.empty() && !busy_; });
   rethrowCallbackFailure();
+}
+
+void PipelinedRecognizer::reset() {
+  flush();
+  if (search_) search_->clear();  // first: a search running now would track on into the new sequence
+  if (recognizer_) recognizer_->reset();
+}
+
+std::optional<AsyncPersonSearch::Stats> PipelinedRecognizer::searchStats() const {
+  if (!search_) return std::nullopt;
+  return search_->stats();
+}
+
+Recognizer::Located PipelinedRecognizer::locateWithNewestSearch(const cv::Mat& bgr, const CameraIntrinsics* camera,
+                                                                std::uint64_t sequence,
+                                                                std::chrono::steady_clock::time_point now) {
+  const AsyncPersonSearch::Completed newest = search_->newest();
+  const double age_ms = std::chrono::duration<double, std::milli>(now - newest.offered).count();
+  if (newest.id != 0 && !newest.ok() && newest.id != reported_failure_) {
+    reported_failure_ = newest.id;
+    throw Error("person search on frame " + std::to_string(newest.frame) + " failed: " + newest.error);
+  }
+  const bool usable = newest.id != 0 && newest.ok() && age_ms <= 1000.0 * schedule_.max_age_s && newest.people.frame == bgr.size();
+  FoundPeople people;  // nobody, unless the newest search is usable
+  people.frame = bgr.size();
+  if (newest.id != 0) people.frames_since_search = static_cast<int>(sequence - newest.frame);
+  if (usable) people = predictFound(newest.people, static_cast<int>(sequence - newest.frame), schedule_.predict_motion);
+  Recognizer::Located located = locate_found_(bgr, camera, people);  // throws on a bad frame: it is not searched
+  located.result.search_stale = !usable;
+  if (newest.id != 0) located.result.search_age_ms = age_ms;
+  search_->offer(bgr, sequence, now);
+  return located;
 }
 
 void PipelinedRecognizer::work() {
@@ -110,7 +152,7 @@ void PipelinedRecognizer::work() {
       try {
         job.result.recognition = nets_(std::move(job.located));
       } catch (...) {
-        job.result.error = describe(std::current_exception());
+        job.result.error = exceptionText(std::current_exception());
       }
     }
     job.result.latency_ms =
@@ -119,7 +161,7 @@ void PipelinedRecognizer::work() {
     try {
       on_result_(std::move(job.result));
     } catch (...) {
-      failure = describe(std::current_exception());
+      failure = exceptionText(std::current_exception());
     }
 
     lock.lock();

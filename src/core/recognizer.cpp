@@ -24,6 +24,15 @@ void requireRange(const char* name, double value, double low, double high) {
 
 }  // namespace
 
+void PersonSearchSchedule::validate() const {
+  requireRange("detect_every", detect_every, 1, 1000);
+  requireRange("max_search_age_s", max_age_s, 0.001, 60.0);
+  if (asynchronous && detect_every != 1) {
+    throw Error("recognizer: the asynchronous person search runs as often as it can and needs detect_every 1, got " +
+                std::to_string(detect_every));
+  }
+}
+
 void RecognizerConfig::validate() const {
   requireRange("detector score_threshold", detector.score_threshold, 0.0, 1.0);
   requireRange("detector nms_threshold", detector.nms_threshold, 0.0, 1.0);
@@ -42,6 +51,7 @@ void RecognizerConfig::validate() const {
                 hand_locator_model + "\") are two gesture classifiers: choose one classifier");
   }
   finder.validate();
+  search.validate();
 }
 
 Recognizer::Recognizer(const RecognizerConfig& config) : config_(config) {
@@ -68,10 +78,19 @@ Recognizer::Recognizer(const RecognizerConfig& config) : config_(config) {
   }
 }
 
+Recognizer::Recognizer(const RecognizerConfig& config, PersonFinder::DetectFn detector) : Recognizer(config) {
+  if (!config_.detector_model.empty()) {
+    throw Error("recognizer: a detector function and detector_model \"" + config_.detector_model + "\" are two detectors");
+  }
+  finder_ = std::make_unique<PersonFinder>(std::move(detector), config_.finder);
+}
+
 Recognizer::~Recognizer() = default;
 
 void Recognizer::reset() {
   if (finder_) finder_->reset();
+  last_search_.reset();
+  frames_since_search_ = 0;
 }
 
 std::vector<std::string> Recognizer::describeStages() const {
@@ -80,6 +99,17 @@ std::vector<std::string> Recognizer::describeStages() const {
                                 (config_.finder.small_person_search ? " (small-person search: tiles + tracked window)"
                                                                     : " (one full-frame pass)")
                             : "person detector: OFF (no model configured): the whole frame is taken as the user");
+  const PersonSearchSchedule& schedule = config_.search;
+  const std::string between = schedule.predict_motion ? "moved by their tracks' velocity" : "held where they were found";
+  if (schedule.asynchronous) {
+    std::ostringstream line;
+    line << "person search: asynchronous, on its own thread on the newest frame; every frame gets the newest search's "
+            "boxes (" << between << "); no user when that search is older than " << schedule.max_age_s << " s";
+    lines.push_back(line.str());
+  } else if (schedule.detect_every > 1) {
+    lines.push_back("person search: every " + std::to_string(schedule.detect_every) +
+                    " frames; the frames between get the last search's boxes (" + between + ")");
+  }
   lines.push_back(hqnet_ ? "HQ-Net: " + config_.hqnet_model + " (user box diagonal < " +
                                std::to_string(static_cast<int>(config_.hqnet_max_diagonal_px)) + " px)"
                          : "HQ-Net: OFF (no model configured): crops are classified unrestored");
@@ -100,29 +130,58 @@ Recognition Recognizer::recognize(const cv::Mat& bgr, const CameraIntrinsics* ca
   return enhanceAndClassify(locate(bgr, camera));
 }
 
-Recognizer::Located Recognizer::locate(const cv::Mat& bgr, const CameraIntrinsics* camera) {
+namespace {
+
+void checkFrame(const cv::Mat& bgr, int min_image_size) {
   if (bgr.empty()) throw Error("empty frame");
   if (bgr.type() != CV_8UC3) throw Error("frame must be 8-bit 3-channel BGR");
-  if (bgr.cols < config_.min_image_size || bgr.rows < config_.min_image_size) {
+  if (bgr.cols < min_image_size || bgr.rows < min_image_size) {
     throw Error("frame of " + std::to_string(bgr.cols) + "x" + std::to_string(bgr.rows) +
-                " is smaller than min_image_size " + std::to_string(config_.min_image_size));
+                " is smaller than min_image_size " + std::to_string(min_image_size));
   }
+}
+
+}  // namespace
+
+Recognizer::Located Recognizer::locate(const cv::Mat& bgr, const CameraIntrinsics* camera) {
+  checkFrame(bgr, config_.min_image_size);
+  const auto stage = std::chrono::steady_clock::now();
+  const int every = config_.search.detect_every;
+  FoundPeople people;
+  if (last_search_ && frames_since_search_ + 1 < every && last_search_->frame == bgr.size()) {
+    people = predictFound(*last_search_, ++frames_since_search_, config_.search.predict_motion);
+  } else {
+    people = search(bgr, last_search_ ? frames_since_search_ + 1 : 1);
+    if (every > 1) last_search_ = people;
+    frames_since_search_ = 0;
+  }
+  const double detect_ms = millisecondsSince(stage);
+  Located located = locateFound(bgr, camera, people);
+  located.result.ms.detect = detect_ms;
+  located.result.ms.total += detect_ms;
+  return located;
+}
+
+FoundPeople Recognizer::search(const cv::Mat& bgr, int frames_since_last_search) {
+  if (finder_) return finder_->find(bgr, frames_since_last_search);
+  FoundPeople whole_frame;
+  whole_frame.persons.push_back({-1, cv::Rect2f(0, 0, static_cast<float>(bgr.cols), static_cast<float>(bgr.rows)), 1.0f, 0, {0, 0}});
+  whole_frame.user = 0;
+  whole_frame.frame = bgr.size();
+  return whole_frame;
+}
+
+Recognizer::Located Recognizer::locateFound(const cv::Mat& bgr, const CameraIntrinsics* camera,
+                                            const FoundPeople& people) const {
+  checkFrame(bgr, config_.min_image_size);
   Located located;
   Recognition& result = located.result;
-
-  auto stage = std::chrono::steady_clock::now();
-  if (finder_) {
-    FoundPeople found = finder_->find(bgr);
-    for (const TrackedPerson& person : found.persons) result.persons.push_back({person.box, person.score});
-    result.user = found.user;
-    result.user_id = found.user_id;
-    result.people_seen = found.people_seen;
-    result.search_regions = std::move(found.regions);
-  } else {
-    result.persons.push_back({cv::Rect2f(0, 0, static_cast<float>(bgr.cols), static_cast<float>(bgr.rows)), 1.0f});
-    result.user = 0;
-  }
-  result.ms.detect = millisecondsSince(stage);
+  for (const TrackedPerson& person : people.persons) result.persons.push_back({person.box, person.score});
+  result.user = people.user;
+  result.user_id = people.user_id;
+  result.people_seen = people.people_seen;
+  result.search_regions = people.regions;
+  result.search_age_frames = people.frames_since_search;
 
   if (result.user_found()) {
     const cv::Rect2f& box = result.persons[static_cast<std::size_t>(result.user)].box;
@@ -137,7 +196,7 @@ Recognizer::Located Recognizer::locate(const cv::Mat& bgr, const CameraIntrinsic
     if (hqnet_ || classifier_ || hand_) {
       // Crop straight to the size of the first net that will see it: one resize, as in training.
       located.enhance = hqnet_ && std::hypot(box.width, box.height) < config_.hqnet_max_diagonal_px;
-      stage = std::chrono::steady_clock::now();
+      const auto stage = std::chrono::steady_clock::now();
       result.crop_region = cropRegion(box, bgr.size(), crop_ratio_);
       const cv::Size crop_size = located.enhance || !(classifier_ || hand_)
                                      ? hqnet_->inputSize()
@@ -147,7 +206,7 @@ Recognizer::Located Recognizer::locate(const cv::Mat& bgr, const CameraIntrinsic
       result.ms.crop = millisecondsSince(stage);
     }
   }
-  result.ms.total = result.ms.detect + result.ms.crop;
+  result.ms.total = result.ms.crop;
   return located;
 }
 

@@ -51,6 +51,11 @@ urgr::RecognizerConfig readRecognizerConfig(const ros::NodeHandle& pnh) {
   finder.match_centre = param(pnh, "match_centre", finder.match_centre);
   finder.max_missed = param(pnh, "max_missed", finder.max_missed);
   finder.policy = urgr::userPolicyFromName(param(pnh, "user_policy", urgr::userPolicyName(finder.policy)));
+  auto& search = config.search;
+  search.detect_every = param(pnh, "detect_every", search.detect_every);
+  search.predict_motion = param(pnh, "predict_motion", search.predict_motion);
+  search.asynchronous = param(pnh, "async_search", search.asynchronous);
+  search.max_age_s = param(pnh, "max_search_age", search.max_age_s);
   config.hqnet_max_diagonal_px = param(pnh, "hqnet_max_diagonal_px", 230.0);
   config.crop_ratio = param(pnh, "crop_ratio", 0.0);
   config.person_height_m = param(pnh, "person_height_m", 1.7);
@@ -68,7 +73,12 @@ RecognizerRos::RecognizerRos(ros::NodeHandle nh, ros::NodeHandle pnh)
   if (!urgr::keepFreedMemoryInHeap()) ROS_WARN("urgr: mallopt refused: freed memory goes back to the kernel (slower)");
   // Pipelined: the person search of a frame runs in this callback while HQ-Net + GViT of the previous
   // frame run on a second thread, so both cores work; results are published in frame order.
-  if (param(pnh_, "pipelined", true)) {
+  const bool pipelined = param(pnh_, "pipelined", true);
+  if (config.search.asynchronous && !pipelined) {
+    throw urgr::Error("~async_search needs ~pipelined: true (the nets run on the pipeline's worker) (node " +
+                      pnh_.getNamespace() + ")");
+  }
+  if (pipelined) {
     if (config.detector.threads > 0) cv::setNumThreads(config.detector.threads);  // both stages share it
     pipeline_ = std::make_unique<urgr::PipelinedRecognizer>(
         config, [this](urgr::PipelinedResult&& result) { onPipelinedResult(std::move(result)); });
@@ -76,7 +86,11 @@ RecognizerRos::RecognizerRos(ros::NodeHandle nh, ros::NodeHandle pnh)
     recognizer_ = std::make_unique<urgr::Recognizer>(config);
   }
   for (const auto& line : recognizer().describeStages()) ROS_INFO("urgr: %s", line.c_str());
-  ROS_INFO("urgr: %s", pipeline_ ? "pipelined: person search | HQ-Net + the gesture classifier on a second thread" : "sequential");
+  ROS_INFO("urgr: %s", config.search.asynchronous
+                           ? "pipelined, asynchronous person search: search on its own thread | crop in the callback | "
+                             "HQ-Net + the gesture classifier on a second thread"
+                       : pipeline_ ? "pipelined: person search | HQ-Net + the gesture classifier on a second thread"
+                                   : "sequential");
   user_frame_ = param(pnh_, "user_frame", "urgr_user");
   max_future_stamp_ = param(pnh_, "max_future_stamp", max_future_stamp_);
   if (!(max_future_stamp_ >= 0.0 && max_future_stamp_ <= 3600.0)) {
@@ -111,8 +125,8 @@ bool RecognizerRos::acceptStamp(const ros::Time& stamp) {
     newest_stamp_ = ros::Time();
     behind_ = false;
     refused_behind_ = 0;
-    if (pipeline_) pipeline_->flush();  // the frames of the old timeline leave before tracking resets
-    recognizer().reset();
+    // The frames of the old timeline leave before tracking (and the asynchronous search) resets.
+    if (pipeline_) pipeline_->reset(); else recognizer_->reset();
   }
   last_ros_time_ = ros_now;
 
@@ -210,6 +224,11 @@ void RecognizerRos::onPipelinedResult(urgr::PipelinedResult&& result) {
   if (!result.ok()) {
     ROS_WARN_THROTTLE(5, "urgr: frame %ux%u skipped: %s", frame.image->width, frame.image->height, result.error.c_str());
     return;
+  }
+  const double max_age_ms = 1000.0 * recognizer().config().search.max_age_s;
+  if (result.recognition.search_stale && result.recognition.search_age_ms > max_age_ms) {
+    ROS_WARN_THROTTLE(5, "urgr: the newest person search is %.0f ms old (~max_search_age %.0f ms): frames have no user "
+                      "until a newer one ends (CPU overloaded?)", result.recognition.search_age_ms, max_age_ms);
   }
   publish(frame, result.recognition);
 }

@@ -3,11 +3,15 @@
 // per second, CPU use and peak RSS. The last line of its output is one JSON object with those figures.
 // --pipelined runs the PipelinedRecognizer (person search and nets on two threads) instead of the
 // sequential one; --dataset also scores the user box against the labels (the accuracy guard of the
-// speed settings: the user found with IoU >= 0.5, per distance).
+// speed settings: the user found with IoU >= 0.5, per distance). --detect-every K runs the person
+// search on every Kth frame only (boxes predicted between); --async runs it on its own thread
+// (PipelinedRecognizer's asynchronous search) with the frames submitted at --rate Hz, as a camera
+// hands them over (without a rate the frames would race past the search).
 //
 //   urgr_bench [--models DIR] [--classifier F | --hand-locator F --hand-classifier F]
 //              [--source CLIP|FOLDER | --dataset DIR] [--frames N] [--warmup N] [--threads N] [--pipelined] [--window-input N] [--window-scale S] [--detector-input N]
-//              [--tiles-tracked N] [--full-every N] [--plain] [--release-memory] [--reference CMD]
+//              [--tiles-tracked N] [--full-every N] [--plain] [--detect-every K] [--no-predict-motion]
+//              [--async [--rate HZ] [--max-search-age S]] [--release-memory] [--reference CMD]
 // --release-memory leaves glibc's default of giving freed memory back (urgr/heap_tuning.hpp).
 #include <sys/resource.h>
 
@@ -20,6 +24,7 @@
 #include <map>
 #include <mutex>
 #include <string>
+#include <thread>
 #include <vector>
 
 #include <nlohmann/json.hpp>
@@ -104,7 +109,8 @@ int usage(std::ostream& out, int code) {
   out << "usage: urgr_bench [--models DIR] [--classifier F | --hand-locator F --hand-classifier F]\n"
          "                  [--source CLIP|FOLDER | --dataset DIR] [--frames N] [--warmup N]\n"
          "                  [--threads N] [--pipelined] [--window-input N] [--window-scale S] [--detector-input N]\n"
-         "                  [--tiles-tracked N] [--full-every N] [--plain] [--release-memory]\n"
+         "                  [--tiles-tracked N] [--full-every N] [--plain] [--detect-every K] [--no-predict-motion]\n"
+         "                  [--async [--rate HZ (default 30)] [--max-search-age S]] [--release-memory]\n"
          "                  [--reference 'CMD'  (a reference pipeline printing a JSON line with \"fps\")]\n";
   return code;
 }
@@ -114,6 +120,7 @@ int usage(std::ostream& out, int code) {
 int main(int argc, char** argv) {
   std::string models_dir = URGR_MODELS_DIR, source, dataset_dir, reference;
   int frames_wanted = 200, warmup = 10, threads = 2;
+  double rate_hz = 30;
   bool pipelined = false, release_memory = false;
   urgr::RecognizerConfig config;
   urgr::tools::ClassifierFlags classifier_flags;
@@ -149,12 +156,17 @@ int main(int argc, char** argv) {
     else if (arg == "--tiles-tracked") config.finder.tiles_per_frame_tracked = integer();
     else if (arg == "--full-every") config.finder.full_frame_every = integer();
     else if (arg == "--plain") config.finder.small_person_search = false;
+    else if (arg == "--detect-every") config.search.detect_every = integer();
+    else if (arg == "--no-predict-motion") config.search.predict_motion = false;
+    else if (arg == "--async") config.search.asynchronous = pipelined = true;
+    else if (arg == "--rate") rate_hz = std::atof(value().c_str());
+    else if (arg == "--max-search-age") config.search.max_age_s = std::atof(value().c_str());
     else if (arg == "--release-memory") release_memory = true;
     else if (arg == "--reference") reference = value();
     else if (arg == "-h" || arg == "--help") return usage(std::cout, 0);
     else return usage(std::cerr, 2);
   }
-  if (frames_wanted < 1 || warmup < 0 || threads < 1 || (!source.empty() && !dataset_dir.empty())) {
+  if (frames_wanted < 1 || warmup < 0 || threads < 1 || !(rate_hz > 0) || (!source.empty() && !dataset_dir.empty())) {
     return usage(std::cerr, 2);
   }
   cv::setNumThreads(threads);
@@ -209,6 +221,7 @@ int main(int argc, char** argv) {
     };
     std::map<double, Score> recall;  // by labelled distance
     std::string first_error;
+    int stale_frames = 0, frames_with_user = 0;
     std::mutex results_mutex;  // the pipelined recognizer delivers on its worker thread
     auto record = [&](int n, const urgr::Recognition& r, double latency) {
       std::lock_guard<std::mutex> lock(results_mutex);
@@ -221,6 +234,12 @@ int main(int argc, char** argv) {
       if (r.classified) ms[r.hand_located ? "hand_cls" : "gvit"].push_back(r.ms.classify);
       ms["total"].push_back(decode_ms[static_cast<std::size_t>(n)] + r.ms.total);
       ms["latency"].push_back(decode_ms[static_cast<std::size_t>(n)] + latency);
+      // search: the frames the person search ran on, in the frame's own path (the asynchronous
+      // search's own durations are added after the run); box_age: how old the user's box is.
+      if (r.search_age_frames == 0 && !r.search_stale) ms["search"].push_back(r.ms.detect);
+      if (r.user_found() && config.search.asynchronous) ms["box_age"].push_back(r.search_age_ms);
+      stale_frames += r.search_stale;
+      frames_with_user += r.user_found();
       if (!labels.empty()) {
         const auto& label = labels[static_cast<std::size_t>(n) % labels.size()];
         if (!label.person_box) return;
@@ -254,23 +273,36 @@ int main(int argc, char** argv) {
       sequential = std::make_unique<urgr::Recognizer>(config);
     }
     urgr::Recognizer& recognizer = pipelined ? *pipeline->recognizer() : *sequential;
-    std::cout << "# mode: " << (pipelined ? "pipelined (person search | HQ-Net + GViT on a second thread)" : "sequential")
+    std::cout << "# mode: "
+              << (config.search.asynchronous ? "pipelined, asynchronous person search (frames at " + std::to_string(rate_hz) + " Hz)"
+                  : pipelined                ? std::string("pipelined (person search | HQ-Net + GViT on a second thread)")
+                                             : std::string("sequential"))
+              << ", person search every " << config.search.detect_every << " frame(s)"
               << ", " << threads << " OpenCV thread(s), tracked window input "
               << (config.finder.window_input_size > 0 ? std::to_string(config.finder.window_input_size) : "= detector's")
               << ", tiles per tracked frame " << config.finder.tiles_per_frame_tracked << ", full frame every "
               << config.finder.full_frame_every << " tracked frames\n";
     for (const auto& line : recognizer.describeStages()) std::cout << "# " << line << "\n";
 
+    // The asynchronous search needs frames at camera pace: submitted back to back they would all be
+    // located with the first search's boxes.
+    const auto pace = [&](Clock::time_point start, int n) {
+      if (config.search.asynchronous) std::this_thread::sleep_until(start + std::chrono::duration<double>(n / rate_hz));
+    };
+    const auto warmup_start = Clock::now();
     for (int n = 0; n < warmup; ++n) {
+      pace(warmup_start, n);
       const cv::Mat frame = decode(n, false);
       if (pipelined) pipeline->submit(frame, &camera); else recognizer.recognize(frame, &camera);
     }
-    if (pipelined) pipeline->flush();
-    recognizer.reset();  // the scored sequence starts with nobody tracked, like a new session
+    // The scored sequence starts with nobody tracked, like a new session.
+    if (pipelined) pipeline->reset(); else recognizer.reset();
+    const std::size_t searches_before = pipeline && pipeline->searchStats() ? pipeline->searchStats()->search_ms.size() : 0;
     recording = true;
     const double cpu_start = cpuSeconds();
     const auto wall_start = Clock::now();
     for (int n = 0; n < frames_wanted; ++n) {
+      pace(wall_start, n);
       const cv::Mat frame = decode(n, true);
       if (pipelined) {
         pipeline->submit(frame, &camera, static_cast<std::uint64_t>(n));
@@ -284,12 +316,19 @@ int main(int argc, char** argv) {
     const double wall = std::chrono::duration<double>(Clock::now() - wall_start).count();
     const double cpu = cpuSeconds() - cpu_start;
     if (!first_error.empty()) throw urgr::Error("a frame failed: " + first_error);
+    std::size_t searches = ms["search"].size();
+    if (pipeline && pipeline->searchStats()) {
+      const auto stats = *pipeline->searchStats();
+      ms["search"].assign(stats.search_ms.begin() + static_cast<std::ptrdiff_t>(std::min(searches_before, stats.search_ms.size())),
+                          stats.search_ms.end());
+      searches = ms["search"].size();
+    }
 
     json out;
     out["frames"] = frames_wanted;
     out["distinct_frames"] = encoded.size();
     out["threads"] = threads;
-    out["mode"] = pipelined ? "pipelined" : "sequential";
+    out["mode"] = config.search.asynchronous ? "async" : pipelined ? "pipelined" : "sequential";
     out["heap_keeps_freed_memory"] = !release_memory;
     out["source"] = !dataset_dir.empty() ? dataset_dir : source.empty() ? "synthetic" : source;
     out["finder"] = {{"small_person_search", config.finder.small_person_search},
@@ -298,8 +337,18 @@ int main(int argc, char** argv) {
                      {"detector_input_size", config.detector.input_size},
                      {"tiles_per_frame_tracked", config.finder.tiles_per_frame_tracked},
                      {"full_frame_every", config.finder.full_frame_every}};
+    out["search"] = {{"detect_every", config.search.detect_every},
+                     {"predict_motion", config.search.predict_motion},
+                     {"asynchronous", config.search.asynchronous},
+                     {"max_age_s", config.search.max_age_s},
+                     {"rate_hz", config.search.asynchronous ? json(rate_hz) : json(nullptr)},
+                     {"searches", searches},
+                     {"searches_per_s", searches / wall},
+                     {"frames_with_user", frames_with_user},
+                     {"stale_frames", stale_frames}};
     std::printf("%-8s %9s %9s %9s %7s\n", "stage", "median_ms", "p95_ms", "mean_ms", "count");
-    for (const char* stage : {"decode", "detect", "crop", "hqnet", "gvit", "hand_loc", "hand_cls", "total", "latency"}) {
+    for (const char* stage : {"decode", "detect", "search", "crop", "hqnet", "gvit", "hand_loc", "hand_cls", "total",
+                              "latency", "box_age"}) {
       const Stats s = summarise(ms[stage]);
       std::printf("%-8s %9.2f %9.2f %9.2f %7zu\n", stage, s.median, s.p95, s.mean, ms[stage].size());
       out["stages"][stage] = {{"median_ms", s.median}, {"p95_ms", s.p95}, {"mean_ms", s.mean}, {"count", ms[stage].size()}};
@@ -312,6 +361,8 @@ int main(int argc, char** argv) {
     out["loadavg_end"] = loadAverage();
     out["models"] = {{"detector", config.detector_model}, {"hqnet", config.hqnet_model}, {"classifier", config.classifier_model},
                      {"hand_locator", config.hand_locator_model}, {"hand_classifier", config.hand_classifier_model}};
+    std::printf("person search: %zu searches (%.1f/s), %d of %d frames with a user, %d with no usable search\n", searches,
+                searches / wall, frames_with_user, frames_wanted, stale_frames);
     std::printf("sustained %.1f frames/s, CPU %.0f%% (%.1f ms per frame), peak RSS %.0f MB, load average %.2f -> %.2f\n",
                 out["fps"].get<double>(), out["cpu_percent"].get<double>(), out["cpu_ms_per_frame"].get<double>(),
                 out["peak_rss_mb"].get<double>(), load_start, out["loadavg_end"].get<double>());

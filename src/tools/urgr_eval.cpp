@@ -17,8 +17,11 @@
 #include <iostream>
 #include <limits>
 #include <map>
+#include <memory>
+#include <mutex>
 #include <sstream>
 #include <string>
+#include <thread>
 #include <vector>
 
 #include <cv_bridge/cv_bridge.h>
@@ -40,6 +43,7 @@
 #include "urgr/dataset.hpp"
 #include "urgr/error.hpp"
 #include "urgr/evaluation.hpp"
+#include "urgr/pipelined_recognizer.hpp"
 #include "urgr/recognizer.hpp"
 
 namespace {
@@ -56,7 +60,8 @@ void usage(std::ostream& out) {
          "                 [--hqnet F] [--classifier F | --hand-locator F --hand-classifier F]\n"
          "                 [--image-topic T] [--label-topic T]\n"
          "                 [--camera-info-topic T] [--bins LIST] [--split S] [--hfov-deg D]\n"
-         "                 [--threads N] [--no-plots]\n"
+         "                 [--threads N] [--no-plots] [--detect-every K | --async [--rate HZ] [--max-search-age S]]\n"
+         "                 [--no-predict-motion]\n"
          "  --bag FILE           rosbag with images and urgr/GestureLabel ground truth (same header.stamp)\n"
          "  --dataset DIR        dataset folder: images + labels.jsonl (training/README.md)\n"
          "  --out DIR            report folder (default: urgr_eval_report)\n"
@@ -72,6 +77,12 @@ void usage(std::ostream& out) {
          "  --split S            dataset: only records of this split (train/val/test; default: all)\n"
          "  --sequence           dataset: records are consecutive frames of one clip (keep tracking the user\n"
          "                       between them); by default each image is recognized on its own\n"
+         "  --detect-every K     the person search on every Kth frame only; the frames between get the last\n"
+         "                       search's boxes moved by their tracks' velocity (default 1: every frame)\n"
+         "  --no-predict-motion  with --detect-every/--async: the boxes stay where the search found them\n"
+         "  --async              dataset --sequence: the person search on its own thread (as urgr_node's\n"
+         "                       ~async_search), frames handed over at --rate HZ (default 30) in real time\n"
+         "  --max-search-age S   --async: a frame whose newest search is older has no user (default 0.5)\n"
          "  --hfov-deg D         without camera_info: assume a pinhole camera of this field of view (default 65)\n"
          "  --threads N          OpenCV threads (default 0 = OpenCV's choice)\n"
          "  --no-plots           do not run scripts/plot_report.py\n"
@@ -88,6 +99,8 @@ struct Options {
   int threads = 0;
   bool plots = true;
   bool sequence = false;  // dataset: the records are consecutive frames (keep tracking between them)
+  urgr::PersonSearchSchedule search;
+  double rate_hz = 30;    // --async: frames handed over at this rate, as by a camera
 };
 
 std::string rooted(const std::string& topic) { return topic.empty() || topic[0] == '/' ? topic : "/" + topic; }
@@ -124,16 +137,7 @@ double msSince(Clock::time_point start) {
 
 // Runs the recognizer on one frame and fills the outcome; a frame the recognizer refuses is
 // dropped, as urgr_node drops it.
-void recognizeInto(urgr::Recognizer& recognizer, const cv::Mat& bgr, const urgr::CameraIntrinsics& camera,
-                   urgr::FrameOutcome& outcome, std::map<std::string, long>& drop_reasons) {
-  urgr::Recognition r;
-  try {
-    r = recognizer.recognize(bgr, &camera);
-  } catch (const urgr::Error& e) {
-    outcome.dropped = true;
-    ++drop_reasons[e.what()];
-    return;
-  }
+void fillOutcome(const urgr::Recognition& r, urgr::FrameOutcome& outcome) {
   outcome.user_found = r.user_found();
   outcome.classified = r.classified;
   outcome.enhanced = r.enhanced;
@@ -147,6 +151,77 @@ void recognizeInto(urgr::Recognizer& recognizer, const cv::Mat& bgr, const urgr:
   if (r.hand_located) outcome.stage_ms["locate_hand"] = r.ms.locate_hand;
   if (r.classified) outcome.stage_ms["classify"] = r.ms.classify;
 }
+
+void recognizeInto(urgr::Recognizer& recognizer, const cv::Mat& bgr, const urgr::CameraIntrinsics& camera,
+                   urgr::FrameOutcome& outcome, std::map<std::string, long>& drop_reasons) {
+  try {
+    fillOutcome(recognizer.recognize(bgr, &camera), outcome);
+  } catch (const urgr::Error& e) {
+    outcome.dropped = true;
+    ++drop_reasons[e.what()];
+  }
+}
+
+// Frames through the recognizer, each outcome filled when its result comes: at once, or with --async
+// from the pipeline's worker thread, the frames handed over at the camera rate in real time.
+class FrameRunner {
+ public:
+  FrameRunner(const Options& o, const urgr::RecognizerConfig& config) : rate_hz_(o.rate_hz) {
+    if (config.search.asynchronous) {
+      pipeline_ = std::make_unique<urgr::PipelinedRecognizer>(config, [this](urgr::PipelinedResult&& r) { deliver(std::move(r)); });
+    } else {
+      sequential_ = std::make_unique<urgr::Recognizer>(config);
+    }
+  }
+  urgr::Recognizer& recognizer() { return pipeline_ ? *pipeline_->recognizer() : *sequential_; }
+  void reset() {
+    if (pipeline_) pipeline_->reset(); else sequential_->reset();
+  }
+
+  /// Fills `outcome` (and counts a refused frame in `drop_reasons`) now or, asynchronously, by finish();
+  /// both must stay where they are until then.
+  void run(const cv::Mat& bgr, const urgr::CameraIntrinsics& camera, urgr::FrameOutcome& outcome,
+           std::map<std::string, long>& drop_reasons) {
+    if (!pipeline_) {
+      recognizeInto(*sequential_, bgr, camera, outcome, drop_reasons);
+      return;
+    }
+    if (submitted_ == 0) start_ = Clock::now();
+    std::this_thread::sleep_until(start_ + std::chrono::duration<double>(submitted_ / rate_hz_));
+    {
+      std::lock_guard<std::mutex> lock(mutex_);
+      waiting_[submitted_] = {&outcome, &drop_reasons};
+    }
+    pipeline_->submit(bgr, &camera, submitted_++);
+  }
+  /// Every outcome filled.
+  void finish() {
+    if (pipeline_) pipeline_->flush();
+  }
+
+ private:
+  void deliver(urgr::PipelinedResult&& result) {
+    std::lock_guard<std::mutex> lock(mutex_);
+    const auto found = waiting_.find(result.tag);
+    if (found == waiting_.end()) return;
+    auto [outcome, drop_reasons] = found->second;
+    waiting_.erase(found);
+    if (result.ok()) {
+      fillOutcome(result.recognition, *outcome);
+    } else {
+      outcome->dropped = true;
+      ++(*drop_reasons)[result.error];
+    }
+  }
+
+  double rate_hz_;
+  std::unique_ptr<urgr::Recognizer> sequential_;
+  std::mutex mutex_;
+  std::map<std::uint64_t, std::pair<urgr::FrameOutcome*, std::map<std::string, long>*>> waiting_;
+  std::uint64_t submitted_ = 0;
+  Clock::time_point start_;
+  std::unique_ptr<urgr::PipelinedRecognizer> pipeline_;  // last: delivers into waiting_ until it stops
+};
 
 std::string stampText(const ros::Time& stamp) {
   std::ostringstream out;
@@ -423,7 +498,7 @@ RunStats evaluateBag(const Options& o, urgr::Recognizer& recognizer, urgr::Evalu
   return stats;
 }
 
-RunStats evaluateDataset(const Options& o, urgr::Recognizer& recognizer, urgr::Evaluation& evaluation, json& context) {
+RunStats evaluateDataset(const Options& o, FrameRunner& runner, urgr::Evaluation& evaluation, json& context) {
   const urgr::Dataset dataset = urgr::Dataset::read(o.dataset);
   for (const auto& warning : dataset.warnings) std::cerr << "urgr_eval: " << warning << "\n";
   std::vector<const urgr::DatasetRecord*> records;
@@ -435,9 +510,11 @@ RunStats evaluateDataset(const Options& o, urgr::Recognizer& recognizer, urgr::E
   }
   Progress progress(records.size());
   RunStats stats;
+  std::vector<urgr::FrameOutcome> outcomes(records.size());  // filled in place, also asynchronously
+  std::vector<double> read_ms(records.size());
   for (const urgr::DatasetRecord* r : records) {
-    ++stats.frames;
-    urgr::FrameOutcome outcome;
+    urgr::FrameOutcome& outcome = outcomes[stats.frames];
+    const std::size_t index = stats.frames++;
     outcome.id = r->image;
     outcome.truth = r->gesture;
     outcome.true_distance_m = r->distance_m;
@@ -445,20 +522,22 @@ RunStats evaluateDataset(const Options& o, urgr::Recognizer& recognizer, urgr::E
     const std::string path = dataset.pathOf(r->image);
     const auto read_start = Clock::now();
     const cv::Mat bgr = cv::imread(path, cv::IMREAD_COLOR);
-    const double read_ms = msSince(read_start);
+    read_ms[index] = msSince(read_start);
     if (bgr.empty()) {
       if (stats.unreadable++ < 5) std::cerr << "urgr_eval: " << path << ": cannot read or decode the image\n";
       outcome.dropped = true;
       ++stats.drop_reasons["unreadable image file"];
     } else {
       // Unrelated images must not inherit each other's tracked user; a clip's frames should.
-      if (!o.sequence) recognizer.reset();
-      recognizeInto(recognizer, bgr, r->camera ? *r->camera : fallbackCamera(bgr, o.hfov_deg), outcome,
-                    stats.drop_reasons);
-      if (!outcome.dropped) outcome.stage_ms["convert"] = read_ms;
+      if (!o.sequence) runner.reset();
+      runner.run(bgr, r->camera ? *r->camera : fallbackCamera(bgr, o.hfov_deg), outcome, stats.drop_reasons);
     }
-    evaluation.add(outcome);
     progress.update(stats.frames);
+  }
+  runner.finish();
+  for (std::size_t i = 0; i < outcomes.size(); ++i) {
+    if (!outcomes[i].dropped) outcomes[i].stage_ms["convert"] = read_ms[i];
+    evaluation.add(outcomes[i]);
   }
   context["dataset"] = {{"records", dataset.records.size()}, {"evaluated", records.size()},
                         {"split", o.split.empty() ? json(nullptr) : json(o.split)}};
@@ -513,12 +592,27 @@ int main(int argc, char** argv) {
       o.threads = args.integer(0, 64);
     } else if (arg == "--no-plots") {
       o.plots = false;
+    } else if (arg == "--detect-every") {
+      o.search.detect_every = args.integer(1, 1000);
+    } else if (arg == "--no-predict-motion") {
+      o.search.predict_motion = false;
+    } else if (arg == "--async") {
+      o.search.asynchronous = true;
+    } else if (arg == "--rate") {
+      o.rate_hz = args.number(0.1, 1000);
+    } else if (arg == "--max-search-age") {
+      o.search.max_age_s = args.number(0.001, 60);
     } else {
       args.unknown();
     }
   }
   if (o.bag.empty() == o.dataset.empty()) {
     std::cerr << "urgr_eval: give exactly one of --bag FILE or --dataset DIR\n";
+    usage(std::cerr);
+    return 2;
+  }
+  if (o.search.asynchronous && (o.dataset.empty() || !o.sequence || o.search.detect_every != 1)) {
+    std::cerr << "urgr_eval: --async needs --dataset DIR --sequence (a clip) and no --detect-every\n";
     usage(std::cerr);
     return 2;
   }
@@ -543,28 +637,32 @@ int main(int argc, char** argv) {
   config.hqnet_model = pick(o.hqnet, "hqnet.onnx", "HQ-Net");
   o.classifier_flags.apply("urgr_eval", o.models_dir, config);
   config.detector.threads = o.threads;
+  config.search = o.search;
   if (o.threads > 0) cv::setNumThreads(o.threads);
 
   json context;
   context["tool"] = "urgr_eval";
   context["mode"] = o.bag.empty() ? "dataset" : "bag";
   context["sequence"] = !o.bag.empty() || o.sequence;
+  context["search"] = {{"detect_every", o.search.detect_every}, {"predict_motion", o.search.predict_motion},
+                       {"asynchronous", o.search.asynchronous}, {"max_age_s", o.search.max_age_s},
+                       {"rate_hz", o.search.asynchronous ? json(o.rate_hz) : json(nullptr)}};
   context["input"] = fs::absolute(o.bag.empty() ? o.dataset : o.bag).string();
   context["models"] = {{"detector", config.detector_model}, {"hqnet", config.hqnet_model},
                        {"classifier", config.classifier_model}, {"hand_locator", config.hand_locator_model},
                        {"hand_classifier", config.hand_classifier_model}};
   const auto start = Clock::now();
   try {
-    urgr::Recognizer recognizer(config);
+    FrameRunner runner(o, config);
     json stages = json::array();
-    for (const auto& line : recognizer.describeStages()) {
+    for (const auto& line : runner.recognizer().describeStages()) {
       std::cerr << "urgr_eval: " << line << "\n";
       stages.push_back(line);
     }
     context["stages"] = stages;
     urgr::Evaluation evaluation(eval_options);
-    const RunStats stats = o.bag.empty() ? evaluateDataset(o, recognizer, evaluation, context)
-                                         : evaluateBag(o, recognizer, evaluation, context);
+    const RunStats stats = o.bag.empty() ? evaluateDataset(o, runner, evaluation, context)
+                                         : evaluateBag(o, runner.recognizer(), evaluation, context);
     const double seconds = std::chrono::duration<double>(Clock::now() - start).count();
     context["frames_read"] = stats.frames;
     context["seconds"] = seconds;

@@ -1,0 +1,523 @@
+// When the person search runs (issue 8): on every Nth frame (search.detect_every) with the boxes
+// predicted between searches, and on its own thread (search.asynchronous) with every frame located by
+// the newest completed search. Fake detectors and searches read the frame's number from its first
+// pixel and place one person moving 6 px per frame to the right, so every expected box is known.
+#include <atomic>
+#include <chrono>
+#include <condition_variable>
+#include <mutex>
+#include <set>
+#include <thread>
+
+#include <gtest/gtest.h>
+#include <opencv2/imgcodecs.hpp>
+
+#include "urgr/error.hpp"
+#include "urgr/pipelined_recognizer.hpp"
+#include "urgr/recognizer.hpp"
+
+namespace {
+
+using Clock = std::chrono::steady_clock;
+const cv::Size kFrame(640, 480);
+constexpr float kStep = 6.0f;  // the person's motion, px per frame
+
+cv::Mat numberedFrame(int n, cv::Size size = kFrame) {
+  cv::Mat frame(size, CV_8UC3, cv::Scalar::all(90));
+  frame.at<cv::Vec3b>(0, 0) = cv::Vec3b(static_cast<uchar>(n % 256), static_cast<uchar>(n / 256), 0);
+  return frame;
+}
+
+int frameNumber(const cv::Mat& frame) {
+  const cv::Vec3b pixel = frame.at<cv::Vec3b>(0, 0);
+  return pixel[0] + 256 * pixel[1];
+}
+
+// 100 px tall: the user's window would exceed the frame, so every search is one whole-frame pass
+// plus the round-robin tiles, which cut the person and drop them.
+cv::Rect2f personOn(int n) { return {100.0f + kStep * n, 200.0f, 40.0f, 100.0f}; }
+
+struct FakeDetector {
+  std::set<int> frames_searched;
+  std::set<int> hidden;  // frames where the person is not there
+  std::vector<urgr::PersonDetection> operator()(const cv::Mat& bgr, const cv::Rect& region, float) {
+    const int n = frameNumber(bgr);
+    frames_searched.insert(n);
+    const cv::Rect2f box = personOn(n);
+    if (hidden.count(n) || (cv::Rect2f(region) & box).area() < box.area() * 0.999f) return {};
+    return {{box, 0.9f}};
+  }
+};
+
+urgr::PersonFinder::DetectFn wrap(FakeDetector& fake) {
+  return [&fake](const cv::Mat& bgr, const cv::Rect& region, float threshold) { return fake(bgr, region, threshold); };
+}
+
+urgr::RecognizerConfig everyNth(int n, bool predict_motion = true) {
+  urgr::RecognizerConfig config;
+  config.search.detect_every = n;
+  config.search.predict_motion = predict_motion;
+  return config;
+}
+
+TEST(SearchSchedule, InvalidSchedulesAreErrorsNamingTheField) {
+  const auto error = [](const urgr::RecognizerConfig& config) -> std::string {
+    try {
+      config.validate();
+    } catch (const urgr::Error& e) {
+      return e.what();
+    }
+    return "";
+  };
+  urgr::RecognizerConfig config = everyNth(0);
+  EXPECT_NE(error(config).find("detect_every"), std::string::npos) << error(config);
+  config = everyNth(2);
+  config.search.asynchronous = true;
+  EXPECT_NE(error(config).find("detect_every"), std::string::npos) << error(config);
+  config = {};
+  config.search.max_age_s = 0;
+  EXPECT_NE(error(config).find("max_search_age_s"), std::string::npos) << error(config);
+  EXPECT_EQ(error(everyNth(3)), "");
+}
+
+TEST(SearchSchedule, DetectEveryOneIsThePersonFindersSearchOnEveryFrame) {
+  FakeDetector for_recognizer, for_finder;
+  for_recognizer.hidden = for_finder.hidden = {7, 8};
+  urgr::Recognizer recognizer(everyNth(1), wrap(for_recognizer));
+  urgr::PersonFinder finder(wrap(for_finder), urgr::PersonFinderOptions{});
+  for (int n = 0; n < 20; ++n) {
+    SCOPED_TRACE("frame " + std::to_string(n));
+    const cv::Mat frame = numberedFrame(n);
+    const urgr::Recognition r = recognizer.recognize(frame);
+    const urgr::FoundPeople found = finder.find(frame);
+    ASSERT_EQ(r.persons.size(), found.persons.size());
+    for (std::size_t p = 0; p < found.persons.size(); ++p) EXPECT_EQ(r.persons[p].box, found.persons[p].box);
+    EXPECT_EQ(r.user, found.user);
+    EXPECT_EQ(r.user_id, found.user_id);
+    EXPECT_EQ(r.search_regions, found.regions);
+    EXPECT_EQ(r.search_age_frames, 0);
+    EXPECT_FALSE(r.search_stale);
+  }
+  EXPECT_EQ(for_recognizer.frames_searched.size(), 20u);
+}
+
+TEST(SearchSchedule, WithDetectEveryThreeTheFramesBetweenGetTheLastSearchPredictedForward) {
+  FakeDetector fake;
+  urgr::Recognizer recognizer(everyNth(3), wrap(fake));
+  std::vector<urgr::Recognition> results;
+  for (int n = 0; n < 30; ++n) results.push_back(recognizer.recognize(numberedFrame(n)));
+  std::set<int> expected_searches;
+  for (int n = 0; n < 30; n += 3) expected_searches.insert(n);
+  EXPECT_EQ(fake.frames_searched, expected_searches);
+
+  for (int n = 0; n < 30; ++n) {
+    SCOPED_TRACE("frame " + std::to_string(n));
+    const urgr::Recognition& r = results[static_cast<std::size_t>(n)];
+    EXPECT_EQ(r.search_age_frames, n % 3);
+    EXPECT_EQ(r.search_regions.empty(), n % 3 != 0) << "regions are searched on search frames only";
+    ASSERT_TRUE(r.user_found());
+    EXPECT_EQ(r.user_id, 0);
+    const cv::Rect2f& box = r.persons[static_cast<std::size_t>(r.user)].box;
+    if (n % 3 == 0) {
+      EXPECT_EQ(box, personOn(n));
+    } else {
+      // The last search's box moved by the track's velocity, a running mean of the per-frame motion
+      // that starts at 0 and halves its error at every search: within a pixel from the fifth search.
+      const urgr::Recognition& searched = results[static_cast<std::size_t>(n - n % 3)];
+      const cv::Rect2f& from = searched.persons[static_cast<std::size_t>(searched.user)].box;
+      if (n > 3) {  // after the first search the track has no velocity yet
+        EXPECT_GT(box.x, from.x) << "the predicted box must move with the person";
+      } else {
+        EXPECT_EQ(box, from);
+      }
+      EXPECT_EQ(box.y, from.y);
+      EXPECT_EQ(box.size(), from.size());
+      if (n >= 12) {
+        EXPECT_NEAR(box.x, personOn(n).x, 1.0);
+      }
+    }
+  }
+}
+
+TEST(SearchSchedule, WithoutMotionPredictionTheBoxStaysWhereTheSearchFoundIt) {
+  FakeDetector fake;
+  urgr::Recognizer recognizer(everyNth(3, false), wrap(fake));
+  for (int n = 0; n < 12; ++n) {
+    const urgr::Recognition r = recognizer.recognize(numberedFrame(n));
+    ASSERT_TRUE(r.user_found()) << "frame " << n;
+    EXPECT_EQ(r.persons[static_cast<std::size_t>(r.user)].box, personOn(n - n % 3)) << "frame " << n;
+  }
+}
+
+TEST(SearchSchedule, AUserTheLastSearchDidNotSeeIsNotPredictedOnTheFramesAfterIt) {
+  FakeDetector fake;
+  fake.hidden = {6};
+  urgr::Recognizer recognizer(everyNth(3), wrap(fake));
+  for (int n = 0; n < 12; ++n) {
+    const urgr::Recognition r = recognizer.recognize(numberedFrame(n));
+    EXPECT_EQ(r.user_found(), n < 6 || n >= 9) << "frame " << n;
+    if (n >= 6 && n < 9) {
+      EXPECT_EQ(r.user_id, 0) << "the identity lives on (max_missed), unseen";
+    }
+  }
+}
+
+TEST(SearchSchedule, AFrameOfAnotherSizeIsSearchedAtOnce) {
+  FakeDetector fake;
+  urgr::Recognizer recognizer(everyNth(5), wrap(fake));
+  recognizer.recognize(numberedFrame(0));
+  recognizer.recognize(numberedFrame(1));
+  const urgr::Recognition r = recognizer.recognize(numberedFrame(2, cv::Size(800, 600)));
+  EXPECT_EQ(r.search_age_frames, 0);
+  EXPECT_EQ(fake.frames_searched, (std::set<int>{0, 2}));
+}
+
+TEST(SearchSchedule, ResetForgetsTheLastSearch) {
+  FakeDetector fake;
+  urgr::Recognizer recognizer(everyNth(4), wrap(fake));
+  recognizer.recognize(numberedFrame(0));
+  recognizer.recognize(numberedFrame(1));
+  recognizer.reset();
+  EXPECT_EQ(recognizer.recognize(numberedFrame(2)).search_age_frames, 0);
+  EXPECT_EQ(fake.frames_searched, (std::set<int>{0, 2}));
+}
+
+TEST(SearchSchedule, DetectEveryWithTheRealDetectorPredictsTheDemoUserBetweenSearches) {
+  urgr::RecognizerConfig config = everyNth(3);
+  config.detector_model = URGR_SOURCE_DIR "/models/person_detector.onnx";
+  urgr::Recognizer recognizer(config);
+  int predicted_with_user = 0;
+  for (int i = 100; i < 112; ++i) {
+    char name[64];
+    std::snprintf(name, sizeof name, "/test/fixtures/demo/frames/frame_%05d.jpg", i);
+    const cv::Mat frame = cv::imread(std::string(URGR_SOURCE_DIR) + name, cv::IMREAD_COLOR);
+    ASSERT_FALSE(frame.empty()) << name;
+    const urgr::Recognition r = recognizer.recognize(frame);
+    EXPECT_EQ(r.search_age_frames, (i - 100) % 3) << name;
+    if (r.search_age_frames > 0) {
+      EXPECT_TRUE(r.search_regions.empty()) << name;
+      predicted_with_user += r.user_found();
+    }
+  }
+  EXPECT_GE(predicted_with_user, 6) << "the demo user should be predicted on most frames between searches";
+}
+
+TEST(SearchSchedule, AUserMissedIsHandedOverAfterMaxMissedFramesWhateverTheSearchRate) {
+  const cv::Rect2f user(100, 200, 40, 100), bystander(400, 200, 40, 100);
+  bool user_visible = true;
+  urgr::PersonFinderOptions options;
+  options.max_missed = 8;
+  urgr::PersonFinder finder(
+      [&](const cv::Mat&, const cv::Rect& region, float) {
+        std::vector<urgr::PersonDetection> out;
+        if (user_visible && (cv::Rect2f(region) & user).area() >= user.area() * 0.999f) out.push_back({user, 0.9f});
+        if ((cv::Rect2f(region) & bystander).area() >= bystander.area() * 0.999f) out.push_back({bystander, 0.6f});
+        return out;
+      },
+      options);
+  const cv::Mat frame = numberedFrame(0);
+  const int user_id = finder.find(frame).user_id;
+  user_visible = false;
+  // Searches 3 frames apart: missed 3, 6, 9 frames; the user's identity ends after 9 > 8 frames.
+  EXPECT_EQ(finder.find(frame, 3).user_id, user_id);
+  EXPECT_EQ(finder.find(frame, 3).user_id, user_id);
+  const urgr::FoundPeople handed_over = finder.find(frame, 3);
+  EXPECT_NE(handed_over.user_id, user_id) << "counted per search, the lost user would hold on for 27 frames";
+  ASSERT_GE(handed_over.user, 0);
+  EXPECT_EQ(handed_over.persons[static_cast<std::size_t>(handed_over.user)].box, bystander);
+  EXPECT_THROW(finder.find(frame, 0), urgr::Error);
+}
+
+TEST(SearchSchedule, APredictedBoxThatLeavesTheFrameIsNoUser) {
+  urgr::FoundPeople searched;
+  searched.frame = kFrame;
+  searched.persons.push_back({3, cv::Rect2f(600, 200, 30, 80), 0.9f, 4, {10, 0}});
+  searched.user = 0;
+  searched.user_id = 3;
+  const urgr::FoundPeople soon = urgr::predictFound(searched, 2, true);
+  ASSERT_EQ(soon.user, 0);
+  EXPECT_EQ(soon.persons[0].box, cv::Rect2f(620, 200, 30, 80));
+  EXPECT_EQ(soon.frames_since_search, 2);
+  const urgr::FoundPeople gone = urgr::predictFound(searched, 5, true);
+  EXPECT_EQ(gone.user, -1) << "walked out of the picture";
+  EXPECT_TRUE(gone.persons.empty());
+  EXPECT_EQ(gone.user_id, 3);
+  EXPECT_EQ(urgr::predictFound(searched, 5, false).persons[0].box, searched.persons[0].box);
+}
+
+// ---------------------------------------------------------------- asynchronous search
+
+// The fake search: the person of personOn(), seen by the track as moving kStep px per frame.
+// `hold` blocks the search of the frames it names until release(); `fail` makes a search throw;
+// `lose` returns the person without being the user (the user's track lost).
+struct FakeSearch {
+  std::mutex mutex;
+  std::condition_variable changed;
+  std::set<int> hold, fail, lose;
+  std::chrono::milliseconds duration{0};
+  std::vector<std::pair<int, int>> calls;  // (frame, frames_since_last_search)
+
+  urgr::FoundPeople operator()(const cv::Mat& bgr, int frames_since_last_search) {
+    const int n = frameNumber(bgr);
+    {
+      std::unique_lock<std::mutex> lock(mutex);
+      calls.push_back({n, frames_since_last_search});
+      changed.wait(lock, [&] { return !hold.count(n); });
+    }
+    std::this_thread::sleep_for(duration);
+    if (fail.count(n)) throw urgr::Error("detector fell over");
+    urgr::FoundPeople found;
+    found.frame = bgr.size();
+    found.persons.push_back({0, personOn(n), 0.9f, 5, {kStep, 0}});
+    found.user = lose.count(n) ? -1 : 0;
+    found.user_id = lose.count(n) ? -1 : 0;
+    found.people_seen = 1;
+    return found;
+  }
+  void setHold(std::set<int> frames) {
+    {
+      std::lock_guard<std::mutex> lock(mutex);
+      hold = std::move(frames);
+    }
+    changed.notify_all();
+  }
+  void release() { setHold({}); }
+};
+
+struct AsyncRig {
+  explicit AsyncRig(double max_age_s = 0.5) : AsyncRig(max_age_s, [](urgr::Recognizer::Located l) { return l.result; }) {}
+  AsyncRig(double max_age_s, urgr::PipelinedRecognizer::NetStage nets) {
+    urgr::PersonSearchSchedule schedule;
+    schedule.asynchronous = true;
+    schedule.max_age_s = max_age_s;
+    pipeline = std::make_unique<urgr::PipelinedRecognizer>(
+        [this](const cv::Mat& bgr, int since) { return search(bgr, since); },
+        [this](const cv::Mat& bgr, const urgr::CameraIntrinsics* camera, const urgr::FoundPeople& people) {
+          return crop.locateFound(bgr, camera, people);
+        },
+        std::move(nets), schedule, [this](urgr::PipelinedResult&& r) {
+          std::lock_guard<std::mutex> lock(mutex);
+          delivered.push_back(std::move(r));
+        });
+  }
+  ~AsyncRig() { search.release(); }  // a test that failed with a search held must still end
+  /// Waits (up to 10 s) until `count` searches have completed.
+  void awaitSearches(std::uint64_t count) {
+    const auto deadline = Clock::now() + std::chrono::seconds(10);
+    while (pipeline->searchStats()->searched < count && Clock::now() < deadline) {
+      std::this_thread::sleep_for(std::chrono::milliseconds(1));
+    }
+    ASSERT_GE(pipeline->searchStats()->searched, count) << "the search never completed";
+  }
+  const urgr::PipelinedResult& result(std::size_t sequence) {
+    pipeline->flush();
+    std::lock_guard<std::mutex> lock(mutex);
+    return delivered.at(sequence);
+  }
+  const urgr::Recognition& recognition(std::size_t sequence) {
+    const urgr::PipelinedResult& r = result(sequence);
+    EXPECT_TRUE(r.ok()) << r.error;
+    return r.recognition;
+  }
+
+  FakeSearch search;
+  urgr::Recognizer crop{urgr::RecognizerConfig{}};  // no models: locateFound() places the people only
+  std::mutex mutex;
+  std::vector<urgr::PipelinedResult> delivered;
+  std::unique_ptr<urgr::PipelinedRecognizer> pipeline;  // last: stopped before the rest goes
+};
+
+TEST(AsyncSearch, EveryFrameGetsOneResultInOrderWithTheNewestSearchPredictedToIt) {
+  AsyncRig rig;
+  rig.search.duration = std::chrono::milliseconds(40);
+  const int frames = 40;
+  for (int n = 0; n < frames; ++n) {
+    rig.pipeline->submit(numberedFrame(n), nullptr, 500 + n);
+    std::this_thread::sleep_for(std::chrono::milliseconds(8));
+  }
+  rig.pipeline->flush();
+  ASSERT_EQ(rig.delivered.size(), static_cast<std::size_t>(frames));
+  int with_user = 0;
+  for (int n = 0; n < frames; ++n) {
+    SCOPED_TRACE("frame " + std::to_string(n));
+    const urgr::PipelinedResult& r = rig.delivered[static_cast<std::size_t>(n)];
+    EXPECT_EQ(r.sequence, static_cast<std::uint64_t>(n));
+    EXPECT_EQ(r.tag, static_cast<std::uint64_t>(500 + n));
+    ASSERT_TRUE(r.ok()) << r.error;
+    const urgr::Recognition& rec = r.recognition;
+    if (n == 0) {
+      EXPECT_TRUE(rec.search_stale) << "no search has completed for the first frame";
+    }
+    if (!rec.user_found()) continue;
+    ++with_user;
+    EXPECT_FALSE(rec.search_stale);
+    EXPECT_GE(rec.search_age_frames, 1) << "a frame is located before its own search could end";
+    // Constant velocity: the newest search's box moved by its age lands on this frame's person.
+    EXPECT_NEAR(rec.persons[static_cast<std::size_t>(rec.user)].box.x, personOn(n).x, 1e-3);
+    EXPECT_LE(rec.search_age_ms, 500.0);
+  }
+  EXPECT_GE(with_user, frames - 12) << "only the frames before the first search completed may lack the user";
+  const auto stats = rig.pipeline->searchStats();
+  ASSERT_TRUE(stats);
+  EXPECT_EQ(stats->offered, static_cast<std::uint64_t>(frames));
+  EXPECT_LT(stats->searched, static_cast<std::uint64_t>(frames / 2)) << "frames waiting for the search must be dropped";
+  // The search learns how many frames passed since the one it searched before.
+  std::lock_guard<std::mutex> lock(rig.search.mutex);
+  for (std::size_t c = 1; c < rig.search.calls.size(); ++c) {
+    EXPECT_EQ(rig.search.calls[c].second, rig.search.calls[c].first - rig.search.calls[c - 1].first);
+  }
+}
+
+TEST(AsyncSearch, ABoxOlderThanTheLimitIsNeverUsedTheFrameHasNoUser) {
+  AsyncRig rig(0.25);
+  const auto expectNoUser = [&](std::size_t sequence, const char* why) {
+    const urgr::Recognition& r = rig.recognition(sequence);
+    EXPECT_FALSE(r.user_found()) << why;
+    EXPECT_TRUE(r.persons.empty()) << why;
+    EXPECT_TRUE(r.search_stale) << why;
+    EXPECT_GT(r.search_age_ms, 250.0) << why;
+    EXPECT_FALSE(r.classified) << why;
+    EXPECT_EQ(r.scores.gesture, urgr::Gesture::None) << why;
+  };
+  rig.search.setHold({1});
+  rig.pipeline->submit(numberedFrame(0));
+  rig.awaitSearches(1);
+  rig.pipeline->submit(numberedFrame(1));  // located with frame 0's search; its own search is held
+  std::this_thread::sleep_for(std::chrono::milliseconds(400));
+  rig.pipeline->submit(numberedFrame(2));
+  EXPECT_TRUE(rig.recognition(1).user_found());
+  EXPECT_FALSE(rig.recognition(1).search_stale);
+  expectNoUser(2, "the newest search (frame 0's) is 400 ms old while the next one still runs");
+
+  rig.search.release();
+  rig.awaitSearches(3);  // frame 1's, then frame 2's (it waited)
+  rig.search.setHold({3});
+  rig.pipeline->submit(numberedFrame(3));
+  EXPECT_TRUE(rig.recognition(3).user_found()) << "frame 2's search is fresh";
+
+  // A search that ends late is as old as the frame it searched.
+  std::this_thread::sleep_for(std::chrono::milliseconds(400));
+  rig.search.release();
+  rig.awaitSearches(4);
+  rig.pipeline->submit(numberedFrame(4));
+  expectNoUser(4, "frame 3's search has just ended, but frame 3 is 400 ms old");
+
+  for (const auto& r : rig.delivered) {
+    if (r.ok() && r.recognition.user_found()) {
+      EXPECT_LE(r.recognition.search_age_ms, 250.0) << "frame " << r.sequence;
+    }
+  }
+}
+
+TEST(AsyncSearch, AUserTheNewestSearchLostIsNotPredicted) {
+  AsyncRig rig;
+  rig.search.lose = {1};
+  rig.pipeline->submit(numberedFrame(0));
+  rig.awaitSearches(1);
+  rig.pipeline->submit(numberedFrame(1));
+  rig.awaitSearches(2);
+  rig.pipeline->submit(numberedFrame(2));
+  EXPECT_TRUE(rig.recognition(1).user_found());
+  const urgr::Recognition& lost = rig.recognition(2);
+  EXPECT_FALSE(lost.user_found());
+  EXPECT_FALSE(lost.search_stale) << "the search is fresh, it just did not see the user";
+  EXPECT_EQ(lost.persons.size(), 1u) << "the person it saw is still reported";
+}
+
+TEST(AsyncSearch, AFailingSearchIsTheErrorOfTheNextFrameThenNoUserUntilASearchSucceeds) {
+  AsyncRig rig;
+  rig.search.fail = {1};
+  rig.pipeline->submit(numberedFrame(0));
+  rig.awaitSearches(1);
+  rig.pipeline->submit(numberedFrame(1));  // its search throws
+  rig.awaitSearches(2);
+  rig.pipeline->submit(numberedFrame(2));  // the failure's frame: not offered to the search
+  rig.pipeline->submit(numberedFrame(3));  // no user; offered
+  rig.awaitSearches(3);
+  rig.pipeline->submit(numberedFrame(4));
+  EXPECT_TRUE(rig.recognition(1).user_found());
+  const urgr::PipelinedResult& failed = rig.result(2);
+  ASSERT_FALSE(failed.ok());
+  EXPECT_NE(failed.error.find("person search on frame 1 failed: detector fell over"), std::string::npos) << failed.error;
+  const urgr::Recognition& after = rig.recognition(3);
+  EXPECT_FALSE(after.user_found());
+  EXPECT_TRUE(after.search_stale);
+  EXPECT_TRUE(rig.recognition(4).user_found()) << "frame 3's search succeeded";
+  EXPECT_EQ(rig.pipeline->searchStats()->failed, 1u);
+  std::lock_guard<std::mutex> lock(rig.search.mutex);
+  ASSERT_GE(rig.search.calls.size(), 3u);
+  EXPECT_EQ(rig.search.calls[1].first, 1);
+  EXPECT_EQ(rig.search.calls[2], std::make_pair(3, 2)) << "frame 2 (the failure's) was not searched";
+}
+
+TEST(AsyncSearch, BadFramesAreTheirOwnErrorsAndNeverReachTheSearch) {
+  AsyncRig rig;
+  rig.pipeline->submit(cv::Mat());
+  rig.pipeline->submit(cv::Mat(120, 160, CV_8UC1, cv::Scalar(7)));
+  rig.pipeline->submit(numberedFrame(0));
+  rig.pipeline->flush();
+  ASSERT_EQ(rig.delivered.size(), 3u);
+  EXPECT_NE(rig.delivered[0].error.find("empty frame"), std::string::npos) << rig.delivered[0].error;
+  EXPECT_NE(rig.delivered[1].error.find("8-bit 3-channel"), std::string::npos) << rig.delivered[1].error;
+  EXPECT_TRUE(rig.delivered[2].ok());
+  EXPECT_EQ(rig.pipeline->searchStats()->offered, 1u);
+}
+
+TEST(AsyncSearch, ShutdownWithFramesInFlightDeliversEveryFrameAndStopsTheSearch) {
+  std::vector<urgr::PipelinedResult> delivered;
+  const auto start = Clock::now();
+  {
+    AsyncRig rig(0.5, [](urgr::Recognizer::Located located) {
+      std::this_thread::sleep_for(std::chrono::milliseconds(20));
+      return located.result;
+    });
+    rig.search.duration = std::chrono::milliseconds(150);
+    for (int n = 0; n < 8; ++n) rig.pipeline->submit(numberedFrame(n), nullptr, n);
+    rig.pipeline.reset();  // no flush(): a search and nets are running
+    delivered = std::move(rig.delivered);
+  }
+  const double elapsed = std::chrono::duration<double, std::milli>(Clock::now() - start).count();
+  ASSERT_EQ(delivered.size(), 8u);
+  for (std::size_t n = 0; n < delivered.size(); ++n) EXPECT_EQ(delivered[n].tag, n);
+  EXPECT_LT(elapsed, 2000.0) << "shutdown waits for one search and the queued nets, nothing more";
+}
+
+TEST(AsyncSearch, ResetForgetsEverySearch) {
+  AsyncRig rig;
+  rig.pipeline->submit(numberedFrame(0));
+  rig.awaitSearches(1);
+  rig.pipeline->reset();
+  rig.pipeline->submit(numberedFrame(1));
+  EXPECT_TRUE(rig.recognition(1).search_stale) << "a search of before reset() must not place the user";
+}
+
+TEST(AsyncSearch, TheRealPipelineLocatesTheDemoUserOnFramesAtCameraRate) {
+  urgr::RecognizerConfig config;
+  config.detector_model = URGR_SOURCE_DIR "/models/person_detector.onnx";
+  config.search.asynchronous = true;
+  config.search.max_age_s = 5.0;  // sanitizer builds and a loaded machine search slowly
+  std::vector<urgr::PipelinedResult> delivered;
+  {
+    urgr::PipelinedRecognizer pipeline(config, [&](urgr::PipelinedResult&& r) { delivered.push_back(std::move(r)); });
+    for (int i = 100; i < 130; ++i) {
+      char name[64];
+      std::snprintf(name, sizeof name, "/test/fixtures/demo/frames/frame_%05d.jpg", i);
+      pipeline.submit(cv::imread(std::string(URGR_SOURCE_DIR) + name, cv::IMREAD_COLOR));
+      std::this_thread::sleep_for(std::chrono::milliseconds(33));
+    }
+    pipeline.flush();
+    EXPECT_GE(pipeline.searchStats()->searched, 2u);
+  }
+  ASSERT_EQ(delivered.size(), 30u);
+  int with_user = 0;
+  for (const auto& r : delivered) {
+    ASSERT_TRUE(r.ok()) << r.error;
+    with_user += r.recognition.user_found();
+    if (r.recognition.user_found()) {
+      EXPECT_GE(r.recognition.search_age_frames, 1);
+    }
+  }
+  EXPECT_GE(with_user, 10) << "the frames after the first search should have the demo user";
+}
+
+}  // namespace
