@@ -71,7 +71,8 @@ def warm_start(model, checkpoint, task, config):
     if not checkpoint:
         return
     _, state = load_hand_checkpoint(checkpoint, task)
-    if state["config"] != config:
+    defaults = DL if task == "hand_locator" else DC  # checkpoints of older runs lack later keys (fusion)
+    if dict(defaults, **state["config"]) != dict(defaults, **config):
         raise SystemExit(f"--init-from {checkpoint}: its architecture {state['config']} differs from this run's {config}")
     model.load_state_dict(state["model"])
     print(f"initialised from {checkpoint} (epoch {state.get('epoch')}, val {state.get('val', {}).get('metric')})", flush=True)
