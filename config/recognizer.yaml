@@ -7,7 +7,7 @@ nms_threshold: 0.5           # IoU above which overlapping person boxes are merg
 threads: 2                   # OpenCV threads for the nets (the robot's CPU has few cores)
 pipelined: true              # person search | HQ-Net + the classifier of the previous frame on a second thread
 detect_every: 1              # person search on every Nth frame; the frames between get its boxes predicted forward
-predict_motion: true         # between searches move the boxes by their tracks' velocity (false: hold them)
+predict_motion: false        # between searches move the boxes by their tracks' velocity (measured worse: hold them)
 async_search: false          # person search on its own thread on the newest frame (needs pipelined); see PARAMETERS.md
 max_search_age: 0.5          # s, async_search: a frame whose newest search is older has no user (gesture none)
 detector_input_size: 0        # detector net input side; 0 = the sidecar's 416 (320: ~1.7x faster, misses far people)

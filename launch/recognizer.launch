@@ -18,6 +18,7 @@
   <!-- When the person search runs (issue 8); "" = config/recognizer.yaml's value. -->
   <arg name="async_search" default=""/>
   <arg name="detect_every" default=""/>
+  <arg name="tiles_per_frame_tracked" default=""/>
   <arg name="image_transport" default="raw"/>
   <arg name="nodelets" default="false"/>
   <arg name="camera_required" default="false"/>
@@ -43,6 +44,7 @@
       <param name="score_threshold" value="$(arg score_threshold)"/>
       <param if="$(eval arg('async_search') != '')" name="async_search" type="bool" value="$(arg async_search)"/>
       <param if="$(eval arg('detect_every') != '')" name="detect_every" type="int" value="$(arg detect_every)"/>
+      <param if="$(eval arg('tiles_per_frame_tracked') != '')" name="tiles_per_frame_tracked" type="int" value="$(arg tiles_per_frame_tracked)"/>
       <param name="image_transport" value="$(arg image_transport)"/>
     </node>
   </group>
@@ -67,6 +69,7 @@
       <param name="score_threshold" value="$(arg score_threshold)"/>
       <param if="$(eval arg('async_search') != '')" name="async_search" type="bool" value="$(arg async_search)"/>
       <param if="$(eval arg('detect_every') != '')" name="detect_every" type="int" value="$(arg detect_every)"/>
+      <param if="$(eval arg('tiles_per_frame_tracked') != '')" name="tiles_per_frame_tracked" type="int" value="$(arg tiles_per_frame_tracked)"/>
       <param name="image_transport" value="$(arg image_transport)"/>
     </node>
   </group>

@@ -53,7 +53,7 @@ urgr::PersonFinder::DetectFn wrap(FakeDetector& fake) {
   return [&fake](const cv::Mat& bgr, const cv::Rect& region, float threshold) { return fake(bgr, region, threshold); };
 }
 
-urgr::RecognizerConfig everyNth(int n, bool predict_motion = true) {
+urgr::RecognizerConfig everyNth(int n, bool predict_motion = true) {  // the core's default: false
   urgr::RecognizerConfig config;
   config.search.detect_every = n;
   config.search.predict_motion = predict_motion;
@@ -290,6 +290,7 @@ struct AsyncRig {
     urgr::PersonSearchSchedule schedule;
     schedule.asynchronous = true;
     schedule.max_age_s = max_age_s;
+    schedule.predict_motion = true;  // the fake person moves; the boxes must follow
     pipeline = std::make_unique<urgr::PipelinedRecognizer>(
         [this](const cv::Mat& bgr, int since) { return search(bgr, since); },
         [this](const cv::Mat& bgr, const urgr::CameraIntrinsics* camera, const urgr::FoundPeople& people) {

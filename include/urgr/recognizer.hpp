@@ -26,9 +26,12 @@ namespace urgr {
 /// it ~7 ms, so searching less often than every frame lets every camera frame get a gesture.
 struct PersonSearchSchedule {
   // The search runs on every Nth frame only (1 = every frame); on the frames between, the user's box
-  // is the last search's, moved by its track's velocity (deterministic: evaluation, tests).
+  // is the last search's (deterministic: evaluation, tests).
   int detect_every = 1;
-  bool predict_motion = true;  // false: between searches the boxes stay where the search found them
+  // Between searches move the boxes by their tracks' constant-velocity estimate. Off: on the demo
+  // clip the estimate is mostly arm-motion jitter and scene cuts, and held boxes matched the labels
+  // more often (81.2 % vs 79.5 % at detect_every 3; asynchronous user recall 0.62 vs 0.43: README, Speed).
+  bool predict_motion = false;
   // PipelinedRecognizer only: the search runs on its own thread on the newest frame (older ones are
   // dropped, never queued); every frame is located with the newest completed search, predicted
   // forward. Needs detect_every 1.

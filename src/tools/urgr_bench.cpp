@@ -10,7 +10,7 @@
 //
 //   urgr_bench [--models DIR] [--classifier F | --hand-locator F --hand-classifier F]
 //              [--source CLIP|FOLDER | --dataset DIR] [--frames N] [--warmup N] [--threads N] [--pipelined] [--window-input N] [--window-scale S] [--detector-input N]
-//              [--tiles-tracked N] [--full-every N] [--plain] [--detect-every K] [--no-predict-motion]
+//              [--tiles-tracked N] [--full-every N] [--plain] [--detect-every K] [--predict-motion]
 //              [--async [--rate HZ] [--max-search-age S]] [--release-memory] [--reference CMD]
 // --release-memory leaves glibc's default of giving freed memory back (urgr/heap_tuning.hpp).
 #include <sys/resource.h>
@@ -109,7 +109,7 @@ int usage(std::ostream& out, int code) {
   out << "usage: urgr_bench [--models DIR] [--classifier F | --hand-locator F --hand-classifier F]\n"
          "                  [--source CLIP|FOLDER | --dataset DIR] [--frames N] [--warmup N]\n"
          "                  [--threads N] [--pipelined] [--window-input N] [--window-scale S] [--detector-input N]\n"
-         "                  [--tiles-tracked N] [--full-every N] [--plain] [--detect-every K] [--no-predict-motion]\n"
+         "                  [--tiles-tracked N] [--full-every N] [--plain] [--detect-every K] [--predict-motion]\n"
          "                  [--async [--rate HZ (default 30)] [--max-search-age S]] [--release-memory]\n"
          "                  [--reference 'CMD'  (a reference pipeline printing a JSON line with \"fps\")]\n";
   return code;
@@ -157,7 +157,7 @@ int main(int argc, char** argv) {
     else if (arg == "--full-every") config.finder.full_frame_every = integer();
     else if (arg == "--plain") config.finder.small_person_search = false;
     else if (arg == "--detect-every") config.search.detect_every = integer();
-    else if (arg == "--no-predict-motion") config.search.predict_motion = false;
+    else if (arg == "--predict-motion") config.search.predict_motion = true;
     else if (arg == "--async") config.search.asynchronous = pipelined = true;
     else if (arg == "--rate") rate_hz = std::atof(value().c_str());
     else if (arg == "--max-search-age") config.search.max_age_s = std::atof(value().c_str());

@@ -61,7 +61,7 @@ void usage(std::ostream& out) {
          "                 [--image-topic T] [--label-topic T]\n"
          "                 [--camera-info-topic T] [--bins LIST] [--split S] [--hfov-deg D]\n"
          "                 [--threads N] [--no-plots] [--detect-every K | --async [--rate HZ] [--max-search-age S]]\n"
-         "                 [--no-predict-motion]\n"
+         "                 [--predict-motion] [--tiles-tracked N]\n"
          "  --bag FILE           rosbag with images and urgr/GestureLabel ground truth (same header.stamp)\n"
          "  --dataset DIR        dataset folder: images + labels.jsonl (training/README.md)\n"
          "  --out DIR            report folder (default: urgr_eval_report)\n"
@@ -78,11 +78,12 @@ void usage(std::ostream& out) {
          "  --sequence           dataset: records are consecutive frames of one clip (keep tracking the user\n"
          "                       between them); by default each image is recognized on its own\n"
          "  --detect-every K     the person search on every Kth frame only; the frames between get the last\n"
-         "                       search's boxes moved by their tracks' velocity (default 1: every frame)\n"
-         "  --no-predict-motion  with --detect-every/--async: the boxes stay where the search found them\n"
+         "                       search's boxes (default 1: every frame)\n"
+         "  --predict-motion     with --detect-every/--async: move those boxes by their tracks' velocity\n"
          "  --async              dataset --sequence: the person search on its own thread (as urgr_node's\n"
          "                       ~async_search), frames handed over at --rate HZ (default 30) in real time\n"
          "  --max-search-age S   --async: a frame whose newest search is older has no user (default 0.5)\n"
+         "  --tiles-tracked N    zoomed tiles per search while the user is tracked (~tiles_per_frame_tracked)\n"
          "  --hfov-deg D         without camera_info: assume a pinhole camera of this field of view (default 65)\n"
          "  --threads N          OpenCV threads (default 0 = OpenCV's choice)\n"
          "  --no-plots           do not run scripts/plot_report.py\n"
@@ -101,6 +102,7 @@ struct Options {
   bool sequence = false;  // dataset: the records are consecutive frames (keep tracking between them)
   urgr::PersonSearchSchedule search;
   double rate_hz = 30;    // --async: frames handed over at this rate, as by a camera
+  std::optional<int> tiles_per_frame_tracked;
 };
 
 std::string rooted(const std::string& topic) { return topic.empty() || topic[0] == '/' ? topic : "/" + topic; }
@@ -592,10 +594,12 @@ int main(int argc, char** argv) {
       o.threads = args.integer(0, 64);
     } else if (arg == "--no-plots") {
       o.plots = false;
+    } else if (arg == "--tiles-tracked") {
+      o.tiles_per_frame_tracked = args.integer(0, 64);
     } else if (arg == "--detect-every") {
       o.search.detect_every = args.integer(1, 1000);
-    } else if (arg == "--no-predict-motion") {
-      o.search.predict_motion = false;
+    } else if (arg == "--predict-motion") {
+      o.search.predict_motion = true;
     } else if (arg == "--async") {
       o.search.asynchronous = true;
     } else if (arg == "--rate") {
@@ -638,13 +642,15 @@ int main(int argc, char** argv) {
   o.classifier_flags.apply("urgr_eval", o.models_dir, config);
   config.detector.threads = o.threads;
   config.search = o.search;
+  if (o.tiles_per_frame_tracked) config.finder.tiles_per_frame_tracked = *o.tiles_per_frame_tracked;
   if (o.threads > 0) cv::setNumThreads(o.threads);
 
   json context;
   context["tool"] = "urgr_eval";
   context["mode"] = o.bag.empty() ? "dataset" : "bag";
   context["sequence"] = !o.bag.empty() || o.sequence;
-  context["search"] = {{"detect_every", o.search.detect_every}, {"predict_motion", o.search.predict_motion},
+  context["search"] = {{"tiles_per_frame_tracked", config.finder.tiles_per_frame_tracked},
+                       {"detect_every", o.search.detect_every}, {"predict_motion", o.search.predict_motion},
                        {"asynchronous", o.search.asynchronous}, {"max_age_s", o.search.max_age_s},
                        {"rate_hz", o.search.asynchronous ? json(o.rate_hz) : json(nullptr)}};
   context["input"] = fs::absolute(o.bag.empty() ? o.dataset : o.bag).string();
