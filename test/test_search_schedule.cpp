@@ -346,18 +346,19 @@ TEST(AsyncSearch, EveryFrameGetsOneResultInOrderWithTheNewestSearchPredictedToIt
     EXPECT_EQ(r.tag, static_cast<std::uint64_t>(500 + n));
     ASSERT_TRUE(r.ok()) << r.error;
     const urgr::Recognition& rec = r.recognition;
-    if (n == 0) {
-      EXPECT_TRUE(rec.search_stale) << "no search has completed for the first frame";
-    }
     if (!rec.user_found()) continue;
     ++with_user;
     EXPECT_FALSE(rec.search_stale);
-    EXPECT_GE(rec.search_age_frames, 1) << "a frame is located before its own search could end";
+    if (n == 0) {
+      EXPECT_EQ(rec.search_age_frames, 0) << "the first frame waits for its own search: there is no other";
+    } else {
+      EXPECT_GE(rec.search_age_frames, 1) << "a frame is located before its own search could end";
+    }
     // Constant velocity: the newest search's box moved by its age lands on this frame's person.
     EXPECT_NEAR(rec.persons[static_cast<std::size_t>(rec.user)].box.x, personOn(n).x, 1e-3);
     EXPECT_LE(rec.search_age_ms, 500.0);
   }
-  EXPECT_GE(with_user, frames - 12) << "only the frames before the first search completed may lack the user";
+  EXPECT_EQ(with_user, frames) << "40 ms searches are never older than the 0.5 s limit";
   const auto stats = rig.pipeline->searchStats();
   ASSERT_TRUE(stats);
   EXPECT_EQ(stats->offered, static_cast<std::uint64_t>(frames));
@@ -381,8 +382,7 @@ TEST(AsyncSearch, ABoxOlderThanTheLimitIsNeverUsedTheFrameHasNoUser) {
     EXPECT_EQ(r.scores.gesture, urgr::Gesture::None) << why;
   };
   rig.search.setHold({1});
-  rig.pipeline->submit(numberedFrame(0));
-  rig.awaitSearches(1);
+  rig.pipeline->submit(numberedFrame(0));  // its own search: there is no other
   rig.pipeline->submit(numberedFrame(1));  // located with frame 0's search; its own search is held
   std::this_thread::sleep_for(std::chrono::milliseconds(400));
   rig.pipeline->submit(numberedFrame(2));
@@ -390,23 +390,32 @@ TEST(AsyncSearch, ABoxOlderThanTheLimitIsNeverUsedTheFrameHasNoUser) {
   EXPECT_FALSE(rig.recognition(1).search_stale);
   expectNoUser(2, "the newest search (frame 0's) is 400 ms old while the next one still runs");
 
-  rig.search.release();
-  rig.awaitSearches(3);  // frame 1's, then frame 2's (it waited)
-  rig.search.setHold({3});
-  rig.pipeline->submit(numberedFrame(3));
-  EXPECT_TRUE(rig.recognition(3).user_found()) << "frame 2's search is fresh";
-
   // A search that ends late is as old as the frame it searched.
-  std::this_thread::sleep_for(std::chrono::milliseconds(400));
-  rig.search.release();
-  rig.awaitSearches(4);
-  rig.pipeline->submit(numberedFrame(4));
-  expectNoUser(4, "frame 3's search has just ended, but frame 3 is 400 ms old");
+  rig.search.setHold({2});  // frame 1's search ends, frame 2's (waiting) is held
+  rig.awaitSearches(2);
+  rig.pipeline->submit(numberedFrame(3));
+  expectNoUser(3, "frame 1's search has just ended, but frame 1 is 400 ms old");
 
+  rig.search.release();
+  rig.awaitSearches(3);
   for (const auto& r : rig.delivered) {
     if (r.ok() && r.recognition.user_found()) {
       EXPECT_LE(r.recognition.search_age_ms, 250.0) << "frame " << r.sequence;
     }
+  }
+}
+
+TEST(AsyncSearch, ACameraSlowerThanTheLimitGetsEachFrameItsOwnSearch) {
+  AsyncRig rig(0.1);
+  for (int n = 0; n < 4; ++n) {
+    rig.pipeline->submit(numberedFrame(n));
+    std::this_thread::sleep_for(std::chrono::milliseconds(200));  // the search is idle long before
+  }
+  for (std::size_t n = 0; n < 4; ++n) {
+    const urgr::Recognition& r = rig.recognition(n);
+    EXPECT_TRUE(r.user_found()) << "frame " << n;
+    EXPECT_EQ(r.search_age_frames, 0) << "frame " << n << ": the previous frame's search is 200 ms old";
+    EXPECT_FALSE(r.search_stale) << "frame " << n;
   }
 }
 
@@ -425,30 +434,30 @@ TEST(AsyncSearch, AUserTheNewestSearchLostIsNotPredicted) {
   EXPECT_EQ(lost.persons.size(), 1u) << "the person it saw is still reported";
 }
 
-TEST(AsyncSearch, AFailingSearchIsTheErrorOfTheNextFrameThenNoUserUntilASearchSucceeds) {
+TEST(AsyncSearch, AFailingSearchIsTheErrorOfTheNextFrameOrOfItsOwnFrame) {
   AsyncRig rig;
-  rig.search.fail = {1};
+  rig.search.fail = {1, 3};
   rig.pipeline->submit(numberedFrame(0));
-  rig.awaitSearches(1);
-  rig.pipeline->submit(numberedFrame(1));  // its search throws
+  rig.pipeline->submit(numberedFrame(1));  // located with frame 0's search; its own search throws
   rig.awaitSearches(2);
   rig.pipeline->submit(numberedFrame(2));  // the failure's frame: not offered to the search
-  rig.pipeline->submit(numberedFrame(3));  // no user; offered
-  rig.awaitSearches(3);
-  rig.pipeline->submit(numberedFrame(4));
+  rig.pipeline->submit(numberedFrame(3));  // nothing usable, the search idle: its own search, which throws
+  rig.pipeline->submit(numberedFrame(4));  // the same, and this one succeeds
   EXPECT_TRUE(rig.recognition(1).user_found());
   const urgr::PipelinedResult& failed = rig.result(2);
   ASSERT_FALSE(failed.ok());
   EXPECT_NE(failed.error.find("person search on frame 1 failed: detector fell over"), std::string::npos) << failed.error;
-  const urgr::Recognition& after = rig.recognition(3);
-  EXPECT_FALSE(after.user_found());
-  EXPECT_TRUE(after.search_stale);
-  EXPECT_TRUE(rig.recognition(4).user_found()) << "frame 3's search succeeded";
-  EXPECT_EQ(rig.pipeline->searchStats()->failed, 1u);
+  const urgr::PipelinedResult& own_failure = rig.result(3);
+  ASSERT_FALSE(own_failure.ok());
+  EXPECT_NE(own_failure.error.find("person search on frame 3 failed"), std::string::npos) << own_failure.error;
+  const urgr::Recognition& after = rig.recognition(4);
+  EXPECT_TRUE(after.user_found());
+  EXPECT_EQ(after.search_age_frames, 0);
+  EXPECT_EQ(rig.pipeline->searchStats()->failed, 2u);
   std::lock_guard<std::mutex> lock(rig.search.mutex);
-  ASSERT_GE(rig.search.calls.size(), 3u);
-  EXPECT_EQ(rig.search.calls[1].first, 1);
+  ASSERT_EQ(rig.search.calls.size(), 4u);
   EXPECT_EQ(rig.search.calls[2], std::make_pair(3, 2)) << "frame 2 (the failure's) was not searched";
+  EXPECT_EQ(rig.search.calls[3].first, 4);
 }
 
 TEST(AsyncSearch, BadFramesAreTheirOwnErrorsAndNeverReachTheSearch) {
@@ -486,39 +495,53 @@ TEST(AsyncSearch, ShutdownWithFramesInFlightDeliversEveryFrameAndStopsTheSearch)
 TEST(AsyncSearch, ResetForgetsEverySearch) {
   AsyncRig rig;
   rig.pipeline->submit(numberedFrame(0));
-  rig.awaitSearches(1);
+  rig.pipeline->submit(numberedFrame(1));  // located with frame 0's search
+  EXPECT_EQ(rig.recognition(1).search_age_frames, 1);
   rig.pipeline->reset();
-  rig.pipeline->submit(numberedFrame(1));
-  EXPECT_TRUE(rig.recognition(1).search_stale) << "a search of before reset() must not place the user";
+  rig.pipeline->submit(numberedFrame(2));
+  EXPECT_EQ(rig.recognition(2).search_age_frames, 0) << "a search of before reset() must not place the user";
 }
 
 TEST(AsyncSearch, TheRealPipelineLocatesTheDemoUserOnFramesAtCameraRate) {
   urgr::RecognizerConfig config;
   config.detector_model = URGR_SOURCE_DIR "/models/person_detector.onnx";
   config.search.asynchronous = true;
-  config.search.max_age_s = 5.0;  // sanitizer builds and a loaded machine search slowly
+  config.search.max_age_s = 10.0;  // sanitizer builds and a loaded machine search slowly
+  std::vector<cv::Mat> frames;
+  for (int i = 100; i < 130; ++i) {  // the user at 8 m, standing
+    char name[64];
+    std::snprintf(name, sizeof name, "/test/fixtures/demo/frames/frame_%05d.jpg", i);
+    frames.push_back(cv::imread(std::string(URGR_SOURCE_DIR) + name, cv::IMREAD_COLOR));
+    ASSERT_FALSE(frames.back().empty()) << name;
+  }
   std::vector<urgr::PipelinedResult> delivered;
   {
     urgr::PipelinedRecognizer pipeline(config, [&](urgr::PipelinedResult&& r) { delivered.push_back(std::move(r)); });
-    for (int i = 100; i < 130; ++i) {
-      char name[64];
-      std::snprintf(name, sizeof name, "/test/fixtures/demo/frames/frame_%05d.jpg", i);
-      pipeline.submit(cv::imread(std::string(URGR_SOURCE_DIR) + name, cv::IMREAD_COLOR));
+    // Camera pace until three searches have ended (or 20 s: then the checks below fail).
+    const auto deadline = Clock::now() + std::chrono::seconds(20);
+    for (std::size_t n = 0; pipeline.searchStats()->searched < 3 && Clock::now() < deadline; ++n) {
+      pipeline.submit(frames[n % frames.size()]);
       std::this_thread::sleep_for(std::chrono::milliseconds(33));
     }
     pipeline.flush();
-    EXPECT_GE(pipeline.searchStats()->searched, 2u);
+    EXPECT_GE(pipeline.searchStats()->searched, 3u);
+    EXPECT_EQ(delivered.size(), pipeline.searchStats()->offered) << "one result per frame, every frame searchable";
   }
-  ASSERT_EQ(delivered.size(), 30u);
-  int with_user = 0;
-  for (const auto& r : delivered) {
-    ASSERT_TRUE(r.ok()) << r.error;
-    with_user += r.recognition.user_found();
-    if (r.recognition.user_found()) {
-      EXPECT_GE(r.recognition.search_age_frames, 1);
+  std::size_t first_fresh = delivered.size(), with_user = 0;
+  for (std::size_t n = 0; n < delivered.size(); ++n) {
+    ASSERT_TRUE(delivered[n].ok()) << delivered[n].error;
+    const urgr::Recognition& r = delivered[n].recognition;
+    EXPECT_EQ(delivered[n].sequence, n);
+    if (!r.search_stale && first_fresh == delivered.size()) first_fresh = n;
+    if (r.user_found()) {
+      ++with_user;
+      if (n > 0) {
+        EXPECT_GE(r.search_age_frames, 1) << "only the first frame waits for its own search";
+      }
     }
   }
-  EXPECT_GE(with_user, 10) << "the frames after the first search should have the demo user";
+  ASSERT_LT(first_fresh, delivered.size()) << "no search ever placed the user";
+  EXPECT_GE(2 * with_user, delivered.size() - first_fresh) << "the demo user should be on most frames after the first search";
 }
 
 }  // namespace

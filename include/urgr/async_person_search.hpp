@@ -54,6 +54,11 @@ class AsyncPersonSearch {
   void offer(const cv::Mat& bgr, std::uint64_t frame, Clock::time_point offered);
   /// The newest completed search.
   Completed newest() const;
+  /// No frame waiting, no search running.
+  bool idle() const;
+  /// offer(), then waits for that frame's search and returns it. Call it only when idle() (from the
+  /// one thread that offers frames, so nothing can slip in between).
+  Completed searchAndWait(const cv::Mat& bgr, std::uint64_t frame, Clock::time_point offered);
   /// Waits until the search thread has taken and finished every frame offered so far.
   void waitIdle();
   /// waitIdle(), then forgets every search (the next one starts a new sequence).

@@ -7,8 +7,9 @@
 // Asynchronous search (config.search.asynchronous): the person search leaves the frame's path and
 // runs on a third thread (AsyncPersonSearch) on the newest frame; submit() locates each frame with the
 // newest completed search's boxes predicted forward to it (predictFound) and crops it, the worker runs
-// the nets. A frame whose newest search is older than search.max_age_s, failed, or lost the user has no
-// user: gesture NONE, as when nobody is there, so the behaviour layer stops the robot.
+// the nets. While a search runs, a frame whose newest search is older than search.max_age_s, failed,
+// or lost the user has no user: gesture NONE, as when nobody is there, so the behaviour layer stops
+// the robot. With no search running and none usable, the frame waits for its own search.
 #pragma once
 
 #include <chrono>
@@ -70,9 +71,11 @@ class PipelinedRecognizer {
   /// the worker has not yet taken the previous frame (at most two frames in flight). A bad frame is
   /// not thrown here: its result carries the error, in its place. Throws urgr::Error when the result
   /// callback threw on an earlier frame (that frame's result was not delivered).
-  /// Asynchronous search: the frame is located with the newest completed search (never waits for
-  /// one) and then offered to the search; a search that threw is the error of the first frame
-  /// located after it (the frames after that have no user until a search succeeds).
+  /// Asynchronous search: the frame is located with the newest completed search (it does not wait for
+  /// a search in progress) and then offered to the search; a search that threw is the error of the
+  /// first frame located after it. When no search is usable (none yet, too old, failed) and none is
+  /// running, the frame waits for its own search instead (the first frame, a slow camera): one
+  /// search's latency, and a user on single images.
   std::uint64_t submit(const cv::Mat& bgr, const CameraIntrinsics* camera = nullptr, std::uint64_t tag = 0);
 
   /// Waits until every submitted frame has been delivered. Throws as submit().

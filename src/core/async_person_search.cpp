@@ -38,6 +38,19 @@ AsyncPersonSearch::Completed AsyncPersonSearch::newest() const {
   return newest_;
 }
 
+bool AsyncPersonSearch::idle() const {
+  std::lock_guard<std::mutex> lock(mutex_);
+  return !waiting_ && !searching_;
+}
+
+AsyncPersonSearch::Completed AsyncPersonSearch::searchAndWait(const cv::Mat& bgr, std::uint64_t frame,
+                                                              Clock::time_point offered) {
+  offer(bgr, frame, offered);
+  std::unique_lock<std::mutex> lock(mutex_);
+  changed_.wait(lock, [&] { return newest_.id != 0 && newest_.frame == frame; });
+  return newest_;
+}
+
 void AsyncPersonSearch::waitIdle() {
   std::unique_lock<std::mutex> lock(mutex_);
   changed_.wait(lock, [&] { return !waiting_ && !searching_; });

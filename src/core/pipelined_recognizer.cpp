@@ -119,21 +119,35 @@ std::optional<AsyncPersonSearch::Stats> PipelinedRecognizer::searchStats() const
 Recognizer::Located PipelinedRecognizer::locateWithNewestSearch(const cv::Mat& bgr, const CameraIntrinsics* camera,
                                                                 std::uint64_t sequence,
                                                                 std::chrono::steady_clock::time_point now) {
-  const AsyncPersonSearch::Completed newest = search_->newest();
-  const double age_ms = std::chrono::duration<double, std::milli>(now - newest.offered).count();
-  if (newest.id != 0 && !newest.ok() && newest.id != reported_failure_) {
-    reported_failure_ = newest.id;
-    throw Error("person search on frame " + std::to_string(newest.frame) + " failed: " + newest.error);
+  AsyncPersonSearch::Completed newest = search_->newest();
+  const auto failed = [&](const AsyncPersonSearch::Completed& search) {
+    reported_failure_ = search.id;
+    return Error("person search on frame " + std::to_string(search.frame) + " failed: " + search.error);
+  };
+  if (newest.id != 0 && !newest.ok() && newest.id != reported_failure_) throw failed(newest);
+  const auto usable = [&](const AsyncPersonSearch::Completed& search) {
+    const double age_ms = std::chrono::duration<double, std::milli>(now - search.offered).count();
+    return search.id != 0 && search.ok() && age_ms <= 1000.0 * schedule_.max_age_s && search.people.frame == bgr.size();
+  };
+  bool searched_now = false;
+  if (!usable(newest) && search_->idle()) {
+    // Nothing usable, and the search has nothing to do: the first frame, a camera slower than the
+    // search, or a gap in the frames. This frame's own search costs only latency here, and gives it
+    // a user where the rule above would give none.
+    locate_found_(bgr, camera, FoundPeople{});  // a bad frame throws here and never reaches the search
+    newest = search_->searchAndWait(bgr, sequence, now);
+    if (!newest.ok()) throw failed(newest);
+    searched_now = true;
   }
-  const bool usable = newest.id != 0 && newest.ok() && age_ms <= 1000.0 * schedule_.max_age_s && newest.people.frame == bgr.size();
   FoundPeople people;  // nobody, unless the newest search is usable
   people.frame = bgr.size();
   if (newest.id != 0) people.frames_since_search = static_cast<int>(sequence - newest.frame);
-  if (usable) people = predictFound(newest.people, static_cast<int>(sequence - newest.frame), schedule_.predict_motion);
+  const bool fresh = usable(newest);
+  if (fresh) people = predictFound(newest.people, static_cast<int>(sequence - newest.frame), schedule_.predict_motion);
   Recognizer::Located located = locate_found_(bgr, camera, people);  // throws on a bad frame: it is not searched
-  located.result.search_stale = !usable;
-  if (newest.id != 0) located.result.search_age_ms = age_ms;
-  search_->offer(bgr, sequence, now);
+  located.result.search_stale = !fresh;
+  if (newest.id != 0) located.result.search_age_ms = std::chrono::duration<double, std::milli>(now - newest.offered).count();
+  if (!searched_now) search_->offer(bgr, sequence, now);
   return located;
 }
 
