@@ -6,9 +6,13 @@ score_threshold: 0.35        # person detector confidence to keep a box
 nms_threshold: 0.5           # IoU above which overlapping person boxes are merged
 threads: 2                   # OpenCV threads for the nets (the robot's CPU has few cores)
 pipelined: true              # person search | HQ-Net + the classifier of the previous frame on a second thread
-detect_every: 1              # person search on every Nth frame; the frames between get its boxes predicted forward
+# When the person search runs (README, Speed): every 3rd frame with one zoomed tile per search while
+# the user is tracked was measured better than every frame with one tile on every axis (accuracy on two
+# demo clips 83.7 % vs 80.0 %, live graph 13.4 vs 2.6 gestures/s, p95 latency 295 vs 650 ms).
+detect_every: 3              # person search on every Nth frame; the frames between get the last search's boxes
+tiles_per_frame_tracked: 0   # zoomed tiles per search while the user is tracked (1: more bystanders found, slower)
 predict_motion: false        # between searches move the boxes by their tracks' velocity (measured worse: hold them)
-async_search: false          # person search on its own thread on the newest frame (needs pipelined); see PARAMETERS.md
+async_search: false          # person search on its own thread: every frame a gesture (needs pipelined, detect_every 1)
 max_search_age: 0.5          # s, async_search: a frame whose newest search is older has no user (gesture none)
 detector_input_size: 0        # detector net input side; 0 = the sidecar's 416 (320: ~1.7x faster, misses far people)
 small_person_search: true     # zoomed tiles + a window around the tracked user (finds 25 m users)

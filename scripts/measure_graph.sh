@@ -4,7 +4,7 @@
 #   scripts/measure_graph.sh [BUILD_DIR] [SECONDS=30] [RATE=30] [extra recognizer.launch args, e.g. nodelets:=true]
 # URGR_MODELS=DIR takes the nets from DIR instead of models/ (e.g. make_test_models.py --default-architecture).
 # The gesture classifier is DIR's gvit.onnx, else its hand stage (hand_locator.onnx + hand_classifier.onnx),
-# as the tools choose. The person search schedule: e.g. async_search:=true or detect_every:=3.
+# as the tools choose. The person search schedule: e.g. async_search:=true detect_every:=1, or detect_every:=1.
 set -eo pipefail
 build=${1:-build-urgr}; seconds=${2:-30}; rate=${3:-30}
 shift $(( $# < 3 ? $# : 3 )) || true

@@ -362,12 +362,24 @@ TEST(AsyncSearch, EveryFrameGetsOneResultInOrderWithTheNewestSearchPredictedToIt
   const auto stats = rig.pipeline->searchStats();
   ASSERT_TRUE(stats);
   EXPECT_EQ(stats->offered, static_cast<std::uint64_t>(frames));
-  EXPECT_LT(stats->searched, static_cast<std::uint64_t>(frames / 2)) << "frames waiting for the search must be dropped";
   // The search learns how many frames passed since the one it searched before.
   std::lock_guard<std::mutex> lock(rig.search.mutex);
   for (std::size_t c = 1; c < rig.search.calls.size(); ++c) {
     EXPECT_EQ(rig.search.calls[c].second, rig.search.calls[c].first - rig.search.calls[c - 1].first);
   }
+}
+
+TEST(AsyncSearch, FramesWaitingForTheSearchAreDroppedOnlyTheNewestIsSearched) {
+  AsyncRig rig;
+  rig.search.setHold({1});
+  rig.pipeline->submit(numberedFrame(0));
+  for (int n = 1; n < 10; ++n) rig.pipeline->submit(numberedFrame(n));  // 2..9 arrive while 1 is searched
+  rig.search.release();
+  rig.awaitSearches(3);
+  std::lock_guard<std::mutex> lock(rig.search.mutex);
+  ASSERT_EQ(rig.search.calls.size(), 3u);
+  EXPECT_EQ(rig.search.calls[1].first, 1);
+  EXPECT_EQ(rig.search.calls[2], std::make_pair(9, 8)) << "2..8 must be dropped, never queued";
 }
 
 TEST(AsyncSearch, ABoxOlderThanTheLimitIsNeverUsedTheFrameHasNoUser) {
