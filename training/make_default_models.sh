@@ -23,8 +23,11 @@ SR_MEMO_DRAWS=${SR_MEMO_DRAWS:-3}
 EXPORT=${EXPORT:-1}
 MIN_EXPORT_VAL_ACC=${MIN_EXPORT_VAL_ACC:-0.9}   # a weaker classifier is kept in RUNS_DIR, not shipped
 CLASSIFIER=${CLASSIFIER:-hand}
-EPOCHS_LOCATOR=${EPOCHS_LOCATOR:-5}
-EPOCHS_HAND=${EPOCHS_HAND:-8}
+# The shipped locator had 12 epochs in all (5 + 2 + 3 + 2, warm-started on the growing train split:
+# training/experiments/2026-12-hands/hand{1,5,6,8}.sh) and was still improving; the classifier's val
+# accuracy peaked after 1-2 epochs (models/README.md 'Training').
+EPOCHS_LOCATOR=${EPOCHS_LOCATOR:-12}
+EPOCHS_HAND=${EPOCHS_HAND:-2}
 mkdir -p "$data" "$runs"
 stage() { echo "=== $(date -u +%H:%M:%S) $*"; }
 
@@ -46,7 +49,8 @@ if [[ "$CLASSIFIER" == hand ]]; then
   # shellcheck disable=SC2046
   nice -n 10 $PY "$root/training/train_hand.py" --stage classifier --data "$data" --cache "$cache" \
     --out "$runs/hand_classifier" --locator "$runs/hand_locator/best.pt" --epochs "$EPOCHS_HAND" --workers 1 \
-    --no-progress $(resume "$runs/hand_classifier")
+    --fusion sum --aux-weight 1.0 --feature-drop 0 --true-centre-fraction 0 --hand-side 0.45 --centre-jitter 0.06 \
+    --no-hand-flip --no-progress $(resume "$runs/hand_classifier")
   for split in val test; do
     stage "evaluate the hand stage on $split"
     nice -n 10 $PY "$root/training/evaluate.py" --data "$data" --split $split --cache "$cache" \

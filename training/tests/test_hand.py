@@ -152,6 +152,34 @@ class HandDatasetTest(unittest.TestCase):
         self.assertTrue(torch.all((peaks > 0) & (peaks <= 1)))
 
 
+class TrainHandCommandTest(unittest.TestCase):
+    """train_hand.py end to end on a tiny set, with the classifier flags make_default_models.sh uses:
+    a locator, a sum-fusion classifier on it, and a warm start of the locator from the first."""
+
+    def test_both_stages_train_and_a_warm_start_continues(self):
+        import train_hand
+        folder = tempfile.mkdtemp(prefix="urgr_train_hand_cmd_")
+        self.addCleanup(shutil.rmtree, folder, ignore_errors=True)
+        data, runs = os.path.join(folder, "data"), os.path.join(folder, "runs")
+        generate(data, per_class=4, seed=7)
+        add_hand_boxes(data)
+        common = ["--data", data, "--cache", os.path.join(folder, "cache"), "--max-steps", "2", "--batch-size", "4",
+                  "--no-progress", "--threads", "1", "--warmup-steps", "1"]
+        small = ["--locator-size", "32", "--stem-channels", "4,8", "--deep-channels", "8,8"]
+        train_hand.main(["--stage", "locator", "--out", os.path.join(runs, "loc")] + small + common)
+        locator = os.path.join(runs, "loc", "best.pt")
+        train_hand.main(["--stage", "classifier", "--out", os.path.join(runs, "cls"), "--locator", locator,
+                         "--hand-size", "16", "--hand-channels", "4,4,8,8", "--hidden", "8", "--fusion", "sum",
+                         "--aux-weight", "1.0", "--feature-drop", "0", "--true-centre-fraction", "0",
+                         "--hand-side", "0.45", "--centre-jitter", "0.06", "--no-hand-flip"] + common)
+        state = torch.load(os.path.join(runs, "cls", "best.pt"), map_location="cpu")
+        self.assertEqual(state["config"]["fusion"], "sum")
+        self.assertEqual(state["hand_crop"]["side_over_box_height"], 0.45)
+        train_hand.main(["--stage", "locator", "--out", os.path.join(runs, "loc2"), "--init-from", locator]
+                        + small + common)
+        self.assertTrue(os.path.isfile(os.path.join(runs, "loc2", "best.pt")))
+
+
 class SumFusionTest(unittest.TestCase):
     def setUp(self):
         torch.manual_seed(0)
