@@ -6,9 +6,9 @@ score_threshold: 0.35        # person detector confidence to keep a box
 nms_threshold: 0.5           # IoU above which overlapping person boxes are merged
 threads: 2                   # OpenCV threads for the nets (the robot's CPU has few cores)
 pipelined: true              # person search | HQ-Net + the classifier of the previous frame on a second thread
-# When the person search runs (README, Speed): every 3rd frame with one zoomed tile per search while
+# When the person search runs (README, Speed): every 3rd frame with no zoomed tile per search while
 # the user is tracked was measured better than every frame with one tile on every axis (accuracy on two
-# demo clips 83.7 % vs 80.0 %, live graph 13.4 vs 2.6 gestures/s, p95 latency 295 vs 650 ms).
+# demo clips 86.3 % vs 83.7 %, live graph 11-13 vs 2.5-3.7 gestures/s, p95 latency 295-389 vs 504-654 ms).
 detect_every: 3              # person search on every Nth frame; the frames between get the last search's boxes
 tiles_per_frame_tracked: 0   # zoomed tiles per search while the user is tracked (1: more bystanders found, slower)
 predict_motion: false        # between searches move the boxes by their tracks' velocity (measured worse: hold them)
