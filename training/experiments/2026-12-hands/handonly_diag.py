@@ -1,35 +1,54 @@
 #!/usr/bin/python3
-"""Diagnostic (session 4): accuracy of a sum-fusion hand classifier's two heads apart (hand-only,
-person-only) and together on val, per distance bin, at the located and at the labelled hand centres.
-Usage: handonly_diag.py LOCATOR.pt CLASSIFIER.pt DATA CACHE (person-only is meaningful for sum fusion only)."""
+"""Diagnostic (session 4): accuracy of a hand classifier's heads apart (hand-only; person-only, which
+means something for --fusion sum only) and together on val, per distance bin, at the located and at
+the labelled hand centres. The hand crop (side, input size) is the classifier checkpoint's own.
+Usage: handonly_diag.py LOCATOR.pt CLASSIFIER.pt DATA CACHE"""
+import os
 import sys
 
 import numpy as np
 import torch
-sys.path.insert(0, "/work/main/training")
-torch.set_num_threads(1)
-from urgr_train.hand_stage import load_hand_checkpoint, classifier_dataset
-from urgr_train.hand_dataset import HandClassifierDataset, hand_centre
-from urgr_train.engine import validation_loader
-LOC, CLS, DATA, CACHE = sys.argv[1:5]
-loc,_=load_hand_checkpoint(LOC,'hand_locator')
-cls,_=load_hand_checkpoint(CLS,'hand_classifier')
-ds,located=classifier_dataset(DATA,'val',loc,64,0.45,a=6.5,cache_dir=CACHE)
-def run(dataset):
-    out=[]
+
+sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", ".."))
+from urgr_train.dataset import DISTANCE_BINS, distance_bin  # noqa: E402
+from urgr_train.engine import validation_loader  # noqa: E402
+from urgr_train.hand_dataset import HandClassifierDataset, hand_centre  # noqa: E402
+from urgr_train.hand_stage import classifier_dataset, load_hand_checkpoint  # noqa: E402
+
+
+def predictions(classifier, dataset):
+    """[N, 4]: arg-max of the logits, of the hand head, of the rest (logits - hand head), label."""
+    rows = []
     with torch.no_grad():
-        for b in validation_loader(dataset,64,0):
-            logits,hand=cls(b['hand'],b['features'],with_aux=True)
-            out.append(torch.stack([logits.argmax(1),hand.argmax(1),(logits-hand).argmax(1),b['label']],1))
-    return torch.cat(out).numpy()
-recs=ds.records
-lab=np.array([hand_centre(r) if hand_centre(r) else located[0][i].tolist() for i,r in enumerate(recs)])
-ds_lab=HandClassifierDataset(DATA,'val',64,0.45,(lab,located[1]),a=6.5,records=recs,cache_dir=CACHE)
-bins=[2,5,10,15,20,25,28.1]
-for name,d in (('located',ds),('labelled',ds_lab)):
-    r=run(d)
-    print(name,'all: full %.3f hand-only %.3f person-only %.3f'%tuple((r[:,k]==r[:,3]).mean() for k in range(3)))
-    dist=np.array([x['distance_m'] for x in recs])
-    for i in range(6):
-        m=(dist>=bins[i])&(dist<bins[i+1])
-        print('  %s-%s m n=%d full %.3f hand %.3f person %.3f'%(bins[i],bins[i+1],m.sum(),*((r[m,k]==r[m,3]).mean() for k in range(3))))
+        for batch in validation_loader(dataset, 64, 0):
+            logits, hand = classifier(batch["hand"], batch["features"], with_aux=True)
+            rows.append(torch.stack([logits.argmax(1), hand.argmax(1), (logits - hand).argmax(1), batch["label"]], 1))
+    return torch.cat(rows).numpy()
+
+
+def main(locator_path, classifier_path, data, cache):
+    torch.set_num_threads(1)
+    locator, _ = load_hand_checkpoint(locator_path, "hand_locator")
+    classifier, state = load_hand_checkpoint(classifier_path, "hand_classifier")
+    size, side = state["config"]["image_size"], state["hand_crop"]["side_over_box_height"]
+    located_set, located = classifier_dataset(data, "val", locator, size, side, a=6.5, cache_dir=cache)
+    records = located_set.records
+    labelled = np.array([hand_centre(r) or located[0][i].tolist() for i, r in enumerate(records)])
+    labelled_set = HandClassifierDataset(data, "val", size, side, (labelled, located[1]), a=6.5, records=records,
+                                         cache_dir=cache)
+    bins = np.array([distance_bin(r["distance_m"]) for r in records], dtype=object)
+    for name, dataset in (("located", located_set), ("labelled", labelled_set)):
+        rows = predictions(classifier, dataset)
+        right = rows[:, :3] == rows[:, 3:4]
+        print(f"{name} all: full {right[:, 0].mean():.3f} hand-only {right[:, 1].mean():.3f} "
+              f"person-only {right[:, 2].mean():.3f}")
+        for low, high in DISTANCE_BINS:
+            m = bins == f"{low}-{high}"
+            print(f"  {low}-{high} m n={m.sum()} full {right[m, 0].mean():.3f} hand {right[m, 1].mean():.3f} "
+                  f"person {right[m, 2].mean():.3f}")
+
+
+if __name__ == "__main__":
+    if len(sys.argv) != 5:
+        raise SystemExit(__doc__)
+    main(*sys.argv[1:5])
