@@ -262,6 +262,8 @@ if(CATKIN_ENABLE_TESTING)
   add_dependencies(tests urgr_image urgr_detector_eval urgr_dataset_bag urgr_eval)
   add_test(NAME tools_cli
     COMMAND /usr/bin/python3 ${PROJECT_SOURCE_DIR}/test/tools_cli_test.py $<TARGET_FILE_DIR:urgr_image>)
+  # The speed reference of urgr_bench (issue 8): hand stage timed on the frames with a person, bad sidecars named.
+  add_test(NAME reference_pipeline COMMAND /usr/bin/python3 ${PROJECT_SOURCE_DIR}/test/reference_pipeline_test.py)
   # The colour classifier as a file for the live evaluator rostest.
   set(URGR_EVAL_TEST_MODELS_DIR ${CMAKE_BINARY_DIR}/test_models_eval)
   add_custom_command(
