@@ -6,6 +6,7 @@
 #include <fstream>
 #include <functional>
 #include <numeric>
+#include <tuple>
 
 #include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
@@ -200,6 +201,58 @@ TEST(HandLocator, CellCentresTileTheCropRegionRowMajor) {
   EXPECT_DOUBLE_EQ(last.y, 210 - 0.5 / g * 160);
 }
 
+// A 5 x 5 heat map, all cells at -inf-like logits but those given; cell (row, col).
+std::vector<float> heatOf(int grid, std::initializer_list<std::tuple<int, int, float>> cells) {
+  std::vector<float> heat(static_cast<std::size_t>(grid * grid), -30.0f);
+  for (const auto& [row, col, logit] : cells) heat[static_cast<std::size_t>(row * grid + col)] = logit;
+  return heat;
+}
+
+TEST(HeatPeakPoint, RadiusZeroIsTheFirstArgMaxCellCentre) {
+  urgr::HandLocator locator(kLocator);
+  const int g = locator.grid();
+  const cv::Rect region(100, 50, 80, 160);
+  std::vector<float> heat(static_cast<std::size_t>(g * g), 0.0f);
+  heat[static_cast<std::size_t>(g + 2)] = 3.0f;
+  heat[static_cast<std::size_t>(2 * g + 1)] = 3.0f;  // an equal later maximum: the first one wins
+  const cv::Point2d p = urgr::heatPeakPoint(heat, g, region, 0);
+  EXPECT_EQ(p, locator.cellCentre(g + 2, region));
+}
+
+TEST(HeatPeakPoint, WindowMeanLiesBetweenTwoEqualCellsAndIgnoresCellsOutsideTheWindow) {
+  const cv::Rect region(0, 0, 50, 100);  // 5 x 5 grid: cells 10 px wide, 20 px tall
+  // Equal logits in (2, 1) and (2, 2): the mean is on their shared edge, x = 2 cells, y = 2.5 cells.
+  // (0, 4) is strong but 3 columns away, outside a radius-1 window.
+  const std::vector<float> heat = heatOf(5, {{2, 1, 4.0f}, {2, 2, 4.0f}, {0, 4, 3.9f}});
+  const cv::Point2d p = urgr::heatPeakPoint(heat, 5, region, 1);
+  EXPECT_NEAR(p.x, 20.0, 1e-9);
+  EXPECT_NEAR(p.y, 50.0, 1e-9);
+  // With radius 3 the far cell is in the window and pulls the mean up and to the right.
+  const cv::Point2d wide = urgr::heatPeakPoint(heat, 5, region, 3);
+  EXPECT_GT(wide.x, 20.5);
+  EXPECT_LT(wide.y, 49.0);
+}
+
+TEST(HeatPeakPoint, WindowIsClippedAtTheGridEdge) {
+  const cv::Rect region(10, 20, 50, 50);
+  // Peak in the corner cell (0, 0) with weight e^0, its right neighbour e^-ln3 = 1/3: u = (0.5 + 1.5/3) / (4/3).
+  const std::vector<float> heat = heatOf(5, {{0, 0, 0.0f}, {0, 1, -static_cast<float>(std::log(3.0))}});
+  const cv::Point2d p = urgr::heatPeakPoint(heat, 5, region, 2);
+  EXPECT_NEAR(p.x, 10 + (0.5 + 1.5 / 3.0) / (4.0 / 3.0) * 10, 1e-5);
+  EXPECT_NEAR(p.y, 20 + 0.5 * 10, 1e-4);  // the -30 cells weigh ~e^-30
+}
+
+TEST(HeatPeakPoint, BadInputIsAnError) {
+  const cv::Rect region(0, 0, 10, 10);
+  EXPECT_NE(errorOf([&] { urgr::heatPeakPoint(std::vector<float>(24, 0.0f), 5, region, 1); }).find("24 values"),
+            std::string::npos);
+  EXPECT_NE(errorOf([&] { urgr::heatPeakPoint(std::vector<float>(25, 0.0f), 5, region, -1); }).find("radius"),
+            std::string::npos);
+  std::vector<float> heat(25, 0.0f);
+  heat[7] = NAN;
+  EXPECT_NE(errorOf([&] { urgr::heatPeakPoint(heat, 5, region, 1); }).find("non-finite"), std::string::npos);
+}
+
 // ------------------------------------------------------------------------------------- sidecars
 
 TEST(HandStageSidecars, FeatureCountsThatDifferAreRefusedNamingBothFiles) {
@@ -222,6 +275,10 @@ TEST(HandStageSidecars, MissingOrWrongBlocksAreNamed) {
       {"hand_classifier.json", [](json& d) { d["hand_crop"]["rule"] = "diag_over_a"; }, "hand_crop.rule"},
       {"hand_classifier.json", [](json& d) { d["hand_crop"]["side_over_box_height"] = 0; }, "hand_crop.side_over_box_height"},
       {"hand_classifier.json", [](json& d) { d["hand_crop"]["border"] = "constant"; }, "hand_crop.border"},
+      {"hand_classifier.json", [](json& d) { d["hand_crop"]["centre"] = "soft_argmax"; }, "hand_crop.centre"},
+      {"hand_classifier.json", [](json& d) { d["hand_crop"].erase("window_radius"); }, "hand_crop.window_radius"},
+      {"hand_classifier.json", [](json& d) { d["hand_crop"]["window_radius"] = 0; }, "hand_crop.window_radius"},
+      {"hand_classifier.json", [](json& d) { d["hand_crop"]["window_radius"] = 40; }, "grid"},
       {"hand_classifier.json", [](json& d) { d.erase("inputs"); }, "\"inputs\""},
       {"hand_classifier.json", [](json& d) { d["inputs"]["person_features"]["size"] = -3; }, "inputs.person_features.size"},
       {"hand_classifier.json", [](json& d) { d.erase("classes"); }, "classes"},
@@ -306,7 +363,8 @@ ExpectedHand expectedHand(const cv::Mat& frame, const urgr::Recognition& r, doub
   urgr::HandClassifier classifier(kClassifier);
   const cv::Rect2f box = r.persons[static_cast<std::size_t>(r.user)].box;
   const cv::Mat crop = urgr::cropUser(frame, box, locator.inputSize(), crop_ratio);
-  const urgr::HandLocation location = locator.locate(crop, urgr::cropRegion(box, frame.size(), crop_ratio));
+  const urgr::HandLocation location =
+      locator.locate(crop, urgr::cropRegion(box, frame.size(), crop_ratio), classifier.centreWindowRadius());
   const cv::Rect region = urgr::handRegion(location.centre, box.height, classifier.sideOverBoxHeight());
   return {region, classifier.classify(urgr::cropHand(frame, region, classifier.inputSize()), location.features)};
 }

@@ -153,12 +153,14 @@ def breakdown(rows, records, confidences=None):
 
 def evaluate_hand_stage(args):
     """The hand stage as the runtime runs it: located hand -> hand crop -> classifier."""
+    from urgr_train.hand_dataset import window_radius_of
     from urgr_train.hand_stage import classifier_dataset, hit_rate, load_hand_checkpoint
     locator, _ = load_hand_checkpoint(args.hand_locator, "hand_locator")
     net, state = load_hand_checkpoint(args.hand_classifier, "hand_classifier")
     side = state["hand_crop"]["side_over_box_height"]
     dataset, (centres, _, _, person_logits) = classifier_dataset(
-        args.data, args.split, locator, state["config"]["image_size"], side, args.crop_a, args.cache)
+        args.data, args.split, locator, state["config"]["image_size"], side, args.crop_a, args.cache,
+        window_radius=window_radius_of(state["hand_crop"]))
     rows, confidences = [], []
     with torch.no_grad():
         for batch in validation_loader(dataset, args.batch_size, 0):

@@ -21,7 +21,7 @@ import torch.nn.functional as F
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 from urgr_train import GESTURES, engine  # noqa: E402
-from urgr_train.hand_dataset import HandLocatorDataset  # noqa: E402
+from urgr_train.hand_dataset import HandLocatorDataset, centre_rule  # noqa: E402
 from urgr_train.hand_models import (DEFAULT_HAND_CLASSIFIER as DC, DEFAULT_HAND_LOCATOR as DL,  # noqa: E402
                                     DEFAULT_HAND_SIDE, FUSIONS, build_hand_classifier, build_hand_locator)
 from urgr_train.hand_stage import HIT_RADIUS, classifier_dataset, hit_rate, load_hand_checkpoint, locate  # noqa: E402
@@ -51,6 +51,9 @@ def parse_args(argv=None):
     h.add_argument("--true-centre-fraction", type=float, default=0.5,
                    help="classifier: share of training crops around the labelled hand instead of the located one")
     h.add_argument("--centre-jitter", type=float, default=0.12, help="classifier: centre noise, x crop side (sigma)")
+    h.add_argument("--centre-window", type=int, default=0,
+                   help="classifier: the located centre is the softmax-weighted mean of the heat map's cells within "
+                        "this many cells of the peak (0: the peak cell's centre); hand_dataset.heat_peak_point")
     h.add_argument("--no-hand-flip", action="store_true", help="classifier: no horizontal flips of the hand crop")
     h.add_argument("--aux-weight", type=float, default=0.5,
                    help="classifier: weight of the hand-only auxiliary head's loss (0: no auxiliary head)")
@@ -120,8 +123,10 @@ def train_classifier(args, ctx):
     train_set, _ = classifier_dataset(args.data, args.train_split, locator, args.hand_size, args.hand_side,
                                       augment=not args.no_augment, seed=args.seed,
                                       true_centre_fraction=args.true_centre_fraction,
-                                      centre_jitter=args.centre_jitter, flip=not args.no_hand_flip, **common)
-    val_set, _ = classifier_dataset(args.data, args.val_split, locator, args.hand_size, args.hand_side, **common)
+                                      centre_jitter=args.centre_jitter, flip=not args.no_hand_flip,
+                                      window_radius=args.centre_window, **common)
+    val_set, _ = classifier_dataset(args.data, args.val_split, locator, args.hand_size, args.hand_side,
+                                    window_radius=args.centre_window, **common)
     val_loader = engine.validation_loader(val_set, 64, 0)
 
     def step_loss(net, batch):
@@ -142,7 +147,7 @@ def train_classifier(args, ctx):
 
     meta = {"task": "hand_classifier", "kind": "hand_classifier", "config": cfg, "classes": list(GESTURES),
             "hand_crop": {"rule": "square_side_over_box_height", "side_over_box_height": args.hand_side,
-                          "centre": "hand_locator_argmax", "border": "replicate"},
+                          **centre_rule(args.centre_window), "border": "replicate"},
             "locator": {"checkpoint": os.path.abspath(args.locator), "epoch": loc_state.get("epoch"),
                         "val": loc_state.get("val"), "config": loc_state["config"]},
             "data": dataset_description(args.data, len(train_set), len(val_set))}

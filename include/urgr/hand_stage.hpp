@@ -17,12 +17,21 @@
 namespace urgr {
 
 struct HandLocation {
-  cv::Point2d centre;                 // frame pixels: the point of the heat map's peak cell
+  cv::Point2d centre;                 // frame pixels: the heat map's peak (heatPeakPoint(), the classifier's rule)
   int cell = -1;                      // the peak's row-major index (row = y), first maximum on ties
   float confidence = 0;               // the peak's softmax probability over the grid (diagnostic)
   std::vector<float> features;        // the locator's `features`, as the hand classifier takes them
   std::vector<float> person_logits;   // the locator's guess from the person crop alone (diagnostic)
 };
+
+/// The frame point of a G x G heat map's peak over `crop_region` (the hand classifier sidecar's
+/// `hand_crop.centre`): the first arg-max cell's centre for window_radius 0 ("hand_locator_argmax");
+/// for r > 0 ("hand_locator_window_mean") the softmax-weighted mean of the cell centres in the
+/// (2r+1)^2 window around that cell, clipped at the grid's edge (training/urgr_train/hand_dataset.py
+/// heat_peak_point, the same). The cell centre alone is up to ~0.7 cell off the hand; the window
+/// mean lets the hand crop be centred finer than the grid. Throws urgr::Error on a heat map that is
+/// not G*G finite values or a negative radius.
+cv::Point2d heatPeakPoint(const std::vector<float>& heatmap, int grid, const cv::Rect& crop_region, int window_radius);
 
 /// models/hand_locator.onnx: person crop -> heat map over a G x G grid laid over the crop region,
 /// person-crop logits and features.
@@ -37,8 +46,9 @@ class HandLocator {
   /// crop (any size; resized to the input as in training): what the parity tests compare.
   std::vector<cv::Mat> forwardTensors(const cv::Mat& crop_bgr);
 
-  /// The hand in a person crop cut from `crop_region` (frame pixels, urgr::cropRegion()).
-  HandLocation locate(const cv::Mat& crop_bgr, const cv::Rect& crop_region);
+  /// The hand in a person crop cut from `crop_region` (frame pixels, urgr::cropRegion()); its centre
+  /// by heatPeakPoint() with `window_radius`.
+  HandLocation locate(const cv::Mat& crop_bgr, const cv::Rect& crop_region, int window_radius = 0);
 
   /// The frame point cell (row i, col j) stands for: (x0 + (j + 0.5) / G * w, y0 + (i + 0.5) / G * h).
   cv::Point2d cellCentre(int cell, const cv::Rect& crop_region) const;
@@ -70,6 +80,9 @@ class HandClassifier {
   GestureScores classify(const cv::Mat& hand_bgr, const std::vector<float>& person_features);
 
   double sideOverBoxHeight() const { return side_over_box_height_; }
+  /// The heat-map peak rule it was trained on (hand_crop.centre): 0 for "hand_locator_argmax", else
+  /// hand_crop.window_radius of "hand_locator_window_mean".
+  int centreWindowRadius() const { return centre_window_radius_; }
   int inputSize() const { return sidecar_.input.width; }
   int featureSize() const { return feature_size_; }
   const ModelSidecar& sidecar() const { return sidecar_; }
@@ -81,6 +94,7 @@ class HandClassifier {
   std::string output_name_;
   int feature_size_ = 0;
   double side_over_box_height_ = 0;
+  int centre_window_radius_ = 0;
 };
 
 /// A part of a frame kept for the hand crop: `pixels` copied from `origin` of a frame of `frame_size`.
@@ -101,7 +115,8 @@ struct LocatedHand {
 class HandStage {
  public:
   /// Loads both models. Throws urgr::Error naming the file(s) when one fails to load or they do not
-  /// fit (the locator's feature count differs from the classifier's person_features size).
+  /// fit (the locator's feature count differs from the classifier's person_features size, or the
+  /// classifier's centre window does not fit in the locator's grid).
   HandStage(const std::string& locator_onnx, const std::string& classifier_onnx);
 
   /// The part of `frame` any hand crop of a user in `crop_region` with a box `box_height` px tall can

@@ -106,7 +106,38 @@ cv::Point2d HandLocator::cellCentre(int cell, const cv::Rect& crop_region) const
           crop_region.y + (row + 0.5) / grid_ * crop_region.height};
 }
 
-HandLocation HandLocator::locate(const cv::Mat& crop_bgr, const cv::Rect& crop_region) {
+cv::Point2d heatPeakPoint(const std::vector<float>& heatmap, int grid, const cv::Rect& crop_region, int window_radius) {
+  if (grid <= 0 || heatmap.size() != static_cast<std::size_t>(grid) * static_cast<std::size_t>(grid)) {
+    throw Error("heat map peak: " + std::to_string(heatmap.size()) + " values for a grid of " + std::to_string(grid));
+  }
+  if (window_radius < 0) throw Error("heat map peak: window radius must be >= 0, got " + std::to_string(window_radius));
+  for (float v : heatmap) {
+    if (!std::isfinite(v)) throw Error("heat map peak: non-finite heat map");
+  }
+  const int cell = static_cast<int>(std::max_element(heatmap.begin(), heatmap.end()) - heatmap.begin());
+  const int row = cell / grid;
+  const int col = cell % grid;
+  double u = col + 0.5;
+  double v = row + 0.5;
+  if (window_radius > 0) {
+    const double peak = heatmap[static_cast<std::size_t>(cell)];
+    double total = 0, sum_u = 0, sum_v = 0;
+    for (int r = std::max(0, row - window_radius); r <= std::min(grid - 1, row + window_radius); ++r) {
+      for (int c = std::max(0, col - window_radius); c <= std::min(grid - 1, col + window_radius); ++c) {
+        // The softmax over the grid up to a factor that cancels in the mean; <= 1, so no overflow.
+        const double weight = std::exp(static_cast<double>(heatmap[static_cast<std::size_t>(r * grid + c)]) - peak);
+        total += weight;
+        sum_u += weight * (c + 0.5);
+        sum_v += weight * (r + 0.5);
+      }
+    }
+    u = sum_u / total;  // total >= 1: the peak cell's own weight
+    v = sum_v / total;
+  }
+  return {crop_region.x + u / grid * crop_region.width, crop_region.y + v / grid * crop_region.height};
+}
+
+HandLocation HandLocator::locate(const cv::Mat& crop_bgr, const cv::Rect& crop_region, int window_radius) {
   if (crop_region.empty()) throw Error("hand locator: empty crop region");
   const std::vector<cv::Mat> outputs = forwardTensors(crop_bgr);
   const std::vector<float> heatmap = values(outputs[0]);
@@ -119,7 +150,7 @@ HandLocation HandLocator::locate(const cv::Mat& crop_bgr, const cv::Rect& crop_r
   double sum = 0;
   for (float v : heatmap) sum += std::exp(static_cast<double>(v) - *peak);
   location.confidence = static_cast<float>(1.0 / sum);
-  location.centre = cellCentre(location.cell, crop_region);
+  location.centre = heatPeakPoint(heatmap, grid_, crop_region, window_radius);
   location.person_logits = values(outputs[1]);
   location.features = values(outputs[2]);
   return location;
@@ -137,7 +168,13 @@ HandClassifier::HandClassifier(const std::string& onnx_path)
   }
   const json& hand_crop = block(sidecar_, "hand_crop");
   requireText(sidecar_, hand_crop, "rule", "hand_crop.", "square_side_over_box_height");
-  requireText(sidecar_, hand_crop, "centre", "hand_crop.", "hand_locator_argmax");
+  const std::string centre = requireText(sidecar_, hand_crop, "centre", "hand_crop.");
+  if (centre == "hand_locator_window_mean") {
+    centre_window_radius_ = positiveInt(sidecar_, hand_crop, "window_radius", "hand_crop.");
+  } else if (centre != "hand_locator_argmax") {
+    fail(sidecar_, "\"hand_crop.centre\" must be \"hand_locator_argmax\" or \"hand_locator_window_mean\", got \"" +
+                       centre + "\"");
+  }
   requireText(sidecar_, hand_crop, "border", "hand_crop.", "replicate");
   if (!hand_crop.contains("side_over_box_height") || !hand_crop["side_over_box_height"].is_number() ||
       !(hand_crop["side_over_box_height"].get<double>() > 0.0) || !(hand_crop["side_over_box_height"].get<double>() <= 10.0)) {
@@ -188,6 +225,11 @@ HandStage::HandStage(const std::string& locator_onnx, const std::string& classif
                 classifier_.sidecar().path + " takes " + std::to_string(classifier_.featureSize()) +
                 " person_features: export the two from one training run");
   }
+  if (2 * classifier_.centreWindowRadius() + 1 > locator_.grid()) {
+    throw Error("hand stage: the hand classifier " + classifier_.sidecar().path + " takes centres of a window of radius " +
+                std::to_string(classifier_.centreWindowRadius()) + " cells, wider than the hand locator " +
+                locator_.sidecar().path + "'s " + std::to_string(locator_.grid()) + "-cell grid");
+  }
 }
 
 FramePart HandStage::keepFramePart(const cv::Mat& frame, const cv::Rect& crop_region, double box_height) const {
@@ -203,7 +245,7 @@ FramePart HandStage::keepFramePart(const cv::Mat& frame, const cv::Rect& crop_re
 LocatedHand HandStage::locateHand(const cv::Mat& person_crop, const cv::Rect& crop_region, double box_height,
                                   const FramePart& frame_part) {
   LocatedHand hand;
-  hand.location = locator_.locate(person_crop, crop_region);
+  hand.location = locator_.locate(person_crop, crop_region, classifier_.centreWindowRadius());
   hand.region = handRegion(hand.location.centre, box_height, classifier_.sideOverBoxHeight());
   hand.crop = cropHand(frame_part.pixels, hand.region, classifier_.inputSize(), frame_part.origin, frame_part.frame_size);
   return hand;
@@ -216,7 +258,10 @@ GestureScores HandStage::classify(const LocatedHand& hand) {
 std::string HandStage::describe() const {
   std::ostringstream line;
   line << "hand stage: locator " << locator_.sidecar().onnx_file << " (" << locator_.grid() << "x" << locator_.grid()
-       << " heat map) -> hand crop " << classifier_.sideOverBoxHeight() << " x box height -> hand classifier "
+       << " heat map, centre " << (classifier_.centreWindowRadius() > 0
+                                        ? "window mean r=" + std::to_string(classifier_.centreWindowRadius())
+                                        : std::string("arg-max cell"))
+       << ") -> hand crop " << classifier_.sideOverBoxHeight() << " x box height -> hand classifier "
        << classifier_.sidecar().onnx_file << " (" << classifier_.inputSize() << " px, " << classifier_.featureSize()
        << " person features)";
   return line.str();

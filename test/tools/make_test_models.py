@@ -26,6 +26,7 @@ REPO = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__)
 sys.path.insert(0, os.path.join(REPO, "training"))
 from urgr_train.export import build_sidecar, export_and_verify, sharpen_attention, write_sidecar  # noqa: E402
 from urgr_train.crop import crop_hand, crop_person, hand_rect  # noqa: E402
+from urgr_train.hand_dataset import heat_peak_point  # noqa: E402
 from urgr_train.hand_models import (DEFAULT_HAND_CLASSIFIER, DEFAULT_HAND_LOCATOR, DEFAULT_HAND_SIDE,  # noqa: E402
                                     build_hand_classifier, build_hand_locator)
 from urgr_train.models import DEFAULT_GVIT, DEFAULT_HQNET, build_classifier, build_hqnet  # noqa: E402
@@ -38,6 +39,9 @@ TINY_HQNET = {"width": 4, "edge_width": 4, "latent": [4, 8, 8], "attn_heads": 2,
 TINY_HAND_LOCATOR = {"image_size": 32, "stem_channels": [4, 8], "deep_channels": [8, 12]}
 TINY_HAND_CLASSIFIER = {"image_size": 16, "channels": [4, 8, 8, 8], "hidden": 8, "dropout": 0.0}
 ATTENTION_GAIN = 64.0
+# The test hand classifier takes window-mean centres (as the shipped one may), so the whole-stage
+# parity test covers that rule; the arg-max rule is covered by the unit tests of urgr::heatPeakPoint.
+TEST_CENTRE_WINDOW = 2
 
 # (centre, box height, side_over_box_height, output size) on a 64 x 48 frame: inside, every edge and
 # corner past the frame, a square larger than the frame, halves in both roundings, the 1-px minimum,
@@ -94,8 +98,8 @@ def write_hand_crop_cases(out_dir, seed):
 def write_hand_stage_case(out_dir, locator, classifier, side_over_box_height, seed):
     """hand_stage_case.json: the whole hand stage in PyTorch on a seeded frame whose person box is the
     whole frame (the Recognizer without a detector): the hand square and the logits the C++ side must
-    give. Frames whose heat-map peak is within 1e-3 of the runner-up are skipped (float noise could
-    move an argmax that close)."""
+    give, the centre by the window-mean rule (TEST_CENTRE_WINDOW). Frames whose heat-map peak is
+    within 1e-3 of the runner-up are skipped (float noise could move an argmax that close)."""
     import cv2
     from urgr_train.preprocess import to_tensor
     width, height = 120, 160
@@ -112,9 +116,8 @@ def write_hand_stage_case(out_dir, locator, classifier, side_over_box_height, se
     else:
         raise RuntimeError("no frame with a clear heat-map peak for hand_stage_case.json")
     cell = int(heat[0].argmax())
-    row, col = divmod(cell, locator.grid)
     # The crop region of a whole-frame box is the frame (clamped), so the cell centres span the frame.
-    centre = ((col + 0.5) / locator.grid * width, (row + 0.5) / locator.grid * height)
+    centre = heat_peak_point(heat[0], box, locator.grid, TEST_CENTRE_WINDOW)
     rect = hand_rect(centre, height, side_over_box_height)
     hand = crop_hand(frame, rect, classifier.image_size)
     with torch.no_grad():
@@ -183,7 +186,7 @@ def make_hand_stage(out_dir, fixture_dir, seed, size, default_architecture, desc
                                 provenance={"exported_by": "test/tools/make_test_models.py",
                                             "opencv_max_abs_diff": report["opencv_max_abs_diff"]},
                                 grid=getattr(model, "grid", None), feature_size=model.feature_size,
-                                side_over_box_height=DEFAULT_HAND_SIDE)
+                                side_over_box_height=DEFAULT_HAND_SIDE, centre_window_radius=TEST_CENTRE_WINDOW)
         write_sidecar(os.path.join(out_dir, f"{name}.json"), sidecar)
         written.append(onnx_path)
         features = model.feature_size

@@ -159,6 +159,20 @@ class HandExportTest(unittest.TestCase):
         self.assertEqual(classifier["hand_crop"]["side_over_box_height"], 0.3, "the checkpoint's, not the default")
         self.assertEqual(classifier["training"]["locator"]["checkpoint"], "/runs/hand_locator/best.pt")
         self.assertEqual(read_json(os.path.join(out, "hand_locator.json"))["output"]["grid"], 8)
+        self.assertEqual(classifier["hand_crop"]["centre"], "hand_locator_argmax")
+        # A classifier trained on window-mean centres keeps its rule in the sidecar.
+        windowed = self._checkpoint("hand_classifier", 0.95)
+        state = torch.load(windowed, map_location="cpu")
+        state["hand_crop"].update(centre="hand_locator_window_mean", window_radius=2)
+        torch.save(state, windowed)
+        export_onnx.main(["--checkpoint", windowed, "--out-dir", out, "--fixture-dir", ""])
+        hand_crop = read_json(os.path.join(out, "hand_classifier.json"))["hand_crop"]
+        self.assertEqual((hand_crop["centre"], hand_crop["window_radius"]), ("hand_locator_window_mean", 2))
+        state["hand_crop"]["centre"] = "soft_argmax"
+        torch.save(state, windowed)
+        with self.assertRaises(SystemExit) as refused:
+            export_onnx.main(["--checkpoint", windowed, "--out-dir", out, "--fixture-dir", ""])
+        self.assertIn("soft_argmax", str(refused.exception))
 
     def test_min_val_accuracy_gates_the_hand_classifier(self):
         out = os.path.join(self.dir, "models")

@@ -2,6 +2,7 @@
 the heat-map target and its arg-max read-back, cached hand crops equal to crops of the image files,
 and a locator -> classifier training round on a tiny set."""
 import json
+import math
 import os
 import shutil
 import sys
@@ -16,7 +17,8 @@ sys.path.insert(0, os.path.dirname(HERE))
 sys.path.insert(0, HERE)
 from tiny_dataset import FRAME_W, generate  # noqa: E402
 from urgr_train.crop import crop_hand, hand_rect, round_half_up  # noqa: E402
-from urgr_train.hand_dataset import HandClassifierDataset, HandLocatorDataset, heat_argmax_point, heat_target  # noqa: E402
+from urgr_train.hand_dataset import (HandClassifierDataset, HandLocatorDataset, centre_rule, heat_argmax_point,  # noqa: E402
+                                     heat_peak_point, heat_target, window_radius_of)
 from urgr_train.hand_models import build_hand_classifier, build_hand_locator  # noqa: E402
 from urgr_train.hand_stage import hit_rate, locate  # noqa: E402
 
@@ -85,6 +87,52 @@ class HeatTargetTest(unittest.TestCase):
         torch.testing.assert_close(flipped.view(24, 24), plain.view(24, 24).flip(1))
         self.assertFalse(heat_target(None, rect, 24, False)[1])
         self.assertFalse(heat_target((120.0, 30.0), rect, 24, False)[1])
+
+
+class HeatPeakPointTest(unittest.TestCase):
+    """The window-mean centre (C++ urgr::heatPeakPoint has the same cases in test_hand_stage.cpp)."""
+
+    def test_radius_zero_is_the_arg_max_cell_centre(self):
+        heat = torch.zeros(25)
+        heat[7] = heat[11] = 2.0  # equal maxima: the first
+        self.assertEqual(heat_peak_point(heat, (0, 0, 50, 100), 5, 0), (25.0, 30.0))
+        self.assertEqual(heat_peak_point(heat, (0, 0, 50, 100), 5, 0), heat_argmax_point(heat, (0, 0, 50, 100), 5))
+
+    def test_window_mean_between_two_equal_cells_and_clipped_at_the_edge(self):
+        heat = torch.full((25,), -30.0)
+        heat[2 * 5 + 1] = heat[2 * 5 + 2] = 4.0
+        heat[0 * 5 + 4] = 3.9  # outside a radius-1 window
+        x, y = heat_peak_point(heat, (0, 0, 50, 100), 5, 1)
+        self.assertAlmostEqual(x, 20.0, places=9)
+        self.assertAlmostEqual(y, 50.0, places=9)
+        x_wide, y_wide = heat_peak_point(heat, (0, 0, 50, 100), 5, 3)
+        self.assertGreater(x_wide, 20.5)
+        self.assertLess(y_wide, 49.0)
+        corner = torch.full((25,), -30.0)
+        corner[0], corner[1] = 0.0, -math.log(3.0)
+        x, y = heat_peak_point(corner, (10, 20, 50, 50), 5, 2)
+        self.assertAlmostEqual(x, 10 + (0.5 + 1.5 / 3) / (4 / 3) * 10, places=5)
+        self.assertAlmostEqual(y, 25.0, places=4)
+
+    def test_a_blob_between_cells_is_found_finer_than_the_grid(self):
+        rect = (0, 0, 96, 96)
+        true = (41.3, 58.9)  # 4 px cells: 0.7 and 0.2 cells off the nearest cell centre
+        target, _ = heat_target(true, rect, 24, flip=False)
+        logits = torch.log(target.clamp_min(1e-30))
+        argmax = heat_argmax_point(logits, rect, 24)
+        refined = heat_peak_point(logits, rect, 24, 2)
+        self.assertLess(math.dist(refined, true), 0.5 * math.dist(argmax, true))
+
+    def test_centre_rule_round_trips_and_refuses_unknown_rules(self):
+        for radius in (0, 1, 2):
+            self.assertEqual(window_radius_of(centre_rule(radius)), radius)
+        self.assertEqual(window_radius_of({}), 0, "older checkpoints: the arg-max cell")
+        for bad in ({"centre": "soft_argmax"}, {"centre": "hand_locator_window_mean"},
+                    {"centre": "hand_locator_window_mean", "window_radius": 0}):
+            with self.assertRaises(ValueError):
+                window_radius_of(bad)
+        with self.assertRaises(ValueError):
+            centre_rule(-1)
 
 
 class HandDatasetTest(unittest.TestCase):
@@ -171,10 +219,12 @@ class TrainHandCommandTest(unittest.TestCase):
         train_hand.main(["--stage", "classifier", "--out", os.path.join(runs, "cls"), "--locator", locator,
                          "--hand-size", "16", "--hand-channels", "4,4,8,8", "--hidden", "8", "--fusion", "sum",
                          "--aux-weight", "1.0", "--feature-drop", "0", "--true-centre-fraction", "0",
-                         "--hand-side", "0.45", "--centre-jitter", "0.06", "--no-hand-flip"] + common)
+                         "--hand-side", "0.45", "--centre-jitter", "0.06", "--no-hand-flip", "--centre-window", "2"]
+                        + common)
         state = torch.load(os.path.join(runs, "cls", "best.pt"), map_location="cpu")
         self.assertEqual(state["config"]["fusion"], "sum")
         self.assertEqual(state["hand_crop"]["side_over_box_height"], 0.45)
+        self.assertEqual(window_radius_of(state["hand_crop"]), 2)
         train_hand.main(["--stage", "locator", "--out", os.path.join(runs, "loc2"), "--init-from", locator]
                         + small + common)
         self.assertTrue(os.path.isfile(os.path.join(runs, "loc2", "best.pt")))

@@ -123,22 +123,25 @@ def sharpen_attention(model, gain):
             m.qkv.bias[: 2 * d] *= root
 
 
-def hand_crop_block(side_over_box_height):
+def hand_crop_block(side_over_box_height, window_radius=0):
     """The hand classifier sidecar's "hand_crop": how the runtime cuts its input (crop.hand_rect /
-    crop.crop_hand; the C++ core's urgr::handRegion / urgr::cropHand)."""
+    crop.crop_hand; the C++ core's urgr::handRegion / urgr::cropHand) around the located centre
+    (hand_dataset.centre_rule; urgr::heatPeakPoint)."""
+    from .hand_dataset import centre_rule
     if not (isinstance(side_over_box_height, (int, float)) and 0 < side_over_box_height <= 10):
         raise ValueError(f"hand crop: side_over_box_height must be a number in (0, 10], got {side_over_box_height!r}")
     return {"rule": HAND_CROP_RULE, "side_over_box_height": float(side_over_box_height),
-            "centre": "hand_locator_argmax", "border": "replicate",
+            **centre_rule(window_radius), "border": "replicate",
             "rounding": "side = max(1, floor(k * box_height + 0.5)); x0 = floor(cx - side / 2 + 0.5), y0 likewise",
             "source": "the full-resolution frame, not the person crop; resized by the input block's interpolation"}
 
 
 def build_sidecar(model_name, onnx_file, onnx_path, kind, size, config, training=None, metrics=None,
-                  provenance=None, crop_a=6.5, grid=None, feature_size=None, side_over_box_height=None):
+                  provenance=None, crop_a=6.5, grid=None, feature_size=None, side_over_box_height=None,
+                  centre_window_radius=0):
     """The urgr-model-sidecar (version 1) for an exported model; see training/README.md. The hand
     locator needs `grid` and `feature_size`, the hand classifier `feature_size` and
-    `side_over_box_height`."""
+    `side_over_box_height` (and `centre_window_radius`, 0 = the arg-max cell)."""
     from . import preprocess
     normalisation = {"color_order": preprocess.COLOR_ORDER, "layout": "NCHW", "scale": preprocess.SCALE,
                      "mean": [preprocess.MEAN] * 3, "std": [preprocess.STD] * 3}
@@ -165,7 +168,7 @@ def build_sidecar(model_name, onnx_file, onnx_path, kind, size, config, training
     elif kind == "hand_classifier":
         # No "crop" block: this net never sees the person crop (the locator's sidecar has the crop rule).
         del sidecar["crop"]
-        sidecar["hand_crop"] = hand_crop_block(side_over_box_height)
+        sidecar["hand_crop"] = hand_crop_block(side_over_box_height, centre_window_radius)
         sidecar["inputs"] = {"person_features": {"name": HAND_CLASSIFIER_INPUTS[1], "size": feature_size,
                                                  "source": "the hand locator's features output, unchanged"}}
         sidecar["output"] = {"names": [CLASSIFIER_OUTPUT], "kind": "class_logits", "softmax": "outside the graph"}

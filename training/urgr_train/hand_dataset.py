@@ -47,12 +47,54 @@ def heat_target(centre, rect, grid, flip):
     return g / g.sum(), True
 
 
+def centre_rule(window_radius):
+    """The hand crop's centre rule as the checkpoints and the classifier sidecar's hand_crop block
+    state it (the C++ HandClassifier reads it back): heat_peak_point with `window_radius`."""
+    if not isinstance(window_radius, int) or window_radius < 0:
+        raise ValueError(f"hand crop centre: window radius must be an integer >= 0, got {window_radius!r}")
+    if window_radius == 0:
+        return {"centre": "hand_locator_argmax"}
+    return {"centre": "hand_locator_window_mean", "window_radius": window_radius}
+
+
+def window_radius_of(hand_crop):
+    """heat_peak_point's window radius of a hand_crop block (centre_rule's inverse); older checkpoints
+    without a centre rule used the arg-max cell."""
+    centre = hand_crop.get("centre", "hand_locator_argmax")
+    if centre == "hand_locator_argmax":
+        return 0
+    radius = hand_crop.get("window_radius")
+    if centre != "hand_locator_window_mean" or not isinstance(radius, int) or radius <= 0:
+        raise ValueError(f"hand crop: unknown centre rule {centre!r} (window_radius {radius!r})")
+    return radius
+
+
 def heat_argmax_point(heatmap, rect, grid):
     """The frame point of the arg-max cell (the runtime's rule: first max, cell centre)."""
+    return heat_peak_point(heatmap, rect, grid, 0)
+
+
+def heat_peak_point(heatmap, rect, grid, window_radius):
+    """The frame point of the heat map's peak: the arg-max cell (first max) and, for window_radius
+    r > 0, the softmax-weighted mean of the cell centres in the (2r+1)^2 window around it, clipped
+    at the grid's edge (the sidecar's hand_crop.centre "hand_locator_window_mean"; C++
+    urgr::HandLocator::locate). The cell centre alone is up to ~0.7 cell off; the window mean halves
+    the median error on val (training/README.md 'Hand stage')."""
     k = int(torch.argmax(heatmap))
     row, col = divmod(k, grid)
+    u, v = col + 0.5, row + 0.5
+    if window_radius > 0:
+        heat = heatmap.detach().double().view(grid, grid)
+        r0, r1 = max(0, row - window_radius), min(grid, row + window_radius + 1)
+        c0, c1 = max(0, col - window_radius), min(grid, col + window_radius + 1)
+        weights = torch.exp(heat[r0:r1, c0:c1] - heat[row, col])  # softmax up to a factor that cancels
+        ys = torch.arange(r0, r1, dtype=torch.float64) + 0.5
+        xs = torch.arange(c0, c1, dtype=torch.float64) + 0.5
+        total = float(weights.sum())
+        u = float((weights.sum(0) * xs).sum()) / total
+        v = float((weights.sum(1) * ys).sum()) / total
     x0, y0, w, h = rect
-    return x0 + (col + 0.5) / grid * w, y0 + (row + 0.5) / grid * h
+    return x0 + u / grid * w, y0 + v / grid * h
 
 
 class _HandBase(_SeededDataset):

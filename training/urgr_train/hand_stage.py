@@ -6,7 +6,7 @@ import torch
 import torch.nn.functional as F
 
 from .engine import load_checkpoint, validation_loader
-from .hand_dataset import HandClassifierDataset, HandLocatorDataset, hand_centre, heat_argmax_point
+from .hand_dataset import HandClassifierDataset, HandLocatorDataset, hand_centre, heat_peak_point
 from .hand_models import build_hand_classifier, build_hand_locator
 
 # A located hand counts as found when its centre is within this fraction of the hand crop's side of
@@ -26,14 +26,15 @@ def load_hand_checkpoint(path, task):
 
 
 @torch.no_grad()
-def locate(locator, dataset, batch_size=64):
+def locate(locator, dataset, batch_size=64, window_radius=0):
     """(centres [N, 2] frame pixels, features [N, F], peak probability [N], person logits [N, 6]) of
-    the locator on the unaugmented person crops of a HandLocatorDataset, in record order."""
+    the locator on the unaugmented person crops of a HandLocatorDataset, in record order; the centre
+    by heat_peak_point's rule with `window_radius` (0: the arg-max cell's centre)."""
     centres, features, peaks, logits = [], [], [], []
     for batch in validation_loader(dataset, batch_size, 0):
         heat, guess, feat = locator(batch["image"])
         for k in range(heat.shape[0]):
-            centres.append(heat_argmax_point(heat[k], batch["rect"][k].tolist(), locator.grid))
+            centres.append(heat_peak_point(heat[k], batch["rect"][k].tolist(), locator.grid, window_radius))
         features.append(feat)
         peaks.append(F.softmax(heat, 1).max(1).values)
         logits.append(guess)
@@ -54,10 +55,11 @@ def hit_rate(records, centres, side_over_box_height):
     return hits / max(1, total)
 
 
-def classifier_dataset(data, split, locator, hand_size, hand_side, a, cache_dir, augment=False, seed=0, **options):
+def classifier_dataset(data, split, locator, hand_size, hand_side, a, cache_dir, augment=False, seed=0,
+                       window_radius=0, **options):
     """(HandClassifierDataset on the locator's predictions for `split`, locator outputs of `locate`)."""
     person = HandLocatorDataset(data, split, locator.image_size, locator.grid, a=a, cache_dir=cache_dir)
-    located = locate(locator, person)
+    located = locate(locator, person, window_radius=window_radius)
     dataset = HandClassifierDataset(data, split, hand_size, hand_side, (located[0].numpy(), located[1]), a=a,
                                     augment=augment, seed=seed, records=person.records, cache_dir=cache_dir, **options)
     return dataset, located

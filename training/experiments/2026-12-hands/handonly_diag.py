@@ -2,7 +2,8 @@
 """Diagnostic (session 4): accuracy of a hand classifier's heads apart (hand-only; person-only, which
 means something for --fusion sum only) and together on val, per distance bin, at the located and at
 the labelled hand centres. The hand crop (side, input size) is the classifier checkpoint's own.
-Usage: handonly_diag.py LOCATOR.pt CLASSIFIER.pt DATA CACHE"""
+Usage: handonly_diag.py LOCATOR.pt CLASSIFIER.pt DATA CACHE [WINDOW_RADIUS]
+WINDOW_RADIUS (default: the classifier's own rule): the located centre's window, hand_dataset.heat_peak_point."""
 import os
 import sys
 
@@ -12,7 +13,7 @@ import torch
 sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", ".."))
 from urgr_train.dataset import DISTANCE_BINS, distance_bin  # noqa: E402
 from urgr_train.engine import validation_loader  # noqa: E402
-from urgr_train.hand_dataset import HandClassifierDataset, hand_centre  # noqa: E402
+from urgr_train.hand_dataset import HandClassifierDataset, hand_centre, window_radius_of  # noqa: E402
 from urgr_train.hand_stage import classifier_dataset, load_hand_checkpoint  # noqa: E402
 
 
@@ -26,12 +27,14 @@ def predictions(classifier, dataset):
     return torch.cat(rows).numpy()
 
 
-def main(locator_path, classifier_path, data, cache):
+def main(locator_path, classifier_path, data, cache, window_radius=None):
     torch.set_num_threads(1)
     locator, _ = load_hand_checkpoint(locator_path, "hand_locator")
     classifier, state = load_hand_checkpoint(classifier_path, "hand_classifier")
     size, side = state["config"]["image_size"], state["hand_crop"]["side_over_box_height"]
-    located_set, located = classifier_dataset(data, "val", locator, size, side, a=6.5, cache_dir=cache)
+    located_set, located = classifier_dataset(data, "val", locator, size, side, a=6.5, cache_dir=cache,
+                                             window_radius=(window_radius_of(state["hand_crop"]) if window_radius is None
+                                                            else int(window_radius)))
     records = located_set.records
     labelled = np.array([hand_centre(r) or located[0][i].tolist() for i, r in enumerate(records)])
     labelled_set = HandClassifierDataset(data, "val", size, side, (labelled, located[1]), a=6.5, records=records,
@@ -49,6 +52,6 @@ def main(locator_path, classifier_path, data, cache):
 
 
 if __name__ == "__main__":
-    if len(sys.argv) != 5:
+    if len(sys.argv) not in (5, 6):
         raise SystemExit(__doc__)
-    main(*sys.argv[1:5])
+    main(*sys.argv[1:])
