@@ -60,7 +60,8 @@ def parse_args(argv=None):
     h.add_argument("--fusion", choices=FUSIONS, default=DC["fusion"],
                    help="classifier: how hand crop and locator features combine (hand_models.FUSIONS)")
     h.add_argument("--no-person-head-init", action="store_true",
-                   help="classifier, --fusion sum: start the person head at random, not as the locator's guess")
+                   help="classifier, --fusion sum: start the person head at random (or as --init-from's), not as the "
+                        "locator's guess")
     h.add_argument("--feature-drop", type=float, default=0.3,
                    help="classifier: share of samples whose locator features are zeroed in training")
     args = parser.parse_args(argv)
@@ -70,15 +71,17 @@ def parse_args(argv=None):
 
 
 def warm_start(model, checkpoint, task, config):
-    """Loads the weights of `checkpoint` into `model`; refuses another task or architecture."""
+    """Loads the weights of `checkpoint` into `model` and returns the checkpoint (None without one);
+    refuses another task or architecture."""
     if not checkpoint:
-        return
+        return None
     _, state = load_hand_checkpoint(checkpoint, task)
     defaults = DL if task == "hand_locator" else DC  # checkpoints of older runs lack later keys (fusion)
     if dict(defaults, **state["config"]) != dict(defaults, **config):
         raise SystemExit(f"--init-from {checkpoint}: its architecture {state['config']} differs from this run's {config}")
     model.load_state_dict(state["model"])
     print(f"initialised from {checkpoint} (epoch {state.get('epoch')}, val {state.get('val', {}).get('metric')})", flush=True)
+    return state
 
 
 def train_locator(args, ctx):
@@ -116,9 +119,14 @@ def train_classifier(args, ctx):
     cfg = {"image_size": args.hand_size, "channels": list(args.hand_channels), "features": locator.feature_size,
            "hidden": args.hidden, "dropout": args.dropout, "aux_head": args.aux_weight > 0, "fusion": args.fusion}
     model = build_hand_classifier(**cfg)
-    if args.fusion == "sum" and not args.no_person_head_init:
+    start = warm_start(model, args.init_from, "hand_classifier", cfg)
+    # A warm start keeps its person head only when it was trained on this locator's features; on
+    # another locator's (e.g. one trained longer) the head starts again as that locator's own guess.
+    same_locator = start is not None and start.get("locator", {}).get("checkpoint") == os.path.abspath(args.locator)
+    if args.fusion == "sum" and not args.no_person_head_init and not same_locator:
         model.init_person_head(locator)
-    warm_start(model, args.init_from, "hand_classifier", cfg)
+        if start is not None:
+            print(f"person head re-initialised from {args.locator}: --init-from was trained on another locator", flush=True)
     common = dict(a=args.crop_a, cache_dir=args.cache)
     train_set, _ = classifier_dataset(args.data, args.train_split, locator, args.hand_size, args.hand_side,
                                       augment=not args.no_augment, seed=args.seed,

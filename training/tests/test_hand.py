@@ -228,6 +228,18 @@ class TrainHandCommandTest(unittest.TestCase):
         train_hand.main(["--stage", "locator", "--out", os.path.join(runs, "loc2"), "--init-from", locator]
                         + small + common)
         self.assertTrue(os.path.isfile(os.path.join(runs, "loc2", "best.pt")))
+        # Classifier warm starts at lr 0 (the weights stay as initialised): on the same locator the
+        # person head is the checkpoint's; on another locator it starts again as that locator's guess.
+        classifier = ["--hand-size", "16", "--hand-channels", "4,4,8,8", "--hidden", "8", "--fusion", "sum",
+                      "--hand-side", "0.45", "--init-from", os.path.join(runs, "cls", "best.pt"), "--lr", "0"]
+        for name, loc in (("same", locator), ("other", os.path.join(runs, "loc2", "best.pt"))):
+            train_hand.main(["--stage", "classifier", "--out", os.path.join(runs, name), "--locator", loc]
+                            + classifier + common)
+        head = lambda run, key: torch.load(os.path.join(runs, run, "best.pt"), map_location="cpu")["model"][key]
+        for key, locator_key in (("person_head.weight", "cls.weight"), ("person_head.bias", "cls.bias")):
+            torch.testing.assert_close(head("same", key), head("cls", key))
+            torch.testing.assert_close(head("other", key), head("loc2", locator_key))
+            self.assertFalse(torch.equal(head("loc2", locator_key), head("cls", key)))
 
 
 class SumFusionTest(unittest.TestCase):
