@@ -164,6 +164,8 @@ def main(argv=None):
     if state.get("locator"):
         # The locator whose features this classifier was trained on: export it from the same run.
         training["locator"] = state["locator"]
+    if state.get("late_fusion"):  # fuse_hand.py: the hand-only net and the weight chosen on val
+        training["late_fusion"] = state["late_fusion"]
     metrics = {"validation": state.get("val"), "best_validation": state.get("best")}
     if args.metrics:
         with open(args.metrics, encoding="utf-8") as f:

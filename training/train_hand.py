@@ -123,7 +123,7 @@ def train_classifier(args, ctx):
     # A warm start keeps its person head only when it was trained on this locator's features; on
     # another locator's (e.g. one trained longer) the head starts again as that locator's own guess.
     same_locator = start is not None and start.get("locator", {}).get("checkpoint") == os.path.abspath(args.locator)
-    if args.fusion == "sum" and not args.no_person_head_init and not same_locator:
+    if args.fusion in ("sum", "late") and not args.no_person_head_init and not same_locator:
         model.init_person_head(locator)
         if start is not None:
             print(f"person head re-initialised from {args.locator}: --init-from was trained on another locator", flush=True)

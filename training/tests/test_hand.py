@@ -242,6 +242,62 @@ class TrainHandCommandTest(unittest.TestCase):
             self.assertFalse(torch.equal(head("loc2", locator_key), head("cls", key)))
 
 
+class FuseHandCommandTest(unittest.TestCase):
+    """fuse_hand.py: a hand-only net + a locator -> one late-fusion classifier whose logits are the
+    locator's guess + w x the hand-only head, w the best of --weights on val; exportable."""
+
+    def test_the_fused_net_is_the_weighted_sum_and_exports(self):
+        import export_onnx
+        import fuse_hand
+        import train_hand
+        from urgr_train.engine import validation_loader
+        from urgr_train.hand_stage import classifier_dataset, load_hand_checkpoint
+        folder = tempfile.mkdtemp(prefix="urgr_fuse_hand_")
+        self.addCleanup(shutil.rmtree, folder, ignore_errors=True)
+        data, runs, cache = os.path.join(folder, "data"), os.path.join(folder, "runs"), os.path.join(folder, "cache")
+        generate(data, per_class=4, seed=9)
+        add_hand_boxes(data)
+        common = ["--data", data, "--cache", cache, "--max-steps", "3", "--batch-size", "4", "--no-progress",
+                  "--threads", "1", "--warmup-steps", "1"]
+        train_hand.main(["--stage", "locator", "--out", os.path.join(runs, "loc"), "--locator-size", "32",
+                         "--stem-channels", "4,8", "--deep-channels", "8,8"] + common)
+        locator_path = os.path.join(runs, "loc", "best.pt")
+        hand_args = ["--stage", "classifier", "--locator", locator_path, "--hand-size", "16", "--hand-channels",
+                     "4,4,8,8", "--hidden", "8", "--hand-side", "0.45", "--centre-window", "1"]
+        train_hand.main(hand_args + ["--out", os.path.join(runs, "hand"), "--fusion", "concat", "--aux-weight", "1",
+                                     "--feature-drop", "1"] + common)
+        fuse_hand.main(["--hand", os.path.join(runs, "hand", "best.pt"), "--locator", locator_path, "--data", data,
+                        "--cache", cache, "--weights", "0.5,3", "--out", os.path.join(runs, "fused")])
+        fused, state = load_hand_checkpoint(os.path.join(runs, "fused", "best.pt"), "hand_classifier")
+        hand_net, _ = load_hand_checkpoint(os.path.join(runs, "hand", "best.pt"), "hand_classifier")
+        locator, _ = load_hand_checkpoint(locator_path, "hand_locator")
+        self.assertEqual(state["config"]["fusion"], "late")
+        self.assertEqual(state["hand_crop"]["window_radius"], 1, "the hand net's centre rule")
+        w = state["late_fusion"]["weight"]
+        by_weight = {float(k): v for k, v in state["late_fusion"]["val_accuracy_by_weight"].items()}
+        self.assertEqual(set(by_weight), {0.5, 3.0})
+        self.assertGreater(w, 0, "so that the hand term below counts")
+        self.assertEqual(by_weight[w], max(by_weight.values()))
+        self.assertAlmostEqual(state["val"]["metric"], by_weight[w], places=6)
+        val_set, _ = classifier_dataset(data, "val", locator, 16, 0.45, 6.5, cache, window_radius=1)
+        batch = next(iter(validation_loader(val_set, 8, 0)))
+        with torch.no_grad():
+            expected = locator.cls(batch["features"]) + w * hand_net(batch["hand"], batch["features"], True)[1]
+            torch.testing.assert_close(fused(batch["hand"], batch["features"]), expected)
+        out = os.path.join(folder, "models")
+        export_onnx.main(["--checkpoint", os.path.join(runs, "fused", "best.pt"), "--out-dir", out, "--fixture-dir", ""])
+        with open(os.path.join(out, "hand_classifier.json")) as f:
+            sidecar = json.load(f)
+        self.assertEqual(sidecar["training"]["late_fusion"]["weight"], w)
+        self.assertEqual(sidecar["hand_crop"]["centre"], "hand_locator_window_mean")
+        # A net whose hand head is not one linear layer (sum fusion) cannot be fused.
+        train_hand.main(hand_args + ["--out", os.path.join(runs, "sum"), "--fusion", "sum"] + common)
+        with self.assertRaises(SystemExit) as refused:
+            fuse_hand.main(["--hand", os.path.join(runs, "sum", "best.pt"), "--locator", locator_path, "--data", data,
+                            "--cache", cache, "--out", os.path.join(runs, "bad")])
+        self.assertIn("single linear hand-only head", str(refused.exception))
+
+
 class SumFusionTest(unittest.TestCase):
     def setUp(self):
         torch.manual_seed(0)

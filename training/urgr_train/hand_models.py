@@ -16,8 +16,11 @@ DEFAULT_HAND_CLASSIFIER = {"image_size": 64, "channels": [32, 64, 128, 128], "fe
 #   concat: one MLP head on [hand features, locator features] (hand1, hand2);
 #   sum:    logits = hand head(hand features) + person head(locator features), each head also trained
 #           on its own (train_hand.py), so the hand branch must carry evidence by itself instead of
-#           the joint head settling on the locator's features (training/README.md 'Hand stage').
-FUSIONS = ("concat", "sum")
+#           the joint head settling on the locator's features (training/README.md 'Hand stage');
+#   late:   logits = hand head(hand features) + person head(locator features) with a single linear
+#           hand head: a hand-only net's head (scaled by a weight chosen on val) and the locator's own
+#           guess, joined after training by fuse_hand.py; a product of the two experts' softmaxes.
+FUSIONS = ("concat", "sum", "late")
 # Side of the hand crop / person box height: the hand's extent is 0.08-0.15 x the box height
 # (5th-95th percentile of the synthetic set), so 0.28 keeps the whole hand in view under locator error.
 DEFAULT_HAND_SIDE = 0.28
@@ -74,6 +77,9 @@ class HandClassifier(nn.Module):
             self.head = nn.Sequential(nn.Linear(c3 + features, hidden), nn.ReLU(inplace=True), nn.Dropout(dropout),
                                       nn.Linear(hidden, num_classes))
             self.hand_head = nn.Linear(c3, num_classes) if aux_head else None
+        elif fusion == "late":
+            self.hand_head = nn.Linear(c3, num_classes)
+            self.person_head = nn.Linear(features, num_classes)
         else:
             self.hand_head = nn.Sequential(nn.Linear(c3, hidden), nn.ReLU(inplace=True), nn.Dropout(dropout),
                                            nn.Linear(hidden, num_classes))
@@ -87,7 +93,7 @@ class HandClassifier(nn.Module):
         if self.training and feature_drop > 0:
             keep = torch.rand(person_features.shape[0], 1, device=person_features.device) >= feature_drop
             person_features = person_features * keep.to(person_features.dtype)
-        if self.fusion == "sum":
+        if self.fusion in ("sum", "late"):
             hand_logits = self.hand_head(pooled)
             logits = hand_logits + self.person_head(person_features)
             return (logits, hand_logits) if with_aux else logits
@@ -97,7 +103,7 @@ class HandClassifier(nn.Module):
         return logits, (self.hand_head(pooled) if self.hand_head is not None else None)
 
     def init_person_head(self, locator):
-        """sum fusion: start the person head as the locator's own person-crop guess (the same linear
+        """sum and late fusion: start the person head as the locator's own person-crop guess (the same linear
         map of the same features), so training begins at the locator's accuracy and the hand head
         learns what the person crop does not show."""
         with torch.no_grad():
