@@ -61,7 +61,7 @@ void usage(std::ostream& out) {
          "                 [--image-topic T] [--label-topic T]\n"
          "                 [--camera-info-topic T] [--bins LIST] [--split S] [--hfov-deg D]\n"
          "                 [--threads N] [--no-plots] [--detect-every K | --async [--rate HZ] [--max-search-age S]]\n"
-         "                 [--predict-motion] [--tiles-tracked N]\n"
+         "                 [--predict-motion] [--tiles-tracked N] [--window-input N]\n"
          "  --bag FILE           rosbag with images and urgr/GestureLabel ground truth (same header.stamp)\n"
          "  --dataset DIR        dataset folder: images + labels.jsonl (training/README.md)\n"
          "  --out DIR            report folder (default: urgr_eval_report)\n"
@@ -84,6 +84,8 @@ void usage(std::ostream& out) {
          "                       ~async_search), frames handed over at --rate HZ (default 30) in real time\n"
          "  --max-search-age S   --async: a frame whose newest search is older has no user (default 0.5)\n"
          "  --tiles-tracked N    zoomed tiles per search while the user is tracked (~tiles_per_frame_tracked)\n"
+         "  --window-input N     detector input side of the tracked user's window, a multiple of 32\n"
+         "                       (~window_input_size; default 0 = the detector's own)\n"
          "  --hfov-deg D         without camera_info: assume a pinhole camera of this field of view (default 65)\n"
          "  --threads N          OpenCV threads (default 0 = OpenCV's choice)\n"
          "  --no-plots           do not run scripts/plot_report.py\n"
@@ -103,6 +105,7 @@ struct Options {
   urgr::PersonSearchSchedule search;
   double rate_hz = 30;    // --async: frames handed over at this rate, as by a camera
   std::optional<int> tiles_per_frame_tracked;
+  std::optional<int> window_input_size;
 };
 
 std::string rooted(const std::string& topic) { return topic.empty() || topic[0] == '/' ? topic : "/" + topic; }
@@ -596,6 +599,8 @@ int main(int argc, char** argv) {
       o.plots = false;
     } else if (arg == "--tiles-tracked") {
       o.tiles_per_frame_tracked = args.integer(0, 64);
+    } else if (arg == "--window-input") {
+      o.window_input_size = args.integer(0, 4096);
     } else if (arg == "--detect-every") {
       o.search.detect_every = args.integer(1, 1000);
     } else if (arg == "--predict-motion") {
@@ -643,6 +648,7 @@ int main(int argc, char** argv) {
   config.detector.threads = o.threads;
   config.search = o.search;
   if (o.tiles_per_frame_tracked) config.finder.tiles_per_frame_tracked = *o.tiles_per_frame_tracked;
+  if (o.window_input_size) config.finder.window_input_size = *o.window_input_size;
   if (o.threads > 0) cv::setNumThreads(o.threads);
 
   json context;
@@ -650,6 +656,7 @@ int main(int argc, char** argv) {
   context["mode"] = o.bag.empty() ? "dataset" : "bag";
   context["sequence"] = !o.bag.empty() || o.sequence;
   context["search"] = {{"tiles_per_frame_tracked", config.finder.tiles_per_frame_tracked},
+                       {"window_input_size", config.finder.window_input_size},
                        {"detect_every", o.search.detect_every}, {"predict_motion", o.search.predict_motion},
                        {"asynchronous", o.search.asynchronous}, {"max_age_s", o.search.max_age_s},
                        {"rate_hz", o.search.asynchronous ? json(o.rate_hz) : json(nullptr)}};
