@@ -9,10 +9,11 @@ as urgr_bench, so that the speed ratio compares implementations, not models.
 
 The gesture stage is the models folder's:
 - the hand stage when it has hand_locator.json and hand_classifier.json: the best-scoring person's crop
-  (the locator sidecar's crop rule) -> HandLocator -> arg-max cell of its heat map -> the square hand
+  (the locator sidecar's crop rule) -> HandLocator -> its heat map's peak (the classifier sidecar's
+  hand_crop.centre: the arg-max cell, or the weighted mean of the cells around it) -> the square hand
   crop of the frame (the classifier sidecar's "hand_crop": side = side_over_box_height x box height,
   edge pixels repeated past the frame) -> HandClassifier (hand crop + locator features) -> softmax;
-  stages crop (the person crop), hand_loc (locator, arg-max, hand crop: what urgr_bench's hand_loc
+  stages crop (the person crop), hand_loc (locator, peak, hand crop: what urgr_bench's hand_loc
   holds) and hand_cls (classifier, softmax);
 - else HQ-Net / GViT when hqnet.json / gvit.json are there (stages hqnet, gvit);
 - else the detector alone.
@@ -38,7 +39,7 @@ ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 sys.path.insert(0, os.path.join(ROOT, "training"))
 from urgr_train import models as net_models  # noqa: E402
 from urgr_train.crop import crop_hand, crop_person, crop_rect, hand_rect  # noqa: E402
-from urgr_train.hand_dataset import heat_argmax_point  # noqa: E402
+from urgr_train.hand_dataset import heat_peak_point  # noqa: E402
 from urgr_train.hand_models import build_hand_classifier, build_hand_locator  # noqa: E402
 
 
@@ -144,19 +145,31 @@ def to_tensor(image, inp):
 
 
 class HandStage:
-    """Locator on the person crop -> hand crop of the frame around its arg-max cell -> classifier."""
+    """Locator on the person crop -> hand crop of the frame around its heat map's peak -> classifier."""
 
     def __init__(self, models_dir):
         self.locator, loc, loc_weights = load_net(os.path.join(models_dir, "hand_locator.json"),
                                                   lambda s: build_hand_locator(**s["architecture"]), "output.grid")
         self.classifier, cls, cls_weights = load_net(
             os.path.join(models_dir, "hand_classifier.json"), lambda s: build_hand_classifier(**s["architecture"]),
-            "hand_crop.side_over_box_height")
+            "hand_crop.side_over_box_height", "hand_crop.centre")
         self.weights = {"hand_locator": loc_weights, "hand_classifier": cls_weights}
         self.loc_input, self.cls_input = loc["input"], cls["input"]
         self.a = (loc.get("crop") or {}).get("a", 6.5)
         self.grid = loc["output"]["grid"]
         self.side = cls["hand_crop"]["side_over_box_height"]
+        # The hand's centre: the arg-max cell, or the heat-weighted mean of the cells around it.
+        centre = cls["hand_crop"]["centre"]
+        if centre == "hand_locator_window_mean":
+            self.window_radius = cls["hand_crop"].get("window_radius")
+            if isinstance(self.window_radius, bool) or not isinstance(self.window_radius, int) or self.window_radius < 1:
+                fail("model sidecar %s: hand_crop.window_radius must be an integer >= 1, got %r"
+                     % (os.path.join(models_dir, "hand_classifier.json"), self.window_radius))
+        elif centre == "hand_locator_argmax":
+            self.window_radius = 0
+        else:
+            fail("model sidecar %s: unknown hand_crop.centre %r (hand_locator_argmax or hand_locator_window_mean)"
+                 % (os.path.join(models_dir, "hand_classifier.json"), centre))
 
     def crop(self, frame, box):
         return crop_person(frame, box, self.loc_input["width"], self.loc_input["height"], self.a)
@@ -164,7 +177,8 @@ class HandStage:
     def locate(self, frame, box, person):
         """(hand crop ready for the classifier, locator features) of the person crop `person` of `box`."""
         heatmap, _, features = self.locator(to_tensor(person, self.loc_input))
-        centre = heat_argmax_point(heatmap[0], crop_rect(box, frame.shape[1], frame.shape[0], self.a), self.grid)
+        centre = heat_peak_point(heatmap[0], crop_rect(box, frame.shape[1], frame.shape[0], self.a), self.grid,
+                                 self.window_radius)
         hand = crop_hand(frame, hand_rect(centre, box[3], self.side), self.cls_input["width"])
         return hand, features
 

@@ -101,6 +101,17 @@ class ReferencePipelineTest(unittest.TestCase):
         self.write_sidecar("hand_classifier", sidecar)
         self.check_refused("hand_classifier.json", "hand_crop.side_over_box_height")
 
+    def test_window_mean_centre_runs_and_an_unknown_centre_is_named(self):
+        sidecar = self.read_sidecar(os.path.join(self.models, "hand_classifier.json"))
+        sidecar["hand_crop"].update(centre="hand_locator_window_mean", window_radius=1)
+        self.write_sidecar("hand_classifier", sidecar)
+        rc, out, err = run_reference(self.models, self.frames, 3)
+        self.assertEqual(rc, 0, err)
+        self.assertEqual(json.loads(out.strip().splitlines()[-1])["stages"]["hand_cls"]["count"], len(PERSON_FRAMES))
+        sidecar["hand_crop"]["centre"] = "hand_locator_centroid"
+        self.write_sidecar("hand_classifier", sidecar)
+        self.check_refused("hand_classifier.json", "hand_locator_centroid")
+
     def test_checkpoint_of_another_net_is_refused(self):
         sidecar = self.read_sidecar(os.path.join(self.models, "hand_locator.json"))
         sidecar["architecture"]["deep_channels"] = [48, 64]
