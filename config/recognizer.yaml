@@ -6,9 +6,10 @@ score_threshold: 0.35        # person detector confidence to keep a box
 nms_threshold: 0.5           # IoU above which overlapping person boxes are merged
 threads: 2                   # OpenCV threads for the nets (the robot's CPU has few cores)
 pipelined: true              # person search | HQ-Net + the classifier of the previous frame on a second thread
-# When the person search runs (README, Speed): every 3rd frame with no zoomed tile per search while
-# the user is tracked was measured better than every frame with one tile on every axis (accuracy on two
-# demo clips 86.3 % vs 83.7 %, live graph 11-13 vs 2.5-3.7 gestures/s, p95 latency 295-389 vs 504-654 ms).
+# When the person search runs (README, Speed): every 3rd frame with no zoomed tile per search while the
+# user is tracked answers 18-22 instead of 5-6 camera frames/s in the live graph (p95 latency 152-190 vs
+# 264-360 ms) for 1.1 points of accuracy on a clip of 1-s gestures (its gain on the committed demo clips
+# comes from their pose cuts every 3 frames). async_search: 30 frames/s, p95 42-51 ms, 10-31 points lost.
 detect_every: 3              # person search on every Nth frame; the frames between get the last search's boxes
 tiles_per_frame_tracked: 0   # zoomed tiles per search while the user is tracked (1: more bystanders found, slower)
 predict_motion: false        # between searches move the boxes by their tracks' velocity (measured worse: hold them)
