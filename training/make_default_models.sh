@@ -23,11 +23,12 @@ SR_MEMO_DRAWS=${SR_MEMO_DRAWS:-3}
 EXPORT=${EXPORT:-1}
 MIN_EXPORT_VAL_ACC=${MIN_EXPORT_VAL_ACC:-0.9}   # a weaker classifier is kept in RUNS_DIR, not shipped
 CLASSIFIER=${CLASSIFIER:-hand}
-# The shipped locator had 12 epochs in all (5 + 2 + 3 + 2, warm-started on the growing train split:
-# training/experiments/2026-12-hands/hand{1,5,6,8}.sh) and was still improving; the classifier's val
-# accuracy peaked after 1-2 epochs (models/README.md 'Training').
-EPOCHS_LOCATOR=${EPOCHS_LOCATOR:-12}
-EPOCHS_HAND=${EPOCHS_HAND:-2}
+# The shipped locator had 15 epochs in all (5 + 2 + 3 + 2 + 3, warm-started on the growing train
+# split: training/experiments/2026-12-hands/hand{1,5,6,8,10}.sh) and was still improving; the
+# hand-only net had 1 epoch at the labelled hand centres and 1 more on half located centres
+# (hand-diag3.sh, hand12.sh), then fuse_hand.py chose its weight on val (models/README.md 'Training').
+EPOCHS_LOCATOR=${EPOCHS_LOCATOR:-15}
+EPOCHS_HAND=${EPOCHS_HAND:-1}
 mkdir -p "$data" "$runs"
 stage() { echo "=== $(date -u +%H:%M:%S) $*"; }
 
@@ -45,12 +46,24 @@ if [[ "$CLASSIFIER" == hand ]]; then
   # shellcheck disable=SC2046
   nice -n 10 $PY "$root/training/train_hand.py" --stage locator --data "$data" --cache "$cache" \
     --out "$runs/hand_locator" --epochs "$EPOCHS_LOCATOR" --workers 1 --no-progress $(resume "$runs/hand_locator")
-  stage "train the hand classifier on the locator's predictions"
+  # A hand-only net (locator features dropped; its auxiliary head is the hand crop alone): first at
+  # the labelled hand centres, where it learns hand shapes, then on half the locator's window-mean
+  # centres, what the runtime gives it.
+  hand_only=(--stage classifier --data "$data" --cache "$cache" --locator "$runs/hand_locator/best.pt"
+             --epochs "$EPOCHS_HAND" --workers 1 --fusion concat --aux-weight 1.0 --feature-drop 1.0 --hand-side 0.45
+             --no-hand-flip --no-progress)
+  stage "train the hand-only net at the labelled hand centres"
   # shellcheck disable=SC2046
-  nice -n 10 $PY "$root/training/train_hand.py" --stage classifier --data "$data" --cache "$cache" \
-    --out "$runs/hand_classifier" --locator "$runs/hand_locator/best.pt" --epochs "$EPOCHS_HAND" --workers 1 \
-    --fusion sum --aux-weight 1.0 --feature-drop 0 --true-centre-fraction 0 --hand-side 0.45 --centre-jitter 0.06 \
-    --no-hand-flip --no-progress $(resume "$runs/hand_classifier")
+  nice -n 10 $PY "$root/training/train_hand.py" "${hand_only[@]}" --out "$runs/hand_only_labelled" \
+    --true-centre-fraction 1.0 --centre-jitter 0 $(resume "$runs/hand_only_labelled")
+  stage "continue it on the located hand centres"
+  # shellcheck disable=SC2046
+  nice -n 10 $PY "$root/training/train_hand.py" "${hand_only[@]}" --out "$runs/hand_only" \
+    --init-from "$runs/hand_only_labelled/best.pt" --true-centre-fraction 0.5 --centre-jitter 0.03 --centre-window 2 \
+    --lr 0.001 --warmup-steps 50 $(resume "$runs/hand_only")
+  stage "fuse it with the locator's guess (the hand weight chosen on val)"
+  nice -n 10 $PY "$root/training/fuse_hand.py" --hand "$runs/hand_only/best.pt" --locator "$runs/hand_locator/best.pt" \
+    --data "$data" --cache "$cache" --out "$runs/hand_classifier"
   for split in val test; do
     stage "evaluate the hand stage on $split"
     nice -n 10 $PY "$root/training/evaluate.py" --data "$data" --split $split --cache "$cache" \
