@@ -161,7 +161,8 @@ def build_sidecar(model_name, onnx_file, onnx_path, kind, size, config, training
             raise ValueError(f"{model_name}: a hand_locator sidecar needs the grid size, got {grid!r}")
         sidecar["output"] = {"names": output_names(kind), "kind": "hand_heatmap", "grid": grid, "features": feature_size,
                              "heatmap": "G*G logits, row-major (row = y) over the crop region; cell (i, j) stands for "
-                                        "(x0 + (j + 0.5) / G * w, y0 + (i + 0.5) / G * h); the hand = the first maximum",
+                                        "(x0 + (j + 0.5) / G * w, y0 + (i + 0.5) / G * h); the hand = the first maximum, "
+                                        "its point by the hand classifier sidecar's hand_crop.centre rule",
                              "diagnostic_outputs": {"logits": "the gesture guessed from the person crop alone"},
                              "softmax": "outside the graph"}
         sidecar["classes"] = list(GESTURES)
