@@ -20,7 +20,6 @@ from urgr_train.hand_stage import load_hand_checkpoint  # noqa: E402
 
 def refine(heat, grid, how):
     """(col, row) in cell units (0..grid) of the peak of one G*G logit map."""
-    h = heat.view(grid, grid)
     k = int(torch.argmax(heat))
     r, c = divmod(k, grid)
     if how == "argmax":
@@ -34,12 +33,12 @@ def refine(heat, grid, how):
         s = patch.sum()
         return float((patch * xs).sum() / s), float((patch * ys).sum() / s)
     if how == "parabola":  # per axis, on the log-probabilities of the peak and its two neighbours
-        def offset(m, a, b):
-            d = m[0] - 2 * m[1] + m[2]
-            return 0.0 if d >= 0 else float(max(-0.5, min(0.5, 0.5 * (m[0] - m[2]) / d)))
+        def offset(before, peak, after):  # the vertex of the parabola through three samples
+            d = before - 2 * peak + after
+            return 0.0 if d >= 0 else float(max(-0.5, min(0.5, 0.5 * (before - after) / d)))
         lp = torch.log(p.clamp_min(1e-12))
-        dx = offset([lp[r, c - 1], lp[r, c], lp[r, c + 1]], 0, 0) if 0 < c < grid - 1 else 0.0
-        dy = offset([lp[r - 1, c], lp[r, c], lp[r + 1, c]], 0, 0) if 0 < r < grid - 1 else 0.0
+        dx = offset(lp[r, c - 1], lp[r, c], lp[r, c + 1]) if 0 < c < grid - 1 else 0.0
+        dy = offset(lp[r - 1, c], lp[r, c], lp[r + 1, c]) if 0 < r < grid - 1 else 0.0
         return c + 0.5 + dx, r + 0.5 + dy
     raise ValueError(how)
 
