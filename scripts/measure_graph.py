@@ -6,7 +6,8 @@ the user, and the recognizer process's peak RSS (~rss_node, default /urgr; /urgr
   scripts/measure_graph.sh [BUILD] [SECONDS] [RATE]   starts camera_node + urgr_node and runs this node
   rosrun urgr measure_graph.py _duration:=30           against a graph that is already running
 
-Prints a table and, last, one JSON line.
+Frames are counted on camera/camera_info (the images' own stamps, not the images). Prints a table and,
+last, one JSON line.
 """
 import json
 import statistics
@@ -16,7 +17,7 @@ import xmlrpc.client
 import rosgraph
 import rosnode
 import rospy
-from sensor_msgs.msg import Image
+from sensor_msgs.msg import CameraInfo
 
 from urgr.msg import GestureStamped
 
@@ -48,7 +49,7 @@ def main():
     frames, gestures, with_user = {}, {}, set()
     state = {"recording": False}
 
-    def on_image(msg):
+    def on_frame(msg):
         with lock:
             if state["recording"]:
                 frames[msg.header.stamp] = rospy.Time.now()
@@ -60,7 +61,10 @@ def main():
                 if msg.user_found:
                     with_user.add(msg.header.stamp)
 
-    rospy.Subscriber("camera/image_raw", Image, on_image, queue_size=100, buff_size=2 ** 24)
+    # The frames are counted by their camera_info, which camera_node publishes with each image's own
+    # header: subscribing to the images themselves cost ~30 % of a core (deserialising 900 KB frames),
+    # CPU the graph under test then lacked.
+    rospy.Subscriber("camera/camera_info", CameraInfo, on_frame, queue_size=100)
     rospy.Subscriber("urgr/gesture", GestureStamped, on_gesture, queue_size=100)
     rospy.sleep(warmup)
     with lock:
