@@ -24,7 +24,7 @@ EXPORT=${EXPORT:-1}
 MIN_EXPORT_VAL_ACC=${MIN_EXPORT_VAL_ACC:-0.9}   # a weaker classifier is kept in RUNS_DIR, not shipped
 CLASSIFIER=${CLASSIFIER:-hand}
 # The shipped locator had 15 epochs in all (5 + 2 + 3 + 2 + 3, warm-started on the growing train
-# split: training/experiments/2026-12-hands/hand{1,5,6,8,10}.sh) and was still improving; the
+# split: training/experiments/2026-12-hands/hand{1,5,6,8,10}.sh); 3 more (hand13.sh) gave no gain; the
 # hand-only net had 1 epoch at the labelled hand centres and 1 more on half located centres
 # (hand-diag3.sh, hand12.sh), then fuse_hand.py chose its weight on val (models/README.md 'Training').
 EPOCHS_LOCATOR=${EPOCHS_LOCATOR:-15}
