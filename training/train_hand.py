@@ -21,7 +21,8 @@ import torch.nn.functional as F
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 from urgr_train import GESTURES, engine  # noqa: E402
-from urgr_train.hand_dataset import HandLocatorDataset, centre_rule  # noqa: E402
+from urgr_train.export import hand_crop_block  # noqa: E402
+from urgr_train.hand_dataset import HandLocatorDataset  # noqa: E402
 from urgr_train.hand_models import (DEFAULT_HAND_CLASSIFIER as DC, DEFAULT_HAND_LOCATOR as DL,  # noqa: E402
                                     DEFAULT_HAND_SIDE, FUSIONS, build_hand_classifier, build_hand_locator)
 from urgr_train.hand_stage import HIT_RADIUS, classifier_dataset, hit_rate, load_hand_checkpoint, locate  # noqa: E402
@@ -154,8 +155,7 @@ def train_classifier(args, ctx):
         return {"loss": loss / total, "metric": correct / total}
 
     meta = {"task": "hand_classifier", "kind": "hand_classifier", "config": cfg, "classes": list(GESTURES),
-            "hand_crop": {"rule": "square_side_over_box_height", "side_over_box_height": args.hand_side,
-                          **centre_rule(args.centre_window), "border": "replicate"},
+            "hand_crop": hand_crop_block(args.hand_side, args.centre_window),
             "locator": {"checkpoint": os.path.abspath(args.locator), "epoch": loc_state.get("epoch"),
                         "val": loc_state.get("val"), "config": loc_state["config"]},
             "data": dataset_description(args.data, len(train_set), len(val_set))}

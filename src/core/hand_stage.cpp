@@ -106,15 +106,11 @@ cv::Point2d HandLocator::cellCentre(int cell, const cv::Rect& crop_region) const
           crop_region.y + (row + 0.5) / grid_ * crop_region.height};
 }
 
-cv::Point2d heatPeakPoint(const std::vector<float>& heatmap, int grid, const cv::Rect& crop_region, int window_radius) {
-  if (grid <= 0 || heatmap.size() != static_cast<std::size_t>(grid) * static_cast<std::size_t>(grid)) {
-    throw Error("heat map peak: " + std::to_string(heatmap.size()) + " values for a grid of " + std::to_string(grid));
-  }
-  if (window_radius < 0) throw Error("heat map peak: window radius must be >= 0, got " + std::to_string(window_radius));
-  for (float v : heatmap) {
-    if (!std::isfinite(v)) throw Error("heat map peak: non-finite heat map");
-  }
-  const int cell = static_cast<int>(std::max_element(heatmap.begin(), heatmap.end()) - heatmap.begin());
+namespace {
+
+// heatPeakPoint() once the heat map is known to be G*G finite values and `cell` its first maximum.
+cv::Point2d peakPointAt(const std::vector<float>& heatmap, int grid, int cell, const cv::Rect& crop_region,
+                        int window_radius) {
   const int row = cell / grid;
   const int col = cell % grid;
   double u = col + 0.5;
@@ -137,6 +133,20 @@ cv::Point2d heatPeakPoint(const std::vector<float>& heatmap, int grid, const cv:
   return {crop_region.x + u / grid * crop_region.width, crop_region.y + v / grid * crop_region.height};
 }
 
+}  // namespace
+
+cv::Point2d heatPeakPoint(const std::vector<float>& heatmap, int grid, const cv::Rect& crop_region, int window_radius) {
+  if (grid <= 0 || heatmap.size() != static_cast<std::size_t>(grid) * static_cast<std::size_t>(grid)) {
+    throw Error("heat map peak: " + std::to_string(heatmap.size()) + " values for a grid of " + std::to_string(grid));
+  }
+  if (window_radius < 0) throw Error("heat map peak: window radius must be >= 0, got " + std::to_string(window_radius));
+  for (float v : heatmap) {
+    if (!std::isfinite(v)) throw Error("heat map peak: non-finite heat map");
+  }
+  const int cell = static_cast<int>(std::max_element(heatmap.begin(), heatmap.end()) - heatmap.begin());
+  return peakPointAt(heatmap, grid, cell, crop_region, window_radius);
+}
+
 HandLocation HandLocator::locate(const cv::Mat& crop_bgr, const cv::Rect& crop_region, int window_radius) {
   if (crop_region.empty()) throw Error("hand locator: empty crop region");
   const std::vector<cv::Mat> outputs = forwardTensors(crop_bgr);
@@ -150,7 +160,8 @@ HandLocation HandLocator::locate(const cv::Mat& crop_bgr, const cv::Rect& crop_r
   double sum = 0;
   for (float v : heatmap) sum += std::exp(static_cast<double>(v) - *peak);
   location.confidence = static_cast<float>(1.0 / sum);
-  location.centre = heatPeakPoint(heatmap, grid_, crop_region, window_radius);
+  if (window_radius < 0) throw Error("hand locator: window radius must be >= 0, got " + std::to_string(window_radius));
+  location.centre = peakPointAt(heatmap, grid_, location.cell, crop_region, window_radius);
   location.person_logits = values(outputs[1]);
   location.features = values(outputs[2]);
   return location;
