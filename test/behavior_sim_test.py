@@ -290,9 +290,16 @@ class Safety(SimTestCase):
         t_estop = time.monotonic()
         stopped = self.h.hold("beckoning", 1.0, until=lambda: self.h.state_name() == "estop")
         self.assertTrue(stopped)
-        with self.h.lock:
-            first_zero = next((t for t, m in self.h.high_cmds if t >= t_estop and not high_cmd_moves(m)), None)
-        self.assertIsNotNone(first_zero)
+
+        def first_zero_since_estop():
+            with self.h.lock:
+                return next((t for t, m in self.h.high_cmds if t >= t_estop and not high_cmd_moves(m)), None)
+
+        # The state topic can reach us before the high_cmd of the same cycle: wait for that command
+        # (the latency is measured from its arrival, so a late stop still fails below).
+        self.h.wait(0.5, until=lambda: first_zero_since_estop() is not None)
+        first_zero = first_zero_since_estop()
+        self.assertIsNotNone(first_zero, "no zero-velocity high_cmd within 0.5 s of the e-stop")
         rospy.loginfo("e-stop -> zero velocity on high_cmd: %.3f s", first_zero - t_estop)
         self.assertLess(first_zero - t_estop, PERIOD + 0.05)
         self.assertFalse(enable(True).success, "enable must be refused while the e-stop is active")

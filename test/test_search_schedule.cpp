@@ -252,7 +252,8 @@ TEST(SearchSchedule, APredictedBoxThatLeavesTheFrameIsNoUser) {
 // `lose` returns the person without being the user (the user's track lost).
 struct FakeSearch {
   std::mutex mutex;
-  std::condition_variable changed;
+  std::condition_variable changed;     // hold changed
+  std::condition_variable waitCalled;  // calls grew
   std::set<int> hold, fail, lose;
   std::chrono::milliseconds duration{0};
   std::vector<std::pair<int, int>> calls;  // (frame, frames_since_last_search)
@@ -262,6 +263,7 @@ struct FakeSearch {
     {
       std::unique_lock<std::mutex> lock(mutex);
       calls.push_back({n, frames_since_last_search});
+      waitCalled.notify_all();
       changed.wait(lock, [&] { return !hold.count(n); });
     }
     std::this_thread::sleep_for(duration);
@@ -282,6 +284,13 @@ struct FakeSearch {
     changed.notify_all();
   }
   void release() { setHold({}); }
+  /// Waits (up to 10 s) until the search has been called `count` times: a held search has then
+  /// really taken its frame, and frames submitted after this are the ones that wait behind it.
+  void awaitCalls(std::size_t count) {
+    std::unique_lock<std::mutex> lock(mutex);
+    const bool called = waitCalled.wait_for(lock, std::chrono::seconds(10), [&] { return calls.size() >= count; });
+    ASSERT_TRUE(called) << "the search was called " << calls.size() << " times, expected " << count;
+  }
 };
 
 struct AsyncRig {
@@ -373,7 +382,10 @@ TEST(AsyncSearch, FramesWaitingForTheSearchAreDroppedOnlyTheNewestIsSearched) {
   AsyncRig rig;
   rig.search.setHold({1});
   rig.pipeline->submit(numberedFrame(0));
-  for (int n = 1; n < 10; ++n) rig.pipeline->submit(numberedFrame(n));  // 2..9 arrive while 1 is searched
+  rig.pipeline->submit(numberedFrame(1));
+  // Otherwise frame 2 can arrive before the search thread took frame 1, and frame 1 is the one dropped.
+  rig.search.awaitCalls(2);
+  for (int n = 2; n < 10; ++n) rig.pipeline->submit(numberedFrame(n));  // 2..9 arrive while 1 is searched
   rig.search.release();
   rig.awaitSearches(3);
   std::lock_guard<std::mutex> lock(rig.search.mutex);
