@@ -3,7 +3,9 @@
 // smaller detector input of the tracked window that makes the search cheap enough to pipeline.
 #include <atomic>
 #include <chrono>
+#include <condition_variable>
 #include <filesystem>
+#include <mutex>
 #include <thread>
 
 #include <gtest/gtest.h>
@@ -17,7 +19,6 @@
 namespace {
 
 namespace fs = std::filesystem;
-using Clock = std::chrono::steady_clock;
 
 const std::string kDetector = URGR_SOURCE_DIR "/models/person_detector.onnx";
 
@@ -178,29 +179,37 @@ TEST(PipelinedRecognizer, AThrowingResultCallbackIsReportedByTheNextCall) {
 }
 
 TEST(PipelinedRecognizer, TheTwoStagesRunAtTheSameTime) {
-  const auto stage = std::chrono::milliseconds(40);
-  const int frames = 10;
+  // Frame 1's locate stage and frame 0's net stage each wait for the other to have started. A
+  // pipeline that ran them one after the other would leave the first waiter to time out. Each sees
+  // the other, without any wall-clock bound that a loaded machine could break.
+  std::mutex mutex;
+  std::condition_variable changed;
+  bool locating_1 = false, netting_0 = false;
+  bool locate_saw_nets = false, nets_saw_locate = false;
+  const auto meet = [&](bool& mine, const bool& other) {
+    std::unique_lock<std::mutex> lock(mutex);
+    mine = true;
+    changed.notify_all();
+    return changed.wait_for(lock, std::chrono::seconds(5), [&] { return other; });
+  };
   std::atomic<int> delivered{0};
-  const auto start = Clock::now();
   {
     urgr::PipelinedRecognizer pipelined(
         [&](const cv::Mat& bgr, const urgr::CameraIntrinsics* camera) {
-          std::this_thread::sleep_for(stage);
+          if (bgr.at<cv::Vec3b>(0, 0)[0] == 1) locate_saw_nets = meet(locating_1, netting_0);
           return locatedFrame(bgr, camera);
         },
         [&](urgr::Recognizer::Located located) {
-          std::this_thread::sleep_for(stage);
+          if (located.crop.at<cv::Vec3b>(0, 0)[0] == 0) nets_saw_locate = meet(netting_0, locating_1);
           return located.result;
         },
         [&](urgr::PipelinedResult&&) { ++delivered; });
-    const cv::Mat frame(8, 8, CV_8UC3);
-    for (int i = 0; i < frames; ++i) pipelined.submit(frame);
+    for (int v = 0; v < 4; ++v) pipelined.submit(cv::Mat(8, 8, CV_8UC3, cv::Scalar::all(v)));
     pipelined.flush();
   }
-  const double elapsed = std::chrono::duration<double, std::milli>(Clock::now() - start).count();
-  EXPECT_EQ(delivered.load(), frames);
-  // Sequential: 10 x (40 + 40) = 800 ms; overlapped: (10 + 1) x 40 = 440 ms plus scheduling.
-  EXPECT_LT(elapsed, 680.0) << "the stages did not overlap";
+  EXPECT_EQ(delivered.load(), 4);
+  EXPECT_TRUE(locate_saw_nets) << "frame 1 was located while frame 0's nets never ran beside it";
+  EXPECT_TRUE(nets_saw_locate) << "frame 0's nets ran while frame 1 was never located beside them";
 }
 
 TEST(PersonFinderWindowInput, TheTrackedWindowPassRunsAtTheWindowInputSize) {
