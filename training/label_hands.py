@@ -135,7 +135,7 @@ class View:
         return self.x0 + u / self.scale, self.y0 + v / self.scale
 
 
-def label_interactively(folder, records, todo, args):  # pragma: no cover - needs a display
+def label_interactively(folder, records, todo, args):
     import cv2
 
     path = os.path.join(folder, "labels.jsonl")

@@ -8,6 +8,8 @@ import shutil
 import sys
 import tempfile
 import unittest
+from types import SimpleNamespace
+from unittest import mock
 
 HERE = os.path.dirname(os.path.abspath(__file__))
 sys.path.insert(0, os.path.dirname(HERE))
@@ -116,6 +118,44 @@ class LabelHandsTest(unittest.TestCase):
             self.assertAlmostEqual(x, point[0], delta=0.5 / view.scale + 1e-9)
             self.assertAlmostEqual(y, point[1], delta=0.5 / view.scale + 1e-9)
         self.assertGreater(view.scale, 5, "a 60-px person fills the 720-px view")
+
+    def test_the_window_loop_writes_what_the_labeller_did(self):
+        # The GUI with cv2's window calls replaced by a scripted labeller: a drag and Enter on the
+        # first record; on the second, Enter with nothing drawn and no proposal to accept (ignored),
+        # then n (not visible).
+        import cv2
+        import numpy as np
+        for name in ("a.png", "c.png"):
+            cv2.imwrite(os.path.join(self.folder, name), np.full((480, 640, 3), 90, np.uint8))
+        callback = {}
+        view = label_hands.View((480, 640, 3), [100, 50, 40, 200], 720, 0.15)
+        start, end = view.to_window(120, 100), view.to_window(132, 114)
+
+        def drag():
+            callback["f"](cv2.EVENT_LBUTTONDOWN, *start, 0, None)
+            callback["f"](cv2.EVENT_MOUSEMOVE, *end, cv2.EVENT_FLAG_LBUTTON, None)
+            callback["f"](cv2.EVENT_LBUTTONUP, *end, 0, None)
+            return -1
+
+        script = iter([drag, 13, 13, ord("n")])
+
+        def wait_key(delay):
+            step = next(script)
+            return step() if callable(step) else step
+
+        args = SimpleNamespace(window_height=720, margin=0.15, proposal_side=0.12)
+        records = label_hands.read_records(self.path)
+        with mock.patch.object(cv2, "namedWindow"), mock.patch.object(cv2, "imshow"), \
+                mock.patch.object(cv2, "destroyAllWindows"), mock.patch.object(cv2, "waitKey", wait_key), \
+                mock.patch.object(cv2, "setMouseCallback", lambda w, f: callback.update(f=f)):
+            label_hands.label_interactively(self.folder, records, label_hands.pending(records), args)
+        saved = label_hands.read_records(self.path)
+        box = saved[0]["hand_box"]
+        for got, want in zip(box, [120, 100, 12, 14]):
+            self.assertAlmostEqual(got, want, delta=1.0 / view.scale + 1e-6)
+        self.assertEqual(saved[0]["hand_box_by"], "labeller")
+        self.assertIsNone(saved[2]["hand_box"], "n: not visible")
+        self.assertEqual(label_hands.pending(saved), [])
 
 
 if __name__ == "__main__":
