@@ -36,7 +36,15 @@ def main(locator_path, classifier_path, data, cache, window_radius=None):
                                              window_radius=(window_radius_of(state["hand_crop"]) if window_radius is None
                                                             else int(window_radius)))
     records = located_set.records
-    labelled = np.array([hand_centre(r) or located[0][i].tolist() for i, r in enumerate(records)])
+    def labelled_or_located(i, record):
+        # A labelled hand past the frame's edge (an arm the frame cuts) has no crop: the located one
+        # stands in, as in training (HandClassifierDataset.hand_square).
+        true = hand_centre(record)
+        camera = record.get("camera") or {}
+        inside = true is not None and 0 <= true[0] < camera.get("width", 640) and 0 <= true[1] < camera.get("height", 480)
+        return true if inside else located[0][i].tolist()
+
+    labelled = np.array([labelled_or_located(i, r) for i, r in enumerate(records)])
     labelled_set = HandClassifierDataset(data, "val", size, side, (labelled, located[1]), a=6.5, records=records,
                                          cache_dir=cache)
     bins = np.array([distance_bin(r["distance_m"]) for r in records], dtype=object)

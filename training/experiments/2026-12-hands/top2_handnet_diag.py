@@ -93,6 +93,29 @@ def main():
           f"place {(h1.argmax(1) == labels).float().mean():.4f}, the second {(h2.argmax(1) == labels).float().mean():.4f}, "
           f"either right {((h1.argmax(1) == labels) | (h2.argmax(1) == labels)).float().mean():.4f}; "
           f"surer-place hand-only {(surer.argmax(1) == labels).float().mean():.4f}")
+    right_p, right_h = person.argmax(1) == labels, h1.argmax(1) == labels
+    print(f"  complementarity at the first place: either right {(right_p | right_h).float().mean():.4f}, both "
+          f"{(right_p & right_h).float().mean():.4f}, guess only {(right_p & ~right_h).float().mean():.4f}, "
+          f"hand only {(~right_p & right_h).float().mean():.4f}")
+    # A fusion fitted rather than searched: 6x6 linear maps of both log-softmaxes + bias, multinomial
+    # logistic regression, 2-fold on val (each half scored by the map fitted on the other).
+    inputs = torch.cat([F.log_softmax(person, 1), F.log_softmax(h1, 1)], 1)
+    order = torch.randperm(len(labels), generator=torch.Generator().manual_seed(0))
+    folds, fitted_right = (order[: len(order) // 2], order[len(order) // 2:]), torch.zeros(len(labels), dtype=torch.bool)
+    for fit, score in (folds, folds[::-1]):
+        layer = torch.nn.Linear(12, 6)
+        optimiser = torch.optim.LBFGS(layer.parameters(), max_iter=200)
+
+        def closure():
+            optimiser.zero_grad()
+            loss = F.cross_entropy(layer(inputs[fit]), labels[fit]) + 1e-3 * layer.weight.pow(2).sum()
+            loss.backward()
+            return loss
+
+        optimiser.step(closure)
+        with torch.no_grad():
+            fitted_right[score] = layer(inputs[score]).argmax(1) == labels[score]
+    print(f"  fitted linear fusion (2-fold on val): {fitted_right.float().mean():.4f}")
     for name, hand in rules.items():
         for w in WEIGHTS:
             right = ((person + w * hand).argmax(1) == labels).numpy()
