@@ -276,6 +276,7 @@ if(CATKIN_ENABLE_TESTING)
   add_rostest(test/evaluator_live.test ARGS eval_models:=${URGR_EVAL_TEST_MODELS_DIR})
   add_dependencies(tests recorder_node)
   add_rostest(test/recorder.test ARGS eval_models:=${URGR_EVAL_TEST_MODELS_DIR})
+  add_rostest(test/recorder_hand.test ARGS test_models:=${URGR_TEST_MODELS_DIR})
   add_rostest(test/overlay.test ARGS eval_models:=${URGR_EVAL_TEST_MODELS_DIR})
   # rviz with config/urgr.rviz under Xvfb: screenshot shows the user's box (skipped without Xvfb/rviz).
   add_test(NAME rviz_screenshot

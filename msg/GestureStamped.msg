@@ -21,5 +21,11 @@ string arm                    # gesturing arm in the user's own terms: "left", "
 float32 distance              # metres to the user, estimated from box height and camera_info; NaN if unknown
 float32 bearing               # radians, REP-103 (positive = user to the camera's left); NaN if unknown
 bool enhanced                 # HQ-Net was applied to the crop
+bool hand_located             # the hand stage ran on the user: the two hand_* fields below are meaningful
+sensor_msgs/RegionOfInterest hand_roi   # the square the hand classifier read, source image pixels; its centre
+                              # is the hand locator's peak, unless the square reached past the image's
+                              # edge and was clipped to it
+float32 hand_confidence       # the hand locator's peak probability, 0..1 (diagnostic: it did not separate
+                              # hits from misses on val); 0 when hand_located is false
 uint16 persons                # how many people were detected in the frame
 StageTimings timings          # where the time went, for this frame

@@ -124,6 +124,17 @@ class RecognizerGraphTest(unittest.TestCase):
             self.assertEqual(g.gesture, int(np.argmax(g.probabilities)))
             self.assertTrue(g.enhanced, "a 160x120 user is far enough for HQ-Net")
             self.assertEqual(g.persons, 1)
+            # Whether the hand stage ran, and where: inside the 160x120 image.
+            hand_stage = bool(rospy.get_param("urgr/hand_locator_model", ""))
+            self.assertEqual(g.hand_located, hand_stage)
+            roi = g.hand_roi
+            if hand_stage:
+                self.assertTrue(roi.width > 0 and roi.height > 0, roi)
+                self.assertLessEqual(roi.x_offset + roi.width, 160)
+                self.assertLessEqual(roi.y_offset + roi.height, 120)
+                self.assertTrue(0.0 < g.hand_confidence <= 1.0, g.hand_confidence)
+            else:
+                self.assertEqual((roi.width, roi.height, g.hand_confidence), (0, 0, 0.0))
 
     def test_same_stamp_is_not_processed_twice(self):
         secs = self.stamps(1)[0]

@@ -1,6 +1,7 @@
 #!/usr/bin/python3
 """recorder_node: the operator's label (set through ~gesture/~distance_m/~arm + the ~record service)
-goes with every saved frame, the person box is the recognizer's; SIGKILL while recording leaves a
+goes with every saved frame, the person box is the recognizer's (and, with the hand stage, the hand
+proposal is its locator's, never a hand_box label); SIGKILL while recording leaves a
 dataset whose every line names a readable image."""
 import json
 import os
@@ -24,6 +25,7 @@ from urgr.msg import GestureStamped
 class RecorderTest(unittest.TestCase):
     def setUp(self):
         self.folder = rospy.get_param("recorder/dataset")
+        self.hand_stage = rospy.get_param("~hand_stage")
         self.answers = []
         rospy.Subscriber("urgr/gesture", GestureStamped, lambda m: self.answers.append(m.header.stamp), queue_size=100)
         self.images = rospy.Publisher("camera/image_raw", Image, queue_size=10)
@@ -72,6 +74,15 @@ class RecorderTest(unittest.TestCase):
         for i, r in enumerate(records):
             self.assertEqual((r["gesture"], r["distance_m"], r["arm"], r["operator"]), ("thumbs_up", 17.5, "left", "rostest"))
             self.assertEqual(r["person_box"], [0, 0, 64, 48], "no detector: the whole frame is the user")
+            if self.hand_stage:
+                proposal = r["hand_proposal"]
+                x, y, w, h = proposal["region"]
+                self.assertTrue(w > 0 and h > 0 and x + w <= 64 and y + h <= 48, proposal)
+                self.assertEqual(proposal["centre"], [x + w / 2.0, y + h / 2.0])
+                self.assertTrue(0.0 < proposal["confidence"] <= 1.0, proposal)
+                self.assertNotIn("hand_box", r, "a proposal is never written as the label")
+            else:
+                self.assertNotIn("hand_proposal", r, "no hand stage ran: there is nothing to propose")
             image = cv2.imread(os.path.join(self.folder, r["image"]))
             self.assertEqual(int(image[0, 0, 0]), 20 * i)
 

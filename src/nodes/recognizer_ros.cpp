@@ -268,6 +268,17 @@ void RecognizerRos::publish(const Frame& frame, const urgr::Recognition& result)
     }
   }
   msg.enhanced = result.enhanced;
+  if (result.hand_located) {
+    const cv::Rect hand = result.hand_region & cv::Rect(0, 0, frame.bgr->image.cols, frame.bgr->image.rows);
+    if (!hand.empty()) {  // a square wholly past the frame's edge (edge pixels only) is not a place to show
+      msg.hand_located = true;
+      msg.hand_roi.x_offset = static_cast<uint32_t>(hand.x);
+      msg.hand_roi.y_offset = static_cast<uint32_t>(hand.y);
+      msg.hand_roi.width = static_cast<uint32_t>(hand.width);
+      msg.hand_roi.height = static_cast<uint32_t>(hand.height);
+      msg.hand_confidence = result.hand_confidence;
+    }
+  }
   msg.timings.convert_ms = static_cast<float>(convert_ms);
   msg.timings.detect_ms = static_cast<float>(result.ms.detect);
   msg.timings.crop_ms = static_cast<float>(result.ms.crop);

@@ -1,7 +1,8 @@
 // recorder_node: collects a real ultra-range dataset the way the paper did (section 3.2): the operator
 // stands the user at a measured distance, sets the gesture and distance, and records; frames are
 // saved in the dataset format (images + labels.jsonl) with the person box the running recognizer
-// found in that very frame (urgr/gesture, matched by stamp). Counts per class and per metre (0-25 m)
+// found in that very frame (urgr/gesture, matched by stamp), and with the hand stage running where it
+// put the hand (`hand_proposal`, for training/label_hands.py). Counts per class and per metre (0-25 m)
 // are shown so the spread can be kept uniform. A killed recorder leaves every finished sample
 // readable (urgr::DatasetWriter). See docs/PARAMETERS.md.
 //
@@ -276,6 +277,16 @@ class RecorderNode {
     }
     if (camera_.valid()) record.camera = camera_;
     record.extra = {{"source", "recorder"}, {"stamp", image->header.stamp.toSec()}};
+    if (gesture != nullptr && gesture->hand_located) {
+      // Where the running hand locator put the gesturing hand: a starting point for labelling
+      // `hand_box` (training/label_hands.py), never a label itself. Training the locator on its own
+      // guesses would teach it nothing.
+      const auto& roi = gesture->hand_roi;
+      record.extra["hand_proposal"] = {
+          {"centre", {roi.x_offset + roi.width / 2.0, roi.y_offset + roi.height / 2.0}},
+          {"region", {roi.x_offset, roi.y_offset, roi.width, roi.height}},
+          {"confidence", gesture->hand_confidence}};
+    }
     if (!operator_.empty()) record.extra["operator"] = operator_;
     if (!environment_.empty()) record.extra["environment"] = environment_;
     std::ostringstream name;
