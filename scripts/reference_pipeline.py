@@ -39,7 +39,7 @@ ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 sys.path.insert(0, os.path.join(ROOT, "training"))
 from urgr_train import models as net_models  # noqa: E402
 from urgr_train.crop import crop_hand, crop_person, crop_rect, hand_rect  # noqa: E402
-from urgr_train.hand_dataset import heat_peak_point  # noqa: E402
+from urgr_train.hand_dataset import heat_peak_point, window_radius_of  # noqa: E402
 from urgr_train.hand_models import build_hand_classifier, build_hand_locator  # noqa: E402
 
 
@@ -159,17 +159,10 @@ class HandStage:
         self.grid = loc["output"]["grid"]
         self.side = cls["hand_crop"]["side_over_box_height"]
         # The hand's centre: the arg-max cell, or the heat-weighted mean of the cells around it.
-        centre = cls["hand_crop"]["centre"]
-        if centre == "hand_locator_window_mean":
-            self.window_radius = cls["hand_crop"].get("window_radius")
-            if isinstance(self.window_radius, bool) or not isinstance(self.window_radius, int) or self.window_radius < 1:
-                fail("model sidecar %s: hand_crop.window_radius must be an integer >= 1, got %r"
-                     % (os.path.join(models_dir, "hand_classifier.json"), self.window_radius))
-        elif centre == "hand_locator_argmax":
-            self.window_radius = 0
-        else:
-            fail("model sidecar %s: unknown hand_crop.centre %r (hand_locator_argmax or hand_locator_window_mean)"
-                 % (os.path.join(models_dir, "hand_classifier.json"), centre))
+        try:
+            self.window_radius = window_radius_of(cls["hand_crop"])
+        except ValueError as err:
+            fail("model sidecar %s: %s" % (os.path.join(models_dir, "hand_classifier.json"), err))
 
     def crop(self, frame, box):
         return crop_person(frame, box, self.loc_input["width"], self.loc_input["height"], self.a)

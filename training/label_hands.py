@@ -105,14 +105,15 @@ def apply_answer(record, answer, side_over_box_height):
 def status(records):
     gestures = [r for r in records if r["gesture"] != GESTURE_NONE]
     labelled = [r for r in gestures if r.get("hand_box") is not None]
+    todo = pending(records)
     return {
         "records": len(records),
         "gesture records": len(gestures),
         "hand_box labelled": len(labelled),
         "of those, accepted proposals": sum(r.get("hand_box_by") == PROPOSAL_SOURCE for r in labelled),
         "hand not visible": sum("hand_box" in r and r["hand_box"] is None for r in gestures),
-        "still to label": len(pending(records)),
-        "still to label, with a proposal": sum("hand_proposal" in records[i] for i in pending(records)),
+        "still to label": len(todo),
+        "still to label, with a proposal": sum("hand_proposal" in records[i] for i in todo),
     }
 
 

@@ -149,6 +149,7 @@ cv::Point2d heatPeakPoint(const std::vector<float>& heatmap, int grid, const cv:
 
 HandLocation HandLocator::locate(const cv::Mat& crop_bgr, const cv::Rect& crop_region, int window_radius) {
   if (crop_region.empty()) throw Error("hand locator: empty crop region");
+  if (window_radius < 0) throw Error("hand locator: window radius must be >= 0, got " + std::to_string(window_radius));
   const std::vector<cv::Mat> outputs = forwardTensors(crop_bgr);
   const std::vector<float> heatmap = values(outputs[0]);
   for (float v : heatmap) {
@@ -160,7 +161,6 @@ HandLocation HandLocator::locate(const cv::Mat& crop_bgr, const cv::Rect& crop_r
   double sum = 0;
   for (float v : heatmap) sum += std::exp(static_cast<double>(v) - *peak);
   location.confidence = static_cast<float>(1.0 / sum);
-  if (window_radius < 0) throw Error("hand locator: window radius must be >= 0, got " + std::to_string(window_radius));
   location.centre = peakPointAt(heatmap, grid_, location.cell, crop_region, window_radius);
   location.person_logits = values(outputs[1]);
   location.features = values(outputs[2]);

@@ -128,11 +128,13 @@ class HeatPeakPointTest(unittest.TestCase):
             self.assertEqual(window_radius_of(centre_rule(radius)), radius)
         self.assertEqual(window_radius_of({}), 0, "older checkpoints: the arg-max cell")
         for bad in ({"centre": "soft_argmax"}, {"centre": "hand_locator_window_mean"},
-                    {"centre": "hand_locator_window_mean", "window_radius": 0}):
+                    {"centre": "hand_locator_window_mean", "window_radius": 0},
+                    {"centre": "hand_locator_window_mean", "window_radius": True}):
             with self.assertRaises(ValueError):
                 window_radius_of(bad)
-        with self.assertRaises(ValueError):
-            centre_rule(-1)
+        for bad in (-1, True):
+            with self.assertRaises(ValueError):
+                centre_rule(bad)
 
 
 class HandDatasetTest(unittest.TestCase):

@@ -50,7 +50,7 @@ def heat_target(centre, rect, grid, flip):
 def centre_rule(window_radius):
     """The hand crop's centre rule as the checkpoints and the classifier sidecar's hand_crop block
     state it (the C++ HandClassifier reads it back): heat_peak_point with `window_radius`."""
-    if not isinstance(window_radius, int) or window_radius < 0:
+    if isinstance(window_radius, bool) or not isinstance(window_radius, int) or window_radius < 0:
         raise ValueError(f"hand crop centre: window radius must be an integer >= 0, got {window_radius!r}")
     if window_radius == 0:
         return {"centre": "hand_locator_argmax"}
@@ -64,7 +64,7 @@ def window_radius_of(hand_crop):
     if centre == "hand_locator_argmax":
         return 0
     radius = hand_crop.get("window_radius")
-    if centre != "hand_locator_window_mean" or not isinstance(radius, int) or radius <= 0:
+    if centre != "hand_locator_window_mean" or isinstance(radius, bool) or not isinstance(radius, int) or radius <= 0:
         raise ValueError(f"hand crop: unknown centre rule {centre!r} (window_radius {radius!r})")
     return radius
 
