@@ -8,6 +8,9 @@ HQ-Net against bicubic and the plain runtime resize). Writes JSON and Markdown.
   /usr/bin/python3 training/evaluate.py --data DATASET --split test --hqnet-checkpoint runs/hqnet/best.pt --sr-only
   /usr/bin/python3 training/evaluate.py --data DATASET --split test --hand-locator runs/hand_locator/best.pt \
       --hand-classifier runs/hand_classifier/best.pt --cache CACHE     (the hand stage, train_hand.py)
+      [--sr-model bicubic | --sr-model hqnet --hqnet-checkpoint runs/hqnet/best.pt]
+      (hand stage with an SR front: it changes the locator's person crop only, as in urgr_node with an
+      HQ-Net; the hand crop is always cut from the frame)
 MSE is on pixels scaled to [0, 1]; PSNR = 10 log10(1 / MSE).
 """
 import argparse
@@ -151,16 +154,42 @@ def breakdown(rows, records, confidences=None):
     return result
 
 
-def evaluate_hand_stage(args):
-    """The hand stage as the runtime runs it: located hand -> hand crop -> classifier."""
-    from urgr_train.hand_dataset import window_radius_of
+def hqnet_front(hqnet, records, max_diag):
+    """The runtime's SR front for the hand locator: HQ-Net on the person crop when the box diagonal is
+    under max_diag (urgr::Recognizer), its Canny input computed from the uint8 crop as
+    urgr::SuperResolver does, the output requantised to uint8."""
+    from urgr_train.crop import box_diagonal
+    from urgr_train.preprocess import canny_edges, to_image
+
+    def enhance(images, indices):
+        edges = torch.stack([torch.from_numpy(canny_edges(to_image(image)))[None] for image in images])
+        diags = torch.tensor([box_diagonal(records[int(i)]["person_box"]) for i in indices])
+        return enhance_batch(images, edges, diags, hqnet, max_diag)[0]
+    return enhance
+
+
+def evaluate_hand_stage(args, device):
+    """The hand stage as the runtime runs it: (SR front on the person crop ->) located hand -> hand crop
+    of the frame -> classifier."""
+    from urgr_train.crop import box_diagonal
+    from urgr_train.hand_dataset import HandLocatorDataset, window_radius_of
     from urgr_train.hand_stage import classifier_dataset, hit_rate, load_hand_checkpoint
     locator, _ = load_hand_checkpoint(args.hand_locator, "hand_locator")
     net, state = load_hand_checkpoint(args.hand_classifier, "hand_classifier")
     side = state["hand_crop"]["side_over_box_height"]
+    enhance, enhanced = None, None
+    if args.sr_model == "hqnet":
+        hqnet, hq_state = load_hqnet(args.hqnet_checkpoint, device)
+        if hq_state["config"]["image_size"] != locator.image_size:
+            raise SystemExit(f"HQ-Net input {hq_state['config']['image_size']} px, hand locator input "
+                             f"{locator.image_size} px: the runtime would crop for one and feed the other")
+        records = HandLocatorDataset.select_records(args.data, args.split, None)
+        enhance = hqnet_front(hqnet, records, args.sr_max_diag)
+        enhanced = [box_diagonal(r["person_box"]) < args.sr_max_diag for r in records]
     dataset, (centres, _, _, person_logits) = classifier_dataset(
         args.data, args.split, locator, state["config"]["image_size"], side, args.crop_a, args.cache,
-        window_radius=window_radius_of(state["hand_crop"]))
+        window_radius=window_radius_of(state["hand_crop"]),
+        interpolation="cubic" if args.sr_model == "bicubic" else "runtime", enhance=enhance)
     rows, confidences = [], []
     with torch.no_grad():
         for batch in validation_loader(dataset, args.batch_size, 0):
@@ -168,11 +197,12 @@ def evaluate_hand_stage(args):
             predictions = probabilities.argmax(1)
             confidences += probabilities.max(1).values.tolist()
             rows += [(int(batch["label"][i]), int(predictions[i]), float(batch["distance"][i]), int(batch["index"][i]),
-                      False) for i in range(len(predictions))]
+                      bool(enhanced[int(batch["index"][i])]) if enhanced else False) for i in range(len(predictions))]
     labels = torch.tensor([GESTURES.index(r["gesture"]) for r in dataset.records])
     return {"checkpoint": os.path.abspath(args.hand_classifier), "locator_checkpoint": os.path.abspath(args.hand_locator),
-            "model": "hand stage (locator + hand classifier)", "config": state["config"], "sr_model": "none",
-            "sr_max_diag": None, "enhanced_fraction": 0.0, "hand_hit_rate": hit_rate(dataset.records, centres, side),
+            "model": "hand stage (locator + hand classifier)", "config": state["config"], "sr_model": args.sr_model,
+            "sr_max_diag": args.sr_max_diag if args.sr_model == "hqnet" else None,
+            "enhanced_fraction": sum(r[4] for r in rows) / len(rows), "hand_hit_rate": hit_rate(dataset.records, centres, side),
             "locator_person_crop_accuracy": (person_logits.argmax(1) == labels).float().mean().item(),
             **breakdown(rows, dataset.records, confidences)}
 
@@ -256,7 +286,7 @@ def main(argv=None):
     device = torch.device("cuda" if args.device == "cuda" else "cpu")
     results = {"data": os.path.abspath(args.data), "split": args.split}
     if args.hand_locator:
-        results["classification"] = evaluate_hand_stage(args)
+        results["classification"] = evaluate_hand_stage(args, device)
     elif not args.sr_only:
         results["classification"] = evaluate_classifier(args, device)
     if args.hqnet_checkpoint:

@@ -202,6 +202,42 @@ class HandDatasetTest(unittest.TestCase):
         self.assertTrue(torch.all((peaks > 0) & (peaks <= 1)))
 
 
+    def test_an_sr_front_feeds_the_locator_and_hqnet_runs_only_on_small_boxes(self):
+        import evaluate
+        from urgr_train.crop import box_diagonal
+        from urgr_train.models import build_hqnet
+        from urgr_train.preprocess import canny_edges, requantise, to_image
+        torch.manual_seed(1)
+        data = HandLocatorDataset(self.folder, "train", 32, 8, cache_dir=self.cache)
+        net = build_hand_locator(image_size=32, stem_channels=[8, 8], deep_channels=[8, 8]).eval()
+        plain = locate(net, data)
+        blank = locate(net, data, enhance=lambda images, indices: torch.zeros_like(images))
+        with torch.no_grad():
+            _, blank_guess, _ = net(torch.zeros(1, 3, 32, 32))
+        torch.testing.assert_close(blank[3], blank_guess.expand(len(data), -1))
+        self.assertFalse(torch.allclose(plain[3], blank[3]))
+
+        hqnet = build_hqnet(image_size=32, width=4, edge_width=4, latent=[8, 8, 16]).eval()
+        torch.nn.init.normal_(hqnet.out.weight, std=0.5)  # an untrained HQ-Net is the identity
+        diags = [box_diagonal(r["person_box"]) for r in data.records]
+        max_diag = float(np.median(diags))  # some boxes below, some not
+        front = evaluate.hqnet_front(hqnet, data.records, max_diag)
+        batch = next(iter(torch.utils.data.DataLoader(data, batch_size=len(data))))
+        out = front(batch["image"], batch["index"])
+        small = [d < max_diag for d in diags]
+        self.assertTrue(any(small) and not all(small))
+        for k, index in enumerate(batch["index"].tolist()):
+            image = batch["image"][k]
+            if small[index]:
+                edges = torch.from_numpy(canny_edges(to_image(image)))[None, None]
+                with torch.no_grad():
+                    expected = requantise(hqnet(image[None], edges))[0]
+                torch.testing.assert_close(out[k], expected)
+                self.assertGreater(float((out[k] - image).abs().max()), 0.1)
+            else:
+                torch.testing.assert_close(out[k], image)  # a near user's crop is not touched
+
+
 class TrainHandCommandTest(unittest.TestCase):
     """train_hand.py end to end on a tiny set: a locator, a sum-fusion classifier on it (session 4's
     shipped flags), warm starts of the locator and of the classifier. (The shipped recipe's hand-only

@@ -124,16 +124,17 @@ class HandLocatorDataset(_HandBase):
     'distance', 'index'}."""
 
     def __init__(self, folder, split, size, grid, a=DEFAULT_A, augment=False, seed=0, records=None, cache_dir=None,
-                 cache_workers=2):
+                 cache_workers=2, interpolation="runtime"):
         super().__init__(folder, split, size, a, augment, seed, records, cache_dir, cache_workers)
-        self.grid = grid
+        # "runtime" (what urgr::cropUser does) for training; "cubic" only for the SR ablation's bicubic row.
+        self.grid, self.interpolation = grid, interpolation
 
     def __getitem__(self, index):
         record = self.records[index]
         rng = self.rng(index)
         image, origin, frame_size = self.frame(record)
         box = self.augment.jitter_box(record["person_box"], rng)
-        crop = crop_person(image, box, self.size, self.size, self.a, "runtime", origin, frame_size)
+        crop = crop_person(image, box, self.size, self.size, self.a, self.interpolation, origin, frame_size)
         flip = self.augment.draw_flip(rng)
         if flip:
             crop = cv2.flip(crop, 1)

@@ -26,13 +26,16 @@ def load_hand_checkpoint(path, task):
 
 
 @torch.no_grad()
-def locate(locator, dataset, batch_size=64, window_radius=0):
+def locate(locator, dataset, batch_size=64, window_radius=0, enhance=None):
     """(centres [N, 2] frame pixels, features [N, F], peak probability [N], person logits [N, 6]) of
     the locator on the unaugmented person crops of a HandLocatorDataset, in record order; the centre
-    by heat_peak_point's rule with `window_radius` (0: the arg-max cell's centre)."""
+    by heat_peak_point's rule with `window_radius` (0: the arg-max cell's centre). `enhance`
+    (images [B,3,S,S], record indices [B]) -> images puts an SR front before the locator, as
+    urgr::Recognizer does when it has an HQ-Net."""
     centres, features, peaks, logits = [], [], [], []
     for batch in validation_loader(dataset, batch_size, 0):
-        heat, guess, feat = locator(batch["image"])
+        images = batch["image"] if enhance is None else enhance(batch["image"], batch["index"])
+        heat, guess, feat = locator(images)
         for k in range(heat.shape[0]):
             centres.append(heat_peak_point(heat[k], batch["rect"][k].tolist(), locator.grid, window_radius))
         features.append(feat)
@@ -56,10 +59,13 @@ def hit_rate(records, centres, side_over_box_height):
 
 
 def classifier_dataset(data, split, locator, hand_size, hand_side, a, cache_dir, augment=False, seed=0,
-                       window_radius=0, **options):
-    """(HandClassifierDataset on the locator's predictions for `split`, locator outputs of `locate`)."""
-    person = HandLocatorDataset(data, split, locator.image_size, locator.grid, a=a, cache_dir=cache_dir)
-    located = locate(locator, person, window_radius=window_radius)
+                       window_radius=0, interpolation="runtime", enhance=None, **options):
+    """(HandClassifierDataset on the locator's predictions for `split`, locator outputs of `locate`).
+    `interpolation` and `enhance` change only the locator's person crop (the SR ablation), never the
+    hand crop, which the runtime cuts from the frame."""
+    person = HandLocatorDataset(data, split, locator.image_size, locator.grid, a=a, cache_dir=cache_dir,
+                                interpolation=interpolation)
+    located = locate(locator, person, window_radius=window_radius, enhance=enhance)
     dataset = HandClassifierDataset(data, split, hand_size, hand_side, (located[0].numpy(), located[1]), a=a,
                                     augment=augment, seed=seed, records=person.records, cache_dir=cache_dir, **options)
     return dataset, located
