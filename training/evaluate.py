@@ -146,9 +146,17 @@ def breakdown(rows, records, confidences=None):
     for name in sorted({c for r in records for c in r.get("edge_cases") or []}):
         pairs = [(t, p) for t, p, _, i, _ in rows if name in (records[i].get("edge_cases") or [])]
         per_edge_case[name] = {"count": len(pairs), "accuracy": accuracy_of(pairs)}
+    # Photo backdrops differ between the splits (test's are never in training); procedural rooms are
+    # drawn by the same generator in every split. So this row tells unseen photos from the rest.
+    per_background = {}
+    for kind in sorted({r["background_kind"] for r in records if r.get("background_kind")}):
+        pairs = [(t, p) for t, p, _, i, _ in rows if records[i].get("background_kind") == kind]
+        if pairs:
+            per_background[kind] = {"count": len(pairs), "accuracy": accuracy_of(pairs)}
     pairs = [(t, p) for t, p, *_ in rows]
     result = {"count": len(rows), "accuracy": accuracy_of(pairs), "confusion": confusion(pairs),
-              "per_distance_bin": per_bin, "per_arm": per_arm, "per_edge_case": per_edge_case, "classes": list(GESTURES)}
+              "per_distance_bin": per_bin, "per_arm": per_arm, "per_edge_case": per_edge_case,
+              "per_background_kind": per_background, "classes": list(GESTURES)}
     if confidences is not None:
         result["selective"] = selective(rows, confidences)
     return result
@@ -254,6 +262,8 @@ def markdown(results):
         for name, e in c.get("per_edge_case", {}).items():
             acc = "-" if e["accuracy"] is None else f"{100 * e['accuracy']:.1f}%"
             lines.append(f"| edge case: {name} | {e['count']} | {acc} |")
+        for kind, b in c.get("per_background_kind", {}).items():
+            lines.append(f"| background: {kind} | {b['count']} | {100 * b['accuracy']:.1f}% |")
         if "selective" in c:
             lines += ["", "| confidence at least | coverage | accuracy on those | NONE read as a gesture |", "|---|---|---|---|"]
             for t, v in c["selective"].items():

@@ -23,12 +23,16 @@ SR_MEMO_DRAWS=${SR_MEMO_DRAWS:-3}
 EXPORT=${EXPORT:-1}
 MIN_EXPORT_VAL_ACC=${MIN_EXPORT_VAL_ACC:-0.9}   # a weaker classifier is kept in RUNS_DIR, not shipped
 CLASSIFIER=${CLASSIFIER:-hand}
-# The shipped locator had 15 epochs in all (5 + 2 + 3 + 2 + 3, warm-started on the growing train
-# split: training/experiments/2026-12-hands/hand{1,5,6,8,10}.sh); 3 more (hand13.sh) gave no gain; the
-# hand-only net had 1 epoch at the labelled hand centres and 1 more on half located centres
-# (hand-diag3.sh, hand12.sh), then fuse_hand.py chose its weight on val (models/README.md 'Training').
-EPOCHS_LOCATOR=${EPOCHS_LOCATOR:-15}
+# The shipped locator: the wider net (stem 48,96; deep 160,256) from scratch, one 16-epoch cosine
+# schedule (training/experiments/2026-12-hands/hand14.sh; the default width levelled off at ~73.5% val
+# after 15 warm-restarted epochs, hand{1,5,6,8,10,13}.sh). The hand-only net: 1 epoch at the labelled
+# hand centres, 1 on half located centres, 3 more there (hand-diag3.sh, hand12.sh, hand15.sh; those
+# ran on the earlier locator's centres), then fuse_hand.py chose its weight on val (models/README.md
+# 'Training').
+EPOCHS_LOCATOR=${EPOCHS_LOCATOR:-16}
+LOCATOR_ARCH=${LOCATOR_ARCH:---stem-channels 48,96 --deep-channels 160,256}
 EPOCHS_HAND=${EPOCHS_HAND:-1}
+EPOCHS_HAND_LOCATED=${EPOCHS_HAND_LOCATED:-4}
 mkdir -p "$data" "$runs"
 stage() { echo "=== $(date -u +%H:%M:%S) $*"; }
 
@@ -43,9 +47,10 @@ resume() { [[ -f "$1/last.pt" ]] && echo "--resume $1/last.pt" || true; }
 if [[ "$CLASSIFIER" == hand ]]; then
   # The hand stage builds its own crop cache (regions wide enough for the hand crops) on first use.
   stage "train the hand locator"
-  # shellcheck disable=SC2046
+  # shellcheck disable=SC2046,SC2086  # resume and LOCATOR_ARCH are split into words on purpose
   nice -n 10 $PY "$root/training/train_hand.py" --stage locator --data "$data" --cache "$cache" \
-    --out "$runs/hand_locator" --epochs "$EPOCHS_LOCATOR" --workers 1 --no-progress $(resume "$runs/hand_locator")
+    --out "$runs/hand_locator" --epochs "$EPOCHS_LOCATOR" $LOCATOR_ARCH --lr 0.002 --warmup-steps 200 \
+    --workers 1 --no-progress $(resume "$runs/hand_locator")
   # A hand-only net (locator features dropped; its auxiliary head is the hand crop alone): first at
   # the labelled hand centres, where it learns hand shapes, then on half the locator's window-mean
   # centres, what the runtime gives it.
@@ -59,7 +64,7 @@ if [[ "$CLASSIFIER" == hand ]]; then
   stage "continue it on the located hand centres"
   # shellcheck disable=SC2046
   nice -n 10 $PY "$root/training/train_hand.py" "${hand_only[@]}" --out "$runs/hand_only" \
-    --init-from "$runs/hand_only_labelled/best.pt" --true-centre-fraction 0.5 --centre-jitter 0.03 --centre-window 2 \
+    --epochs "$EPOCHS_HAND_LOCATED" --init-from "$runs/hand_only_labelled/best.pt" --true-centre-fraction 0.5 --centre-jitter 0.03 --centre-window 2 \
     --lr 0.001 --warmup-steps 50 $(resume "$runs/hand_only")
   stage "fuse it with the locator's guess (the hand weight chosen on val)"
   nice -n 10 $PY "$root/training/fuse_hand.py" --hand "$runs/hand_only/best.pt" --locator "$runs/hand_locator/best.pt" \

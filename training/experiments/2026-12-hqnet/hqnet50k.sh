@@ -9,7 +9,7 @@ cd /work/main
 D=/work/data/synth C=/work/data/cache/snap1 R=/work/runs/hqnet50k
 echo "=== $(date -u +%H:%M:%S) crop caches"
 /usr/bin/python3 training/cache_crops.py --data $D --cache $C --split train val test --workers 1
-RESUME=(); [[ -f $R/hqnet/last.pt ]] && RESUME=(--resume $R/hqnet/last.pt)
+RESUME=(); [[ -f $R/hqnet/last.pt ]] && RESUME=(--resume "$R/hqnet/last.pt")
 echo "=== $(date -u +%H:%M:%S) HQ-Net"
 /usr/bin/python3 training/train_hqnet.py --data $D --cache $C --out $R/hqnet --epochs 2 \
   --workers 0 --threads 1 --no-progress "${RESUME[@]}"
