@@ -455,6 +455,24 @@ TEST(RecognizerHandStage, LocateKeepsWhatTheHandCropNeedsWhenTheFrameBufferIsReu
   }
 }
 
+TEST(RecognizerHandStage, AnHqNetOfAnotherInputSizeThanTheLocatorIsRefused) {
+  urgr::RecognizerConfig config;
+  config.hqnet_model = (kTestModels / "hqnet.onnx").string();  // 32 px
+  config.hand_locator_model = (kShippedModels / "hand_locator.onnx").string();  // 96 px
+  config.hand_classifier_model = (kShippedModels / "hand_classifier.onnx").string();
+  try {
+    urgr::Recognizer recognizer(config);
+    FAIL() << "a 32-px HQ-Net in front of a 96-px locator was accepted";
+  } catch (const urgr::Error& e) {
+    const std::string what = e.what();
+    EXPECT_NE(what.find("32x32"), std::string::npos) << what;
+    EXPECT_NE(what.find("96x96"), std::string::npos) << what;
+    EXPECT_NE(what.find("hand locator"), std::string::npos) << what;
+  }
+  config.hqnet_model.clear();
+  EXPECT_NO_THROW(urgr::Recognizer{config});
+}
+
 TEST(RecognizerHandStage, WithoutHqNetMatchesTheRuleOnTheFullFrame) {
   urgr::RecognizerConfig config = fullHandConfig();
   config.hqnet_model.clear();

@@ -125,6 +125,19 @@ TEST(Recognizer, HqNetRunsOnlyForSmallUsers) {
   EXPECT_FALSE(never.recognize(noiseImage(60, 80, 7)).enhanced);
 }
 
+TEST(Recognizer, HqNetWithNothingToClassifyItsOutputIsNotRun) {
+  urgr::RecognizerConfig config;
+  config.hqnet_model = testModel("hqnet.onnx");
+  urgr::Recognizer recognizer(config);
+  const auto r = recognizer.recognize(noiseImage(60, 80, 5));  // diagonal 100 px: small enough for HQ-Net
+  EXPECT_FALSE(r.enhanced);
+  EXPECT_FALSE(r.classified);
+  EXPECT_EQ(r.ms.enhance, 0.0);
+  bool said = false;
+  for (const auto& line : recognizer.describeStages()) said |= line.find("HQ-Net") == 0 && line.find("not run") != std::string::npos;
+  EXPECT_TRUE(said) << "the start-up description must say why HQ-Net is idle";
+}
+
 TEST(Recognizer, SameFrameGivesTheSameResult) {
   urgr::RecognizerConfig config;
   config.hqnet_model = testModel("hqnet.onnx");

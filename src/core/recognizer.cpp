@@ -67,6 +67,20 @@ Recognizer::Recognizer(const RecognizerConfig& config) : config_(config) {
   if (!config_.hand_locator_model.empty()) {
     hand_ = std::make_unique<HandStage>(config_.hand_locator_model, config_.hand_classifier_model);
   }
+  if (hqnet_ && (classifier_ || hand_)) {
+    // The restored crop goes straight into the next net: at another size it would be resized a second
+    // time, which neither net was trained on. A model pair that does not fit is refused at start-up.
+    const cv::Size next = classifier_ ? classifier_->inputSize() : hand_->locator().inputSize();
+    if (next != hqnet_->inputSize()) {
+      std::ostringstream what;
+      what << "recognizer: HQ-Net " << config_.hqnet_model << " restores " << hqnet_->inputSize().width << "x"
+           << hqnet_->inputSize().height << " crops but the "
+           << (classifier_ ? "gesture classifier " + config_.classifier_model : "hand locator " + config_.hand_locator_model)
+           << " takes " << next.width << "x" << next.height << ": they were not trained together (switch HQ-Net off "
+           << "with hqnet_model \"none\", or use a matching pair)";
+      throw Error(what.str());
+    }
+  }
   if (config_.crop_ratio > 0) {
     crop_ratio_ = config_.crop_ratio;
   } else if (classifier_ && classifier_->sidecar().crop_a) {
@@ -110,9 +124,14 @@ std::vector<std::string> Recognizer::describeStages() const {
     lines.push_back("person search: every " + std::to_string(schedule.detect_every) +
                     " frames; the frames between get the last search's boxes (" + between + ")");
   }
-  lines.push_back(hqnet_ ? "HQ-Net: " + config_.hqnet_model + " (user box diagonal < " +
-                               std::to_string(static_cast<int>(config_.hqnet_max_diagonal_px)) + " px)"
-                         : "HQ-Net: OFF (no model configured): crops are classified unrestored");
+  if (!hqnet_) {
+    lines.push_back("HQ-Net: OFF (no model configured): crops are classified unrestored");
+  } else if (!classifier_ && !hand_) {
+    lines.push_back("HQ-Net: " + config_.hqnet_model + " loaded but not run: no gesture classifier would see its output");
+  } else {
+    lines.push_back("HQ-Net: " + config_.hqnet_model + " (user box diagonal < " +
+                    std::to_string(static_cast<int>(config_.hqnet_max_diagonal_px)) + " px)");
+  }
   if (classifier_) {
     lines.push_back("gesture classifier: " + config_.classifier_model + " (whole person crop)");
   } else if (hand_) {
@@ -195,7 +214,9 @@ Recognizer::Located Recognizer::locateFound(const cv::Mat& bgr, const CameraIntr
 
     if (hqnet_ || classifier_ || hand_) {
       // Crop straight to the size of the first net that will see it: one resize, as in training.
-      located.enhance = hqnet_ && std::hypot(box.width, box.height) < config_.hqnet_max_diagonal_px;
+      // Restoring a crop that no net classifies would be CPU spent for nothing.
+      located.enhance = hqnet_ && (classifier_ || hand_) &&
+                        std::hypot(box.width, box.height) < config_.hqnet_max_diagonal_px;
       const auto stage = std::chrono::steady_clock::now();
       result.crop_region = cropRegion(box, bgr.size(), crop_ratio_);
       const cv::Size crop_size = located.enhance || !(classifier_ || hand_)
