@@ -3,9 +3,10 @@
 # its weight chosen on val by fuse_hand.py), then the hand stage on val and on the held-out test split,
 # with no SR, bicubic, and (when the run exists) the HQ-Net of hqnet50k in front of the locator.
 # Export to models/ is done by hand after reading the numbers (models/README.md 'Training').
+# HQ=none skips the HQ-Net row (e.g. while that run is still training); rerun later for it alone.
 set -e
 cd /work/main
-D=/work/data/synth C=/work/data/cache/snap1 R=/work/runs/hand14 HQ=/work/runs/hqnet50k/hqnet/best.pt
+D=/work/data/synth C=/work/data/cache/snap1 R=/work/runs/hand14 HQ=${HQ:-/work/runs/hqnet50k/hqnet/best.pt}
 PY=/usr/bin/python3
 stage() { echo "=== $(date -u +%H:%M:%S) $*"; }
 stage "fuse"
