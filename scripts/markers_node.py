@@ -58,9 +58,10 @@ class MarkersNode:
     def send(self, markers):
         try:
             self.pub.publish(MarkerArray(markers=markers))
-        except rospy.ROSException:
+        except rospy.ROSException as err:
             # A callback that runs while the node shuts down finds the topic closed: nothing to draw.
-            if not rospy.is_shutdown():
+            # rospy closes the topics before is_shutdown() turns true, so the closed topic is the sign.
+            if not (rospy.is_shutdown() or "closed topic" in str(err)):
                 raise
 
     def marker(self, header, marker_id, kind):
