@@ -81,6 +81,7 @@ set(URGR_CORE_SOURCES
   src/core/hand_stage.cpp
   src/core/async_person_search.cpp
   src/core/exception_text.cpp
+  src/core/behavior_replay.cpp
   # <core sources: add new src/core/*.cpp above this line>
 )
 add_library(urgr_core ${URGR_CORE_SOURCES})

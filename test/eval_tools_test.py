@@ -165,6 +165,44 @@ class EvalToolsTest(unittest.TestCase):
                      "confusion_per_bin.csv", "latency.csv"):
             self.assertTrue(os.path.isfile(os.path.join(out, name)), name)
 
+    def test_behaviour_replay_scores_what_the_gesture_filter_lets_through(self):
+        # The colour classifier's solid-colour confidences are 0.44-0.55, so the filter's threshold is
+        # lowered to 0.4 in the YAML given (the shipped 0.8 would let nothing through).
+        config = os.path.join(self.tmp, "behavior_replay.yaml")
+        with open(config, "w") as f:
+            f.write("recognition:\n  confidence_threshold: 0.4\n  agreement_k: 4\n  agreement_n: 5\n")
+        sequence = ([("stop", "stop")] * 5 + [("none", "none")] * 6 + [("none", "thumbs_up")] * 5
+                    + [("thumbs_down", "pointing")] * 5)
+        bag_path = os.path.join(self.tmp, "sequence.bag")
+        with rosbag.Bag(bag_path, "w") as bag:
+            for i, (truth, shown) in enumerate(sequence):
+                stamp = rospy.Time(300 + i)
+                bag.write("/camera/image_raw", image_msg(stamp, solid(shown), "bgr8"), stamp)
+                bag.write("/urgr/label", label_msg(stamp, truth, 10.0), stamp)
+        out = os.path.join(self.tmp, "report_replay")
+        result = self.eval("--bag", bag_path, "--out", out, "--no-plots", "--behavior", config)
+        self.assertEqual(result.returncode, 0, result.stderr)
+        self.assertIn("behaviour replay", result.stdout)
+        with open(os.path.join(out, "report.json")) as f:
+            replay = json.load(f)["run"]["behavior_replay"]
+        self.assertEqual(replay["confidence_threshold"], 0.4)
+        self.assertEqual((replay["frames"], replay["triggers"], replay["right"], replay["on_none"],
+                          replay["another_gesture"]), (len(sequence), 3, 1, 1, 1), replay)
+        self.assertEqual((replay["gesture_spans"], replay["spans_with_right_trigger"]), (2, 1))
+        self.assertEqual(replay["triggered"][GESTURES.index("none")][GESTURES.index("thumbs_up")], 1)
+        # Frames in no defined order cannot be replayed; a config that does not load is an error.
+        dataset = os.path.join(self.tmp, "replay_dataset")
+        os.makedirs(dataset, exist_ok=True)
+        open(os.path.join(dataset, "labels.jsonl"), "w").close()
+        result = self.eval("--dataset", dataset, "--behavior", config, "--out", os.path.join(self.tmp, "r_replay1"))
+        self.assertEqual(result.returncode, 2)
+        self.assertIn("--behavior needs frames in order", result.stderr)
+        result = self.eval("--bag", bag_path, "--behavior", os.path.join(self.tmp, "no_such.yaml"),
+                           "--out", os.path.join(self.tmp, "r_replay2"))
+        self.assertEqual(result.returncode, 1)
+        self.assertIn("--behavior", result.stderr)
+        self.assertIn("no_such.yaml", result.stderr)
+
     def test_the_same_bag_gives_the_same_report(self):
         reports = []
         for n in range(2):

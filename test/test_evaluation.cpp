@@ -7,6 +7,7 @@
 #include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
 
+#include "urgr/behavior_replay.hpp"
 #include "urgr/error.hpp"
 #include "urgr/evaluation.hpp"
 
@@ -245,6 +246,80 @@ TEST(Evaluation, UnwritableReportFolderNamesIt) {
   } catch (const urgr::Error& e) {
     EXPECT_NE(std::string(e.what()).find("/proc/urgr_no_such_place"), std::string::npos) << e.what();
   }
+}
+
+// ------------------------------------------------------------------------------ behaviour replay
+
+using urgr::Gesture;
+
+void appendFrames(std::vector<urgr::FrameOutcome>& frames, int count, Gesture truth, Gesture predicted,
+                  double confidence) {
+  for (int i = 0; i < count; ++i) {
+    urgr::FrameOutcome f;
+    f.truth = truth;
+    f.predicted = predicted;
+    f.confidence = confidence;
+    f.user_found = f.classified = true;
+    frames.push_back(f);
+  }
+}
+
+TEST(BehaviorReplay, ScoresWhatTheFilterLetsThroughAgainstTheLabels) {
+  std::vector<urgr::FrameOutcome> frames;
+  appendFrames(frames, 5, Gesture::None, Gesture::None, 0.9);      // NONE is stable: nothing moves
+  appendFrames(frames, 6, Gesture::Stop, Gesture::Stop, 0.9);      // triggers on its 4th frame
+  appendFrames(frames, 6, Gesture::None, Gesture::None, 0.9);
+  appendFrames(frames, 4, Gesture::None, Gesture::ThumbsUp, 0.95);  // a false reading that lasts
+  appendFrames(frames, 6, Gesture::ThumbsDown, Gesture::ThumbsUp, 0.9);  // the wrong gesture
+  const urgr::BehaviorReplay r = urgr::replayBehavior(frames, urgr::RecognitionParams{});
+  EXPECT_EQ(r.frames, 27);
+  EXPECT_EQ(r.triggers, 2);  // stop, and the thumbs-up on NONE; it stays stable into the thumbs-down span
+  EXPECT_EQ(r.right, 1);
+  EXPECT_EQ(r.on_none, 1);
+  EXPECT_EQ(r.wrong_gesture, 0);
+  EXPECT_EQ(r.gesture_spans, 2);
+  EXPECT_EQ(r.spans_with_right_trigger, 1);
+  const auto id = [](Gesture g) { return static_cast<std::size_t>(urgr::gestureId(g)); };
+  EXPECT_EQ(r.triggered[id(Gesture::Stop)][id(Gesture::Stop)], 1);
+  EXPECT_EQ(r.triggered[id(Gesture::None)][id(Gesture::ThumbsUp)], 1);
+  EXPECT_GE(r.triggered[id(Gesture::None)][id(Gesture::None)], 1);
+}
+
+TEST(BehaviorReplay, AnotherGestureIsWrongAndUnsureOrDroppedFramesNeverTrigger) {
+  std::vector<urgr::FrameOutcome> frames;
+  appendFrames(frames, 6, Gesture::ThumbsUp, Gesture::ThumbsDown, 0.9);
+  appendFrames(frames, 6, Gesture::None, Gesture::None, 0.0);
+  appendFrames(frames, 8, Gesture::Stop, Gesture::Stop, 0.79);  // under the 0.8 threshold
+  appendFrames(frames, 3, Gesture::Stop, Gesture::Stop, 0.99);
+  for (std::size_t i = frames.size() - 3; i < frames.size(); ++i) frames[i].dropped = true;
+  urgr::FrameOutcome unseen;  // no user: reaches the node as NONE, confidence 0
+  unseen.truth = Gesture::Stop;
+  unseen.predicted = Gesture::Stop;
+  unseen.confidence = 0.99;
+  frames.insert(frames.end(), 4, unseen);
+  const urgr::BehaviorReplay r = urgr::replayBehavior(frames, urgr::RecognitionParams{});
+  EXPECT_EQ(r.frames, static_cast<long>(frames.size()) - 3);
+  EXPECT_EQ(r.triggers, 1);
+  EXPECT_EQ(r.wrong_gesture, 1);
+  EXPECT_EQ(r.right, 0);
+  EXPECT_EQ(r.on_none, 0);
+  EXPECT_EQ(r.gesture_spans, 2);
+  EXPECT_EQ(r.spans_with_right_trigger, 0);
+}
+
+TEST(BehaviorReplay, AnAnswerThatLandsJustAfterItsGestureEndedIsLateNotFalse) {
+  std::vector<urgr::FrameOutcome> frames;
+  appendFrames(frames, 2, Gesture::Beckoning, Gesture::None, 0.9);      // recognized late
+  appendFrames(frames, 3, Gesture::Beckoning, Gesture::Beckoning, 0.9);
+  appendFrames(frames, 2, Gesture::None, Gesture::Beckoning, 0.9);      // 4 of 5: fires after the span
+  appendFrames(frames, 6, Gesture::None, Gesture::None, 0.9);
+  appendFrames(frames, 4, Gesture::None, Gesture::Beckoning, 0.9);      // much later: an action on NONE
+  const urgr::BehaviorReplay r = urgr::replayBehavior(frames, urgr::RecognitionParams{});
+  EXPECT_EQ(r.triggers, 2);
+  EXPECT_EQ(r.right, 1);
+  EXPECT_EQ(r.on_none, 1);
+  EXPECT_EQ(r.gesture_spans, 1);
+  EXPECT_EQ(r.spans_with_right_trigger, 1);
 }
 
 }  // namespace

@@ -146,8 +146,9 @@ def breakdown(rows, records, confidences=None):
     for name in sorted({c for r in records for c in r.get("edge_cases") or []}):
         pairs = [(t, p) for t, p, _, i, _ in rows if name in (records[i].get("edge_cases") or [])]
         per_edge_case[name] = {"count": len(pairs), "accuracy": accuracy_of(pairs)}
-    # Photo backdrops differ between the splits (test's are never in training); procedural rooms are
-    # drawn by the same generator in every split. So this row tells unseen photos from the rest.
+    # Each split has its own few photo backdrops (test's are never in training); the procedural scenes
+    # (room, outdoor) are drawn by the same generator in every split. So this row tells unseen photos
+    # from the rest.
     per_background = {}
     for kind in sorted({r["background_kind"] for r in records if r.get("background_kind")}):
         pairs = [(t, p) for t, p, _, i, _ in rows if records[i].get("background_kind") == kind]
@@ -176,7 +177,7 @@ def hqnet_front(hqnet, records, max_diag):
     return enhance
 
 
-def evaluate_hand_stage(args, device):
+def evaluate_hand_stage(args):
     """The hand stage as the runtime runs it: (SR front on the person crop ->) located hand -> hand crop
     of the frame -> classifier."""
     from urgr_train.crop import box_diagonal
@@ -187,7 +188,7 @@ def evaluate_hand_stage(args, device):
     side = state["hand_crop"]["side_over_box_height"]
     enhance, enhanced = None, None
     if args.sr_model == "hqnet":
-        hqnet, hq_state = load_hqnet(args.hqnet_checkpoint, device)
+        hqnet, hq_state = load_hqnet(args.hqnet_checkpoint, torch.device("cpu"))  # the hand stage runs on the CPU here
         if hq_state["config"]["image_size"] != locator.image_size:
             raise SystemExit(f"HQ-Net input {hq_state['config']['image_size']} px, hand locator input "
                              f"{locator.image_size} px: the runtime would crop for one and feed the other")
@@ -296,7 +297,7 @@ def main(argv=None):
     device = torch.device("cuda" if args.device == "cuda" else "cpu")
     results = {"data": os.path.abspath(args.data), "split": args.split}
     if args.hand_locator:
-        results["classification"] = evaluate_hand_stage(args, device)
+        results["classification"] = evaluate_hand_stage(args)
     elif not args.sr_only:
         results["classification"] = evaluate_classifier(args, device)
     if args.hqnet_checkpoint:

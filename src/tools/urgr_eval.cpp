@@ -40,6 +40,7 @@
 #include "../nodes/camera_info_conversion.hpp"
 #include "command_line.hpp"
 #include "urgr/GestureLabel.h"
+#include "urgr/behavior_replay.hpp"
 #include "urgr/dataset.hpp"
 #include "urgr/error.hpp"
 #include "urgr/evaluation.hpp"
@@ -61,7 +62,7 @@ void usage(std::ostream& out) {
          "                 [--image-topic T] [--label-topic T]\n"
          "                 [--camera-info-topic T] [--bins LIST] [--split S] [--hfov-deg D]\n"
          "                 [--threads N] [--no-plots] [--detect-every K | --async [--rate HZ] [--max-search-age S]]\n"
-         "                 [--predict-motion] [--tiles-tracked N] [--window-input N]\n"
+         "                 [--predict-motion] [--tiles-tracked N] [--window-input N] [--behavior YAML]\n"
          "  --bag FILE           rosbag with images and urgr/GestureLabel ground truth (same header.stamp)\n"
          "  --dataset DIR        dataset folder: images + labels.jsonl (training/README.md)\n"
          "  --out DIR            report folder (default: urgr_eval_report)\n"
@@ -86,6 +87,9 @@ void usage(std::ostream& out) {
          "  --tiles-tracked N    zoomed tiles per search while the user is tracked (~tiles_per_frame_tracked)\n"
          "  --window-input N     detector input side of the tracked user's window, a multiple of 32\n"
          "                       (~window_input_size; default 0 = the detector's own)\n"
+         "  --behavior YAML      a bag or --sequence: replay the gestures through behavior_node's gesture filter\n"
+         "                       with YAML's recognition params (e.g. config/behavior.yaml) and score what it\n"
+         "                       lets through: right, another gesture, or an action while the truth was NONE\n"
          "  --hfov-deg D         without camera_info: assume a pinhole camera of this field of view (default 65)\n"
          "  --threads N          OpenCV threads (default 0 = OpenCV's choice)\n"
          "  --no-plots           do not run scripts/plot_report.py\n"
@@ -106,6 +110,7 @@ struct Options {
   double rate_hz = 30;    // --async: frames handed over at this rate, as by a camera
   std::optional<int> tiles_per_frame_tracked;
   std::optional<int> window_input_size;
+  std::string behavior_config;  // --behavior: replay through the gesture filter of this config
 };
 
 std::string rooted(const std::string& topic) { return topic.empty() || topic[0] == '/' ? topic : "/" + topic; }
@@ -611,6 +616,8 @@ int main(int argc, char** argv) {
       o.rate_hz = args.number(0.1, 1000);
     } else if (arg == "--max-search-age") {
       o.search.max_age_s = args.number(0.001, 60);
+    } else if (arg == "--behavior") {
+      o.behavior_config = args.value();
     } else {
       args.unknown();
     }
@@ -624,6 +631,20 @@ int main(int argc, char** argv) {
     std::cerr << "urgr_eval: --async needs --dataset DIR --sequence (a clip) and no --detect-every\n";
     usage(std::cerr);
     return 2;
+  }
+  if (!o.behavior_config.empty() && o.bag.empty() && !o.sequence) {
+    std::cerr << "urgr_eval: --behavior needs frames in order: a --bag, or --dataset DIR --sequence\n";
+    usage(std::cerr);
+    return 2;
+  }
+  std::optional<urgr::RecognitionParams> behavior;
+  if (!o.behavior_config.empty()) {
+    try {
+      behavior = urgr::loadBehaviorConfig(o.behavior_config).recognition;
+    } catch (const urgr::Error& e) {
+      std::cerr << "urgr_eval: --behavior: " << e.what() << "\n";
+      return 1;
+    }
   }
   urgr::EvaluationOptions eval_options;
   try {
@@ -681,6 +702,18 @@ int main(int argc, char** argv) {
     context["seconds"] = seconds;
     context["frames_per_second"] = seconds > 0 ? stats.frames / seconds : 0.0;
     context["drop_reasons"] = stats.drop_reasons;
+    std::optional<urgr::BehaviorReplay> replay;
+    if (behavior) {
+      replay = urgr::replayBehavior(evaluation.frames(), *behavior);
+      context["behavior_replay"] = {
+          {"config", fs::absolute(o.behavior_config).string()},
+          {"confidence_threshold", behavior->confidence_threshold}, {"agreement_k", behavior->agreement_k},
+          {"agreement_n", behavior->agreement_n}, {"release_frames", behavior->release_frames},
+          {"frames", replay->frames}, {"triggers", replay->triggers}, {"right", replay->right},
+          {"another_gesture", replay->wrong_gesture}, {"on_none", replay->on_none},
+          {"gesture_spans", replay->gesture_spans}, {"spans_with_right_trigger", replay->spans_with_right_trigger},
+          {"triggered", replay->triggered}};
+    }
     urgr::writeReport(o.out, evaluation, context);
 
     const urgr::EvaluationSummary s = evaluation.summarize();
@@ -693,6 +726,14 @@ int main(int argc, char** argv) {
     for (const auto& bin : s.per_bin) {
       std::cout << "  " << std::setw(7) << bin.bin.label() << " m: " << std::setw(6) << percentText(bin.accuracy)
                 << " of " << bin.frames << "\n";
+    }
+    if (replay) {
+      std::cout << "urgr_eval: behaviour replay (" << o.behavior_config << ": confidence >= "
+                << behavior->confidence_threshold << ", " << behavior->agreement_k << " of " << behavior->agreement_n
+                << " frames): " << replay->triggers << " gestures acted on: " << replay->right << " right, "
+                << replay->wrong_gesture << " another gesture, " << replay->on_none << " while the truth was NONE; "
+                << replay->spans_with_right_trigger << " of " << replay->gesture_spans
+                << " gestures shown got their action\n";
     }
     std::cout << "urgr_eval: report in " << fs::absolute(o.out).string() << "\n";
     if (o.plots) {
