@@ -250,18 +250,11 @@ TEST(Evaluation, UnwritableReportFolderNamesIt) {
 
 // ------------------------------------------------------------------------------ behaviour replay
 
-using urgr::Gesture;
-
 void appendFrames(std::vector<urgr::FrameOutcome>& frames, int count, Gesture truth, Gesture predicted,
                   double confidence) {
-  for (int i = 0; i < count; ++i) {
-    urgr::FrameOutcome f;
-    f.truth = truth;
-    f.predicted = predicted;
-    f.confidence = confidence;
-    f.user_found = f.classified = true;
-    frames.push_back(f);
-  }
+  urgr::FrameOutcome f = frame(truth, predicted, 10.0);
+  f.confidence = confidence;
+  frames.insert(frames.end(), static_cast<std::size_t>(count), f);
 }
 
 TEST(BehaviorReplay, ScoresWhatTheFilterLetsThroughAgainstTheLabels) {
@@ -279,7 +272,6 @@ TEST(BehaviorReplay, ScoresWhatTheFilterLetsThroughAgainstTheLabels) {
   EXPECT_EQ(r.wrong_gesture, 0);
   EXPECT_EQ(r.gesture_spans, 2);
   EXPECT_EQ(r.spans_with_right_trigger, 1);
-  const auto id = [](Gesture g) { return static_cast<std::size_t>(urgr::gestureId(g)); };
   EXPECT_EQ(r.triggered[id(Gesture::Stop)][id(Gesture::Stop)], 1);
   EXPECT_EQ(r.triggered[id(Gesture::None)][id(Gesture::ThumbsUp)], 1);
   EXPECT_GE(r.triggered[id(Gesture::None)][id(Gesture::None)], 1);
@@ -292,9 +284,8 @@ TEST(BehaviorReplay, AnotherGestureIsWrongAndUnsureOrDroppedFramesNeverTrigger) 
   appendFrames(frames, 8, Gesture::Stop, Gesture::Stop, 0.79);  // under the 0.8 threshold
   appendFrames(frames, 3, Gesture::Stop, Gesture::Stop, 0.99);
   for (std::size_t i = frames.size() - 3; i < frames.size(); ++i) frames[i].dropped = true;
-  urgr::FrameOutcome unseen;  // no user: reaches the node as NONE, confidence 0
-  unseen.truth = Gesture::Stop;
-  unseen.predicted = Gesture::Stop;
+  urgr::FrameOutcome unseen = frame(Gesture::Stop, Gesture::Stop, 10.0, false);  // no user: NONE, confidence 0
+  unseen.predicted = Gesture::Stop;  // whatever a frame without a user carries, it must not count
   unseen.confidence = 0.99;
   frames.insert(frames.end(), 4, unseen);
   const urgr::BehaviorReplay r = urgr::replayBehavior(frames, urgr::RecognitionParams{});

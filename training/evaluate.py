@@ -186,19 +186,20 @@ def evaluate_hand_stage(args):
     locator, _ = load_hand_checkpoint(args.hand_locator, "hand_locator")
     net, state = load_hand_checkpoint(args.hand_classifier, "hand_classifier")
     side = state["hand_crop"]["side_over_box_height"]
+    # Read once: the SR front looks up each crop's box in the same records the datasets are made of.
+    records = HandLocatorDataset.select_records(args.data, args.split, None)
     enhance, enhanced = None, None
     if args.sr_model == "hqnet":
         hqnet, hq_state = load_hqnet(args.hqnet_checkpoint, torch.device("cpu"))  # the hand stage runs on the CPU here
         if hq_state["config"]["image_size"] != locator.image_size:
             raise SystemExit(f"HQ-Net input {hq_state['config']['image_size']} px, hand locator input "
                              f"{locator.image_size} px: the runtime would crop for one and feed the other")
-        records = HandLocatorDataset.select_records(args.data, args.split, None)
         enhance = hqnet_front(hqnet, records, args.sr_max_diag)
         enhanced = [box_diagonal(r["person_box"]) < args.sr_max_diag for r in records]
     dataset, (centres, _, _, person_logits) = classifier_dataset(
         args.data, args.split, locator, state["config"]["image_size"], side, args.crop_a, args.cache,
         window_radius=window_radius_of(state["hand_crop"]),
-        interpolation="cubic" if args.sr_model == "bicubic" else "runtime", enhance=enhance)
+        interpolation="cubic" if args.sr_model == "bicubic" else "runtime", enhance=enhance, records=records)
     rows, confidences = [], []
     with torch.no_grad():
         for batch in validation_loader(dataset, args.batch_size, 0):

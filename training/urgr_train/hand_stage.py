@@ -59,12 +59,12 @@ def hit_rate(records, centres, side_over_box_height):
 
 
 def classifier_dataset(data, split, locator, hand_size, hand_side, a, cache_dir, augment=False, seed=0,
-                       window_radius=0, interpolation="runtime", enhance=None, **options):
+                       window_radius=0, interpolation="runtime", enhance=None, records=None, **options):
     """(HandClassifierDataset on the locator's predictions for `split`, locator outputs of `locate`).
     `interpolation` and `enhance` change only the locator's person crop (the SR ablation), never the
     hand crop, which the runtime cuts from the frame."""
     person = HandLocatorDataset(data, split, locator.image_size, locator.grid, a=a, cache_dir=cache_dir,
-                                interpolation=interpolation)
+                                interpolation=interpolation, records=records)
     located = locate(locator, person, window_radius=window_radius, enhance=enhance)
     dataset = HandClassifierDataset(data, split, hand_size, hand_side, (located[0].numpy(), located[1]), a=a,
                                     augment=augment, seed=seed, records=person.records, cache_dir=cache_dir, **options)
