@@ -279,6 +279,8 @@ TEST(HandStageSidecars, MissingOrWrongBlocksAreNamed) {
       {"hand_classifier.json", [](json& d) { d["hand_crop"].erase("window_radius"); }, "hand_crop.window_radius"},
       {"hand_classifier.json", [](json& d) { d["hand_crop"]["window_radius"] = 0; }, "hand_crop.window_radius"},
       {"hand_classifier.json", [](json& d) { d["hand_crop"]["window_radius"] = 40; }, "grid"},
+      {"hand_classifier.json", [](json& d) { d["hand_crop"]["locator_mirror_average"] = "yes"; },
+       "hand_crop.locator_mirror_average"},
       {"hand_classifier.json", [](json& d) { d.erase("inputs"); }, "\"inputs\""},
       {"hand_classifier.json", [](json& d) { d["inputs"]["person_features"]["size"] = -3; }, "inputs.person_features.size"},
       {"hand_classifier.json", [](json& d) { d.erase("classes"); }, "classes"},
@@ -315,6 +317,93 @@ TEST(HandStageSidecars, LocatorOutputsAreReadByNameInAnyListedOrder) {
   const auto b = original.forwardTensors(crop);
   ASSERT_EQ(a.size(), 3u);
   for (std::size_t i = 0; i < 3; ++i) EXPECT_EQ(cv::norm(a[i], b[i], cv::NORM_INF), 0) << i;
+}
+
+// ------------------------------------------------------------------------------------- mirror read
+
+std::vector<float> valuesOf(const cv::Mat& tensor) {
+  return std::vector<float>(tensor.ptr<float>(), tensor.ptr<float>() + tensor.total());
+}
+
+TEST(HandLocatorMirror, TheMirrorReadIsTheMeanOfTheCropAndItsMirrorImage) {
+  urgr::HandLocator locator(kLocator);
+  const int g = locator.grid();
+  // At the input size, so that mirroring the crop is mirroring the blob (no resize in between).
+  const cv::Mat crop = noiseFrame(locator.inputSize().width, locator.inputSize().height, 21);
+  cv::Mat mirror;
+  cv::flip(crop, mirror, 1);
+  const auto a = locator.forwardTensors(crop);
+  const auto b = locator.forwardTensors(mirror);
+  std::vector<float> heat(static_cast<std::size_t>(g * g));
+  for (int row = 0; row < g; ++row) {
+    for (int col = 0; col < g; ++col) {
+      heat[static_cast<std::size_t>(row * g + col)] =
+          0.5f * (a[0].ptr<float>()[row * g + col] + b[0].ptr<float>()[row * g + (g - 1 - col)]);
+    }
+  }
+  const cv::Rect region(10, 20, 64, 80);
+  const urgr::HandLocation read = locator.locate(crop, region, 1, true);
+  const auto mean = [](const cv::Mat& x, const cv::Mat& y) {
+    std::vector<float> m = valuesOf(x);
+    for (std::size_t i = 0; i < m.size(); ++i) m[i] = 0.5f * (m[i] + y.ptr<float>()[i]);
+    return m;
+  };
+  EXPECT_LE(maxAbsDiff(cv::Mat(read.features, true), mean(a[2], b[2])), 1e-6);
+  EXPECT_LE(maxAbsDiff(cv::Mat(read.person_logits, true), mean(a[1], b[1])), 1e-6);
+  const cv::Point2d want = urgr::heatPeakPoint(heat, g, region, 1);
+  EXPECT_NEAR(read.centre.x, want.x, 1e-6);
+  EXPECT_NEAR(read.centre.y, want.y, 1e-6);
+  // Not a no-op: the plain read of a random crop differs from the mean.
+  const urgr::HandLocation plain = locator.locate(crop, region, 1, false);
+  EXPECT_GT(maxAbsDiff(cv::Mat(plain.features, true), read.features), 1e-4);
+}
+
+TEST(HandLocatorMirror, AMirrorSymmetricCropReadsTheSameEitherWay) {
+  // A symmetric crop is its own mirror image, so the mean of the two reads is the crop's own read
+  // (features and guess; not the heat map, which is averaged with its mirror): true of a left-right
+  // mirror only, so a flip along the wrong axis fails here. The heat map's way back is checked above.
+  urgr::HandLocator locator(kLocator);
+  const int width = locator.inputSize().width;
+  cv::Mat crop = noiseFrame(width, locator.inputSize().height, 8);
+  cv::Mat left = crop(cv::Rect(0, 0, width / 2, crop.rows)), right;
+  cv::flip(left, right, 1);
+  right.copyTo(crop(cv::Rect(width - width / 2, 0, width / 2, crop.rows)));
+  const cv::Rect region(0, 0, 96, 96);
+  const urgr::HandLocation plain = locator.locate(crop, region, 0, false);
+  const urgr::HandLocation read = locator.locate(crop, region, 0, true);
+  // The same blob twice: equal to float rounding of the mean.
+  EXPECT_LE(maxAbsDiff(cv::Mat(plain.features, true), read.features), 1e-7);
+  EXPECT_LE(maxAbsDiff(cv::Mat(plain.person_logits, true), read.person_logits), 1e-7);
+  cv::Mat upside_down;
+  cv::flip(crop, upside_down, 0);  // the check can fail: the crop is not symmetric top to bottom
+  EXPECT_GT(maxAbsDiff(cv::Mat(locator.locate(upside_down, region, 0, false).features, true), plain.features), 1e-5);
+}
+
+TEST(HandLocatorMirror, TheHandStageReadsTheLocatorAsTheClassifierSidecarSays) {
+  urgr::HandStage plain(kLocator, kClassifier);
+  EXPECT_FALSE(plain.classifier().locatorMirrorAverage()) << "the test models are exported without it";
+  const fs::path dir = copyOfTheHandModels("mirror");
+  json doc = readJson(dir / "hand_classifier.json");
+  doc["hand_crop"]["locator_mirror_average"] = true;
+  writeJson(dir / "hand_classifier.json", doc);
+  urgr::HandStage mirrored((dir / "hand_locator.onnx").string(), (dir / "hand_classifier.onnx").string());
+  EXPECT_TRUE(mirrored.classifier().locatorMirrorAverage());
+  EXPECT_NE(mirrored.describe().find("mirror"), std::string::npos) << mirrored.describe();
+  EXPECT_EQ(plain.describe().find("mirror"), std::string::npos) << plain.describe();
+
+  const cv::Mat frame = noiseFrame(160, 120, 4);
+  const cv::Rect region(40, 10, 60, 100);
+  const cv::Mat crop = urgr::cropUser(frame, cv::Rect2f(50, 20, 40, 80), plain.locator().inputSize(), 6.5);
+  const urgr::FramePart part = mirrored.keepFramePart(frame, region, 80);
+  const urgr::LocatedHand hand = mirrored.locateHand(crop, region, 80, part);
+  const urgr::HandLocation want =
+      plain.locator().locate(crop, region, plain.classifier().centreWindowRadius(), true);
+  EXPECT_LE(maxAbsDiff(cv::Mat(hand.location.features, true), want.features), 1e-6);
+  EXPECT_EQ(hand.location.cell, want.cell);
+
+  doc["hand_crop"].erase("locator_mirror_average");  // sidecars that predate the key: the plain read
+  writeJson(dir / "hand_classifier.json", doc);
+  EXPECT_FALSE(urgr::HandClassifier((dir / "hand_classifier.onnx").string()).locatorMirrorAverage());
 }
 
 TEST(HandStageSidecars, SwappedOrMissingFilesAreNamed) {
@@ -364,7 +453,8 @@ ExpectedHand expectedHand(const cv::Mat& frame, const urgr::Recognition& r, doub
   const cv::Rect2f box = r.persons[static_cast<std::size_t>(r.user)].box;
   const cv::Mat crop = urgr::cropUser(frame, box, locator.inputSize(), crop_ratio);
   const urgr::HandLocation location =
-      locator.locate(crop, urgr::cropRegion(box, frame.size(), crop_ratio), classifier.centreWindowRadius());
+      locator.locate(crop, urgr::cropRegion(box, frame.size(), crop_ratio), classifier.centreWindowRadius(),
+                     classifier.locatorMirrorAverage());
   const cv::Rect region = urgr::handRegion(location.centre, box.height, classifier.sideOverBoxHeight());
   return {region, classifier.classify(urgr::cropHand(frame, region, classifier.inputSize()), location.features)};
 }

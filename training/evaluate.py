@@ -181,7 +181,7 @@ def evaluate_hand_stage(args):
     """The hand stage as the runtime runs it: (SR front on the person crop ->) located hand -> hand crop
     of the frame -> classifier."""
     from urgr_train.crop import box_diagonal
-    from urgr_train.hand_dataset import HandLocatorDataset, window_radius_of
+    from urgr_train.hand_dataset import HandLocatorDataset, mirror_average_of, window_radius_of
     from urgr_train.hand_stage import classifier_dataset, hit_rate, load_hand_checkpoint
     locator, _ = load_hand_checkpoint(args.hand_locator, "hand_locator")
     net, state = load_hand_checkpoint(args.hand_classifier, "hand_classifier")
@@ -198,7 +198,7 @@ def evaluate_hand_stage(args):
         enhanced = [box_diagonal(r["person_box"]) < args.sr_max_diag for r in records]
     dataset, (centres, _, _, person_logits) = classifier_dataset(
         args.data, args.split, locator, state["config"]["image_size"], side, args.crop_a, args.cache,
-        window_radius=window_radius_of(state["hand_crop"]),
+        window_radius=window_radius_of(state["hand_crop"]), mirror_average=mirror_average_of(state["hand_crop"]),
         interpolation="cubic" if args.sr_model == "bicubic" else "runtime", enhance=enhance, records=records)
     rows, confidences = [], []
     with torch.no_grad():
@@ -211,6 +211,7 @@ def evaluate_hand_stage(args):
     labels = torch.tensor([GESTURES.index(r["gesture"]) for r in dataset.records])
     return {"checkpoint": os.path.abspath(args.hand_classifier), "locator_checkpoint": os.path.abspath(args.hand_locator),
             "model": "hand stage (locator + hand classifier)", "config": state["config"], "sr_model": args.sr_model,
+            "locator_mirror_average": mirror_average_of(state["hand_crop"]),
             "sr_max_diag": args.sr_max_diag if args.sr_model == "hqnet" else None,
             "enhanced_fraction": sum(r[4] for r in rows) / len(rows), "hand_hit_rate": hit_rate(dataset.records, centres, side),
             "locator_person_crop_accuracy": (person_logits.argmax(1) == labels).float().mean().item(),
@@ -252,7 +253,8 @@ def markdown(results):
     lines = []
     c = results.get("classification")
     if c:
-        lines += [f"## Classification: {c['model']} with SR '{c['sr_model']}' ({c['count']} samples)", "",
+        mirror = ", locator read with its mirror image" if c.get("locator_mirror_average") else ""
+        lines += [f"## Classification: {c['model']} with SR '{c['sr_model']}'{mirror} ({c['count']} samples)", "",
                   f"Overall accuracy: **{100 * c['accuracy']:.1f}%**"
                   + (f" (HQ-Net applied to {100 * c['enhanced_fraction']:.0f}% of crops)" if c["sr_model"] == "hqnet" else ""),
                   "", "| distance (m) | samples | accuracy |", "|---|---|---|"]

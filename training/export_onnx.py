@@ -32,7 +32,7 @@ sys.path.insert(0, HERE)
 from urgr_train import degradation  # noqa: E402
 from urgr_train.engine import load_checkpoint  # noqa: E402
 from urgr_train.export import HAND_CROP_RULE, OPSET, build_sidecar, export_and_verify, write_sidecar  # noqa: E402
-from urgr_train.hand_dataset import window_radius_of  # noqa: E402
+from urgr_train.hand_dataset import mirror_average_of, window_radius_of  # noqa: E402
 from urgr_train.hand_models import build_hand_classifier, build_hand_locator  # noqa: E402
 from urgr_train.models import build_classifier, build_hqnet  # noqa: E402
 
@@ -92,14 +92,14 @@ def check_validation_accuracy(path, state, minimum):
 
 
 def hand_crop_of(path, state):
-    """(side / box height, centre window radius) of the hand crop the classifier checkpoint was
-    trained on."""
+    """(side / box height, centre window radius, locator mirror average) of the hand crop the
+    classifier checkpoint was trained (or fused) on."""
     hand_crop = state.get("hand_crop") or {}
     if hand_crop.get("rule", HAND_CROP_RULE) != HAND_CROP_RULE or "side_over_box_height" not in hand_crop:
         raise SystemExit(f"export_onnx: {path} has no {HAND_CROP_RULE!r} hand_crop with side_over_box_height "
                          f"(got {hand_crop!r}); the runtime could not cut its input")
     try:
-        return hand_crop["side_over_box_height"], window_radius_of(hand_crop)
+        return hand_crop["side_over_box_height"], window_radius_of(hand_crop), mirror_average_of(hand_crop)
     except ValueError as e:
         raise SystemExit(f"export_onnx: {path}: {e}")
 
@@ -118,8 +118,8 @@ def main(argv=None):
     else:
         raise SystemExit(f"{args.checkpoint}: not a urgr training checkpoint (task {task!r})")
     check_validation_accuracy(args.checkpoint, state, args.min_val_accuracy)
-    side_over_box_height, centre_window_radius = (hand_crop_of(args.checkpoint, state) if kind == "hand_classifier"
-                                                  else (None, 0))
+    side_over_box_height, centre_window_radius, locator_mirror_average = (
+        hand_crop_of(args.checkpoint, state) if kind == "hand_classifier" else (None, 0, False))
     model.load_state_dict(state["model"])
     model.eval()
     name = args.name or state.get("model_name") or task
@@ -181,7 +181,8 @@ def main(argv=None):
                             training=training, metrics=metrics, provenance=provenance,
                             crop_a=saved_args.get("crop_a", 6.5), grid=getattr(model, "grid", None),
                             feature_size=getattr(model, "feature_size", None),
-                            side_over_box_height=side_over_box_height, centre_window_radius=centre_window_radius)
+                            side_over_box_height=side_over_box_height, centre_window_radius=centre_window_radius,
+                            locator_mirror_average=locator_mirror_average)
     write_sidecar(sidecar_path, sidecar)
     print(f"wrote {onnx_path} ({os.path.getsize(onnx_path) / 1e6:.2f} MB) and {sidecar_path}"
           + (f"; parity fixture {report['fixture']}" if report["fixture"] else ""))

@@ -24,7 +24,7 @@ import torch.nn.functional as F
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 from urgr_train import GESTURES, engine  # noqa: E402
-from urgr_train.hand_dataset import window_radius_of  # noqa: E402
+from urgr_train.hand_dataset import mirror_average_of, window_radius_of  # noqa: E402
 from urgr_train.hand_models import build_hand_classifier  # noqa: E402
 from urgr_train.hand_stage import classifier_dataset, load_hand_checkpoint  # noqa: E402
 from urgr_train.sr import dataset_description  # noqa: E402
@@ -40,6 +40,9 @@ def parse_args(argv=None):
     parser.add_argument("--crop-a", type=float, default=6.5, help="the person crop rule's a")
     parser.add_argument("--weights", type=engine.float_list, default=[0.0, 0.25, 0.5, 0.75, 1.0, 1.5, 2.0],
                         help="hand-head weights tried on val; the best is kept (the smallest of equals)")
+    parser.add_argument("--mirror-average", action="store_true",
+                        help="read the locator as the mean of the person crop and its mirror image (written to "
+                             "the classifier's hand_crop block, so the runtime does the same)")
     parser.add_argument("--threads", type=int, default=1)
     parser.add_argument("--out", required=True, help="folder for best.pt")
     return parser.parse_args(argv)
@@ -74,11 +77,12 @@ def main(argv=None):
     locator, loc_state = load_hand_checkpoint(args.locator, "hand_locator")
     hand_net, hand_state = load_hand_checkpoint(args.hand, "hand_classifier")
     trunk, head_weight, head_bias = hand_only_head(hand_state, args.hand)
-    hand_crop = hand_state["hand_crop"]
+    # The hand net's own crop rule, read the way this fusion is chosen (and the runtime will read it).
+    hand_crop = dict(hand_state["hand_crop"], locator_mirror_average=args.mirror_average)
     radius = window_radius_of(hand_crop)
     val_set, located = classifier_dataset(args.data, args.val_split, locator, hand_net.image_size,
                                           hand_crop["side_over_box_height"], args.crop_a, args.cache,
-                                          window_radius=radius)
+                                          window_radius=radius, mirror_average=mirror_average_of(hand_crop))
     config = dict(hand_state["config"], features=locator.feature_size, fusion="late", aux_head=True)
     model = build_hand_classifier(**config).eval()
     model.trunk.load_state_dict(trunk)

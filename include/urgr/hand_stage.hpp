@@ -47,8 +47,12 @@ class HandLocator {
   std::vector<cv::Mat> forwardTensors(const cv::Mat& crop_bgr);
 
   /// The hand in a person crop cut from `crop_region` (frame pixels, urgr::cropRegion()); its centre
-  /// by heatPeakPoint() with `window_radius`.
-  HandLocation locate(const cv::Mat& crop_bgr, const cv::Rect& crop_region, int window_radius = 0);
+  /// by heatPeakPoint() with `window_radius`. With `mirror_average` (the hand classifier sidecar's
+  /// hand_crop.locator_mirror_average) the net also runs on the mirror image of its input, and every
+  /// output is the mean of the two reads, the second heat map mirrored back (column j <-> G-1-j):
+  /// training/urgr_train/hand_stage.py run_locator, the same. Twice the locator's cost.
+  HandLocation locate(const cv::Mat& crop_bgr, const cv::Rect& crop_region, int window_radius = 0,
+                      bool mirror_average = false);
 
   /// The frame point cell (row i, col j) stands for: (x0 + (j + 0.5) / G * w, y0 + (i + 0.5) / G * h).
   cv::Point2d cellCentre(int cell, const cv::Rect& crop_region) const;
@@ -59,6 +63,8 @@ class HandLocator {
   const ModelSidecar& sidecar() const { return sidecar_; }
 
  private:
+  std::vector<cv::Mat> forwardBlob(const cv::Mat& blob);
+
   ModelSidecar sidecar_;
   cv::dnn::Net net_;
   std::vector<cv::String> output_names_;  // heatmap, logits, features (graph output names)
@@ -83,6 +89,9 @@ class HandClassifier {
   /// The heat-map peak rule it was trained on (hand_crop.centre): 0 for "hand_locator_argmax", else
   /// hand_crop.window_radius of "hand_locator_window_mean".
   int centreWindowRadius() const { return centre_window_radius_; }
+  /// Whether its fusion was chosen with the locator read on the person crop and its mirror image
+  /// (hand_crop.locator_mirror_average; false when the sidecar predates the key).
+  bool locatorMirrorAverage() const { return locator_mirror_average_; }
   int inputSize() const { return sidecar_.input.width; }
   int featureSize() const { return feature_size_; }
   const ModelSidecar& sidecar() const { return sidecar_; }
@@ -95,6 +104,7 @@ class HandClassifier {
   int feature_size_ = 0;
   double side_over_box_height_ = 0;
   int centre_window_radius_ = 0;
+  bool locator_mirror_average_ = false;
 };
 
 /// A part of a frame kept for the hand crop: `pixels` copied from `origin` of a frame of `frame_size`.

@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 #include <sstream>
+#include <utility>
 
 #include "urgr/crop.hpp"
 #include "urgr/error.hpp"
@@ -85,10 +86,12 @@ HandLocator::HandLocator(const std::string& onnx_path)
   }
 }
 
-std::vector<cv::Mat> HandLocator::forwardTensors(const cv::Mat& crop_bgr) {
+std::vector<cv::Mat> HandLocator::forwardTensors(const cv::Mat& crop_bgr) { return forwardBlob(sidecar_.makeBlob(crop_bgr)); }
+
+std::vector<cv::Mat> HandLocator::forwardBlob(const cv::Mat& blob) {
   std::vector<cv::Mat> outputs;
   try {
-    net_.setInput(sidecar_.makeBlob(crop_bgr), sidecar_.input.name);
+    net_.setInput(blob, sidecar_.input.name);
     net_.forward(outputs, output_names_);
   } catch (const cv::Exception& e) {
     throw Error("hand locator " + sidecar_.onnx_file + ": inference failed; does " + sidecar_.path +
@@ -107,6 +110,22 @@ cv::Point2d HandLocator::cellCentre(int cell, const cv::Rect& crop_region) const
 }
 
 namespace {
+
+// The NCHW float blob of the mirror image: each H x W plane flipped left-right. Mirroring the blob,
+// not the crop before its resize, is what training does (torch.flip of the resized tensor).
+cv::Mat mirroredBlob(const cv::Mat& blob) {
+  cv::Mat mirrored(blob.dims, blob.size.p, blob.type());
+  const int height = blob.size[2];
+  const int width = blob.size[3];
+  const std::size_t plane = static_cast<std::size_t>(height) * static_cast<std::size_t>(width);
+  const std::size_t planes = blob.total() / plane;
+  for (std::size_t p = 0; p < planes; ++p) {
+    const cv::Mat source(height, width, CV_32F, const_cast<float*>(blob.ptr<float>()) + p * plane);
+    cv::Mat target(height, width, CV_32F, mirrored.ptr<float>() + p * plane);
+    cv::flip(source, target, 1);
+  }
+  return mirrored;
+}
 
 // heatPeakPoint() once the heat map is known to be G*G finite values and `cell` its first maximum.
 cv::Point2d peakPointAt(const std::vector<float>& heatmap, int grid, int cell, const cv::Rect& crop_region,
@@ -147,11 +166,31 @@ cv::Point2d heatPeakPoint(const std::vector<float>& heatmap, int grid, const cv:
   return peakPointAt(heatmap, grid, cell, crop_region, window_radius);
 }
 
-HandLocation HandLocator::locate(const cv::Mat& crop_bgr, const cv::Rect& crop_region, int window_radius) {
+HandLocation HandLocator::locate(const cv::Mat& crop_bgr, const cv::Rect& crop_region, int window_radius,
+                                 bool mirror_average) {
   if (crop_region.empty()) throw Error("hand locator: empty crop region");
   if (window_radius < 0) throw Error("hand locator: window radius must be >= 0, got " + std::to_string(window_radius));
-  const std::vector<cv::Mat> outputs = forwardTensors(crop_bgr);
-  const std::vector<float> heatmap = values(outputs[0]);
+  const cv::Mat blob = sidecar_.makeBlob(crop_bgr);
+  const std::vector<cv::Mat> outputs = forwardBlob(blob);
+  std::vector<float> heatmap = values(outputs[0]);
+  std::vector<float> person_logits = values(outputs[1]);
+  std::vector<float> features = values(outputs[2]);
+  if (mirror_average) {
+    const std::vector<cv::Mat> mirrored = forwardBlob(mirroredBlob(blob));
+    const float* heat_m = mirrored[0].ptr<float>();
+    for (int row = 0; row < grid_; ++row) {
+      for (int col = 0; col < grid_; ++col) {
+        float& cell = heatmap[static_cast<std::size_t>(row * grid_ + col)];
+        cell = 0.5f * (cell + heat_m[row * grid_ + (grid_ - 1 - col)]);
+      }
+    }
+    const auto average = [](std::vector<float>& mine, const cv::Mat& other) {
+      const float* theirs = other.ptr<float>();
+      for (std::size_t i = 0; i < mine.size(); ++i) mine[i] = 0.5f * (mine[i] + theirs[i]);
+    };
+    average(person_logits, mirrored[1]);
+    average(features, mirrored[2]);
+  }
   for (float v : heatmap) {
     if (!std::isfinite(v)) throw Error("hand locator " + sidecar_.onnx_file + ": non-finite heat map");
   }
@@ -162,8 +201,8 @@ HandLocation HandLocator::locate(const cv::Mat& crop_bgr, const cv::Rect& crop_r
   for (float v : heatmap) sum += std::exp(static_cast<double>(v) - *peak);
   location.confidence = static_cast<float>(1.0 / sum);
   location.centre = peakPointAt(heatmap, grid_, location.cell, crop_region, window_radius);
-  location.person_logits = values(outputs[1]);
-  location.features = values(outputs[2]);
+  location.person_logits = std::move(person_logits);
+  location.features = std::move(features);
   return location;
 }
 
@@ -187,6 +226,13 @@ HandClassifier::HandClassifier(const std::string& onnx_path)
                        centre + "\"");
   }
   requireText(sidecar_, hand_crop, "border", "hand_crop.", "replicate");
+  if (hand_crop.contains("locator_mirror_average")) {  // absent in sidecars that predate it: no
+    if (!hand_crop["locator_mirror_average"].is_boolean()) {
+      fail(sidecar_, "\"hand_crop.locator_mirror_average\" must be true or false, got " +
+                         hand_crop["locator_mirror_average"].dump());
+    }
+    locator_mirror_average_ = hand_crop["locator_mirror_average"].get<bool>();
+  }
   if (!hand_crop.contains("side_over_box_height") || !hand_crop["side_over_box_height"].is_number() ||
       !(hand_crop["side_over_box_height"].get<double>() > 0.0) || !(hand_crop["side_over_box_height"].get<double>() <= 10.0)) {
     fail(sidecar_, "\"hand_crop.side_over_box_height\" must be a number in (0, 10]");
@@ -256,7 +302,8 @@ FramePart HandStage::keepFramePart(const cv::Mat& frame, const cv::Rect& crop_re
 LocatedHand HandStage::locateHand(const cv::Mat& person_crop, const cv::Rect& crop_region, double box_height,
                                   const FramePart& frame_part) {
   LocatedHand hand;
-  hand.location = locator_.locate(person_crop, crop_region, classifier_.centreWindowRadius());
+  hand.location = locator_.locate(person_crop, crop_region, classifier_.centreWindowRadius(),
+                                  classifier_.locatorMirrorAverage());
   hand.region = handRegion(hand.location.centre, box_height, classifier_.sideOverBoxHeight());
   hand.crop = cropHand(frame_part.pixels, hand.region, classifier_.inputSize(), frame_part.origin, frame_part.frame_size);
   return hand;
@@ -272,7 +319,7 @@ std::string HandStage::describe() const {
        << " heat map, centre " << (classifier_.centreWindowRadius() > 0
                                         ? "window mean r=" + std::to_string(classifier_.centreWindowRadius())
                                         : std::string("arg-max cell"))
-       << ") -> hand crop " << classifier_.sideOverBoxHeight() << " x box height -> hand classifier "
+       << (classifier_.locatorMirrorAverage() ? ", mean with its mirror image" : "") << ") -> hand crop " << classifier_.sideOverBoxHeight() << " x box height -> hand classifier "
        << classifier_.sidecar().onnx_file << " (" << classifier_.inputSize() << " px, " << classifier_.featureSize()
        << " person features)";
   return line.str();

@@ -18,9 +18,10 @@ sys.path.insert(0, HERE)
 from tiny_dataset import FRAME_W, generate  # noqa: E402
 from urgr_train.crop import crop_hand, hand_rect, round_half_up  # noqa: E402
 from urgr_train.hand_dataset import (HandClassifierDataset, HandLocatorDataset, centre_rule, heat_argmax_point,  # noqa: E402
-                                     heat_peak_point, heat_target, window_radius_of)
+                                     heat_peak_point, heat_target, mirror_average_of, mirror_heatmap,
+                                     window_radius_of)
 from urgr_train.hand_models import build_hand_classifier, build_hand_locator  # noqa: E402
-from urgr_train.hand_stage import hit_rate, locate  # noqa: E402
+from urgr_train.hand_stage import hit_rate, locate, run_locator  # noqa: E402
 
 
 def add_hand_boxes(folder):
@@ -135,6 +136,55 @@ class HeatPeakPointTest(unittest.TestCase):
         for bad in (-1, True):
             with self.assertRaises(ValueError):
                 centre_rule(bad)
+
+
+class MirrorReadTest(unittest.TestCase):
+    """run_locator(mirror_average=True): the mean of the reads of the crop and of its mirror image,
+    the mirror's heat map mirrored back (what urgr::HandLocator::locate does)."""
+
+    def setUp(self):
+        torch.manual_seed(3)
+        self.net = build_hand_locator(image_size=32, stem_channels=(4, 8), deep_channels=(8, 8)).eval()
+
+    def test_the_mirror_read_is_the_mean_of_both_reads(self):
+        images = torch.randn(3, 3, 32, 32)
+        with torch.no_grad():
+            heat, guess, features = run_locator(self.net, images, mirror_average=True)
+            h1, g1, f1 = self.net(images)
+            h2, g2, f2 = self.net(torch.flip(images, [3]))
+        g = self.net.grid
+        for k in range(3):
+            for row in range(g):
+                for col in range(g):
+                    want = (h1[k, row * g + col] + h2[k, row * g + (g - 1 - col)]) / 2
+                    self.assertAlmostEqual(float(heat[k, row * g + col]), float(want), places=5)
+        torch.testing.assert_close(features, (f1 + f2) / 2)
+        torch.testing.assert_close(guess, (g1 + g2) / 2)
+        with torch.no_grad():
+            plain = run_locator(self.net, images)
+        self.assertGreater(float((plain[2] - features).abs().max()), 1e-6, "not a no-op on asymmetric crops")
+
+    def test_a_symmetric_crop_reads_the_same_either_way(self):
+        half = torch.randn(1, 3, 32, 16)
+        images = torch.cat([half, torch.flip(half, [3])], 3)
+        with torch.no_grad():
+            plain, mirrored = run_locator(self.net, images), run_locator(self.net, images, mirror_average=True)
+        torch.testing.assert_close(mirrored[2], plain[2])
+        # ... and its averaged heat map is itself symmetric.
+        torch.testing.assert_close(mirrored[0], mirror_heatmap(mirrored[0], self.net.grid))
+
+    def test_mirror_heatmap_swaps_columns_as_heat_target_flips(self):
+        rect, grid = (0, 0, 96, 96), 24
+        target, _ = heat_target((20.0, 50.0), rect, grid, flip=False)
+        flipped, _ = heat_target((20.0, 50.0), rect, grid, flip=True)
+        torch.testing.assert_close(mirror_heatmap(target.unsqueeze(0), grid)[0], flipped)
+
+    def test_the_flag_is_read_as_a_boolean(self):
+        self.assertFalse(mirror_average_of({}), "older checkpoints: the plain read")
+        self.assertTrue(mirror_average_of({"locator_mirror_average": True}))
+        for bad in ("yes", 1, None):
+            with self.assertRaises(ValueError):
+                mirror_average_of({"locator_mirror_average": bad})
 
 
 class HandDatasetTest(unittest.TestCase):
@@ -329,6 +379,34 @@ class FuseHandCommandTest(unittest.TestCase):
             sidecar = json.load(f)
         self.assertEqual(sidecar["training"]["late_fusion"]["weight"], w)
         self.assertEqual(sidecar["hand_crop"]["centre"], "hand_locator_window_mean")
+        self.assertIs(sidecar["hand_crop"]["locator_mirror_average"], False)
+        # --mirror-average: w is chosen on val with the locator read on the crop and its mirror, and
+        # the choice travels to the sidecar, so the runtime reads the locator the same way.
+        fuse_hand.main(["--hand", os.path.join(runs, "hand", "best.pt"), "--locator", locator_path, "--data", data,
+                        "--cache", cache, "--weights", "0.5,3", "--mirror-average",
+                        "--out", os.path.join(runs, "mirror")])
+        mirrored, state = load_hand_checkpoint(os.path.join(runs, "mirror", "best.pt"), "hand_classifier")
+        self.assertIs(state["hand_crop"]["locator_mirror_average"], True)
+        val_set, _ = classifier_dataset(data, "val", locator, 16, 0.45, 6.5, cache, window_radius=1,
+                                        mirror_average=True)
+        with torch.no_grad():
+            correct = [int(mirrored(b["hand"], b["features"]).argmax(1).eq(b["label"]).sum())
+                       for b in validation_loader(val_set, 8, 0)]
+        self.assertAlmostEqual(state["val"]["metric"], sum(correct) / len(val_set), places=6)
+        # evaluate.py reads the reading from the checkpoint: on val it gives what the fusion scored.
+        import evaluate
+        report = os.path.join(folder, "eval.json")
+        evaluate.main(["--data", data, "--split", "val", "--cache", cache, "--hand-locator", locator_path,
+                       "--hand-classifier", os.path.join(runs, "mirror", "best.pt"), "--workers", "0",
+                       "--out-json", report])
+        with open(report) as f:
+            classification = json.load(f)["classification"]
+        self.assertIs(classification["locator_mirror_average"], True)
+        self.assertAlmostEqual(classification["accuracy"], state["val"]["metric"], places=6)
+        export_onnx.main(["--checkpoint", os.path.join(runs, "mirror", "best.pt"), "--out-dir", out,
+                          "--fixture-dir", ""])
+        with open(os.path.join(out, "hand_classifier.json")) as f:
+            self.assertIs(json.load(f)["hand_crop"]["locator_mirror_average"], True)
         # A net whose hand head is not one linear layer (sum fusion) cannot be fused.
         train_hand.main(hand_args + ["--out", os.path.join(runs, "sum"), "--fusion", "sum"] + common)
         with self.assertRaises(SystemExit) as refused:

@@ -123,22 +123,24 @@ def sharpen_attention(model, gain):
             m.qkv.bias[: 2 * d] *= root
 
 
-def hand_crop_block(side_over_box_height, window_radius=0):
+def hand_crop_block(side_over_box_height, window_radius=0, mirror_average=False):
     """The hand classifier sidecar's "hand_crop": how the runtime cuts its input (crop.hand_rect /
     crop.crop_hand; the C++ core's urgr::handRegion / urgr::cropHand) around the located centre
-    (hand_dataset.centre_rule; urgr::heatPeakPoint)."""
+    (hand_dataset.centre_rule; urgr::heatPeakPoint), and whether the locator is read on the person
+    crop alone or as the mean of the crop and its mirror image (hand_stage.run_locator), heat map and
+    features alike: the classifier's fusion weight was chosen under that reading."""
     from .hand_dataset import centre_rule
     if not (isinstance(side_over_box_height, (int, float)) and 0 < side_over_box_height <= 10):
         raise ValueError(f"hand crop: side_over_box_height must be a number in (0, 10], got {side_over_box_height!r}")
     return {"rule": HAND_CROP_RULE, "side_over_box_height": float(side_over_box_height),
-            **centre_rule(window_radius), "border": "replicate",
+            **centre_rule(window_radius), "border": "replicate", "locator_mirror_average": bool(mirror_average),
             "rounding": "side = max(1, floor(k * box_height + 0.5)); x0 = floor(cx - side / 2 + 0.5), y0 likewise",
             "source": "the full-resolution frame, not the person crop; resized by the input block's interpolation"}
 
 
 def build_sidecar(model_name, onnx_file, onnx_path, kind, size, config, training=None, metrics=None,
                   provenance=None, crop_a=6.5, grid=None, feature_size=None, side_over_box_height=None,
-                  centre_window_radius=0):
+                  centre_window_radius=0, locator_mirror_average=False):
     """The urgr-model-sidecar (version 1) for an exported model; see training/README.md. The hand
     locator needs `grid` and `feature_size`, the hand classifier `feature_size` and
     `side_over_box_height` (and `centre_window_radius`, 0 = the arg-max cell)."""
@@ -169,7 +171,7 @@ def build_sidecar(model_name, onnx_file, onnx_path, kind, size, config, training
     elif kind == "hand_classifier":
         # No "crop" block: this net never sees the person crop (the locator's sidecar has the crop rule).
         del sidecar["crop"]
-        sidecar["hand_crop"] = hand_crop_block(side_over_box_height, centre_window_radius)
+        sidecar["hand_crop"] = hand_crop_block(side_over_box_height, centre_window_radius, locator_mirror_average)
         sidecar["inputs"] = {"person_features": {"name": HAND_CLASSIFIER_INPUTS[1], "size": feature_size,
                                                  "source": "the hand locator's features output, unchanged"}}
         sidecar["output"] = {"names": [CLASSIFIER_OUTPUT], "kind": "class_logits", "softmax": "outside the graph"}

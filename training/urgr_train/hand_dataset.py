@@ -69,6 +69,21 @@ def window_radius_of(hand_crop):
     return radius
 
 
+def mirror_average_of(hand_crop):
+    """Whether the locator is read as the mean of its outputs on the person crop and on its mirror
+    image (hand_crop.locator_mirror_average; hand_stage.locate, urgr::HandLocator::locate). Older
+    checkpoints and sidecars without the key: no."""
+    value = hand_crop.get("locator_mirror_average", False)
+    if not isinstance(value, bool):
+        raise ValueError(f"hand crop: locator_mirror_average must be true or false, got {value!r}")
+    return value
+
+
+def mirror_heatmap(heatmap, grid):
+    """[B, G*G] heat maps of mirrored crops, mirrored back: column j <-> G-1-j (heat_target's flip)."""
+    return heatmap.view(-1, grid, grid).flip(2).reshape(heatmap.shape[0], grid * grid)
+
+
 def heat_argmax_point(heatmap, rect, grid):
     """The frame point of the arg-max cell (the runtime's rule: first max, cell centre)."""
     return heat_peak_point(heatmap, rect, grid, 0)

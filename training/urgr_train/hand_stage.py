@@ -6,7 +6,7 @@ import torch
 import torch.nn.functional as F
 
 from .engine import load_checkpoint, validation_loader
-from .hand_dataset import HandClassifierDataset, HandLocatorDataset, hand_centre, heat_peak_point
+from .hand_dataset import HandClassifierDataset, HandLocatorDataset, hand_centre, heat_peak_point, mirror_heatmap
 from .hand_models import build_hand_classifier, build_hand_locator
 
 # A located hand counts as found when its centre is within this fraction of the hand crop's side of
@@ -26,16 +26,30 @@ def load_hand_checkpoint(path, task):
 
 
 @torch.no_grad()
-def locate(locator, dataset, batch_size=64, window_radius=0, enhance=None):
+def run_locator(locator, images, mirror_average=False):
+    """(heat map logits, guess logits, features) of the locator on [B,3,S,S] person crops; with
+    `mirror_average` the mean of those on the crops and on their mirror images (the heat map
+    mirrored back). The locator was trained with mirrored crops and the classes do not change under
+    a mirror, so the two reads are two views of one person; their mean is ~1.5 points better on val
+    (models/README.md). features and the guess average alike: the guess is a linear map of them."""
+    heat, guess, features = locator(images)
+    if mirror_average:
+        heat_m, guess_m, features_m = locator(torch.flip(images, [3]))
+        heat = (heat + mirror_heatmap(heat_m, locator.grid)) / 2
+        guess, features = (guess + guess_m) / 2, (features + features_m) / 2
+    return heat, guess, features
+
+
+def locate(locator, dataset, batch_size=64, window_radius=0, enhance=None, mirror_average=False):
     """(centres [N, 2] frame pixels, features [N, F], peak probability [N], person logits [N, 6]) of
     the locator on the unaugmented person crops of a HandLocatorDataset, in record order; the centre
     by heat_peak_point's rule with `window_radius` (0: the arg-max cell's centre). `enhance`
     (images [B,3,S,S], record indices [B]) -> images puts an SR front before the locator, as
-    urgr::Recognizer does when it has an HQ-Net."""
+    urgr::Recognizer does when it has an HQ-Net. `mirror_average`: run_locator's."""
     centres, features, peaks, logits = [], [], [], []
     for batch in validation_loader(dataset, batch_size, 0):
         images = batch["image"] if enhance is None else enhance(batch["image"], batch["index"])
-        heat, guess, feat = locator(images)
+        heat, guess, feat = run_locator(locator, images, mirror_average)
         for k in range(heat.shape[0]):
             centres.append(heat_peak_point(heat[k], batch["rect"][k].tolist(), locator.grid, window_radius))
         features.append(feat)
@@ -59,13 +73,14 @@ def hit_rate(records, centres, side_over_box_height):
 
 
 def classifier_dataset(data, split, locator, hand_size, hand_side, a, cache_dir, augment=False, seed=0,
-                       window_radius=0, interpolation="runtime", enhance=None, records=None, **options):
+                       window_radius=0, interpolation="runtime", enhance=None, records=None, mirror_average=False,
+                       **options):
     """(HandClassifierDataset on the locator's predictions for `split`, locator outputs of `locate`).
     `interpolation` and `enhance` change only the locator's person crop (the SR ablation), never the
     hand crop, which the runtime cuts from the frame."""
     person = HandLocatorDataset(data, split, locator.image_size, locator.grid, a=a, cache_dir=cache_dir,
                                 interpolation=interpolation, records=records)
-    located = locate(locator, person, window_radius=window_radius, enhance=enhance)
+    located = locate(locator, person, window_radius=window_radius, enhance=enhance, mirror_average=mirror_average)
     dataset = HandClassifierDataset(data, split, hand_size, hand_side, (located[0].numpy(), located[1]), a=a,
                                     augment=augment, seed=seed, records=person.records, cache_dir=cache_dir, **options)
     return dataset, located
