@@ -50,7 +50,8 @@ class HandLocator {
   /// by heatPeakPoint() with `window_radius`. With `mirror_average` (the hand classifier sidecar's
   /// hand_crop.locator_mirror_average) the net also runs on the mirror image of its input, and every
   /// output is the mean of the two reads, the second heat map mirrored back (column j <-> G-1-j):
-  /// training/urgr_train/hand_stage.py run_locator, the same. Twice the locator's cost.
+  /// training/urgr_train/hand_stage.py run_locator, the same. One forward pass on a batch of the two
+  /// (~1.4x the locator's cost); throws urgr::Error when the graph does not take a batch of two.
   HandLocation locate(const cv::Mat& crop_bgr, const cv::Rect& crop_region, int window_radius = 0,
                       bool mirror_average = false);
 
@@ -125,8 +126,9 @@ struct LocatedHand {
 class HandStage {
  public:
   /// Loads both models. Throws urgr::Error naming the file(s) when one fails to load or they do not
-  /// fit (the locator's feature count differs from the classifier's person_features size, or the
-  /// classifier's centre window does not fit in the locator's grid).
+  /// fit (the locator's feature count differs from the classifier's person_features size, the
+  /// classifier's centre window does not fit in the locator's grid, or the classifier asks for the
+  /// mirror read and the locator graph cannot run it).
   HandStage(const std::string& locator_onnx, const std::string& classifier_onnx);
 
   /// The part of `frame` any hand crop of a user in `crop_region` with a box `box_height` px tall can

@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstring>
 #include <sstream>
 #include <utility>
 
@@ -111,20 +112,24 @@ cv::Point2d HandLocator::cellCentre(int cell, const cv::Rect& crop_region) const
 
 namespace {
 
-// The NCHW float blob of the mirror image: each H x W plane flipped left-right. Mirroring the blob,
-// not the crop before its resize, is what training does (torch.flip of the resized tensor).
-cv::Mat mirroredBlob(const cv::Mat& blob) {
-  cv::Mat mirrored(blob.dims, blob.size.p, blob.type());
+// A batch of two for one forward pass: the NCHW float blob of one image and of its mirror image
+// (each H x W plane flipped left-right). Mirroring the blob, not the crop before its resize, is what
+// training does (torch.flip of the resized tensor); one batch of two costs ~0.7 x two passes.
+cv::Mat withMirrorImage(const cv::Mat& blob) {
+  std::vector<int> shape(blob.size.p, blob.size.p + blob.dims);
+  shape[0] = 2;
+  cv::Mat pair(blob.dims, shape.data(), blob.type());
+  const std::size_t count = blob.total();
+  std::memcpy(pair.ptr<float>(), blob.ptr<float>(), count * sizeof(float));
   const int height = blob.size[2];
   const int width = blob.size[3];
   const std::size_t plane = static_cast<std::size_t>(height) * static_cast<std::size_t>(width);
-  const std::size_t planes = blob.total() / plane;
-  for (std::size_t p = 0; p < planes; ++p) {
+  for (std::size_t p = 0; p < count / plane; ++p) {
     const cv::Mat source(height, width, CV_32F, const_cast<float*>(blob.ptr<float>()) + p * plane);
-    cv::Mat target(height, width, CV_32F, mirrored.ptr<float>() + p * plane);
+    cv::Mat target(height, width, CV_32F, pair.ptr<float>() + count + p * plane);
     cv::flip(source, target, 1);
   }
-  return mirrored;
+  return pair;
 }
 
 // heatPeakPoint() once the heat map is known to be G*G finite values and `cell` its first maximum.
@@ -171,25 +176,40 @@ HandLocation HandLocator::locate(const cv::Mat& crop_bgr, const cv::Rect& crop_r
   if (crop_region.empty()) throw Error("hand locator: empty crop region");
   if (window_radius < 0) throw Error("hand locator: window radius must be >= 0, got " + std::to_string(window_radius));
   const cv::Mat blob = sidecar_.makeBlob(crop_bgr);
-  const std::vector<cv::Mat> outputs = forwardBlob(blob);
-  std::vector<float> heatmap = values(outputs[0]);
-  std::vector<float> person_logits = values(outputs[1]);
-  std::vector<float> features = values(outputs[2]);
-  if (mirror_average) {
-    const std::vector<cv::Mat> mirrored = forwardBlob(mirroredBlob(blob));
-    const float* heat_m = mirrored[0].ptr<float>();
-    for (int row = 0; row < grid_; ++row) {
-      for (int col = 0; col < grid_; ++col) {
-        float& cell = heatmap[static_cast<std::size_t>(row * grid_ + col)];
-        cell = 0.5f * (cell + heat_m[row * grid_ + (grid_ - 1 - col)]);
+  std::vector<float> heatmap, person_logits, features;
+  if (!mirror_average) {
+    const std::vector<cv::Mat> outputs = forwardBlob(blob);
+    heatmap = values(outputs[0]);
+    person_logits = values(outputs[1]);
+    features = values(outputs[2]);
+  } else {
+    const std::vector<cv::Mat> outputs = forwardBlob(withMirrorImage(blob));
+    const std::size_t sizes[] = {static_cast<std::size_t>(grid_) * static_cast<std::size_t>(grid_),
+                                 sidecar_.classes.size(), static_cast<std::size_t>(feature_size_)};
+    for (std::size_t i = 0; i < 3; ++i) {
+      if (outputs[i].total() != 2 * sizes[i]) {
+        throw Error("hand locator " + sidecar_.onnx_file + ": a batch of two gave " +
+                    std::to_string(outputs[i].total()) + " values of \"" + output_names_[i] + "\", not 2 x " +
+                    std::to_string(sizes[i]) + " (the mirror read needs a graph that takes a batch)");
       }
     }
-    const auto average = [](std::vector<float>& mine, const cv::Mat& other) {
-      const float* theirs = other.ptr<float>();
-      for (std::size_t i = 0; i < mine.size(); ++i) mine[i] = 0.5f * (mine[i] + theirs[i]);
+    // Sample 0 is the crop, sample 1 its mirror image; the mirror's heat map goes back column j <-> G-1-j.
+    const float* heat = outputs[0].ptr<float>();
+    heatmap.resize(sizes[0]);
+    for (int row = 0; row < grid_; ++row) {
+      for (int col = 0; col < grid_; ++col) {
+        heatmap[static_cast<std::size_t>(row * grid_ + col)] =
+            0.5f * (heat[row * grid_ + col] + heat[sizes[0] + static_cast<std::size_t>(row * grid_ + (grid_ - 1 - col))]);
+      }
+    }
+    const auto mean = [](const cv::Mat& pair, std::size_t size) {
+      const float* p = pair.ptr<float>();
+      std::vector<float> out(size);
+      for (std::size_t i = 0; i < size; ++i) out[i] = 0.5f * (p[i] + p[size + i]);
+      return out;
     };
-    average(person_logits, mirrored[1]);
-    average(features, mirrored[2]);
+    person_logits = mean(outputs[1], sizes[1]);
+    features = mean(outputs[2], sizes[2]);
   }
   for (float v : heatmap) {
     if (!std::isfinite(v)) throw Error("hand locator " + sidecar_.onnx_file + ": non-finite heat map");
@@ -286,6 +306,12 @@ HandStage::HandStage(const std::string& locator_onnx, const std::string& classif
     throw Error("hand stage: the hand classifier " + classifier_.sidecar().path + " takes centres of a window of radius " +
                 std::to_string(classifier_.centreWindowRadius()) + " cells, wider than the hand locator " +
                 locator_.sidecar().path + "'s " + std::to_string(locator_.grid()) + "-cell grid");
+  }
+  if (classifier_.locatorMirrorAverage()) {
+    // The mirror read runs the locator on a batch of two: a graph that cannot must fail at start-up,
+    // and the first frame should not pay for the reshape.
+    const cv::Mat grey(locator_.inputSize(), CV_8UC3, cv::Scalar::all(127));
+    locator_.locate(grey, cv::Rect(cv::Point(0, 0), grey.size()), 0, true);
   }
 }
 
