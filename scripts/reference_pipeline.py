@@ -39,8 +39,9 @@ ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 sys.path.insert(0, os.path.join(ROOT, "training"))
 from urgr_train import models as net_models  # noqa: E402
 from urgr_train.crop import crop_hand, crop_person, crop_rect, hand_rect  # noqa: E402
-from urgr_train.hand_dataset import heat_peak_point, window_radius_of  # noqa: E402
+from urgr_train.hand_dataset import heat_peak_point, mirror_average_of, window_radius_of  # noqa: E402
 from urgr_train.hand_models import build_hand_classifier, build_hand_locator  # noqa: E402
+from urgr_train.hand_stage import run_locator  # noqa: E402
 
 
 def fail(message):
@@ -161,6 +162,7 @@ class HandStage:
         # The hand's centre: the arg-max cell, or the heat-weighted mean of the cells around it.
         try:
             self.window_radius = window_radius_of(cls["hand_crop"])
+            self.mirror_average = mirror_average_of(cls["hand_crop"])
         except ValueError as err:
             fail("model sidecar %s: %s" % (os.path.join(models_dir, "hand_classifier.json"), err))
 
@@ -169,7 +171,8 @@ class HandStage:
 
     def locate(self, frame, box, person):
         """(hand crop ready for the classifier, locator features) of the person crop `person` of `box`."""
-        heatmap, _, features = self.locator(to_tensor(person, self.loc_input))
+        # The classifier sidecar's reading: the crop alone, or the mean with its mirror image (a batch of two).
+        heatmap, _, features = run_locator(self.locator, to_tensor(person, self.loc_input), self.mirror_average)
         centre = heat_peak_point(heatmap[0], crop_rect(box, frame.shape[1], frame.shape[0], self.a), self.grid,
                                  self.window_radius)
         hand = crop_hand(frame, hand_rect(centre, box[3], self.side), self.cls_input["width"])

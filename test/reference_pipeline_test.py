@@ -112,6 +112,17 @@ class ReferencePipelineTest(unittest.TestCase):
         self.write_sidecar("hand_classifier", sidecar)
         self.check_refused("hand_classifier.json", "hand_locator_centroid")
 
+    def test_the_mirror_read_runs_and_a_bad_flag_is_named(self):
+        sidecar = self.read_sidecar(os.path.join(self.models, "hand_classifier.json"))
+        sidecar["hand_crop"]["locator_mirror_average"] = True
+        self.write_sidecar("hand_classifier", sidecar)
+        rc, out, err = run_reference(self.models, self.frames, 3)
+        self.assertEqual(rc, 0, err)
+        self.assertEqual(json.loads(out.strip().splitlines()[-1])["stages"]["hand_loc"]["count"], len(PERSON_FRAMES))
+        sidecar["hand_crop"]["locator_mirror_average"] = "yes"
+        self.write_sidecar("hand_classifier", sidecar)
+        self.check_refused("hand_classifier.json", "locator_mirror_average")
+
     def test_checkpoint_of_another_net_is_refused(self):
         sidecar = self.read_sidecar(os.path.join(self.models, "hand_locator.json"))
         sidecar["architecture"]["deep_channels"] = [48, 64]

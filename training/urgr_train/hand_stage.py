@@ -32,12 +32,12 @@ def run_locator(locator, images, mirror_average=False):
     mirrored back). The locator was trained with mirrored crops and the classes do not change under
     a mirror, so the two reads are two views of one person; their mean is ~1.5 points better on val
     (models/README.md). features and the guess average alike: the guess is a linear map of them."""
-    heat, guess, features = locator(images)
-    if mirror_average:
-        heat_m, guess_m, features_m = locator(torch.flip(images, [3]))
-        heat = (heat + mirror_heatmap(heat_m, locator.grid)) / 2
-        guess, features = (guess + guess_m) / 2, (features + features_m) / 2
-    return heat, guess, features
+    if not mirror_average:
+        return locator(images)
+    n = images.shape[0]
+    heat, guess, features = locator(torch.cat([images, torch.flip(images, [3])]))  # one batch, as the C++ runs it
+    heat = (heat[:n] + mirror_heatmap(heat[n:], locator.grid)) / 2
+    return heat, (guess[:n] + guess[n:]) / 2, (features[:n] + features[n:]) / 2
 
 
 def locate(locator, dataset, batch_size=64, window_radius=0, enhance=None, mirror_average=False):
