@@ -265,6 +265,8 @@ if(CATKIN_ENABLE_TESTING)
     COMMAND /usr/bin/python3 ${PROJECT_SOURCE_DIR}/test/tools_cli_test.py $<TARGET_FILE_DIR:urgr_image>)
   # The speed reference of urgr_bench (issue 8): hand stage timed on the frames with a person, bad sidecars named.
   add_test(NAME reference_pipeline COMMAND /usr/bin/python3 ${PROJECT_SOURCE_DIR}/test/reference_pipeline_test.py)
+  # The real-footage NONE clip maker (vtest.avi -> a dataset of NONE frames for urgr_eval).
+  add_test(NAME real_none_clip COMMAND /usr/bin/python3 ${PROJECT_SOURCE_DIR}/test/real_none_clip_test.py)
   # The colour classifier as a file for the live evaluator rostest.
   set(URGR_EVAL_TEST_MODELS_DIR ${CMAKE_BINARY_DIR}/test_models_eval)
   add_custom_command(
