@@ -27,8 +27,8 @@ CLASSIFIER=${CLASSIFIER:-hand}
 # schedule (training/experiments/2026-12-hands/hand14.sh; the default width levelled off at ~73.5% val
 # after 15 warm-restarted epochs, hand{1,5,6,8,10,13}.sh). The hand-only net: 1 epoch at the labelled
 # hand centres, 1 on half located centres, 3 more there (hand-diag3.sh, hand12.sh, hand15.sh; those
-# ran on the earlier locator's centres), then fuse_hand.py chose its weight on val (models/README.md
-# 'Training').
+# ran on the earlier locator's centres), then fuse_hand.py chose its weight on val with the locator read
+# as the mean of the crop and its mirror image (--mirror-average; models/README.md 'Training').
 EPOCHS_LOCATOR=${EPOCHS_LOCATOR:-16}
 LOCATOR_ARCH=${LOCATOR_ARCH:---stem-channels 48,96 --deep-channels 160,256}
 EPOCHS_HAND=${EPOCHS_HAND:-1}
@@ -68,7 +68,7 @@ if [[ "$CLASSIFIER" == hand ]]; then
     --lr 0.001 --warmup-steps 50 $(resume "$runs/hand_only")
   stage "fuse it with the locator's guess (the hand weight chosen on val)"
   nice -n 10 $PY "$root/training/fuse_hand.py" --hand "$runs/hand_only/best.pt" --locator "$runs/hand_locator/best.pt" \
-    --data "$data" --cache "$cache" --out "$runs/hand_classifier"
+    --data "$data" --cache "$cache" --mirror-average --out "$runs/hand_classifier"
   for split in val test; do
     stage "evaluate the hand stage on $split"
     nice -n 10 $PY "$root/training/evaluate.py" --data "$data" --split $split --cache "$cache" \
