@@ -507,6 +507,34 @@ TEST(RecognizerHandStage, MatchesTheWholeStageInPyTorch) {
   EXPECT_EQ(urgr::gestureId(r.scores.gesture), best);
 }
 
+TEST(RecognizerHandStage, MatchesTheWholeStageInPyTorchWithTheMirrorRead) {
+  // hand_stage_case_mirror.json: the same stage with the locator read as the mean of the crop and its
+  // mirror image (hand_stage.run_locator), as a classifier sidecar with locator_mirror_average asks.
+  const json doc = readJson(kTestModels / "hand_stage_case_mirror.json");
+  ASSERT_TRUE(doc["locator_mirror_average"].get<bool>());
+  const cv::Mat frame = cv::imread((kTestModels / doc["frame_png"].get<std::string>()).string(), cv::IMREAD_COLOR);
+  ASSERT_FALSE(frame.empty());
+  const fs::path dir = copyOfTheHandModels("mirror_stage");
+  json sidecar = readJson(dir / "hand_classifier.json");
+  sidecar["hand_crop"]["locator_mirror_average"] = true;
+  writeJson(dir / "hand_classifier.json", sidecar);
+  urgr::RecognizerConfig config;
+  config.hand_locator_model = (dir / "hand_locator.onnx").string();
+  config.hand_classifier_model = (dir / "hand_classifier.onnx").string();
+  urgr::Recognizer recognizer(config);
+  const urgr::Recognition r = recognizer.recognize(frame);
+  ASSERT_TRUE(r.hand_located);
+  const auto rect = doc["hand_rect"].get<std::vector<int>>();
+  EXPECT_EQ(r.hand_region, cv::Rect(rect[0], rect[1], rect[2], rect[3]));
+  const auto probabilities = doc["probabilities"].get<std::vector<double>>();
+  for (std::size_t i = 0; i < urgr::kGestureCount; ++i) {
+    EXPECT_NEAR(r.scores.probabilities[i], probabilities[i], 1e-4) << urgr::gestureName(urgr::kAllGestures[i]);
+  }
+  // The case's frame was chosen so that the plain read puts the hand elsewhere: it tells the two apart.
+  urgr::Recognizer plain(handConfig());
+  EXPECT_NE(plain.recognize(frame).hand_region, r.hand_region);
+}
+
 // A real person in a demo frame: the crop region is a part of the frame, and hand squares near its
 // edge read frame pixels beyond it.
 cv::Mat demoFrame(int index) {

@@ -95,11 +95,16 @@ def write_hand_crop_cases(out_dir, seed):
         f.write("\n")
 
 
-def write_hand_stage_case(out_dir, locator, classifier, side_over_box_height, seed):
+def write_hand_stage_case(out_dir, locator, classifier, side_over_box_height, seed, mirror_average=False):
     """hand_stage_case.json: the whole hand stage in PyTorch on a seeded frame whose person box is the
     whole frame (the Recognizer without a detector): the hand square and the logits the C++ side must
     give, the centre by the window-mean rule (TEST_CENTRE_WINDOW). Frames whose heat-map peak is
-    within 1e-3 of the runner-up are skipped (float noise could move an argmax that close)."""
+    within 1e-3 of the runner-up are skipped (float noise could move an argmax that close).
+    mirror_average: hand_stage_case_mirror.json, the locator read with its mirror image
+    (hand_stage.run_locator), for a classifier sidecar with hand_crop.locator_mirror_average, on a
+    frame where that read puts the peak in another cell than the plain read."""
+    from urgr_train.hand_stage import run_locator
+    suffix = "_mirror" if mirror_average else ""
     import cv2
     from urgr_train.preprocess import to_tensor
     width, height = 120, 160
@@ -109,12 +114,14 @@ def write_hand_stage_case(out_dir, locator, classifier, side_over_box_height, se
         frame = cv2.GaussianBlur(frame, (0, 0), 3)  # structure at the nets' scale, not only pixel noise
         crop = crop_person(frame, box, locator.image_size, locator.image_size)
         with torch.no_grad():
-            heat, _, features = locator(to_tensor(crop)[None])
+            heat, _, features = run_locator(locator, to_tensor(crop)[None], mirror_average)
         top2 = torch.topk(heat[0], 2).values
-        if float(top2[0] - top2[1]) > 1e-3:
+        # The mirror case wants a frame where the mirror read moves the peak, so that it tells the two apart.
+        moved = not mirror_average or int(heat[0].argmax()) != int(run_locator(locator, to_tensor(crop)[None])[0][0].argmax())
+        if float(top2[0] - top2[1]) > 1e-3 and moved:
             break
     else:
-        raise RuntimeError("no frame with a clear heat-map peak for hand_stage_case.json")
+        raise RuntimeError(f"no frame with a clear heat-map peak for hand_stage_case{suffix}.json")
     cell = int(heat[0].argmax())
     # The crop region of a whole-frame box is the frame (clamped), so the cell centres span the frame.
     centre = heat_peak_point(heat[0], box, locator.grid, TEST_CENTRE_WINDOW)
@@ -122,11 +129,12 @@ def write_hand_stage_case(out_dir, locator, classifier, side_over_box_height, se
     hand = crop_hand(frame, rect, classifier.image_size)
     with torch.no_grad():
         logits = classifier(to_tensor(hand)[None], features)[0].double()
-    cv2.imwrite(os.path.join(out_dir, "hand_stage_frame.png"), frame)
-    doc = {"format": "urgr-hand-stage-case", "version": 1, "frame_png": "hand_stage_frame.png",
+    cv2.imwrite(os.path.join(out_dir, f"hand_stage_frame{suffix}.png"), frame)
+    doc = {"format": "urgr-hand-stage-case", "version": 1, "frame_png": f"hand_stage_frame{suffix}.png",
+           "locator_mirror_average": mirror_average,
            "person_box": list(box), "peak_cell": cell, "centre": list(centre), "hand_rect": list(rect),
            "logits": logits.tolist(), "probabilities": torch.softmax(logits, 0).tolist()}
-    with open(os.path.join(out_dir, "hand_stage_case.json"), "w", encoding="utf-8") as f:
+    with open(os.path.join(out_dir, f"hand_stage_case{suffix}.json"), "w", encoding="utf-8") as f:
         json.dump(doc, f, indent=2)
         f.write("\n")
 
@@ -204,6 +212,8 @@ def make_hand_stage(out_dir, fixture_dir, seed, size, default_architecture, desc
         written.append(onnx_path)
     write_hand_crop_cases(out_dir, seed)
     write_hand_stage_case(out_dir, models["hand_locator"], models["hand_classifier"], DEFAULT_HAND_SIDE, seed)
+    write_hand_stage_case(out_dir, models["hand_locator"], models["hand_classifier"], DEFAULT_HAND_SIDE, seed,
+                          mirror_average=True)
     return written
 
 

@@ -2,10 +2,12 @@
 # Session 8: the shipped pair (hand14's locator, hand15's hand-only net) with the locator read as the
 # mean of the person crop and its mirror image (fuse_hand.py --mirror-average: w chosen on val under
 # that reading), then the hand stage on val and on the held-out test split. HAND=... picks another
-# hand-only net (e.g. hand18's), R=... another output folder. Resumable: finished steps are skipped.
+# hand-only net (e.g. hand18's), L=... another locator (e.g. hand19's), R=... another output folder.
+# Resumable: finished steps are skipped. Session 8 ran: (default) -> mirror; HAND=hand18 -> mirror18;
+# HAND=hand18 L=hand19/locator/last.pt -> mirror19.
 set -e
 cd /work/main
-D=/work/data/synth C=/work/data/cache/snap1 L=/work/runs/hand14/locator/best.pt
+D=/work/data/synth C=/work/data/cache/snap1 L=${L:-/work/runs/hand14/locator/best.pt}
 R=${R:-/work/runs/mirror} HAND=${HAND:-/work/runs/hand15/hand/best.pt}
 PY=/usr/bin/python3
 stage() { echo "=== $(date -u +%H:%M:%S) $*"; }
