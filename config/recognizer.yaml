@@ -2,6 +2,10 @@
 # Model paths are set by the launch files (they depend on where the package lives); an empty path
 # switches a stage off. The gesture classifier is classifier_model (GViT) or the hand stage
 # (hand_locator_model + hand_classifier_model; launch arg hand_stage:=true), never both.
+# How the hand stage reads its locator: model = as the hand classifier sidecar says (the shipped one:
+# with its mirror image, +2.3 points on the synthetic test, ~9 ms more per frame); on | off force it.
+# With async_search the mirror read no longer holds 30 frames/s on 2 cores: off keeps it (README, Speed).
+hand_mirror_read: model
 score_threshold: 0.35        # person detector confidence to keep a box
 nms_threshold: 0.5           # IoU above which overlapping person boxes are merged
 threads: 2                   # OpenCV threads for the nets (the robot's CPU has few cores)

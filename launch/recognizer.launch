@@ -19,6 +19,8 @@
   <arg name="async_search" default=""/>
   <arg name="detect_every" default=""/>
   <arg name="tiles_per_frame_tracked" default=""/>
+  <!-- How the hand stage reads its locator: model | on | off; "" = config/recognizer.yaml's value. -->
+  <arg name="hand_mirror_read" default=""/>
   <arg name="image_transport" default="raw"/>
   <arg name="nodelets" default="false"/>
   <arg name="camera_required" default="false"/>
@@ -45,6 +47,7 @@
       <param if="$(eval arg('async_search') != '')" name="async_search" type="bool" value="$(arg async_search)"/>
       <param if="$(eval arg('detect_every') != '')" name="detect_every" type="int" value="$(arg detect_every)"/>
       <param if="$(eval arg('tiles_per_frame_tracked') != '')" name="tiles_per_frame_tracked" type="int" value="$(arg tiles_per_frame_tracked)"/>
+      <param if="$(eval arg('hand_mirror_read') != '')" name="hand_mirror_read" value="$(arg hand_mirror_read)"/>
       <param name="image_transport" value="$(arg image_transport)"/>
     </node>
   </group>
@@ -70,6 +73,7 @@
       <param if="$(eval arg('async_search') != '')" name="async_search" type="bool" value="$(arg async_search)"/>
       <param if="$(eval arg('detect_every') != '')" name="detect_every" type="int" value="$(arg detect_every)"/>
       <param if="$(eval arg('tiles_per_frame_tracked') != '')" name="tiles_per_frame_tracked" type="int" value="$(arg tiles_per_frame_tracked)"/>
+      <param if="$(eval arg('hand_mirror_read') != '')" name="hand_mirror_read" value="$(arg hand_mirror_read)"/>
       <param name="image_transport" value="$(arg image_transport)"/>
     </node>
   </group>

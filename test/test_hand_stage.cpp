@@ -406,6 +406,38 @@ TEST(HandLocatorMirror, TheHandStageReadsTheLocatorAsTheClassifierSidecarSays) {
   EXPECT_FALSE(urgr::HandClassifier((dir / "hand_classifier.onnx").string()).locatorMirrorAverage());
 }
 
+TEST(HandLocatorMirror, HandMirrorReadOverridesTheSidecarAndSaysSo) {
+  const fs::path dir = copyOfTheHandModels("mirror_override");
+  json doc = readJson(dir / "hand_classifier.json");
+  doc["hand_crop"]["locator_mirror_average"] = true;
+  writeJson(dir / "hand_classifier.json", doc);
+  const std::string locator = (dir / "hand_locator.onnx").string();
+  const std::string classifier = (dir / "hand_classifier.onnx").string();
+  EXPECT_TRUE(urgr::HandStage(locator, classifier, urgr::MirrorRead::kAsModel).mirrorRead());
+  urgr::HandStage off(locator, classifier, urgr::MirrorRead::kOff);
+  EXPECT_FALSE(off.mirrorRead());
+  EXPECT_NE(off.describe().find("mirror read off by hand_mirror_read: the classifier was fused with it"), std::string::npos)
+      << off.describe();
+  urgr::HandStage on(kLocator, kClassifier, urgr::MirrorRead::kOn);
+  EXPECT_TRUE(on.mirrorRead());
+  EXPECT_NE(on.describe().find("mirror read on by hand_mirror_read: the classifier was fused without it"), std::string::npos)
+      << on.describe();
+  EXPECT_EQ(urgr::HandStage(kLocator, kClassifier).describe().find("hand_mirror_read"), std::string::npos);
+
+  // What locateHand reads follows the override, not the sidecar.
+  const cv::Mat frame = noiseFrame(160, 120, 6);
+  const cv::Rect region(40, 10, 60, 100);
+  const cv::Mat crop = urgr::cropUser(frame, cv::Rect2f(50, 20, 40, 80), off.locator().inputSize(), 6.5);
+  const urgr::HandLocation plain = off.locator().locate(crop, region, off.classifier().centreWindowRadius(), false);
+  const urgr::LocatedHand hand = off.locateHand(crop, region, 80, off.keepFramePart(frame, region, 80));
+  EXPECT_LE(maxAbsDiff(cv::Mat(hand.location.features, true), plain.features), 1e-7);
+
+  for (const char* name : {"model", "on", "off"}) EXPECT_EQ(urgr::mirrorReadName(urgr::mirrorReadFromName(name)), std::string(name));
+  const std::string error = errorOf([] { urgr::mirrorReadFromName("sideways"); });
+  EXPECT_NE(error.find("hand_mirror_read"), std::string::npos) << error;
+  EXPECT_NE(error.find("sideways"), std::string::npos) << error;
+}
+
 TEST(HandStageSidecars, SwappedOrMissingFilesAreNamed) {
   EXPECT_NE(errorOf([] { urgr::HandStage(kClassifier, kLocator); }).find("\"model\" must be \"hand_locator\""),
             std::string::npos);

@@ -56,6 +56,11 @@ class ToolCommandLineTest(unittest.TestCase):
             with self.subTest(tool=tool):
                 self.check_refused(tool, ["--no-such-flag"], "unknown option", "--no-such-flag")
 
+    def test_a_bad_mirror_read_is_refused(self):
+        for tool in ("urgr_image", "urgr_eval", "urgr_bench"):
+            with self.subTest(tool=tool):
+                self.check_refused(tool, ["--hand-mirror-read", "sideways"], "--hand-mirror-read", "sideways")
+
     def test_help_exits_zero(self):
         for tool in NUMERIC_FLAG:
             with self.subTest(tool=tool):

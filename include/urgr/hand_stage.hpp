@@ -108,6 +108,15 @@ class HandClassifier {
   bool locator_mirror_average_ = false;
 };
 
+/// How the hand stage reads the locator: as the classifier sidecar says (hand_crop.locator_mirror_average:
+/// the fusion weight was chosen under that reading), or with the mirror read forced on or off
+/// (urgr_node's ~hand_mirror_read "model" | "on" | "off"). The mirror read doubles the locator's cost
+/// (~9 -> ~18 ms a frame, README 'Speed'); off trades ~2 points on the synthetic test for it.
+enum class MirrorRead { kAsModel, kOn, kOff };
+/// "model", "on", "off"; throws urgr::Error naming the parameter on anything else.
+MirrorRead mirrorReadFromName(const std::string& name);
+const char* mirrorReadName(MirrorRead read);
+
 /// A part of a frame kept for the hand crop: `pixels` copied from `origin` of a frame of `frame_size`.
 struct FramePart {
   cv::Mat pixels;
@@ -129,7 +138,11 @@ class HandStage {
   /// fit (the locator's feature count differs from the classifier's person_features size, the
   /// classifier's centre window does not fit in the locator's grid, or the classifier asks for the
   /// mirror read and the locator graph cannot run it).
-  HandStage(const std::string& locator_onnx, const std::string& classifier_onnx);
+  HandStage(const std::string& locator_onnx, const std::string& classifier_onnx,
+            MirrorRead mirror_read = MirrorRead::kAsModel);
+
+  /// Whether locateHand() reads the locator with its mirror image (the sidecar's choice or the override).
+  bool mirrorRead() const { return mirror_read_; }
 
   /// The part of `frame` any hand crop of a user in `crop_region` with a box `box_height` px tall can
   /// read (its centre lies in the crop region), copied: the caller may reuse the frame's buffer.
@@ -151,6 +164,8 @@ class HandStage {
  private:
   HandLocator locator_;
   HandClassifier classifier_;
+  MirrorRead mirror_request_ = MirrorRead::kAsModel;
+  bool mirror_read_ = false;
 };
 
 }  // namespace urgr

@@ -55,6 +55,7 @@ struct RecognizerConfig {
   // together with classifier_model.
   std::string hand_locator_model;
   std::string hand_classifier_model;
+  MirrorRead hand_mirror_read = MirrorRead::kAsModel;  // how the locator is read (hand_stage.hpp)
 
   PersonDetectorOptions detector;
   PersonFinderOptions finder;          // small-person search, identities and the user policy

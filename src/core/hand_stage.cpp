@@ -294,8 +294,26 @@ GestureScores HandClassifier::classify(const cv::Mat& hand_bgr, const std::vecto
                           "hand classifier " + sidecar_.onnx_file);
 }
 
-HandStage::HandStage(const std::string& locator_onnx, const std::string& classifier_onnx)
-    : locator_(locator_onnx), classifier_(classifier_onnx) {
+MirrorRead mirrorReadFromName(const std::string& name) {
+  if (name == "model") return MirrorRead::kAsModel;
+  if (name == "on") return MirrorRead::kOn;
+  if (name == "off") return MirrorRead::kOff;
+  throw Error("hand_mirror_read must be \"model\" (as the hand classifier's sidecar says), \"on\" or \"off\", got \"" +
+              name + "\"");
+}
+
+const char* mirrorReadName(MirrorRead read) {
+  switch (read) {
+    case MirrorRead::kOn: return "on";
+    case MirrorRead::kOff: return "off";
+    case MirrorRead::kAsModel: break;
+  }
+  return "model";
+}
+
+HandStage::HandStage(const std::string& locator_onnx, const std::string& classifier_onnx, MirrorRead mirror_read)
+    : locator_(locator_onnx), classifier_(classifier_onnx), mirror_request_(mirror_read) {
+  mirror_read_ = mirror_read == MirrorRead::kAsModel ? classifier_.locatorMirrorAverage() : mirror_read == MirrorRead::kOn;
   if (locator_.featureSize() != classifier_.featureSize()) {
     throw Error("hand stage: the hand locator " + locator_.sidecar().path + " gives " +
                 std::to_string(locator_.featureSize()) + " features but the hand classifier " +
@@ -307,7 +325,7 @@ HandStage::HandStage(const std::string& locator_onnx, const std::string& classif
                 std::to_string(classifier_.centreWindowRadius()) + " cells, wider than the hand locator " +
                 locator_.sidecar().path + "'s " + std::to_string(locator_.grid()) + "-cell grid");
   }
-  if (classifier_.locatorMirrorAverage()) {
+  if (mirror_read_) {
     // The mirror read runs the locator on a batch of two: a graph that cannot must fail at start-up,
     // and the first frame should not pay for the reshape.
     const cv::Mat grey(locator_.inputSize(), CV_8UC3, cv::Scalar::all(127));
@@ -328,8 +346,7 @@ FramePart HandStage::keepFramePart(const cv::Mat& frame, const cv::Rect& crop_re
 LocatedHand HandStage::locateHand(const cv::Mat& person_crop, const cv::Rect& crop_region, double box_height,
                                   const FramePart& frame_part) {
   LocatedHand hand;
-  hand.location = locator_.locate(person_crop, crop_region, classifier_.centreWindowRadius(),
-                                  classifier_.locatorMirrorAverage());
+  hand.location = locator_.locate(person_crop, crop_region, classifier_.centreWindowRadius(), mirror_read_);
   hand.region = handRegion(hand.location.centre, box_height, classifier_.sideOverBoxHeight());
   hand.crop = cropHand(frame_part.pixels, hand.region, classifier_.inputSize(), frame_part.origin, frame_part.frame_size);
   return hand;
@@ -345,7 +362,12 @@ std::string HandStage::describe() const {
        << " heat map, centre " << (classifier_.centreWindowRadius() > 0
                                         ? "window mean r=" + std::to_string(classifier_.centreWindowRadius())
                                         : std::string("arg-max cell"))
-       << (classifier_.locatorMirrorAverage() ? ", mean with its mirror image" : "") << ") -> hand crop " << classifier_.sideOverBoxHeight() << " x box height -> hand classifier "
+       << (mirror_read_ ? ", mean with its mirror image" : "")
+       << (mirror_read_ != classifier_.locatorMirrorAverage()
+               ? std::string(", mirror read ") + mirrorReadName(mirror_request_) + " by hand_mirror_read: the classifier was fused " +
+                     (classifier_.locatorMirrorAverage() ? "with" : "without") + " it"
+               : std::string())
+       << ") -> hand crop " << classifier_.sideOverBoxHeight() << " x box height -> hand classifier "
        << classifier_.sidecar().onnx_file << " (" << classifier_.inputSize() << " px, " << classifier_.featureSize()
        << " person features)";
   return line.str();

@@ -65,7 +65,8 @@ Recognizer::Recognizer(const RecognizerConfig& config) : config_(config) {
     classifier_ = std::make_unique<GestureClassifier>(config_.classifier_model);
   }
   if (!config_.hand_locator_model.empty()) {
-    hand_ = std::make_unique<HandStage>(config_.hand_locator_model, config_.hand_classifier_model);
+    hand_ = std::make_unique<HandStage>(config_.hand_locator_model, config_.hand_classifier_model,
+                                        config_.hand_mirror_read);
   }
   if (hqnet_ && (classifier_ || hand_)) {
     // The restored crop goes straight into the next net: at another size it would be resized a second

@@ -31,6 +31,7 @@ urgr::RecognizerConfig readRecognizerConfig(const ros::NodeHandle& pnh) {
   config.classifier_model = model("classifier_model");
   config.hand_locator_model = model("hand_locator_model");
   config.hand_classifier_model = model("hand_classifier_model");
+  config.hand_mirror_read = urgr::mirrorReadFromName(param(pnh, "hand_mirror_read", std::string("model")));
   config.detector.score_threshold = static_cast<float>(param(pnh, "score_threshold", 0.35));
   config.detector.nms_threshold = static_cast<float>(param(pnh, "nms_threshold", 0.5));
   config.detector.threads = param(pnh, "threads", 0);

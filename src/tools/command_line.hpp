@@ -11,6 +11,7 @@
 #include <optional>
 #include <string>
 
+#include "urgr/error.hpp"
 #include "urgr/recognizer.hpp"
 
 namespace urgr::tools {
@@ -85,9 +86,14 @@ class CommandLine {
   std::string arg_;
 };
 
-/// --classifier F, --hand-locator F, --hand-classifier F: the two kinds of gesture classifier.
+/// --classifier F, --hand-locator F, --hand-classifier F: the two kinds of gesture classifier;
+/// --hand-mirror-read model|on|off: how the hand stage reads its locator (urgr_node's ~hand_mirror_read).
 struct ClassifierFlags {
   std::optional<std::string> classifier, hand_locator, hand_classifier;
+  std::string hand_mirror_read = "model";
+  const char* tool;  // names the tool in the one-line refusal of a bad --hand-mirror-read
+
+  explicit ClassifierFlags(const char* tool_name) : tool(tool_name) {}
 
   /// Takes the current flag when it is one of the three (reading its value); false otherwise.
   template <typename ReadValue>
@@ -98,6 +104,14 @@ struct ClassifierFlags {
       hand_locator = value();
     } else if (flag == "--hand-classifier") {
       hand_classifier = value();
+    } else if (flag == "--hand-mirror-read") {
+      hand_mirror_read = value();
+      try {
+        urgr::mirrorReadFromName(hand_mirror_read);
+      } catch (const urgr::Error&) {
+        std::cerr << tool << ": --hand-mirror-read must be model, on or off, got \"" << hand_mirror_read << "\"\n";
+        std::exit(2);
+      }
     } else {
       return false;
     }
@@ -108,6 +122,7 @@ struct ClassifierFlags {
   /// with --classifier, is the Recognizer's error). Without flags: models_dir's gvit.onnx, else its
   /// hand_locator.onnx + hand_classifier.onnx when it holds both, else none (said on stderr).
   void apply(const char* tool, const std::string& models_dir, urgr::RecognizerConfig& config) const {
+    config.hand_mirror_read = urgr::mirrorReadFromName(hand_mirror_read);  // checked by take()
     if (classifier || hand_locator || hand_classifier) {
       config.classifier_model = classifier.value_or("");
       config.hand_locator_model = hand_locator.value_or("");

@@ -8,7 +8,7 @@
 // (PipelinedRecognizer's asynchronous search) with the frames submitted at --rate Hz, as a camera
 // hands them over (without a rate the frames would race past the search).
 //
-//   urgr_bench [--models DIR] [--classifier F | --hand-locator F --hand-classifier F]
+//   urgr_bench [--models DIR] [--classifier F | --hand-locator F --hand-classifier F] [--hand-mirror-read M]
 //              [--source CLIP|FOLDER | --dataset DIR] [--frames N] [--warmup N] [--threads N] [--pipelined] [--window-input N] [--window-scale S] [--detector-input N]
 //              [--tiles-tracked N] [--full-every N] [--plain] [--detect-every K] [--predict-motion]
 //              [--async [--rate HZ] [--max-search-age S]] [--release-memory] [--reference CMD]
@@ -107,6 +107,7 @@ double iou(const cv::Rect2f& a, const cv::Rect2d& b) {
 
 int usage(std::ostream& out, int code) {
   out << "usage: urgr_bench [--models DIR] [--classifier F | --hand-locator F --hand-classifier F]\n"
+         "                  [--hand-mirror-read model|on|off]\n"
          "                  [--source CLIP|FOLDER | --dataset DIR] [--frames N] [--warmup N]\n"
          "                  [--threads N] [--pipelined] [--window-input N] [--window-scale S] [--detector-input N]\n"
          "                  [--tiles-tracked N] [--full-every N] [--plain] [--detect-every K] [--predict-motion]\n"
@@ -123,7 +124,7 @@ int main(int argc, char** argv) {
   double rate_hz = 30;
   bool pipelined = false, release_memory = false;
   urgr::RecognizerConfig config;
-  urgr::tools::ClassifierFlags classifier_flags;
+  urgr::tools::ClassifierFlags classifier_flags("urgr_bench");
   for (int i = 1; i < argc; ++i) {
     const std::string arg = argv[i];
     auto value = [&]() -> std::string {
@@ -360,7 +361,8 @@ int main(int argc, char** argv) {
     out["loadavg_start"] = load_start;
     out["loadavg_end"] = loadAverage();
     out["models"] = {{"detector", config.detector_model}, {"hqnet", config.hqnet_model}, {"classifier", config.classifier_model},
-                     {"hand_locator", config.hand_locator_model}, {"hand_classifier", config.hand_classifier_model}};
+                     {"hand_locator", config.hand_locator_model}, {"hand_classifier", config.hand_classifier_model},
+                     {"hand_mirror_read", urgr::mirrorReadName(config.hand_mirror_read)}};
     std::printf("person search: %zu searches (%.1f/s), %d of %d frames with a user, %d with no usable search\n", searches,
                 searches / wall, frames_with_user, frames_wanted, stale_frames);
     std::printf("sustained %.1f frames/s, CPU %.0f%% (%.1f ms per frame), peak RSS %.0f MB, load average %.2f -> %.2f\n",

@@ -59,6 +59,7 @@ constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
 void usage(std::ostream& out) {
   out << "usage: urgr_eval (--bag FILE | --dataset DIR) [--out DIR] [--models DIR] [--detector F]\n"
          "                 [--hqnet F] [--classifier F | --hand-locator F --hand-classifier F]\n"
+         "                 [--hand-mirror-read model|on|off]\n"
          "                 [--image-topic T] [--label-topic T]\n"
          "                 [--camera-info-topic T] [--bins LIST] [--split S] [--hfov-deg D]\n"
          "                 [--threads N] [--no-plots] [--detect-every K | --async [--rate HZ] [--max-search-age S]]\n"
@@ -71,6 +72,8 @@ void usage(std::ostream& out) {
          "                       its hand_locator.onnx + hand_classifier.onnx (the hand stage) when it has both\n"
          "  --detector/--hqnet/--classifier F   an explicit model file (must load); \"\" = stage off\n"
          "  --hand-locator F --hand-classifier F  the hand stage instead of --classifier (both must load)\n"
+         "  --hand-mirror-read M  model (as the hand classifier sidecar says), on or off: the locator read\n"
+         "                       with its mirror image (~hand_mirror_read)\n"
          "  --image-topic T      sensor_msgs/Image or CompressedImage topic (default /camera/image_raw)\n"
          "  --label-topic T      urgr/GestureLabel topic (default /urgr/label)\n"
          "  --camera-info-topic T  sensor_msgs/CameraInfo topic for distances (default /camera/camera_info)\n"
@@ -99,7 +102,7 @@ void usage(std::ostream& out) {
 struct Options {
   std::string bag, dataset, out = "urgr_eval_report", models_dir = URGR_MODELS_DIR;
   std::optional<std::string> detector, hqnet;
-  urgr::tools::ClassifierFlags classifier_flags;
+  urgr::tools::ClassifierFlags classifier_flags{"urgr_eval"};
   std::string image_topic = "/camera/image_raw", label_topic = "/urgr/label", info_topic = "/camera/camera_info";
   std::string bins, split;
   double hfov_deg = 65.0;
@@ -684,7 +687,8 @@ int main(int argc, char** argv) {
   context["input"] = fs::absolute(o.bag.empty() ? o.dataset : o.bag).string();
   context["models"] = {{"detector", config.detector_model}, {"hqnet", config.hqnet_model},
                        {"classifier", config.classifier_model}, {"hand_locator", config.hand_locator_model},
-                       {"hand_classifier", config.hand_classifier_model}};
+                       {"hand_classifier", config.hand_classifier_model},
+                       {"hand_mirror_read", urgr::mirrorReadName(config.hand_mirror_read)}};
   const auto start = Clock::now();
   try {
     FrameRunner runner(o, config);

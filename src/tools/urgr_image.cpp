@@ -2,7 +2,7 @@
 // detector). Prints one JSON object per image on stdout.
 //
 //   urgr_image [--models DIR] [--detector F] [--hqnet F] [--classifier F | --hand-locator F --hand-classifier F]
-//              [--camera-info FILE] [--hfov-deg D] [--annotate DIR] IMAGE...
+//              [--hand-mirror-read model|on|off] [--camera-info FILE] [--hfov-deg D] [--annotate DIR] IMAGE...
 #include <cmath>
 #include <filesystem>
 #include <iostream>
@@ -25,7 +25,7 @@ using nlohmann::json;
 
 void usage(std::ostream& out) {
   out << "usage: urgr_image [--models DIR] [--detector F] [--hqnet F] [--classifier F | --hand-locator F --hand-classifier F]\n"
-         "                  [--camera-info FILE] [--hfov-deg D] [--annotate DIR] IMAGE...\n"
+         "                  [--hand-mirror-read model|on|off] [--camera-info FILE] [--hfov-deg D] [--annotate DIR] IMAGE...\n"
          "  --models DIR       folder with person_detector.onnx, hqnet.onnx, gvit.onnx (default: " URGR_MODELS_DIR ")\n"
          "                     a model missing there switches its stage off (said on stderr); without gvit.onnx,\n"
          "                     its hand_locator.onnx + hand_classifier.onnx (the hand stage) when it has both\n"
@@ -67,7 +67,7 @@ json finiteOrNull(double value) { return std::isfinite(value) ? json(value) : js
 int main(int argc, char** argv) {
   std::string models_dir = URGR_MODELS_DIR;
   std::optional<std::string> detector, hqnet;
-  urgr::tools::ClassifierFlags classifier_flags;
+  urgr::tools::ClassifierFlags classifier_flags("urgr_image");
   std::string camera_info, annotate_dir;
   double hfov_deg = 65.0;
   std::vector<std::string> images;
