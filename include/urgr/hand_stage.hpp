@@ -51,7 +51,8 @@ class HandLocator {
   /// hand_crop.locator_mirror_average) the net also runs on the mirror image of its input, and every
   /// output is the mean of the two reads, the second heat map mirrored back (column j <-> G-1-j):
   /// training/urgr_train/hand_stage.py run_locator, the same. One forward pass on a batch of the two
-  /// (~1.4x the locator's cost); throws urgr::Error when the graph does not take a batch of two.
+  /// (about twice the locator's time in urgr_bench: 9 -> 18 ms); throws urgr::Error when the graph
+  /// does not take a batch of two.
   HandLocation locate(const cv::Mat& crop_bgr, const cv::Rect& crop_region, int window_radius = 0,
                       bool mirror_average = false);
 

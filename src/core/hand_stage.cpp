@@ -114,7 +114,8 @@ namespace {
 
 // A batch of two for one forward pass: the NCHW float blob of one image and of its mirror image
 // (each H x W plane flipped left-right). Mirroring the blob, not the crop before its resize, is what
-// training does (torch.flip of the resized tensor); one batch of two costs ~0.7 x two passes.
+// training does (torch.flip of the resized tensor). One net call for both; in urgr_bench it costs
+// about what two passes would (9 -> 18 ms), so the saving is the second call's overhead only.
 cv::Mat withMirrorImage(const cv::Mat& blob) {
   std::vector<int> shape(blob.size.p, blob.size.p + blob.dims);
   shape[0] = 2;
