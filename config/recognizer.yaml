@@ -13,7 +13,8 @@ pipelined: true              # person search | HQ-Net + the classifier of the pr
 # When the person search runs (README, Speed): every 3rd frame with no zoomed tile per search while the
 # user is tracked answers 18-22 instead of 5-6 camera frames/s in the live graph (p95 latency 152-190 vs
 # 264-360 ms) for 1.1 points of accuracy on a clip of 1-s gestures (its gain on the committed demo clips
-# comes from their pose cuts every 3 frames). async_search: 30 frames/s, p95 42-51 ms, 10-31 points lost.
+# comes from their pose cuts every 3 frames). async_search: 30 frames/s, p95 42-51 ms, 10-31 points lost
+# (with the shipped hand classifier: only with hand_mirror_read: off, p95 46 ms; on, 29/s, p95 ~150 ms).
 detect_every: 3              # person search on every Nth frame; the frames between get the last search's boxes
 tiles_per_frame_tracked: 0   # zoomed tiles per search while the user is tracked (1: more bystanders found, slower)
 predict_motion: false        # between searches move the boxes by their tracks' velocity (measured worse: hold them)
