@@ -186,6 +186,7 @@ def evaluate_hand_stage(args):
     locator, _ = load_hand_checkpoint(args.hand_locator, "hand_locator")
     net, state = load_hand_checkpoint(args.hand_classifier, "hand_classifier")
     side = state["hand_crop"]["side_over_box_height"]
+    mirror_average = mirror_average_of(state["hand_crop"])  # the reading the classifier was fused under
     # Read once: the SR front looks up each crop's box in the same records the datasets are made of.
     records = HandLocatorDataset.select_records(args.data, args.split, None)
     enhance, enhanced = None, None
@@ -198,7 +199,7 @@ def evaluate_hand_stage(args):
         enhanced = [box_diagonal(r["person_box"]) < args.sr_max_diag for r in records]
     dataset, (centres, _, _, person_logits) = classifier_dataset(
         args.data, args.split, locator, state["config"]["image_size"], side, args.crop_a, args.cache,
-        window_radius=window_radius_of(state["hand_crop"]), mirror_average=mirror_average_of(state["hand_crop"]),
+        window_radius=window_radius_of(state["hand_crop"]), mirror_average=mirror_average,
         interpolation="cubic" if args.sr_model == "bicubic" else "runtime", enhance=enhance, records=records)
     rows, confidences = [], []
     with torch.no_grad():
@@ -211,7 +212,7 @@ def evaluate_hand_stage(args):
     labels = torch.tensor([GESTURES.index(r["gesture"]) for r in dataset.records])
     return {"checkpoint": os.path.abspath(args.hand_classifier), "locator_checkpoint": os.path.abspath(args.hand_locator),
             "model": "hand stage (locator + hand classifier)", "config": state["config"], "sr_model": args.sr_model,
-            "locator_mirror_average": mirror_average_of(state["hand_crop"]),
+            "locator_mirror_average": mirror_average,
             "sr_max_diag": args.sr_max_diag if args.sr_model == "hqnet" else None,
             "enhanced_fraction": sum(r[4] for r in rows) / len(rows), "hand_hit_rate": hit_rate(dataset.records, centres, side),
             "locator_person_crop_accuracy": (person_logits.argmax(1) == labels).float().mean().item(),

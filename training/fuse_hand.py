@@ -24,7 +24,7 @@ import torch.nn.functional as F
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 from urgr_train import GESTURES, engine  # noqa: E402
-from urgr_train.hand_dataset import mirror_average_of, window_radius_of  # noqa: E402
+from urgr_train.hand_dataset import window_radius_of  # noqa: E402
 from urgr_train.hand_models import build_hand_classifier  # noqa: E402
 from urgr_train.hand_stage import classifier_dataset, load_hand_checkpoint  # noqa: E402
 from urgr_train.sr import dataset_description  # noqa: E402
@@ -82,7 +82,7 @@ def main(argv=None):
     radius = window_radius_of(hand_crop)
     val_set, located = classifier_dataset(args.data, args.val_split, locator, hand_net.image_size,
                                           hand_crop["side_over_box_height"], args.crop_a, args.cache,
-                                          window_radius=radius, mirror_average=mirror_average_of(hand_crop))
+                                          window_radius=radius, mirror_average=args.mirror_average)
     config = dict(hand_state["config"], features=locator.feature_size, fusion="late", aux_head=True)
     model = build_hand_classifier(**config).eval()
     model.trunk.load_state_dict(trunk)

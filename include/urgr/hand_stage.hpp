@@ -165,7 +165,6 @@ class HandStage {
  private:
   HandLocator locator_;
   HandClassifier classifier_;
-  MirrorRead mirror_request_ = MirrorRead::kAsModel;
   bool mirror_read_ = false;
 };
 

@@ -313,7 +313,7 @@ const char* mirrorReadName(MirrorRead read) {
 }
 
 HandStage::HandStage(const std::string& locator_onnx, const std::string& classifier_onnx, MirrorRead mirror_read)
-    : locator_(locator_onnx), classifier_(classifier_onnx), mirror_request_(mirror_read) {
+    : locator_(locator_onnx), classifier_(classifier_onnx) {
   mirror_read_ = mirror_read == MirrorRead::kAsModel ? classifier_.locatorMirrorAverage() : mirror_read == MirrorRead::kOn;
   if (locator_.featureSize() != classifier_.featureSize()) {
     throw Error("hand stage: the hand locator " + locator_.sidecar().path + " gives " +
@@ -365,7 +365,7 @@ std::string HandStage::describe() const {
                                         : std::string("arg-max cell"))
        << (mirror_read_ ? ", mean with its mirror image" : "")
        << (mirror_read_ != classifier_.locatorMirrorAverage()
-               ? std::string(", mirror read ") + mirrorReadName(mirror_request_) + " by hand_mirror_read: the classifier was fused " +
+               ? std::string(", mirror read ") + (mirror_read_ ? "on" : "off") + " by hand_mirror_read: the classifier was fused " +
                      (classifier_.locatorMirrorAverage() ? "with" : "without") + " it"
                : std::string())
        << ") -> hand crop " << classifier_.sideOverBoxHeight() << " x box height -> hand classifier "

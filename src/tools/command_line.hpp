@@ -90,7 +90,7 @@ class CommandLine {
 /// --hand-mirror-read model|on|off: how the hand stage reads its locator (urgr_node's ~hand_mirror_read).
 struct ClassifierFlags {
   std::optional<std::string> classifier, hand_locator, hand_classifier;
-  std::string hand_mirror_read = "model";
+  urgr::MirrorRead hand_mirror_read = urgr::MirrorRead::kAsModel;
   const char* tool;  // names the tool in the one-line refusal of a bad --hand-mirror-read
 
   explicit ClassifierFlags(const char* tool_name) : tool(tool_name) {}
@@ -105,11 +105,11 @@ struct ClassifierFlags {
     } else if (flag == "--hand-classifier") {
       hand_classifier = value();
     } else if (flag == "--hand-mirror-read") {
-      hand_mirror_read = value();
+      const std::string name = value();
       try {
-        urgr::mirrorReadFromName(hand_mirror_read);
+        hand_mirror_read = urgr::mirrorReadFromName(name);
       } catch (const urgr::Error&) {
-        std::cerr << tool << ": --hand-mirror-read must be model, on or off, got \"" << hand_mirror_read << "\"\n";
+        std::cerr << tool << ": --hand-mirror-read must be model, on or off, got \"" << name << "\"\n";
         std::exit(2);
       }
     } else {
@@ -122,7 +122,7 @@ struct ClassifierFlags {
   /// with --classifier, is the Recognizer's error). Without flags: models_dir's gvit.onnx, else its
   /// hand_locator.onnx + hand_classifier.onnx when it holds both, else none (said on stderr).
   void apply(const char* tool, const std::string& models_dir, urgr::RecognizerConfig& config) const {
-    config.hand_mirror_read = urgr::mirrorReadFromName(hand_mirror_read);  // checked by take()
+    config.hand_mirror_read = hand_mirror_read;
     if (classifier || hand_locator || hand_classifier) {
       config.classifier_model = classifier.value_or("");
       config.hand_locator_model = hand_locator.value_or("");
