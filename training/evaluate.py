@@ -27,7 +27,7 @@ from urgr_train.dataset import DISTANCE_BINS, GestureDataset, HQPairDataset, dis
 from urgr_train.engine import configure_cpu, load_checkpoint, validation_loader  # noqa: E402
 from urgr_train.models import build_classifier  # noqa: E402
 from urgr_train.preprocess import to_pixels  # noqa: E402
-from urgr_train.sr import DEFAULT_SR_MAX_DIAG, SR_MODES, enhance_batch, load_hqnet  # noqa: E402
+from urgr_train.sr import DEFAULT_SR_MAX_DIAG, SR_MODES, build_front, enhance_batch, load_hqnet, trained_front  # noqa: E402
 
 BIN_LABELS = [f"{lo}-{hi}" for lo, hi in DISTANCE_BINS]
 
@@ -39,7 +39,9 @@ def parse_args(argv=None):
     parser.add_argument("--classifier", help="classifier checkpoint (train_gvit.py best.pt)")
     parser.add_argument("--hand-locator", help="hand stage: locator checkpoint (train_hand.py --stage locator)")
     parser.add_argument("--hand-classifier", help="hand stage: classifier checkpoint (train_hand.py --stage classifier)")
-    parser.add_argument("--sr-model", choices=SR_MODES, default="none")
+    parser.add_argument("--sr-model", choices=SR_MODES,
+                        help="SR front (default: the GViT classifier: none; the hand stage: the one its locator "
+                             "was trained behind, train_hand.py --sr-model)")
     parser.add_argument("--hqnet-checkpoint", help="HQ-Net checkpoint: SR front and/or PSNR evaluation")
     parser.add_argument("--sr-max-diag", type=float, default=DEFAULT_SR_MAX_DIAG)
     parser.add_argument("--sr-only", action="store_true", help="only the HQ-Net PSNR/MSE evaluation")
@@ -108,7 +110,7 @@ def evaluate_classifier(args, device):
                 rows.append((int(batch["label"][i]), int(predictions[i]), float(batch["distance"][i]),
                              int(batch["index"][i]), bool(enhanced[i])))
     return {"checkpoint": os.path.abspath(args.classifier), "model": state["model_name"], "config": state["config"],
-            "sr_model": args.sr_model, "sr_max_diag": args.sr_max_diag if args.sr_model == "hqnet" else None,
+            "sr_model": args.sr_model or "none", "sr_max_diag": args.sr_max_diag if args.sr_model == "hqnet" else None,
             "enhanced_fraction": sum(r[4] for r in rows) / len(rows), **breakdown(rows, dataset.records, confidences)}
 
 
@@ -163,44 +165,38 @@ def breakdown(rows, records, confidences=None):
     return result
 
 
-def hqnet_front(hqnet, records, max_diag):
-    """The runtime's SR front for the hand locator: HQ-Net on the person crop when the box diagonal is
-    under max_diag (urgr::Recognizer), its Canny input computed from the uint8 crop as
-    urgr::SuperResolver does, the output requantised to uint8."""
-    from urgr_train.crop import box_diagonal
-    from urgr_train.preprocess import canny_edges, to_image
-
-    def enhance(images, indices):
-        edges = torch.stack([torch.from_numpy(canny_edges(to_image(image)))[None] for image in images])
-        diags = torch.tensor([box_diagonal(records[int(i)]["person_box"]) for i in indices])
-        return enhance_batch(images, edges, diags, hqnet, max_diag)[0]
-    return enhance
-
-
 def evaluate_hand_stage(args):
     """The hand stage as the runtime runs it: (SR front on the person crop ->) located hand -> hand crop
     of the frame -> classifier."""
     from urgr_train.crop import box_diagonal
     from urgr_train.hand_dataset import HandLocatorDataset, mirror_average_of, window_radius_of
     from urgr_train.hand_stage import classifier_dataset, hit_rate, load_hand_checkpoint
-    locator, _ = load_hand_checkpoint(args.hand_locator, "hand_locator")
+    locator, loc_state = load_hand_checkpoint(args.hand_locator, "hand_locator")
     net, state = load_hand_checkpoint(args.hand_classifier, "hand_classifier")
     side = state["hand_crop"]["side_over_box_height"]
     mirror_average = mirror_average_of(state["hand_crop"])  # the reading the classifier was fused under
-    # Read once: the SR front looks up each crop's box in the same records the datasets are made of.
-    records = HandLocatorDataset.select_records(args.data, args.split, None)
-    enhance, enhanced = None, None
+    # The SR front: the one the locator was trained behind, unless --sr-model names another (the
+    # ablation rows: a front put before a locator that never saw it).
+    trained = trained_front(loc_state)
+    front = trained if args.sr_model is None else {"model": args.sr_model}
     if args.sr_model == "hqnet":
-        hqnet, hq_state = load_hqnet(args.hqnet_checkpoint, torch.device("cpu"))  # the hand stage runs on the CPU here
+        front.update(hqnet_checkpoint=args.hqnet_checkpoint, max_diag=args.sr_max_diag)
+    if front["model"] != trained["model"]:
+        print(f"evaluate: SR front {front['model']!r} before a locator trained behind {trained['model']!r}", flush=True)
+    if front["model"] == "hqnet":
+        _, hq_state = load_hqnet(front["hqnet_checkpoint"], torch.device("cpu"))
         if hq_state["config"]["image_size"] != locator.image_size:
             raise SystemExit(f"HQ-Net input {hq_state['config']['image_size']} px, hand locator input "
                              f"{locator.image_size} px: the runtime would crop for one and feed the other")
-        enhance = hqnet_front(hqnet, records, args.sr_max_diag)
-        enhanced = [box_diagonal(r["person_box"]) < args.sr_max_diag for r in records]
+    # Read once: the SR front looks up each crop's box in the same records the datasets are made of.
+    records = HandLocatorDataset.select_records(args.data, args.split, None)
+    enhance, interpolation = build_front(front, records)  # the hand stage runs on the CPU here
+    max_diag = front.get("max_diag", DEFAULT_SR_MAX_DIAG)
+    enhanced = [box_diagonal(r["person_box"]) < max_diag for r in records] if enhance else None
     dataset, (centres, _, _, person_logits) = classifier_dataset(
         args.data, args.split, locator, state["config"]["image_size"], side, args.crop_a, args.cache,
         window_radius=window_radius_of(state["hand_crop"]), mirror_average=mirror_average,
-        interpolation="cubic" if args.sr_model == "bicubic" else "runtime", enhance=enhance, records=records)
+        interpolation=interpolation, enhance=enhance, records=records)
     rows, confidences = [], []
     with torch.no_grad():
         for batch in validation_loader(dataset, args.batch_size, 0):
@@ -211,9 +207,9 @@ def evaluate_hand_stage(args):
                       bool(enhanced[int(batch["index"][i])]) if enhanced else False) for i in range(len(predictions))]
     labels = torch.tensor([GESTURES.index(r["gesture"]) for r in dataset.records])
     return {"checkpoint": os.path.abspath(args.hand_classifier), "locator_checkpoint": os.path.abspath(args.hand_locator),
-            "model": "hand stage (locator + hand classifier)", "config": state["config"], "sr_model": args.sr_model,
-            "locator_mirror_average": mirror_average,
-            "sr_max_diag": args.sr_max_diag if args.sr_model == "hqnet" else None,
+            "model": "hand stage (locator + hand classifier)", "config": state["config"], "sr_model": front["model"],
+            "locator_sr_front": trained, "locator_mirror_average": mirror_average,
+            "sr_max_diag": max_diag if front["model"] == "hqnet" else None,
             "enhanced_fraction": sum(r[4] for r in rows) / len(rows), "hand_hit_rate": hit_rate(dataset.records, centres, side),
             "locator_person_crop_accuracy": (person_logits.argmax(1) == labels).float().mean().item(),
             **breakdown(rows, dataset.records, confidences)}

@@ -26,8 +26,9 @@ sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 from urgr_train import GESTURES, engine  # noqa: E402
 from urgr_train.hand_dataset import window_radius_of  # noqa: E402
 from urgr_train.hand_models import build_hand_classifier  # noqa: E402
+from urgr_train.hand_dataset import HandLocatorDataset  # noqa: E402
 from urgr_train.hand_stage import classifier_dataset, load_hand_checkpoint  # noqa: E402
-from urgr_train.sr import dataset_description  # noqa: E402
+from urgr_train.sr import build_front, dataset_description, trained_front  # noqa: E402
 
 
 def parse_args(argv=None):
@@ -80,9 +81,13 @@ def main(argv=None):
     # The hand net's own crop rule, read the way this fusion is chosen (and the runtime will read it).
     hand_crop = dict(hand_state["hand_crop"], locator_mirror_average=args.mirror_average)
     radius = window_radius_of(hand_crop)
+    # The locator is read behind the SR front it was trained behind (train_hand.py --sr-model).
+    records = HandLocatorDataset.select_records(args.data, args.val_split, None)
+    enhance, interpolation = build_front(trained_front(loc_state), records)
     val_set, located = classifier_dataset(args.data, args.val_split, locator, hand_net.image_size,
                                           hand_crop["side_over_box_height"], args.crop_a, args.cache,
-                                          window_radius=radius, mirror_average=args.mirror_average)
+                                          window_radius=radius, mirror_average=args.mirror_average,
+                                          interpolation=interpolation, enhance=enhance, records=records)
     config = dict(hand_state["config"], features=locator.feature_size, fusion="late", aux_head=True)
     model = build_hand_classifier(**config).eval()
     model.trunk.load_state_dict(trunk)
@@ -113,7 +118,7 @@ def main(argv=None):
         classes=list(GESTURES), hand_crop=hand_crop, epoch=0, step=0, val=record, best=record,
         args=dict(hand_state.get("args") or {}, crop_a=args.crop_a),
         locator={"checkpoint": os.path.abspath(args.locator), "epoch": loc_state.get("epoch"),
-                 "val": loc_state.get("val"), "config": loc_state["config"]},
+                 "val": loc_state.get("val"), "config": loc_state["config"], "sr_front": trained_front(loc_state)},
         late_fusion={"hand_checkpoint": os.path.abspath(args.hand), "hand_epoch": hand_state.get("epoch"),
                      "weight": best_w, "val_accuracy_by_weight": {str(w): s for w, s in scores.items()},
                      "chosen_on": args.val_split},

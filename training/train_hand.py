@@ -26,7 +26,8 @@ from urgr_train.hand_dataset import HandLocatorDataset  # noqa: E402
 from urgr_train.hand_models import (DEFAULT_HAND_CLASSIFIER as DC, DEFAULT_HAND_LOCATOR as DL,  # noqa: E402
                                     DEFAULT_HAND_SIDE, FUSIONS, build_hand_classifier, build_hand_locator)
 from urgr_train.hand_stage import HIT_RADIUS, classifier_dataset, hit_rate, load_hand_checkpoint, locate  # noqa: E402
-from urgr_train.sr import dataset_description  # noqa: E402
+from urgr_train.sr import (DEFAULT_SR_MAX_DIAG, SR_MODES, build_front, dataset_description, hqnet_front,  # noqa: E402
+                           load_hqnet, trained_front)
 
 
 def parse_args(argv=None):
@@ -48,6 +49,12 @@ def parse_args(argv=None):
     h.add_argument("--hidden", type=int, default=DC["hidden"], help="classifier head width")
     h.add_argument("--dropout", type=float, default=DC["dropout"], help="classifier head dropout")
     h.add_argument("--hand-side", type=float, default=DEFAULT_HAND_SIDE, help="hand crop side / person box height")
+    h.add_argument("--sr-model", choices=SR_MODES, default="none",
+                   help="locator: the SR front its person crops pass through, as at run time (none: the runtime "
+                        "resize; bicubic: bicubic resize; hqnet: HQ-Net on far users, after augmentation)")
+    h.add_argument("--hqnet-checkpoint", help="locator, --sr-model hqnet: HQ-Net checkpoint (train_hqnet.py best.pt)")
+    h.add_argument("--sr-max-diag", type=float, default=DEFAULT_SR_MAX_DIAG,
+                   help="locator, --sr-model hqnet: HQ-Net runs on crops whose person box diagonal is under this (px)")
     h.add_argument("--heat-weight", type=float, default=1.0, help="locator: weight of the heat-map loss")
     h.add_argument("--true-centre-fraction", type=float, default=0.5,
                    help="classifier: share of training crops around the labelled hand instead of the located one")
@@ -68,6 +75,10 @@ def parse_args(argv=None):
     args = parser.parse_args(argv)
     if args.stage == "classifier" and not args.locator:
         parser.error("--stage classifier needs --locator")
+    if args.sr_model != "none" and args.stage != "locator":
+        parser.error("--sr-model is a locator option (fuse_hand.py and evaluate.py take the same front)")
+    if (args.sr_model == "hqnet") != bool(args.hqnet_checkpoint):
+        parser.error("--sr-model hqnet and --hqnet-checkpoint go together")
     return args
 
 
@@ -91,18 +102,29 @@ def train_locator(args, ctx):
     model = build_hand_locator(**cfg)
     warm_start(model, args.init_from, "hand_locator", cfg)
     common = dict(size=args.locator_size, grid=model.grid, a=args.crop_a, seed=args.seed, cache_dir=args.cache,
-                  cache_workers=max(1, args.workers))
+                  cache_workers=max(1, args.workers), interpolation="cubic" if args.sr_model == "bicubic" else "runtime")
     train_set = HandLocatorDataset(args.data, args.train_split, augment=not args.no_augment, **common)
     val_set = HandLocatorDataset(args.data, args.val_split, augment=False, **common)
+    train_front, val_front, sr_front = None, None, {"model": args.sr_model}
+    if args.sr_model == "hqnet":
+        # Frozen; after the augmentation (photometric jitter, flip), since at run time HQ-Net sees
+        # the camera's crop. Whether it runs follows the record's box, not the jittered one.
+        hqnet, hq_state = load_hqnet(args.hqnet_checkpoint, ctx.device)
+        if hq_state["config"]["image_size"] != args.locator_size:
+            raise SystemExit(f"HQ-Net input {hq_state['config']['image_size']} px, locator input {args.locator_size} px")
+        train_front = hqnet_front(hqnet, train_set.records, args.sr_max_diag)
+        val_front = hqnet_front(hqnet, val_set.records, args.sr_max_diag)
+        sr_front.update(hqnet_checkpoint=os.path.abspath(args.hqnet_checkpoint), max_diag=args.sr_max_diag)
 
     def step_loss(net, batch):
-        heat, logits, _ = net(batch["image"])
+        images = batch["image"] if train_front is None else train_front(batch["image"], batch["index"])
+        heat, logits, _ = net(images)
         has = batch["has_hand"]
         heat_loss = -(batch["heat"][has] * F.log_softmax(heat[has], 1)).sum(1).mean() if has.any() else heat.sum() * 0
         return args.heat_weight * heat_loss + F.cross_entropy(logits, batch["label"])
 
     def validate(net):
-        centres, _, _, logits = locate(net, val_set)
+        centres, _, _, logits = locate(net, val_set, enhance=val_front)
         labels = torch.tensor([GESTURES.index(r["gesture"]) for r in val_set.records])
         loss = F.cross_entropy(logits, labels).item()
         hits = hit_rate(val_set.records, centres, args.hand_side)
@@ -111,7 +133,8 @@ def train_locator(args, ctx):
         return {"loss": loss, "metric": hits, "person_crop_accuracy": acc}
 
     meta = {"task": "hand_locator", "kind": "hand_locator", "config": cfg, "classes": list(GESTURES),
-            "hit_radius": HIT_RADIUS, "data": dataset_description(args.data, len(train_set), len(val_set))}
+            "hit_radius": HIT_RADIUS, "sr_front": sr_front,
+            "data": dataset_description(args.data, len(train_set), len(val_set))}
     return engine.fit(args, ctx, model, train_set, step_loss, validate, meta, higher_is_better=True)
 
 
@@ -128,14 +151,19 @@ def train_classifier(args, ctx):
         model.init_person_head(locator)
         if start is not None:
             print(f"person head re-initialised from {args.locator}: --init-from was trained on another locator", flush=True)
+    # The locator's centres and features come from behind the SR front it was trained behind.
+    def front_options(split):
+        records = HandLocatorDataset.select_records(args.data, split, None)
+        enhance, interpolation = build_front(trained_front(loc_state), records)
+        return dict(records=records, enhance=enhance, interpolation=interpolation)
     common = dict(a=args.crop_a, cache_dir=args.cache)
     train_set, _ = classifier_dataset(args.data, args.train_split, locator, args.hand_size, args.hand_side,
                                       augment=not args.no_augment, seed=args.seed,
                                       true_centre_fraction=args.true_centre_fraction,
                                       centre_jitter=args.centre_jitter, flip=not args.no_hand_flip,
-                                      window_radius=args.centre_window, **common)
+                                      window_radius=args.centre_window, **front_options(args.train_split), **common)
     val_set, _ = classifier_dataset(args.data, args.val_split, locator, args.hand_size, args.hand_side,
-                                    window_radius=args.centre_window, **common)
+                                    window_radius=args.centre_window, **front_options(args.val_split), **common)
     val_loader = engine.validation_loader(val_set, 64, 0)
 
     def step_loss(net, batch):
@@ -157,7 +185,8 @@ def train_classifier(args, ctx):
     meta = {"task": "hand_classifier", "kind": "hand_classifier", "config": cfg, "classes": list(GESTURES),
             "hand_crop": hand_crop_block(args.hand_side, args.centre_window),
             "locator": {"checkpoint": os.path.abspath(args.locator), "epoch": loc_state.get("epoch"),
-                        "val": loc_state.get("val"), "config": loc_state["config"]},
+                        "val": loc_state.get("val"), "config": loc_state["config"],
+                        "sr_front": trained_front(loc_state)},
             "data": dataset_description(args.data, len(train_set), len(val_set))}
     return engine.fit(args, ctx, model, train_set, step_loss, validate, meta, higher_is_better=True)
 

@@ -8,9 +8,11 @@ import shutil
 import sys
 import tempfile
 import unittest
+import unittest.mock
 
 import numpy as np
 import torch
+import torch.nn.functional as F
 
 HERE = os.path.dirname(os.path.abspath(__file__))
 sys.path.insert(0, os.path.dirname(HERE))
@@ -21,7 +23,9 @@ from urgr_train.hand_dataset import (HandClassifierDataset, HandLocatorDataset, 
                                      heat_peak_point, heat_target, mirror_average_of, mirror_heatmap,
                                      window_radius_of)
 from urgr_train.hand_models import build_hand_classifier, build_hand_locator  # noqa: E402
-from urgr_train.hand_stage import hit_rate, locate, run_locator  # noqa: E402
+from urgr_train import GESTURES  # noqa: E402
+from urgr_train.hand_stage import hit_rate, load_hand_checkpoint, locate, run_locator  # noqa: E402
+from urgr_train.sr import hqnet_front  # noqa: E402
 
 
 def add_hand_boxes(folder):
@@ -253,7 +257,6 @@ class HandDatasetTest(unittest.TestCase):
 
 
     def test_an_sr_front_feeds_the_locator_and_hqnet_runs_only_on_small_boxes(self):
-        import evaluate
         from urgr_train.crop import box_diagonal
         from urgr_train.models import build_hqnet
         from urgr_train.preprocess import canny_edges, requantise, to_image
@@ -271,7 +274,7 @@ class HandDatasetTest(unittest.TestCase):
         torch.nn.init.normal_(hqnet.out.weight, std=0.5)  # an untrained HQ-Net is the identity
         diags = [box_diagonal(r["person_box"]) for r in data.records]
         max_diag = float(np.median(diags))  # some boxes below, some not
-        front = evaluate.hqnet_front(hqnet, data.records, max_diag)
+        front = hqnet_front(hqnet, data.records, max_diag)
         batch = next(iter(torch.utils.data.DataLoader(data, batch_size=len(data))))
         out = front(batch["image"], batch["index"])
         small = [d < max_diag for d in diags]
@@ -413,6 +416,85 @@ class FuseHandCommandTest(unittest.TestCase):
             fuse_hand.main(["--hand", os.path.join(runs, "sum", "best.pt"), "--locator", locator_path, "--data", data,
                             "--cache", cache, "--out", os.path.join(runs, "bad")])
         self.assertIn("single linear hand-only head", str(refused.exception))
+
+
+class SrFrontTrainingTest(unittest.TestCase):
+    """train_hand.py --sr-model hqnet: the locator trains and validates behind HQ-Net (the fair SR
+    row), the checkpoint says so, and fuse_hand.py and evaluate.py put the same front before it."""
+
+    def test_a_locator_trained_behind_hqnet_is_read_behind_it(self):
+        import evaluate
+        import fuse_hand
+        import train_hand
+        from urgr_train.engine import save_checkpoint
+        from urgr_train.models import build_hqnet
+        folder = tempfile.mkdtemp(prefix="urgr_sr_locator_")
+        self.addCleanup(shutil.rmtree, folder, ignore_errors=True)
+        data, runs, cache = os.path.join(folder, "data"), os.path.join(folder, "runs"), os.path.join(folder, "cache")
+        generate(data, per_class=4, seed=11)
+        add_hand_boxes(data)
+        torch.manual_seed(3)
+        hq_config = dict(image_size=32, width=4, edge_width=4, latent=[8, 8, 16])
+        hqnet = build_hqnet(**hq_config)
+        torch.nn.init.normal_(hqnet.out.weight, std=0.5)  # an untrained HQ-Net is the identity
+        hq_path = os.path.join(folder, "hqnet.pt")
+        save_checkpoint(hq_path, model=hqnet.state_dict(), task="hqnet", config=hq_config)
+        # A high rate, so that the tiny locator's outputs depend on its input after 4 steps.
+        common = ["--data", data, "--cache", cache, "--max-steps", "4", "--batch-size", "4", "--no-progress",
+                  "--threads", "1", "--warmup-steps", "1", "--lr", "0.05", "--locator-size", "32",
+                  "--stem-channels", "4,8", "--deep-channels", "8,8"]
+        front = ["--sr-model", "hqnet", "--hqnet-checkpoint", hq_path, "--sr-max-diag", "1e9"]  # every crop
+        train_hand.main(["--stage", "locator", "--out", os.path.join(runs, "plain")] + common)
+        train_hand.main(["--stage", "locator", "--out", os.path.join(runs, "sr")] + common + front)
+        plain_path, sr_path = (os.path.join(runs, name, "best.pt") for name in ("plain", "sr"))
+        plain, plain_state = load_hand_checkpoint(plain_path, "hand_locator")
+        located, state = load_hand_checkpoint(sr_path, "hand_locator")
+        self.assertEqual(plain_state["sr_front"], {"model": "none"})
+        self.assertEqual(state["sr_front"], {"model": "hqnet", "hqnet_checkpoint": hq_path, "max_diag": 1e9})
+        # Same seed, same draws: only the front differs, so the steps must have seen it.
+        self.assertFalse(all(torch.equal(a, b) for a, b in zip(plain.state_dict().values(),
+                                                                 located.state_dict().values())))
+        # Validation ran behind the front: its loss is the one of the restored val crops.
+        val_set = HandLocatorDataset(data, "val", 32, located.grid, cache_dir=cache)
+        labels = torch.tensor([GESTURES.index(r["gesture"]) for r in val_set.records])
+        behind = hqnet_front(hqnet.eval(), val_set.records, 1e9)
+        losses = [F.cross_entropy(locate(located, val_set, enhance=e)[3], labels).item() for e in (behind, None)]
+        self.assertAlmostEqual(losses[0], state["val"]["loss"], places=5)
+        self.assertNotAlmostEqual(losses[1], state["val"]["loss"], places=3)
+        # The hand-only net, the fusion and evaluate.py read the locator behind the same front.
+        train_hand.main(["--stage", "classifier", "--locator", sr_path, "--hand-size", "16", "--hand-channels",
+                         "4,4,8,8", "--hidden", "8", "--fusion", "concat", "--aux-weight", "1", "--feature-drop", "1",
+                         "--out", os.path.join(runs, "hand")] + common[:-6])  # without the locator's sizes
+        # w = 0: the fused net is the locator's guess, so its val loss is the guess's behind the front.
+        fuse_hand.main(["--hand", os.path.join(runs, "hand", "best.pt"), "--locator", sr_path, "--data", data,
+                        "--cache", cache, "--weights", "0", "--out", os.path.join(runs, "fused")])
+        _, fused = load_hand_checkpoint(os.path.join(runs, "fused", "best.pt"), "hand_classifier")
+        self.assertEqual(fused["locator"]["sr_front"]["model"], "hqnet")
+        self.assertAlmostEqual(fused["val"]["loss"], losses[0], places=5)
+        self.assertGreater(abs(losses[0] - losses[1]), 1e-3, "the front must matter for the checks to mean anything")
+        reports = {}
+        for name, extra in (("trained", []), ("none", ["--sr-model", "none"])):
+            report = os.path.join(folder, f"eval_{name}.json")
+            evaluate.main(["--data", data, "--split", "val", "--cache", cache, "--hand-locator", sr_path,
+                           "--hand-classifier", os.path.join(runs, "fused", "best.pt"), "--workers", "0",
+                           "--out-json", report] + extra)
+            with open(report) as f:
+                reports[name] = json.load(f)["classification"]
+        self.assertEqual(reports["trained"]["sr_model"], "hqnet")
+        self.assertEqual(reports["none"]["sr_model"], "none")
+        self.assertEqual(reports["none"]["locator_sr_front"]["model"], "hqnet")
+        self.assertAlmostEqual(reports["trained"]["accuracy"], fused["val"]["metric"], places=6)
+        self.assertEqual(reports["trained"]["enhanced_fraction"], 1.0)
+
+    def test_the_front_options_are_refused_where_they_do_not_apply(self):
+        import train_hand
+        for argv, message in ((["--stage", "locator", "--sr-model", "hqnet"], "go together"),
+                              (["--stage", "locator", "--hqnet-checkpoint", "x.pt"], "go together"),
+                              (["--stage", "classifier", "--locator", "l.pt", "--sr-model", "bicubic"],
+                               "locator option")):
+            with self.assertRaises(SystemExit), unittest.mock.patch("sys.stderr") as stderr:
+                train_hand.parse_args(argv + ["--data", "d", "--out", "o"])
+            self.assertIn(message, "".join(str(c.args[0]) for c in stderr.write.call_args_list))
 
 
 class SumFusionTest(unittest.TestCase):

@@ -42,6 +42,41 @@ def enhance_batch(images, edges, diags, hqnet, max_diag):
     return images, mask
 
 
+def hqnet_front(hqnet, records, max_diag):
+    """The runtime's SR front for the hand locator, as a function (images [B,3,S,S], record indices
+    [B]) -> images: HQ-Net on the person crop when the record's box diagonal is under max_diag
+    (urgr::Recognizer), its Canny input computed from the uint8 crop as urgr::SuperResolver does, the
+    output requantised to uint8. `records` are the dataset's, in its order. Used by evaluate.py (the
+    SR rows) and by train_hand.py --sr-model hqnet (a locator trained behind HQ-Net)."""
+    from .preprocess import canny_edges, to_image
+    diagonals = torch.tensor([box_diagonal(r["person_box"]) for r in records])
+
+    def enhance(images, indices):
+        edges = torch.stack([torch.from_numpy(canny_edges(to_image(image)))[None] for image in images])
+        return enhance_batch(images, edges.to(images.device), diagonals[indices.cpu()].to(images.device),
+                             hqnet, max_diag)[0]
+    return enhance
+
+
+def trained_front(locator_state):
+    """The SR front a hand locator checkpoint was trained behind (train_hand.py --sr-model), as a dict
+    {'model': none|bicubic|hqnet[, 'hqnet_checkpoint', 'max_diag']}; checkpoints from before the
+    option: none. Whoever runs the locator (fuse_hand.py, the classifier stage, evaluate.py) puts
+    the same front in front of it unless told otherwise."""
+    return dict(locator_state.get("sr_front") or {"model": "none"})
+
+
+def build_front(front, records, device="cpu"):
+    """(enhance function or None, person-crop interpolation) of a front dict (trained_front's form)
+    over a dataset's records, for hand_stage.classifier_dataset / locate."""
+    if front["model"] == "hqnet":
+        hqnet, _ = load_hqnet(front["hqnet_checkpoint"], device)
+        return hqnet_front(hqnet, records, front.get("max_diag", DEFAULT_SR_MAX_DIAG)), "runtime"
+    if front["model"] not in SR_MODES:
+        raise SystemExit(f"unknown SR front {front['model']!r} (one of {', '.join(SR_MODES)})")
+    return None, "cubic" if front["model"] == "bicubic" else "runtime"
+
+
 def dataset_description(folder, train_count=None, val_count=None):
     labels = os.path.join(folder, "labels.jsonl")
     digest = hashlib.sha256(open(labels, "rb").read()).hexdigest() if os.path.isfile(labels) else None
