@@ -159,8 +159,10 @@ def main(argv=None):
                 "hyperparameters": {k: saved_args[k] for k in TRAINING_ARG_KEYS if k in saved_args}}
     if kind == "hqnet":
         training["degradation"] = degradation.description()
-    if state.get("sr"):
+    if state.get("sr"):  # train_gvit.py
         training["sr_front"] = state["sr"]
+    if state.get("sr_front"):  # train_hand.py --stage locator
+        training["sr_front"] = state["sr_front"]
     if state.get("locator"):
         # The locator whose features this classifier was trained on: export it from the same run.
         training["locator"] = state["locator"]
