@@ -291,6 +291,10 @@ TEST(HandStageSidecars, MissingOrWrongBlocksAreNamed) {
       {"hand_locator.json", [](json& d) { d["output"]["kind"] = "class_logits"; }, "output.kind"},
       {"hand_locator.json", [](json& d) { d["output"]["names"] = {"heatmap", "logits"}; }, "\"features\" is missing"},
       {"hand_locator.json", [](json& d) { d.erase("classes"); }, "classes"},
+      {"hand_locator.json", [](json& d) { d["training"]["sr_front"] = {{"model", 3}}; }, "training.sr_front.model"},
+      {"hand_locator.json", [](json& d) { d["training"]["sr_front"] = "hqnet"; }, "training.sr_front.model"},
+      {"hand_locator.json", [](json& d) { d["training"]["sr_front"] = {{"model", "esrgan"}}; }, "\"esrgan\""},
+      {"hand_locator.json", [](json& d) { d["training"]["sr_front"] = {{"model", "bicubic"}}; }, "bicubic resize"},
   };
   for (const Breakage& b : breakages) {
     const fs::path dir = copyOfTheHandModels("blocks");
@@ -619,6 +623,37 @@ TEST(RecognizerHandStage, AnHqNetOfAnotherInputSizeThanTheLocatorIsRefused) {
     EXPECT_NE(what.find("96x96"), std::string::npos) << what;
     EXPECT_NE(what.find("hand locator"), std::string::npos) << what;
   }
+  config.hqnet_model.clear();
+  EXPECT_NO_THROW(urgr::Recognizer{config});
+}
+
+TEST(RecognizerHandStage, ALocatorTrainedBehindHqNetIsRefusedWithoutOne) {
+  const fs::path dir = copyOfTheHandModels("sr_front");
+  json doc = readJson(dir / "hand_locator.json");
+  doc["training"]["sr_front"] = {{"model", "hqnet"}, {"hqnet_checkpoint", "runs/hqnet/best.pt"}, {"max_diag", 230.0}};
+  writeJson(dir / "hand_locator.json", doc);
+  urgr::RecognizerConfig config;
+  config.hand_locator_model = (dir / "hand_locator.onnx").string();
+  config.hand_classifier_model = (dir / "hand_classifier.onnx").string();
+  const std::string error = errorOf([&] { urgr::Recognizer recognizer(config); });
+  EXPECT_NE(error.find(config.hand_locator_model), std::string::npos) << error;
+  EXPECT_NE(error.find("hqnet_model"), std::string::npos) << error;
+  config.hqnet_model = (kTestModels / "hqnet.onnx").string();
+  const auto saysUntrainedPairing = [](const urgr::Recognizer& r) {
+    for (const auto& line : r.describeStages()) {
+      if (line.rfind("HQ-Net", 0) == 0) return line.find("trained on unrestored crops") != std::string::npos;
+    }
+    ADD_FAILURE() << "no HQ-Net line";
+    return false;
+  };
+  urgr::Recognizer behind(config);
+  EXPECT_FALSE(saysUntrainedPairing(behind));
+  // The shipped kind of locator (no sr_front: trained on unrestored crops) runs behind HQ-Net, and
+  // the start-up description says it was not trained that way.
+  config.hand_locator_model = kLocator;
+  config.hand_classifier_model = kClassifier;
+  urgr::Recognizer plain(config);
+  EXPECT_TRUE(saysUntrainedPairing(plain));
   config.hqnet_model.clear();
   EXPECT_NO_THROW(urgr::Recognizer{config});
 }

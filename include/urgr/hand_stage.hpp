@@ -61,17 +61,22 @@ class HandLocator {
 
   int grid() const { return grid_; }
   int featureSize() const { return feature_size_; }
+  /// Whether the net was trained on HQ-Net-restored crops (sidecar training.sr_front.model "hqnet",
+  /// train_hand.py --sr-model hqnet): then the Recognizer refuses to run it without an HQ-Net.
+  bool trainedBehindHqNet() const { return trained_behind_hqnet_; }
   cv::Size inputSize() const { return {sidecar_.input.width, sidecar_.input.height}; }
   const ModelSidecar& sidecar() const { return sidecar_; }
 
  private:
   std::vector<cv::Mat> forwardBlob(const cv::Mat& blob);
+  void readTrainedSrFront();
 
   ModelSidecar sidecar_;
   cv::dnn::Net net_;
   std::vector<cv::String> output_names_;  // heatmap, logits, features (graph output names)
   int grid_ = 0;
   int feature_size_ = 0;
+  bool trained_behind_hqnet_ = false;
 };
 
 /// models/hand_classifier.onnx: hand crop + the locator's features -> gesture logits.

@@ -74,6 +74,7 @@ HandLocator::HandLocator(const std::string& onnx_path)
   }
   grid_ = positiveInt(sidecar_, output, "grid", "output.");
   feature_size_ = positiveInt(sidecar_, output, "features", "output.");
+  readTrainedSrFront();
   // Run once now: a graph that does not fit its sidecar must fail at start-up, naming the files.
   const auto outputs = forwardTensors(cv::Mat(inputSize(), CV_8UC3, cv::Scalar::all(127)));
   const std::size_t expected[] = {static_cast<std::size_t>(grid_) * static_cast<std::size_t>(grid_),
@@ -84,6 +85,26 @@ HandLocator::HandLocator(const std::string& onnx_path)
                   std::to_string(outputs[i].total()) + " values but its sidecar " + sidecar_.path + " implies " +
                   std::to_string(expected[i]));
     }
+  }
+}
+
+void HandLocator::readTrainedSrFront() {
+  // training.sr_front (train_hand.py --sr-model): absent in sidecars from before the option, which
+  // were all trained on unrestored crops.
+  const json& raw = sidecar_.raw;
+  if (!raw.contains("training") || !raw["training"].is_object() || !raw["training"].contains("sr_front")) return;
+  const json& front = raw["training"]["sr_front"];
+  if (!front.is_object() || !front.contains("model") || !front["model"].is_string()) {
+    fail(sidecar_, "\"training.sr_front.model\" must be a string (none or hqnet)");
+  }
+  const std::string model = front["model"].get<std::string>();
+  if (model == "hqnet") {
+    trained_behind_hqnet_ = true;
+  } else if (model == "bicubic") {
+    fail(sidecar_, "the locator was trained behind a bicubic resize (training.sr_front.model \"bicubic\"), which the "
+                   "runtime does not do; export one trained with --sr-model none or hqnet");
+  } else if (model != "none") {
+    fail(sidecar_, "\"training.sr_front.model\" must be none or hqnet, got \"" + model + "\"");
   }
 }
 

@@ -82,6 +82,12 @@ Recognizer::Recognizer(const RecognizerConfig& config) : config_(config) {
       throw Error(what.str());
     }
   }
+  if (hand_ && hand_->locator().trainedBehindHqNet() && !hqnet_) {
+    // Unrestored crops are inputs that locator never saw in training: refuse rather than guess.
+    throw Error("recognizer: the hand locator " + config_.hand_locator_model + " was trained on HQ-Net-restored crops "
+                "(its sidecar's training.sr_front) but no HQ-Net is configured: set hqnet_model to the HQ-Net it was "
+                "trained behind, or use a locator trained without one");
+  }
   if (config_.crop_ratio > 0) {
     crop_ratio_ = config_.crop_ratio;
   } else if (classifier_ && classifier_->sidecar().crop_a) {
@@ -131,7 +137,10 @@ std::vector<std::string> Recognizer::describeStages() const {
     lines.push_back("HQ-Net: " + config_.hqnet_model + " loaded but not run: no gesture classifier would see its output");
   } else {
     lines.push_back("HQ-Net: " + config_.hqnet_model + " (user box diagonal < " +
-                    std::to_string(static_cast<int>(config_.hqnet_max_diagonal_px)) + " px)");
+                    std::to_string(static_cast<int>(config_.hqnet_max_diagonal_px)) + " px)" +
+                    (hand_ && !hand_->locator().trainedBehindHqNet()
+                         ? "; the hand locator was trained on unrestored crops, not behind it"
+                         : ""));
   }
   if (classifier_) {
     lines.push_back("gesture classifier: " + config_.classifier_model + " (whole person crop)");
