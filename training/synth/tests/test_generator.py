@@ -205,3 +205,27 @@ class CliTest(unittest.TestCase):
 
 if __name__ == "__main__":
     unittest.main()
+
+
+class GesturePairDifferenceTest(unittest.TestCase):
+    """training/tools/gesture_pair_difference.py: one seed is one scene whatever the gesture, so the
+    pixels it counts are the gesture's alone."""
+
+    def run_tool(self, gestures):
+        sys.path.insert(0, os.path.join(os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__)))),
+                                        "tools"))
+        import gesture_pair_difference
+        with tempfile.TemporaryDirectory() as tmp:
+            out = os.path.join(tmp, "pairs.json")
+            with contextlib.redirect_stdout(io.StringIO()):
+                gesture_pair_difference.main(["--gestures", gestures, "--distances", "3", "--pairs", "2",
+                                              "--out-json", out])
+            with open(out) as f:
+                return json.load(f)["rows"][0]
+
+    def test_a_gesture_against_itself_differs_nowhere_and_thumbs_up_against_down_near_by_does(self):
+        same = self.run_tool("thumbs_up,thumbs_up")
+        self.assertEqual((same["pairs"], same["no_difference_share"], same["differing_px_median"]), (2, 1.0, 0.0))
+        pair = self.run_tool("thumbs_up,thumbs_down")
+        self.assertEqual(pair["no_difference_share"], 0.0)
+        self.assertGreater(pair["differing_px_median"], 100)  # 3 m: ~1000 px (models/README.md)
