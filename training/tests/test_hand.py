@@ -334,6 +334,16 @@ class TrainHandCommandTest(unittest.TestCase):
             self.assertFalse(torch.equal(head("loc2", locator_key), head("cls", key)))
 
 
+def tiny_hand_set(test, prefix, seed):
+    """(folder, data, runs, cache): a fresh tiny dataset with hand boxes in a folder removed after `test`."""
+    folder = tempfile.mkdtemp(prefix=prefix)
+    test.addCleanup(shutil.rmtree, folder, ignore_errors=True)
+    data, runs, cache = (os.path.join(folder, name) for name in ("data", "runs", "cache"))
+    generate(data, per_class=4, seed=seed)
+    add_hand_boxes(data)
+    return folder, data, runs, cache
+
+
 class FuseHandCommandTest(unittest.TestCase):
     """fuse_hand.py: a hand-only net + a locator -> one late-fusion classifier whose logits are the
     locator's guess + w x the hand-only head, w the best of --weights on val; exportable."""
@@ -344,11 +354,7 @@ class FuseHandCommandTest(unittest.TestCase):
         import train_hand
         from urgr_train.engine import validation_loader
         from urgr_train.hand_stage import classifier_dataset, load_hand_checkpoint
-        folder = tempfile.mkdtemp(prefix="urgr_fuse_hand_")
-        self.addCleanup(shutil.rmtree, folder, ignore_errors=True)
-        data, runs, cache = os.path.join(folder, "data"), os.path.join(folder, "runs"), os.path.join(folder, "cache")
-        generate(data, per_class=4, seed=9)
-        add_hand_boxes(data)
+        folder, data, runs, cache = tiny_hand_set(self, "urgr_fuse_hand_", 9)
         common = ["--data", data, "--cache", cache, "--max-steps", "3", "--batch-size", "4", "--no-progress",
                   "--threads", "1", "--warmup-steps", "1"]
         train_hand.main(["--stage", "locator", "--out", os.path.join(runs, "loc"), "--locator-size", "32",
@@ -428,11 +434,7 @@ class SrFrontTrainingTest(unittest.TestCase):
         import train_hand
         from urgr_train.engine import save_checkpoint
         from urgr_train.models import build_hqnet
-        folder = tempfile.mkdtemp(prefix="urgr_sr_locator_")
-        self.addCleanup(shutil.rmtree, folder, ignore_errors=True)
-        data, runs, cache = os.path.join(folder, "data"), os.path.join(folder, "runs"), os.path.join(folder, "cache")
-        generate(data, per_class=4, seed=11)
-        add_hand_boxes(data)
+        folder, data, runs, cache = tiny_hand_set(self, "urgr_sr_locator_", 11)
         torch.manual_seed(3)
         hq_config = dict(image_size=32, width=4, edge_width=4, latent=[8, 8, 16])
         hqnet = build_hqnet(**hq_config)
