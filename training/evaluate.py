@@ -183,14 +183,9 @@ def evaluate_hand_stage(args):
         front.update(hqnet_checkpoint=args.hqnet_checkpoint, max_diag=args.sr_max_diag)
     if front["model"] != trained["model"]:
         print(f"evaluate: SR front {front['model']!r} before a locator trained behind {trained['model']!r}", flush=True)
-    if front["model"] == "hqnet":
-        _, hq_state = load_hqnet(front["hqnet_checkpoint"], torch.device("cpu"))
-        if hq_state["config"]["image_size"] != locator.image_size:
-            raise SystemExit(f"HQ-Net input {hq_state['config']['image_size']} px, hand locator input "
-                             f"{locator.image_size} px: the runtime would crop for one and feed the other")
     # Read once: the SR front looks up each crop's box in the same records the datasets are made of.
     records = HandLocatorDataset.select_records(args.data, args.split, None)
-    enhance, interpolation = build_front(front, records)  # the hand stage runs on the CPU here
+    enhance, interpolation = build_front(front, records, locator.image_size)  # the hand stage runs on the CPU here
     max_diag = front.get("max_diag", DEFAULT_SR_MAX_DIAG)
     enhanced = [box_diagonal(r["person_box"]) < max_diag for r in records] if enhance else None
     dataset, (centres, _, _, person_logits) = classifier_dataset(

@@ -24,9 +24,8 @@ import torch.nn.functional as F
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 from urgr_train import GESTURES, engine  # noqa: E402
-from urgr_train.hand_dataset import window_radius_of  # noqa: E402
+from urgr_train.hand_dataset import HandLocatorDataset, window_radius_of  # noqa: E402
 from urgr_train.hand_models import build_hand_classifier  # noqa: E402
-from urgr_train.hand_dataset import HandLocatorDataset  # noqa: E402
 from urgr_train.hand_stage import classifier_dataset, load_hand_checkpoint  # noqa: E402
 from urgr_train.sr import build_front, dataset_description, trained_front  # noqa: E402
 
@@ -83,7 +82,7 @@ def main(argv=None):
     radius = window_radius_of(hand_crop)
     # The locator is read behind the SR front it was trained behind (train_hand.py --sr-model).
     records = HandLocatorDataset.select_records(args.data, args.val_split, None)
-    enhance, interpolation = build_front(trained_front(loc_state), records)
+    enhance, interpolation = build_front(trained_front(loc_state), records, locator.image_size)
     val_set, located = classifier_dataset(args.data, args.val_split, locator, hand_net.image_size,
                                           hand_crop["side_over_box_height"], args.crop_a, args.cache,
                                           window_radius=radius, mirror_average=args.mirror_average,

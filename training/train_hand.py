@@ -154,7 +154,7 @@ def train_classifier(args, ctx):
     # The locator's centres and features come from behind the SR front it was trained behind.
     def front_options(split):
         records = HandLocatorDataset.select_records(args.data, split, None)
-        enhance, interpolation = build_front(trained_front(loc_state), records)
+        enhance, interpolation = build_front(trained_front(loc_state), records, locator.image_size)
         return dict(records=records, enhance=enhance, interpolation=interpolation)
     common = dict(a=args.crop_a, cache_dir=args.cache)
     train_set, _ = classifier_dataset(args.data, args.train_split, locator, args.hand_size, args.hand_side,

@@ -488,6 +488,25 @@ class SrFrontTrainingTest(unittest.TestCase):
         self.assertAlmostEqual(reports["trained"]["accuracy"], fused["val"]["metric"], places=6)
         self.assertEqual(reports["trained"]["enhanced_fraction"], 1.0)
 
+    def test_an_hqnet_front_that_is_missing_or_of_another_size_is_refused(self):
+        from urgr_train.engine import save_checkpoint
+        from urgr_train.models import build_hqnet
+        from urgr_train.sr import build_front
+        folder = tempfile.mkdtemp(prefix="urgr_sr_front_")
+        self.addCleanup(shutil.rmtree, folder, ignore_errors=True)
+        config = dict(image_size=32, width=4, edge_width=4, latent=[8, 8, 16])
+        path = os.path.join(folder, "hqnet.pt")
+        save_checkpoint(path, model=build_hqnet(**config).state_dict(), task="hqnet", config=config)
+        records = [{"person_box": [0, 0, 10, 30]}]
+        self.assertIsNotNone(build_front({"model": "hqnet", "hqnet_checkpoint": path}, records, 32)[0])
+        for front, size, message in (({"model": "hqnet", "hqnet_checkpoint": path + ".gone"}, 32, "missing"),
+                                     ({"model": "hqnet", "hqnet_checkpoint": path}, 96, "32-px"),
+                                     ({"model": "esrgan"}, 32, "unknown SR front")):
+            with self.assertRaises(SystemExit) as refused:
+                build_front(front, records, size)
+            self.assertIn(message, str(refused.exception))
+        self.assertEqual(build_front({"model": "bicubic"}, records, 32), (None, "cubic"))
+
     def test_the_front_options_are_refused_where_they_do_not_apply(self):
         import train_hand
         for argv, message in ((["--stage", "locator", "--sr-model", "hqnet"], "go together"),

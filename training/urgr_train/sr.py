@@ -66,11 +66,19 @@ def trained_front(locator_state):
     return dict(locator_state.get("sr_front") or {"model": "none"})
 
 
-def build_front(front, records, device="cpu"):
+def build_front(front, records, image_size, device="cpu"):
     """(enhance function or None, person-crop interpolation) of a front dict (trained_front's form)
-    over a dataset's records, for hand_stage.classifier_dataset / locate."""
+    over a dataset's records, for hand_stage.classifier_dataset / locate; `image_size` is the
+    locator's input, which an HQ-Net front must restore to."""
     if front["model"] == "hqnet":
-        hqnet, _ = load_hqnet(front["hqnet_checkpoint"], device)
+        path = front["hqnet_checkpoint"]
+        if not os.path.isfile(path):
+            raise SystemExit(f"the HQ-Net front's checkpoint {path} is missing (the locator was trained behind it; "
+                             "evaluate.py can name another with --sr-model hqnet --hqnet-checkpoint)")
+        hqnet, state = load_hqnet(path, device)
+        if state["config"]["image_size"] != image_size:
+            raise SystemExit(f"HQ-Net {path} restores {state['config']['image_size']}-px crops, the hand locator takes "
+                             f"{image_size} px: the runtime would crop for one and feed the other")
         return hqnet_front(hqnet, records, front.get("max_diag", DEFAULT_SR_MAX_DIAG)), "runtime"
     if front["model"] not in SR_MODES:
         raise SystemExit(f"unknown SR front {front['model']!r} (one of {', '.join(SR_MODES)})")
