@@ -2,7 +2,8 @@
 # Hand stage run 22 (session 9): hand18's recipe on hand20's locator: a hand-only net from scratch, as
 # make_default_models.sh does: first 1 epoch at the labelled hand centres (hand-diag3's recipe), then
 # 4 epochs on half located, half labelled centres, then fused with hand20 under the mirror read.
-# 2 threads. Resumable: rerun; each step resumes. Then evaluate as mirror.sh does (R=/work/runs/hand22).
+# 2 threads. Resumable: rerun; each step resumes. Then evaluate: mirror.sh with R=/work/runs/hand22
+# L=/work/runs/hand20/locator/best.pt HAND=/work/runs/hand22/located/best.pt (its fuse step is done).
 set -e
 cd /work/main
 D=/work/data/synth C=/work/data/cache/snap1 R=/work/runs/hand22 L=/work/runs/hand20/locator/best.pt
