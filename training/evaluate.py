@@ -185,7 +185,8 @@ def evaluate_hand_stage(args):
         print(f"evaluate: SR front {front['model']!r} before a locator trained behind {trained['model']!r}", flush=True)
     # Read once: the SR front looks up each crop's box in the same records the datasets are made of.
     records = HandLocatorDataset.select_records(args.data, args.split, None)
-    enhance, interpolation = build_front(front, records, locator.image_size)  # the hand stage runs on the CPU here
+    front_for, interpolation = build_front(front, locator.image_size)  # the hand stage runs on the CPU here
+    enhance = front_for(records)
     max_diag = front.get("max_diag", DEFAULT_SR_MAX_DIAG)
     enhanced = [box_diagonal(r["person_box"]) < max_diag for r in records] if enhance else None
     dataset, (centres, _, _, person_logits) = classifier_dataset(

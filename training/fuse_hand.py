@@ -82,7 +82,8 @@ def main(argv=None):
     radius = window_radius_of(hand_crop)
     # The locator is read behind the SR front it was trained behind (train_hand.py --sr-model).
     records = HandLocatorDataset.select_records(args.data, args.val_split, None)
-    enhance, interpolation = build_front(trained_front(loc_state), records, locator.image_size)
+    front_for, interpolation = build_front(trained_front(loc_state), locator.image_size)
+    enhance = front_for(records)
     val_set, located = classifier_dataset(args.data, args.val_split, locator, hand_net.image_size,
                                           hand_crop["side_over_box_height"], args.crop_a, args.cache,
                                           window_radius=radius, mirror_average=args.mirror_average,

@@ -26,8 +26,7 @@ from urgr_train.hand_dataset import HandLocatorDataset  # noqa: E402
 from urgr_train.hand_models import (DEFAULT_HAND_CLASSIFIER as DC, DEFAULT_HAND_LOCATOR as DL,  # noqa: E402
                                     DEFAULT_HAND_SIDE, FUSIONS, build_hand_classifier, build_hand_locator)
 from urgr_train.hand_stage import HIT_RADIUS, classifier_dataset, hit_rate, load_hand_checkpoint, locate  # noqa: E402
-from urgr_train.sr import (DEFAULT_SR_MAX_DIAG, SR_MODES, build_front, dataset_description, hqnet_front,  # noqa: E402
-                           load_hqnet, trained_front)
+from urgr_train.sr import DEFAULT_SR_MAX_DIAG, SR_MODES, build_front, dataset_description, trained_front  # noqa: E402
 
 
 def parse_args(argv=None):
@@ -101,20 +100,17 @@ def train_locator(args, ctx):
            "deep_channels": list(args.deep_channels)}
     model = build_hand_locator(**cfg)
     warm_start(model, args.init_from, "hand_locator", cfg)
+    sr_front = {"model": args.sr_model}
+    if args.sr_model == "hqnet":
+        sr_front.update(hqnet_checkpoint=os.path.abspath(args.hqnet_checkpoint), max_diag=args.sr_max_diag)
+    # HQ-Net (frozen) runs after the augmentation (photometric jitter, flip), since at run time it
+    # sees the camera's crop; whether it runs follows the record's box, not the jittered one.
+    front_for, interpolation = build_front(sr_front, args.locator_size, ctx.device)
     common = dict(size=args.locator_size, grid=model.grid, a=args.crop_a, seed=args.seed, cache_dir=args.cache,
-                  cache_workers=max(1, args.workers), interpolation="cubic" if args.sr_model == "bicubic" else "runtime")
+                  cache_workers=max(1, args.workers), interpolation=interpolation)
     train_set = HandLocatorDataset(args.data, args.train_split, augment=not args.no_augment, **common)
     val_set = HandLocatorDataset(args.data, args.val_split, augment=False, **common)
-    train_front, val_front, sr_front = None, None, {"model": args.sr_model}
-    if args.sr_model == "hqnet":
-        # Frozen; after the augmentation (photometric jitter, flip), since at run time HQ-Net sees
-        # the camera's crop. Whether it runs follows the record's box, not the jittered one.
-        hqnet, hq_state = load_hqnet(args.hqnet_checkpoint, ctx.device)
-        if hq_state["config"]["image_size"] != args.locator_size:
-            raise SystemExit(f"HQ-Net input {hq_state['config']['image_size']} px, locator input {args.locator_size} px")
-        train_front = hqnet_front(hqnet, train_set.records, args.sr_max_diag)
-        val_front = hqnet_front(hqnet, val_set.records, args.sr_max_diag)
-        sr_front.update(hqnet_checkpoint=os.path.abspath(args.hqnet_checkpoint), max_diag=args.sr_max_diag)
+    train_front, val_front = front_for(train_set.records), front_for(val_set.records)
 
     def step_loss(net, batch):
         images = batch["image"] if train_front is None else train_front(batch["image"], batch["index"])
@@ -152,10 +148,11 @@ def train_classifier(args, ctx):
         if start is not None:
             print(f"person head re-initialised from {args.locator}: --init-from was trained on another locator", flush=True)
     # The locator's centres and features come from behind the SR front it was trained behind.
+    front_for, interpolation = build_front(trained_front(loc_state), locator.image_size)
+
     def front_options(split):
         records = HandLocatorDataset.select_records(args.data, split, None)
-        enhance, interpolation = build_front(trained_front(loc_state), records, locator.image_size)
-        return dict(records=records, enhance=enhance, interpolation=interpolation)
+        return dict(records=records, enhance=front_for(records), interpolation=interpolation)
     common = dict(a=args.crop_a, cache_dir=args.cache)
     train_set, _ = classifier_dataset(args.data, args.train_split, locator, args.hand_size, args.hand_side,
                                       augment=not args.no_augment, seed=args.seed,

@@ -498,14 +498,15 @@ class SrFrontTrainingTest(unittest.TestCase):
         path = os.path.join(folder, "hqnet.pt")
         save_checkpoint(path, model=build_hqnet(**config).state_dict(), task="hqnet", config=config)
         records = [{"person_box": [0, 0, 10, 30]}]
-        self.assertIsNotNone(build_front({"model": "hqnet", "hqnet_checkpoint": path}, records, 32)[0])
+        self.assertIsNotNone(build_front({"model": "hqnet", "hqnet_checkpoint": path}, 32)[0](records))
         for front, size, message in (({"model": "hqnet", "hqnet_checkpoint": path + ".gone"}, 32, "missing"),
                                      ({"model": "hqnet", "hqnet_checkpoint": path}, 96, "32-px"),
                                      ({"model": "esrgan"}, 32, "unknown SR front")):
             with self.assertRaises(SystemExit) as refused:
-                build_front(front, records, size)
+                build_front(front, size)
             self.assertIn(message, str(refused.exception))
-        self.assertEqual(build_front({"model": "bicubic"}, records, 32), (None, "cubic"))
+        for_records, interpolation = build_front({"model": "bicubic"}, 32)
+        self.assertEqual((for_records(records), interpolation), (None, "cubic"))
 
     def test_the_front_options_are_refused_where_they_do_not_apply(self):
         import train_hand

@@ -66,23 +66,25 @@ def trained_front(locator_state):
     return dict(locator_state.get("sr_front") or {"model": "none"})
 
 
-def build_front(front, records, image_size, device="cpu"):
-    """(enhance function or None, person-crop interpolation) of a front dict (trained_front's form)
-    over a dataset's records, for hand_stage.classifier_dataset / locate; `image_size` is the
-    locator's input, which an HQ-Net front must restore to."""
-    if front["model"] == "hqnet":
-        path = front["hqnet_checkpoint"]
-        if not os.path.isfile(path):
-            raise SystemExit(f"the HQ-Net front's checkpoint {path} is missing (the locator was trained behind it; "
-                             "evaluate.py can name another with --sr-model hqnet --hqnet-checkpoint)")
-        hqnet, state = load_hqnet(path, device)
-        if state["config"]["image_size"] != image_size:
-            raise SystemExit(f"HQ-Net {path} restores {state['config']['image_size']}-px crops, the hand locator takes "
-                             f"{image_size} px: the runtime would crop for one and feed the other")
-        return hqnet_front(hqnet, records, front.get("max_diag", DEFAULT_SR_MAX_DIAG)), "runtime"
+def build_front(front, image_size, device="cpu"):
+    """(for_records, person-crop interpolation) of a front dict (trained_front's form): for_records(records)
+    gives the enhance function over a dataset's records for hand_stage.classifier_dataset / locate
+    (None without HQ-Net). HQ-Net is loaded once here, however many splits use it; `image_size` is
+    the locator's input, which an HQ-Net front must restore to."""
     if front["model"] not in SR_MODES:
         raise SystemExit(f"unknown SR front {front['model']!r} (one of {', '.join(SR_MODES)})")
-    return None, "cubic" if front["model"] == "bicubic" else "runtime"
+    if front["model"] != "hqnet":
+        return (lambda records: None), "cubic" if front["model"] == "bicubic" else "runtime"
+    path = front["hqnet_checkpoint"]
+    if not os.path.isfile(path):
+        raise SystemExit(f"the HQ-Net front's checkpoint {path} is missing (the locator was trained behind it; "
+                         "evaluate.py can name another with --sr-model hqnet --hqnet-checkpoint)")
+    hqnet, state = load_hqnet(path, device)
+    if state["config"]["image_size"] != image_size:
+        raise SystemExit(f"HQ-Net {path} restores {state['config']['image_size']}-px crops, the hand locator takes "
+                         f"{image_size} px: the runtime would crop for one and feed the other")
+    max_diag = front.get("max_diag", DEFAULT_SR_MAX_DIAG)
+    return (lambda records: hqnet_front(hqnet, records, max_diag)), "runtime"
 
 
 def dataset_description(folder, train_count=None, val_count=None):
