@@ -26,7 +26,12 @@ from urgr_train.hand_dataset import HandLocatorDataset  # noqa: E402
 from urgr_train.hand_models import (DEFAULT_HAND_CLASSIFIER as DC, DEFAULT_HAND_LOCATOR as DL,  # noqa: E402
                                     DEFAULT_HAND_SIDE, FUSIONS, build_hand_classifier, build_hand_locator)
 from urgr_train.hand_stage import HIT_RADIUS, classifier_dataset, hit_rate, load_hand_checkpoint, locate  # noqa: E402
+from urgr_train.onnx_import import calibrate_batchnorm  # noqa: E402
 from urgr_train.sr import DEFAULT_SR_MAX_DIAG, SR_MODES, build_front, dataset_description, trained_front  # noqa: E402
+
+
+# Batches of training crops whose statistics an imported model's BatchNorms take (calibrate_imported).
+CALIBRATION_BATCHES = 20
 
 
 def parse_args(argv=None):
@@ -38,7 +43,8 @@ def parse_args(argv=None):
     h = parser.add_argument_group("hand stage")
     h.add_argument("--init-from", metavar="CHECKPOINT",
                    help="start from this checkpoint's weights (same stage and architecture; optimiser, epoch and "
-                        "schedule start afresh, unlike --resume): e.g. a locator trained on fewer records")
+                        "schedule start afresh, unlike --resume): e.g. a locator trained on fewer records, or "
+                        "an exported model with its sidecar (models/hand_locator.onnx: fine-tune the shipped one)")
     h.add_argument("--locator", help="locator checkpoint (train_hand.py --stage locator best.pt), for --stage classifier")
     h.add_argument("--locator-size", type=int, default=DL["image_size"], help="locator input (person crop) size")
     h.add_argument("--stem-channels", type=engine.int_list, default=DL["stem_channels"], help="locator: to the heat-map grid")
@@ -95,11 +101,23 @@ def warm_start(model, checkpoint, task, config):
     return state
 
 
+def calibrate_imported(model, start, dataset, batch_size, inputs_of):
+    """A warm start from an exported .onnx has identity BatchNorms (the export folded them): give them
+    the statistics of this run's training crops before training mode normalises by the batch
+    (onnx_import.calibrate_batchnorm; the eval-mode function is unchanged)."""
+    if start is None or not start.get("imported_from"):
+        return
+    loader = torch.utils.data.DataLoader(dataset, batch_size=batch_size, shuffle=True,
+                                         generator=torch.Generator().manual_seed(0))
+    n = calibrate_batchnorm(model, (inputs_of(batch) for batch in loader), max_batches=CALIBRATION_BATCHES)
+    print(f"BatchNorm statistics of the imported model measured on {n} training batches", flush=True)
+
+
 def train_locator(args, ctx):
     cfg = {"image_size": args.locator_size, "stem_channels": list(args.stem_channels),
            "deep_channels": list(args.deep_channels)}
     model = build_hand_locator(**cfg)
-    warm_start(model, args.init_from, "hand_locator", cfg)
+    start = warm_start(model, args.init_from, "hand_locator", cfg)
     sr_front = {"model": args.sr_model}
     if args.sr_model == "hqnet":
         sr_front.update(hqnet_checkpoint=os.path.abspath(args.hqnet_checkpoint), max_diag=args.sr_max_diag)
@@ -111,6 +129,8 @@ def train_locator(args, ctx):
     train_set = HandLocatorDataset(args.data, args.train_split, augment=not args.no_augment, **common)
     val_set = HandLocatorDataset(args.data, args.val_split, augment=False, **common)
     train_front, val_front = front_for(train_set.records), front_for(val_set.records)
+    calibrate_imported(model, start, train_set, args.batch_size,
+                       lambda b: (b["image"] if train_front is None else train_front(b["image"], b["index"]),))
 
     def step_loss(net, batch):
         images = batch["image"] if train_front is None else train_front(batch["image"], batch["index"])
@@ -162,6 +182,7 @@ def train_classifier(args, ctx):
     val_set, _ = classifier_dataset(args.data, args.val_split, locator, args.hand_size, args.hand_side,
                                     window_radius=args.centre_window, **front_options(args.val_split), **common)
     val_loader = engine.validation_loader(val_set, 64, 0)
+    calibrate_imported(model, start, train_set, args.batch_size, lambda b: (b["hand"], b["features"]))
 
     def step_loss(net, batch):
         logits, hand_logits = net(batch["hand"], batch["features"], True, args.feature_drop)

@@ -320,6 +320,7 @@ class TrainHandCommandTest(unittest.TestCase):
         train_hand.main(["--stage", "locator", "--out", os.path.join(runs, "loc2"), "--init-from", locator]
                         + small + common)
         self.assertTrue(os.path.isfile(os.path.join(runs, "loc2", "best.pt")))
+        self._fine_tune_of_an_export_starts_where_the_export_is(folder, locator, small, common)
         # Classifier warm starts at lr 0 (the weights stay as initialised): on the same locator the
         # person head is the checkpoint's; on another locator it starts again as that locator's guess.
         classifier = ["--hand-size", "16", "--hand-channels", "4,4,8,8", "--hidden", "8", "--fusion", "sum",
@@ -332,6 +333,30 @@ class TrainHandCommandTest(unittest.TestCase):
             torch.testing.assert_close(head("same", key), head("cls", key))
             torch.testing.assert_close(head("other", key), head("loc2", locator_key))
             self.assertFalse(torch.equal(head("loc2", locator_key), head("cls", key)))
+
+    def _fine_tune_of_an_export_starts_where_the_export_is(self, folder, locator, small, common):
+        """--init-from an exported .onnx (BatchNorms folded): at lr 0, the run's net still computes the
+        export's function, because the imported BatchNorms took the training crops' statistics
+        before the training-mode steps moved them (without that, those steps renormalise each layer)."""
+        import export_onnx
+        import train_hand
+        out, runs = os.path.join(folder, "models"), os.path.join(folder, "runs")
+        export_onnx.main(["--checkpoint", locator, "--out-dir", out, "--fixture-dir", ""])
+        exported, _ = load_hand_checkpoint(os.path.join(out, "hand_locator.onnx"), "hand_locator")
+        crops = torch.rand(4, 3, 32, 32) * 2 - 1
+
+        def drift(run):
+            tuned, _ = load_hand_checkpoint(os.path.join(runs, run, "best.pt"), "hand_locator")
+            with torch.no_grad():
+                return max(float((a - b).abs().max()) for a, b in zip(tuned(crops), exported(crops)))
+        args = ["--stage", "locator", "--init-from", os.path.join(out, "hand_locator.onnx"), "--lr", "0",
+                "--weight-decay", "0"] + small + common
+        train_hand.main(args + ["--out", os.path.join(runs, "from_onnx")])
+        with unittest.mock.patch.object(train_hand, "calibrate_batchnorm", lambda *a, **k: 0):
+            train_hand.main(args + ["--out", os.path.join(runs, "uncalibrated")])
+        calibrated, uncalibrated = drift("from_onnx"), drift("uncalibrated")
+        print(f"drift from the export at lr 0: calibrated {calibrated:.4g}, uncalibrated {uncalibrated:.4g}")
+        self.assertLess(calibrated, 0.25 * uncalibrated)
 
 
 def tiny_hand_set(test, prefix, seed):
@@ -416,6 +441,17 @@ class FuseHandCommandTest(unittest.TestCase):
                           "--fixture-dir", ""])
         with open(os.path.join(out, "hand_classifier.json")) as f:
             self.assertIs(json.load(f)["hand_crop"]["locator_mirror_average"], True)
+        # The exported pair, read back by evaluate.py (onnx_import), scores what the checkpoints scored.
+        export_onnx.main(["--checkpoint", locator_path, "--out-dir", out, "--fixture-dir", ""])
+        onnx_report = os.path.join(folder, "eval_onnx.json")
+        evaluate.main(["--data", data, "--split", "val", "--cache", cache, "--workers", "0",
+                       "--hand-locator", os.path.join(out, "hand_locator.onnx"),
+                       "--hand-classifier", os.path.join(out, "hand_classifier.onnx"), "--out-json", onnx_report])
+        with open(onnx_report) as f:
+            from_onnx = json.load(f)["classification"]
+        self.assertEqual(from_onnx["accuracy"], classification["accuracy"])
+        self.assertEqual(from_onnx["confusion"], classification["confusion"])
+        self.assertIs(from_onnx["locator_mirror_average"], True)
         # A net whose hand head is not one linear layer (sum fusion) cannot be fused.
         train_hand.main(hand_args + ["--out", os.path.join(runs, "sum"), "--fusion", "sum"] + common)
         with self.assertRaises(SystemExit) as refused:

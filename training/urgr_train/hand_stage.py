@@ -8,6 +8,7 @@ import torch.nn.functional as F
 from .engine import load_checkpoint, validation_loader
 from .hand_dataset import HandClassifierDataset, HandLocatorDataset, hand_centre, heat_peak_point, mirror_heatmap
 from .hand_models import build_hand_classifier, build_hand_locator
+from .onnx_import import checkpoint_from_onnx, is_onnx
 
 # A located hand counts as found when its centre is within this fraction of the hand crop's side of
 # the labelled centre: the hand (0.08-0.15 x box height) then lies wholly inside the 0.28 crop.
@@ -15,7 +16,10 @@ HIT_RADIUS = 0.25
 
 
 def load_hand_checkpoint(path, task):
-    """(eval-mode net, checkpoint dict) of a train_hand.py checkpoint of `task`."""
+    """(eval-mode net, checkpoint dict) of a train_hand.py checkpoint of `task`, or of an exported
+    model (`.onnx` with its sidecar, e.g. models/hand_locator.onnx; onnx_import)."""
+    if is_onnx(path):
+        return checkpoint_from_onnx(path, task)
     state = load_checkpoint(path)
     if state.get("task") != task:
         raise SystemExit(f"{path}: a {state.get('task')!r} checkpoint, expected {task!r}")
