@@ -1,0 +1,28 @@
+#!/bin/bash
+# Hand stage run 23 (session 10): does fresh data move the shipped locator? The data of sessions 1-9
+# is gone with their machines, and the shipped models are all that is left of their training. So:
+# the shipped locator, read back from models/hand_locator.onnx (onnx_import; its BatchNorms take the
+# statistics of these crops), fine-tuned on 20,000 train records it never saw (seed 1001, the same
+# generator) for EPOCHS epochs (cosine from LR); then the shipped classifier's hand-only head
+# re-weighted on val for the new locator (fuse_hand.py --hand models/hand_classifier.onnx: its hand
+# head already carries w = 0.25, so --weights 0-4 spans w = 0-1), and val/test under the mirror read.
+# The baseline is the shipped pair on the same val/test (80.70% / 76.4%). 2 threads. Resumable.
+#   generate first: training/synth/generate.py --out $D --split train --seed 1001 --count 20000 --workers 2
+set -e
+cd /work/main
+D=${D:-/work/data/synth} C=${C:-/work/data/cache} R=${R:-/work/runs/hand23}
+EPOCHS=${EPOCHS:-4} LR=${LR:-0.001}
+PY=/usr/bin/python3
+stage() { echo "=== $(date -u +%H:%M:%S) $*"; }
+RESUME=(); [[ -f $R/locator/last.pt ]] && RESUME=(--resume $R/locator/last.pt)
+stage "fine-tune the shipped locator"
+[[ -f $R/locator/done ]] || { $PY training/train_hand.py --stage locator --data $D --cache $C --out $R/locator \
+  --stem-channels 48,96 --deep-channels 160,256 --init-from models/hand_locator.onnx \
+  --epochs $EPOCHS --lr $LR --warmup-steps 100 --no-progress --workers 0 --threads 2 "${RESUME[@]}" \
+  && touch $R/locator/done; }
+for L in best last; do
+  stage "fuse the shipped hand head with the $L locator, mirror average"
+  [[ -f $R/fused_$L/best.pt ]] || $PY training/fuse_hand.py --hand models/hand_classifier.onnx \
+    --locator $R/locator/$L.pt --data $D --cache $C --mirror-average --weights 0,1,2,3,4 --out $R/fused_$L
+done
+stage "done (evaluate the pair that wins on val: mirror.sh-style evaluate.py --split val/test)"
