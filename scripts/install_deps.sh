@@ -2,7 +2,7 @@
 # The one place that lists what urgr needs from Debian. Idempotent: installs only what is missing.
 #   scripts/install_deps.sh            runtime + build + test + training packages
 #   URGR_DEPS_GUI=1 scripts/install_deps.sh   also rviz, image_view, Xvfb (for the overlay test / rviz)
-#   URGR_DEPS_SYNTH=1 scripts/install_deps.sh also the photo backdrops of training/synth (~160 MB)
+#   URGR_DEPS_SYNTH=1 scripts/install_deps.sh also the photo backdrops and clutter textures of training/synth (~560 MB)
 #   URGR_DEPS_FUZZ=1 scripts/install_deps.sh  also clang + libFuzzer runtime (scripts/fuzz.sh)
 set -euo pipefail
 
@@ -27,8 +27,8 @@ PYTHON_PACKAGES=(
   python3-skimage opencv-doc
 )
 GUI_PACKAGES=(rviz ros-image-view libimage-view-dev xvfb imagemagick)
-# Photo backdrops read at generation time by training/synth (licence per photo in its labels).
-SYNTH_PACKAGES=(lomiri-wallpapers-16.04 plasma-workspace-wallpapers mate-backgrounds opencv-doc)
+# Photo backdrops and clutter textures read at generation time by training/synth (licence per photo in its labels).
+SYNTH_PACKAGES=(lomiri-wallpapers-16.04 plasma-workspace-wallpapers mate-backgrounds opencv-doc enlightenment-data)
 # libFuzzer targets of fuzz/ (clang's -fsanitize=fuzzer runtime is in libclang-rt-14-dev).
 FUZZ_PACKAGES=(clang libclang-rt-14-dev)
 

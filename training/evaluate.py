@@ -156,10 +156,16 @@ def breakdown(rows, records, confidences=None):
         pairs = [(t, p) for t, p, _, i, _ in rows if records[i].get("background_kind") == kind]
         if pairs:
             per_background[kind] = {"count": len(pairs), "accuracy": accuracy_of(pairs)}
+    # With only a few photos per split, one hard photo can carry the photo row: so each photo too.
+    per_photo = {}
+    for photo in sorted({r["background"] for r in records if r.get("background_kind") == "photo" and r.get("background")}):
+        pairs = [(t, p) for t, p, _, i, _ in rows if records[i].get("background") == photo]
+        if pairs:
+            per_photo[photo] = {"count": len(pairs), "accuracy": accuracy_of(pairs)}
     pairs = [(t, p) for t, p, *_ in rows]
     result = {"count": len(rows), "accuracy": accuracy_of(pairs), "confusion": confusion(pairs),
               "per_distance_bin": per_bin, "per_arm": per_arm, "per_edge_case": per_edge_case,
-              "per_background_kind": per_background, "classes": list(GESTURES)}
+              "per_background_kind": per_background, "per_photo": per_photo, "classes": list(GESTURES)}
     if confidences is not None:
         result["selective"] = selective(rows, confidences)
     return result
@@ -261,6 +267,8 @@ def markdown(results):
             lines.append(f"| edge case: {name} | {e['count']} | {acc} |")
         for kind, b in c.get("per_background_kind", {}).items():
             lines.append(f"| background: {kind} | {b['count']} | {100 * b['accuracy']:.1f}% |")
+        for photo, b in c.get("per_photo", {}).items():
+            lines.append(f"| photo: {photo} | {b['count']} | {100 * b['accuracy']:.1f}% |")
         if "selective" in c:
             lines += ["", "| confidence at least | coverage | accuracy on those | NONE read as a gesture |", "|---|---|---|---|"]
             for t, v in c["selective"].items():

@@ -46,6 +46,39 @@ PHOTOS = [
     ("lomiri/sunset", _BG + "sunset_by_Aitzol_Berasategi.jpg",
      "CC-BY-4.0, Aitzol Berasategi 2018 (lomiri-wallpapers-16.04)", 0.53, 0.57, (0.0, 1.0), 28, False, "test"),
 ]
+# Clutter textures for the procedural scenes of the train split: macro photographs (leaves, bark,
+# bamboo, flowers, brushes, wood) that are no scene to stand a person in, but carry the clutter that
+# two of the three test photos put behind the person (a forest's trunks, brick facades: 64.0% and
+# 68.1% against 82.0% on the open sunset, session 10) and the procedural scenes lack. They become a
+# far billboard (a forest edge, a hedge, a facade) outdoors and murals on the walls indoors. Only
+# the train split uses them, so val and test render as before. id, path, licence.
+_EDJ = "/usr/share/enlightenment/data/backgrounds/%s.edj"
+_MATE = _BG + "mate/nature/%s.jpg"
+CLUTTER = [
+    ("e/Bamboo", _EDJ % "Bamboo", "BSD-2-Clause (enlightenment-data)"),
+    ("e/Green-Maple", _EDJ % "Green-Maple", "BSD-2-Clause (enlightenment-data)"),
+    ("e/Red-Maple", _EDJ % "Red-Maple", "BSD-2-Clause (enlightenment-data)"),
+    ("e/Lichen-Branches", _EDJ % "Lichen-Branches", "BSD-2-Clause (enlightenment-data)"),
+    ("e/Spruce-Needles", _EDJ % "Spruce-Needles", "BSD-2-Clause (enlightenment-data)"),
+    ("e/Snow-Trees", _EDJ % "Snow-Trees", "BSD-2-Clause (enlightenment-data)"),
+    ("e/Sea-of-Lanterns", _EDJ % "Sea-of-Lanterns", "BSD-2-Clause (enlightenment-data)"),
+    ("e/White-Flower", _EDJ % "White-Flower", "BSD-2-Clause (enlightenment-data)"),
+    ("e/Yellow-Flower", _EDJ % "Yellow-Flower", "BSD-2-Clause (enlightenment-data)"),
+    ("lomiri/Dragonfly", _BG + "Dragonfly_by_Bolly.jpg", "CC-BY-SA-4.0, Bolly (lomiri-wallpapers-16.04)"),
+    ("lomiri/Picture_1A", _BG + "Picture_1A_by_freespace.jpg", "CC-BY-SA-4.0, freespace (lomiri-wallpapers-16.04)"),
+    ("lomiri/seeding", _BG + "seeding_by_Clements_Engelhardt.jpg",
+     "CC-BY-SA-4.0, Clements Engelhardt (lomiri-wallpapers-16.04)"),
+    ("lomiri/friends", _BG + "friends_by_Aitzol_Berasategi.jpg", "CC-BY-4.0, Aitzol Berasategi (lomiri-wallpapers-16.04)"),
+    ("mate/Blinds", _MATE % "Blinds", "GPL-2+ (mate-backgrounds)"),
+    ("mate/Garden", _MATE % "Garden", "GPL-2+ (mate-backgrounds)"),
+    ("mate/GreenMeadow", _MATE % "GreenMeadow", "GPL-2+ (mate-backgrounds)"),
+    ("mate/LadyBird", _MATE % "LadyBird", "GPL-2+ (mate-backgrounds)"),
+    ("mate/Wood", _MATE % "Wood", "GPL-2+ (mate-backgrounds)"),
+    ("mate/Dune", _MATE % "Dune", "GPL-2+ (mate-backgrounds)"),
+]
+CLUTTER_FRACTION = 0.0  # default share of the train split's procedural scenes (generate.py --clutter-fraction): off until shown to help
+_MAX_CLUTTER_W = 1024   # textures seen at a distance: a smaller copy keeps memory and decode time down
+
 SPLITS = ("train", "val", "test")
 # Procedural backdrop ids are integers; their residue picks the split (70/15/15).
 _PROC_SPLIT = {r: ("train" if r < 14 else "val" if r < 17 else "test") for r in range(20)}
@@ -54,6 +87,71 @@ _MAX_PHOTO_W = 2560
 
 def photos_for(split):
     return [p for p in PHOTOS if p[8] == split and os.path.exists(p[1])]
+
+
+def clutter_for(split):
+    return [c for c in CLUTTER if os.path.exists(c[1])] if split == "train" else []
+
+
+def read_edj_photo(path):
+    """The largest JPEG embedded in an Enlightenment theme file (.edj, an Eet archive that stores its
+    photos as plain JPEG streams): scanned for JPEG start/end markers and decoded by OpenCV."""
+    with open(path, "rb") as f:
+        data = f.read()
+    best, start = None, data.find(b"\xff\xd8\xff")
+    while start >= 0:
+        end, image = data.find(b"\xff\xd9", start), None
+        while end >= 0 and image is None:  # an end marker inside a thumbnail: try the next one
+            image = cv2.imdecode(np.frombuffer(data[start:end + 2], np.uint8), cv2.IMREAD_COLOR)
+            if image is None:
+                end = data.find(b"\xff\xd9", end + 2)
+        if image is None:
+            break
+        if best is None or image.size > best.size:
+            best = image
+        start = data.find(b"\xff\xd8\xff", end + 2)
+    return best
+
+
+_TEXTURES = {}
+
+
+def clutter_texture(entry):
+    """Mip pyramid (float32 linear RGB, level 0 at most _MAX_CLUTTER_W wide) of a CLUTTER entry, decoded
+    once per process."""
+    pyramid = _TEXTURES.get(entry[1])
+    if pyramid is None:
+        raw = read_edj_photo(entry[1]) if entry[1].endswith(".edj") else cv2.imread(entry[1], cv2.IMREAD_COLOR)
+        if raw is None:
+            raise FileNotFoundError("clutter texture %s could not be read (install the synth packages: "
+                                    "URGR_DEPS_SYNTH=1 scripts/install_deps.sh)" % entry[1])
+        if raw.shape[1] > _MAX_CLUTTER_W:
+            k = _MAX_CLUTTER_W / raw.shape[1]
+            raw = cv2.resize(raw, (_MAX_CLUTTER_W, int(round(raw.shape[0] * k))), interpolation=cv2.INTER_AREA)
+        level = np.power(raw[..., ::-1].astype(np.float32) / 255.0, 2.2)
+        pyramid = [level]
+        while min(level.shape[:2]) > 16:
+            level = cv2.pyrDown(level)
+            pyramid.append(level)
+        _TEXTURES[entry[1]] = pyramid
+    return pyramid
+
+
+def sample_texture(pyramid, tx, ty, texels_per_pixel):
+    """Bilinear samples at texel coordinates (tx, ty) of level 0, mirror-tiled, from the pyramid level
+    whose texels are about one image pixel (no aliasing shimmer at a distance)."""
+    level = int(np.clip(np.floor(np.log2(max(texels_per_pixel, 1.0))), 0, len(pyramid) - 1))
+    img = pyramid[level]
+    k = 0.5 ** level
+    h, w = img.shape[:2]
+    x = w - np.abs(np.mod(tx * k, 2 * w) - w)  # mirror repeat: 0..w, then back to 0
+    y = h - np.abs(np.mod(ty * k, 2 * h) - h)
+    n = x.size
+    cols = 1024  # remap wants maps under 32767 a side: lay the samples out in rows of 1024
+    pad = (-n) % cols
+    x = np.pad(np.minimum(x, w - 1.001).astype(np.float32).ravel(), (0, pad)).reshape(-1, cols)
+    y = np.pad(np.minimum(y, h - 1.001).astype(np.float32).ravel(), (0, pad)).reshape(-1, cols)
+    return cv2.remap(img, x, y, cv2.INTER_LINEAR).reshape(-1, 3)[:n]
 
 
 def procedural_split(proc_id):
@@ -186,7 +284,7 @@ class ProceduralBackdrop:
     ground (grass, asphalt, gravel) under a sky with a distant tree or building line.  Geometry is exact,
     so the horizon, the ground and shadows agree with the camera by construction."""
 
-    def __init__(self, proc_id, min_depth):
+    def __init__(self, proc_id, min_depth, clutter_fraction=0.0):
         rng = np.random.default_rng(proc_id * 7919 + 17)
         self.id = "procedural/%s/%d" % ("room" if rng.random() < 0.55 else "outdoor", proc_id)
         self.indoor = "/room/" in self.id
@@ -231,6 +329,26 @@ class ProceduralBackdrop:
                                                 (0.6, 0.58, 0.55), (0.35, 0.38, 0.45)]))
             self.far_height = float(rng.uniform(0.02, 0.12))
             self.lane = self.ground_kind == "asphalt" and rng.random() < 0.6
+        # Clutter (train split only) from a generator of its own, so every other draw above is what it
+        # was before clutter existed.
+        self.clutter = None
+        textures = clutter_for(procedural_split(proc_id))
+        crng = np.random.default_rng(proc_id * 7919 + 29)
+        if textures and crng.random() < clutter_fraction:
+            entry = textures[int(crng.integers(0, len(textures)))]
+            if self.indoor:
+                # Murals / wallpaper: each wall textured or not; metres per texture width.
+                walls = [bool(crng.random() < p) for p in (0.8, 0.45, 0.45)]
+                self.clutter = {"entry": entry, "walls": walls, "width_m": float(crng.uniform(2.0, 8.0)),
+                                "offset": crng.uniform(0, 1000, 2), "gain": float(crng.uniform(0.7, 1.1))}
+            else:
+                # A far billboard across the view: a forest edge, a hedge, a facade.
+                self.clutter = {"entry": entry, "distance": float(max(min_depth + crng.uniform(3.0, 20.0),
+                                                                      crng.uniform(12.0, 60.0))),
+                                "height": float(crng.uniform(2.5, 18.0)), "width_m": float(crng.uniform(8.0, 40.0)),
+                                "offset": crng.uniform(0, 1000, 2), "gain": float(crng.uniform(0.6, 1.1))}
+        self.clutter_label = None if self.clutter is None else {"id": self.clutter["entry"][0],
+                                                                "licence": self.clutter["entry"][2]}
 
     def stats(self):
         if self.indoor:
@@ -312,6 +430,8 @@ class ProceduralBackdrop:
             z = pz[m]
             base = lin(self.wall_cols[sidx - 2])[None] * (1 + 0.04 * (value_noise(along * 2, z * 2, self.seed) - 0.5))[:, None]
             col = np.broadcast_to(base, (len(z), 3)).copy()
+            if self.clutter is not None and self.clutter["walls"][sidx - 2]:
+                col = self._clutter_colour(along, self.ceiling - z, foot[m], sidx)
             skirting = z < 0.1
             col[skirting] *= 0.45
             if self.windows and sidx != 2:
@@ -404,4 +524,25 @@ class ProceduralBackdrop:
         farm = el < prof
         skyc[farm] = lin(self.far_col)[None] * tex[farm][:, None]
         out[sky] = skyc * (float(np.mean(light.sky)) * 1.6 + 0.2 * sun_k)
+        if self.clutter is not None:
+            # The billboard: the plane y = distance from the ground up to its height, in front of the
+            # sky and of the ground beyond it.
+            c = self.clutter
+            with np.errstate(divide="ignore", invalid="ignore"):
+                tb = np.where(wy > 1e-6, c["distance"] / wy, np.inf)
+            zb = h + wz * tb
+            hit = np.isfinite(tb) & (zb >= 0) & (zb < c["height"]) & (~ground | (t > tb))
+            if hit.any():
+                col = self._clutter_colour((wx * tb)[hit], c["height"] - zb[hit], (tb * fk)[hit], 0)
+                out[hit] = col * (float(np.mean(light.sky)) * 1.1 + 0.6 * sun_k)
         return out
+
+    def _clutter_colour(self, along, down, footprint, surface):
+        """Linear RGB of the clutter texture at (metres along the surface, metres down from its top)."""
+        c = self.clutter
+        pyramid = clutter_texture(c["entry"])
+        texels_per_m = pyramid[0].shape[1] / c["width_m"]
+        off = c["offset"] + 137.0 * surface  # each wall its own part of the texture
+        texels_per_pixel = float(np.median(footprint)) * texels_per_m
+        return sample_texture(pyramid, along * texels_per_m + off[0], down * texels_per_m + off[1],
+                              texels_per_pixel) * c["gain"]

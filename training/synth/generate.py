@@ -121,11 +121,16 @@ def parse_args(argv):
                    ", ".join("%s=%g" % kv for kv in scene.DEFAULT_EDGE_P.items()))
     p.add_argument("--photo-fraction", type=float, default=0.55,
                    help="share of samples on photo backdrops (the rest procedural rooms/grounds)")
+    p.add_argument("--clutter-fraction", type=float, default=scene.bgs.CLUTTER_FRACTION,
+                   help="train split: share of procedural scenes with a clutter texture (a far billboard "
+                        "outdoors, murals indoors; 0 renders the train split as before session 10)")
     a = p.parse_args(argv)
     if a.count < 0:
         p.error("--count must be >= 0, got %d" % a.count)
     if a.workers < 1:
         p.error("--workers must be >= 1, got %d" % a.workers)
+    if not 0.0 <= a.clutter_fraction <= 1.0:
+        p.error("--clutter-fraction must be in [0, 1], got %g" % a.clutter_fraction)
     if not 0.0 <= a.photo_fraction <= 1.0:
         p.error("--photo-fraction must be in [0, 1], got %g" % a.photo_fraction)
     edge_p = {k: 0.0 for k in scene.EDGE_CASES} if a.no_edge_cases else dict(scene.DEFAULT_EDGE_P)
@@ -141,7 +146,7 @@ def parse_args(argv):
             p.error("--edge-p %s: %g is not in [0, 1]" % (k, edge_p[k]))
     try:
         opts = scene.Options(a.distance_min, a.distance_max, a.hr_size, edge_p, tuple(a.edge_case),
-                             a.gesture, a.arm, a.photo_fraction)
+                             a.gesture, a.arm, a.photo_fraction, a.clutter_fraction)
     except ValueError as e:
         p.error(str(e))
     return a, opts

@@ -26,7 +26,7 @@ DEFAULT_EDGE_P = {"gloves": 0.08, "occluder": 0.12, "bystanders": 0.12, "passer"
 
 class Options:
     def __init__(self, distance_min=2.0, distance_max=28.0, hr_size=256, edge_p=None, force_edge=(),
-                 gesture=None, arm=None, photo_fraction=0.55):
+                 gesture=None, arm=None, photo_fraction=0.55, clutter_fraction=bgs.CLUTTER_FRACTION):
         if not 0.5 <= distance_min <= distance_max <= 60:
             raise ValueError("distance range [%s, %s] m is not valid (need 0.5 <= min <= max <= 60)"
                              % (distance_min, distance_max))
@@ -43,11 +43,17 @@ class Options:
         self.force_edge = tuple(force_edge)
         self.gesture, self.arm = gesture, arm
         self.photo_fraction = float(photo_fraction)
+        if not 0.0 <= clutter_fraction <= 1.0:
+            raise ValueError("clutter_fraction must be in [0, 1], got %r" % clutter_fraction)
+        self.clutter_fraction = float(clutter_fraction)
 
     def describe(self):
-        return {"distance_min": self.distance_min, "distance_max": self.distance_max, "hr_size": self.hr_size,
-                "edge_p": self.edge_p, "force_edge": list(self.force_edge), "gesture": self.gesture,
-                "arm": self.arm, "photo_fraction": self.photo_fraction}
+        out = {"distance_min": self.distance_min, "distance_max": self.distance_max, "hr_size": self.hr_size,
+               "edge_p": self.edge_p, "force_edge": list(self.force_edge), "gesture": self.gesture,
+               "arm": self.arm, "photo_fraction": self.photo_fraction}
+        if self.clutter_fraction:  # without clutter the images are those of before the option: folders resume
+            out["clutter_fraction"] = self.clutter_fraction
+        return out
 
 
 def _rotz(a):
@@ -285,7 +291,7 @@ def render_sample(seed, split, opts, hand_box_only=False):
     if backdrop is None:
         residues = [r for r in range(20) if bgs.procedural_split(r) == split]
         proc_id = int(rng.integers(0, 50000)) * 20 + residues[int(rng.integers(0, len(residues)))]
-        backdrop = bgs.ProceduralBackdrop(proc_id, d)
+        backdrop = bgs.ProceduralBackdrop(proc_id, d, opts.clutter_fraction)
         pitch = float(rng.uniform(*prange))
         cam = Camera(fx, fx, cx, cy, WIDTH, HEIGHT, cam_h, pitch, float(rng.normal(0, 0.015)))
         az = math.atan2(u_target - cx, fx)
@@ -384,6 +390,8 @@ def render_sample(seed, split, opts, hand_box_only=False):
         "background": backdrop.id,
         "background_licence": backdrop.licence,
         "background_kind": "photo" if is_photo else ("room" if backdrop.indoor else "outdoor"),
+        # A procedural scene's clutter texture ({id, licence}; train split only), else None.
+        "background_clutter": None if is_photo else backdrop.clutter_label,
         "background_mirrored": bool(is_photo and backdrop.flip),
         "split": split,
         "none_pose": none_pose,

@@ -9,35 +9,42 @@ sys.path.insert(0, os.path.dirname(HERE))
 import evaluate  # noqa: E402
 
 
-def record(arm, kind, edge_cases=()):
-    return {"arm": arm, "background_kind": kind, "edge_cases": list(edge_cases)}
+def record(arm, kind, edge_cases=(), background=None):
+    return {"arm": arm, "background_kind": kind, "edge_cases": list(edge_cases),
+            "background": background or f"procedural/{kind}/1"}
 
 
 class BreakdownTest(unittest.TestCase):
     def setUp(self):
-        self.records = [record("left", "photo"), record("right", "room", ["gloves"]),
-                        record("left", "photo", ["gloves", "sitting"]), record(None, "outdoor")]
+        self.records = [record("left", "photo", background="plasma/Path"), record("right", "room", ["gloves"]),
+                        record("left", "photo", ["gloves", "sitting"], "opencv/leuvenA"), record(None, "outdoor"),
+                        record("right", "photo", background="plasma/Path")]
         # (true, predicted, distance, record index, enhanced)
-        self.rows = [(1, 1, 3.0, 0, False), (2, 3, 22.0, 1, True), (0, 0, 24.9, 2, True), (0, 4, 27.0, 3, True)]
+        self.rows = [(1, 1, 3.0, 0, False), (2, 3, 22.0, 1, True), (0, 0, 24.9, 2, True), (0, 4, 27.0, 3, True),
+                     (5, 4, 7.0, 4, False)]
 
     def test_each_sample_counts_in_its_groups_only(self):
-        b = evaluate.breakdown(self.rows, self.records, [0.9, 0.95, 0.6, 0.85])
-        self.assertEqual(b["count"], 4)
-        self.assertAlmostEqual(b["accuracy"], 0.5)
+        b = evaluate.breakdown(self.rows, self.records, [0.9, 0.95, 0.6, 0.85, 0.5])
+        self.assertEqual(b["count"], 5)
+        self.assertAlmostEqual(b["accuracy"], 0.4)
         self.assertEqual(b["per_distance_bin"]["2-5"]["count"], 1)
         self.assertEqual(b["per_distance_bin"]["20-25"], {"count": 2, "accuracy": 0.5,
                                                          "confusion": b["per_distance_bin"]["20-25"]["confusion"]})
         self.assertEqual(b["per_distance_bin"]["20-25"]["confusion"][2][3], 1)
         self.assertIsNone(b["per_distance_bin"]["10-15"]["accuracy"])
-        self.assertEqual(b["per_arm"], {"left": {"count": 2, "accuracy": 1.0}, "right": {"count": 1, "accuracy": 0.0}})
+        self.assertEqual(b["per_distance_bin"]["5-10"]["count"], 1)
+        self.assertEqual(b["per_arm"], {"left": {"count": 2, "accuracy": 1.0}, "right": {"count": 2, "accuracy": 0.0}})
         self.assertEqual(b["per_edge_case"]["gloves"], {"count": 2, "accuracy": 0.5})
         self.assertEqual(b["per_edge_case"]["sitting"], {"count": 1, "accuracy": 1.0})
         self.assertEqual(b["per_background_kind"], {"outdoor": {"count": 1, "accuracy": 0.0},
-                                                    "photo": {"count": 2, "accuracy": 1.0},
+                                                    "photo": {"count": 3, "accuracy": 2 / 3},
                                                     "room": {"count": 1, "accuracy": 0.0}})
+        # Photos one by one (procedural backdrops have a row of their kind only).
+        self.assertEqual(b["per_photo"], {"opencv/leuvenA": {"count": 1, "accuracy": 1.0},
+                                          "plasma/Path": {"count": 2, "accuracy": 0.5}})
 
     def test_selective_rows_count_none_read_as_a_gesture(self):
-        b = evaluate.breakdown(self.rows, self.records, [0.9, 0.95, 0.6, 0.85])
+        b = evaluate.breakdown(self.rows[:4], self.records, [0.9, 0.95, 0.6, 0.85])
         at_08 = b["selective"]["0.8"]
         self.assertAlmostEqual(at_08["coverage"], 0.75)  # 0.6 drops out
         self.assertAlmostEqual(at_08["accuracy"], 1 / 3)
@@ -45,10 +52,11 @@ class BreakdownTest(unittest.TestCase):
         self.assertEqual(b["selective"]["0.9"]["none_read_as_gesture"], 0.0)
 
     def test_the_report_has_a_row_per_background_kind(self):
-        b = evaluate.breakdown(self.rows, self.records, [0.9, 0.95, 0.6, 0.85])
+        b = evaluate.breakdown(self.rows, self.records, [0.9, 0.95, 0.6, 0.85, 0.5])
         c = {"model": "m", "sr_model": "none", "enhanced_fraction": 0.0, **b}
         report = evaluate.markdown({"classification": c})
-        self.assertIn("| background: photo | 2 | 100.0% |", report)
+        self.assertIn("| background: photo | 3 | 66.7% |", report)
+        self.assertIn("| photo: plasma/Path | 2 | 50.0% |", report)
         self.assertIn("| 20-25 | 2 | 50.0% |", report)
 
 

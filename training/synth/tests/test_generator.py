@@ -143,6 +143,77 @@ class SplitTest(unittest.TestCase):
         self.assertEqual(generate.sample_seed(3, "val", 9), generate.sample_seed(3, "val", 9))
 
 
+class ClutterTest(unittest.TestCase):
+    """Clutter textures on the train split's procedural scenes: only there, drawn from a generator of
+    their own (everything else in the frame is what it was without them), read from .edj archives
+    too. A texture made here stands in for the packaged photos, which CI does not install."""
+
+    def setUp(self):
+        folder = tempfile.mkdtemp(prefix="urgr_clutter_test_")
+        self.addCleanup(__import__("shutil").rmtree, folder, ignore_errors=True)
+        rng = np.random.default_rng(0)
+        texture = (rng.random((96, 128, 3)) * 255).astype(np.uint8)  # busy, like foliage
+        self.png = os.path.join(folder, "texture.png")
+        cv2.imwrite(self.png, texture)
+        ok, jpeg = cv2.imencode(".jpg", texture)
+        self.edj = os.path.join(folder, "theme.edj")
+        thumb = cv2.imencode(".jpg", texture[:8, :8])[1].tobytes()
+        with open(self.edj, "wb") as f:  # an archive header, a thumbnail, then the photo
+            f.write(b"\x1e\xe7\x0c\x11junk" + thumb + b"more junk" + jpeg.tobytes() + b"tail")
+        self.saved = backgrounds.CLUTTER
+        backgrounds.CLUTTER = [("test/noise", self.png, "CC0 (test)")]
+        backgrounds._TEXTURES.clear()
+        self.addCleanup(setattr, backgrounds, "CLUTTER", self.saved)
+        self.addCleanup(backgrounds._TEXTURES.clear)
+
+    def test_only_train_scenes_get_clutter_and_nothing_else_moves(self):
+        opts = {f: scene.Options(hr_size=0, photo_fraction=0.0, clutter_fraction=f) for f in (0.0, 1.0)}
+        changed = 0
+        for i in range(6):
+            seed = generate.sample_seed(0, "train", i)
+            plain, cluttered = (scene.render_sample(seed, "train", opts[f]) for f in (0.0, 1.0))
+            self.assertIsNone(plain["label"]["background_clutter"])
+            self.assertEqual(cluttered["label"]["background_clutter"], {"id": "test/noise", "licence": "CC0 (test)"})
+            strip = lambda label: {k: v for k, v in label.items() if k != "background_clutter"}
+            self.assertEqual(json.dumps(strip(plain["label"]), sort_keys=True),
+                             json.dumps(strip(cluttered["label"]), sort_keys=True))
+            changed += int(not np.array_equal(plain["image"], cluttered["image"]))
+        self.assertGreaterEqual(changed, 5, "a billboard or mural is in view in (nearly) every frame")
+        for split in ("val", "test"):
+            for i in range(4):
+                s = scene.render_sample(generate.sample_seed(0, split, i), split, opts[1.0])
+                self.assertIsNone(s["label"]["background_clutter"], split)
+        self.assertEqual(backgrounds.clutter_for("val"), [])
+
+    def test_the_largest_jpeg_of_an_edj_archive_is_read(self):
+        image = backgrounds.read_edj_photo(self.edj)
+        self.assertEqual(image.shape, (96, 128, 3))
+        with open(self.edj, "wb") as f:
+            f.write(b"no photo in here")
+        self.assertIsNone(backgrounds.read_edj_photo(self.edj))
+        backgrounds.CLUTTER = [("test/broken", self.edj, "test")]
+        with self.assertRaisesRegex(FileNotFoundError, "URGR_DEPS_SYNTH"):
+            backgrounds.clutter_texture(backgrounds.CLUTTER[0])
+
+    def test_far_texture_is_read_from_a_coarser_level(self):
+        pyramid = backgrounds.clutter_texture(backgrounds.CLUTTER[0])
+        self.assertEqual(pyramid[0].shape, (96, 128, 3))
+        x = np.arange(0, 128, 1.0)
+        y = np.full_like(x, 40.0)
+        near = backgrounds.sample_texture(pyramid, x, y, 1.0)
+        far = backgrounds.sample_texture(pyramid, x, y, 8.0)
+        # Level 0 is the texture itself (linear RGB); level 3 averages 8 x 8 texels, so much less spread.
+        np.testing.assert_allclose(near[10], pyramid[0][40, 10], atol=1e-5)
+        self.assertLess(float(far.std()), 0.5 * float(near.std()))
+        # Mirror tiling: one texture width on, the row reads backwards.
+        np.testing.assert_allclose(backgrounds.sample_texture(pyramid, 2 * 128 - x[:100], y[:100], 1.0), near[:100],
+                                   atol=1e-4)
+
+    def test_bad_fractions_are_refused(self):
+        with self.assertRaisesRegex(ValueError, "clutter_fraction"):
+            scene.Options(clutter_fraction=1.5)
+
+
 class CliTest(unittest.TestCase):
     def test_resume_skips_finished_samples_and_workers_do_not_change_images(self):
         with tempfile.TemporaryDirectory() as d1, tempfile.TemporaryDirectory() as d2:
@@ -194,6 +265,10 @@ class CliTest(unittest.TestCase):
             with contextlib.redirect_stderr(err), self.assertRaises(SystemExit) as cm:
                 generate.main(base + ["--edge-case", "gloves"])
             self.assertIn("other options", str(cm.exception))
+            # Clutter renders another train split; --clutter-fraction 0 is the folder as it was made.
+            with contextlib.redirect_stderr(err), self.assertRaises(SystemExit):
+                generate.main(base + ["--clutter-fraction", "0.5"])
+            self.assertEqual(_run_cli(base + ["--clutter-fraction", "0"])[0], 0)
             self.assertEqual(_run_cli(base + ["--seed", "3"])[0], 0)  # another seed is another dataset
 
     def test_bad_arguments_exit_with_a_message(self):
