@@ -8,6 +8,8 @@
 # head already carries w = 0.25, so --weights 0-4 spans w = 0-1), and val/test under the mirror read.
 # The baseline is the shipped pair on the same val/test (80.70% / 76.4%). 2 threads. Resumable.
 #   generate first: training/synth/generate.py --out $D --split train --seed 1001 --count 20000 --workers 2
+# hand24 is the same with clutter in the train split's procedural scenes (D=/work/data/clutter
+# R=/work/runs/hand24: --seed 1002 --clutter-fraction 0.7, with the val split linked beside it).
 set -e
 cd /work/main
 D=${D:-/work/data/synth} C=${C:-/work/data/cache} R=${R:-/work/runs/hand23}
@@ -25,4 +27,14 @@ for L in best last; do
   [[ -f $R/fused_$L/best.pt ]] || $PY training/fuse_hand.py --hand models/hand_classifier.onnx \
     --locator $R/locator/$L.pt --data $D --cache $C --mirror-average --weights 0,1,2,3,4 --out $R/fused_$L
 done
-stage "done (evaluate the pair that wins on val: mirror.sh-style evaluate.py --split val/test)"
+# The pair whose fusion scored higher on val goes on to val and test (of EVAL_DATA: the synth folder
+# with the held-out splits).
+EVAL_DATA=${EVAL_DATA:-/work/data/synth}
+pick=$($PY -c "import sys, torch; v = {l: torch.load(f'$R/fused_{l}/best.pt', map_location='cpu')['val']['metric'] for l in ('best', 'last')}; print(max(v, key=v.get)); print(v, file=sys.stderr)")
+for split in val test; do
+  stage "evaluate the $pick pair on $split"
+  [[ -f $R/eval_$split.json ]] || $PY training/evaluate.py --data $EVAL_DATA --split $split --cache $C \
+    --hand-locator $R/locator/$pick.pt --hand-classifier $R/fused_$pick/best.pt \
+    --out-json $R/eval_$split.json --out-md $R/eval_$split.md > /dev/null
+done
+stage "done"
