@@ -2,18 +2,19 @@
 # Hand stage run 23 (session 10): does fresh data move the shipped locator? The data of sessions 1-9
 # is gone with their machines, and the shipped models are all that is left of their training. So:
 # the shipped locator, read back from models/hand_locator.onnx (onnx_import; its BatchNorms take the
-# statistics of these crops), fine-tuned on 20,000 train records it never saw (seed 1001, the same
+# statistics of these crops), fine-tuned on 12,000 train records it never saw (seed 1001, the same
 # generator) for EPOCHS epochs (cosine from LR); then the shipped classifier's hand-only head
 # re-weighted on val for the new locator (fuse_hand.py --hand models/hand_classifier.onnx: its hand
 # head already carries w = 0.25, so --weights 0-4 spans w = 0-1), and val/test under the mirror read.
 # The baseline is the shipped pair on the same val/test (80.70% / 76.4%). 2 threads. Resumable.
-#   generate first: training/synth/generate.py --out $D --split train --seed 1001 --count 20000 --workers 2
+#   generate first: training/synth/generate.py --out $D --split train --seed 1001 --count 12000 --workers 2
 # hand24 is the same with clutter in the train split's procedural scenes (D=/work/data/clutter
-# R=/work/runs/hand24: --seed 1002 --clutter-fraction 0.7, with the val split linked beside it).
+# R=/work/runs/hand24: --seed 1002 --count 12000 --clutter-fraction 0.7, then link_split.py --src
+# /work/data/synth --dst /work/data/clutter --split val).
 set -e
 cd /work/main
 D=${D:-/work/data/synth} C=${C:-/work/data/cache} R=${R:-/work/runs/hand23}
-EPOCHS=${EPOCHS:-4} LR=${LR:-0.001}
+EPOCHS=${EPOCHS:-4} LR=${LR:-0.0005}
 PY=/usr/bin/python3
 stage() { echo "=== $(date -u +%H:%M:%S) $*"; }
 RESUME=(); [[ -f $R/locator/last.pt ]] && RESUME=(--resume $R/locator/last.pt)
