@@ -321,6 +321,7 @@ class TrainHandCommandTest(unittest.TestCase):
                         + small + common)
         self.assertTrue(os.path.isfile(os.path.join(runs, "loc2", "best.pt")))
         self._fine_tune_of_an_export_starts_where_the_export_is(folder, locator, small, common)
+        self._classifier_fine_tune_of_an_export_starts_where_the_export_is(folder, locator, common)
         # Classifier warm starts at lr 0 (the weights stay as initialised): on the same locator the
         # person head is the checkpoint's; on another locator it starts again as that locator's guess.
         classifier = ["--hand-size", "16", "--hand-channels", "4,4,8,8", "--hidden", "8", "--fusion", "sum",
@@ -356,6 +357,29 @@ class TrainHandCommandTest(unittest.TestCase):
             train_hand.main(args + ["--out", os.path.join(runs, "uncalibrated")])
         calibrated, uncalibrated = drift("from_onnx"), drift("uncalibrated")
         print(f"drift from the export at lr 0: calibrated {calibrated:.4g}, uncalibrated {uncalibrated:.4g}")
+        self.assertLess(calibrated, 0.25 * uncalibrated)
+
+    def _classifier_fine_tune_of_an_export_starts_where_the_export_is(self, folder, locator, common):
+        """The same for the hand classifier (--stage classifier --init-from its .onnx)."""
+        import export_onnx
+        import train_hand
+        out, runs = os.path.join(folder, "models"), os.path.join(folder, "runs")
+        export_onnx.main(["--checkpoint", os.path.join(runs, "cls", "best.pt"), "--out-dir", out, "--fixture-dir", ""])
+        exported, _ = load_hand_checkpoint(os.path.join(out, "hand_classifier.onnx"), "hand_classifier")
+        hands, features = torch.rand(4, 3, 16, 16) * 2 - 1, torch.rand(4, 8)
+
+        def drift(run):
+            tuned, _ = load_hand_checkpoint(os.path.join(runs, run, "best.pt"), "hand_classifier")
+            with torch.no_grad():
+                return float((tuned(hands, features) - exported(hands, features)).abs().max())
+        args = ["--stage", "classifier", "--locator", locator, "--hand-size", "16", "--hand-channels", "4,4,8,8",
+                "--hidden", "8", "--fusion", "sum", "--hand-side", "0.45", "--centre-window", "2",
+                "--init-from", os.path.join(out, "hand_classifier.onnx"), "--lr", "0", "--weight-decay", "0"] + common
+        train_hand.main(args + ["--out", os.path.join(runs, "cls_from_onnx")])
+        with unittest.mock.patch.object(train_hand, "calibrate_batchnorm", lambda *a, **k: 0):
+            train_hand.main(args + ["--out", os.path.join(runs, "cls_uncalibrated")])
+        calibrated, uncalibrated = drift("cls_from_onnx"), drift("cls_uncalibrated")
+        print(f"classifier drift from the export at lr 0: calibrated {calibrated:.4g}, uncalibrated {uncalibrated:.4g}")
         self.assertLess(calibrated, 0.25 * uncalibrated)
 
 
