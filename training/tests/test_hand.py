@@ -320,8 +320,14 @@ class TrainHandCommandTest(unittest.TestCase):
         train_hand.main(["--stage", "locator", "--out", os.path.join(runs, "loc2"), "--init-from", locator]
                         + small + common)
         self.assertTrue(os.path.isfile(os.path.join(runs, "loc2", "best.pt")))
-        self._fine_tune_of_an_export_starts_where_the_export_is(folder, locator, small, common)
-        self._classifier_fine_tune_of_an_export_starts_where_the_export_is(folder, locator, common)
+        self._fine_tune_of_an_export_starts_where_the_export_is(
+            folder, "hand_locator", locator, ["--stage", "locator"] + small + common,
+            (torch.rand(4, 3, 32, 32) * 2 - 1,))
+        self._fine_tune_of_an_export_starts_where_the_export_is(
+            folder, "hand_classifier", os.path.join(runs, "cls", "best.pt"),
+            ["--stage", "classifier", "--locator", locator, "--hand-size", "16", "--hand-channels", "4,4,8,8",
+             "--hidden", "8", "--fusion", "sum", "--hand-side", "0.45", "--centre-window", "2"] + common,
+            (torch.rand(4, 3, 16, 16) * 2 - 1, torch.rand(4, 8)))
         # Classifier warm starts at lr 0 (the weights stay as initialised): on the same locator the
         # person head is the checkpoint's; on another locator it starts again as that locator's guess.
         classifier = ["--hand-size", "16", "--hand-channels", "4,4,8,8", "--hidden", "8", "--fusion", "sum",
@@ -335,53 +341,32 @@ class TrainHandCommandTest(unittest.TestCase):
             torch.testing.assert_close(head("other", key), head("loc2", locator_key))
             self.assertFalse(torch.equal(head("loc2", locator_key), head("cls", key)))
 
-    def _fine_tune_of_an_export_starts_where_the_export_is(self, folder, locator, small, common):
+    def _fine_tune_of_an_export_starts_where_the_export_is(self, folder, task, checkpoint, stage_args, inputs):
         """--init-from an exported .onnx (BatchNorms folded): at lr 0, the run's net still computes the
         export's function, because the imported BatchNorms took the training crops' statistics
         before the training-mode steps moved them (without that, those steps renormalise each layer)."""
         import export_onnx
         import train_hand
         out, runs = os.path.join(folder, "models"), os.path.join(folder, "runs")
-        export_onnx.main(["--checkpoint", locator, "--out-dir", out, "--fixture-dir", ""])
-        exported, _ = load_hand_checkpoint(os.path.join(out, "hand_locator.onnx"), "hand_locator")
-        crops = torch.rand(4, 3, 32, 32) * 2 - 1
+        export_onnx.main(["--checkpoint", checkpoint, "--out-dir", out, "--fixture-dir", ""])
+        onnx_path = os.path.join(out, f"{task}.onnx")
+        exported, _ = load_hand_checkpoint(onnx_path, task)
+
+        def outputs(net):
+            with torch.no_grad():
+                out = net(*inputs)
+            return out if isinstance(out, tuple) else (out,)
 
         def drift(run):
-            tuned, _ = load_hand_checkpoint(os.path.join(runs, run, "best.pt"), "hand_locator")
-            with torch.no_grad():
-                return max(float((a - b).abs().max()) for a, b in zip(tuned(crops), exported(crops)))
-        args = ["--stage", "locator", "--init-from", os.path.join(out, "hand_locator.onnx"), "--lr", "0",
-                "--weight-decay", "0"] + small + common
-        train_hand.main(args + ["--out", os.path.join(runs, "from_onnx")])
+            tuned, _ = load_hand_checkpoint(os.path.join(runs, run, "best.pt"), task)
+            return max(float((a - b).abs().max()) for a, b in zip(outputs(tuned), outputs(exported)))
+        args = stage_args + ["--init-from", onnx_path, "--lr", "0", "--weight-decay", "0"]
+        train_hand.main(args + ["--out", os.path.join(runs, f"{task}_from_onnx")])
         with unittest.mock.patch.object(train_hand, "calibrate_batchnorm", lambda *a, **k: 0):
-            train_hand.main(args + ["--out", os.path.join(runs, "uncalibrated")])
-        calibrated, uncalibrated = drift("from_onnx"), drift("uncalibrated")
-        print(f"drift from the export at lr 0: calibrated {calibrated:.4g}, uncalibrated {uncalibrated:.4g}")
+            train_hand.main(args + ["--out", os.path.join(runs, f"{task}_uncalibrated")])
+        calibrated, uncalibrated = drift(f"{task}_from_onnx"), drift(f"{task}_uncalibrated")
+        print(f"{task} drift from the export at lr 0: calibrated {calibrated:.4g}, uncalibrated {uncalibrated:.4g}")
         self.assertLess(calibrated, 0.25 * uncalibrated)
-
-    def _classifier_fine_tune_of_an_export_starts_where_the_export_is(self, folder, locator, common):
-        """The same for the hand classifier (--stage classifier --init-from its .onnx)."""
-        import export_onnx
-        import train_hand
-        out, runs = os.path.join(folder, "models"), os.path.join(folder, "runs")
-        export_onnx.main(["--checkpoint", os.path.join(runs, "cls", "best.pt"), "--out-dir", out, "--fixture-dir", ""])
-        exported, _ = load_hand_checkpoint(os.path.join(out, "hand_classifier.onnx"), "hand_classifier")
-        hands, features = torch.rand(4, 3, 16, 16) * 2 - 1, torch.rand(4, 8)
-
-        def drift(run):
-            tuned, _ = load_hand_checkpoint(os.path.join(runs, run, "best.pt"), "hand_classifier")
-            with torch.no_grad():
-                return float((tuned(hands, features) - exported(hands, features)).abs().max())
-        args = ["--stage", "classifier", "--locator", locator, "--hand-size", "16", "--hand-channels", "4,4,8,8",
-                "--hidden", "8", "--fusion", "sum", "--hand-side", "0.45", "--centre-window", "2",
-                "--init-from", os.path.join(out, "hand_classifier.onnx"), "--lr", "0", "--weight-decay", "0"] + common
-        train_hand.main(args + ["--out", os.path.join(runs, "cls_from_onnx")])
-        with unittest.mock.patch.object(train_hand, "calibrate_batchnorm", lambda *a, **k: 0):
-            train_hand.main(args + ["--out", os.path.join(runs, "cls_uncalibrated")])
-        calibrated, uncalibrated = drift("cls_from_onnx"), drift("cls_uncalibrated")
-        print(f"classifier drift from the export at lr 0: calibrated {calibrated:.4g}, uncalibrated {uncalibrated:.4g}")
-        self.assertLess(calibrated, 0.25 * uncalibrated)
-
 
 def tiny_hand_set(test, prefix, seed):
     """(folder, data, runs, cache): a fresh tiny dataset with hand boxes in a folder removed after `test`."""

@@ -148,8 +148,8 @@ class OnnxImportTest(unittest.TestCase):
         path = self.export("hand_locator", with_batchnorm_statistics(build_hand_locator(**LOCATOR)))
         call_order = onnx_import._module_convs_in_call_order
 
-        def swapped(net, task, config):
-            order = call_order(net, task, config)
+        def swapped(net, task):
+            order = call_order(net, task)
             a, b = [i for i, conv in enumerate(order) if tuple(conv.weight.shape) == (8, 8, 3, 3)][:2]
             order[a], order[b] = order[b], order[a]
             return order

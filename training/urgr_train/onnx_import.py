@@ -23,7 +23,9 @@ import numpy as np
 import torch
 import torch.nn as nn
 
+from .export import compare_with_opencv, dummy_inputs
 from .hand_models import build_hand_classifier, build_hand_locator
+from .onnx_tools import sha256_of
 
 SIDECAR_FORMAT = "urgr-model-sidecar"
 HAND_TASKS = ("hand_locator", "hand_classifier")
@@ -54,20 +56,16 @@ def read_sidecar(onnx_path):
     return sidecar
 
 
-def _module_convs_in_call_order(net, task, config):
+def _module_convs_in_call_order(net, task):
     """The net's Conv2d modules in the order forward() calls them: the order the exporter wrote the
     graph's Conv nodes in."""
     order = []
     hooks = [m.register_forward_hook(lambda mod, _i, _o: order.append(mod))
              for m in net.modules() if isinstance(m, nn.Conv2d)]
-    size = config["image_size"]
     was_training = net.training
     net.eval()  # a training-mode pass would also move the BatchNorm statistics
     with torch.no_grad():
-        if task == "hand_locator":
-            net(torch.zeros(1, 3, size, size))
-        else:
-            net(torch.zeros(1, 3, size, size), torch.zeros(1, net.feature_size))
+        net(*dummy_inputs(task, net.image_size, feature_size=getattr(net, "feature_size", None)))
     for h in hooks:
         h.remove()
     net.train(was_training)
@@ -86,14 +84,14 @@ def _batchnorm_after(net):
     return following
 
 
-def _load_graph_weights(net, task, config, model_proto, where):
+def _load_graph_weights(net, task, model_proto, where):
     """Copies the ONNX initialisers into `net`: Conv nodes by call order (their weights lost their names
     when the BatchNorms were folded), Gemm nodes by the parameter names the exporter kept."""
     from onnx import numpy_helper
     init = {t.name: numpy_helper.to_array(t) for t in model_proto.graph.initializer}
     conv_nodes = [n for n in model_proto.graph.node if n.op_type == "Conv"]
     gemm_nodes = [n for n in model_proto.graph.node if n.op_type == "Gemm"]
-    convs = _module_convs_in_call_order(net, task, config)
+    convs = _module_convs_in_call_order(net, task)
     if len(conv_nodes) != len(convs):
         raise SystemExit(f"{where}: {len(conv_nodes)} Conv nodes, but the sidecar's architecture has {len(convs)} convolutions")
     following = _batchnorm_after(net)
@@ -149,7 +147,6 @@ def _load_graph_weights(net, task, config, model_proto, where):
 
 def _check_against_opencv(net, task, onnx_path, where):
     """Largest output difference between the rebuilt net and OpenCV on the ONNX, over random inputs."""
-    from .export import compare_with_opencv, dummy_inputs
     worst = 0.0
     for seed in (0, 1):
         inputs = dummy_inputs(task, net.image_size, seed=seed, feature_size=getattr(net, "feature_size", None))
@@ -166,7 +163,6 @@ def checkpoint_from_onnx(onnx_path, task):
     (task, config, model, val, hand_crop / locator / late_fusion / sr_front from the sidecar) plus
     `imported_from` {onnx, sha256, opencv_max_abs_diff}."""
     import onnx
-    from .onnx_tools import sha256_of
     if task not in HAND_TASKS:
         raise ValueError(f"checkpoint_from_onnx: task must be one of {HAND_TASKS}, got {task!r}")
     sidecar = read_sidecar(onnx_path)
@@ -189,7 +185,7 @@ def checkpoint_from_onnx(onnx_path, task):
         proto = onnx.load(onnx_path)
     except Exception as err:  # a truncated or foreign file
         raise SystemExit(f"cannot read {onnx_path}: {err}") from None
-    _load_graph_weights(net, task, config, proto, where)
+    _load_graph_weights(net, task, proto, where)
     net.eval()
     diff = _check_against_opencv(net, task, onnx_path, where)
     training = sidecar.get("training") or {}
