@@ -53,6 +53,9 @@ def parse_args(argv=None):
     parser.add_argument("--threads", type=int, default=1, help="torch CPU threads (0: torch default)")
     parser.add_argument("--out-json", help="write the results here (default: print)")
     parser.add_argument("--out-md", help="write a Markdown report here")
+    parser.add_argument("--out-records", metavar="CSV",
+                        help="write one row per sample (image, truth, prediction, confidence, distance, arm, "
+                             "background, edge cases): to look at the errors")
     args = parser.parse_args(argv)
     if args.sr_model == "hqnet" and not args.hqnet_checkpoint:
         parser.error("--sr-model hqnet needs --hqnet-checkpoint")
@@ -76,6 +79,23 @@ def confusion(pairs):
 
 def accuracy_of(pairs):
     return (sum(t == p for t, p in pairs) / len(pairs)) if pairs else None
+
+
+RECORD_COLUMNS = ("image", "gesture", "predicted", "confidence", "correct", "distance_m", "arm", "background",
+                  "edge_cases")
+
+
+def write_records(path, rows, records, confidences):
+    """One CSV row per evaluated sample, in `rows`' order (rows as breakdown() reads them)."""
+    import csv
+    with open(path, "w", newline="", encoding="utf-8") as f:
+        out = csv.writer(f)
+        out.writerow(RECORD_COLUMNS)
+        for (true, pred, distance, index, _), confidence in zip(rows, confidences):
+            r = records[index]
+            out.writerow([r.get("image"), GESTURES[true], GESTURES[pred], f"{confidence:.4f}", int(true == pred),
+                          f"{distance:.2f}", r.get("arm") or "", r.get("background") or "",
+                          ";".join(r.get("edge_cases") or [])])
 
 
 def evaluate_classifier(args, device):
@@ -109,6 +129,8 @@ def evaluate_classifier(args, device):
             for i in range(len(predictions)):
                 rows.append((int(batch["label"][i]), int(predictions[i]), float(batch["distance"][i]),
                              int(batch["index"][i]), bool(enhanced[i])))
+    if args.out_records:
+        write_records(args.out_records, rows, dataset.records, confidences)
     return {"checkpoint": os.path.abspath(args.classifier), "model": state["model_name"], "config": state["config"],
             "sr_model": args.sr_model or "none", "sr_max_diag": args.sr_max_diag if args.sr_model == "hqnet" else None,
             "enhanced_fraction": sum(r[4] for r in rows) / len(rows), **breakdown(rows, dataset.records, confidences)}
@@ -207,6 +229,8 @@ def evaluate_hand_stage(args):
             confidences += probabilities.max(1).values.tolist()
             rows += [(int(batch["label"][i]), int(predictions[i]), float(batch["distance"][i]), int(batch["index"][i]),
                       bool(enhanced[int(batch["index"][i])]) if enhanced else False) for i in range(len(predictions))]
+    if args.out_records:
+        write_records(args.out_records, rows, dataset.records, confidences)
     labels = torch.tensor([GESTURES.index(r["gesture"]) for r in dataset.records])
     return {"checkpoint": os.path.abspath(args.hand_classifier), "locator_checkpoint": os.path.abspath(args.hand_locator),
             "model": "hand stage (locator + hand classifier)", "config": state["config"], "sr_model": front["model"],

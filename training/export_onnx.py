@@ -168,6 +168,8 @@ def main(argv=None):
         training["locator"] = state["locator"]
     if state.get("late_fusion"):  # fuse_hand.py: the hand-only net and the weight chosen on val
         training["late_fusion"] = state["late_fusion"]
+    if state.get("soup"):  # soup_locator.py: the locators whose weights were averaged
+        training["soup"] = state["soup"]
     metrics = {"validation": state.get("val"), "best_validation": state.get("best")}
     if args.metrics:
         with open(args.metrics, encoding="utf-8") as f:

@@ -441,11 +441,22 @@ class FuseHandCommandTest(unittest.TestCase):
         report = os.path.join(folder, "eval.json")
         evaluate.main(["--data", data, "--split", "val", "--cache", cache, "--hand-locator", locator_path,
                        "--hand-classifier", os.path.join(runs, "mirror", "best.pt"), "--workers", "0",
-                       "--out-json", report])
+                       "--out-json", report, "--out-records", os.path.join(folder, "records.csv")])
         with open(report) as f:
             classification = json.load(f)["classification"]
         self.assertIs(classification["locator_mirror_average"], True)
         self.assertAlmostEqual(classification["accuracy"], state["val"]["metric"], places=6)
+        # --out-records: one row per val sample, whose truth / prediction pairs make the confusion matrix.
+        import csv
+        with open(os.path.join(folder, "records.csv"), newline="") as f:
+            rows = list(csv.DictReader(f))
+        self.assertEqual(len(rows), classification["count"])
+        self.assertEqual({r["image"] for r in rows}, {r["image"] for r in val_set.records})
+        matrix = [[0] * len(GESTURES) for _ in GESTURES]
+        for r in rows:
+            matrix[GESTURES.index(r["gesture"])][GESTURES.index(r["predicted"])] += 1
+            self.assertEqual(int(r["correct"]), int(r["gesture"] == r["predicted"]))
+        self.assertEqual(matrix, classification["confusion"])
         export_onnx.main(["--checkpoint", os.path.join(runs, "mirror", "best.pt"), "--out-dir", out,
                           "--fixture-dir", ""])
         with open(os.path.join(out, "hand_classifier.json")) as f:

@@ -30,6 +30,19 @@ def conv_bn_relu(c_in, c_out, stride):
     return nn.Sequential(nn.Conv2d(c_in, c_out, 3, stride, 1, bias=False), nn.BatchNorm2d(c_out), nn.ReLU(inplace=True))
 
 
+def batchnorm_after(net):
+    """conv module -> the BatchNorm2d that follows it in a conv_bn_relu block, for every such block of
+    `net` (the pairs an ONNX export folds into one Conv)."""
+    following = {}
+    for block in net.modules():
+        if isinstance(block, nn.Sequential):
+            children = list(block.children())
+            for a, b in zip(children, children[1:]):
+                if isinstance(a, nn.Conv2d) and isinstance(b, nn.BatchNorm2d):
+                    following[a] = b
+    return following
+
+
 class HandLocator(nn.Module):
     """Two stride-2 stages to the heat-map grid (image_size / 4), two more to the features."""
 

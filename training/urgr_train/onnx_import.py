@@ -24,7 +24,7 @@ import torch
 import torch.nn as nn
 
 from .export import compare_with_opencv, dummy_inputs
-from .hand_models import build_hand_classifier, build_hand_locator
+from .hand_models import batchnorm_after, build_hand_classifier, build_hand_locator
 from .onnx_tools import sha256_of
 
 SIDECAR_FORMAT = "urgr-model-sidecar"
@@ -72,18 +72,6 @@ def _module_convs_in_call_order(net, task):
     return order
 
 
-def _batchnorm_after(net):
-    """conv module -> the BatchNorm2d that follows it in a conv_bn_relu block (None where none does)."""
-    following = {}
-    for block in net.modules():
-        if isinstance(block, nn.Sequential):
-            children = list(block.children())
-            for a, b in zip(children, children[1:]):
-                if isinstance(a, nn.Conv2d) and isinstance(b, nn.BatchNorm2d):
-                    following[a] = b
-    return following
-
-
 def _load_graph_weights(net, task, model_proto, where):
     """Copies the ONNX initialisers into `net`: Conv nodes by call order (their weights lost their names
     when the BatchNorms were folded), Gemm nodes by the parameter names the exporter kept."""
@@ -94,7 +82,7 @@ def _load_graph_weights(net, task, model_proto, where):
     convs = _module_convs_in_call_order(net, task)
     if len(conv_nodes) != len(convs):
         raise SystemExit(f"{where}: {len(conv_nodes)} Conv nodes, but the sidecar's architecture has {len(convs)} convolutions")
-    following = _batchnorm_after(net)
+    following = batchnorm_after(net)
     loaded = set()
     names = {m: n for n, m in net.named_modules()}
     with torch.no_grad():

@@ -11,17 +11,19 @@
 # hand24 is the same with clutter in the train split's procedural scenes (D=/work/data/clutter
 # R=/work/runs/hand24: --seed 1002 --count 12000 --clutter-fraction 0.7, then link_split.py --src
 # /work/data/synth --dst /work/data/clutter --split val).
+# Session 11's hand25 / hand26 are hand23 / hand24 with SEED=1 (weights' sample order and
+# augmentation), THREADS=1 each side by side: more ingredients for soup_locators.py.
 set -e
 cd /work/main
 D=${D:-/work/data/synth} C=${C:-/work/data/cache} R=${R:-/work/runs/hand23}
-EPOCHS=${EPOCHS:-4} LR=${LR:-0.0005}
+EPOCHS=${EPOCHS:-4} LR=${LR:-0.0005} SEED=${SEED:-0} THREADS=${THREADS:-2}
 PY=/usr/bin/python3
 stage() { echo "=== $(date -u +%H:%M:%S) $*"; }
 RESUME=(); [[ -f $R/locator/last.pt ]] && RESUME=(--resume $R/locator/last.pt)
 stage "fine-tune the shipped locator"
 [[ -f $R/locator/done ]] || { $PY training/train_hand.py --stage locator --data $D --cache $C --out $R/locator \
   --stem-channels 48,96 --deep-channels 160,256 --init-from models/hand_locator.onnx \
-  --epochs $EPOCHS --lr $LR --warmup-steps 100 --no-progress --workers 0 --threads 2 "${RESUME[@]}" \
+  --epochs $EPOCHS --lr $LR --warmup-steps 100 --no-progress --workers 0 --threads $THREADS --seed $SEED "${RESUME[@]}" \
   && touch $R/locator/done; }
 for L in best last; do
   stage "fuse the shipped hand head with the $L locator, mirror average"
