@@ -68,6 +68,10 @@ def parse_args(argv=None):
                    help="classifier: the located centre is the softmax-weighted mean of the heat map's cells within "
                         "this many cells of the peak (0: the peak cell's centre); hand_dataset.heat_peak_point")
     h.add_argument("--no-hand-flip", action="store_true", help="classifier: no horizontal flips of the hand crop")
+    h.add_argument("--mirror-average", action="store_true",
+                   help="classifier: read the locator as the mean of the person crop and its mirror image for its "
+                        "centres and features (hand_stage.run_locator), in training and validation, and write that "
+                        "reading to the checkpoint's hand_crop block, so the runtime reads it the same way")
     h.add_argument("--aux-weight", type=float, default=0.5,
                    help="classifier: weight of the hand-only auxiliary head's loss (0: no auxiliary head)")
     h.add_argument("--fusion", choices=FUSIONS, default=DC["fusion"],
@@ -84,6 +88,8 @@ def parse_args(argv=None):
         parser.error("--sr-model is a locator option (fuse_hand.py and evaluate.py take the same front)")
     if (args.sr_model == "hqnet") != bool(args.hqnet_checkpoint):
         parser.error("--sr-model hqnet and --hqnet-checkpoint go together")
+    if args.mirror_average and args.stage != "classifier":
+        parser.error("--mirror-average is a classifier option (the locator is trained on mirrored crops anyway)")
     return args
 
 
@@ -178,9 +184,11 @@ def train_classifier(args, ctx):
                                       augment=not args.no_augment, seed=args.seed,
                                       true_centre_fraction=args.true_centre_fraction,
                                       centre_jitter=args.centre_jitter, flip=not args.no_hand_flip,
-                                      window_radius=args.centre_window, **front_options(args.train_split), **common)
+                                      window_radius=args.centre_window, mirror_average=args.mirror_average,
+                                      **front_options(args.train_split), **common)
     val_set, _ = classifier_dataset(args.data, args.val_split, locator, args.hand_size, args.hand_side,
-                                    window_radius=args.centre_window, **front_options(args.val_split), **common)
+                                    window_radius=args.centre_window, mirror_average=args.mirror_average,
+                                    **front_options(args.val_split), **common)
     val_loader = engine.validation_loader(val_set, 64, 0)
     calibrate_imported(model, start, train_set, args.batch_size, lambda b: (b["hand"], b["features"]))
 
@@ -201,7 +209,7 @@ def train_classifier(args, ctx):
         return {"loss": loss / total, "metric": correct / total}
 
     meta = {"task": "hand_classifier", "kind": "hand_classifier", "config": cfg, "classes": list(GESTURES),
-            "hand_crop": hand_crop_block(args.hand_side, args.centre_window),
+            "hand_crop": hand_crop_block(args.hand_side, args.centre_window, args.mirror_average),
             "locator": {"checkpoint": os.path.abspath(args.locator), "epoch": loc_state.get("epoch"),
                         "val": loc_state.get("val"), "config": loc_state["config"],
                         "sr_front": trained_front(loc_state)},

@@ -317,6 +317,25 @@ class TrainHandCommandTest(unittest.TestCase):
         self.assertEqual(state["config"]["fusion"], "sum")
         self.assertEqual(state["hand_crop"]["side_over_box_height"], 0.45)
         self.assertEqual(window_radius_of(state["hand_crop"]), 2)
+        self.assertIs(state["hand_crop"]["locator_mirror_average"], False)
+        # --mirror-average: trained and validated at the mirror read's centres and features, and the
+        # checkpoint says so, so evaluate.py (and the runtime) read the locator that way: its val
+        # accuracy is the run's own.
+        train_hand.main(["--stage", "classifier", "--out", os.path.join(runs, "cls_mirror"), "--locator", locator,
+                         "--hand-size", "16", "--hand-channels", "4,4,8,8", "--hidden", "8", "--fusion", "late",
+                         "--aux-weight", "1.0", "--hand-side", "0.45", "--centre-window", "2", "--mirror-average"]
+                        + common)
+        mirrored = torch.load(os.path.join(runs, "cls_mirror", "best.pt"), map_location="cpu")
+        self.assertIs(mirrored["hand_crop"]["locator_mirror_average"], True)
+        import evaluate
+        report = os.path.join(folder, "eval_mirror.json")
+        evaluate.main(["--data", data, "--split", "val", "--cache", os.path.join(folder, "cache"), "--workers", "0",
+                       "--hand-locator", locator, "--hand-classifier", os.path.join(runs, "cls_mirror", "best.pt"),
+                       "--out-json", report])
+        with open(report) as f:
+            classification = json.load(f)["classification"]
+        self.assertIs(classification["locator_mirror_average"], True)
+        self.assertAlmostEqual(classification["accuracy"], mirrored["val"]["metric"], places=6)
         train_hand.main(["--stage", "locator", "--out", os.path.join(runs, "loc2"), "--init-from", locator]
                         + small + common)
         self.assertTrue(os.path.isfile(os.path.join(runs, "loc2", "best.pt")))
@@ -569,7 +588,8 @@ class SrFrontTrainingTest(unittest.TestCase):
         for argv, message in ((["--stage", "locator", "--sr-model", "hqnet"], "go together"),
                               (["--stage", "locator", "--hqnet-checkpoint", "x.pt"], "go together"),
                               (["--stage", "classifier", "--locator", "l.pt", "--sr-model", "bicubic"],
-                               "locator option")):
+                               "locator option"),
+                              (["--stage", "locator", "--mirror-average"], "classifier option")):
             with self.assertRaises(SystemExit), unittest.mock.patch("sys.stderr") as stderr:
                 train_hand.parse_args(argv + ["--data", "d", "--out", "o"])
             self.assertIn(message, "".join(str(c.args[0]) for c in stderr.write.call_args_list))
