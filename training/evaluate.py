@@ -82,7 +82,7 @@ def accuracy_of(pairs):
 
 
 RECORD_COLUMNS = ("image", "gesture", "predicted", "confidence", "correct", "distance_m", "arm", "background",
-                  "edge_cases")
+                  "edge_cases", "hand_visible")
 
 
 def write_records(path, rows, records, confidences):
@@ -95,7 +95,8 @@ def write_records(path, rows, records, confidences):
             r = records[index]
             out.writerow([r.get("image"), GESTURES[true], GESTURES[pred], f"{confidence:.4f}", int(true == pred),
                           f"{distance:.2f}", r.get("arm") or "", r.get("background") or "",
-                          ";".join(r.get("edge_cases") or [])])
+                          ";".join(r.get("edge_cases") or []),
+                          "" if r.get("hand_visible") is None else r["hand_visible"]])
 
 
 def evaluate_classifier(args, device):
@@ -135,6 +136,9 @@ def evaluate_classifier(args, device):
             "sr_model": args.sr_model or "none", "sr_max_diag": args.sr_max_diag if args.sr_model == "hqnet" else None,
             "enhanced_fraction": sum(r[4] for r in rows) / len(rows), **breakdown(rows, dataset.records, confidences)}
 
+
+# A gesture sample's hand counts as visible when at least this share of its box shows (hand_visible).
+HAND_VISIBLE = 0.5
 
 # Confidence thresholds for the selective rows; 0.8 is behavior.yaml's confidence_threshold.
 SELECTIVE_THRESHOLDS = (0.5, 0.8, 0.9)
@@ -184,10 +188,19 @@ def breakdown(rows, records, confidences=None):
         pairs = [(t, p) for t, p, _, i, _ in rows if records[i].get("background") == photo]
         if pairs:
             per_photo[photo] = {"count": len(pairs), "accuracy": accuracy_of(pairs)}
+    # Gesture samples whose hand the camera sees (the generator's hand_visible, 0-1; records made before
+    # session 11 lack it): a hand behind a passer-by cannot be read from the hand crop.
+    per_hand_visibility = {}
+    for name, keep in (("visible (>= 0.5)", lambda v: v >= HAND_VISIBLE), ("hidden (< 0.5)", lambda v: v < HAND_VISIBLE)):
+        pairs = [(t, p) for t, p, _, i, _ in rows if records[i].get("hand_visible") is not None
+                 and keep(records[i]["hand_visible"])]
+        if pairs:
+            per_hand_visibility[name] = {"count": len(pairs), "accuracy": accuracy_of(pairs)}
     pairs = [(t, p) for t, p, *_ in rows]
     result = {"count": len(rows), "accuracy": accuracy_of(pairs), "confusion": confusion(pairs),
               "per_distance_bin": per_bin, "per_arm": per_arm, "per_edge_case": per_edge_case,
-              "per_background_kind": per_background, "per_photo": per_photo, "classes": list(GESTURES)}
+              "per_background_kind": per_background, "per_photo": per_photo,
+              "per_hand_visibility": per_hand_visibility, "classes": list(GESTURES)}
     if confidences is not None:
         result["selective"] = selective(rows, confidences)
     return result
@@ -293,6 +306,8 @@ def markdown(results):
             lines.append(f"| background: {kind} | {b['count']} | {100 * b['accuracy']:.1f}% |")
         for photo, b in c.get("per_photo", {}).items():
             lines.append(f"| photo: {photo} | {b['count']} | {100 * b['accuracy']:.1f}% |")
+        for name, b in c.get("per_hand_visibility", {}).items():
+            lines.append(f"| gesturing hand {name} | {b['count']} | {100 * b['accuracy']:.1f}% |")
         if "selective" in c:
             lines += ["", "| confidence at least | coverage | accuracy on those | NONE read as a gesture |", "|---|---|---|---|"]
             for t, v in c["selective"].items():

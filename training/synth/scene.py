@@ -252,6 +252,26 @@ def hand_box(fig, right, cam):
     return [round(float(u0), 2), round(float(v0), 2), round(float(u1 - u0), 2), round(float(v1 - v0), 2)]
 
 
+def hand_visibility(visible, amodal, hand, width=WIDTH, height=HEIGHT):
+    """How much of the gesturing hand a camera can see, 0-1: the share of the hand box (pixel-aligned,
+    `hand` is [x, y, w, h]) inside the frame, times the share of the target's own coverage there that
+    nothing nearer covers (`visible` / `amodal`, draw_view's coverages). 1: the box is in the frame and
+    no passer-by, occluder or bystander is in front of it; 0: hidden by them or outside the frame.
+    hand_box is amodal (where the hand is, seen or not), so this says when a hand crop cannot show the
+    gesture. The target's own body in front of its hand is not counted (both coverages include it)."""
+    x0, y0 = math.floor(hand[0]), math.floor(hand[1])
+    x1, y1 = math.ceil(hand[0] + hand[2]), math.ceil(hand[1] + hand[3])
+    area = max(1, (x1 - x0) * (y1 - y0))
+    cx0, cy0, cx1, cy1 = max(0, x0), max(0, y0), min(width, x1), min(height, y1)
+    if cx1 <= cx0 or cy1 <= cy0:
+        return 0.0
+    own = float(amodal[cy0:cy1, cx0:cx1].sum())
+    if own <= 0.0:
+        return 0.0
+    seen = min(1.0, float(visible[cy0:cy1, cx0:cx1].sum()) / own)
+    return round((cx1 - cx0) * (cy1 - cy0) / area * seen, 3)
+
+
 def render_sample(seed, split, opts, hand_box_only=False):
     """Returns {"image": uint8 RGB 480x640x3, "hr_image": uint8 RGB or None, "label": dict}.
     hand_box_only: stop once the target figure is posed and return {"hand_box": ...} (the label's
@@ -362,6 +382,7 @@ def render_sample(seed, split, opts, hand_box_only=False):
     if missing:  # e.g. no room for a passer-by at 3 m, or it hid the person: the caller draws a new seed
         raise RuntimeError("seed %d: forced edge case %s could not be staged" % (seed, ", ".join(missing)))
     image = sensor.apply(frame, params)
+    visible_hand = None if gesture_hand is None else hand_visibility(vis, amodal, gesture_hand)
 
     hr = None
     crop = crop_rect(box, WIDTH, HEIGHT)
@@ -384,6 +405,8 @@ def render_sample(seed, split, opts, hand_box_only=False):
         "person_box": box,
         "person_box_full": full_box,
         "hand_box": gesture_hand,
+        # 0-1, how much of hand_box the camera sees (hand_visibility); None for NONE.
+        "hand_visible": visible_hand,
         "arm": None if gesture == "none" else arm,
         "camera": cam.label(),
         "seed": int(seed),

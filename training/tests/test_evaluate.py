@@ -43,6 +43,18 @@ class BreakdownTest(unittest.TestCase):
         self.assertEqual(b["per_photo"], {"opencv/leuvenA": {"count": 1, "accuracy": 1.0},
                                           "plasma/Path": {"count": 2, "accuracy": 0.5}})
 
+    def test_gesture_samples_count_by_how_much_of_their_hand_shows(self):
+        records = [dict(r) for r in self.records]
+        for r, share in zip(records, (1.0, 0.2, None, None, 0.5)):  # NONE and older records have none
+            r["hand_visible"] = share
+        del records[2]["hand_visible"]
+        b = evaluate.breakdown(self.rows, records, [0.9] * 5)
+        self.assertEqual(b["per_hand_visibility"], {"visible (>= 0.5)": {"count": 2, "accuracy": 0.5},
+                                                    "hidden (< 0.5)": {"count": 1, "accuracy": 0.0}})
+        c = {"model": "m", "sr_model": "none", "enhanced_fraction": 0.0, **b}
+        self.assertIn("| gesturing hand hidden (< 0.5) | 1 | 0.0% |", evaluate.markdown({"classification": c}))
+        self.assertEqual(evaluate.breakdown(self.rows, self.records, [0.9] * 5)["per_hand_visibility"], {})
+
     def test_selective_rows_count_none_read_as_a_gesture(self):
         b = evaluate.breakdown(self.rows[:4], self.records, [0.9, 0.95, 0.6, 0.85])
         at_08 = b["selective"]["0.8"]

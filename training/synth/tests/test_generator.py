@@ -106,8 +106,34 @@ class SampleTest(unittest.TestCase):
                 # Posing alone (add_hand_boxes.py) gives the rendered label's box.
                 self.assertEqual(scene.render_sample(seed, "train", opts, hand_box_only=True)["hand_box"],
                                  label["hand_box"])
+                self.assertEqual(label["hand_visible"], 1.0, "nothing stands in front of the hand")
         none = scene.render_sample(0, "train", scene.Options(4, 5, 0, edge_p={}, gesture="none"))["label"]
         self.assertIsNone(none["hand_box"])
+        self.assertIsNone(none["hand_visible"])
+
+    def test_hand_visibility_counts_what_covers_the_hand_and_the_frame_edge(self):
+        amodal = np.zeros((20, 30), np.float32)
+        amodal[5:15, 10:20] = 1.0
+        visible = amodal.copy()
+        self.assertEqual(scene.hand_visibility(visible, amodal, [10, 5, 10, 10], 30, 20), 1.0)
+        visible[5:15, 10:15] = 0.0  # something nearer covers the left half
+        self.assertEqual(scene.hand_visibility(visible, amodal, [10, 5, 10, 10], 30, 20), 0.5)
+        # A box half past the right edge: only the part in the frame can be seen.
+        amodal[:, 25:] = visible[:, 25:] = 1.0
+        self.assertEqual(scene.hand_visibility(visible, amodal, [25, 5, 10, 10], 30, 20), 0.5)
+        self.assertEqual(scene.hand_visibility(visible, amodal, [40, 5, 10, 10], 30, 20), 0.0)
+
+    def test_a_passer_by_can_hide_the_gesturing_hand(self):
+        shares = []
+        for seed in range(8):
+            try:
+                label = scene.render_sample(seed, "train", scene.Options(8, 12, 0, edge_p={}, gesture="stop",
+                                                                         force_edge=["passer"]))["label"]
+            except RuntimeError:  # no room for a passer-by in this scene
+                continue
+            shares.append(label["hand_visible"])
+        self.assertTrue(all(0.0 <= v <= 1.0 for v in shares), shares)
+        self.assertLess(min(shares), 0.5, shares)
 
     def test_far_people_are_small_and_near_people_large(self):
         far = scene.render_sample(7, "train", scene.Options(24, 25, 0, edge_p={}))
