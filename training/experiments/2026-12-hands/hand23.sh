@@ -12,18 +12,25 @@
 # R=/work/runs/hand24: --seed 1002 --count 12000 --clutter-fraction 0.7, then link_split.py --src
 # /work/data/synth --dst /work/data/clutter --split val).
 # Session 11's hand25 / hand26 are hand23 / hand24 with SEED=1 (weights' sample order and
-# augmentation), THREADS=1 each side by side: more ingredients for soup_locators.py.
+# augmentation), THREADS=1 each side by side: more ingredients for soup_locator.py.
+# hand28 (prepared in session 11, not yet run) is the run that would settle whether clutter helps: the
+# shipped locator's recipe from scratch (hand14: 16 epochs, cosine from lr 0.002, 200 warm-up steps) on
+# 50,000 clutter records (seed 1002, --clutter-fraction 0.7; session 11 generated them), INIT empty:
+#   INIT= EPOCHS=16 LR=0.002 WARMUP=200 D=/work/data/clutter R=/work/runs/hand28 hand23.sh
+#   (estimated ~7 min an epoch on 2 quiet threads: 1563 steps at the ~0.26 s of session 10)
 set -e
 cd /work/main
 D=${D:-/work/data/synth} C=${C:-/work/data/cache} R=${R:-/work/runs/hand23}
-EPOCHS=${EPOCHS:-4} LR=${LR:-0.0005} SEED=${SEED:-0} THREADS=${THREADS:-2}
+EPOCHS=${EPOCHS:-4} LR=${LR:-0.0005} SEED=${SEED:-0} THREADS=${THREADS:-2} WARMUP=${WARMUP:-100}
+INIT=${INIT-models/hand_locator.onnx}  # empty: from scratch
+INIT_ARGS=(); [[ -n $INIT ]] && INIT_ARGS=(--init-from "$INIT")
 PY=/usr/bin/python3
 stage() { echo "=== $(date -u +%H:%M:%S) $*"; }
 RESUME=(); [[ -f $R/locator/last.pt ]] && RESUME=(--resume $R/locator/last.pt)
-stage "fine-tune the shipped locator"
+stage "train the locator (init: ${INIT:-none})"
 [[ -f $R/locator/done ]] || { $PY training/train_hand.py --stage locator --data $D --cache $C --out $R/locator \
-  --stem-channels 48,96 --deep-channels 160,256 --init-from models/hand_locator.onnx \
-  --epochs $EPOCHS --lr $LR --warmup-steps 100 --no-progress --workers 0 --threads $THREADS --seed $SEED "${RESUME[@]}" \
+  --stem-channels 48,96 --deep-channels 160,256 "${INIT_ARGS[@]}" \
+  --epochs $EPOCHS --lr $LR --warmup-steps $WARMUP --no-progress --workers 0 --threads $THREADS --seed $SEED "${RESUME[@]}" \
   && touch $R/locator/done; }
 for L in best last; do
   stage "fuse the shipped hand head with the $L locator, mirror average"
