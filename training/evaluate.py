@@ -67,6 +67,11 @@ def parse_args(argv=None):
         parser.error("give --classifier, --hand-locator + --hand-classifier, or --sr-only with --hqnet-checkpoint")
     if args.sr_only and not args.hqnet_checkpoint:
         parser.error("--sr-only needs --hqnet-checkpoint")
+    # Said now, not after minutes of evaluation whose results would then be lost.
+    for flag, path in (("--out-json", args.out_json), ("--out-md", args.out_md), ("--out-records", args.out_records)):
+        folder = os.path.dirname(os.path.abspath(path)) if path else None
+        if folder and not os.path.isdir(folder):
+            parser.error(f"{flag} {path}: the folder {folder} does not exist")
     return args
 
 

@@ -55,6 +55,16 @@ class BreakdownTest(unittest.TestCase):
         self.assertIn("| gesturing hand hidden (< 0.5) | 1 | 0.0% |", evaluate.markdown({"classification": c}))
         self.assertEqual(evaluate.breakdown(self.rows, self.records, [0.9] * 5)["per_hand_visibility"], {})
 
+    def test_an_output_in_a_missing_folder_is_refused_before_evaluating(self):
+        import contextlib
+        import io
+        for flag in ("--out-json", "--out-md", "--out-records"):
+            err = io.StringIO()
+            with self.assertRaises(SystemExit), contextlib.redirect_stderr(err):
+                evaluate.parse_args(["--data", "d", "--hand-locator", "l.pt", "--hand-classifier", "c.pt",
+                                     flag, "/no/such/folder/out"])
+            self.assertIn("/no/such/folder", err.getvalue())
+
     def test_selective_rows_count_none_read_as_a_gesture(self):
         b = evaluate.breakdown(self.rows[:4], self.records, [0.9, 0.95, 0.6, 0.85])
         at_08 = b["selective"]["0.8"]
