@@ -14,6 +14,7 @@ HQ-Net against bicubic and the plain runtime resize). Writes JSON and Markdown.
 MSE is on pixels scaled to [0, 1]; PSNR = 10 log10(1 / MSE).
 """
 import argparse
+import csv
 import json
 import os
 import sys
@@ -55,7 +56,7 @@ def parse_args(argv=None):
     parser.add_argument("--out-md", help="write a Markdown report here")
     parser.add_argument("--out-records", metavar="CSV",
                         help="write one row per sample (image, truth, prediction, confidence, distance, arm, "
-                             "background, edge cases): to look at the errors")
+                             "background, edge cases, hand visibility): to look at the errors")
     args = parser.parse_args(argv)
     if args.sr_model == "hqnet" and not args.hqnet_checkpoint:
         parser.error("--sr-model hqnet needs --hqnet-checkpoint")
@@ -92,7 +93,6 @@ RECORD_COLUMNS = ("image", "gesture", "predicted", "confidence", "correct", "dis
 
 def write_records(path, rows, records, confidences):
     """One CSV row per evaluated sample, in `rows`' order (rows as breakdown() reads them)."""
-    import csv
     with open(path, "w", newline="", encoding="utf-8") as f:
         out = csv.writer(f)
         out.writerow(RECORD_COLUMNS)
