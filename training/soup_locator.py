@@ -17,13 +17,11 @@ import argparse
 import os
 import sys
 
-import torch
-
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
-from urgr_train import GESTURES, engine  # noqa: E402
+from urgr_train import engine  # noqa: E402
 from urgr_train.hand_dataset import HandLocatorDataset  # noqa: E402
 from urgr_train.hand_models import DEFAULT_HAND_SIDE, build_hand_locator  # noqa: E402
-from urgr_train.hand_stage import hit_rate, load_hand_checkpoint, locate  # noqa: E402
+from urgr_train.hand_stage import load_hand_checkpoint, locator_scores  # noqa: E402
 from urgr_train.onnx_tools import sha256_of  # noqa: E402
 from urgr_train.soup import average_state  # noqa: E402
 
@@ -80,11 +78,7 @@ def soup_of(ingredients):
 
 
 def validate(net, val_set, args):
-    centres, _, _, logits = locate(net, val_set, mirror_average=args.mirror_average)
-    labels = torch.tensor([GESTURES.index(r["gesture"]) for r in val_set.records])
-    return {"loss": torch.nn.functional.cross_entropy(logits, labels).item(),
-            "metric": hit_rate(val_set.records, centres, args.hand_side),
-            "person_crop_accuracy": (logits.argmax(1) == labels).float().mean().item(),
+    return {**locator_scores(net, val_set, args.hand_side, mirror_average=args.mirror_average),
             "mirror_average": args.mirror_average, "split": args.val_split}
 
 

@@ -25,7 +25,7 @@ from urgr_train.export import hand_crop_block  # noqa: E402
 from urgr_train.hand_dataset import HandLocatorDataset  # noqa: E402
 from urgr_train.hand_models import (DEFAULT_HAND_CLASSIFIER as DC, DEFAULT_HAND_LOCATOR as DL,  # noqa: E402
                                     DEFAULT_HAND_SIDE, FUSIONS, build_hand_classifier, build_hand_locator)
-from urgr_train.hand_stage import HIT_RADIUS, classifier_dataset, hit_rate, load_hand_checkpoint, locate  # noqa: E402
+from urgr_train.hand_stage import HIT_RADIUS, classifier_dataset, load_hand_checkpoint, locator_scores  # noqa: E402
 from urgr_train.onnx_import import calibrate_batchnorm  # noqa: E402
 from urgr_train.sr import DEFAULT_SR_MAX_DIAG, SR_MODES, build_front, dataset_description, trained_front  # noqa: E402
 
@@ -146,13 +146,10 @@ def train_locator(args, ctx):
         return args.heat_weight * heat_loss + F.cross_entropy(logits, batch["label"])
 
     def validate(net):
-        centres, _, _, logits = locate(net, val_set, enhance=val_front)
-        labels = torch.tensor([GESTURES.index(r["gesture"]) for r in val_set.records])
-        loss = F.cross_entropy(logits, labels).item()
-        hits = hit_rate(val_set.records, centres, args.hand_side)
-        acc = (logits.argmax(1) == labels).float().mean().item()
-        print(f"  locator val: hand hit rate {hits:.4f}, person-crop accuracy {acc:.4f}", flush=True)
-        return {"loss": loss, "metric": hits, "person_crop_accuracy": acc}
+        scores = locator_scores(net, val_set, args.hand_side, enhance=val_front)
+        print(f"  locator val: hand hit rate {scores['metric']:.4f}, "
+              f"person-crop accuracy {scores['person_crop_accuracy']:.4f}", flush=True)
+        return scores
 
     meta = {"task": "hand_locator", "kind": "hand_locator", "config": cfg, "classes": list(GESTURES),
             "hit_radius": HIT_RADIUS, "sr_front": sr_front,

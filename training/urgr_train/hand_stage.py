@@ -5,6 +5,7 @@ import math
 import torch
 import torch.nn.functional as F
 
+from . import GESTURES
 from .engine import load_checkpoint, validation_loader
 from .hand_dataset import HandClassifierDataset, HandLocatorDataset, hand_centre, heat_peak_point, mirror_heatmap
 from .hand_models import build_hand_classifier, build_hand_locator
@@ -74,6 +75,17 @@ def hit_rate(records, centres, side_over_box_height):
         radius = HIT_RADIUS * side_over_box_height * record["person_box"][3]
         hits += math.hypot(c[0] - true[0], c[1] - true[1]) <= radius
     return hits / max(1, total)
+
+
+def locator_scores(locator, dataset, side_over_box_height, enhance=None, mirror_average=False):
+    """The locator's validation scores on a HandLocatorDataset: `metric` (hit_rate: the one that picks
+    train_hand.py's best epoch), `loss` (cross-entropy of the person-crop guess) and
+    `person_crop_accuracy` (that guess's accuracy). `enhance`, `mirror_average`: locate's."""
+    centres, _, _, logits = locate(locator, dataset, enhance=enhance, mirror_average=mirror_average)
+    labels = torch.tensor([GESTURES.index(r["gesture"]) for r in dataset.records])
+    return {"loss": F.cross_entropy(logits, labels).item(),
+            "metric": hit_rate(dataset.records, centres, side_over_box_height),
+            "person_crop_accuracy": (logits.argmax(1) == labels).float().mean().item()}
 
 
 def classifier_dataset(data, split, locator, hand_size, hand_side, a, cache_dir, augment=False, seed=0,
