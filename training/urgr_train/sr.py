@@ -15,6 +15,7 @@ from . import GESTURES
 from .crop import box_diagonal
 from .engine import load_checkpoint
 from .models import build_hqnet
+from .onnx_tools import sha256_of
 from .preprocess import requantise, to_pixels, to_tensor
 
 SR_MODES = ("none", "bicubic", "hqnet")
@@ -94,14 +95,6 @@ def dataset_description(folder, train_count=None, val_count=None):
             "val_records": val_count}
 
 
-def file_sha256(path):
-    digest = hashlib.sha256()
-    with open(path, "rb") as f:
-        for block in iter(lambda: f.read(1 << 20), b""):
-            digest.update(block)
-    return digest.hexdigest()
-
-
 class SrMemo(Dataset):
     """The classifier inputs after the SR front (HQ-Net on far users, requantised to uint8 as at run
     time), computed once per HQ-Net checkpoint instead of at every step: `variants` epochs of the
@@ -119,7 +112,7 @@ class SrMemo(Dataset):
             raise ValueError(f"SR memo: variants must be >= 1, got {variants}")
         self.dataset, self.variants, self.epoch = dataset, variants, 0
         size = dataset.size
-        spec = {"format": "urgr-sr-memo", "version": 1, "hqnet_sha256": file_sha256(checkpoint),
+        spec = {"format": "urgr-sr-memo", "version": 1, "hqnet_sha256": sha256_of(checkpoint),
                 "crop_cache": dataset.cache.meta["key"], "seed": dataset.seed, "augment": dataset.augment.enabled,
                 "interpolation": dataset.interpolation, "size": size, "max_diag": front.max_diag,
                 "variants": variants, "records": len(dataset)}
