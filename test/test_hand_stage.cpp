@@ -1,6 +1,7 @@
 // The hand stage (issue 5): the hand crop rule against the Python rule (hand_crop_cases.json, written
 // by test/tools/make_test_models.py from training/urgr_train/crop.py), both nets against PyTorch, the
 // start-up checks of the two sidecars, and the Recognizer (sequential and pipelined) running it.
+#include <algorithm>
 #include <cmath>
 #include <filesystem>
 #include <fstream>
@@ -285,6 +286,15 @@ TEST(HandStageSidecars, MissingOrWrongBlocksAreNamed) {
       {"hand_classifier.json", [](json& d) { d["inputs"]["person_features"]["size"] = -3; }, "inputs.person_features.size"},
       {"hand_classifier.json", [](json& d) { d.erase("classes"); }, "classes"},
       {"hand_classifier.json", [](json& d) { d["model"] = "gvit"; }, "\"model\" must be \"hand_classifier\""},
+      {"hand_classifier.json", [](json& d) { d["inputs"]["person_features"]["locator_probe"]["pattern"] = "noise"; },
+       "locator_probe.pattern"},
+      {"hand_classifier.json", [](json& d) { d["inputs"]["person_features"]["locator_probe"]["tolerance"] = 0; },
+       "locator_probe.tolerance"},
+      {"hand_classifier.json", [](json& d) { d["inputs"]["person_features"]["locator_probe"]["features"].erase(0); },
+       "locator_probe.features"},
+      {"hand_classifier.json", [](json& d) { d["inputs"]["person_features"]["locator_probe"]["features"][0] = "x"; },
+       "locator_probe.features"},
+      {"hand_classifier.json", [](json& d) { d["inputs"]["person_features"]["locator_probe"] = 3; }, "locator_probe"},
       {"hand_locator.json", [](json& d) { d["output"].erase("grid"); }, "output.grid"},
       {"hand_locator.json", [](json& d) { d["output"]["grid"] = d["output"]["grid"].get<int>() + 1; }, "heatmap"},
       {"hand_locator.json", [](json& d) { d["output"]["features"] = 7; }, "features"},
@@ -307,6 +317,53 @@ TEST(HandStageSidecars, MissingOrWrongBlocksAreNamed) {
     EXPECT_NE(error.find((dir / b.file).string()), std::string::npos) << "names the file";
     EXPECT_NE(error.find(b.expected), std::string::npos) << "names the field";
   }
+}
+
+TEST(HandStagePairing, TheProbeImageIsThePatternTheTrainingCodeDraws) {
+  const cv::Mat probe = urgr::locatorProbeImage(cv::Size(96, 90));
+  ASSERT_EQ(probe.size(), cv::Size(96, 90));
+  ASSERT_EQ(probe.type(), CV_8UC3);
+  EXPECT_EQ(probe.at<cv::Vec3b>(0, 0), cv::Vec3b(0, 80, 160));
+  EXPECT_EQ(probe.at<cv::Vec3b>(3, 2), cv::Vec3b(21, 101, 181));     // row y = 3, column x = 2
+  EXPECT_EQ(probe.at<cv::Vec3b>(10, 90), cv::Vec3b(64, 144, 224));   // 320 + 80c, mod 256
+}
+
+TEST(HandStagePairing, TheClassifierRunsOnlyWithTheLocatorItWasFusedFor) {
+  // The test models: a classifier sidecar whose probe is the test locator's (make_test_models.py,
+  // computed in PyTorch; the check runs the exported locator in OpenCV).
+  urgr::HandStage paired(kLocator, kClassifier);
+  EXPECT_TRUE(paired.pairChecked());
+  EXPECT_NE(paired.describe().find("probe checked"), std::string::npos) << paired.describe();
+  // Another locator with the same feature count: its features on the probe differ, and it is refused
+  // naming both files, where it would otherwise have run and classified garbage.
+  const fs::path dir = copyOfTheHandModels("pairing");
+  json doc = readJson(dir / "hand_classifier.json");
+  auto& features = doc["inputs"]["person_features"]["locator_probe"]["features"];
+  const double tolerance = doc["inputs"]["person_features"]["locator_probe"]["tolerance"].get<double>();
+  double largest = 1.0;
+  for (const auto& v : features) largest = std::max(largest, std::abs(v.get<double>()));
+  const fs::path classifier = dir / "hand_classifier.onnx";
+  features[0] = features[0].get<double>() + 0.5 * tolerance * largest;  // within the tolerance: the same locator
+  writeJson(dir / "hand_classifier.json", doc);
+  EXPECT_TRUE(urgr::HandStage(kLocator, classifier.string()).pairChecked());
+  features[0] = features[0].get<double>() + 2 * tolerance * largest;  // past it: another locator
+  writeJson(dir / "hand_classifier.json", doc);
+  const std::string error = errorOf([&] { urgr::HandStage(kLocator, classifier.string()); });
+  EXPECT_NE(error.find("fused for another hand locator"), std::string::npos) << error;
+  EXPECT_NE(error.find((dir / "hand_classifier.json").string()), std::string::npos) << error;
+  EXPECT_NE(error.find("hand_locator.onnx"), std::string::npos) << error;
+  // A sidecar from before the probe: the pair runs, unchecked, and the start-up line says so.
+  doc["inputs"]["person_features"].erase("locator_probe");
+  writeJson(dir / "hand_classifier.json", doc);
+  urgr::HandStage unchecked(kLocator, classifier.string());
+  EXPECT_FALSE(unchecked.pairChecked());
+  EXPECT_NE(unchecked.describe().find("NOT checked"), std::string::npos) << unchecked.describe();
+}
+
+TEST(HandStagePairing, TheShippedClassifierRecordsTheShippedLocator) {
+  if (!fs::exists(kShippedModels / "hand_classifier.onnx")) GTEST_SKIP() << "no shipped hand stage";
+  urgr::HandStage shipped((kShippedModels / "hand_locator.onnx").string(), (kShippedModels / "hand_classifier.onnx").string());
+  EXPECT_TRUE(shipped.pairChecked());
 }
 
 TEST(HandStageSidecars, LocatorOutputsAreReadByNameInAnyListedOrder) {

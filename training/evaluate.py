@@ -216,9 +216,11 @@ def evaluate_hand_stage(args):
     of the frame -> classifier."""
     from urgr_train.crop import box_diagonal
     from urgr_train.hand_dataset import HandLocatorDataset, mirror_average_of, window_radius_of
-    from urgr_train.hand_stage import classifier_dataset, hit_rate, load_hand_checkpoint
+    from urgr_train.hand_stage import check_locator_pair, classifier_dataset, hit_rate, load_hand_checkpoint
     locator, loc_state = load_hand_checkpoint(args.hand_locator, "hand_locator")
     net, state = load_hand_checkpoint(args.hand_classifier, "hand_classifier")
+    if not check_locator_pair(locator, state, args.hand_locator, args.hand_classifier):
+        print(f"evaluate: {args.hand_classifier} records no locator probe; the pair is not checked", flush=True)
     side = state["hand_crop"]["side_over_box_height"]
     mirror_average = mirror_average_of(state["hand_crop"])  # the reading the classifier was fused under
     # The SR front: the one the locator was trained behind, unless --sr-model names another (the

@@ -163,9 +163,15 @@ def main(argv=None):
         training["sr_front"] = state["sr"]
     if state.get("sr_front"):  # train_hand.py --stage locator
         training["sr_front"] = state["sr_front"]
+    locator_probe = None
     if state.get("locator"):
-        # The locator whose features this classifier was trained on: export it from the same run.
-        training["locator"] = state["locator"]
+        # The locator whose features this classifier was trained on: export it from the same run. Its
+        # probe goes to inputs.person_features, where the runtime checks the pair.
+        training["locator"] = {k: v for k, v in state["locator"].items() if k != "probe"}
+        locator_probe = state["locator"].get("probe")
+    if kind == "hand_classifier" and locator_probe is None:
+        print(f"export_onnx: {args.checkpoint} records no locator probe (made before it existed): urgr_node will "
+              "not be able to check that it runs with its own locator; training/pair_hand_models.py adds it", flush=True)
     if state.get("late_fusion"):  # fuse_hand.py: the hand-only net and the weight chosen on val
         training["late_fusion"] = state["late_fusion"]
     if state.get("soup"):  # soup_locator.py: the locators whose weights were averaged
@@ -186,7 +192,7 @@ def main(argv=None):
                             crop_a=saved_args.get("crop_a", 6.5), grid=getattr(model, "grid", None),
                             feature_size=getattr(model, "feature_size", None),
                             side_over_box_height=side_over_box_height, centre_window_radius=centre_window_radius,
-                            locator_mirror_average=locator_mirror_average)
+                            locator_mirror_average=locator_mirror_average, locator_probe=locator_probe)
     write_sidecar(sidecar_path, sidecar)
     print(f"wrote {onnx_path} ({os.path.getsize(onnx_path) / 1e6:.2f} MB) and {sidecar_path}"
           + (f"; parity fixture {report['fixture']}" if report["fixture"] else ""))

@@ -25,7 +25,8 @@ from urgr_train.export import hand_crop_block  # noqa: E402
 from urgr_train.hand_dataset import HandLocatorDataset  # noqa: E402
 from urgr_train.hand_models import (DEFAULT_HAND_CLASSIFIER as DC, DEFAULT_HAND_LOCATOR as DL,  # noqa: E402
                                     DEFAULT_HAND_SIDE, FUSIONS, build_hand_classifier, build_hand_locator)
-from urgr_train.hand_stage import HIT_RADIUS, classifier_dataset, load_hand_checkpoint, locator_scores  # noqa: E402
+from urgr_train.hand_stage import (HIT_RADIUS, classifier_dataset, load_hand_checkpoint, locator_probe,  # noqa: E402
+                                   locator_scores, probe_difference)
 from urgr_train.onnx_import import calibrate_batchnorm  # noqa: E402
 from urgr_train.sr import DEFAULT_SR_MAX_DIAG, SR_MODES, build_front, dataset_description, trained_front  # noqa: E402
 
@@ -107,6 +108,17 @@ def warm_start(model, checkpoint, task, config):
     return state
 
 
+def trained_on_locator(state, locator, locator_path):
+    """Whether the classifier checkpoint `state` was trained on this locator's features: by the
+    locator probe it recorded (hand_stage.locator_probe; also across a locator's .pt and its export),
+    else, for checkpoints that predate the probe, by the locator's path."""
+    recorded = state.get("locator") or {}
+    if recorded.get("probe") is not None:
+        difference, allowed = probe_difference(locator, recorded["probe"])
+        return difference <= allowed
+    return recorded.get("checkpoint") == os.path.abspath(locator_path)
+
+
 def calibrate_imported(model, start, dataset, batch_size, inputs_of):
     """A warm start from an exported .onnx has identity BatchNorms (the export folded them): give them
     the statistics of this run's training crops before training mode normalises by the batch
@@ -165,7 +177,7 @@ def train_classifier(args, ctx):
     start = warm_start(model, args.init_from, "hand_classifier", cfg)
     # A warm start keeps its person head only when it was trained on this locator's features; on
     # another locator's (e.g. one trained longer) the head starts again as that locator's own guess.
-    same_locator = start is not None and start.get("locator", {}).get("checkpoint") == os.path.abspath(args.locator)
+    same_locator = start is not None and trained_on_locator(start, locator, args.locator)
     if args.fusion in ("sum", "late") and not args.no_person_head_init and not same_locator:
         model.init_person_head(locator)
         if start is not None:
@@ -209,7 +221,7 @@ def train_classifier(args, ctx):
             "hand_crop": hand_crop_block(args.hand_side, args.centre_window, args.mirror_average),
             "locator": {"checkpoint": os.path.abspath(args.locator), "epoch": loc_state.get("epoch"),
                         "val": loc_state.get("val"), "config": loc_state["config"],
-                        "sr_front": trained_front(loc_state)},
+                        "sr_front": trained_front(loc_state), "probe": locator_probe(locator)},
             "data": dataset_description(args.data, len(train_set), len(val_set))}
     return engine.fit(args, ctx, model, train_set, step_loss, validate, meta, higher_is_better=True)
 

@@ -5,6 +5,7 @@
 // Both nets are exported by training/export_onnx.py; their sidecars describe how they fit together.
 #pragma once
 
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -79,6 +80,19 @@ class HandLocator {
   bool trained_behind_hqnet_ = false;
 };
 
+/// What a hand classifier's sidecar records of the locator it was fused for
+/// (inputs.person_features.locator_probe, training/urgr_train/hand_stage.py locator_probe): that
+/// locator's features on locatorProbeImage(). The classifier reads a locator's features, and another
+/// locator's (retrained, or of another run) mean nothing to it even when their count matches.
+struct LocatorProbe {
+  std::vector<float> features;
+  double tolerance = 0;  // a feature fits within tolerance * max(1, max |recorded feature|)
+};
+
+/// The probe image of pattern "urgr_probe_v1": BGR 8-bit, pixel (x, y) channel c (0 = B) =
+/// (3x + 5y + 80c) mod 256; hand_stage.probe_image draws the same.
+cv::Mat locatorProbeImage(cv::Size size);
+
 /// models/hand_classifier.onnx: hand crop + the locator's features -> gesture logits.
 class HandClassifier {
  public:
@@ -99,6 +113,9 @@ class HandClassifier {
   /// Whether its fusion was chosen with the locator read on the person crop and its mirror image
   /// (hand_crop.locator_mirror_average; false when the sidecar predates the key).
   bool locatorMirrorAverage() const { return locator_mirror_average_; }
+  /// The locator it was fused for (inputs.person_features.locator_probe); empty for sidecars that
+  /// predate the probe (training/pair_hand_models.py adds it).
+  const std::optional<LocatorProbe>& locatorProbe() const { return locator_probe_; }
   int inputSize() const { return sidecar_.input.width; }
   int featureSize() const { return feature_size_; }
   const ModelSidecar& sidecar() const { return sidecar_; }
@@ -112,6 +129,7 @@ class HandClassifier {
   double side_over_box_height_ = 0;
   int centre_window_radius_ = 0;
   bool locator_mirror_average_ = false;
+  std::optional<LocatorProbe> locator_probe_;
 };
 
 /// How the hand stage reads the locator: as the classifier sidecar says (hand_crop.locator_mirror_average:
@@ -142,8 +160,9 @@ class HandStage {
  public:
   /// Loads both models. Throws urgr::Error naming the file(s) when one fails to load or they do not
   /// fit (the locator's feature count differs from the classifier's person_features size, the
-  /// classifier's centre window does not fit in the locator's grid, or the classifier asks for the
-  /// mirror read and the locator graph cannot run it).
+  /// classifier records another locator than this one (its locator probe), the classifier's centre
+  /// window does not fit in the locator's grid, or the classifier asks for the mirror read and the
+  /// locator graph cannot run it).
   HandStage(const std::string& locator_onnx, const std::string& classifier_onnx,
             MirrorRead mirror_read = MirrorRead::kAsModel);
 
@@ -161,7 +180,11 @@ class HandStage {
   /// The hand classifier on a located hand.
   GestureScores classify(const LocatedHand& hand);
 
-  /// One line for start-up logs: the files, grid, hand crop rule.
+  /// Whether the classifier's sidecar recorded its locator, and this one matched (false: a sidecar
+  /// without a locator probe, so the pair was not checked; a mismatch throws at construction).
+  bool pairChecked() const { return pair_checked_; }
+
+  /// One line for start-up logs: the files, grid, hand crop rule, whether the pair was checked.
   std::string describe() const;
 
   HandLocator& locator() { return locator_; }
@@ -171,6 +194,7 @@ class HandStage {
   HandLocator locator_;
   HandClassifier classifier_;
   bool mirror_read_ = false;
+  bool pair_checked_ = false;
 };
 
 }  // namespace urgr

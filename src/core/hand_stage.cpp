@@ -57,7 +57,45 @@ std::vector<float> values(const cv::Mat& tensor) {
   return std::vector<float>(p, p + tensor.total());
 }
 
+constexpr const char* kProbePattern = "urgr_probe_v1";
+
+LocatorProbe readLocatorProbe(const ModelSidecar& sidecar, const json& probe, int feature_size) {
+  const std::string where = "inputs.person_features.locator_probe.";
+  if (!probe.is_object()) fail(sidecar, "\"inputs.person_features.locator_probe\" must be an object");
+  const std::string pattern = requireText(sidecar, probe, "pattern", where);
+  if (pattern != kProbePattern) {
+    fail(sidecar, "\"" + where + "pattern\" \"" + pattern + "\" is not one this build draws (\"" + kProbePattern + "\")");
+  }
+  if (!probe.contains("tolerance") || !probe["tolerance"].is_number() || !(probe["tolerance"].get<double>() > 0.0) ||
+      !(probe["tolerance"].get<double>() < 1.0)) {
+    fail(sidecar, "\"" + where + "tolerance\" must be a number in (0, 1)");
+  }
+  LocatorProbe out;
+  out.tolerance = probe["tolerance"].get<double>();
+  if (!probe.contains("features") || !probe["features"].is_array() ||
+      probe["features"].size() != static_cast<std::size_t>(feature_size)) {
+    fail(sidecar, "\"" + where + "features\" must be " + std::to_string(feature_size) +
+                      " numbers (inputs.person_features.size)");
+  }
+  for (const json& v : probe["features"]) {
+    if (!v.is_number() || !std::isfinite(v.get<double>())) fail(sidecar, "\"" + where + "features\" must be finite numbers");
+    out.features.push_back(v.get<float>());
+  }
+  return out;
+}
+
 }  // namespace
+
+cv::Mat locatorProbeImage(cv::Size size) {
+  cv::Mat image(size, CV_8UC3);
+  for (int y = 0; y < size.height; ++y) {
+    auto* row = image.ptr<cv::Vec3b>(y);
+    for (int x = 0; x < size.width; ++x) {
+      for (int c = 0; c < 3; ++c) row[x][c] = static_cast<unsigned char>((3 * x + 5 * y + 80 * c) % 256);
+    }
+  }
+  return image;
+}
 
 HandLocator::HandLocator(const std::string& onnx_path)
     : sidecar_(ModelSidecar::load(ModelSidecar::pathFor(onnx_path))), net_(loadOnnxNet(onnx_path)) {
@@ -286,6 +324,9 @@ HandClassifier::HandClassifier(const std::string& onnx_path)
   }
   features_input_ = requireText(sidecar_, inputs["person_features"], "name", "inputs.person_features.");
   feature_size_ = positiveInt(sidecar_, inputs["person_features"], "size", "inputs.person_features.");
+  if (inputs["person_features"].contains("locator_probe")) {
+    locator_probe_ = readLocatorProbe(sidecar_, inputs["person_features"]["locator_probe"], feature_size_);
+  }
   rawScores(cv::Mat(inputSize(), inputSize(), CV_8UC3, cv::Scalar::all(127)),
             std::vector<float>(static_cast<std::size_t>(feature_size_), 0.0f));
 }
@@ -342,6 +383,27 @@ HandStage::HandStage(const std::string& locator_onnx, const std::string& classif
                 classifier_.sidecar().path + " takes " + std::to_string(classifier_.featureSize()) +
                 " person_features: export the two from one training run");
   }
+  if (const auto& probe = classifier_.locatorProbe()) {
+    // The classifier reads this locator's features: they must be the ones it was fused on.
+    const std::vector<float> features =
+        locator_.locate(locatorProbeImage(locator_.inputSize()), cv::Rect(cv::Point(0, 0), locator_.inputSize()), 0, false)
+            .features;
+    double largest = 1.0, difference = 0.0;
+    for (float v : probe->features) largest = std::max(largest, std::abs(static_cast<double>(v)));
+    for (std::size_t i = 0; i < features.size(); ++i) {
+      difference = std::max(difference, std::abs(static_cast<double>(features[i]) - probe->features[i]));
+    }
+    const double allowed = probe->tolerance * largest;
+    if (!(difference <= allowed)) {
+      std::ostringstream what;
+      what << "hand stage: the hand classifier " << classifier_.sidecar().path << " was fused for another hand locator than "
+           << locator_.sidecar().onnx_file << ": on its locator probe their features differ by " << difference
+           << " (allowed " << allowed << "); use the locator it was exported with, or fuse the classifier for this one "
+           << "(training/fuse_hand.py --locator ...) and export both";
+      throw Error(what.str());
+    }
+    pair_checked_ = true;
+  }
   if (2 * classifier_.centreWindowRadius() + 1 > locator_.grid()) {
     throw Error("hand stage: the hand classifier " + classifier_.sidecar().path + " takes centres of a window of radius " +
                 std::to_string(classifier_.centreWindowRadius()) + " cells, wider than the hand locator " +
@@ -391,7 +453,10 @@ std::string HandStage::describe() const {
                : std::string())
        << ") -> hand crop " << classifier_.sideOverBoxHeight() << " x box height -> hand classifier "
        << classifier_.sidecar().onnx_file << " (" << classifier_.inputSize() << " px, " << classifier_.featureSize()
-       << " person features)";
+       << " person features; "
+       << (pair_checked_ ? "fused for this locator (probe checked)"
+                         : "pair NOT checked: the classifier sidecar records no locator probe (training/pair_hand_models.py)")
+       << ")";
   return line.str();
 }
 

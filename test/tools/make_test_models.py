@@ -27,6 +27,7 @@ sys.path.insert(0, os.path.join(REPO, "training"))
 from urgr_train.export import build_sidecar, export_and_verify, sharpen_attention, write_sidecar  # noqa: E402
 from urgr_train.crop import crop_hand, crop_person, hand_rect  # noqa: E402
 from urgr_train.hand_dataset import heat_peak_point  # noqa: E402
+from urgr_train.hand_stage import locator_probe  # noqa: E402
 from urgr_train.hand_models import (DEFAULT_HAND_CLASSIFIER, DEFAULT_HAND_LOCATOR, DEFAULT_HAND_SIDE,  # noqa: E402
                                     build_hand_classifier, build_hand_locator)
 from urgr_train.models import DEFAULT_GVIT, DEFAULT_HQNET, build_classifier, build_hqnet  # noqa: E402
@@ -194,7 +195,9 @@ def make_hand_stage(out_dir, fixture_dir, seed, size, default_architecture, desc
                                 provenance={"exported_by": "test/tools/make_test_models.py",
                                             "opencv_max_abs_diff": report["opencv_max_abs_diff"]},
                                 grid=getattr(model, "grid", None), feature_size=model.feature_size,
-                                side_over_box_height=DEFAULT_HAND_SIDE, centre_window_radius=TEST_CENTRE_WINDOW)
+                                side_over_box_height=DEFAULT_HAND_SIDE, centre_window_radius=TEST_CENTRE_WINDOW,
+                                # the classifier records the locator it goes with, as export_onnx.py writes it
+                                locator_probe=locator_probe(models["hand_locator"]) if kind == "hand_classifier" else None)
         write_sidecar(os.path.join(out_dir, f"{name}.json"), sidecar)
         written.append(onnx_path)
         features = model.feature_size

@@ -491,12 +491,66 @@ class FuseHandCommandTest(unittest.TestCase):
         self.assertEqual(from_onnx["accuracy"], classification["accuracy"])
         self.assertEqual(from_onnx["confusion"], classification["confusion"])
         self.assertIs(from_onnx["locator_mirror_average"], True)
+        self.check_the_pair_is_recorded(folder, data, cache, out, locator_path, os.path.join(runs, "mirror", "best.pt"))
         # A net whose hand head is not one linear layer (sum fusion) cannot be fused.
         train_hand.main(hand_args + ["--out", os.path.join(runs, "sum"), "--fusion", "sum"] + common)
         with self.assertRaises(SystemExit) as refused:
             fuse_hand.main(["--hand", os.path.join(runs, "sum", "best.pt"), "--locator", locator_path, "--data", data,
                             "--cache", cache, "--out", os.path.join(runs, "bad")])
         self.assertIn("single linear hand-only head", str(refused.exception))
+
+
+    def check_the_pair_is_recorded(self, folder, data, cache, out, locator_path, fused_path):
+        """The classifier records the locator it was fused for (hand_stage.locator_probe), the export
+        puts it where urgr::HandStage checks it, and evaluate.py / pair_hand_models.py refuse another
+        locator with the same feature count."""
+        import evaluate
+        import pair_hand_models
+        from urgr_train.hand_stage import check_locator_pair, load_hand_checkpoint, locator_probe
+        locator, _ = load_hand_checkpoint(locator_path, "hand_locator")
+        _, fused_state = load_hand_checkpoint(fused_path, "hand_classifier")
+        self.assertEqual(fused_state["locator"]["probe"], locator_probe(locator))
+        with open(os.path.join(out, "hand_classifier.json")) as f:
+            sidecar = json.load(f)
+        self.assertEqual(sidecar["inputs"]["person_features"]["locator_probe"], locator_probe(locator))
+        self.assertNotIn("probe", sidecar["training"]["locator"], "written once, where the runtime reads it")
+        # The exported locator (OpenCV-checked, read back through onnx_import) passes its own probe.
+        exported, _ = load_hand_checkpoint(os.path.join(out, "hand_locator.onnx"), "hand_locator")
+        _, imported_state = load_hand_checkpoint(os.path.join(out, "hand_classifier.onnx"), "hand_classifier")
+        self.assertTrue(check_locator_pair(exported, imported_state, "exported", "classifier"))
+        # Another locator of the same architecture and feature count is refused, here and by evaluate.py.
+        torch.manual_seed(123)
+        config = {"image_size": 32, "stem_channels": [4, 8], "deep_channels": [8, 8]}  # the locator's, above
+        other_path = os.path.join(folder, "other_locator.pt")
+        torch.save({"task": "hand_locator", "config": config, "model": build_hand_locator(**config).state_dict()},
+                   other_path)
+        with self.assertRaises(SystemExit) as refused:
+            evaluate.main(["--data", data, "--split", "val", "--cache", cache, "--workers", "0",
+                           "--hand-locator", other_path, "--hand-classifier", fused_path])
+        self.assertIn("fused for another hand locator", str(refused.exception))
+        # pair_hand_models.py: adds the probe to a sidecar that lacks it, then leaves it alone; refuses
+        # a sidecar that records another locator.
+        del sidecar["inputs"]["person_features"]["locator_probe"]
+        with open(os.path.join(out, "hand_classifier.json"), "w") as f:
+            json.dump(sidecar, f)
+        pair = ["--locator", os.path.join(out, "hand_locator.onnx"), "--classifier", os.path.join(out, "hand_classifier.onnx")]
+        pair_hand_models.main(pair)
+        with open(os.path.join(out, "hand_classifier.json")) as f:
+            restamped = json.load(f)["inputs"]["person_features"]["locator_probe"]
+        self.assertLessEqual(max(abs(a - b) for a, b in zip(restamped["features"], locator_probe(locator)["features"])), 1e-4)
+        def sidecar_text():
+            with open(os.path.join(out, "hand_classifier.json")) as f:
+                return f.read()
+        before = sidecar_text()
+        pair_hand_models.main(pair)
+        self.assertEqual(sidecar_text(), before, "a fitting probe is kept")
+        restamped["features"] = [v + 1.0 for v in restamped["features"]]
+        sidecar["inputs"]["person_features"]["locator_probe"] = restamped
+        with open(os.path.join(out, "hand_classifier.json"), "w") as f:
+            json.dump(sidecar, f)
+        with self.assertRaises(SystemExit) as refused:
+            pair_hand_models.main(pair)
+        self.assertIn("already records another locator", str(refused.exception))
 
 
 class SrFrontTrainingTest(unittest.TestCase):

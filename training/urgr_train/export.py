@@ -140,10 +140,11 @@ def hand_crop_block(side_over_box_height, window_radius=0, mirror_average=False)
 
 def build_sidecar(model_name, onnx_file, onnx_path, kind, size, config, training=None, metrics=None,
                   provenance=None, crop_a=6.5, grid=None, feature_size=None, side_over_box_height=None,
-                  centre_window_radius=0, locator_mirror_average=False):
+                  centre_window_radius=0, locator_mirror_average=False, locator_probe=None):
     """The urgr-model-sidecar (version 1) for an exported model; see training/README.md. The hand
     locator needs `grid` and `feature_size`, the hand classifier `feature_size` and
-    `side_over_box_height` (and `centre_window_radius`, 0 = the arg-max cell)."""
+    `side_over_box_height` (and `centre_window_radius`, 0 = the arg-max cell; `locator_probe`,
+    hand_stage.locator_probe of the locator it was fused for: the runtime then refuses another)."""
     from . import preprocess
     normalisation = {"color_order": preprocess.COLOR_ORDER, "layout": "NCHW", "scale": preprocess.SCALE,
                      "mean": [preprocess.MEAN] * 3, "std": [preprocess.STD] * 3}
@@ -174,6 +175,11 @@ def build_sidecar(model_name, onnx_file, onnx_path, kind, size, config, training
         sidecar["hand_crop"] = hand_crop_block(side_over_box_height, centre_window_radius, locator_mirror_average)
         sidecar["inputs"] = {"person_features": {"name": HAND_CLASSIFIER_INPUTS[1], "size": feature_size,
                                                  "source": "the hand locator's features output, unchanged"}}
+        if locator_probe is not None:
+            if len(locator_probe.get("features", [])) != feature_size:
+                raise ValueError(f"{model_name}: the locator probe has {len(locator_probe.get('features', []))} "
+                                 f"features, the classifier takes {feature_size}")
+            sidecar["inputs"]["person_features"]["locator_probe"] = locator_probe
         sidecar["output"] = {"names": [CLASSIFIER_OUTPUT], "kind": "class_logits", "softmax": "outside the graph"}
         sidecar["classes"] = list(GESTURES)
     elif kind == "hqnet":
@@ -380,6 +386,8 @@ def export_and_verify(model, kind, name, onnx_path, size, tolerance=1e-4, min_se
 
 
 def write_sidecar(path, sidecar):
-    with open(path, "w", encoding="utf-8") as f:
+    staged = path + ".tmp"
+    with open(staged, "w", encoding="utf-8") as f:
         json.dump(sidecar, f, indent=2)
         f.write("\n")
+    os.replace(staged, path)  # a half-written sidecar never replaces a good one

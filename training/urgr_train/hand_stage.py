@@ -2,6 +2,7 @@
 arg-max cell -> hand crop of the frame -> classifier. Shared by train_hand.py and evaluate.py."""
 import math
 
+import numpy as np
 import torch
 import torch.nn.functional as F
 
@@ -10,6 +11,7 @@ from .engine import load_checkpoint, validation_loader
 from .hand_dataset import HandClassifierDataset, HandLocatorDataset, hand_centre, heat_peak_point, mirror_heatmap
 from .hand_models import build_hand_classifier, build_hand_locator
 from .onnx_import import checkpoint_from_onnx, is_onnx
+from .preprocess import to_tensor
 
 # A located hand counts as found when its centre is within this fraction of the hand crop's side of
 # the labelled centre: the hand (0.08-0.15 x box height) then lies wholly inside the 0.28 crop.
@@ -28,6 +30,59 @@ def load_hand_checkpoint(path, task):
     net = build(**state["config"])
     net.load_state_dict(state["model"])
     return net.eval(), state
+
+
+# The check that a hand classifier runs with the locator it was fused for (it reads that locator's
+# features, and another locator's mean nothing to it though their count may match): the classifier's
+# sidecar records the locator's features on a probe image that both sides can draw, and urgr::HandStage
+# refuses a locator whose features on it differ (urgr_train and C++: the same pattern and rule).
+PROBE_PATTERN = "urgr_probe_v1"
+PROBE_RULE = ("BGR 8-bit image at the locator's input size, pixel (x, y) channel c (0 = B, 1 = G, 2 = R) = "
+              "(3x + 5y + 80c) mod 256; the locator read once (no mirror read); the pair fits when every "
+              "feature is within tolerance x max(1, max |recorded feature|) of the recorded one")
+# Export and OpenCV agree within ~1e-5 on these nets; two locators (even one fine-tuned from the
+# other) differ by far more.
+PROBE_TOLERANCE = 1e-3
+
+
+def probe_image(size):
+    """The PROBE_PATTERN image, size x size x 3 uint8 BGR."""
+    y, x, c = np.meshgrid(np.arange(size), np.arange(size), np.arange(3), indexing="ij")
+    return ((3 * x + 5 * y + 80 * c) % 256).astype(np.uint8)
+
+
+@torch.no_grad()
+def locator_probe(locator):
+    """The sidecar block `inputs.person_features.locator_probe` for a classifier fused for `locator`."""
+    features = locator.eval()(to_tensor(probe_image(locator.image_size))[None])[2][0]
+    return {"pattern": PROBE_PATTERN, "rule": PROBE_RULE, "tolerance": PROBE_TOLERANCE,
+            "features": [float(f"{v:.7g}") for v in features.tolist()]}
+
+
+def probe_difference(locator, probe):
+    """(max |feature - recorded|, the allowed difference) of `locator` on a recorded probe."""
+    if probe.get("pattern") != PROBE_PATTERN:
+        raise SystemExit(f"locator probe: unknown pattern {probe.get('pattern')!r} (this code draws {PROBE_PATTERN!r})")
+    recorded = torch.tensor(probe["features"], dtype=torch.float64)
+    now = torch.tensor(locator_probe(locator)["features"], dtype=torch.float64)
+    if now.shape != recorded.shape:
+        return math.inf, 0.0
+    allowed = probe["tolerance"] * max(1.0, recorded.abs().max().item())
+    return (now - recorded).abs().max().item(), allowed
+
+
+def check_locator_pair(locator, classifier_state, locator_path, classifier_path):
+    """Refuses (SystemExit) a locator whose features on the classifier's recorded probe differ from
+    those it was fused for. Returns False (nothing checked) for classifiers that predate the probe."""
+    probe = (classifier_state.get("locator") or {}).get("probe")
+    if probe is None:
+        return False
+    difference, allowed = probe_difference(locator, probe)
+    if not difference <= allowed:
+        raise SystemExit(f"{classifier_path} was fused for another hand locator than {locator_path}: on the probe "
+                         f"image their features differ by {difference:.3g} (allowed {allowed:.3g}); fuse the "
+                         f"classifier for this locator (fuse_hand.py --locator {locator_path})")
+    return True
 
 
 @torch.no_grad()

@@ -190,7 +190,10 @@ def checkpoint_from_onnx(onnx_path, task):
         state["hand_crop"] = sidecar["hand_crop"]
         for key in ("locator", "late_fusion"):
             if training.get(key):
-                state[key] = training[key]
+                state[key] = dict(training[key])
+        probe = ((sidecar.get("inputs") or {}).get("person_features") or {}).get("locator_probe")
+        if probe is not None:  # where the export put it (the runtime's check); back with the locator
+            state["locator"] = dict(state.get("locator") or {}, probe=probe)
     return net, state
 
 
