@@ -54,7 +54,9 @@ def probe_image(size):
 @torch.no_grad()
 def locator_probe(locator):
     """The sidecar block `inputs.person_features.locator_probe` for a classifier fused for `locator`."""
+    was_training = locator.training
     features = locator.eval()(to_tensor(probe_image(locator.image_size))[None])[2][0]
+    locator.train(was_training)  # eval-mode features (BatchNorm statistics), the caller's mode kept
     return {"pattern": PROBE_PATTERN, "rule": PROBE_RULE, "tolerance": PROBE_TOLERANCE,
             "features": [float(f"{v:.7g}") for v in features.tolist()]}
 
