@@ -13,7 +13,7 @@
 # /work/data/synth --dst /work/data/clutter --split val).
 # Session 11's hand25 / hand26 are hand23 / hand24 with SEED=1 (weights' sample order and
 # augmentation), THREADS=1 each side by side: more ingredients for soup_locator.py.
-# hand28 (prepared in session 11, not yet run) is the run that would settle whether clutter helps: the
+# hand28 (prepared in session 11, run in session 12: test 76.4%, as shipped; training/README.md) settles whether clutter helps: the
 # shipped locator's recipe from scratch (hand14: 16 epochs, cosine from lr 0.002, 200 warm-up steps) on
 # 50,000 clutter records (seed 1002, --clutter-fraction 0.7; session 11 generated them), INIT empty:
 #   INIT= EPOCHS=16 LR=0.002 WARMUP=200 D=/work/data/clutter R=/work/runs/hand28 hand23.sh
