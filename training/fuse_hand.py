@@ -26,7 +26,7 @@ sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 from urgr_train import GESTURES, engine  # noqa: E402
 from urgr_train.hand_dataset import HandLocatorDataset, window_radius_of  # noqa: E402
 from urgr_train.hand_models import build_hand_classifier  # noqa: E402
-from urgr_train.hand_stage import classifier_dataset, load_hand_checkpoint, locator_probe  # noqa: E402
+from urgr_train.hand_stage import classifier_dataset, load_hand_checkpoint, locator_record  # noqa: E402
 from urgr_train.sr import build_front, dataset_description, trained_front  # noqa: E402
 
 
@@ -117,9 +117,7 @@ def main(argv=None):
         path, model=model.state_dict(), task="hand_classifier", kind="hand_classifier", config=config,
         classes=list(GESTURES), hand_crop=hand_crop, epoch=0, step=0, val=record, best=record,
         args=dict(hand_state.get("args") or {}, crop_a=args.crop_a),
-        locator={"checkpoint": os.path.abspath(args.locator), "epoch": loc_state.get("epoch"),
-                 "val": loc_state.get("val"), "config": loc_state["config"], "sr_front": trained_front(loc_state),
-                 "probe": locator_probe(locator)},
+        locator=locator_record(locator, loc_state, args.locator),
         late_fusion={"hand_checkpoint": os.path.abspath(args.hand), "hand_epoch": hand_state.get("epoch"),
                      "weight": best_w, "val_accuracy_by_weight": {str(w): s for w, s in scores.items()},
                      "chosen_on": args.val_split},

@@ -25,7 +25,7 @@ from urgr_train.export import hand_crop_block  # noqa: E402
 from urgr_train.hand_dataset import HandLocatorDataset  # noqa: E402
 from urgr_train.hand_models import (DEFAULT_HAND_CLASSIFIER as DC, DEFAULT_HAND_LOCATOR as DL,  # noqa: E402
                                     DEFAULT_HAND_SIDE, FUSIONS, build_hand_classifier, build_hand_locator)
-from urgr_train.hand_stage import (HIT_RADIUS, classifier_dataset, load_hand_checkpoint, locator_probe,  # noqa: E402
+from urgr_train.hand_stage import (HIT_RADIUS, classifier_dataset, load_hand_checkpoint, locator_record,  # noqa: E402
                                    locator_scores, probe_difference)
 from urgr_train.onnx_import import calibrate_batchnorm  # noqa: E402
 from urgr_train.sr import DEFAULT_SR_MAX_DIAG, SR_MODES, build_front, dataset_description, trained_front  # noqa: E402
@@ -219,9 +219,7 @@ def train_classifier(args, ctx):
 
     meta = {"task": "hand_classifier", "kind": "hand_classifier", "config": cfg, "classes": list(GESTURES),
             "hand_crop": hand_crop_block(args.hand_side, args.centre_window, args.mirror_average),
-            "locator": {"checkpoint": os.path.abspath(args.locator), "epoch": loc_state.get("epoch"),
-                        "val": loc_state.get("val"), "config": loc_state["config"],
-                        "sr_front": trained_front(loc_state), "probe": locator_probe(locator)},
+            "locator": locator_record(locator, loc_state, args.locator),
             "data": dataset_description(args.data, len(train_set), len(val_set))}
     return engine.fit(args, ctx, model, train_set, step_loss, validate, meta, higher_is_better=True)
 

@@ -1,6 +1,7 @@
 """The hand stage end to end in PyTorch, as the runtime runs it: locator on the person crop ->
 arg-max cell -> hand crop of the frame -> classifier. Shared by train_hand.py and evaluate.py."""
 import math
+import os
 
 import numpy as np
 import torch
@@ -12,6 +13,7 @@ from .hand_dataset import HandClassifierDataset, HandLocatorDataset, hand_centre
 from .hand_models import build_hand_classifier, build_hand_locator
 from .onnx_import import checkpoint_from_onnx, is_onnx
 from .preprocess import to_tensor
+from .sr import trained_front
 
 # A located hand counts as found when its centre is within this fraction of the hand crop's side of
 # the labelled centre: the hand (0.08-0.15 x box height) then lies wholly inside the 0.28 crop.
@@ -71,6 +73,14 @@ def probe_difference(locator, probe):
         return math.inf, 0.0
     allowed = probe["tolerance"] * max(1.0, recorded.abs().max().item())
     return (now - recorded).abs().max().item(), allowed
+
+
+def locator_record(locator, locator_state, locator_path):
+    """The `locator` block of a hand classifier checkpoint: which locator's features it was trained
+    or fused on (export_onnx.py writes it to the sidecar, the probe where the runtime checks it)."""
+    return {"checkpoint": os.path.abspath(locator_path), "epoch": locator_state.get("epoch"),
+            "val": locator_state.get("val"), "config": locator_state["config"],
+            "sr_front": trained_front(locator_state), "probe": locator_probe(locator)}
 
 
 def check_locator_pair(locator, classifier_state, locator_path, classifier_path):

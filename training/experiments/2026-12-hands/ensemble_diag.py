@@ -16,16 +16,15 @@ import torch
 
 sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", ".."))
 from urgr_train import GESTURES  # noqa: E402
+from urgr_train.dataset import DISTANCE_BINS, distance_bin  # noqa: E402
 from urgr_train.hand_dataset import HandLocatorDataset  # noqa: E402
 from urgr_train.hand_stage import load_hand_checkpoint, locate  # noqa: E402
 
-BINS = [(2, 5), (5, 10), (10, 15), (15, 20), (20, 25), (25, 28)]
-
-
 def per_bin(correct, distances):
+    bins = [distance_bin(d) for d in distances]
     cells = []
-    for lo, hi in BINS:
-        inside = [c for c, d in zip(correct, distances) if lo <= d < hi or (hi == 28 and d == hi)]
+    for low, high in DISTANCE_BINS:
+        inside = [c for c, b in zip(correct, bins) if b == f"{low}-{high}"]
         cells.append(f"{100 * sum(inside) / max(1, len(inside)):.1f}")
     return " / ".join(cells)
 
@@ -50,7 +49,7 @@ def main():
     distances = [r["distance_m"] for r in dataset.records]
     first = (probabilities[0].argmax(1) == labels).tolist()
     print(f"{args.split}: {len(labels)} samples; accuracy overall, then per bin "
-          + " / ".join(f"{lo}-{hi}" for lo, hi in BINS) + " m")
+          + " / ".join(f"{lo}-{hi}" for lo, hi in DISTANCE_BINS) + " m")
     for path, prob in zip(args.locators, probabilities):
         correct = (prob.argmax(1) == labels).tolist()
         print(f"  {path}: {100 * sum(correct) / len(correct):.2f}%  ({per_bin(correct, distances)})")

@@ -16,7 +16,7 @@ import torch
 sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", ".."))
 import fuse_hand  # noqa: E402
 from urgr_train import GESTURES  # noqa: E402
-from urgr_train.dataset import DISTANCE_BINS  # noqa: E402
+from urgr_train.dataset import DISTANCE_BINS, distance_bin  # noqa: E402
 from urgr_train.hand_dataset import HandClassifierDataset, hand_centre  # noqa: E402
 from urgr_train.hand_stage import classifier_dataset, load_hand_checkpoint  # noqa: E402
 
@@ -43,14 +43,14 @@ def main():
             centres[i] = true
     labelled_set = HandClassifierDataset(args.data, "val", net.image_size, side, (centres, located[1]), a=6.5,
                                          records=located_set.records, cache_dir=args.cache)
-    distances = np.array([r["distance_m"] for r in located_set.records])
+    bins = np.array([distance_bin(r["distance_m"]) for r in located_set.records])
     saved = {}
     for name, dataset in (("located", located_set), ("labelled", labelled_set)):
         _, hand, labels = fuse_hand.val_logits(net, dataset)
         saved[name] = hand
         cells = []
         for low, high in DISTANCE_BINS:
-            inside = torch.tensor((distances >= low) & (distances < high)) & torch.isin(labels, torch.tensor(HAND_SHAPES))
+            inside = torch.tensor(bins == f"{low}-{high}") & torch.isin(labels, torch.tensor(HAND_SHAPES))
             truth = torch.tensor([HAND_SHAPES.index(x) for x in labels[inside].tolist()])
             cells.append(f"{low}-{high}:{(hand[inside][:, HAND_SHAPES].argmax(1) == truth).float().mean().item():.3f}")
         print(name, "six-way", round((hand.argmax(1) == labels).float().mean().item(), 3), "4-way", " ".join(cells))
