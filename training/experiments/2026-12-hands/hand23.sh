@@ -18,10 +18,14 @@
 # 50,000 clutter records (seed 1002, --clutter-fraction 0.7; session 11 generated them), INIT empty:
 #   INIT= EPOCHS=16 LR=0.002 WARMUP=200 D=/work/data/clutter R=/work/runs/hand28 hand23.sh
 #   (estimated ~7 min an epoch on 2 quiet threads: 1563 steps at the ~0.26 s of session 10)
+# hand30 (session 13): hand28 with the deep stages 1.5x wider (DEEP=256,384: 2.1x the parameters,
+# ~1.25x the step time; the shipped locator's train-split guess is 82.7% against 80.35% on val, so it
+# underfits): INIT= EPOCHS=16 LR=0.002 WARMUP=200 DEEP=256,384 D=/work/data/clutter R=/work/runs/hand30
 set -e
 cd /work/main
 D=${D:-/work/data/synth} C=${C:-/work/data/cache} R=${R:-/work/runs/hand23}
 EPOCHS=${EPOCHS:-4} LR=${LR:-0.0005} SEED=${SEED:-0} THREADS=${THREADS:-2} WARMUP=${WARMUP:-100}
+STEM=${STEM:-48,96} DEEP=${DEEP:-160,256}  # the shipped locator's widths
 INIT=${INIT-models/hand_locator.onnx}  # empty: from scratch
 INIT_ARGS=(); [[ -n $INIT ]] && INIT_ARGS=(--init-from "$INIT")
 PY=/usr/bin/python3
@@ -29,7 +33,7 @@ stage() { echo "=== $(date -u +%H:%M:%S) $*"; }
 RESUME=(); [[ -f $R/locator/last.pt ]] && RESUME=(--resume $R/locator/last.pt)
 stage "train the locator (init: ${INIT:-none})"
 [[ -f $R/locator/done ]] || { $PY training/train_hand.py --stage locator --data $D --cache $C --out $R/locator \
-  --stem-channels 48,96 --deep-channels 160,256 "${INIT_ARGS[@]}" \
+  --stem-channels $STEM --deep-channels $DEEP "${INIT_ARGS[@]}" \
   --epochs $EPOCHS --lr $LR --warmup-steps $WARMUP --no-progress --workers 0 --threads $THREADS --seed $SEED "${RESUME[@]}" \
   && touch $R/locator/done; }
 for L in best last; do

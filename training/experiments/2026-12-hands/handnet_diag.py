@@ -39,7 +39,9 @@ def main():
     centres = located[0].numpy().copy()
     for i, record in enumerate(located_set.records):
         true = hand_centre(record)
-        if true is not None:
+        # A labelled hand past the frame's edge (an arm the frame cuts) keeps the located centre, as
+        # training does: a tight crop around it would lie wholly outside the frame.
+        if true is not None and 0 <= true[0] < record["camera"]["width"] and 0 <= true[1] < record["camera"]["height"]:
             centres[i] = true
     labelled_set = HandClassifierDataset(args.data, "val", net.image_size, side, (centres, located[1]), a=6.5,
                                          records=located_set.records, cache_dir=args.cache)
