@@ -19,8 +19,8 @@
 #   INIT= EPOCHS=16 LR=0.002 WARMUP=200 D=/work/data/clutter R=/work/runs/hand28 hand23.sh
 #   (estimated ~7 min an epoch on 2 quiet threads: 1563 steps at the ~0.26 s of session 10)
 # hand30 (session 13): hand28 with the deep stages 1.5x wider (DEEP=256,384: 2.1x the parameters,
-# ~1.25x the step time; the shipped locator's train-split guess is 82.7% against 80.35% on val, so it
-# underfits): INIT= EPOCHS=16 LR=0.002 WARMUP=200 DEEP=256,384 D=/work/data/clutter R=/work/runs/hand30
+# ~1.25x the step time; hand28 guesses only 85% of its own train records right, fit_diag.py):
+#   INIT= EPOCHS=16 LR=0.002 WARMUP=200 DEEP=256,384 D=/work/data/clutter R=/work/runs/hand30
 set -e
 cd /work/main
 D=${D:-/work/data/synth} C=${C:-/work/data/cache} R=${R:-/work/runs/hand23}
