@@ -8,7 +8,6 @@ guess: the hand crop is left out (it adds 0.35 points on val to the shipped loca
 N locators costs N locators at run time.
 Usage: ensemble_diag.py DATA CACHE LOCATOR [LOCATOR ...] [--split val]"""
 import argparse
-import math
 import os
 import sys
 
@@ -16,18 +15,9 @@ import torch
 
 sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", ".."))
 from urgr_train import GESTURES  # noqa: E402
-from urgr_train.dataset import DISTANCE_BINS, distance_bin  # noqa: E402
 from urgr_train.hand_dataset import HandLocatorDataset  # noqa: E402
 from urgr_train.hand_stage import load_hand_checkpoint, locate  # noqa: E402
-
-def per_bin(correct, distances):
-    bins = [distance_bin(d) for d in distances]
-    cells = []
-    for low, high in DISTANCE_BINS:
-        inside = [c for c, b in zip(correct, bins) if b == f"{low}-{high}"]
-        cells.append(f"{100 * sum(inside) / max(1, len(inside)):.1f}")
-    return " / ".join(cells)
-
+from diag_common import BIN_HEADER, paired, per_bin  # noqa: E402
 
 def main():
     p = argparse.ArgumentParser()
@@ -49,17 +39,13 @@ def main():
     distances = [r["distance_m"] for r in dataset.records]
     first = (probabilities[0].argmax(1) == labels).tolist()
     print(f"{args.split}: {len(labels)} samples; accuracy overall, then per bin "
-          + " / ".join(f"{lo}-{hi}" for lo, hi in DISTANCE_BINS) + " m")
+          + BIN_HEADER)
     for path, prob in zip(args.locators, probabilities):
         correct = (prob.argmax(1) == labels).tolist()
         print(f"  {path}: {100 * sum(correct) / len(correct):.2f}%  ({per_bin(correct, distances)})")
     ensemble = (torch.stack(probabilities).mean(0).argmax(1) == labels).tolist()
-    gained = sum(e and not f for e, f in zip(ensemble, first))
-    lost = sum(f and not e for e, f in zip(ensemble, first))
-    # Paired sign test: under no difference, gained ~ Binomial(gained + lost, 1/2).
-    z = (gained - lost) / math.sqrt(gained + lost) if gained + lost else 0.0
     print(f"  ensemble (mean probability): {100 * sum(ensemble) / len(ensemble):.2f}%  "
-          f"({per_bin(ensemble, distances)}); against the first: +{gained} / -{lost} samples ({z:.1f} SE)")
+          f"({per_bin(ensemble, distances)}); against the first: {paired(ensemble, first)}")
 
 
 if __name__ == "__main__":

@@ -14,9 +14,10 @@ import torch.nn.functional as F
 
 sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", ".."))
 from urgr_train import GESTURES  # noqa: E402
-from urgr_train.dataset import DISTANCE_BINS, distance_bin, read_labels, select_split  # noqa: E402
+from urgr_train.dataset import read_labels, select_split  # noqa: E402
 from urgr_train.hand_dataset import HandLocatorDataset  # noqa: E402
 from urgr_train.hand_stage import load_hand_checkpoint, locate  # noqa: E402
+from diag_common import BIN_HEADER, per_bin  # noqa: E402
 
 
 def scores(net, folder, split, records, cache):
@@ -25,13 +26,9 @@ def scores(net, folder, split, records, cache):
         logits = locate(net, dataset, mirror_average=True)[3]
     labels = torch.tensor([GESTURES.index(r["gesture"]) for r in dataset.records])
     correct = (logits.argmax(1) == labels).tolist()
-    bins = [distance_bin(r["distance_m"]) for r in dataset.records]
-    cells = []
-    for low, high in DISTANCE_BINS:
-        inside = [c for c, b in zip(correct, bins) if b == f"{low}-{high}"]
-        cells.append(f"{100 * sum(inside) / max(1, len(inside)):.1f}")
+    cells = per_bin(correct, [r["distance_m"] for r in dataset.records])
     return (f"{split} ({len(correct)} records): {100 * sum(correct) / len(correct):.2f}% "
-            f"(cross-entropy {F.cross_entropy(logits, labels).item():.3f}; {' / '.join(cells)})")
+            f"(cross-entropy {F.cross_entropy(logits, labels).item():.3f}; {cells})")
 
 
 def main():
@@ -47,7 +44,7 @@ def main():
     net, _ = load_hand_checkpoint(args.locator, "hand_locator")
     net.eval()
     train = select_split(read_labels(args.data), "train")[:args.count]
-    print(f"{args.locator}: guess, then per bin " + " / ".join(f"{lo}-{hi}" for lo, hi in DISTANCE_BINS) + " m")
+    print(f"{args.locator}: guess, then per bin {BIN_HEADER}")
     print("  " + scores(net, args.data, "train", train, args.cache))
     val_data = args.val_data or args.data
     print("  " + scores(net, val_data, "val", select_split(read_labels(val_data), "val"), args.cache))

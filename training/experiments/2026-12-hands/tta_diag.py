@@ -10,7 +10,6 @@ paired count of samples the mean gets right that the plain view misses and the o
 Only the guess: the hand crop is left out. Each view costs one more mirror-read locator run per frame.
 Usage: tta_diag.py DATA CACHE LOCATOR [--split val] [--views 1,0,0 0.95,0,0 ...]"""
 import argparse
-import math
 import os
 import sys
 
@@ -18,9 +17,9 @@ import torch
 
 sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", ".."))
 from urgr_train import GESTURES  # noqa: E402
-from urgr_train.dataset import DISTANCE_BINS, distance_bin  # noqa: E402
 from urgr_train.hand_dataset import HandLocatorDataset  # noqa: E402
 from urgr_train.hand_stage import load_hand_checkpoint, locate  # noqa: E402
+from diag_common import BIN_HEADER, paired, per_bin  # noqa: E402
 
 DEFAULT_VIEWS = ["1,0,0", "0.95,0,0", "1.05,0,0", "1,-0.03,0", "1,0.03,0", "1,0,-0.03", "1,0,0.03"]
 
@@ -49,23 +48,6 @@ class ViewDataset(HandLocatorDataset):
             record["person_box"] = saved
 
 
-def per_bin(correct, distances):
-    bins = [distance_bin(d) for d in distances]
-    cells = []
-    for low, high in DISTANCE_BINS:
-        inside = [c for c, b in zip(correct, bins) if b == f"{low}-{high}"]
-        cells.append(f"{100 * sum(inside) / max(1, len(inside)):.1f}")
-    return " / ".join(cells)
-
-
-def paired(better, base):
-    gained = sum(b and not a for b, a in zip(better, base))
-    lost = sum(a and not b for b, a in zip(better, base))
-    # Paired sign test: under no difference, gained ~ Binomial(gained + lost, 1/2).
-    z = (gained - lost) / math.sqrt(gained + lost) if gained + lost else 0.0
-    return f"+{gained} / -{lost} samples ({z:.1f} SE)"
-
-
 def main():
     p = argparse.ArgumentParser()
     p.add_argument("data")
@@ -88,7 +70,7 @@ def main():
     distances = [r["distance_m"] for r in dataset.records]
     base = (logits[0].argmax(1) == labels).tolist()
     print(f"{args.split}: {len(labels)} samples, {args.locator}; accuracy overall, then per bin "
-          + " / ".join(f"{lo}-{hi}" for lo, hi in DISTANCE_BINS) + " m")
+          + BIN_HEADER)
     for view, out in zip(views, logits):
         correct = (out.argmax(1) == labels).tolist()
         print(f"  view scale {view[0]:g} dx {view[1]:+g} dy {view[2]:+g}: {100 * sum(correct) / len(correct):.2f}%"
