@@ -24,7 +24,7 @@ from urgr_train import GESTURES, engine  # noqa: E402
 from urgr_train.export import hand_crop_block  # noqa: E402
 from urgr_train.hand_dataset import HandLocatorDataset  # noqa: E402
 from urgr_train.hand_models import (DEFAULT_HAND_CLASSIFIER as DC, DEFAULT_HAND_LOCATOR as DL,  # noqa: E402
-                                    DEFAULT_HAND_SIDE, FUSIONS, build_hand_classifier, build_hand_locator)
+                                    DEFAULT_HAND_SIDE, FUSIONS, POOLS, build_hand_classifier, build_hand_locator)
 from urgr_train.hand_stage import (HIT_RADIUS, classifier_dataset, load_hand_checkpoint, locator_record,  # noqa: E402
                                    locator_scores, probe_difference)
 from urgr_train.onnx_import import calibrate_batchnorm  # noqa: E402
@@ -52,6 +52,8 @@ def parse_args(argv=None):
     h.add_argument("--deep-channels", type=engine.int_list, default=DL["deep_channels"], help="locator: to the features")
     h.add_argument("--hand-size", type=int, default=DC["image_size"], help="classifier input (hand crop) size")
     h.add_argument("--hand-channels", type=engine.int_list, default=DC["channels"], help="classifier trunk")
+    h.add_argument("--hand-pool", choices=POOLS, default="mean",
+                   help="classifier: how the trunk's cells are pooled (attention: softmax-weighted by a 1x1 conv)")
     h.add_argument("--hidden", type=int, default=DC["hidden"], help="classifier head width")
     h.add_argument("--dropout", type=float, default=DC["dropout"], help="classifier head dropout")
     h.add_argument("--hand-side", type=float, default=DEFAULT_HAND_SIDE, help="hand crop side / person box height")
@@ -172,7 +174,8 @@ def train_locator(args, ctx):
 def train_classifier(args, ctx):
     locator, loc_state = load_hand_checkpoint(args.locator, "hand_locator")
     cfg = {"image_size": args.hand_size, "channels": list(args.hand_channels), "features": locator.feature_size,
-           "hidden": args.hidden, "dropout": args.dropout, "aux_head": args.aux_weight > 0, "fusion": args.fusion}
+           "hidden": args.hidden, "dropout": args.dropout, "aux_head": args.aux_weight > 0, "fusion": args.fusion,
+           "pool": args.hand_pool}
     model = build_hand_classifier(**cfg)
     start = warm_start(model, args.init_from, "hand_classifier", cfg)
     # A warm start keeps its person head only when it was trained on this locator's features; on

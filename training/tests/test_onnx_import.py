@@ -40,9 +40,9 @@ class OnnxImportTest(unittest.TestCase):
         self.addCleanup(shutil.rmtree, self.dir, ignore_errors=True)
         torch.manual_seed(0)
 
-    def export(self, task, model, extra=None):
+    def export(self, task, model, extra=None, config=None):
         """Exports `model` as export_onnx.py does from a train_hand.py checkpoint; returns the .onnx path."""
-        config = LOCATOR if task == "hand_locator" else LATE
+        config = config or (LOCATOR if task == "hand_locator" else LATE)
         state = {"task": task, "kind": task, "config": config, "model": model.state_dict(), "classes": list(GESTURES),
                  "val": {"epoch": 2, "metric": 0.61}, "epoch": 2, "step": 10, "args": {"crop_a": 6.5}}
         state.update(extra or {})
@@ -86,6 +86,22 @@ class OnnxImportTest(unittest.TestCase):
         self.assertIs(state["hand_crop"]["locator_mirror_average"], True)
         self.assertEqual(state["late_fusion"]["weight"], 0.25)
         self.assertEqual(state["locator"]["checkpoint"], "/runs/loc/best.pt")
+
+    def test_a_concat_classifier_comes_back_without_its_training_only_head(self):
+        """train_hand.py's default classifier (concat fusion, auxiliary hand head) and one whose cells
+        are pooled by attention: the export leaves the auxiliary head out (the runtime never runs it),
+        and the import rebuilds the exported function around it rather than refusing the file."""
+        for config in (dict(CLASSIFIER, fusion="concat", aux_head=True),
+                       dict(CLASSIFIER, image_size=32, fusion="late", aux_head=True, pool="attention")):  # 2 x 2 cells
+            model = with_batchnorm_statistics(build_hand_classifier(**config))
+            extra = {"hand_crop": {"rule": "square_side_over_box_height", "side_over_box_height": 0.45,
+                                   "centre": "hand_locator_argmax", "border": "replicate"}}
+            path = self.export("hand_classifier", model, extra, config)
+            net, state = checkpoint_from_onnx(path, "hand_classifier")
+            self.assertEqual(state["config"], config)
+            for seed in (5, 6):
+                torch.testing.assert_close(outputs(net, "hand_classifier", seed)[0],
+                                           outputs(model, "hand_classifier", seed)[0], atol=1e-4, rtol=0)
 
     def test_calibration_makes_training_mode_start_at_the_imported_function(self):
         model = with_batchnorm_statistics(build_hand_locator(**LOCATOR))
@@ -146,14 +162,15 @@ class OnnxImportTest(unittest.TestCase):
         rebuilt net with OpenCV's run of the ONNX is what refuses it."""
         from urgr_train import onnx_import
         path = self.export("hand_locator", with_batchnorm_statistics(build_hand_locator(**LOCATOR)))
-        call_order = onnx_import._module_convs_in_call_order
+        call_order = onnx_import._modules_in_call_order
 
         def swapped(net, task):
             order = call_order(net, task)
-            a, b = [i for i, conv in enumerate(order) if tuple(conv.weight.shape) == (8, 8, 3, 3)][:2]
+            a, b = [i for i, m in enumerate(order)
+                    if isinstance(m, torch.nn.Conv2d) and tuple(m.weight.shape) == (8, 8, 3, 3)][:2]
             order[a], order[b] = order[b], order[a]
             return order
-        with unittest.mock.patch.object(onnx_import, "_module_convs_in_call_order", swapped):
+        with unittest.mock.patch.object(onnx_import, "_modules_in_call_order", swapped):
             with self.assertRaises(SystemExit) as refused:
                 checkpoint_from_onnx(path, "hand_locator")
         self.assertIn("differs from OpenCV", str(refused.exception))

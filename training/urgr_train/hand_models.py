@@ -11,7 +11,9 @@ import torch.nn as nn
 
 DEFAULT_HAND_LOCATOR = {"image_size": 96, "stem_channels": [32, 64], "deep_channels": [96, 128]}
 DEFAULT_HAND_CLASSIFIER = {"image_size": 64, "channels": [32, 64, 128, 128], "features": 128, "hidden": 128,
-                           "dropout": 0.2, "aux_head": True, "fusion": "concat"}
+                           "dropout": 0.2, "aux_head": True, "fusion": "concat", "pool": "mean"}
+# How the classifier pools its trunk's cells: mean (every classifier before session 13) | attention.
+POOLS = ("mean", "attention")
 # How the classifier combines the hand crop with the locator's features:
 #   concat: one MLP head on [hand features, locator features] (hand1, hand2);
 #   sum:    logits = hand head(hand features) + person head(locator features), each head also trained
@@ -76,8 +78,10 @@ class HandClassifier(nn.Module):
     the hand branch learn the hand shape on its own."""
 
     def __init__(self, image_size=64, channels=(32, 64, 128, 128), features=128, hidden=128, dropout=0.2,
-                 aux_head=False, num_classes=6, fusion="concat"):
+                 aux_head=False, num_classes=6, fusion="concat", pool="mean"):
         super().__init__()
+        if pool not in POOLS:
+            raise ValueError(f"hand classifier: pool must be one of {POOLS}, got {pool!r}")
         if fusion not in FUSIONS:
             raise ValueError(f"hand classifier: fusion must be one of {FUSIONS}, got {fusion!r}")
         c0, c1, c2, c3 = channels
@@ -86,6 +90,9 @@ class HandClassifier(nn.Module):
         self.trunk = nn.Sequential(conv_bn_relu(3, c0, 1), conv_bn_relu(c0, c0, 2), conv_bn_relu(c0, c1, 1),
                                    conv_bn_relu(c1, c1, 2), conv_bn_relu(c1, c2, 1), conv_bn_relu(c2, c2, 2),
                                    conv_bn_relu(c2, c3, 2))
+        # attention: a 1x1 conv scores each cell and the trunk's features are averaged with the softmax
+        # of those scores as weights, so the hand's cells can outweigh the background around it.
+        self.pool_score = nn.Conv2d(c3, 1, 1) if pool == "attention" else None
         if fusion == "concat":
             self.head = nn.Sequential(nn.Linear(c3 + features, hidden), nn.ReLU(inplace=True), nn.Dropout(dropout),
                                       nn.Linear(hidden, num_classes))
@@ -102,7 +109,7 @@ class HandClassifier(nn.Module):
         """Logits (what is exported); with_aux (training): (logits, hand-only logits or None), and
         feature_drop zeroes the whole locator feature vector of that share of the samples, so the
         main head cannot lean on it alone."""
-        pooled = self.trunk(hand).mean((2, 3))
+        pooled = self.pool(self.trunk(hand))
         if self.training and feature_drop > 0:
             keep = torch.rand(person_features.shape[0], 1, device=person_features.device) >= feature_drop
             person_features = person_features * keep.to(person_features.dtype)
@@ -114,6 +121,15 @@ class HandClassifier(nn.Module):
         if not with_aux:
             return logits
         return logits, (self.hand_head(pooled) if self.hand_head is not None else None)
+
+    def pool(self, cells):
+        if self.pool_score is None:
+            return cells.mean((2, 3))
+        if cells.shape[2] * cells.shape[3] == 1:  # one cell: its weight is 1 (and OpenCV 4.6 cannot run
+            return torch.flatten(cells, 1)        # the per-cell scale of a 1 x 1 map)
+        scores = self.pool_score(cells)
+        weights = torch.softmax(torch.flatten(scores, 1), 1).reshape(scores.shape)  # [B, 1, H, W], sums to 1
+        return torch.flatten((cells * weights).sum((2, 3), keepdim=True), 1)
 
     def init_person_head(self, locator):
         """sum and late fusion: start the person head as the locator's own person-crop guess (the same linear
@@ -132,4 +148,4 @@ def build_hand_locator(**config):
 def build_hand_classifier(**config):
     cfg = dict(DEFAULT_HAND_CLASSIFIER, **config)
     return HandClassifier(cfg["image_size"], tuple(cfg["channels"]), cfg["features"], cfg["hidden"], cfg["dropout"],
-                          cfg.get("aux_head", False), fusion=cfg.get("fusion", "concat"))
+                          cfg.get("aux_head", False), fusion=cfg.get("fusion", "concat"), pool=cfg.get("pool", "mean"))

@@ -56,12 +56,13 @@ def read_sidecar(onnx_path):
     return sidecar
 
 
-def _module_convs_in_call_order(net, task):
-    """The net's Conv2d modules in the order forward() calls them: the order the exporter wrote the
-    graph's Conv nodes in."""
+def _modules_in_call_order(net, task):
+    """The net's leaf modules in the order the exported forward() calls them (the order the exporter
+    wrote the graph's nodes in); a module it never calls (the concat fusion's auxiliary hand head,
+    a training-only branch) is not among them."""
     order = []
     hooks = [m.register_forward_hook(lambda mod, _i, _o: order.append(mod))
-             for m in net.modules() if isinstance(m, nn.Conv2d)]
+             for m in net.modules() if not list(m.children())]
     was_training = net.training
     net.eval()  # a training-mode pass would also move the BatchNorm statistics
     with torch.no_grad():
@@ -79,7 +80,8 @@ def _load_graph_weights(net, task, model_proto, where):
     init = {t.name: numpy_helper.to_array(t) for t in model_proto.graph.initializer}
     conv_nodes = [n for n in model_proto.graph.node if n.op_type == "Conv"]
     gemm_nodes = [n for n in model_proto.graph.node if n.op_type == "Gemm"]
-    convs = _module_convs_in_call_order(net, task)
+    called = _modules_in_call_order(net, task)
+    convs = [m for m in called if isinstance(m, nn.Conv2d)]
     if len(conv_nodes) != len(convs):
         raise SystemExit(f"{where}: {len(conv_nodes)} Conv nodes, but the sidecar's architecture has {len(convs)} convolutions")
     following = batchnorm_after(net)
@@ -128,7 +130,10 @@ def _load_graph_weights(net, task, model_proto, where):
                     raise SystemExit(f"{where}: Gemm bias {bias_name!r} is not a parameter of the architecture")
                 params[bias_name].copy_(torch.from_numpy(np.array(init[bias_name]).reshape(params[bias_name].shape)))
                 loaded.add(bias_name)
-    missing = sorted(set(net.state_dict()) - loaded)
+    # Parameters of modules the exported function never calls are not in the graph: they keep their
+    # initial values (an --init-from warm start trains them again).
+    exported = {names[m] for m in called}
+    missing = sorted(k for k in set(net.state_dict()) - loaded if k.rpartition(".")[0] in exported)
     if missing:
         raise SystemExit(f"{where}: the graph gives no value for {missing}")
 

@@ -8,13 +8,16 @@
 # located centres, 52.6% at the labelled ones, handnet_diag.py), then fused with the shipped locator's
 # guess on val (fuse_hand.py; the shipped pair: 80.70%). 1 thread, ~14 min for the net. Resumable.
 #   SIDE=0.3 R=/work/runs/hand29 hand29.sh
+# hand31 (session 13): the shipped framing with the trunk's cells pooled by attention (handres.sh's
+# attn045 learnt hand shapes faster at the labelled centres):
+#   SIDE=0.45 POOL=attention R=/work/runs/hand31 hand29.sh
 set -e; cd /work/main
-SIDE=${SIDE:-0.3} R=${R:-/work/runs/hand29} THREADS=${THREADS:-1}
+SIDE=${SIDE:-0.3} POOL=${POOL:-mean} R=${R:-/work/runs/hand29} THREADS=${THREADS:-1}
 D=/work/data/mix C=/work/data/cache PY=/usr/bin/python3
 RESUME=(); [[ -f $R/net/last.pt ]] && RESUME=(--resume $R/net/last.pt)
 [[ -f $R/net/done ]] || { $PY training/train_hand.py --stage classifier --data $D --cache $C \
   --locator models/hand_locator.onnx --out $R/net --workers 0 --threads $THREADS --fusion concat \
-  --aux-weight 1.0 --feature-drop 1.0 --hand-side $SIDE --no-hand-flip --true-centre-fraction 0.5 --centre-jitter 0.03 \
+  --aux-weight 1.0 --feature-drop 1.0 --hand-side $SIDE --hand-pool $POOL --no-hand-flip --true-centre-fraction 0.5 --centre-jitter 0.03 \
   --centre-window 2 --mirror-average --epochs 4 --lr 0.002 --warmup-steps 100 --no-progress "${RESUME[@]}" \
   && touch $R/net/done; }
 [[ -f $R/handnet.txt ]] || $PY training/experiments/2026-12-hands/handnet_diag.py $R/net/last.pt > $R/handnet.txt

@@ -19,3 +19,6 @@ run() {  # NAME extra flags...
 }
 run side025 --hand-side 0.25
 run px128 --hand-side 0.45 --hand-size 128
+# Session 13: the trunk's cells pooled by a learnt softmax weight instead of their mean (--hand-pool
+# attention), so the hand's cells can outweigh the background around it; at the shipped framing.
+run attn045 --hand-side 0.45 --hand-pool attention ${THREADS:+--threads $THREADS}
