@@ -32,7 +32,9 @@ def moved_box(box, scale, dx, dy):
 
 
 class ViewDataset(HandLocatorDataset):
-    """The unaugmented person crops, of boxes moved by one fixed view."""
+    """The unaugmented person crops, of boxes moved by one fixed view. The record's box is moved only
+    for the crop, not in `records`: the crop cache is keyed by the records' boxes, so every view
+    reads the one cache (its regions cover boxes within the training jitter)."""
 
     def __init__(self, view, *args, **kwargs):
         super().__init__(*args, **kwargs)
