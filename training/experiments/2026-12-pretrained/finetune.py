@@ -1,0 +1,176 @@
+#!/usr/bin/python3
+"""Session 14: the person detector's backbone (models/person_detector.onnx, NanoDet trained on COCO)
+fine-tuned end to end with the gesture head of pretrained_head.py, on the person crop.
+
+The crop, its augmentation and the hand heat-map target are HandLocatorDataset's (the runtime's crop
+rule at --size px; the heat map on the head's --size/16 grid). The net renormalises urgr's tensors
+((x/255 - 0.5)/0.5, BGR) to the detector's own (BGR, mean 103.53/116.28/123.675, std 57.375/57.12/
+58.395: its sidecar) as its first step. Validation reads each crop and its mirror image and
+averages the logits (the locator's mirror read). Checkpoints last.pt / best.pt every epoch;
+--resume continues from last.pt.
+
+  /usr/bin/python3 training/experiments/2026-12-pretrained/finetune.py --data /work/data/synth \
+      --cache /work/data/cache --out /work/runs/ft128 --init-head /work/runs/pre128/head_a/last.pt
+"""
+import argparse
+import json
+import math
+import os
+import sys
+import time
+
+import numpy as np
+import torch
+from torch import nn
+
+HERE = os.path.dirname(os.path.abspath(__file__))
+sys.path.insert(0, HERE)
+sys.path.insert(0, os.path.join(HERE, "..", ".."))
+sys.path.insert(0, os.path.join(HERE, "..", "2026-12-hands"))
+from diag_common import BIN_HEADER, per_bin  # noqa: E402
+from pretrained_head import Head  # noqa: E402
+from urgr_train import preprocess  # noqa: E402
+from urgr_train.hand_dataset import HandLocatorDataset  # noqa: E402
+from urgr_train.onnx_backbone import OnnxTrunk  # noqa: E402
+
+REPO = os.path.join(HERE, "..", "..", "..")
+_P = "PartitionedCall/onnx_tf_prefix_"
+LEVEL_TENSORS = {"s16": _P + "Concat_42", "s32": _P + "Concat_62", "fpn8": _P + "Add_107"}
+
+
+class PretrainedGestureNet(nn.Module):
+    """urgr tensor -> detector normalisation -> frozen-layout trunk -> head: (logits, heat logits)."""
+
+    def __init__(self, detector_onnx, detector_sidecar, levels, width, dropout, urgr_input=True):
+        super().__init__()
+        side = json.load(open(detector_sidecar))["input"]
+        if side["color_order"] != preprocess.COLOR_ORDER:
+            raise ValueError("detector and urgr tensors disagree on colour order")
+        mean = torch.tensor(side["mean"]).view(1, 3, 1, 1)
+        std = torch.tensor(side["std"]).view(1, 3, 1, 1)
+        # x_urgr = (p * SCALE - MEAN) / STD  ->  p = (x_urgr * STD + MEAN) / SCALE  ->  (p - mean) / std
+        gain = torch.full((1, 3, 1, 1), preprocess.STD / preprocess.SCALE) / std
+        offset = (preprocess.MEAN / preprocess.SCALE - mean) / std
+        if not urgr_input:
+            gain, offset = torch.ones_like(gain), torch.zeros_like(offset)
+        self.register_buffer("gain", gain)
+        self.register_buffer("offset", offset)
+        self.levels = levels
+        self.trunk = OnnxTrunk(detector_onnx, [LEVEL_TENSORS[lv] for lv in levels])
+        channels = {"s16": 256, "s32": 512, "fpn8": 128}
+        self.head = Head({lv: channels[lv] for lv in levels}, width, dropout)
+
+    def forward(self, x):
+        feats = self.trunk(x * self.gain + self.offset)
+        return self.head(dict(zip(self.levels, feats)))
+
+
+def evaluate(model, loader):
+    model.eval()
+    logits, labels, dist = [], [], []
+    with torch.no_grad():
+        for b in loader:
+            x = b["image"]
+            plain, _ = model(x)
+            mirror, _ = model(torch.flip(x, [3]))
+            logits.append(torch.stack([plain, mirror]))
+            labels.append(b["label"])
+            dist.append(b["distance"])
+    logits, labels, dist = torch.cat(logits, 1), torch.cat(labels), torch.cat(dist)
+    acc = {k: float((v.argmax(1) == labels).float().mean()) for k, v in
+           (("plain", logits[0]), ("mirror_read", logits[0] + logits[1]))}
+    return acc, logits, labels, dist
+
+
+def main():
+    p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("--data", required=True)
+    p.add_argument("--cache", required=True)
+    p.add_argument("--out", required=True)
+    p.add_argument("--val-data", default=None, help="dataset folder of the val split (default --data)")
+    p.add_argument("--size", type=int, default=128)
+    p.add_argument("--levels", default="s16,s32,fpn8")
+    p.add_argument("--width", type=int, default=192)
+    p.add_argument("--dropout", type=float, default=0.3)
+    p.add_argument("--init-head", default=None, help="pretrained_head.py checkpoint to start the head from")
+    p.add_argument("--epochs", type=int, default=8)
+    p.add_argument("--lr", type=float, default=0.001, help="peak lr of the head")
+    p.add_argument("--trunk-lr", type=float, default=0.0003, help="peak lr of the pretrained trunk")
+    p.add_argument("--weight-decay", type=float, default=0.01)
+    p.add_argument("--warmup-steps", type=int, default=100)
+    p.add_argument("--heat-weight", type=float, default=1.0)
+    p.add_argument("--batch", type=int, default=32)
+    p.add_argument("--threads", type=int, default=2)
+    p.add_argument("--workers", type=int, default=1)
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--resume", action="store_true")
+    args = p.parse_args()
+    torch.set_num_threads(args.threads)
+    torch.manual_seed(args.seed)
+    levels = args.levels.split(",")
+    grid = args.size // 16
+    model = PretrainedGestureNet(os.path.join(REPO, "models", "person_detector.onnx"),
+                                 os.path.join(REPO, "models", "person_detector.json"), levels, args.width, args.dropout)
+    if args.init_head:
+        model.head.load_state_dict(torch.load(args.init_head)["model"])
+    train = HandLocatorDataset(args.data, "train", args.size, grid, augment=True, seed=args.seed, cache_dir=args.cache)
+    val = HandLocatorDataset(args.val_data or args.data, "val", args.size, grid, augment=False, cache_dir=args.cache)
+    train_loader = torch.utils.data.DataLoader(train, batch_size=args.batch, shuffle=True, drop_last=True,
+                                               num_workers=args.workers, persistent_workers=args.workers > 0)
+    val_loader = torch.utils.data.DataLoader(val, batch_size=64, num_workers=args.workers)
+    opt = torch.optim.AdamW([{"params": model.trunk.parameters(), "lr": args.trunk_lr},
+                             {"params": model.head.parameters(), "lr": args.lr}], weight_decay=args.weight_decay)
+    peaks = [args.trunk_lr, args.lr]
+    total = args.epochs * len(train_loader)
+    os.makedirs(args.out, exist_ok=True)
+    start_epoch, step, best, log = 0, 0, -1.0, []
+    last_path = os.path.join(args.out, "last.pt")
+    if args.resume and os.path.exists(last_path):
+        ck = torch.load(last_path)
+        model.load_state_dict(ck["model"])
+        opt.load_state_dict(ck["optimizer"])
+        start_epoch, step, best, log = ck["epoch"], ck["step"], ck["best"], ck["log"]
+        print(f"resumed after epoch {start_epoch}", flush=True)
+    t0 = time.time()
+    for epoch in range(start_epoch, args.epochs):
+        train.set_epoch(epoch)
+        model.train()
+        running = 0.0
+        for i, b in enumerate(train_loader):
+            f = min(1.0, (step + 1) / args.warmup_steps) if step < args.warmup_steps else \
+                0.5 * (1 + math.cos(math.pi * (step - args.warmup_steps) / max(1, total - args.warmup_steps)))
+            for g, peak in zip(opt.param_groups, peaks):
+                g["lr"] = peak * f
+            logits, heat = model(b["image"])
+            loss = nn.functional.cross_entropy(logits, b["label"])
+            has = b["has_hand"]
+            if args.heat_weight > 0 and has.any():
+                loss = loss + args.heat_weight * -(b["heat"][has] * heat[has].log_softmax(1)).sum(1).mean()
+            opt.zero_grad()
+            loss.backward()
+            nn.utils.clip_grad_norm_(model.parameters(), 1.0)
+            opt.step()
+            step += 1
+            running += float(loss)
+            if i % 100 == 0:
+                print(f"epoch {epoch + 1} step {i}/{len(train_loader)} loss {running / (i + 1):.3f} "
+                      f"{time.time() - t0:.0f} s", flush=True)
+        acc, logits, labels, dist = evaluate(model, val_loader)
+        log.append({"epoch": epoch + 1, "train_loss": running / len(train_loader), **acc,
+                    "seconds": round(time.time() - t0)})
+        print(json.dumps(log[-1]), flush=True)
+        payload = {"model": model.state_dict(), "optimizer": opt.state_dict(), "epoch": epoch + 1, "step": step,
+                   "best": max(best, acc["mirror_read"]), "log": log, "args": vars(args)}
+        torch.save(payload, last_path + ".tmp")
+        os.replace(last_path + ".tmp", last_path)
+        if acc["mirror_read"] > best:
+            best = acc["mirror_read"]
+            torch.save(payload, os.path.join(args.out, "best.pt"))
+            np.save(os.path.join(args.out, "best_val_logits.npy"), logits.numpy())
+        print("mirror read per bin (" + BIN_HEADER + "):",
+              per_bin(((logits[0] + logits[1]).argmax(1) == labels).tolist(), dist.tolist()), flush=True)
+    json.dump(log, open(os.path.join(args.out, "log.json"), "w"), indent=1)
+
+
+if __name__ == "__main__":
+    main()
