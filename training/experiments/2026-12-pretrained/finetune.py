@@ -65,6 +65,61 @@ class PretrainedGestureNet(nn.Module):
         return self.head(dict(zip(self.levels, feats)))
 
 
+class _Affine(nn.Module):
+    """An eval-mode BatchNorm2d as an explicit per-channel multiply-add. OpenCV 4.6 miscomputes a
+    BatchNormalization node that follows a graph input or an Add (seen here: errors of 2-5 on the
+    head's input projections and on its trunk's first BN); a Mul + Add of constants it runs right."""
+
+    def __init__(self, bn):
+        super().__init__()
+        scale = bn.weight / torch.sqrt(bn.running_var + bn.eps)
+        self.register_buffer("scale", scale.detach().view(1, -1, 1, 1).clone())
+        self.register_buffer("shift", (bn.bias - bn.running_mean * scale).detach().view(1, -1, 1, 1).clone())
+
+    def forward(self, x):
+        return x * self.scale + self.shift
+
+
+class _LogitsOnly(nn.Module):
+    def __init__(self, net):
+        super().__init__()
+        self.net = net
+
+    def forward(self, x):
+        return self.net(x)[0]
+
+
+def export_onnx(model, path, size):
+    """Writes the eval-mode net (logits only, batch 1, urgr's tensor normalisation folded into its
+    first step unless the model was built with urgr_input=False) to `path` and checks OpenCV's run of
+    the file against PyTorch on random crops; returns the largest absolute difference."""
+    import copy
+
+    import cv2
+    net = copy.deepcopy(model).eval()
+    for module in list(net.modules()):
+        for name, child in list(module.named_children()):
+            if isinstance(child, nn.BatchNorm2d):
+                setattr(module, name, _Affine(child))
+    for q in net.parameters():
+        q.requires_grad_(False)
+    wrapped = _LogitsOnly(net)
+    probe = torch.randn(1, 3, size, size)
+    torch.onnx.export(wrapped, probe, path, input_names=["input"], output_names=["logits"], opset_version=11)
+    worst = 0.0
+    cv_net = cv2.dnn.readNetFromONNX(path)
+    for seed in range(3):
+        x = torch.randn(1, 3, size, size, generator=torch.Generator().manual_seed(seed))
+        cv_net.setInput(x.numpy())
+        theirs = cv_net.forward("logits")
+        with torch.no_grad():
+            ours = model.eval()(x)[0].numpy()
+        worst = max(worst, float(np.abs(theirs - ours).max()))
+    if worst > 1e-4:
+        raise RuntimeError(f"export: OpenCV's run of {path} differs from PyTorch by {worst}")
+    return worst
+
+
 def evaluate(model, loader):
     model.eval()
     logits, labels, dist = [], [], []
@@ -80,6 +135,31 @@ def evaluate(model, loader):
     acc = {k: float((v.argmax(1) == labels).float().mean()) for k, v in
            (("plain", logits[0]), ("mirror_read", logits[0] + logits[1]))}
     return acc, logits, labels, dist
+
+
+def evaluate_checkpoint(args, model, grid):
+    """Accuracy overall, per distance bin and the confusion matrix of the mirror read on a split."""
+    from urgr_train import GESTURES
+    from urgr_train.dataset import DISTANCE_BINS, distance_bin
+    model.load_state_dict(torch.load(args.evaluate)["model"])
+    data = HandLocatorDataset(args.val_data or args.data, args.eval_split, args.size, grid, augment=False,
+                              cache_dir=args.cache)
+    loader = torch.utils.data.DataLoader(data, batch_size=64, num_workers=args.workers)
+    acc, logits, labels, dist = evaluate(model, loader)
+    pred = (logits[0] + logits[1]).argmax(1)
+    bins = {}
+    for low, high in DISTANCE_BINS:
+        inside = [i for i, d in enumerate(dist.tolist()) if distance_bin(d) == f"{low}-{high}"]
+        bins[f"{low}-{high}"] = {"samples": len(inside),
+                                 "accuracy": float((pred[inside] == labels[inside]).float().mean()) if inside else None}
+    confusion = torch.zeros(6, 6, dtype=torch.long)
+    for t, q in zip(labels.tolist(), pred.tolist()):
+        confusion[t, q] += 1
+    result = {"checkpoint": args.evaluate, "split": args.eval_split, "samples": len(labels), **acc,
+              "per_bin": bins, "classes": list(GESTURES), "confusion": confusion.tolist()}
+    print(json.dumps(result, indent=1))
+    if args.out_json:
+        json.dump(result, open(args.out_json, "w"), indent=1)
 
 
 def main():
@@ -104,6 +184,10 @@ def main():
     p.add_argument("--workers", type=int, default=1)
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--resume", action="store_true")
+    p.add_argument("--evaluate", default=None, metavar="CHECKPOINT",
+                   help="no training: read --eval-split of --val-data/--data with this checkpoint")
+    p.add_argument("--eval-split", default="test")
+    p.add_argument("--out-json", default=None, help="--evaluate: write the numbers here")
     args = p.parse_args()
     torch.set_num_threads(args.threads)
     torch.manual_seed(args.seed)
@@ -111,6 +195,8 @@ def main():
     grid = args.size // 16
     model = PretrainedGestureNet(os.path.join(REPO, "models", "person_detector.onnx"),
                                  os.path.join(REPO, "models", "person_detector.json"), levels, args.width, args.dropout)
+    if args.evaluate:
+        return evaluate_checkpoint(args, model, grid)
     if args.init_head:
         model.head.load_state_dict(torch.load(args.init_head)["model"])
     train = HandLocatorDataset(args.data, "train", args.size, grid, augment=True, seed=args.seed, cache_dir=args.cache)
