@@ -191,6 +191,10 @@ def main():
     args = p.parse_args()
     torch.set_num_threads(args.threads)
     torch.manual_seed(args.seed)
+    if args.evaluate:  # the net as the checkpoint was trained, whatever these flags say
+        trained = torch.load(args.evaluate)["args"]
+        for key in ("size", "levels", "width", "dropout"):
+            setattr(args, key, trained[key])
     levels = args.levels.split(",")
     grid = args.size // 16
     model = PretrainedGestureNet(os.path.join(REPO, "models", "person_detector.onnx"),
