@@ -19,7 +19,7 @@ sys.path.insert(0, HERE)
 sys.path.insert(0, os.path.join(HERE, "..", ".."))
 sys.path.insert(0, os.path.join(HERE, "..", "2026-12-hands"))
 from diag_common import BIN_HEADER, paired, per_bin  # noqa: E402
-from finetune import REPO, PretrainedGestureNet, evaluate  # noqa: E402
+from finetune import evaluate, net_from_checkpoint  # noqa: E402
 from urgr_train import GESTURES  # noqa: E402
 from urgr_train.hand_dataset import HandLocatorDataset  # noqa: E402
 from urgr_train.hand_stage import load_hand_checkpoint, locate  # noqa: E402
@@ -39,13 +39,8 @@ def main():
         locator, _ = load_hand_checkpoint(args.locator, "hand_locator")
         data = HandLocatorDataset(args.data, args.split, locator.image_size, locator.grid, cache_dir=args.cache)
         p_locator = torch.softmax(locate(locator.eval(), data, mirror_average=True)[3], 1)
-        ck = torch.load(args.pretrained)
-        a = ck["args"]
-        net = PretrainedGestureNet(os.path.join(REPO, "models", "person_detector.onnx"),
-                                   os.path.join(REPO, "models", "person_detector.json"), a["levels"].split(","),
-                                   a["width"], a["dropout"])
-        net.load_state_dict(ck["model"])
-        pdata = HandLocatorDataset(args.data, args.split, a["size"], a["size"] // 16, cache_dir=args.cache)
+        net, trained = net_from_checkpoint(args.pretrained)
+        pdata = HandLocatorDataset(args.data, args.split, trained["size"], trained["size"] // 16, cache_dir=args.cache)
         _, logits, _, _ = evaluate(net, torch.utils.data.DataLoader(pdata, batch_size=64))
         p_pre = torch.softmax((logits[0] + logits[1]) / 2, 1)
     labels = torch.tensor([GESTURES.index(r["gesture"]) for r in data.records])

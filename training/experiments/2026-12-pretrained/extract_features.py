@@ -30,10 +30,12 @@ from urgr_train.dataset import Augmenter, load_image, read_labels, select_split 
 from urgr_train.hand_dataset import hand_centre  # noqa: E402
 
 REPO = os.path.join(HERE, "..", "..", "..")
-# Layer names of models/person_detector.onnx as OpenCV names them: the backbone's stride-8/16/32
-# outputs (before the feature pyramid) and the pyramid's stride-8 sum (after it).
-_P = "onnx_node_output_0!PartitionedCall/onnx_tf_prefix_"
-LEVELS = {"s8": _P + "Concat_27", "s16": _P + "Concat_42", "s32": _P + "Concat_62", "fpn8": _P + "Add_107"}
+# Tensors of models/person_detector.onnx: the backbone's stride-8/16/32 outputs (before the feature
+# pyramid) and the pyramid's stride-8 sum (after it). finetune.py's OnnxTrunk reads the same ones;
+# OpenCV names a node's output OPENCV_PREFIX + the tensor's name.
+_P = "PartitionedCall/onnx_tf_prefix_"
+TENSORS = {"s8": _P + "Concat_27", "s16": _P + "Concat_42", "s32": _P + "Concat_62", "fpn8": _P + "Add_107"}
+OPENCV_PREFIX = "onnx_node_output_0!"
 
 
 def main():
@@ -53,9 +55,9 @@ def main():
     if args.size % 32:
         raise SystemExit(f"--size must be a multiple of 32, got {args.size}")
     levels = args.levels.split(",")
-    unknown = [lv for lv in levels if lv not in LEVELS]
+    unknown = [lv for lv in levels if lv not in TENSORS]
     if unknown:
-        raise SystemExit(f"--levels: unknown {unknown}; known {sorted(LEVELS)}")
+        raise SystemExit(f"--levels: unknown {unknown}; known {sorted(TENSORS)}")
     side = json.load(open(args.sidecar))["input"]
     mean, std = np.array(side["mean"], np.float32), np.array(side["std"], np.float32)
     if side["color_order"] != "BGR":
@@ -66,7 +68,7 @@ def main():
         records = records[:args.limit]
     cv2.setNumThreads(args.threads)
     net = cv2.dnn.readNetFromONNX(args.model)
-    names = [LEVELS[lv] for lv in levels]
+    names = [OPENCV_PREFIX + TENSORS[lv] for lv in levels]
     views = 2 + args.augmented_views
     augment = Augmenter(True)
     out = None

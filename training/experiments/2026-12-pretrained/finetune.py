@@ -28,14 +28,13 @@ sys.path.insert(0, HERE)
 sys.path.insert(0, os.path.join(HERE, "..", ".."))
 sys.path.insert(0, os.path.join(HERE, "..", "2026-12-hands"))
 from diag_common import BIN_HEADER, per_bin  # noqa: E402
+from evaluate import accuracy_of, confusion  # noqa: E402  (training/evaluate.py)
+from extract_features import REPO, TENSORS  # noqa: E402
 from pretrained_head import Head  # noqa: E402
-from urgr_train import preprocess  # noqa: E402
+from urgr_train import GESTURES, preprocess  # noqa: E402
+from urgr_train.dataset import DISTANCE_BINS, distance_bin  # noqa: E402
 from urgr_train.hand_dataset import HandLocatorDataset  # noqa: E402
 from urgr_train.onnx_backbone import OnnxTrunk  # noqa: E402
-
-REPO = os.path.join(HERE, "..", "..", "..")
-_P = "PartitionedCall/onnx_tf_prefix_"
-LEVEL_TENSORS = {"s16": _P + "Concat_42", "s32": _P + "Concat_62", "fpn8": _P + "Add_107"}
 
 
 class PretrainedGestureNet(nn.Module):
@@ -56,9 +55,10 @@ class PretrainedGestureNet(nn.Module):
         self.register_buffer("gain", gain)
         self.register_buffer("offset", offset)
         self.levels = levels
-        self.trunk = OnnxTrunk(detector_onnx, [LEVEL_TENSORS[lv] for lv in levels])
-        channels = {"s16": 256, "s32": 512, "fpn8": 128}
-        self.head = Head({lv: channels[lv] for lv in levels}, width, dropout)
+        self.trunk = OnnxTrunk(detector_onnx, [TENSORS[lv] for lv in levels])
+        with torch.no_grad():  # each level's channel count, read off the trunk itself
+            probe = self.trunk(torch.zeros(1, 3, 32, 32))
+        self.head = Head({lv: f.shape[1] for lv, f in zip(levels, probe)}, width, dropout)
 
     def forward(self, x):
         feats = self.trunk(x * self.gain + self.offset)
@@ -120,6 +120,20 @@ def export_onnx(model, path, size):
     return worst
 
 
+def build_net(levels, width, dropout):
+    return PretrainedGestureNet(os.path.join(REPO, "models", "person_detector.onnx"),
+                                os.path.join(REPO, "models", "person_detector.json"), levels.split(","), width, dropout)
+
+
+def net_from_checkpoint(path):
+    """(net with the checkpoint's weights, the checkpoint's training args): the net as it was trained."""
+    checkpoint = torch.load(path)
+    trained = checkpoint["args"]
+    net = build_net(trained["levels"], trained["width"], trained["dropout"])
+    net.load_state_dict(checkpoint["model"])
+    return net, trained
+
+
 def evaluate(model, loader):
     model.eval()
     logits, labels, dist = [], [], []
@@ -137,26 +151,20 @@ def evaluate(model, loader):
     return acc, logits, labels, dist
 
 
-def evaluate_checkpoint(args, model, grid):
+def evaluate_checkpoint(args):
     """Accuracy overall, per distance bin and the confusion matrix of the mirror read on a split."""
-    from urgr_train import GESTURES
-    from urgr_train.dataset import DISTANCE_BINS, distance_bin
-    model.load_state_dict(torch.load(args.evaluate)["model"])
-    data = HandLocatorDataset(args.val_data or args.data, args.eval_split, args.size, grid, augment=False,
-                              cache_dir=args.cache)
+    model, trained = net_from_checkpoint(args.evaluate)
+    data = HandLocatorDataset(args.val_data or args.data, args.eval_split, trained["size"], trained["size"] // 16,
+                              augment=False, cache_dir=args.cache)
     loader = torch.utils.data.DataLoader(data, batch_size=64, num_workers=args.workers)
     acc, logits, labels, dist = evaluate(model, loader)
-    pred = (logits[0] + logits[1]).argmax(1)
+    pairs = list(zip(labels.tolist(), (logits[0] + logits[1]).argmax(1).tolist()))
     bins = {}
     for low, high in DISTANCE_BINS:
-        inside = [i for i, d in enumerate(dist.tolist()) if distance_bin(d) == f"{low}-{high}"]
-        bins[f"{low}-{high}"] = {"samples": len(inside),
-                                 "accuracy": float((pred[inside] == labels[inside]).float().mean()) if inside else None}
-    confusion = torch.zeros(6, 6, dtype=torch.long)
-    for t, q in zip(labels.tolist(), pred.tolist()):
-        confusion[t, q] += 1
+        inside = [pair for pair, d in zip(pairs, dist.tolist()) if distance_bin(d) == f"{low}-{high}"]
+        bins[f"{low}-{high}"] = {"samples": len(inside), "accuracy": accuracy_of(inside)}
     result = {"checkpoint": args.evaluate, "split": args.eval_split, "samples": len(labels), **acc,
-              "per_bin": bins, "classes": list(GESTURES), "confusion": confusion.tolist()}
+              "per_bin": bins, "classes": list(GESTURES), "confusion": confusion(pairs)}
     print(json.dumps(result, indent=1))
     if args.out_json:
         json.dump(result, open(args.out_json, "w"), indent=1)
@@ -191,16 +199,10 @@ def main():
     args = p.parse_args()
     torch.set_num_threads(args.threads)
     torch.manual_seed(args.seed)
-    if args.evaluate:  # the net as the checkpoint was trained, whatever these flags say
-        trained = torch.load(args.evaluate)["args"]
-        for key in ("size", "levels", "width", "dropout"):
-            setattr(args, key, trained[key])
-    levels = args.levels.split(",")
+    if args.evaluate:  # the net as the checkpoint was trained, whatever --size / --levels / --width say
+        return evaluate_checkpoint(args)
     grid = args.size // 16
-    model = PretrainedGestureNet(os.path.join(REPO, "models", "person_detector.onnx"),
-                                 os.path.join(REPO, "models", "person_detector.json"), levels, args.width, args.dropout)
-    if args.evaluate:
-        return evaluate_checkpoint(args, model, grid)
+    model = build_net(args.levels, args.width, args.dropout)
     if args.init_head:
         model.head.load_state_dict(torch.load(args.init_head)["model"])
     train = HandLocatorDataset(args.data, "train", args.size, grid, augment=True, seed=args.seed, cache_dir=args.cache)
