@@ -19,6 +19,7 @@ import json
 import os
 import sys
 
+import numpy as np
 import torch
 import torch.nn.functional as F
 
@@ -57,6 +58,9 @@ def parse_args(argv=None):
     parser.add_argument("--out-records", metavar="CSV",
                         help="write one row per sample (image, truth, prediction, confidence, distance, arm, "
                              "background, edge cases, hand visibility): to look at the errors")
+    parser.add_argument("--out-probabilities", metavar="NPY",
+                        help="write the softmax probabilities, one row per record of the split in label-file order "
+                             "(columns: the class order of urgr_train.GESTURES): to compare or average models sample by sample")
     args = parser.parse_args(argv)
     if args.sr_model == "hqnet" and not args.hqnet_checkpoint:
         parser.error("--sr-model hqnet needs --hqnet-checkpoint")
@@ -69,7 +73,8 @@ def parse_args(argv=None):
     if args.sr_only and not args.hqnet_checkpoint:
         parser.error("--sr-only needs --hqnet-checkpoint")
     # Said now, not after minutes of evaluation whose results would then be lost.
-    for flag, path in (("--out-json", args.out_json), ("--out-md", args.out_md), ("--out-records", args.out_records)):
+    for flag, path in (("--out-json", args.out_json), ("--out-md", args.out_md), ("--out-records", args.out_records),
+                       ("--out-probabilities", args.out_probabilities)):
         folder = os.path.dirname(os.path.abspath(path)) if path else None
         if folder and not os.path.isdir(folder):
             parser.error(f"{flag} {path}: the folder {folder} does not exist")
@@ -104,6 +109,16 @@ def write_records(path, rows, records, confidences):
                           "" if r.get("hand_visible") is None else r["hand_visible"]])
 
 
+def write_probabilities(path, rows, probabilities, count):
+    """probabilities[k] belongs to rows[k]; written as a [count, classes] array in record order."""
+    table = np.full((count, len(GESTURES)), np.nan, dtype=np.float32)
+    for (_, _, _, index, _), p in zip(rows, probabilities):
+        table[index] = p
+    if np.isnan(table).any():
+        raise RuntimeError(f"{path}: {int(np.isnan(table[:, 0]).sum())} records were not evaluated")
+    np.save(path, table)
+
+
 def evaluate_classifier(args, device):
     state = load_checkpoint(args.classifier)
     if state.get("task") != "classifier":
@@ -121,7 +136,7 @@ def evaluate_classifier(args, device):
                              interpolation="cubic" if args.sr_model == "bicubic" else "runtime",
                              with_edges=args.sr_model == "hqnet", cache_dir=args.cache,
                              cache_workers=max(1, args.workers))
-    rows, confidences = [], []
+    rows, confidences, all_probabilities = [], [], []
     with torch.no_grad():
         for batch in validation_loader(dataset, args.batch_size, args.workers):
             images = batch["image"].to(device)
@@ -132,11 +147,14 @@ def evaluate_classifier(args, device):
             probabilities = F.softmax(model(images), 1).cpu()
             predictions = probabilities.argmax(1)
             confidences += probabilities.max(1).values.tolist()
+            all_probabilities += probabilities.tolist()
             for i in range(len(predictions)):
                 rows.append((int(batch["label"][i]), int(predictions[i]), float(batch["distance"][i]),
                              int(batch["index"][i]), bool(enhanced[i])))
     if args.out_records:
         write_records(args.out_records, rows, dataset.records, confidences)
+    if args.out_probabilities:
+        write_probabilities(args.out_probabilities, rows, all_probabilities, len(dataset.records))
     return {"checkpoint": os.path.abspath(args.classifier), "model": state["model_name"], "config": state["config"],
             "sr_model": args.sr_model or "none", "sr_max_diag": args.sr_max_diag if args.sr_model == "hqnet" else None,
             "enhanced_fraction": sum(r[4] for r in rows) / len(rows), **breakdown(rows, dataset.records, confidences)}
@@ -241,16 +259,19 @@ def evaluate_hand_stage(args):
         args.data, args.split, locator, state["config"]["image_size"], side, args.crop_a, args.cache,
         window_radius=window_radius_of(state["hand_crop"]), mirror_average=mirror_average,
         interpolation=interpolation, enhance=enhance, records=records)
-    rows, confidences = [], []
+    rows, confidences, all_probabilities = [], [], []
     with torch.no_grad():
         for batch in validation_loader(dataset, args.batch_size, 0):
             probabilities = F.softmax(net(batch["hand"], batch["features"]), 1)
             predictions = probabilities.argmax(1)
             confidences += probabilities.max(1).values.tolist()
+            all_probabilities += probabilities.tolist()
             rows += [(int(batch["label"][i]), int(predictions[i]), float(batch["distance"][i]), int(batch["index"][i]),
                       bool(enhanced[int(batch["index"][i])]) if enhanced else False) for i in range(len(predictions))]
     if args.out_records:
         write_records(args.out_records, rows, dataset.records, confidences)
+    if args.out_probabilities:
+        write_probabilities(args.out_probabilities, rows, all_probabilities, len(dataset.records))
     labels = torch.tensor([GESTURES.index(r["gesture"]) for r in dataset.records])
     return {"checkpoint": os.path.abspath(args.hand_classifier), "locator_checkpoint": os.path.abspath(args.hand_locator),
             "model": "hand stage (locator + hand classifier)", "config": state["config"], "sr_model": front["model"],

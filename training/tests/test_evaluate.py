@@ -58,12 +58,30 @@ class BreakdownTest(unittest.TestCase):
     def test_an_output_in_a_missing_folder_is_refused_before_evaluating(self):
         import contextlib
         import io
-        for flag in ("--out-json", "--out-md", "--out-records"):
+        for flag in ("--out-json", "--out-md", "--out-records", "--out-probabilities"):
             err = io.StringIO()
             with self.assertRaises(SystemExit), contextlib.redirect_stderr(err):
                 evaluate.parse_args(["--data", "d", "--hand-locator", "l.pt", "--hand-classifier", "c.pt",
                                      flag, "/no/such/folder/out"])
             self.assertIn("/no/such/folder", err.getvalue())
+
+    def test_probabilities_are_written_in_record_order_and_every_record_is_needed(self):
+        import os
+        import tempfile
+
+        import numpy as np
+        rows = [(0, 0, 3.0, 2, False), (1, 1, 8.0, 0, False), (2, 2, 12.0, 1, False)]  # loader order != record order
+        probabilities = [[0.9] + [0.02] * 5, [0.1, 0.5] + [0.1] * 4, [0.2, 0.2, 0.6, 0.0, 0.0, 0.0]]
+        with tempfile.TemporaryDirectory() as folder:
+            path = os.path.join(folder, "p.npy")
+            evaluate.write_probabilities(path, rows, probabilities, 3)
+            table = np.load(path)
+            self.assertEqual(table.shape, (3, 6))
+            np.testing.assert_allclose(table[2], probabilities[0], rtol=1e-6)
+            np.testing.assert_allclose(table[0], probabilities[1], rtol=1e-6)
+            np.testing.assert_allclose(table[1], probabilities[2], rtol=1e-6)
+            with self.assertRaisesRegex(RuntimeError, "1 records were not evaluated"):
+                evaluate.write_probabilities(path, rows[:2], probabilities[:2], 3)
 
     def test_selective_rows_count_none_read_as_a_gesture(self):
         b = evaluate.breakdown(self.rows[:4], self.records, [0.9, 0.95, 0.6, 0.85])
