@@ -17,6 +17,7 @@
 #include "urgr/annotate.hpp"
 #include "urgr/crop.hpp"
 #include "urgr/error.hpp"
+#include "urgr/gesture_classifier.hpp"
 #include "urgr/hand_stage.hpp"
 #include "urgr/pipelined_recognizer.hpp"
 #include "urgr/recognizer.hpp"
@@ -465,6 +466,72 @@ TEST(HandLocatorMirror, TheHandStageReadsTheLocatorAsTheClassifierSidecarSays) {
   doc["hand_crop"].erase("locator_mirror_average");  // sidecars that predate the key: the plain read
   writeJson(dir / "hand_classifier.json", doc);
   EXPECT_FALSE(urgr::HandClassifier((dir / "hand_classifier.onnx").string()).locatorMirrorAverage());
+}
+
+// A person-crop classifier whose sidecar asks for the mirror read (output.mirror_average): the same
+// batch-of-two read as the locator's (urgr::withMirrorImage), the logits averaged.
+fs::path copyOfTheMirrorClassifier(const std::string& name) {
+  const fs::path dir = fs::path(::testing::TempDir()) / ("urgr_cnn_" + name);
+  fs::remove_all(dir);
+  fs::create_directories(dir);
+  for (const char* file : {"cnn_mirror.onnx", "cnn_mirror.json"}) fs::copy_file(kTestModels / file, dir / file);
+  return dir;
+}
+
+TEST(ClassifierMirror, TheMirrorReadIsTheMeanOfTheLogitsOfTheCropAndItsMirrorImage) {
+  urgr::GestureClassifier mirrored((kTestModels / "cnn_mirror.onnx").string());
+  ASSERT_TRUE(mirrored.mirrorRead()) << "make_test_models.py exports it with output.mirror_average";
+  const fs::path dir = copyOfTheMirrorClassifier("plain");
+  json doc = readJson(dir / "cnn_mirror.json");
+  doc["output"]["mirror_average"] = false;
+  writeJson(dir / "cnn_mirror.json", doc);
+  urgr::GestureClassifier plain((dir / "cnn_mirror.onnx").string());
+  EXPECT_FALSE(plain.mirrorRead());
+
+  // At the input size, so that mirroring the crop is mirroring the blob (no resize in between).
+  const cv::Mat crop = noiseFrame(plain.inputSize().width, plain.inputSize().height, 31);
+  cv::Mat mirror, upside_down;
+  cv::flip(crop, mirror, 1);
+  cv::flip(crop, upside_down, 0);
+  const std::vector<float> a = plain.rawScores(crop);
+  const std::vector<float> b = plain.rawScores(mirror);
+  std::vector<float> mean(a.size());
+  for (std::size_t i = 0; i < a.size(); ++i) mean[i] = 0.5f * (a[i] + b[i]);
+  const std::vector<float> read = mirrored.rawScores(crop);
+  // The random test net's logits move by ~1e-4 between the two reads; float rounding is ~1e-8.
+  EXPECT_LE(maxAbsDiff(cv::Mat(read, true), mean), 1e-6);
+  // Not a no-op, and a left-right mirror, not an upside-down one.
+  EXPECT_GT(maxAbsDiff(cv::Mat(read, true), a), 2e-5);
+  std::vector<float> wrong_axis = plain.rawScores(upside_down);
+  for (std::size_t i = 0; i < a.size(); ++i) wrong_axis[i] = 0.5f * (a[i] + wrong_axis[i]);
+  EXPECT_GT(maxAbsDiff(cv::Mat(read, true), wrong_axis), 2e-5);
+  // classify() is the softmax of the averaged logits.
+  const urgr::GestureScores scores = mirrored.classify(crop);
+  const urgr::GestureScores want = urgr::scoresFromOutput(mean, mirrored.sidecar().classes, true, "want");
+  EXPECT_EQ(scores.gesture, want.gesture);
+  EXPECT_NEAR(scores.confidence, want.confidence, 1e-5);
+}
+
+TEST(ClassifierMirror, ABadKeyOrAGraphWithoutABatchIsRefusedAtStartUp) {
+  const fs::path dir = copyOfTheMirrorClassifier("bad");
+  json doc = readJson(dir / "cnn_mirror.json");
+  doc["output"]["mirror_average"] = "yes";
+  writeJson(dir / "cnn_mirror.json", doc);
+  std::string error = errorOf([&] { urgr::GestureClassifier((dir / "cnn_mirror.onnx").string()); });
+  EXPECT_NE(error.find((dir / "cnn_mirror.json").string()), std::string::npos) << error;
+  EXPECT_NE(error.find("output.mirror_average"), std::string::npos) << error;
+
+  // GViT's class token is a batch-1 constant in its graph: asked for the mirror read, it must fail
+  // when loaded, not on the first frame.
+  for (const char* file : {"gvit.onnx", "gvit.json"}) fs::copy_file(kTestModels / file, dir / file);
+  doc = readJson(dir / "gvit.json");
+  doc["output"]["mirror_average"] = true;
+  writeJson(dir / "gvit.json", doc);
+  error = errorOf([&] { urgr::GestureClassifier((dir / "gvit.onnx").string()); });
+  EXPECT_NE(error.find("batch of two"), std::string::npos) << error;
+  doc["output"].erase("mirror_average");  // sidecars that predate the key: the plain read
+  writeJson(dir / "gvit.json", doc);
+  EXPECT_FALSE(urgr::GestureClassifier((dir / "gvit.onnx").string()).mirrorRead());
 }
 
 TEST(HandLocatorMirror, HandMirrorReadOverridesTheSidecarAndSaysSo) {

@@ -28,15 +28,21 @@ GestureScores scoresFromOutput(std::vector<float> raw, const std::vector<Gesture
 
 class GestureClassifier {
  public:
-  /// Loads `onnx_path` and its sidecar. Throws urgr::Error naming the file when either is missing or
-  /// corrupt, or the sidecar has no class list.
+  /// Loads `onnx_path` and its sidecar and runs it once. Throws urgr::Error naming the file when either
+  /// is missing or corrupt, the sidecar has no class list, its "output.mirror_average" is not a
+  /// boolean, or it asks for the mirror read and the graph does not take a batch of two.
   explicit GestureClassifier(const std::string& onnx_path);
 
   /// Scores a BGR 8-bit crop (any size; resized to the input size as in training).
   GestureScores classify(const cv::Mat& crop_bgr);
 
-  /// The graph's raw output (logits or probabilities, in the sidecar's class order).
+  /// The graph's raw output (logits or probabilities, in the sidecar's class order). With the mirror
+  /// read (sidecar "output.mirror_average": true, the reading the model was validated under) the mean
+  /// of the outputs for the crop and for its mirror image (withMirrorImage(): one forward pass on a
+  /// batch of two); a gesture reads the same with either arm, so the two reads are of one label.
   std::vector<float> rawScores(const cv::Mat& crop_bgr);
+
+  bool mirrorRead() const { return mirror_average_; }
 
   cv::Size inputSize() const { return {sidecar_.input.width, sidecar_.input.height}; }
   const ModelSidecar& sidecar() const { return sidecar_; }
@@ -45,6 +51,7 @@ class GestureClassifier {
   ModelSidecar sidecar_;
   cv::dnn::Net net_;
   bool outputs_logits_ = true;
+  bool mirror_average_ = false;
 };
 
 }  // namespace urgr

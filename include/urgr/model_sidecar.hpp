@@ -54,4 +54,10 @@ struct ModelSidecar {
   cv::Mat makeBlob(const cv::Mat& bgr) const;
 };
 
+/// A batch of two from a 1xCxHxW float blob: the blob, then its mirror image (each H x W plane flipped
+/// left-right). Mirroring the blob, not the image before its resize, is what training does (torch.flip
+/// of the resized tensor). The "mirror read" of the hand locator and of classifiers whose sidecar asks
+/// for it runs the net once on this pair and averages the two outputs.
+cv::Mat withMirrorImage(const cv::Mat& blob);
+
 }  // namespace urgr

@@ -17,26 +17,43 @@ GestureClassifier::GestureClassifier(const std::string& onnx_path)
     throw Error("classifier sidecar " + sidecar_.path + ": \"output.kind\" must be \"class_logits\" or "
                 "\"class_probabilities\", got \"" + sidecar_.output_kind + "\"");
   }
+  const auto& output = sidecar_.raw.contains("output") ? sidecar_.raw["output"] : nlohmann::json::object();
+  if (output.is_object() && output.contains("mirror_average")) {  // absent in sidecars that predate it: no
+    if (!output["mirror_average"].is_boolean()) {
+      throw Error("classifier sidecar " + sidecar_.path + ": \"output.mirror_average\" must be true or false, got " +
+                  output["mirror_average"].dump());
+    }
+    mirror_average_ = output["mirror_average"].get<bool>();
+  }
   // Run once now: a graph that loads but does not fit its sidecar (input size, class count) must fail
   // at start-up, naming the files, not on the first frame.
   rawScores(cv::Mat(inputSize(), CV_8UC3, cv::Scalar::all(127)));
 }
 
 std::vector<float> GestureClassifier::rawScores(const cv::Mat& crop_bgr) {
+  const cv::Mat blob = sidecar_.makeBlob(crop_bgr);  // its own errors (empty, not 8UC3) name the model
   cv::Mat out;
   try {
-    net_.setInput(sidecar_.makeBlob(crop_bgr), sidecar_.input.name);
+    net_.setInput(mirror_average_ ? withMirrorImage(blob) : blob, sidecar_.input.name);
     out = sidecar_.output_names.empty() ? net_.forward() : net_.forward(sidecar_.output_names.front());
   } catch (const cv::Exception& e) {
-    throw Error("classifier " + sidecar_.onnx_file + ": inference failed; does " + sidecar_.path +
-                " describe this graph? (" + e.msg + ")");
+    throw Error("classifier " + sidecar_.onnx_file + ": inference failed; does " + sidecar_.path + " describe this graph?" +
+                (mirror_average_ ? " (its output.mirror_average needs a graph that takes a batch of two)" : "") + " (" +
+                e.msg + ")");
   }
-  if (out.total() != sidecar_.classes.size()) {
-    throw Error("classifier " + sidecar_.onnx_file + ": produced " + std::to_string(out.total()) +
-                " scores but its sidecar lists " + std::to_string(sidecar_.classes.size()) + " classes");
+  const std::size_t classes = sidecar_.classes.size();
+  const std::size_t reads = mirror_average_ ? 2 : 1;
+  if (out.total() != reads * classes) {
+    throw Error("classifier " + sidecar_.onnx_file + ": produced " + std::to_string(out.total()) + " scores but its sidecar lists " +
+                std::to_string(classes) + " classes" +
+                (mirror_average_ ? " (x 2 for the mirror read its sidecar asks for: the graph must take a batch of two)" : ""));
   }
   const float* raw = out.ptr<float>();
-  return std::vector<float>(raw, raw + out.total());
+  std::vector<float> scores(raw, raw + classes);
+  if (mirror_average_) {
+    for (std::size_t i = 0; i < classes; ++i) scores[i] = 0.5f * (scores[i] + raw[classes + i]);
+  }
+  return scores;
 }
 
 GestureScores scoresFromOutput(std::vector<float> raw, const std::vector<Gesture>& classes, bool logits,

@@ -2,7 +2,6 @@
 
 #include <algorithm>
 #include <cmath>
-#include <cstring>
 #include <sstream>
 #include <utility>
 
@@ -170,27 +169,6 @@ cv::Point2d HandLocator::cellCentre(int cell, const cv::Rect& crop_region) const
 }
 
 namespace {
-
-// A batch of two for one forward pass: the NCHW float blob of one image and of its mirror image
-// (each H x W plane flipped left-right). Mirroring the blob, not the crop before its resize, is what
-// training does (torch.flip of the resized tensor). One net call for both; in urgr_bench it costs
-// about what two passes would (9 -> 18 ms), so the saving is the second call's overhead only.
-cv::Mat withMirrorImage(const cv::Mat& blob) {
-  std::vector<int> shape(blob.size.p, blob.size.p + blob.dims);
-  shape[0] = 2;
-  cv::Mat pair(blob.dims, shape.data(), blob.type());
-  const std::size_t count = blob.total();
-  std::memcpy(pair.ptr<float>(), blob.ptr<float>(), count * sizeof(float));
-  const int height = blob.size[2];
-  const int width = blob.size[3];
-  const std::size_t plane = static_cast<std::size_t>(height) * static_cast<std::size_t>(width);
-  for (std::size_t p = 0; p < count / plane; ++p) {
-    const cv::Mat source(height, width, CV_32F, const_cast<float*>(blob.ptr<float>()) + p * plane);
-    cv::Mat target(height, width, CV_32F, pair.ptr<float>() + count + p * plane);
-    cv::flip(source, target, 1);
-  }
-  return pair;
-}
 
 // heatPeakPoint() once the heat map is known to be G*G finite values and `cell` its first maximum.
 cv::Point2d peakPointAt(const std::vector<float>& heatmap, int grid, int cell, const cv::Rect& crop_region,

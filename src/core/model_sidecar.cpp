@@ -1,5 +1,6 @@
 #include "urgr/model_sidecar.hpp"
 
+#include <cstring>
 #include <fstream>
 #include <sstream>
 
@@ -182,6 +183,26 @@ cv::Mat ModelSidecar::makeBlob(const cv::Mat& bgr) const {
     planes[c].copyTo(plane);
   }
   return blob;
+}
+
+cv::Mat withMirrorImage(const cv::Mat& blob) {
+  if (blob.dims != 4 || blob.size[0] != 1 || blob.type() != CV_32F) {
+    throw Error("mirror read: expects a 1xCxHxW float blob");
+  }
+  std::vector<int> shape(blob.size.p, blob.size.p + blob.dims);
+  shape[0] = 2;
+  cv::Mat pair(blob.dims, shape.data(), blob.type());
+  const std::size_t count = blob.total();
+  std::memcpy(pair.ptr<float>(), blob.ptr<float>(), count * sizeof(float));
+  const int height = blob.size[2];
+  const int width = blob.size[3];
+  const std::size_t plane = static_cast<std::size_t>(height) * static_cast<std::size_t>(width);
+  for (std::size_t p = 0; p < count / plane; ++p) {
+    const cv::Mat source(height, width, CV_32F, const_cast<float*>(blob.ptr<float>()) + p * plane);
+    cv::Mat target(height, width, CV_32F, pair.ptr<float>() + count + p * plane);
+    cv::flip(source, target, 1);
+  }
+  return pair;
 }
 
 }  // namespace urgr

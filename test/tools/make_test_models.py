@@ -10,7 +10,8 @@ a seeded frame, rectangles and pixels, for the C++ rule to match.
   /usr/bin/python3 test/tools/make_test_models.py OUT_DIR --default-architecture   # shipped sizes/widths
   /usr/bin/python3 test/tools/make_test_models.py models --default-architecture --fixture-dir test/fixtures/nets \
       --no-hand-stage   (the untrained placeholder in models/ until issue 5 trains the real ones)
-Writes OUT_DIR/{hqnet,gvit,hand_locator,hand_classifier}.onnx + .json, OUT_DIR/<name>_parity.* (see
+Writes OUT_DIR/{hqnet,gvit,hand_locator,hand_classifier}.onnx + .json (and cnn_mirror, a small CNN
+whose sidecar asks for the mirror read, unless --default-architecture), OUT_DIR/<name>_parity.* (see
 training/README.md) and OUT_DIR/hand_crop_cases.json + hand_crop_*.png.
 """
 import argparse
@@ -34,6 +35,8 @@ from urgr_train.models import DEFAULT_GVIT, DEFAULT_HQNET, build_classifier, bui
 
 TINY_GVIT = {"gcn_channels": [4, 8], "patch": 8, "dim": 16, "depth": 1, "heads": 2, "mlp_ratio": 2.0,
              "dropout": 0.0, "vit_dropout": 0.0, "pool": "cls"}
+# A classifier that takes a batch (GViT's class token does not): the one the mirror read is tested on.
+TINY_CNN = {"cnn_channels": [4, 8, 8, 8, 8], "dropout": 0.0}
 TINY_HQNET = {"width": 4, "edge_width": 4, "latent": [4, 8, 8], "attn_heads": 2, "dropout": 0.0}
 # Grid 8, 12 features; the classifier's 16-px input is smaller than most hand crops (area) and larger
 # than some (bilinear), so the tests see both resize paths.
@@ -176,6 +179,20 @@ def make(out_dir, seed, size, default_architecture, fixture_dir=None, hand_stage
                                             "attention_uniformity": report["attention_uniformity"],
                                             "attention_scale_sensitivity": report["attention_scale_sensitivity"]})
         write_sidecar(os.path.join(out_dir, f"{name}.json"), sidecar)
+        written.append(onnx_path)
+    if not default_architecture:
+        # A classifier read with its mirror image (sidecar output.mirror_average): one forward pass
+        # on a batch of two in urgr::GestureClassifier.
+        torch.manual_seed(seed)
+        config = {**TINY_CNN, "image_size": size}
+        model = randomise(build_classifier("cnn", **config).eval(), seed)
+        onnx_path = os.path.join(out_dir, "cnn_mirror.onnx")
+        report = export_and_verify(model, "classifier", "cnn_mirror", onnx_path, size)
+        write_sidecar(os.path.join(out_dir, "cnn_mirror.json"),
+                      build_sidecar("cnn", "cnn_mirror.onnx", onnx_path, "classifier", size, config,
+                                    training={"description": description, "seed": seed}, mirror_average=True,
+                                    provenance={"exported_by": "test/tools/make_test_models.py",
+                                                "opencv_max_abs_diff": report["opencv_max_abs_diff"]}))
         written.append(onnx_path)
     if hand_stage:
         written += make_hand_stage(out_dir, fixture_dir, seed, size, default_architecture, description)

@@ -140,8 +140,10 @@ def hand_crop_block(side_over_box_height, window_radius=0, mirror_average=False)
 
 def build_sidecar(model_name, onnx_file, onnx_path, kind, size, config, training=None, metrics=None,
                   provenance=None, crop_a=6.5, grid=None, feature_size=None, side_over_box_height=None,
-                  centre_window_radius=0, locator_mirror_average=False, locator_probe=None):
-    """The urgr-model-sidecar (version 1) for an exported model; see training/README.md. The hand
+                  centre_window_radius=0, locator_mirror_average=False, locator_probe=None, mirror_average=False):
+    """The urgr-model-sidecar (version 1) for an exported model; see training/README.md. A classifier
+    with `mirror_average` is read as the mean of its outputs for the crop and its mirror image (the
+    runtime's urgr::GestureClassifier runs both as one batch of two, so the graph must take one). The hand
     locator needs `grid` and `feature_size`, the hand classifier `feature_size` and
     `side_over_box_height` (and `centre_window_radius`, 0 = the arg-max cell; `locator_probe`,
     hand_stage.locator_probe of the locator it was fused for: the runtime then refuses another)."""
@@ -190,7 +192,11 @@ def build_sidecar(model_name, onnx_file, onnx_path, kind, size, config, training
         from .preprocess import CANNY
         sidecar["preprocess"] = {"canny": dict(CANNY)}
     else:
-        sidecar["output"] = {"names": [CLASSIFIER_OUTPUT], "kind": "class_logits", "softmax": "outside the graph"}
+        sidecar["output"] = {"names": [CLASSIFIER_OUTPUT], "kind": "class_logits", "softmax": "outside the graph",
+                             "mirror_average": bool(mirror_average)}
+        if mirror_average:
+            sidecar["output"]["mirror_rule"] = ("the logits of the input blob and of its left-right mirror (each plane "
+                                                "flipped after the resize), averaged, then the softmax")
         sidecar["classes"] = list(GESTURES)
     sidecar["training"] = training or {}
     sidecar["metrics"] = metrics or {}

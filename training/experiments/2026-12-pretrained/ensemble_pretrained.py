@@ -3,7 +3,9 @@
 guess (trained from scratch) err on different samples? Each under the mirror read, and the mean of
 their softmax probabilities, overall and per distance bin, with the paired count against the
 locator alone. (The shipped classifier's hand term, +0.35 points on val, is left out, as in
-ensemble_diag.py.)
+ensemble_diag.py.) With --pair-probabilities (training/evaluate.py --out-probabilities of the shipped
+hand stage on the same split), also the hand stage itself and its mean with the pretrained net, against
+the hand stage alone (session 15).
 
   /usr/bin/python3 training/experiments/2026-12-pretrained/ensemble_pretrained.py /work/data/synth \
       /work/data/cache models/hand_locator.onnx /work/runs/ft128/best.pt --split val
@@ -12,6 +14,7 @@ import argparse
 import os
 import sys
 
+import numpy as np
 import torch
 
 HERE = os.path.dirname(os.path.abspath(__file__))
@@ -33,6 +36,8 @@ def main():
     p.add_argument("pretrained")
     p.add_argument("--split", default="val")
     p.add_argument("--threads", type=int, default=2)
+    p.add_argument("--pair-probabilities", metavar="NPY",
+                   help="evaluate.py --out-probabilities of the hand stage on this split (record order)")
     args = p.parse_args()
     torch.set_num_threads(args.threads)
     with torch.no_grad():
@@ -52,6 +57,16 @@ def main():
         correct = (prob.argmax(1) == labels).tolist()
         print(f"  {name}: {100 * sum(correct) / len(correct):.2f}%  ({per_bin(correct, distances)}); "
               f"against the locator: {paired(correct, base)}")
+    if args.pair_probabilities:
+        p_pair = torch.from_numpy(np.load(args.pair_probabilities))
+        if p_pair.shape != p_pre.shape:
+            raise SystemExit(f"{args.pair_probabilities}: {tuple(p_pair.shape)} probabilities, the split has "
+                             f"{tuple(p_pre.shape)}: another split or dataset folder?")
+        pair_base = (p_pair.argmax(1) == labels).tolist()
+        for name, prob in (("hand stage", p_pair), ("mean of the hand stage and the pretrained net", (p_pair + p_pre) / 2)):
+            correct = (prob.argmax(1) == labels).tolist()
+            print(f"  {name}: {100 * sum(correct) / len(correct):.2f}%  ({per_bin(correct, distances)}); "
+                  f"against the hand stage: {paired(correct, pair_base)}")
 
 
 if __name__ == "__main__":
