@@ -469,7 +469,7 @@ TEST(HandLocatorMirror, TheHandStageReadsTheLocatorAsTheClassifierSidecarSays) {
 }
 
 // A person-crop classifier whose sidecar asks for the mirror read (output.mirror_average): the same
-// batch-of-two read as the locator's (urgr::withMirrorImage), the logits averaged.
+// mirror image as the locator's (urgr::withMirrorImage), the two passes' logits averaged.
 fs::path copyOfTheMirrorClassifier(const std::string& name) {
   const fs::path dir = fs::path(::testing::TempDir()) / ("urgr_cnn_" + name);
   fs::remove_all(dir);
@@ -512,26 +512,32 @@ TEST(ClassifierMirror, TheMirrorReadIsTheMeanOfTheLogitsOfTheCropAndItsMirrorIma
   EXPECT_NEAR(scores.confidence, want.confidence, 1e-5);
 }
 
-TEST(ClassifierMirror, ABadKeyOrAGraphWithoutABatchIsRefusedAtStartUp) {
+TEST(ClassifierMirror, AnyClassifierGraphTakesItAndABadKeyIsRefused) {
   const fs::path dir = copyOfTheMirrorClassifier("bad");
   json doc = readJson(dir / "cnn_mirror.json");
   doc["output"]["mirror_average"] = "yes";
   writeJson(dir / "cnn_mirror.json", doc);
-  std::string error = errorOf([&] { urgr::GestureClassifier((dir / "cnn_mirror.onnx").string()); });
+  const std::string error = errorOf([&] { urgr::GestureClassifier((dir / "cnn_mirror.onnx").string()); });
   EXPECT_NE(error.find((dir / "cnn_mirror.json").string()), std::string::npos) << error;
   EXPECT_NE(error.find("output.mirror_average"), std::string::npos) << error;
 
-  // GViT's class token is a batch-1 constant in its graph: asked for the mirror read, it must fail
-  // when loaded, not on the first frame.
+  // GViT's graph takes no batch (its class token is a batch-1 constant): two passes read it all the same.
   for (const char* file : {"gvit.onnx", "gvit.json"}) fs::copy_file(kTestModels / file, dir / file);
+  urgr::GestureClassifier plain((dir / "gvit.onnx").string());
+  EXPECT_FALSE(plain.mirrorRead()) << "sidecars written before the key, or without it: the plain read";
   doc = readJson(dir / "gvit.json");
   doc["output"]["mirror_average"] = true;
   writeJson(dir / "gvit.json", doc);
-  error = errorOf([&] { urgr::GestureClassifier((dir / "gvit.onnx").string()); });
-  EXPECT_NE(error.find("batch of two"), std::string::npos) << error;
-  doc["output"].erase("mirror_average");  // sidecars that predate the key: the plain read
-  writeJson(dir / "gvit.json", doc);
-  EXPECT_FALSE(urgr::GestureClassifier((dir / "gvit.onnx").string()).mirrorRead());
+  urgr::GestureClassifier mirrored((dir / "gvit.onnx").string());
+  const cv::Mat crop = noiseFrame(plain.inputSize().width, plain.inputSize().height, 5);
+  cv::Mat mirror;
+  cv::flip(crop, mirror, 1);
+  const std::vector<float> a = plain.rawScores(crop);
+  const std::vector<float> b = plain.rawScores(mirror);
+  std::vector<float> mean(a.size());
+  for (std::size_t i = 0; i < a.size(); ++i) mean[i] = 0.5f * (a[i] + b[i]);
+  EXPECT_LE(maxAbsDiff(cv::Mat(mirrored.rawScores(crop), true), mean), 1e-6);
+  EXPECT_GT(maxAbsDiff(cv::Mat(a, true), b), 2e-5) << "the two reads must differ for the check to mean anything";
 }
 
 TEST(HandLocatorMirror, HandMirrorReadOverridesTheSidecarAndSaysSo) {

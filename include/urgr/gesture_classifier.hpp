@@ -29,8 +29,8 @@ GestureScores scoresFromOutput(std::vector<float> raw, const std::vector<Gesture
 class GestureClassifier {
  public:
   /// Loads `onnx_path` and its sidecar and runs it once. Throws urgr::Error naming the file when either
-  /// is missing or corrupt, the sidecar has no class list, its "output.mirror_average" is not a
-  /// boolean, or it asks for the mirror read and the graph does not take a batch of two.
+  /// is missing or corrupt, the sidecar has no class list, or its "output.mirror_average" is not a
+  /// boolean.
   explicit GestureClassifier(const std::string& onnx_path);
 
   /// Scores a BGR 8-bit crop (any size; resized to the input size as in training).
@@ -38,8 +38,8 @@ class GestureClassifier {
 
   /// The graph's raw output (logits or probabilities, in the sidecar's class order). With the mirror
   /// read (sidecar "output.mirror_average": true, the reading the model was validated under) the mean
-  /// of the outputs for the crop and for its mirror image (withMirrorImage(): one forward pass on a
-  /// batch of two); a gesture reads the same with either arm, so the two reads are of one label.
+  /// of the outputs for the crop and for its mirror image (withMirrorImage(), two forward passes: twice
+  /// the cost); a gesture reads the same with either arm, so the two reads are of one label.
   std::vector<float> rawScores(const cv::Mat& crop_bgr);
 
   bool mirrorRead() const { return mirror_average_; }
@@ -48,6 +48,8 @@ class GestureClassifier {
   const ModelSidecar& sidecar() const { return sidecar_; }
 
  private:
+  std::vector<float> forwardBlob(const cv::Mat& blob);
+
   ModelSidecar sidecar_;
   cv::dnn::Net net_;
   bool outputs_logits_ = true;

@@ -56,8 +56,8 @@ struct ModelSidecar {
 
 /// A batch of two from a 1xCxHxW float blob: the blob, then its mirror image (each H x W plane flipped
 /// left-right). Mirroring the blob, not the image before its resize, is what training does (torch.flip
-/// of the resized tensor). The "mirror read" of the hand locator and of classifiers whose sidecar asks
-/// for it runs the net once on this pair and averages the two outputs.
+/// of the resized tensor). The "mirror read" of the hand locator (one pass on the pair) and of
+/// classifiers whose sidecar asks for it (one pass on each) averages the two outputs.
 cv::Mat withMirrorImage(const cv::Mat& blob);
 
 }  // namespace urgr

@@ -30,28 +30,35 @@ GestureClassifier::GestureClassifier(const std::string& onnx_path)
   rawScores(cv::Mat(inputSize(), CV_8UC3, cv::Scalar::all(127)));
 }
 
-std::vector<float> GestureClassifier::rawScores(const cv::Mat& crop_bgr) {
-  const cv::Mat blob = sidecar_.makeBlob(crop_bgr);  // its own errors (empty, not 8UC3) name the model
+std::vector<float> GestureClassifier::forwardBlob(const cv::Mat& blob) {
   cv::Mat out;
   try {
-    net_.setInput(mirror_average_ ? withMirrorImage(blob) : blob, sidecar_.input.name);
+    net_.setInput(blob, sidecar_.input.name);
     out = sidecar_.output_names.empty() ? net_.forward() : net_.forward(sidecar_.output_names.front());
   } catch (const cv::Exception& e) {
-    throw Error("classifier " + sidecar_.onnx_file + ": inference failed; does " + sidecar_.path + " describe this graph?" +
-                (mirror_average_ ? " (its output.mirror_average needs a graph that takes a batch of two)" : "") + " (" +
-                e.msg + ")");
+    throw Error("classifier " + sidecar_.onnx_file + ": inference failed; does " + sidecar_.path +
+                " describe this graph? (" + e.msg + ")");
   }
-  const std::size_t classes = sidecar_.classes.size();
-  const std::size_t reads = mirror_average_ ? 2 : 1;
-  if (out.total() != reads * classes) {
-    throw Error("classifier " + sidecar_.onnx_file + ": produced " + std::to_string(out.total()) + " scores but its sidecar lists " +
-                std::to_string(classes) + " classes" +
-                (mirror_average_ ? " (x 2 for the mirror read its sidecar asks for: the graph must take a batch of two)" : ""));
+  if (out.total() != sidecar_.classes.size()) {
+    throw Error("classifier " + sidecar_.onnx_file + ": produced " + std::to_string(out.total()) +
+                " scores but its sidecar lists " + std::to_string(sidecar_.classes.size()) + " classes");
   }
   const float* raw = out.ptr<float>();
-  std::vector<float> scores(raw, raw + classes);
+  return std::vector<float>(raw, raw + out.total());
+}
+
+std::vector<float> GestureClassifier::rawScores(const cv::Mat& crop_bgr) {
+  const cv::Mat blob = sidecar_.makeBlob(crop_bgr);
+  std::vector<float> scores = forwardBlob(blob);
   if (mirror_average_) {
-    for (std::size_t i = 0; i < classes; ++i) scores[i] = 0.5f * (scores[i] + raw[classes + i]);
+    // Two passes, not a batch of two (the hand locator's way): classifier graphs exported at batch 1
+    // (GViT's class token, the pretrained backbone's shapes) do not run a batch in OpenCV 4.6, and the
+    // locator's batch cost as much as two passes in urgr_bench.
+    const cv::Mat pair = withMirrorImage(blob);
+    const int dims[] = {1, blob.size[1], blob.size[2], blob.size[3]};
+    const cv::Mat mirrored(4, dims, CV_32F, const_cast<float*>(pair.ptr<float>()) + blob.total());
+    const std::vector<float> other = forwardBlob(mirrored.clone());
+    for (std::size_t i = 0; i < scores.size(); ++i) scores[i] = 0.5f * (scores[i] + other[i]);
   }
   return scores;
 }

@@ -35,7 +35,7 @@ from urgr_train.models import DEFAULT_GVIT, DEFAULT_HQNET, build_classifier, bui
 
 TINY_GVIT = {"gcn_channels": [4, 8], "patch": 8, "dim": 16, "depth": 1, "heads": 2, "mlp_ratio": 2.0,
              "dropout": 0.0, "vit_dropout": 0.0, "pool": "cls"}
-# A classifier that takes a batch (GViT's class token does not): the one the mirror read is tested on.
+# A second kind of classifier, exported with the mirror read in its sidecar.
 TINY_CNN = {"cnn_channels": [4, 8, 8, 8, 8], "dropout": 0.0}
 TINY_HQNET = {"width": 4, "edge_width": 4, "latent": [4, 8, 8], "attn_heads": 2, "dropout": 0.0}
 # Grid 8, 12 features; the classifier's 16-px input is smaller than most hand crops (area) and larger
@@ -181,8 +181,8 @@ def make(out_dir, seed, size, default_architecture, fixture_dir=None, hand_stage
         write_sidecar(os.path.join(out_dir, f"{name}.json"), sidecar)
         written.append(onnx_path)
     if not default_architecture:
-        # A classifier read with its mirror image (sidecar output.mirror_average): one forward pass
-        # on a batch of two in urgr::GestureClassifier.
+        # A classifier read with its mirror image (sidecar output.mirror_average): the mean of two
+        # forward passes in urgr::GestureClassifier.
         torch.manual_seed(seed)
         config = {**TINY_CNN, "image_size": size}
         model = randomise(build_classifier("cnn", **config).eval(), seed)

@@ -143,7 +143,7 @@ def build_sidecar(model_name, onnx_file, onnx_path, kind, size, config, training
                   centre_window_radius=0, locator_mirror_average=False, locator_probe=None, mirror_average=False):
     """The urgr-model-sidecar (version 1) for an exported model; see training/README.md. A classifier
     with `mirror_average` is read as the mean of its outputs for the crop and its mirror image (the
-    runtime's urgr::GestureClassifier runs both as one batch of two, so the graph must take one). The hand
+    runtime's urgr::GestureClassifier runs the two one after the other). The hand
     locator needs `grid` and `feature_size`, the hand classifier `feature_size` and
     `side_over_box_height` (and `centre_window_radius`, 0 = the arg-max cell; `locator_probe`,
     hand_stage.locator_probe of the locator it was fused for: the runtime then refuses another)."""
