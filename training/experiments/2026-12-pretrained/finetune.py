@@ -93,17 +93,8 @@ def export_onnx(model, path, size):
     """Writes the eval-mode net (logits only, batch 1, urgr's tensor normalisation folded into its
     first step unless the model was built with urgr_input=False) to `path` and checks OpenCV's run of
     the file against PyTorch on random crops; returns the largest absolute difference."""
-    import copy
-
     import cv2
-    net = copy.deepcopy(model).eval()
-    for module in list(net.modules()):
-        for name, child in list(module.named_children()):
-            if isinstance(child, nn.BatchNorm2d):
-                setattr(module, name, _Affine(child))
-    for q in net.parameters():
-        q.requires_grad_(False)
-    wrapped = _LogitsOnly(net)
+    wrapped = export_form(model)
     probe = torch.randn(1, 3, size, size)
     torch.onnx.export(wrapped, probe, path, input_names=["input"], output_names=["logits"], opset_version=11)
     worst = 0.0
@@ -118,6 +109,79 @@ def export_onnx(model, path, size):
     if worst > 1e-4:
         raise RuntimeError(f"export: OpenCV's run of {path} differs from PyTorch by {worst}")
     return worst
+
+
+def export_form(model):
+    """A copy of the eval-mode net as the graph runs it: BatchNorms as constant multiply-adds
+    (_Affine), logits only, no gradients."""
+    import copy
+    net = copy.deepcopy(model).eval()
+    for module in list(net.modules()):
+        for name, child in list(module.named_children()):
+            if isinstance(child, nn.BatchNorm2d):
+                setattr(module, name, _Affine(child))
+    for q in net.parameters():
+        q.requires_grad_(False)
+    return _LogitsOnly(net).eval()
+
+
+def export_for_runtime(args):
+    """--export: the checkpoint as a urgr classifier in --out-dir (<name>.onnx + sidecar, read by
+    urgr::GestureClassifier with the mirror read it was validated under) and its parity fixture in
+    --fixture-dir, through urgr_train.export (OpenCV against PyTorch on a random input and the parity
+    crop). Staged: a failed check replaces nothing."""
+    import datetime
+    import shutil
+    import tempfile
+
+    import cv2
+    from urgr_train.export import OPSET, build_sidecar, export_and_verify, write_sidecar
+    from urgr_train.onnx_tools import sha256_of
+    model, trained = net_from_checkpoint(args.export)
+    checkpoint = torch.load(args.export)
+    graph = export_form(model)
+    size = trained["size"]
+    os.makedirs(args.out_dir, exist_ok=True)
+    staging = tempfile.mkdtemp(prefix=f".{args.name}_export_", dir=args.out_dir)
+    try:
+        staged = os.path.join(staging, f"{args.name}.onnx")
+        report = export_and_verify(graph, "classifier", args.name, staged, size,
+                                   fixture_dir=os.path.join(staging, "fixture") if args.fixture_dir else None)
+        onnx_path = os.path.join(args.out_dir, f"{args.name}.onnx")
+        os.replace(staged, onnx_path)
+        if args.fixture_dir:
+            os.makedirs(args.fixture_dir, exist_ok=True)
+            for name in os.listdir(os.path.join(staging, "fixture")):
+                shutil.move(os.path.join(staging, "fixture", name), os.path.join(args.fixture_dir, name))
+            report["fixture"] = os.path.join(args.fixture_dir, f"{args.name}_parity.json")
+    except RuntimeError as err:
+        raise SystemExit(f"finetune.py --export: {err} (nothing in {args.out_dir} was replaced)")
+    finally:
+        shutil.rmtree(staging, ignore_errors=True)
+    detector = os.path.join(REPO, "models", "person_detector.onnx")
+    config = {"image_size": size, "levels": trained["levels"], "width": trained["width"],
+              "dropout": trained["dropout"], "backbone": "models/person_detector.onnx (NanoDet, COCO; its PROVENANCE.md) up to "
+              + ", ".join(TENSORS[lv] for lv in trained["levels"].split(",")), "backbone_sha256": sha256_of(detector)}
+    log = checkpoint["log"]
+    metrics = {"validation": log[-1], "best_validation_mirror_read": checkpoint["best"]}
+    if args.metrics:
+        metrics["evaluation"] = json.load(open(args.metrics))
+    training = {"description": args.description, "task": "classifier",
+                "script": "training/experiments/2026-12-pretrained/finetune.py", "checkpoint": os.path.abspath(args.export),
+                "epoch": checkpoint["epoch"], "steps": checkpoint["step"], "data": os.path.abspath(trained["data"]),
+                "hyperparameters": {k: trained[k] for k in ("epochs", "lr", "trunk_lr", "weight_decay", "warmup_steps",
+                                                            "heat_weight", "batch", "seed", "init_head") if k in trained}}
+    provenance = {"exported_by": "training/experiments/2026-12-pretrained/finetune.py --export",
+                  "exported_at": datetime.datetime.now(datetime.timezone.utc).isoformat(timespec="seconds"),
+                  "torch": torch.__version__, "opset": OPSET, "opencv_checked": cv2.__version__,
+                  "opencv_max_abs_diff": report["opencv_max_abs_diff"], "graph_fixes": report["graph_fixes"],
+                  "batchnorm": "written as constant multiply-adds (OpenCV 4.6 miscomputes BatchNormalization after "
+                               "a graph input or an Add)"}
+    sidecar = build_sidecar(args.name, f"{args.name}.onnx", onnx_path, "classifier", size, config, training=training,
+                            metrics=metrics, provenance=provenance, mirror_average=True)
+    write_sidecar(os.path.join(args.out_dir, f"{args.name}.json"), sidecar)
+    print(f"wrote {onnx_path} ({os.path.getsize(onnx_path) / 1e6:.1f} MB) and its sidecar; OpenCV vs PyTorch "
+          f"{report['opencv_max_abs_diff']:.2g}" + (f"; parity fixture {report['fixture']}" if report["fixture"] else ""))
 
 
 def build_net(levels, width, dropout):
@@ -172,9 +236,9 @@ def evaluate_checkpoint(args):
 
 def main():
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    p.add_argument("--data", required=True)
-    p.add_argument("--cache", required=True)
-    p.add_argument("--out", required=True)
+    p.add_argument("--data", help="dataset folder (training and --evaluate)")
+    p.add_argument("--cache", help="crop cache folder (training and --evaluate)")
+    p.add_argument("--out", help="run folder (training)")
     p.add_argument("--val-data", default=None, help="dataset folder of the val split (default --data)")
     p.add_argument("--size", type=int, default=128)
     p.add_argument("--levels", default="s16,s32,fpn8")
@@ -196,11 +260,26 @@ def main():
                    help="no training: read --eval-split of --val-data/--data with this checkpoint")
     p.add_argument("--eval-split", default="test")
     p.add_argument("--out-json", default=None, help="--evaluate: write the numbers here")
+    p.add_argument("--export", default=None, metavar="CHECKPOINT",
+                   help="no training: write this checkpoint as a urgr classifier (ONNX + sidecar, mirror read) "
+                        "to --out-dir and its parity fixture to --fixture-dir")
+    p.add_argument("--name", default="nanodet_gesture", help="--export: model name and file stem")
+    p.add_argument("--out-dir", default=os.path.join(REPO, "models"), help="--export: where <name>.onnx/.json go")
+    p.add_argument("--fixture-dir", default=os.path.join(REPO, "test", "fixtures", "nets"),
+                   help="--export: where the parity fixture goes ('' for none)")
+    p.add_argument("--metrics", default=None, help="--export: an --evaluate --out-json to copy into the sidecar")
+    p.add_argument("--description", default="", help="--export: free text for the sidecar's training block")
     args = p.parse_args()
+    needed = [] if args.export else ["data", "cache"] if args.evaluate else ["data", "cache", "out"]
+    missing = [f"--{k}" for k in needed if getattr(args, k) is None]
+    if missing:
+        p.error("needs " + ", ".join(missing))
     torch.set_num_threads(args.threads)
     torch.manual_seed(args.seed)
     if args.evaluate:  # the net as the checkpoint was trained, whatever --size / --levels / --width say
         return evaluate_checkpoint(args)
+    if args.export:
+        return export_for_runtime(args)
     grid = args.size // 16
     model = build_net(args.levels, args.width, args.dropout)
     if args.init_head:
