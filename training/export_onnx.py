@@ -17,10 +17,8 @@ import argparse
 import datetime
 import json
 import os
-import shutil
 import subprocess
 import sys
-import tempfile
 
 import cv2
 import onnx
@@ -31,7 +29,7 @@ REPO = os.path.dirname(HERE)
 sys.path.insert(0, HERE)
 from urgr_train import degradation  # noqa: E402
 from urgr_train.engine import load_checkpoint  # noqa: E402
-from urgr_train.export import HAND_CROP_RULE, OPSET, build_sidecar, export_and_verify, write_sidecar  # noqa: E402
+from urgr_train.export import HAND_CROP_RULE, OPSET, build_sidecar, export_staged, write_sidecar  # noqa: E402
 from urgr_train.hand_dataset import mirror_average_of, window_radius_of  # noqa: E402
 from urgr_train.hand_models import build_hand_classifier, build_hand_locator  # noqa: E402
 from urgr_train.models import build_classifier, build_hqnet  # noqa: E402
@@ -124,8 +122,6 @@ def main(argv=None):
     model.eval()
     name = args.name or state.get("model_name") or task
     size = model.image_size if kind in HAND_TASKS else state["config"]["image_size"]
-    os.makedirs(args.out_dir, exist_ok=True)
-    onnx_path = os.path.join(args.out_dir, f"{name}.onnx")
     sidecar_path = os.path.join(args.out_dir, f"{name}.json")
     crop = None
     if args.fixture_image:
@@ -133,26 +129,9 @@ def main(argv=None):
         if crop is None:
             raise SystemExit(f"cannot read --fixture-image {args.fixture_image}")
         crop = cv2.resize(crop, (size, size), interpolation=cv2.INTER_AREA)
-    # Export and fixtures go to a staging folder first: a failed check leaves the previous model, its
-    # sidecar and its fixtures untouched.
-    staging = tempfile.mkdtemp(prefix=f".{name}_export_", dir=args.out_dir)
-    try:
-        staged_onnx = os.path.join(staging, f"{name}.onnx")
-        report = export_and_verify(model, kind, name, staged_onnx, size, tolerance=args.tolerance,
-                                   min_sensitivity_factor=args.min_scale_sensitivity,
-                                   allow_uniform=args.allow_uniform_attention,
-                                   fixture_dir=os.path.join(staging, "fixture") if args.fixture_dir else None,
-                                   crop=crop)
-        os.replace(staged_onnx, onnx_path)
-        if args.fixture_dir:
-            os.makedirs(args.fixture_dir, exist_ok=True)
-            for file_name in os.listdir(os.path.join(staging, "fixture")):
-                shutil.move(os.path.join(staging, "fixture", file_name), os.path.join(args.fixture_dir, file_name))
-            report["fixture"] = os.path.join(args.fixture_dir, f"{name}_parity.json")
-    except RuntimeError as err:
-        raise SystemExit(f"export_onnx: {err} (nothing in {args.out_dir} was replaced)")
-    finally:
-        shutil.rmtree(staging, ignore_errors=True)
+    onnx_path, report = export_staged(model, kind, name, args.out_dir, size, args.fixture_dir, "export_onnx",
+                                      tolerance=args.tolerance, min_sensitivity_factor=args.min_scale_sensitivity,
+                                      allow_uniform=args.allow_uniform_attention, crop=crop)
     saved_args = state.get("args", {})
     training = {"description": args.description, "task": task, "checkpoint": os.path.abspath(args.checkpoint),
                 "epoch": state.get("epoch"), "steps": state.get("step"), "data": state.get("data"),

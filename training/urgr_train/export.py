@@ -391,6 +391,33 @@ def export_and_verify(model, kind, name, onnx_path, size, tolerance=1e-4, min_se
             "attention_scale_sensitivity": sensitivity, "fixture": fixture}
 
 
+def export_staged(model, kind, name, out_dir, size, fixture_dir, tool, **verify):
+    """export_and_verify into a staging folder inside `out_dir`, then <name>.onnx into `out_dir` and the
+    parity fixture into `fixture_dir` (none when it is empty): a failed check replaces nothing (the
+    previous model, its sidecar and its fixtures stay). Returns (onnx path, report); a failed check is
+    a SystemExit naming `tool`."""
+    import shutil
+    import tempfile
+    os.makedirs(out_dir, exist_ok=True)
+    staging = tempfile.mkdtemp(prefix=f".{name}_export_", dir=out_dir)
+    onnx_path = os.path.join(out_dir, f"{name}.onnx")
+    try:
+        staged_onnx = os.path.join(staging, f"{name}.onnx")
+        report = export_and_verify(model, kind, name, staged_onnx, size,
+                                   fixture_dir=os.path.join(staging, "fixture") if fixture_dir else None, **verify)
+        os.replace(staged_onnx, onnx_path)
+        if fixture_dir:
+            os.makedirs(fixture_dir, exist_ok=True)
+            for file_name in os.listdir(os.path.join(staging, "fixture")):
+                shutil.move(os.path.join(staging, "fixture", file_name), os.path.join(fixture_dir, file_name))
+            report["fixture"] = os.path.join(fixture_dir, f"{name}_parity.json")
+    except RuntimeError as err:
+        raise SystemExit(f"{tool}: {err} (nothing in {out_dir} was replaced)")
+    finally:
+        shutil.rmtree(staging, ignore_errors=True)
+    return onnx_path, report
+
+
 def write_sidecar(path, sidecar):
     staged = path + ".tmp"
     with open(staged, "w", encoding="utf-8") as f:

@@ -129,35 +129,18 @@ def export_for_runtime(args):
     """--export: the checkpoint as a urgr classifier in --out-dir (<name>.onnx + sidecar, read by
     urgr::GestureClassifier with the mirror read it was validated under) and its parity fixture in
     --fixture-dir, through urgr_train.export (OpenCV against PyTorch on a random input and the parity
-    crop). Staged: a failed check replaces nothing."""
+    crop; export_staged: a failed check replaces nothing)."""
     import datetime
-    import shutil
-    import tempfile
 
     import cv2
-    from urgr_train.export import OPSET, build_sidecar, export_and_verify, write_sidecar
+    from urgr_train.export import OPSET, build_sidecar, export_staged, write_sidecar
     from urgr_train.onnx_tools import sha256_of
     model, trained = net_from_checkpoint(args.export)
     checkpoint = torch.load(args.export)
     graph = export_form(model)
     size = trained["size"]
-    os.makedirs(args.out_dir, exist_ok=True)
-    staging = tempfile.mkdtemp(prefix=f".{args.name}_export_", dir=args.out_dir)
-    try:
-        staged = os.path.join(staging, f"{args.name}.onnx")
-        report = export_and_verify(graph, "classifier", args.name, staged, size,
-                                   fixture_dir=os.path.join(staging, "fixture") if args.fixture_dir else None)
-        onnx_path = os.path.join(args.out_dir, f"{args.name}.onnx")
-        os.replace(staged, onnx_path)
-        if args.fixture_dir:
-            os.makedirs(args.fixture_dir, exist_ok=True)
-            for name in os.listdir(os.path.join(staging, "fixture")):
-                shutil.move(os.path.join(staging, "fixture", name), os.path.join(args.fixture_dir, name))
-            report["fixture"] = os.path.join(args.fixture_dir, f"{args.name}_parity.json")
-    except RuntimeError as err:
-        raise SystemExit(f"finetune.py --export: {err} (nothing in {args.out_dir} was replaced)")
-    finally:
-        shutil.rmtree(staging, ignore_errors=True)
+    onnx_path, report = export_staged(graph, "classifier", args.name, args.out_dir, size, args.fixture_dir,
+                                      "finetune.py --export")
     detector = os.path.join(REPO, "models", "person_detector.onnx")
     config = {"image_size": size, "levels": trained["levels"], "width": trained["width"],
               "dropout": trained["dropout"], "backbone": "models/person_detector.onnx (NanoDet, COCO; its PROVENANCE.md) up to "
