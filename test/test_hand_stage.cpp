@@ -510,6 +510,19 @@ TEST(ClassifierMirror, TheMirrorReadIsTheMeanOfTheLogitsOfTheCropAndItsMirrorIma
   const urgr::GestureScores want = urgr::scoresFromOutput(mean, mirrored.sidecar().classes, true, "want");
   EXPECT_EQ(scores.gesture, want.gesture);
   EXPECT_NEAR(scores.confidence, want.confidence, 1e-5);
+
+  // The start-up lines say which reading runs.
+  const auto said = [](const std::string& model) {
+    urgr::RecognizerConfig config;
+    config.classifier_model = model;
+    std::string classifier_line;
+    for (const auto& line : urgr::Recognizer(config).describeStages()) {
+      if (line.find("gesture classifier") == 0) classifier_line = line;
+    }
+    return classifier_line;
+  };
+  EXPECT_NE(said((kTestModels / "cnn_mirror.onnx").string()).find("mirror image"), std::string::npos);
+  EXPECT_EQ(said((dir / "cnn_mirror.onnx").string()).find("mirror image"), std::string::npos);
 }
 
 TEST(ClassifierMirror, AnyClassifierGraphTakesItAndABadKeyIsRefused) {

@@ -143,7 +143,8 @@ std::vector<std::string> Recognizer::describeStages() const {
                          : ""));
   }
   if (classifier_) {
-    lines.push_back("gesture classifier: " + config_.classifier_model + " (whole person crop)");
+    lines.push_back("gesture classifier: " + config_.classifier_model + " (whole person crop" +
+                    (classifier_->mirrorRead() ? ", mean with its mirror image" : "") + ")");
   } else if (hand_) {
     lines.push_back("gesture classifier: " + hand_->describe());
   } else {
