@@ -469,7 +469,7 @@ TEST(HandLocatorMirror, TheHandStageReadsTheLocatorAsTheClassifierSidecarSays) {
 }
 
 // A person-crop classifier whose sidecar asks for the mirror read (output.mirror_average): the same
-// mirror image as the locator's (urgr::withMirrorImage), the two passes' logits averaged.
+// mirror image as the locator's (urgr::mirrorImage), the two passes' logits averaged.
 fs::path copyOfTheMirrorClassifier(const std::string& name) {
   const fs::path dir = fs::path(::testing::TempDir()) / ("urgr_cnn_" + name);
   fs::remove_all(dir);

@@ -38,7 +38,7 @@ class GestureClassifier {
 
   /// The graph's raw output (logits or probabilities, in the sidecar's class order). With the mirror
   /// read (sidecar "output.mirror_average": true, the reading the model was validated under) the mean
-  /// of the outputs for the crop and for its mirror image (withMirrorImage(), two forward passes: twice
+  /// of the outputs for the crop and for its mirror image (mirrorImage(), two forward passes: twice
   /// the cost); a gesture reads the same with either arm, so the two reads are of one label.
   std::vector<float> rawScores(const cv::Mat& crop_bgr);
 

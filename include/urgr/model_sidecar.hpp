@@ -54,10 +54,13 @@ struct ModelSidecar {
   cv::Mat makeBlob(const cv::Mat& bgr) const;
 };
 
-/// A batch of two from a 1xCxHxW float blob: the blob, then its mirror image (each H x W plane flipped
-/// left-right). Mirroring the blob, not the image before its resize, is what training does (torch.flip
-/// of the resized tensor). The "mirror read" of the hand locator (one pass on the pair) and of
-/// classifiers whose sidecar asks for it (one pass on each) averages the two outputs.
+/// The mirror image of a 1xCxHxW float blob: each H x W plane flipped left-right. Mirroring the blob,
+/// not the image before its resize, is what training does (torch.flip of the resized tensor). The
+/// "mirror read" of classifiers whose sidecar asks for it runs the net on the blob and on this and
+/// averages the two outputs. Throws urgr::Error on anything but a single float blob.
+cv::Mat mirrorImage(const cv::Mat& blob);
+
+/// A batch of two: the blob, then mirrorImage(blob); the hand locator's mirror read, one pass on both.
 cv::Mat withMirrorImage(const cv::Mat& blob);
 
 }  // namespace urgr

@@ -54,10 +54,7 @@ std::vector<float> GestureClassifier::rawScores(const cv::Mat& crop_bgr) {
     // Two passes, not a batch of two (the hand locator's way): classifier graphs exported at batch 1
     // (GViT's class token, the pretrained backbone's shapes) do not run a batch in OpenCV 4.6, and the
     // locator's batch cost as much as two passes in urgr_bench.
-    const cv::Mat pair = withMirrorImage(blob);
-    const int dims[] = {1, blob.size[1], blob.size[2], blob.size[3]};
-    const cv::Mat mirrored(4, dims, CV_32F, const_cast<float*>(pair.ptr<float>()) + blob.total());
-    const std::vector<float> other = forwardBlob(mirrored.clone());
+    const std::vector<float> other = forwardBlob(mirrorImage(blob));
     for (std::size_t i = 0; i < scores.size(); ++i) scores[i] = 0.5f * (scores[i] + other[i]);
   }
   return scores;

@@ -185,23 +185,42 @@ cv::Mat ModelSidecar::makeBlob(const cv::Mat& bgr) const {
   return blob;
 }
 
-cv::Mat withMirrorImage(const cv::Mat& blob) {
+namespace {
+
+void requireSingleBlob(const cv::Mat& blob) {
   if (blob.dims != 4 || blob.size[0] != 1 || blob.type() != CV_32F) {
     throw Error("mirror read: expects a 1xCxHxW float blob");
   }
-  std::vector<int> shape(blob.size.p, blob.size.p + blob.dims);
-  shape[0] = 2;
-  cv::Mat pair(blob.dims, shape.data(), blob.type());
-  const std::size_t count = blob.total();
-  std::memcpy(pair.ptr<float>(), blob.ptr<float>(), count * sizeof(float));
+}
+
+// Each H x W plane of `blob` flipped left-right into `target` (blob.total() floats).
+void flipPlanesInto(const cv::Mat& blob, float* target) {
   const int height = blob.size[2];
   const int width = blob.size[3];
   const std::size_t plane = static_cast<std::size_t>(height) * static_cast<std::size_t>(width);
-  for (std::size_t p = 0; p < count / plane; ++p) {
+  for (std::size_t p = 0; p < blob.total() / plane; ++p) {
     const cv::Mat source(height, width, CV_32F, const_cast<float*>(blob.ptr<float>()) + p * plane);
-    cv::Mat target(height, width, CV_32F, pair.ptr<float>() + count + p * plane);
-    cv::flip(source, target, 1);
+    cv::Mat flipped(height, width, CV_32F, target + p * plane);
+    cv::flip(source, flipped, 1);
   }
+}
+
+}  // namespace
+
+cv::Mat mirrorImage(const cv::Mat& blob) {
+  requireSingleBlob(blob);
+  cv::Mat mirrored(blob.dims, blob.size.p, blob.type());
+  flipPlanesInto(blob, mirrored.ptr<float>());
+  return mirrored;
+}
+
+cv::Mat withMirrorImage(const cv::Mat& blob) {
+  requireSingleBlob(blob);
+  std::vector<int> shape(blob.size.p, blob.size.p + blob.dims);
+  shape[0] = 2;
+  cv::Mat pair(blob.dims, shape.data(), blob.type());
+  std::memcpy(pair.ptr<float>(), blob.ptr<float>(), blob.total() * sizeof(float));
+  flipPlanesInto(blob, pair.ptr<float>() + blob.total());
   return pair;
 }
 
