@@ -44,29 +44,32 @@ def main():
         locator, _ = load_hand_checkpoint(args.locator, "hand_locator")
         data = HandLocatorDataset(args.data, args.split, locator.image_size, locator.grid, cache_dir=args.cache)
         p_locator = torch.softmax(locate(locator.eval(), data, mirror_average=True)[3], 1)
-        net, trained = net_from_checkpoint(args.pretrained)
+        net, checkpoint = net_from_checkpoint(args.pretrained)
+        trained = checkpoint["args"]
         pdata = HandLocatorDataset(args.data, args.split, trained["size"], trained["size"] // 16, cache_dir=args.cache)
         _, logits, _, _ = evaluate(net, torch.utils.data.DataLoader(pdata, batch_size=64))
         p_pre = torch.softmax((logits[0] + logits[1]) / 2, 1)
     labels = torch.tensor([GESTURES.index(r["gesture"]) for r in data.records])
     distances = [r["distance_m"] for r in data.records]
-    base = (p_locator.argmax(1) == labels).tolist()
     print(f"{args.split}: {len(labels)} samples; accuracy overall, then per bin {BIN_HEADER}")
-    for name, prob in ((args.locator, p_locator), (args.pretrained, p_pre),
-                       ("mean of the two", (p_locator + p_pre) / 2)):
-        correct = (prob.argmax(1) == labels).tolist()
-        print(f"  {name}: {100 * sum(correct) / len(correct):.2f}%  ({per_bin(correct, distances)}); "
-              f"against the locator: {paired(correct, base)}")
+
+    def report(readers, base_name):
+        """One line per (name, probabilities), against the first reader's right answers."""
+        base = (readers[0][1].argmax(1) == labels).tolist()
+        for name, prob in readers:
+            correct = (prob.argmax(1) == labels).tolist()
+            print(f"  {name}: {100 * sum(correct) / len(correct):.2f}%  ({per_bin(correct, distances)}); "
+                  f"against {base_name}: {paired(correct, base)}")
+
+    report([(args.locator, p_locator), (args.pretrained, p_pre), ("mean of the two", (p_locator + p_pre) / 2)],
+           "the locator")
     if args.pair_probabilities:
         p_pair = torch.from_numpy(np.load(args.pair_probabilities))
         if p_pair.shape != p_pre.shape:
             raise SystemExit(f"{args.pair_probabilities}: {tuple(p_pair.shape)} probabilities, the split has "
                              f"{tuple(p_pre.shape)}: another split or dataset folder?")
-        pair_base = (p_pair.argmax(1) == labels).tolist()
-        for name, prob in (("hand stage", p_pair), ("mean of the hand stage and the pretrained net", (p_pair + p_pre) / 2)):
-            correct = (prob.argmax(1) == labels).tolist()
-            print(f"  {name}: {100 * sum(correct) / len(correct):.2f}%  ({per_bin(correct, distances)}); "
-                  f"against the hand stage: {paired(correct, pair_base)}")
+        report([("hand stage", p_pair), ("mean of the hand stage and the pretrained net", (p_pair + p_pre) / 2)],
+               "the hand stage")
 
 
 if __name__ == "__main__":

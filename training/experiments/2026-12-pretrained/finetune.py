@@ -89,28 +89,6 @@ class _LogitsOnly(nn.Module):
         return self.net(x)[0]
 
 
-def export_onnx(model, path, size):
-    """Writes the eval-mode net (logits only, batch 1, urgr's tensor normalisation folded into its
-    first step unless the model was built with urgr_input=False) to `path` and checks OpenCV's run of
-    the file against PyTorch on random crops; returns the largest absolute difference."""
-    import cv2
-    wrapped = export_form(model)
-    probe = torch.randn(1, 3, size, size)
-    torch.onnx.export(wrapped, probe, path, input_names=["input"], output_names=["logits"], opset_version=11)
-    worst = 0.0
-    cv_net = cv2.dnn.readNetFromONNX(path)
-    for seed in range(3):
-        x = torch.randn(1, 3, size, size, generator=torch.Generator().manual_seed(seed))
-        cv_net.setInput(x.numpy())
-        theirs = cv_net.forward("logits")
-        with torch.no_grad():
-            ours = model.eval()(x)[0].numpy()
-        worst = max(worst, float(np.abs(theirs - ours).max()))
-    if worst > 1e-4:
-        raise RuntimeError(f"export: OpenCV's run of {path} differs from PyTorch by {worst}")
-    return worst
-
-
 def export_form(model):
     """A copy of the eval-mode net as the graph runs it: BatchNorms as constant multiply-adds
     (_Affine), logits only, no gradients."""
@@ -135,8 +113,8 @@ def export_for_runtime(args):
     import cv2
     from urgr_train.export import OPSET, build_sidecar, export_staged, write_sidecar
     from urgr_train.onnx_tools import sha256_of
-    model, trained = net_from_checkpoint(args.export)
-    checkpoint = torch.load(args.export)
+    model, checkpoint = net_from_checkpoint(args.export)
+    trained = checkpoint["args"]
     graph = export_form(model)
     size = trained["size"]
     onnx_path, report = export_staged(graph, "classifier", args.name, args.out_dir, size, args.fixture_dir,
@@ -173,12 +151,13 @@ def build_net(levels, width, dropout):
 
 
 def net_from_checkpoint(path):
-    """(net with the checkpoint's weights, the checkpoint's training args): the net as it was trained."""
+    """(net with the checkpoint's weights, the checkpoint): the net as it was trained (its training
+    args are checkpoint["args"])."""
     checkpoint = torch.load(path)
     trained = checkpoint["args"]
     net = build_net(trained["levels"], trained["width"], trained["dropout"])
     net.load_state_dict(checkpoint["model"])
-    return net, trained
+    return net, checkpoint
 
 
 def evaluate(model, loader):
@@ -200,7 +179,8 @@ def evaluate(model, loader):
 
 def evaluate_checkpoint(args):
     """Accuracy overall, per distance bin and the confusion matrix of the mirror read on a split."""
-    model, trained = net_from_checkpoint(args.evaluate)
+    model, checkpoint = net_from_checkpoint(args.evaluate)
+    trained = checkpoint["args"]
     data = HandLocatorDataset(args.val_data or args.data, args.eval_split, trained["size"], trained["size"] // 16,
                               augment=False, cache_dir=args.cache)
     loader = torch.utils.data.DataLoader(data, batch_size=64, num_workers=args.workers)
