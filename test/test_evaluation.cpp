@@ -239,6 +239,75 @@ TEST(Evaluation, ReportFilesMatchTheSummary) {
   fs::remove_all(folder);
 }
 
+TEST(Evaluation, BoxIouOfKnownBoxes) {
+  EXPECT_DOUBLE_EQ(urgr::boxIou({0, 0, 10, 10}, {0, 0, 10, 10}), 1.0);
+  EXPECT_DOUBLE_EQ(urgr::boxIou({0, 0, 10, 10}, {5, 0, 10, 10}), 50.0 / 150.0);
+  EXPECT_DOUBLE_EQ(urgr::boxIou({0, 0, 10, 10}, {20, 0, 10, 10}), 0.0);
+  EXPECT_DOUBLE_EQ(urgr::boxIou({0, 0, 0, 10}, {0, 0, 0, 10}), 0.0) << "an empty box overlaps nothing";
+}
+
+// The user the recognizer chose against the labelled person: only frames with both boxes count, a
+// bystander read as NONE on a NONE frame is right by the gesture and still another person.
+TEST(Evaluation, UserIdentityCountsTheLabelledPersonAndOthers) {
+  urgr::Evaluation e;
+  const cv::Rect2d person(100, 100, 20, 60);
+  auto with = [&](urgr::FrameOutcome f, std::optional<cv::Rect2d> user) {
+    f.true_box = person;
+    f.user_box = user;
+    return f;
+  };
+  e.add(with(frame(Gesture::Stop, Gesture::Stop, 10), cv::Rect2d(102, 98, 20, 62)));          // the user
+  e.add(with(frame(Gesture::Stop, Gesture::ThumbsUp, 10), cv::Rect2d(101, 100, 20, 60)));     // the user, misread
+  e.add(with(frame(Gesture::None, Gesture::None, 10), cv::Rect2d(300, 90, 30, 90)));          // a bystander, right
+  auto passed = with(frame(Gesture::Stop, Gesture::None, 10), cv::Rect2d(110, 100, 20, 60));  // IoU 1/3: another,
+  passed.person_boxes = {cv::Rect2d(110, 100, 20, 60), cv::Rect2d(99, 101, 21, 60)};        // though the user was found
+  e.add(passed);
+  e.add(with(frame(Gesture::Stop, Gesture::None, 10, /*user_found=*/false), std::nullopt));   // nobody found
+  e.add(frame(Gesture::Stop, Gesture::Stop, 10));                                              // no labelled box
+  urgr::FrameOutcome lost = dropped(Gesture::Stop, 10);
+  lost.true_box = person;
+  lost.user_box = person;
+  e.add(lost);  // dropped: not scored at all
+  const auto s = e.summarize();
+  EXPECT_EQ(s.user_identity.checked, 4);
+  EXPECT_EQ(s.user_identity.labelled_person, 2);
+  EXPECT_EQ(s.user_identity.other_person, 2);
+  EXPECT_EQ(s.user_identity.correct_as_other, 1);
+  EXPECT_EQ(s.user_identity.passed_over, 1) << "only the frame whose person list holds the labelled box";
+  ASSERT_TRUE(s.user_identity.labelled_rate);
+  EXPECT_DOUBLE_EQ(*s.user_identity.labelled_rate, 0.5);
+  const auto j = urgr::summaryToJson(s, {});
+  EXPECT_EQ(j["user_identity"]["other_person"], 2);
+  EXPECT_DOUBLE_EQ(j["user_identity"]["labelled_rate"].get<double>(), 0.5);
+
+  urgr::EvaluationOptions loose;
+  loose.same_person_iou = 0.3;
+  urgr::Evaluation e_loose(loose);
+  for (const auto& f : e.frames()) e_loose.add(f);
+  EXPECT_EQ(e_loose.summarize().user_identity.labelled_person, 3) << "IoU 1/3 is the same person at 0.3";
+
+  const fs::path folder = fs::temp_directory_path() / ("urgr_test_identity_" + std::to_string(::getpid()));
+  fs::remove_all(folder);
+  urgr::writeReport(folder.string(), e, {});
+  const std::string md = readFile(folder / "summary.md");
+  EXPECT_NE(md.find("the labelled person in 50.0% (2/4)"), std::string::npos) << md;
+  EXPECT_NE(md.find("another person in 2 (1 of them scored right all the same; in 1 the labelled person was found"),
+            std::string::npos) << md;
+  const std::string frames = readFile(folder / "frames.csv");
+  EXPECT_NE(frames.find(",user_box_iou\n"), std::string::npos) << frames;
+  EXPECT_NE(frames.find(",0\n"), std::string::npos) << "the bystander's IoU: " << frames;
+  EXPECT_NE(frames.find(",0.333333\n"), std::string::npos) << frames;
+  fs::remove_all(folder);
+}
+
+TEST(Evaluation, SamePersonIouOutsideZeroToOneIsRefused) {
+  for (double bad : {0.0, -0.1, 1.5, std::numeric_limits<double>::quiet_NaN()}) {
+    urgr::EvaluationOptions options;
+    options.same_person_iou = bad;
+    EXPECT_THROW(urgr::Evaluation{options}, urgr::Error) << bad;
+  }
+}
+
 TEST(Evaluation, UnwritableReportFolderNamesIt) {
   try {
     urgr::writeReport("/proc/urgr_no_such_place/report", knownEvaluation(), {});

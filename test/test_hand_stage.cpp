@@ -667,6 +667,61 @@ TEST(RecognizerHandStage, TheGestureComesFromTheHandClassifierOnTheLocatedHand) 
   EXPECT_TRUE(described);
 }
 
+// user_policy gesturing: among several people the user is the one whose locator guess (plain read of
+// each person crop) gives NONE the least probability, if below 0.5, read over the gesture_candidates
+// best-scored only; the test nets are random, so the expectation is worked out here with another
+// HandLocator, over frames until one where that choice is not the highest score (a no-op would pass
+// the others).
+TEST(RecognizerHandStage, GesturingPolicyChoosesThePersonTheLocatorReadsAsGesturing) {
+  const std::vector<urgr::PersonDetection> people = {
+      {{20, 40, 50, 150}, 0.9f}, {{120, 30, 60, 170}, 0.8f}, {{230, 50, 40, 130}, 0.7f}, {{290, 60, 25, 90}, 0.6f}};
+  urgr::RecognizerConfig config = handConfig();
+  config.finder.policy = urgr::UserPolicy::Gesturing;
+  config.finder.gesture_candidates = 3;
+  config.finder.tiles_per_frame = 0;
+  urgr::Recognizer recognizer(config, [&](const cv::Mat&, const cv::Rect& region, float) {
+    std::vector<urgr::PersonDetection> inside;
+    for (const auto& p : people) {
+      if ((cv::Rect2f(region) & p.box).area() >= p.box.area() * 0.999f) inside.push_back(p);
+    }
+    return inside;
+  });
+  urgr::HandLocator guess(kLocator);
+  const std::size_t none = static_cast<std::size_t>(urgr::gestureId(urgr::Gesture::None));
+  int not_the_highest_score = 0;
+  for (int seed = 1; seed <= 12; ++seed) {
+    const cv::Mat frame = noiseFrame(320, 240, seed);
+    int expected = 0;  // the highest score
+    double best = 0.5;
+    for (std::size_t i = 0; i < 3; ++i) {
+      const cv::Mat crop = urgr::cropUser(frame, people[i].box, guess.inputSize(), recognizer.cropRatio());
+      const auto location = guess.locate(crop, urgr::cropRegion(people[i].box, frame.size(), recognizer.cropRatio()));
+      const auto scores = urgr::scoresFromOutput(location.person_logits, guess.sidecar().classes, true, kLocator);
+      if (1.0 - scores.probabilities[none] > best) {
+        best = 1.0 - scores.probabilities[none];
+        expected = static_cast<int>(i);
+      }
+    }
+    recognizer.reset();
+    const urgr::Recognition r = recognizer.recognize(frame);
+    ASSERT_GE(r.user, 0);
+    EXPECT_EQ(r.persons[static_cast<std::size_t>(r.user)].box, people[static_cast<std::size_t>(expected)].box)
+        << "seed " << seed;
+    not_the_highest_score += expected != 0;
+  }
+  EXPECT_GT(not_the_highest_score, 0) << "no frame tested a choice other than the highest score";
+
+  bool described = false;
+  for (const auto& line : recognizer.describeStages()) described |= line.find("person-crop guess") != std::string::npos;
+  EXPECT_TRUE(described);
+
+  urgr::RecognizerConfig no_classifier;
+  no_classifier.finder.policy = urgr::UserPolicy::Gesturing;
+  const std::string error = errorOf([&] { urgr::Recognizer r(no_classifier); });
+  EXPECT_NE(error.find("gesturing"), std::string::npos) << error;
+  EXPECT_NE(error.find("needs a gesture classifier"), std::string::npos) << error;
+}
+
 TEST(RecognizerHandStage, MatchesTheWholeStageInPyTorch) {
   // hand_stage_case.json: locator -> argmax cell -> hand_rect -> crop_hand -> classifier, all in Python.
   const json doc = readJson(kTestModels / "hand_stage_case.json");

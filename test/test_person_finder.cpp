@@ -186,6 +186,65 @@ TEST(PersonFinder, PolicyChoosesAmongNewPeople) {
   EXPECT_EQ(found.persons[static_cast<std::size_t>(found.user)].box.x, 400);
 }
 
+// gesturing: the chooser sees the people best score first and picks by index; -1 falls back to the
+// score; it is asked only while nobody is tracked and only when there is a choice.
+TEST(PersonFinder, GesturingPolicyAsksTheChooserOnlyWhenNobodyIsTracked) {
+  FakeDetector fake({{{100, 100, 40, 100}, 0.6f}, {{400, 100, 40, 100}, 0.9f}, {{250, 100, 40, 100}, 0.7f}});
+  urgr::PersonFinderOptions options;
+  options.policy = urgr::UserPolicy::Gesturing;
+  options.tiles_per_frame = 0;
+  urgr::PersonFinder finder(wrap(fake), options);
+  EXPECT_THROW(finder.find(blankFrame()), urgr::Error) << "gesturing without a chooser is a setup error";
+
+  urgr::PersonFinder chosen(wrap(fake), options);
+  int asked = 0;
+  std::vector<float> seen_scores;
+  int answer = 2;
+  chosen.setUserChooser([&](const cv::Mat&, const std::vector<urgr::PersonDetection>& people) {
+    ++asked;
+    seen_scores.clear();
+    for (const auto& p : people) seen_scores.push_back(p.score);
+    return answer;
+  });
+  auto found = chosen.find(blankFrame());
+  EXPECT_EQ(asked, 1);
+  EXPECT_EQ(seen_scores, (std::vector<float>{0.9f, 0.7f, 0.6f})) << "best score first";
+  ASSERT_GE(found.user, 0);
+  EXPECT_EQ(found.persons[static_cast<std::size_t>(found.user)].box.x, 100) << "index 2 of the score order";
+  const int user_id = found.user_id;
+  answer = 0;
+  for (int i = 0; i < 3; ++i) {
+    found = chosen.find(blankFrame());
+    EXPECT_EQ(found.user_id, user_id) << "a tracked user is kept without asking";
+  }
+  EXPECT_EQ(asked, 1);
+
+  chosen.reset();
+  answer = -1;
+  found = chosen.find(blankFrame());
+  ASSERT_GE(found.user, 0);
+  EXPECT_EQ(found.persons[static_cast<std::size_t>(found.user)].box.x, 400) << "-1: the highest score";
+  EXPECT_EQ(asked, 2);
+
+  chosen.reset();
+  answer = 7;  // out of range: ignored like -1
+  found = chosen.find(blankFrame());
+  ASSERT_GE(found.user, 0);
+  EXPECT_EQ(found.persons[static_cast<std::size_t>(found.user)].box.x, 400);
+
+  FakeDetector alone({{{100, 100, 40, 100}, 0.6f}});
+  urgr::PersonFinder single(wrap(alone), options);
+  single.setUserChooser([&](const cv::Mat&, const std::vector<urgr::PersonDetection>&) { return ++asked, -1; });
+  const int before = asked;
+  EXPECT_GE(single.find(blankFrame()).user, 0);
+  EXPECT_EQ(asked, before) << "one person: no choice to make";
+
+  EXPECT_EQ(urgr::userPolicyFromName("gesturing"), urgr::UserPolicy::Gesturing);
+  EXPECT_STREQ(urgr::userPolicyName(urgr::UserPolicy::Gesturing), "gesturing");
+  options.gesture_candidates = 1;
+  EXPECT_NE(errorOf(options).find("gesture_candidates"), std::string::npos);
+}
+
 TEST(PersonFinder, UserGoneLongerThanMaxMissedHandsOverToTheNextPerson) {
   FakeDetector fake({{{100, 100, 40, 100}, 0.9f}, {{400, 100, 40, 100}, 0.6f}});
   urgr::PersonFinderOptions options;

@@ -61,6 +61,11 @@ class ToolCommandLineTest(unittest.TestCase):
             with self.subTest(tool=tool):
                 self.check_refused(tool, ["--hand-mirror-read", "sideways"], "--hand-mirror-read", "sideways")
 
+    def test_a_bad_user_policy_is_refused(self):
+        for tool in ("urgr_image", "urgr_eval"):
+            with self.subTest(tool=tool):
+                self.check_refused(tool, ["--user-policy", "closest"], "--user-policy", "closest", "gesturing")
+
     def test_help_exits_zero(self):
         for tool in NUMERIC_FLAG:
             with self.subTest(tool=tool):

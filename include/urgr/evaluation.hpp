@@ -12,6 +12,7 @@
 #include <vector>
 
 #include <nlohmann/json.hpp>
+#include <opencv2/core/types.hpp>
 
 #include "urgr/gesture.hpp"
 
@@ -49,6 +50,13 @@ struct FrameOutcome {
   Gesture predicted = Gesture::None;  // None when no user was found or nothing classified
   double confidence = 0;
   double estimated_distance_m = 0;    // NaN when unknown
+  // Whether the recognizer took the labelled person for the user: a dataset label's person box and
+  // the box of the person the recognizer chose (both frame pixels; empty when the label has none or
+  // no user was found). A bystander chosen instead is a different failure from a misread gesture,
+  // and it can score as right (a bystander's NONE on a NONE frame).
+  std::optional<cv::Rect2d> true_box;
+  std::optional<cv::Rect2d> user_box;
+  std::vector<cv::Rect2d> person_boxes;  // every person found, the user among them
   // Milliseconds of each stage that ran on this frame ("detect", "crop", "enhance", "classify",
   // "total", live: "convert"); a stage that did not run is absent, so its statistics only count
   // the frames where it ran.
@@ -80,6 +88,23 @@ struct LatencyStats {
 struct EvaluationOptions {
   std::vector<DistanceBin> bins = defaultDistanceBins();
   int per_metre_max = 28;  // per-metre bins [k, k+1) for k = 0 .. per_metre_max - 1
+  // The user is the labelled person when their boxes overlap by at least this IoU (detector boxes
+  // and rendered boxes of one person agree to ~0.7-0.9; two people side by side rarely reach 0.5).
+  double same_person_iou = 0.5;
+};
+
+/// Intersection over union of two boxes; 0 when either is empty.
+double boxIou(const cv::Rect2d& a, const cv::Rect2d& b);
+
+/// Which person the recognizer took for the user, over the processed frames whose label has a
+/// person box and where a user was found.
+struct UserIdentityStats {
+  long checked = 0;             // frames with both boxes
+  long labelled_person = 0;     // the user's box is the labelled person's (IoU >= same_person_iou)
+  long other_person = 0;        // checked - labelled_person: a bystander, a passer-by or a false box
+  long correct_as_other = 0;    // of other_person: scored right anyway (e.g. NONE read off a bystander)
+  long passed_over = 0;         // of other_person: the labelled person was found too, and not chosen
+  std::optional<double> labelled_rate;  // labelled_person / checked
 };
 
 struct EvaluationSummary {
@@ -100,6 +125,7 @@ struct EvaluationSummary {
   std::vector<BinMetrics> per_bin;
   std::vector<BinMetrics> per_metre;
   std::map<std::string, LatencyStats> latency_ms;
+  UserIdentityStats user_identity;
 };
 
 class Evaluation {

@@ -6,8 +6,9 @@
 //   - a zoomed window around the user's predicted box, every frame while the user is tracked, at a
 //     smaller net input (the user fills a fixed share of the window, so few net pixels suffice),
 // merges the boxes, keeps identities across frames (IoU / centre distance to a constant-velocity
-// prediction) and chooses the user: the tracked user first, else by policy (highest score or largest
-// box). A bystander gets their own identity and does not take over while the user's track lives.
+// prediction) and chooses the user: the tracked user first, else by policy (highest score, largest
+// box, or the person whose gesture guess most says they are gesturing: a caller-given chooser). A
+// bystander gets their own identity and does not take over while the user's track lives.
 #pragma once
 
 #include <functional>
@@ -20,9 +21,12 @@
 
 namespace urgr {
 
-enum class UserPolicy { HighestScore, LargestBox };
+// Gesturing: the person a gesture guess reads as most likely making a gesture (PersonFinder::
+// setUserChooser; the Recognizer installs one), else the highest score. A near bystander scores higher
+// than a far user, so highest_score hands the robot to whoever stands closest (README, Evaluation).
+enum class UserPolicy { HighestScore, LargestBox, Gesturing };
 
-/// "highest_score" or "largest_box"; throws urgr::Error naming the value otherwise.
+/// "highest_score", "largest_box" or "gesturing"; throws urgr::Error naming the value otherwise.
 UserPolicy userPolicyFromName(const std::string& name);
 const char* userPolicyName(UserPolicy policy);
 
@@ -50,6 +54,8 @@ struct PersonFinderOptions {
   int max_missed = 8;               // frames a track survives unseen where it was searched for (frames, not
                                     // searches: a search after unsearched frames counts them all)
   UserPolicy policy = UserPolicy::HighestScore;  // who becomes the user when nobody is tracked
+  int gesture_candidates = 3;       // gesturing: at most this many people (best score first) are read
+                                    // before a user is chosen: each costs one gesture guess, on that frame only
 
   /// Throws urgr::Error naming the first invalid field and its value.
   void validate() const;
@@ -102,6 +108,12 @@ class PersonFinder {
   /// Throws urgr::Error on an empty or non-8UC3 frame, or a step below 1.
   FoundPeople find(const cv::Mat& bgr, int frames_since_last_find = 1);
 
+  /// For UserPolicy::Gesturing: given the frame and the people found on it (best score first, at least
+  /// two), returns the index of the one to make the user, or -1 for the highest score. Called only on
+  /// a search that has no tracked user, from the thread that calls find().
+  using UserChooser = std::function<int(const cv::Mat& bgr, const std::vector<PersonDetection>& people)>;
+  void setUserChooser(UserChooser chooser) { chooser_ = std::move(chooser); }
+
   /// Forgets every identity and the user (e.g. after the camera moved a lot or a new session).
   void reset();
 
@@ -129,6 +141,7 @@ class PersonFinder {
   cv::Rect2f predicted(const Track& track) const;
 
   SizedDetectFn detect_;
+  UserChooser chooser_;
   PersonFinderOptions options_;
   std::vector<Track> tracks_;
   int next_id_ = 0;

@@ -156,6 +156,15 @@ class Recognizer {
   std::unique_ptr<SuperResolver> hqnet_;
   std::unique_ptr<GestureClassifier> classifier_;
   std::unique_ptr<HandStage> hand_;
+  // user_policy gesturing: a second copy of the gesture net for choosing the user. The search runs on
+  // another thread than the nets in the pipelined and asynchronous modes, and one cv::dnn::Net must
+  // not run on two threads at once.
+  std::unique_ptr<HandLocator> user_guess_locator_;
+  std::unique_ptr<GestureClassifier> user_guess_classifier_;
+  /// The chooser installed in the finder: the first gesture_candidates people's crops through the
+  /// guess net, the one with the most probability off NONE (at least 0.5), else -1.
+  void installUserChooser();
+  int chooseGesturingUser(const cv::Mat& bgr, const std::vector<PersonDetection>& people);
   // search.detect_every > 1: the newest search and the frames located since.
   std::optional<FoundPeople> last_search_;
   int frames_since_search_ = 0;

@@ -144,6 +144,15 @@ Evaluation::Evaluation(EvaluationOptions options) : options_(std::move(options))
   if (options_.per_metre_max < 1 || options_.per_metre_max > 1000) {
     throw Error("evaluation: per_metre_max must be in [1, 1000], got " + std::to_string(options_.per_metre_max));
   }
+  if (!(options_.same_person_iou > 0 && options_.same_person_iou <= 1)) {
+    throw Error("evaluation: same_person_iou must be in (0, 1], got " + formatNumber(options_.same_person_iou));
+  }
+}
+
+double boxIou(const cv::Rect2d& a, const cv::Rect2d& b) {
+  if (a.empty() || b.empty()) return 0;
+  const double overlap = (a & b).area();
+  return overlap / (a.area() + b.area() - overlap);
 }
 
 void Evaluation::add(const FrameOutcome& outcome) { frames_.push_back(outcome); }
@@ -170,6 +179,19 @@ EvaluationSummary Evaluation::summarize() const {
       s.detected += frame.user_found;
       ++s.confusion[static_cast<std::size_t>(gestureId(frame.truth))][static_cast<std::size_t>(gestureId(frame.predicted))];
       for (const auto& [stage, ms] : frame.stage_ms) latencies[stage].push_back(ms);
+      if (frame.true_box && frame.user_box) {
+        UserIdentityStats& u = s.user_identity;
+        ++u.checked;
+        if (boxIou(*frame.true_box, *frame.user_box) >= options_.same_person_iou) {
+          ++u.labelled_person;
+        } else {
+          ++u.other_person;
+          u.correct_as_other += frame.predicted == frame.truth;
+          u.passed_over += std::any_of(frame.person_boxes.begin(), frame.person_boxes.end(), [&](const cv::Rect2d& box) {
+            return boxIou(*frame.true_box, box) >= options_.same_person_iou;
+          });
+        }
+      }
     }
     if (!std::isfinite(frame.true_distance_m)) {
       s.without_distance += !frame.dropped;
@@ -191,6 +213,7 @@ EvaluationSummary Evaluation::summarize() const {
   s.accuracy = ratio(s.correct, s.processed);
   s.detection_rate = ratio(s.detected, s.processed);
   s.drop_rate = ratio(s.dropped, s.labelled);
+  s.user_identity.labelled_rate = ratio(s.user_identity.labelled_person, s.user_identity.checked);
   double f1_sum = 0;
   int f1_count = 0;
   for (std::size_t c = 0; c < kGestureCount; ++c) {
@@ -260,7 +283,14 @@ json summaryToJson(const EvaluationSummary& s, const json& context) {
           {"per_class", per_class},
           {"per_bin", per_bin},
           {"per_metre", per_metre},
-          {"latency_ms", latency}};
+          {"latency_ms", latency},
+          {"user_identity",
+           {{"checked", s.user_identity.checked},
+            {"labelled_person", s.user_identity.labelled_person},
+            {"other_person", s.user_identity.other_person},
+            {"correct_as_other", s.user_identity.correct_as_other},
+            {"passed_over", s.user_identity.passed_over},
+            {"labelled_rate", optionalJson(s.user_identity.labelled_rate)}}}};
 }
 
 std::string summaryMarkdown(const EvaluationSummary& s, const json& context) {
@@ -275,6 +305,13 @@ std::string summaryMarkdown(const EvaluationSummary& s, const json& context) {
   md << ", macro F1 " << (s.macro_f1 ? formatNumber(std::round(*s.macro_f1 * 1000) / 1000) : std::string("-")) << "\n";
   md << "- Detection rate: " << percent(s.detection_rate) << " (" << s.detected << "/" << s.processed << ")\n";
   if (s.dropped > 0) md << "- Dropped (no result): " << percent(s.drop_rate) << "\n";
+  if (s.user_identity.checked > 0) {
+    const UserIdentityStats& u = s.user_identity;
+    md << "- User: the labelled person in " << percent(u.labelled_rate) << " (" << u.labelled_person << "/"
+       << u.checked << ") of the frames with a labelled box and a user; another person in " << u.other_person
+       << " (" << u.correct_as_other << " of them scored right all the same; in " << u.passed_over
+       << " the labelled person was found too and not chosen)\n";
+  }
   if (s.without_distance > 0 || s.outside_bins > 0) {
     md << "- Not in the distance table: " << s.without_distance << " without distance, " << s.outside_bins
        << " outside the bins\n";
@@ -323,7 +360,8 @@ void writeReport(const std::string& folder, const Evaluation& evaluation, const 
 
   std::ostringstream frames;
   frames << "id,true_gesture,predicted_gesture,correct,confidence,true_distance_m,estimated_distance_m,arm,"
-            "dropped,user_found,classified,enhanced,detect_ms,crop_ms,enhance_ms,classify_ms,total_ms,convert_ms\n";
+            "dropped,user_found,classified,enhanced,detect_ms,crop_ms,enhance_ms,classify_ms,total_ms,convert_ms,"
+            "user_box_iou\n";
   const auto stage = [](const FrameOutcome& f, const char* name) {
     const auto it = f.stage_ms.find(name);
     return it == f.stage_ms.end() ? std::string() : formatNumber(it->second);
@@ -336,7 +374,8 @@ void writeReport(const std::string& folder, const Evaluation& evaluation, const 
            << "," << finite(f.true_distance_m) << "," << finite(f.estimated_distance_m) << "," << csvField(f.arm) << ","
            << f.dropped << "," << f.user_found << "," << f.classified << "," << f.enhanced << ","
            << stage(f, "detect") << "," << stage(f, "crop") << "," << stage(f, "enhance") << ","
-           << stage(f, "classify") << "," << stage(f, "total") << "," << stage(f, "convert") << "\n";
+           << stage(f, "classify") << "," << stage(f, "total") << "," << stage(f, "convert") << ","
+           << (f.true_box && f.user_box ? formatNumber(boxIou(*f.true_box, *f.user_box)) : std::string()) << "\n";
   }
   write("frames.csv", frames.str());
 

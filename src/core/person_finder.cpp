@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <numeric>
 #include <sstream>
 
 #include "urgr/error.hpp"
@@ -67,15 +68,23 @@ std::vector<Candidate> merge(std::vector<Candidate> boxes, double merge_iou) {
 UserPolicy userPolicyFromName(const std::string& name) {
   if (name == "highest_score") return UserPolicy::HighestScore;
   if (name == "largest_box") return UserPolicy::LargestBox;
-  throw Error("person finder parameter user_policy must be \"highest_score\" or \"largest_box\", got \"" + name + "\"");
+  if (name == "gesturing") return UserPolicy::Gesturing;
+  throw Error("person finder parameter user_policy must be \"highest_score\", \"largest_box\" or \"gesturing\", got \"" +
+              name + "\"");
 }
 
 const char* userPolicyName(UserPolicy policy) {
-  return policy == UserPolicy::HighestScore ? "highest_score" : "largest_box";
+  switch (policy) {
+    case UserPolicy::HighestScore: return "highest_score";
+    case UserPolicy::LargestBox: return "largest_box";
+    case UserPolicy::Gesturing: return "gesturing";
+  }
+  return "?";
 }
 
 void PersonFinderOptions::validate() const {
   requireRange("full_frame_every", full_frame_every, 1, 1000);
+  requireRange("gesture_candidates", gesture_candidates, 2, 16);
   requireRange("tile_rows", tile_rows, 1, 8);
   requireRange("tile_cols", tile_cols, 1, 8);
   requireRange("tile_overlap", tile_overlap, 0.0, 0.75);
@@ -302,14 +311,30 @@ FoundPeople PersonFinder::find(const cv::Mat& bgr, int frames_since_last_find) {
   const bool user_alive = std::any_of(tracks_.begin(), tracks_.end(), [&](const Track& t) { return t.id == user_id_; });
   if (!user_alive) {
     user_id_ = -1;
-    double best = -1;
-    for (std::size_t d = 0; d < people.size(); ++d) {
-      const double merit = options_.policy == UserPolicy::HighestScore ? people[d].score : people[d].box.area();
-      if (merit > best) {
-        best = merit;
-        user_id_ = id_of[d];
+    int chosen = -1;
+    if (options_.policy == UserPolicy::Gesturing && people.size() > 1) {
+      if (!chooser_) throw Error("person finder: user_policy gesturing needs a gesture guess (setUserChooser)");
+      // The chooser reads people best score first, so its -1 and a cap on how many it reads both
+      // fall back to the highest score.
+      std::vector<std::size_t> order(people.size());
+      std::iota(order.begin(), order.end(), 0);
+      std::stable_sort(order.begin(), order.end(), [&](std::size_t a, std::size_t b) { return people[a].score > people[b].score; });
+      std::vector<PersonDetection> by_score;
+      for (std::size_t d : order) by_score.push_back(people[d]);
+      const int pick = chooser_(bgr, by_score);
+      if (pick >= 0 && pick < static_cast<int>(order.size())) chosen = static_cast<int>(order[static_cast<std::size_t>(pick)]);
+    }
+    if (chosen < 0) {
+      double best = -1;
+      for (std::size_t d = 0; d < people.size(); ++d) {
+        const double merit = options_.policy == UserPolicy::LargestBox ? people[d].box.area() : people[d].score;
+        if (merit > best) {
+          best = merit;
+          chosen = static_cast<int>(d);
+        }
       }
     }
+    if (chosen >= 0) user_id_ = id_of[static_cast<std::size_t>(chosen)];
   }
 
   for (std::size_t d = 0; d < people.size(); ++d) {

@@ -1,5 +1,6 @@
 #include "urgr/recognizer.hpp"
 
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <sstream>
@@ -88,6 +89,20 @@ Recognizer::Recognizer(const RecognizerConfig& config) : config_(config) {
                 "(its sidecar's training.sr_front) but no HQ-Net is configured: set hqnet_model to the HQ-Net it was "
                 "trained behind, or use a locator trained without one");
   }
+  if (config_.finder.policy == UserPolicy::Gesturing) {
+    if (hand_) {
+      if (hand_->locator().trainedBehindHqNet()) {
+        throw Error("recognizer: user_policy gesturing reads unrestored person crops, but the hand locator " +
+                    config_.hand_locator_model + " was trained behind HQ-Net: use highest_score or largest_box");
+      }
+      user_guess_locator_ = std::make_unique<HandLocator>(config_.hand_locator_model);
+    } else if (classifier_) {
+      user_guess_classifier_ = std::make_unique<GestureClassifier>(config_.classifier_model);
+    } else {
+      throw Error("recognizer: user_policy gesturing chooses the person who gestures and needs a gesture classifier "
+                  "(classifier_model or the hand stage); none is configured");
+    }
+  }
   if (config_.crop_ratio > 0) {
     crop_ratio_ = config_.crop_ratio;
   } else if (classifier_ && classifier_->sidecar().crop_a) {
@@ -97,6 +112,39 @@ Recognizer::Recognizer(const RecognizerConfig& config) : config_(config) {
   } else {
     crop_ratio_ = kDefaultCropRatio;
   }
+  if (finder_) installUserChooser();
+}
+
+void Recognizer::installUserChooser() {
+  if (config_.finder.policy != UserPolicy::Gesturing) return;
+  finder_->setUserChooser([this](const cv::Mat& bgr, const std::vector<PersonDetection>& people) {
+    return chooseGesturingUser(bgr, people);
+  });
+}
+
+int Recognizer::chooseGesturingUser(const cv::Mat& bgr, const std::vector<PersonDetection>& people) {
+  const std::size_t count = std::min(people.size(), static_cast<std::size_t>(config_.finder.gesture_candidates));
+  const std::size_t none = static_cast<std::size_t>(gestureId(Gesture::None));
+  int best = -1;
+  double best_gesturing = 0.5;  // below this nobody looks more likely gesturing than not: the score decides
+  for (std::size_t i = 0; i < count; ++i) {
+    const cv::Rect2f& box = people[i].box;
+    GestureScores scores;
+    if (user_guess_locator_) {
+      const cv::Mat crop = cropUser(bgr, box, user_guess_locator_->inputSize(), crop_ratio_);
+      const HandLocation guess = user_guess_locator_->locate(crop, cropRegion(box, bgr.size(), crop_ratio_));
+      scores = scoresFromOutput(guess.person_logits, user_guess_locator_->sidecar().classes, true,
+                                config_.hand_locator_model);
+    } else {
+      scores = user_guess_classifier_->classify(cropUser(bgr, box, user_guess_classifier_->inputSize(), crop_ratio_));
+    }
+    const double gesturing = 1.0 - scores.probabilities[none];
+    if (gesturing > best_gesturing) {
+      best_gesturing = gesturing;
+      best = static_cast<int>(i);
+    }
+  }
+  return best;
 }
 
 Recognizer::Recognizer(const RecognizerConfig& config, PersonFinder::DetectFn detector) : Recognizer(config) {
@@ -104,6 +152,7 @@ Recognizer::Recognizer(const RecognizerConfig& config, PersonFinder::DetectFn de
     throw Error("recognizer: a detector function and detector_model \"" + config_.detector_model + "\" are two detectors");
   }
   finder_ = std::make_unique<PersonFinder>(std::move(detector), config_.finder);
+  installUserChooser();
 }
 
 Recognizer::~Recognizer() = default;
@@ -120,6 +169,18 @@ std::vector<std::string> Recognizer::describeStages() const {
                                 (config_.finder.small_person_search ? " (small-person search: tiles + tracked window)"
                                                                     : " (one full-frame pass)")
                             : "person detector: OFF (no model configured): the whole frame is taken as the user");
+  if (finder_) {
+    const PersonFinderOptions& finder = config_.finder;
+    if (finder.policy == UserPolicy::Gesturing) {
+      lines.push_back("user choice (nobody tracked, several people): the one of the " +
+                      std::to_string(finder.gesture_candidates) + " best-scored whose " +
+                      (user_guess_locator_ ? "hand locator's person-crop guess" : "gesture classifier") +
+                      " gives NONE the least probability, if below 0.5; else the highest detector score");
+    } else {
+      lines.push_back(std::string("user choice (nobody tracked): ") +
+                      (finder.policy == UserPolicy::LargestBox ? "the largest box" : "the highest detector score"));
+    }
+  }
   const PersonSearchSchedule& schedule = config_.search;
   const std::string between = schedule.predict_motion ? "moved by their tracks' velocity" : "held where they were found";
   if (schedule.asynchronous) {

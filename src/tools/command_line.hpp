@@ -62,6 +62,16 @@ class CommandLine {
     return static_cast<int>(v);
   }
 
+  /// The word after the current flag as a user policy name (urgr_node's ~user_policy).
+  UserPolicy userPolicy() {
+    const std::string text = value();
+    try {
+      return userPolicyFromName(text);
+    } catch (const Error&) {
+      fail(arg_ + " must be highest_score, largest_box or gesturing, got \"" + text + "\"");
+    }
+  }
+
   [[noreturn]] void unknown() const { fail("unknown option " + arg_); }
 
   [[noreturn]] void fail(const std::string& message) const {

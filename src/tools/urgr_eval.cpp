@@ -63,7 +63,8 @@ void usage(std::ostream& out) {
          "                 [--image-topic T] [--label-topic T]\n"
          "                 [--camera-info-topic T] [--bins LIST] [--split S] [--hfov-deg D]\n"
          "                 [--threads N] [--no-plots] [--detect-every K | --async [--rate HZ] [--max-search-age S]]\n"
-         "                 [--predict-motion] [--tiles-tracked N] [--window-input N] [--behavior YAML]\n"
+         "                 [--predict-motion] [--tiles-untracked N] [--tiles-tracked N] [--window-input N]\n"
+         "                 [--user-policy P] [--behavior YAML]\n"
          "  --bag FILE           rosbag with images and urgr/GestureLabel ground truth (same header.stamp)\n"
          "  --dataset DIR        dataset folder: images + labels.jsonl (training/README.md)\n"
          "  --out DIR            report folder (default: urgr_eval_report)\n"
@@ -87,7 +88,11 @@ void usage(std::ostream& out) {
          "  --async              dataset --sequence: the person search on its own thread (as urgr_node's\n"
          "                       ~async_search), frames handed over at --rate HZ (default 30) in real time\n"
          "  --max-search-age S   --async: a frame whose newest search is older has no user (default 0.5)\n"
+         "  --tiles-untracked N  zoomed tiles per search while no user is tracked (~tiles_per_frame; 9 = the\n"
+         "                       whole 3x3 grid: a single image searched as a still scene over 5 frames would be)\n"
          "  --tiles-tracked N    zoomed tiles per search while the user is tracked (~tiles_per_frame_tracked)\n"
+         "  --user-policy P      who becomes the user when nobody is tracked: highest_score (default), largest_box\n"
+         "                       or gesturing (~user_policy)\n"
          "  --window-input N     detector input side of the tracked user's window, a multiple of 32\n"
          "                       (~window_input_size; default 0 = the detector's own)\n"
          "  --behavior YAML      a bag or --sequence: replay the gestures through behavior_node's gesture filter\n"
@@ -111,6 +116,8 @@ struct Options {
   bool sequence = false;  // dataset: the records are consecutive frames (keep tracking between them)
   urgr::PersonSearchSchedule search;
   double rate_hz = 30;    // --async: frames handed over at this rate, as by a camera
+  std::optional<int> tiles_per_frame;
+  std::optional<urgr::UserPolicy> user_policy;
   std::optional<int> tiles_per_frame_tracked;
   std::optional<int> window_input_size;
   std::string behavior_config;  // --behavior: replay through the gesture filter of this config
@@ -157,6 +164,8 @@ void fillOutcome(const urgr::Recognition& r, urgr::FrameOutcome& outcome) {
   outcome.predicted = r.classified ? r.scores.gesture : urgr::Gesture::None;
   outcome.confidence = r.classified ? r.scores.confidence : 0.0;
   outcome.estimated_distance_m = r.position.range_m;
+  if (r.user_found()) outcome.user_box = cv::Rect2d(r.persons[static_cast<std::size_t>(r.user)].box);
+  for (const auto& person : r.persons) outcome.person_boxes.emplace_back(person.box);
   outcome.stage_ms["detect"] = r.ms.detect;
   outcome.stage_ms["total"] = r.ms.total;
   if (r.user_found() && (r.ms.crop > 0 || r.classified || r.enhanced)) outcome.stage_ms["crop"] = r.ms.crop;
@@ -532,6 +541,7 @@ RunStats evaluateDataset(const Options& o, FrameRunner& runner, urgr::Evaluation
     outcome.truth = r->gesture;
     outcome.true_distance_m = r->distance_m;
     outcome.arm = r->arm;
+    outcome.true_box = r->person_box;
     const std::string path = dataset.pathOf(r->image);
     const auto read_start = Clock::now();
     const cv::Mat bgr = cv::imread(path, cv::IMREAD_COLOR);
@@ -605,6 +615,10 @@ int main(int argc, char** argv) {
       o.threads = args.integer(0, 64);
     } else if (arg == "--no-plots") {
       o.plots = false;
+    } else if (arg == "--user-policy") {
+      o.user_policy = args.userPolicy();
+    } else if (arg == "--tiles-untracked") {
+      o.tiles_per_frame = args.integer(0, 64);
     } else if (arg == "--tiles-tracked") {
       o.tiles_per_frame_tracked = args.integer(0, 64);
     } else if (arg == "--window-input") {
@@ -671,6 +685,8 @@ int main(int argc, char** argv) {
   o.classifier_flags.apply("urgr_eval", o.models_dir, config);
   config.detector.threads = o.threads;
   config.search = o.search;
+  if (o.tiles_per_frame) config.finder.tiles_per_frame = *o.tiles_per_frame;
+  if (o.user_policy) config.finder.policy = *o.user_policy;
   if (o.tiles_per_frame_tracked) config.finder.tiles_per_frame_tracked = *o.tiles_per_frame_tracked;
   if (o.window_input_size) config.finder.window_input_size = *o.window_input_size;
   if (o.threads > 0) cv::setNumThreads(o.threads);
@@ -679,7 +695,9 @@ int main(int argc, char** argv) {
   context["tool"] = "urgr_eval";
   context["mode"] = o.bag.empty() ? "dataset" : "bag";
   context["sequence"] = !o.bag.empty() || o.sequence;
-  context["search"] = {{"tiles_per_frame_tracked", config.finder.tiles_per_frame_tracked},
+  context["search"] = {{"tiles_per_frame", config.finder.tiles_per_frame},
+                       {"user_policy", urgr::userPolicyName(config.finder.policy)},
+                       {"tiles_per_frame_tracked", config.finder.tiles_per_frame_tracked},
                        {"window_input_size", config.finder.window_input_size},
                        {"detect_every", o.search.detect_every}, {"predict_motion", o.search.predict_motion},
                        {"asynchronous", o.search.asynchronous}, {"max_age_s", o.search.max_age_s},
@@ -730,6 +748,12 @@ int main(int argc, char** argv) {
     for (const auto& bin : s.per_bin) {
       std::cout << "  " << std::setw(7) << bin.bin.label() << " m: " << std::setw(6) << percentText(bin.accuracy)
                 << " of " << bin.frames << "\n";
+    }
+    if (s.user_identity.checked > 0) {
+      const auto& u = s.user_identity;
+      std::cout << "urgr_eval: the user was the labelled person in " << percentText(u.labelled_rate) << " ("
+                << u.labelled_person << "/" << u.checked << "); another person in " << u.other_person << " (in "
+                << u.passed_over << " of them the labelled person was found and not chosen)\n";
     }
     if (replay) {
       std::cout << "urgr_eval: behaviour replay (" << o.behavior_config << ": confidence >= "

@@ -2,7 +2,8 @@
 // detector). Prints one JSON object per image on stdout.
 //
 //   urgr_image [--models DIR] [--detector F] [--hqnet F] [--classifier F | --hand-locator F --hand-classifier F]
-//              [--hand-mirror-read model|on|off] [--camera-info FILE] [--hfov-deg D] [--annotate DIR] IMAGE...
+//              [--hand-mirror-read model|on|off] [--user-policy P] [--camera-info FILE] [--hfov-deg D]
+//              [--annotate DIR] IMAGE...
 #include <cmath>
 #include <filesystem>
 #include <iostream>
@@ -25,7 +26,8 @@ using nlohmann::json;
 
 void usage(std::ostream& out) {
   out << "usage: urgr_image [--models DIR] [--detector F] [--hqnet F] [--classifier F | --hand-locator F --hand-classifier F]\n"
-         "                  [--hand-mirror-read model|on|off] [--camera-info FILE] [--hfov-deg D] [--annotate DIR] IMAGE...\n"
+         "                  [--hand-mirror-read model|on|off] [--user-policy P] [--camera-info FILE] [--hfov-deg D]\n"
+         "                  [--annotate DIR] IMAGE...\n"
          "  --models DIR       folder with person_detector.onnx, hqnet.onnx, gvit.onnx (default: " URGR_MODELS_DIR ")\n"
          "                     a model missing there switches its stage off (said on stderr); without gvit.onnx,\n"
          "                     its hand_locator.onnx + hand_classifier.onnx (the hand stage) when it has both\n"
@@ -33,6 +35,8 @@ void usage(std::ostream& out) {
          "  --hand-locator F --hand-classifier F  the hand stage instead of --classifier (both must load)\n"
          "  --camera-info FILE a ROS camera_info YAML (camera_calibration format) for distances\n"
          "  --hfov-deg D       without --camera-info: assume a pinhole camera of this field of view (default 65)\n"
+         "  --user-policy P    who is the user among several people: highest_score (default), largest_box or\n"
+         "                     gesturing (the one the gesture guess reads as gesturing; urgr_node's ~user_policy)\n"
          "  --annotate DIR     also write each image with the overlay drawn, as DIR/<name>.png\n"
          "Prints one JSON object per image; exits 1 on an unreadable image or model, 2 on bad usage.\n";
 }
@@ -70,6 +74,7 @@ int main(int argc, char** argv) {
   urgr::tools::ClassifierFlags classifier_flags("urgr_image");
   std::string camera_info, annotate_dir;
   double hfov_deg = 65.0;
+  urgr::UserPolicy user_policy = urgr::UserPolicy::HighestScore;
   std::vector<std::string> images;
   urgr::tools::CommandLine args("urgr_image", argc, argv, usage);
   while (args.next()) {
@@ -86,6 +91,8 @@ int main(int argc, char** argv) {
     } else if (classifier_flags.take(arg, [&] { return args.value(); })) {
     } else if (arg == "--camera-info") {
       camera_info = args.value();
+    } else if (arg == "--user-policy") {
+      user_policy = args.userPolicy();
     } else if (arg == "--hfov-deg") {
       hfov_deg = args.number(1, 179);
     } else if (arg == "--annotate") {
@@ -112,6 +119,7 @@ int main(int argc, char** argv) {
   urgr::RecognizerConfig config;
   config.detector_model = pick(detector, "person_detector.onnx", "person detection");
   config.hqnet_model = pick(hqnet, "hqnet.onnx", "HQ-Net");
+  config.finder.policy = user_policy;
   classifier_flags.apply("urgr_image", models_dir, config);
 
   std::unique_ptr<urgr::Recognizer> recognizer;
