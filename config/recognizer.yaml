@@ -23,7 +23,8 @@ max_search_age: 0.5          # s, async_search: a frame whose newest search is o
 detector_input_size: 0        # detector net input side; 0 = the sidecar's 416 (320: ~1.7x faster, misses far people)
 small_person_search: true     # zoomed tiles + a window around the tracked user (finds 25 m users)
 user_policy: highest_score    # who becomes the user when nobody is tracked: highest_score | largest_box | gesturing
-gesture_candidates: 3         # user_policy gesturing: people (best score first) whose gesture is guessed to choose
+gesture_candidates: 3         # user_policy gesturing: people read per search with several in view (user, best others)
+gesture_handover: 0.8         # user_policy gesturing: a user reading NONE hands over to someone gesturing at this
 hqnet_max_diagonal_px: 230.0 # HQ-Net restores the crop when the user's box diagonal is below this
 crop_ratio: 0.0              # the crop rule's a (box + diag/a per side); 0 = the classifier (or hand locator) sidecar's
 person_height_m: 1.7         # height prior for the range estimate

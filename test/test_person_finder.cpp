@@ -3,6 +3,7 @@
 // last test runs the real detector on rendered far people (scripts/detector_render.py output).
 #include <filesystem>
 #include <fstream>
+#include <map>
 
 #include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
@@ -186,63 +187,78 @@ TEST(PersonFinder, PolicyChoosesAmongNewPeople) {
   EXPECT_EQ(found.persons[static_cast<std::size_t>(found.user)].box.x, 400);
 }
 
-// gesturing: the chooser sees the people best score first and picks by index; -1 falls back to the
-// score; it is asked only while nobody is tracked and only when there is a choice.
-TEST(PersonFinder, GesturingPolicyAsksTheChooserOnlyWhenNobodyIsTracked) {
-  FakeDetector fake({{{100, 100, 40, 100}, 0.6f}, {{400, 100, 40, 100}, 0.9f}, {{250, 100, 40, 100}, 0.7f}});
+// gesturing: the guess reads the people best score first (the tracked user first), at most
+// gesture_candidates of them, and only when there is a choice. Untracked: the most likely gesturing
+// above 0.5, else the highest score. Tracked: a user below 0.5 hands over to someone at gesture_handover.
+TEST(PersonFinder, GesturingPolicyChoosesAndHandsOverByTheGestureGuess) {
+  // x 100: score 0.6; x 400: 0.9; x 250: 0.7; x 550: 0.5 (never read with gesture_candidates 3 untracked)
+  FakeDetector fake({{{100, 100, 40, 100}, 0.6f}, {{400, 100, 40, 100}, 0.9f}, {{250, 100, 40, 100}, 0.7f},
+                     {{550, 100, 40, 100}, 0.5f}});
   urgr::PersonFinderOptions options;
   options.policy = urgr::UserPolicy::Gesturing;
   options.tiles_per_frame = 0;
   urgr::PersonFinder finder(wrap(fake), options);
-  EXPECT_THROW(finder.find(blankFrame()), urgr::Error) << "gesturing without a chooser is a setup error";
+  EXPECT_THROW(finder.find(blankFrame()), urgr::Error) << "gesturing without a guess is a setup error";
 
   urgr::PersonFinder chosen(wrap(fake), options);
-  int asked = 0;
-  std::vector<float> seen_scores;
-  int answer = 2;
-  chosen.setUserChooser([&](const cv::Mat&, const std::vector<urgr::PersonDetection>& people) {
-    ++asked;
-    seen_scores.clear();
-    for (const auto& p : people) seen_scores.push_back(p.score);
-    return answer;
+  std::map<float, double> gesturing_at_x = {{100.f, 0.7}, {400.f, 0.1}, {250.f, 0.6}, {550.f, 0.99}};
+  std::vector<std::vector<float>> reads;  // the x of each person read, per call
+  chosen.setGestureGuess([&](const cv::Mat&, const std::vector<urgr::PersonDetection>& people) {
+    reads.emplace_back();
+    std::vector<double> out;
+    for (const auto& p : people) {
+      reads.back().push_back(p.box.x);
+      out.push_back(gesturing_at_x.at(p.box.x));
+    }
+    return out;
   });
+  const auto user_x = [](const urgr::FoundPeople& found) {
+    return found.user >= 0 ? found.persons[static_cast<std::size_t>(found.user)].box.x : -1.f;
+  };
   auto found = chosen.find(blankFrame());
-  EXPECT_EQ(asked, 1);
-  EXPECT_EQ(seen_scores, (std::vector<float>{0.9f, 0.7f, 0.6f})) << "best score first";
-  ASSERT_GE(found.user, 0);
-  EXPECT_EQ(found.persons[static_cast<std::size_t>(found.user)].box.x, 100) << "index 2 of the score order";
-  const int user_id = found.user_id;
-  answer = 0;
-  for (int i = 0; i < 3; ++i) {
-    found = chosen.find(blankFrame());
-    EXPECT_EQ(found.user_id, user_id) << "a tracked user is kept without asking";
-  }
-  EXPECT_EQ(asked, 1);
+  ASSERT_EQ(reads.size(), 1u);
+  EXPECT_EQ(reads[0], (std::vector<float>{400, 250, 100})) << "best score first, gesture_candidates of them";
+  EXPECT_EQ(user_x(found), 100) << "the most likely gesturing, not the highest score";
+
+  found = chosen.find(blankFrame());
+  ASSERT_EQ(reads.size(), 2u);
+  EXPECT_EQ(reads[1], (std::vector<float>{100, 400, 250})) << "tracked: the user first, then the best others";
+  EXPECT_EQ(user_x(found), 100) << "a user at 0.7 is gesturing: kept";
+
+  gesturing_at_x[100.f] = 0.2;  // the user stops; the x 250 person at 0.6 is below gesture_handover
+  EXPECT_EQ(user_x(chosen.find(blankFrame())), 100);
+  gesturing_at_x[250.f] = 0.85;
+  EXPECT_EQ(user_x(chosen.find(blankFrame())), 250) << "a user below 0.5 hands over at >= 0.8";
+  gesturing_at_x[100.f] = 0.9;  // the old user gestures again: the new one is gesturing, kept
+  EXPECT_EQ(user_x(chosen.find(blankFrame())), 250);
 
   chosen.reset();
-  answer = -1;
-  found = chosen.find(blankFrame());
-  ASSERT_GE(found.user, 0);
-  EXPECT_EQ(found.persons[static_cast<std::size_t>(found.user)].box.x, 400) << "-1: the highest score";
-  EXPECT_EQ(asked, 2);
-
-  chosen.reset();
-  answer = 7;  // out of range: ignored like -1
-  found = chosen.find(blankFrame());
-  ASSERT_GE(found.user, 0);
-  EXPECT_EQ(found.persons[static_cast<std::size_t>(found.user)].box.x, 400);
+  for (auto& [x, p] : gesturing_at_x) p = 0.3;  // nobody gesturing: the highest score
+  EXPECT_EQ(user_x(chosen.find(blankFrame())), 400);
 
   FakeDetector alone({{{100, 100, 40, 100}, 0.6f}});
   urgr::PersonFinder single(wrap(alone), options);
-  single.setUserChooser([&](const cv::Mat&, const std::vector<urgr::PersonDetection>&) { return ++asked, -1; });
-  const int before = asked;
+  int asked = 0;
+  single.setGestureGuess([&](const cv::Mat&, const std::vector<urgr::PersonDetection>& people) {
+    ++asked;
+    return std::vector<double>(people.size(), 0.0);
+  });
   EXPECT_GE(single.find(blankFrame()).user, 0);
-  EXPECT_EQ(asked, before) << "one person: no choice to make";
+  EXPECT_EQ(asked, 0) << "one person: no choice to make";
+
+  urgr::PersonFinder short_answer(wrap(fake), options);
+  short_answer.setGestureGuess([](const cv::Mat&, const std::vector<urgr::PersonDetection>&) {
+    return std::vector<double>{0.9};
+  });
+  EXPECT_THROW(short_answer.find(blankFrame()), urgr::Error) << "one value for three people";
 
   EXPECT_EQ(urgr::userPolicyFromName("gesturing"), urgr::UserPolicy::Gesturing);
   EXPECT_STREQ(urgr::userPolicyName(urgr::UserPolicy::Gesturing), "gesturing");
   options.gesture_candidates = 1;
   EXPECT_NE(errorOf(options).find("gesture_candidates"), std::string::npos);
+  options.gesture_candidates = 3;
+  options.gesture_handover = 0.4;
+  EXPECT_NE(errorOf(options).find("gesture_handover"), std::string::npos);
 }
 
 TEST(PersonFinder, UserGoneLongerThanMaxMissedHandsOverToTheNextPerson) {

@@ -62,7 +62,7 @@ class ToolCommandLineTest(unittest.TestCase):
                 self.check_refused(tool, ["--hand-mirror-read", "sideways"], "--hand-mirror-read", "sideways")
 
     def test_a_bad_user_policy_is_refused(self):
-        for tool in ("urgr_image", "urgr_eval"):
+        for tool in ("urgr_image", "urgr_eval", "urgr_bench"):
             with self.subTest(tool=tool):
                 self.check_refused(tool, ["--user-policy", "closest"], "--user-policy", "closest", "gesturing")
 

@@ -22,8 +22,10 @@
 namespace urgr {
 
 // Gesturing: the person a gesture guess reads as most likely making a gesture (PersonFinder::
-// setUserChooser; the Recognizer installs one), else the highest score. A near bystander scores higher
-// than a far user, so highest_score hands the robot to whoever stands closest (README, Evaluation).
+// setGestureGuess; the Recognizer installs one), else the highest score; and a tracked user who reads
+// NONE hands over to someone else read as gesturing. A near bystander scores higher than a far user,
+// so highest_score hands the robot to whoever stands closest (models/README.md 'The user among
+// several people').
 enum class UserPolicy { HighestScore, LargestBox, Gesturing };
 
 /// "highest_score", "largest_box" or "gesturing"; throws urgr::Error naming the value otherwise.
@@ -54,8 +56,11 @@ struct PersonFinderOptions {
   int max_missed = 8;               // frames a track survives unseen where it was searched for (frames, not
                                     // searches: a search after unsearched frames counts them all)
   UserPolicy policy = UserPolicy::HighestScore;  // who becomes the user when nobody is tracked
-  int gesture_candidates = 3;       // gesturing: at most this many people (best score first) are read
-                                    // before a user is chosen: each costs one gesture guess, on that frame only
+  int gesture_candidates = 3;       // gesturing: at most this many people are read on a search with several
+                                    // (best score first; the tracked user and the best others): one guess each
+  double gesture_handover = 0.8;    // gesturing: a tracked user read as not gesturing (< 0.5) hands over to
+                                    // another person read as gesturing with at least this probability
+                                    // (0.5-1; the behaviour filter's confidence is 0.8 too)
 
   /// Throws urgr::Error naming the first invalid field and its value.
   void validate() const;
@@ -108,11 +113,11 @@ class PersonFinder {
   /// Throws urgr::Error on an empty or non-8UC3 frame, or a step below 1.
   FoundPeople find(const cv::Mat& bgr, int frames_since_last_find = 1);
 
-  /// For UserPolicy::Gesturing: given the frame and the people found on it (best score first, at least
-  /// two), returns the index of the one to make the user, or -1 for the highest score. Called only on
-  /// a search that has no tracked user, from the thread that calls find().
-  using UserChooser = std::function<int(const cv::Mat& bgr, const std::vector<PersonDetection>& people)>;
-  void setUserChooser(UserChooser chooser) { chooser_ = std::move(chooser); }
+  /// For UserPolicy::Gesturing: the probability that each of `people` is making a gesture (1 - P(NONE)
+  /// of a gesture guess on their crop), one value per person in order. Called from the thread that calls
+  /// find(), on searches that found more than one person, with at most gesture_candidates of them.
+  using GestureGuess = std::function<std::vector<double>(const cv::Mat& bgr, const std::vector<PersonDetection>& people)>;
+  void setGestureGuess(GestureGuess guess) { guess_ = std::move(guess); }
 
   /// Forgets every identity and the user (e.g. after the camera moved a lot or a new session).
   void reset();
@@ -139,9 +144,13 @@ class PersonFinder {
   /// This frame's regions; advances the round-robin tile cursor.
   std::vector<Region> planRegions(cv::Size frame);
   cv::Rect2f predicted(const Track& track) const;
+  /// UserPolicy::Gesturing on a search with several people: chooses a user when none is tracked, or
+  /// hands over from a tracked user who reads NONE (options' gesture_handover).
+  void chooseByGesture(const cv::Mat& bgr, const std::vector<PersonDetection>& people, const std::vector<int>& id_of,
+                       bool user_alive);
 
   SizedDetectFn detect_;
-  UserChooser chooser_;
+  GestureGuess guess_;
   PersonFinderOptions options_;
   std::vector<Track> tracks_;
   int next_id_ = 0;

@@ -161,10 +161,9 @@ class Recognizer {
   // not run on two threads at once.
   std::unique_ptr<HandLocator> user_guess_locator_;
   std::unique_ptr<GestureClassifier> user_guess_classifier_;
-  /// The chooser installed in the finder: the first gesture_candidates people's crops through the
-  /// guess net, the one with the most probability off NONE (at least 0.5), else -1.
-  void installUserChooser();
-  int chooseGesturingUser(const cv::Mat& bgr, const std::vector<PersonDetection>& people);
+  /// The gesture guess installed in the finder: 1 - P(NONE) of the guess net on each person's crop.
+  void installGestureGuess();
+  std::vector<double> guessGesturing(const cv::Mat& bgr, const std::vector<PersonDetection>& people);
   // search.detect_every > 1: the newest search and the frames located since.
   std::optional<FoundPeople> last_search_;
   int frames_since_search_ = 0;

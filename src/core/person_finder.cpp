@@ -85,6 +85,7 @@ const char* userPolicyName(UserPolicy policy) {
 void PersonFinderOptions::validate() const {
   requireRange("full_frame_every", full_frame_every, 1, 1000);
   requireRange("gesture_candidates", gesture_candidates, 2, 16);
+  requireRange("gesture_handover", gesture_handover, 0.5, 1.0);
   requireRange("tile_rows", tile_rows, 1, 8);
   requireRange("tile_cols", tile_cols, 1, 8);
   requireRange("tile_overlap", tile_overlap, 0.0, 0.75);
@@ -206,6 +207,44 @@ FoundPeople predictFound(const FoundPeople& searched, int frames_ahead, bool fol
   return out;
 }
 
+void PersonFinder::chooseByGesture(const cv::Mat& bgr, const std::vector<PersonDetection>& people,
+                                   const std::vector<int>& id_of, bool user_alive) {
+  if (!guess_) throw Error("person finder: user_policy gesturing needs a gesture guess (setGestureGuess)");
+  // Who is read: the tracked user when seen on this frame, then the others best score first.
+  std::vector<std::size_t> order(people.size());
+  std::iota(order.begin(), order.end(), 0);
+  std::stable_sort(order.begin(), order.end(), [&](std::size_t a, std::size_t b) {
+    const bool user_a = id_of[a] == user_id_, user_b = id_of[b] == user_id_;
+    if (user_a != user_b) return user_a;
+    return people[a].score > people[b].score;
+  });
+  const bool user_seen = user_alive && id_of[order.front()] == user_id_;
+  if (user_alive && !user_seen) return;  // the user is out of sight for now: nobody to compare with
+  order.resize(std::min(order.size(), static_cast<std::size_t>(options_.gesture_candidates)));
+  std::vector<PersonDetection> read;
+  for (std::size_t d : order) read.push_back(people[d]);
+  const std::vector<double> gesturing = guess_(bgr, read);
+  if (gesturing.size() != read.size()) {
+    throw Error("person finder: the gesture guess gave " + std::to_string(gesturing.size()) + " values for " +
+                std::to_string(read.size()) + " people");
+  }
+  std::size_t best = user_seen ? 1 : 0;  // the best-read other person
+  for (std::size_t i = best; i < read.size(); ++i) {
+    if (gesturing[i] > gesturing[best]) best = i;
+  }
+  if (user_seen) {
+    // Only a user who is not gesturing hands over, and only to someone clearly gesturing: a bystander's
+    // single misread must not take the robot from a user in mid-gesture.
+    if (gesturing[0] < 0.5 && gesturing[best] >= options_.gesture_handover) user_id_ = id_of[order[best]];
+    return;
+  }
+  if (gesturing[best] > 0.5) {
+    user_id_ = id_of[order[best]];
+  } else {
+    user_id_ = id_of[order.front()];  // nobody reads as gesturing: the highest score
+  }
+}
+
 FoundPeople PersonFinder::find(const cv::Mat& bgr, int frames_since_last_find) {
   if (bgr.empty() || bgr.type() != CV_8UC3) throw Error("person finder: expects a non-empty 8-bit 3-channel BGR frame");
   if (frames_since_last_find < 1) {
@@ -309,32 +348,18 @@ FoundPeople PersonFinder::find(const cv::Mat& bgr, int frames_since_last_find) {
                 tracks_.end());
 
   const bool user_alive = std::any_of(tracks_.begin(), tracks_.end(), [&](const Track& t) { return t.id == user_id_; });
-  if (!user_alive) {
+  if (options_.policy == UserPolicy::Gesturing && people.size() > 1) {
+    chooseByGesture(bgr, people, id_of, user_alive);
+  } else if (!user_alive) {
     user_id_ = -1;
-    int chosen = -1;
-    if (options_.policy == UserPolicy::Gesturing && people.size() > 1) {
-      if (!chooser_) throw Error("person finder: user_policy gesturing needs a gesture guess (setUserChooser)");
-      // The chooser reads people best score first, so its -1 and a cap on how many it reads both
-      // fall back to the highest score.
-      std::vector<std::size_t> order(people.size());
-      std::iota(order.begin(), order.end(), 0);
-      std::stable_sort(order.begin(), order.end(), [&](std::size_t a, std::size_t b) { return people[a].score > people[b].score; });
-      std::vector<PersonDetection> by_score;
-      for (std::size_t d : order) by_score.push_back(people[d]);
-      const int pick = chooser_(bgr, by_score);
-      if (pick >= 0 && pick < static_cast<int>(order.size())) chosen = static_cast<int>(order[static_cast<std::size_t>(pick)]);
-    }
-    if (chosen < 0) {
-      double best = -1;
-      for (std::size_t d = 0; d < people.size(); ++d) {
-        const double merit = options_.policy == UserPolicy::LargestBox ? people[d].box.area() : people[d].score;
-        if (merit > best) {
-          best = merit;
-          chosen = static_cast<int>(d);
-        }
+    double best = -1;
+    for (std::size_t d = 0; d < people.size(); ++d) {
+      const double merit = options_.policy == UserPolicy::LargestBox ? people[d].box.area() : people[d].score;
+      if (merit > best) {
+        best = merit;
+        user_id_ = id_of[d];
       }
     }
-    if (chosen >= 0) user_id_ = id_of[static_cast<std::size_t>(chosen)];
   }
 
   for (std::size_t d = 0; d < people.size(); ++d) {

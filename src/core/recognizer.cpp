@@ -112,39 +112,33 @@ Recognizer::Recognizer(const RecognizerConfig& config) : config_(config) {
   } else {
     crop_ratio_ = kDefaultCropRatio;
   }
-  if (finder_) installUserChooser();
+  if (finder_) installGestureGuess();
 }
 
-void Recognizer::installUserChooser() {
+void Recognizer::installGestureGuess() {
   if (config_.finder.policy != UserPolicy::Gesturing) return;
-  finder_->setUserChooser([this](const cv::Mat& bgr, const std::vector<PersonDetection>& people) {
-    return chooseGesturingUser(bgr, people);
+  finder_->setGestureGuess([this](const cv::Mat& bgr, const std::vector<PersonDetection>& people) {
+    return guessGesturing(bgr, people);
   });
 }
 
-int Recognizer::chooseGesturingUser(const cv::Mat& bgr, const std::vector<PersonDetection>& people) {
-  const std::size_t count = std::min(people.size(), static_cast<std::size_t>(config_.finder.gesture_candidates));
+std::vector<double> Recognizer::guessGesturing(const cv::Mat& bgr, const std::vector<PersonDetection>& people) {
   const std::size_t none = static_cast<std::size_t>(gestureId(Gesture::None));
-  int best = -1;
-  double best_gesturing = 0.5;  // below this nobody looks more likely gesturing than not: the score decides
-  for (std::size_t i = 0; i < count; ++i) {
-    const cv::Rect2f& box = people[i].box;
+  std::vector<double> gesturing;
+  for (const PersonDetection& person : people) {
     GestureScores scores;
     if (user_guess_locator_) {
-      const cv::Mat crop = cropUser(bgr, box, user_guess_locator_->inputSize(), crop_ratio_);
-      const HandLocation guess = user_guess_locator_->locate(crop, cropRegion(box, bgr.size(), crop_ratio_));
+      const cv::Mat crop = cropUser(bgr, person.box, user_guess_locator_->inputSize(), crop_ratio_);
+      const HandLocation guess = user_guess_locator_->locate(crop, cropRegion(person.box, bgr.size(), crop_ratio_));
       scores = scoresFromOutput(guess.person_logits, user_guess_locator_->sidecar().classes, true,
                                 config_.hand_locator_model);
     } else {
-      scores = user_guess_classifier_->classify(cropUser(bgr, box, user_guess_classifier_->inputSize(), crop_ratio_));
+      scores = user_guess_classifier_->classify(
+          cropUser(bgr, person.box, user_guess_classifier_->inputSize(), crop_ratio_));
     }
-    const double gesturing = 1.0 - scores.probabilities[none];
-    if (gesturing > best_gesturing) {
-      best_gesturing = gesturing;
-      best = static_cast<int>(i);
-    }
+    gesturing.push_back(1.0 - scores.probabilities[none]);
   }
-  return best;
+  return gesturing;
 }
 
 Recognizer::Recognizer(const RecognizerConfig& config, PersonFinder::DetectFn detector) : Recognizer(config) {
@@ -152,7 +146,7 @@ Recognizer::Recognizer(const RecognizerConfig& config, PersonFinder::DetectFn de
     throw Error("recognizer: a detector function and detector_model \"" + config_.detector_model + "\" are two detectors");
   }
   finder_ = std::make_unique<PersonFinder>(std::move(detector), config_.finder);
-  installUserChooser();
+  installGestureGuess();
 }
 
 Recognizer::~Recognizer() = default;
@@ -172,10 +166,12 @@ std::vector<std::string> Recognizer::describeStages() const {
   if (finder_) {
     const PersonFinderOptions& finder = config_.finder;
     if (finder.policy == UserPolicy::Gesturing) {
-      lines.push_back("user choice (nobody tracked, several people): the one of the " +
-                      std::to_string(finder.gesture_candidates) + " best-scored whose " +
-                      (user_guess_locator_ ? "hand locator's person-crop guess" : "gesture classifier") +
-                      " gives NONE the least probability, if below 0.5; else the highest detector score");
+      std::ostringstream line;
+      line << "user choice (several people): the one most likely gesturing by the "
+           << (user_guess_locator_ ? "hand locator's person-crop guess" : "gesture classifier") << " (of up to "
+           << finder.gesture_candidates << " read; the highest detector score when nobody is above 0.5); a tracked "
+           << "user below 0.5 hands over to someone at " << finder.gesture_handover << " or more";
+      lines.push_back(line.str());
     } else {
       lines.push_back(std::string("user choice (nobody tracked): ") +
                       (finder.policy == UserPolicy::LargestBox ? "the largest box" : "the highest detector score"));

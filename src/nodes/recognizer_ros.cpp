@@ -53,6 +53,7 @@ urgr::RecognizerConfig readRecognizerConfig(const ros::NodeHandle& pnh) {
   finder.max_missed = param(pnh, "max_missed", finder.max_missed);
   finder.policy = urgr::userPolicyFromName(param(pnh, "user_policy", urgr::userPolicyName(finder.policy)));
   finder.gesture_candidates = param(pnh, "gesture_candidates", finder.gesture_candidates);
+  finder.gesture_handover = param(pnh, "gesture_handover", finder.gesture_handover);
   auto& search = config.search;
   search.detect_every = param(pnh, "detect_every", search.detect_every);
   search.predict_motion = param(pnh, "predict_motion", search.predict_motion);

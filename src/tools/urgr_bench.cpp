@@ -11,6 +11,7 @@
 //   urgr_bench [--models DIR] [--classifier F | --hand-locator F --hand-classifier F] [--hand-mirror-read M]
 //              [--source CLIP|FOLDER | --dataset DIR] [--frames N] [--warmup N] [--threads N] [--pipelined] [--window-input N] [--window-scale S] [--detector-input N]
 //              [--tiles-tracked N] [--full-every N] [--plain] [--detect-every K] [--predict-motion]
+//              [--user-policy P]
 //              [--async [--rate HZ] [--max-search-age S]] [--release-memory] [--reference CMD]
 // --release-memory leaves glibc's default of giving freed memory back (urgr/heap_tuning.hpp).
 #include <sys/resource.h>
@@ -111,6 +112,7 @@ int usage(std::ostream& out, int code) {
          "                  [--source CLIP|FOLDER | --dataset DIR] [--frames N] [--warmup N]\n"
          "                  [--threads N] [--pipelined] [--window-input N] [--window-scale S] [--detector-input N]\n"
          "                  [--tiles-tracked N] [--full-every N] [--plain] [--detect-every K] [--predict-motion]\n"
+         "                  [--user-policy highest_score|largest_box|gesturing]\n"
          "                  [--async [--rate HZ (default 30)] [--max-search-age S]] [--release-memory]\n"
          "                  [--reference 'CMD'  (a reference pipeline printing a JSON line with \"fps\")]\n";
   return code;
@@ -155,6 +157,15 @@ int main(int argc, char** argv) {
     else if (arg == "--detector-input") config.detector.input_size = integer();
     else if (arg == "--window-scale") config.finder.window_scale = std::atof(value().c_str());
     else if (arg == "--tiles-tracked") config.finder.tiles_per_frame_tracked = integer();
+    else if (arg == "--user-policy") {
+      const std::string name = value();
+      try {
+        config.finder.policy = urgr::userPolicyFromName(name);
+      } catch (const urgr::Error& e) {
+        std::cerr << "urgr_bench: --user-policy: " << e.what() << "\n";
+        return 2;
+      }
+    }
     else if (arg == "--full-every") config.finder.full_frame_every = integer();
     else if (arg == "--plain") config.finder.small_person_search = false;
     else if (arg == "--detect-every") config.search.detect_every = integer();
@@ -337,7 +348,8 @@ int main(int argc, char** argv) {
                      {"window_scale", config.finder.window_scale},
                      {"detector_input_size", config.detector.input_size},
                      {"tiles_per_frame_tracked", config.finder.tiles_per_frame_tracked},
-                     {"full_frame_every", config.finder.full_frame_every}};
+                     {"full_frame_every", config.finder.full_frame_every},
+                     {"user_policy", urgr::userPolicyName(config.finder.policy)}};
     out["search"] = {{"detect_every", config.search.detect_every},
                      {"predict_motion", config.search.predict_motion},
                      {"asynchronous", config.search.asynchronous},

@@ -50,9 +50,14 @@ def main(argv=None):
     p.add_argument("--hold", type=int, default=6, help="frames per gesture")
     p.add_argument("--pause", type=int, default=3, help="frames of no gesture between gestures")
     p.add_argument("--quality", type=int, default=82, help="JPEG quality of the frames")
+    p.add_argument("--bystanders", type=int, default=0,
+                   help="people who make no gesture (everyday poses), standing nearer the camera than the user "
+                        "at each distance: who the recognizer takes for the user (models/README.md)")
     a = p.parse_args(argv)
     if a.hold < 1 or a.pause < 1 or not all(1.0 <= d <= 40.0 for d in a.distances):
         p.error("--hold/--pause must be >= 1 and distances within 1-40 m")
+    if not 0 <= a.bystanders <= 3:
+        p.error("--bystanders must be 0-3")
     frames_dir = os.path.join(a.out, "frames")
     os.makedirs(frames_dir, exist_ok=True)
     for name in os.listdir(frames_dir):
@@ -60,6 +65,8 @@ def main(argv=None):
             os.remove(os.path.join(frames_dir, name))
 
     rng = np.random.default_rng(a.seed)
+    # Bystanders draw from their own stream: the user's frames stay those of the clip without them.
+    bystander_rng = np.random.default_rng([a.seed, 1])
     person = B.Body(rng)
     fov, cam_h = 62.0, 0.55  # a Go1-style head camera: low, looking slightly up
     fx = 320.0 / math.tan(math.radians(fov) / 2)
@@ -80,8 +87,20 @@ def main(argv=None):
             # One camera per distance: exposure and white balance stay fixed, only the noise changes.
             params = sensor.sample_params(rng)
             params.update(jpeg=90, motion_len=0.0, defocus=0.0, shot=0.0008, read=0.004)
-            scene_cache[d] = (backdrop, cam, backdrop.render(cam, light), light, az, params)
-        backdrop, cam, bg, light, az, params = scene_cache[d]
+            others = []
+            for b in range(a.bystanders):
+                # Nearer than the user, to one side: a detector scores them higher than the user.
+                db = float(bystander_rng.uniform(max(2.5, 0.35 * d), max(3.0, 0.75 * d)))
+                side = 1 if b % 2 == 0 else -1
+                ab = float(np.clip(az + side * bystander_rng.uniform(0.12, 0.35), -0.45, 0.45))
+                if backdrop.indoor:
+                    ab = float(np.clip(ab, -0.8 * (backdrop.half_w - 0.8) / db, 0.8 * (backdrop.half_w - 0.8) / db))
+                pb = (db * math.sin(ab), db * math.cos(ab))
+                f, _, _ = scene._person_figure(bystander_rng, "none", "right", pb,
+                                               scene._facing_camera(*pb) + bystander_rng.normal(0, 0.6), {})
+                others.append((f, "bystander"))
+            scene_cache[d] = (backdrop, cam, backdrop.render(cam, light), light, az, params, others)
+        backdrop, cam, bg, light, az, params, others = scene_cache[d]
         pose, _ = B.sample_pose(rng, gesture, arm or "right")
         if gesture == "none":
             pose, _ = B.sample_pose(rng, "none", "right")
@@ -93,14 +112,15 @@ def main(argv=None):
             pos = (d * math.sin(az) + sway[0], d * math.cos(az) + sway[1])
             fig = R.Figure(prims, person.mats, scene._rotz(scene._facing_camera(*pos) + 0.1 * math.sin(frame / 7.0)),
                            np.array([pos[0], pos[1], 0.0]))
-            img, vis, _, _ = scene.draw_view(cam, bg, None, fig, [], light, 0.5, 0.35)
+            img, vis, _, _ = scene.draw_view(cam, bg, None, fig, others, light, 0.5, 0.35)
             box = scene._box_of(vis)
             params["noise_seed"] = int(rng.integers(0, 2 ** 31 - 1))
             u8 = sensor.apply(img, params)
             name = "frames/frame_%05d.jpg" % frame
             cv2.imwrite(os.path.join(a.out, name), u8[..., ::-1], [cv2.IMWRITE_JPEG_QUALITY, a.quality])
             lines.append({"frame": frame, "image": name, "gesture": gesture, "arm": arm, "distance_m": d,
-                          "person_box": box, "camera": cam.label(), "background": backdrop.id, "seed": a.seed})
+                          "person_box": box, "camera": cam.label(), "background": backdrop.id, "seed": a.seed,
+                          **({"bystanders": a.bystanders} if a.bystanders else {})})
             frame += 1
     with open(os.path.join(a.out, "labels.jsonl"), "w") as f:
         for line in lines:
