@@ -21,6 +21,9 @@
   <arg name="tiles_per_frame_tracked" default=""/>
   <!-- How the hand stage reads its locator: model | on | off; "" = config/recognizer.yaml's value. -->
   <arg name="hand_mirror_read" default=""/>
+  <!-- Who is the user among several people: highest_score | largest_box | gesturing (needs a gesture
+       classifier, e.g. hand_stage:=true; models/README.md 'The user among several people'); "" = config/recognizer.yaml's value. -->
+  <arg name="user_policy" default=""/>
   <arg name="image_transport" default="raw"/>
   <arg name="nodelets" default="false"/>
   <arg name="camera_required" default="false"/>
@@ -48,6 +51,7 @@
       <param if="$(eval arg('detect_every') != '')" name="detect_every" type="int" value="$(arg detect_every)"/>
       <param if="$(eval arg('tiles_per_frame_tracked') != '')" name="tiles_per_frame_tracked" type="int" value="$(arg tiles_per_frame_tracked)"/>
       <param if="$(eval arg('hand_mirror_read') != '')" name="hand_mirror_read" value="$(arg hand_mirror_read)"/>
+      <param if="$(eval arg('user_policy') != '')" name="user_policy" value="$(arg user_policy)"/>
       <param name="image_transport" value="$(arg image_transport)"/>
     </node>
   </group>
@@ -74,6 +78,7 @@
       <param if="$(eval arg('detect_every') != '')" name="detect_every" type="int" value="$(arg detect_every)"/>
       <param if="$(eval arg('tiles_per_frame_tracked') != '')" name="tiles_per_frame_tracked" type="int" value="$(arg tiles_per_frame_tracked)"/>
       <param if="$(eval arg('hand_mirror_read') != '')" name="hand_mirror_read" value="$(arg hand_mirror_read)"/>
+      <param if="$(eval arg('user_policy') != '')" name="user_policy" value="$(arg user_policy)"/>
       <param name="image_transport" value="$(arg image_transport)"/>
     </node>
   </group>

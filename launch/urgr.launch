@@ -6,6 +6,8 @@
   <arg name="camera_info_url" default=""/>
   <arg name="models_dir" default="$(find urgr)/models"/>
   <arg name="hand_stage" default="false"/>
+  <!-- "" = config/recognizer.yaml's user_policy; gesturing needs hand_stage:=true (or a GViT). -->
+  <arg name="user_policy" default=""/>
   <arg name="nodelets" default="true"/>
   <arg name="image_transport" default="raw"/>
   <arg name="behavior" default="true"/>
@@ -18,6 +20,7 @@
     <arg name="camera_info_url" value="$(arg camera_info_url)"/>
     <arg name="models_dir" value="$(arg models_dir)"/>
     <arg name="hand_stage" value="$(arg hand_stage)"/>
+    <arg name="user_policy" value="$(arg user_policy)"/>
     <arg name="nodelets" value="$(arg nodelets)"/>
     <arg name="image_transport" value="$(arg image_transport)"/>
     <arg name="exit_at_end" value="false"/>

@@ -304,6 +304,43 @@ class CliTest(unittest.TestCase):
         self.assertIn("gloves", err.getvalue())
 
 
+class MakeClipBystandersTest(unittest.TestCase):
+    """make_clip.py --bystanders: people nearer than the user join every scene, the user's own stream
+    of poses and noise stays that of the clip without them."""
+
+    def clip(self, out, *extra):
+        from synth import make_clip
+        with contextlib.redirect_stdout(io.StringIO()):
+            make_clip.main(["--out", out, "--distances", "4", "--hold", "1", "--pause", "1", *extra])
+        with open(os.path.join(out, "labels.jsonl")) as f:
+            labels = [json.loads(line) for line in f]
+        frames = [cv2.imread(os.path.join(out, r["image"])) for r in labels]
+        return labels, frames
+
+    def test_bystanders_join_the_scene_and_leave_the_users_labels(self):
+        with tempfile.TemporaryDirectory() as tmp:
+            plain, plain_frames = self.clip(os.path.join(tmp, "plain"))
+            crowd, crowd_frames = self.clip(os.path.join(tmp, "crowd"), "--bystanders", "2")
+            again, again_frames = self.clip(os.path.join(tmp, "again"), "--bystanders", "2")
+        self.assertEqual(len(plain), 11)
+        self.assertNotIn("bystanders", plain[0])
+        self.assertEqual([r["bystanders"] for r in crowd], [2] * len(crowd))
+        key = ("gesture", "arm", "distance_m", "camera", "background")
+        self.assertEqual([[r[k] for k in key] for r in plain], [[r[k] for k in key] for r in crowd])
+        for a, b in zip(plain_frames, crowd_frames):
+            # The bystanders add people: many pixels change, well beyond the user's box.
+            self.assertGreater(int(np.count_nonzero(np.abs(a.astype(int) - b.astype(int)).max(axis=2) > 40)), 2000)
+        self.assertEqual(crowd, again)
+        for a, b in zip(crowd_frames, again_frames):
+            self.assertTrue(np.array_equal(a, b), "one seed, one clip")
+
+    def test_more_than_three_bystanders_are_refused(self):
+        from synth import make_clip
+        with tempfile.TemporaryDirectory() as tmp, contextlib.redirect_stderr(io.StringIO()), \
+                self.assertRaises(SystemExit):
+            make_clip.main(["--out", tmp, "--bystanders", "4"])
+
+
 if __name__ == "__main__":
     unittest.main()
 
