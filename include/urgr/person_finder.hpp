@@ -7,8 +7,9 @@
 //     smaller net input (the user fills a fixed share of the window, so few net pixels suffice),
 // merges the boxes, keeps identities across frames (IoU / centre distance to a constant-velocity
 // prediction) and chooses the user: the tracked user first, else by policy (highest score, largest
-// box, or the person whose gesture guess most says they are gesturing: a caller-given chooser). A
-// bystander gets their own identity and does not take over while the user's track lives.
+// box, or the person a caller-given gesture guess reads as gesturing). A bystander gets their own
+// identity and does not take over while the user's track lives; under the gesturing policy they do
+// when the user reads as not gesturing and they read as gesturing.
 #pragma once
 
 #include <functional>
@@ -55,7 +56,8 @@ struct PersonFinderOptions {
   double match_centre = 0.75;       // or with its centre within this x the track's height of it
   int max_missed = 8;               // frames a track survives unseen where it was searched for (frames, not
                                     // searches: a search after unsearched frames counts them all)
-  UserPolicy policy = UserPolicy::HighestScore;  // who becomes the user when nobody is tracked
+  UserPolicy policy = UserPolicy::HighestScore;  // who becomes the user when nobody is tracked (gesturing:
+                                                 // also who takes over from a tracked user)
   int gesture_candidates = 3;       // gesturing: at most this many people are read on a search with several
                                     // (best score first; the tracked user and the best others): one guess each
   double gesture_handover = 0.8;    // gesturing: a tracked user read as not gesturing (< 0.5) hands over to
