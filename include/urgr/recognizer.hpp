@@ -161,7 +161,8 @@ class Recognizer {
   // not run on two threads at once.
   std::unique_ptr<HandLocator> user_guess_locator_;
   std::unique_ptr<GestureClassifier> user_guess_classifier_;
-  /// The gesture guess installed in the finder: 1 - P(NONE) of the guess net on each person's crop.
+  /// user_policy gesturing: loads the guess net and installs the guess in the finder: 1 - P(NONE) of
+  /// the guess net on each person's crop.
   void installGestureGuess();
   std::vector<double> guessGesturing(const cv::Mat& bgr, const std::vector<PersonDetection>& people);
   // search.detect_every > 1: the newest search and the frames located since.

@@ -90,17 +90,13 @@ Recognizer::Recognizer(const RecognizerConfig& config) : config_(config) {
                 "trained behind, or use a locator trained without one");
   }
   if (config_.finder.policy == UserPolicy::Gesturing) {
-    if (hand_) {
-      if (hand_->locator().trainedBehindHqNet()) {
-        throw Error("recognizer: user_policy gesturing reads unrestored person crops, but the hand locator " +
-                    config_.hand_locator_model + " was trained behind HQ-Net: use highest_score or largest_box");
-      }
-      user_guess_locator_ = std::make_unique<HandLocator>(config_.hand_locator_model);
-    } else if (classifier_) {
-      user_guess_classifier_ = std::make_unique<GestureClassifier>(config_.classifier_model);
-    } else {
+    if (!hand_ && !classifier_) {
       throw Error("recognizer: user_policy gesturing chooses the person who gestures and needs a gesture classifier "
                   "(classifier_model or the hand stage); none is configured");
+    }
+    if (hand_ && hand_->locator().trainedBehindHqNet()) {
+      throw Error("recognizer: user_policy gesturing reads unrestored person crops, but the hand locator " +
+                  config_.hand_locator_model + " was trained behind HQ-Net: use highest_score or largest_box");
     }
   }
   if (config_.crop_ratio > 0) {
@@ -117,6 +113,12 @@ Recognizer::Recognizer(const RecognizerConfig& config) : config_(config) {
 
 void Recognizer::installGestureGuess() {
   if (config_.finder.policy != UserPolicy::Gesturing) return;
+  // Loaded only here, once there is a person search to choose in (no detector: nobody to choose).
+  if (hand_) {
+    user_guess_locator_ = std::make_unique<HandLocator>(config_.hand_locator_model);
+  } else {
+    user_guess_classifier_ = std::make_unique<GestureClassifier>(config_.classifier_model);
+  }
   finder_->setGestureGuess([this](const cv::Mat& bgr, const std::vector<PersonDetection>& people) {
     return guessGesturing(bgr, people);
   });
