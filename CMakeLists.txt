@@ -263,6 +263,10 @@ if(CATKIN_ENABLE_TESTING)
   add_dependencies(tests urgr_image urgr_detector_eval urgr_dataset_bag urgr_eval)
   add_test(NAME tools_cli
     COMMAND /usr/bin/python3 ${PROJECT_SOURCE_DIR}/test/tools_cli_test.py $<TARGET_FILE_DIR:urgr_image>)
+  # urgr_image's --tiles / --score-threshold and urgr_eval's --score-threshold, on two demo frames.
+  add_test(NAME detector_flags
+    COMMAND ${CATKIN_DEVEL_PREFIX}/env.sh /usr/bin/python3 ${PROJECT_SOURCE_DIR}/test/detector_flags_test.py
+            $<TARGET_FILE_DIR:urgr_image>)
   # The speed reference of urgr_bench (issue 8): hand stage timed on the frames with a person, bad sidecars named.
   add_test(NAME reference_pipeline COMMAND /usr/bin/python3 ${PROJECT_SOURCE_DIR}/test/reference_pipeline_test.py)
   # The real-footage NONE clip maker (vtest.avi -> a dataset of NONE frames for urgr_eval).

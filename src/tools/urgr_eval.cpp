@@ -64,7 +64,7 @@ void usage(std::ostream& out) {
          "                 [--camera-info-topic T] [--bins LIST] [--split S] [--hfov-deg D]\n"
          "                 [--threads N] [--no-plots] [--detect-every K | --async [--rate HZ] [--max-search-age S]]\n"
          "                 [--predict-motion] [--tiles-untracked N] [--tiles-tracked N] [--window-input N]\n"
-         "                 [--user-policy P] [--behavior YAML]\n"
+         "                 [--user-policy P] [--score-threshold T] [--behavior YAML]\n"
          "  --bag FILE           rosbag with images and urgr/GestureLabel ground truth (same header.stamp)\n"
          "  --dataset DIR        dataset folder: images + labels.jsonl (training/README.md)\n"
          "  --out DIR            report folder (default: urgr_eval_report)\n"
@@ -91,6 +91,9 @@ void usage(std::ostream& out) {
          "  --tiles-untracked N  zoomed tiles per search while no user is tracked (~tiles_per_frame; 9 = the\n"
          "                       whole 3x3 grid: a single image searched as a still scene over 5 frames would be)\n"
          "  --tiles-tracked N    zoomed tiles per search while the user is tracked (~tiles_per_frame_tracked)\n"
+         "  --score-threshold T  person detector score a box needs, (0, 1] (~score_threshold; default 0.35);\n"
+         "                       the tracked user's window keeps its own ~window_score_threshold, lowered to T\n"
+         "                       when T is below it\n"
          "  --user-policy P      who is the user among several people: highest_score (default), largest_box\n"
          "                       or gesturing (~user_policy; docs/PARAMETERS.md)\n"
          "  --window-input N     detector input side of the tracked user's window, a multiple of 32\n"
@@ -117,6 +120,7 @@ struct Options {
   urgr::PersonSearchSchedule search;
   double rate_hz = 30;    // --async: frames handed over at this rate, as by a camera
   std::optional<int> tiles_per_frame;
+  std::optional<double> score_threshold;
   std::optional<urgr::UserPolicy> user_policy;
   std::optional<int> tiles_per_frame_tracked;
   std::optional<int> window_input_size;
@@ -617,6 +621,8 @@ int main(int argc, char** argv) {
       o.plots = false;
     } else if (arg == "--user-policy") {
       o.user_policy = args.userPolicy();
+    } else if (arg == "--score-threshold") {
+      o.score_threshold = args.number(0.01, 1);
     } else if (arg == "--tiles-untracked") {
       o.tiles_per_frame = args.integer(0, 64);
     } else if (arg == "--tiles-tracked") {
@@ -686,6 +692,12 @@ int main(int argc, char** argv) {
   config.detector.threads = o.threads;
   config.search = o.search;
   if (o.tiles_per_frame) config.finder.tiles_per_frame = *o.tiles_per_frame;
+  if (o.score_threshold) {
+    config.detector.score_threshold = static_cast<float>(*o.score_threshold);
+    // The window's weaker threshold exists because someone is known to be there; it is never
+    // meant to be stricter than the search that found them.
+    config.finder.window_score_threshold = std::min(config.finder.window_score_threshold, config.detector.score_threshold);
+  }
   if (o.user_policy) config.finder.policy = *o.user_policy;
   if (o.tiles_per_frame_tracked) config.finder.tiles_per_frame_tracked = *o.tiles_per_frame_tracked;
   if (o.window_input_size) config.finder.window_input_size = *o.window_input_size;
@@ -696,6 +708,8 @@ int main(int argc, char** argv) {
   context["mode"] = o.bag.empty() ? "dataset" : "bag";
   context["sequence"] = !o.bag.empty() || o.sequence;
   context["search"] = {{"tiles_per_frame", config.finder.tiles_per_frame},
+                       {"score_threshold", config.detector.score_threshold},
+                       {"window_score_threshold", config.finder.window_score_threshold},
                        {"user_policy", urgr::userPolicyName(config.finder.policy)},
                        {"tiles_per_frame_tracked", config.finder.tiles_per_frame_tracked},
                        {"window_input_size", config.finder.window_input_size},

@@ -3,7 +3,7 @@
 //
 //   urgr_image [--models DIR] [--detector F] [--hqnet F] [--classifier F | --hand-locator F --hand-classifier F]
 //              [--hand-mirror-read model|on|off] [--user-policy P] [--camera-info FILE] [--hfov-deg D]
-//              [--annotate DIR] IMAGE...
+//              [--tiles N] [--score-threshold T] [--annotate DIR] IMAGE...
 #include <cmath>
 #include <filesystem>
 #include <iostream>
@@ -27,7 +27,7 @@ using nlohmann::json;
 void usage(std::ostream& out) {
   out << "usage: urgr_image [--models DIR] [--detector F] [--hqnet F] [--classifier F | --hand-locator F --hand-classifier F]\n"
          "                  [--hand-mirror-read model|on|off] [--user-policy P] [--camera-info FILE] [--hfov-deg D]\n"
-         "                  [--annotate DIR] IMAGE...\n"
+         "                  [--tiles N] [--score-threshold T] [--annotate DIR] IMAGE...\n"
          "  --models DIR       folder with person_detector.onnx, hqnet.onnx, gvit.onnx (default: " URGR_MODELS_DIR ")\n"
          "                     a model missing there switches its stage off (said on stderr); without gvit.onnx,\n"
          "                     its hand_locator.onnx + hand_classifier.onnx (the hand stage) when it has both\n"
@@ -37,6 +37,9 @@ void usage(std::ostream& out) {
          "  --hfov-deg D       without --camera-info: assume a pinhole camera of this field of view (default 65)\n"
          "  --user-policy P    who is the user among several people: highest_score (default), largest_box or\n"
          "                     gesturing (the one the gesture guess reads as gesturing; urgr_node's ~user_policy)\n"
+         "  --tiles N          zoomed tiles of the 3x3 grid searched besides the full frame (default 9: a still\n"
+         "                     image has no next frame to search the rest in; urgr_node's ~tiles_per_frame is 2)\n"
+         "  --score-threshold T  person detector score a box needs, (0, 1] (urgr_node's ~score_threshold, 0.35)\n"
          "  --annotate DIR     also write each image with the overlay drawn, as DIR/<name>.png\n"
          "Prints one JSON object per image; exits 1 on an unreadable image or model, 2 on bad usage.\n";
 }
@@ -75,6 +78,8 @@ int main(int argc, char** argv) {
   std::string camera_info, annotate_dir;
   double hfov_deg = 65.0;
   urgr::UserPolicy user_policy = urgr::UserPolicy::HighestScore;
+  int tiles = 9;
+  std::optional<double> score_threshold;
   std::vector<std::string> images;
   urgr::tools::CommandLine args("urgr_image", argc, argv, usage);
   while (args.next()) {
@@ -93,6 +98,10 @@ int main(int argc, char** argv) {
       camera_info = args.value();
     } else if (arg == "--user-policy") {
       user_policy = args.userPolicy();
+    } else if (arg == "--tiles") {
+      tiles = args.integer(0, 9);
+    } else if (arg == "--score-threshold") {
+      score_threshold = args.number(0.01, 1);
     } else if (arg == "--hfov-deg") {
       hfov_deg = args.number(1, 179);
     } else if (arg == "--annotate") {
@@ -120,6 +129,8 @@ int main(int argc, char** argv) {
   config.detector_model = pick(detector, "person_detector.onnx", "person detection");
   config.hqnet_model = pick(hqnet, "hqnet.onnx", "HQ-Net");
   config.finder.policy = user_policy;
+  config.finder.tiles_per_frame = tiles;
+  if (score_threshold) config.detector.score_threshold = static_cast<float>(*score_threshold);
   classifier_flags.apply("urgr_image", models_dir, config);
 
   std::unique_ptr<urgr::Recognizer> recognizer;
