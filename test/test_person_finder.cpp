@@ -187,6 +187,56 @@ TEST(PersonFinder, PolicyChoosesAmongNewPeople) {
   EXPECT_EQ(found.persons[static_cast<std::size_t>(found.user)].box.x, 400);
 }
 
+// user_start_score: a weak box is kept and tracked but cannot make its person the user until one of
+// their boxes reaches the start score; the user then keeps the role through weaker boxes.
+TEST(PersonFinder, UserStartScoreKeepsWeakBoxesFromBecomingTheUser) {
+  FakeDetector fake({{{100, 100, 40, 100}, 0.40f}});  // kept by the 0.35 threshold, below a 0.45 start
+  urgr::PersonFinderOptions options;
+  options.tiles_per_frame = 0;
+  urgr::PersonFinder lenient(wrap(fake), options);
+  EXPECT_GE(lenient.find(blankFrame()).user, 0) << "start score 0: any kept box may lead";
+
+  options.user_start_score = 0.45f;
+  urgr::PersonFinder strict(wrap(fake), options);
+  for (int i = 0; i < 5; ++i) {
+    const auto found = strict.find(blankFrame());
+    ASSERT_EQ(found.persons.size(), 1u) << "the weak box is still reported (overlay, bystanders)";
+    EXPECT_EQ(found.user, -1) << "frame " << i;
+    EXPECT_EQ(found.user_id, -1);
+  }
+  fake.actors[0].score = 0.5f;  // one confident box: the same identity may now lead
+  auto found = strict.find(blankFrame());
+  ASSERT_EQ(found.user, 0);
+  EXPECT_EQ(found.persons[0].id, 0) << "the identity tracked while weak";
+  fake.actors[0].score = 0.38f;  // weaker again: still the user
+  for (int i = 0; i < 3; ++i) EXPECT_EQ(strict.find(blankFrame()).user, 0);
+
+  // Several people: the highest score that may lead, not the highest score.
+  FakeDetector two({{{100, 100, 40, 100}, 0.42f}, {{400, 100, 40, 100}, 0.40f}});
+  options.user_start_score = 0.41f;
+  urgr::PersonFinder among(wrap(two), options);
+  found = among.find(blankFrame());
+  ASSERT_GE(found.user, 0);
+  EXPECT_EQ(found.persons[static_cast<std::size_t>(found.user)].box.x, 100);
+  options.user_start_score = 0.45f;
+  options.policy = urgr::UserPolicy::Gesturing;
+  urgr::PersonFinder gesturing(wrap(two), options);
+  int asked = 0;
+  gesturing.setGestureGuess([&](const cv::Mat&, const std::vector<urgr::PersonDetection>& people) {
+    ++asked;
+    return std::vector<double>(people.size(), 0.99);
+  });
+  EXPECT_EQ(gesturing.find(blankFrame()).user, -1) << "gesturing: nobody may lead, however they gesture";
+  EXPECT_EQ(asked, 0) << "nobody to choose among: no guess read";
+  two.actors[1].score = 0.5f;
+  found = gesturing.find(blankFrame());
+  ASSERT_GE(found.user, 0);
+  EXPECT_EQ(found.persons[static_cast<std::size_t>(found.user)].box.x, 400) << "the one who may lead";
+
+  options.user_start_score = 1.5f;
+  EXPECT_NE(errorOf(options).find("user_start_score"), std::string::npos);
+}
+
 // gesturing: the guess reads the people best score first (the tracked user first), at most
 // gesture_candidates of them, and only when there is a choice. Untracked: the most likely gesturing
 // above 0.5, else the highest score. Tracked: a user below 0.5 hands over to someone at gesture_handover.

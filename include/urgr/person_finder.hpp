@@ -63,6 +63,10 @@ struct PersonFinderOptions {
   double gesture_handover = 0.8;    // gesturing: a tracked user read as not gesturing (< 0.5) hands over to
                                     // another person read as gesturing with at least this probability
                                     // (0.5-1; the behaviour filter's confidence is 0.8 too)
+  float user_start_score = 0.0f;    // a person becomes the user only once one of their boxes scored at least
+                                    // this (0 = any kept box). Kept boxes down to the detector's threshold
+                                    // still track them and keep a user: the detector invents people in
+                                    // real scenes mostly at low scores (models/README.md, session 17)
 
   /// Throws urgr::Error naming the first invalid field and its value.
   void validate() const;
@@ -132,6 +136,7 @@ class PersonFinder {
     cv::Rect2f box;       // last seen
     cv::Point2f velocity; // centre motion per frame
     float score;
+    float best_score = score;  // the best box of this identity: user_start_score is checked against it
     int frames_seen = 1;
     int missed = 0;       // consecutive frames unseen although its predicted centre was searched
     int unseen = 0;       // consecutive frames unseen at all
@@ -149,7 +154,7 @@ class PersonFinder {
   /// UserPolicy::Gesturing on a search with several people: chooses a user when none is tracked, or
   /// hands over from a tracked user who reads NONE (options' gesture_handover).
   void chooseByGesture(const cv::Mat& bgr, const std::vector<PersonDetection>& people, const std::vector<int>& id_of,
-                       bool user_alive);
+                       const std::vector<bool>& may_lead, bool user_alive);
 
   SizedDetectFn detect_;
   GestureGuess guess_;

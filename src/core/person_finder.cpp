@@ -86,6 +86,7 @@ void PersonFinderOptions::validate() const {
   requireRange("full_frame_every", full_frame_every, 1, 1000);
   requireRange("gesture_candidates", gesture_candidates, 2, 16);
   requireRange("gesture_handover", gesture_handover, 0.5, 1.0);
+  requireRange("user_start_score", user_start_score, 0.0f, 1.0f);
   requireRange("tile_rows", tile_rows, 1, 8);
   requireRange("tile_cols", tile_cols, 1, 8);
   requireRange("tile_overlap", tile_overlap, 0.0, 0.75);
@@ -208,11 +209,19 @@ FoundPeople predictFound(const FoundPeople& searched, int frames_ahead, bool fol
 }
 
 void PersonFinder::chooseByGesture(const cv::Mat& bgr, const std::vector<PersonDetection>& people,
-                                   const std::vector<int>& id_of, bool user_alive) {
+                                   const std::vector<int>& id_of, const std::vector<bool>& may_lead,
+                                   bool user_alive) {
   if (!guess_) throw Error("person finder: user_policy gesturing needs a gesture guess (setGestureGuess)");
-  // Who is read: the tracked user when seen on this frame, then the others best score first.
-  std::vector<std::size_t> order(people.size());
-  std::iota(order.begin(), order.end(), 0);
+  // Who is read: the tracked user when seen on this frame, then the others best score first; only
+  // those who may become the user (user_start_score).
+  std::vector<std::size_t> order;
+  for (std::size_t d = 0; d < people.size(); ++d) {
+    if (may_lead[d]) order.push_back(d);
+  }
+  if (order.size() < 2) {  // nobody to compare: the one who may lead leads (a tracked user stays)
+    if (!user_alive) user_id_ = order.empty() ? -1 : id_of[order.front()];
+    return;
+  }
   std::stable_sort(order.begin(), order.end(), [&](std::size_t a, std::size_t b) {
     const bool user_a = id_of[a] == user_id_, user_b = id_of[b] == user_id_;
     if (user_a != user_b) return user_a;
@@ -332,6 +341,7 @@ FoundPeople PersonFinder::find(const cv::Mat& bgr, int frames_since_last_find) {
       track.velocity = 0.5f * track.velocity + 0.5f * step;
       track.box = people[d].box;
       track.score = people[d].score;
+      track.best_score = std::max(track.best_score, track.score);
       ++track.frames_seen;
       track.missed = track.unseen = 0;
     } else {
@@ -348,12 +358,19 @@ FoundPeople PersonFinder::find(const cv::Mat& bgr, int frames_since_last_find) {
                 tracks_.end());
 
   const bool user_alive = std::any_of(tracks_.begin(), tracks_.end(), [&](const Track& t) { return t.id == user_id_; });
+  // Who may become the user: those whose best box reached user_start_score (the tracked user stays).
+  std::vector<bool> may_lead(people.size());
+  for (std::size_t d = 0; d < people.size(); ++d) {
+    const auto track = std::find_if(tracks_.begin(), tracks_.end(), [&](const Track& t) { return t.id == id_of[d]; });
+    may_lead[d] = id_of[d] == user_id_ || track->best_score >= options_.user_start_score;
+  }
   if (options_.policy == UserPolicy::Gesturing && people.size() > 1) {
-    chooseByGesture(bgr, people, id_of, user_alive);
+    chooseByGesture(bgr, people, id_of, may_lead, user_alive);
   } else if (!user_alive) {
     user_id_ = -1;
     double best = -1;
     for (std::size_t d = 0; d < people.size(); ++d) {
+      if (!may_lead[d]) continue;
       const double merit = options_.policy == UserPolicy::LargestBox ? people[d].box.area() : people[d].score;
       if (merit > best) {
         best = merit;

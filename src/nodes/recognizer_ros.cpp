@@ -54,6 +54,7 @@ urgr::RecognizerConfig readRecognizerConfig(const ros::NodeHandle& pnh) {
   finder.policy = urgr::userPolicyFromName(param(pnh, "user_policy", urgr::userPolicyName(finder.policy)));
   finder.gesture_candidates = param(pnh, "gesture_candidates", finder.gesture_candidates);
   finder.gesture_handover = param(pnh, "gesture_handover", finder.gesture_handover);
+  finder.user_start_score = static_cast<float>(param(pnh, "user_start_score", double(finder.user_start_score)));
   auto& search = config.search;
   search.detect_every = param(pnh, "detect_every", search.detect_every);
   search.predict_motion = param(pnh, "predict_motion", search.predict_motion);

@@ -64,7 +64,7 @@ void usage(std::ostream& out) {
          "                 [--camera-info-topic T] [--bins LIST] [--split S] [--hfov-deg D]\n"
          "                 [--threads N] [--no-plots] [--detect-every K | --async [--rate HZ] [--max-search-age S]]\n"
          "                 [--predict-motion] [--tiles-untracked N] [--tiles-tracked N] [--window-input N]\n"
-         "                 [--user-policy P] [--score-threshold T] [--behavior YAML]\n"
+         "                 [--user-policy P] [--score-threshold T] [--user-start-score S] [--behavior YAML]\n"
          "  --bag FILE           rosbag with images and urgr/GestureLabel ground truth (same header.stamp)\n"
          "  --dataset DIR        dataset folder: images + labels.jsonl (training/README.md)\n"
          "  --out DIR            report folder (default: urgr_eval_report)\n"
@@ -94,6 +94,8 @@ void usage(std::ostream& out) {
          "  --score-threshold T  person detector score a box needs, (0, 1] (~score_threshold; default 0.35);\n"
          "                       the tracked user's window keeps its own ~window_score_threshold, lowered to T\n"
          "                       when T is below it\n"
+         "  --user-start-score S a person becomes the user once a box of theirs scored S (~user_start_score;\n"
+         "                       default 0: any box the threshold keeps)\n"
          "  --user-policy P      who is the user among several people: highest_score (default), largest_box\n"
          "                       or gesturing (~user_policy; docs/PARAMETERS.md)\n"
          "  --window-input N     detector input side of the tracked user's window, a multiple of 32\n"
@@ -121,6 +123,7 @@ struct Options {
   double rate_hz = 30;    // --async: frames handed over at this rate, as by a camera
   std::optional<int> tiles_per_frame;
   std::optional<double> score_threshold;
+  std::optional<double> user_start_score;
   std::optional<urgr::UserPolicy> user_policy;
   std::optional<int> tiles_per_frame_tracked;
   std::optional<int> window_input_size;
@@ -623,6 +626,8 @@ int main(int argc, char** argv) {
       o.user_policy = args.userPolicy();
     } else if (arg == "--score-threshold") {
       o.score_threshold = args.number(0.01, 1);
+    } else if (arg == "--user-start-score") {
+      o.user_start_score = args.number(0, 1);
     } else if (arg == "--tiles-untracked") {
       o.tiles_per_frame = args.integer(0, 64);
     } else if (arg == "--tiles-tracked") {
@@ -699,6 +704,7 @@ int main(int argc, char** argv) {
     config.finder.window_score_threshold = std::min(config.finder.window_score_threshold, config.detector.score_threshold);
   }
   if (o.user_policy) config.finder.policy = *o.user_policy;
+  if (o.user_start_score) config.finder.user_start_score = static_cast<float>(*o.user_start_score);
   if (o.tiles_per_frame_tracked) config.finder.tiles_per_frame_tracked = *o.tiles_per_frame_tracked;
   if (o.window_input_size) config.finder.window_input_size = *o.window_input_size;
   if (o.threads > 0) cv::setNumThreads(o.threads);
@@ -710,6 +716,7 @@ int main(int argc, char** argv) {
   context["search"] = {{"tiles_per_frame", config.finder.tiles_per_frame},
                        {"score_threshold", config.detector.score_threshold},
                        {"window_score_threshold", config.finder.window_score_threshold},
+                       {"user_start_score", config.finder.user_start_score},
                        {"user_policy", urgr::userPolicyName(config.finder.policy)},
                        {"tiles_per_frame_tracked", config.finder.tiles_per_frame_tracked},
                        {"window_input_size", config.finder.window_input_size},
