@@ -11,8 +11,13 @@
           each threshold. Every box there is a false alarm (a contact sheet of those at or above
           the highest threshold is written to check that by eye).
 
+  still   a clip dataset for urgr_eval --sequence --behavior: each photo view on which `photos` found a
+          box at or above --min-score, shown for --clip-frames frames with fresh sensor noise (Gaussian,
+          --noise grey levels) and JPEG each frame, labelled NONE: does the robot act on a still scene?
+
   /usr/bin/python3 scripts/detector_threshold_study.py recall --data DATA --split test --out DIR
   /usr/bin/python3 scripts/detector_threshold_study.py photos --urgr-image build-urgr/devel/lib/urgr/urgr_image --out DIR
+  /usr/bin/python3 scripts/detector_threshold_study.py still --out DIR   (after photos, same DIR; writes DIR/still)
 """
 import argparse
 import collections
@@ -154,9 +159,35 @@ def photos(args, thresholds):
                     np.vstack([np.hstack(tiles[i:i + 8]) for i in range(0, len(tiles), 8)]))
 
 
+def still(args):
+    photos_jsonl = os.path.join(args.out, "photos.jsonl")
+    if not os.path.exists(photos_jsonl):
+        raise SystemExit(f"detector_threshold_study: no {photos_jsonl}: run the photos mode into {args.out} first")
+    with open(photos_jsonl) as f:
+        views = [json.loads(line) for line in f]
+    views = [v["image"] for v in views if any(p["score"] >= args.min_score for p in v["persons"])]
+    out = os.path.join(args.out, "still")
+    os.makedirs(os.path.join(out, "frames"), exist_ok=True)
+    rng = np.random.default_rng(args.seed)
+    fx = 320.0 / np.tan(np.radians(65.0) / 2)  # urgr_eval's default camera, written out so nothing is assumed
+    with open(os.path.join(out, "labels.jsonl"), "w") as labels:
+        for clip, path in enumerate(views):
+            view = cv2.imread(path).astype(np.float32)
+            for k in range(args.clip_frames):
+                noisy = np.clip(view + rng.normal(0, args.noise, view.shape), 0, 255).astype(np.uint8)
+                name = f"frames/clip{clip:03d}_{k:02d}.jpg"
+                cv2.imwrite(os.path.join(out, name), noisy, [cv2.IMWRITE_JPEG_QUALITY, 85])
+                labels.write(json.dumps({
+                    "image": name, "gesture": "none", "arm": None, "distance_m": None, "person_box": None,
+                    "frame": clip * args.clip_frames + k, "split": "test",
+                    "camera": {"width": 640, "height": 480, "fx": round(fx, 4), "fy": round(fx, 4), "cx": 320.0, "cy": 240.0},
+                    "background": "real photo without people: " + os.path.basename(path)}) + "\n")
+    print(f"{len(views)} still clips of {args.clip_frames} frames in {out}")
+
+
 def main():
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    parser.add_argument("mode", choices=("recall", "photos"))
+    parser.add_argument("mode", choices=("recall", "photos", "still"))
     parser.add_argument("--out", required=True, help="folder for the tables and raw results")
     parser.add_argument("--thresholds", default="0.35,0.3,0.25,0.2,0.15,0.1",
                         help="comma-separated detector thresholds; the lowest is the one run")
@@ -168,7 +199,10 @@ def main():
     parser.add_argument("--urgr-image", default=os.path.join(ROOT, "build-urgr", "devel", "lib", "urgr", "urgr_image"),
                         help="photos: the urgr_image binary")
     parser.add_argument("--views", type=int, default=24, help="photos: views per photo")
-    parser.add_argument("--seed", type=int, default=17, help="photos: where the views are cut")
+    parser.add_argument("--seed", type=int, default=17, help="photos: where the views are cut; still: the noise")
+    parser.add_argument("--min-score", type=float, default=0.35, help="still: views with a false box at least this")
+    parser.add_argument("--clip-frames", type=int, default=20, help="still: frames per view")
+    parser.add_argument("--noise", type=float, default=2.0, help="still: sensor noise, grey levels (std)")
     args = parser.parse_args()
     thresholds = sorted({float(t) for t in args.thresholds.split(",")}, reverse=True)
     if not thresholds or not all(0 < t <= 1 for t in thresholds):
@@ -178,8 +212,10 @@ def main():
         if not args.data:
             parser.error("recall needs --data")
         recall(args, thresholds)
-    else:
+    elif args.mode == "photos":
         photos(args, thresholds)
+    else:
+        still(args)
 
 
 if __name__ == "__main__":
