@@ -26,6 +26,7 @@ user_policy: highest_score    # who becomes the user when nobody is tracked: hig
 gesture_candidates: 3         # user_policy gesturing: people read per search with several in view (user, best others)
 gesture_handover: 0.8         # user_policy gesturing: a user reading NONE hands over to someone gesturing at this
 user_start_score: 0.0         # a person becomes the user once a box of theirs scored this (0 = score_threshold); 0.45 cuts false people on real photos 0.18 -> 0.05/view
+user_min_height_ratio: 0.0    # ... and with a box at least this many times as tall as wide (0 = any shape)
 hqnet_max_diagonal_px: 230.0 # HQ-Net restores the crop when the user's box diagonal is below this
 crop_ratio: 0.0              # the crop rule's a (box + diag/a per side); 0 = the classifier (or hand locator) sidecar's
 person_height_m: 1.7         # height prior for the range estimate

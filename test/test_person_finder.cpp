@@ -237,6 +237,34 @@ TEST(PersonFinder, UserStartScoreKeepsWeakBoxesFromBecomingTheUser) {
   EXPECT_NE(errorOf(options).find("user_start_score"), std::string::npos);
 }
 
+// user_min_height_ratio: a box wider than a person's cannot start a user; a user whose box widens
+// (an arm stretched out near the camera) stays the user.
+TEST(PersonFinder, UserMinHeightRatioKeepsWideBoxesFromBecomingTheUser) {
+  FakeDetector fake({{{100, 100, 120, 90}, 0.9f}, {{400, 100, 40, 100}, 0.5f}});  // wide and confident; upright
+  urgr::PersonFinderOptions options;
+  options.tiles_per_frame = 0;
+  options.user_min_height_ratio = 1.0;
+  urgr::PersonFinder finder(wrap(fake), options);
+  auto found = finder.find(blankFrame());
+  ASSERT_EQ(found.persons.size(), 2u);
+  ASSERT_GE(found.user, 0);
+  EXPECT_EQ(found.persons[static_cast<std::size_t>(found.user)].box.x, 400) << "the upright one, not the best score";
+  fake.actors[1].box = {400, 100, 110, 100};  // the user's box widens: still the user
+  for (int i = 0; i < 3; ++i) {
+    found = finder.find(blankFrame());
+    ASSERT_GE(found.user, 0);
+    EXPECT_EQ(found.persons[static_cast<std::size_t>(found.user)].box.x, 400);
+  }
+  FakeDetector wide_only({{{100, 100, 120, 90}, 0.9f}});
+  urgr::PersonFinder nobody(wrap(wide_only), options);
+  EXPECT_EQ(nobody.find(blankFrame()).user, -1);
+  options.user_min_height_ratio = 0.0;
+  urgr::PersonFinder any_shape(wrap(wide_only), options);
+  EXPECT_EQ(any_shape.find(blankFrame()).user, 0);
+  options.user_min_height_ratio = -1;
+  EXPECT_NE(errorOf(options).find("user_min_height_ratio"), std::string::npos);
+}
+
 // gesturing: the guess reads the people best score first (the tracked user first), at most
 // gesture_candidates of them, and only when there is a choice. Untracked: the most likely gesturing
 // above 0.5, else the highest score. Tracked: a user below 0.5 hands over to someone at gesture_handover.

@@ -67,6 +67,10 @@ struct PersonFinderOptions {
                                     // this (0 = any kept box). Kept boxes down to the detector's threshold
                                     // still track them and keep a user: the detector invents people in
                                     // real scenes mostly at low scores (models/README.md, session 17)
+  double user_min_height_ratio = 0.0;  // ... and only with a box at least this many times as tall as wide
+                                    // (0 = any shape): a standing person's box is ~2.4x as tall as wide, and
+                                    // a third of the detector's false boxes on real photos are wider than
+                                    // tall (models/README.md, session 17)
 
   /// Throws urgr::Error naming the first invalid field and its value.
   void validate() const;

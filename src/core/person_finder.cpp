@@ -87,6 +87,7 @@ void PersonFinderOptions::validate() const {
   requireRange("gesture_candidates", gesture_candidates, 2, 16);
   requireRange("gesture_handover", gesture_handover, 0.5, 1.0);
   requireRange("user_start_score", user_start_score, 0.0f, 1.0f);
+  requireRange("user_min_height_ratio", user_min_height_ratio, 0.0, 10.0);
   requireRange("tile_rows", tile_rows, 1, 8);
   requireRange("tile_cols", tile_cols, 1, 8);
   requireRange("tile_overlap", tile_overlap, 0.0, 0.75);
@@ -358,11 +359,14 @@ FoundPeople PersonFinder::find(const cv::Mat& bgr, int frames_since_last_find) {
                 tracks_.end());
 
   const bool user_alive = std::any_of(tracks_.begin(), tracks_.end(), [&](const Track& t) { return t.id == user_id_; });
-  // Who may become the user: those whose best box reached user_start_score (the tracked user stays).
+  // Who may become the user: those whose best box reached user_start_score and whose box on this
+  // frame has a person's shape (user_min_height_ratio). The tracked user stays whatever their box.
   std::vector<bool> may_lead(people.size());
   for (std::size_t d = 0; d < people.size(); ++d) {
     const auto track = std::find_if(tracks_.begin(), tracks_.end(), [&](const Track& t) { return t.id == id_of[d]; });
-    may_lead[d] = id_of[d] == user_id_ || track->best_score >= options_.user_start_score;
+    const cv::Rect2f& box = people[d].box;
+    may_lead[d] = id_of[d] == user_id_ || (track->best_score >= options_.user_start_score &&
+                                           box.height >= options_.user_min_height_ratio * box.width);
   }
   if (options_.policy == UserPolicy::Gesturing && people.size() > 1) {
     chooseByGesture(bgr, people, id_of, may_lead, user_alive);

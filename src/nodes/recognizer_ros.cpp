@@ -55,6 +55,7 @@ urgr::RecognizerConfig readRecognizerConfig(const ros::NodeHandle& pnh) {
   finder.gesture_candidates = param(pnh, "gesture_candidates", finder.gesture_candidates);
   finder.gesture_handover = param(pnh, "gesture_handover", finder.gesture_handover);
   finder.user_start_score = static_cast<float>(param(pnh, "user_start_score", double(finder.user_start_score)));
+  finder.user_min_height_ratio = param(pnh, "user_min_height_ratio", finder.user_min_height_ratio);
   auto& search = config.search;
   search.detect_every = param(pnh, "detect_every", search.detect_every);
   search.predict_motion = param(pnh, "predict_motion", search.predict_motion);

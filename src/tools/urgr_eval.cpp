@@ -64,7 +64,8 @@ void usage(std::ostream& out) {
          "                 [--camera-info-topic T] [--bins LIST] [--split S] [--hfov-deg D]\n"
          "                 [--threads N] [--no-plots] [--detect-every K | --async [--rate HZ] [--max-search-age S]]\n"
          "                 [--predict-motion] [--tiles-untracked N] [--tiles-tracked N] [--window-input N]\n"
-         "                 [--user-policy P] [--score-threshold T] [--user-start-score S] [--behavior YAML]\n"
+         "                 [--user-policy P] [--score-threshold T] [--user-start-score S] [--user-min-height-ratio R]\n"
+         "                 [--behavior YAML]\n"
          "  --bag FILE           rosbag with images and urgr/GestureLabel ground truth (same header.stamp)\n"
          "  --dataset DIR        dataset folder: images + labels.jsonl (training/README.md)\n"
          "  --out DIR            report folder (default: urgr_eval_report)\n"
@@ -96,6 +97,8 @@ void usage(std::ostream& out) {
          "                       when T is below it\n"
          "  --user-start-score S a person becomes the user once a box of theirs scored S (~user_start_score;\n"
          "                       default 0: any box the threshold keeps)\n"
+         "  --user-min-height-ratio R  ... and only with a box at least R times as tall as wide\n"
+         "                       (~user_min_height_ratio; default 0: any shape)\n"
          "  --user-policy P      who is the user among several people: highest_score (default), largest_box\n"
          "                       or gesturing (~user_policy; docs/PARAMETERS.md)\n"
          "  --window-input N     detector input side of the tracked user's window, a multiple of 32\n"
@@ -124,6 +127,7 @@ struct Options {
   std::optional<int> tiles_per_frame;
   std::optional<double> score_threshold;
   std::optional<double> user_start_score;
+  std::optional<double> user_min_height_ratio;
   std::optional<urgr::UserPolicy> user_policy;
   std::optional<int> tiles_per_frame_tracked;
   std::optional<int> window_input_size;
@@ -626,6 +630,8 @@ int main(int argc, char** argv) {
       o.user_policy = args.userPolicy();
     } else if (arg == "--score-threshold") {
       o.score_threshold = args.number(0.01, 1);
+    } else if (arg == "--user-min-height-ratio") {
+      o.user_min_height_ratio = args.number(0, 10);
     } else if (arg == "--user-start-score") {
       o.user_start_score = args.number(0, 1);
     } else if (arg == "--tiles-untracked") {
@@ -705,6 +711,7 @@ int main(int argc, char** argv) {
   }
   if (o.user_policy) config.finder.policy = *o.user_policy;
   if (o.user_start_score) config.finder.user_start_score = static_cast<float>(*o.user_start_score);
+  if (o.user_min_height_ratio) config.finder.user_min_height_ratio = *o.user_min_height_ratio;
   if (o.tiles_per_frame_tracked) config.finder.tiles_per_frame_tracked = *o.tiles_per_frame_tracked;
   if (o.window_input_size) config.finder.window_input_size = *o.window_input_size;
   if (o.threads > 0) cv::setNumThreads(o.threads);
@@ -717,6 +724,7 @@ int main(int argc, char** argv) {
                        {"score_threshold", config.detector.score_threshold},
                        {"window_score_threshold", config.finder.window_score_threshold},
                        {"user_start_score", config.finder.user_start_score},
+                       {"user_min_height_ratio", config.finder.user_min_height_ratio},
                        {"user_policy", urgr::userPolicyName(config.finder.policy)},
                        {"tiles_per_frame_tracked", config.finder.tiles_per_frame_tracked},
                        {"window_input_size", config.finder.window_input_size},
