@@ -9,6 +9,7 @@
 //             [--bins LIST] [--split S] [--hfov-deg D] [--threads N] [--no-plots]
 #include <unistd.h>
 
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <cstring>
@@ -93,8 +94,7 @@ void usage(std::ostream& out) {
          "                       whole 3x3 grid: a single image searched as a still scene over 5 frames would be)\n"
          "  --tiles-tracked N    zoomed tiles per search while the user is tracked (~tiles_per_frame_tracked)\n"
          "  --score-threshold T  person detector score a box needs, (0, 1] (~score_threshold; default 0.35);\n"
-         "                       the tracked user's window keeps its own ~window_score_threshold, lowered to T\n"
-         "                       when T is below it\n"
+         "                       the tracked user's window takes ~window_score_threshold or T, the lower\n"
          "  --user-start-score S a person becomes the user once a box of theirs scored S (~user_start_score;\n"
          "                       default 0: any box the threshold keeps)\n"
          "  --user-min-height-ratio R  ... and only with a box at least R times as tall as wide\n"
@@ -703,12 +703,7 @@ int main(int argc, char** argv) {
   config.detector.threads = o.threads;
   config.search = o.search;
   if (o.tiles_per_frame) config.finder.tiles_per_frame = *o.tiles_per_frame;
-  if (o.score_threshold) {
-    config.detector.score_threshold = static_cast<float>(*o.score_threshold);
-    // The window's weaker threshold exists because someone is known to be there; it is never
-    // meant to be stricter than the search that found them.
-    config.finder.window_score_threshold = std::min(config.finder.window_score_threshold, config.detector.score_threshold);
-  }
+  if (o.score_threshold) config.detector.score_threshold = static_cast<float>(*o.score_threshold);
   if (o.user_policy) config.finder.policy = *o.user_policy;
   if (o.user_start_score) config.finder.user_start_score = static_cast<float>(*o.user_start_score);
   if (o.user_min_height_ratio) config.finder.user_min_height_ratio = *o.user_min_height_ratio;
@@ -722,7 +717,9 @@ int main(int argc, char** argv) {
   context["sequence"] = !o.bag.empty() || o.sequence;
   context["search"] = {{"tiles_per_frame", config.finder.tiles_per_frame},
                        {"score_threshold", config.detector.score_threshold},
-                       {"window_score_threshold", config.finder.window_score_threshold},
+                       // as the person finder applies it: never stricter than the detector's
+                       {"window_score_threshold",
+                        std::min(config.finder.window_score_threshold, config.detector.score_threshold)},
                        {"user_start_score", config.finder.user_start_score},
                        {"user_min_height_ratio", config.finder.user_min_height_ratio},
                        {"user_policy", urgr::userPolicyName(config.finder.policy)},
