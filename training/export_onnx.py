@@ -155,6 +155,8 @@ def main(argv=None):
         training["late_fusion"] = state["late_fusion"]
     if state.get("soup"):  # soup_locator.py: the locators whose weights were averaged
         training["soup"] = state["soup"]
+    if state.get("ensemble"):  # ensemble_locators.py: the locators read together
+        training["ensemble"] = state["ensemble"]
     metrics = {"validation": state.get("val"), "best_validation": state.get("best")}
     if args.metrics:
         with open(args.metrics, encoding="utf-8") as f:

@@ -90,6 +90,28 @@ def compare_with_opencv(model, kind, path, inputs):
     return worst, expected
 
 
+def mirror_batch_difference(model, path, crop_inputs):
+    """The hand locator is run on a batch of two at run time (the crop and its mirror image,
+    urgr::HandLocator::locate): max abs difference between PyTorch and cv2.dnn on such a batch, each
+    output compared per sample (OpenCV 4.6 may add a unit axis: ReduceMean of a batch of two gives
+    [2, 1, C]). A graph that runs at batch 1 can still fail or differ here (a Concat on axis 1 after
+    that ReduceMean does)."""
+    import cv2
+    image = crop_inputs[0]
+    batch = torch.cat([image, torch.flip(image, [3])])
+    expected = graph_outputs(model, "hand_locator", (batch,))
+    try:
+        got = opencv_forward(path, {input_names("hand_locator")[0]: batch.numpy()}, output_names("hand_locator"))
+    except cv2.error as err:
+        raise RuntimeError(f"{path}: OpenCV cannot run a batch of two (the runtime's mirror read): {err}") from None
+    worst = 0.0
+    for name, g, e in zip(output_names("hand_locator"), got, expected):
+        if g.size != e.size:
+            raise RuntimeError(f"{path}: OpenCV output {name!r} for a batch of two has shape {g.shape}, PyTorch {e.shape}")
+        worst = max(worst, float(np.abs(g.reshape(e.shape) - e).max()))
+    return worst
+
+
 def attention_uniformity(model, inputs):
     """Mean normalised entropy H/log(N) of the attention rows of every attention module (1.0 =
     uniform). Parity checks on near-uniform attention cannot see a dropped scale factor."""
@@ -367,6 +389,8 @@ def export_and_verify(model, kind, name, onnx_path, size, tolerance=1e-4, min_se
     crop_inputs = model_inputs_for_crop(kind, crop, features)
     diffs = [compare_with_opencv(model, kind, onnx_path, inputs)[0]
              for inputs in (dummy_inputs(kind, size, feature_size=feature_size), crop_inputs)]
+    if kind == "hand_locator":
+        diffs.append(mirror_batch_difference(model, onnx_path, crop_inputs))
     diff = max(diffs)
     log(f"{name}: OpenCV vs PyTorch max abs diff {diff:.3g} (tolerance {tolerance:g})")
     if not diff <= tolerance:

@@ -140,7 +140,55 @@ class HandClassifier(nn.Module):
             self.person_head.bias.copy_(locator.cls.bias)
 
 
+class LocatorEnsemble(nn.Module):
+    """Hand locators trained apart, read as one (training/ensemble_locators.py): every member runs on
+    the same person crop; `heatmap` = the heat-map logits weighted by `heatmap_weights`, `features` =
+    the members' features side by side, `logits` = `cls` of those, which ensemble_locators.py sets to
+    the mean of the members' guesses (a geometric mean of their probabilities). The outputs are those
+    of one HandLocator, so the runtime, the mirror read and a late-fused classifier (whose person head
+    is then this `cls`) read it unchanged; it costs the members' time together."""
+
+    def __init__(self, members, heatmap_weights, num_classes=6):
+        super().__init__()
+        if len(members) < 2:
+            raise ValueError(f"locator ensemble: needs at least two members, got {len(members)}")
+        if len(heatmap_weights) != len(members):
+            raise ValueError(f"locator ensemble: {len(heatmap_weights)} heatmap_weights for {len(members)} members")
+        if not any(heatmap_weights) or any(w < 0 for w in heatmap_weights):
+            raise ValueError(f"locator ensemble: heatmap_weights must be >= 0 and not all 0, got {list(heatmap_weights)}")
+        sizes = {(m.image_size, m.grid) for m in members}
+        if len(sizes) != 1:
+            raise ValueError(f"locator ensemble: the members differ in input size or grid: {sorted(sizes)}")
+        self.members = nn.ModuleList(members)
+        self.heatmap_weights = [float(w) for w in heatmap_weights]
+        self.image_size, self.grid = members[0].image_size, members[0].grid
+        self.feature_size = sum(m.feature_size for m in members)
+        self.cls = nn.Linear(self.feature_size, num_classes)
+
+    def forward(self, x):
+        heatmap, features = None, []
+        for weight, member in zip(self.heatmap_weights, self.members):
+            f = member.stem(x)
+            features.append(member.deep(f).mean((2, 3)))
+            if weight:  # a member without weight in the heat map needs no heat-map head in the graph
+                heat = torch.flatten(member.heat(f), 1) * weight
+                heatmap = heat if heatmap is None else heatmap + heat
+        # The last axis, not 1: OpenCV 4.6 gives ReduceMean's output a batch of two as [2, 1, C].
+        features = torch.cat(features, -1)
+        return heatmap, self.cls(features), features
+
+    def set_mean_guess(self):
+        """cls := the mean of the members' own guesses: [W_1 ... W_n] / n, mean bias."""
+        with torch.no_grad():
+            n = len(self.members)
+            self.cls.weight.copy_(torch.cat([m.cls.weight for m in self.members], 1) / n)
+            self.cls.bias.copy_(torch.stack([m.cls.bias for m in self.members]).mean(0))
+
+
 def build_hand_locator(**config):
+    if "members" in config:  # an ensemble (LocatorEnsemble): its members' configs and heat-map weights
+        members = [build_hand_locator(**member) for member in config["members"]]
+        return LocatorEnsemble(members, config.get("heatmap_weights") or [1.0 / len(members)] * len(members))
     cfg = dict(DEFAULT_HAND_LOCATOR, **config)
     return HandLocator(cfg["image_size"], tuple(cfg["stem_channels"]), tuple(cfg["deep_channels"]))
 

@@ -1,0 +1,164 @@
+"""Locator ensembles (hand_models.LocatorEnsemble, ensemble_locators.py): the ensemble's outputs are
+its members' (heat map by the given weights, features side by side, guess = the mean of the members'
+guesses), a late-fused classifier's person head on it is that mean guess, bad configurations are
+refused, and the ensemble survives export to ONNX and import back (what the runtime and evaluate.py
+read)."""
+import os
+import shutil
+import sys
+import tempfile
+import unittest
+
+import torch
+
+HERE = os.path.dirname(os.path.abspath(__file__))
+sys.path.insert(0, os.path.dirname(HERE))
+sys.path.insert(0, HERE)
+from test_export_hand import CLASSIFIER, LOCATOR, with_batchnorm_statistics  # noqa: E402
+from test_hand import add_hand_boxes  # noqa: E402
+from tiny_dataset import generate  # noqa: E402
+from urgr_train import GESTURES  # noqa: E402
+from urgr_train.hand_models import LocatorEnsemble, build_hand_classifier, build_hand_locator  # noqa: E402
+from urgr_train.hand_stage import load_hand_checkpoint, run_locator  # noqa: E402
+import ensemble_locators  # noqa: E402
+import export_onnx  # noqa: E402
+
+WIDE = dict(LOCATOR, deep_channels=[12, 20])  # a member of another width, as hand30p beside the shipped one
+
+
+def member(seed, config=LOCATOR):
+    torch.manual_seed(seed)
+    return with_batchnorm_statistics(build_hand_locator(**config), seed=seed)
+
+
+def crops(seed=0, n=3):
+    generator = torch.Generator().manual_seed(100 + seed)
+    return torch.rand(n, 3, LOCATOR["image_size"], LOCATOR["image_size"], generator=generator) * 2 - 1
+
+
+def joined(a, b, weights):
+    net = LocatorEnsemble([a, b], weights).eval()
+    net.set_mean_guess()
+    return net
+
+
+class LocatorEnsembleTest(unittest.TestCase):
+    def test_outputs_are_the_members_heat_map_features_and_mean_guess(self):
+        a, b = member(1), member(2, WIDE)
+        x = crops()
+        with torch.no_grad():
+            (ha, ga, fa), (hb, gb, fb) = a(x), b(x)
+            heat, guess, features = joined(a, b, [1.0, 0.0])(x)
+            mean_heat = joined(a, b, [0.5, 0.5])(x)[0]
+        torch.testing.assert_close(heat, ha)
+        torch.testing.assert_close(mean_heat, (ha + hb) / 2)
+        torch.testing.assert_close(features, torch.cat([fa, fb], 1))
+        torch.testing.assert_close(guess, (ga + gb) / 2, atol=1e-5, rtol=1e-5)
+        self.assertEqual(joined(a, b, [1, 0]).feature_size, LOCATOR["deep_channels"][1] + WIDE["deep_channels"][1])
+        # Not either member's guess: the test would pass for a cls that copied one member.
+        self.assertGreater((guess - ga).abs().max().item(), 1e-3)
+
+    def test_the_mirror_read_of_the_ensemble_is_the_mean_of_its_members_mirror_reads(self):
+        a, b = member(1), member(2, WIDE)
+        x = crops(1)
+        net = joined(a, b, [1.0, 0.0])
+        heat, guess, features = run_locator(net, x, mirror_average=True)
+        ha, ga, fa = run_locator(a, x, mirror_average=True)
+        _, gb, fb = run_locator(b, x, mirror_average=True)
+        torch.testing.assert_close(heat, ha)
+        torch.testing.assert_close(features, torch.cat([fa, fb], 1))
+        torch.testing.assert_close(guess, (ga + gb) / 2, atol=1e-5, rtol=1e-5)
+
+    def test_a_late_classifier_fused_on_it_starts_at_the_mean_guess(self):
+        a, b = member(1), member(2, WIDE)
+        net = joined(a, b, [1.0, 0.0])
+        classifier = build_hand_classifier(**dict(CLASSIFIER, features=net.feature_size, fusion="late",
+                                                  aux_head=True)).eval()
+        classifier.init_person_head(net)
+        with torch.no_grad():
+            classifier.hand_head.weight.zero_()
+            classifier.hand_head.bias.zero_()
+            _, guess, features = net(crops(2))
+            hand = torch.rand(3, 3, CLASSIFIER["image_size"], CLASSIFIER["image_size"])
+            torch.testing.assert_close(classifier(hand, features), guess)
+
+    def test_bad_configurations_are_refused(self):
+        a, b = member(1), member(2)
+        with self.assertRaisesRegex(ValueError, "at least two"):
+            LocatorEnsemble([a], [1.0])
+        with self.assertRaisesRegex(ValueError, "heatmap_weights for"):
+            LocatorEnsemble([a, b], [1.0])
+        with self.assertRaisesRegex(ValueError, "not all 0"):
+            LocatorEnsemble([a, b], [0.0, 0.0])
+        with self.assertRaisesRegex(ValueError, "not all 0"):
+            LocatorEnsemble([a, b], [1.0, -0.5])
+        with self.assertRaisesRegex(ValueError, "input size or grid"):
+            LocatorEnsemble([a, member(3, dict(LOCATOR, image_size=48))], [1.0, 0.0])
+        config = {"members": [LOCATOR, WIDE], "heatmap_weights": [0.0, 1.0]}
+        self.assertIsInstance(build_hand_locator(**config), LocatorEnsemble)
+
+
+class EnsembleScriptTest(unittest.TestCase):
+    @classmethod
+    def setUpClass(cls):
+        cls.dir = tempfile.mkdtemp(prefix="urgr_ensemble_test_")
+        cls.data = os.path.join(cls.dir, "data")
+        generate(cls.data, per_class=4, seed=5)
+        add_hand_boxes(cls.data)
+
+    @classmethod
+    def tearDownClass(cls):
+        shutil.rmtree(cls.dir, ignore_errors=True)
+
+    def checkpoint(self, name, net, config=LOCATOR, sr_front=None):
+        path = os.path.join(self.dir, f"{name}.pt")
+        torch.save({"task": "hand_locator", "kind": "hand_locator", "config": config, "model": net.state_dict(),
+                    "classes": list(GESTURES), "sr_front": sr_front or {"model": "none"}, "args": {"crop_a": 6.5},
+                    "epoch": 3, "step": 30, "val": {"metric": 0.5}}, path)
+        return path
+
+    def test_writes_an_ensemble_that_exports_and_imports_as_itself(self):
+        paths = [self.checkpoint("a", member(1)), self.checkpoint("b", member(2, WIDE), WIDE)]
+        out = os.path.join(self.dir, "ensemble")
+        ensemble_locators.main(["--locators", *paths, "--heatmap-weights", "1,0", "--out", out, "--data", self.data,
+                                "--mirror-average"])
+        checkpoint = os.path.join(out, "best.pt")
+        net, state = load_hand_checkpoint(checkpoint, "hand_locator")
+        want = joined(member(1), member(2, WIDE), [1.0, 0.0])
+        x = crops(3)
+        with torch.no_grad():
+            for got, expected in zip(net(x), want(x)):
+                torch.testing.assert_close(got, expected)
+        self.assertEqual(state["config"], {"members": [LOCATOR, WIDE], "heatmap_weights": [1.0, 0.0]})
+        self.assertEqual([m["checkpoint"] for m in state["ensemble"]["members"]], [os.path.abspath(p) for p in paths])
+        self.assertIn("person_crop_accuracy", state["val"])
+        self.assertIn("person_crop_accuracy", state["ensemble"]["members"][1]["val"])
+
+        # Exported (OpenCV parity is checked by the export) and read back from the ONNX, as evaluate.py does.
+        models = os.path.join(self.dir, "models")
+        export_onnx.main(["--checkpoint", checkpoint, "--out-dir", models, "--fixture-dir", ""])
+        imported, imported_state = load_hand_checkpoint(os.path.join(models, "hand_locator.onnx"), "hand_locator")
+        self.assertIsInstance(imported, LocatorEnsemble)
+        self.assertEqual(imported_state["config"], state["config"])
+        with torch.no_grad():
+            for got, expected in zip(imported(x), want(x)):
+                torch.testing.assert_close(got, expected, atol=1e-4, rtol=0)
+
+    def test_members_behind_an_sr_front_or_ensembles_are_refused(self):
+        plain = self.checkpoint("plain", member(1))
+        behind = self.checkpoint("behind", member(2), sr_front={"model": "bicubic"})
+        with self.assertRaisesRegex(SystemExit, "SR front"):
+            ensemble_locators.main(["--locators", plain, behind, "--out", os.path.join(self.dir, "refused")])
+        out = os.path.join(self.dir, "inner")
+        ensemble_locators.main(["--locators", plain, self.checkpoint("c", member(3)), "--out", out])
+        with self.assertRaisesRegex(SystemExit, "itself an ensemble"):
+            ensemble_locators.main(["--locators", plain, os.path.join(out, "best.pt"),
+                                    "--out", os.path.join(self.dir, "refused2")])
+        with self.assertRaisesRegex(SystemExit, "not all 0"):
+            ensemble_locators.main(["--locators", plain, plain, "--heatmap-weights", "0,0",
+                                    "--out", os.path.join(self.dir, "refused3")])
+        self.assertFalse(os.path.exists(os.path.join(self.dir, "refused", "best.pt")))
+
+
+if __name__ == "__main__":
+    unittest.main()
