@@ -3,8 +3,9 @@
 # switches a stage off. The gesture classifier is classifier_model (GViT) or the hand stage
 # (hand_locator_model + hand_classifier_model; launch arg hand_stage:=true), never both.
 # How the hand stage reads its locator: model = as the hand classifier sidecar says (the shipped one:
-# with its mirror image, +2.3 points on the synthetic test, ~9 ms more per frame); on | off force it.
-# With async_search the mirror read no longer holds 30 frames/s on 2 cores: off keeps it (README, Speed).
+# with its mirror image, +2.1 points on the synthetic test, ~18 ms more per frame for the shipped
+# two-locator pair); on | off force it. With async_search the mirror read does not hold 30 frames/s
+# on 2 cores: off keeps it, or the one-locator pair in models/single_locator/ (README, Speed).
 hand_mirror_read: model
 score_threshold: 0.35        # person detector confidence to keep a box
 nms_threshold: 0.5           # IoU above which overlapping person boxes are merged

@@ -367,6 +367,23 @@ TEST(HandStagePairing, TheShippedClassifierRecordsTheShippedLocator) {
   EXPECT_TRUE(shipped.pairChecked());
 }
 
+// The one-locator pair kept beside the ensemble pair (models/single_locator/, for 2 cores at 30 Hz with
+// the mirror read): each pair runs as shipped, and neither classifier runs behind the other's locator.
+TEST(HandStagePairing, TheShippedPairsRunOnlyAsPairs) {
+  const fs::path single = kShippedModels / "single_locator";
+  if (!fs::exists(single / "hand_classifier.onnx") || !fs::exists(kShippedModels / "hand_classifier.onnx")) {
+    GTEST_SKIP() << "no shipped hand stages";
+  }
+  urgr::HandStage one((single / "hand_locator.onnx").string(), (single / "hand_classifier.onnx").string());
+  EXPECT_TRUE(one.pairChecked());
+  const std::string crossed =
+      errorOf([&] { urgr::HandStage((kShippedModels / "hand_locator.onnx").string(), (single / "hand_classifier.onnx").string()); });
+  EXPECT_NE(crossed.find("features"), std::string::npos) << crossed;
+  const std::string crossed_back =
+      errorOf([&] { urgr::HandStage((single / "hand_locator.onnx").string(), (kShippedModels / "hand_classifier.onnx").string()); });
+  EXPECT_NE(crossed_back.find("features"), std::string::npos) << crossed_back;
+}
+
 TEST(HandStageSidecars, LocatorOutputsAreReadByNameInAnyListedOrder) {
   const fs::path dir = copyOfTheHandModels("order");
   json doc = readJson(dir / "hand_locator.json");
