@@ -20,7 +20,7 @@ import sys
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 from urgr_train import engine  # noqa: E402
 from urgr_train.hand_dataset import HandLocatorDataset  # noqa: E402
-from urgr_train.hand_models import DEFAULT_HAND_SIDE, build_hand_locator  # noqa: E402
+from urgr_train.hand_models import build_hand_locator  # noqa: E402
 from urgr_train.hand_stage import load_hand_checkpoint, locator_scores  # noqa: E402
 from urgr_train.onnx_tools import sha256_of  # noqa: E402
 from urgr_train.soup import average_state  # noqa: E402
@@ -31,17 +31,9 @@ def parse_args(argv=None):
     parser.add_argument("--checkpoints", nargs="+", required=True,
                         help="locators to average: train_hand.py --stage locator checkpoints or exported .onnx")
     parser.add_argument("--out", required=True, help="folder for best.pt")
-    parser.add_argument("--data", help="dataset folder whose val split checks the soup (required with --greedy)")
-    parser.add_argument("--cache", help="crop cache folder (as train_hand.py)")
-    parser.add_argument("--val-split", default="val")
-    parser.add_argument("--crop-a", type=float, default=6.5, help="the person crop rule's a")
-    parser.add_argument("--hand-side", type=float, default=DEFAULT_HAND_SIDE,
-                        help="hand crop side / box height for the hit rate (train_hand.py's locator metric)")
-    parser.add_argument("--mirror-average", action="store_true",
-                        help="validate under the mirror read (as the shipped classifier reads its locator)")
+    engine.add_locator_check_args(parser, "dataset folder whose val split checks the soup (required with --greedy)")
     parser.add_argument("--greedy", action="store_true",
                         help="add ingredients best first, each only if the val guess does not drop")
-    parser.add_argument("--threads", type=int, default=1)
     args = parser.parse_args(argv)
     if args.greedy and not args.data:
         parser.error("--greedy needs --data (the val split decides)")

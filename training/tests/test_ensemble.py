@@ -4,9 +4,7 @@ guesses), a late-fused classifier's person head on it is that mean guess, bad co
 refused, and the ensemble survives export to ONNX and import back (what the runtime and evaluate.py
 read)."""
 import os
-import shutil
 import sys
-import tempfile
 import unittest
 
 import torch
@@ -14,10 +12,8 @@ import torch
 HERE = os.path.dirname(os.path.abspath(__file__))
 sys.path.insert(0, os.path.dirname(HERE))
 sys.path.insert(0, HERE)
+from locator_scripts import LocatorScriptCase  # noqa: E402
 from test_export_hand import CLASSIFIER, LOCATOR, with_batchnorm_statistics  # noqa: E402
-from test_hand import add_hand_boxes  # noqa: E402
-from tiny_dataset import generate  # noqa: E402
-from urgr_train import GESTURES  # noqa: E402
 from urgr_train.hand_models import LocatorEnsemble, build_hand_classifier, build_hand_locator  # noqa: E402
 from urgr_train.hand_stage import load_hand_checkpoint, run_locator  # noqa: E402
 import ensemble_locators  # noqa: E402
@@ -98,24 +94,9 @@ class LocatorEnsembleTest(unittest.TestCase):
         self.assertIsInstance(build_hand_locator(**config), LocatorEnsemble)
 
 
-class EnsembleScriptTest(unittest.TestCase):
-    @classmethod
-    def setUpClass(cls):
-        cls.dir = tempfile.mkdtemp(prefix="urgr_ensemble_test_")
-        cls.data = os.path.join(cls.dir, "data")
-        generate(cls.data, per_class=4, seed=5)
-        add_hand_boxes(cls.data)
-
-    @classmethod
-    def tearDownClass(cls):
-        shutil.rmtree(cls.dir, ignore_errors=True)
-
-    def checkpoint(self, name, net, config=LOCATOR, sr_front=None):
-        path = os.path.join(self.dir, f"{name}.pt")
-        torch.save({"task": "hand_locator", "kind": "hand_locator", "config": config, "model": net.state_dict(),
-                    "classes": list(GESTURES), "sr_front": sr_front or {"model": "none"}, "args": {"crop_a": 6.5},
-                    "epoch": 3, "step": 30, "val": {"metric": 0.5}}, path)
-        return path
+class EnsembleScriptTest(LocatorScriptCase):
+    PREFIX = "urgr_ensemble_test_"
+    DATA_SEED = 5
 
     def test_writes_an_ensemble_that_exports_and_imports_as_itself(self):
         paths = [self.checkpoint("a", member(1)), self.checkpoint("b", member(2, WIDE), WIDE)]

@@ -3,9 +3,7 @@ function, the soup is the mean of the folded weights (so a soup of a net and an 
 it is that net), mismatched ingredients are refused, and --greedy keeps only ingredients that do not
 lower the validation guess."""
 import os
-import shutil
 import sys
-import tempfile
 import unittest
 import unittest.mock
 
@@ -14,10 +12,8 @@ import torch
 HERE = os.path.dirname(os.path.abspath(__file__))
 sys.path.insert(0, os.path.dirname(HERE))
 sys.path.insert(0, HERE)
+from locator_scripts import LocatorScriptCase  # noqa: E402
 from test_export_hand import LOCATOR, with_batchnorm_statistics  # noqa: E402
-from test_hand import add_hand_boxes  # noqa: E402
-from tiny_dataset import generate  # noqa: E402
-from urgr_train import GESTURES  # noqa: E402
 from urgr_train.hand_models import batchnorm_after, build_hand_locator  # noqa: E402
 from urgr_train.hand_stage import load_hand_checkpoint  # noqa: E402
 from urgr_train.soup import average_state, fold_batchnorm  # noqa: E402
@@ -78,24 +74,8 @@ class FoldTest(unittest.TestCase):
             average_state([locator(1), other])
 
 
-class SoupLocatorScriptTest(unittest.TestCase):
-    @classmethod
-    def setUpClass(cls):
-        cls.dir = tempfile.mkdtemp(prefix="urgr_soup_test_")
-        cls.data = os.path.join(cls.dir, "data")
-        generate(cls.data, per_class=4, seed=4)
-        add_hand_boxes(cls.data)
-
-    @classmethod
-    def tearDownClass(cls):
-        shutil.rmtree(cls.dir, ignore_errors=True)
-
-    def checkpoint(self, name, net, config=LOCATOR, sr_front=None):
-        path = os.path.join(self.dir, f"{name}.pt")
-        torch.save({"task": "hand_locator", "kind": "hand_locator", "config": config, "model": net.state_dict(),
-                    "classes": list(GESTURES), "sr_front": sr_front or {"model": "none"}, "args": {"crop_a": 6.5},
-                    "epoch": 3, "step": 30, "val": {"metric": 0.5}, "optimiser": {"state": "dropped"}}, path)
-        return path
+class SoupLocatorScriptTest(LocatorScriptCase):
+    PREFIX = "urgr_soup_test_"
 
     def test_writes_a_locator_checkpoint_of_the_uniform_soup(self):
         paths = [self.checkpoint("a", locator(1)), self.checkpoint("b", locator(2))]

@@ -116,6 +116,22 @@ _M_TRIM_THRESHOLD, _M_MMAP_MAX = -1, -4
 _REFERENCE_BLAS = "/blas/libblas.so"  # Debian's reference BLAS lives in .../blas/; OpenBLAS in .../openblas-*/
 
 
+def add_locator_check_args(parser, data_help):
+    """The options of the scripts that join hand locators into one (soup_locator.py,
+    ensemble_locators.py) and check the result on the validation split: its data, crop rule, hit-rate
+    crop and read."""
+    from .hand_models import DEFAULT_HAND_SIDE
+    parser.add_argument("--data", help=data_help)
+    parser.add_argument("--cache", help="crop cache folder (as train_hand.py)")
+    parser.add_argument("--val-split", default="val")
+    parser.add_argument("--crop-a", type=float, default=6.5, help="the person crop rule's a")
+    parser.add_argument("--hand-side", type=float, default=DEFAULT_HAND_SIDE,
+                        help="hand crop side / box height for the hit rate (train_hand.py's locator metric)")
+    parser.add_argument("--mirror-average", action="store_true",
+                        help="validate under the mirror read (as the shipped classifier reads its locator)")
+    parser.add_argument("--threads", type=int, default=1)
+
+
 def configure_cpu(threads, release_memory=False):
     """CPU settings measured to matter on the 2-core machine (training/README.md, 'Speed'):
     - torch threads (1 by default);
