@@ -221,6 +221,18 @@ TEST(Behavior, ApproachTurnsTowardTheUserAndStopsAtStandoff) {
   EXPECT_NE(d.machine.lastCause().find("standoff"), std::string::npos) << d.machine.lastCause();
 }
 
+// A beckoning from someone already within the standoff (e.g. a false person box filling the frame,
+// estimated at ~1.8 m: models/README.md 'The ensemble of two locators') commands no motion at all, not
+// even a turn toward them for one tick: the approach ends in the update that would first move.
+TEST(Behavior, BeckoningFromWithinTheStandoffNeverMoves) {
+  Driver d;
+  const ApproachParams& a = d.machine.config().response(Gesture::Beckoning).approach;
+  d.hold(obs(Gesture::Beckoning, 0.95, "", a.standoff_m - 0.2, 0.4), 1.0);
+  EXPECT_EQ(d.machine.stateName(), "standing");
+  EXPECT_EQ(d.max_abs_velocity, 0.0);
+  EXPECT_NE(d.machine.lastCause().find("standoff"), std::string::npos) << d.machine.lastCause();
+}
+
 TEST(Behavior, ApproachNeverWalksForwardWithoutADistance) {
   Driver d;
   const Go1Command c = d.hold(obs(Gesture::Beckoning, 0.95, "", std::nan(""), 0.1), 1.0);

@@ -157,6 +157,8 @@ def main(argv=None):
         training["soup"] = state["soup"]
     if state.get("ensemble"):  # ensemble_locators.py: the locators read together
         training["ensemble"] = state["ensemble"]
+    if state.get("teacher"):  # train_hand.py --teacher: the locator whose guess was distilled into this one
+        training["teacher"] = state["teacher"]
     metrics = {"validation": state.get("val"), "best_validation": state.get("best")}
     if args.metrics:
         with open(args.metrics, encoding="utf-8") as f:

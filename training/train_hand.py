@@ -64,6 +64,13 @@ def parse_args(argv=None):
     h.add_argument("--sr-max-diag", type=float, default=DEFAULT_SR_MAX_DIAG,
                    help="locator, --sr-model hqnet: HQ-Net runs on crops whose person box diagonal is under this (px)")
     h.add_argument("--heat-weight", type=float, default=1.0, help="locator: weight of the heat-map loss")
+    h.add_argument("--teacher", metavar="CHECKPOINT",
+                   help="locator: distil this locator's gesture guess into the one trained (e.g. the shipped "
+                        "two-locator ensemble, models/hand_locator.onnx, into one locator of one locator's cost): "
+                        "the teacher reads the same augmented crops")
+    h.add_argument("--distill-weight", type=float, default=1.0,
+                   help="locator, --teacher: weight of the distillation loss (T^2 KL of the tempered guesses)")
+    h.add_argument("--distill-temperature", type=float, default=2.0, help="locator, --teacher: the temperature T")
     h.add_argument("--true-centre-fraction", type=float, default=0.5,
                    help="classifier: share of training crops around the labelled hand instead of the located one")
     h.add_argument("--centre-jitter", type=float, default=0.12, help="classifier: centre noise, x crop side (sigma)")
@@ -91,6 +98,10 @@ def parse_args(argv=None):
         parser.error("--sr-model is a locator option (fuse_hand.py and evaluate.py take the same front)")
     if (args.sr_model == "hqnet") != bool(args.hqnet_checkpoint):
         parser.error("--sr-model hqnet and --hqnet-checkpoint go together")
+    if args.teacher and args.stage != "locator":
+        parser.error("--teacher is a locator option")
+    if args.teacher and not (args.distill_weight > 0 and args.distill_temperature > 0):
+        parser.error("--distill-weight and --distill-temperature must be > 0")
     if args.mirror_average and args.stage != "classifier":
         parser.error("--mirror-average is a classifier option (the locator is trained on mirrored crops anyway)")
     return args
@@ -133,6 +144,28 @@ def calibrate_imported(model, start, dataset, batch_size, inputs_of):
     print(f"BatchNorm statistics of the imported model measured on {n} training batches", flush=True)
 
 
+def distillation_loss(student_logits, teacher_logits, temperature):
+    """Hinton et al.'s soft-target loss: T^2 KL(softmax(teacher / T) || softmax(student / T)), batch mean;
+    the T^2 keeps its gradients the size of a cross-entropy's as T changes."""
+    teacher = F.softmax(teacher_logits / temperature, 1)
+    return F.kl_div(F.log_softmax(student_logits / temperature, 1), teacher, reduction="batchmean") * temperature ** 2
+
+
+def load_teacher(path, cfg, device):
+    """(frozen eval-mode teacher locator, its record for the checkpoint); refuses a teacher whose input
+    differs from the student's or that was trained behind an SR front."""
+    from urgr_train.onnx_tools import sha256_of
+    teacher, state = load_hand_checkpoint(path, "hand_locator")
+    if teacher.image_size != cfg["image_size"]:
+        raise SystemExit(f"--teacher {path}: input {teacher.image_size} px, the student's is {cfg['image_size']}")
+    if (state.get("sr_front") or {"model": "none"}).get("model", "none") != "none":
+        raise SystemExit(f"--teacher {path}: trained behind an SR front; distil from a plain-crop locator")
+    for p in teacher.parameters():
+        p.requires_grad_(False)
+    return teacher.eval().to(device), {"checkpoint": os.path.abspath(path), "sha256": sha256_of(path),
+                                       "config": state["config"], "val": state.get("val")}
+
+
 def train_locator(args, ctx):
     cfg = {"image_size": args.locator_size, "stem_channels": list(args.stem_channels),
            "deep_channels": list(args.deep_channels)}
@@ -151,13 +184,19 @@ def train_locator(args, ctx):
     train_front, val_front = front_for(train_set.records), front_for(val_set.records)
     calibrate_imported(model, start, train_set, args.batch_size,
                        lambda b: (b["image"] if train_front is None else train_front(b["image"], b["index"]),))
+    teacher, teacher_record = load_teacher(args.teacher, cfg, ctx.device) if args.teacher else (None, None)
 
     def step_loss(net, batch):
         images = batch["image"] if train_front is None else train_front(batch["image"], batch["index"])
         heat, logits, _ = net(images)
         has = batch["has_hand"]
         heat_loss = -(batch["heat"][has] * F.log_softmax(heat[has], 1)).sum(1).mean() if has.any() else heat.sum() * 0
-        return args.heat_weight * heat_loss + F.cross_entropy(logits, batch["label"])
+        loss = args.heat_weight * heat_loss + F.cross_entropy(logits, batch["label"])
+        if teacher is not None:
+            with torch.no_grad():
+                teacher_logits = teacher(images)[1]
+            loss = loss + args.distill_weight * distillation_loss(logits, teacher_logits, args.distill_temperature)
+        return loss
 
     def validate(net):
         scores = locator_scores(net, val_set, args.hand_side, enhance=val_front)
@@ -167,6 +206,8 @@ def train_locator(args, ctx):
 
     meta = {"task": "hand_locator", "kind": "hand_locator", "config": cfg, "classes": list(GESTURES),
             "hit_radius": HIT_RADIUS, "sr_front": sr_front,
+            "teacher": None if teacher_record is None else dict(teacher_record, weight=args.distill_weight,
+                                                                 temperature=args.distill_temperature),
             "data": dataset_description(args.data, len(train_set), len(val_set))}
     return engine.fit(args, ctx, model, train_set, step_loss, validate, meta, higher_is_better=True)
 

@@ -18,6 +18,7 @@ from urgr_train.hand_models import LocatorEnsemble, build_hand_classifier, build
 from urgr_train.hand_stage import load_hand_checkpoint, run_locator  # noqa: E402
 import ensemble_locators  # noqa: E402
 import export_onnx  # noqa: E402
+import train_hand  # noqa: E402
 
 WIDE = dict(LOCATOR, deep_channels=[12, 20])  # a member of another width, as hand30p beside the shipped one
 
@@ -139,6 +140,51 @@ class EnsembleScriptTest(LocatorScriptCase):
             ensemble_locators.main(["--locators", plain, plain, "--heatmap-weights", "0,0",
                                     "--out", os.path.join(self.dir, "refused3")])
         self.assertFalse(os.path.exists(os.path.join(self.dir, "refused", "best.pt")))
+
+
+
+class DistillationTest(LocatorScriptCase):
+    """train_hand.py --teacher: one locator learns the ensemble's guess."""
+    PREFIX = "urgr_distill_test_"
+    DATA_SEED = 6
+
+    def test_the_loss_is_hintons_soft_target_loss(self):
+        teacher = torch.tensor([[2.0, 0.0, -1.0, 0.5, 0.0, 0.0], [0.0, 3.0, 0.0, 0.0, -2.0, 1.0]])
+        self.assertAlmostEqual(train_hand.distillation_loss(teacher.clone(), teacher, 2.0).item(), 0.0, places=6)
+        student = torch.zeros_like(teacher, requires_grad=True)
+        loss = train_hand.distillation_loss(student, teacher, 2.0)
+        p, q = torch.softmax(teacher / 2, 1), torch.softmax(student.detach() / 2, 1)
+        self.assertAlmostEqual(loss.item(), 4.0 * (p * (p / q).log()).sum(1).mean().item(), places=5)
+        loss.backward()
+        with torch.no_grad():  # a step down the gradient moves the student toward the teacher
+            closer = train_hand.distillation_loss(student - 0.5 * student.grad, teacher, 2.0)
+        self.assertLess(closer.item(), loss.item())
+
+    def train(self, name, extra):
+        out = os.path.join(self.dir, name)
+        train_hand.main(["--stage", "locator", "--out", out, "--data", self.data, "--cache",
+                         os.path.join(self.dir, "cache"), "--max-steps", "3", "--batch-size", "4", "--no-progress",
+                         "--threads", "1", "--warmup-steps", "1", "--lr", "0.01", "--locator-size", "32",
+                         "--stem-channels", "4,8", "--deep-channels", "8,12", "--seed", "3"] + extra)
+        return torch.load(os.path.join(out, "best.pt"), map_location="cpu")
+
+    def test_the_teacher_changes_what_is_learned_and_is_recorded(self):
+        paths = [self.checkpoint("a", member(1)), self.checkpoint("b", member(2, WIDE), WIDE)]
+        ensemble_locators.main(["--locators", *paths, "--heatmap-weights", "1,0", "--out", os.path.join(self.dir, "t")])
+        teacher = os.path.join(self.dir, "t", "best.pt")
+        plain, again = self.train("plain", []), self.train("again", [])
+        taught = self.train("taught", ["--teacher", teacher, "--distill-weight", "5"])
+        weight = "cls.weight"
+        torch.testing.assert_close(plain["model"][weight], again["model"][weight])  # the runs are repeatable
+        self.assertGreater((taught["model"][weight] - plain["model"][weight]).abs().max().item(), 1e-4)
+        self.assertIsNone(plain["teacher"])
+        self.assertEqual(taught["teacher"]["checkpoint"], os.path.abspath(teacher))
+        self.assertEqual((taught["teacher"]["weight"], taught["teacher"]["temperature"]), (5.0, 2.0))
+
+    def test_a_teacher_of_another_input_size_is_refused(self):
+        other = self.checkpoint("big", member(4, dict(LOCATOR, image_size=48)), dict(LOCATOR, image_size=48))
+        with self.assertRaisesRegex(SystemExit, "input 48 px"):
+            self.train("refused", ["--teacher", other])
 
 
 if __name__ == "__main__":
