@@ -124,11 +124,14 @@ struct ParityCase {
   fs::path fixture;
 };
 
-// The test models always; the shipped ones when models/ has them (their fixture must then exist).
+// The test models always; the shipped ones (models/ and the one-locator pair in models/single_locator/)
+// when they are there (their fixture must then exist).
 std::vector<ParityCase> parityCases(const std::string& name) {
   std::vector<ParityCase> cases{{kTestModels / (name + ".onnx"), kTestModels / (name + "_parity.json")}};
-  if (fs::exists(kShippedModels / (name + ".onnx"))) {
-    cases.push_back({kShippedModels / (name + ".onnx"), kShippedFixtures / (name + "_parity.json")});
+  for (const fs::path sub : {fs::path(), fs::path("single_locator")}) {
+    if (fs::exists(kShippedModels / sub / (name + ".onnx"))) {
+      cases.push_back({kShippedModels / sub / (name + ".onnx"), kShippedFixtures / sub / (name + "_parity.json")});
+    }
   }
   return cases;
 }
