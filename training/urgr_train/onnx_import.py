@@ -3,7 +3,7 @@ sidecar become a checkpoint in train_hand.py's format, so that
 
 - evaluate.py and fuse_hand.py read `models/hand_locator.onnx` / `models/hand_classifier.onnx`
   directly (the model card's numbers reproduce without the training run's .pt files), and
-- train_hand.py --init-from models/hand_locator.onnx fine-tunes the shipped locator (a lab's own
+- train_hand.py --init-from models/single_locator/hand_locator.onnx fine-tunes a shipped locator (a lab's own
   recordings: models/README.md 'Retraining on your own recordings').
 
 The export folds every BatchNorm into the convolution before it (W' = W g / s, b' = beta - mu g / s),
