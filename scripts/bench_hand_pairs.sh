@@ -1,0 +1,34 @@
+#!/usr/bin/env bash
+# urgr_bench on the demo clip for each hand-stage pair given, back to back, RUNS times, in the three
+# schedules of README 'Speed' (node default; asynchronous at 30 Hz; the same with the mirror read off),
+# one summary line per run: frames/s, CPU ms per frame, peak RSS, load, and median / p95 ms of
+# hand_loc, hand_cls, latency and search.
+#   scripts/bench_hand_pairs.sh [BUILD_DIR] DIR [DIR ...]     (each DIR holds hand_locator.* + hand_classifier.*)
+#   e.g. scripts/bench_hand_pairs.sh build-urgr models/single_locator models
+# RUNS=N (default 2), FRAMES=N (default 288). Run on a quiet machine: another job beside it moves every number.
+set -euo pipefail
+cd "$(dirname "$0")/.."
+build=${1:?usage: scripts/bench_hand_pairs.sh [BUILD_DIR] DIR [DIR ...]}
+if [[ -d "$build/devel/lib/urgr" ]]; then shift; else build="build-urgr"; fi
+[[ $# -ge 1 ]] || { echo "bench_hand_pairs: no model folder given" >&2; exit 2; }
+bench="$build/devel/lib/urgr/urgr_bench"
+[[ -x "$bench" ]] || { echo "bench_hand_pairs: $bench not built (make build)" >&2; exit 2; }
+summary() {
+  tail -1 | /usr/bin/python3 -c '
+import json, sys
+d = json.loads(sys.stdin.read()); s = d["stages"]
+print("  fps %.1f cpu %.0f ms rss %.0f MB load %.2f " % (d["fps"], d["cpu_ms_per_frame"], d["peak_rss_mb"], d["loadavg_start"])
+      + " ".join("%s %.1f/%.1f" % (k, s[k]["median_ms"], s[k]["p95_ms"]) for k in ("hand_loc", "hand_cls", "latency", "search")))'
+}
+for run in $(seq "${RUNS:-2}"); do
+  for dir in "$@"; do
+    pair=(--hand-locator "$dir/hand_locator.onnx" --hand-classifier "$dir/hand_classifier.onnx")
+    common=(--dataset test/fixtures/demo --frames "${FRAMES:-288}" --threads 1 "${pair[@]}")
+    echo "== run $run, $dir: node default (--pipelined --detect-every 3 --tiles-tracked 0)"
+    "$bench" "${common[@]}" --pipelined --detect-every 3 --tiles-tracked 0 2>/dev/null | summary
+    echo "== run $run, $dir: --async --rate 30 --tiles-tracked 0"
+    "$bench" "${common[@]}" --async --rate 30 --tiles-tracked 0 2>/dev/null | summary
+    echo "== run $run, $dir: --async --rate 30 --tiles-tracked 0 --hand-mirror-read off"
+    "$bench" "${common[@]}" --async --rate 30 --tiles-tracked 0 --hand-mirror-read off 2>/dev/null | summary
+  done
+done
