@@ -28,6 +28,7 @@ from urgr_train.hand_models import (DEFAULT_HAND_CLASSIFIER as DC, DEFAULT_HAND_
 from urgr_train.hand_stage import (HIT_RADIUS, classifier_dataset, load_hand_checkpoint, locator_record,  # noqa: E402
                                    locator_scores, probe_difference)
 from urgr_train.onnx_import import calibrate_batchnorm  # noqa: E402
+from urgr_train.onnx_tools import sha256_of  # noqa: E402
 from urgr_train.sr import DEFAULT_SR_MAX_DIAG, SR_MODES, build_front, dataset_description, trained_front  # noqa: E402
 
 
@@ -154,7 +155,6 @@ def distillation_loss(student_logits, teacher_logits, temperature):
 def load_teacher(path, cfg, device):
     """(frozen eval-mode teacher locator, its record for the checkpoint); refuses a teacher whose input
     differs from the student's or that was trained behind an SR front."""
-    from urgr_train.onnx_tools import sha256_of
     teacher, state = load_hand_checkpoint(path, "hand_locator")
     if teacher.image_size != cfg["image_size"]:
         raise SystemExit(f"--teacher {path}: input {teacher.image_size} px, the student's is {cfg['image_size']}")

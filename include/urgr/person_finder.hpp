@@ -12,6 +12,8 @@
 // when the user reads as not gesturing and they read as gesturing.
 #pragma once
 
+#include <algorithm>
+
 #include <functional>
 #include <string>
 #include <vector>
@@ -75,6 +77,13 @@ struct PersonFinderOptions {
   /// Throws urgr::Error naming the first invalid field and its value.
   void validate() const;
 };
+
+/// The score a box needs in a search region with its own threshold (`region_threshold`, 0 = none: the
+/// tracked window's weaker one, since someone is known to be there), given the detector's: the
+/// region's, never stricter than the detector's, whatever the two are set to.
+inline float regionScoreThreshold(float region_threshold, float detector_threshold) {
+  return region_threshold > 0 ? std::min(region_threshold, detector_threshold) : detector_threshold;
+}
 
 struct TrackedPerson {
   int id = -1;          // stable identity, 0, 1, 2, ... in order of first sighting

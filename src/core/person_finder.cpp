@@ -106,12 +106,7 @@ void PersonFinderOptions::validate() const {
 PersonFinder::PersonFinder(PersonDetector& detector, const PersonFinderOptions& options)
     : PersonFinder(
           [&detector](const cv::Mat& bgr, const cv::Rect& region, float score_threshold, int input_size) {
-            // A region's own threshold (the tracked window's weaker one: someone is known to be there)
-            // is never stricter than the detector's, whatever the two are set to.
-            const float detector_threshold = detector.scoreThreshold();
-            return detector.detectIn(bgr, region,
-                                     score_threshold > 0 ? std::min(score_threshold, detector_threshold)
-                                                         : detector_threshold,
+            return detector.detectIn(bgr, region, regionScoreThreshold(score_threshold, detector.scoreThreshold()),
                                      input_size);
           },
           options) {

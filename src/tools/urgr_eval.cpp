@@ -9,7 +9,6 @@
 //             [--bins LIST] [--split S] [--hfov-deg D] [--threads N] [--no-plots]
 #include <unistd.h>
 
-#include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <cstring>
@@ -718,8 +717,8 @@ int main(int argc, char** argv) {
   context["search"] = {{"tiles_per_frame", config.finder.tiles_per_frame},
                        {"score_threshold", config.detector.score_threshold},
                        // as the person finder applies it: never stricter than the detector's
-                       {"window_score_threshold",
-                        std::min(config.finder.window_score_threshold, config.detector.score_threshold)},
+                       {"window_score_threshold", urgr::regionScoreThreshold(config.finder.window_score_threshold,
+                                                                             config.detector.score_threshold)},
                        {"user_start_score", config.finder.user_start_score},
                        {"user_min_height_ratio", config.finder.user_min_height_ratio},
                        {"user_policy", urgr::userPolicyName(config.finder.policy)},
