@@ -727,6 +727,9 @@ TEST(RecognizerHandStage, GesturingPolicyChoosesThePersonTheLocatorReadsAsGestur
     ASSERT_GE(r.user, 0);
     EXPECT_EQ(r.persons[static_cast<std::size_t>(r.user)].box, people[static_cast<std::size_t>(expected)].box)
         << "seed " << seed;
+    EXPECT_EQ(r.people_guessed, 3) << "the guess read gesture_candidates people on this frame's search";
+    EXPECT_GT(r.ms.user_guess, 0);
+    EXPECT_LE(r.ms.user_guess, r.ms.detect) << "the guess is part of the search";
     not_the_highest_score += expected != 0;
   }
   EXPECT_GT(not_the_highest_score, 0) << "no frame tested a choice other than the highest score";

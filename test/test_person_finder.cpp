@@ -1,9 +1,11 @@
 // PersonFinder: search plan, identities, user choice. Most tests drive it with a fake detector that
 // sees a scripted world and, like the real one, misses people that are too small in its input; the
 // last test runs the real detector on rendered far people (scripts/detector_render.py output).
+#include <chrono>
 #include <filesystem>
 #include <fstream>
 #include <map>
+#include <thread>
 
 #include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
@@ -337,6 +339,38 @@ TEST(PersonFinder, GesturingPolicyChoosesAndHandsOverByTheGestureGuess) {
   options.gesture_candidates = 3;
   options.gesture_handover = 0.4;
   EXPECT_NE(errorOf(options).find("gesture_handover"), std::string::npos);
+}
+
+// The search's record of the guess (urgr_bench's user_guess stage): whom it read and for how long, on
+// the search's own frame only; nothing when it had no choice to make.
+TEST(PersonFinder, TheSearchRecordsWhomTheGestureGuessReadAndForHowLong) {
+  FakeDetector fake({{{100, 100, 40, 100}, 0.6f}, {{400, 100, 40, 100}, 0.9f}, {{250, 100, 40, 100}, 0.7f}});
+  urgr::PersonFinderOptions options;
+  options.policy = urgr::UserPolicy::Gesturing;
+  options.tiles_per_frame = 0;
+  options.gesture_candidates = 2;
+  urgr::PersonFinder finder(wrap(fake), options);
+  finder.setGestureGuess([](const cv::Mat&, const std::vector<urgr::PersonDetection>& people) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(30));  // a guess that takes at least 30 ms
+    return std::vector<double>(people.size(), 0.9);
+  });
+  const urgr::FoundPeople found = finder.find(blankFrame());
+  EXPECT_EQ(found.people_guessed, 2) << "gesture_candidates of the three";
+  EXPECT_GE(found.guess_ms, 30.0);
+  EXPECT_LT(found.guess_ms, 30000.0) << "milliseconds, not microseconds";
+  EXPECT_EQ(urgr::predictFound(found, 0, true).people_guessed, 2) << "frames_ahead 0 is the search's own frame";
+  const urgr::FoundPeople later = urgr::predictFound(found, 1, true);
+  EXPECT_EQ(later.people_guessed, 0) << "no guess ran on a predicted frame";
+  EXPECT_EQ(later.guess_ms, 0.0);
+
+  FakeDetector alone({{{100, 100, 40, 100}, 0.6f}});
+  urgr::PersonFinder single(wrap(alone), options);
+  single.setGestureGuess([](const cv::Mat&, const std::vector<urgr::PersonDetection>& people) {
+    return std::vector<double>(people.size(), 0.9);
+  });
+  const urgr::FoundPeople one = single.find(blankFrame());
+  EXPECT_EQ(one.people_guessed, 0) << "one person: the guess did not run";
+  EXPECT_EQ(one.guess_ms, 0.0);
 }
 
 TEST(PersonFinder, UserGoneLongerThanMaxMissedHandsOverToTheNextPerson) {

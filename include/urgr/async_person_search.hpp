@@ -39,7 +39,9 @@ class AsyncPersonSearch {
   struct Stats {
     std::uint64_t offered = 0, searched = 0, failed = 0;  // searched includes the failed ones
     std::vector<double> search_ms;                        // the latest searches' durations (at most
-  };                                                      // kKeptDurations: a node runs for days)
+                                                          // kKeptDurations: a node runs for days)
+    std::vector<double> guess_ms;  // beside search_ms: each search's gesture guess (user_policy
+  };                               // gesturing; part of its duration), 0 where the guess did not run
   static constexpr std::size_t kKeptDurations = 4096;
 
   /// Starts the search thread. Throws urgr::Error when `search` is empty.

@@ -102,11 +102,16 @@ struct FoundPeople {
   std::vector<cv::Rect> regions;       // the regions searched on this frame (for overlays and tests)
   cv::Size frame;                      // size of the frame searched
   int frames_since_search = 0;         // 0: searched on this frame; n: predictFound() n frames on
+  // user_policy gesturing: how many people the gesture guess read on this search, and its wall time
+  // (part of the search's; 0 and 0 when it did not run)
+  int people_guessed = 0;
+  double guess_ms = 0;
 };
 
 /// The people of `searched` (a find() result) on the frame `frames_ahead` frames later, without a
 /// detector pass: every box moved by its track's velocity times `frames_ahead` (`follow_motion`
-/// false: left where it was found); no regions, no passes. A person whose box would leave the frame
+/// false: left where it was found); no regions, no passes, and the gesture guess's record only at
+/// frames_ahead 0 (the search's own frame). A person whose box would leave the frame
 /// is dropped (the user too: then there is no user, `user_id` stays).
 FoundPeople predictFound(const FoundPeople& searched, int frames_ahead, bool follow_motion);
 
@@ -166,8 +171,9 @@ class PersonFinder {
   cv::Rect2f predicted(const Track& track) const;
   /// UserPolicy::Gesturing on a search with several people: chooses a user when none is tracked, or
   /// hands over from a tracked user who reads NONE (options' gesture_handover).
+  /// Records in `out` whom the guess read and how long it took.
   void chooseByGesture(const cv::Mat& bgr, const std::vector<PersonDetection>& people, const std::vector<int>& id_of,
-                       const std::vector<bool>& may_lead, bool user_alive);
+                       const std::vector<bool>& may_lead, bool user_alive, FoundPeople& out);
 
   SizedDetectFn detect_;
   GestureGuess guess_;

@@ -72,7 +72,9 @@ struct RecognizerConfig {
 struct StageMilliseconds {
   // crop: the crop rule (with the hand stage also the copy of the frame part the hand crop reads);
   // locate_hand: the hand locator and the hand crop rule; classify: GViT, or the hand classifier.
-  double detect = 0, crop = 0, enhance = 0, locate_hand = 0, classify = 0, total = 0;
+  // user_guess: user_policy gesturing's gesture guess on the people of this frame's search (part of
+  // the search: of detect, or of the asynchronous search's own time); 0 when it did not run.
+  double detect = 0, crop = 0, enhance = 0, locate_hand = 0, classify = 0, total = 0, user_guess = 0;
 };
 
 struct Recognition {
@@ -87,6 +89,7 @@ struct Recognition {
   double search_age_ms = 0;              // asynchronous search: from that search's frame to this one
   bool search_stale = false;             // asynchronous search: no usable search (none yet, older than
                                          // max_age_s, failed, other frame size): no user on this frame
+  int people_guessed = 0;                // user_policy gesturing: people its guess read on this frame's search
 
   bool classified = false;               // a classifier ran on the user's crop (or hand crop)
   GestureScores scores;                  // meaningful when classified

@@ -97,8 +97,12 @@ void AsyncPersonSearch::work() {
     newest_ = std::move(result);
     ++stats_.searched;
     if (!newest_.ok()) ++stats_.failed;
-    if (stats_.search_ms.size() >= kKeptDurations) stats_.search_ms.erase(stats_.search_ms.begin());
+    if (stats_.search_ms.size() >= kKeptDurations) {
+      stats_.search_ms.erase(stats_.search_ms.begin());
+      stats_.guess_ms.erase(stats_.guess_ms.begin());
+    }
     stats_.search_ms.push_back(ms);
+    stats_.guess_ms.push_back(newest_.ok() && newest_.people.people_guessed > 0 ? newest_.people.guess_ms : 0.0);
     searching_ = false;
     changed_.notify_all();
   }

@@ -1,6 +1,7 @@
 #include "urgr/person_finder.hpp"
 
 #include <algorithm>
+#include <chrono>
 #include <cmath>
 #include <numeric>
 #include <sstream>
@@ -196,6 +197,10 @@ FoundPeople predictFound(const FoundPeople& searched, int frames_ahead, bool fol
   out.people_seen = searched.people_seen;
   out.frame = searched.frame;
   out.frames_since_search = searched.frames_since_search + frames_ahead;
+  if (out.frames_since_search == 0) {  // the search's own frame: its guess ran on it
+    out.people_guessed = searched.people_guessed;
+    out.guess_ms = searched.guess_ms;
+  }
   const cv::Rect2f whole(0, 0, static_cast<float>(searched.frame.width), static_cast<float>(searched.frame.height));
   const float steps = follow_motion ? static_cast<float>(frames_ahead) : 0.0f;
   for (std::size_t p = 0; p < searched.persons.size(); ++p) {
@@ -211,7 +216,7 @@ FoundPeople predictFound(const FoundPeople& searched, int frames_ahead, bool fol
 
 void PersonFinder::chooseByGesture(const cv::Mat& bgr, const std::vector<PersonDetection>& people,
                                    const std::vector<int>& id_of, const std::vector<bool>& may_lead,
-                                   bool user_alive) {
+                                   bool user_alive, FoundPeople& out) {
   if (!guess_) throw Error("person finder: user_policy gesturing needs a gesture guess (setGestureGuess)");
   // Who is read: the tracked user when seen on this frame, then the others best score first; only
   // those who may become the user (user_start_score).
@@ -233,7 +238,10 @@ void PersonFinder::chooseByGesture(const cv::Mat& bgr, const std::vector<PersonD
   order.resize(std::min(order.size(), static_cast<std::size_t>(options_.gesture_candidates)));
   std::vector<PersonDetection> read;
   for (std::size_t d : order) read.push_back(people[d]);
+  const auto guess_start = std::chrono::steady_clock::now();
   const std::vector<double> gesturing = guess_(bgr, read);
+  out.guess_ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - guess_start).count();
+  out.people_guessed = static_cast<int>(read.size());
   if (gesturing.size() != read.size()) {
     throw Error("person finder: the gesture guess gave " + std::to_string(gesturing.size()) + " values for " +
                 std::to_string(read.size()) + " people");
@@ -369,7 +377,7 @@ FoundPeople PersonFinder::find(const cv::Mat& bgr, int frames_since_last_find) {
                                            box.height >= options_.user_min_height_ratio * box.width);
   }
   if (options_.policy == UserPolicy::Gesturing && people.size() > 1) {
-    chooseByGesture(bgr, people, id_of, may_lead, user_alive);
+    chooseByGesture(bgr, people, id_of, may_lead, user_alive, out);
   } else if (!user_alive) {
     user_id_ = -1;
     double best = -1;

@@ -271,6 +271,10 @@ Recognizer::Located Recognizer::locateFound(const cv::Mat& bgr, const CameraIntr
   result.people_seen = people.people_seen;
   result.search_regions = people.regions;
   result.search_age_frames = people.frames_since_search;
+  if (people.frames_since_search == 0) {
+    result.people_guessed = people.people_guessed;
+    result.ms.user_guess = people.guess_ms;
+  }
 
   if (result.user_found()) {
     const cv::Rect2f& box = result.persons[static_cast<std::size_t>(result.user)].box;

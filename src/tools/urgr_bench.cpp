@@ -233,7 +233,7 @@ int main(int argc, char** argv) {
     };
     std::map<double, Score> recall;  // by labelled distance
     std::string first_error;
-    int stale_frames = 0, frames_with_user = 0;
+    int stale_frames = 0, frames_with_user = 0, people_guessed = 0;
     std::mutex results_mutex;  // the pipelined recognizer delivers on its worker thread
     auto record = [&](int n, const urgr::Recognition& r, double latency) {
       std::lock_guard<std::mutex> lock(results_mutex);
@@ -249,6 +249,11 @@ int main(int argc, char** argv) {
       // search: the frames the person search ran on, in the frame's own path (the asynchronous
       // search's own durations are added after the run); box_age: how old the user's box is.
       if (r.search_age_frames == 0 && !r.search_stale) ms["search"].push_back(r.ms.detect);
+      // user_guess: user_policy gesturing's gesture guess, on the searches where it read people.
+      if (r.search_age_frames == 0 && !r.search_stale && r.people_guessed > 0) {
+        ms["user_guess"].push_back(r.ms.user_guess);
+        people_guessed += r.people_guessed;
+      }
       if (r.user_found() && config.search.asynchronous) ms["box_age"].push_back(r.search_age_ms);
       stale_frames += r.search_stale;
       frames_with_user += r.user_found();
@@ -334,6 +339,11 @@ int main(int argc, char** argv) {
       ms["search"].assign(stats.search_ms.begin() + static_cast<std::ptrdiff_t>(std::min(searches_before, stats.search_ms.size())),
                           stats.search_ms.end());
       searches = ms["search"].size();
+      // The asynchronous search's guesses ran on its own thread: its record has them, not the frames'.
+      ms["user_guess"].clear();
+      for (std::size_t i = std::min(searches_before, stats.guess_ms.size()); i < stats.guess_ms.size(); ++i) {
+        if (stats.guess_ms[i] > 0) ms["user_guess"].push_back(stats.guess_ms[i]);
+      }
     }
 
     json out;
@@ -358,12 +368,15 @@ int main(int argc, char** argv) {
                      {"searches", searches},
                      {"searches_per_s", searches / wall},
                      {"frames_with_user", frames_with_user},
+                     // people the gesture guess read (user_policy gesturing), over the frames' own
+                     // searches; null for the asynchronous search, whose guesses the frames do not see
+                     {"people_guessed", config.search.asynchronous ? json(nullptr) : json(people_guessed)},
                      {"stale_frames", stale_frames}};
-    std::printf("%-8s %9s %9s %9s %7s\n", "stage", "median_ms", "p95_ms", "mean_ms", "count");
-    for (const char* stage : {"decode", "detect", "search", "crop", "hqnet", "gvit", "hand_loc", "hand_cls", "total",
-                              "latency", "box_age"}) {
+    std::printf("%-10s %9s %9s %9s %7s\n", "stage", "median_ms", "p95_ms", "mean_ms", "count");
+    for (const char* stage : {"decode", "detect", "search", "user_guess", "crop", "hqnet", "gvit", "hand_loc", "hand_cls",
+                              "total", "latency", "box_age"}) {
       const Stats s = summarise(ms[stage]);
-      std::printf("%-8s %9.2f %9.2f %9.2f %7zu\n", stage, s.median, s.p95, s.mean, ms[stage].size());
+      std::printf("%-10s %9.2f %9.2f %9.2f %7zu\n", stage, s.median, s.p95, s.mean, ms[stage].size());
       out["stages"][stage] = {{"median_ms", s.median}, {"p95_ms", s.p95}, {"mean_ms", s.mean}, {"count", ms[stage].size()}};
     }
     out["fps"] = frames_wanted / wall;
