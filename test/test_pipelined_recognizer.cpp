@@ -11,6 +11,7 @@
 #include <gtest/gtest.h>
 #include <opencv2/imgcodecs.hpp>
 
+#include "urgr/async_person_search.hpp"
 #include "urgr/error.hpp"
 #include "urgr/person_detector.hpp"
 #include "urgr/person_finder.hpp"
@@ -210,6 +211,28 @@ TEST(PipelinedRecognizer, TheTwoStagesRunAtTheSameTime) {
   EXPECT_EQ(delivered.load(), 4);
   EXPECT_TRUE(locate_saw_nets) << "frame 1 was located while frame 0's nets never ran beside it";
   EXPECT_TRUE(nets_saw_locate) << "frame 0's nets ran while frame 1 was never located beside them";
+}
+
+// The search thread's record, which urgr_bench reads for --async: a duration per search and beside it
+// that search's gesture-guess time, 0 where no guess ran or the search failed.
+TEST(AsyncPersonSearch, KeepsEachSearchsGuessTimeBesideItsDuration) {
+  int calls = 0;
+  urgr::AsyncPersonSearch search([&](const cv::Mat&, int) {
+    ++calls;
+    if (calls == 3) throw urgr::Error("detector fault");
+    urgr::FoundPeople found;
+    if (calls % 2 == 0) {  // the 2nd and 4th searches read people with the guess
+      found.people_guessed = 2;
+      found.guess_ms = 1.5 * calls;
+    }
+    return found;
+  });
+  const cv::Mat frame(48, 64, CV_8UC3, cv::Scalar::all(0));
+  for (std::uint64_t n = 1; n <= 4; ++n) search.searchAndWait(frame, n, urgr::AsyncPersonSearch::Clock::now());
+  const urgr::AsyncPersonSearch::Stats stats = search.stats();
+  ASSERT_EQ(stats.search_ms.size(), 4u);
+  EXPECT_EQ(stats.guess_ms, (std::vector<double>{0.0, 3.0, 0.0, 6.0}));
+  EXPECT_EQ(stats.failed, 1u);
 }
 
 TEST(PersonFinderWindowInput, TheTrackedWindowPassRunsAtTheWindowInputSize) {
