@@ -102,7 +102,7 @@ void AsyncPersonSearch::work() {
       stats_.guess_ms.erase(stats_.guess_ms.begin());
     }
     stats_.search_ms.push_back(ms);
-    stats_.guess_ms.push_back(newest_.ok() && newest_.people.people_guessed > 0 ? newest_.people.guess_ms : 0.0);
+    stats_.guess_ms.push_back(newest_.people.guess_ms);  // 0 without a guess; a failed search has no people
     searching_ = false;
     changed_.notify_all();
   }

@@ -249,8 +249,9 @@ int main(int argc, char** argv) {
       // search: the frames the person search ran on, in the frame's own path (the asynchronous
       // search's own durations are added after the run); box_age: how old the user's box is.
       if (r.search_age_frames == 0 && !r.search_stale) ms["search"].push_back(r.ms.detect);
-      // user_guess: user_policy gesturing's gesture guess, on the searches where it read people.
-      if (r.search_age_frames == 0 && !r.search_stale && r.people_guessed > 0) {
+      // user_guess: user_policy gesturing's gesture guess, on the searches where it read people (only a
+      // frame's own search carries it).
+      if (r.people_guessed > 0) {
         ms["user_guess"].push_back(r.ms.user_guess);
         people_guessed += r.people_guessed;
       }
