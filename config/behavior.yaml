@@ -14,6 +14,8 @@ recognition:
   agreement_k: 4            # a gesture is stable when k of the last n frames agree (k > n/2)
   agreement_n: 5
   release_frames: 3         # frames without a gesture before it can trigger again
+  require_onset: false      # true: a gesture acts for a user only once they were read without it
+                            # (never on one read from the first look; docs/PARAMETERS.md)
 
 posture:
   lie_down_time_s: 2.0      # mode 5 (stand down) streamed this long before the robot counts as lying

@@ -15,6 +15,9 @@ string gesture_name           # "none", "pointing", "thumbs_down", "thumbs_up", 
 float32 confidence            # probability of `gesture`, 0..1 (0 when no classifier ran)
 float32[] probabilities       # per class, indexed by the constants above; empty when no classifier ran
 bool user_found               # false: no person detected, the other user_* fields are meaningless
+int32 user_id                 # the user's identity while the recognizer tracks them: 0, 1, 2, ... in order of
+                              # first sighting; someone lost for longer than the tracker's max_missed frames
+                              # comes back under a new one; -1 when user_found is false
 sensor_msgs/RegionOfInterest user_roi   # the user's person box, in the source image's pixels
 float32 detection_score       # the detector's score of the user's box
 string arm                    # gesturing arm in the user's own terms: "left", "right", or "" unknown

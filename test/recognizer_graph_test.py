@@ -119,6 +119,7 @@ class RecognizerGraphTest(unittest.TestCase):
         for g in self.received:
             self.assertEqual(g.header.frame_id, "test_camera")
             self.assertTrue(g.user_found)
+            self.assertEqual(g.user_id, 0, "no detector: the whole frame is the one user, on every frame")
             self.assertEqual(len(g.probabilities), 6)
             self.assertAlmostEqual(sum(g.probabilities), 1.0, places=4)
             self.assertEqual(g.gesture, int(np.argmax(g.probabilities)))

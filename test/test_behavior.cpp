@@ -132,6 +132,63 @@ TEST(GestureFilter, FlickerNeverTriggers) {
   }
 }
 
+// The onset rule: a gesture acts for a user only once that user was read without it (release_frames
+// of their frames whose top class was another), whatever was read before they appeared.
+RecognitionParams onsetParams() {
+  RecognitionParams p;  // k = 4 of n = 5, release_frames = 3
+  p.require_onset = true;
+  return p;
+}
+
+// Triggers of a gesture other than NONE (the ones that can move the robot).
+int triggersOf(GestureFilter& filter, int frames, Gesture gesture, int user, double confidence = 0.9) {
+  int triggers = 0;
+  for (int i = 0; i < frames; ++i) {
+    const auto fired = filter.push(gesture, confidence, user);
+    triggers += fired && *fired != Gesture::None;
+  }
+  return triggers;
+}
+
+TEST(GestureFilter, WithRequireOnsetAGestureReadFromTheFirstLookNeverActs) {
+  GestureFilter onset(onsetParams());
+  EXPECT_EQ(triggersOf(onset, 100, Gesture::Beckoning, 0), 0) << "a still object read as beckoning";
+  GestureFilter plain(RecognitionParams{});
+  EXPECT_EQ(triggersOf(plain, 100, Gesture::Beckoning, 0), 1) << "the rule is off by default";
+}
+
+TEST(GestureFilter, WithRequireOnsetAGestureActsOnceItsUserWasReadWithoutIt) {
+  GestureFilter filter(onsetParams());
+  EXPECT_EQ(triggersOf(filter, 2, Gesture::None, 0), 0);
+  EXPECT_EQ(triggersOf(filter, 10, Gesture::Stop, 0), 0) << "two frames without it are not an onset";
+  EXPECT_EQ(triggersOf(filter, 3, Gesture::None, 0), 0);
+  EXPECT_EQ(triggersOf(filter, 10, Gesture::Stop, 0), 1) << "three are";
+  GestureFilter other(onsetParams());
+  EXPECT_EQ(triggersOf(other, 3, Gesture::Pointing, 0), 0);
+  EXPECT_EQ(triggersOf(other, 10, Gesture::Stop, 0), 1) << "another gesture before it is an onset too";
+}
+
+TEST(GestureFilter, WithRequireOnsetAWeakReadOfTheGestureIsNotAReadWithoutIt) {
+  GestureFilter filter(onsetParams());
+  EXPECT_EQ(triggersOf(filter, 5, Gesture::Beckoning, 0, 0.5), 0) << "top class, under the threshold";
+  EXPECT_EQ(triggersOf(filter, 10, Gesture::Beckoning, 0), 0) << "the weak frames showed it all along";
+}
+
+TEST(GestureFilter, WithRequireOnsetFramesWithoutAUserAreNoOnsetAndANewUserStartsAgain) {
+  GestureFilter filter(onsetParams());
+  EXPECT_EQ(triggersOf(filter, 5, Gesture::None, kNoUserRead), 0) << "nobody read: no onset for anyone";
+  EXPECT_EQ(triggersOf(filter, 10, Gesture::ThumbsUp, 0), 0);
+  EXPECT_EQ(triggersOf(filter, 3, Gesture::None, 0), 0);
+  EXPECT_EQ(triggersOf(filter, 4, Gesture::None, 1), 0) << "user 1 seen without a gesture...";
+  EXPECT_EQ(triggersOf(filter, 10, Gesture::ThumbsUp, 2), 0) << "...is not user 2";
+  EXPECT_EQ(triggersOf(filter, 5, Gesture::None, kNoUserRead), 0);
+  EXPECT_EQ(triggersOf(filter, 10, Gesture::ThumbsUp, 2), 0) << "user 2 lost and found still holds it";
+  EXPECT_EQ(triggersOf(filter, 3, Gesture::None, 2), 0);
+  EXPECT_EQ(triggersOf(filter, 10, Gesture::ThumbsUp, 2), 1);
+  filter.reset();
+  EXPECT_EQ(triggersOf(filter, 10, Gesture::Stop, 2), 0) << "reset forgets the onsets too";
+}
+
 // ---------------------------------------------------------------------------- BehaviorStateMachine
 
 TEST(Behavior, StartsDisabledAndIgnoresGestures) {
@@ -154,6 +211,22 @@ TEST(Behavior, EnableThenStableGestureActs) {
   const Go1Command c = d.hold(obs(Gesture::Beckoning, 0.95, "", 10.0, 0.0), 0.5);
   EXPECT_EQ(d.machine.stateName(), "approach");
   EXPECT_EQ(c.mode, Go1Mode::Walk);
+  EXPECT_GT(c.vx, 0.2);
+}
+
+TEST(Behavior, WithRequireOnsetAGestureHeldFromTheFirstLookNeverMoves) {
+  BehaviorConfig config = Driver::enabledConfig();
+  config.recognition.require_onset = true;
+  Driver d(config);
+  GestureObservation beckoning = obs(Gesture::Beckoning, 0.95, "", 10.0, 0.0);
+  beckoning.user_id = 4;
+  d.hold(beckoning, 2.0);
+  EXPECT_EQ(d.max_abs_velocity, 0.0) << "never seen to begin";
+  GestureObservation none = obs(Gesture::None, 0.95, "", 10.0, 0.0);
+  none.user_id = 4;
+  d.hold(none, 0.2);
+  const Go1Command c = d.hold(beckoning, 0.5);
+  EXPECT_EQ(d.machine.stateName(), "approach");
   EXPECT_GT(c.vx, 0.2);
 }
 

@@ -42,6 +42,7 @@ TEST(BehaviorConfig, ShippedFileIsTheDefaults) {
   EXPECT_EQ(shipped.recognition.agreement_k, defaults.recognition.agreement_k);
   EXPECT_EQ(shipped.recognition.agreement_n, defaults.recognition.agreement_n);
   EXPECT_EQ(shipped.recognition.confidence_threshold, defaults.recognition.confidence_threshold);
+  EXPECT_EQ(shipped.recognition.require_onset, defaults.recognition.require_onset);
   for (Gesture g : kAllGestures) {
     EXPECT_EQ(shipped.response(g).kind, defaults.response(g).kind) << gestureName(g);
   }
@@ -66,7 +67,7 @@ TEST(BehaviorConfig, OverridesAndRemapping) {
   const BehaviorConfig c = parseBehaviorConfig(R"(
 rate_hz: 100
 start_enabled: true
-recognition: {agreement_k: 6, agreement_n: 8}
+recognition: {agreement_k: 6, agreement_n: 8, require_onset: true}
 gestures:
   pointing: {speed_mps: 0.5, unknown_arm: ignore}
   thumbs_up: {behavior: approach, standoff_m: 4}
@@ -74,6 +75,8 @@ gestures:
   EXPECT_DOUBLE_EQ(c.rate_hz, 100.0);
   EXPECT_TRUE(c.start_enabled);
   EXPECT_EQ(c.recognition.agreement_k, 6);
+  EXPECT_TRUE(c.recognition.require_onset);
+  EXPECT_FALSE(parseBehaviorConfig("", "empty.yaml").recognition.require_onset) << "off unless asked";
   EXPECT_DOUBLE_EQ(c.response(Gesture::Pointing).side_step.speed_mps, 0.5);
   EXPECT_DOUBLE_EQ(c.response(Gesture::Pointing).side_step.duration_s, 2.0);
   EXPECT_EQ(c.response(Gesture::Pointing).side_step.unknown_arm, UnknownArmSide::Ignore);
@@ -124,6 +127,7 @@ TEST(BehaviorConfig, NotANumber) {
   expectError("gesture_timeout_s: .nan", {"gesture_timeout_s"});
   expectError("recognition: {agreement_k: 2.5}", {"recognition.agreement_k", "2.5"});
   expectError("start_enabled: maybe", {"start_enabled", "maybe"});
+  expectError("recognition: {require_onset: 2}", {"recognition.require_onset", "2"});
 }
 
 TEST(BehaviorConfig, AgreementMustBeAStrictMajority) {

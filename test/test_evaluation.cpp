@@ -256,7 +256,9 @@ TEST(Evaluation, UserIdentityCountsTheLabelledPersonAndOthers) {
     f.user_box = user;
     return f;
   };
-  e.add(with(frame(Gesture::Stop, Gesture::Stop, 10), cv::Rect2d(102, 98, 20, 62)));          // the user
+  auto identified = with(frame(Gesture::Stop, Gesture::Stop, 10), cv::Rect2d(102, 98, 20, 62));  // the user,
+  identified.user_id = 7;                                                                          // tracked as 7
+  e.add(identified);
   e.add(with(frame(Gesture::Stop, Gesture::ThumbsUp, 10), cv::Rect2d(101, 100, 20, 60)));     // the user, misread
   e.add(with(frame(Gesture::None, Gesture::None, 10), cv::Rect2d(300, 90, 30, 90)));          // a bystander, right
   auto passed = with(frame(Gesture::Stop, Gesture::None, 10), cv::Rect2d(110, 100, 20, 60));  // IoU 1/3: another,
@@ -294,9 +296,10 @@ TEST(Evaluation, UserIdentityCountsTheLabelledPersonAndOthers) {
   EXPECT_NE(md.find("another person in 2 (1 of them scored right all the same; in 1 the labelled person was found"),
             std::string::npos) << md;
   const std::string frames = readFile(folder / "frames.csv");
-  EXPECT_NE(frames.find(",user_box_iou\n"), std::string::npos) << frames;
-  EXPECT_NE(frames.find(",0\n"), std::string::npos) << "the bystander's IoU: " << frames;
-  EXPECT_NE(frames.find(",0.333333\n"), std::string::npos) << frames;
+  EXPECT_NE(frames.find(",user_box_iou,user_id\n"), std::string::npos) << frames;
+  EXPECT_NE(frames.find(",7\n"), std::string::npos) << "the tracked user's identity: " << frames;
+  EXPECT_NE(frames.find(",0,\n"), std::string::npos) << "the bystander's IoU, no identity: " << frames;
+  EXPECT_NE(frames.find(",0.333333,\n"), std::string::npos) << frames;
   fs::remove_all(folder);
 }
 
@@ -365,6 +368,31 @@ TEST(BehaviorReplay, AnotherGestureIsWrongAndUnsureOrDroppedFramesNeverTrigger) 
   EXPECT_EQ(r.on_none, 0);
   EXPECT_EQ(r.gesture_spans, 2);
   EXPECT_EQ(r.spans_with_right_trigger, 0);
+}
+
+// The onset rule replayed with the users' identities: the false read from the first look and the
+// gesture of a user who appears making it do not act; a gesture its user was seen to begin does.
+TEST(BehaviorReplay, WithRequireOnsetOnlyGesturesSeenToBeginAct) {
+  std::vector<urgr::FrameOutcome> frames;
+  const auto as = [&frames](int user, int count, Gesture truth, Gesture predicted) {
+    appendFrames(frames, count, truth, predicted, 0.95);
+    for (auto it = frames.end() - count; it != frames.end(); ++it) it->user_id = user;
+  };
+  as(0, 6, Gesture::None, Gesture::ThumbsUp);  // a still object read as thumbs-up from the first look
+  as(0, 4, Gesture::None, Gesture::None);
+  as(0, 6, Gesture::Stop, Gesture::Stop);      // begun: acts either way
+  as(1, 6, Gesture::Beckoning, Gesture::Beckoning);  // someone new, already beckoning
+  urgr::RecognitionParams onset;
+  onset.require_onset = true;
+  const urgr::BehaviorReplay plain = urgr::replayBehavior(frames, urgr::RecognitionParams{});
+  EXPECT_EQ(plain.triggers, 3);
+  EXPECT_EQ(plain.on_none, 1);
+  const urgr::BehaviorReplay r = urgr::replayBehavior(frames, onset);
+  EXPECT_EQ(r.triggers, 1);
+  EXPECT_EQ(r.right, 1);
+  EXPECT_EQ(r.on_none, 0);
+  EXPECT_EQ(r.triggered[id(Gesture::Stop)][id(Gesture::Stop)], 1);
+  EXPECT_EQ(r.spans_with_right_trigger, 1) << "of 2 spans";
 }
 
 TEST(BehaviorReplay, AnAnswerThatLandsJustAfterItsGestureEndedIsLateNotFalse) {

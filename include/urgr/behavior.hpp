@@ -4,6 +4,7 @@
 // Safety rules it enforces (issue 6):
 // - only confident, stable gestures act: confidence >= threshold, k of the last n frames agree, and a
 //   gesture must be released (absent for release_frames frames) before it can trigger again;
+//   with recognition.require_onset, a gesture acts for a user only once they were read without it;
 // - no observation for gesture_timeout_s: velocity zero, stand, history forgotten (so that after the
 //   recognizer comes back nothing moves until a new stable gesture);
 // - a gesture whose stamp is older than max_gesture_age_s or ahead of ROS time by more than
@@ -41,6 +42,10 @@
 
 namespace urgr {
 
+/// GestureObservation::user_id and GestureFilter::push's `user_id` of a frame on which no user was read
+/// (nobody found, or no classifier ran).
+constexpr int kNoUserRead = -1;
+
 /// One recognizer result, as the behaviour layer needs it.
 struct GestureObservation {
   Gesture gesture = Gesture::None;
@@ -48,6 +53,7 @@ struct GestureObservation {
   std::string arm;  // "left", "right" (the user's own), or "" when unknown
   double distance_m = std::numeric_limits<double>::quiet_NaN();   // NaN when unknown
   double bearing_rad = std::numeric_limits<double>::quiet_NaN();  // NaN when unknown
+  int user_id = kNoUserRead;  // the user's identity (GestureStamped.user_id) when a classifier read them
 };
 
 /// k-of-n agreement with release hysteresis over the stream of recognized gestures.
@@ -56,8 +62,11 @@ class GestureFilter {
   explicit GestureFilter(const RecognitionParams& params);
 
   /// Adds one frame. Returns the gesture that triggers on this frame: it just became stable (k of the
-  /// last n confident frames) and had been released since it last triggered.
-  std::optional<Gesture> push(Gesture gesture, double confidence);
+  /// last n confident frames) and had been released since it last triggered. `gesture` is the frame's
+  /// top class; `user_id` whom it was read on (kNoUserRead: nobody), which only require_onset reads:
+  /// then a gesture other than NONE triggers only once this user has been read with another top class
+  /// for release_frames frames; until then it does not act (and stays armed).
+  std::optional<Gesture> push(Gesture gesture, double confidence, int user_id = kNoUserRead);
 
   /// The gesture that k of the last n frames agree on, if any (whether or not it may trigger).
   std::optional<Gesture> stable() const;
@@ -65,13 +74,18 @@ class GestureFilter {
   /// How many of the last n frames confidently show `gesture`.
   int votes(Gesture gesture) const;
 
-  /// Forgets all frames and re-arms every gesture.
+  /// Forgets all frames and re-arms every gesture; with require_onset, also whom it saw begin what.
   void reset();
 
  private:
   RecognitionParams params_;
   std::deque<std::optional<Gesture>> history_;  // newest at the back; nullopt = not confident
   std::array<bool, kGestureCount> armed_{};
+  // require_onset: the user the onset counts are about, their read frames since each gesture was last
+  // their top class, and whether each gesture has been seen to begin (latched until another user).
+  int onset_user_ = kNoUserRead;
+  std::array<int, kGestureCount> reads_without_{};
+  std::array<bool, kGestureCount> begun_{};
 };
 
 /// One logged change of the behaviour (or a trigger that was refused, where from == to).

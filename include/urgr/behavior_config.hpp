@@ -60,6 +60,12 @@ struct RecognitionParams {
   int agreement_k = 4;                // a gesture is stable when k of the last n frames agree
   int agreement_n = 5;
   int release_frames = 3;             // frames without the gesture before it can trigger again
+  // A gesture acts for a user only once that user has been read without it (another top class, any
+  // confidence) for release_frames of their frames: the robot acts on a gesture it saw begin, never on
+  // one read from the first look at someone. A still object taken for a person and read as a gesture
+  // frame after frame then never acts (models/README.md, 'An onset rule'); the cost is a gesture whose
+  // user the tracker lost and found again as someone new while they made it. Off by default.
+  bool require_onset = false;
 };
 
 struct RobotParams {

@@ -29,6 +29,9 @@ GestureFilter::GestureFilter(const RecognitionParams& params) : params_(params) 
 void GestureFilter::reset() {
   history_.clear();
   armed_.fill(true);
+  onset_user_ = kNoUserRead;
+  reads_without_.fill(0);
+  begun_.fill(false);
 }
 
 int GestureFilter::votes(Gesture gesture) const {
@@ -45,7 +48,20 @@ std::optional<Gesture> GestureFilter::stable() const {
   return std::nullopt;
 }
 
-std::optional<Gesture> GestureFilter::push(Gesture gesture, double confidence) {
+std::optional<Gesture> GestureFilter::push(Gesture gesture, double confidence, int user_id) {
+  if (params_.require_onset && user_id != kNoUserRead) {
+    if (user_id != onset_user_) {  // someone new (or the tracker's new identity for someone it lost)
+      onset_user_ = user_id;
+      reads_without_.fill(0);
+      begun_.fill(false);
+    }
+    // Top class, whatever its confidence: a gesture read weakly is still not read *without* it.
+    for (Gesture g : kAllGestures) {
+      const auto i = static_cast<std::size_t>(gestureId(g));
+      reads_without_[i] = g == gesture ? 0 : std::min(reads_without_[i] + 1, params_.release_frames);
+      if (reads_without_[i] >= params_.release_frames) begun_[i] = true;
+    }
+  }
   const bool confident = std::isfinite(confidence) && confidence >= params_.confidence_threshold;
   history_.push_back(confident ? std::optional<Gesture>(gesture) : std::nullopt);
   const std::size_t capacity =
@@ -65,9 +81,10 @@ std::optional<Gesture> GestureFilter::push(Gesture gesture, double confidence) {
 
   const auto now_stable = stable();
   if (!now_stable) return std::nullopt;
-  auto& armed = armed_[static_cast<std::size_t>(gestureId(*now_stable))];
-  if (!armed) return std::nullopt;
-  armed = false;
+  const auto i = static_cast<std::size_t>(gestureId(*now_stable));
+  if (!armed_[i]) return std::nullopt;
+  if (params_.require_onset && *now_stable != Gesture::None && !begun_[i]) return std::nullopt;
+  armed_[i] = false;
   return now_stable;
 }
 
@@ -206,7 +223,7 @@ void BehaviorStateMachine::observe(const GestureObservation& observation, double
   while (recent_pointing_arms_.size() > static_cast<std::size_t>(config_.recognition.agreement_n)) {
     recent_pointing_arms_.pop_front();
   }
-  if (const auto triggered = filter_.push(observation.gesture, confidence)) {
+  if (const auto triggered = filter_.push(observation.gesture, confidence, observation.user_id)) {
     trigger(*triggered, observation, now);
   }
 }

@@ -301,11 +301,13 @@ BehaviorConfig parseBehaviorConfig(std::string_view yaml_text, const std::string
     if (const YAML::Node node = root["recognition"]) {
       reader.requireMap(node, "recognition");
       reader.rejectUnknownKeys(node, "recognition",
-                               {"confidence_threshold", "agreement_k", "agreement_n", "release_frames"});
+                               {"confidence_threshold", "agreement_k", "agreement_n", "release_frames",
+                                "require_onset"});
       reader.readDouble(node, "recognition", "confidence_threshold", config.recognition.confidence_threshold);
       reader.readInt(node, "recognition", "agreement_k", config.recognition.agreement_k);
       reader.readInt(node, "recognition", "agreement_n", config.recognition.agreement_n);
       reader.readInt(node, "recognition", "release_frames", config.recognition.release_frames);
+      reader.readBool(node, "recognition", "require_onset", config.recognition.require_onset);
     }
     if (const YAML::Node node = root["posture"]) {
       reader.requireMap(node, "posture");

@@ -361,7 +361,7 @@ void writeReport(const std::string& folder, const Evaluation& evaluation, const 
   std::ostringstream frames;
   frames << "id,true_gesture,predicted_gesture,correct,confidence,true_distance_m,estimated_distance_m,arm,"
             "dropped,user_found,classified,enhanced,detect_ms,crop_ms,enhance_ms,classify_ms,total_ms,convert_ms,"
-            "user_box_iou\n";
+            "user_box_iou,user_id\n";
   const auto stage = [](const FrameOutcome& f, const char* name) {
     const auto it = f.stage_ms.find(name);
     return it == f.stage_ms.end() ? std::string() : formatNumber(it->second);
@@ -375,7 +375,8 @@ void writeReport(const std::string& folder, const Evaluation& evaluation, const 
            << f.dropped << "," << f.user_found << "," << f.classified << "," << f.enhanced << ","
            << stage(f, "detect") << "," << stage(f, "crop") << "," << stage(f, "enhance") << ","
            << stage(f, "classify") << "," << stage(f, "total") << "," << stage(f, "convert") << ","
-           << (f.true_box && f.user_box ? formatNumber(boxIou(*f.true_box, *f.user_box)) : std::string()) << "\n";
+           << (f.true_box && f.user_box ? formatNumber(boxIou(*f.true_box, *f.user_box)) : std::string()) << ","
+           << (f.dropped || f.user_id < 0 ? std::string() : std::to_string(f.user_id)) << "\n";
   }
   write("frames.csv", frames.str());
 

@@ -254,8 +254,11 @@ Recognizer::Located Recognizer::locate(const cv::Mat& bgr, const CameraIntrinsic
 FoundPeople Recognizer::search(const cv::Mat& bgr, int frames_since_last_search) {
   if (finder_) return finder_->find(bgr, frames_since_last_search);
   FoundPeople whole_frame;
-  whole_frame.persons.push_back({-1, cv::Rect2f(0, 0, static_cast<float>(bgr.cols), static_cast<float>(bgr.rows)), 1.0f, 0, {0, 0}});
+  // One view, one user: the same identity on every frame.
+  whole_frame.persons.push_back({0, cv::Rect2f(0, 0, static_cast<float>(bgr.cols), static_cast<float>(bgr.rows)), 1.0f, 0, {0, 0}});
   whole_frame.user = 0;
+  whole_frame.user_id = 0;
+  whole_frame.people_seen = 1;
   whole_frame.frame = bgr.size();
   return whole_frame;
 }

@@ -153,6 +153,7 @@ class EvaluatorNode {
       return o;
     }
     o.user_found = result->user_found;
+    o.user_id = result->user_found ? result->user_id : -1;
     o.classified = !result->probabilities.empty();
     o.enhanced = result->enhanced;
     o.predicted = urgr::gestureFromId(result->gesture).value_or(urgr::Gesture::None);

@@ -169,6 +169,7 @@ double msSince(Clock::time_point start) {
 // dropped, as urgr_node drops it.
 void fillOutcome(const urgr::Recognition& r, urgr::FrameOutcome& outcome) {
   outcome.user_found = r.user_found();
+  outcome.user_id = r.user_found() ? r.user_id : -1;
   outcome.classified = r.classified;
   outcome.enhanced = r.enhanced;
   outcome.predicted = r.classified ? r.scores.gesture : urgr::Gesture::None;
@@ -756,6 +757,7 @@ int main(int argc, char** argv) {
           {"config", fs::absolute(o.behavior_config).string()},
           {"confidence_threshold", behavior->confidence_threshold}, {"agreement_k", behavior->agreement_k},
           {"agreement_n", behavior->agreement_n}, {"release_frames", behavior->release_frames},
+          {"require_onset", behavior->require_onset},
           {"frames", replay->frames}, {"triggers", replay->triggers}, {"right", replay->right},
           {"another_gesture", replay->wrong_gesture}, {"on_none", replay->on_none},
           {"gesture_spans", replay->gesture_spans}, {"spans_with_right_trigger", replay->spans_with_right_trigger},
