@@ -14,6 +14,7 @@
   still   a clip dataset for urgr_eval --sequence --behavior: each photo view on which `photos` found a
           box at or above --min-score, shown for --clip-frames frames with fresh sensor noise (Gaussian,
           --noise grey levels) and JPEG each frame, labelled NONE: does the robot act on a still scene?
+          --gap-frames N puts N blank frames after each view, so that no identity lasts from one to the next.
 
   /usr/bin/python3 scripts/detector_threshold_study.py recall --data DATA --split test --out DIR
   /usr/bin/python3 scripts/detector_threshold_study.py photos --urgr-image build-urgr/devel/lib/urgr/urgr_image --out DIR
@@ -169,20 +170,32 @@ def still(args):
     out = os.path.join(args.out, "still")
     os.makedirs(os.path.join(out, "frames"), exist_ok=True)
     rng = np.random.default_rng(args.seed)
+    gap_rng = np.random.default_rng(args.seed + 1)  # the views' noise is the same with or without gaps
     fx = 320.0 / np.tan(np.radians(65.0) / 2)  # urgr_eval's default camera, written out so nothing is assumed
+    frame = 0
     with open(os.path.join(out, "labels.jsonl"), "w") as labels:
+        def write(image, name, background, noise):
+            nonlocal frame
+            noisy = np.clip(image + noise.normal(0, args.noise, image.shape), 0, 255).astype(np.uint8)
+            cv2.imwrite(os.path.join(out, name), noisy, [cv2.IMWRITE_JPEG_QUALITY, 85])
+            labels.write(json.dumps({
+                "image": name, "gesture": "none", "arm": None, "distance_m": None, "person_box": None,
+                "frame": frame, "split": "test",
+                "camera": {"width": 640, "height": 480, "fx": round(fx, 4), "fy": round(fx, 4), "cx": 320.0, "cy": 240.0},
+                "background": background}) + "\n")
+            frame += 1
+
         for clip, path in enumerate(views):
             view = cv2.imread(path).astype(np.float32)
             for k in range(args.clip_frames):
-                noisy = np.clip(view + rng.normal(0, args.noise, view.shape), 0, 255).astype(np.uint8)
-                name = f"frames/clip{clip:03d}_{k:02d}.jpg"
-                cv2.imwrite(os.path.join(out, name), noisy, [cv2.IMWRITE_JPEG_QUALITY, 85])
-                labels.write(json.dumps({
-                    "image": name, "gesture": "none", "arm": None, "distance_m": None, "person_box": None,
-                    "frame": clip * args.clip_frames + k, "split": "test",
-                    "camera": {"width": 640, "height": 480, "fx": round(fx, 4), "fy": round(fx, 4), "cx": 320.0, "cy": 240.0},
-                    "background": "real photo without people: " + os.path.basename(path)}) + "\n")
-    print(f"{len(views)} still clips of {args.clip_frames} frames in {out}")
+                write(view, f"frames/clip{clip:03d}_{k:02d}.jpg", "real photo without people: " + os.path.basename(path),
+                      rng)
+            # A cut to a blank view (the photo's mean colour) ends every identity before the next view:
+            # without it a false box at the same place in two views is one tracked "person".
+            blank = np.full_like(view, view.reshape(-1, 3).mean(axis=0))
+            for k in range(args.gap_frames):
+                write(blank, f"frames/clip{clip:03d}_gap{k:02d}.jpg", "blank view between photos", gap_rng)
+    print(f"{len(views)} still clips of {args.clip_frames} frames (+ {args.gap_frames} blank) in {out}")
 
 
 def main():
@@ -202,6 +215,9 @@ def main():
     parser.add_argument("--seed", type=int, default=17, help="photos: where the views are cut; still: the noise")
     parser.add_argument("--min-score", type=float, default=0.35, help="still: views with a false box at least this")
     parser.add_argument("--clip-frames", type=int, default=20, help="still: frames per view")
+    parser.add_argument("--gap-frames", type=int, default=0,
+                        help="still: blank frames after each view (more than the tracker's max_missed, 8, "
+                             "make each view a new scene with new identities)")
     parser.add_argument("--noise", type=float, default=2.0, help="still: sensor noise, grey levels (std)")
     args = parser.parse_args()
     thresholds = sorted({float(t) for t in args.thresholds.split(",")}, reverse=True)

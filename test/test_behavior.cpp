@@ -176,12 +176,12 @@ TEST(GestureFilter, WithRequireOnsetAWeakReadOfTheGestureIsNotAReadWithoutIt) {
 
 TEST(GestureFilter, WithRequireOnsetFramesWithoutAUserAreNoOnsetAndANewUserStartsAgain) {
   GestureFilter filter(onsetParams());
-  EXPECT_EQ(triggersOf(filter, 5, Gesture::None, kNoUserRead), 0) << "nobody read: no onset for anyone";
+  EXPECT_EQ(triggersOf(filter, 5, Gesture::None, kNoUser), 0) << "nobody read: no onset for anyone";
   EXPECT_EQ(triggersOf(filter, 10, Gesture::ThumbsUp, 0), 0);
   EXPECT_EQ(triggersOf(filter, 3, Gesture::None, 0), 0);
   EXPECT_EQ(triggersOf(filter, 4, Gesture::None, 1), 0) << "user 1 seen without a gesture...";
   EXPECT_EQ(triggersOf(filter, 10, Gesture::ThumbsUp, 2), 0) << "...is not user 2";
-  EXPECT_EQ(triggersOf(filter, 5, Gesture::None, kNoUserRead), 0);
+  EXPECT_EQ(triggersOf(filter, 5, Gesture::None, kNoUser), 0);
   EXPECT_EQ(triggersOf(filter, 10, Gesture::ThumbsUp, 2), 0) << "user 2 lost and found still holds it";
   EXPECT_EQ(triggersOf(filter, 3, Gesture::None, 2), 0);
   EXPECT_EQ(triggersOf(filter, 10, Gesture::ThumbsUp, 2), 1);
@@ -292,6 +292,47 @@ TEST(Behavior, ApproachTurnsTowardTheUserAndStopsAtStandoff) {
   EXPECT_EQ(c.vx, 0.0);
   EXPECT_EQ(c.mode, Go1Mode::Idle);
   EXPECT_NE(d.machine.lastCause().find("standoff"), std::string::npos) << d.machine.lastCause();
+}
+
+GestureObservation of(int user_id, GestureObservation observation) {
+  observation.user_id = user_id;
+  return observation;
+}
+
+// The approach walks to the user who beckoned: when the recognizer's user becomes someone else (a
+// handover, or a bystander taken for the user after the user was lost), it stops instead of turning
+// toward them. Without identities (kNoUser, as every other test here) it follows whoever is the user.
+TEST(Behavior, AnApproachStopsWhenTheRecognizersUserBecomesSomeoneElse) {
+  Driver d;
+  Go1Command c = d.hold(of(1, obs(Gesture::Beckoning, 0.95, "", 10.0, 0.0)), 0.5);
+  ASSERT_EQ(d.machine.stateName(), "approach");
+  c = d.hold(of(1, obs(Gesture::None, 0.95, "", 9.0, 0.2)), 0.3);
+  EXPECT_EQ(d.machine.stateName(), "approach") << "the same user, moved";
+  EXPECT_GT(c.yaw_speed, 0.0);
+  c = d.hold(of(2, obs(Gesture::None, 0.95, "", 6.0, -0.6)), 0.3);
+  EXPECT_EQ(d.machine.stateName(), "standing");
+  EXPECT_EQ(c.vx, 0.0);
+  EXPECT_EQ(c.yaw_speed, 0.0) << "never a turn toward #2";
+  EXPECT_NE(d.machine.lastCause().find("now #2, not #1 who beckoned"), std::string::npos) << d.machine.lastCause();
+
+  Driver anonymous;
+  anonymous.hold(obs(Gesture::Beckoning, 0.95, "", 10.0, 0.0), 0.5);
+  anonymous.hold(of(2, obs(Gesture::None, 0.95, "", 6.0, -0.6)), 0.3);
+  EXPECT_EQ(anonymous.machine.stateName(), "approach") << "a beckoning without an identity binds to nobody";
+}
+
+TEST(Behavior, AnApproachWaitingForTheStandUpIsDroppedWhenTheUserBecomesSomeoneElse) {
+  Driver d;
+  d.hold(obs(Gesture::ThumbsDown), 0.3);
+  d.hold(obs(Gesture::None), d.machine.config().lie_down_time_s);
+  ASSERT_EQ(d.machine.stateName(), "lying");
+  while (d.machine.stateName() != "standing_up" && d.now < 10.0) {
+    d.hold(of(1, obs(Gesture::Beckoning, 0.95, "", 10.0, 0.0)), kTick);
+  }
+  ASSERT_EQ(d.machine.stateName(), "standing_up");
+  d.hold(of(3, obs(Gesture::None, 0.95, "", 7.0, 0.4)), d.machine.config().stand_up_time_s + 0.2);
+  EXPECT_EQ(d.machine.stateName(), "standing") << "the stand-up finishes; the approach is gone";
+  EXPECT_EQ(d.max_abs_velocity, 0.0);
 }
 
 // A beckoning from someone already within the standoff (e.g. a false person box filling the frame,

@@ -16,6 +16,8 @@
 // - every motion ends by itself (side step duration, tilt hold, approach max duration);
 // - motion needs enable; e-stop and faults disable it and need a new enable; while disabled the robot
 //   stands (or stays lying); a stand-up in progress turns back into lying down;
+// - an approach walks to the user who beckoned: when the recognizer's user becomes someone else (by
+//   GestureStamped.user_id), the approach stops instead of turning toward them;
 // - after lying down (mode 5) a motion first streams stand up (mode 6) for stand_up_time_s;
 // - every output goes through clampToGo1Ranges.
 //
@@ -42,9 +44,9 @@
 
 namespace urgr {
 
-/// GestureObservation::user_id and GestureFilter::push's `user_id` of a frame on which no user was read
-/// (nobody found, or no classifier ran).
-constexpr int kNoUserRead = -1;
+/// GestureObservation::user_id and GestureFilter::push's `user_id` of a frame without a user (or from a
+/// recognizer that gives no identities).
+constexpr int kNoUser = -1;
 
 /// One recognizer result, as the behaviour layer needs it.
 struct GestureObservation {
@@ -53,7 +55,7 @@ struct GestureObservation {
   std::string arm;  // "left", "right" (the user's own), or "" when unknown
   double distance_m = std::numeric_limits<double>::quiet_NaN();   // NaN when unknown
   double bearing_rad = std::numeric_limits<double>::quiet_NaN();  // NaN when unknown
-  int user_id = kNoUserRead;  // the user's identity (GestureStamped.user_id) when a classifier read them
+  int user_id = kNoUser;      // the user's identity (GestureStamped.user_id)
 };
 
 /// k-of-n agreement with release hysteresis over the stream of recognized gestures.
@@ -63,10 +65,10 @@ class GestureFilter {
 
   /// Adds one frame. Returns the gesture that triggers on this frame: it just became stable (k of the
   /// last n confident frames) and had been released since it last triggered. `gesture` is the frame's
-  /// top class; `user_id` whom it was read on (kNoUserRead: nobody), which only require_onset reads:
+  /// top class; `user_id` whom it was read on (kNoUser: nobody), which only require_onset reads:
   /// then a gesture other than NONE triggers only once this user has been read with another top class
   /// for release_frames frames; until then it does not act (and stays armed).
-  std::optional<Gesture> push(Gesture gesture, double confidence, int user_id = kNoUserRead);
+  std::optional<Gesture> push(Gesture gesture, double confidence, int user_id = kNoUser);
 
   /// The gesture that k of the last n frames agree on, if any (whether or not it may trigger).
   std::optional<Gesture> stable() const;
@@ -83,7 +85,7 @@ class GestureFilter {
   std::array<bool, kGestureCount> armed_{};
   // require_onset: the user the onset counts are about, their read frames since each gesture was last
   // their top class, and whether each gesture has been seen to begin (latched until another user).
-  int onset_user_ = kNoUserRead;
+  int onset_user_ = kNoUser;
   std::array<int, kGestureCount> reads_without_{};
   std::array<bool, kGestureCount> begun_{};
 };
@@ -165,9 +167,13 @@ class BehaviorStateMachine {
     Activity activity = Activity::Idle;
     Gesture gesture = Gesture::None;
     double side = 0.0;  // +1 robot left, -1 robot right (side step only)
+    int user_id = kNoUser;  // whose gesture started it: an approach walks to this user and no other
   };
 
   void trigger(Gesture gesture, const GestureObservation& observation, double now);
+  /// An observation of user `user_id` with a position: an approach (or one waiting for the stand-up)
+  /// that another identified user started ends.
+  void forgetApproachOfAnotherUser(int user_id, double now);
   void startMotion(const Motion& motion, double now, const std::string& cause);
   void stopMotion(double now, const std::string& cause);
   void disableMotion(double now, const std::string& cause);

@@ -35,10 +35,12 @@ void drawRecognition(cv::Mat& bgr, const Recognition& recognition, double fps) {
     const char* gesture = recognition.classified ? gestureName(recognition.scores.gesture).data() : "no classifier";
     std::snprintf(text, sizeof text, "%s %.0f%%", gesture, 100.0 * recognition.scores.confidence);
     label(bgr, text, {static_cast<int>(user.box.x), static_cast<int>(user.box.y) - 4}, kUserBoxColor);
+    // The identity shows handovers between people (user_policy gesturing) and lost-and-found users.
     if (std::isfinite(recognition.position.range_m)) {
-      std::snprintf(text, sizeof text, "%.1f m%s", recognition.position.range_m, recognition.enhanced ? " HQ" : "");
+      std::snprintf(text, sizeof text, "#%d %.1f m%s", recognition.user_id, recognition.position.range_m,
+                    recognition.enhanced ? " HQ" : "");
     } else {
-      std::snprintf(text, sizeof text, "? m%s", recognition.enhanced ? " HQ" : "");
+      std::snprintf(text, sizeof text, "#%d ? m%s", recognition.user_id, recognition.enhanced ? " HQ" : "");
     }
     label(bgr, text, {static_cast<int>(user.box.x), static_cast<int>(user.box.br().y) + 16}, kUserBoxColor);
   }

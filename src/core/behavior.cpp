@@ -29,7 +29,7 @@ GestureFilter::GestureFilter(const RecognitionParams& params) : params_(params) 
 void GestureFilter::reset() {
   history_.clear();
   armed_.fill(true);
-  onset_user_ = kNoUserRead;
+  onset_user_ = kNoUser;
   reads_without_.fill(0);
   begun_.fill(false);
 }
@@ -49,7 +49,7 @@ std::optional<Gesture> GestureFilter::stable() const {
 }
 
 std::optional<Gesture> GestureFilter::push(Gesture gesture, double confidence, int user_id) {
-  if (params_.require_onset && user_id != kNoUserRead) {
+  if (params_.require_onset && user_id != kNoUser) {
     if (user_id != onset_user_) {  // someone new (or the tracker's new identity for someone it lost)
       onset_user_ = user_id;
       reads_without_.fill(0);
@@ -212,6 +212,7 @@ void BehaviorStateMachine::observe(const GestureObservation& observation, double
     note(now, "gestures resumed: nothing moves until a new stable gesture", gap_quiet_);
   }
   if (std::isfinite(observation.distance_m) || std::isfinite(observation.bearing_rad)) {
+    forgetApproachOfAnotherUser(observation.user_id, now);
     user_seen_time_ = now;
     user_distance_ = observation.distance_m;
     user_bearing_ = observation.bearing_rad;
@@ -228,11 +229,27 @@ void BehaviorStateMachine::observe(const GestureObservation& observation, double
   }
 }
 
+void BehaviorStateMachine::forgetApproachOfAnotherUser(int user_id, double now) {
+  const auto another = [user_id](const Motion& m) {
+    return m.activity == Activity::Approach && m.user_id != kNoUser && user_id != kNoUser && m.user_id != user_id;
+  };
+  const auto why = [user_id](const Motion& m) {
+    return "approach stopped: the recognizer's user is now #" + std::to_string(user_id) + ", not #" +
+           std::to_string(m.user_id) + " who beckoned";
+  };
+  if (pending_ && another(*pending_)) {
+    note(now, why(*pending_) + " (it was waiting for the stand-up)");
+    pending_.reset();
+  }
+  if (another(motion_)) stopMotion(now, why(motion_));
+}
+
 std::optional<BehaviorStateMachine::Motion> BehaviorStateMachine::motionFor(
     Gesture gesture, const GestureObservation& observation, std::string& why) const {
   const GestureResponse& response = config_.response(gesture);
   Motion motion;
   motion.gesture = gesture;
+  motion.user_id = observation.user_id;
   switch (response.kind) {
     case BehaviorKind::SideStep: {
       motion.activity = Activity::SideStep;

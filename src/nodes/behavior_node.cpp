@@ -103,10 +103,9 @@ class BehaviorNode {
         observation.confidence = msg->confidence;
         observation.arm = msg->arm;
         const bool user = msg->user_found;
-        // Whom the gesture was read on: only recognition.require_onset uses it.
-        const bool read = user && !msg->probabilities.empty();
-        observation.user_id = read && msg->user_id >= 0 ? msg->user_id : urgr::kNoUserRead;
-        if (read && msg->user_id < 0 && machine_.config().recognition.require_onset) {
+        // Whom the gesture is about: the onset rule and the approach's target use it.
+        observation.user_id = user && msg->user_id >= 0 ? msg->user_id : urgr::kNoUser;
+        if (user && msg->user_id < 0 && machine_.config().recognition.require_onset) {
           ROS_WARN_THROTTLE(10, "behavior: a GestureStamped with a user carries no user_id (%d): with "
                                 "recognition.require_onset no gesture of it can act", msg->user_id);
         }

@@ -65,7 +65,7 @@ void usage(std::ostream& out) {
          "                 [--threads N] [--no-plots] [--detect-every K | --async [--rate HZ] [--max-search-age S]]\n"
          "                 [--predict-motion] [--tiles-untracked N] [--tiles-tracked N] [--window-input N]\n"
          "                 [--user-policy P] [--score-threshold T] [--user-start-score S] [--user-min-height-ratio R]\n"
-         "                 [--behavior YAML]\n"
+         "                 [--max-missed N] [--behavior YAML]\n"
          "  --bag FILE           rosbag with images and urgr/GestureLabel ground truth (same header.stamp)\n"
          "  --dataset DIR        dataset folder: images + labels.jsonl (training/README.md)\n"
          "  --out DIR            report folder (default: urgr_eval_report)\n"
@@ -100,6 +100,8 @@ void usage(std::ostream& out) {
          "                       (~user_min_height_ratio; default 0: any shape)\n"
          "  --user-policy P      who is the user among several people: highest_score (default), largest_box\n"
          "                       or gesturing (~user_policy; docs/PARAMETERS.md)\n"
+         "  --max-missed N       frames an identity survives undetected where it was searched (~max_missed;\n"
+         "                       default 8): a user lost for longer comes back as someone new\n"
          "  --window-input N     detector input side of the tracked user's window, a multiple of 32\n"
          "                       (~window_input_size; default 0 = the detector's own)\n"
          "  --behavior YAML      a bag or --sequence: replay the gestures through behavior_node's gesture filter\n"
@@ -130,6 +132,7 @@ struct Options {
   std::optional<urgr::UserPolicy> user_policy;
   std::optional<int> tiles_per_frame_tracked;
   std::optional<int> window_input_size;
+  std::optional<int> max_missed;
   std::string behavior_config;  // --behavior: replay through the gesture filter of this config
 };
 
@@ -638,6 +641,8 @@ int main(int argc, char** argv) {
       o.tiles_per_frame = args.integer(0, 64);
     } else if (arg == "--tiles-tracked") {
       o.tiles_per_frame_tracked = args.integer(0, 64);
+    } else if (arg == "--max-missed") {
+      o.max_missed = args.integer(0, 1000);
     } else if (arg == "--window-input") {
       o.window_input_size = args.integer(0, 4096);
     } else if (arg == "--detect-every") {
@@ -709,6 +714,7 @@ int main(int argc, char** argv) {
   if (o.user_min_height_ratio) config.finder.user_min_height_ratio = *o.user_min_height_ratio;
   if (o.tiles_per_frame_tracked) config.finder.tiles_per_frame_tracked = *o.tiles_per_frame_tracked;
   if (o.window_input_size) config.finder.window_input_size = *o.window_input_size;
+  if (o.max_missed) config.finder.max_missed = *o.max_missed;
   if (o.threads > 0) cv::setNumThreads(o.threads);
 
   json context;
@@ -725,6 +731,7 @@ int main(int argc, char** argv) {
                        {"user_policy", urgr::userPolicyName(config.finder.policy)},
                        {"tiles_per_frame_tracked", config.finder.tiles_per_frame_tracked},
                        {"window_input_size", config.finder.window_input_size},
+                       {"max_missed", config.finder.max_missed},
                        {"detect_every", o.search.detect_every}, {"predict_motion", o.search.predict_motion},
                        {"asynchronous", o.search.asynchronous}, {"max_age_s", o.search.max_age_s},
                        {"rate_hz", o.search.asynchronous ? json(o.rate_hz) : json(nullptr)}};
