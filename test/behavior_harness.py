@@ -31,7 +31,7 @@ def yaw_of(q):
     return math.atan2(2.0 * (q.w * q.z + q.x * q.y), 1.0 - 2.0 * (q.y * q.y + q.z * q.z))
 
 
-def gesture_message(name, confidence=0.95, arm="", distance=float("nan"), bearing=float("nan")):
+def gesture_message(name, confidence=0.95, arm="", distance=float("nan"), bearing=float("nan"), user_id=0):
     msg = GestureStamped()
     msg.header.stamp = rospy.Time.now()
     msg.header.frame_id = "camera"
@@ -41,6 +41,7 @@ def gesture_message(name, confidence=0.95, arm="", distance=float("nan"), bearin
     msg.probabilities = [(1.0 - confidence) / 5.0] * 6
     msg.probabilities[msg.gesture] = confidence
     msg.user_found = True
+    msg.user_id = user_id
     msg.detection_score = 0.9
     msg.arm = arm
     msg.distance = distance
@@ -124,18 +125,18 @@ class Harness:
         with self.lock:
             return self.state.state if self.state else ""
 
-    def publish(self, name, confidence=0.95, arm=""):
+    def publish(self, name, confidence=0.95, arm="", user_id=0):
         distance, bearing = self.user_geometry()
-        self.gesture_pub.publish(gesture_message(name, confidence, arm, distance, bearing))
+        self.gesture_pub.publish(gesture_message(name, confidence, arm, distance, bearing, user_id))
         self.last_publish = time.monotonic()
 
-    def hold(self, name, seconds, rate=10.0, confidence=0.95, arm="", until=None):
+    def hold(self, name, seconds, rate=10.0, confidence=0.95, arm="", until=None, user_id=0):
         """Publishes a gesture at `rate` for `seconds`, or until until() is true. Returns until()'s last value."""
         deadline = time.monotonic() + seconds
         period = 1.0 / rate
         next_time = time.monotonic()
         while time.monotonic() < deadline and not rospy.is_shutdown():
-            self.publish(name, confidence, arm)
+            self.publish(name, confidence, arm, user_id)
             if until is not None and until():
                 return True
             next_time += period

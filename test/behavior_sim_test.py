@@ -139,6 +139,16 @@ class TiltAndStop(SimTestCase):
         self.assertEqual(self.h.state_name(), "standing")
         self.assertAlmostEqual(self.h.high_state.imu.rpy[1], 0.0, delta=0.02)
 
+    def test_an_approach_ends_when_the_user_becomes_someone_else(self):
+        self.h.hold("beckoning", 2.0, user_id=1)
+        self.assertEqual(self.h.state_name(), "approach")
+        # The recognizer's user is now identity 2 (a handover, or user 1 lost and someone else found):
+        # the robot stops rather than turning toward them.
+        ended = self.h.hold("none", 1.0, user_id=2, until=lambda: self.h.state_name() == "standing")
+        self.assertTrue(ended, "still %s after the user changed" % self.h.state_name())
+        self.h.hold("none", 1.0, user_id=2)
+        self.assert_still(1.0, "after the user changed")
+
     def test_stop_halts_an_approach(self):
         self.h.hold("beckoning", 2.0)
         self.assertEqual(self.h.state_name(), "approach")
