@@ -303,6 +303,23 @@ TEST(Evaluation, UserIdentityCountsTheLabelledPersonAndOthers) {
   fs::remove_all(folder);
 }
 
+TEST(Evaluation, UserIdentitiesCountRunsAcrossFramesWithoutAUser) {
+  std::vector<urgr::FrameOutcome> frames;
+  for (int id : {0, 0, -1, 0, 3, 3, -1, -1, 5, 3}) {
+    urgr::FrameOutcome f = frame(Gesture::None, Gesture::None, 10, /*user_found=*/id >= 0);
+    f.user_id = id;
+    frames.push_back(f);
+  }
+  urgr::FrameOutcome lost = dropped(Gesture::None, 10);
+  lost.user_found = true;  // whatever a dropped frame carries, it had no result
+  lost.user_id = 9;
+  frames.push_back(lost);
+  const urgr::UserIdentityRuns runs = urgr::countUserIdentities(frames);
+  EXPECT_EQ(runs.frames_with_user, 7);
+  EXPECT_EQ(runs.distinct, 3);
+  EXPECT_EQ(runs.changes, 3) << "0 -> 3, 3 -> 5, 5 -> 3; a gap without a user is not a change";
+}
+
 TEST(Evaluation, SamePersonIouOutsideZeroToOneIsRefused) {
   for (double bad : {0.0, -0.1, 1.5, std::numeric_limits<double>::quiet_NaN()}) {
     urgr::EvaluationOptions options;

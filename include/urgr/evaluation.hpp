@@ -97,6 +97,16 @@ struct EvaluationOptions {
 /// Intersection over union of two boxes; 0 when either is empty.
 double boxIou(const cv::Rect2d& a, const cv::Rect2d& b);
 
+/// How the tracker's user identity ran through a clip's frames (in order): a clip of one performer
+/// ideally has one identity; every change is the user lost and found again as someone new, or a
+/// handover. Frames without a user (or dropped) neither count nor break a run.
+struct UserIdentityRuns {
+  long frames_with_user = 0;
+  long distinct = 0;  // identities that were the user
+  long changes = 0;   // frames whose user is another identity than the last frame with a user
+};
+UserIdentityRuns countUserIdentities(const std::vector<FrameOutcome>& frames);
+
 /// Which person the recognizer took for the user, over the processed frames whose label has a
 /// person box and where a user was found.
 struct UserIdentityStats {

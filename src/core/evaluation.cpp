@@ -8,6 +8,7 @@
 #include <filesystem>
 #include <iomanip>
 #include <numeric>
+#include <set>
 #include <sstream>
 
 #include "urgr/dataset.hpp"
@@ -153,6 +154,21 @@ double boxIou(const cv::Rect2d& a, const cv::Rect2d& b) {
   if (a.empty() || b.empty()) return 0;
   const double overlap = (a & b).area();
   return overlap / (a.area() + b.area() - overlap);
+}
+
+UserIdentityRuns countUserIdentities(const std::vector<FrameOutcome>& frames) {
+  UserIdentityRuns runs;
+  std::set<int> seen;
+  std::optional<int> last;
+  for (const FrameOutcome& f : frames) {
+    if (f.dropped || !f.user_found || f.user_id < 0) continue;
+    ++runs.frames_with_user;
+    seen.insert(f.user_id);
+    if (last && *last != f.user_id) ++runs.changes;
+    last = f.user_id;
+  }
+  runs.distinct = static_cast<long>(seen.size());
+  return runs;
 }
 
 void Evaluation::add(const FrameOutcome& outcome) { frames_.push_back(outcome); }

@@ -757,6 +757,12 @@ int main(int argc, char** argv) {
     context["seconds"] = seconds;
     context["frames_per_second"] = seconds > 0 ? stats.frames / seconds : 0.0;
     context["drop_reasons"] = stats.drop_reasons;
+    std::optional<urgr::UserIdentityRuns> identities;
+    if (context["sequence"].get<bool>()) {  // unrelated images start untracked: every user is identity 0
+      identities = urgr::countUserIdentities(evaluation.frames());
+      context["user_identities"] = {{"frames_with_user", identities->frames_with_user},
+                                    {"distinct", identities->distinct}, {"changes", identities->changes}};
+    }
     std::optional<urgr::BehaviorReplay> replay;
     if (behavior) {
       replay = urgr::replayBehavior(evaluation.frames(), *behavior);
@@ -789,10 +795,15 @@ int main(int argc, char** argv) {
                 << u.labelled_person << "/" << u.checked << "); another person in " << u.other_person << " (in "
                 << u.passed_over << " of them the labelled person was found and not chosen)\n";
     }
+    if (identities) {
+      std::cout << "urgr_eval: the user was " << identities->distinct << " identities over "
+                << identities->frames_with_user << " frames with a user (" << identities->changes
+                << " changes: lost and found again as someone new, or handed over)\n";
+    }
     if (replay) {
       std::cout << "urgr_eval: behaviour replay (" << o.behavior_config << ": confidence >= "
                 << behavior->confidence_threshold << ", " << behavior->agreement_k << " of " << behavior->agreement_n
-                << " frames): " << replay->triggers << " gestures acted on: " << replay->right << " right, "
+                << " frames" << (behavior->require_onset ? ", onset required" : "") << "): " << replay->triggers << " gestures acted on: " << replay->right << " right, "
                 << replay->wrong_gesture << " another gesture, " << replay->on_none << " while the truth was NONE; "
                 << replay->spans_with_right_trigger << " of " << replay->gesture_spans
                 << " gestures shown got their action\n";
