@@ -85,6 +85,8 @@ class EvaluatorLiveTest(unittest.TestCase):
         self.assertEqual(by_bin["20-25"]["accuracy"], 0.5)
         self.assertEqual(by_bin["25-28"]["accuracy"], 1.0)
         self.assertIn("classify", report["latency_ms"])
+        # No detector: the whole frame is the one user, identity 0, on every matched frame.
+        self.assertEqual(report["run"]["user_identities"], {"frames_with_user": len(FRAMES), "distinct": 1, "changes": 0})
 
 
 if __name__ == "__main__":

@@ -106,6 +106,8 @@ struct UserIdentityRuns {
   long changes = 0;   // frames whose user is another identity than the last frame with a user
 };
 UserIdentityRuns countUserIdentities(const std::vector<FrameOutcome>& frames);
+/// {"frames_with_user", "distinct", "changes"}: report.json's run.user_identities.
+nlohmann::json toJson(const UserIdentityRuns& runs);
 
 /// Which person the recognizer took for the user, over the processed frames whose label has a
 /// person box and where a user was found.

@@ -171,6 +171,10 @@ UserIdentityRuns countUserIdentities(const std::vector<FrameOutcome>& frames) {
   return runs;
 }
 
+json toJson(const UserIdentityRuns& runs) {
+  return {{"frames_with_user", runs.frames_with_user}, {"distinct", runs.distinct}, {"changes", runs.changes}};
+}
+
 void Evaluation::add(const FrameOutcome& outcome) { frames_.push_back(outcome); }
 
 EvaluationSummary Evaluation::summarize() const {

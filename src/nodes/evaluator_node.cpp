@@ -58,6 +58,7 @@ class EvaluatorNode {
     context["match_window_s"] = match_window_;
     context["results_without_label"] = results_without_label_;
     context["duplicate_results"] = duplicate_results_;
+    context["user_identities"] = urgr::toJson(urgr::countUserIdentities(evaluation_.frames()));
     try {
       urgr::writeReport(report_dir_, evaluation_, context);
     } catch (const urgr::Error& e) {

@@ -760,8 +760,7 @@ int main(int argc, char** argv) {
     std::optional<urgr::UserIdentityRuns> identities;
     if (context["sequence"].get<bool>()) {  // unrelated images start untracked: every user is identity 0
       identities = urgr::countUserIdentities(evaluation.frames());
-      context["user_identities"] = {{"frames_with_user", identities->frames_with_user},
-                                    {"distinct", identities->distinct}, {"changes", identities->changes}};
+      context["user_identities"] = urgr::toJson(*identities);
     }
     std::optional<urgr::BehaviorReplay> replay;
     if (behavior) {
