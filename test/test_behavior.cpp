@@ -315,6 +315,11 @@ TEST(Behavior, AnApproachStopsWhenTheRecognizersUserBecomesSomeoneElse) {
   EXPECT_EQ(c.yaw_speed, 0.0) << "never a turn toward #2";
   EXPECT_NE(d.machine.lastCause().find("now #2, not #1 who beckoned"), std::string::npos) << d.machine.lastCause();
 
+  Driver unplaced;  // the other user without a position (no camera_info) is still someone else
+  unplaced.hold(of(1, obs(Gesture::Beckoning, 0.95, "", 10.0, 0.0)), 0.5);
+  unplaced.hold(of(2, obs(Gesture::None)), 0.3);
+  EXPECT_EQ(unplaced.machine.stateName(), "standing");
+
   Driver anonymous;
   anonymous.hold(obs(Gesture::Beckoning, 0.95, "", 10.0, 0.0), 0.5);
   anonymous.hold(of(2, obs(Gesture::None, 0.95, "", 6.0, -0.6)), 0.3);

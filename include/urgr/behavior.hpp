@@ -171,8 +171,8 @@ class BehaviorStateMachine {
   };
 
   void trigger(Gesture gesture, const GestureObservation& observation, double now);
-  /// An observation of user `user_id` with a position: an approach (or one waiting for the stand-up)
-  /// that another identified user started ends.
+  /// An observation of user `user_id` (kNoUser: nobody, or no identities): an approach (or one waiting
+  /// for the stand-up) that another identified user started ends.
   void forgetApproachOfAnotherUser(int user_id, double now);
   void startMotion(const Motion& motion, double now, const std::string& cause);
   void stopMotion(double now, const std::string& cause);

@@ -211,8 +211,8 @@ void BehaviorStateMachine::observe(const GestureObservation& observation, double
     silent_ = false;
     note(now, "gestures resumed: nothing moves until a new stable gesture", gap_quiet_);
   }
+  forgetApproachOfAnotherUser(observation.user_id, now);
   if (std::isfinite(observation.distance_m) || std::isfinite(observation.bearing_rad)) {
-    forgetApproachOfAnotherUser(observation.user_id, now);
     user_seen_time_ = now;
     user_distance_ = observation.distance_m;
     user_bearing_ = observation.bearing_rad;
