@@ -159,6 +159,7 @@ void fuzzBehaviorYaml(const std::uint8_t* data, std::size_t size) {
       seen.arm = frame % 2 ? "left" : "";
       seen.distance_m = 10.0;
       seen.bearing_rad = 0.2;
+      seen.user_id = frame < 2 ? urgr::kNoUser : frame % 3;  // none, then identities that change
       machine.observe(seen, now);
       const urgr::Go1Command command = machine.update(now);
       const urgr::Go1Command clamped = urgr::clampToGo1Ranges(command);
