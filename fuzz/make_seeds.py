@@ -55,7 +55,7 @@ def main():
     copy("behavior_yaml", os.path.join(ROOT, "config", "behavior.yaml"))
     write("behavior_yaml", "empty.yaml", "")
     write("behavior_yaml", "remapped.yaml",
-          "rate_hz: 100\nrecognition: {agreement_k: 2, agreement_n: 3}\n"
+          "rate_hz: 100\nrecognition: {agreement_k: 2, agreement_n: 3, require_onset: true}\n"
           "gestures:\n  thumbs_up: {behavior: side_step, speed_mps: 0.5}\n  pointing: {behavior: keep}\n")
 
     # Crop boxes: inside, on each edge, beyond the frame, degenerate; layout

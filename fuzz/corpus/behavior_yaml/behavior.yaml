@@ -6,12 +6,16 @@
 rate_hz: 50                 # high_cmd / cmd_vel / behavior/state stream rate (1..500)
 start_enabled: false        # true only for demos: otherwise call the behavior/enable service
 gesture_timeout_s: 0.5      # no urgr/gesture for this long: zero velocity, stand
+max_gesture_age_s: 0.5      # a gesture whose frame stamp is older than this (ROS time) counts as none
+max_future_stamp_s: 0.1     # ... or stamped further than this ahead of ROS time (clock skew)
 
 recognition:
   confidence_threshold: 0.8 # a frame counts only with at least this confidence
   agreement_k: 4            # a gesture is stable when k of the last n frames agree (k > n/2)
   agreement_n: 5
   release_frames: 3         # frames without a gesture before it can trigger again
+  require_onset: false      # true: a gesture acts for a user only once they were read without it
+                            # (never on one read from the first look; docs/PARAMETERS.md)
 
 posture:
   lie_down_time_s: 2.0      # mode 5 (stand down) streamed this long before the robot counts as lying
