@@ -132,6 +132,20 @@ TEST(GestureFilter, FlickerNeverTriggers) {
   }
 }
 
+// The k agreeing frames are one user's: a handover (or the tracker's new identity for a lost user) in
+// mid-gesture starts the count anew; frames without identities count together as before.
+TEST(GestureFilter, VotesOfOneUserNeverCompleteAnothersGesture) {
+  GestureFilter filter(RecognitionParams{});  // k = 4 of n = 5
+  for (int i = 0; i < 3; ++i) EXPECT_FALSE(filter.push(Gesture::Stop, 0.9, 1));
+  EXPECT_FALSE(filter.push(Gesture::None, 0.0, kNoUser)) << "a frame without a user keeps the votes";
+  for (int i = 0; i < 3; ++i) EXPECT_FALSE(filter.push(Gesture::Stop, 0.9, 2)) << "user 2's frame " << i;
+  EXPECT_EQ(filter.push(Gesture::Stop, 0.9, 2), Gesture::Stop) << "user 2's own 4th frame";
+
+  GestureFilter same(RecognitionParams{});
+  for (int i = 0; i < 3; ++i) EXPECT_FALSE(same.push(Gesture::Stop, 0.9, 1));
+  EXPECT_EQ(same.push(Gesture::Stop, 0.9, 1), Gesture::Stop) << "one user: the 4th frame, as without identities";
+}
+
 // The onset rule: a gesture acts for a user only once that user was read without it (release_frames
 // of their frames whose top class was another), whatever was read before they appeared.
 RecognitionParams onsetParams() {

@@ -3,7 +3,8 @@
 //
 // Safety rules it enforces (issue 6):
 // - only confident, stable gestures act: confidence >= threshold, k of the last n frames agree, and a
-//   gesture must be released (absent for release_frames frames) before it can trigger again;
+//   gesture must be released (absent for release_frames frames) before it can trigger again; the k
+//   frames are one user's (GestureStamped.user_id): another identity starts the count anew;
 //   with recognition.require_onset, a gesture acts for a user only once they were read without it;
 // - no observation for gesture_timeout_s: velocity zero, stand, history forgotten (so that after the
 //   recognizer comes back nothing moves until a new stable gesture);
@@ -65,9 +66,10 @@ class GestureFilter {
 
   /// Adds one frame. Returns the gesture that triggers on this frame: it just became stable (k of the
   /// last n confident frames) and had been released since it last triggered. `gesture` is the frame's
-  /// top class; `user_id` whom it was read on (kNoUser: nobody), which only require_onset reads:
-  /// then a gesture other than NONE triggers only once this user has been read with another top class
-  /// for release_frames frames; until then it does not act (and stays armed).
+  /// top class; `user_id` whom it was read on (kNoUser: nobody, or no identities). A frame of another
+  /// identity than the last one forgets the votes, so one user's frames never complete another's
+  /// gesture. With require_onset a gesture other than NONE triggers only once this user has been read
+  /// with another top class for release_frames frames; until then it does not act (and stays armed).
   std::optional<Gesture> push(Gesture gesture, double confidence, int user_id = kNoUser);
 
   /// The gesture that k of the last n frames agree on, if any (whether or not it may trigger).
@@ -76,16 +78,17 @@ class GestureFilter {
   /// How many of the last n frames confidently show `gesture`.
   int votes(Gesture gesture) const;
 
-  /// Forgets all frames and re-arms every gesture; with require_onset, also whom it saw begin what.
+  /// Forgets all frames and the user, and re-arms every gesture.
   void reset();
 
  private:
   RecognitionParams params_;
   std::deque<std::optional<Gesture>> history_;  // newest at the back; nullopt = not confident
   std::array<bool, kGestureCount> armed_{};
-  // require_onset: the user the onset counts are about, their read frames since each gesture was last
-  // their top class, and whether each gesture has been seen to begin (latched until another user).
-  int onset_user_ = kNoUser;
+  // The identity the votes (and the onset counts) are about; kNoUser before the first one.
+  int user_ = kNoUser;
+  // require_onset: the user's read frames since each gesture was last their top class, and whether
+  // each gesture has been seen to begin (latched until another user).
   std::array<int, kGestureCount> reads_without_{};
   std::array<bool, kGestureCount> begun_{};
 };

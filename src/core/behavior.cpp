@@ -29,7 +29,7 @@ GestureFilter::GestureFilter(const RecognitionParams& params) : params_(params) 
 void GestureFilter::reset() {
   history_.clear();
   armed_.fill(true);
-  onset_user_ = kNoUser;
+  user_ = kNoUser;
   reads_without_.fill(0);
   begun_.fill(false);
 }
@@ -49,12 +49,16 @@ std::optional<Gesture> GestureFilter::stable() const {
 }
 
 std::optional<Gesture> GestureFilter::push(Gesture gesture, double confidence, int user_id) {
+  if (user_id != kNoUser && user_id != user_) {
+    // Someone new (or the tracker's new identity for someone it lost, or a handover): their gesture
+    // must be stable on their own frames. Frames without a user since the last one stay: they vote
+    // for nothing. Measured free on every clip of models/README.md 'An onset rule' (session 20).
+    if (user_ != kNoUser) history_.clear();
+    user_ = user_id;
+    reads_without_.fill(0);
+    begun_.fill(false);
+  }
   if (params_.require_onset && user_id != kNoUser) {
-    if (user_id != onset_user_) {  // someone new (or the tracker's new identity for someone it lost)
-      onset_user_ = user_id;
-      reads_without_.fill(0);
-      begun_.fill(false);
-    }
     // Top class, whatever its confidence: a gesture read weakly is still not read *without* it.
     for (Gesture g : kAllGestures) {
       const auto i = static_cast<std::size_t>(gestureId(g));
