@@ -45,7 +45,8 @@ struct FrameOutcome {
   bool dropped = false;           // no result for this frame (refused by the recognizer, or never
                                   // answered in live mode): counted, left out of accuracy and latency
   bool user_found = false;
-  int user_id = -1;               // the user's identity across the clip's frames; -1 when no user
+  int user_id = -1;               // the user's identity across the clip's frames; -1 (urgr::kNoUser)
+                                  // when no user was found
   bool classified = false;
   bool enhanced = false;
   Gesture predicted = Gesture::None;  // None when no user was found or nothing classified

@@ -81,7 +81,10 @@ struct Recognition {
   std::vector<PersonDetection> persons;  // every person found, best first
   int user = -1;                         // index into persons of the user; -1 when nobody was found
   bool user_found() const { return user >= 0; }
-  int user_id = -1;                      // the user's identity across frames; -1 when none
+  int user_id = -1;                      // the user's identity across frames; -1 when none (it outlives
+                                         // short misses: see seenUserId())
+  /// The identity of the user seen on this frame, -1 when none is (a message's or a report's user_id).
+  int seenUserId() const { return user_found() ? user_id : -1; }
   int people_seen = 0;                   // distinct people since start or reset()
   std::vector<cv::Rect> search_regions;  // where the detector looked on this frame (none between searches)
   int search_age_frames = 0;             // 0: the person search ran on this frame; n: the boxes are those

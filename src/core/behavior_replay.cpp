@@ -32,7 +32,7 @@ BehaviorReplay replayBehavior(const std::vector<FrameOutcome>& frames, const Rec
     // A frame without a user or a classification reaches the node as NONE with confidence 0.
     const bool scored = frame.user_found && frame.classified;
     const auto fired = filter.push(scored ? frame.predicted : Gesture::None, scored ? frame.confidence : 0.0,
-                                   frame.user_found && frame.user_id >= 0 ? frame.user_id : kNoUser);
+                                   frame.user_id);
     if (!fired) continue;
     ++replay.triggered[static_cast<std::size_t>(gestureId(frame.truth))][static_cast<std::size_t>(gestureId(*fired))];
     if (*fired == Gesture::None) continue;

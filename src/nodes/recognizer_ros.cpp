@@ -256,7 +256,7 @@ void RecognizerRos::publish(const Frame& frame, const urgr::Recognition& result)
   msg.confidence = result.classified ? result.scores.confidence : 0.0f;
   if (result.classified) msg.probabilities.assign(result.scores.probabilities.begin(), result.scores.probabilities.end());
   msg.user_found = result.user_found();
-  msg.user_id = result.user_found() ? result.user_id : -1;
+  msg.user_id = result.seenUserId();
   const float nan = std::numeric_limits<float>::quiet_NaN();
   msg.distance = nan;
   msg.bearing = nan;

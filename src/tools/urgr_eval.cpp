@@ -172,7 +172,7 @@ double msSince(Clock::time_point start) {
 // dropped, as urgr_node drops it.
 void fillOutcome(const urgr::Recognition& r, urgr::FrameOutcome& outcome) {
   outcome.user_found = r.user_found();
-  outcome.user_id = r.user_found() ? r.user_id : -1;
+  outcome.user_id = r.seenUserId();
   outcome.classified = r.classified;
   outcome.enhanced = r.enhanced;
   outcome.predicted = r.classified ? r.scores.gesture : urgr::Gesture::None;
@@ -720,7 +720,8 @@ int main(int argc, char** argv) {
   json context;
   context["tool"] = "urgr_eval";
   context["mode"] = o.bag.empty() ? "dataset" : "bag";
-  context["sequence"] = !o.bag.empty() || o.sequence;
+  const bool frames_in_order = !o.bag.empty() || o.sequence;
+  context["sequence"] = frames_in_order;
   context["search"] = {{"tiles_per_frame", config.finder.tiles_per_frame},
                        {"score_threshold", config.detector.score_threshold},
                        // as the person finder applies it: never stricter than the detector's
@@ -758,7 +759,7 @@ int main(int argc, char** argv) {
     context["frames_per_second"] = seconds > 0 ? stats.frames / seconds : 0.0;
     context["drop_reasons"] = stats.drop_reasons;
     std::optional<urgr::UserIdentityRuns> identities;
-    if (context["sequence"].get<bool>()) {  // unrelated images start untracked: every user is identity 0
+    if (frames_in_order) {  // unrelated images start untracked: every user is identity 0
       identities = urgr::countUserIdentities(evaluation.frames());
       context["user_identities"] = urgr::toJson(*identities);
     }
@@ -802,7 +803,8 @@ int main(int argc, char** argv) {
     if (replay) {
       std::cout << "urgr_eval: behaviour replay (" << o.behavior_config << ": confidence >= "
                 << behavior->confidence_threshold << ", " << behavior->agreement_k << " of " << behavior->agreement_n
-                << " frames" << (behavior->require_onset ? ", onset required" : "") << "): " << replay->triggers << " gestures acted on: " << replay->right << " right, "
+                << " frames" << (behavior->require_onset ? ", onset required" : "") << "): " << replay->triggers
+                << " gestures acted on: " << replay->right << " right, "
                 << replay->wrong_gesture << " another gesture, " << replay->on_none << " while the truth was NONE; "
                 << replay->spans_with_right_trigger << " of " << replay->gesture_spans
                 << " gestures shown got their action\n";
