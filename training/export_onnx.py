@@ -153,6 +153,8 @@ def main(argv=None):
               "not be able to check that it runs with its own locator; training/pair_hand_models.py adds it", flush=True)
     if state.get("late_fusion"):  # fuse_hand.py: the hand-only net and the weight chosen on val
         training["late_fusion"] = state["late_fusion"]
+    if state.get("refit"):  # refit_fusion.py: the heads refitted on fresh records, and on which
+        training["refit"] = state["refit"]
     if state.get("soup"):  # soup_locator.py: the locators whose weights were averaged
         training["soup"] = state["soup"]
     if state.get("ensemble"):  # ensemble_locators.py: the locators read together

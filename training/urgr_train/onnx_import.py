@@ -193,7 +193,7 @@ def checkpoint_from_onnx(onnx_path, task):
         if "hand_crop" not in sidecar:
             raise SystemExit(f"{sidecar_path(onnx_path)}: no 'hand_crop' block (the crop rule the classifier was trained on)")
         state["hand_crop"] = sidecar["hand_crop"]
-        for key in ("locator", "late_fusion"):
+        for key in ("locator", "late_fusion", "refit"):
             if training.get(key):
                 state[key] = dict(training[key])
         probe = ((sidecar.get("inputs") or {}).get("person_features") or {}).get("locator_probe")
