@@ -105,6 +105,27 @@ class RefitFusionTest(unittest.TestCase):
         self.assertIn("locator_probe", sidecar["inputs"]["person_features"])
         self.assertEqual(sidecar["training"]["refit"]["l2"], 1e6)
 
+    def test_records_without_hand_boxes_are_enough(self):
+        """A lab's recordings may have no hand boxes: the refit reads hand crops where the locator
+        puts the hand, as the runtime does, so it needs none."""
+        import shutil
+        import refit_fusion
+        bare = os.path.join(self.folder, "bare")
+        shutil.copytree(self.data, bare)
+        path = os.path.join(bare, "labels.jsonl")
+        with open(path) as f:
+            records = [json.loads(line) for line in f]
+        for record in records:
+            record.pop("hand_box", None)
+        with open(path, "w") as f:
+            f.writelines(json.dumps(r) + "\n" for r in records)
+        out = os.path.join(self.runs, "bare")
+        refit_fusion.main(["--locator", self.locator_path, "--classifier", self.fused_path, "--data", bare,
+                           "--cache", os.path.join(self.folder, "bare_cache"), "--l2", "0.01", "--threads", "1",
+                           "--out", out])
+        with open(os.path.join(out, "refit.json")) as f:
+            self.assertEqual(json.load(f)["fit_records"], sum(r["split"] == "train" for r in records))
+
     def test_a_classifier_without_late_fusion_is_refused(self):
         import refit_fusion
         with self.assertRaises(SystemExit) as refused:
