@@ -232,7 +232,7 @@ if(CATKIN_ENABLE_TESTING)
     test/test_behavior_go1_sim.cpp)
   target_link_libraries(test_behavior urgr_core)
   target_compile_definitions(test_behavior PRIVATE URGR_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
-  foreach(scenario beckoning pointing thumbs_down tilt_and_stop flicker watchdog restart safety
+  foreach(scenario beckoning low_camera pointing thumbs_down tilt_and_stop flicker watchdog restart safety
                    disabled_start bad_config)
     add_rostest(test/behavior_${scenario}.test DEPENDENCIES behavior_node go1_sim_node)
   endforeach()

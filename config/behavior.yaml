@@ -46,7 +46,8 @@ gestures:
   beckoning:
     behavior: approach      # walk toward the user, turning to keep them centred
     speed_mps: 0.5          # 0.2..1.5
-    standoff_m: 2.0         # stop when the estimated distance is at most this
+    standoff_m: 2.0         # stop when the estimated distance is at most this, or is only an upper
+                            # bound (the user's box cut by the image's top or bottom edge)
     yaw_gain: 1.0           # yawSpeed = yaw_gain * bearing (rad/s per rad)
     max_yaw_speed: 1.0      # rad/s (Go1: 4.0, 0.7 in the stair gait)
     max_duration_s: 30.0    # an approach never lasts longer

@@ -22,6 +22,9 @@ sensor_msgs/RegionOfInterest user_roi   # the user's person box, in the source i
 float32 detection_score       # the detector's score of the user's box
 string arm                    # gesturing arm in the user's own terms: "left", "right", or "" unknown
 float32 distance              # metres to the user, estimated from box height and camera_info; NaN if unknown
+bool distance_is_upper_bound  # the user's box reaches the image's top or bottom edge: part of their height is
+                              # out of view, so they are nearer than `distance` (a low camera cuts a standing
+                              # person's head off from ~2.5 m in); behavior_node ends an approach on it
 float32 bearing               # radians, REP-103 (positive = user to the camera's left); NaN if unknown
 bool enhanced                 # HQ-Net was applied to the crop
 bool hand_located             # the hand stage ran on the user: the two hand_* fields below are meaningful

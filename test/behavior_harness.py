@@ -31,7 +31,28 @@ def yaw_of(q):
     return math.atan2(2.0 * (q.w * q.z + q.x * q.y), 1.0 - 2.0 * (q.y * q.y + q.z * q.z))
 
 
-def gesture_message(name, confidence=0.95, arm="", distance=float("nan"), bearing=float("nan"), user_id=0):
+# A Go1-like head camera for Harness.low_camera: 0.4 m above the ground, level, 640x480 at 68 deg
+# horizontal field of view, reading the range from the box height of a 1.7 m person (as urgr_node does
+# with its default person_height_m).
+LOW_CAMERA_HEIGHT_M = 0.4
+LOW_CAMERA_FY = 320.0 / math.tan(math.radians(34.0))
+LOW_CAMERA_CY = 239.5
+PERSON_HEIGHT_M = 1.7
+
+
+def low_camera_reading(distance):
+    """(range from the box height, whether it is only an upper bound) of a standing person `distance`
+    metres from the low camera: nearer than ~2.5 m their head leaves the image, the box is cut at its
+    top edge and the range from it reads farther than they are."""
+    head_row = LOW_CAMERA_CY - LOW_CAMERA_FY * (PERSON_HEIGHT_M - LOW_CAMERA_HEIGHT_M) / distance
+    feet_row = LOW_CAMERA_CY + LOW_CAMERA_FY * LOW_CAMERA_HEIGHT_M / distance
+    top, bottom = max(0.0, head_row), min(480.0, feet_row)
+    cut = head_row <= 1.0 or feet_row >= 479.0
+    return LOW_CAMERA_FY * PERSON_HEIGHT_M / (bottom - top), cut
+
+
+def gesture_message(name, confidence=0.95, arm="", distance=float("nan"), bearing=float("nan"), user_id=0,
+                    distance_is_upper_bound=False):
     msg = GestureStamped()
     msg.header.stamp = rospy.Time.now()
     msg.header.frame_id = "camera"
@@ -45,6 +66,7 @@ def gesture_message(name, confidence=0.95, arm="", distance=float("nan"), bearin
     msg.detection_score = 0.9
     msg.arm = arm
     msg.distance = distance
+    msg.distance_is_upper_bound = distance_is_upper_bound
     msg.bearing = bearing
     msg.persons = 1
     return msg
@@ -54,6 +76,7 @@ class Harness:
     def __init__(self, user_xy=(10.0, 0.0)):
         self.lock = threading.Lock()
         self.user_xy = user_xy
+        self.low_camera = False  # publish the range as a low head camera's box height gives it
         self.odom = None
         self.high_state = None
         self.state = None
@@ -127,7 +150,10 @@ class Harness:
 
     def publish(self, name, confidence=0.95, arm="", user_id=0):
         distance, bearing = self.user_geometry()
-        self.gesture_pub.publish(gesture_message(name, confidence, arm, distance, bearing, user_id))
+        upper_bound = False
+        if self.low_camera:
+            distance, upper_bound = low_camera_reading(distance)
+        self.gesture_pub.publish(gesture_message(name, confidence, arm, distance, bearing, user_id, upper_bound))
         self.last_publish = time.monotonic()
 
     def hold(self, name, seconds, rate=10.0, confidence=0.95, arm="", until=None, user_id=0):

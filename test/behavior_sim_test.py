@@ -77,6 +77,30 @@ class Beckoning(SimTestCase):
         self.assertAlmostEqual(distance_after, distance, delta=0.02, msg="moved again while beckoning held")
 
 
+class LowCamera(SimTestCase):
+    """A head camera 0.4 m high cuts a standing user's head off from ~2.5 m in: the range read from the
+    box height then stops falling (it reads ~2.2 m at 1.5 m, ~1.9 m at 1 m). Walking to the 2 m standoff
+    on that reading would carry the robot to ~1 m of the person; urgr_node flags such a range as an
+    upper bound and behavior_node ends the approach on it."""
+    user_xy = (8.0, 0.0)
+
+    def test_an_approach_on_a_low_camera_stops_where_the_user_leaves_the_image(self):
+        self.h.low_camera = True
+        reached = self.h.hold("beckoning", 40.0,
+                              until=lambda: self.h.state_name() == "standing" and self.h.pose()[0] > 1.0)
+        self.assertTrue(reached, "the approach did not finish; state %s" % self.h.state_name())
+        self.h.hold("none", 1.0)
+        distance, _ = self.h.user_geometry()
+        rospy.loginfo("low camera: stopped at %.2f m from the user (standoff %.2f)", distance, STANDOFF)
+        self.assertGreaterEqual(distance, STANDOFF, "walked inside the standoff on a range that was an upper bound")
+        self.assertLess(distance, 3.0, "stopped before the user's box was cut")
+        with self.h.lock:
+            cause = self.h.state.cause
+        self.assertIn("nearer than", cause)
+        self.h.hold("beckoning", 2.0)
+        self.assert_still(1.0, "beckoning again with the user cut by the image's edge")
+
+
 class Pointing(SimTestCase):
     def side_step(self, arm):
         x0, y0, _ = self.h.pose()
@@ -337,7 +361,7 @@ class DisabledStart(SimTestCase):
 SCENARIOS = {
     "safety": Safety, "disabled_start": DisabledStart,
     "beckoning": Beckoning, "pointing": Pointing, "thumbs_down": ThumbsDown, "tilt_and_stop": TiltAndStop,
-    "flicker": Flicker, "watchdog": Watchdog, "restart": Restart,
+    "flicker": Flicker, "watchdog": Watchdog, "restart": Restart, "low_camera": LowCamera,
 }
 
 if __name__ == "__main__":

@@ -308,6 +308,33 @@ TEST(Behavior, ApproachTurnsTowardTheUserAndStopsAtStandoff) {
   EXPECT_NE(d.machine.lastCause().find("standoff"), std::string::npos) << d.machine.lastCause();
 }
 
+GestureObservation cutByTheFrameEdge(GestureObservation observation) {
+  observation.distance_is_upper_bound = true;
+  return observation;
+}
+
+// Close to a low camera the user's box is cut by the image's top edge and its height stops shrinking:
+// the range read from it stays above the standoff while the robot walks into the person. A range that
+// is only an upper bound ends the approach and never drives the robot forward.
+TEST(Behavior, AnApproachEndsWhenTheUsersRangeIsOnlyAnUpperBound) {
+  Driver d;
+  const ApproachParams& a = d.machine.config().response(Gesture::Beckoning).approach;
+  Go1Command c = d.hold(obs(Gesture::Beckoning, 0.95, "", 6.0, 0.0), 0.5);
+  ASSERT_EQ(d.machine.stateName(), "approach");
+  ASSERT_GT(c.vx, 0.0);
+  c = d.hold(cutByTheFrameEdge(obs(Gesture::None, 0.95, "", a.standoff_m + 0.4, 0.0)), 0.1);
+  EXPECT_EQ(d.machine.stateName(), "standing");
+  EXPECT_EQ(c.vx, 0.0);
+  EXPECT_NE(d.machine.lastCause().find("nearer than"), std::string::npos) << d.machine.lastCause();
+  // A beckoning whose range is an upper bound from the start does not move the robot either.
+  Driver fresh;
+  fresh.hold(cutByTheFrameEdge(obs(Gesture::Beckoning, 0.95, "", a.standoff_m + 1.0, 0.3)), 1.0);
+  EXPECT_EQ(fresh.max_abs_velocity, 0.0);
+  // Whole in view again at the same range: an approach walks as before.
+  Driver whole;
+  EXPECT_GT(whole.hold(obs(Gesture::Beckoning, 0.95, "", a.standoff_m + 1.0, 0.0), 0.5).vx, 0.0);
+}
+
 GestureObservation of(int user_id, GestureObservation observation) {
   observation.user_id = user_id;
   return observation;

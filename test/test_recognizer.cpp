@@ -65,6 +65,32 @@ TEST(Recognizer, DistanceComesFromTheCamera) {
   const urgr::CameraIntrinsics camera{500, 500, 31.5, 23.5, 64, 48};
   const auto r = recognizer.recognize(noiseImage(64, 48, 3), &camera);
   EXPECT_NEAR(r.position.range_m, 500 * 1.7 / 48, 1e-6);
+  // Without a detector the user is the whole frame, top edge to bottom: how tall they are in it is not
+  // known, so the range is only an upper bound (behavior_node never walks toward it).
+  EXPECT_TRUE(r.position.range_is_upper_bound);
+}
+
+TEST(Recognizer, AUserCutByTheFramesTopEdgeHasOnlyAnUpperBoundRange) {
+  // One person box a frame, from a detector function: wholly inside, then reaching the top edge (a
+  // near user whose head a low camera cuts off).
+  cv::Rect2f box(100, 60, 40, 120);
+  urgr::RecognizerConfig config;
+  config.finder.tiles_per_frame = 0;
+  urgr::Recognizer recognizer(config, [&](const cv::Mat&, const cv::Rect& region, float) {
+    std::vector<urgr::PersonDetection> found;
+    if ((cv::Rect2f(region) & box).area() >= box.area() * 0.999f) found.push_back({box, 0.9f});
+    return found;
+  });
+  const urgr::CameraIntrinsics camera{500, 500, 159.5, 119.5, 320, 240};
+  auto r = recognizer.recognize(noiseImage(320, 240, 4), &camera);
+  ASSERT_TRUE(r.user_found());
+  EXPECT_NEAR(r.position.range_m, 500 * 1.7 / 120, 0.05);
+  EXPECT_FALSE(r.position.range_is_upper_bound);
+  recognizer.reset();
+  box = cv::Rect2f(100, 0, 40, 170);
+  r = recognizer.recognize(noiseImage(320, 240, 5), &camera);
+  ASSERT_TRUE(r.user_found());
+  EXPECT_TRUE(r.position.range_is_upper_bound);
 }
 
 TEST(Recognizer, InvalidConfigurationNamesTheField) {

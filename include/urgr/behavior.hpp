@@ -55,6 +55,7 @@ struct GestureObservation {
   double confidence = 0.0;
   std::string arm;  // "left", "right" (the user's own), or "" when unknown
   double distance_m = std::numeric_limits<double>::quiet_NaN();   // NaN when unknown
+  bool distance_is_upper_bound = false;  // the user is nearer than distance_m (box cut by the frame's edge)
   double bearing_rad = std::numeric_limits<double>::quiet_NaN();  // NaN when unknown
   int user_id = kNoUser;      // the user's identity (GestureStamped.user_id)
 };
@@ -184,6 +185,8 @@ class BehaviorStateMachine {
   void note(double now, const std::string& cause, bool quiet = false);
   void forgetGestures();
   bool userInfoFresh(double now) const;
+  /// The last user position is within standoff_m, or nearer than its range says (an upper bound).
+  bool userWithinStandoff(double standoff_m) const;
   std::optional<Motion> motionFor(Gesture gesture, const GestureObservation& observation, std::string& why) const;
   Go1Command motionCommand(double now) const;
 
@@ -209,6 +212,7 @@ class BehaviorStateMachine {
   bool gap_quiet_ = false;  // the current silence was not logged, so its resume is not either
   double user_seen_time_ = -1e9;
   double user_distance_ = std::numeric_limits<double>::quiet_NaN();
+  bool user_distance_is_upper_bound_ = false;
   double user_bearing_ = std::numeric_limits<double>::quiet_NaN();
   std::deque<std::string> recent_pointing_arms_;  // arms of the last n frames ("" when not pointing)
 

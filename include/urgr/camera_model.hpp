@@ -26,10 +26,19 @@ struct UserPosition {
   double range_m;     // along the optical axis (z) to the user; NaN when unknown
   double bearing_rad; // REP-103: positive when the user is to the camera's left; NaN when unknown
   cv::Point3d optical;  // the user's centre in the camera optical frame (x right, y down, z forward)
+  // The box reaches the image's top or bottom edge, so part of the user's height is out of view and
+  // they are nearer than range_m (by how much is not known). A low head camera cuts a standing
+  // person's head off from ~2.5 m in, where the range from the box height stops falling.
+  bool range_is_upper_bound = false;
 };
 
+/// Pixels from the image's top or bottom edge within which a box counts as cut by it.
+constexpr double kFrameEdgeMarginPx = 1.0;
+
 /// Range from the box height and an assumed person height (the paper's users stand; a sitting or
-/// partly hidden user reads farther than they are). Bearing from the box centre column.
+/// partly hidden user reads farther than they are). Bearing from the box centre column. The box is
+/// in the pixels of an image of camera.width x camera.height (range_is_upper_bound is read against
+/// that image's top and bottom edges).
 UserPosition estimateUserPosition(const cv::Rect2f& box, const CameraIntrinsics& camera,
                                   double person_height_m);
 

@@ -37,7 +37,9 @@ void drawRecognition(cv::Mat& bgr, const Recognition& recognition, double fps) {
     label(bgr, text, {static_cast<int>(user.box.x), static_cast<int>(user.box.y) - 4}, kUserBoxColor);
     // The identity shows handovers between people (user_policy gesturing) and lost-and-found users.
     if (std::isfinite(recognition.position.range_m)) {
-      std::snprintf(text, sizeof text, "#%d %.1f m%s", recognition.user_id, recognition.position.range_m,
+      // "<": the box is cut by the frame's top or bottom edge, the user is nearer than the estimate.
+      std::snprintf(text, sizeof text, "#%d %s%.1f m%s", recognition.user_id,
+                    recognition.position.range_is_upper_bound ? "<" : "", recognition.position.range_m,
                     recognition.enhanced ? " HQ" : "");
     } else {
       std::snprintf(text, sizeof text, "#%d ? m%s", recognition.user_id, recognition.enhanced ? " HQ" : "");

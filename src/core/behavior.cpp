@@ -165,6 +165,13 @@ std::vector<BehaviorTransition> BehaviorStateMachine::takeTransitions() {
   return out;
 }
 
+bool BehaviorStateMachine::userWithinStandoff(double standoff_m) const {
+  // A range that is only an upper bound (part of the user out of view) cannot say the user is still
+  // beyond the standoff: the box height stops shrinking as the robot closes in, and walking on it would
+  // carry the robot into the person.
+  return std::isfinite(user_distance_) && (user_distance_ <= standoff_m || user_distance_is_upper_bound_);
+}
+
 bool BehaviorStateMachine::userInfoFresh(double now) const {
   return now - user_seen_time_ < config_.gesture_timeout_s;
 }
@@ -219,6 +226,7 @@ void BehaviorStateMachine::observe(const GestureObservation& observation, double
   if (std::isfinite(observation.distance_m) || std::isfinite(observation.bearing_rad)) {
     user_seen_time_ = now;
     user_distance_ = observation.distance_m;
+    user_distance_is_upper_bound_ = observation.distance_is_upper_bound && std::isfinite(observation.distance_m);
     user_bearing_ = observation.bearing_rad;
   }
   const double confidence = std::isfinite(observation.confidence) ? observation.confidence : 0.0;
@@ -492,9 +500,13 @@ Go1Command BehaviorStateMachine::update(double now) {
     case Activity::Approach:
       if (elapsed >= r.approach.max_duration_s) {
         stopMotion(now, "approach stopped: maximum duration " + fixed(r.approach.max_duration_s, 1) + " s reached");
-      } else if (userInfoFresh(now) && std::isfinite(user_distance_) && user_distance_ <= r.approach.standoff_m) {
-        stopMotion(now, "approach finished: user at " + fixed(user_distance_) + " m <= standoff " +
-                            fixed(r.approach.standoff_m) + " m");
+      } else if (userInfoFresh(now) && userWithinStandoff(r.approach.standoff_m)) {
+        stopMotion(now, user_distance_is_upper_bound_
+                            ? "approach finished: the user's box is cut by the image's top or bottom edge, so "
+                              "they are nearer than the " + fixed(user_distance_) + " m estimated (standoff " +
+                              fixed(r.approach.standoff_m) + " m)"
+                            : "approach finished: user at " + fixed(user_distance_) + " m <= standoff " +
+                              fixed(r.approach.standoff_m) + " m");
       }
       break;
     case Activity::Idle:
@@ -541,7 +553,7 @@ Go1Command BehaviorStateMachine::motionCommand(double now) const {
         command.yaw_speed = std::clamp(r.approach.yaw_gain * bearing, -r.approach.max_yaw_speed,
                                        r.approach.max_yaw_speed);
       }
-      if (std::isfinite(user_distance_) && user_distance_ > r.approach.standoff_m) {
+      if (std::isfinite(user_distance_) && !userWithinStandoff(r.approach.standoff_m)) {
         // Walk less the more the user is off to the side, none beyond 90 degrees: turn first.
         const double heading_factor = std::isfinite(bearing) ? std::max(0.0, std::cos(bearing)) : 1.0;
         command.vx = r.approach.speed_mps * heading_factor;

@@ -48,7 +48,8 @@ UserPosition estimateUserPosition(const cv::Rect2f& box, const CameraIntrinsics&
   const double y = (v - camera.cy) / camera.fy * range;
   // Optical x points right; REP-103 body y points left, hence the sign.
   const double bearing = std::atan2(-x, range);
-  return {range, bearing, {x, y, range}};
+  const bool cut = box.y <= kFrameEdgeMarginPx || box.y + box.height >= camera.height - kFrameEdgeMarginPx;
+  return {range, bearing, {x, y, range}, cut};
 }
 
 }  // namespace urgr

@@ -110,6 +110,7 @@ class BehaviorNode {
                                 "recognition.require_onset no gesture of it can act", msg->user_id);
         }
         observation.distance_m = user && msg->distance > 0.0f ? msg->distance : std::nan("");
+        observation.distance_is_upper_bound = user && msg->distance_is_upper_bound;
         observation.bearing_rad = user ? msg->bearing : std::nan("");
         const auto check = machine_.observeStamped(observation, msg->header.stamp.toSec(), ros::Time::now().toSec(), now);
         if (check.verdict != urgr::StampVerdict::Fresh) {

@@ -270,6 +270,7 @@ void RecognizerRos::publish(const Frame& frame, const urgr::Recognition& result)
     msg.detection_score = user.score;
     if (std::isfinite(result.position.range_m)) {
       msg.distance = static_cast<float>(result.position.range_m);
+      msg.distance_is_upper_bound = result.position.range_is_upper_bound;
       msg.bearing = static_cast<float>(result.position.bearing_rad);
     }
   }
