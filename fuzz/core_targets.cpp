@@ -8,6 +8,7 @@
 #include <fstream>
 #include <memory>
 #include <numeric>
+#include <vector>
 
 #include <opencv2/core.hpp>
 
@@ -151,17 +152,29 @@ void fuzzBehaviorYaml(const std::uint8_t* data, std::size_t size) {
   std::string message;
   machine.setEnabled(true, now, message);
   const double period = 1.0 / config.rate_hz;
+  // Beckoning first, while the robot stands: after thumbs-down it would lie down, and the stand-up
+  // (seconds) outlasts the frames below, so the approach would never start and go unchecked.
+  std::vector<urgr::Gesture> order = {urgr::Gesture::Beckoning};
   for (urgr::Gesture gesture : urgr::kAllGestures) {
-    for (int frame = 0; frame < config.recognition.agreement_n + 2; ++frame) {
+    if (gesture != urgr::Gesture::Beckoning) order.push_back(gesture);
+  }
+  for (urgr::Gesture gesture : order) {
+    // One user long enough for the gesture to become stable and act, then someone else on the last frame
+    // (identities that changed on every frame would never let a gesture act: no motion to check).
+    const int frames = config.recognition.agreement_n + 4;
+    for (int frame = 0; frame < frames; ++frame) {
       urgr::GestureObservation seen;
       seen.gesture = gesture;
       seen.confidence = 1.0;
       seen.arm = frame % 2 ? "left" : "";
       seen.distance_m = 10.0;
       seen.bearing_rad = 0.2;
-      seen.user_id = frame < 2 ? urgr::kNoUser : frame % 3;  // none, then identities that change
+      seen.user_id = frame == 0 ? urgr::kNoUser : frame + 1 < frames ? 1 : 2;
+      seen.distance_is_upper_bound = frame % 4 == 3;           // now and then the user's box is cut
       machine.observe(seen, now);
       const urgr::Go1Command command = machine.update(now);
+      // A range that is only an upper bound never walks the robot forward (it may be inside the standoff).
+      require(!(seen.distance_is_upper_bound && command.vx > 0), "walked forward on an upper-bound range");
       const urgr::Go1Command clamped = urgr::clampToGo1Ranges(command);
       require(command.vx == clamped.vx && command.vy == clamped.vy && command.yaw_speed == clamped.yaw_speed &&
                   command.euler == clamped.euler && command.body_height == clamped.body_height,
