@@ -15,7 +15,7 @@ if(URGR_SANITIZE)
 endif()
 
 set(URGR_ROS_COMPONENTS
-  roscpp std_msgs std_srvs sensor_msgs geometry_msgs nav_msgs visualization_msgs
+  roscpp roslib std_msgs std_srvs sensor_msgs geometry_msgs nav_msgs visualization_msgs
   image_transport cv_bridge camera_info_manager tf2 tf2_ros tf2_geometry_msgs nodelet rosbag)
 # catkin snapshots the environment (build/catkin_generated/setup_cached.sh, used by every ctest) when
 # find_package(catkin) runs, and only lists devel folders that already exist then. In a fresh build
@@ -61,6 +61,9 @@ set(URGR_CORE_SOURCES
   src/core/crop.cpp
   src/core/model_sidecar.cpp
   src/core/onnx_net.cpp
+  src/core/sha256.cpp
+  src/core/model_manifest.cpp
+  src/core/image_file.cpp
   src/core/degradation.cpp
   src/core/camera_model.cpp
   src/core/frame_source.cpp
@@ -73,6 +76,7 @@ set(URGR_CORE_SOURCES
   src/core/behavior_command.cpp
   src/core/behavior_config.cpp
   src/core/behavior.cpp
+  src/core/behavior_input.cpp
   src/core/go1_sim.cpp
   src/core/evaluation.cpp
   src/core/dataset.cpp
@@ -208,6 +212,7 @@ if(CATKIN_ENABLE_TESTING)
     test/test_model_sidecar.cpp
     test/test_camera_model.cpp
     test/test_recognizer.cpp
+    test/test_model_files.cpp
     test/test_nets.cpp)
   target_link_libraries(test_core urgr_core)
   add_dependencies(test_core ${PROJECT_NAME}_generate_messages_cpp)
@@ -225,15 +230,16 @@ if(CATKIN_ENABLE_TESTING)
   add_rostest(test/recognizer_graph_hand.test ARGS test_models:=${URGR_TEST_MODELS_DIR})
   add_rostest(test/camera_folder.test)
   add_rostest(test/nodelets.test ARGS test_models:=${URGR_TEST_MODELS_DIR})
-  # Behaviour layer and Go1 simulator (issue 6).
+  # Behaviour layer and Go1 simulator.
   urgr_add_gtest(test_behavior
     test/test_behavior.cpp
+    test/test_behavior_input.cpp
     test/test_behavior_config.cpp
     test/test_behavior_go1_sim.cpp)
   target_link_libraries(test_behavior urgr_core)
   target_compile_definitions(test_behavior PRIVATE URGR_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
   foreach(scenario beckoning low_camera pointing thumbs_down tilt_and_stop flicker watchdog restart safety
-                   disabled_start bad_config)
+                   disabled_start bad_config bad_inputs)
     add_rostest(test/behavior_${scenario}.test DEPENDENCIES behavior_node go1_sim_node)
   endforeach()
   # Real photos of people for the detector tests, copied from Debian packages (never committed), and

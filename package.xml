@@ -3,9 +3,10 @@
   <name>urgr</name>
   <version>0.1.0</version>
   <description>
-    Ultra-range gesture recognition (URGR) for commanding a quadruped robot with hand gestures from
-    up to 25 m with one RGB webcam: person detector, HQ-Net super-resolution, GViT classifier, and a
-    safe gesture-to-Go1 behaviour layer.
+    Ultra-range gesture recognition (URGR) for commanding a quadruped robot (Unitree Go1) with hand
+    gestures from up to 25 m with one RGB webcam: a pretrained person detector, an experimental hand
+    stage (hand locator + hand classifier, trained on synthetic renderings only and not yet measured
+    on real people gesturing), and a gesture-to-Go1 behaviour layer that starts with motion disabled.
   </description>
   <maintainer email="urgr@example.org">urgr founders</maintainer>
   <license>MIT</license>
@@ -13,6 +14,7 @@
   <buildtool_depend>catkin</buildtool_depend>
 
   <depend>roscpp</depend>
+  <depend>roslib</depend>
   <depend>std_msgs</depend>
   <depend>std_srvs</depend>
   <depend>sensor_msgs</depend>

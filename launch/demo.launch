@@ -6,13 +6,12 @@
   <arg name="labels" default=""/>
   <arg name="rate" default="10"/>
   <arg name="models_dir" default="$(find urgr)/models"/>
-  <arg name="detector_model" default="$(arg models_dir)/person_detector.onnx"/>
-  <arg name="hqnet_model" default="$(arg models_dir)/hqnet.onnx"/>
-  <!-- hand_stage:=true: the two-stage gesture classifier (hand locator + hand classifier) instead of GViT. -->
-  <arg name="hand_stage" default="false"/>
-  <arg name="classifier_model" default="$(eval '' if hand_stage else models_dir + '/gvit.onnx')"/>
-  <arg name="hand_locator_model" default="$(eval models_dir + '/hand_locator.onnx' if hand_stage else '')"/>
-  <arg name="hand_classifier_model" default="$(eval models_dir + '/hand_classifier.onnx' if hand_stage else '')"/>
+  <!-- "" = the manifest's file (models_dir/recognizer.json); a path = that file; none = the stage off. -->
+  <arg name="detector_model" default=""/>
+  <arg name="hqnet_model" default=""/>
+  <arg name="classifier_model" default=""/>
+  <arg name="hand_locator_model" default=""/>
+  <arg name="hand_classifier_model" default=""/>
   <arg name="behavior" default="true"/>
   <arg name="rviz" default="false"/>
   <!-- Where the camera sits on the robot (base_link, metres): the Go1's front head camera by default. -->
@@ -21,6 +20,7 @@
   <include file="$(find urgr)/launch/recognizer.launch">
     <arg name="source" value="$(arg source)"/>
     <arg name="rate" value="$(arg rate)"/>
+    <arg name="models_dir" value="$(arg models_dir)"/>
     <arg name="detector_model" value="$(arg detector_model)"/>
     <arg name="hqnet_model" value="$(arg hqnet_model)"/>
     <arg name="classifier_model" value="$(arg classifier_model)"/>

@@ -1,12 +1,12 @@
 <launch>
   <!-- On the robot: webcam -> recognizer -> behaviour -> Go1 high_cmd / cmd_vel.
        roslaunch urgr urgr.launch source:=/dev/video0 camera_info_url:=file:///...
-       Arguments: docs/PARAMETERS.md. Motion stays disabled until `rosservice call /behavior/enable true`. -->
+       Runs the models that models/ ships (models/recognizer.json). Arguments: docs/PARAMETERS.md.
+       Motion stays disabled until `rosservice call /behavior/enable true`. -->
   <arg name="source" default="0"/>
   <arg name="camera_info_url" default=""/>
   <arg name="models_dir" default="$(find urgr)/models"/>
-  <arg name="hand_stage" default="false"/>
-  <!-- "" = config/recognizer.yaml's user_policy; gesturing needs hand_stage:=true (or a GViT). -->
+  <!-- "" = config/recognizer.yaml's user_policy. -->
   <arg name="user_policy" default=""/>
   <arg name="nodelets" default="true"/>
   <arg name="image_transport" default="raw"/>
@@ -19,7 +19,6 @@
     <arg name="source" value="$(arg source)"/>
     <arg name="camera_info_url" value="$(arg camera_info_url)"/>
     <arg name="models_dir" value="$(arg models_dir)"/>
-    <arg name="hand_stage" value="$(arg hand_stage)"/>
     <arg name="user_policy" value="$(arg user_policy)"/>
     <arg name="nodelets" value="$(arg nodelets)"/>
     <arg name="image_transport" value="$(arg image_transport)"/>

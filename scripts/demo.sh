@@ -19,13 +19,9 @@ else
 fi
 [[ -e "$source_arg" ]] || { echo "demo: clip $source_arg is missing (scripts/install_deps.sh installs opencv-doc)" >&2; exit 1; }
 
-# Run what models/ holds and say plainly what is missing. Without gvit.onnx the hand stage (hand
-# locator + hand classifier) classifies when both of its models are there.
+# The demo runs what models/ ships (models/recognizer.json); urgr_node says which stages are off.
 args=()
-stages=(detector_model:person_detector.onnx:"person detection" hqnet_model:hqnet.onnx:"HQ-Net enhancement")
-if [[ ! -f models/gvit.onnx && -f models/hand_locator.onnx && -f models/hand_classifier.onnx ]]; then
-  args+=(hand_stage:=true)
-  echo "demo: gesture classification by the hand stage (models/hand_locator.onnx + models/hand_classifier.onnx)"
+if [[ -f models/hand_classifier.json ]] && grep -q '"hand_classifier_model": "hand_classifier.onnx"' models/recognizer.json; then
   /usr/bin/python3 - models/hand_classifier.json <<'PY' || true
 import json, sys
 e = json.load(open(sys.argv[1])).get("metrics", {}).get("evaluation", {})
@@ -34,18 +30,7 @@ if c.get("accuracy") is not None:
     print(f"demo: these models are EXPERIMENTAL: {100 * c['accuracy']:.1f}% on the held-out synthetic "
           f"{e.get('split', '?')} split ({c.get('count', '?')} samples), never measured on real people (models/README.md)")
 PY
-else
-  stages+=(classifier_model:gvit.onnx:"gesture classification")
 fi
-for stage in "${stages[@]}"; do
-  IFS=: read -r arg file what <<<"$stage"
-  if [[ -f "models/$file" ]]; then
-    args+=("$arg:=$root/models/$file")
-  else
-    echo "demo: models/$file is missing: $what is OFF in this demo"
-    args+=("$arg:=none")
-  fi
-done
 
 # shellcheck disable=SC1091
 source "$build/devel/setup.bash"

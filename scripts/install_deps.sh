@@ -8,7 +8,7 @@ set -euo pipefail
 
 # Build, run and test the ROS 1 package (see ../shared/PLATFORM.md for why each is here).
 ROS_PACKAGES=(
-  ros-core-dev python3-rostest rosbash libgtest-dev g++ cmake make
+  ros-core-dev libroslib-dev python3-rostest rosbash libgtest-dev g++ cmake make
   libimage-transport-dev libcv-bridge-dev libtf2-ros-dev libtf2-geometry-msgs-dev
   libcamera-info-manager-dev python3-sensor-msgs python3-tf2-msgs python3-tf2-ros python3-geometry-msgs
   python3-nav-msgs python3-std-srvs python3-visualization-msgs libstd-srvs-dev

@@ -21,15 +21,7 @@ root=$(cd "$(dirname "$0")/.." && pwd)
 source "$root/$build/devel/setup.bash" 2>/dev/null || source "$build/devel/setup.bash"
 export ROS_HOME=${ROS_HOME:-$(mktemp -d /tmp/urgr-graph-ros.XXXXXX)}
 models=${URGR_MODELS:-$root/models}
-args=()
-stages="detector_model:person_detector.onnx hqnet_model:hqnet.onnx classifier_model:gvit.onnx"
-if [[ ! -f "$models/gvit.onnx" && -f "$models/hand_locator.onnx" && -f "$models/hand_classifier.onnx" ]]; then
-  stages+=" hand_locator_model:hand_locator.onnx hand_classifier_model:hand_classifier.onnx"
-fi
-for stage in $stages; do
-  IFS=: read -r arg file <<<"$stage"
-  [[ -f "$models/$file" ]] && args+=("$arg:=$models/$file") || args+=("$arg:=none")
-done
+args=(models_dir:="$models")
 roslaunch urgr recognizer.launch source:="$root/test/fixtures/demo/frames" loop:=true rate:="$rate" \
   "${args[@]}" "$@" > "$ROS_HOME/graph.log" 2>&1 &
 launch=$!

@@ -3,7 +3,7 @@
 
 Run by the behavior_*.test launch files with the scenario name as first argument:
   beckoning | pointing | thumbs_down | tilt_and_stop | flicker | watchdog | restart | safety |
-  disabled_start
+  disabled_start | low_camera | bad_inputs
 """
 import math
 import os
@@ -20,8 +20,8 @@ from std_srvs.srv import SetBool
 from urgr.msg import GestureStamped
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
-from behavior_harness import (GESTURES, Harness, high_cmd_moves, load_behavior_config,  # noqa: E402
-                              twist_moves)
+from behavior_harness import (GESTURES, Harness, gesture_message, high_cmd_moves,  # noqa: E402
+                              load_behavior_config, twist_moves)
 
 CONFIG = load_behavior_config()
 STANDOFF = CONFIG["gestures"]["beckoning"]["standoff_m"]
@@ -291,7 +291,7 @@ def enable(on):
 
 
 class Safety(SimTestCase):
-    user_xy = (40.0, 0.0)
+    user_xy = (30.0, 0.0)
 
     def walk(self):
         self.h.hold("none", 0.5)  # release whatever the previous test left held
@@ -306,7 +306,7 @@ class Safety(SimTestCase):
         self.h.gesture_pub.publish(bad)
         faulted = self.h.wait(1.0, until=lambda: self.h.state_name() == "fault")
         self.assertTrue(faulted, "state %s" % self.h.state_name())
-        self.assertIn("gesture id 9", self.h.state.cause)
+        self.assertIn("'gesture' = 9", self.h.state.cause)
         self.h.wait(0.1)
         # Still streaming, and every command is a stop, even though good gestures keep coming.
         start = time.monotonic()
@@ -347,6 +347,80 @@ class Safety(SimTestCase):
         self.assertTrue(moving, "enable did not restore motion")
 
 
+class BadInputs(SimTestCase):
+    """What an outside tester sent behavior_node: a beckoning without a bearing, a range of 1e9 m,
+    probabilities of the wrong length or holding NaN. None may move the simulated Go1; every field the
+    behaviour layer cannot believe is a fault (motion off until enabled again)."""
+    user_xy = (10.0, 0.0)
+
+    def setUp(self):
+        super().setUp()
+        self.assertTrue(enable(True).success)  # each case starts enabled, whatever the last one left
+        self.h.hold("none", 0.5)
+
+    def send(self, seconds, make, rate=30.0):
+        """Publishes make() at `rate` for `seconds` (the tester's 30 Hz for 1.5 s)."""
+        deadline = time.monotonic() + seconds
+        while time.monotonic() < deadline and not rospy.is_shutdown():
+            self.h.gesture_pub.publish(make())
+            time.sleep(1.0 / rate)
+
+    def beckoning(self, **fields):
+        distance, bearing = self.h.user_geometry()
+        msg = gesture_message("beckoning", 0.95, "", distance, bearing, user_id=1)
+        for name, value in fields.items():
+            setattr(msg, name, value)
+        return msg
+
+    def assert_never_moves(self, make, what):
+        start = time.monotonic()
+        x0, y0, _ = self.h.pose()
+        self.send(1.5, make)
+        self.h.wait(0.3)
+        high_cmds, twists = self.h.commands_since(start)
+        self.assertFalse(any(high_cmd_moves(m) for m in high_cmds), what + ": high_cmd carried a velocity")
+        self.assertFalse(any(twist_moves(m) for m in twists), what + ": cmd_vel carried a velocity")
+        x, y, _ = self.h.pose()
+        self.assertLess(math.hypot(x - x0, y - y0), 0.01, what + ": the robot moved")
+
+    def test_a_beckoning_without_a_bearing_never_walks(self):
+        self.assert_never_moves(lambda: self.beckoning(bearing=float("nan")), "bearing NaN")
+        self.assertEqual(self.h.state_name(), "standing", "an unknown bearing is allowed, not a fault")
+        self.assertIn("not both known", self.h.state.cause)
+
+    def test_implausible_fields_fault_and_never_walk(self):
+        cases = [("distance", dict(distance=1e9)), ("distance", dict(distance=float("inf"))),
+                 ("bearing", dict(bearing=float("inf"))), ("bearing", dict(bearing=3.0)),
+                 ("probabilities", dict(probabilities=[0.95, 0.05, 0.0])),
+                 ("probabilities", dict(probabilities=[0.1] * 10)),
+                 ("probabilities", dict(probabilities=[0.95, float("nan"), 0.0, 0.0, 0.0, 0.05]))]
+        for field, values in cases:
+            self.assertTrue(enable(True).success)
+            self.h.hold("none", 0.3)
+            start = time.monotonic()
+            self.assert_never_moves(lambda: self.beckoning(**values), "%s %s" % (field, values))
+            self.assertEqual(self.h.state_name(), "fault", "%s %s" % (field, values))
+            with self.h.lock:
+                causes = [m.cause for t, m in self.h.states if t >= start and m.state == "fault"]
+            self.assertTrue(any("'%s'" % field in c for c in causes), "%s: %s" % (field, causes[:1]))
+
+    def test_a_walk_stops_when_the_bearing_is_lost(self):
+        walking = self.h.hold("beckoning", 5.0, rate=30.0, until=lambda: self.h.speed()[0] > 0.3, user_id=0)
+        self.assertTrue(walking, "never walked; state %s" % self.h.state_name())
+        self.send(0.5, lambda: gesture_message("none", 0.95, "", self.h.user_geometry()[0], float("nan")))
+        self.assertEqual(self.h.state_name(), "standing")
+        self.assertTrue(self.h.wait(2.0, until=lambda: self.h.speed()[0] < 0.02), "still walking")
+
+    def test_upper_case_gesture_names_are_read(self):
+        walking = False
+        deadline = time.monotonic() + 5.0
+        while time.monotonic() < deadline and not walking:
+            self.h.gesture_pub.publish(self.beckoning(gesture_name="BECKONING"))
+            time.sleep(1.0 / 30.0)
+            walking = self.h.speed()[0] > 0.3
+        self.assertTrue(walking, "'BECKONING' did not act; state %s: %s" % (self.h.state_name(), self.h.state.cause))
+
+
 class DisabledStart(SimTestCase):
     def test_starts_disabled_until_enabled(self):
         self.assertEqual(self.h.state_name(), "disabled")
@@ -359,7 +433,7 @@ class DisabledStart(SimTestCase):
 
 
 SCENARIOS = {
-    "safety": Safety, "disabled_start": DisabledStart,
+    "safety": Safety, "disabled_start": DisabledStart, "bad_inputs": BadInputs,
     "beckoning": Beckoning, "pointing": Pointing, "thumbs_down": ThumbsDown, "tilt_and_stop": TiltAndStop,
     "flicker": Flicker, "watchdog": Watchdog, "restart": Restart, "low_camera": LowCamera,
 }

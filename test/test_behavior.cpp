@@ -393,12 +393,11 @@ TEST(Behavior, BeckoningFromWithinTheStandoffNeverMoves) {
   EXPECT_NE(d.machine.lastCause().find("standoff"), std::string::npos) << d.machine.lastCause();
 }
 
-TEST(Behavior, ApproachNeverWalksForwardWithoutADistance) {
+TEST(Behavior, ApproachNeverStartsWithoutADistance) {
   Driver d;
-  const Go1Command c = d.hold(obs(Gesture::Beckoning, 0.95, "", std::nan(""), 0.1), 1.0);
-  EXPECT_EQ(d.machine.stateName(), "approach");
-  EXPECT_EQ(c.vx, 0.0);
-  EXPECT_GT(c.yaw_speed, 0.0);
+  d.hold(obs(Gesture::Beckoning, 0.95, "", std::nan(""), 0.1), 1.0);
+  EXPECT_EQ(d.machine.stateName(), "standing");
+  EXPECT_EQ(d.max_abs_velocity, 0.0) << "not even a turn: it could not know when to stop";
 }
 
 TEST(Behavior, ApproachHasAMaximumDuration) {

@@ -1,7 +1,7 @@
 // The behaviour layer: recognized gestures in, a Go1 high-level command out, at every tick.
 // ROS-free: the node feeds it observations and the clock, and streams what update() returns.
 //
-// Safety rules it enforces (issue 6):
+// Safety rules it enforces:
 // - only confident, stable gestures act: confidence >= threshold, k of the last n frames agree, and a
 //   gesture must be released (absent for release_frames frames) before it can trigger again; the k
 //   frames are one user's (GestureStamped.user_id): another identity starts the count anew;
@@ -17,6 +17,9 @@
 // - every motion ends by itself (side step duration, tilt hold, approach max duration);
 // - motion needs enable; e-stop and faults disable it and need a new enable; while disabled the robot
 //   stands (or stays lying); a stand-up in progress turns back into lying down;
+// - an approach needs the user's range and bearing, known and plausible (config.user): without them it
+//   never starts, and a frame that shows the user without them ends a running one; a message with an
+//   implausible field is a fault (behavior_input.hpp checks every field before it gets here);
 // - an approach walks to the user who beckoned: when the recognizer's user becomes someone else (by
 //   GestureStamped.user_id), the approach stops instead of turning toward them;
 // - after lying down (mode 5) a motion first streams stand up (mode 6) for stand_up_time_s;
@@ -178,6 +181,9 @@ class BehaviorStateMachine {
   /// An observation of user `user_id` (kNoUser: nobody, or no identities): an approach (or one waiting
   /// for the stand-up) that another identified user started ends.
   void forgetApproachOfAnotherUser(int user_id, double now);
+  /// The user is in view but their position is unknown or implausible: forget the last one, and end an
+  /// approach (or one waiting for the stand-up) with `why`.
+  void forgetUserPosition(double now, const std::string& why);
   void startMotion(const Motion& motion, double now, const std::string& cause);
   void stopMotion(double now, const std::string& cause);
   void disableMotion(double now, const std::string& cause);
@@ -195,6 +201,8 @@ class BehaviorStateMachine {
   bool enabled_ = false;
   bool estop_ = false;
   bool fault_ = false;
+  double last_fault_logged_ = -std::numeric_limits<double>::infinity();
+  int unlogged_faults_ = 0;  // faults while in fault, not logged (throttled)
   Posture posture_ = Posture::Standing;
   double posture_since_ = 0.0;
   Motion motion_;

@@ -68,6 +68,17 @@ struct RecognitionParams {
   bool require_onset = false;
 };
 
+/// What a gesture message may say about where the user is. A range or bearing outside these is a fault
+/// (behavior_input.hpp): a recognizer that reports it is broken, and an approach on it would walk on
+/// for its whole max_duration_s (a 1e9 m range) or away from the user (a bearing behind the camera).
+struct UserLimits {
+  // The recognizer finds people to ~28 m on a 640x480 webcam; the range from the box height reads a
+  // short person ~20 % farther than they are.
+  double max_range_m = 40.0;
+  // A forward camera sees nobody beside or behind it (a 68 degree webcam: |bearing| <= 0.6 rad).
+  double max_bearing_rad = 1.5707963267948966;
+};
+
 struct RobotParams {
   Go1Gait gait = Go1Gait::Trot;
   double body_height = 0.0;        // m, delta to the Go1 default
@@ -86,6 +97,7 @@ struct BehaviorConfig {
   double lie_down_time_s = 2.0;     // how long mode 5 is streamed before the robot counts as lying
   double stand_up_time_s = 2.0;     // how long mode 6 is streamed before motion may start
   RecognitionParams recognition;
+  UserLimits user;
   RobotParams robot;
   std::array<GestureResponse, kGestureCount> responses;  // indexed by gestureId()
 

@@ -3,6 +3,8 @@
 // the height prior's own error).
 #pragma once
 
+#include <limits>
+
 #include <opencv2/core.hpp>
 
 namespace urgr {
@@ -23,8 +25,8 @@ struct CameraIntrinsics {
 };
 
 struct UserPosition {
-  double range_m;     // along the optical axis (z) to the user; NaN when unknown
-  double bearing_rad; // REP-103: positive when the user is to the camera's left; NaN when unknown
+  double range_m = std::numeric_limits<double>::quiet_NaN();      // along the optical axis (z); NaN when unknown
+  double bearing_rad = std::numeric_limits<double>::quiet_NaN();  // REP-103: positive = to the camera's left; NaN when unknown
   cv::Point3d optical;  // the user's centre in the camera optical frame (x right, y down, z forward)
   // The box reaches the image's top or bottom edge, so part of the user's height is out of view and
   // they are nearer than range_m (by how much is not known). A low head camera cuts a standing

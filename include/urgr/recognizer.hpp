@@ -64,6 +64,13 @@ struct RecognizerConfig {
   double crop_ratio = 0;               // the crop rule's a; 0 = the classifier sidecar's (6.5 if none)
   double person_height_m = 1.7;        // height prior for the range estimate
   int min_image_size = 16;             // smaller frames are rejected: no person fits in them
+  // Larger frames are rejected before anything is copied or resized: one 8000x6000 frame costs
+  // ~600 MB in conversions and buffers, on a robot computer that may not have it.
+  int max_image_width = 3840;
+  int max_image_height = 2160;
+
+  /// Empty when a width x height frame may be processed, else why not (too small or too large).
+  std::string checkFrameSize(int width, int height) const;
 
   /// Throws urgr::Error naming the first invalid field.
   void validate() const;

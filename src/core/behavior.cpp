@@ -4,6 +4,7 @@
 #include <cmath>
 #include <cstdio>
 
+#include "urgr/behavior_input.hpp"
 #include "urgr/error.hpp"
 
 namespace urgr {
@@ -223,11 +224,18 @@ void BehaviorStateMachine::observe(const GestureObservation& observation, double
     note(now, "gestures resumed: nothing moves until a new stable gesture", gap_quiet_);
   }
   forgetApproachOfAnotherUser(observation.user_id, now);
-  if (std::isfinite(observation.distance_m) || std::isfinite(observation.bearing_rad)) {
+  if (userPositionUsable(observation.distance_m, observation.bearing_rad, config_.user)) {
     user_seen_time_ = now;
     user_distance_ = observation.distance_m;
-    user_distance_is_upper_bound_ = observation.distance_is_upper_bound && std::isfinite(observation.distance_m);
+    user_distance_is_upper_bound_ = observation.distance_is_upper_bound;
     user_bearing_ = observation.bearing_rad;
+  } else if (observation.user_id != kNoUser || std::isfinite(observation.distance_m) ||
+             std::isfinite(observation.bearing_rad)) {
+    // The user is in view but where they are is not known (or not believable): what was known before
+    // no longer holds, and an approach must not walk on it.
+    forgetUserPosition(now, "approach stopped: the user's range and bearing are not both known and plausible "
+                            "(distance " + fixed(observation.distance_m) + " m, bearing " +
+                            fixed(observation.bearing_rad) + " rad)");
   }
   const double confidence = std::isfinite(observation.confidence) ? observation.confidence : 0.0;
   const bool confident_pointing =
@@ -239,6 +247,18 @@ void BehaviorStateMachine::observe(const GestureObservation& observation, double
   if (const auto triggered = filter_.push(observation.gesture, confidence, observation.user_id)) {
     trigger(*triggered, observation, now);
   }
+}
+
+void BehaviorStateMachine::forgetUserPosition(double now, const std::string& why) {
+  user_seen_time_ = -1e9;
+  user_distance_ = std::numeric_limits<double>::quiet_NaN();
+  user_distance_is_upper_bound_ = false;
+  user_bearing_ = std::numeric_limits<double>::quiet_NaN();
+  if (pending_ && pending_->activity == Activity::Approach) {
+    note(now, why + " (it was waiting for the stand-up)");
+    pending_.reset();
+  }
+  if (motion_.activity == Activity::Approach) stopMotion(now, why);
 }
 
 void BehaviorStateMachine::forgetApproachOfAnotherUser(int user_id, double now) {
@@ -288,6 +308,12 @@ std::optional<BehaviorStateMachine::Motion> BehaviorStateMachine::motionFor(
       motion.activity = Activity::Tilt;
       return motion;
     case BehaviorKind::Approach:
+      // Where to walk and when to stop come from the range and the bearing: without both, never start.
+      if (!userPositionUsable(observation.distance_m, observation.bearing_rad, config_.user)) {
+        why = "the user's range and bearing are not both known and plausible (distance " +
+              fixed(observation.distance_m) + " m, bearing " + fixed(observation.bearing_rad) + " rad)";
+        return std::nullopt;
+      }
       motion.activity = Activity::Approach;
       return motion;
     case BehaviorKind::Keep:
@@ -435,8 +461,23 @@ void BehaviorStateMachine::setEstop(bool active, double now) {
 
 void BehaviorStateMachine::setFault(const std::string& cause, double now) {
   const std::string full = "fault: " + cause + ": motion disabled until the enable service is called";
-  if (fault_ && last_cause_ == full) return;  // one log line per distinct fault, not per message
+  if (fault_) {
+    // A sender that keeps sending bad messages gets one line per kRepeatedGapLogInterval, the rest
+    // counted into the next one.
+    if (last_cause_ == full || now - last_fault_logged_ < kRepeatedGapLogInterval) {
+      ++unlogged_faults_;
+      return;
+    }
+    const std::string repeats =
+        unlogged_faults_ > 0 ? " (and " + std::to_string(unlogged_faults_) + " more faults since the last line)" : "";
+    unlogged_faults_ = 0;
+    last_fault_logged_ = now;
+    note(now, full + repeats);
+    return;
+  }
   fault_ = true;
+  unlogged_faults_ = 0;
+  last_fault_logged_ = now;
   disableMotion(now, full);
 }
 
@@ -479,7 +520,10 @@ Go1Command BehaviorStateMachine::update(double now) {
   }
   if (posture_ == Posture::StandingUp && now - posture_since_ >= config_.stand_up_time_s) {
     setPosture(Posture::Standing, now);
-    if (pending_ && enabled_) {
+    if (pending_ && enabled_ && pending_->activity == Activity::Approach && !userInfoFresh(now)) {
+      note(now, "stand up finished; the approach is dropped: the user's position is no longer known");
+      pending_.reset();
+    } else if (pending_ && enabled_) {
       const Motion motion = *pending_;
       pending_.reset();
       startMotion(motion, now, "stand up finished, " + name(motion.gesture));
@@ -547,16 +591,15 @@ Go1Command BehaviorStateMachine::motionCommand(double now) const {
     case Activity::Approach: {
       command.mode = Go1Mode::Walk;
       command.gait = config_.robot.gait;
-      if (!userInfoFresh(now)) return command;  // the user is lost: walk in place, never blindly
+      // The user is lost, or where they are is not known: walk in place, never blindly. (observe()
+      // only keeps a usable position; checked again here so that no path walks on a NaN.)
+      if (!userInfoFresh(now) || !userPositionUsable(user_distance_, user_bearing_, config_.user)) return command;
       const double bearing = user_bearing_;
-      if (std::isfinite(bearing)) {
-        command.yaw_speed = std::clamp(r.approach.yaw_gain * bearing, -r.approach.max_yaw_speed,
-                                       r.approach.max_yaw_speed);
-      }
-      if (std::isfinite(user_distance_) && !userWithinStandoff(r.approach.standoff_m)) {
+      command.yaw_speed = std::clamp(r.approach.yaw_gain * bearing, -r.approach.max_yaw_speed,
+                                     r.approach.max_yaw_speed);
+      if (!userWithinStandoff(r.approach.standoff_m)) {
         // Walk less the more the user is off to the side, none beyond 90 degrees: turn first.
-        const double heading_factor = std::isfinite(bearing) ? std::max(0.0, std::cos(bearing)) : 1.0;
-        command.vx = r.approach.speed_mps * heading_factor;
+        command.vx = r.approach.speed_mps * std::max(0.0, std::cos(bearing));
       }
       return command;
     }

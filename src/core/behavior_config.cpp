@@ -224,6 +224,9 @@ void validateBehaviorConfig(const BehaviorConfig& config, const std::string& sou
   }
   v.range("recognition.release_frames", r.release_frames, 1, 100, "frames");
 
+  v.range("user.max_range_m", config.user.max_range_m, 1.0, 200.0, "m; the recognizer finds people to ~28 m");
+  v.range("user.max_bearing_rad", config.user.max_bearing_rad, 0.05, 3.14159266, "rad from the optical axis");
+
   const int gait = static_cast<int>(config.robot.gait);
   if (gait < 1 || gait > 4) {
     v.fail("robot.gait_type", "= " + std::to_string(gait) +
@@ -255,6 +258,10 @@ void validateBehaviorConfig(const BehaviorConfig& config, const std::string& sou
                 Go1Ranges::kVxMax, "m/s; the Go1 does not move below 0.2 and trots forward at most 1.5");
         v.range(prefix + "standoff_m", g.approach.standoff_m, 0.5, 25.0,
                 "m; closer than 0.5 m the robot would bump into the user");
+        if (g.approach.standoff_m >= config.user.max_range_m) {
+          v.fail(prefix + "standoff_m", "= " + formatNumber(g.approach.standoff_m) +
+                                            " must be below user.max_range_m = " + formatNumber(config.user.max_range_m));
+        }
         v.positive(prefix + "yaw_gain", g.approach.yaw_gain, 20.0, "rad/s per rad of bearing");
         v.positive(prefix + "max_yaw_speed", g.approach.max_yaw_speed, yaw_limit,
                    "rad/s, the Go1 limit of this gait");
@@ -291,7 +298,7 @@ BehaviorConfig parseBehaviorConfig(std::string_view yaml_text, const std::string
     reader.requireMap(root, "");
     reader.rejectUnknownKeys(root, "",
                              {"rate_hz", "start_enabled", "gesture_timeout_s", "max_gesture_age_s",
-                              "max_future_stamp_s", "recognition", "posture", "robot", "gestures"});
+                              "max_future_stamp_s", "recognition", "user", "posture", "robot", "gestures"});
     reader.readDouble(root, "", "rate_hz", config.rate_hz);
     reader.readBool(root, "", "start_enabled", config.start_enabled);
     reader.readDouble(root, "", "gesture_timeout_s", config.gesture_timeout_s);
@@ -308,6 +315,12 @@ BehaviorConfig parseBehaviorConfig(std::string_view yaml_text, const std::string
       reader.readInt(node, "recognition", "agreement_n", config.recognition.agreement_n);
       reader.readInt(node, "recognition", "release_frames", config.recognition.release_frames);
       reader.readBool(node, "recognition", "require_onset", config.recognition.require_onset);
+    }
+    if (const YAML::Node node = root["user"]) {
+      reader.requireMap(node, "user");
+      reader.rejectUnknownKeys(node, "user", {"max_range_m", "max_bearing_rad"});
+      reader.readDouble(node, "user", "max_range_m", config.user.max_range_m);
+      reader.readDouble(node, "user", "max_bearing_rad", config.user.max_bearing_rad);
     }
     if (const YAML::Node node = root["posture"]) {
       reader.requireMap(node, "posture");

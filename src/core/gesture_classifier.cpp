@@ -9,7 +9,7 @@
 namespace urgr {
 
 GestureClassifier::GestureClassifier(const std::string& onnx_path)
-    : sidecar_(ModelSidecar::load(ModelSidecar::pathFor(onnx_path))), net_(loadOnnxNet(onnx_path)) {
+    : sidecar_(ModelSidecar::load(ModelSidecar::pathFor(onnx_path))), net_(loadOnnxNet(onnx_path, sidecar_)) {
   if (sidecar_.classes.empty()) throw Error("classifier sidecar " + sidecar_.path + ": has no \"classes\"");
   if (sidecar_.output_kind == "class_probabilities") {
     outputs_logits_ = false;

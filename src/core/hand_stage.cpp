@@ -97,7 +97,7 @@ cv::Mat locatorProbeImage(cv::Size size) {
 }
 
 HandLocator::HandLocator(const std::string& onnx_path)
-    : sidecar_(ModelSidecar::load(ModelSidecar::pathFor(onnx_path))), net_(loadOnnxNet(onnx_path)) {
+    : sidecar_(ModelSidecar::load(ModelSidecar::pathFor(onnx_path))), net_(loadOnnxNet(onnx_path, sidecar_)) {
   requireModel(sidecar_, "hand_locator");
   const json& output = block(sidecar_, "output");
   requireText(sidecar_, output, "kind", "output.", "hand_heatmap");
@@ -265,7 +265,7 @@ HandLocation HandLocator::locate(const cv::Mat& crop_bgr, const cv::Rect& crop_r
 }
 
 HandClassifier::HandClassifier(const std::string& onnx_path)
-    : sidecar_(ModelSidecar::load(ModelSidecar::pathFor(onnx_path))), net_(loadOnnxNet(onnx_path)) {
+    : sidecar_(ModelSidecar::load(ModelSidecar::pathFor(onnx_path))), net_(loadOnnxNet(onnx_path, sidecar_)) {
   requireModel(sidecar_, "hand_classifier");
   if (sidecar_.output_kind != "class_logits") {
     fail(sidecar_, "\"output.kind\" must be \"class_logits\", got \"" + sidecar_.output_kind + "\"");

@@ -7,8 +7,10 @@
 namespace urgr {
 
 bool keepFreedMemoryInHeap() {
-  // No mmap'ed blocks (they are unmapped on free) and no trimming of the heap's top.
-  return mallopt(M_MMAP_MAX, 0) == 1 && mallopt(M_TRIM_THRESHOLD, INT_MAX) == 1;
+  // A fixed mmap threshold (which also stops glibc from raising it after each free) and no trimming
+  // of the heap's top.
+  return mallopt(M_MMAP_THRESHOLD, static_cast<int>(kHeapBlockLimitBytes)) == 1 &&
+         mallopt(M_TRIM_THRESHOLD, INT_MAX) == 1;
 }
 
 }  // namespace urgr

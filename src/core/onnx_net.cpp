@@ -1,18 +1,43 @@
 #include "urgr/onnx_net.hpp"
 
 #include <fstream>
+#include <iterator>
+#include <vector>
 
 #include "urgr/error.hpp"
+#include "urgr/sha256.hpp"
 
 namespace urgr {
 
-cv::dnn::Net loadOnnxNet(const std::string& onnx_path) {
-  if (!std::ifstream(onnx_path).good()) {
-    throw Error("model file " + onnx_path + ": missing or unreadable");
+std::string recordHashCommand(const std::string& onnx_path) {
+  return "scripts/record_model_hash.py " + onnx_path;
+}
+
+void verifyModelBytes(const std::string& bytes, const std::string& onnx_path, const ModelSidecar& sidecar) {
+  if (sidecar.onnx_sha256.empty()) {
+    throw Error("model file " + onnx_path + ": its sidecar " + sidecar.path +
+                " records no \"onnx_sha256\", so the file cannot be checked; record it with `" +
+                recordHashCommand(onnx_path) + "`");
   }
+  const std::string actual = sha256Hex(bytes);
+  if (actual != sidecar.onnx_sha256) {
+    throw Error("model file " + onnx_path + " does not match its sidecar " + sidecar.path + ": sha256 " + actual +
+                ", the sidecar records " + sidecar.onnx_sha256 +
+                " (a corrupted or truncated file, or one replaced without its sidecar). After a deliberate "
+                "retrain, re-record the hash with `" + recordHashCommand(onnx_path) + "`");
+  }
+}
+
+cv::dnn::Net loadOnnxNet(const std::string& onnx_path, const ModelSidecar& sidecar) {
+  std::ifstream in(onnx_path, std::ios::binary);
+  if (!in.good()) throw Error("model file " + onnx_path + ": missing or unreadable");
+  // One read for both the check and the parse: the graph that runs is the one that was checked.
+  const std::string bytes((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  if (in.bad()) throw Error("model file " + onnx_path + ": read error");
+  verifyModelBytes(bytes, onnx_path, sidecar);
   cv::dnn::Net net;
   try {
-    net = cv::dnn::readNetFromONNX(onnx_path);
+    net = cv::dnn::readNetFromONNX(std::vector<uchar>(bytes.begin(), bytes.end()));
   } catch (const cv::Exception& e) {
     throw Error("model file " + onnx_path + ": not a usable ONNX graph (" + e.msg + ")");
   }

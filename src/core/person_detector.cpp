@@ -205,7 +205,7 @@ PersonDetector::PersonDetector(const std::string& onnx_path, const PersonDetecto
   impl_->chooseInputSize(onnx_path);
   impl_->sidecar.onnx_file = onnx_path;  // the file we load, for messages
   impl_->onnx_path = onnx_path;
-  impl_->net = loadOnnxNet(onnx_path);
+  impl_->net = loadOnnxNet(onnx_path, impl_->sidecar);
   // Run once now, so that a graph that loads but cannot run (or has other outputs) fails at start-up.
   const auto names = impl_->net.getUnconnectedOutLayersNames();
   for (const std::string& wanted : impl_->outputs) {
@@ -241,7 +241,7 @@ std::vector<PersonDetection> PersonDetector::detectIn(const cv::Mat& bgr, const 
 void PersonDetector::prepareInputSize(int input_size) {
   if (input_size < 0) throw Error("person detector: input_size must be >= 0, got " + std::to_string(input_size));
   if (input_size == 0 || input_size == impl_->sidecar.input.width || impl_->other_sizes.count(input_size) > 0) return;
-  Impl::Variant variant{impl_->sidecar, loadOnnxNet(impl_->onnx_path)};
+  Impl::Variant variant{impl_->sidecar, loadOnnxNet(impl_->onnx_path, impl_->sidecar)};
   Impl::resizeInput(variant.sidecar, input_size, impl_->onnx_path);
   impl_->run(variant.sidecar, variant.net, cv::Mat(input_size, input_size, CV_8UC3, cv::Scalar::all(127)),
              cv::Point2d(), impl_->options.score_threshold);

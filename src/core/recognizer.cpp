@@ -42,6 +42,8 @@ void RecognizerConfig::validate() const {
   if (crop_ratio != 0) requireRange("crop_ratio", crop_ratio, 0.5, 100.0);
   requireRange("person_height_m", person_height_m, 0.3, 3.0);
   requireRange("min_image_size", min_image_size, 1, 4096);
+  requireRange("max_image_width", max_image_width, std::max(min_image_size, 64), 16384);
+  requireRange("max_image_height", max_image_height, std::max(min_image_size, 64), 16384);
   if (hand_locator_model.empty() != hand_classifier_model.empty()) {
     throw Error("recognizer: the hand stage needs both hand_locator_model and hand_classifier_model, got only " +
                 (hand_locator_model.empty() ? "hand_classifier_model \"" + hand_classifier_model + "\""
@@ -219,21 +221,31 @@ Recognition Recognizer::recognize(const cv::Mat& bgr, const CameraIntrinsics* ca
   return enhanceAndClassify(locate(bgr, camera));
 }
 
+std::string RecognizerConfig::checkFrameSize(int width, int height) const {
+  const std::string size = std::to_string(width) + "x" + std::to_string(height);
+  if (width < min_image_size || height < min_image_size) {
+    return "frame of " + size + " is smaller than min_image_size " + std::to_string(min_image_size);
+  }
+  if (width > max_image_width || height > max_image_height) {
+    return "frame of " + size + " is larger than max_image_width x max_image_height " +
+           std::to_string(max_image_width) + "x" + std::to_string(max_image_height);
+  }
+  return std::string();
+}
+
 namespace {
 
-void checkFrame(const cv::Mat& bgr, int min_image_size) {
+void checkFrame(const cv::Mat& bgr, const RecognizerConfig& config) {
   if (bgr.empty()) throw Error("empty frame");
   if (bgr.type() != CV_8UC3) throw Error("frame must be 8-bit 3-channel BGR");
-  if (bgr.cols < min_image_size || bgr.rows < min_image_size) {
-    throw Error("frame of " + std::to_string(bgr.cols) + "x" + std::to_string(bgr.rows) +
-                " is smaller than min_image_size " + std::to_string(min_image_size));
-  }
+  const std::string size_problem = config.checkFrameSize(bgr.cols, bgr.rows);
+  if (!size_problem.empty()) throw Error(size_problem);
 }
 
 }  // namespace
 
 Recognizer::Located Recognizer::locate(const cv::Mat& bgr, const CameraIntrinsics* camera) {
-  checkFrame(bgr, config_.min_image_size);
+  checkFrame(bgr, config_);
   const auto stage = std::chrono::steady_clock::now();
   const int every = config_.search.detect_every;
   FoundPeople people;
@@ -265,7 +277,7 @@ FoundPeople Recognizer::search(const cv::Mat& bgr, int frames_since_last_search)
 
 Recognizer::Located Recognizer::locateFound(const cv::Mat& bgr, const CameraIntrinsics* camera,
                                             const FoundPeople& people) const {
-  checkFrame(bgr, config_.min_image_size);
+  checkFrame(bgr, config_);
   Located located;
   Recognition& result = located.result;
   for (const TrackedPerson& person : people.persons) result.persons.push_back({person.box, person.score});

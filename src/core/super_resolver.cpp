@@ -8,7 +8,7 @@
 namespace urgr {
 
 SuperResolver::SuperResolver(const std::string& onnx_path)
-    : sidecar_(ModelSidecar::load(ModelSidecar::pathFor(onnx_path))), net_(loadOnnxNet(onnx_path)) {
+    : sidecar_(ModelSidecar::load(ModelSidecar::pathFor(onnx_path))), net_(loadOnnxNet(onnx_path, sidecar_)) {
   const auto fail = [&](const std::string& what) { throw Error("HQ-Net sidecar " + sidecar_.path + ": " + what); };
   if (sidecar_.output_kind != "image") fail("\"output.kind\" must be \"image\"");
   output_ = sidecar_.input;

@@ -11,6 +11,11 @@ class CameraNodelet : public nodelet::Nodelet {
   void onInit() override {
     try {
       camera_ = std::make_unique<urgr_ros::CameraRos>(getNodeHandle(), getPrivateNodeHandle());
+      // A nodelet cannot exit on its own: at the end of a file or folder source the manager ends, and
+      // the recognizer nodelet with it (camera_node alone exits; docs/PARAMETERS.md).
+      bool exit_at_end = true;
+      getPrivateNodeHandle().param("exit_at_end", exit_at_end, true);
+      if (exit_at_end) camera_->setOnEnd([] { ros::shutdown(); });
     } catch (const std::exception& e) {
       NODELET_FATAL("%s", e.what());
       throw;

@@ -23,6 +23,7 @@
 #include "urgr/BehaviorState.h"
 #include "urgr/GestureStamped.h"
 #include "urgr/behavior.hpp"
+#include "urgr/behavior_input.hpp"
 #include "urgr/error.hpp"
 
 namespace {
@@ -88,31 +89,29 @@ class BehaviorNode {
   void onGesture(const urgr::GestureStamped::ConstPtr& msg) {
     const double now = steadyNow();
     try {
-      const auto gesture = urgr::gestureFromId(msg->gesture);
-      if (!gesture) {
-        machine_.setFault("bad GestureStamped: gesture id " + std::to_string(msg->gesture) + " is not a gesture", now);
-      } else if (!std::isfinite(msg->confidence) || msg->confidence < 0.0f || msg->confidence > 1.0f) {
-        machine_.setFault("bad GestureStamped: confidence " + std::to_string(msg->confidence) +
-                              " is not a probability", now);
-      } else if (!msg->gesture_name.empty() && msg->gesture_name != urgr::gestureName(*gesture)) {
-        machine_.setFault("bad GestureStamped: gesture id " + std::to_string(msg->gesture) + " is named '" +
-                              msg->gesture_name + "'", now);
+      // Every field is checked in the core (behavior_input.hpp); a bad one is a fault: stop, disable.
+      urgr::GestureMessage message;
+      message.gesture = msg->gesture;
+      message.gesture_name = msg->gesture_name;
+      message.confidence = msg->confidence;
+      message.probabilities.assign(msg->probabilities.begin(), msg->probabilities.end());
+      message.user_found = msg->user_found;
+      message.user_id = msg->user_id;
+      message.arm = msg->arm;
+      message.distance_m = msg->distance;
+      message.distance_is_upper_bound = msg->distance_is_upper_bound;
+      message.bearing_rad = msg->bearing;
+      const urgr::GestureMessageCheck checked = urgr::checkGestureMessage(message, machine_.config());
+      if (!checked.ok()) {
+        ROS_WARN_THROTTLE(5, "behavior: %s", checked.describe().c_str());
+        machine_.setFault(checked.describe(), now);
       } else {
-        urgr::GestureObservation observation;
-        observation.gesture = *gesture;
-        observation.confidence = msg->confidence;
-        observation.arm = msg->arm;
-        const bool user = msg->user_found;
-        // Whom the gesture is about: the onset rule and the approach's target use it.
-        observation.user_id = user && msg->user_id >= 0 ? msg->user_id : urgr::kNoUser;
-        if (user && msg->user_id < 0 && machine_.config().recognition.require_onset) {
+        if (msg->user_found && msg->user_id < 0 && machine_.config().recognition.require_onset) {
           ROS_WARN_THROTTLE(10, "behavior: a GestureStamped with a user carries no user_id (%d): with "
                                 "recognition.require_onset no gesture of it can act", msg->user_id);
         }
-        observation.distance_m = user && msg->distance > 0.0f ? msg->distance : std::nan("");
-        observation.distance_is_upper_bound = user && msg->distance_is_upper_bound;
-        observation.bearing_rad = user ? msg->bearing : std::nan("");
-        const auto check = machine_.observeStamped(observation, msg->header.stamp.toSec(), ros::Time::now().toSec(), now);
+        const auto check = machine_.observeStamped(*checked.observation, msg->header.stamp.toSec(),
+                                                   ros::Time::now().toSec(), now);
         if (check.verdict != urgr::StampVerdict::Fresh) {
           ROS_WARN_THROTTLE(5, "behavior: %s", urgr::describeStampCheck(check, machine_.config()).c_str());
           logTransitions();

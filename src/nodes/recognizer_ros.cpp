@@ -7,6 +7,7 @@
 #include <geometry_msgs/PointStamped.h>
 #include <geometry_msgs/TransformStamped.h>
 #include <opencv2/core/utility.hpp>
+#include <ros/package.h>
 #include <sensor_msgs/image_encodings.h>
 
 #include "camera_info_conversion.hpp"
@@ -15,22 +16,29 @@
 #include "urgr/annotate.hpp"
 #include "urgr/error.hpp"
 #include "urgr/heap_tuning.hpp"
+#include "urgr/model_manifest.hpp"
 
 namespace urgr_ros {
 namespace enc = sensor_msgs::image_encodings;
 
 urgr::RecognizerConfig readRecognizerConfig(const ros::NodeHandle& pnh) {
   urgr::RecognizerConfig config;
-  // "none" switches a stage off too: roslaunch drops an empty `arg:=` given on its command line.
-  const auto model = [&](const char* name) {
-    const std::string path = param(pnh, name, "");
-    return path == "none" ? std::string() : path;
+  // The stages come from ~models_dir's manifest (models/recognizer.json: what ships). A model parameter
+  // that is set replaces the manifest's file: a path must load, "" or "none" switches the stage off
+  // ("none" because roslaunch drops an empty `arg:=` given on its command line).
+  urgr::ModelOverrides overrides;
+  const auto given = [&](const char* name, std::optional<std::string>& out) {
+    if (pnh.hasParam(name)) out = param(pnh, name, "");
   };
-  config.detector_model = model("detector_model");
-  config.hqnet_model = model("hqnet_model");
-  config.classifier_model = model("classifier_model");
-  config.hand_locator_model = model("hand_locator_model");
-  config.hand_classifier_model = model("hand_classifier_model");
+  given("detector_model", overrides.detector_model);
+  given("hqnet_model", overrides.hqnet_model);
+  given("classifier_model", overrides.classifier_model);
+  given("hand_locator_model", overrides.hand_locator_model);
+  given("hand_classifier_model", overrides.hand_classifier_model);
+  const std::string models_dir = param(pnh, "models_dir", ros::package::getPath("urgr") + "/models");
+  const urgr::ModelSelection models = urgr::selectModels(models_dir, overrides);
+  models.applyTo(config);
+  for (const auto& note : models.notes) ROS_INFO("urgr: %s", note.c_str());
   config.hand_mirror_read = urgr::mirrorReadFromName(param(pnh, "hand_mirror_read", std::string("model")));
   config.detector.score_threshold = static_cast<float>(param(pnh, "score_threshold", 0.35));
   config.detector.nms_threshold = static_cast<float>(param(pnh, "nms_threshold", 0.5));
@@ -64,6 +72,8 @@ urgr::RecognizerConfig readRecognizerConfig(const ros::NodeHandle& pnh) {
   config.hqnet_max_diagonal_px = param(pnh, "hqnet_max_diagonal_px", 230.0);
   config.crop_ratio = param(pnh, "crop_ratio", 0.0);
   config.person_height_m = param(pnh, "person_height_m", 1.7);
+  config.max_image_width = param(pnh, "max_image_width", config.max_image_width);
+  config.max_image_height = param(pnh, "max_image_height", config.max_image_height);
   try {
     config.validate();
   } catch (const urgr::Error& e) {
@@ -170,6 +180,11 @@ void RecognizerRos::onImage(const sensor_msgs::ImageConstPtr& image) {
   try {
     // Colour and grey 8-bit images are converted; anything else (depth, 16-bit, Bayer...) is refused.
     if (image->width == 0 || image->height == 0) throw urgr::Error("empty image");
+    // Before any copy or conversion: an oversized frame must cost nothing but its message.
+    const std::string size_problem = recognizer().config().checkFrameSize(
+        static_cast<int>(std::min<std::uint32_t>(image->width, 1u << 30)),
+        static_cast<int>(std::min<std::uint32_t>(image->height, 1u << 30)));
+    if (!size_problem.empty()) throw urgr::Error(size_problem + " (~max_image_width, ~max_image_height)");
     if (!enc::isColor(image->encoding) && !enc::isMono(image->encoding)) {
       throw urgr::Error("encoding " + image->encoding + " is not a colour or grey image");
     }

@@ -12,6 +12,7 @@
 #include <string>
 
 #include "urgr/error.hpp"
+#include "urgr/model_manifest.hpp"
 #include "urgr/recognizer.hpp"
 
 namespace urgr::tools {
@@ -98,22 +99,29 @@ class CommandLine {
 
 /// --classifier F, --hand-locator F, --hand-classifier F: the two kinds of gesture classifier;
 /// --hand-mirror-read model|on|off: how the hand stage reads its locator (urgr_node's ~hand_mirror_read).
-struct ClassifierFlags {
-  std::optional<std::string> classifier, hand_locator, hand_classifier;
+/// The model flags every tool takes: --detector, --hqnet, --classifier, --hand-locator,
+/// --hand-classifier (each a file that must load; "" or none: the stage off) on top of --models DIR's
+/// manifest (model_manifest.hpp), and --hand-mirror-read.
+struct ModelFlags {
+  urgr::ModelOverrides overrides;
   urgr::MirrorRead hand_mirror_read = urgr::MirrorRead::kAsModel;
   const char* tool;  // names the tool in the one-line refusal of a bad --hand-mirror-read
 
-  explicit ClassifierFlags(const char* tool_name) : tool(tool_name) {}
+  explicit ModelFlags(const char* tool_name) : tool(tool_name) {}
 
-  /// Takes the current flag when it is one of the three (reading its value); false otherwise.
+  /// Takes the current flag when it is one of these (reading its value); false otherwise.
   template <typename ReadValue>
   bool take(const std::string& flag, ReadValue&& value) {
-    if (flag == "--classifier") {
-      classifier = value();
+    if (flag == "--detector") {
+      overrides.detector_model = value();
+    } else if (flag == "--hqnet") {
+      overrides.hqnet_model = value();
+    } else if (flag == "--classifier") {
+      overrides.classifier_model = value();
     } else if (flag == "--hand-locator") {
-      hand_locator = value();
+      overrides.hand_locator_model = value();
     } else if (flag == "--hand-classifier") {
-      hand_classifier = value();
+      overrides.hand_classifier_model = value();
     } else if (flag == "--hand-mirror-read") {
       const std::string name = value();
       try {
@@ -128,31 +136,14 @@ struct ClassifierFlags {
     return true;
   }
 
-  /// Sets config's classifier models. Files named by a flag must load (a hand model named alone, or
-  /// with --classifier, is the Recognizer's error). Without flags: models_dir's gvit.onnx, else its
-  /// hand_locator.onnx + hand_classifier.onnx when it holds both, else none (said on stderr).
-  void apply(const char* tool, const std::string& models_dir, urgr::RecognizerConfig& config) const {
+  /// Sets config's models from models_dir's manifest and the flags, saying on stderr which file each
+  /// stage runs. Throws urgr::Error for a bad manifest (a file named by a flag that cannot be loaded
+  /// is the Recognizer's error, later).
+  void apply(const std::string& models_dir, urgr::RecognizerConfig& config) const {
     config.hand_mirror_read = hand_mirror_read;
-    if (classifier || hand_locator || hand_classifier) {
-      config.classifier_model = classifier.value_or("");
-      config.hand_locator_model = hand_locator.value_or("");
-      config.hand_classifier_model = hand_classifier.value_or("");
-      return;
-    }
-    namespace fs = std::filesystem;
-    const fs::path gvit = fs::path(models_dir) / "gvit.onnx";
-    const fs::path locator = fs::path(models_dir) / "hand_locator.onnx";
-    const fs::path hand = fs::path(models_dir) / "hand_classifier.onnx";
-    const bool hand_stage = fs::exists(locator) && fs::exists(hand);
-    if (fs::exists(gvit)) {
-      config.classifier_model = gvit.string();
-      if (hand_stage) std::cerr << tool << ": " << models_dir << " also has the hand stage; --hand-locator/--hand-classifier pick it\n";
-    } else if (hand_stage) {
-      config.hand_locator_model = locator.string();
-      config.hand_classifier_model = hand.string();
-    } else {
-      std::cerr << tool << ": no " << gvit.string() << " (nor hand_locator.onnx + hand_classifier.onnx): gesture classification off\n";
-    }
+    const urgr::ModelSelection selection = urgr::selectModels(models_dir, overrides);
+    selection.applyTo(config);
+    for (const auto& note : selection.notes) std::cerr << tool << ": " << note << "\n";
   }
 };
 

@@ -107,7 +107,7 @@ double iou(const cv::Rect2f& a, const cv::Rect2d& b) {
 }
 
 int usage(std::ostream& out, int code) {
-  out << "usage: urgr_bench [--models DIR] [--classifier F | --hand-locator F --hand-classifier F]\n"
+  out << "usage: urgr_bench [--models DIR] [--detector F] [--hqnet F] [--classifier F | --hand-locator F --hand-classifier F]\n"
          "                  [--hand-mirror-read model|on|off]\n"
          "                  [--source CLIP|FOLDER | --dataset DIR] [--frames N] [--warmup N]\n"
          "                  [--threads N] [--pipelined] [--window-input N] [--window-scale S] [--detector-input N]\n"
@@ -126,7 +126,7 @@ int main(int argc, char** argv) {
   double rate_hz = 30;
   bool pipelined = false, release_memory = false;
   urgr::RecognizerConfig config;
-  urgr::tools::ClassifierFlags classifier_flags("urgr_bench");
+  urgr::tools::ModelFlags model_flags("urgr_bench");
   for (int i = 1; i < argc; ++i) {
     const std::string arg = argv[i];
     auto value = [&]() -> std::string {
@@ -146,7 +146,7 @@ int main(int argc, char** argv) {
       }
     };
     if (arg == "--models") models_dir = value();
-    else if (classifier_flags.take(arg, value)) continue;
+    else if (model_flags.take(arg, value)) continue;
     else if (arg == "--source") source = value();
     else if (arg == "--dataset") dataset_dir = value();
     else if (arg == "--frames") frames_wanted = integer();
@@ -184,13 +184,12 @@ int main(int argc, char** argv) {
   cv::setNumThreads(threads);
   if (!release_memory && !urgr::keepFreedMemoryInHeap()) std::cerr << "urgr_bench: mallopt refused, heap left as is\n";
 
-  auto model = [&](const char* file) {
-    const auto path = fs::path(models_dir) / file;
-    return fs::exists(path) ? path.string() : std::string();
-  };
-  config.detector_model = model("person_detector.onnx");
-  config.hqnet_model = model("hqnet.onnx");
-  classifier_flags.apply("urgr_bench", models_dir, config);
+  try {
+    model_flags.apply(models_dir, config);
+  } catch (const urgr::Error& e) {
+    std::cerr << "urgr_bench: " << e.what() << "\n";
+    return 1;
+  }
 
   try {
     const double load_start = loadAverage();

@@ -69,10 +69,9 @@ void usage(std::ostream& out) {
          "  --bag FILE           rosbag with images and urgr/GestureLabel ground truth (same header.stamp)\n"
          "  --dataset DIR        dataset folder: images + labels.jsonl (training/README.md)\n"
          "  --out DIR            report folder (default: urgr_eval_report)\n"
-         "  --models DIR         folder with person_detector.onnx, hqnet.onnx, gvit.onnx (default: " URGR_MODELS_DIR ")\n"
-         "                       a model missing there switches its stage off (said on stderr); without gvit.onnx,\n"
-         "                       its hand_locator.onnx + hand_classifier.onnx (the hand stage) when it has both\n"
-         "  --detector/--hqnet/--classifier F   an explicit model file (must load); \"\" = stage off\n"
+         "  --models DIR         models folder (default: " URGR_MODELS_DIR "): its recognizer.json names each\n"
+         "                         stage's file (without one: person_detector, hqnet, gvit or hand_locator + hand_classifier .onnx)\n"
+         "  --detector/--hqnet/--classifier F   an explicit model file (must load); \"\" or none = stage off\n"
          "  --hand-locator F --hand-classifier F  the hand stage instead of --classifier (both must load)\n"
          "  --hand-mirror-read M  model (as the hand classifier sidecar says), on or off: the locator read\n"
          "                       with its mirror image (~hand_mirror_read)\n"
@@ -115,8 +114,7 @@ void usage(std::ostream& out) {
 
 struct Options {
   std::string bag, dataset, out = "urgr_eval_report", models_dir = URGR_MODELS_DIR;
-  std::optional<std::string> detector, hqnet;
-  urgr::tools::ClassifierFlags classifier_flags{"urgr_eval"};
+  urgr::tools::ModelFlags model_flags{"urgr_eval"};
   std::string image_topic = "/camera/image_raw", label_topic = "/urgr/label", info_topic = "/camera/camera_info";
   std::string bins, split;
   double hfov_deg = 65.0;
@@ -608,11 +606,7 @@ int main(int argc, char** argv) {
       o.out = args.value();
     } else if (arg == "--models") {
       o.models_dir = args.value();
-    } else if (arg == "--detector") {
-      o.detector = args.value();
-    } else if (arg == "--hqnet") {
-      o.hqnet = args.value();
-    } else if (o.classifier_flags.take(arg, [&] { return args.value(); })) {
+    } else if (o.model_flags.take(arg, [&] { return args.value(); })) {
     } else if (arg == "--image-topic") {
       o.image_topic = args.value();
     } else if (arg == "--label-topic") {
@@ -693,18 +687,13 @@ int main(int argc, char** argv) {
     return 2;
   }
 
-  // A model named explicitly must load; one looked up in the models folder may be absent.
-  auto pick = [&](const std::optional<std::string>& explicit_path, const char* file, const char* stage) {
-    if (explicit_path) return *explicit_path;
-    const std::string path = (fs::path(o.models_dir) / file).string();
-    if (fs::exists(path)) return path;
-    std::cerr << "urgr_eval: no " << path << ": " << stage << " off\n";
-    return std::string();
-  };
   urgr::RecognizerConfig config;
-  config.detector_model = pick(o.detector, "person_detector.onnx", "person detection");
-  config.hqnet_model = pick(o.hqnet, "hqnet.onnx", "HQ-Net");
-  o.classifier_flags.apply("urgr_eval", o.models_dir, config);
+  try {
+    o.model_flags.apply(o.models_dir, config);
+  } catch (const urgr::Error& e) {
+    std::cerr << "urgr_eval: " << e.what() << "\n";
+    return 1;
+  }
   config.detector.threads = o.threads;
   config.search = o.search;
   if (o.tiles_per_frame) config.finder.tiles_per_frame = *o.tiles_per_frame;

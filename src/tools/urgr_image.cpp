@@ -17,6 +17,7 @@
 #include "command_line.hpp"
 #include "urgr/annotate.hpp"
 #include "urgr/error.hpp"
+#include "urgr/image_file.hpp"
 #include "urgr/recognizer.hpp"
 
 namespace {
@@ -28,10 +29,9 @@ void usage(std::ostream& out) {
   out << "usage: urgr_image [--models DIR] [--detector F] [--hqnet F] [--classifier F | --hand-locator F --hand-classifier F]\n"
          "                  [--hand-mirror-read model|on|off] [--user-policy P] [--camera-info FILE] [--hfov-deg D]\n"
          "                  [--tiles N] [--score-threshold T] [--annotate DIR] IMAGE...\n"
-         "  --models DIR       folder with person_detector.onnx, hqnet.onnx, gvit.onnx (default: " URGR_MODELS_DIR ")\n"
-         "                     a model missing there switches its stage off (said on stderr); without gvit.onnx,\n"
-         "                     its hand_locator.onnx + hand_classifier.onnx (the hand stage) when it has both\n"
-         "  --detector/--hqnet/--classifier F   an explicit model file (must load); \"\" = stage off\n"
+         "  --models DIR       models folder (default: " URGR_MODELS_DIR "): its recognizer.json names each\n"
+         "                       stage's file (without one: person_detector, hqnet, gvit or hand_locator + hand_classifier .onnx)\n"
+         "  --detector/--hqnet/--classifier F   an explicit model file (must load); \"\" or none = stage off\n"
          "  --hand-locator F --hand-classifier F  the hand stage instead of --classifier (both must load)\n"
          "  --camera-info FILE a ROS camera_info YAML (camera_calibration format) for distances\n"
          "  --hfov-deg D       without --camera-info: assume a pinhole camera of this field of view (default 65)\n"
@@ -73,8 +73,7 @@ json finiteOrNull(double value) { return std::isfinite(value) ? json(value) : js
 
 int main(int argc, char** argv) {
   std::string models_dir = URGR_MODELS_DIR;
-  std::optional<std::string> detector, hqnet;
-  urgr::tools::ClassifierFlags classifier_flags("urgr_image");
+  urgr::tools::ModelFlags model_flags("urgr_image");
   std::string camera_info, annotate_dir;
   double hfov_deg = 65.0;
   urgr::UserPolicy user_policy = urgr::UserPolicy::HighestScore;
@@ -89,11 +88,7 @@ int main(int argc, char** argv) {
       return 0;
     } else if (arg == "--models") {
       models_dir = args.value();
-    } else if (arg == "--detector") {
-      detector = args.value();
-    } else if (arg == "--hqnet") {
-      hqnet = args.value();
-    } else if (classifier_flags.take(arg, [&] { return args.value(); })) {
+    } else if (model_flags.take(arg, [&] { return args.value(); })) {
     } else if (arg == "--camera-info") {
       camera_info = args.value();
     } else if (arg == "--user-policy") {
@@ -117,26 +112,16 @@ int main(int argc, char** argv) {
     return 2;
   }
 
-  // A model named explicitly must load; one looked up in the models folder may be absent.
-  auto pick = [&](const std::optional<std::string>& explicit_path, const char* file, const char* stage) {
-    if (explicit_path) return *explicit_path;
-    const std::string path = (fs::path(models_dir) / file).string();
-    if (fs::exists(path)) return path;
-    std::cerr << "urgr_image: no " << path << ": " << stage << " off\n";
-    return std::string();
-  };
   urgr::RecognizerConfig config;
-  config.detector_model = pick(detector, "person_detector.onnx", "person detection");
-  config.hqnet_model = pick(hqnet, "hqnet.onnx", "HQ-Net");
   config.finder.policy = user_policy;
   config.finder.tiles_per_frame = tiles;
   if (score_threshold) config.detector.score_threshold = static_cast<float>(*score_threshold);
-  classifier_flags.apply("urgr_image", models_dir, config);
 
   std::unique_ptr<urgr::Recognizer> recognizer;
   urgr::CameraIntrinsics camera;
   bool have_camera_file = false;
   try {
+    model_flags.apply(models_dir, config);
     recognizer = std::make_unique<urgr::Recognizer>(config);
     if (!camera_info.empty()) {
       camera = readCameraInfoYaml(camera_info);
@@ -150,14 +135,11 @@ int main(int argc, char** argv) {
 
   int status = 0;
   for (const std::string& path : images) {
-    if (!fs::is_regular_file(path)) {
-      std::cerr << "urgr_image: " << path << ": no such file\n";
-      status = 1;
-      continue;
-    }
-    const cv::Mat image = cv::imread(path, cv::IMREAD_COLOR);
-    if (image.empty()) {
-      std::cerr << "urgr_image: " << path << ": cannot read or decode the image\n";
+    cv::Mat image;
+    try {
+      image = urgr::readImageFile(path);
+    } catch (const std::exception& e) {
+      std::cerr << "urgr_image: " << e.what() << "\n";
       status = 1;
       continue;
     }

@@ -1,0 +1,155 @@
+// The files the runtime reads: model bytes checked against their sidecar's sha256, still images read
+// so that a damaged one is an error, and frames refused by size before any work.
+#include <filesystem>
+#include <fstream>
+#include <random>
+
+#include <gtest/gtest.h>
+#include <nlohmann/json.hpp>
+#include <opencv2/imgcodecs.hpp>
+
+#include "parity_helpers.hpp"
+#include "urgr/error.hpp"
+#include "urgr/gesture_classifier.hpp"
+#include "urgr/image_file.hpp"
+#include "urgr/onnx_net.hpp"
+#include "urgr/person_detector.hpp"
+#include "urgr/recognizer.hpp"
+#include "urgr/sha256.hpp"
+
+namespace {
+
+namespace fs = std::filesystem;
+using nlohmann::json;
+
+const fs::path kShippedModels = fs::path(URGR_SOURCE_DIR) / "models";
+const fs::path kTestModels = fs::path(URGR_TEST_MODELS_DIR);
+
+std::string readBytes(const fs::path& path) {
+  std::ifstream in(path, std::ios::binary);
+  return std::string((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+}
+
+void writeBytes(const fs::path& path, const std::string& bytes) {
+  std::ofstream(path, std::ios::binary) << bytes;
+}
+
+struct TempDir {
+  fs::path path;
+  TempDir() {
+    path = fs::temp_directory_path() / ("urgr_model_files_" + std::to_string(std::random_device{}()));
+    fs::create_directories(path);
+  }
+  ~TempDir() { fs::remove_all(path); }
+};
+
+std::string errorOf(const std::function<void()>& run) {
+  try {
+    run();
+  } catch (const urgr::Error& e) {
+    return e.what();
+  }
+  return std::string();
+}
+
+TEST(Sha256, KnownVectors) {
+  EXPECT_EQ(urgr::sha256Hex(""), "e3b0c44298fc1c149afbf4c8996fb92427ae41e4649b934ca495991b7852b855");
+  EXPECT_EQ(urgr::sha256Hex("abc"), "ba7816bf8f01cfea414140de5dae2223b00361a396177a9cb410ff61f20015ad");
+  EXPECT_EQ(urgr::sha256Hex("abcdbcdecdefdefgefghfghighijhijkijkljklmklmnlmnomnopnopq"),
+            "248d6a61d20638b8e5c026930c3e6039a33ce45964ff2167f6ecedd419db06c1");
+  EXPECT_EQ(urgr::sha256Hex(std::string(1000000, 'a')),
+            "cdc76e5c9914fb9281a1c7e284d73e67f1809a48a497200e046d39ccc7112cd0");
+}
+
+TEST(Sha256, AgreesWithSha256sumOnTheShippedModels) {
+  for (const char* name : {"person_detector.onnx", "hand_locator.onnx", "hand_classifier.onnx"}) {
+    EXPECT_EQ(urgr::sha256Hex(readBytes(kShippedModels / name)), urgr_test::sha256Of(kShippedModels / name)) << name;
+  }
+}
+
+// Before: 2000 bytes flipped in person_detector.onnx (same size, its own sidecar) loaded without a
+// word and read a beckoning frame as pointing.
+TEST(ModelFiles, ACorruptedModelIsRefusedNamingBothFiles) {
+  TempDir dir;
+  for (const char* name : {"person_detector.onnx", "person_detector.json"}) {
+    fs::copy_file(kShippedModels / name, dir.path / name);
+  }
+  const fs::path onnx = dir.path / "person_detector.onnx";
+  std::string bytes = readBytes(onnx);
+  for (std::size_t i = 0; i < 2000; ++i) bytes[bytes.size() / 2 + i] ^= 0x5a;
+  writeBytes(onnx, bytes);
+  const std::string error = errorOf([&] { urgr::PersonDetector detector(onnx.string(), urgr::PersonDetectorOptions{}); });
+  EXPECT_NE(error.find(onnx.string()), std::string::npos) << error;
+  EXPECT_NE(error.find((dir.path / "person_detector.json").string()), std::string::npos) << error;
+  EXPECT_NE(error.find("record_model_hash.py"), std::string::npos) << "says how to re-record: " << error;
+  // Truncated the same.
+  writeBytes(onnx, readBytes(kShippedModels / "person_detector.onnx").substr(0, 100000));
+  EXPECT_NE(errorOf([&] { urgr::PersonDetector detector(onnx.string(), urgr::PersonDetectorOptions{}); }).find("does not match"), std::string::npos);
+}
+
+TEST(ModelFiles, ASidecarWithoutAHashIsRefusedAndEveryShippedModelMatches) {
+  TempDir dir;
+  fs::copy_file(kTestModels / "gvit.onnx", dir.path / "gvit.onnx");
+  json sidecar = json::parse(readBytes(kTestModels / "gvit.json"));
+  sidecar.erase("onnx_sha256");
+  writeBytes(dir.path / "gvit.json", sidecar.dump());
+  const std::string error = errorOf([&] { urgr::GestureClassifier c((dir.path / "gvit.onnx").string()); });
+  EXPECT_NE(error.find("records no \"onnx_sha256\""), std::string::npos) << error;
+  // Every model that ships (and its alternative pair) loads: its hash is recorded and matches.
+  for (const auto& entry : fs::recursive_directory_iterator(kShippedModels)) {
+    if (entry.path().extension() != ".onnx") continue;
+    const urgr::ModelSidecar s = urgr::ModelSidecar::load(urgr::ModelSidecar::pathFor(entry.path().string()));
+    EXPECT_NO_THROW(urgr::verifyModelBytes(readBytes(entry.path()), entry.path().string(), s)) << entry.path();
+  }
+}
+
+std::string jpegOf(int width, int height) {
+  cv::Mat image(height, width, CV_8UC3);
+  cv::randu(image, 0, 255);
+  std::vector<uchar> encoded;
+  cv::imencode(".jpg", image, encoded);
+  return std::string(encoded.begin(), encoded.end());
+}
+
+TEST(ImageFile, AWholeJpegPassesATruncatedOneDoesNot) {
+  const std::string jpeg = jpegOf(64, 48);
+  EXPECT_EQ(urgr::jpegStructureProblem(jpeg), "");
+  EXPECT_EQ(urgr::jpegStructureProblem(jpeg + std::string(300, '\x7f')), "") << "a trailer after the image";
+  for (double keep : {0.2, 0.5, 0.9, 0.999}) {
+    const std::string cut = jpeg.substr(0, static_cast<std::size_t>(jpeg.size() * keep));
+    EXPECT_NE(urgr::jpegStructureProblem(cut).find("truncated"), std::string::npos) << keep;
+  }
+  EXPECT_NE(urgr::jpegStructureProblem("not a jpeg"), "");
+}
+
+TEST(ImageFile, ReadImageFileNamesWhatIsWrong) {
+  TempDir dir;
+  EXPECT_NE(errorOf([&] { urgr::readImageFile(dir.path.string()); }).find("not a regular file"), std::string::npos);
+  EXPECT_NE(errorOf([&] { urgr::readImageFile((dir.path / "absent.png").string()); }).find("no such file"),
+            std::string::npos);
+  const std::string jpeg = jpegOf(64, 48);
+  writeBytes(dir.path / "whole.jpg", jpeg);
+  EXPECT_EQ(urgr::readImageFile((dir.path / "whole.jpg").string()).size(), cv::Size(64, 48));
+  writeBytes(dir.path / "cut.jpg", jpeg.substr(0, jpeg.size() / 2));
+  EXPECT_NE(errorOf([&] { urgr::readImageFile((dir.path / "cut.jpg").string()); }).find("truncated"), std::string::npos);
+  writeBytes(dir.path / "noise.png", std::string(500, 'x'));
+  EXPECT_NE(errorOf([&] { urgr::readImageFile((dir.path / "noise.png").string()); }).find("cannot decode"),
+            std::string::npos);
+}
+
+TEST(FrameSize, FramesAboveTheLimitAreRefusedBeforeAnyWork) {
+  urgr::RecognizerConfig config;
+  EXPECT_EQ(config.checkFrameSize(640, 480), "");
+  EXPECT_EQ(config.checkFrameSize(1920, 1080), "");
+  EXPECT_NE(config.checkFrameSize(8000, 6000).find("max_image_width"), std::string::npos);
+  EXPECT_NE(config.checkFrameSize(640, 4000).find("larger"), std::string::npos);
+  EXPECT_NE(config.checkFrameSize(8, 8).find("smaller"), std::string::npos);
+  urgr::Recognizer recognizer(config);  // no models: the whole frame is the user
+  EXPECT_NO_THROW(recognizer.recognize(cv::Mat(480, 640, CV_8UC3, cv::Scalar::all(90))));
+  const std::string error = errorOf([&] { recognizer.recognize(cv::Mat(2200, 4000, CV_8UC3, cv::Scalar::all(90))); });
+  EXPECT_NE(error.find("4000x2200"), std::string::npos) << error;
+  config.max_image_width = 10;
+  EXPECT_THROW(config.validate(), urgr::Error);
+}
+
+}  // namespace
