@@ -114,7 +114,7 @@ add_executable(camera_node src/nodes/camera_node.cpp)
 target_link_libraries(camera_node urgr_ros ${catkin_LIBRARIES})
 add_executable(urgr_node src/nodes/urgr_node.cpp)
 target_link_libraries(urgr_node urgr_ros ${catkin_LIBRARIES})
-# Behaviour layer and Go1 simulator (issue 6). With URGR_WITH_UNITREE_LEGGED_MSGS and the package
+# Behaviour layer and Go1 simulator. With URGR_WITH_UNITREE_LEGGED_MSGS and the package
 # found, both speak unitree_legged_msgs/HighCmd + HighState instead of urgr's field-identical copies.
 option(URGR_WITH_UNITREE_LEGGED_MSGS "Publish unitree_legged_msgs/HighCmd when the package is found" ON)
 set(URGR_GO1_MSG_TARGETS behavior_node go1_sim_node)
@@ -137,13 +137,13 @@ else()
   message(STATUS "urgr: behavior_node and go1_sim_node use urgr/HighCmd and urgr/HighState")
 endif()
 install(TARGETS behavior_node go1_sim_node RUNTIME DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION})
-# Live evaluation (issue 7): matches urgr/gesture to urgr/GestureLabel by stamp, report at shutdown.
+# Live evaluation: matches urgr/gesture to urgr/GestureLabel by stamp, report at shutdown.
 add_executable(evaluator_node src/nodes/evaluator_node.cpp)
 target_link_libraries(evaluator_node urgr_ros ${catkin_LIBRARIES})
 add_dependencies(evaluator_node ${PROJECT_NAME}_generate_messages_cpp)
 target_compile_definitions(evaluator_node PRIVATE URGR_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 install(TARGETS evaluator_node RUNTIME DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION})
-# Dataset recorder (issue 7): operator-set gesture + distance, frames saved in the dataset format.
+# Dataset recorder: operator-set gesture + distance, frames saved in the dataset format.
 add_executable(recorder_node src/nodes/recorder_node.cpp)
 target_link_libraries(recorder_node urgr_ros ${catkin_LIBRARIES})
 add_dependencies(recorder_node ${PROJECT_NAME}_generate_messages_cpp)
@@ -163,7 +163,7 @@ foreach(tool detector_eval bench_detector)
   target_link_libraries(urgr_${tool} urgr_core)
   target_compile_definitions(urgr_${tool} PRIVATE URGR_MODELS_DIR="${PROJECT_SOURCE_DIR}/models")
 endforeach()
-# Offline evaluation and dataset <-> bag conversion (issue 7): rosbag readers, so they link the ROS libraries.
+# Offline evaluation and dataset <-> bag conversion: rosbag readers, so they link the ROS libraries.
 foreach(tool urgr_eval urgr_dataset_bag)
   add_executable(${tool} src/tools/${tool}.cpp)
   target_link_libraries(${tool} urgr_core ${catkin_LIBRARIES})
@@ -222,6 +222,10 @@ if(CATKIN_ENABLE_TESTING)
   # make demo, shortened: the clip through the whole graph ends with its summary.
   add_test(NAME demo_smoke COMMAND ${PROJECT_SOURCE_DIR}/test/tools/demo_smoke.sh ${CMAKE_BINARY_DIR})
 
+  # The product speaks of the product: no development history (session or issue numbers) and no
+  # development-machine paths in any tracked file.
+  add_test(NAME no_history COMMAND /usr/bin/python3 ${PROJECT_SOURCE_DIR}/test/tools/check_no_history.py
+           --root ${PROJECT_SOURCE_DIR})
   # The core must stay ROS-free: fail the tests if a ROS header sneaks in.
   add_test(NAME core_is_ros_free
     COMMAND ${PROJECT_SOURCE_DIR}/test/tools/check_core_is_ros_free.sh ${PROJECT_SOURCE_DIR})
@@ -229,6 +233,19 @@ if(CATKIN_ENABLE_TESTING)
   add_rostest(test/recognizer_graph.test ARGS test_models:=${URGR_TEST_MODELS_DIR})
   add_rostest(test/recognizer_graph_hand.test ARGS test_models:=${URGR_TEST_MODELS_DIR})
   add_rostest(test/camera_folder.test)
+  # The launch files a user starts, on the models that ship (an image folder and a bag of demo frames).
+  set(URGR_SHIPPED_INPUTS_DIR ${CMAKE_BINARY_DIR}/test_shipped_inputs)
+  add_custom_command(
+    OUTPUT ${URGR_SHIPPED_INPUTS_DIR}/clip.bag
+    COMMAND /usr/bin/python3 ${PROJECT_SOURCE_DIR}/test/tools/make_shipped_inputs.py ${URGR_SHIPPED_INPUTS_DIR}
+    DEPENDS ${PROJECT_SOURCE_DIR}/test/tools/make_shipped_inputs.py
+    COMMENT "Writing demo frames and a bag for the shipped-model launch tests")
+  add_custom_target(urgr_shipped_inputs DEPENDS ${URGR_SHIPPED_INPUTS_DIR}/clip.bag)
+  add_dependencies(tests urgr_shipped_inputs)
+  foreach(launch urgr recognizer offline)
+    add_rostest(test/shipped_${launch}.test ARGS inputs:=${URGR_SHIPPED_INPUTS_DIR})
+  endforeach()
+  add_rostest(test/oversized_frame.test)
   add_rostest(test/nodelets.test ARGS test_models:=${URGR_TEST_MODELS_DIR})
   # Behaviour layer and Go1 simulator.
   urgr_add_gtest(test_behavior
@@ -258,7 +275,7 @@ if(CATKIN_ENABLE_TESTING)
   urgr_add_gtest(test_person_detector test/test_person_detector.cpp test/test_person_finder.cpp)
   target_compile_definitions(test_person_detector PRIVATE
     URGR_SOURCE_DIR="${PROJECT_SOURCE_DIR}" URGR_TEST_IMAGES_DIR="${URGR_TEST_IMAGES_DIR}")
-  # Evaluation metrics and the dataset folder format (issue 7).
+  # Evaluation metrics and the dataset folder format.
   urgr_add_gtest(test_evaluation test/test_evaluation.cpp test/test_dataset.cpp)
   # urgr_eval on a bag the test writes (a colour classifier it controls), dataset <-> bag round trip.
   add_dependencies(tests urgr_eval urgr_dataset_bag ${PROJECT_NAME}_generate_messages_py)
@@ -273,7 +290,7 @@ if(CATKIN_ENABLE_TESTING)
   add_test(NAME detector_flags
     COMMAND ${CATKIN_DEVEL_PREFIX}/env.sh /usr/bin/python3 ${PROJECT_SOURCE_DIR}/test/detector_flags_test.py
             $<TARGET_FILE_DIR:urgr_image>)
-  # The speed reference of urgr_bench (issue 8): hand stage timed on the frames with a person, bad sidecars named.
+  # The speed reference of urgr_bench: hand stage timed on the frames with a person, bad sidecars named.
   add_test(NAME reference_pipeline COMMAND /usr/bin/python3 ${PROJECT_SOURCE_DIR}/test/reference_pipeline_test.py)
   # The real-footage NONE clip maker (vtest.avi -> a dataset of NONE frames for urgr_eval).
   add_test(NAME real_none_clip COMMAND /usr/bin/python3 ${PROJECT_SOURCE_DIR}/test/real_none_clip_test.py)
@@ -296,7 +313,7 @@ if(CATKIN_ENABLE_TESTING)
     COMMAND ${CATKIN_DEVEL_PREFIX}/env.sh ${PROJECT_SOURCE_DIR}/test/tools/rviz_screenshot.sh ${URGR_EVAL_TEST_MODELS_DIR}
             ${CMAKE_BINARY_DIR}/test_results/rviz_overlay.png)
   set_tests_properties(rviz_screenshot PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 120)
-  # Fuzz regressions (issue 9): every committed fuzz finding and seed (fuzz/regressions, fuzz/corpus)
+  # Fuzz regressions: every committed fuzz finding and seed (fuzz/regressions, fuzz/corpus)
   # replayed through the libFuzzer targets' own entry points; the eval bags through the urgr_eval binary.
   urgr_add_gtest(test_fuzz_regressions test/test_fuzz_regressions.cpp fuzz/core_targets.cpp fuzz/eval_bag.cpp)
   target_include_directories(test_fuzz_regressions PRIVATE fuzz)
@@ -306,14 +323,14 @@ if(CATKIN_ENABLE_TESTING)
   target_compile_definitions(test_fuzz_regressions PRIVATE URGR_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
     URGR_TEST_MODELS_DIR="${URGR_TEST_MODELS_DIR}" URGR_EVAL_TEST_MODELS_DIR="${URGR_EVAL_TEST_MODELS_DIR}"
     URGR_EVAL_BINARY="$<TARGET_FILE:urgr_eval>")
-  # The recognizer pipelined over two threads (issue 8): same results, same order as the sequential one.
+  # The recognizer pipelined over two threads: same results, same order as the sequential one.
   # The person search on every Nth frame and on its own thread: predicted boxes between searches,
   # one result per frame, no user once the newest search is too old.
   urgr_add_gtest(test_pipelined_recognizer test/test_pipelined_recognizer.cpp test/test_search_schedule.cpp)
   add_dependencies(test_pipelined_recognizer urgr_test_models)
   target_compile_definitions(test_pipelined_recognizer PRIVATE
     URGR_SOURCE_DIR="${PROJECT_SOURCE_DIR}" URGR_TEST_MODELS_DIR="${URGR_TEST_MODELS_DIR}")
-  # The hand stage (issue 5): hand crop rule vs the Python rule, both nets vs PyTorch, sidecar checks,
+  # The hand stage: hand crop rule vs the Python rule, both nets vs PyTorch, sidecar checks,
   # the recognizer (sequential and pipelined) with it.
   urgr_add_gtest(test_hand_stage test/test_hand_stage.cpp)
   add_dependencies(test_hand_stage urgr_test_models)

@@ -3,7 +3,9 @@
 BUILD ?= build-urgr
 PY := /usr/bin/python3
 CMAKE_FLAGS ?=
-# Both flags: catkin and Debian's pluginlib look for Python in two different ways (PLATFORM.md).
+# Both flags: catkin finds Python with find_package(PythonInterp) and Debian's pluginlib (through
+# image_transport) with FindPython3; a python3 earlier on PATH than /usr/bin would otherwise break the
+# configure (remove the build folder after a failed one: it caches the bad path).
 CMAKE_ARGS := -DPYTHON_EXECUTABLE=$(PY) -DPython3_EXECUTABLE=$(PY) $(CMAKE_FLAGS)
 
 .PHONY: deps build test demo clean

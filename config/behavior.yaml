@@ -17,6 +17,10 @@ recognition:
   require_onset: false      # true: a gesture acts for a user only once they were read without it
                             # (never on one read from the first look; docs/PARAMETERS.md)
 
+user:                       # what a gesture message may say about where the user is; outside it: a fault
+  max_range_m: 40.0         # the recognizer finds people to ~28 m (a short person reads ~20 % farther)
+  max_bearing_rad: 1.5708   # |bearing| from the optical axis: a forward camera sees nobody behind it
+
 posture:
   lie_down_time_s: 2.0      # mode 5 (stand down) streamed this long before the robot counts as lying
   stand_up_time_s: 2.0      # mode 6 (stand up) streamed this long before any motion starts

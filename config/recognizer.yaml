@@ -1,21 +1,21 @@
 # urgr_node / urgr/RecognizerNodelet defaults. Every parameter is documented in docs/PARAMETERS.md.
-# Model paths are set by the launch files (they depend on where the package lives); an empty path
-# switches a stage off. The gesture classifier is classifier_model (GViT) or the hand stage
-# (hand_locator_model + hand_classifier_model; launch arg hand_stage:=true), never both.
+# The models come from models/recognizer.json (the person detector and the hand stage); a model
+# parameter naming a file overrides it, `none` switches that stage off. The gesture classifier is
+# classifier_model (GViT) or the hand stage (hand_locator_model + hand_classifier_model), never both.
 # How the hand stage reads its locator: model = as the hand classifier sidecar says (the shipped one:
 # with its mirror image, +2.1 points on the synthetic test, ~18 ms more per frame for the shipped
 # two-locator pair); on | off force it. With async_search the mirror read does not hold 30 frames/s
-# on 2 cores: off keeps it, or the one-locator pair in models/single_locator/ (README, Speed).
+# on 2 cores: off keeps it, or the one-locator pair in models/single_locator/ (docs/BENCHMARKS.md).
 hand_mirror_read: model
 score_threshold: 0.35        # person detector confidence to keep a box
 nms_threshold: 0.5           # IoU above which overlapping person boxes are merged
 threads: 2                   # OpenCV threads for the nets (the robot's CPU has few cores)
 pipelined: true              # person search | HQ-Net + the classifier of the previous frame on a second thread
-# When the person search runs (README, Speed): every 3rd frame with no zoomed tile per search while the
-# user is tracked answers 18-22 instead of 5-6 camera frames/s in the live graph (p95 latency 152-190 vs
-# 264-360 ms) for 1.1 points of accuracy on a clip of 1-s gestures (its gain on the committed demo clips
-# comes from their pose cuts every 3 frames). async_search: 30 frames/s, p95 42-51 ms, 10-31 points lost
-# (with the shipped hand classifier: only with hand_mirror_read: off, p95 46 ms; on, 29/s, p95 ~150 ms).
+# When the person search runs (docs/BENCHMARKS.md): every 3rd frame with no zoomed tile per search while
+# the user is tracked answers 25 instead of 5-6 camera frames/s in the live graph (p95 119 ms) for ~1
+# point of accuracy on a clip of 1-s gestures (its gain on the committed demo clips comes from their pose
+# cuts every 3 frames). async_search: 30 frames/s, p95 33 ms with hand_mirror_read: off (on: 26/s, p95
+# 164 ms with the shipped pair), 10-31 points lost on the rendered clips.
 detect_every: 3              # person search on every Nth frame; the frames between get the last search's boxes
 tiles_per_frame_tracked: 0   # zoomed tiles per search while the user is tracked (1: more bystanders found, slower)
 predict_motion: false        # between searches move the boxes by their tracks' velocity (measured worse: hold them)

@@ -1,6 +1,6 @@
-# libFuzzer targets of urgr (issue 9). A standalone project, built with clang by scripts/fuzz.sh in its
+# libFuzzer targets of urgr. A standalone project, built with clang by scripts/fuzz.sh in its
 # own folder (never part of the catkin build or of make test):
-#   cmake -S fuzz -B /work/build-fuzz -DCMAKE_CXX_COMPILER=clang++ [-DURGR_CATKIN_BUILD=build]
+#   cmake -S fuzz -B build-fuzz -DCMAKE_CXX_COMPILER=clang++ [-DURGR_CATKIN_BUILD=build]
 # The core sources are compiled again here with -fsanitize=fuzzer-no-link,address,undefined; OpenCV,
 # yaml-cpp and the ROS libraries are the system ones (uninstrumented).
 cmake_minimum_required(VERSION 3.16)
@@ -32,7 +32,7 @@ target_include_directories(urgr_core_fuzz PUBLIC ${URGR_ROOT}/include ${OpenCV_I
 target_link_libraries(urgr_core_fuzz PUBLIC ${OpenCV_LIBS} nlohmann_json::nlohmann_json yaml-cpp)
 target_compile_definitions(urgr_core_fuzz PUBLIC URGR_SOURCE_DIR="${URGR_ROOT}")
 
-foreach(target sidecar behavior_yaml crop recognizer)
+foreach(target sidecar behavior_yaml behavior_messages crop recognizer)
   add_executable(fuzz_${target} fuzz_${target}.cpp)
   target_link_libraries(fuzz_${target} urgr_core_fuzz -fsanitize=fuzzer)
 endforeach()

@@ -15,6 +15,7 @@
 #include "fuzz_input.hpp"
 #include "urgr/annotate.hpp"
 #include "urgr/behavior.hpp"
+#include "urgr/behavior_input.hpp"
 #include "urgr/behavior_config.hpp"
 #include "urgr/crop.hpp"
 #include "urgr/error.hpp"
@@ -183,6 +184,78 @@ void fuzzBehaviorYaml(const std::uint8_t* data, std::size_t size) {
     }
   }
   now += config.gesture_timeout_s + period;
+  require(!machine.update(now).hasVelocity(), "velocity after the gesture timeout");
+}
+
+// ---------------------------------------------------------------- behaviour messages
+// A stream of GestureStamped as a sender might write them (any field, any value), through the same
+// check and state machine as behavior_node. Invariants: no velocity while faulted; no forward walk or
+// turn unless the last message that showed the user gave a finite, plausible range and bearing within
+// the gesture timeout; every command inside the Go1 ranges; silence stops everything.
+void fuzzBehaviorMessages(const std::uint8_t* data, std::size_t size) {
+  FuzzInput in(data, size);
+  urgr::BehaviorConfig config = urgr::defaultBehaviorConfig();
+  config.start_enabled = true;
+  double now = 100.0;
+  urgr::BehaviorStateMachine machine(config, now);
+  const double frame = 1.0 / 30.0;
+  const auto anyDouble = [&in](double plausible_low, double plausible_high) {
+    switch (in.takeInRange(0, 3)) {
+      case 0: return in.take<double>();  // any bit pattern: NaN, inf, 1e300, denormals
+      case 1: return std::numeric_limits<double>::quiet_NaN();
+      default:
+        return plausible_low + (plausible_high - plausible_low) * static_cast<double>(in.takeInRange(0, 1000)) / 1000.0;
+    }
+  };
+  static const char* kNames[] = {"none", "pointing", "thumbs_down", "thumbs_up", "stop", "beckoning", "BECKONING", "", "wave"};
+  static const char* kArms[] = {"", "left", "right", "LEFT", "up"};
+  double last_usable = -1e9;  // when the last accepted message showing the user had a usable position
+  while (in.remaining() > 0) {
+    urgr::GestureMessage m;
+    m.gesture = static_cast<int>(in.takeInRange(0, 7));
+    m.gesture_name = in.takeBool() ? std::string(urgr::gestureName(*urgr::gestureFromId(std::min(m.gesture, 5))))
+                                   : kNames[in.takeInRange(0, 8)];
+    m.confidence = anyDouble(0.7, 1.0);
+    const int count = static_cast<int>(in.takeInRange(0, 7));
+    for (int i = 0; i < count; ++i) m.probabilities.push_back(anyDouble(0.0, 1.0));
+    m.user_found = in.takeBool() || in.takeBool();
+    m.user_id = static_cast<int>(in.takeInRange(-1, 2));
+    m.arm = kArms[in.takeInRange(0, 4)];
+    m.distance_m = anyDouble(0.5, 30.0);
+    m.distance_is_upper_bound = in.takeInRange(0, 7) == 0;
+    m.bearing_rad = anyDouble(-0.6, 0.6);
+    const int repeats = static_cast<int>(in.takeInRange(1, 12));  // a message held for some frames
+    for (int r = 0; r < repeats; ++r) {
+      const urgr::GestureMessageCheck checked = urgr::checkGestureMessage(m, config);
+      if (checked.ok()) {
+        machine.observe(*checked.observation, now);
+        const auto& o = *checked.observation;
+        const bool shows_user = o.user_id != urgr::kNoUser || std::isfinite(o.distance_m) || std::isfinite(o.bearing_rad);
+        if (urgr::userPositionUsable(o.distance_m, o.bearing_rad, config.user)) {
+          last_usable = now;
+        } else if (shows_user) {
+          last_usable = -1e9;
+        }
+      } else {
+        machine.setFault(checked.describe(), now);
+      }
+      const urgr::Go1Command command = machine.update(now);
+      const bool faulted = machine.stateName() == "fault";
+      require(!(faulted && command.hasVelocity()), "velocity while faulted: " + machine.lastCause());
+      const bool walks_or_turns = command.vx != 0.0 || command.yaw_speed != 0.0;
+      require(!walks_or_turns || now - last_usable < config.gesture_timeout_s,
+              "walked or turned without a finite, plausible range and bearing (state " + machine.stateName() + ")");
+      const urgr::Go1Command clamped = urgr::clampToGo1Ranges(command);
+      require(command.vx == clamped.vx && command.vy == clamped.vy && command.yaw_speed == clamped.yaw_speed,
+              "state machine output outside the Go1 ranges");
+      now += frame;
+    }
+    if (in.takeInRange(0, 15) == 0) {  // now and then the operator enables motion again
+      std::string message;
+      machine.setEnabled(true, now, message);
+    }
+  }
+  now += config.gesture_timeout_s + frame;
   require(!machine.update(now).hasVelocity(), "velocity after the gesture timeout");
 }
 

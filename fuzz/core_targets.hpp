@@ -1,6 +1,7 @@
 // The fuzzed input boundaries of the core library, one function per libFuzzer target. Each takes the
 // raw fuzzer bytes, drives the real entry point (Recognizer::recognize, cropRegion/cropUser,
-// ModelSidecar::parse + the model loaders, parseBehaviorConfig + the state machine), and lets through
+// ModelSidecar::parse + the model loaders, parseBehaviorConfig + the state machine, gesture
+// messages through checkGestureMessage + the state machine), and lets through
 // only the documented failure, urgr::Error. Anything else (another exception type, a broken
 // invariant, a sanitizer report) is a finding: libFuzzer stops on it and the gtest
 // test/test_fuzz_regressions.cpp replays every committed finding through these same functions.
@@ -28,6 +29,7 @@ struct ModelDirs {
 
 void fuzzSidecar(const std::uint8_t* data, std::size_t size, const ModelDirs& dirs);
 void fuzzBehaviorYaml(const std::uint8_t* data, std::size_t size);
+void fuzzBehaviorMessages(const std::uint8_t* data, std::size_t size);
 void fuzzCrop(const std::uint8_t* data, std::size_t size);
 void fuzzRecognizer(const std::uint8_t* data, std::size_t size, const ModelDirs& dirs);
 

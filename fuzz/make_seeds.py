@@ -79,6 +79,53 @@ def main():
     for i in range(4):
         write("eval_bag", "bag_%d" % i, u32(4 + 5 * i) + bytes(rng.randrange(256) for _ in range(120 + 80 * i)))
 
+    # Gesture message streams (fuzzBehaviorMessages): a plausible beckoning that walks, then the outside
+    # tester's messages: bearing NaN, distance 1e9 and inf, probabilities of the wrong length or NaN.
+    write("behavior_messages", "walk", message())
+    write("behavior_messages", "bearing_nan", message(bearing=nan()))
+    write("behavior_messages", "distance_1e9", message(distance=raw(1e9)))
+    write("behavior_messages", "distance_inf", message(distance=raw(float("inf"))))
+    write("behavior_messages", "walk_then_bearing_nan", message() + message(gesture=0, bearing=nan()))
+    write("behavior_messages", "walk_then_bearing_inf", message() + message(gesture=0, bearing=raw(float("inf"))))
+    write("behavior_messages", "probabilities_3", message(probabilities=[plausible(1000)] * 3))
+    write("behavior_messages", "probabilities_nan", message(probabilities=[plausible(900)] + [nan()] * 5))
+    write("behavior_messages", "upper_case_name", message(name="BECKONING"))
+
+
+# fuzzBehaviorMessages' layout: each double is a u32 selector (0: the next 8 bytes as a double,
+# 1: NaN, 2: plausible, then a u32 in 0..1000 across the plausible range).
+def raw(value):
+    return u32(0) + struct.pack("<d", value)
+
+
+def nan():
+    return u32(1)
+
+
+def plausible(thousandths):
+    return u32(2) + u32(thousandths)
+
+
+NAMES = ["none", "pointing", "thumbs_down", "thumbs_up", "stop", "beckoning", "BECKONING", "", "wave"]
+
+
+def message(gesture=5, name=None, confidence=None, probabilities=None, user_found=True, user_id=1,
+            distance=None, bearing=None, repeats=12):
+    data = u32(gesture)
+    data += u8(1) if name is None else u8(0) + u32(NAMES.index(name))
+    data += confidence or plausible(1000)
+    if probabilities is None:
+        probabilities = [plausible(0)] * 6
+        probabilities[gesture % 6] = plausible(1000)
+    data += u32(len(probabilities)) + b"".join(probabilities)
+    data += u8(1) if user_found else u8(0) + u8(0)
+    data += u32(user_id + 1) + u32(1)               # user id, arm "left"
+    data += distance or plausible(300)              # ~9 m
+    data += u32(1)                                  # not an upper bound
+    data += bearing or plausible(600)               # ~0.12 rad
+    data += u32(repeats - 1) + u32(1)               # held for `repeats` frames; no enable
+    return data
+
 
 if __name__ == "__main__":
     main()

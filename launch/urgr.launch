@@ -4,6 +4,9 @@
        Runs the models that models/ ships (models/recognizer.json). Arguments: docs/PARAMETERS.md.
        Motion stays disabled until `rosservice call /behavior/enable true`. -->
   <arg name="source" default="0"/>
+  <!-- A file or folder source only: frames per second, and subscribers to wait for before the first. -->
+  <arg name="rate" default="30"/>
+  <arg name="wait_for_subscribers" default="0"/>
   <arg name="camera_info_url" default=""/>
   <arg name="models_dir" default="$(find urgr)/models"/>
   <!-- "" = config/recognizer.yaml's user_policy. -->
@@ -17,6 +20,8 @@
 
   <include file="$(find urgr)/launch/recognizer.launch">
     <arg name="source" value="$(arg source)"/>
+    <arg name="rate" value="$(arg rate)"/>
+    <arg name="wait_for_subscribers" value="$(arg wait_for_subscribers)"/>
     <arg name="camera_info_url" value="$(arg camera_info_url)"/>
     <arg name="models_dir" value="$(arg models_dir)"/>
     <arg name="user_policy" value="$(arg user_policy)"/>

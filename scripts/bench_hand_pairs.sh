@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
 # urgr_bench on the demo clip for each hand-stage pair given, back to back, RUNS times, in the three
-# schedules of README 'Speed' (node default; asynchronous at 30 Hz; the same with the mirror read off),
+# schedules of docs/BENCHMARKS.md (node default; asynchronous at 30 Hz; the same with the mirror read off),
 # one summary line per run: frames/s, CPU ms per frame, peak RSS, load, and median / p95 ms of
 # hand_loc, hand_cls, latency and search.
 #   scripts/bench_hand_pairs.sh [BUILD_DIR] DIR [DIR ...]     (each DIR holds hand_locator.* + hand_classifier.*)

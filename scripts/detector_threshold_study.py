@@ -1,6 +1,6 @@
 #!/usr/bin/python3
 """Would a lower person-detector threshold find more users without inventing people? Two measurements
-(session 17; models/README.md 'End to end on single frames'):
+(models/README.md 'End to end on single frames', docs/EXPERIMENTS.md section 5):
 
   recall  the best score the shipped detector gives the labelled person of each record of a generated
           split (full frame at the sidecar's input, decoded as scripts/reference_pipeline.py does; no

@@ -1,5 +1,5 @@
 #!/usr/bin/python3
-"""Faults against the running graph (issue 9): camera -> urgr_node -> behavior_node -> go1_sim_node, each
+"""Faults against the running graph: camera -> urgr_node -> behavior_node -> go1_sim_node, each
 fault injected while the simulated Go1 walks (or stands), and for each what the robot did and what was
 logged. Every scenario gets its own roscore on a free port; the nodes are this build's binaries.
 
@@ -491,7 +491,7 @@ def bag_play(g, work, args, label, play_seconds=None, sim_time=False):
                 len(jumps), "/".join(str(x) for x in stops), "/".join(str(n) for n in gestures_before_motion) or "no")
         text += "; each pass processed once (%d frames of later passes on the new timeline)" % repeated_across
     else:
-        # The issue's rule for a looped bag: the same stamps again are not processed twice; and a bag
+        # The rule for a looped bag: the same stamps again are not processed twice; and a bag
         # of the past never moves a live robot.
         ok = duplicates_within == 0 and repeated_across == 0 and r["stopped_in_time"] and not moved
         text += ("; %d frames of later passes (stamps already seen) were processed AGAIN" % repeated_across
@@ -573,6 +573,7 @@ def slow_gestures(g, work):
         msg = GestureStamped()
         msg.header.stamp = rospy.Time.now()
         msg.gesture, msg.gesture_name, msg.confidence = 0, "none", 0.9
+        msg.probabilities = [0.9, 0.02, 0.02, 0.02, 0.02, 0.02]
         pub.publish(msg)
         time.sleep(1.0)
     time.sleep(3.0)  # the last lines reach /rosout_agg

@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# Faults against the running graph with the simulated Go1 (issue 9): prints a table of each fault, what
+# Faults against the running graph with the simulated Go1: prints a table of each fault, what
 # the robot did (measured) and what was logged. Needs a built tree (make build or cmake --build BUILD).
 #   scripts/fault_tests.sh [BUILD_DIR (default build)] [--scenarios a,b] [--json FILE]
 # Scenarios: camera_unplugged frames_faster stamp_past stamp_future stamp_stale_stream recognizer_restart

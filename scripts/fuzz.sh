@@ -2,7 +2,7 @@
 # Builds the libFuzzer targets of fuzz/ with clang (ASan + UBSan) in their own folder and runs each for
 # a bounded time, then prints executions and findings per target. Not part of make test: the committed
 # findings are replayed there by test/test_fuzz_regressions.cpp.
-#   scripts/fuzz.sh [--time SECONDS_PER_TARGET] [--targets "sidecar behavior_yaml crop recognizer eval_bag"]
+#   scripts/fuzz.sh [--time SECONDS_PER_TARGET] [--targets "sidecar behavior_yaml behavior_messages crop recognizer eval_bag"]
 #                   [--build DIR] [--catkin-build DIR] [--jobs N]
 # Needs clang and libclang-rt-14-dev (URGR_DEPS_FUZZ=1 scripts/install_deps.sh). --catkin-build is a
 # catkin build folder of urgr (for the generated messages urgr_eval needs; default: build).
@@ -11,7 +11,7 @@
 set -uo pipefail
 root=$(cd "$(dirname "$0")/.." && pwd)
 seconds=120
-targets="sidecar behavior_yaml crop recognizer eval_bag"
+targets="sidecar behavior_yaml behavior_messages crop recognizer eval_bag"
 build=$root/build-fuzz
 catkin_build=$root/build
 jobs=2

@@ -6,7 +6,9 @@
 #   URGR_DEPS_FUZZ=1 scripts/install_deps.sh  also clang + libFuzzer runtime (scripts/fuzz.sh)
 set -euo pipefail
 
-# Build, run and test the ROS 1 package (see ../shared/PLATFORM.md for why each is here).
+# Build, run and test the ROS 1 package. Debian's ROS packages need no /opt/ros; rosbash is only a
+# Recommends of ros-core (rosrun), python3-* message packages make rostopic echo work, and without
+# libgtest-dev catkin skips the gtests.
 ROS_PACKAGES=(
   ros-core-dev libroslib-dev python3-rostest rosbash libgtest-dev g++ cmake make
   libimage-transport-dev libcv-bridge-dev libtf2-ros-dev libtf2-geometry-msgs-dev

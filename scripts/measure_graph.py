@@ -1,5 +1,5 @@
 #!/usr/bin/python3
-"""Measures the running graph (issue 8): how many camera frames got a GestureStamped, the gesture
+"""Measures the running graph: how many camera frames got a GestureStamped, the gesture
 rate, the latency from image stamp to GestureStamped arrival (median, p95), how many gestures had
 the user, and the recognizer process's peak RSS (~rss_node, default /urgr; /urgr_manager with nodelets).
 

@@ -1,5 +1,5 @@
 #!/usr/bin/python3
-"""The reference pipeline of issue 8: the same models run the way the paper authors' public Python
+"""The reference pipeline for urgr_bench --reference: the same models run the way the paper authors' public Python
 code runs them -- the detector through cv2.dnn with decoding in numpy, one full-frame detector pass
 per frame, the crops and image handling in Python, the nets in PyTorch eager -- over the same frames
 as urgr_bench, so that the speed ratio compares implementations, not models.

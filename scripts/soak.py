@@ -1,5 +1,5 @@
 #!/usr/bin/python3
-"""Soak monitor (issue 9), run by scripts/soak.sh next to the demo graph: every sample period it reads
+"""Soak monitor, run by scripts/soak.sh next to the demo graph: every sample period it reads
 the RSS of every ROS node (its pid from the node's XML-RPC API, VmRSS from /proc), the gesture rate and
 latency (receipt minus the frame's stamp, and the recognizer's own total_ms), and the log lines per node
 from /rosout_agg; at the end it reports RSS growth per node, rate/latency over time and log storms.

@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# Soak test (issue 9): the demo graph (camera on the looping demo clip, recognizer with the shipped
+# Soak test: the demo graph (camera on the looping demo clip, recognizer with the shipped
 # models, behaviour node, simulated Go1) for a bounded time, monitored by scripts/soak.py: RSS of every
 # node each sample, gesture rate and latency over time, RSS growth and log storms at the end.
 #   scripts/soak.sh [BUILD_DIR (default build-urgr)] [MINUTES (default 60)] [SAMPLE_SECONDS (default 60)]

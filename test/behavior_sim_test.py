@@ -391,6 +391,7 @@ class BadInputs(SimTestCase):
     def test_implausible_fields_fault_and_never_walk(self):
         cases = [("distance", dict(distance=1e9)), ("distance", dict(distance=float("inf"))),
                  ("bearing", dict(bearing=float("inf"))), ("bearing", dict(bearing=3.0)),
+                 ("probabilities", dict(probabilities=[])),
                  ("probabilities", dict(probabilities=[0.95, 0.05, 0.0])),
                  ("probabilities", dict(probabilities=[0.1] * 10)),
                  ("probabilities", dict(probabilities=[0.95, float("nan"), 0.0, 0.0, 0.0, 0.05]))]

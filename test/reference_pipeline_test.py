@@ -1,5 +1,5 @@
 #!/usr/bin/python3
-"""scripts/reference_pipeline.py (issue 8's speed reference): with a hand-stage models folder it runs
+"""scripts/reference_pipeline.py (urgr_bench's speed reference): with a hand-stage models folder it runs
 and times the hand stage on exactly the frames where the detector found a person, and it refuses a
 missing or broken hand sidecar with a message naming the file, not a traceback.
 

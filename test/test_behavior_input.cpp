@@ -75,7 +75,12 @@ TEST(BehaviorInput, AnUnknownIdOrAConfidenceThatIsNoProbabilityIsAFault) {
 TEST(BehaviorInput, ProbabilitiesAreAbsentOrOnePerClassEachAProbability) {
   GestureMessage m = beckoning();
   m.probabilities.clear();
-  EXPECT_TRUE(check(m).ok()) << "no classifier ran: empty is fine";
+  expectFault(m, "probabilities");  // a confident gesture without its probabilities
+  m.gesture = 0;
+  m.gesture_name = "none";
+  m.confidence = 0.0;
+  EXPECT_TRUE(check(m).ok()) << "no classifier ran: empty, with confidence 0";
+  m = beckoning();
   for (std::size_t size : {3u, 5u, 7u, 10u}) {
     m.probabilities.assign(size, 0.1);
     expectFault(m, "probabilities");

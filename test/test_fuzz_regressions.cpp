@@ -63,6 +63,8 @@ TEST(FuzzRegressions, ModelSidecar) {
 
 TEST(FuzzRegressions, BehaviorYaml) { replayAll("behavior_yaml", urgr_fuzz::fuzzBehaviorYaml); }
 
+TEST(FuzzRegressions, BehaviorMessages) { replayAll("behavior_messages", urgr_fuzz::fuzzBehaviorMessages); }
+
 TEST(FuzzRegressions, Crop) { replayAll("crop", urgr_fuzz::fuzzCrop); }
 
 TEST(FuzzRegressions, Recognizer) {

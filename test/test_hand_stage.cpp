@@ -1,4 +1,4 @@
-// The hand stage (issue 5): the hand crop rule against the Python rule (hand_crop_cases.json, written
+// The hand stage: the hand crop rule against the Python rule (hand_crop_cases.json, written
 // by test/tools/make_test_models.py from training/urgr_train/crop.py), both nets against PyTorch, the
 // start-up checks of the two sidecars, and the Recognizer (sequential and pipelined) running it.
 #include <algorithm>

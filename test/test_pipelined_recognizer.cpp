@@ -1,4 +1,4 @@
-// PipelinedRecognizer (issue 8): the same results in the same order as the sequential Recognizer, one
+// PipelinedRecognizer: the same results in the same order as the sequential Recognizer, one
 // result per submitted frame whatever a stage throws, and the two stages really overlap. Also the
 // smaller detector input of the tracked window that makes the search cheap enough to pipeline.
 #include <atomic>

@@ -1,4 +1,4 @@
-// When the person search runs (issue 8): on every Nth frame (search.detect_every) with the boxes
+// When the person search runs: on every Nth frame (search.detect_every) with the boxes
 // predicted between searches, and on its own thread (search.asynchronous) with every frame located by
 // the newest completed search. Fake detectors and searches read the frame's number from its first
 // pixel and place one person moving 6 px per frame to the right, so every expected box is known.

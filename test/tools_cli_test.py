@@ -4,9 +4,12 @@ tool, the flag and the value, and never aborts (std::stoi on `--frames abc` used
 "terminate called ..." and SIGABRT).
 
   /usr/bin/python3 test/tools_cli_test.py BIN_DIR      (BIN_DIR holds the tools)"""
+import json
 import os
+import shutil
 import subprocess
 import sys
+import tempfile
 import unittest
 
 BIN_DIR = None
@@ -73,6 +76,78 @@ class ToolCommandLineTest(unittest.TestCase):
                                         timeout=60)
                 self.assertEqual(result.returncode, 0, result.stderr)
                 self.assertIn("usage", result.stdout.lower())
+
+
+ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+MODELS = os.path.join(ROOT, "models")
+DEMO_FRAME = os.path.join(ROOT, "test", "fixtures", "demo", "frames", "frame_00006.jpg")
+
+
+class UrgrImageInputTest(unittest.TestCase):
+    """urgr_image on the models that ship: bad images and a corrupted model are errors (exit 1) that
+    name the file; unknown values are null."""
+
+    def setUp(self):
+        self.tmp = tempfile.mkdtemp(prefix="urgr_image_test_")
+
+    def tearDown(self):
+        shutil.rmtree(self.tmp, ignore_errors=True)
+
+    def image(self, *args):
+        result = subprocess.run([os.path.join(BIN_DIR, "urgr_image"), *args], capture_output=True, text=True,
+                                timeout=120)
+        return result.returncode, result.stdout, result.stderr
+
+    def test_a_directory_is_not_a_regular_file(self):
+        rc, _, err = self.image(self.tmp)
+        self.assertEqual(rc, 1, err)
+        self.assertIn("not a regular file", err)
+
+    def test_a_truncated_jpeg_is_an_error(self):
+        with open(DEMO_FRAME, "rb") as f:
+            data = f.read()
+        cut = os.path.join(self.tmp, "cut.jpg")
+        with open(cut, "wb") as f:
+            f.write(data[:len(data) // 2])
+        rc, out, err = self.image(cut)
+        self.assertEqual(rc, 1, err)
+        self.assertIn("truncated", err)
+        self.assertEqual(out.strip(), "", "no result for a damaged image")
+
+    def test_the_shipped_models_read_a_demo_frame_and_unknowns_are_null(self):
+        empty = os.path.join(self.tmp, "empty.png")
+        subprocess.run(["/usr/bin/python3", "-c", "import cv2, numpy; cv2.imwrite(%r, numpy.full((480, 640, 3), 90, numpy.uint8))" % empty],
+                       check=True)
+        rc, out, err = self.image(DEMO_FRAME, empty)
+        self.assertEqual(rc, 0, err)
+        found, nobody = [json.loads(line) for line in out.splitlines()]
+        self.assertIsNotNone(found["user"], err)
+        self.assertIsNotNone(found["gesture"], "the shipped hand stage classifies")
+        self.assertIsInstance(found["distance_m"], float)
+        self.assertIsNone(nobody["user"])
+        self.assertIsNone(nobody["distance_m"], "no user: distance unknown, not 0.0")
+        self.assertIsNone(nobody["bearing_rad"])
+        self.assertIn("recognizer.json", err, "says where its models come from")
+
+    def test_a_corrupted_model_is_refused_naming_both_files(self):
+        models = os.path.join(self.tmp, "models")
+        shutil.copytree(MODELS, models)
+        onnx = os.path.join(models, "person_detector.onnx")
+        with open(onnx, "r+b") as f:
+            f.seek(os.path.getsize(onnx) // 2)
+            block = f.read(2000)
+            f.seek(os.path.getsize(onnx) // 2)
+            f.write(bytes(b ^ 0x5A for b in block))
+        rc, _, err = self.image("--models", models, DEMO_FRAME)
+        self.assertEqual(rc, 1, err)
+        self.assertIn(onnx, err)
+        self.assertIn(os.path.join(models, "person_detector.json"), err)
+        self.assertIn("record_model_hash.py", err)
+        # The documented way back after a deliberate change: re-record, and it loads again.
+        subprocess.run(["/usr/bin/python3", os.path.join(ROOT, "scripts", "record_model_hash.py"), onnx], check=True,
+                       capture_output=True)
+        rc, _, err = self.image("--models", models, "--hand-locator", "none", DEMO_FRAME)
+        self.assertEqual(rc, 0, err)
 
 
 if __name__ == "__main__":

@@ -2,7 +2,7 @@
 """Build (or check) the crop cache of dataset splits, so that training and evaluation decode every
 frame once instead of once per epoch (urgr_train/crop_cache.py documents the format).
 
-  /usr/bin/python3 training/cache_crops.py --data DATASET --cache /work/data/cache --split train val test
+  /usr/bin/python3 training/cache_crops.py --data DATASET --cache CACHE --split train val test
 
 train_gvit.py / train_hqnet.py / evaluate.py --cache DIR use (and build, when missing or stale) the
 same caches; building them first here keeps the build out of a DDP run and spreads it over --workers.

@@ -2,7 +2,7 @@
 """Join hand locators trained apart into one locator that reads them all (hand_models.LocatorEnsemble),
 and check it on the validation split.
 
-  /usr/bin/python3 training/ensemble_locators.py --locators models/hand_locator.onnx RUNS/hand30p/locator/last.pt \\
+  /usr/bin/python3 training/ensemble_locators.py --locators models/single_locator/hand_locator.onnx RUNS/wide/locator/last.pt \\
       --heatmap-weights 1,0 --data DATASET --cache CACHE --mirror-average --out RUNS/ensemble
 
 The ensemble's guess is the mean of the members' guesses (their logits: a geometric mean of their
@@ -23,6 +23,7 @@ from urgr_train.hand_dataset import HandLocatorDataset  # noqa: E402
 from urgr_train.hand_models import build_hand_locator  # noqa: E402
 from urgr_train.hand_stage import load_hand_checkpoint, locator_scores  # noqa: E402
 from urgr_train.onnx_tools import sha256_of  # noqa: E402
+from urgr_train.paths import portable_path  # noqa: E402
 
 
 def parse_args(argv=None):
@@ -93,7 +94,7 @@ def main(argv=None):
              "classes": first.get("classes"), "epoch": None, "step": None, "val": val, "best": val,
              "data": first.get("data"), "sr_front": {"model": "none"},
              "args": dict(first.get("args") or {}, crop_a=args.crop_a),
-             "ensemble": {"members": [{"checkpoint": os.path.abspath(p), "sha256": sha256_of(p), "epoch": s.get("epoch"),
+             "ensemble": {"members": [{"checkpoint": portable_path(p), "sha256": sha256_of(p), "epoch": s.get("epoch"),
                                        "config": s["config"], "val": scores.get(p)} for p, _, s in members],
                           "heatmap_weights": config["heatmap_weights"], "guess": "mean of the members' logits"}}
     os.makedirs(args.out, exist_ok=True)

@@ -30,6 +30,7 @@ from urgr_train.engine import configure_cpu, load_checkpoint, validation_loader 
 from urgr_train.models import build_classifier  # noqa: E402
 from urgr_train.preprocess import to_pixels  # noqa: E402
 from urgr_train.sr import DEFAULT_SR_MAX_DIAG, SR_MODES, build_front, enhance_batch, load_hqnet, trained_front  # noqa: E402
+from urgr_train.paths import portable_path  # noqa: E402
 
 BIN_LABELS = [f"{lo}-{hi}" for lo, hi in DISTANCE_BINS]
 
@@ -155,7 +156,7 @@ def evaluate_classifier(args, device):
         write_records(args.out_records, rows, dataset.records, confidences)
     if args.out_probabilities:
         write_probabilities(args.out_probabilities, rows, all_probabilities, len(dataset.records))
-    return {"checkpoint": os.path.abspath(args.classifier), "model": state["model_name"], "config": state["config"],
+    return {"checkpoint": portable_path(args.classifier), "model": state["model_name"], "config": state["config"],
             "sr_model": args.sr_model or "none", "sr_max_diag": args.sr_max_diag if args.sr_model == "hqnet" else None,
             "enhanced_fraction": sum(r[4] for r in rows) / len(rows), **breakdown(rows, dataset.records, confidences)}
 
@@ -211,8 +212,8 @@ def breakdown(rows, records, confidences=None):
         pairs = [(t, p) for t, p, _, i, _ in rows if records[i].get("background") == photo]
         if pairs:
             per_photo[photo] = {"count": len(pairs), "accuracy": accuracy_of(pairs)}
-    # Gesture samples whose hand the camera sees (the generator's hand_visible, 0-1; records made before
-    # session 11 lack it): a hand behind a passer-by cannot be read from the hand crop.
+    # Gesture samples whose hand the camera sees (the generator's hand_visible, 0-1; records made by
+    # older generator versions lack it): a hand behind a passer-by cannot be read from the hand crop.
     per_hand_visibility = {}
     for name, keep in (("visible (>= 0.5)", lambda v: v >= HAND_VISIBLE), ("hidden (< 0.5)", lambda v: v < HAND_VISIBLE)):
         pairs = [(t, p) for t, p, _, i, _ in rows if records[i].get("hand_visible") is not None
@@ -273,7 +274,7 @@ def evaluate_hand_stage(args):
     if args.out_probabilities:
         write_probabilities(args.out_probabilities, rows, all_probabilities, len(dataset.records))
     labels = torch.tensor([GESTURES.index(r["gesture"]) for r in dataset.records])
-    return {"checkpoint": os.path.abspath(args.hand_classifier), "locator_checkpoint": os.path.abspath(args.hand_locator),
+    return {"checkpoint": portable_path(args.hand_classifier), "locator_checkpoint": portable_path(args.hand_locator),
             "model": "hand stage (locator + hand classifier)", "config": state["config"], "sr_model": front["model"],
             "locator_sr_front": trained, "locator_mirror_average": mirror_average,
             "sr_max_diag": max_diag if front["model"] == "hqnet" else None,
@@ -306,7 +307,7 @@ def evaluate_sr(args, device):
                 for i, kind in enumerate(batch["kind"]):
                     for k in (kind, "all"):
                         add(k, method, float(se[i]), 1)
-    result = {"checkpoint": os.path.abspath(args.hqnet_checkpoint), "image_size": size, "pairs": {}}
+    result = {"checkpoint": portable_path(args.hqnet_checkpoint), "image_size": size, "pairs": {}}
     for kind, methods in sums.items():
         result["pairs"][kind] = {m: {"count": n, "mse": se / n, "psnr_db": psnr_from_mse(se / n * 255.0 ** 2)}
                                  for m, (se, n) in methods.items()}
@@ -366,7 +367,7 @@ def main(argv=None):
     args = parse_args(argv)
     configure_cpu(args.threads)
     device = torch.device("cuda" if args.device == "cuda" else "cpu")
-    results = {"data": os.path.abspath(args.data), "split": args.split}
+    results = {"data": portable_path(args.data), "split": args.split}
     if args.hand_locator:
         results["classification"] = evaluate_hand_stage(args)
     elif not args.sr_only:

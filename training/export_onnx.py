@@ -17,7 +17,6 @@ import argparse
 import datetime
 import json
 import os
-import subprocess
 import sys
 
 import cv2
@@ -33,6 +32,7 @@ from urgr_train.export import HAND_CROP_RULE, OPSET, build_sidecar, export_stage
 from urgr_train.hand_dataset import mirror_average_of, window_radius_of  # noqa: E402
 from urgr_train.hand_models import build_hand_classifier, build_hand_locator  # noqa: E402
 from urgr_train.models import build_classifier, build_hqnet  # noqa: E402
+from urgr_train.paths import portable_path  # noqa: E402
 
 TRAINING_ARG_KEYS = ("epochs", "max_steps", "batch_size", "lr", "weight_decay", "warmup_steps", "schedule",
                      "seed", "crop_a", "no_augment", "jpeg_min", "jpeg_max", "degrade_distance", "sr_model",
@@ -65,14 +65,6 @@ def parse_args(argv=None):
     parser.add_argument("--allow-uniform-attention", action="store_true",
                         help="export even when the parity crop's attention is near-uniform (weak parity test)")
     return parser.parse_args(argv)
-
-
-def git_commit():
-    try:
-        return subprocess.run(["git", "-C", REPO, "rev-parse", "HEAD"], capture_output=True, text=True,
-                              check=True).stdout.strip()
-    except (OSError, subprocess.CalledProcessError):
-        return None
 
 
 def check_validation_accuracy(path, state, minimum):
@@ -133,7 +125,7 @@ def main(argv=None):
                                       tolerance=args.tolerance, min_sensitivity_factor=args.min_scale_sensitivity,
                                       allow_uniform=args.allow_uniform_attention, crop=crop)
     saved_args = state.get("args", {})
-    training = {"description": args.description, "task": task, "checkpoint": os.path.abspath(args.checkpoint),
+    training = {"description": args.description, "task": task, "checkpoint": portable_path(args.checkpoint),
                 "epoch": state.get("epoch"), "steps": state.get("step"), "data": state.get("data"),
                 "hyperparameters": {k: saved_args[k] for k in TRAINING_ARG_KEYS if k in saved_args}}
     if kind == "hqnet":
@@ -165,7 +157,7 @@ def main(argv=None):
     if args.metrics:
         with open(args.metrics, encoding="utf-8") as f:
             metrics["evaluation"] = json.load(f)
-    provenance = {"exported_by": "training/export_onnx.py", "git_commit": git_commit(),
+    provenance = {"exported_by": "training/export_onnx.py",
                   "exported_at": datetime.datetime.now(datetime.timezone.utc).isoformat(timespec="seconds"),
                   "torch": torch.__version__, "onnx": onnx.__version__, "opset": OPSET,
                   "opencv_checked": cv2.__version__, "opencv_max_abs_diff": report["opencv_max_abs_diff"],

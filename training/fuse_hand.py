@@ -29,6 +29,7 @@ from urgr_train.hand_models import build_hand_classifier  # noqa: E402
 from urgr_train.hand_stage import classifier_dataset, load_hand_checkpoint, locator_record  # noqa: E402
 from urgr_train.onnx_tools import sha256_of  # noqa: E402
 from urgr_train.sr import build_front, dataset_description, trained_front  # noqa: E402
+from urgr_train.paths import portable_path  # noqa: E402
 
 
 def parse_args(argv=None):
@@ -119,7 +120,7 @@ def main(argv=None):
         classes=list(GESTURES), hand_crop=hand_crop, epoch=0, step=0, val=record, best=record,
         args=dict(hand_state.get("args") or {}, crop_a=args.crop_a),
         locator=locator_record(locator, loc_state, args.locator),
-        late_fusion={"hand_checkpoint": os.path.abspath(args.hand), "hand_sha256": sha256_of(args.hand),
+        late_fusion={"hand_checkpoint": portable_path(args.hand), "hand_sha256": sha256_of(args.hand),
                      "hand_epoch": hand_state.get("epoch"),
                      "weight": best_w, "val_accuracy_by_weight": {str(w): s for w, s in scores.items()},
                      "chosen_on": args.val_split},

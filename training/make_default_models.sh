@@ -2,7 +2,7 @@
 # Regenerates the shipped gesture models from nothing: synthetic data, training, held-out evaluation,
 # export to models/. CLASSIFIER=hand (the default) trains the hand stage (hand locator + hand
 # classifier, train_hand.py; training/README.md 'Hand stage'); CLASSIFIER=gvit the paper's HQ-Net + GViT. Every stage resumes where it stopped (generation skips finished samples, training
-# resumes from last.pt), so a run may be split across sessions or machines.
+# resumes from last.pt), so a run may be stopped and restarted, or moved to another machine.
 #   training/make_default_models.sh [DATA_DIR] [RUNS_DIR] [CACHE_DIR]
 # Sizes come from the environment, e.g. TRAIN_COUNT=50000 EPOCHS_GVIT=30 training/make_default_models.sh
 # CACHE_DIR (default: beside DATA_DIR, .../cache) holds the crop caches (~80 KB per sample) and the
@@ -23,12 +23,12 @@ SR_MEMO_DRAWS=${SR_MEMO_DRAWS:-3}
 EXPORT=${EXPORT:-1}
 MIN_EXPORT_VAL_ACC=${MIN_EXPORT_VAL_ACC:-0.9}   # a weaker classifier is kept in RUNS_DIR, not shipped
 CLASSIFIER=${CLASSIFIER:-hand}
-# The shipped locator: the wider net (stem 48,96; deep 160,256) from scratch, one 16-epoch cosine
-# schedule (training/experiments/2026-12-hands/hand14.sh; the default width levelled off at ~73.5% val
-# after 15 warm-restarted epochs, hand{1,5,6,8,10,13}.sh). The hand-only net: 1 epoch at the labelled
-# hand centres, 1 on half located centres, 3 more there (hand-diag3.sh, hand12.sh, hand15.sh; those
-# ran on the earlier locator's centres), then fuse_hand.py chose its weight on val with the locator read
-# as the mean of the crop and its mirror image (--mirror-average; models/README.md 'Training').
+# The locator: the wider net (stem 48,96; deep 160,256) from scratch in one 16-epoch cosine schedule
+# (the default width levelled off at ~73.5% val; docs/EXPERIMENTS.md section 2). The hand-only net:
+# 1 epoch at the labelled hand centres, then 4 on half located centres; fuse_hand.py chooses its
+# weight on val with the locator read as the mean of the crop and its mirror image (--mirror-average).
+# This is the one-locator pair of models/single_locator/; the shipped two-locator ensemble adds a
+# second locator and two joining steps (models/README.md 'Training').
 EPOCHS_LOCATOR=${EPOCHS_LOCATOR:-16}
 LOCATOR_ARCH=${LOCATOR_ARCH:---stem-channels 48,96 --deep-channels 160,256}
 EPOCHS_HAND=${EPOCHS_HAND:-1}

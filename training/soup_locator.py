@@ -2,11 +2,11 @@
 """Average the weights of hand locators fine-tuned from one starting point into one locator (a
 "model soup"; urgr_train/soup.py), and check it on the validation split.
 
-  /usr/bin/python3 training/soup_locator.py --checkpoints models/hand_locator.onnx \
-      RUNS/hand23/locator/last.pt RUNS/hand24/locator/last.pt \
+  /usr/bin/python3 training/soup_locator.py --checkpoints models/single_locator/hand_locator.onnx \
+      RUNS/finetune_a/locator/last.pt RUNS/finetune_b/locator/last.pt \
       --data DATASET --cache CACHE --mirror-average --out RUNS/soup
 
-The ingredients must be fine-tunes of one model (e.g. of models/hand_locator.onnx with
+The ingredients must be fine-tunes of one model (e.g. of models/single_locator/hand_locator.onnx with
 `train_hand.py --init-from`, on other records or seeds): the mean of nets trained apart from scratch
 computes nothing useful, which the validation check shows. The soup runs at the cost of one locator,
 unlike an ensemble. `--greedy` (Wortsman et al.'s greedy soup) adds the ingredients best first and keeps

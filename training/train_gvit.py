@@ -20,7 +20,7 @@ from urgr_train.sr import DEFAULT_SR_MAX_DIAG, SR_MODES, SrMemo, dataset_descrip
 
 
 # The paper's lr 0.00485 kept GViT at chance (16-17% validation accuracy for 4 epochs) on the synthetic
-# set at batch 16; 0.001 learns (training/README.md, 'Findings').
+# set at batch 16; 0.001 learns (docs/EXPERIMENTS.md section 1).
 GVIT_LR = 0.001
 
 
@@ -33,7 +33,7 @@ def parse_args(argv=None):
     m.add_argument("--gcn-channels", type=engine.int_list, default=D["gcn_channels"], help="GViT: channels of the two GC layers")
     m.add_argument("--gcn-self-loops", action="store_true",
                    help="GViT: each pixel is its own neighbour in the GC layers (E + I; the paper has no self "
-                        "loops); training/README.md 'Findings'")
+                        "loops); docs/EXPERIMENTS.md section 1")
     m.add_argument("--patch", type=int, default=D["patch"], help="GViT/ViT: kernel = stride of the conv that makes the token grid")
     m.add_argument("--dim", type=int, default=D["dim"], help="GViT/ViT: transformer width")
     m.add_argument("--depth", type=int, default=D["depth"], help="GViT/ViT: transformer blocks")

@@ -40,7 +40,7 @@ def parse_args(argv=None):
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=engine.HelpFormatter)
     parser.add_argument("--stage", choices=["locator", "classifier"], required=True)
     engine.add_common_arguments(parser, default_epochs=4, default_lr=0.002)
-    # Small conv nets: the batch and decay of the prototype (training/experiments/2026-12-hands), not GViT's.
+    # Small conv nets: batch 32 and weight decay 1e-4 (what the first hand-stage prototype trained with), not GViT's.
     parser.set_defaults(batch_size=32, weight_decay=1e-4, workers=0)
     h = parser.add_argument_group("hand stage")
     h.add_argument("--init-from", metavar="CHECKPOINT",

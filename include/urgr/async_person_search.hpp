@@ -1,4 +1,4 @@
-// The person search on its own thread (issue 8): it takes 1-2.3 detector passes of 60-80 ms, far
+// The person search on its own thread: it takes 1-2.3 detector passes of 60-80 ms, far
 // longer than a 33 ms camera frame, so it runs at its own pace on the newest frame offered to it
 // (a frame still waiting when a newer one comes is dropped, never queued) while every frame is
 // located with the newest completed search. PipelinedRecognizer's asynchronous mode runs it.

@@ -23,7 +23,7 @@ enum class Go1Mode : std::uint8_t {
 /// HighCmd.gaitType values.
 enum class Go1Gait : std::uint8_t { Idle = 0, Trot = 1, TrotRunning = 2, ClimbStair = 3, TrotObstacle = 4 };
 
-/// Ranges of the Go1 high-level interface (issue 6, from the SDK 3.8 documentation).
+/// Ranges of the Go1 high-level interface (from the SDK 3.8 documentation).
 struct Go1Ranges {
   static constexpr double kVxMin = -1.1, kVxMax = 1.5;      // m/s, trot
   static constexpr double kVyMax = 1.0;                      // m/s, |vy|

@@ -5,7 +5,8 @@
 // The rules (docs/RELIABILITY.md lists what the robot does on each):
 // - gesture: a known id; gesture_name: empty or the id's name in any case ("BECKONING" is the
 //   message constant's own spelling); a mismatch is a fault, not a guess at which one is right;
-// - confidence finite in [0, 1]; probabilities empty or exactly one per class, each finite in [0, 1];
+// - confidence finite in [0, 1]; probabilities exactly one per class, each finite in [0, 1], or empty
+//   with confidence 0 (no classifier ran);
 // - arm: "", "left" or "right" (any case);
 // - with user_found, distance and bearing are NaN (unknown, as the message documents) or plausible:
 //   distance in (0, user.max_range_m], |bearing| <= user.max_bearing_rad. Anything else (inf, a

@@ -1,4 +1,4 @@
-// The two-stage gesture classifier (issue 5, training/README.md 'Hand stage'): classifiers of the whole
+// The two-stage gesture classifier (training/README.md 'Hand stage'): classifiers of the whole
 // person crop never found the hand (a few pixels of a 96-px crop), so a locator first finds the
 // gesturing hand in the person crop, and a classifier then reads a square crop of the full-resolution
 // frame around it, together with the locator's person-level features (which arm, where it points).
@@ -135,7 +135,7 @@ class HandClassifier {
 /// How the hand stage reads the locator: as the classifier sidecar says (hand_crop.locator_mirror_average:
 /// the fusion weight was chosen under that reading), or with the mirror read forced on or off
 /// (urgr_node's ~hand_mirror_read "model" | "on" | "off"). The mirror read doubles the locator's cost
-/// (~9 -> ~18 ms a frame, README 'Speed'); off trades ~2 points on the synthetic test for it.
+/// (~9 -> ~18 ms a frame, docs/BENCHMARKS.md); off trades ~2 points on the synthetic test for it.
 enum class MirrorRead { kAsModel, kOn, kOff };
 /// "model", "on", "off"; throws urgr::Error naming the parameter on anything else.
 MirrorRead mirrorReadFromName(const std::string& name);

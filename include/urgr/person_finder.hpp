@@ -44,14 +44,14 @@ struct PersonFinderOptions {
   double tile_overlap = 0.25;       // fraction of a tile shared with its neighbour (> a far person's size)
   int tiles_per_frame = 2;          // tiles scanned per frame while no user is tracked
   int tiles_per_frame_tracked = 1;  // ... and while the user is tracked (far newcomers; 0 = none: a third
-                                    // less CPU, same user recall, fewer bystanders found: README, Speed)
+                                    // less CPU, same user recall, fewer bystanders found: docs/EXPERIMENTS.md)
   double window_scale = 5.0;        // tracked window height = this x the user's box height (a 3x window
                                     // upsamples a far person so much that the net misses them)
   int min_window_height = 160;      // px; the tracked window never zooms in further than this
   int window_input_size = 0;        // detector input side for the tracked window (0 = the detector's own).
                                     // The window is window_scale user heights tall, so the user is input/5
                                     // px tall in the net at any distance; 320 costs ~60 % of 416 but found
-                                    // the demo user at 20 m in fewer frames (README, Speed)
+                                    // the demo user at 20 m in fewer frames (docs/EXPERIMENTS.md)
   float window_score_threshold = 0.25f;  // the window accepts weaker boxes: the user is known to be there
   double merge_iou = 0.5;           // boxes of overlapping passes above this IoU are one person
   double match_iou = 0.2;           // a box continues a track above this IoU with the track's prediction,
@@ -68,11 +68,11 @@ struct PersonFinderOptions {
   float user_start_score = 0.0f;    // a person becomes the user only once one of their boxes scored at least
                                     // this (0 = any kept box). Kept boxes down to the detector's threshold
                                     // still track them and keep a user: the detector invents people in
-                                    // real scenes mostly at low scores (models/README.md, session 17)
+                                    // real scenes mostly at low scores (docs/EXPERIMENTS.md, section 5)
   double user_min_height_ratio = 0.0;  // ... and only with a box at least this many times as tall as wide
                                     // (0 = any shape): a standing person's box is ~2.4x as tall as wide, and
                                     // a third of the detector's false boxes on real photos are wider than
-                                    // tall (models/README.md, session 17)
+                                    // tall (docs/EXPERIMENTS.md, section 5)
 
   /// Throws urgr::Error naming the first invalid field and its value.
   void validate() const;

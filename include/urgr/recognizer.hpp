@@ -22,7 +22,7 @@
 
 namespace urgr {
 
-/// When the person search runs (issue 8): it costs 1-2.3 detector passes of 60-80 ms, the nets after
+/// When the person search runs: it costs 1-2.3 detector passes of 60-80 ms, the nets after
 /// it ~7 ms, so searching less often than every frame lets every camera frame get a gesture.
 struct PersonSearchSchedule {
   // The search runs on every Nth frame only (1 = every frame); on the frames between, the user's box
@@ -30,7 +30,7 @@ struct PersonSearchSchedule {
   int detect_every = 1;
   // Between searches move the boxes by their tracks' constant-velocity estimate. Off: on the demo
   // clip the estimate is mostly arm-motion jitter and scene cuts, and held boxes matched the labels
-  // more often (81.2 % vs 79.5 % at detect_every 3; asynchronous user recall 0.62 vs 0.43: README, Speed).
+  // more often (81.2 % vs 79.5 % at detect_every 3; asynchronous user recall 0.62 vs 0.43: docs/EXPERIMENTS.md).
   bool predict_motion = false;
   // PipelinedRecognizer only: the search runs on its own thread on the newest frame (older ones are
   // dropped, never queued); every frame is located with the newest completed search, predicted

@@ -53,7 +53,7 @@ std::optional<Gesture> GestureFilter::push(Gesture gesture, double confidence, i
   if (user_id != kNoUser && user_id != user_) {
     // Someone new (or the tracker's new identity for someone it lost, or a handover): their gesture
     // must be stable on their own frames. Frames without a user since the last one stay: they vote
-    // for nothing. Measured free on every clip of models/README.md 'An onset rule' (session 20).
+    // for nothing. Measured free on every clip of models/README.md 'An onset rule'.
     if (user_ != kNoUser) history_.clear();
     user_ = user_id;
     reads_without_.fill(0);

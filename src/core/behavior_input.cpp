@@ -54,6 +54,11 @@ GestureMessageCheck checkGestureMessage(const GestureMessage& message, const Beh
   if (!isProbability(message.confidence)) {
     return failure("confidence", "= " + number(message.confidence) + " is not a probability in [0, 1]");
   }
+  if (message.probabilities.empty() && message.confidence > 0.0) {
+    // The message's contract: empty only when no classifier ran, and then the confidence is 0.
+    return failure("probabilities", "is empty while 'confidence' = " + number(message.confidence) +
+                                        ": a classified gesture carries one probability per class");
+  }
   if (!message.probabilities.empty()) {
     if (message.probabilities.size() != kGestureCount) {
       return failure("probabilities", "has " + std::to_string(message.probabilities.size()) + " values: it must be empty or hold one per class (" +

@@ -9,7 +9,7 @@ a seeded frame, rectangles and pixels, for the C++ rule to match.
   /usr/bin/python3 test/tools/make_test_models.py OUT_DIR [--seed 0] [--size 32]
   /usr/bin/python3 test/tools/make_test_models.py OUT_DIR --default-architecture   # shipped sizes/widths
   /usr/bin/python3 test/tools/make_test_models.py models --default-architecture --fixture-dir test/fixtures/nets \
-      --no-hand-stage   (the untrained placeholder in models/ until issue 5 trains the real ones)
+      --no-hand-stage   (untrained HQ-Net and GViT placeholders, no hand stage)
 Writes OUT_DIR/{hqnet,gvit,hand_locator,hand_classifier}.onnx + .json (and cnn_mirror, a small CNN
 whose sidecar asks for the mirror read, unless --default-architecture), OUT_DIR/<name>_parity.* (see
 training/README.md) and OUT_DIR/hand_crop_cases.json + hand_crop_*.png.

@@ -3,7 +3,7 @@
 of a generated dataset that predate it. The same seed gives the same figure, so each record's seed is
 posed again with the split's options from generator.json; nothing is rendered (~200 records/s).
 
-  /usr/bin/python3 training/synth/add_hand_boxes.py --data /work/data/synth [--out labels_with_hands.jsonl]
+  /usr/bin/python3 training/synth/add_hand_boxes.py --data DATASET [--out labels_with_hands.jsonl]
 Without --out, labels.jsonl is replaced atomically (crop caches keyed on it are rebuilt on next use).
 """
 import argparse

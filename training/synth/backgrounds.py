@@ -49,7 +49,7 @@ PHOTOS = [
 # Clutter textures for the procedural scenes of the train split: macro photographs (leaves, bark,
 # bamboo, flowers, brushes, wood) that are no scene to stand a person in, but carry the clutter that
 # two of the three test photos put behind the person (a forest's trunks, brick facades: 64.0% and
-# 68.1% against 82.0% on the open sunset, session 10) and the procedural scenes lack. They become a
+# 68.1% against 82.0% on the open sunset for the one-locator pair) and the procedural scenes lack. They become a
 # far billboard (a forest edge, a hedge, a facade) outdoors and murals on the walls indoors. Only
 # the train split uses them, so val and test render as before. id, path, licence.
 _EDJ = "/usr/share/enlightenment/data/backgrounds/%s.edj"

@@ -3,7 +3,7 @@
 distance; each tile is the crop-rule crop of the webcam frame (what the classifier sees), upscaled with
 nearest-neighbour so far samples show their real pixel count, with the zoomed pair beside it.
 
-  /usr/bin/python3 training/synth/contact_sheet.py --out /tmp/sheet.png [--distances 5 10 15 22] [--seed 1]
+  /usr/bin/python3 training/synth/contact_sheet.py --out sheet.png [--distances 5 10 15 22] [--seed 1]
 """
 import argparse
 import os

@@ -123,7 +123,7 @@ def parse_args(argv):
                    help="share of samples on photo backdrops (the rest procedural rooms/grounds)")
     p.add_argument("--clutter-fraction", type=float, default=scene.bgs.CLUTTER_FRACTION,
                    help="train split: share of procedural scenes with a clutter texture (a far billboard "
-                        "outdoors, murals indoors; 0 renders the train split as before session 10)")
+                        "outdoors, murals indoors; 0, the default, renders no clutter)")
     a = p.parse_args(argv)
     if a.count < 0:
         p.error("--count must be >= 0, got %d" % a.count)

@@ -15,7 +15,7 @@ from . import sensor
 from .camera import Camera
 
 WIDTH, HEIGHT = 640, 480
-CROP_A = 6.5  # crop rule: extend the person box by diag / a on every side (issue 2)
+CROP_A = 6.5  # crop rule: extend the person box by diag / a on every side (the paper's rule)
 
 EDGE_CASES = ("gloves", "occluder", "bystanders", "passer", "sitting", "both_arms_up", "poor_light",
               "multi_gesturers")
@@ -176,7 +176,7 @@ def _box_of(cov, thr=0.3):
 
 
 def crop_rect(box, width, height, a=CROP_A):
-    """The crop rule of issue 2 in its integer form (as the C++ core and training/urgr_train/crop.py
+    """The paper's crop rule in its integer form (as the C++ core and training/urgr_train/crop.py
     apply it): margin m = diag / a; x0 = floor(x - m), x1 = ceil(x + w + m), clamped to the frame.
     The zoomed pair covers exactly this rectangle, so it aligns pixel for pixel with the webcam crop."""
     x, y, w, h = box
@@ -327,7 +327,7 @@ def render_sample(seed, split, opts, hand_box_only=False):
     light = _light(rng, backdrop.stats(), backdrop.indoor, edge["poor_light"])
     face = _facing_camera(*pos) + float(rng.normal(0, 0.3))
     target, none_pose, body = _person_figure(rng, gesture, arm, pos, face, edge)
-    # The gesturing hand (training can learn where to look; training/README.md 'Findings').
+    # The gesturing hand (training can learn where to look; docs/EXPERIMENTS.md section 1).
     gesture_hand = None if gesture == "none" else hand_box(target, arm == "right", cam)
     if hand_box_only:
         return {"hand_box": gesture_hand}

@@ -20,7 +20,7 @@ import ensemble_locators  # noqa: E402
 import export_onnx  # noqa: E402
 import train_hand  # noqa: E402
 
-WIDE = dict(LOCATOR, deep_channels=[12, 20])  # a member of another width, as hand30p beside the shipped one
+WIDE = dict(LOCATOR, deep_channels=[12, 20])  # a member of another width, as in the shipped ensemble
 
 
 def member(seed, config=LOCATOR):

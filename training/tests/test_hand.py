@@ -292,8 +292,8 @@ class HandDatasetTest(unittest.TestCase):
 
 
 class TrainHandCommandTest(unittest.TestCase):
-    """train_hand.py end to end on a tiny set: a locator, a sum-fusion classifier on it (session 4's
-    shipped flags), warm starts of the locator and of the classifier. (The shipped recipe's hand-only
+    """train_hand.py end to end on a tiny set: a locator, a sum-fusion classifier on it (a
+    fusion the tool offers), warm starts of the locator and of the classifier. (The shipped recipe's hand-only
     net and fusion: FuseHandCommandTest.)"""
 
     def test_both_stages_train_and_a_warm_start_continues(self):

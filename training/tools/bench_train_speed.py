@@ -4,7 +4,7 @@ matter (training/README.md, 'Speed on a CPU'): each configuration trains --steps
 DATA (its 'train' split; 'val' validates once at the end, not timed) and the seconds per step between
 the first and the last log row are reported, with samples/s and the projected hours per 50k samples.
 
-  /usr/bin/python3 training/tools/bench_train_speed.py --data DATA --cache /work/data/cache/bench \
+  /usr/bin/python3 training/tools/bench_train_speed.py --data DATA --cache CACHE \
       --hqnet-checkpoint runs/hqnet/best.pt [--steps 40] [--only final,baseline]
 
 Configurations (cumulative, in order): baseline = the settings before the speed work (reference BLAS

@@ -2,7 +2,7 @@
 """Contact sheet of classifier inputs exactly as training sees them: GestureDataset items (crop rule,
 resize, augmentation on the train split) with the normalisation undone, labelled with gesture, arm
 (or the NONE pose) and distance. One row per gesture, or random samples with --mixed. Use it before
-a long run to check that the gesture is visible and the label right (training/README.md, 'Findings').
+a long run to check that the gesture is visible and the label right (docs/EXPERIMENTS.md section 1).
 
   /usr/bin/python3 training/tools/dataset_sheet.py --data DATASET --split train --out sheet.png \
       [--distance 2 10] [--size 96] [--columns 8] [--mixed 36] [--epoch 0]

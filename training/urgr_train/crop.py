@@ -1,4 +1,4 @@
-"""The crop rule shared with the C++ core (issue 2): extend the person box by diag/a pixels on every
+"""The crop rule shared with the C++ core (the paper's rule): extend the person box by diag/a pixels on every
 side (diag = the box diagonal), clamp to the frame, resize to the model input.
 Integer rule (the C++ side does the same): x0 = floor(x - m), y0 = floor(y - m),
 x1 = ceil(x + w + m), y1 = ceil(y + h + m), m = sqrt(w*w + h*h) / a, then clamp to [0, W] x [0, H]."""

@@ -87,7 +87,7 @@ def add_common_arguments(parser, default_epochs, default_lr=PAPER_LR):
     g.add_argument("--log-every", type=int, default=10, help="steps between train-loss rows in log.csv")
     g.add_argument("--crop-a", type=float, default=6.5, help="crop rule: margin = diag / a on every side")
     g.add_argument("--cache", metavar="DIR",
-                   help="crop cache folder (e.g. /work/data/cache): frames are decoded once into the regions "
+                   help="crop cache folder (e.g. data/cache): frames are decoded once into the regions "
                         "the crops can touch, built here when missing or stale (training/cache_crops.py); "
                         "the crops are the same bytes as without it")
     g.add_argument("--no-augment", action="store_true", help="disable box jitter / flip / photometric jitter")
@@ -133,7 +133,7 @@ def add_locator_check_args(parser, data_help):
 
 
 def configure_cpu(threads, release_memory=False):
-    """CPU settings measured to matter on the 2-core machine (training/README.md, 'Speed'):
+    """CPU settings measured to matter on the 2-core machine (training/README.md, 'Speed on a CPU'):
     - torch threads (1 by default);
     - keep freed memory in the heap: the nets' activations are tens of MB per tensor, which glibc
       gets from mmap and returns on free, so every op page-faults its output in again (a 16->64

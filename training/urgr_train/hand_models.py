@@ -1,5 +1,5 @@
-"""The hand stage (training/README.md 'Hand stage'): the nets of the two-stage recogniser that the
-'Findings' called for, since classifiers of the whole person crop never found the hand.
+"""The hand stage (training/README.md 'Hand stage'): the nets of the two-stage recogniser, since
+classifiers of the whole person crop never found the hand (docs/EXPERIMENTS.md section 1).
 - HandLocator: person crop -> `heatmap` (G x G logits over the crop region: where the gesturing hand
   is), `logits` (a 6-class guess from the person crop alone, diagnostic) and `features` (the
   person-level context for the classifier: which arm, where it points).
@@ -12,10 +12,10 @@ import torch.nn as nn
 DEFAULT_HAND_LOCATOR = {"image_size": 96, "stem_channels": [32, 64], "deep_channels": [96, 128]}
 DEFAULT_HAND_CLASSIFIER = {"image_size": 64, "channels": [32, 64, 128, 128], "features": 128, "hidden": 128,
                            "dropout": 0.2, "aux_head": True, "fusion": "concat", "pool": "mean"}
-# How the classifier pools its trunk's cells: mean (every classifier before session 13) | attention.
+# How the classifier pools its trunk's cells: mean (the default, and every shipped classifier) | attention.
 POOLS = ("mean", "attention")
 # How the classifier combines the hand crop with the locator's features:
-#   concat: one MLP head on [hand features, locator features] (hand1, hand2);
+#   concat: one MLP head on [hand features, locator features];
 #   sum:    logits = hand head(hand features) + person head(locator features), each head also trained
 #           on its own (train_hand.py), so the hand branch must carry evidence by itself instead of
 #           the joint head settling on the locator's features (training/README.md 'Hand stage');

@@ -99,7 +99,7 @@ class GraphAggregate(nn.Module):
     faster than a grouped conv's backward on CPU) and a cached degree map; equal up to float
     rounding (tests/test_models.py).
     With self_loops the pixel itself is a neighbour too (E + I, degrees 4/6/9): not the paper's graph,
-    which leaves a pixel's own value out of its GC layer ('Findings' in training/README.md)."""
+    which leaves a pixel's own value out of its GC layer (docs/EXPERIMENTS.md section 1)."""
 
     def __init__(self, channels, self_loops=False):
         super().__init__()

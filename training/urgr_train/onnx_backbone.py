@@ -1,5 +1,5 @@
-"""A pretrained ONNX network's front part as a PyTorch module (session 14: the person detector's
-backbone as a feature extractor for the gesture head, `experiments/2026-12-pretrained/`).
+"""A pretrained ONNX network's front part as a PyTorch module (e.g. the person detector's backbone
+as a trainable feature extractor for a gesture head; docs/EXPERIMENTS.md section 2).
 
 `OnnxTrunk(path, outputs)` keeps only the nodes the named outputs depend on and runs them in the
 file's order. It knows the few operators a convolutional backbone of models/person_detector.onnx

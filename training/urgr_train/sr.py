@@ -17,6 +17,7 @@ from .engine import load_checkpoint
 from .models import build_hqnet
 from .onnx_tools import sha256_of
 from .preprocess import requantise, to_pixels, to_tensor
+from .paths import portable_path
 
 SR_MODES = ("none", "bicubic", "hqnet")
 DEFAULT_SR_MAX_DIAG = 230.0
@@ -91,7 +92,7 @@ def build_front(front, image_size, device="cpu"):
 def dataset_description(folder, train_count=None, val_count=None):
     labels = os.path.join(folder, "labels.jsonl")
     digest = hashlib.sha256(open(labels, "rb").read()).hexdigest() if os.path.isfile(labels) else None
-    return {"folder": os.path.abspath(folder), "labels_sha256": digest, "train_records": train_count,
+    return {"folder": portable_path(folder), "labels_sha256": digest, "train_records": train_count,
             "val_records": val_count}
 
 
