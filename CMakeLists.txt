@@ -62,6 +62,7 @@ set(URGR_CORE_SOURCES
   src/core/model_sidecar.cpp
   src/core/onnx_net.cpp
   src/core/sha256.cpp
+  src/core/package_files.cpp
   src/core/model_manifest.cpp
   src/core/image_file.cpp
   src/core/degradation.cpp
@@ -179,6 +180,9 @@ install(TARGETS urgr_core urgr_ros urgr_nodelets camera_node urgr_node urgr_imag
   LIBRARY DESTINATION ${CATKIN_PACKAGE_LIB_DESTINATION}
   RUNTIME DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION})
 install(DIRECTORY include/urgr/ DESTINATION ${CATKIN_PACKAGE_INCLUDE_DESTINATION})
+# The Python nodes the launch files start and the scripts the tools run, beside the executables.
+catkin_install_python(PROGRAMS scripts/markers_node.py scripts/demo_monitor.py scripts/plot_report.py
+                      scripts/record_model_hash.py DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION})
 install(DIRECTORY launch config models DESTINATION ${CATKIN_PACKAGE_SHARE_DESTINATION})
 install(FILES nodelet_plugins.xml DESTINATION ${CATKIN_PACKAGE_SHARE_DESTINATION})
 
@@ -226,6 +230,8 @@ if(CATKIN_ENABLE_TESTING)
   # development-machine paths in any tracked file.
   add_test(NAME no_history COMMAND /usr/bin/python3 ${PROJECT_SOURCE_DIR}/test/tools/check_no_history.py
            --root ${PROJECT_SOURCE_DIR})
+  # An installed package holds what a user runs (nodes, Python nodes, launch files, models).
+  add_test(NAME install_tree COMMAND ${PROJECT_SOURCE_DIR}/test/tools/check_install.sh ${CMAKE_BINARY_DIR})
   # The core must stay ROS-free: fail the tests if a ROS header sneaks in.
   add_test(NAME core_is_ros_free
     COMMAND ${PROJECT_SOURCE_DIR}/test/tools/check_core_is_ros_free.sh ${PROJECT_SOURCE_DIR})

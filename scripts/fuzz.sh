@@ -47,7 +47,7 @@ export URGR_FUZZ_TEST_MODELS=$models URGR_FUZZ_EVAL_MODELS=$eval_models
 # Abort on the first UBSan report; OpenCV's own error lines (a net that fails to run) would flood the logs.
 export OPENCV_LOG_LEVEL=FATAL UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1 ASAN_OPTIONS=abort_on_error=1:detect_leaks=1
 
-declare -A max_len=([sidecar]=4096 [behavior_yaml]=4096 [crop]=64 [recognizer]=2048 [eval_bag]=2048)
+declare -A max_len=([sidecar]=4096 [behavior_yaml]=4096 [behavior_messages]=4096 [crop]=64 [recognizer]=2048 [eval_bag]=2048)
 printf '%-14s %8s %12s %8s %9s %6s  %s\n' target seconds executions exec/s findings slow log > "$build/summary.txt"
 status=0
 for target in $targets; do

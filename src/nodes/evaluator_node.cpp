@@ -17,6 +17,7 @@
 #include "urgr/GestureStamped.h"
 #include "urgr/error.hpp"
 #include "urgr/evaluation.hpp"
+#include "urgr/package_files.hpp"
 
 namespace {
 
@@ -73,7 +74,7 @@ class EvaluatorNode {
                 s.labelled, s.processed, s.dropped, pct(s.drop_rate), results_without_label_, pct(s.accuracy),
                 pct(s.detection_rate), report_dir_.c_str());
     if (final && plots_) {
-      const std::string why = urgr::plotReport(report_dir_, std::string(URGR_SOURCE_DIR) + "/scripts/plot_report.py");
+      const std::string why = urgr::plotReport(report_dir_, urgr::packageScript("plot_report.py", std::string(URGR_SOURCE_DIR) + "/scripts"));
       if (!why.empty()) std::printf("evaluator: no plots: %s\n", why.c_str());
     }
     std::fflush(stdout);

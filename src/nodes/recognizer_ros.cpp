@@ -39,11 +39,12 @@ urgr::RecognizerConfig readRecognizerConfig(const ros::NodeHandle& pnh) {
   const urgr::ModelSelection models = urgr::selectModels(models_dir, overrides);
   models.applyTo(config);
   for (const auto& note : models.notes) ROS_INFO("urgr: %s", note.c_str());
-  config.hand_mirror_read = urgr::mirrorReadFromName(param(pnh, "hand_mirror_read", std::string("model")));
-  config.detector.score_threshold = static_cast<float>(param(pnh, "score_threshold", 0.35));
-  config.detector.nms_threshold = static_cast<float>(param(pnh, "nms_threshold", 0.5));
-  config.detector.threads = param(pnh, "threads", 0);
-  config.detector.input_size = param(pnh, "detector_input_size", 0);
+  config.hand_mirror_read = urgr::mirrorReadFromName(param(pnh, "hand_mirror_read", std::string(urgr::mirrorReadName(config.hand_mirror_read))));
+  // Every default is the core's (one place); config/recognizer.yaml holds the shipped values.
+  config.detector.score_threshold = static_cast<float>(param(pnh, "score_threshold", double(config.detector.score_threshold)));
+  config.detector.nms_threshold = static_cast<float>(param(pnh, "nms_threshold", double(config.detector.nms_threshold)));
+  config.detector.threads = param(pnh, "threads", config.detector.threads);
+  config.detector.input_size = param(pnh, "detector_input_size", config.detector.input_size);
   auto& finder = config.finder;
   finder.small_person_search = param(pnh, "small_person_search", finder.small_person_search);
   finder.full_frame_every = param(pnh, "full_frame_every", finder.full_frame_every);
@@ -69,9 +70,9 @@ urgr::RecognizerConfig readRecognizerConfig(const ros::NodeHandle& pnh) {
   search.predict_motion = param(pnh, "predict_motion", search.predict_motion);
   search.asynchronous = param(pnh, "async_search", search.asynchronous);
   search.max_age_s = param(pnh, "max_search_age", search.max_age_s);
-  config.hqnet_max_diagonal_px = param(pnh, "hqnet_max_diagonal_px", 230.0);
-  config.crop_ratio = param(pnh, "crop_ratio", 0.0);
-  config.person_height_m = param(pnh, "person_height_m", 1.7);
+  config.hqnet_max_diagonal_px = param(pnh, "hqnet_max_diagonal_px", config.hqnet_max_diagonal_px);
+  config.crop_ratio = param(pnh, "crop_ratio", config.crop_ratio);
+  config.person_height_m = param(pnh, "person_height_m", config.person_height_m);
   config.max_image_width = param(pnh, "max_image_width", config.max_image_width);
   config.max_image_height = param(pnh, "max_image_height", config.max_image_height);
   try {

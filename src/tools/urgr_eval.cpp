@@ -46,6 +46,7 @@
 #include "urgr/evaluation.hpp"
 #include "urgr/pipelined_recognizer.hpp"
 #include "urgr/recognizer.hpp"
+#include "urgr/package_files.hpp"
 
 namespace {
 
@@ -801,7 +802,7 @@ int main(int argc, char** argv) {
     std::cout << "urgr_eval: report in " << fs::absolute(o.out).string() << "\n";
     if (o.plots) {
       std::cout.flush();  // the script's lines come after ours
-      const std::string why = urgr::plotReport(o.out, std::string(URGR_SOURCE_DIR) + "/scripts/plot_report.py");
+      const std::string why = urgr::plotReport(o.out, urgr::packageScript("plot_report.py", std::string(URGR_SOURCE_DIR) + "/scripts"));
       if (!why.empty()) std::cerr << "urgr_eval: no plots: " << why << "\n";
     }
     if (stats.unreadable > 0) {
