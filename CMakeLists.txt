@@ -45,6 +45,8 @@ add_message_files(FILES
   MotorState.msg
   BmsState.msg
   HighState.msg
+  NormalizedPointOfInterest2D.msg
+  Skeleton2D.msg
   # <messages: add new .msg files above this line>
 )
 generate_messages(DEPENDENCIES std_msgs sensor_msgs geometry_msgs)
@@ -63,6 +65,7 @@ set(URGR_CORE_SOURCES
   src/core/onnx_net.cpp
   src/core/sha256.cpp
   src/core/package_files.cpp
+  src/core/pose_reading.cpp
   src/core/model_manifest.cpp
   src/core/image_file.cpp
   src/core/degradation.cpp
@@ -87,6 +90,7 @@ set(URGR_CORE_SOURCES
   src/core/async_person_search.cpp
   src/core/exception_text.cpp
   src/core/behavior_replay.cpp
+  src/core/pose_estimator.cpp
   # <core sources: add new src/core/*.cpp above this line>
 )
 add_library(urgr_core ${URGR_CORE_SOURCES})
@@ -217,7 +221,9 @@ if(CATKIN_ENABLE_TESTING)
     test/test_camera_model.cpp
     test/test_recognizer.cpp
     test/test_model_files.cpp
-    test/test_nets.cpp)
+    test/test_pose_reading.cpp
+    test/test_nets.cpp
+    test/test_pose_estimator.cpp)
   target_link_libraries(test_core urgr_core)
   add_dependencies(test_core ${PROJECT_NAME}_generate_messages_cpp)
   target_compile_definitions(test_core PRIVATE

@@ -1,12 +1,14 @@
 # urgr_node / urgr/RecognizerNodelet defaults. Every parameter is documented in docs/PARAMETERS.md.
-# The models come from models/recognizer.json (the person detector and the hand stage); a model
-# parameter naming a file overrides it, `none` switches that stage off. The gesture classifier is
+# The models come from models/recognizer.json (the person detector, the body-pose net and the hand
+# stage); a model parameter naming a file overrides it, `none` switches that stage off. The gesture classifier is
 # classifier_model (GViT) or the hand stage (hand_locator_model + hand_classifier_model), never both.
 # How the hand stage reads its locator: model = as the hand classifier sidecar says (the shipped one:
 # with its mirror image, +2.1 points on the synthetic test, ~18 ms more per frame for the shipped
 # two-locator pair); on | off force it. With async_search the mirror read does not hold 30 frames/s
 # on 2 cores: off keeps it, or the one-locator pair in models/single_locator/ (docs/BENCHMARKS.md).
 hand_mirror_read: model
+hand_from_pose: false        # centre the hand stage's crop on the pose's hand (past the gesturing wrist)
+                             # instead of the locator's peak; off until measured on the synthetic val split
 score_threshold: 0.35        # person detector confidence to keep a box
 nms_threshold: 0.5           # IoU above which overlapping person boxes are merged
 threads: 2                   # OpenCV threads for the nets (the robot's CPU has few cores)

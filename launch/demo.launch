@@ -12,6 +12,7 @@
   <arg name="classifier_model" default=""/>
   <arg name="hand_locator_model" default=""/>
   <arg name="hand_classifier_model" default=""/>
+  <arg name="pose_model" default=""/>
   <arg name="behavior" default="true"/>
   <arg name="rviz" default="false"/>
   <!-- Where the camera sits on the robot (base_link, metres): the Go1's front head camera by default. -->
@@ -26,6 +27,7 @@
     <arg name="classifier_model" value="$(arg classifier_model)"/>
     <arg name="hand_locator_model" value="$(arg hand_locator_model)"/>
     <arg name="hand_classifier_model" value="$(arg hand_classifier_model)"/>
+    <arg name="pose_model" value="$(arg pose_model)"/>
     <arg name="camera_required" value="true"/>
   </include>
   <group if="$(arg behavior)">

@@ -12,6 +12,7 @@
   <arg name="classifier_model" default=""/>
   <arg name="hand_locator_model" default=""/>
   <arg name="hand_classifier_model" default=""/>
+  <arg name="pose_model" default=""/>
   <arg name="image_transport" default="raw"/>
   <arg name="rviz" default="false"/>
   <arg name="evaluate" default="false"/>
@@ -34,6 +35,7 @@
     <arg name="classifier_model" value="$(arg classifier_model)"/>
     <arg name="hand_locator_model" value="$(arg hand_locator_model)"/>
     <arg name="hand_classifier_model" value="$(arg hand_classifier_model)"/>
+    <arg name="pose_model" value="$(arg pose_model)"/>
     <arg name="image_transport" value="$(arg image_transport)"/>
   </include>
   <node if="$(arg evaluate)" pkg="urgr" type="evaluator_node" name="evaluator" output="screen">

@@ -17,6 +17,7 @@
   <arg name="classifier_model" default=""/>
   <arg name="hand_locator_model" default=""/>
   <arg name="hand_classifier_model" default=""/>
+  <arg name="pose_model" default=""/>
   <!-- "" = config/recognizer.yaml's value. -->
   <arg name="score_threshold" default=""/>
   <arg name="async_search" default=""/>
@@ -46,6 +47,7 @@
     <param if="$(eval arg('classifier_model') != '')" name="classifier_model" value="$(arg classifier_model)"/>
     <param if="$(eval arg('hand_locator_model') != '')" name="hand_locator_model" value="$(arg hand_locator_model)"/>
     <param if="$(eval arg('hand_classifier_model') != '')" name="hand_classifier_model" value="$(arg hand_classifier_model)"/>
+    <param if="$(eval arg('pose_model') != '')" name="pose_model" value="$(arg pose_model)"/>
     <param if="$(eval arg('score_threshold') != '')" name="score_threshold" type="double" value="$(arg score_threshold)"/>
     <param if="$(eval arg('async_search') != '')" name="async_search" type="bool" value="$(arg async_search)"/>
     <param if="$(eval arg('detect_every') != '')" name="detect_every" type="int" value="$(arg detect_every)"/>

@@ -20,7 +20,8 @@ int32 user_id                 # the user's identity while the recognizer tracks 
                               # comes back under a new one; -1 when user_found is false
 sensor_msgs/RegionOfInterest user_roi   # the user's person box, in the source image's pixels
 float32 detection_score       # the detector's score of the user's box
-string arm                    # gesturing arm in the user's own terms: "left", "right", or "" unknown
+string arm                    # gesturing arm in the user's own terms: "left", "right", or "" unknown (from the
+                              # body pose: the arm whose wrist is raised or held out; "" without a pose net)
 float32 distance              # metres to the user, estimated from box height and camera_info; NaN if unknown
 bool distance_is_upper_bound  # the user's box reaches the image's top or bottom edge: part of their height is
                               # out of view, so they are nearer than `distance` (a low camera cuts a standing

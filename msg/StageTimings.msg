@@ -4,4 +4,5 @@ float32 detect_ms
 float32 crop_ms
 float32 enhance_ms
 float32 classify_ms
+float32 pose_ms       # the body-pose net on the user
 float32 total_ms

@@ -13,7 +13,7 @@ import rospy
 import rostest
 from sensor_msgs.msg import Image
 
-from urgr.msg import GestureStamped
+from urgr.msg import GestureStamped, Skeleton2D
 
 NAMES = ["none", "pointing", "thumbs_down", "thumbs_up", "stop", "beckoning"]
 
@@ -21,8 +21,9 @@ NAMES = ["none", "pointing", "thumbs_down", "thumbs_up", "stop", "beckoning"]
 class ShippedLaunchTest(unittest.TestCase):
     def test_every_frame_gets_one_classified_gesture(self):
         expected = rospy.get_param("~frames")
-        frames, gestures = [], []
+        frames, gestures, skeletons = [], [], []
         rospy.Subscriber("urgr/gesture", GestureStamped, gestures.append, queue_size=100)
+        rospy.Subscriber("urgr/skeleton", Skeleton2D, skeletons.append, queue_size=100)
         rospy.Subscriber("camera/image_raw", Image, lambda m: frames.append(m.header.stamp), queue_size=100)
         # Wall time: offline.launch runs on the bag's clock, which jumps to the bag's stamps.
         deadline = time.monotonic() + rospy.get_param("~timeout", 90.0)
@@ -48,9 +49,21 @@ class ShippedLaunchTest(unittest.TestCase):
             self.assertEqual(g.gesture_name, NAMES[g.gesture])
             self.assertAlmostEqual(g.confidence, max(g.probabilities), places=5)
             self.assertFalse(g.enhanced, "no HQ-Net ships")
+        # The shipped pose net: one skeleton per frame with the frame's stamp, 18 points on the user.
+        self.assertEqual([k.header.stamp for k in skeletons], frames, "one urgr/skeleton per frame")
+        for g, k in zip(gestures, skeletons):
+            if not g.user_found:
+                self.assertEqual(len(k.skeleton), 0)
+                continue
+            self.assertEqual(len(k.skeleton), 18)
+            for p in k.skeleton:
+                if p.c >= 0.3:
+                    self.assertTrue(0.0 <= p.x <= 1.0 and 0.0 <= p.y <= 1.0, (p.x, p.y))
+            self.assertIn(g.arm, ("", "left", "right"))
         with_range = [g for g in found if not math.isnan(g.distance)]
         self.assertGreaterEqual(len(with_range), len(found) - 1, "camera_info gives a distance")
-        rospy.loginfo("shipped launch: %d frames, gestures %s", len(gestures), [g.gesture_name for g in gestures])
+        rospy.loginfo("shipped launch: %d frames, gestures %s, arms %s", len(gestures), [g.gesture_name for g in gestures],
+                      [g.arm for g in gestures])
 
 
 if __name__ == "__main__":

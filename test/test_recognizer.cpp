@@ -4,6 +4,7 @@
 #include <numeric>
 
 #include <gtest/gtest.h>
+#include <opencv2/imgcodecs.hpp>
 
 #include "urgr/error.hpp"
 #include "urgr/recognizer.hpp"
@@ -47,7 +48,50 @@ TEST(Recognizer, DescribesEveryStageThatIsOff) {
   const auto lines = recognizer.describeStages();
   int off = 0;
   for (const auto& line : lines) off += line.find("OFF") != std::string::npos;
-  EXPECT_EQ(off, 3);
+  EXPECT_EQ(off, 4) << "detector, HQ-Net, gesture classifier, body pose";
+}
+
+// The shipped detector and pose net on rendered demo frames (labels in test/fixtures/demo): the pose
+// lands on the user, the gesturing arm is the labelled one, arms down read no arm, and hand_from_pose
+// centres the hand stage's crop on the pose's hand.
+TEST(Recognizer, TheShippedPoseNetReadsTheUsersArm) {
+  const std::filesystem::path models = std::filesystem::path(URGR_SOURCE_DIR) / "models";
+  const std::filesystem::path frames = std::filesystem::path(URGR_SOURCE_DIR) / "test" / "fixtures" / "demo" / "frames";
+  urgr::RecognizerConfig config;
+  config.detector_model = (models / "person_detector.onnx").string();
+  config.pose_model = (models / "pose_estimator.onnx").string();
+  config.hand_locator_model = (models / "hand_locator.onnx").string();
+  config.hand_classifier_model = (models / "hand_classifier.onnx").string();
+  config.finder.tiles_per_frame = 9;
+  urgr::Recognizer recognizer(config);
+  // frame -> the labelled arm ("" for none)
+  for (const auto& [frame, arm] : std::vector<std::pair<const char*, const char*>>{
+           {"frame_00000.jpg", ""}, {"frame_00006.jpg", "right"}, {"frame_00030.jpg", "right"}}) {
+    SCOPED_TRACE(frame);
+    recognizer.reset();
+    const cv::Mat bgr = cv::imread((frames / frame).string(), cv::IMREAD_COLOR);
+    ASSERT_FALSE(bgr.empty());
+    const urgr::Recognition r = recognizer.recognize(bgr);
+    ASSERT_TRUE(r.user_found());
+    ASSERT_EQ(r.pose.keypoints.size(), 17u);
+    const cv::Rect2f box = r.persons[static_cast<std::size_t>(r.user)].box;
+    const urgr::Keypoint* nose = r.pose.find("nose");
+    ASSERT_NE(nose, nullptr);
+    EXPECT_TRUE(box.contains(nose->point)) << nose->point << " outside the user's box " << box;
+    EXPECT_EQ(r.arm, arm);
+    EXPECT_GT(r.ms.pose, 0.0);
+    EXPECT_FALSE(r.hand_from_pose) << "hand_from_pose is off";
+  }
+  config.hand_from_pose = true;
+  urgr::Recognizer from_pose(config);
+  const urgr::Recognition r = from_pose.recognize(cv::imread((frames / "frame_00030.jpg").string(), cv::IMREAD_COLOR));
+  ASSERT_EQ(r.arm, "right");
+  EXPECT_TRUE(r.hand_from_pose);
+  const cv::Point2f wrist = r.pose.find("right_wrist")->point;
+  EXPECT_LT(cv::norm(cv::Point2f(r.hand_region.x + r.hand_region.width / 2.0f, r.hand_region.y + r.hand_region.height / 2.0f) - wrist),
+            0.6 * r.hand_region.width) << "the hand crop sits at the raised wrist";
+  config.pose_model.clear();
+  EXPECT_THROW(urgr::Recognizer{config}, urgr::Error) << "hand_from_pose without a pose net";
 }
 
 TEST(Recognizer, BadFramesThrowAndLeaveTheRecognizerUsable) {

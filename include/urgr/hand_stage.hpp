@@ -173,9 +173,10 @@ class HandStage {
   /// read (its centre lies in the crop region), copied: the caller may reuse the frame's buffer.
   FramePart keepFramePart(const cv::Mat& frame, const cv::Rect& crop_region, double box_height) const;
 
-  /// Locator on the person crop, then the hand crop rule on `frame_part` (keepFramePart() of the frame).
+  /// Locator on the person crop, then the hand crop rule on `frame_part` (keepFramePart() of the frame),
+  /// centred on `centre` (frame pixels, e.g. the pose's hand) when given, else on the locator's peak.
   LocatedHand locateHand(const cv::Mat& person_crop, const cv::Rect& crop_region, double box_height,
-                         const FramePart& frame_part);
+                         const FramePart& frame_part, std::optional<cv::Point2f> centre = std::nullopt);
 
   /// The hand classifier on a located hand.
   GestureScores classify(const LocatedHand& hand);

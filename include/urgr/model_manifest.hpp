@@ -5,7 +5,8 @@
 //
 //   {"format": "urgr-recognizer-manifest", "version": 1,
 //    "detector_model": "person_detector.onnx", "hqnet_model": "", "classifier_model": "",
-//    "hand_locator_model": "hand_locator.onnx", "hand_classifier_model": "hand_classifier.onnx"}
+//    "hand_locator_model": "hand_locator.onnx", "hand_classifier_model": "hand_classifier.onnx",
+//    "pose_model": "pose_estimator.onnx"}
 //
 // Paths are relative to the manifest's folder. The keys are the node's model parameters.
 #pragma once
@@ -25,11 +26,12 @@ inline constexpr const char* kRecognizerManifest = "recognizer.json";
 /// anything else: that file. classifier_model, hand_locator_model and hand_classifier_model are one
 /// group, the gesture model: any of them given replaces the manifest's gesture model as a whole.
 struct ModelOverrides {
-  std::optional<std::string> detector_model, hqnet_model, classifier_model, hand_locator_model, hand_classifier_model;
+  std::optional<std::string> detector_model, hqnet_model, classifier_model, hand_locator_model, hand_classifier_model,
+      pose_model;
 };
 
 struct ModelSelection {
-  std::string detector_model, hqnet_model, classifier_model, hand_locator_model, hand_classifier_model;
+  std::string detector_model, hqnet_model, classifier_model, hand_locator_model, hand_classifier_model, pose_model;
   /// One line per stage saying which file it runs and where that came from, or why it is off.
   std::vector<std::string> notes;
 
@@ -37,7 +39,7 @@ struct ModelSelection {
 };
 
 /// The stages for `models_dir` (its recognizer.json; a folder without one: the files it holds by
-/// their usual names, gvit.onnx before the hand stage) with `overrides` on top. Throws urgr::Error
+/// their usual names, gvit.onnx before the hand stage; pose_estimator.onnx) with `overrides` on top. Throws urgr::Error
 /// naming the manifest for a malformed one or one that names a file that does not exist.
 ModelSelection selectModels(const std::string& models_dir, const ModelOverrides& overrides);
 

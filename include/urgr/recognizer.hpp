@@ -1,6 +1,6 @@
 // The whole per-frame pipeline of the paper: person detector -> crop rule -> HQ-Net (when the user is
 // far) -> GViT, or instead of GViT the hand stage (hand locator on the crop -> hand crop of the frame ->
-// hand classifier; hand_stage.hpp). The ROS node, the nodelet, urgr_image, urgr_eval and urgr_bench all
+// hand classifier; hand_stage.hpp); beside them the body-pose net on the user (pose_estimator.hpp). The ROS node, the nodelet, urgr_image, urgr_eval and urgr_bench all
 // run this one class.
 #pragma once
 
@@ -18,6 +18,7 @@
 #include "urgr/hand_stage.hpp"
 #include "urgr/person_detector.hpp"
 #include "urgr/person_finder.hpp"
+#include "urgr/pose_estimator.hpp"
 #include "urgr/super_resolver.hpp"
 
 namespace urgr {
@@ -56,6 +57,12 @@ struct RecognizerConfig {
   std::string hand_locator_model;
   std::string hand_classifier_model;
   MirrorRead hand_mirror_read = MirrorRead::kAsModel;  // how the locator is read (hand_stage.hpp)
+  // The body-pose net (pose_estimator.hpp) on the user: keypoints for urgr/skeleton, the gesturing
+  // arm (GestureStamped.arm) and, with hand_from_pose, where the hand stage reads the hand.
+  std::string pose_model;
+  // The hand stage's crop centred on the pose's hand (past the gesturing arm's wrist) when the pose
+  // shows one, instead of the locator's peak; the locator still runs (its features feed the classifier).
+  bool hand_from_pose = false;
 
   PersonDetectorOptions detector;
   PersonFinderOptions finder;          // small-person search, identities and the user policy
@@ -81,7 +88,8 @@ struct StageMilliseconds {
   // locate_hand: the hand locator and the hand crop rule; classify: GViT, or the hand classifier.
   // user_guess: user_policy gesturing's gesture guess on the people of this frame's search (part of
   // the search: of detect, or of the asynchronous search's own time); 0 when it did not run.
-  double detect = 0, crop = 0, enhance = 0, locate_hand = 0, classify = 0, total = 0, user_guess = 0;
+  // pose: the body-pose net on the user (0 when it did not run).
+  double detect = 0, crop = 0, enhance = 0, locate_hand = 0, classify = 0, total = 0, user_guess = 0, pose = 0;
 };
 
 struct Recognition {
@@ -108,6 +116,9 @@ struct Recognition {
   bool hand_located = false;             // the hand stage ran: the two fields below are meaningful
   cv::Rect hand_region;                  // the hand crop, frame pixels (may reach past the frame's edge)
   float hand_confidence = 0;             // the hand locator's peak probability (diagnostic)
+  bool hand_from_pose = false;           // hand_region is centred on the pose's hand, not the locator's peak
+  Pose pose;                             // the user's keypoints in frame pixels; empty without a pose net or user
+  std::string arm;                       // the gesturing arm from the pose: "left", "right" (the user's own) or ""
   UserPosition position{};               // NaN fields when the camera or the user is unknown
   StageMilliseconds ms;
 };
@@ -136,6 +147,8 @@ class Recognizer {
     // The hand stage crops the full-resolution frame, not the person crop: a copy of the part it can
     // read, since the caller may reuse the frame's buffer before enhanceAndClassify() runs.
     FramePart hand_frame_part;
+    // The pose net reads a square around the user that may reach past the crop: a copy of the frame.
+    cv::Mat pose_frame;
   };
   /// Throws urgr::Error as recognize(). With search.detect_every N > 1 the search runs on every Nth
   /// frame (the first, and whenever the frame size changes) and the frames between get its boxes
@@ -169,6 +182,7 @@ class Recognizer {
   std::unique_ptr<SuperResolver> hqnet_;
   std::unique_ptr<GestureClassifier> classifier_;
   std::unique_ptr<HandStage> hand_;
+  std::unique_ptr<PoseEstimator> pose_;
   // user_policy gesturing: a second copy of the gesture net for choosing the user. The search runs on
   // another thread than the nets in the pipelined and asynchronous modes, and one cv::dnn::Net must
   // not run on two threads at once.

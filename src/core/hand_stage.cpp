@@ -406,10 +406,12 @@ FramePart HandStage::keepFramePart(const cv::Mat& frame, const cv::Rect& crop_re
 }
 
 LocatedHand HandStage::locateHand(const cv::Mat& person_crop, const cv::Rect& crop_region, double box_height,
-                                  const FramePart& frame_part) {
+                                  const FramePart& frame_part, std::optional<cv::Point2f> centre) {
   LocatedHand hand;
   hand.location = locator_.locate(person_crop, crop_region, classifier_.centreWindowRadius(), mirror_read_);
-  hand.region = handRegion(hand.location.centre, box_height, classifier_.sideOverBoxHeight());
+  const bool usable = centre && std::isfinite(centre->x) && std::isfinite(centre->y);
+  hand.region = handRegion(usable ? cv::Point2d(*centre) : cv::Point2d(hand.location.centre), box_height,
+                           classifier_.sideOverBoxHeight());
   hand.crop = cropHand(frame_part.pixels, hand.region, classifier_.inputSize(), frame_part.origin, frame_part.frame_size);
   return hand;
 }

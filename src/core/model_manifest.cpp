@@ -15,10 +15,11 @@ namespace fs = std::filesystem;
 using nlohmann::json;
 
 constexpr const char* kKeys[] = {"detector_model", "hqnet_model", "classifier_model", "hand_locator_model",
-                                 "hand_classifier_model"};
+                                 "hand_classifier_model", "pose_model"};
+constexpr int kKeyCount = 6;
 
 struct Stages {
-  std::string detector, hqnet, classifier, locator, hand;
+  std::string detector, hqnet, classifier, locator, hand, pose;
 };
 
 Stages readManifest(const fs::path& path) {
@@ -37,8 +38,8 @@ Stages readManifest(const fs::path& path) {
     fail("\"format\" must be \"urgr-recognizer-manifest\"");
   }
   if (doc.value("version", json()) != 1) fail("unsupported \"version\" (this build reads version 1)");
-  std::string values[5];
-  for (int i = 0; i < 5; ++i) {
+  std::string values[kKeyCount];
+  for (int i = 0; i < kKeyCount; ++i) {
     if (!doc.contains(kKeys[i])) fail(std::string("missing \"") + kKeys[i] + "\" (\"\" for a stage that does not ship)");
     if (!doc[kKeys[i]].is_string()) fail(std::string("\"") + kKeys[i] + "\" must be a file name or \"\"");
     const std::string file = doc[kKeys[i]].get<std::string>();
@@ -47,7 +48,7 @@ Stages readManifest(const fs::path& path) {
     if (!fs::is_regular_file(resolved)) fail(std::string("\"") + kKeys[i] + "\" names " + resolved.string() + ", which does not exist");
     values[i] = resolved.string();
   }
-  return {values[0], values[1], values[2], values[3], values[4]};
+  return {values[0], values[1], values[2], values[3], values[4], values[5]};
 }
 
 // A folder without a manifest (a training run's output, a lab's own models): the usual file names.
@@ -57,7 +58,7 @@ Stages byPresence(const fs::path& dir) {
     return fs::is_regular_file(p) ? p.string() : std::string();
   };
   Stages s{present("person_detector.onnx"), present("hqnet.onnx"), present("gvit.onnx"), present("hand_locator.onnx"),
-           present("hand_classifier.onnx")};
+           present("hand_classifier.onnx"), present("pose_estimator.onnx")};
   if (!s.classifier.empty() || s.locator.empty() || s.hand.empty()) s.locator = s.hand = std::string();
   return s;
 }
@@ -72,6 +73,7 @@ void ModelSelection::applyTo(RecognizerConfig& config) const {
   config.classifier_model = classifier_model;
   config.hand_locator_model = hand_locator_model;
   config.hand_classifier_model = hand_classifier_model;
+  config.pose_model = pose_model;
 }
 
 ModelSelection selectModels(const std::string& models_dir, const ModelOverrides& overrides) {
@@ -93,6 +95,7 @@ ModelSelection selectModels(const std::string& models_dir, const ModelOverrides&
   };
   stage("person detector", overrides.detector_model, chosen.detector, s.detector_model);
   stage("HQ-Net", overrides.hqnet_model, chosen.hqnet, s.hqnet_model);
+  stage("body pose", overrides.pose_model, chosen.pose, s.pose_model);
   if (overrides.classifier_model || overrides.hand_locator_model || overrides.hand_classifier_model) {
     s.classifier_model = explicitPath(overrides.classifier_model.value_or(""));
     s.hand_locator_model = explicitPath(overrides.hand_locator_model.value_or(""));

@@ -139,10 +139,15 @@ ModelSidecar ModelSidecar::parse(const std::string& text, const std::string& ori
 
     if (doc.contains("crop")) {
       const json& crop = doc["crop"];
-      if (crop.value("rule", std::string()) != "diag_over_a") fail(origin, "\"crop.rule\" must be \"diag_over_a\"");
-      const json& a = require(crop, "a", origin, "crop.");
-      if (!a.is_number() || !(a.get<double>() > 0.0)) fail(origin, "\"crop.a\" must be a positive number");
-      sidecar.crop_a = a.get<double>();
+      if (!crop.is_object()) fail(origin, "\"crop\" must be an object");
+      const std::string rule = crop.value("rule", std::string());
+      if (rule == "diag_over_a") {  // the paper's rule: box + diag/a per side (classifiers, the hand locator)
+        const json& a = require(crop, "a", origin, "crop.");
+        if (!a.is_number() || !(a.get<double>() > 0.0)) fail(origin, "\"crop.a\" must be a positive number");
+        sidecar.crop_a = a.get<double>();
+      } else if (rule != "square_box") {  // square_box: the pose net's, read by PoseEstimator
+        fail(origin, "\"crop.rule\" must be \"diag_over_a\" or \"square_box\"");
+      }
     }
   } catch (const json::exception& e) {
     fail(origin, std::string("a field has the wrong type (") + e.what() + ")");

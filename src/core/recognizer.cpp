@@ -1,5 +1,7 @@
 #include "urgr/recognizer.hpp"
 
+#include "urgr/pose_reading.hpp"
+
 #include <algorithm>
 #include <chrono>
 #include <cmath>
@@ -70,6 +72,11 @@ Recognizer::Recognizer(const RecognizerConfig& config) : config_(config) {
   if (!config_.hand_locator_model.empty()) {
     hand_ = std::make_unique<HandStage>(config_.hand_locator_model, config_.hand_classifier_model,
                                         config_.hand_mirror_read);
+  }
+  if (!config_.pose_model.empty()) pose_ = std::make_unique<PoseEstimator>(config_.pose_model);
+  if (config_.hand_from_pose && !(pose_ && hand_)) {
+    throw Error("recognizer: hand_from_pose places the hand stage's crop from the pose and needs both a pose model "
+                "(pose_model) and the hand stage (hand_locator_model + hand_classifier_model)");
   }
   if (hqnet_ && (classifier_ || hand_)) {
     // The restored crop goes straight into the next net: at another size it would be resized a second
@@ -211,6 +218,10 @@ std::vector<std::string> Recognizer::describeStages() const {
   } else {
     lines.push_back("gesture classifier: OFF (no model configured): every gesture reads NONE, confidence 0");
   }
+  lines.push_back(pose_ ? "body pose: " + config_.pose_model + " (" + std::to_string(pose_->keypointNames().size()) +
+                              " keypoints on the user's crop: urgr/skeleton, the gesturing arm" +
+                              (config_.hand_from_pose ? ", the hand stage's crop centre)" : ")")
+                        : "body pose: OFF (no model configured): no skeleton, the gesturing arm unknown");
   std::ostringstream crop;
   crop << "crop rule: box + diag/" << crop_ratio_ << " on every side";
   lines.push_back(crop.str());
@@ -315,6 +326,7 @@ Recognizer::Located Recognizer::locateFound(const cv::Mat& bgr, const CameraIntr
       if (hand_) located.hand_frame_part = hand_->keepFramePart(bgr, result.crop_region, box.height);
       result.ms.crop = millisecondsSince(stage);
     }
+    if (pose_) located.pose_frame = bgr.clone();
   }
   result.ms.total = result.ms.crop;
   return located;
@@ -322,6 +334,15 @@ Recognizer::Located Recognizer::locateFound(const cv::Mat& bgr, const CameraIntr
 
 Recognition Recognizer::enhanceAndClassify(Located located) {
   Recognition& result = located.result;
+  std::optional<GesturingArm> arm;
+  if (pose_ && result.user_found() && !located.pose_frame.empty()) {
+    const auto stage = std::chrono::steady_clock::now();
+    result.pose = pose_->estimate(located.pose_frame, result.persons[static_cast<std::size_t>(result.user)].box);
+    arm = gesturingArm(result.pose);
+    if (arm) result.arm = arm->side;
+    result.ms.pose = millisecondsSince(stage);
+    result.ms.total += result.ms.pose;
+  }
   if (located.crop.empty()) return std::move(result);
   cv::Mat crop = std::move(located.crop);
   if (located.enhance) {
@@ -338,8 +359,11 @@ Recognition Recognizer::enhanceAndClassify(Located located) {
   } else if (hand_) {
     auto stage = std::chrono::steady_clock::now();
     const double box_height = result.persons[static_cast<std::size_t>(result.user)].box.height;
-    const LocatedHand hand = hand_->locateHand(crop, result.crop_region, box_height, located.hand_frame_part);
+    const std::optional<cv::Point2f> pose_hand =
+        config_.hand_from_pose && arm ? std::optional<cv::Point2f>(arm->hand) : std::nullopt;
+    const LocatedHand hand = hand_->locateHand(crop, result.crop_region, box_height, located.hand_frame_part, pose_hand);
     result.hand_located = true;
+    result.hand_from_pose = pose_hand.has_value();
     result.hand_region = hand.region;
     result.hand_confidence = hand.location.confidence;
     result.ms.locate_hand = millisecondsSince(stage);

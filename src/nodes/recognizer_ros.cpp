@@ -13,10 +13,12 @@
 #include "camera_info_conversion.hpp"
 #include "ros_params.hpp"
 #include "urgr/GestureStamped.h"
+#include "urgr/Skeleton2D.h"
 #include "urgr/annotate.hpp"
 #include "urgr/error.hpp"
 #include "urgr/heap_tuning.hpp"
 #include "urgr/model_manifest.hpp"
+#include "urgr/pose_reading.hpp"
 
 namespace urgr_ros {
 namespace enc = sensor_msgs::image_encodings;
@@ -35,10 +37,12 @@ urgr::RecognizerConfig readRecognizerConfig(const ros::NodeHandle& pnh) {
   given("classifier_model", overrides.classifier_model);
   given("hand_locator_model", overrides.hand_locator_model);
   given("hand_classifier_model", overrides.hand_classifier_model);
+  given("pose_model", overrides.pose_model);
   const std::string models_dir = param(pnh, "models_dir", ros::package::getPath("urgr") + "/models");
   const urgr::ModelSelection models = urgr::selectModels(models_dir, overrides);
   models.applyTo(config);
   for (const auto& note : models.notes) ROS_INFO("urgr: %s", note.c_str());
+  config.hand_from_pose = param(pnh, "hand_from_pose", config.hand_from_pose);
   config.hand_mirror_read = urgr::mirrorReadFromName(param(pnh, "hand_mirror_read", std::string(urgr::mirrorReadName(config.hand_mirror_read))));
   // Every default is the core's (one place); config/recognizer.yaml holds the shipped values.
   config.detector.score_threshold = static_cast<float>(param(pnh, "score_threshold", double(config.detector.score_threshold)));
@@ -116,6 +120,8 @@ RecognizerRos::RecognizerRos(ros::NodeHandle nh, ros::NodeHandle pnh)
 
   gesture_pub_ = nh_.advertise<urgr::GestureStamped>("urgr/gesture", 10);
   position_pub_ = nh_.advertise<geometry_msgs::PointStamped>("urgr/user_position", 10);
+  // One per frame while a pose net runs, with the frame's stamp (empty skeleton: no user this frame).
+  if (!recognizer().config().pose_model.empty()) skeleton_pub_ = nh_.advertise<urgr::Skeleton2D>("urgr/skeleton", 10);
   annotated_pub_ = transport_.advertise("urgr/image_annotated", 1);
   info_sub_ = nh_.subscribe("camera/camera_info", 1, &RecognizerRos::onCameraInfo, this);
   // Queue of one: a frame that arrives while the last one is processed replaces any older waiting
@@ -290,6 +296,7 @@ void RecognizerRos::publish(const Frame& frame, const urgr::Recognition& result)
       msg.bearing = static_cast<float>(result.position.bearing_rad);
     }
   }
+  msg.arm = result.arm;
   msg.enhanced = result.enhanced;
   if (result.hand_located) {
     const cv::Rect hand = result.hand_region & cv::Rect(0, 0, frame.bgr->image.cols, frame.bgr->image.rows);
@@ -308,8 +315,24 @@ void RecognizerRos::publish(const Frame& frame, const urgr::Recognition& result)
   msg.timings.enhance_ms = static_cast<float>(result.ms.enhance);
   // The message has one field for gesture classification: with the hand stage, locator + hand classifier.
   msg.timings.classify_ms = static_cast<float>(result.ms.locate_hand + result.ms.classify);
+  msg.timings.pose_ms = static_cast<float>(result.ms.pose);
   msg.timings.total_ms = static_cast<float>(result.ms.total + convert_ms);
   gesture_pub_.publish(msg);
+  if (skeleton_pub_) {
+    urgr::Skeleton2D skeleton;
+    skeleton.header = image->header;
+    if (!result.pose.empty()) {
+      const float width = static_cast<float>(frame.bgr->image.cols), height = static_cast<float>(frame.bgr->image.rows);
+      for (const urgr::Keypoint& k : urgr::skeleton18(result.pose)) {
+        urgr::NormalizedPointOfInterest2D point;
+        point.x = k.point.x / width;
+        point.y = k.point.y / height;
+        point.c = k.score;
+        skeleton.skeleton.push_back(point);
+      }
+    }
+    skeleton_pub_.publish(skeleton);
+  }
 
   if (result.user_found() && std::isfinite(result.position.range_m)) {
     geometry_msgs::PointStamped point;

@@ -1,5 +1,6 @@
 // urgr_node / urgr/RecognizerNodelet: runs the core Recognizer on camera/image_raw and publishes
-// urgr/gesture (+ urgr/image_annotated while subscribed, the user's position as PointStamped and tf).
+// urgr/gesture (+ urgr/image_annotated while subscribed, the user's position as PointStamped and tf,
+// the user's body keypoints as urgr/Skeleton2D on urgr/skeleton when a pose net runs).
 // See docs/PARAMETERS.md.
 #pragma once
 
@@ -50,7 +51,7 @@ class RecognizerRos {
   image_transport::Subscriber image_sub_;
   image_transport::Publisher annotated_pub_;
   ros::Subscriber info_sub_;
-  ros::Publisher gesture_pub_, position_pub_;
+  ros::Publisher gesture_pub_, position_pub_, skeleton_pub_;
   tf2_ros::TransformBroadcaster tf_broadcaster_;
   std::string user_frame_;
 

@@ -33,6 +33,7 @@ void usage(std::ostream& out) {
          "                       stage's file (without one: person_detector, hqnet, gvit or hand_locator + hand_classifier .onnx)\n"
          "  --detector/--hqnet/--classifier F   an explicit model file (must load); \"\" or none = stage off\n"
          "  --hand-locator F --hand-classifier F  the hand stage instead of --classifier (both must load)\n"
+         "  --pose F           the body-pose net (keypoints in \"pose\", the gesturing arm in \"arm\")\n"
          "  --camera-info FILE a ROS camera_info YAML (camera_calibration format) for distances\n"
          "  --hfov-deg D       without --camera-info: assume a pinhole camera of this field of view (default 65)\n"
          "  --user-policy P    who is the user among several people: highest_score (default), largest_box or\n"
@@ -174,7 +175,18 @@ int main(int argc, char** argv) {
                                                       r.hand_region.height}},
                                           {"confidence", r.hand_confidence}}
                                    : json(nullptr);
-      out["ms"] = {{"detect", r.ms.detect}, {"crop", r.ms.crop}, {"enhance", r.ms.enhance},
+      // The user's keypoints (frame pixels) and the arm the pose reads as gesturing; null without a pose.
+      if (r.pose.empty()) {
+        out["pose"] = nullptr;
+      } else {
+        out["pose"] = json::array();
+        for (const urgr::Keypoint& k : r.pose.keypoints) {
+          out["pose"].push_back({{"name", k.name}, {"x", finiteOrNull(k.point.x)}, {"y", finiteOrNull(k.point.y)},
+                                 {"score", k.score}});
+        }
+      }
+      out["arm"] = r.arm.empty() ? json(nullptr) : json(r.arm);
+      out["ms"] = {{"pose", r.ms.pose}, {"detect", r.ms.detect}, {"crop", r.ms.crop}, {"enhance", r.ms.enhance},
                    {"locate_hand", r.ms.locate_hand}, {"classify", r.ms.classify}, {"total", r.ms.total}};
       std::cout << out.dump() << std::endl;
       if (!annotate_dir.empty()) {
