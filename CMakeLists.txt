@@ -177,9 +177,13 @@ foreach(tool urgr_eval urgr_dataset_bag)
                                              URGR_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 endforeach()
 install(TARGETS urgr_eval urgr_dataset_bag RUNTIME DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION})
+# Hand-crop placement, locator against body pose, on a labelled dataset.
+add_executable(urgr_hand_placement src/tools/hand_placement.cpp)
+target_link_libraries(urgr_hand_placement urgr_core)
+target_compile_definitions(urgr_hand_placement PRIVATE URGR_MODELS_DIR="${PROJECT_SOURCE_DIR}/models")
 # <tools: add new tool targets above this line>
 
-install(TARGETS urgr_core urgr_ros urgr_nodelets camera_node urgr_node urgr_image
+install(TARGETS urgr_core urgr_ros urgr_nodelets camera_node urgr_node urgr_image urgr_hand_placement
   ARCHIVE DESTINATION ${CATKIN_PACKAGE_LIB_DESTINATION}
   LIBRARY DESTINATION ${CATKIN_PACKAGE_LIB_DESTINATION}
   RUNTIME DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION})
@@ -295,7 +299,7 @@ if(CATKIN_ENABLE_TESTING)
     COMMAND ${CATKIN_DEVEL_PREFIX}/env.sh /usr/bin/python3 ${PROJECT_SOURCE_DIR}/test/eval_tools_test.py
             $<TARGET_FILE_DIR:urgr_eval>)
   # Every command-line tool refuses a bad flag or value with exit 2 and a message naming it.
-  add_dependencies(tests urgr_image urgr_detector_eval urgr_dataset_bag urgr_eval)
+  add_dependencies(tests urgr_image urgr_detector_eval urgr_dataset_bag urgr_eval urgr_hand_placement urgr_bench)
   add_test(NAME tools_cli
     COMMAND /usr/bin/python3 ${PROJECT_SOURCE_DIR}/test/tools_cli_test.py $<TARGET_FILE_DIR:urgr_image>)
   # urgr_image's --tiles / --score-threshold and urgr_eval's --score-threshold, on two demo frames.

@@ -22,6 +22,7 @@
 #include "urgr/gesture_classifier.hpp"
 #include "urgr/model_sidecar.hpp"
 #include "urgr/person_detector.hpp"
+#include "urgr/pose_estimator.hpp"
 #include "urgr/recognizer.hpp"
 #include "urgr/super_resolver.hpp"
 
@@ -322,14 +323,17 @@ urgr::RecognizerConfig pipeline(int index, const ModelDirs& dirs) {
       config.classifier_model = test + "gvit.onnx";
       config.detector.score_threshold = 0.05f;  // many boxes, also poor ones at the frame edges
       break;
-    default:  // the shipped detector at its own threshold, straight into the classifier
+    case 5:  // the shipped detector at its own threshold, straight into the classifier
       config.detector_model = shipped + "person_detector.onnx";
       config.classifier_model = test + "gvit.onnx";
+      break;
+    default:  // the whole frame as the user, read by the shipped body-pose net
+      config.pose_model = shipped + "pose_estimator.onnx";
       break;
   }
   return config;
 }
-constexpr int kPipelines = 6;
+constexpr int kPipelines = 7;
 
 urgr::Recognizer& recognizerFor(int index, const ModelDirs& dirs) {
   static std::array<std::unique_ptr<urgr::Recognizer>, kPipelines> cache;
@@ -364,6 +368,8 @@ void fuzzRecognizer(const std::uint8_t* data, std::size_t size, const ModelDirs&
     camera.width = in.take<std::int32_t>();
     camera.height = in.take<std::int32_t>();
   }
+  // The pose pipeline also reads the pose of any box (NaN, inf, huge, outside the frame) directly.
+  const cv::Rect2f pose_box(in.take<float>(), in.take<float>(), in.take<float>(), in.take<float>());
   const std::string pixels = in.takeRest();
 
   const int type = CV_MAKETYPE(depth, channels);
@@ -400,6 +406,20 @@ void fuzzRecognizer(const std::uint8_t* data, std::size_t size, const ModelDirs&
   if (result.classified) checkScores(result.scores, "recognizer");
   if (!result.crop_region.empty()) {
     require((result.crop_region & cv::Rect(0, 0, width, height)) == result.crop_region, "crop region outside the frame");
+  }
+  if (!result.pose.empty()) {
+    require(result.pose.keypoints.size() == 17, "pose of " + std::to_string(result.pose.keypoints.size()) + " keypoints");
+    for (const auto& k : result.pose.keypoints) {
+      require(std::isfinite(k.point.x) && std::isfinite(k.point.y) && k.score >= 0 && k.score <= 1,
+              "pose keypoint " + k.name + " not finite or its score not in [0, 1]");
+    }
+  }
+  if (index == kPipelines - 1) {
+    static urgr::PoseEstimator estimator(dirs.shipped_models + "/pose_estimator.onnx");
+    const urgr::Pose pose = estimator.estimate(frame, pose_box);  // an 8UC3 frame: only an empty pose may come
+    for (const auto& k : pose.keypoints) {
+      require(std::isfinite(k.point.x) && std::isfinite(k.point.y), "pose of box " + rectText(pose_box) + " not finite");
+    }
   }
   // The annotated image the node publishes while someone watches.
   cv::Mat annotated = frame.clone();

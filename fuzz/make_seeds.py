@@ -67,11 +67,17 @@ def main():
 
     # Recognizer frames: each pipeline, 8UC3 frames of common and odd sizes, one grey and one float
     # frame; layout u32 pipeline, u32 w, u32 h, u8 bgr flag (1 = 8UC3; else u32 depth, u32 channels),
-    # u8 view flag, u32 camera kind (0 none, 1 field of view), pixel bytes.
+    # u8 view flag, u32 camera kind (0 none, 1 field of view), 4 floats (the pose pipeline's box), pixel bytes.
     frames = [(0, 64, 48), (1, 96, 96), (2, 640, 480), (3, 16, 16), (4, 320, 240), (5, 640, 480), (4, 1024, 16)]
     for i, (pipeline, w, h) in enumerate(frames):
         pixels = bytes(rng.randrange(256) for _ in range(97))
         write("recognizer", "frame_%d" % i, u32(pipeline) + u32(w) + u32(h) + u8(1) + u8(i % 2) + u32(1) + pixels)
+    # The body-pose pipeline (6): a frame, then the box read directly (4 floats), then pixels.
+    pose_rng = random.Random(17)  # its own generator: the other targets' seeds stay as they were
+    for i, box in enumerate([(100, 50, 200, 380), (float("nan"), 0, 10, 10), (-50, -50, 2000, 2000), (0, 0, 0, 0)]):
+        pixels = bytes(pose_rng.randrange(256) for _ in range(97))
+        write("recognizer", "pose_%d" % i, u32(6) + u32(320) + u32(240) + u8(1) + u8(0) + u32(1) +
+              struct.pack("<4f", *box) + pixels)
     write("recognizer", "grey", u32(1) + u32(64) + u32(64) + u8(0) + u32(0) + u32(1) + u8(0) + u32(0) + b"\x80")
     write("recognizer", "float", u32(0) + u32(64) + u32(64) + u8(0) + u32(5) + u32(3) + u8(0) + u32(0) + b"\x00\x00\x80\x3f")
 

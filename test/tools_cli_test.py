@@ -150,6 +150,36 @@ class UrgrImageInputTest(unittest.TestCase):
         self.assertEqual(rc, 0, err)
 
 
+class HandPlacementTest(unittest.TestCase):
+    """urgr_hand_placement on the shipped models and one demo frame whose raised hand was marked by hand
+    (the user's right hand up beside the head, a stop): the pose finds the arm and its hand square
+    holds the hand."""
+
+    def test_the_pose_places_the_hand_of_a_raised_arm(self):
+        tmp = tempfile.mkdtemp(prefix="urgr_hand_placement_test_")
+        try:
+            os.makedirs(os.path.join(tmp, "images"))
+            shutil.copyfile(os.path.join(ROOT, "test", "fixtures", "demo", "frames", "frame_00030.jpg"),
+                            os.path.join(tmp, "images", "stop.jpg"))
+            with open(os.path.join(tmp, "labels.jsonl"), "w") as f:
+                f.write(json.dumps({"image": "images/stop.jpg", "gesture": "stop", "distance_m": 4, "arm": "right",
+                                    "person_box": [296, 93, 113, 259], "hand_box": [296, 95, 16, 27]}) + "\n")
+            out_json = os.path.join(tmp, "placement.json")
+            result = subprocess.run([os.path.join(BIN_DIR, "urgr_hand_placement"), "--dataset", tmp,
+                                     "--out-json", out_json], capture_output=True, text=True, timeout=120)
+            self.assertEqual(result.returncode, 0, result.stderr)
+            with open(out_json) as f:
+                placement = json.load(f)["all"]
+            self.assertEqual(placement["records"], 1)
+            self.assertEqual(placement["pose_arm_found"], 1.0)
+            self.assertEqual(placement["pose_hit_rate"], 1.0, result.stdout)
+            rc, err = run("urgr_hand_placement", "--dataset", os.path.join(tmp, "absent"))
+            self.assertEqual(rc, 1)
+            self.assertIn("absent", err)
+        finally:
+            shutil.rmtree(tmp, ignore_errors=True)
+
+
 if __name__ == "__main__":
     BIN_DIR = sys.argv.pop(1)
     unittest.main()

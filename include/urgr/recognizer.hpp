@@ -88,7 +88,8 @@ struct StageMilliseconds {
   // locate_hand: the hand locator and the hand crop rule; classify: GViT, or the hand classifier.
   // user_guess: user_policy gesturing's gesture guess on the people of this frame's search (part of
   // the search: of detect, or of the asynchronous search's own time); 0 when it did not run.
-  // pose: the body-pose net on the user (0 when it did not run).
+  // pose: the body-pose net on the user (0 when it did not run; part of locate(), not of the nets'
+  // stage: see Located).
   double detect = 0, crop = 0, enhance = 0, locate_hand = 0, classify = 0, total = 0, user_guess = 0, pose = 0;
 };
 
@@ -147,8 +148,8 @@ class Recognizer {
     // The hand stage crops the full-resolution frame, not the person crop: a copy of the part it can
     // read, since the caller may reuse the frame's buffer before enhanceAndClassify() runs.
     FramePart hand_frame_part;
-    // The pose net reads a square around the user that may reach past the crop: a copy of the frame.
-    cv::Mat pose_frame;
+    // The gesturing arm's hand from the pose (frame pixels), for hand_from_pose.
+    std::optional<cv::Point2f> pose_hand;
   };
   /// Throws urgr::Error as recognize(). With search.detect_every N > 1 the search runs on every Nth
   /// frame (the first, and whenever the frame size changes) and the frames between get its boxes
@@ -159,7 +160,9 @@ class Recognizer {
   /// `frames_since_last_search` as PersonFinder::find); without a detector the whole frame is the user.
   FoundPeople search(const cv::Mat& bgr, int frames_since_last_search = 1);
   /// The rest of locate() on people found by search() (or predicted from it): the frame checks, range
-  /// estimate and crop; ms.detect 0. Shares no state with search(). Throws urgr::Error as recognize().
+  /// estimate, crop and the body pose (with a pose net; it reads `bgr` itself, and keeps the pipelined
+  /// recognizer's two threads about equally busy); ms.detect 0. Shares no state with search() (call it
+  /// from one thread: the pose net is one cv::dnn::Net). Throws urgr::Error as recognize().
   Located locateFound(const cv::Mat& bgr, const CameraIntrinsics* camera, const FoundPeople& people) const;
   /// Throws urgr::Error when a net fails.
   Recognition enhanceAndClassify(Located located);

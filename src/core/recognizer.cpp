@@ -326,23 +326,24 @@ Recognizer::Located Recognizer::locateFound(const cv::Mat& bgr, const CameraIntr
       if (hand_) located.hand_frame_part = hand_->keepFramePart(bgr, result.crop_region, box.height);
       result.ms.crop = millisecondsSince(stage);
     }
-    if (pose_) located.pose_frame = bgr.clone();
+    if (pose_) {
+      // Here, on the frame's own thread, rather than beside the gesture nets: the pipelined
+      // recognizer runs those on its second thread, and the two stages then cost about the same.
+      const auto stage = std::chrono::steady_clock::now();
+      result.pose = pose_->estimate(bgr, box);
+      if (const auto arm = gesturingArm(result.pose)) {
+        result.arm = arm->side;
+        located.pose_hand = arm->hand;
+      }
+      result.ms.pose = millisecondsSince(stage);
+    }
   }
-  result.ms.total = result.ms.crop;
+  result.ms.total = result.ms.crop + result.ms.pose;
   return located;
 }
 
 Recognition Recognizer::enhanceAndClassify(Located located) {
   Recognition& result = located.result;
-  std::optional<GesturingArm> arm;
-  if (pose_ && result.user_found() && !located.pose_frame.empty()) {
-    const auto stage = std::chrono::steady_clock::now();
-    result.pose = pose_->estimate(located.pose_frame, result.persons[static_cast<std::size_t>(result.user)].box);
-    arm = gesturingArm(result.pose);
-    if (arm) result.arm = arm->side;
-    result.ms.pose = millisecondsSince(stage);
-    result.ms.total += result.ms.pose;
-  }
   if (located.crop.empty()) return std::move(result);
   cv::Mat crop = std::move(located.crop);
   if (located.enhance) {
@@ -359,8 +360,7 @@ Recognition Recognizer::enhanceAndClassify(Located located) {
   } else if (hand_) {
     auto stage = std::chrono::steady_clock::now();
     const double box_height = result.persons[static_cast<std::size_t>(result.user)].box.height;
-    const std::optional<cv::Point2f> pose_hand =
-        config_.hand_from_pose && arm ? std::optional<cv::Point2f>(arm->hand) : std::nullopt;
+    const std::optional<cv::Point2f> pose_hand = config_.hand_from_pose ? located.pose_hand : std::nullopt;
     const LocatedHand hand = hand_->locateHand(crop, result.crop_region, box_height, located.hand_frame_part, pose_hand);
     result.hand_located = true;
     result.hand_from_pose = pose_hand.has_value();

@@ -1,0 +1,180 @@
+// urgr_hand_placement: where the hand stage's crop lands, placed by the hand locator (its heat map's
+// peak) or by the body pose (past the gesturing arm's wrist), against the labelled hand of a dataset
+// (training/synth's hand_box). At the labelled person boxes, per distance bin: the share of gesture
+// records whose hand square contains the labelled hand's centre, and the median centre error over
+// the hand square's side. Prints a table and one JSON line (--out-json writes it to a file).
+//
+//   urgr_hand_placement --dataset DIR [--models DIR] [--limit N] [--out-json FILE]
+#include <algorithm>
+#include <cmath>
+#include <fstream>
+#include <iomanip>
+#include <iostream>
+#include <map>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include <nlohmann/json.hpp>
+#include <opencv2/imgcodecs.hpp>
+
+#include "command_line.hpp"
+#include "urgr/crop.hpp"
+#include "urgr/dataset.hpp"
+#include "urgr/error.hpp"
+#include "urgr/hand_stage.hpp"
+#include "urgr/model_manifest.hpp"
+#include "urgr/pose_estimator.hpp"
+#include "urgr/pose_reading.hpp"
+
+namespace {
+
+using nlohmann::json;
+
+void usage(std::ostream& out) {
+  out << "usage: urgr_hand_placement --dataset DIR [--models DIR] [--limit N] [--out-json FILE]\n"
+         "  --dataset DIR   a dataset folder whose labels carry person_box and hand_box (training/synth)\n"
+         "  --models DIR    models folder (default: " URGR_MODELS_DIR "): its recognizer.json's hand stage and pose net\n"
+         "  --limit N       read at most N gesture records (default: all)\n"
+         "  --out-json F    also write the result as JSON to F\n";
+}
+
+struct Tally {
+  int records = 0, locator_hits = 0, pose_hits = 0, combined_hits = 0, pose_found = 0;
+  std::vector<double> locator_error, pose_error;  // centre distance over the hand square's side
+
+  static double median(std::vector<double> v) {
+    if (v.empty()) return std::nan("");
+    std::nth_element(v.begin(), v.begin() + static_cast<std::ptrdiff_t>(v.size() / 2), v.end());
+    return v[v.size() / 2];
+  }
+  json toJson() const {
+    const auto share = [this](int n) { return records ? static_cast<double>(n) / records : std::nan(""); };
+    return {{"records", records}, {"locator_hit_rate", share(locator_hits)}, {"pose_hit_rate", share(pose_hits)},
+            {"pose_or_locator_hit_rate", share(combined_hits)}, {"pose_arm_found", share(pose_found)},
+            {"locator_median_error", median(locator_error)}, {"pose_median_error", median(pose_error)}};
+  }
+};
+
+bool contains(const cv::Rect& region, const cv::Point2d& point) {
+  return point.x >= region.x && point.x < region.x + region.width && point.y >= region.y &&
+         point.y < region.y + region.height;
+}
+
+double errorOver(const cv::Rect& region, const cv::Point2d& point) {
+  const cv::Point2d centre(region.x + region.width / 2.0, region.y + region.height / 2.0);
+  return cv::norm(centre - point) / std::max(1, region.width);
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  std::string dataset_dir, models_dir = URGR_MODELS_DIR, out_json;
+  int limit = 0;
+  urgr::tools::CommandLine args("urgr_hand_placement", argc, argv, usage);
+  while (args.next()) {
+    const std::string& arg = args.arg();
+    if (arg == "-h" || arg == "--help") {
+      usage(std::cout);
+      return 0;
+    } else if (arg == "--dataset") {
+      dataset_dir = args.value();
+    } else if (arg == "--models") {
+      models_dir = args.value();
+    } else if (arg == "--limit") {
+      limit = args.integer(1, 10000000);
+    } else if (arg == "--out-json") {
+      out_json = args.value();
+    } else {
+      args.unknown();
+    }
+  }
+  if (dataset_dir.empty()) {
+    usage(std::cerr);
+    return 2;
+  }
+  try {
+    const urgr::ModelSelection models = urgr::selectModels(models_dir, {});
+    if (models.hand_locator_model.empty() || models.pose_model.empty()) {
+      throw urgr::Error(models_dir + " has no hand stage or no pose net to compare");
+    }
+    urgr::HandStage hand(models.hand_locator_model, models.hand_classifier_model);
+    urgr::PoseEstimator pose(models.pose_model);
+    const double a = hand.locator().sidecar().crop_a.value_or(urgr::kDefaultCropRatio);
+    const urgr::Dataset dataset = urgr::Dataset::read(dataset_dir);
+    const std::vector<std::pair<double, std::string>> bins = {{5, "2-5"},   {10, "5-10"},  {15, "10-15"},
+                                                              {20, "15-20"}, {25, "20-25"}, {1e9, "25-28"}};
+    std::map<std::string, Tally> per_bin;
+    Tally all;
+    for (const urgr::DatasetRecord& record : dataset.records) {
+      if (limit && all.records >= limit) break;
+      if (record.gesture == urgr::Gesture::None || !record.person_box || !record.extra.contains("hand_box") ||
+          !record.extra["hand_box"].is_array()) {
+        continue;
+      }
+      const auto hb = record.extra["hand_box"].get<std::vector<double>>();
+      if (hb.size() != 4) continue;
+      const cv::Point2d hand_centre(hb[0] + hb[2] / 2, hb[1] + hb[3] / 2);
+      const cv::Mat bgr = cv::imread(dataset.pathOf(record.image), cv::IMREAD_COLOR);
+      if (bgr.empty()) throw urgr::Error(dataset.pathOf(record.image) + ": cannot read the image");
+      const cv::Rect2f box(*record.person_box);
+      const cv::Rect region = urgr::cropRegion(box, bgr.size(), a);
+      const cv::Mat crop = urgr::cropUser(bgr, box, hand.locator().inputSize(), a);
+      const urgr::FramePart part = hand.keepFramePart(bgr, region, box.height);
+      const urgr::LocatedHand located = hand.locateHand(crop, region, box.height, part);
+      const auto arm = urgr::gesturingArm(pose.estimate(bgr, box));
+      const std::optional<cv::Rect> pose_region =
+          arm ? std::optional<cv::Rect>(hand.locateHand(crop, region, box.height, part, arm->hand).region) : std::nullopt;
+
+      std::string bin = bins.back().second;
+      for (const auto& [upper, name] : bins) {
+        if (record.distance_m < upper) {
+          bin = name;
+          break;
+        }
+      }
+      for (Tally* t : {&all, &per_bin[bin]}) {
+        ++t->records;
+        const bool locator_hit = contains(located.region, hand_centre);
+        t->locator_hits += locator_hit;
+        t->locator_error.push_back(errorOver(located.region, hand_centre));
+        if (pose_region) {
+          ++t->pose_found;
+          const bool pose_hit = contains(*pose_region, hand_centre);
+          t->pose_hits += pose_hit;
+          t->combined_hits += pose_hit;
+          t->pose_error.push_back(errorOver(*pose_region, hand_centre));
+        } else {
+          t->combined_hits += locator_hit;
+        }
+      }
+    }
+    if (all.records == 0) throw urgr::Error(dataset_dir + ": no gesture record with person_box and hand_box");
+    json out = {{"dataset", dataset_dir}, {"all", all.toJson()}, {"bins", json::object()}};
+    std::cout << "bin     records  locator  pose(arm found)  pose-or-locator  arm found  median err loc / pose\n";
+    for (const auto& [upper, name] : bins) {
+      if (!per_bin.count(name)) continue;
+      const json t = per_bin[name].toJson();
+      out["bins"][name] = t;
+      std::cout << std::left << std::setw(8) << name << std::right << std::setw(7) << t["records"].get<int>()
+                << std::fixed << std::setprecision(1) << std::setw(9) << 100 * t["locator_hit_rate"].get<double>()
+                << std::setw(17) << 100 * t["pose_hit_rate"].get<double>() << std::setw(17)
+                << 100 * t["pose_or_locator_hit_rate"].get<double>() << std::setw(11)
+                << 100 * t["pose_arm_found"].get<double>() << std::setprecision(2) << std::setw(12)
+                << t["locator_median_error"].get<double>() << " / " << t["pose_median_error"].get<double>() << "\n";
+    }
+    const json t = all.toJson();
+    std::cout << "all     " << std::setw(7) << all.records << std::setprecision(1) << std::setw(9)
+              << 100 * t["locator_hit_rate"].get<double>() << std::setw(17) << 100 * t["pose_hit_rate"].get<double>()
+              << std::setw(17) << 100 * t["pose_or_locator_hit_rate"].get<double>() << std::setw(11)
+              << 100 * t["pose_arm_found"].get<double>() << "\n"
+              << "(hit: the hand square contains the labelled hand's centre; pose: records where the pose found a\n"
+                 " gesturing arm, the rest count as misses; pose-or-locator: the pose where it found an arm, else the locator)\n";
+    std::cout << out.dump() << std::endl;
+    if (!out_json.empty()) std::ofstream(out_json) << out.dump(2) << "\n";
+  } catch (const std::exception& e) {
+    std::cerr << "urgr_hand_placement: " << e.what() << "\n";
+    return 1;
+  }
+  return 0;
+}
