@@ -51,6 +51,24 @@ TEST(PoseReading, ARaisedOrHeldOutArmIsTheGesturingOne) {
   EXPECT_GT(point->hand.x, point->wrist.x);
 }
 
+// A net that takes the user for someone seen from behind names their arms the other way round; the
+// arm's side comes from the image (the user faces the camera), so it stays the user's own.
+TEST(PoseReading, TheArmsSideComesFromTheImageNotTheNetsLabels) {
+  auto pointing = standing();
+  pointing["left_elbow"] = {150, 62};
+  pointing["left_wrist"] = {180, 64};
+  std::map<std::string, cv::Point2f> swapped;
+  for (const auto& [name, point] : pointing) {
+    std::string other = name;
+    if (name.rfind("left_", 0) == 0) other = "right_" + name.substr(5);
+    if (name.rfind("right_", 0) == 0) other = "left_" + name.substr(6);
+    swapped[other] = point;
+  }
+  const auto arm = gesturingArm(poseOf(swapped));
+  ASSERT_TRUE(arm.has_value());
+  EXPECT_EQ(arm->side, "left") << "the held-out arm is on the image's right: the user's left";
+}
+
 TEST(PoseReading, WeakKeypointsAreNotRead) {
   auto raised = standing();
   raised["right_wrist"] = {72, 10};

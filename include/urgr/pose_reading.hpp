@@ -18,7 +18,8 @@ constexpr float kPoseMinScore = 0.3f;
 
 /// The arm that gestures and its hand, or nothing when neither arm is clearly raised or held out.
 struct GesturingArm {
-  std::string side;       // "left" or "right", the user's own (as GestureStamped.arm)
+  std::string side;       // "left" or "right", the user's own (as GestureStamped.arm), read from the image
+                          // (the user faces the camera: their left shoulder is the one on the image's right)
   cv::Point2f wrist;      // image pixels
   cv::Point2f hand;       // the hand's centre, estimated along the forearm past the wrist
   float score = 0;        // the lowest keypoint score of that arm's shoulder, elbow and wrist

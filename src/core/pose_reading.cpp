@@ -42,8 +42,18 @@ std::optional<GesturingArm> gesturingArm(const Pose& pose, float min_score) {
     arm.activity = activity;
     if (!best || activity > best->activity) best = arm;
   }
-  if (best && best->activity >= kGesturingActivity) return best;
-  return std::nullopt;
+  if (!best || best->activity < kGesturingActivity) return std::nullopt;
+  // Which of the user's arms it is, from where it is in the image rather than from the net's own
+  // left/right: the user faces the camera (as behavior.hpp assumes), so their left side is on the
+  // image's right. A net that takes a faceless or back-lit person for one seen from behind swaps its
+  // labels (on the renders, 22 % of the arms it found at 2-5 m), while the geometry does not.
+  const std::string other = best->side == "left" ? "right" : "left";
+  const Keypoint* own_shoulder = confident(pose, best->side + "_shoulder", min_score);
+  const Keypoint* other_shoulder = confident(pose, other + "_shoulder", min_score);
+  if (own_shoulder && other_shoulder && std::abs(own_shoulder->point.x - other_shoulder->point.x) > 1e-3f) {
+    best->side = own_shoulder->point.x > other_shoulder->point.x ? "left" : "right";
+  }
+  return best;
 }
 
 std::array<Keypoint, 18> skeleton18(const Pose& pose) {

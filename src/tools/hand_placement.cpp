@@ -2,9 +2,10 @@
 // peak) or by the body pose (past the gesturing arm's wrist), against the labelled hand of a dataset
 // (training/synth's hand_box). At the labelled person boxes, per distance bin: the share of gesture
 // records whose hand square contains the labelled hand's centre, and the median centre error over
-// the hand square's side. Prints a table and one JSON line (--out-json writes it to a file).
+// the hand square's side; and how often the pose's gesturing arm is the labelled one. Prints a table
+// and one JSON line (--out-json writes it to a file).
 //
-//   urgr_hand_placement --dataset DIR [--models DIR] [--limit N] [--out-json FILE]
+//   urgr_hand_placement --dataset DIR [--models DIR] [--limit N] [--out-json FILE] [--out-records FILE]
 #include <algorithm>
 #include <cmath>
 #include <fstream>
@@ -32,15 +33,17 @@ namespace {
 using nlohmann::json;
 
 void usage(std::ostream& out) {
-  out << "usage: urgr_hand_placement --dataset DIR [--models DIR] [--limit N] [--out-json FILE]\n"
+  out << "usage: urgr_hand_placement --dataset DIR [--models DIR] [--limit N] [--out-json FILE] [--out-records FILE]\n"
          "  --dataset DIR   a dataset folder whose labels carry person_box and hand_box (training/synth)\n"
          "  --models DIR    models folder (default: " URGR_MODELS_DIR "): its recognizer.json's hand stage and pose net\n"
          "  --limit N       read at most N gesture records (default: all)\n"
-         "  --out-json F    also write the result as JSON to F\n";
+         "  --out-json F    also write the result as JSON to F\n"
+         "  --out-records F one JSON line per record read (image, gesture, labelled and pose arm, hits)\n";
 }
 
 struct Tally {
   int records = 0, locator_hits = 0, pose_hits = 0, combined_hits = 0, pose_found = 0;
+  int arm_labelled = 0, arm_agrees = 0;  // records with a labelled arm where the pose found one; agreeing
   std::vector<double> locator_error, pose_error;  // centre distance over the hand square's side
 
   static double median(std::vector<double> v) {
@@ -52,7 +55,9 @@ struct Tally {
     const auto share = [this](int n) { return records ? static_cast<double>(n) / records : std::nan(""); };
     return {{"records", records}, {"locator_hit_rate", share(locator_hits)}, {"pose_hit_rate", share(pose_hits)},
             {"pose_or_locator_hit_rate", share(combined_hits)}, {"pose_arm_found", share(pose_found)},
-            {"locator_median_error", median(locator_error)}, {"pose_median_error", median(pose_error)}};
+            {"locator_median_error", median(locator_error)}, {"pose_median_error", median(pose_error)},
+            {"arm_compared", arm_labelled},
+            {"arm_agreement", arm_labelled ? static_cast<double>(arm_agrees) / arm_labelled : std::nan("")}};
   }
 };
 
@@ -69,7 +74,7 @@ double errorOver(const cv::Rect& region, const cv::Point2d& point) {
 }  // namespace
 
 int main(int argc, char** argv) {
-  std::string dataset_dir, models_dir = URGR_MODELS_DIR, out_json;
+  std::string dataset_dir, models_dir = URGR_MODELS_DIR, out_json, out_records;
   int limit = 0;
   urgr::tools::CommandLine args("urgr_hand_placement", argc, argv, usage);
   while (args.next()) {
@@ -85,6 +90,8 @@ int main(int argc, char** argv) {
       limit = args.integer(1, 10000000);
     } else if (arg == "--out-json") {
       out_json = args.value();
+    } else if (arg == "--out-records") {
+      out_records = args.value();
     } else {
       args.unknown();
     }
@@ -105,6 +112,11 @@ int main(int argc, char** argv) {
     const std::vector<std::pair<double, std::string>> bins = {{5, "2-5"},   {10, "5-10"},  {15, "10-15"},
                                                               {20, "15-20"}, {25, "20-25"}, {1e9, "25-28"}};
     std::map<std::string, Tally> per_bin;
+    std::ofstream records_out;
+    if (!out_records.empty()) {
+      records_out.open(out_records);
+      if (!records_out) throw urgr::Error(out_records + ": cannot be written");
+    }
     Tally all;
     for (const urgr::DatasetRecord& record : dataset.records) {
       if (limit && all.records >= limit) break;
@@ -133,6 +145,16 @@ int main(int argc, char** argv) {
           break;
         }
       }
+      if (records_out) {
+        records_out << json{{"image", record.image}, {"gesture", std::string(urgr::gestureName(record.gesture))},
+                            {"distance_m", record.distance_m}, {"arm", record.arm},
+                            {"pose_arm", arm ? json(arm->side) : json(nullptr)},
+                            {"pose_activity", arm ? json(arm->activity) : json(nullptr)},
+                            {"locator_hit", contains(located.region, hand_centre)},
+                            {"pose_hit", pose_region ? json(contains(*pose_region, hand_centre)) : json(nullptr)}}
+                           .dump()
+                    << "\n";
+      }
       for (Tally* t : {&all, &per_bin[bin]}) {
         ++t->records;
         const bool locator_hit = contains(located.region, hand_centre);
@@ -140,6 +162,10 @@ int main(int argc, char** argv) {
         t->locator_error.push_back(errorOver(located.region, hand_centre));
         if (pose_region) {
           ++t->pose_found;
+          if (!record.arm.empty()) {
+            ++t->arm_labelled;
+            t->arm_agrees += arm->side == record.arm;
+          }
           const bool pose_hit = contains(*pose_region, hand_centre);
           t->pose_hits += pose_hit;
           t->combined_hits += pose_hit;
@@ -168,6 +194,9 @@ int main(int argc, char** argv) {
               << 100 * t["locator_hit_rate"].get<double>() << std::setw(17) << 100 * t["pose_hit_rate"].get<double>()
               << std::setw(17) << 100 * t["pose_or_locator_hit_rate"].get<double>() << std::setw(11)
               << 100 * t["pose_arm_found"].get<double>() << "\n"
+              << "the pose's gesturing arm agrees with the labelled arm on " << std::setprecision(1)
+              << 100 * t["arm_agreement"].get<double>() << " % of the " << t["arm_compared"].get<int>()
+              << " records where it found one\n"
               << "(hit: the hand square contains the labelled hand's centre; pose: records where the pose found a\n"
                  " gesturing arm, the rest count as misses; pose-or-locator: the pose where it found an arm, else the locator)\n";
     std::cout << out.dump() << std::endl;
