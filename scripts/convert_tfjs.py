@@ -1016,9 +1016,9 @@ def movenet_sidecar(onnx_file, spec, decoder, shapes, provenance):
     }
 
 
-def movenet_provenance_md(path, spec, provenance, outputs):
-    lines = [
-        f"# Pose estimator provenance ({spec['title']})",
+def package_provenance_lines(provenance):
+    """The lines every provenance file of a model from the registry package starts with."""
+    return [
         "",
         f"Written by `{provenance['converted_by']}`; do not edit by hand (re-run the converter).",
         "",
@@ -1028,6 +1028,13 @@ def movenet_provenance_md(path, spec, provenance, outputs):
         "  model, float16 weights)",
         f"- Package licence: {provenance['package_license']} (package.json and LICENSE: "
         f"\"{provenance['package_license_holder']}\"). That licence covers the packaging.",
+    ]
+
+
+def movenet_provenance_md(path, spec, provenance, outputs):
+    lines = [
+        f"# Pose estimator provenance ({spec['title']})",
+        *package_provenance_lines(provenance),
         f"- Original model: {spec['title']} by Google. The package states its origin only through the",
         f"  graph's `generatedBy` field, `{provenance['original_model_url']}`, and `convertedBy`",
         f"  `{provenance['converted_to_tfjs_by']}` (the TF.js conversion by Vladimir Mandic).",
@@ -1141,15 +1148,7 @@ def hand_sidecar(onnx_file, spec, shapes, provenance):
 def hand_provenance_md(path, spec, provenance, outputs):
     lines = [
         f"# Hand landmarks provenance ({spec['title']})",
-        "",
-        f"Written by `{provenance['converted_by']}`; do not edit by hand (re-run the converter).",
-        "",
-        f"- Source package: npm `{provenance['package']}@{provenance['package_version']}`,",
-        f"  integrity `{provenance['package_integrity']}` (the same tarball as the person detector's)",
-        f"- Files used: `{provenance['package_files'][0]}`, `{provenance['package_files'][1]}` (TF.js graph",
-        "  model, float16 weights)",
-        f"- Package licence: {provenance['package_license']} (package.json and LICENSE: "
-        f"\"{provenance['package_license_holder']}\"). That licence covers the packaging.",
+        *package_provenance_lines(provenance),
         f"- Original model: the hand landmark model (lite) of Google MediaPipe Hands. The package states its",
         f"  origin only through the graph's `generatedBy` field, `{provenance['original_model_url']}`, and",
         f"  `convertedBy` `{provenance['converted_to_tfjs_by']}`. **The package includes neither MediaPipe's",

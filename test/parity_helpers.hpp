@@ -25,7 +25,8 @@ inline double maxAbsDiff(const cv::Mat& tensor, const std::vector<float>& expect
 }
 
 /// Hex SHA-256 of a file, "" when it cannot be read. The fixture names the model it belongs to;
-/// shelling out keeps a hash implementation out of the core.
+/// sha256sum is an implementation independent of the core's urgr::sha256Hex, which a test checks
+/// against it.
 inline std::string sha256Of(const std::filesystem::path& path) {
   const std::string cmd = "sha256sum '" + path.string() + "'";
   std::FILE* pipe = popen(cmd.c_str(), "r");

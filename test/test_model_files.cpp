@@ -2,12 +2,12 @@
 // so that a damaged one is an error, and frames refused by size before any work.
 #include <filesystem>
 #include <fstream>
-#include <random>
 
 #include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
 #include <opencv2/imgcodecs.hpp>
 
+#include "file_helpers.hpp"
 #include "parity_helpers.hpp"
 #include "urgr/error.hpp"
 #include "urgr/gesture_classifier.hpp"
@@ -25,32 +25,10 @@ using nlohmann::json;
 const fs::path kShippedModels = fs::path(URGR_SOURCE_DIR) / "models";
 const fs::path kTestModels = fs::path(URGR_TEST_MODELS_DIR);
 
-std::string readBytes(const fs::path& path) {
-  std::ifstream in(path, std::ios::binary);
-  return std::string((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
-}
-
-void writeBytes(const fs::path& path, const std::string& bytes) {
-  std::ofstream(path, std::ios::binary) << bytes;
-}
-
-struct TempDir {
-  fs::path path;
-  TempDir() {
-    path = fs::temp_directory_path() / ("urgr_model_files_" + std::to_string(std::random_device{}()));
-    fs::create_directories(path);
-  }
-  ~TempDir() { fs::remove_all(path); }
-};
-
-std::string errorOf(const std::function<void()>& run) {
-  try {
-    run();
-  } catch (const urgr::Error& e) {
-    return e.what();
-  }
-  return std::string();
-}
+using urgr_test::errorOf;
+using urgr_test::readBytes;
+using urgr_test::TempDir;
+using urgr_test::writeBytes;
 
 TEST(Sha256, KnownVectors) {
   EXPECT_EQ(urgr::sha256Hex(""), "e3b0c44298fc1c149afbf4c8996fb92427ae41e4649b934ca495991b7852b855");

@@ -18,6 +18,7 @@
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/videoio.hpp>
 
+#include "file_helpers.hpp"
 #include "urgr/error.hpp"
 #include "urgr/pose_estimator.hpp"
 #include "urgr/sha256.hpp"
@@ -37,25 +38,9 @@ json readJson(const fs::path& path) {
 }
 
 
-void writeBytes(const fs::path& path, const std::string& bytes) { std::ofstream(path, std::ios::binary) << bytes; }
-
-struct TempDir {
-  fs::path path;
-  TempDir() {
-    path = fs::temp_directory_path() / ("urgr_pose_" + std::to_string(std::random_device{}()));
-    fs::create_directories(path);
-  }
-  ~TempDir() { fs::remove_all(path); }
-};
-
-std::string errorOf(const std::function<void()>& run) {
-  try {
-    run();
-  } catch (const urgr::Error& e) {
-    return e.what();
-  }
-  return std::string();
-}
+using urgr_test::errorOf;
+using urgr_test::TempDir;
+using urgr_test::writeBytes;
 
 urgr::PoseEstimator& shippedEstimator() {
   static urgr::PoseEstimator estimator(kModel.string());

@@ -178,6 +178,9 @@ class HandStage {
   LocatedHand locateHand(const cv::Mat& person_crop, const cv::Rect& crop_region, double box_height,
                          const FramePart& frame_part, std::optional<cv::Point2f> centre = std::nullopt);
 
+  /// The hand crop rule's square (frame pixels) around `centre` for a person box `box_height` tall.
+  cv::Rect handRegionAt(const cv::Point2d& centre, double box_height) const;
+
   /// The hand classifier on a located hand.
   GestureScores classify(const LocatedHand& hand);
 

@@ -3,6 +3,7 @@
 #pragma once
 
 #include <string>
+#include <string_view>
 
 #include <opencv2/core.hpp>
 
@@ -10,7 +11,7 @@ namespace urgr {
 
 /// Empty when `bytes` hold a whole JPEG (every marker segment and scan up to the end-of-image
 /// marker), else what is wrong. Data after the end of the image (a camera's trailer) is allowed.
-std::string jpegStructureProblem(const std::string& bytes);
+std::string jpegStructureProblem(std::string_view bytes);
 
 /// Reads and decodes `path` as an 8-bit BGR image. Throws urgr::Error naming the file when it is not
 /// a regular file, cannot be read, is a truncated or corrupt JPEG, or does not decode.

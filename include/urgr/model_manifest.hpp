@@ -34,6 +34,8 @@ struct ModelSelection {
   std::string detector_model, hqnet_model, classifier_model, hand_locator_model, hand_classifier_model, pose_model;
   /// One line per stage saying which file it runs and where that came from, or why it is off.
   std::vector<std::string> notes;
+  /// Where the stages came from: the manifest's path, or the folder read by file name.
+  std::string origin;
 
   void applyTo(RecognizerConfig& config) const;
 };

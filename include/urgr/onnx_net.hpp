@@ -2,6 +2,7 @@
 #pragma once
 
 #include <string>
+#include <string_view>
 
 #include <opencv2/dnn.hpp>
 
@@ -18,7 +19,7 @@ cv::dnn::Net loadOnnxNet(const std::string& onnx_path, const ModelSidecar& sidec
 
 /// Throws urgr::Error naming both files unless `bytes` (the content of `onnx_path`) hash to the
 /// sidecar's "onnx_sha256". A sidecar without one is refused too: nothing could be checked.
-void verifyModelBytes(const std::string& bytes, const std::string& onnx_path, const ModelSidecar& sidecar);
+void verifyModelBytes(std::string_view bytes, const std::string& onnx_path, const ModelSidecar& sidecar);
 
 /// The command that re-records a model's hash in its sidecar after a deliberate retrain.
 std::string recordHashCommand(const std::string& onnx_path);

@@ -28,6 +28,14 @@ GestureMessageCheck failure(std::string field, std::string problem) {
 
 bool isProbability(double value) { return std::isfinite(value) && value >= 0.0 && value <= 1.0; }
 
+bool plausibleRange(double distance_m, const UserLimits& limits) {
+  return std::isfinite(distance_m) && distance_m > 0.0 && distance_m <= limits.max_range_m;
+}
+
+bool plausibleBearing(double bearing_rad, const UserLimits& limits) {
+  return std::isfinite(bearing_rad) && std::abs(bearing_rad) <= limits.max_bearing_rad;
+}
+
 }  // namespace
 
 std::string GestureMessageCheck::describe() const {
@@ -36,8 +44,7 @@ std::string GestureMessageCheck::describe() const {
 }
 
 bool userPositionUsable(double distance_m, double bearing_rad, const UserLimits& limits) {
-  return std::isfinite(distance_m) && distance_m > 0.0 && distance_m <= limits.max_range_m &&
-         std::isfinite(bearing_rad) && std::abs(bearing_rad) <= limits.max_bearing_rad;
+  return plausibleRange(distance_m, limits) && plausibleBearing(bearing_rad, limits);
 }
 
 GestureMessageCheck checkGestureMessage(const GestureMessage& message, const BehaviorConfig& config) {
@@ -83,13 +90,11 @@ GestureMessageCheck checkGestureMessage(const GestureMessage& message, const Beh
   if (message.user_found) {
     const UserLimits& limits = config.user;
     // NaN is the message's "unknown" (no camera_info, say): allowed, and no motion that needs it starts.
-    if (!std::isnan(message.distance_m) &&
-        !(std::isfinite(message.distance_m) && message.distance_m > 0.0 && message.distance_m <= limits.max_range_m)) {
+    if (!std::isnan(message.distance_m) && !plausibleRange(message.distance_m, limits)) {
       return failure("distance", "= " + number(message.distance_m) + " m is outside the plausible range (0, " +
                                      number(limits.max_range_m) + "] m (user.max_range_m); NaN means unknown");
     }
-    if (!std::isnan(message.bearing_rad) &&
-        !(std::isfinite(message.bearing_rad) && std::abs(message.bearing_rad) <= limits.max_bearing_rad)) {
+    if (!std::isnan(message.bearing_rad) && !plausibleBearing(message.bearing_rad, limits)) {
       return failure("bearing", "= " + number(message.bearing_rad) + " rad is outside the plausible [-" +
                                     number(limits.max_bearing_rad) + ", " + number(limits.max_bearing_rad) +
                                     "] rad (user.max_bearing_rad); NaN means unknown");

@@ -397,7 +397,7 @@ HandStage::HandStage(const std::string& locator_onnx, const std::string& classif
 
 FramePart HandStage::keepFramePart(const cv::Mat& frame, const cv::Rect& crop_region, double box_height) const {
   // The hand square is centred in the crop region, so it reaches at most one side (+ rounding) past it.
-  const int reach = handRegion({0, 0}, box_height, classifier_.sideOverBoxHeight()).width + 1;
+  const int reach = handRegionAt({0, 0}, box_height).width + 1;
   const cv::Rect grown(crop_region.x - reach, crop_region.y - reach, crop_region.width + 2 * reach,
                        crop_region.height + 2 * reach);
   const cv::Rect kept = grown & cv::Rect(cv::Point(0, 0), frame.size());
@@ -405,13 +405,16 @@ FramePart HandStage::keepFramePart(const cv::Mat& frame, const cv::Rect& crop_re
   return {frame(kept).clone(), kept.tl(), frame.size()};
 }
 
+cv::Rect HandStage::handRegionAt(const cv::Point2d& centre, double box_height) const {
+  return handRegion(centre, box_height, classifier_.sideOverBoxHeight());
+}
+
 LocatedHand HandStage::locateHand(const cv::Mat& person_crop, const cv::Rect& crop_region, double box_height,
                                   const FramePart& frame_part, std::optional<cv::Point2f> centre) {
   LocatedHand hand;
   hand.location = locator_.locate(person_crop, crop_region, classifier_.centreWindowRadius(), mirror_read_);
   const bool usable = centre && std::isfinite(centre->x) && std::isfinite(centre->y);
-  hand.region = handRegion(usable ? cv::Point2d(*centre) : cv::Point2d(hand.location.centre), box_height,
-                           classifier_.sideOverBoxHeight());
+  hand.region = handRegionAt(usable ? cv::Point2d(*centre) : cv::Point2d(hand.location.centre), box_height);
   hand.crop = cropHand(frame_part.pixels, hand.region, classifier_.inputSize(), frame_part.origin, frame_part.frame_size);
   return hand;
 }

@@ -11,7 +11,7 @@
 
 namespace urgr {
 
-std::string jpegStructureProblem(const std::string& bytes) {
+std::string jpegStructureProblem(std::string_view bytes) {
   const auto byte = [&](std::size_t i) { return static_cast<unsigned char>(bytes[i]); };
   if (bytes.size() < 4 || byte(0) != 0xFF || byte(1) != 0xD8) return "not a JPEG (no start-of-image marker)";
   std::size_t i = 2;
@@ -51,14 +51,15 @@ cv::Mat readImageFile(const std::string& path) {
   if (!std::filesystem::is_regular_file(path, ec)) throw Error(path + ": not a regular file");
   std::ifstream in(path, std::ios::binary);
   if (!in) throw Error(path + ": cannot be opened");
-  const std::string bytes((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  const std::vector<uchar> bytes((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
   if (in.bad()) throw Error(path + ": read error");
   if (bytes.empty()) throw Error(path + ": empty file");
-  if (bytes.size() >= 2 && static_cast<unsigned char>(bytes[0]) == 0xFF && static_cast<unsigned char>(bytes[1]) == 0xD8) {
-    const std::string problem = jpegStructureProblem(bytes);
+  if (bytes.size() >= 2 && bytes[0] == 0xFF && bytes[1] == 0xD8) {
+    const std::string problem =
+        jpegStructureProblem(std::string_view(reinterpret_cast<const char*>(bytes.data()), bytes.size()));
     if (!problem.empty()) throw Error(path + ": " + problem);
   }
-  const cv::Mat image = cv::imdecode(std::vector<uchar>(bytes.begin(), bytes.end()), cv::IMREAD_COLOR);
+  const cv::Mat image = cv::imdecode(bytes, cv::IMREAD_COLOR);
   if (image.empty()) throw Error(path + ": cannot decode the image (not an image format OpenCV reads, or corrupt)");
   return image;
 }

@@ -2,6 +2,7 @@
 
 #include <filesystem>
 #include <fstream>
+#include <iterator>
 #include <sstream>
 
 #include <nlohmann/json.hpp>
@@ -16,7 +17,7 @@ using nlohmann::json;
 
 constexpr const char* kKeys[] = {"detector_model", "hqnet_model", "classifier_model", "hand_locator_model",
                                  "hand_classifier_model", "pose_model"};
-constexpr int kKeyCount = 6;
+constexpr std::size_t kKeyCount = std::size(kKeys);
 
 struct Stages {
   std::string detector, hqnet, classifier, locator, hand, pose;
@@ -39,7 +40,7 @@ Stages readManifest(const fs::path& path) {
   }
   if (doc.value("version", json()) != 1) fail("unsupported \"version\" (this build reads version 1)");
   std::string values[kKeyCount];
-  for (int i = 0; i < kKeyCount; ++i) {
+  for (std::size_t i = 0; i < kKeyCount; ++i) {
     if (!doc.contains(kKeys[i])) fail(std::string("missing \"") + kKeys[i] + "\" (\"\" for a stage that does not ship)");
     if (!doc[kKeys[i]].is_string()) fail(std::string("\"") + kKeys[i] + "\" must be a file name or \"\"");
     const std::string file = doc[kKeys[i]].get<std::string>();
@@ -83,6 +84,7 @@ ModelSelection selectModels(const std::string& models_dir, const ModelOverrides&
   const std::string origin = has_manifest ? manifest.string() : models_dir + " (no " + kRecognizerManifest + ": by file name)";
 
   ModelSelection s;
+  s.origin = origin;
   const auto stage = [&](const char* what, const std::optional<std::string>& given, const std::string& listed,
                          std::string& out) {
     if (given) {

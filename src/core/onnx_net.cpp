@@ -13,7 +13,7 @@ std::string recordHashCommand(const std::string& onnx_path) {
   return "scripts/record_model_hash.py " + onnx_path;
 }
 
-void verifyModelBytes(const std::string& bytes, const std::string& onnx_path, const ModelSidecar& sidecar) {
+void verifyModelBytes(std::string_view bytes, const std::string& onnx_path, const ModelSidecar& sidecar) {
   if (sidecar.onnx_sha256.empty()) {
     throw Error("model file " + onnx_path + ": its sidecar " + sidecar.path +
                 " records no \"onnx_sha256\", so the file cannot be checked; record it with `" +
@@ -32,12 +32,12 @@ cv::dnn::Net loadOnnxNet(const std::string& onnx_path, const ModelSidecar& sidec
   std::ifstream in(onnx_path, std::ios::binary);
   if (!in.good()) throw Error("model file " + onnx_path + ": missing or unreadable");
   // One read for both the check and the parse: the graph that runs is the one that was checked.
-  const std::string bytes((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  const std::vector<uchar> bytes((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
   if (in.bad()) throw Error("model file " + onnx_path + ": read error");
-  verifyModelBytes(bytes, onnx_path, sidecar);
+  verifyModelBytes(std::string_view(reinterpret_cast<const char*>(bytes.data()), bytes.size()), onnx_path, sidecar);
   cv::dnn::Net net;
   try {
-    net = cv::dnn::readNetFromONNX(std::vector<uchar>(bytes.begin(), bytes.end()));
+    net = cv::dnn::readNetFromONNX(bytes);
   } catch (const cv::Exception& e) {
     throw Error("model file " + onnx_path + ": not a usable ONNX graph (" + e.msg + ")");
   }

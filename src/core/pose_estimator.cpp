@@ -114,7 +114,7 @@ struct PoseEstimator::Impl {
     } catch (const json::exception&) {
       sidecar = ModelSidecar::parse(text, path);  // throws naming the file and what is wrong
     }
-    // ModelSidecar reads the classifiers' "crop" rule only; the pose crop is checked here.
+    // The common fields are ModelSidecar's; the square crop is checked here, with its own messages.
     json common = doc;
     if (common.is_object()) common.erase("crop");
     sidecar = ModelSidecar::parse(common.dump(), path);

@@ -41,7 +41,8 @@ urgr::RecognizerConfig readRecognizerConfig(const ros::NodeHandle& pnh) {
   const std::string models_dir = param(pnh, "models_dir", ros::package::getPath("urgr") + "/models");
   const urgr::ModelSelection models = urgr::selectModels(models_dir, overrides);
   models.applyTo(config);
-  for (const auto& note : models.notes) ROS_INFO("urgr: %s", note.c_str());
+  // Which file each stage runs, and why one is off, follows in describeStages(): one line per stage.
+  ROS_INFO("urgr: models from %s; a set *_model parameter replaces one", models.origin.c_str());
   config.hand_from_pose = param(pnh, "hand_from_pose", config.hand_from_pose);
   config.hand_mirror_read = urgr::mirrorReadFromName(param(pnh, "hand_mirror_read", std::string(urgr::mirrorReadName(config.hand_mirror_read))));
   // Every default is the core's (one place); config/recognizer.yaml holds the shipped values.

@@ -135,8 +135,9 @@ int main(int argc, char** argv) {
       const urgr::FramePart part = hand.keepFramePart(bgr, region, box.height);
       const urgr::LocatedHand located = hand.locateHand(crop, region, box.height, part);
       const auto arm = urgr::gesturingArm(pose.estimate(bgr, box));
+      // The square the hand stage would read with hand_from_pose: the same rule around the pose's hand.
       const std::optional<cv::Rect> pose_region =
-          arm ? std::optional<cv::Rect>(hand.locateHand(crop, region, box.height, part, arm->hand).region) : std::nullopt;
+          arm ? std::optional<cv::Rect>(hand.handRegionAt(arm->hand, box.height)) : std::nullopt;
 
       std::string bin = bins.back().second;
       for (const auto& [upper, name] : bins) {

@@ -1,6 +1,7 @@
 #!/usr/bin/python3
 """Fails when a text file of the repository points at its development history or at a development
-machine: "session 12", "issue 5", "(issue 8)", or an absolute path under /work/, /root/ or /home/<user>/.
+machine: a numbered work session or issue, a commit hash, or an absolute path into a machine's work,
+root or home folders (the patterns are in PATTERNS below).
 The product's files describe the product; how it came to be belongs in the git log.
 
   test/tools/check_no_history.py                  # every tracked (and new, not ignored) file of the repository
