@@ -12,6 +12,7 @@ import unittest
 import rospy
 import rostest
 from sensor_msgs.msg import Image
+from visualization_msgs.msg import Marker, MarkerArray
 
 from urgr.msg import GestureStamped, Skeleton2D
 
@@ -25,6 +26,9 @@ class ShippedLaunchTest(unittest.TestCase):
         rospy.Subscriber("urgr/gesture", GestureStamped, gestures.append, queue_size=100)
         rospy.Subscriber("urgr/skeleton", Skeleton2D, skeletons.append, queue_size=100)
         rospy.Subscriber("camera/image_raw", Image, lambda m: frames.append(m.header.stamp), queue_size=100)
+        figures = []  # markers_node's skeleton: the bones' LINE_LIST markers
+        rospy.Subscriber("urgr/markers", MarkerArray, lambda a: figures.extend(
+            m for m in a.markers if m.type == Marker.LINE_LIST and m.action == Marker.ADD), queue_size=100)
         # Wall time: offline.launch runs on the bag's clock, which jumps to the bag's stamps.
         deadline = time.monotonic() + rospy.get_param("~timeout", 90.0)
         while not rospy.is_shutdown() and time.monotonic() < deadline and (
@@ -62,8 +66,27 @@ class ShippedLaunchTest(unittest.TestCase):
             self.assertIn(g.arm, ("", "left", "right"))
         with_range = [g for g in found if not math.isnan(g.distance)]
         self.assertGreaterEqual(len(with_range), len(found) - 1, "camera_info gives a distance")
+        if rospy.get_param("~markers", False):
+            self.check_skeleton_markers(figures, gestures)
         rospy.loginfo("shipped launch: %d frames, gestures %s, arms %s", len(gestures), [g.gesture_name for g in gestures],
                       [g.arm for g in gestures])
+
+    def check_skeleton_markers(self, figures, gestures):
+        """rviz's stick figure stands where the user is and is as tall as a person: the rendered user
+        (~1.75 m) at the distance the recognizer gives."""
+        distances = {g.header.stamp: g.distance for g in gestures if g.user_found and not math.isnan(g.distance)}
+        drawn = [f for f in figures if f.header.stamp in distances]
+        self.assertGreaterEqual(len(drawn), len(distances) - 1, "one skeleton figure per frame with a user position")
+        for figure in drawn:
+            self.assertEqual(len(figure.points) % 2, 0)
+            self.assertGreaterEqual(len(figure.points), 2 * 10, "most bones of a person seen whole")
+            depth = figure.points[0].z
+            for p in figure.points:
+                self.assertAlmostEqual(p.z, depth, places=4, msg="every keypoint at the user's depth")
+            # The optical frame's z is the distance along the axis; the user stands near it at 4 m.
+            self.assertAlmostEqual(depth, distances[figure.header.stamp], delta=0.5)
+            height = max(p.y for p in figure.points) - min(p.y for p in figure.points)
+            self.assertTrue(1.0 <= height <= 2.2, "figure %.2f m tall" % height)
 
 
 if __name__ == "__main__":
