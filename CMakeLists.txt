@@ -91,8 +91,12 @@ set(URGR_CORE_SOURCES
   src/core/exception_text.cpp
   src/core/behavior_replay.cpp
   src/core/pose_estimator.cpp
+  src/core/gesture_model.cpp
   # <core sources: add new src/core/*.cpp above this line>
 )
+# Gesture models register themselves by their crop model's sidecar kind: a new one is one file.
+file(GLOB URGR_GESTURE_MODEL_SOURCES CONFIGURE_DEPENDS src/core/gesture_models/*.cpp)
+list(APPEND URGR_CORE_SOURCES ${URGR_GESTURE_MODEL_SOURCES})
 add_library(urgr_core ${URGR_CORE_SOURCES})
 # No catkin include dirs here on purpose: the core must compile without ROS headers.
 target_include_directories(urgr_core PUBLIC include ${OpenCV_INCLUDE_DIRS})
@@ -227,7 +231,8 @@ if(CATKIN_ENABLE_TESTING)
     test/test_model_files.cpp
     test/test_pose_reading.cpp
     test/test_nets.cpp
-    test/test_pose_estimator.cpp)
+    test/test_pose_estimator.cpp
+    test/test_gesture_model.cpp)
   target_link_libraries(test_core urgr_core)
   add_dependencies(test_core ${PROJECT_NAME}_generate_messages_cpp)
   target_compile_definitions(test_core PRIVATE

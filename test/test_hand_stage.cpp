@@ -742,7 +742,7 @@ TEST(RecognizerHandStage, GesturingPolicyChoosesThePersonTheLocatorReadsAsGestur
   no_classifier.finder.policy = urgr::UserPolicy::Gesturing;
   const std::string error = errorOf([&] { urgr::Recognizer r(no_classifier); });
   EXPECT_NE(error.find("gesturing"), std::string::npos) << error;
-  EXPECT_NE(error.find("needs a gesture classifier"), std::string::npos) << error;
+  EXPECT_NE(error.find("needs a body-pose model (pose_model) or a gesture classifier"), std::string::npos) << error;
 }
 
 TEST(RecognizerHandStage, MatchesTheWholeStageInPyTorch) {

@@ -51,6 +51,27 @@ TEST(PoseReading, ARaisedOrHeldOutArmIsTheGesturingOne) {
   EXPECT_GT(point->hand.x, point->wrist.x);
 }
 
+// user_policy gesturing's guess from the pose: hanging arms read below 0.5, a raised or held-out arm
+// above it, no arm seen 0.
+TEST(PoseReading, GesturingProbabilityIsHighOnlyForARaisedArm) {
+  EXPECT_LT(gesturingProbability(poseOf(standing())), 0.5);
+  EXPECT_EQ(gesturingProbability(Pose{}), 0.0);
+  EXPECT_EQ(gesturingProbability(poseOf(standing(), 0.1f)), 0.0) << "keypoints too weak to read";
+  auto raised = standing();
+  raised["right_elbow"] = {70, 40};
+  raised["right_wrist"] = {72, 10};
+  EXPECT_EQ(gesturingProbability(poseOf(raised)), 1.0);
+  auto pointing = standing();
+  pointing["left_elbow"] = {150, 62};
+  pointing["left_wrist"] = {180, 64};
+  EXPECT_GT(gesturingProbability(poseOf(pointing)), 0.5);
+  auto half = standing();  // the forearm lifted to the front, hand at the waist: in between
+  half["left_wrist"] = {128, 110};
+  const double p = gesturingProbability(poseOf(half));
+  EXPECT_GT(p, gesturingProbability(poseOf(standing())));
+  EXPECT_LT(p, gesturingProbability(poseOf(pointing)));
+}
+
 // A net that takes the user for someone seen from behind names their arms the other way round; the
 // arm's side comes from the image (the user faces the camera), so it stays the user's own.
 TEST(PoseReading, TheArmsSideComesFromTheImageNotTheNetsLabels) {

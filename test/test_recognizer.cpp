@@ -1,10 +1,13 @@
 #include <cmath>
 #include <filesystem>
 #include <fstream>
+#include <map>
 #include <numeric>
 
 #include <gtest/gtest.h>
+#include <nlohmann/json.hpp>
 #include <opencv2/imgcodecs.hpp>
+#include <opencv2/videoio.hpp>
 
 #include "urgr/error.hpp"
 #include "urgr/recognizer.hpp"
@@ -92,6 +95,54 @@ TEST(Recognizer, TheShippedPoseNetReadsTheUsersArm) {
             0.6 * r.hand_region.width) << "the hand crop sits at the raised wrist";
   config.pose_model.clear();
   EXPECT_THROW(urgr::Recognizer{config}, urgr::Error) << "hand_from_pose without a pose net";
+}
+
+// user_policy gesturing with the shipped pose net, on real people: frame 575 of opencv-doc's vtest.avi
+// (test/fixtures/pose/people.json) holds a man waving and two people walking with their arms down.
+// Given the waving man as the lowest-scored of the three, the pose's guess makes him the user; the
+// highest score would take the woman.
+TEST(Recognizer, GesturingPolicyOnThePoseChoosesTheRealPersonWhoWaves) {
+  const fs::path fixtures = fs::path(URGR_SOURCE_DIR) / "test" / "fixtures" / "pose";
+  std::ifstream in(fixtures / "people.json");
+  const nlohmann::json people = nlohmann::json::parse(in);
+  const std::string video = people["images"]["vtest"]["path"];
+  cv::VideoCapture capture(video);
+  ASSERT_TRUE(capture.isOpened()) << video << " missing: install opencv-doc (scripts/install_deps.sh)";
+  cv::Mat frame;
+  for (int i = 0; i <= 575; ++i) ASSERT_TRUE(capture.read(frame)) << "vtest.avi ended at frame " << i;
+  std::map<std::string, cv::Rect2f> boxes;
+  for (const auto& p : people["people"]) {
+    const auto b = p["box"];
+    boxes[p["id"]] = cv::Rect2f(b[0].get<float>(), b[1].get<float>(), b[2].get<float>(), b[3].get<float>());
+  }
+  const std::vector<urgr::PersonDetection> detections = {{boxes.at("vtest575_woman"), 0.9f},
+                                                         {boxes.at("vtest575_red_from_behind"), 0.8f},
+                                                         {boxes.at("vtest575_waving"), 0.6f}};
+  const auto detect = [&](const cv::Mat&, const cv::Rect& region, float) {
+    std::vector<urgr::PersonDetection> inside;
+    for (const auto& p : detections) {
+      if ((cv::Rect2f(region) & p.box).area() >= p.box.area() * 0.999f) inside.push_back(p);
+    }
+    return inside;
+  };
+  urgr::RecognizerConfig config;
+  config.pose_model = (fs::path(URGR_SOURCE_DIR) / "models" / "pose_estimator.onnx").string();
+  config.finder.tiles_per_frame = 0;
+  config.finder.policy = urgr::UserPolicy::HighestScore;
+  urgr::Recognition r = urgr::Recognizer(config, detect).recognize(frame);
+  ASSERT_GE(r.user, 0);
+  EXPECT_EQ(r.persons[static_cast<std::size_t>(r.user)].box, boxes.at("vtest575_woman"));
+
+  config.finder.policy = urgr::UserPolicy::Gesturing;
+  urgr::Recognizer gesturing(config, detect);
+  r = gesturing.recognize(frame);
+  ASSERT_GE(r.user, 0);
+  EXPECT_EQ(r.persons[static_cast<std::size_t>(r.user)].box, boxes.at("vtest575_waving"));
+  EXPECT_EQ(r.people_guessed, 3);
+  EXPECT_NE(r.arm, "") << "the waving man's raised arm (which of his arms the picture does not tell)";
+  bool described = false;
+  for (const auto& line : gesturing.describeStages()) described |= line.find("pose (an arm raised") != std::string::npos;
+  EXPECT_TRUE(described);
 }
 
 TEST(Recognizer, BadFramesThrowAndLeaveTheRecognizerUsable) {

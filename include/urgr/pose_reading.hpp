@@ -34,6 +34,12 @@ constexpr double kGesturingActivity = 0.35;
 /// kGesturingActivity; nothing otherwise (no pose, arms down, keypoints too weak).
 std::optional<GesturingArm> gesturingArm(const Pose& pose, float min_score = kPoseMinScore);
 
+/// How likely the person is making a gesture, from the pose alone, for user_policy gesturing: the more
+/// active arm's activity (0 when no arm's shoulder, elbow and wrist reach min_score) mapped linearly
+/// so that kGesturingActivity reads 0.5 and twice it 1 (clamped to [0, 1]). An arm raised from the
+/// body reads above 0.5, hanging arms ~0-0.3.
+double gesturingProbability(const Pose& pose, float min_score = kPoseMinScore);
+
 /// The 18 ROS4HRI Skeleton2D points (NOSE, NECK, RIGHT_SHOULDER, ... RIGHT_EAR) from a COCO-named pose;
 /// NECK is the shoulders' midpoint with the lower of their scores. A point the pose lacks has NaN
 /// coordinates and score 0.

@@ -1,7 +1,8 @@
 // The whole per-frame pipeline of the paper: person detector -> crop rule -> HQ-Net (when the user is
-// far) -> GViT, or instead of GViT the hand stage (hand locator on the crop -> hand crop of the frame ->
-// hand classifier; hand_stage.hpp); beside them the body-pose net on the user (pose_estimator.hpp). The ROS node, the nodelet, urgr_image, urgr_eval and urgr_bench all
-// run this one class.
+// far) -> the gesture model (gesture_model.hpp: GViT on the crop, or the hand stage: hand locator on
+// the crop -> hand crop of the frame -> hand classifier); beside them the body-pose net on the user
+// (pose_estimator.hpp). The ROS node, the nodelet, urgr_image, urgr_eval and urgr_bench all run this
+// one class.
 #pragma once
 
 #include <array>
@@ -15,6 +16,7 @@
 #include "urgr/camera_model.hpp"
 #include "urgr/gesture.hpp"
 #include "urgr/gesture_classifier.hpp"
+#include "urgr/gesture_model.hpp"
 #include "urgr/hand_stage.hpp"
 #include "urgr/person_detector.hpp"
 #include "urgr/person_finder.hpp"
@@ -145,8 +147,9 @@ class Recognizer {
     Recognition result;  // everything but the nets' output; ms.detect, ms.crop filled
     cv::Mat crop;        // the user's crop at the first net's input size; empty when no net runs
     bool enhance = false;
-    // The hand stage crops the full-resolution frame, not the person crop: a copy of the part it can
-    // read, since the caller may reuse the frame's buffer before enhanceAndClassify() runs.
+    // A gesture model that reads the full-resolution frame beyond the person crop (the hand stage):
+    // a copy of the part it can read, since the caller may reuse the frame's buffer before
+    // enhanceAndClassify() runs.
     FramePart hand_frame_part;
     // The gesturing arm's hand from the pose (frame pixels), for hand_from_pose.
     std::optional<cv::Point2f> pose_hand;
@@ -183,16 +186,18 @@ class Recognizer {
   std::unique_ptr<PersonDetector> detector_;
   std::unique_ptr<PersonFinder> finder_;  // runs detector_ over the regions of each frame
   std::unique_ptr<SuperResolver> hqnet_;
-  std::unique_ptr<GestureClassifier> classifier_;
-  std::unique_ptr<HandStage> hand_;
+  // The gesture model (gesture_model.hpp), made from its crop model's sidecar kind: the
+  // person-crop classifier (classifier_model) or the hand stage (hand_locator_model + hand_classifier_model).
+  std::unique_ptr<GestureModel> gesture_;
   std::unique_ptr<PoseEstimator> pose_;
   // user_policy gesturing: a second copy of the gesture net for choosing the user. The search runs on
   // another thread than the nets in the pipelined and asynchronous modes, and one cv::dnn::Net must
   // not run on two threads at once.
-  std::unique_ptr<HandLocator> user_guess_locator_;
-  std::unique_ptr<GestureClassifier> user_guess_classifier_;
-  /// user_policy gesturing: loads the guess net and installs the guess in the finder: 1 - P(NONE) of
-  /// the guess net on each person's crop.
+  std::unique_ptr<PoseEstimator> user_guess_pose_;
+  std::unique_ptr<GestureGuess> user_guess_model_;
+  /// user_policy gesturing: loads the guess and installs it in the finder. With a pose model, each
+  /// person's pose read as gesturing (an arm raised from the body: gesturingProbability); without one,
+  /// 1 - P(NONE) of the gesture net on each person's crop.
   void installGestureGuess();
   std::vector<double> guessGesturing(const cv::Mat& bgr, const std::vector<PersonDetection>& people);
   // search.detect_every > 1: the newest search and the frames located since.

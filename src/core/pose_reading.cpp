@@ -15,9 +15,9 @@ const Keypoint* confident(const Pose& pose, const std::string& name, float min_s
   return k && k->score >= min_score && std::isfinite(k->point.x) && std::isfinite(k->point.y) ? k : nullptr;
 }
 
-}  // namespace
-
-std::optional<GesturingArm> gesturingArm(const Pose& pose, float min_score) {
+/// The more active of the two arms whose shoulder, elbow and wrist reach min_score, with the net's own
+/// side label; nothing when neither arm is seen.
+std::optional<GesturingArm> mostActiveArm(const Pose& pose, float min_score) {
   std::optional<GesturingArm> best;
   for (const std::string side : {"left", "right"}) {
     const Keypoint* shoulder = confident(pose, side + "_shoulder", min_score);
@@ -42,6 +42,18 @@ std::optional<GesturingArm> gesturingArm(const Pose& pose, float min_score) {
     arm.activity = activity;
     if (!best || activity > best->activity) best = arm;
   }
+  return best;
+}
+
+}  // namespace
+
+double gesturingProbability(const Pose& pose, float min_score) {
+  const std::optional<GesturingArm> arm = mostActiveArm(pose, min_score);
+  return arm ? std::clamp(arm->activity / (2.0 * kGesturingActivity), 0.0, 1.0) : 0.0;
+}
+
+std::optional<GesturingArm> gesturingArm(const Pose& pose, float min_score) {
+  std::optional<GesturingArm> best = mostActiveArm(pose, min_score);
   if (!best || best->activity < kGesturingActivity) return std::nullopt;
   // Which of the user's arms it is, from where it is in the image rather than from the net's own
   // left/right: the user faces the camera (as behavior.hpp assumes), so their left side is on the

@@ -25,6 +25,12 @@ void requireRange(const char* name, double value, double low, double high) {
   }
 }
 
+// The model that reads the person crop, for messages.
+std::string cropModelName(const RecognizerConfig& config) {
+  return config.classifier_model.empty() ? "hand locator " + config.hand_locator_model
+                                         : "gesture classifier " + config.classifier_model;
+}
+
 }  // namespace
 
 void PersonSearchSchedule::validate() const {
@@ -66,54 +72,52 @@ Recognizer::Recognizer(const RecognizerConfig& config) : config_(config) {
     finder_ = std::make_unique<PersonFinder>(*detector_, config_.finder);
   }
   if (!config_.hqnet_model.empty()) hqnet_ = std::make_unique<SuperResolver>(config_.hqnet_model);
-  if (!config_.classifier_model.empty()) {
-    classifier_ = std::make_unique<GestureClassifier>(config_.classifier_model);
-  }
-  if (!config_.hand_locator_model.empty()) {
-    hand_ = std::make_unique<HandStage>(config_.hand_locator_model, config_.hand_classifier_model,
-                                        config_.hand_mirror_read);
+  if (!config_.classifier_model.empty() || !config_.hand_locator_model.empty()) {
+    GestureModelFiles files;
+    files.crop_model = config_.classifier_model.empty() ? config_.hand_locator_model : config_.classifier_model;
+    files.second_model = config_.hand_classifier_model;
+    files.mirror_read = config_.hand_mirror_read;
+    gesture_ = makeGestureModel(files);
   }
   if (!config_.pose_model.empty()) pose_ = std::make_unique<PoseEstimator>(config_.pose_model);
-  if (config_.hand_from_pose && !(pose_ && hand_)) {
+  if (config_.hand_from_pose && !(pose_ && gesture_ && gesture_->readsHandCentre())) {
     throw Error("recognizer: hand_from_pose places the hand stage's crop from the pose and needs both a pose model "
                 "(pose_model) and the hand stage (hand_locator_model + hand_classifier_model)");
   }
-  if (hqnet_ && (classifier_ || hand_)) {
+  const std::string crop_model_name = cropModelName(config_);
+  if (hqnet_ && gesture_) {
     // The restored crop goes straight into the next net: at another size it would be resized a second
     // time, which neither net was trained on. A model pair that does not fit is refused at start-up.
-    const cv::Size next = classifier_ ? classifier_->inputSize() : hand_->locator().inputSize();
+    const cv::Size next = gesture_->personCropSize();
     if (next != hqnet_->inputSize()) {
       std::ostringstream what;
       what << "recognizer: HQ-Net " << config_.hqnet_model << " restores " << hqnet_->inputSize().width << "x"
-           << hqnet_->inputSize().height << " crops but the "
-           << (classifier_ ? "gesture classifier " + config_.classifier_model : "hand locator " + config_.hand_locator_model)
-           << " takes " << next.width << "x" << next.height << ": they were not trained together (switch HQ-Net off "
+           << hqnet_->inputSize().height << " crops but the " << crop_model_name << " takes " << next.width << "x"
+           << next.height << ": they were not trained together (switch HQ-Net off "
            << "with hqnet_model \"none\", or use a matching pair)";
       throw Error(what.str());
     }
   }
-  if (hand_ && hand_->locator().trainedBehindHqNet() && !hqnet_) {
-    // Unrestored crops are inputs that locator never saw in training: refuse rather than guess.
-    throw Error("recognizer: the hand locator " + config_.hand_locator_model + " was trained on HQ-Net-restored crops "
+  if (gesture_ && gesture_->trainedBehindHqNet() && !hqnet_) {
+    // Unrestored crops are inputs that model never saw in training: refuse rather than guess.
+    throw Error("recognizer: the " + crop_model_name + " was trained on HQ-Net-restored crops "
                 "(its sidecar's training.sr_front) but no HQ-Net is configured: set hqnet_model to the HQ-Net it was "
                 "trained behind, or use a locator trained without one");
   }
-  if (config_.finder.policy == UserPolicy::Gesturing) {
-    if (!hand_ && !classifier_) {
-      throw Error("recognizer: user_policy gesturing chooses the person who gestures and needs a gesture classifier "
-                  "(classifier_model or the hand stage); none is configured");
+  if (config_.finder.policy == UserPolicy::Gesturing && !pose_) {
+    if (!gesture_) {
+      throw Error("recognizer: user_policy gesturing chooses the person who gestures and needs a body-pose model "
+                  "(pose_model) or a gesture classifier (classifier_model or the hand stage); none is configured");
     }
-    if (hand_ && hand_->locator().trainedBehindHqNet()) {
-      throw Error("recognizer: user_policy gesturing reads unrestored person crops, but the hand locator " +
-                  config_.hand_locator_model + " was trained behind HQ-Net: use highest_score or largest_box");
+    if (gesture_->trainedBehindHqNet()) {
+      throw Error("recognizer: user_policy gesturing reads unrestored person crops, but the " + crop_model_name +
+                  " was trained behind HQ-Net: use highest_score or largest_box");
     }
   }
   if (config_.crop_ratio > 0) {
     crop_ratio_ = config_.crop_ratio;
-  } else if (classifier_ && classifier_->sidecar().crop_a) {
-    crop_ratio_ = *classifier_->sidecar().crop_a;
-  } else if (hand_ && hand_->locator().sidecar().crop_a) {
-    crop_ratio_ = *hand_->locator().sidecar().crop_a;
+  } else if (gesture_ && gesture_->cropRatio()) {
+    crop_ratio_ = *gesture_->cropRatio();
   } else {
     crop_ratio_ = kDefaultCropRatio;
   }
@@ -123,10 +127,12 @@ Recognizer::Recognizer(const RecognizerConfig& config) : config_(config) {
 void Recognizer::installGestureGuess() {
   if (config_.finder.policy != UserPolicy::Gesturing) return;
   // Loaded only here, once there is a person search to choose in (no detector: nobody to choose).
-  if (hand_) {
-    user_guess_locator_ = std::make_unique<HandLocator>(config_.hand_locator_model);
+  // The pose first: learned from real people, it reads a raised arm on anyone, where the gesture nets
+  // (trained on renders only) read their own figure's hand.
+  if (pose_) {
+    user_guess_pose_ = std::make_unique<PoseEstimator>(config_.pose_model);
   } else {
-    user_guess_classifier_ = std::make_unique<GestureClassifier>(config_.classifier_model);
+    user_guess_model_ = gesture_->makeGuess();
   }
   finder_->setGestureGuess([this](const cv::Mat& bgr, const std::vector<PersonDetection>& people) {
     return guessGesturing(bgr, people);
@@ -134,20 +140,10 @@ void Recognizer::installGestureGuess() {
 }
 
 std::vector<double> Recognizer::guessGesturing(const cv::Mat& bgr, const std::vector<PersonDetection>& people) {
-  const std::size_t none = static_cast<std::size_t>(gestureId(Gesture::None));
   std::vector<double> gesturing;
   for (const PersonDetection& person : people) {
-    GestureScores scores;
-    if (user_guess_locator_) {
-      const cv::Mat crop = cropUser(bgr, person.box, user_guess_locator_->inputSize(), crop_ratio_);
-      const HandLocation guess = user_guess_locator_->locate(crop, cropRegion(person.box, bgr.size(), crop_ratio_));
-      scores = scoresFromOutput(guess.person_logits, user_guess_locator_->sidecar().classes, true,
-                                config_.hand_locator_model);
-    } else {
-      scores = user_guess_classifier_->classify(
-          cropUser(bgr, person.box, user_guess_classifier_->inputSize(), crop_ratio_));
-    }
-    gesturing.push_back(1.0 - scores.probabilities[none]);
+    gesturing.push_back(user_guess_pose_ ? gesturingProbability(user_guess_pose_->estimate(bgr, person.box))
+                                         : user_guess_model_->gesturing(bgr, person.box, crop_ratio_));
   }
   return gesturing;
 }
@@ -179,7 +175,10 @@ std::vector<std::string> Recognizer::describeStages() const {
     if (finder.policy == UserPolicy::Gesturing) {
       std::ostringstream line;
       line << "user choice (several people): the one most likely gesturing by the "
-           << (user_guess_locator_ ? "hand locator's person-crop guess" : "gesture classifier") << " (of up to "
+           << (user_guess_pose_ ? "pose (an arm raised from the body)"
+               : !config_.hand_locator_model.empty() ? "hand locator's person-crop guess"
+                                                     : "gesture classifier")
+           << " (of up to "
            << finder.gesture_candidates << " read; the highest detector score when nobody is above 0.5); a tracked "
            << "user below 0.5 hands over to someone at " << finder.gesture_handover << " or more";
       lines.push_back(line.str());
@@ -201,20 +200,17 @@ std::vector<std::string> Recognizer::describeStages() const {
   }
   if (!hqnet_) {
     lines.push_back("HQ-Net: OFF (no model configured): crops are classified unrestored");
-  } else if (!classifier_ && !hand_) {
+  } else if (!gesture_) {
     lines.push_back("HQ-Net: " + config_.hqnet_model + " loaded but not run: no gesture classifier would see its output");
   } else {
     lines.push_back("HQ-Net: " + config_.hqnet_model + " (user box diagonal < " +
                     std::to_string(static_cast<int>(config_.hqnet_max_diagonal_px)) + " px)" +
-                    (hand_ && !hand_->locator().trainedBehindHqNet()
+                    (!config_.hand_locator_model.empty() && !gesture_->trainedBehindHqNet()
                          ? "; the hand locator was trained on unrestored crops, not behind it"
                          : ""));
   }
-  if (classifier_) {
-    lines.push_back("gesture classifier: " + config_.classifier_model + " (whole person crop" +
-                    (classifier_->mirrorRead() ? ", mean with its mirror image" : "") + ")");
-  } else if (hand_) {
-    lines.push_back("gesture classifier: " + hand_->describe());
+  if (gesture_) {
+    lines.push_back("gesture classifier: " + gesture_->describe());
   } else {
     lines.push_back("gesture classifier: OFF (no model configured): every gesture reads NONE, confidence 0");
   }
@@ -312,18 +308,15 @@ Recognizer::Located Recognizer::locateFound(const cv::Mat& bgr, const CameraIntr
       result.position = estimateUserPosition(box, CameraIntrinsics{}, config_.person_height_m);
     }
 
-    if (hqnet_ || classifier_ || hand_) {
+    if (hqnet_ || gesture_) {
       // Crop straight to the size of the first net that will see it: one resize, as in training.
       // Restoring a crop that no net classifies would be CPU spent for nothing.
-      located.enhance = hqnet_ && (classifier_ || hand_) &&
-                        std::hypot(box.width, box.height) < config_.hqnet_max_diagonal_px;
+      located.enhance = hqnet_ && gesture_ && std::hypot(box.width, box.height) < config_.hqnet_max_diagonal_px;
       const auto stage = std::chrono::steady_clock::now();
       result.crop_region = cropRegion(box, bgr.size(), crop_ratio_);
-      const cv::Size crop_size = located.enhance || !(classifier_ || hand_)
-                                     ? hqnet_->inputSize()
-                                     : (classifier_ ? classifier_->inputSize() : hand_->locator().inputSize());
+      const cv::Size crop_size = located.enhance || !gesture_ ? hqnet_->inputSize() : gesture_->personCropSize();
       located.crop = cropUser(bgr, box, crop_size, crop_ratio_);
-      if (hand_) located.hand_frame_part = hand_->keepFramePart(bgr, result.crop_region, box.height);
+      if (gesture_) located.hand_frame_part = gesture_->keepFramePart(bgr, result.crop_region, box.height);
       result.ms.crop = millisecondsSince(stage);
     }
     if (pose_) {
@@ -352,25 +345,23 @@ Recognition Recognizer::enhanceAndClassify(Located located) {
     result.enhanced = true;
     result.ms.enhance = millisecondsSince(stage);
   }
-  if (classifier_) {
-    const auto stage = std::chrono::steady_clock::now();
-    result.scores = classifier_->classify(crop);
+  if (gesture_) {
+    GestureInput input;
+    input.person_crop = crop;
+    input.crop_region = result.crop_region;
+    input.box = result.persons[static_cast<std::size_t>(result.user)].box;
+    input.frame_part = &located.hand_frame_part;
+    input.pose = &result.pose;
+    if (config_.hand_from_pose) input.hand_centre = located.pose_hand;
+    const GestureReading reading = gesture_->read(input);
+    result.scores = reading.scores;
     result.classified = true;
-    result.ms.classify = millisecondsSince(stage);
-  } else if (hand_) {
-    auto stage = std::chrono::steady_clock::now();
-    const double box_height = result.persons[static_cast<std::size_t>(result.user)].box.height;
-    const std::optional<cv::Point2f> pose_hand = config_.hand_from_pose ? located.pose_hand : std::nullopt;
-    const LocatedHand hand = hand_->locateHand(crop, result.crop_region, box_height, located.hand_frame_part, pose_hand);
-    result.hand_located = true;
-    result.hand_from_pose = pose_hand.has_value();
-    result.hand_region = hand.region;
-    result.hand_confidence = hand.location.confidence;
-    result.ms.locate_hand = millisecondsSince(stage);
-    stage = std::chrono::steady_clock::now();
-    result.scores = hand_->classify(hand);
-    result.classified = true;
-    result.ms.classify = millisecondsSince(stage);
+    result.hand_located = reading.hand_located;
+    result.hand_from_pose = reading.hand_from_pose;
+    result.hand_region = reading.hand_region;
+    result.hand_confidence = reading.hand_confidence;
+    result.ms.locate_hand = reading.locate_ms;
+    result.ms.classify = reading.classify_ms;
   }
   result.ms.total += result.ms.enhance + result.ms.locate_hand + result.ms.classify;
   return std::move(result);
