@@ -173,6 +173,20 @@ class HandPlacementTest(unittest.TestCase):
             self.assertEqual(placement["records"], 1)
             self.assertEqual(placement["pose_arm_found"], 1.0)
             self.assertEqual(placement["pose_hit_rate"], 1.0, result.stdout)
+            # End to end: the detector finds the user (the placement as at the labelled box); a second
+            # record labels a person where nobody stands: missed, a miss for both placements.
+            with open(os.path.join(tmp, "labels.jsonl"), "a") as f:
+                f.write(json.dumps({"image": "images/stop.jpg", "gesture": "stop", "distance_m": 4, "arm": "right",
+                                    "person_box": [20, 300, 40, 100], "hand_box": [30, 310, 8, 8]}) + "\n")
+            result = subprocess.run([os.path.join(BIN_DIR, "urgr_hand_placement"), "--dataset", tmp, "--detector",
+                                     "--out-json", out_json], capture_output=True, text=True, timeout=120)
+            self.assertEqual(result.returncode, 0, result.stderr)
+            with open(out_json) as f:
+                report = json.load(f)
+            self.assertEqual(report["boxes"], "detector")
+            self.assertEqual(report["all"]["records"], 2)
+            self.assertEqual(report["all"]["person_missed"], 0.5, result.stdout)
+            self.assertEqual(report["all"]["pose_hit_rate"], 0.5, result.stdout)
             rc, err = run("urgr_hand_placement", "--dataset", os.path.join(tmp, "absent"))
             self.assertEqual(rc, 1)
             self.assertIn("absent", err)

@@ -2,10 +2,12 @@
 // peak) or by the body pose (past the gesturing arm's wrist), against the labelled hand of a dataset
 // (training/synth's hand_box). At the labelled person boxes, per distance bin: the share of gesture
 // records whose hand square contains the labelled hand's centre, and the median centre error over
-// the hand square's side; and how often the pose's gesturing arm is the labelled one. Prints a table
-// and one JSON line (--out-json writes it to a file).
+// the hand square's side; and how often the pose's gesturing arm is the labelled one. With --detector,
+// end to end: the boxes come from the shipped detector's search of each still frame (as urgr_image's),
+// and a record whose person it misses is a miss for both placements. Prints a table and one JSON line
+// (--out-json writes it to a file).
 //
-//   urgr_hand_placement --dataset DIR [--models DIR] [--limit N] [--out-json FILE] [--out-records FILE]
+//   urgr_hand_placement --dataset DIR [--models DIR] [--detector] [--limit N] [--out-json FILE] [--out-records FILE]
 #include <algorithm>
 #include <cmath>
 #include <fstream>
@@ -27,22 +29,27 @@
 #include "urgr/model_manifest.hpp"
 #include "urgr/pose_estimator.hpp"
 #include "urgr/pose_reading.hpp"
+#include "urgr/recognizer.hpp"
 
 namespace {
 
 using nlohmann::json;
 
 void usage(std::ostream& out) {
-  out << "usage: urgr_hand_placement --dataset DIR [--models DIR] [--limit N] [--out-json FILE] [--out-records FILE]\n"
+  out << "usage: urgr_hand_placement --dataset DIR [--models DIR] [--detector] [--limit N] [--out-json FILE]\n"
+         "                            [--out-records FILE]\n"
          "  --dataset DIR   a dataset folder whose labels carry person_box and hand_box (training/synth)\n"
          "  --models DIR    models folder (default: " URGR_MODELS_DIR "): its recognizer.json's hand stage and pose net\n"
+         "  --detector      end to end: the person boxes from the models' detector (a full search of each still\n"
+         "                  frame: 9 tiles, as urgr_image), matched to the labelled box (IoU >= 0.3); a missed\n"
+         "                  person is a miss for both placements (default: the labelled boxes)\n"
          "  --limit N       read at most N gesture records (default: all)\n"
          "  --out-json F    also write the result as JSON to F\n"
          "  --out-records F one JSON line per record read (image, gesture, labelled and pose arm, hits)\n";
 }
 
 struct Tally {
-  int records = 0, locator_hits = 0, pose_hits = 0, combined_hits = 0, pose_found = 0;
+  int records = 0, locator_hits = 0, pose_hits = 0, combined_hits = 0, pose_found = 0, person_missed = 0;
   int arm_labelled = 0, arm_agrees = 0;  // records with a labelled arm where the pose found one; agreeing
   std::vector<double> locator_error, pose_error;  // centre distance over the hand square's side
 
@@ -55,6 +62,7 @@ struct Tally {
     const auto share = [this](int n) { return records ? static_cast<double>(n) / records : std::nan(""); };
     return {{"records", records}, {"locator_hit_rate", share(locator_hits)}, {"pose_hit_rate", share(pose_hits)},
             {"pose_or_locator_hit_rate", share(combined_hits)}, {"pose_arm_found", share(pose_found)},
+            {"person_missed", share(person_missed)},
             {"locator_median_error", median(locator_error)}, {"pose_median_error", median(pose_error)},
             {"arm_compared", arm_labelled},
             {"arm_agreement", arm_labelled ? static_cast<double>(arm_agrees) / arm_labelled : std::nan("")}};
@@ -64,6 +72,12 @@ struct Tally {
 bool contains(const cv::Rect& region, const cv::Point2d& point) {
   return point.x >= region.x && point.x < region.x + region.width && point.y >= region.y &&
          point.y < region.y + region.height;
+}
+
+double iou(const cv::Rect2f& a, const cv::Rect2f& b) {
+  const float overlap = (a & b).area();
+  const float joined = a.area() + b.area() - overlap;
+  return joined > 0 ? overlap / joined : 0.0;
 }
 
 double errorOver(const cv::Rect& region, const cv::Point2d& point) {
@@ -76,6 +90,7 @@ double errorOver(const cv::Rect& region, const cv::Point2d& point) {
 int main(int argc, char** argv) {
   std::string dataset_dir, models_dir = URGR_MODELS_DIR, out_json, out_records;
   int limit = 0;
+  bool end_to_end = false;
   urgr::tools::CommandLine args("urgr_hand_placement", argc, argv, usage);
   while (args.next()) {
     const std::string& arg = args.arg();
@@ -86,6 +101,8 @@ int main(int argc, char** argv) {
       dataset_dir = args.value();
     } else if (arg == "--models") {
       models_dir = args.value();
+    } else if (arg == "--detector") {
+      end_to_end = true;
     } else if (arg == "--limit") {
       limit = args.integer(1, 10000000);
     } else if (arg == "--out-json") {
@@ -107,6 +124,14 @@ int main(int argc, char** argv) {
     }
     urgr::HandStage hand(models.hand_locator_model, models.hand_classifier_model);
     urgr::PoseEstimator pose(models.pose_model);
+    std::unique_ptr<urgr::Recognizer> search;  // --detector: the person search alone
+    if (end_to_end) {
+      if (models.detector_model.empty()) throw urgr::Error(models_dir + " has no person detector for --detector");
+      urgr::RecognizerConfig config;
+      config.detector_model = models.detector_model;
+      config.finder.tiles_per_frame = 9;
+      search = std::make_unique<urgr::Recognizer>(config);
+    }
     const double a = hand.locator().sidecar().crop_a.value_or(urgr::kDefaultCropRatio);
     const urgr::Dataset dataset = urgr::Dataset::read(dataset_dir);
     const std::vector<std::pair<double, std::string>> bins = {{5, "2-5"},   {10, "5-10"},  {15, "10-15"},
@@ -129,7 +154,40 @@ int main(int argc, char** argv) {
       const cv::Point2d hand_centre(hb[0] + hb[2] / 2, hb[1] + hb[3] / 2);
       const cv::Mat bgr = cv::imread(dataset.pathOf(record.image), cv::IMREAD_COLOR);
       if (bgr.empty()) throw urgr::Error(dataset.pathOf(record.image) + ": cannot read the image");
-      const cv::Rect2f box(*record.person_box);
+      std::string bin = bins.back().second;
+      for (const auto& [upper, name] : bins) {
+        if (record.distance_m < upper) {
+          bin = name;
+          break;
+        }
+      }
+      cv::Rect2f box(*record.person_box);
+      if (search) {
+        search->reset();
+        const urgr::FoundPeople found = search->search(bgr);
+        double best = 0.3;
+        bool matched = false;
+        for (const urgr::TrackedPerson& person : found.persons) {
+          if (iou(person.box, cv::Rect2f(*record.person_box)) >= best) {
+            best = iou(person.box, cv::Rect2f(*record.person_box));
+            box = person.box;
+            matched = true;
+          }
+        }
+        if (!matched) {
+          for (Tally* t : {&all, &per_bin[bin]}) {
+            ++t->records;
+            ++t->person_missed;
+          }
+          if (records_out) {
+            records_out << json{{"image", record.image}, {"gesture", std::string(urgr::gestureName(record.gesture))},
+                                {"distance_m", record.distance_m}, {"person_missed", true}}
+                               .dump()
+                        << "\n";
+          }
+          continue;
+        }
+      }
       const cv::Rect region = urgr::cropRegion(box, bgr.size(), a);
       const cv::Mat crop = urgr::cropUser(bgr, box, hand.locator().inputSize(), a);
       const urgr::FramePart part = hand.keepFramePart(bgr, region, box.height);
@@ -138,14 +196,6 @@ int main(int argc, char** argv) {
       // The square the hand stage would read with hand_from_pose: the same rule around the pose's hand.
       const std::optional<cv::Rect> pose_region =
           arm ? std::optional<cv::Rect>(hand.handRegionAt(arm->hand, box.height)) : std::nullopt;
-
-      std::string bin = bins.back().second;
-      for (const auto& [upper, name] : bins) {
-        if (record.distance_m < upper) {
-          bin = name;
-          break;
-        }
-      }
       if (records_out) {
         records_out << json{{"image", record.image}, {"gesture", std::string(urgr::gestureName(record.gesture))},
                             {"distance_m", record.distance_m}, {"arm", record.arm},
@@ -177,8 +227,9 @@ int main(int argc, char** argv) {
       }
     }
     if (all.records == 0) throw urgr::Error(dataset_dir + ": no gesture record with person_box and hand_box");
-    json out = {{"dataset", dataset_dir}, {"all", all.toJson()}, {"bins", json::object()}};
-    std::cout << "bin     records  locator  pose(arm found)  pose-or-locator  arm found  median err loc / pose\n";
+    json out = {{"dataset", dataset_dir}, {"boxes", end_to_end ? "detector" : "labelled"}, {"all", all.toJson()},
+                {"bins", json::object()}};
+    std::cout << "bin     records  locator  pose(arm found)  pose-or-locator  arm found  person missed  median err loc / pose\n";
     for (const auto& [upper, name] : bins) {
       if (!per_bin.count(name)) continue;
       const json t = per_bin[name].toJson();
@@ -187,19 +238,22 @@ int main(int argc, char** argv) {
                 << std::fixed << std::setprecision(1) << std::setw(9) << 100 * t["locator_hit_rate"].get<double>()
                 << std::setw(17) << 100 * t["pose_hit_rate"].get<double>() << std::setw(17)
                 << 100 * t["pose_or_locator_hit_rate"].get<double>() << std::setw(11)
-                << 100 * t["pose_arm_found"].get<double>() << std::setprecision(2) << std::setw(12)
+                << 100 * t["pose_arm_found"].get<double>() << std::setw(15) << 100 * t["person_missed"].get<double>()
+                << std::setprecision(2) << std::setw(12)
                 << t["locator_median_error"].get<double>() << " / " << t["pose_median_error"].get<double>() << "\n";
     }
     const json t = all.toJson();
     std::cout << "all     " << std::setw(7) << all.records << std::setprecision(1) << std::setw(9)
               << 100 * t["locator_hit_rate"].get<double>() << std::setw(17) << 100 * t["pose_hit_rate"].get<double>()
               << std::setw(17) << 100 * t["pose_or_locator_hit_rate"].get<double>() << std::setw(11)
-              << 100 * t["pose_arm_found"].get<double>() << "\n"
+              << 100 * t["pose_arm_found"].get<double>() << std::setw(15) << 100 * t["person_missed"].get<double>()
+              << "\n"
               << "the pose's gesturing arm agrees with the labelled arm on " << std::setprecision(1)
               << 100 * t["arm_agreement"].get<double>() << " % of the " << t["arm_compared"].get<int>()
               << " records where it found one\n"
               << "(hit: the hand square contains the labelled hand's centre; pose: records where the pose found a\n"
-                 " gesturing arm, the rest count as misses; pose-or-locator: the pose where it found an arm, else the locator)\n";
+                 " gesturing arm, the rest count as misses; pose-or-locator: the pose where it found an arm, else the locator;\n"
+                 " person missed: --detector found no box on the labelled person, a miss for every placement)\n";
     std::cout << out.dump() << std::endl;
     if (!out_json.empty()) std::ofstream(out_json) << out.dump(2) << "\n";
   } catch (const std::exception& e) {
