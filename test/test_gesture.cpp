@@ -23,6 +23,24 @@ TEST(Gesture, CoreIdsMatchTheMessageConstants) {
   EXPECT_EQ(urgr::GestureStamped::BECKONING, urgr::gestureId(urgr::Gesture::Beckoning));
 }
 
+// Compiled from urgr/gestures.def: a gesture added there without its message constant does not build.
+TEST(Gesture, EveryListedGestureHasItsMessageConstantAndName) {
+  std::size_t listed = 0;
+#define URGR_GESTURE(id, name, enumerator, constant)                          \
+  EXPECT_EQ(urgr::GestureStamped::constant, id) << #constant;                 \
+  EXPECT_EQ(urgr::gestureId(urgr::Gesture::enumerator), id) << #enumerator;   \
+  EXPECT_EQ(urgr::gestureName(urgr::Gesture::enumerator), #name);             \
+  EXPECT_EQ(urgr::gestureFromName(#name), urgr::Gesture::enumerator) << #name; \
+  ++listed;
+#include "urgr/gestures.def"
+#undef URGR_GESTURE
+  EXPECT_EQ(listed, urgr::kGestureCount);
+}
+
+TEST(Gesture, TheNameListIsInIdOrder) {
+  EXPECT_EQ(urgr::gestureNameList(), "none, pointing, thumbs_down, thumbs_up, stop, beckoning");
+}
+
 TEST(Gesture, NamesRoundTrip) {
   const char* expected[] = {"none", "pointing", "thumbs_down", "thumbs_up", "stop", "beckoning"};
   for (std::size_t i = 0; i < urgr::kGestureCount; ++i) {

@@ -345,7 +345,7 @@ BehaviorConfig parseBehaviorConfig(std::string_view yaml_text, const std::string
         const auto gesture = gestureFromName(name);
         if (!gesture) {
           reader.fail("gestures." + name,
-                      "is not a gesture name (expected none, pointing, thumbs_down, thumbs_up, stop, beckoning)");
+                      "is not a gesture name (expected " + gestureNameList() + ")");
         }
         parseGestureResponse(reader, item.second, "gestures." + name, config.response(*gesture));
       }

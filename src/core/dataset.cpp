@@ -97,7 +97,7 @@ DatasetRecord DatasetRecord::fromJson(const json& object, const std::string& ori
   const auto gesture = gestureFromName(object["gesture"].get<std::string>());
   if (!gesture) {
     throw Error(origin + ": unknown gesture \"" + object["gesture"].get<std::string>() +
-                "\" (none, pointing, thumbs_down, thumbs_up, stop, beckoning)");
+                "\" (" + gestureNameList() + ")");
   }
   r.gesture = *gesture;
   r.distance_m = std::numeric_limits<double>::quiet_NaN();

@@ -110,8 +110,8 @@ class RecorderNode {
 
  private:
   static std::string help() {
-    return "recorder keys: <gesture> <metres> [left|right] (gestures: none pointing thumbs_down thumbs_up stop "
-           "beckoning)\n  r start/stop recording   b [N] record N frames   c counts   h help   q quit\n";
+    return "recorder keys: <gesture> <metres> [left|right] (gestures: " + urgr::gestureNameList() +
+           ")\n  r start/stop recording   b [N] record N frames   c counts   h help   q quit\n";
   }
 
   std::string label() const {
