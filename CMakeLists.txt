@@ -91,8 +91,12 @@ set(URGR_CORE_SOURCES
   src/core/exception_text.cpp
   src/core/behavior_replay.cpp
   src/core/pose_estimator.cpp
+  src/core/detector_decoder.cpp
   # <core sources: add new src/core/*.cpp above this line>
 )
+# Person detector decoders register themselves by their sidecar's output kind: a new one is one file.
+file(GLOB URGR_DETECTOR_DECODER_SOURCES CONFIGURE_DEPENDS src/core/detector_decoders/*.cpp)
+list(APPEND URGR_CORE_SOURCES ${URGR_DETECTOR_DECODER_SOURCES})
 add_library(urgr_core ${URGR_CORE_SOURCES})
 # No catkin include dirs here on purpose: the core must compile without ROS headers.
 target_include_directories(urgr_core PUBLIC include ${OpenCV_INCLUDE_DIRS})
@@ -208,10 +212,12 @@ if(CATKIN_ENABLE_TESTING)
   # Small ONNX test doubles, made by the test suite itself (never the shipped models).
   set(URGR_TEST_MODELS_DIR ${CMAKE_BINARY_DIR}/test_models)
   # The test models are built by the training code: remake them when it changes.
-  file(GLOB URGR_TRAINING_SOURCES CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/training/urgr_train/*.py)
+  file(GLOB URGR_TRAINING_SOURCES CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/training/urgr_train/*.py
+     ${PROJECT_SOURCE_DIR}/include/urgr/gestures.def)
   add_custom_command(
     OUTPUT ${URGR_TEST_MODELS_DIR}/stamp
-    COMMAND /usr/bin/python3 ${PROJECT_SOURCE_DIR}/test/tools/make_test_models.py ${URGR_TEST_MODELS_DIR}
+    COMMAND ${CMAKE_COMMAND} -E env PYTHONPATH=${PROJECT_SOURCE_DIR}
+            /usr/bin/python3 ${PROJECT_SOURCE_DIR}/test/tools/make_test_models.py ${URGR_TEST_MODELS_DIR}
     COMMAND ${CMAKE_COMMAND} -E touch ${URGR_TEST_MODELS_DIR}/stamp
     DEPENDS ${PROJECT_SOURCE_DIR}/test/tools/make_test_models.py ${URGR_TRAINING_SOURCES}
     COMMENT "Making small test ONNX models in ${URGR_TEST_MODELS_DIR}")
@@ -288,7 +294,8 @@ if(CATKIN_ENABLE_TESTING)
     COMMENT "Copying real test photos into ${URGR_TEST_IMAGES_DIR}, rendering far people")
   add_custom_target(urgr_test_images DEPENDS ${URGR_TEST_IMAGES_DIR}/stamp)
   add_dependencies(tests urgr_test_images)
-  urgr_add_gtest(test_person_detector test/test_person_detector.cpp test/test_person_finder.cpp)
+  urgr_add_gtest(test_person_detector test/test_person_detector.cpp test/test_person_finder.cpp
+    test/test_detector_decoder.cpp)
   target_compile_definitions(test_person_detector PRIVATE
     URGR_SOURCE_DIR="${PROJECT_SOURCE_DIR}" URGR_TEST_IMAGES_DIR="${URGR_TEST_IMAGES_DIR}")
   # Evaluation metrics and the dataset folder format.
@@ -308,6 +315,10 @@ if(CATKIN_ENABLE_TESTING)
             $<TARGET_FILE_DIR:urgr_image>)
   # The speed reference of urgr_bench: hand stage timed on the frames with a person, bad sidecars named.
   add_test(NAME reference_pipeline COMMAND /usr/bin/python3 ${PROJECT_SOURCE_DIR}/test/reference_pipeline_test.py)
+  set_tests_properties(reference_pipeline PROPERTIES ENVIRONMENT PYTHONPATH=${PROJECT_SOURCE_DIR})
+  # One gesture list (include/urgr/gestures.def): messages, sidecars, behaviour YAML and Python agree.
+  add_test(NAME gesture_list COMMAND /usr/bin/python3 ${PROJECT_SOURCE_DIR}/test/gesture_list_test.py)
+  set_tests_properties(gesture_list PROPERTIES ENVIRONMENT PYTHONPATH=${PROJECT_SOURCE_DIR})
   # The real-footage NONE clip maker (vtest.avi -> a dataset of NONE frames for urgr_eval).
   add_test(NAME real_none_clip COMMAND /usr/bin/python3 ${PROJECT_SOURCE_DIR}/test/real_none_clip_test.py)
   # The colour classifier as a file for the live evaluator rostest.

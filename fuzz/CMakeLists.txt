@@ -28,13 +28,19 @@ find_package(yaml-cpp REQUIRED)
 
 file(GLOB URGR_CORE_SOURCES ${URGR_ROOT}/src/core/*.cpp)
 add_library(urgr_core_fuzz STATIC ${URGR_CORE_SOURCES} core_targets.cpp)
+# The person detector decoders register themselves at static initialisation and nothing refers to
+# them by name: linked as objects, so that a static library cannot drop them.
+file(GLOB URGR_DETECTOR_DECODER_SOURCES ${URGR_ROOT}/src/core/detector_decoders/*.cpp)
+add_library(urgr_detector_decoders_fuzz OBJECT ${URGR_DETECTOR_DECODER_SOURCES})
+target_include_directories(urgr_detector_decoders_fuzz PRIVATE ${URGR_ROOT}/include ${OpenCV_INCLUDE_DIRS})
+target_link_libraries(urgr_detector_decoders_fuzz PRIVATE nlohmann_json::nlohmann_json)
 target_include_directories(urgr_core_fuzz PUBLIC ${URGR_ROOT}/include ${OpenCV_INCLUDE_DIRS} ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(urgr_core_fuzz PUBLIC ${OpenCV_LIBS} nlohmann_json::nlohmann_json yaml-cpp)
 target_compile_definitions(urgr_core_fuzz PUBLIC URGR_SOURCE_DIR="${URGR_ROOT}")
 
 foreach(target sidecar behavior_yaml behavior_messages crop recognizer)
   add_executable(fuzz_${target} fuzz_${target}.cpp)
-  target_link_libraries(fuzz_${target} urgr_core_fuzz -fsanitize=fuzzer)
+  target_link_libraries(fuzz_${target} urgr_core_fuzz urgr_detector_decoders_fuzz -fsanitize=fuzzer)
 endforeach()
 
 # urgr_eval on fuzzed bags: its main() compiled in as urgr_eval_main, with the ROS libraries.
@@ -44,7 +50,7 @@ if(catkin_FOUND AND EXISTS ${URGR_CATKIN_BUILD}/devel/include/urgr/GestureLabel.
   set_source_files_properties(${URGR_ROOT}/src/tools/urgr_eval.cpp PROPERTIES COMPILE_DEFINITIONS main=urgr_eval_main)
   target_include_directories(fuzz_eval_bag PRIVATE ${URGR_CATKIN_BUILD}/devel/include ${catkin_INCLUDE_DIRS})
   target_compile_definitions(fuzz_eval_bag PRIVATE URGR_MODELS_DIR="${URGR_ROOT}/models")
-  target_link_libraries(fuzz_eval_bag urgr_core_fuzz ${catkin_LIBRARIES} -fsanitize=fuzzer)
+  target_link_libraries(fuzz_eval_bag urgr_core_fuzz urgr_detector_decoders_fuzz ${catkin_LIBRARIES} -fsanitize=fuzzer)
 else()
   message(STATUS "urgr fuzz: no generated messages in ${URGR_CATKIN_BUILD}/devel/include: fuzz_eval_bag not built")
 endif()

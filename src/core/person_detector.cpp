@@ -1,13 +1,12 @@
 #include "urgr/person_detector.hpp"
 
 #include <algorithm>
-#include <cmath>
-#include <limits>
 #include <map>
 
 #include <opencv2/dnn.hpp>
 #include <opencv2/imgproc.hpp>
 
+#include "urgr/detector_decoder.hpp"
 #include "urgr/error.hpp"
 #include "urgr/model_sidecar.hpp"
 #include "urgr/onnx_net.hpp"
@@ -19,26 +18,6 @@ using nlohmann::json;
 
 [[noreturn]] void failSidecar(const ModelSidecar& sidecar, const std::string& what) {
   throw Error("person detector sidecar " + sidecar.path + ": " + what);
-}
-
-int positiveInt(const ModelSidecar& sidecar, const json& output, const char* key) {
-  if (!output.contains(key) || !output[key].is_number_integer() || output[key].get<int>() < 0) {
-    failSidecar(sidecar, std::string("\"output.") + key + "\" must be a non-negative integer");
-  }
-  return output[key].get<int>();
-}
-
-std::vector<std::string> names(const ModelSidecar& sidecar, const json& output, const char* key,
-                               std::size_t count) {
-  if (!output.contains(key) || !output[key].is_array() || output[key].size() != count) {
-    failSidecar(sidecar, std::string("\"output.") + key + "\" must list one output name per stride");
-  }
-  std::vector<std::string> out;
-  for (const json& name : output[key]) {
-    if (!name.is_string()) failSidecar(sidecar, std::string("\"output.") + key + "\" holds a non-string");
-    out.push_back(name.get<std::string>());
-  }
-  return out;
 }
 
 }  // namespace
@@ -54,29 +33,7 @@ struct PersonDetector::Impl {
   std::map<int, Variant> other_sizes;  // prepared by prepareInputSize()
   std::string onnx_path;
   PersonDetectorOptions options;
-  std::vector<int> strides;
-  int reg_max = 0;
-  int num_classes = 0;
-  int person_class = 0;
-  std::vector<std::string> outputs;  // class outputs (one per stride), then box outputs
-
-  void readOutputSpec() {
-    const json& output = sidecar.raw.at("output");
-    if (!output.contains("strides") || !output["strides"].is_array() || output["strides"].empty()) {
-      failSidecar(sidecar, "\"output.strides\" must be a non-empty array");
-    }
-    for (const json& stride : output["strides"]) {
-      if (!stride.is_number_integer() || stride.get<int>() <= 0) failSidecar(sidecar, "bad \"output.strides\" entry");
-      strides.push_back(stride.get<int>());
-    }
-    reg_max = positiveInt(sidecar, output, "reg_max");
-    num_classes = positiveInt(sidecar, output, "num_classes");
-    person_class = positiveInt(sidecar, output, "person_class");
-    if (num_classes == 0 || person_class >= num_classes) failSidecar(sidecar, "\"output.person_class\" out of range");
-    outputs = names(sidecar, output, "class_outputs", strides.size());
-    const auto boxes = names(sidecar, output, "box_outputs", strides.size());
-    outputs.insert(outputs.end(), boxes.begin(), boxes.end());
-  }
+  std::unique_ptr<DetectorDecoder> decoder;  // chosen by the sidecar's "output.kind"
 
   /// Resizes `spec`'s input to `size` x `size` where the sidecar allows it; throws naming the size.
   static void resizeInput(ModelSidecar& spec, int size, const std::string& onnx_path) {
@@ -96,43 +53,6 @@ struct PersonDetector::Impl {
     if (options.input_size != 0) resizeInput(sidecar, options.input_size, path);
   }
 
-  /// Decodes one stride level: sigmoid scores [N, classes], GFL distributions [N, 4*(reg_max+1)]
-  /// over an fw x fh grid (row-major). Boxes are in net-input pixels.
-  void decodeLevel(const ModelInputSpec& input, const cv::Mat& scores, const cv::Mat& boxes, int stride,
-                   float threshold, std::vector<cv::Rect2d>& out_boxes, std::vector<float>& out_scores) const {
-    const int fw = (input.width + stride - 1) / stride;
-    const int fh = (input.height + stride - 1) / stride;
-    const int cells = fw * fh;
-    const int bins = reg_max + 1;
-    if (scores.dims != 3 || boxes.dims != 3 || scores.size[1] != cells || boxes.size[1] != cells ||
-        scores.size[2] != num_classes || boxes.size[2] != 4 * bins) {
-      throw Error("person detector " + sidecar.onnx_file + ": output shapes at stride " + std::to_string(stride) +
-                  " do not match the sidecar (grid " + std::to_string(fw) + "x" + std::to_string(fh) + ")");
-    }
-    const float* score = scores.ptr<float>();
-    const float* dist = boxes.ptr<float>();
-    for (int i = 0; i < cells; ++i) {
-      const float p = score[static_cast<std::size_t>(i) * num_classes + person_class];
-      if (!(p >= threshold)) continue;
-      double side[4];
-      for (int s = 0; s < 4; ++s) {
-        const float* logits = dist + (static_cast<std::size_t>(i) * 4 + s) * bins;
-        const float top = *std::max_element(logits, logits + bins);
-        double sum = 0, expectation = 0;
-        for (int b = 0; b < bins; ++b) {
-          const double e = std::exp(static_cast<double>(logits[b] - top));
-          sum += e;
-          expectation += e * b;
-        }
-        side[s] = expectation / sum * stride;
-      }
-      const double cx = (i % fw + 0.5) * stride;
-      const double cy = (i / fw + 0.5) * stride;
-      out_boxes.emplace_back(cx - side[0], cy - side[1], side[0] + side[2], side[1] + side[3]);
-      out_scores.push_back(p);
-    }
-  }
-
   std::vector<PersonDetection> run(const cv::Mat& image, cv::Point2d offset, float threshold) {
     return run(sidecar, net, image, offset, threshold);
   }
@@ -145,26 +65,30 @@ struct PersonDetector::Impl {
     if (options.threads > 0) cv::setNumThreads(options.threads);
     try {
       variant_net.setInput(blob, spec.input.name);
-      variant_net.forward(results, outputs);
+      variant_net.forward(results, decoder->outputNames());
     } catch (const cv::Exception& e) {
       if (options.threads > 0) cv::setNumThreads(saved_threads);
       throw Error("person detector " + sidecar.onnx_file + ": inference failed (" + e.msg + ")");
     }
     if (options.threads > 0) cv::setNumThreads(saved_threads);
 
+    const DetectorInputGeometry geometry{cv::Size(spec.input.width, spec.input.height), image.size()};
+    const std::vector<DetectorCandidate> candidates = decoder->decode(results, geometry, threshold);
     std::vector<cv::Rect2d> boxes;
     std::vector<float> scores;
-    const std::size_t levels = strides.size();
-    for (std::size_t level = 0; level < levels; ++level) {
-      decodeLevel(spec.input, results[level], results[levels + level], strides[level], threshold, boxes, scores);
+    boxes.reserve(candidates.size());
+    scores.reserve(candidates.size());
+    for (const DetectorCandidate& candidate : candidates) {
+      boxes.push_back(candidate.box);
+      scores.push_back(candidate.score);
     }
     std::vector<int> keep;
     cv::dnn::NMSBoxes(boxes, scores, threshold, options.nms_threshold, keep);
-    const double sx = static_cast<double>(image.cols) / spec.input.width;
-    const double sy = static_cast<double>(image.rows) / spec.input.height;
+    const double sx = geometry.imagePixelsPerNetPixelX();
+    const double sy = geometry.imagePixelsPerNetPixelY();
     std::vector<PersonDetection> found;
     for (int k : keep) {
-      // Clamp to the image: GFL distances may reach past the border for people cut by it.
+      // Clamp to the image: decoded sides may reach past the border for people cut by it.
       const cv::Rect2d& b = boxes[static_cast<std::size_t>(k)];
       const double x0 = std::clamp(b.x * sx, 0.0, static_cast<double>(image.cols));
       const double y0 = std::clamp(b.y * sy, 0.0, static_cast<double>(image.rows));
@@ -198,17 +122,14 @@ PersonDetector::PersonDetector(const std::string& onnx_path, const PersonDetecto
   if (impl_->sidecar.model != "person_detector") {
     failSidecar(impl_->sidecar, "describes model \"" + impl_->sidecar.model + "\", not \"person_detector\"");
   }
-  if (impl_->sidecar.output_kind != "nanodet_gfl") {
-    failSidecar(impl_->sidecar, "output kind \"" + impl_->sidecar.output_kind + "\" is not \"nanodet_gfl\"");
-  }
-  impl_->readOutputSpec();
-  impl_->chooseInputSize(onnx_path);
   impl_->sidecar.onnx_file = onnx_path;  // the file we load, for messages
+  impl_->decoder = makeDetectorDecoder(impl_->sidecar);
+  impl_->chooseInputSize(onnx_path);
   impl_->onnx_path = onnx_path;
   impl_->net = loadOnnxNet(onnx_path, impl_->sidecar);
   // Run once now, so that a graph that loads but cannot run (or has other outputs) fails at start-up.
   const auto names = impl_->net.getUnconnectedOutLayersNames();
-  for (const std::string& wanted : impl_->outputs) {
+  for (const std::string& wanted : impl_->decoder->outputNames()) {
     if (std::find(names.begin(), names.end(), wanted) == names.end()) {
       throw Error("person detector " + onnx_path + ": the graph has no output \"" + wanted + "\" named by " +
                   impl_->sidecar.path);
