@@ -16,9 +16,9 @@
           --noise grey levels) and JPEG each frame, labelled NONE: does the robot act on a still scene?
           --gap-frames N puts N blank frames after each view, so that no identity lasts from one to the next.
 
-  /usr/bin/python3 scripts/detector_threshold_study.py recall --data DATA --split test --out DIR
-  /usr/bin/python3 scripts/detector_threshold_study.py photos --urgr-image build-urgr/devel/lib/urgr/urgr_image --out DIR
-  /usr/bin/python3 scripts/detector_threshold_study.py still --out DIR   (after photos, same DIR; writes DIR/still)
+  /usr/bin/python3 -m scripts.detector_threshold_study recall --data DATA --split test --out DIR
+  /usr/bin/python3 -m scripts.detector_threshold_study photos --urgr-image build-urgr/devel/lib/urgr/urgr_image --out DIR
+  /usr/bin/python3 -m scripts.detector_threshold_study still --out DIR   (after photos, same DIR; writes DIR/still)
 """
 import argparse
 import collections
@@ -32,9 +32,7 @@ import cv2
 import numpy as np
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
-sys.path.insert(0, os.path.join(ROOT, "scripts"))
-sys.path.insert(0, os.path.join(ROOT, "training"))
-from reference_pipeline import Detector  # noqa: E402
+from scripts.reference_pipeline import Detector
 
 
 def iou(a, b):
@@ -99,7 +97,7 @@ def recall(args, thresholds):
 
 
 def photos(args, thresholds):
-    from synth.backgrounds import PHOTOS
+    from training.synth.backgrounds import PHOTOS
     views_dir = os.path.join(args.out, "views")
     os.makedirs(views_dir, exist_ok=True)
     rng = random.Random(args.seed)

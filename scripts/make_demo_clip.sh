@@ -6,4 +6,6 @@
 #   scripts/make_demo_clip.sh [extra make_clip.py args, e.g. --seed 7]
 set -euo pipefail
 root=$(cd "$(dirname "$0")/.." && pwd)
-exec nice -n 10 /usr/bin/python3 "$root/training/synth/make_clip.py" --out "$root/test/fixtures/demo" "$@"
+# The training code is one package run as modules (python3 -m training.NAME) from the repository.
+export PYTHONPATH="$root${PYTHONPATH:+:$PYTHONPATH}"
+exec nice -n 10 /usr/bin/python3 -m training.synth.make_clip --out "$root/test/fixtures/demo" "$@"

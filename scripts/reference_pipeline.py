@@ -4,7 +4,7 @@ code runs them -- the detector through cv2.dnn with decoding in numpy, one full-
 per frame, the crops and image handling in Python, the nets in PyTorch eager -- over the same frames
 as urgr_bench, so that the speed ratio compares implementations, not models.
 
-  /usr/bin/python3 scripts/reference_pipeline.py [--models DIR] --source DIR_OR_VIDEO [--frames N]
+  /usr/bin/python3 -m scripts.reference_pipeline [--models DIR] --source DIR_OR_VIDEO [--frames N]
                                                  [--warmup N] [--threads N]
 
 The gesture stage is the models folder's:
@@ -28,7 +28,6 @@ import json
 import math
 import os
 import statistics
-import sys
 import time
 
 import cv2
@@ -36,12 +35,11 @@ import numpy as np
 import torch
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
-sys.path.insert(0, os.path.join(ROOT, "training"))
-from urgr_train import models as net_models  # noqa: E402
-from urgr_train.crop import crop_hand, crop_person, crop_rect, hand_rect  # noqa: E402
-from urgr_train.hand_dataset import heat_peak_point, mirror_average_of, window_radius_of  # noqa: E402
-from urgr_train.hand_models import build_hand_classifier, build_hand_locator  # noqa: E402
-from urgr_train.hand_stage import run_locator  # noqa: E402
+from training.urgr_train import models as net_models
+from training.urgr_train.crop import crop_hand, crop_person, crop_rect, hand_rect
+from training.urgr_train.hand_dataset import heat_peak_point, mirror_average_of, window_radius_of
+from training.urgr_train.hand_models import build_hand_classifier, build_hand_locator
+from training.urgr_train.hand_stage import run_locator
 
 
 def fail(message):

@@ -6,6 +6,9 @@ set -uo pipefail
 build=${1:-build-urgr}
 root=$(cd "$(dirname "$0")/.." && pwd)
 cd "$root"
+# The Python code runs as the packages training and scripts (python3 -m training.NAME): the
+# repository goes first on the import path of every step.
+export PYTHONPATH="$root${PYTHONPATH:+:$PYTHONPATH}"
 
 # Tests must not touch the user's ~/.ros (logs, camera calibrations).
 export ROS_HOME=$(mktemp -d /tmp/urgr-test-ros.XXXXXX)

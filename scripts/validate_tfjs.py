@@ -2,10 +2,10 @@
 """Checks a converted model against the package's own TF.js graph, run by the pure-JS CPU backend of
 @tensorflow/tfjs in node (installed with npm into ${URGR_CACHE:-~/.cache/urgr}/tfjs on first use).
 
-  scripts/validate_tfjs.py --model nanodet [--images a.png b.png] [--tolerance 1e-4]
+  python3 -m scripts.validate_tfjs --model nanodet [--images a.png b.png] [--tolerance 1e-4]
       models/person_detector.onnx in OpenCV DNN against the TF.js NanoDet on fixed noise (and the
       images given): max abs difference of each of the six outputs.
-  scripts/validate_tfjs.py --model movenet_lightning [--write-fixture] [--tolerance-px 1e-3]
+  python3 -m scripts.validate_tfjs --model movenet_lightning [--write-fixture] [--tolerance-px 1e-3]
       models/pose_estimator.onnx in OpenCV DNN + this project's decode (the same as the C++ one)
       against the whole TF.js MoveNet graph, its own ArgMax/GatherNd decoder included, on square
       crops of the real people in test/fixtures/pose/people.json (photos from Debian packages):
@@ -13,7 +13,7 @@
       cut maps themselves. --write-fixture records the TF.js keypoints in
       test/fixtures/pose/movenet_lightning_tfjs.json, which test/test_pose_estimator.cpp checks the
       C++ runtime against without node.
-  scripts/validate_tfjs.py --model handlandmark_lite
+  python3 -m scripts.validate_tfjs --model handlandmark_lite
       models/hand_landmarks.onnx against the TF.js hand landmark graph on noise and on crops around
       the hand-marked wrists of people.json: all four outputs.
 Exits non-zero when a difference exceeds the tolerance.
@@ -31,8 +31,7 @@ import tempfile
 import cv2
 import numpy as np
 
-sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
-import convert_tfjs  # noqa: E402  (pinned package name, version, integrity and model files live there)
+from scripts import convert_tfjs  # (pinned package name, version, integrity and model files live there)
 
 TFJS_VERSION = "4.22.0"
 REPO = os.path.normpath(os.path.join(os.path.dirname(os.path.abspath(__file__)), ".."))

@@ -3,13 +3,11 @@
 10 Hz, with the distance and bearing of a user 30 m ahead of the odom origin, until it is killed.
   behavior_gesture_publisher.py GESTURE_NAME
 """
-import os
 import sys
 
 import rospy
 
-sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
-from behavior_harness import GESTURES, Harness  # noqa: E402
+from behavior_harness import GESTURES, Harness  # (beside this file: rostest runs it from here)
 
 
 def main():

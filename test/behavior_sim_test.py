@@ -19,8 +19,7 @@ import rostest
 from std_srvs.srv import SetBool
 from urgr.msg import GestureStamped
 
-sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
-from behavior_harness import (GESTURES, Harness, gesture_message, high_cmd_moves,  # noqa: E402
+from behavior_harness import (GESTURES, Harness, gesture_message, high_cmd_moves,
                               load_behavior_config, twist_moves)
 
 CONFIG = load_behavior_config()

@@ -8,7 +8,6 @@ import json
 import os
 import shutil
 import subprocess
-import sys
 import tempfile
 import unittest
 
@@ -17,8 +16,7 @@ import numpy as np
 import torch
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
-sys.path.insert(0, os.path.join(ROOT, "training"))
-from urgr_train.hand_models import build_hand_locator  # noqa: E402
+from training.urgr_train.hand_models import build_hand_locator
 
 MODELS = os.path.join(ROOT, "models")
 DEMO_FRAMES = os.path.join(ROOT, "test", "fixtures", "demo", "frames")
@@ -27,9 +25,9 @@ PERSON_FRAMES = ("frame_00000.jpg", "frame_00100.jpg")
 
 
 def run_reference(models, source, frames):
-    result = subprocess.run(["/usr/bin/python3", os.path.join(ROOT, "scripts", "reference_pipeline.py"),
+    result = subprocess.run(["/usr/bin/python3", "-m", "scripts.reference_pipeline",
                              "--models", models, "--source", source, "--frames", str(frames), "--warmup", "0",
-                             "--threads", "1"], capture_output=True, text=True, timeout=120)
+                             "--threads", "1"], capture_output=True, text=True, timeout=120, cwd=ROOT)
     return result.returncode, result.stdout, result.stderr
 
 

@@ -2,7 +2,7 @@
 """Build (or check) the crop cache of dataset splits, so that training and evaluation decode every
 frame once instead of once per epoch (urgr_train/crop_cache.py documents the format).
 
-  /usr/bin/python3 training/cache_crops.py --data DATASET --cache CACHE --split train val test
+  /usr/bin/python3 -m training.cache_crops --data DATASET --cache CACHE --split train val test
 
 train_gvit.py / train_hqnet.py / evaluate.py --cache DIR use (and build, when missing or stale) the
 same caches; building them first here keeps the build out of a DDP run and spreads it over --workers.
@@ -10,14 +10,11 @@ A cache is selected by a hash of the split's labels, the image files' sizes and 
 --image-size: after any change a fresh one is built and the stale one removed.
 """
 import argparse
-import os
-import sys
 import time
 
-sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
-from urgr_train.crop_cache import CropCache  # noqa: E402
-from urgr_train.dataset import Augmenter, read_labels, select_split  # noqa: E402
-from urgr_train.models import DEFAULT_GVIT  # noqa: E402
+from training.urgr_train.crop_cache import CropCache
+from training.urgr_train.dataset import Augmenter, read_labels, select_split
+from training.urgr_train.models import DEFAULT_GVIT
 
 
 def main(argv=None):

@@ -2,7 +2,7 @@
 """Join hand locators trained apart into one locator that reads them all (hand_models.LocatorEnsemble),
 and check it on the validation split.
 
-  /usr/bin/python3 training/ensemble_locators.py --locators models/single_locator/hand_locator.onnx RUNS/wide/locator/last.pt \\
+  /usr/bin/python3 -m training.ensemble_locators --locators models/single_locator/hand_locator.onnx RUNS/wide/locator/last.pt \\
       --heatmap-weights 1,0 --data DATASET --cache CACHE --mirror-average --out RUNS/ensemble
 
 The ensemble's guess is the mean of the members' guesses (their logits: a geometric mean of their
@@ -15,15 +15,13 @@ as any locator (one ONNX graph); a late-fused classifier is made for it with fus
 train_hand.py's checkpoint format. The test split is never read."""
 import argparse
 import os
-import sys
 
-sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
-from urgr_train import engine  # noqa: E402
-from urgr_train.hand_dataset import HandLocatorDataset  # noqa: E402
-from urgr_train.hand_models import build_hand_locator  # noqa: E402
-from urgr_train.hand_stage import load_hand_checkpoint, locator_scores  # noqa: E402
-from urgr_train.onnx_tools import sha256_of  # noqa: E402
-from urgr_train.paths import portable_path  # noqa: E402
+from training.urgr_train import engine
+from training.urgr_train.hand_dataset import HandLocatorDataset
+from training.urgr_train.hand_models import build_hand_locator
+from training.urgr_train.hand_stage import load_hand_checkpoint, locator_scores
+from training.urgr_train.onnx_tools import sha256_of
+from training.urgr_train.paths import portable_path
 
 
 def parse_args(argv=None):

@@ -3,10 +3,10 @@
 matrices) with an SR front (none / bicubic / HQ-Net), and/or an HQ-Net checkpoint (MSE and PSNR of
 HQ-Net against bicubic and the plain runtime resize). Writes JSON and Markdown.
 
-  /usr/bin/python3 training/evaluate.py --data DATASET --split test --classifier runs/gvit/best.pt \
+  /usr/bin/python3 -m training.evaluate --data DATASET --split test --classifier runs/gvit/best.pt \
       --sr-model hqnet --hqnet-checkpoint runs/hqnet/best.pt --out-json eval.json --out-md eval.md
-  /usr/bin/python3 training/evaluate.py --data DATASET --split test --hqnet-checkpoint runs/hqnet/best.pt --sr-only
-  /usr/bin/python3 training/evaluate.py --data DATASET --split test --hand-locator runs/hand_locator/best.pt \
+  /usr/bin/python3 -m training.evaluate --data DATASET --split test --hqnet-checkpoint runs/hqnet/best.pt --sr-only
+  /usr/bin/python3 -m training.evaluate --data DATASET --split test --hand-locator runs/hand_locator/best.pt \
       --hand-classifier runs/hand_classifier/best.pt --cache CACHE     (the hand stage, train_hand.py)
       [--sr-model bicubic | --sr-model hqnet --hqnet-checkpoint runs/hqnet/best.pt]
       (hand stage with an SR front: it changes the locator's person crop only, as in urgr_node with an
@@ -17,20 +17,18 @@ import argparse
 import csv
 import json
 import os
-import sys
 
 import numpy as np
 import torch
 import torch.nn.functional as F
 
-sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
-from urgr_train import GESTURES  # noqa: E402
-from urgr_train.dataset import DISTANCE_BINS, GestureDataset, HQPairDataset, distance_bin, psnr_from_mse  # noqa: E402
-from urgr_train.engine import configure_cpu, load_checkpoint, validation_loader  # noqa: E402
-from urgr_train.models import build_classifier  # noqa: E402
-from urgr_train.preprocess import to_pixels  # noqa: E402
-from urgr_train.sr import DEFAULT_SR_MAX_DIAG, SR_MODES, build_front, enhance_batch, load_hqnet, trained_front  # noqa: E402
-from urgr_train.paths import portable_path  # noqa: E402
+from training.urgr_train import GESTURES
+from training.urgr_train.dataset import DISTANCE_BINS, GestureDataset, HQPairDataset, distance_bin, psnr_from_mse
+from training.urgr_train.engine import configure_cpu, load_checkpoint, validation_loader
+from training.urgr_train.models import build_classifier
+from training.urgr_train.preprocess import to_pixels
+from training.urgr_train.sr import DEFAULT_SR_MAX_DIAG, SR_MODES, build_front, enhance_batch, load_hqnet, trained_front
+from training.urgr_train.paths import portable_path
 
 BIN_LABELS = [f"{lo}-{hi}" for lo, hi in DISTANCE_BINS]
 
@@ -233,9 +231,9 @@ def breakdown(rows, records, confidences=None):
 def evaluate_hand_stage(args):
     """The hand stage as the runtime runs it: (SR front on the person crop ->) located hand -> hand crop
     of the frame -> classifier."""
-    from urgr_train.crop import box_diagonal
-    from urgr_train.hand_dataset import HandLocatorDataset, mirror_average_of, window_radius_of
-    from urgr_train.hand_stage import check_locator_pair, classifier_dataset, hit_rate, load_hand_checkpoint
+    from training.urgr_train.crop import box_diagonal
+    from training.urgr_train.hand_dataset import HandLocatorDataset, mirror_average_of, window_radius_of
+    from training.urgr_train.hand_stage import check_locator_pair, classifier_dataset, hit_rate, load_hand_checkpoint
     locator, loc_state = load_hand_checkpoint(args.hand_locator, "hand_locator")
     net, state = load_hand_checkpoint(args.hand_classifier, "hand_classifier")
     if not check_locator_pair(locator, state, args.hand_locator, args.hand_classifier):

@@ -5,10 +5,10 @@ PyTorch within --tolerance on a random input and on the parity crop, and the par
 attention must be peaked enough that a dropped attention scale would show. Writes the parity
 fixture the C++ test reads (test/fixtures/nets/<name>_parity.*).
 
-  /usr/bin/python3 training/export_onnx.py --checkpoint runs/hqnet/best.pt            # -> models/hqnet.onnx/.json
-  /usr/bin/python3 training/export_onnx.py --checkpoint runs/gvit/best.pt --metrics eval.json --min-val-accuracy 0.9
-  /usr/bin/python3 training/export_onnx.py --checkpoint runs/hand_locator/best.pt     # -> models/hand_locator.*
-  /usr/bin/python3 training/export_onnx.py --checkpoint runs/hand_classifier/best.pt --min-val-accuracy 0.9
+  /usr/bin/python3 -m training.export_onnx --checkpoint runs/hqnet/best.pt            # -> models/hqnet.onnx/.json
+  /usr/bin/python3 -m training.export_onnx --checkpoint runs/gvit/best.pt --metrics eval.json --min-val-accuracy 0.9
+  /usr/bin/python3 -m training.export_onnx --checkpoint runs/hand_locator/best.pt     # -> models/hand_locator.*
+  /usr/bin/python3 -m training.export_onnx --checkpoint runs/hand_classifier/best.pt --min-val-accuracy 0.9
       (the hand stage: export both nets of one train_hand.py run; urgr_node checks that they fit)
 Exits non-zero, replacing nothing, when a check fails (--min-val-accuracy: a classifier or hand
 classifier whose checkpoint validated below it is refused).
@@ -17,7 +17,6 @@ import argparse
 import datetime
 import json
 import os
-import sys
 
 import cv2
 import onnx
@@ -25,14 +24,13 @@ import torch
 
 HERE = os.path.dirname(os.path.abspath(__file__))
 REPO = os.path.dirname(HERE)
-sys.path.insert(0, HERE)
-from urgr_train import degradation  # noqa: E402
-from urgr_train.engine import load_checkpoint  # noqa: E402
-from urgr_train.export import HAND_CROP_RULE, OPSET, build_sidecar, export_staged, write_sidecar  # noqa: E402
-from urgr_train.hand_dataset import mirror_average_of, window_radius_of  # noqa: E402
-from urgr_train.hand_models import build_hand_classifier, build_hand_locator  # noqa: E402
-from urgr_train.models import build_classifier, build_hqnet  # noqa: E402
-from urgr_train.paths import portable_path  # noqa: E402
+from training.urgr_train import degradation
+from training.urgr_train.engine import load_checkpoint
+from training.urgr_train.export import HAND_CROP_RULE, OPSET, build_sidecar, export_staged, write_sidecar
+from training.urgr_train.hand_dataset import mirror_average_of, window_radius_of
+from training.urgr_train.hand_models import build_hand_classifier, build_hand_locator
+from training.urgr_train.models import build_classifier, build_hqnet
+from training.urgr_train.paths import portable_path
 
 TRAINING_ARG_KEYS = ("epochs", "max_steps", "batch_size", "lr", "weight_decay", "warmup_steps", "schedule",
                      "seed", "crop_a", "no_augment", "jpeg_min", "jpeg_max", "degrade_distance", "sr_model",

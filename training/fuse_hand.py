@@ -8,7 +8,7 @@ the sum of the two nets' log-softmaxes up to a per-sample constant, so the produ
 experts' probabilities. The weight w is chosen on the validation split, at the centres the runtime
 uses (the hand net's own centre rule), from --weights; the test split is never read here.
 
-  /usr/bin/python3 training/fuse_hand.py --hand runs/hand_only/best.pt --locator runs/hand_locator/best.pt \
+  /usr/bin/python3 -m training.fuse_hand --hand runs/hand_only/best.pt --locator runs/hand_locator/best.pt \
       --data DATASET --cache CACHE --out runs/hand_fused
 
 --hand: a train_hand.py classifier checkpoint with a single linear hand-only head: --fusion concat with
@@ -17,19 +17,17 @@ alone), or a "late" one. Writes OUT/best.pt in train_hand.py's checkpoint format
 and export_onnx.py read like any other hand classifier."""
 import argparse
 import os
-import sys
 
 import torch
 import torch.nn.functional as F
 
-sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
-from urgr_train import GESTURES, engine  # noqa: E402
-from urgr_train.hand_dataset import HandLocatorDataset, window_radius_of  # noqa: E402
-from urgr_train.hand_models import build_hand_classifier  # noqa: E402
-from urgr_train.hand_stage import classifier_dataset, load_hand_checkpoint, locator_record  # noqa: E402
-from urgr_train.onnx_tools import sha256_of  # noqa: E402
-from urgr_train.sr import build_front, dataset_description, trained_front  # noqa: E402
-from urgr_train.paths import portable_path  # noqa: E402
+from training.urgr_train import GESTURES, engine
+from training.urgr_train.hand_dataset import HandLocatorDataset, window_radius_of
+from training.urgr_train.hand_models import build_hand_classifier
+from training.urgr_train.hand_stage import classifier_dataset, load_hand_checkpoint, locator_record
+from training.urgr_train.onnx_tools import sha256_of
+from training.urgr_train.sr import build_front, dataset_description, trained_front
+from training.urgr_train.paths import portable_path
 
 
 def parse_args(argv=None):

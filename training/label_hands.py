@@ -17,8 +17,8 @@ file as it was in labels.jsonl.orig. Records keep every other key. `hand_box_by`
 came from ("labeller", or "labeller accepted hand_proposal"), so a lab can audit or drop the
 accepted proposals later: a locator trained on its own guesses learns nothing new.
 
-  /usr/bin/python3 training/label_hands.py --data ~/urgr_data              # label
-  /usr/bin/python3 training/label_hands.py --data ~/urgr_data --status     # counts only, no window
+  /usr/bin/python3 -m training.label_hands --data ~/urgr_data              # label
+  /usr/bin/python3 -m training.label_hands --data ~/urgr_data --status     # counts only, no window
 Run it on /usr/bin/python3 (Debian's OpenCV with its GUI)."""
 import argparse
 import json

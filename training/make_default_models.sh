@@ -9,6 +9,8 @@
 # GViT's SR memo (SR_MEMO_DRAWS x 28 KB per train sample); training/README.md 'Speed on a CPU'.
 set -euo pipefail
 root=$(cd "$(dirname "$0")/.." && pwd)
+# The training code is one package run as modules (python3 -m training.NAME) from the repository.
+export PYTHONPATH="$root${PYTHONPATH:+:$PYTHONPATH}"
 data=${1:-$root/data/synth}
 runs=${2:-$root/runs}
 cache=${3:-$(dirname "$data")/cache}
@@ -38,9 +40,9 @@ stage() { echo "=== $(date -u +%H:%M:%S) $*"; }
 
 # Seeds fix the datasets: 1000 train, 2000 val, 3000 test (backgrounds are split as well). The
 # held-out splits come first so that training can start on a partly generated train split.
-stage "generate val ($VAL_COUNT)";     nice -n 10 $PY "$root/training/synth/generate.py" --out "$data" --split val --seed 2000 --count "$VAL_COUNT" --workers "$WORKERS"
-stage "generate test ($TEST_COUNT)";   nice -n 10 $PY "$root/training/synth/generate.py" --out "$data" --split test --seed 3000 --count "$TEST_COUNT" --workers "$WORKERS"
-stage "generate train ($TRAIN_COUNT)"; nice -n 10 $PY "$root/training/synth/generate.py" --out "$data" --split train --seed 1000 --count "$TRAIN_COUNT" --workers "$WORKERS"
+stage "generate val ($VAL_COUNT)";     nice -n 10 $PY -m training.synth.generate --out "$data" --split val --seed 2000 --count "$VAL_COUNT" --workers "$WORKERS"
+stage "generate test ($TEST_COUNT)";   nice -n 10 $PY -m training.synth.generate --out "$data" --split test --seed 3000 --count "$TEST_COUNT" --workers "$WORKERS"
+stage "generate train ($TRAIN_COUNT)"; nice -n 10 $PY -m training.synth.generate --out "$data" --split train --seed 1000 --count "$TRAIN_COUNT" --workers "$WORKERS"
 [[ "${GENERATE_ONLY:-0}" == 1 ]] && { stage "generated only (GENERATE_ONLY=1)"; exit 0; }
 
 resume() { [[ -f "$1/last.pt" ]] && echo "--resume $1/last.pt" || true; }
@@ -48,7 +50,7 @@ if [[ "$CLASSIFIER" == hand ]]; then
   # The hand stage builds its own crop cache (regions wide enough for the hand crops) on first use.
   stage "train the hand locator"
   # shellcheck disable=SC2046,SC2086  # resume and LOCATOR_ARCH are split into words on purpose
-  nice -n 10 $PY "$root/training/train_hand.py" --stage locator --data "$data" --cache "$cache" \
+  nice -n 10 $PY -m training.train_hand --stage locator --data "$data" --cache "$cache" \
     --out "$runs/hand_locator" --epochs "$EPOCHS_LOCATOR" $LOCATOR_ARCH --lr 0.002 --warmup-steps 200 \
     --workers 1 --no-progress $(resume "$runs/hand_locator")
   # A hand-only net (locator features dropped; its auxiliary head is the hand crop alone): first at
@@ -59,27 +61,27 @@ if [[ "$CLASSIFIER" == hand ]]; then
              --no-hand-flip --no-progress)
   stage "train the hand-only net at the labelled hand centres"
   # shellcheck disable=SC2046
-  nice -n 10 $PY "$root/training/train_hand.py" "${hand_only[@]}" --out "$runs/hand_only_labelled" \
+  nice -n 10 $PY -m training.train_hand "${hand_only[@]}" --out "$runs/hand_only_labelled" \
     --true-centre-fraction 1.0 --centre-jitter 0 $(resume "$runs/hand_only_labelled")
   stage "continue it on the located hand centres"
   # shellcheck disable=SC2046
-  nice -n 10 $PY "$root/training/train_hand.py" "${hand_only[@]}" --out "$runs/hand_only" \
+  nice -n 10 $PY -m training.train_hand "${hand_only[@]}" --out "$runs/hand_only" \
     --epochs "$EPOCHS_HAND_LOCATED" --init-from "$runs/hand_only_labelled/best.pt" --true-centre-fraction 0.5 --centre-jitter 0.03 --centre-window 2 \
     --lr 0.001 --warmup-steps 50 $(resume "$runs/hand_only")
   stage "fuse it with the locator's guess (the hand weight chosen on val)"
-  nice -n 10 $PY "$root/training/fuse_hand.py" --hand "$runs/hand_only/best.pt" --locator "$runs/hand_locator/best.pt" \
+  nice -n 10 $PY -m training.fuse_hand --hand "$runs/hand_only/best.pt" --locator "$runs/hand_locator/best.pt" \
     --data "$data" --cache "$cache" --mirror-average --out "$runs/hand_classifier"
   for split in val test; do
     stage "evaluate the hand stage on $split"
-    nice -n 10 $PY "$root/training/evaluate.py" --data "$data" --split $split --cache "$cache" \
+    nice -n 10 $PY -m training.evaluate --data "$data" --split $split --cache "$cache" \
       --hand-locator "$runs/hand_locator/best.pt" --hand-classifier "$runs/hand_classifier/best.pt" \
       --out-json "$runs/eval_hand_$split.json" --out-md "$runs/eval_hand_$split.md"
   done
   if [[ "$EXPORT" == 1 ]]; then
     stage "export to models/ (the classifier first: below MIN_EXPORT_VAL_ACC=$MIN_EXPORT_VAL_ACC nothing is exported)"
-    $PY "$root/training/export_onnx.py" --checkpoint "$runs/hand_classifier/best.pt" --metrics "$runs/eval_hand_test.json" \
+    $PY -m training.export_onnx --checkpoint "$runs/hand_classifier/best.pt" --metrics "$runs/eval_hand_test.json" \
       --min-val-accuracy "$MIN_EXPORT_VAL_ACC" --description "hand classifier trained on urgr synthetic data (seed 1000)"
-    $PY "$root/training/export_onnx.py" --checkpoint "$runs/hand_locator/best.pt" --metrics "$runs/eval_hand_test.json" \
+    $PY -m training.export_onnx --checkpoint "$runs/hand_locator/best.pt" --metrics "$runs/eval_hand_test.json" \
       --description "hand locator trained on urgr synthetic data (seed 1000)"
   fi
   stage "done: $runs/eval_hand_test.md"
@@ -88,26 +90,26 @@ fi
 
 # Every frame decoded once (a no-op when the caches match the labels and images).
 stage "crop caches in $cache"
-nice -n 10 $PY "$root/training/cache_crops.py" --data "$data" --cache "$cache" --split train val test --workers "$WORKERS"
+nice -n 10 $PY -m training.cache_crops --data "$data" --cache "$cache" --split train val test --workers "$WORKERS"
 stage "train HQ-Net"
 # shellcheck disable=SC2046
-nice -n 10 $PY "$root/training/train_hqnet.py" --data "$data" --out "$runs/hqnet" --epochs "$EPOCHS_HQNET" \
+nice -n 10 $PY -m training.train_hqnet --data "$data" --out "$runs/hqnet" --epochs "$EPOCHS_HQNET" \
   --cache "$cache" --workers 1 $(resume "$runs/hqnet")
 stage "train GViT on HQ-Net output (HQ-Net run once on $SR_MEMO_DRAWS augmentation draws)"
 # shellcheck disable=SC2046
-nice -n 10 $PY "$root/training/train_gvit.py" --data "$data" --out "$runs/gvit" --epochs "$EPOCHS_GVIT" \
+nice -n 10 $PY -m training.train_gvit --data "$data" --out "$runs/gvit" --epochs "$EPOCHS_GVIT" \
   --sr-model hqnet --hqnet-checkpoint "$runs/hqnet/best.pt" --cache "$cache" --workers 0 \
   --sr-memo-draws "$SR_MEMO_DRAWS" $(resume "$runs/gvit")
 stage "evaluate on the held-out test split"
-nice -n 10 $PY "$root/training/evaluate.py" --data "$data" --split test --classifier "$runs/gvit/best.pt" \
+nice -n 10 $PY -m training.evaluate --data "$data" --split test --classifier "$runs/gvit/best.pt" \
   --sr-model hqnet --hqnet-checkpoint "$runs/hqnet/best.pt" --cache "$cache" \
   --out-json "$runs/eval.json" --out-md "$runs/eval.md"
 if [[ "$EXPORT" == 1 ]]; then
   stage "export to models/ (GViT first: below MIN_EXPORT_VAL_ACC=$MIN_EXPORT_VAL_ACC validation accuracy nothing is exported)"
-  $PY "$root/training/export_onnx.py" --checkpoint "$runs/gvit/best.pt" --name gvit --metrics "$runs/eval.json" \
+  $PY -m training.export_onnx --checkpoint "$runs/gvit/best.pt" --name gvit --metrics "$runs/eval.json" \
     --min-val-accuracy "$MIN_EXPORT_VAL_ACC" \
     --description "GViT trained on urgr synthetic data ($TRAIN_COUNT train samples, seed 1000)"
-  $PY "$root/training/export_onnx.py" --checkpoint "$runs/hqnet/best.pt" --metrics "$runs/eval.json" \
+  $PY -m training.export_onnx --checkpoint "$runs/hqnet/best.pt" --metrics "$runs/eval.json" \
     --description "HQ-Net trained on urgr synthetic data ($TRAIN_COUNT train samples, seed 1000)"
 fi
 stage "done: $runs/eval.md"

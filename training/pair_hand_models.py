@@ -2,7 +2,7 @@
 """Record in an exported hand classifier's sidecar which hand locator it was fused for, for
 classifiers exported before export_onnx.py did so itself:
 
-  /usr/bin/python3 training/pair_hand_models.py --locator models/hand_locator.onnx \
+  /usr/bin/python3 -m training.pair_hand_models --locator models/hand_locator.onnx \
       --classifier models/hand_classifier.onnx
 
 The classifier reads the locator's features; another locator's features (a retrained one, or one of
@@ -15,13 +15,10 @@ already records a probe is never changed: one that fits is left as it is, one th
 Nothing but that block changes; the ONNX graph is not touched."""
 import argparse
 import json
-import os
-import sys
 
-sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
-from urgr_train.export import write_sidecar  # noqa: E402
-from urgr_train.hand_stage import load_hand_checkpoint, locator_probe, probe_difference  # noqa: E402
-from urgr_train.onnx_import import is_onnx, sidecar_path  # noqa: E402
+from training.urgr_train.export import write_sidecar
+from training.urgr_train.hand_stage import load_hand_checkpoint, locator_probe, probe_difference
+from training.urgr_train.onnx_import import is_onnx, sidecar_path
 
 
 def parse_args(argv=None):

@@ -19,26 +19,24 @@ read by either net's training), by cross-entropy with an L2 pull toward the ship
 Each record is read as the runtime reads it: the classifier's own hand crop rule at the locator's
 centres (mirror read as the classifier's hand_crop block says).
 
-  /usr/bin/python3 training/refit_fusion.py --locator models/hand_locator.onnx \
+  /usr/bin/python3 -m training.refit_fusion --locator models/hand_locator.onnx \
       --classifier models/hand_classifier.onnx --data DATA --fit-split train --cache CACHE --out RUNS/refit
-  /usr/bin/python3 training/export_onnx.py --checkpoint RUNS/refit/best.pt --out-dir DIR
+  /usr/bin/python3 -m training.export_onnx --checkpoint RUNS/refit/best.pt --out-dir DIR
 
 Writes OUT/best.pt in train_hand.py's classifier checkpoint format (export_onnx.py and evaluate.py
 read it) and OUT/refit.json (accuracy and loss on val for every l2)."""
 import argparse
 import json
 import os
-import sys
 
 import torch
 import torch.nn.functional as F
 
-sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
-from urgr_train import GESTURES, engine  # noqa: E402
-from urgr_train.hand_dataset import HandLocatorDataset, mirror_average_of, window_radius_of  # noqa: E402
-from urgr_train.hand_stage import check_locator_pair, classifier_dataset, load_hand_checkpoint  # noqa: E402
-from urgr_train.onnx_tools import sha256_of  # noqa: E402
-from urgr_train.sr import build_front, dataset_description, trained_front  # noqa: E402
+from training.urgr_train import GESTURES, engine
+from training.urgr_train.hand_dataset import HandLocatorDataset, mirror_average_of, window_radius_of
+from training.urgr_train.hand_stage import check_locator_pair, classifier_dataset, load_hand_checkpoint
+from training.urgr_train.onnx_tools import sha256_of
+from training.urgr_train.sr import build_front, dataset_description, trained_front
 
 
 def parse_args(argv=None):

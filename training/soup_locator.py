@@ -2,7 +2,7 @@
 """Average the weights of hand locators fine-tuned from one starting point into one locator (a
 "model soup"; urgr_train/soup.py), and check it on the validation split.
 
-  /usr/bin/python3 training/soup_locator.py --checkpoints models/single_locator/hand_locator.onnx \
+  /usr/bin/python3 -m training.soup_locator --checkpoints models/single_locator/hand_locator.onnx \
       RUNS/finetune_a/locator/last.pt RUNS/finetune_b/locator/last.pt \
       --data DATASET --cache CACHE --mirror-average --out RUNS/soup
 
@@ -15,15 +15,13 @@ checkpoint format (fuse_hand.py, evaluate.py and export_onnx.py read it as any l
 classifier's hand head is then re-weighted for it with fuse_hand.py. The test split is never read."""
 import argparse
 import os
-import sys
 
-sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
-from urgr_train import engine  # noqa: E402
-from urgr_train.hand_dataset import HandLocatorDataset  # noqa: E402
-from urgr_train.hand_models import build_hand_locator  # noqa: E402
-from urgr_train.hand_stage import load_hand_checkpoint, locator_scores  # noqa: E402
-from urgr_train.onnx_tools import sha256_of  # noqa: E402
-from urgr_train.soup import average_state  # noqa: E402
+from training.urgr_train import engine
+from training.urgr_train.hand_dataset import HandLocatorDataset
+from training.urgr_train.hand_models import build_hand_locator
+from training.urgr_train.hand_stage import load_hand_checkpoint, locator_scores
+from training.urgr_train.onnx_tools import sha256_of
+from training.urgr_train.soup import average_state
 
 
 def parse_args(argv=None):

@@ -1,22 +1,20 @@
 #!/usr/bin/python3
 """Train GViT (URGR paper, section 3.4) or a baseline classifier with cross-entropy on person crops.
 
-Single process:   /usr/bin/python3 training/train_gvit.py --data DATASET --out runs/gvit
-Several (DDP):    torchrun --nproc_per_node=N training/train_gvit.py --data DATASET --out runs/gvit [--device cuda]
+Single process:   /usr/bin/python3 -m training.train_gvit --data DATASET --out runs/gvit
+Several (DDP):    torchrun --nproc_per_node=N -m training.train_gvit --data DATASET --out runs/gvit [--device cuda]
 Ablation:         --model gvit|vit|gcn|cnn|densenet   x   --sr-model none|bicubic|hqnet --hqnet-checkpoint runs/hqnet/best.pt
 best.pt keeps the highest validation accuracy.
 """
 import argparse
 import os
-import sys
 
 import torch.nn.functional as F
 
-sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
-from urgr_train import GESTURES, engine  # noqa: E402
-from urgr_train.dataset import GestureDataset  # noqa: E402
-from urgr_train.models import CLASSIFIER_NAMES, DEFAULT_GVIT as D, build_classifier  # noqa: E402
-from urgr_train.sr import DEFAULT_SR_MAX_DIAG, SR_MODES, SrMemo, dataset_description, enhance_batch, load_hqnet  # noqa: E402
+from training.urgr_train import GESTURES, engine
+from training.urgr_train.dataset import GestureDataset
+from training.urgr_train.models import CLASSIFIER_NAMES, DEFAULT_GVIT as D, build_classifier
+from training.urgr_train.sr import DEFAULT_SR_MAX_DIAG, SR_MODES, SrMemo, dataset_description, enhance_batch, load_hqnet
 
 
 # The paper's lr 0.00485 kept GViT at chance (16-17% validation accuracy for 4 epochs) on the synthetic

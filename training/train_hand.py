@@ -2,10 +2,10 @@
 """Train the hand stage (training/README.md 'Hand stage'): the two-stage recogniser that finds the
 gesturing hand in the person crop, then classifies a crop of the frame around it.
 
-  1. locator:    /usr/bin/python3 training/train_hand.py --stage locator --data DATASET --out runs/hand_locator --cache CACHE
-  2. classifier: /usr/bin/python3 training/train_hand.py --stage classifier --data DATASET --out runs/hand_classifier \
+  1. locator:    /usr/bin/python3 -m training.train_hand --stage locator --data DATASET --out runs/hand_locator --cache CACHE
+  2. classifier: /usr/bin/python3 -m training.train_hand --stage classifier --data DATASET --out runs/hand_classifier \
                      --cache CACHE --locator runs/hand_locator/best.pt
-  3. numbers:    /usr/bin/python3 training/evaluate.py --data DATASET --split test --cache CACHE \
+  3. numbers:    /usr/bin/python3 -m training.evaluate --data DATASET --split test --cache CACHE \
                      --hand-locator runs/hand_locator/best.pt --hand-classifier runs/hand_classifier/best.pt
 The locator learns the hand's position (a heat map over the crop, cross-entropy against a Gaussian at
 the labelled `hand_box` centre) and a person-crop gesture guess; the classifier trains on the
@@ -14,22 +14,20 @@ sees. best.pt keeps the highest validation metric: the locator's hand hit rate, 
 accuracy. Under torchrun the scripts' DDP applies (engine.py)."""
 import argparse
 import os
-import sys
 
 import torch
 import torch.nn.functional as F
 
-sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
-from urgr_train import GESTURES, engine  # noqa: E402
-from urgr_train.export import hand_crop_block  # noqa: E402
-from urgr_train.hand_dataset import HandLocatorDataset  # noqa: E402
-from urgr_train.hand_models import (DEFAULT_HAND_CLASSIFIER as DC, DEFAULT_HAND_LOCATOR as DL,  # noqa: E402
+from training.urgr_train import GESTURES, engine
+from training.urgr_train.export import hand_crop_block
+from training.urgr_train.hand_dataset import HandLocatorDataset
+from training.urgr_train.hand_models import (DEFAULT_HAND_CLASSIFIER as DC, DEFAULT_HAND_LOCATOR as DL,
                                     DEFAULT_HAND_SIDE, FUSIONS, POOLS, build_hand_classifier, build_hand_locator)
-from urgr_train.hand_stage import (HIT_RADIUS, classifier_dataset, load_hand_checkpoint, locator_record,  # noqa: E402
+from training.urgr_train.hand_stage import (HIT_RADIUS, classifier_dataset, load_hand_checkpoint, locator_record,
                                    locator_scores, probe_difference)
-from urgr_train.onnx_import import calibrate_batchnorm  # noqa: E402
-from urgr_train.onnx_tools import sha256_of  # noqa: E402
-from urgr_train.sr import DEFAULT_SR_MAX_DIAG, SR_MODES, build_front, dataset_description, trained_front  # noqa: E402
+from training.urgr_train.onnx_import import calibrate_batchnorm
+from training.urgr_train.onnx_tools import sha256_of
+from training.urgr_train.sr import DEFAULT_SR_MAX_DIAG, SR_MODES, build_front, dataset_description, trained_front
 
 
 # Batches of training crops whose statistics an imported model's BatchNorms take (calibrate_imported).

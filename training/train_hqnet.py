@@ -1,23 +1,21 @@
 #!/usr/bin/python3
 """Train HQ-Net (URGR paper, section 3.3) with pixel MSE on (degraded crop, clean crop) pairs.
 
-Single process:   /usr/bin/python3 training/train_hqnet.py --data DATASET --out runs/hqnet
-Several (DDP):    torchrun --nproc_per_node=N training/train_hqnet.py --data DATASET --out runs/hqnet [--device cuda]
+Single process:   /usr/bin/python3 -m training.train_hqnet --data DATASET --out runs/hqnet
+Several (DDP):    torchrun --nproc_per_node=N -m training.train_hqnet --data DATASET --out runs/hqnet [--device cuda]
 Pairs: the crop of `hr_image` where a record has one, else the paper's degradation of crops at
 --degrade-distance metres. Validation each epoch reports PSNR of HQ-Net and of the unrestored input
 (the bicubic / no-SR baseline); best.pt keeps the highest HQ-Net PSNR.
 """
 import argparse
 import os
-import sys
 
 import torch.nn.functional as F
 
-sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
-from urgr_train import engine  # noqa: E402
-from urgr_train.dataset import HQPairDataset, psnr_from_mse  # noqa: E402
-from urgr_train.models import DEFAULT_HQNET as D, build_hqnet  # noqa: E402
-from urgr_train.sr import dataset_description  # noqa: E402
+from training.urgr_train import engine
+from training.urgr_train.dataset import HQPairDataset, psnr_from_mse
+from training.urgr_train.models import DEFAULT_HQNET as D, build_hqnet
+from training.urgr_train.sr import dataset_description
 
 # The normalised range [-1, 1] spans 255 pixel values: MSE in pixels = MSE * 127.5^2.
 PIXELS_PER_UNIT = 127.5

@@ -17,21 +17,19 @@ training/README.md) and OUT_DIR/hand_crop_cases.json + hand_crop_*.png.
 import argparse
 import json
 import os
-import sys
 import time
 
 import numpy as np
 import torch
 
 REPO = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
-sys.path.insert(0, os.path.join(REPO, "training"))
-from urgr_train.export import build_sidecar, export_and_verify, sharpen_attention, write_sidecar  # noqa: E402
-from urgr_train.crop import crop_hand, crop_person, hand_rect  # noqa: E402
-from urgr_train.hand_dataset import heat_peak_point  # noqa: E402
-from urgr_train.hand_stage import locator_probe  # noqa: E402
-from urgr_train.hand_models import (DEFAULT_HAND_CLASSIFIER, DEFAULT_HAND_LOCATOR, DEFAULT_HAND_SIDE,  # noqa: E402
+from training.urgr_train.export import build_sidecar, export_and_verify, sharpen_attention, write_sidecar
+from training.urgr_train.crop import crop_hand, crop_person, hand_rect
+from training.urgr_train.hand_dataset import heat_peak_point
+from training.urgr_train.hand_stage import locator_probe
+from training.urgr_train.hand_models import (DEFAULT_HAND_CLASSIFIER, DEFAULT_HAND_LOCATOR, DEFAULT_HAND_SIDE,
                                     build_hand_classifier, build_hand_locator)
-from urgr_train.models import DEFAULT_GVIT, DEFAULT_HQNET, build_classifier, build_hqnet  # noqa: E402
+from training.urgr_train.models import DEFAULT_GVIT, DEFAULT_HQNET, build_classifier, build_hqnet
 
 TINY_GVIT = {"gcn_channels": [4, 8], "patch": 8, "dim": 16, "depth": 1, "heads": 2, "mlp_ratio": 2.0,
              "dropout": 0.0, "vit_dropout": 0.0, "pool": "cls"}
@@ -107,10 +105,10 @@ def write_hand_stage_case(out_dir, locator, classifier, side_over_box_height, se
     mirror_average: hand_stage_case_mirror.json, the locator read with its mirror image
     (hand_stage.run_locator), for a classifier sidecar with hand_crop.locator_mirror_average, on a
     frame where that read puts the peak in another cell than the plain read."""
-    from urgr_train.hand_stage import run_locator
+    from training.urgr_train.hand_stage import run_locator
     suffix = "_mirror" if mirror_average else ""
     import cv2
-    from urgr_train.preprocess import to_tensor
+    from training.urgr_train.preprocess import to_tensor
     width, height = 120, 160
     box = (0, 0, width, height)
     for frame_seed in range(seed, seed + 50):

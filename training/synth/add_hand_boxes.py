@@ -3,18 +3,14 @@
 of a generated dataset that predate it. The same seed gives the same figure, so each record's seed is
 posed again with the split's options from generator.json; nothing is rendered (~200 records/s).
 
-  /usr/bin/python3 training/synth/add_hand_boxes.py --data DATASET [--out labels_with_hands.jsonl]
+  /usr/bin/python3 -m training.synth.add_hand_boxes --data DATASET [--out labels_with_hands.jsonl]
 Without --out, labels.jsonl is replaced atomically (crop caches keyed on it are rebuilt on next use).
 """
 import argparse
 import json
 import os
-import sys
 
-if __package__ in (None, ""):  # run as a script: make the synth package importable
-    sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
-
-from synth import scene  # noqa: E402
+from training.synth import scene
 
 
 def options_by_split(generator_json):

@@ -3,21 +3,16 @@
 distance; each tile is the crop-rule crop of the webcam frame (what the classifier sees), upscaled with
 nearest-neighbour so far samples show their real pixel count, with the zoomed pair beside it.
 
-  /usr/bin/python3 training/synth/contact_sheet.py --out sheet.png [--distances 5 10 15 22] [--seed 1]
+  /usr/bin/python3 -m training.synth.contact_sheet --out sheet.png [--distances 5 10 15 22] [--seed 1]
 """
 import argparse
-import os
-import sys
 
-if __package__ in (None, ""):  # run as a script: make the synth package importable
-    sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
+import cv2
+import numpy as np
 
-import cv2  # noqa: E402
-import numpy as np  # noqa: E402
-
-from synth import scene  # noqa: E402
-from synth.body import GESTURES  # noqa: E402
-from synth.generate import sample_seed  # noqa: E402
+from training.synth import scene
+from training.synth.body import GESTURES
+from training.synth.generate import sample_seed
 
 TILE = 160
 

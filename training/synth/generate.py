@@ -1,7 +1,7 @@
 #!/usr/bin/python3
 """Generate a synthetic ultra-range gesture dataset in the urgr dataset format.
 
-  /usr/bin/python3 training/synth/generate.py --out DIR --count N --seed S --split train --workers 2
+  /usr/bin/python3 -m training.synth.generate --out DIR --count N --seed S --split train --workers 2
 
 Writes DIR/images/<split>_<S>_<index>.jpg (640x480, JPEG q95), DIR/hr/<same>.jpg (the zoomed pair,
 --hr-size square, JPEG q95) and appends one JSON line per sample to DIR/labels.jsonl.  Every file is
@@ -15,14 +15,11 @@ import os
 import sys
 import time
 
-if __package__ in (None, ""):  # run as a script: make the synth package importable
-    sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
+import cv2
+import numpy as np
 
-import cv2  # noqa: E402
-import numpy as np  # noqa: E402
-
-from synth import scene  # noqa: E402
-from synth.backgrounds import SPLITS  # noqa: E402
+from training.synth import scene
+from training.synth.backgrounds import SPLITS
 
 _SPLIT_INDEX = {s: i for i, s in enumerate(SPLITS)}
 _RETRIES = 8

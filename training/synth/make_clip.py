@@ -2,7 +2,7 @@
 """Render the demo clip: one person at several distances performing every gesture, with pauses (the
 none class) between gestures, seen by a fixed low robot camera; plus labels.jsonl keyed by frame index.
 
-  /usr/bin/python3 training/synth/make_clip.py --out test/fixtures/demo
+  /usr/bin/python3 -m training.synth.make_clip --out test/fixtures/demo
 
 Writes OUT/frames/frame_00000.jpg ... (640x480) and OUT/labels.jsonl with one line per frame:
 {"frame": i, "image": "frames/frame_00000.jpg", "gesture", "arm", "distance_m", "person_box", "camera",
@@ -13,21 +13,17 @@ import argparse
 import json
 import math
 import os
-import sys
 
-if __package__ in (None, ""):  # run as a script: make the synth package importable
-    sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
+import cv2
+import numpy as np
 
-import cv2  # noqa: E402
-import numpy as np  # noqa: E402
+from training.synth import backgrounds as bgs
+from training.synth import body as B
+from training.synth import render as R
+from training.synth import scene, sensor
+from training.synth.camera import Camera
 
-from synth import backgrounds as bgs  # noqa: E402
-from synth import body as B  # noqa: E402
-from synth import render as R  # noqa: E402
-from synth import scene, sensor  # noqa: E402
-from synth.camera import Camera  # noqa: E402
-
-GESTURE_ORDER = ["pointing", "thumbs_down", "thumbs_up", "stop", "beckoning"]
+GESTURE_ORDER = [g for g in B.GESTURES if g != "none"]  # the id order; none is the pause between
 
 
 def segments(distances, hold, pause):

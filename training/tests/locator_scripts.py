@@ -10,7 +10,7 @@ import torch
 from test_export_hand import LOCATOR
 from test_hand import add_hand_boxes
 from tiny_dataset import generate
-from urgr_train import GESTURES
+from training.urgr_train import GESTURES
 
 
 class LocatorScriptCase(unittest.TestCase):

@@ -23,7 +23,10 @@ import time
 import numpy as np
 
 HERE = os.path.dirname(os.path.abspath(__file__))
-TRAINING = os.path.dirname(HERE)
+REPO = os.path.dirname(os.path.dirname(HERE))
+# The steps run the training package as modules (python3 -m training.NAME): the repository's root
+# goes first on their import path, wherever this is started from.
+PYTHONPATH = os.pathsep.join([REPO] + [p for p in os.environ.get("PYTHONPATH", "").split(os.pathsep) if p])
 PY = "/usr/bin/python3"
 
 
@@ -39,7 +42,7 @@ def run(step, cmd, env=None):
     # Own process group: on a timeout the whole tree goes (torchrun's workers too). Killing only the
     # direct child left grandchildren holding the output pipes, and the wait for them never ended.
     proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
-                            env={**os.environ, **(env or {})}, start_new_session=True)
+                            env={**os.environ, "PYTHONPATH": PYTHONPATH, **(env or {})}, start_new_session=True)
     try:
         stdout, stderr = proc.communicate(timeout=STEP_TIMEOUT_S)
     except subprocess.TimeoutExpired:
@@ -105,25 +108,25 @@ def main():
         run("tiny dataset", [PY, os.path.join(HERE, "tiny_dataset.py"), data, "--per-class", "6"])
         # Full-batch steps on a fixed, unaugmented set: the loss must fall monotonically-ish.
         hq = os.path.join(work, "hqnet")
-        run("train_hqnet.py", [PY, os.path.join(TRAINING, "train_hqnet.py"), *common, *small_hqnet, "--out", hq,
+        run("train_hqnet.py", [PY, "-m", "training.train_hqnet", *common, *small_hqnet, "--out", hq,
                                "--epochs", "8", "--batch-size", "32", "--lr", "0.005", "--jpeg-min", "20",
                                "--jpeg-max", "20"], env)
         check_falls("HQ-Net loss", train_losses(hq), 0.95)
         gv = os.path.join(work, "gvit")
         gvit_small = ["--patch", "8"]
-        run("train_gvit.py", [PY, os.path.join(TRAINING, "train_gvit.py"), *common, *gvit_small, "--out", gv,
+        run("train_gvit.py", [PY, "-m", "training.train_gvit", *common, *gvit_small, "--out", gv,
                               "--epochs", "10", "--batch-size", "32", "--lr", "0.002"], env)
         check_falls("GViT loss", train_losses(gv), 0.9)
-        run("train_gvit.py --resume", [PY, os.path.join(TRAINING, "train_gvit.py"), *common, *gvit_small,
+        run("train_gvit.py --resume", [PY, "-m", "training.train_gvit", *common, *gvit_small,
                                        "--out", gv, "--epochs", "11", "--batch-size", "32", "--lr", "0.002",
                                        "--resume", os.path.join(gv, "last.pt")], env)
         if len(train_losses(gv)) != 11:
             raise SmokeFailure(f"resume: expected 11 train rows in log.csv, found {len(train_losses(gv))}")
-        run("train_gvit.py --sr-model hqnet", [PY, os.path.join(TRAINING, "train_gvit.py"), *common,
+        run("train_gvit.py --sr-model hqnet", [PY, "-m", "training.train_gvit", *common,
                                                "--out", os.path.join(work, "gvit_sr"), "--max-steps", "2",
                                                "--batch-size", "8", "--sr-model", "hqnet", "--model", "gcn",
                                                "--hqnet-checkpoint", os.path.join(hq, "best.pt")], env)
-        run("train_gvit.py --cache --sr-memo-draws 2", [PY, os.path.join(TRAINING, "train_gvit.py"), *common,
+        run("train_gvit.py --cache --sr-memo-draws 2", [PY, "-m", "training.train_gvit", *common,
                                                         "--out", os.path.join(work, "gvit_memo"), "--max-steps", "3",
                                                         "--batch-size", "8", "--sr-model", "hqnet", "--model", "gcn",
                                                         "--hqnet-checkpoint", os.path.join(hq, "best.pt"),
@@ -131,7 +134,7 @@ def main():
         if not any(name.startswith("sr-") for d in os.listdir(cache) for name in os.listdir(os.path.join(cache, d))):
             raise SmokeFailure(f"--sr-memo-draws: no SR memo in {cache}")
         report = os.path.join(work, "eval.json")
-        run("evaluate.py", [PY, os.path.join(TRAINING, "evaluate.py"), "--data", data, "--split", "val",
+        run("evaluate.py", [PY, "-m", "training.evaluate", "--data", data, "--split", "val",
                             "--classifier", os.path.join(gv, "best.pt"), "--sr-model", "hqnet",
                             "--hqnet-checkpoint", os.path.join(hq, "best.pt"), "--workers", "0", "--cache", cache,
                             "--out-json", report, "--out-md", os.path.join(work, "eval.md")], env)
@@ -139,7 +142,7 @@ def main():
         if not 0 <= results["classification"]["accuracy"] <= 1 or "hqnet" not in results["super_resolution"]["pairs"]["all"]:
             raise SmokeFailure("evaluate.py: report lacks accuracy or HQ-Net PSNR")
         for ckpt, name in ((os.path.join(hq, "best.pt"), "hqnet"), (os.path.join(gv, "best.pt"), "gvit")):
-            run(f"export_onnx.py {name}", [PY, os.path.join(TRAINING, "export_onnx.py"), "--checkpoint", ckpt,
+            run(f"export_onnx.py {name}", [PY, "-m", "training.export_onnx", "--checkpoint", ckpt,
                                            "--name", name, "--out-dir", models, "--fixture-dir", fixtures,
                                            "--allow-uniform-attention", "--metrics", report])
             check_opencv_loads(models, name)
@@ -151,7 +154,7 @@ def main():
             run("torchrun DDP (2 processes, gloo)",
                 [torchrun, "--nnodes=1", "--nproc_per_node=2", "--master_addr=127.0.0.1",
                  f"--master_port={free_local_port()}", "--redirects", "1", "--tee", "1",
-                 "--log_dir", os.path.join(work, "torchrun_logs"), os.path.join(TRAINING, "train_gvit.py"),
+                 "--log_dir", os.path.join(work, "torchrun_logs"), "-m", "training.train_gvit",
                  *common[:-2], "--threads", "1", "--out", os.path.join(work, "gvit_ddp"), "--max-steps", "2",
                  "--batch-size", "8", "--model", "vit", "--patch", "8"],
                 # Static rendezvous on 127.0.0.1, not --standalone: that one hands the workers this

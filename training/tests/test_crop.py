@@ -1,13 +1,10 @@
 """Crop rule: margin diag/a on every side, outward rounding, clamping, errors."""
 import math
-import os
-import sys
 import unittest
 
 import numpy as np
 
-sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), ".."))
-from urgr_train.crop import crop_person, crop_rect, resize  # noqa: E402
+from training.urgr_train.crop import crop_person, crop_rect, resize
 
 
 class CropRuleTest(unittest.TestCase):

@@ -4,7 +4,6 @@ holds what the SR front computes online."""
 import json
 import os
 import shutil
-import sys
 import tempfile
 import unittest
 
@@ -12,14 +11,12 @@ import numpy as np
 import torch
 
 HERE = os.path.dirname(os.path.abspath(__file__))
-sys.path.insert(0, os.path.dirname(HERE))
-sys.path.insert(0, HERE)
-from tiny_dataset import FRAME_H, FRAME_W, generate  # noqa: E402
-from urgr_train.crop import crop_person  # noqa: E402
-from urgr_train.crop_cache import CropCache, envelope  # noqa: E402
-from urgr_train.dataset import Augmenter, GestureDataset, HQPairDataset, read_labels, select_split  # noqa: E402
-from urgr_train.models import build_hqnet  # noqa: E402
-from urgr_train.sr import SrMemo  # noqa: E402
+from tiny_dataset import FRAME_H, FRAME_W, generate
+from training.urgr_train.crop import crop_person
+from training.urgr_train.crop_cache import CropCache, envelope
+from training.urgr_train.dataset import Augmenter, GestureDataset, HQPairDataset, read_labels, select_split
+from training.urgr_train.models import build_hqnet
+from training.urgr_train.sr import SrMemo
 
 SIZE = 32
 
@@ -171,7 +168,7 @@ class SrMemoTest(unittest.TestCase):
         self.checkpoint = os.path.join(self.folder, "hqnet.pt")
         torch.save({"task": "hqnet", "model": hqnet.state_dict(),
                     "config": {"image_size": SIZE, "width": 4, "edge_width": 4, "latent": [8, 8, 16]}}, self.checkpoint)
-        import train_gvit
+        from training import train_gvit
         self.front = train_gvit.SrFront("hqnet", self.checkpoint, 60.0, SIZE, torch.device("cpu"))
 
     def test_memo_holds_the_online_sr_inputs(self):

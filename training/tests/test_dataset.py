@@ -2,18 +2,15 @@
 import json
 import os
 import shutil
-import sys
 import tempfile
 import unittest
 
 import torch
 
 HERE = os.path.dirname(os.path.abspath(__file__))
-sys.path.insert(0, os.path.dirname(HERE))
-sys.path.insert(0, HERE)
-from tiny_dataset import generate  # noqa: E402
-from urgr_train.crop import crop_rect  # noqa: E402
-from urgr_train.dataset import GestureDataset, HQPairDataset, distance_bin, hr_region, read_labels  # noqa: E402
+from tiny_dataset import generate
+from training.urgr_train.crop import crop_rect
+from training.urgr_train.dataset import GestureDataset, HQPairDataset, distance_bin, hr_region, read_labels
 
 
 class DatasetTest(unittest.TestCase):

@@ -1,14 +1,11 @@
 """The paper's degradation and the Canny input: deterministic, exact OpenCV steps, bad input refused."""
-import os
-import sys
 import unittest
 
 import cv2
 import numpy as np
 
-sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), ".."))
-from urgr_train.degradation import degrade  # noqa: E402
-from urgr_train.preprocess import canny_edges, requantise, to_tensor  # noqa: E402
+from training.urgr_train.degradation import degrade
+from training.urgr_train.preprocess import canny_edges, requantise, to_tensor
 
 
 def scene(seed=0):

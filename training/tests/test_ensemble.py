@@ -4,21 +4,18 @@ guesses), a late-fused classifier's person head on it is that mean guess, bad co
 refused, and the ensemble survives export to ONNX and import back (what the runtime and evaluate.py
 read)."""
 import os
-import sys
 import unittest
 
 import torch
 
 HERE = os.path.dirname(os.path.abspath(__file__))
-sys.path.insert(0, os.path.dirname(HERE))
-sys.path.insert(0, HERE)
-from locator_scripts import LocatorScriptCase  # noqa: E402
-from test_export_hand import CLASSIFIER, LOCATOR, with_batchnorm_statistics  # noqa: E402
-from urgr_train.hand_models import LocatorEnsemble, build_hand_classifier, build_hand_locator  # noqa: E402
-from urgr_train.hand_stage import load_hand_checkpoint, run_locator  # noqa: E402
-import ensemble_locators  # noqa: E402
-import export_onnx  # noqa: E402
-import train_hand  # noqa: E402
+from locator_scripts import LocatorScriptCase
+from test_export_hand import CLASSIFIER, LOCATOR, with_batchnorm_statistics
+from training.urgr_train.hand_models import LocatorEnsemble, build_hand_classifier, build_hand_locator
+from training.urgr_train.hand_stage import load_hand_checkpoint, run_locator
+from training import ensemble_locators
+from training import export_onnx
+from training import train_hand
 
 WIDE = dict(LOCATOR, deep_channels=[12, 20])  # a member of another width, as in the shipped ensemble
 

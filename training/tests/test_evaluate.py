@@ -1,12 +1,10 @@
 """evaluate.py's report: every sample lands in exactly its distance bin, arm, edge cases and background
 kind, and the selective rows count what could move the robot."""
 import os
-import sys
 import unittest
 
 HERE = os.path.dirname(os.path.abspath(__file__))
-sys.path.insert(0, os.path.dirname(HERE))
-import evaluate  # noqa: E402
+from training import evaluate
 
 
 def record(arm, kind, edge_cases=(), background=None):

@@ -4,7 +4,6 @@ import json
 import os
 import shutil
 import subprocess
-import sys
 import tempfile
 import unittest
 
@@ -14,12 +13,11 @@ import torch
 
 HERE = os.path.dirname(os.path.abspath(__file__))
 REPO = os.path.dirname(os.path.dirname(HERE))
-sys.path.insert(0, os.path.join(REPO, "training"))
-from urgr_train import GESTURES  # noqa: E402
-from urgr_train.export import export_and_verify, scale_sensitivity, model_inputs_for_crop, parity_crop  # noqa: E402
-from urgr_train.models import GViT, HQNet  # noqa: E402
-from urgr_train.onnx_tools import opencv_forward, sha256_of  # noqa: E402
-import export_onnx  # noqa: E402
+from training.urgr_train import GESTURES
+from training.urgr_train.export import export_and_verify, scale_sensitivity, model_inputs_for_crop, parity_crop
+from training.urgr_train.models import GViT, HQNet
+from training.urgr_train.onnx_tools import opencv_forward, sha256_of
+from training import export_onnx
 
 
 def read_json(path):
@@ -84,7 +82,7 @@ class ExportTest(unittest.TestCase):
     def test_make_test_models_writes_valid_models_and_fixtures(self):
         out = os.path.join(self.dir, "models")
         subprocess.run(["/usr/bin/python3", os.path.join(REPO, "test", "tools", "make_test_models.py"), out],
-                       check=True, capture_output=True)
+                       check=True, capture_output=True, env={**os.environ, "PYTHONPATH": REPO})
         for name in ("hqnet", "gvit"):
             sidecar = read_json(os.path.join(out, f"{name}.json"))
             fixture = read_json(os.path.join(out, f"{name}_parity.json"))
@@ -100,7 +98,7 @@ class ExportTest(unittest.TestCase):
         self.assertEqual(hq["output"]["names"][0], "restored")
         # The raw expected output reproduces in cv2.dnn from the committed PNG + the sidecar's steps.
         import cv2
-        from urgr_train.preprocess import canny_edges, to_tensor
+        from training.urgr_train.preprocess import canny_edges, to_tensor
         fixture = read_json(os.path.join(out, "hqnet_parity.json"))
         crop = cv2.imread(os.path.join(out, fixture["input_png"]))
         expected = np.fromfile(os.path.join(out, fixture["output"]["raw_f32_le"]), "<f4").reshape(fixture["output"]["shape"])

@@ -4,7 +4,6 @@ export_onnx.py takes train_hand.py checkpoints (with --min-val-accuracy on the h
 import json
 import os
 import shutil
-import sys
 import tempfile
 import unittest
 
@@ -14,13 +13,12 @@ import torch
 
 HERE = os.path.dirname(os.path.abspath(__file__))
 REPO = os.path.dirname(os.path.dirname(HERE))
-sys.path.insert(0, os.path.join(REPO, "training"))
-from urgr_train import GESTURES  # noqa: E402
-from urgr_train.export import build_sidecar, export_and_verify, model_inputs_for_crop  # noqa: E402
-from urgr_train.hand_models import build_hand_classifier, build_hand_locator  # noqa: E402
-from urgr_train.onnx_tools import opencv_forward, sha256_of  # noqa: E402
-from urgr_train.preprocess import to_tensor  # noqa: E402
-import export_onnx  # noqa: E402
+from training.urgr_train import GESTURES
+from training.urgr_train.export import build_sidecar, export_and_verify, model_inputs_for_crop
+from training.urgr_train.hand_models import build_hand_classifier, build_hand_locator
+from training.urgr_train.onnx_tools import opencv_forward, sha256_of
+from training.urgr_train.preprocess import to_tensor
+from training import export_onnx
 
 LOCATOR = {"image_size": 32, "stem_channels": [4, 8], "deep_channels": [8, 12]}
 CLASSIFIER = {"image_size": 16, "channels": [4, 8, 8, 8], "features": 12, "hidden": 8, "dropout": 0.0}

@@ -5,7 +5,6 @@ import json
 import math
 import os
 import shutil
-import sys
 import tempfile
 import unittest
 import unittest.mock
@@ -15,17 +14,15 @@ import torch
 import torch.nn.functional as F
 
 HERE = os.path.dirname(os.path.abspath(__file__))
-sys.path.insert(0, os.path.dirname(HERE))
-sys.path.insert(0, HERE)
-from tiny_dataset import FRAME_W, generate  # noqa: E402
-from urgr_train.crop import crop_hand, hand_rect, round_half_up  # noqa: E402
-from urgr_train.hand_dataset import (HandClassifierDataset, HandLocatorDataset, centre_rule, heat_argmax_point,  # noqa: E402
+from tiny_dataset import FRAME_W, generate
+from training.urgr_train.crop import crop_hand, hand_rect, round_half_up
+from training.urgr_train.hand_dataset import (HandClassifierDataset, HandLocatorDataset, centre_rule, heat_argmax_point,
                                      heat_peak_point, heat_target, mirror_average_of, mirror_heatmap,
                                      window_radius_of)
-from urgr_train.hand_models import build_hand_classifier, build_hand_locator  # noqa: E402
-from urgr_train import GESTURES  # noqa: E402
-from urgr_train.hand_stage import hit_rate, load_hand_checkpoint, locate, run_locator  # noqa: E402
-from urgr_train.sr import hqnet_front  # noqa: E402
+from training.urgr_train.hand_models import build_hand_classifier, build_hand_locator
+from training.urgr_train import GESTURES
+from training.urgr_train.hand_stage import hit_rate, load_hand_checkpoint, locate, run_locator
+from training.urgr_train.sr import hqnet_front
 
 
 def add_hand_boxes(folder):
@@ -257,9 +254,9 @@ class HandDatasetTest(unittest.TestCase):
 
 
     def test_an_sr_front_feeds_the_locator_and_hqnet_runs_only_on_small_boxes(self):
-        from urgr_train.crop import box_diagonal
-        from urgr_train.models import build_hqnet
-        from urgr_train.preprocess import canny_edges, requantise, to_image
+        from training.urgr_train.crop import box_diagonal
+        from training.urgr_train.models import build_hqnet
+        from training.urgr_train.preprocess import canny_edges, requantise, to_image
         torch.manual_seed(1)
         data = HandLocatorDataset(self.folder, "train", 32, 8, cache_dir=self.cache)
         net = build_hand_locator(image_size=32, stem_channels=[8, 8], deep_channels=[8, 8]).eval()
@@ -297,7 +294,7 @@ class TrainHandCommandTest(unittest.TestCase):
     net and fusion: FuseHandCommandTest.)"""
 
     def test_both_stages_train_and_a_warm_start_continues(self):
-        import train_hand
+        from training import train_hand
         folder = tempfile.mkdtemp(prefix="urgr_train_hand_cmd_")
         self.addCleanup(shutil.rmtree, folder, ignore_errors=True)
         data, runs = os.path.join(folder, "data"), os.path.join(folder, "runs")
@@ -327,7 +324,7 @@ class TrainHandCommandTest(unittest.TestCase):
                         + common)
         mirrored = torch.load(os.path.join(runs, "cls_mirror", "best.pt"), map_location="cpu")
         self.assertIs(mirrored["hand_crop"]["locator_mirror_average"], True)
-        import evaluate
+        from training import evaluate
         report = os.path.join(folder, "eval_mirror.json")
         evaluate.main(["--data", data, "--split", "val", "--cache", os.path.join(folder, "cache"), "--workers", "0",
                        "--hand-locator", locator, "--hand-classifier", os.path.join(runs, "cls_mirror", "best.pt"),
@@ -364,8 +361,8 @@ class TrainHandCommandTest(unittest.TestCase):
         """--init-from an exported .onnx (BatchNorms folded): at lr 0, the run's net still computes the
         export's function, because the imported BatchNorms took the training crops' statistics
         before the training-mode steps moved them (without that, those steps renormalise each layer)."""
-        import export_onnx
-        import train_hand
+        from training import export_onnx
+        from training import train_hand
         out, runs = os.path.join(folder, "models"), os.path.join(folder, "runs")
         export_onnx.main(["--checkpoint", checkpoint, "--out-dir", out, "--fixture-dir", ""])
         onnx_path = os.path.join(out, f"{task}.onnx")
@@ -402,11 +399,11 @@ class FuseHandCommandTest(unittest.TestCase):
     locator's guess + w x the hand-only head, w the best of --weights on val; exportable."""
 
     def test_the_fused_net_is_the_weighted_sum_and_exports(self):
-        import export_onnx
-        import fuse_hand
-        import train_hand
-        from urgr_train.engine import validation_loader
-        from urgr_train.hand_stage import classifier_dataset, load_hand_checkpoint
+        from training import export_onnx
+        from training import fuse_hand
+        from training import train_hand
+        from training.urgr_train.engine import validation_loader
+        from training.urgr_train.hand_stage import classifier_dataset, load_hand_checkpoint
         folder, data, runs, cache = tiny_hand_set(self, "urgr_fuse_hand_", 9)
         common = ["--data", data, "--cache", cache, "--max-steps", "3", "--batch-size", "4", "--no-progress",
                   "--threads", "1", "--warmup-steps", "1"]
@@ -456,7 +453,7 @@ class FuseHandCommandTest(unittest.TestCase):
                        for b in validation_loader(val_set, 8, 0)]
         self.assertAlmostEqual(state["val"]["metric"], sum(correct) / len(val_set), places=6)
         # evaluate.py reads the reading from the checkpoint: on val it gives what the fusion scored.
-        import evaluate
+        from training import evaluate
         report = os.path.join(folder, "eval.json")
         evaluate.main(["--data", data, "--split", "val", "--cache", cache, "--hand-locator", locator_path,
                        "--hand-classifier", os.path.join(runs, "mirror", "best.pt"), "--workers", "0",
@@ -504,9 +501,9 @@ class FuseHandCommandTest(unittest.TestCase):
         """The classifier records the locator it was fused for (hand_stage.locator_probe), the export
         puts it where urgr::HandStage checks it, and evaluate.py / pair_hand_models.py refuse another
         locator with the same feature count."""
-        import evaluate
-        import pair_hand_models
-        from urgr_train.hand_stage import check_locator_pair, load_hand_checkpoint, locator_probe
+        from training import evaluate
+        from training import pair_hand_models
+        from training.urgr_train.hand_stage import check_locator_pair, load_hand_checkpoint, locator_probe
         locator, _ = load_hand_checkpoint(locator_path, "hand_locator")
         _, fused_state = load_hand_checkpoint(fused_path, "hand_classifier")
         self.assertEqual(fused_state["locator"]["probe"], locator_probe(locator))
@@ -558,11 +555,11 @@ class SrFrontTrainingTest(unittest.TestCase):
     row), the checkpoint says so, and fuse_hand.py and evaluate.py put the same front before it."""
 
     def test_a_locator_trained_behind_hqnet_is_read_behind_it(self):
-        import evaluate
-        import fuse_hand
-        import train_hand
-        from urgr_train.engine import save_checkpoint
-        from urgr_train.models import build_hqnet
+        from training import evaluate
+        from training import fuse_hand
+        from training import train_hand
+        from training.urgr_train.engine import save_checkpoint
+        from training.urgr_train.models import build_hqnet
         folder, data, runs, cache = tiny_hand_set(self, "urgr_sr_locator_", 11)
         torch.manual_seed(3)
         hq_config = dict(image_size=32, width=4, edge_width=4, latent=[8, 8, 16])
@@ -618,9 +615,9 @@ class SrFrontTrainingTest(unittest.TestCase):
         self.assertEqual(reports["trained"]["enhanced_fraction"], 1.0)
 
     def test_an_hqnet_front_that_is_missing_or_of_another_size_is_refused(self):
-        from urgr_train.engine import save_checkpoint
-        from urgr_train.models import build_hqnet
-        from urgr_train.sr import build_front
+        from training.urgr_train.engine import save_checkpoint
+        from training.urgr_train.models import build_hqnet
+        from training.urgr_train.sr import build_front
         folder = tempfile.mkdtemp(prefix="urgr_sr_front_")
         self.addCleanup(shutil.rmtree, folder, ignore_errors=True)
         config = dict(image_size=32, width=4, edge_width=4, latent=[8, 8, 16])
@@ -638,7 +635,7 @@ class SrFrontTrainingTest(unittest.TestCase):
         self.assertEqual((for_records(records), interpolation), (None, "cubic"))
 
     def test_the_front_options_are_refused_where_they_do_not_apply(self):
-        import train_hand
+        from training import train_hand
         for argv, message in ((["--stage", "locator", "--sr-model", "hqnet"], "go together"),
                               (["--stage", "locator", "--hqnet-checkpoint", "x.pt"], "go together"),
                               (["--stage", "classifier", "--locator", "l.pt", "--sr-model", "bicubic"],
@@ -675,7 +672,7 @@ class SumFusionTest(unittest.TestCase):
             build_hand_classifier(**dict(self.config, fusion="product"))
 
     def test_warm_start_loads_weights_and_refuses_another_architecture(self):
-        import train_hand
+        from training import train_hand
         folder = tempfile.mkdtemp(prefix="urgr_warm_start_test_")
         self.addCleanup(shutil.rmtree, folder, ignore_errors=True)
         cfg = {"image_size": 32, "stem_channels": [4, 8], "deep_channels": [8, 12]}

@@ -5,17 +5,15 @@ import io
 import json
 import os
 import shutil
-import sys
 import tempfile
 import unittest
 from types import SimpleNamespace
 from unittest import mock
 
 HERE = os.path.dirname(os.path.abspath(__file__))
-sys.path.insert(0, os.path.dirname(HERE))
-import label_hands  # noqa: E402
-from urgr_train.dataset import read_labels  # noqa: E402
-from urgr_train.hand_dataset import hand_centre  # noqa: E402
+from training import label_hands
+from training.urgr_train.dataset import read_labels
+from training.urgr_train.hand_dataset import hand_centre
 
 
 def recorded(image, gesture, proposal=True, **extra):

@@ -1,13 +1,10 @@
 """Graph-conv exactness, fixed-matrix bicubic, model shapes (run: /usr/bin/python3 -m unittest discover -s training/tests)."""
-import os
-import sys
 import unittest
 
 import torch
 import torch.nn.functional as F
 
-sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), ".."))
-from urgr_train.models import (BicubicResize, GraphAggregate, GraphConv, GViT, HQNet,  # noqa: E402
+from training.urgr_train.models import (BicubicResize, GraphAggregate, GraphConv, GViT, HQNet,
                                bicubic_matrix, build_classifier, dense_normalised_adjacency, exported_form)
 
 

@@ -3,7 +3,6 @@ computes from the same file, keeps only the nodes its outputs need, can be train
 graph it cannot run instead of computing something else."""
 import os
 import shutil
-import sys
 import tempfile
 import unittest
 
@@ -14,8 +13,7 @@ import torch
 from onnx import TensorProto, helper
 
 HERE = os.path.dirname(os.path.abspath(__file__))
-sys.path.insert(0, os.path.dirname(HERE))
-from urgr_train.onnx_backbone import OnnxTrunk  # noqa: E402
+from training.urgr_train.onnx_backbone import OnnxTrunk
 
 DETECTOR = os.path.join(HERE, "..", "..", "models", "person_detector.onnx")
 _P = "PartitionedCall/onnx_tf_prefix_"

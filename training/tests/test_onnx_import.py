@@ -5,7 +5,6 @@ without changing its eval-mode function."""
 import json
 import os
 import shutil
-import sys
 import tempfile
 import unittest
 import unittest.mock
@@ -13,16 +12,14 @@ import unittest.mock
 import torch
 
 HERE = os.path.dirname(os.path.abspath(__file__))
-sys.path.insert(0, os.path.dirname(HERE))
-sys.path.insert(0, HERE)
-from test_export_hand import CLASSIFIER, LOCATOR, with_batchnorm_statistics  # noqa: E402
-from urgr_train import GESTURES  # noqa: E402
-from urgr_train.export import dummy_inputs  # noqa: E402
-from urgr_train.hand_models import build_hand_classifier, build_hand_locator  # noqa: E402
-from urgr_train.hand_stage import load_hand_checkpoint  # noqa: E402
-from urgr_train.onnx_import import calibrate_batchnorm, checkpoint_from_onnx  # noqa: E402
-from urgr_train.onnx_tools import sha256_of  # noqa: E402
-import export_onnx  # noqa: E402
+from test_export_hand import CLASSIFIER, LOCATOR, with_batchnorm_statistics
+from training.urgr_train import GESTURES
+from training.urgr_train.export import dummy_inputs
+from training.urgr_train.hand_models import build_hand_classifier, build_hand_locator
+from training.urgr_train.hand_stage import load_hand_checkpoint
+from training.urgr_train.onnx_import import calibrate_batchnorm, checkpoint_from_onnx
+from training.urgr_train.onnx_tools import sha256_of
+from training import export_onnx
 
 LATE = dict(CLASSIFIER, fusion="late", aux_head=True)
 
@@ -160,7 +157,7 @@ class OnnxImportTest(unittest.TestCase):
         """Conv weights have no names after the fold and load by call order. Were that order wrong for
         two layers of one shape (stem 8 -> 8, twice), every shape would fit; the comparison of the
         rebuilt net with OpenCV's run of the ONNX is what refuses it."""
-        from urgr_train import onnx_import
+        from training.urgr_train import onnx_import
         path = self.export("hand_locator", with_batchnorm_statistics(build_hand_locator(**LOCATOR)))
         call_order = onnx_import._modules_in_call_order
 

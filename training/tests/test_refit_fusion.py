@@ -2,23 +2,20 @@
 pulled toward the given weights; the nets, the hand crop rule and the locator pair stay as they are."""
 import json
 import os
-import sys
 import unittest
 
 import torch
 import torch.nn.functional as F
 
 HERE = os.path.dirname(os.path.abspath(__file__))
-sys.path.insert(0, os.path.dirname(HERE))
-sys.path.insert(0, HERE)
-from test_hand import tiny_hand_set  # noqa: E402
+from test_hand import tiny_hand_set
 
 
 class RefitFusionTest(unittest.TestCase):
 
     def setUp(self):
-        import fuse_hand
-        import train_hand
+        from training import fuse_hand
+        from training import train_hand
         self.folder, self.data, runs, self.cache = tiny_hand_set(self, "urgr_refit_fusion_", 11)
         common = ["--data", self.data, "--cache", self.cache, "--max-steps", "3", "--batch-size", "4",
                   "--no-progress", "--threads", "1", "--warmup-steps", "1"]
@@ -37,7 +34,7 @@ class RefitFusionTest(unittest.TestCase):
                         "--out", os.path.join(runs, "fused")])
 
     def refit(self, name, l2):
-        import refit_fusion
+        from training import refit_fusion
         out = os.path.join(self.runs, name)
         refit_fusion.main(["--locator", self.locator_path, "--classifier", self.fused_path, "--data", self.data,
                            "--cache", self.cache, "--fit-split", "train", "--val-split", "val", "--l2", l2,
@@ -45,16 +42,16 @@ class RefitFusionTest(unittest.TestCase):
         return os.path.join(out, "best.pt")
 
     def inputs(self, classifier, split):
-        import refit_fusion
-        from urgr_train.hand_stage import classifier_dataset, load_hand_checkpoint
+        from training import refit_fusion
+        from training.urgr_train.hand_stage import classifier_dataset, load_hand_checkpoint
         locator, _ = load_hand_checkpoint(self.locator_path, "hand_locator")
         dataset, _ = classifier_dataset(self.data, split, locator, 16, 0.45, 6.5, self.cache, window_radius=1,
                                         mirror_average=True)
         return refit_fusion.inputs_of(classifier, dataset), dataset
 
     def test_the_refit_lowers_the_fit_loss_and_keeps_the_nets_and_the_pair(self):
-        from urgr_train.engine import validation_loader
-        from urgr_train.hand_stage import check_locator_pair, load_hand_checkpoint
+        from training.urgr_train.engine import validation_loader
+        from training.urgr_train.hand_stage import check_locator_pair, load_hand_checkpoint
         given, given_state = load_hand_checkpoint(self.fused_path, "hand_classifier")
         path = self.refit("loose", "1e-6")
         refitted, state = load_hand_checkpoint(path, "hand_classifier")
@@ -84,8 +81,8 @@ class RefitFusionTest(unittest.TestCase):
         self.assertEqual(report["fit_records"], len(fit_set))
 
     def test_a_strong_pull_keeps_the_given_weights_and_the_export_reads_back(self):
-        import export_onnx
-        from urgr_train.hand_stage import load_hand_checkpoint
+        from training import export_onnx
+        from training.urgr_train.hand_stage import load_hand_checkpoint
         given, _ = load_hand_checkpoint(self.fused_path, "hand_classifier")
         path = self.refit("tight", "1e6")
         refitted, state = load_hand_checkpoint(path, "hand_classifier")
@@ -109,7 +106,7 @@ class RefitFusionTest(unittest.TestCase):
         """A lab's recordings may have no hand boxes: the refit reads hand crops where the locator
         puts the hand, as the runtime does, so it needs none."""
         import shutil
-        import refit_fusion
+        from training import refit_fusion
         bare = os.path.join(self.folder, "bare")
         shutil.copytree(self.data, bare)
         path = os.path.join(bare, "labels.jsonl")
@@ -127,7 +124,7 @@ class RefitFusionTest(unittest.TestCase):
             self.assertEqual(json.load(f)["fit_records"], sum(r["split"] == "train" for r in records))
 
     def test_a_classifier_without_late_fusion_is_refused(self):
-        import refit_fusion
+        from training import refit_fusion
         with self.assertRaises(SystemExit) as refused:
             refit_fusion.main(["--locator", self.locator_path, "--classifier", os.path.join(self.runs, "hand", "best.pt"),
                                "--data", self.data, "--cache", self.cache, "--out", os.path.join(self.runs, "bad")])

@@ -3,21 +3,18 @@ function, the soup is the mean of the folded weights (so a soup of a net and an 
 it is that net), mismatched ingredients are refused, and --greedy keeps only ingredients that do not
 lower the validation guess."""
 import os
-import sys
 import unittest
 import unittest.mock
 
 import torch
 
 HERE = os.path.dirname(os.path.abspath(__file__))
-sys.path.insert(0, os.path.dirname(HERE))
-sys.path.insert(0, HERE)
-from locator_scripts import LocatorScriptCase  # noqa: E402
-from test_export_hand import LOCATOR, with_batchnorm_statistics  # noqa: E402
-from urgr_train.hand_models import batchnorm_after, build_hand_locator  # noqa: E402
-from urgr_train.hand_stage import load_hand_checkpoint  # noqa: E402
-from urgr_train.soup import average_state, fold_batchnorm  # noqa: E402
-import soup_locator  # noqa: E402
+from locator_scripts import LocatorScriptCase
+from test_export_hand import LOCATOR, with_batchnorm_statistics
+from training.urgr_train.hand_models import batchnorm_after, build_hand_locator
+from training.urgr_train.hand_stage import load_hand_checkpoint
+from training.urgr_train.soup import average_state, fold_batchnorm
+from training import soup_locator
 
 
 def locator(seed):

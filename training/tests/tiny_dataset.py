@@ -9,13 +9,11 @@ background. Some near records carry an `hr_image` (the scene drawn at twice the 
 import argparse
 import json
 import os
-import sys
 
 import cv2
 import numpy as np
 
-sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), ".."))
-from urgr_train import GESTURES  # noqa: E402
+from training.urgr_train import GESTURES
 
 FRAME_W, FRAME_H = 160, 120
 COLOURS = [(40, 40, 220), (40, 200, 40), (220, 60, 40), (0, 200, 220), (200, 0, 200), (230, 230, 230)]

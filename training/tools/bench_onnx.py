@@ -5,14 +5,13 @@ machine shared with other jobs they all see the same load; report min, p10 and m
 On a busy machine the median inflates while min/p10 (runs that got the cores) stay close to the
 quiet-machine latency; `load` is the 1-minute load average during the run.
 
-  /usr/bin/python3 training/tools/bench_onnx.py models/hqnet.onnx models/gvit.onnx --threads 2
-  /usr/bin/python3 training/tools/bench_onnx.py --config gvit --config gvit:image_size=64,patch=8 \
+  /usr/bin/python3 -m training.tools.bench_onnx models/hqnet.onnx models/gvit.onnx --threads 2
+  /usr/bin/python3 -m training.tools.bench_onnx --config gvit --config gvit:image_size=64,patch=8 \
       --config hqnet --config "hqnet:width=16"      # untrained models of these configs (defaults + overrides)
 """
 import argparse
 import json
 import os
-import sys
 import tempfile
 import time
 
@@ -20,7 +19,6 @@ import cv2
 import numpy as np
 import onnx
 
-sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), ".."))
 
 
 def input_shapes(path):
@@ -39,7 +37,7 @@ def input_shapes(path):
 
 def parse_config(spec):
     """'gvit:image_size=64,patch=8' -> ('gvit', {...}) on top of the training defaults."""
-    from urgr_train.models import CLASSIFIER_NAMES, DEFAULT_GVIT, DEFAULT_HQNET
+    from training.urgr_train.models import CLASSIFIER_NAMES, DEFAULT_GVIT, DEFAULT_HQNET
     kind, _, overrides = spec.partition(":")
     if kind != "hqnet" and kind not in CLASSIFIER_NAMES:
         raise SystemExit(f"--config {spec!r}: model must be hqnet or one of {CLASSIFIER_NAMES}")
@@ -66,8 +64,8 @@ def parse_config(spec):
 
 def export_config(kind, config, folder):
     import torch
-    from urgr_train.export import export_model
-    from urgr_train.models import build_classifier, build_hqnet
+    from training.urgr_train.export import export_model
+    from training.urgr_train.models import build_classifier, build_hqnet
     torch.manual_seed(0)
     model = build_hqnet(**config) if kind == "hqnet" else build_classifier(kind, **config)
     path = os.path.join(folder, f"{kind}_{len(os.listdir(folder))}.onnx")

@@ -4,7 +4,7 @@ matter (training/README.md, 'Speed on a CPU'): each configuration trains --steps
 DATA (its 'train' split; 'val' validates once at the end, not timed) and the seconds per step between
 the first and the last log row are reported, with samples/s and the projected hours per 50k samples.
 
-  /usr/bin/python3 training/tools/bench_train_speed.py --data DATA --cache CACHE \
+  /usr/bin/python3 -m training.tools.bench_train_speed --data DATA --cache CACHE \
       --hqnet-checkpoint runs/hqnet/best.pt [--steps 40] [--only final,baseline]
 
 Configurations (cumulative, in order): baseline = the settings before the speed work (reference BLAS
@@ -19,7 +19,7 @@ import subprocess
 import sys
 import tempfile
 
-TRAINING = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+REPO = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 PY = "/usr/bin/python3"
 REFERENCE_BLAS_DIR = "/usr/lib/x86_64-linux-gnu/blas"
 STEPS = ["baseline", "keep-memory", "threads-1", "openblas", "cache", "cache-workers-0", "memo"]
@@ -72,12 +72,12 @@ def main():
         for name in names:
             flags, env = configuration(name, args)
             out = os.path.join(work, name)
-            cmd = [PY, os.path.join(TRAINING, f"train_{args.task}.py"), "--data", args.data, "--out", out,
+            cmd = [PY, "-m", f"training.train_{args.task}", "--data", args.data, "--out", out,
                    "--epochs", "1", "--max-steps", str(args.steps), "--log-every", str(log_every),
                    "--batch-size", str(args.batch_size), "--no-progress", *flags]
             if args.task == "gvit" and args.hqnet_checkpoint:
                 cmd += ["--sr-model", "hqnet", "--hqnet-checkpoint", args.hqnet_checkpoint]
-            result = subprocess.run(cmd, capture_output=True, text=True, env={**os.environ, **env})
+            result = subprocess.run(cmd, capture_output=True, text=True, env={**os.environ, "PYTHONPATH": REPO, **env})
             if result.returncode != 0:
                 print(f"{name}: exit {result.returncode}\n{result.stderr[-2000:]}", file=sys.stderr)
                 return 1

@@ -4,20 +4,17 @@ resize, augmentation on the train split) with the normalisation undone, labelled
 (or the NONE pose) and distance. One row per gesture, or random samples with --mixed. Use it before
 a long run to check that the gesture is visible and the label right (docs/EXPERIMENTS.md section 1).
 
-  /usr/bin/python3 training/tools/dataset_sheet.py --data DATASET --split train --out sheet.png \
+  /usr/bin/python3 -m training.tools.dataset_sheet --data DATASET --split train --out sheet.png \
       [--distance 2 10] [--size 96] [--columns 8] [--mixed 36] [--epoch 0]
 """
 import argparse
-import os
-import sys
 
 import cv2
 import numpy as np
 
-sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
-from urgr_train import GESTURES  # noqa: E402
-from urgr_train.dataset import GestureDataset  # noqa: E402
-from urgr_train.preprocess import to_image  # noqa: E402
+from training.urgr_train import GESTURES
+from training.urgr_train.dataset import GestureDataset
+from training.urgr_train.preprocess import to_image
 
 TILE = 144
 

@@ -5,21 +5,18 @@ per distance. For thumbs-up against thumbs-down (the generator poses them alike 
 and a little of the forearm's tilt) this bounds what any classifier can read from a 640x480 frame
 at each distance; models/README.md quotes it.
 
-  /usr/bin/python3 training/tools/gesture_pair_difference.py --pairs 40 --distances 3,8,13,18,23,27
-  /usr/bin/python3 training/tools/gesture_pair_difference.py --gestures pointing,stop ...
+  /usr/bin/python3 -m training.tools.gesture_pair_difference --pairs 40 --distances 3,8,13,18,23,27
+  /usr/bin/python3 -m training.tools.gesture_pair_difference --gestures pointing,stop ...
 
 A pixel "differs" when any channel changes by more than --threshold grey levels (the sensor's noise
 and JPEG come after the figure from the same draws, so equal scenes give equal pixels)."""
 import argparse
 import json
-import os
-import sys
 
 import numpy as np
 
-sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
-from synth import scene  # noqa: E402
-from synth.body import GESTURES  # noqa: E402
+from training.synth import scene
+from training.synth.body import GESTURES
 
 
 def parse_args(argv=None):

@@ -4,21 +4,19 @@
   which C++ reproduces bit-exactly with the same OpenCV calls;
 - crop_cases.json: person boxes, frame sizes and `a` with the crop rectangle the rule gives.
 
-  /usr/bin/python3 training/tools/make_parity_fixtures.py [--out test/fixtures/nets]
+  /usr/bin/python3 -m training.tools.make_parity_fixtures [--out test/fixtures/nets]
 """
 import argparse
 import json
 import os
-import sys
 
 import cv2
 
 HERE = os.path.dirname(os.path.abspath(__file__))
 REPO = os.path.dirname(os.path.dirname(HERE))
-sys.path.insert(0, os.path.dirname(HERE))
-from urgr_train.crop import crop_rect  # noqa: E402
-from urgr_train.degradation import degrade, description  # noqa: E402
-from urgr_train.export import parity_crop  # noqa: E402
+from training.urgr_train.crop import crop_rect
+from training.urgr_train.degradation import degrade, description
+from training.urgr_train.export import parity_crop
 
 QUALITIES = (10, 40)
 CROP_CASES = [  # box [x, y, w, h], frame [w, h], a

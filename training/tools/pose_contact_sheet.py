@@ -10,14 +10,12 @@ tall (bicubic upscaling to the net, as at run time).
 import argparse
 import json
 import os
-import sys
 
 import cv2
 import numpy as np
 
 REPO = os.path.normpath(os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", ".."))
-sys.path.insert(0, os.path.join(REPO, "scripts"))
-import validate_tfjs as runtime  # noqa: E402  (the crop rule and the decode, as in the C++)
+from scripts import validate_tfjs as runtime  # (the crop rule and the decode, as in the C++)
 
 LIMBS = [("left_shoulder", "right_shoulder"), ("left_hip", "right_hip"), ("left_shoulder", "left_hip"),
          ("right_shoulder", "right_hip"), ("left_shoulder", "left_elbow"), ("left_elbow", "left_wrist"),

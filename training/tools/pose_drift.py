@@ -21,8 +21,7 @@ import cv2
 import numpy as np
 
 REPO = os.path.normpath(os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", ".."))
-sys.path.insert(0, os.path.join(REPO, "scripts"))
-import validate_tfjs as runtime  # noqa: E402  (the crop rule and the decode, as in the C++)
+from scripts import validate_tfjs as runtime  # (the crop rule and the decode, as in the C++)
 
 WRISTS = ("left_wrist", "right_wrist")
 

@@ -4,17 +4,15 @@ import io
 import json
 import math
 import os
-import sys
 import tempfile
 import unittest
 
 import cv2
 import numpy as np
 
-sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__)))))
 
-from synth import add_hand_boxes, backgrounds, generate, primitives, scene  # noqa: E402
-from synth.body import GESTURES  # noqa: E402
+from training.synth import add_hand_boxes, backgrounds, generate, primitives, scene
+from training.synth.body import GESTURES
 
 
 def _run_cli(args):
@@ -309,7 +307,7 @@ class MakeClipBystandersTest(unittest.TestCase):
     of poses and noise stays that of the clip without them."""
 
     def clip(self, out, *extra):
-        from synth import make_clip
+        from training.synth import make_clip
         with contextlib.redirect_stdout(io.StringIO()):
             make_clip.main(["--out", out, "--distances", "4", "--hold", "1", "--pause", "1", *extra])
         with open(os.path.join(out, "labels.jsonl")) as f:
@@ -335,7 +333,7 @@ class MakeClipBystandersTest(unittest.TestCase):
             self.assertTrue(np.array_equal(a, b), "one seed, one clip")
 
     def test_more_than_three_bystanders_are_refused(self):
-        from synth import make_clip
+        from training.synth import make_clip
         with tempfile.TemporaryDirectory() as tmp, contextlib.redirect_stderr(io.StringIO()), \
                 self.assertRaises(SystemExit):
             make_clip.main(["--out", tmp, "--bystanders", "4"])
@@ -350,9 +348,7 @@ class GesturePairDifferenceTest(unittest.TestCase):
     pixels it counts are the gesture's alone."""
 
     def run_tool(self, gestures):
-        sys.path.insert(0, os.path.join(os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__)))),
-                                        "tools"))
-        import gesture_pair_difference
+        from training.tools import gesture_pair_difference
         with tempfile.TemporaryDirectory() as tmp:
             out = os.path.join(tmp, "pairs.json")
             with contextlib.redirect_stdout(io.StringIO()):
