@@ -81,6 +81,9 @@ set(URGR_CORE_SOURCES
   src/core/behavior_config.cpp
   src/core/behavior.cpp
   src/core/behavior_input.cpp
+  src/core/robot_adapter.cpp
+  src/core/go1_adapter.cpp
+  src/core/cmd_vel_adapter.cpp
   src/core/go1_sim.cpp
   src/core/evaluation.cpp
   src/core/dataset.cpp
@@ -107,6 +110,7 @@ add_library(urgr_ros
   src/nodes/camera_ros.cpp
   src/nodes/recognizer_ros.cpp
   src/nodes/ros_params.cpp
+  src/nodes/param_tree.cpp
 )
 target_link_libraries(urgr_ros urgr_core ${catkin_LIBRARIES})
 add_dependencies(urgr_ros ${PROJECT_NAME}_generate_messages_cpp)
@@ -268,7 +272,8 @@ if(CATKIN_ENABLE_TESTING)
     test/test_behavior.cpp
     test/test_behavior_input.cpp
     test/test_behavior_config.cpp
-    test/test_behavior_go1_sim.cpp)
+    test/test_behavior_go1_sim.cpp
+    test/test_robot_adapters.cpp)
   target_link_libraries(test_behavior urgr_core)
   target_compile_definitions(test_behavior PRIVATE URGR_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
   foreach(scenario beckoning low_camera pointing thumbs_down tilt_and_stop flicker watchdog restart safety

@@ -35,4 +35,4 @@ crop_ratio: 0.0              # the crop rule's a (box + diag/a per side); 0 = th
 person_height_m: 1.7         # height prior for the range estimate
 image_transport: raw         # raw | compressed (over Wi-Fi) | theora
 user_frame: urgr_user        # tf frame published at the user's estimated position
-max_future_stamp: 0.1        # s: a frame stamped further ahead of ROS time is not processed
+max_future_stamp_s: 0.1      # s: a frame stamped further ahead of ROS time is not processed

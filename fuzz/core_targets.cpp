@@ -24,6 +24,7 @@
 #include "urgr/person_detector.hpp"
 #include "urgr/pose_estimator.hpp"
 #include "urgr/recognizer.hpp"
+#include "urgr/robot_adapter.hpp"
 #include "urgr/super_resolver.hpp"
 
 namespace urgr_fuzz {
@@ -33,6 +34,23 @@ namespace fs = std::filesystem;
 
 void require(bool condition, const std::string& what) {
   if (!condition) throw InvariantViolation(what);
+}
+
+urgr::BodyVelocity commandedVelocity(const urgr::RobotCommand& command) {
+  if (const auto* go1 = std::get_if<urgr::Go1Command>(&command)) return {go1->vx, go1->vy, go1->yaw_speed};
+  return std::get<urgr::BodyVelocity>(command);
+}
+
+// The state machine asks only for what a validated config allows, so the robot adapter (which clamps
+// to the robot's ranges) never has to change a velocity: a change means the behaviour exceeded a limit.
+void requireInsideTheRobotsRanges(const urgr::MotionIntent& intent, urgr::RobotAdapter& adapter) {
+  require(std::isfinite(intent.velocity.vx) && std::isfinite(intent.velocity.vy) &&
+              std::isfinite(intent.velocity.yaw_rate) && std::isfinite(intent.pitch_rad),
+          "a non-finite intent");
+  const urgr::BodyVelocity v = commandedVelocity(adapter.command(intent));
+  if (!intent.walk || intent.posture != urgr::PostureIntent::Stand) return;
+  require(v.vx == intent.velocity.vx && v.vy == intent.velocity.vy && v.yaw_rate == intent.velocity.yaw_rate,
+          "state machine output outside the ranges of the robot adapter '" + adapter.name() + "'");
 }
 
 std::string rectText(const cv::Rect2f& r) {
@@ -147,8 +165,9 @@ void fuzzBehaviorYaml(const std::uint8_t* data, std::size_t size) {
     return;
   }
   // What the parser accepts must pass validation on its own and drive the state machine safely:
-  // every gesture held stably, then silence, must give commands inside the Go1 ranges and a stop.
+  // every gesture held stably, then silence, must give commands inside the robot's ranges and a stop.
   urgr::validateBehaviorConfig(config, "fuzz.yaml (revalidated)");
+  const std::unique_ptr<urgr::RobotAdapter> adapter = urgr::makeRobotAdapter(config, "fuzz.yaml");
   double now = 100.0;
   urgr::BehaviorStateMachine machine(config, now);
   std::string message;
@@ -174,18 +193,15 @@ void fuzzBehaviorYaml(const std::uint8_t* data, std::size_t size) {
       seen.user_id = frame == 0 ? urgr::kNoUser : frame + 1 < frames ? 1 : 2;
       seen.distance_is_upper_bound = frame % 4 == 3;           // now and then the user's box is cut
       machine.observe(seen, now);
-      const urgr::Go1Command command = machine.update(now);
+      const urgr::MotionIntent intent = machine.update(now);
       // A range that is only an upper bound never walks the robot forward (it may be inside the standoff).
-      require(!(seen.distance_is_upper_bound && command.vx > 0), "walked forward on an upper-bound range");
-      const urgr::Go1Command clamped = urgr::clampToGo1Ranges(command);
-      require(command.vx == clamped.vx && command.vy == clamped.vy && command.yaw_speed == clamped.yaw_speed &&
-                  command.euler == clamped.euler && command.body_height == clamped.body_height,
-              "state machine output outside the Go1 ranges");
+      require(!(seen.distance_is_upper_bound && intent.velocity.vx > 0), "walked forward on an upper-bound range");
+      requireInsideTheRobotsRanges(intent, *adapter);
       now += period;
     }
   }
   now += config.gesture_timeout_s + period;
-  require(!machine.update(now).hasVelocity(), "velocity after the gesture timeout");
+  require(!machine.update(now).moves(), "velocity after the gesture timeout");
 }
 
 // ---------------------------------------------------------------- behaviour messages
@@ -197,6 +213,7 @@ void fuzzBehaviorMessages(const std::uint8_t* data, std::size_t size) {
   FuzzInput in(data, size);
   urgr::BehaviorConfig config = urgr::defaultBehaviorConfig();
   config.start_enabled = true;
+  const std::unique_ptr<urgr::RobotAdapter> adapter = urgr::makeRobotAdapter(config, "fuzz defaults");
   double now = 100.0;
   urgr::BehaviorStateMachine machine(config, now);
   const double frame = 1.0 / 30.0;
@@ -240,15 +257,13 @@ void fuzzBehaviorMessages(const std::uint8_t* data, std::size_t size) {
       } else {
         machine.setFault(checked.describe(), now);
       }
-      const urgr::Go1Command command = machine.update(now);
+      const urgr::MotionIntent intent = machine.update(now);
       const bool faulted = machine.stateName() == "fault";
-      require(!(faulted && command.hasVelocity()), "velocity while faulted: " + machine.lastCause());
-      const bool walks_or_turns = command.vx != 0.0 || command.yaw_speed != 0.0;
+      require(!(faulted && intent.moves()), "velocity while faulted: " + machine.lastCause());
+      const bool walks_or_turns = intent.velocity.vx != 0.0 || intent.velocity.yaw_rate != 0.0;
       require(!walks_or_turns || now - last_usable < config.gesture_timeout_s,
               "walked or turned without a finite, plausible range and bearing (state " + machine.stateName() + ")");
-      const urgr::Go1Command clamped = urgr::clampToGo1Ranges(command);
-      require(command.vx == clamped.vx && command.vy == clamped.vy && command.yaw_speed == clamped.yaw_speed,
-              "state machine output outside the Go1 ranges");
+      requireInsideTheRobotsRanges(intent, *adapter);
       now += frame;
     }
     if (in.takeInRange(0, 15) == 0) {  // now and then the operator enables motion again
@@ -257,7 +272,7 @@ void fuzzBehaviorMessages(const std::uint8_t* data, std::size_t size) {
     }
   }
   now += config.gesture_timeout_s + frame;
-  require(!machine.update(now).hasVelocity(), "velocity after the gesture timeout");
+  require(!machine.update(now).moves(), "velocity after the gesture timeout");
 }
 
 // ---------------------------------------------------------------- crop rule

@@ -33,7 +33,7 @@
   <group if="$(arg behavior)">
     <include file="$(find urgr)/launch/behavior.launch">
       <arg name="simulate" value="true"/>
-      <arg name="enable_on_start" value="true"/>
+      <arg name="start_enabled" value="true"/>
     </include>
   </group>
   <node pkg="urgr" type="demo_monitor.py" name="demo_monitor" output="screen">

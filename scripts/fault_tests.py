@@ -25,6 +25,8 @@ import tempfile
 import threading
 import time
 
+import yaml
+
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 PYTHON = "/usr/bin/python3"
 RED, BLACK = (0, 0, 255), (0, 0, 0)  # BGR: pointing, none for the colour classifier
@@ -121,7 +123,8 @@ class Graph:
 
     def start_robot(self):
         self.start("go1_sim", "go1_sim_node", {"command_timeout": 0.25})
-        self.start("behavior_node", "behavior_node", {"config_file": os.path.join(ROOT, "test", "fault_behavior.yaml")})
+        with open(os.path.join(ROOT, "test", "fault_behavior.yaml")) as f:
+            self.start("behavior_node", "behavior_node", yaml.safe_load(f))
 
     def start_recognizer(self, **overrides):
         params = {"detector_model": "", "hqnet_model": "", "classifier_model": self.classifier, "threads": 1}

@@ -46,7 +46,7 @@ for stage in detector_model:person_detector.onnx hqnet_model:hqnet.onnx classifi
 done
 nice -n 10 rosrun urgr camera_node __name:=camera >"$ROS_HOME/camera.out" 2>&1 & pids+=($!)
 nice -n 10 rosrun urgr urgr_node __name:=urgr >"$ROS_HOME/urgr.out" 2>&1 & pids+=($!)
-nice -n 10 roslaunch urgr behavior.launch simulate:=true enable_on_start:=true >"$ROS_HOME/behavior.out" 2>&1 & pids+=($!)
+nice -n 10 roslaunch urgr behavior.launch simulate:=true start_enabled:=true >"$ROS_HOME/behavior.out" 2>&1 & pids+=($!)
 status=0
 nice -n 10 /usr/bin/python3 "$root/scripts/soak.py" --minutes "$minutes" --sample-seconds "$sample" \
   --out "$build/soak_report" || status=$?

@@ -1,7 +1,8 @@
 # Behaviour config of scripts/fault_tests.py: the shipped config/behavior.yaml with motion enabled at
 # start and a 60 s side step, so that the robot is still walking when a fault is injected.
 # urgr behaviour layer: what each recognized gesture makes the Go1 do, and the safety timings.
-# Read by behavior_node (param ~config_file); every key is documented in docs/PARAMETERS.md.
+# Loaded onto behavior_node's private namespace by scripts/fault_tests.py; every key is documented in
+# docs/PARAMETERS.md.
 # Omitted keys keep these defaults; an unknown key or an out-of-range value stops the node at start
 # with a message naming it.
 
@@ -20,9 +21,11 @@ posture:
   stand_up_time_s: 2.0      # mode 6 (stand up) streamed this long before any motion starts
 
 robot:
-  gait_type: 1              # 1 trot, 2 trot running, 3 climb stair, 4 trot obstacle
-  body_height: 0.0          # m, delta to the Go1 default (-0.13..0.03)
-  foot_raise_height: 0.0    # m, delta to the Go1 default
+  adapter: go1
+  go1:
+    gait_type: 1            # 1 trot, 2 trot running, 3 climb stair, 4 trot obstacle
+    body_height: 0.0        # m, delta to the Go1 default (-0.13..0.03)
+    foot_raise_height: 0.0  # m, delta to the Go1 default
 
 # The paper's responses (section 4.8). behavior: keep | halt | side_step | tilt | lie_down | approach
 gestures:

@@ -1,4 +1,5 @@
-// The behaviour state machine and its gesture filter, driven with a synthetic clock.
+// The behaviour state machine and its gesture filter, driven with a synthetic clock. The machine's
+// intents go through the Go1 adapter, as on the robot, so that the Go1 commands are checked as before.
 #include <gtest/gtest.h>
 
 #include <algorithm>
@@ -7,6 +8,7 @@
 
 #include "urgr/behavior.hpp"
 #include "urgr/error.hpp"
+#include "urgr/go1_adapter.hpp"
 
 namespace urgr {
 namespace {
@@ -41,8 +43,12 @@ class Driver {
   // Lets time pass without observations.
   Go1Command silence(double seconds) { return run(seconds, nullptr); }
 
+  /// update() at `t` as the Go1 command the node would stream.
+  Go1Command command(double t) { return go1.go1Command(machine.update(t)); }
+
   double now = 0.0;
   BehaviorStateMachine machine;
+  Go1Adapter go1;
   double max_abs_velocity = 0.0;  // over everything run so far
   double last_observation_time = -1.0;
   Go1Command last;
@@ -57,7 +63,7 @@ class Driver {
         last_observation_time = now;
       }
       if (std::fmod(now + 1e-9, kTick) < 0.002) {
-        last = machine.update(now);
+        last = command(now);
         max_abs_velocity = std::max({max_abs_velocity, std::fabs(last.vx), std::fabs(last.vy),
                                      std::fabs(last.yaw_speed)});
       }
@@ -470,8 +476,8 @@ TEST(Behavior, WatchdogStopsWithinTheTimeout) {
   ASSERT_GT(d.last.vx, 0.0);
   const double last_observation = d.last_observation_time;
   // Just before the timeout the approach goes on; at the timeout the velocity is zero.
-  EXPECT_GT(d.machine.update(last_observation + timeout - 0.005).vx, 0.0);
-  const Go1Command c = d.machine.update(last_observation + timeout);
+  EXPECT_GT(d.command(last_observation + timeout - 0.005).vx, 0.0);
+  const Go1Command c = d.command(last_observation + timeout);
   EXPECT_FALSE(c.hasVelocity());
   EXPECT_EQ(c.mode, Go1Mode::Idle);
   EXPECT_NE(d.machine.lastCause().find("gesture timeout"), std::string::npos);
@@ -487,18 +493,18 @@ TEST(Behavior, AfterASilenceNothingMovesUntilANewStableGesture) {
   for (int i = 0; i < k - 1; ++i) {
     d.now += kFrame;
     d.machine.observe(obs(Gesture::Beckoning, 0.95, "", 20.0, 0.0), d.now);
-    EXPECT_FALSE(d.machine.update(d.now).hasVelocity());
+    EXPECT_FALSE(d.command(d.now).hasVelocity());
   }
   d.now += kFrame;
   d.machine.observe(obs(Gesture::Beckoning, 0.95, "", 20.0, 0.0), d.now);
-  EXPECT_GT(d.machine.update(d.now).vx, 0.0) << "a new stable gesture moves it again";
+  EXPECT_GT(d.command(d.now).vx, 0.0) << "a new stable gesture moves it again";
 }
 
 TEST(Behavior, EstopStopsAndNeedsAnExplicitEnable) {
   Driver d;
   d.hold(obs(Gesture::Beckoning, 0.95, "", 20.0, 0.0), 0.5);
   d.machine.setEstop(true, d.now);
-  EXPECT_FALSE(d.machine.update(d.now).hasVelocity());
+  EXPECT_FALSE(d.command(d.now).hasVelocity());
   EXPECT_EQ(d.machine.stateName(), "estop");
   std::string message;
   EXPECT_FALSE(d.machine.setEnabled(true, d.now, message));
@@ -518,7 +524,7 @@ TEST(Behavior, FaultStopsAndIsClearedByEnable) {
   d.hold(obs(Gesture::Pointing, 0.95, "left"), 0.5);
   d.machine.setFault("bad GestureStamped: gesture id 9", d.now);
   EXPECT_EQ(d.machine.stateName(), "fault");
-  EXPECT_FALSE(d.machine.update(d.now).hasVelocity());
+  EXPECT_FALSE(d.command(d.now).hasVelocity());
   EXPECT_NE(d.machine.lastCause().find("gesture id 9"), std::string::npos);
   std::string message;
   EXPECT_TRUE(d.machine.setEnabled(true, d.now, message));
@@ -533,7 +539,7 @@ TEST(Behavior, DisablingDuringAStandUpLiesBackDown) {
   ASSERT_EQ(d.machine.stateName(), "standing_up");
   std::string message;
   d.machine.setEnabled(false, d.now, message);
-  EXPECT_EQ(d.machine.update(d.now).mode, Go1Mode::StandDown);
+  EXPECT_EQ(d.command(d.now).mode, Go1Mode::StandDown);
 }
 
 TEST(Behavior, EveryTransitionHasACause) {
@@ -563,9 +569,13 @@ class StampedDriver {
   }
   void silence(double seconds) { run(seconds, nullptr, 0.0); }
 
+  /// update() at `t` as the Go1 command the node would stream.
+  Go1Command command(double t) { return go1.go1Command(machine.update(t)); }
+
   double now = 1000.0;
   double ros_offset = 5000.0;
   BehaviorStateMachine machine;
+  Go1Adapter go1;
   double first_motion = -1.0;  // steady time of the first tick with a velocity
   double last_fresh = -1.0;    // steady time of the last gesture judged fresh
   Go1Command last;
@@ -581,7 +591,7 @@ class StampedDriver {
       }
       if (std::fmod(now + 1e-9, kTick) < 0.002) {
         machine.observeRosTime(rosNow(), now);
-        last = machine.update(now);
+        last = command(now);
         if (last.hasVelocity() && first_motion < 0) first_motion = now;
       }
     }
@@ -645,18 +655,18 @@ TEST(GestureStamps, RosTimeJumpingBackStopsAndNeedsANewStableGesture) {
   ASSERT_TRUE(d.last.hasVelocity());
   d.ros_offset -= 3.0;  // rosbag play --clock --loop: back to the bag's start
   d.machine.observeRosTime(d.rosNow(), d.now);
-  EXPECT_FALSE(d.machine.update(d.now).hasVelocity()) << "the jump itself stops the robot";
+  EXPECT_FALSE(d.command(d.now).hasVelocity()) << "the jump itself stops the robot";
   EXPECT_NE(d.machine.lastCause().find("ROS time jumped back by 3.000 s"), std::string::npos) << d.machine.lastCause();
   // The new pass: the same gesture, stamped on the new timeline, must become stable again.
   const int k = d.machine.config().recognition.agreement_k;
   for (int i = 0; i < k - 1; ++i) {
     d.now += kFrame;
     d.machine.observeStamped(obs(Gesture::Pointing), d.rosNow(), d.rosNow(), d.now);
-    EXPECT_FALSE(d.machine.update(d.now).hasVelocity()) << "frame " << i + 1 << " of the new pass";
+    EXPECT_FALSE(d.command(d.now).hasVelocity()) << "frame " << i + 1 << " of the new pass";
   }
   d.now += kFrame;
   d.machine.observeStamped(obs(Gesture::Pointing), d.rosNow(), d.rosNow(), d.now);
-  EXPECT_TRUE(d.machine.update(d.now).hasVelocity());
+  EXPECT_TRUE(d.command(d.now).hasVelocity());
 }
 
 TEST(GestureStamps, RosTimeGoingForwardOrStandingStillChangesNothing) {

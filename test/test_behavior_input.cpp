@@ -8,6 +8,7 @@
 #include "urgr/behavior.hpp"
 #include "urgr/behavior_input.hpp"
 #include "urgr/error.hpp"
+#include "urgr/go1_adapter.hpp"
 
 namespace urgr {
 namespace {
@@ -155,12 +156,13 @@ struct Session {
   void hold(const GestureObservation& o, double seconds) {
     for (double end = now + seconds; now < end; now += kFrame) {
       machine.observe(o, now);
-      const Go1Command c = machine.update(now);
+      const Go1Command c = go1.go1Command(machine.update(now));
       max_speed = std::max({max_speed, std::abs(c.vx), std::abs(c.vy), std::abs(c.yaw_speed)});
       last = c;
     }
   }
   BehaviorStateMachine machine;
+  Go1Adapter go1;  // the intents as the Go1 commands the node would stream
   double now = 0.0;
   double max_speed = 0.0;
   Go1Command last;
@@ -209,7 +211,7 @@ TEST(BehaviorInput, ARunningApproachStopsWhenTheUsersPositionBecomesUnknown) {
     run.max_speed = 0.0;
     run.now += kFrame;
     run.machine.observe(seen(Gesture::None, distance, bearing), run.now);
-    const Go1Command c = run.machine.update(run.now);
+    const Go1Command c = run.go1.go1Command(run.machine.update(run.now));
     EXPECT_EQ(run.machine.stateName(), "standing") << distance << " " << bearing;
     EXPECT_EQ(c.vx, 0.0);
     EXPECT_EQ(c.yaw_speed, 0.0);

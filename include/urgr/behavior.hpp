@@ -1,5 +1,6 @@
-// The behaviour layer: recognized gestures in, a Go1 high-level command out, at every tick.
-// ROS-free: the node feeds it observations and the clock, and streams what update() returns.
+// The behaviour layer: recognized gestures in, a robot-neutral MotionIntent out, at every tick.
+// ROS-free: the node feeds it observations and the clock, and streams what update() returns through the
+// robot adapter (robot_adapter.hpp), which makes the robot's command inside the robot's own ranges.
 //
 // Safety rules it enforces:
 // - only confident, stable gestures act: confidence >= threshold, k of the last n frames agree, and a
@@ -22,8 +23,8 @@
 //   implausible field is a fault (behavior_input.hpp checks every field before it gets here);
 // - an approach walks to the user who beckoned: when the recognizer's user becomes someone else (by
 //   GestureStamped.user_id), the approach stops instead of turning toward them;
-// - after lying down (mode 5) a motion first streams stand up (mode 6) for stand_up_time_s;
-// - every output goes through clampToGo1Ranges.
+// - after lying down a motion first streams stand up for stand_up_time_s;
+// - the robot adapter clamps every command to the robot's ranges (a non-finite value becomes zero).
 //
 // Pointing side. GestureStamped.arm is the gesturing arm in the user's own terms. The user faces the
 // robot's camera, so the user's left hand is on the robot's right (and on the right of the unmirrored
@@ -32,7 +33,7 @@
 // along the robot's +x axis.
 //
 // Bearing. GestureStamped.bearing follows REP-103 (positive = user to the camera's left); a positive
-// Go1 yawSpeed turns the robot counter-clockwise (to its left), so yawSpeed = yaw_gain * bearing turns
+// yaw rate turns the robot counter-clockwise (to its left), so yaw_rate = yaw_gain * bearing turns
 // toward the user.
 #pragma once
 
@@ -42,9 +43,9 @@
 #include <string>
 #include <vector>
 
-#include "urgr/behavior_command.hpp"
 #include "urgr/behavior_config.hpp"
 #include "urgr/gesture.hpp"
+#include "urgr/motion_intent.hpp"
 
 namespace urgr {
 
@@ -150,8 +151,8 @@ class BehaviorStateMachine {
   /// A fault in the node (exception, bad message): stop, disable, and say why.
   void setFault(const std::string& cause, double now);
 
-  /// Advances timers and the watchdog to `now` and returns the command to stream.
-  Go1Command update(double now);
+  /// Advances timers and the watchdog to `now` and returns what the robot should do now.
+  MotionIntent update(double now);
 
   /// "fault", "estop", "lying_down", "lying", "standing_up", "disabled", "standing", "side_step",
   /// "tilt" or "approach".
@@ -194,7 +195,7 @@ class BehaviorStateMachine {
   /// The last user position is within standoff_m, or nearer than its range says (an upper bound).
   bool userWithinStandoff(double standoff_m) const;
   std::optional<Motion> motionFor(Gesture gesture, const GestureObservation& observation, std::string& why) const;
-  Go1Command motionCommand(double now) const;
+  MotionIntent motionIntent(double now) const;
 
   BehaviorConfig config_;
   GestureFilter filter_;

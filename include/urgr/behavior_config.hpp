@@ -1,14 +1,16 @@
 // Configuration of the behaviour layer: which gesture triggers which behaviour with which parameters,
 // how stable a gesture must be, and the safety timings. It is read from YAML text (config/behavior.yaml
-// is the default; docs/PARAMETERS.md documents every key) and validated against the Go1 ranges, so
-// that a bad value is an error at start that names the key and the value, never a surprise at run time.
+// is the default; docs/PARAMETERS.md documents every key) and validated, with the robot's own limits
+// checked by the robot adapter it names (robot_adapter.hpp), so that a bad value is an error at start
+// that names the key and the value, never a surprise at run time.
 #pragma once
 
 #include <array>
+#include <map>
 #include <string>
 #include <string_view>
+#include <vector>
 
-#include "urgr/behavior_command.hpp"
 #include "urgr/gesture.hpp"
 
 namespace urgr {
@@ -35,14 +37,14 @@ struct SideStepParams {
 };
 
 struct TiltParams {
-  double pitch_rad = 0.3;  // Go1 euler[1]; positive pitches the nose down (REP-103, y axis left)
+  double pitch_rad = 0.3;  // positive pitches the nose down (REP-103, y axis left)
   double hold_s = 2.0;
 };
 
 struct ApproachParams {
   double speed_mps = 0.5;
   double standoff_m = 2.0;
-  double yaw_gain = 1.0;        // yawSpeed = yaw_gain * bearing, rad/s per rad
+  double yaw_gain = 1.0;        // yaw rate = yaw_gain * bearing, rad/s per rad
   double max_yaw_speed = 1.0;   // rad/s
   double max_duration_s = 30.0;
 };
@@ -79,10 +81,12 @@ struct UserLimits {
   double max_bearing_rad = 1.5707963267948966;
 };
 
+/// One robot adapter's parameters (robot.<adapter>.<key>: number); the adapter reads and checks them.
+using AdapterParams = std::map<std::string, double>;
+
 struct RobotParams {
-  Go1Gait gait = Go1Gait::Trot;
-  double body_height = 0.0;        // m, delta to the Go1 default
-  double foot_raise_height = 0.0;  // m, delta to the Go1 default
+  std::string adapter = "go1";  // the registry name of the robot adapter (robot_adapter.hpp)
+  std::map<std::string, AdapterParams> params;  // by adapter name; absent keys keep the adapter's defaults
 };
 
 struct BehaviorConfig {
@@ -113,15 +117,29 @@ struct BehaviorConfig {
 /// down, beckoning -> approach, stop -> halt, none -> keep.
 BehaviorConfig defaultBehaviorConfig();
 
+/// A key that was renamed: the old name is still read, for one release, with a deprecation note.
+struct RenamedKey {
+  std::string_view old_key;  // dotted path, as in the YAML ("robot.gait_type")
+  std::string_view new_key;
+};
+
+/// Every renamed key (docs/PARAMETERS.md lists them). An old name set beside its new one wins: old
+/// names come from overrides written for the old release (a launch argument, a node parameter, an
+/// override file), which were meant to replace the new key's value.
+const std::vector<RenamedKey>& renamedBehaviorKeys();
+
 /// Parses YAML text (keys as in config/behavior.yaml; omitted keys keep their defaults) and validates
 /// the result. Throws urgr::Error naming `source`, the key and the value for any malformed YAML,
-/// unknown key, wrong type or out-of-range value.
-BehaviorConfig parseBehaviorConfig(std::string_view yaml_text, const std::string& source);
+/// unknown key, wrong type or out-of-range value. A renamed key is read under its new name, with one
+/// line in `deprecations` (when given) saying so.
+BehaviorConfig parseBehaviorConfig(std::string_view yaml_text, const std::string& source,
+                                   std::vector<std::string>* deprecations = nullptr);
 
 /// Reads and parses a YAML file; an unreadable file is an urgr::Error naming it.
-BehaviorConfig loadBehaviorConfig(const std::string& path);
+BehaviorConfig loadBehaviorConfig(const std::string& path, std::vector<std::string>* deprecations = nullptr);
 
-/// Throws urgr::Error (prefixed with `source`) for the first value outside its allowed range.
+/// Throws urgr::Error (prefixed with `source`) for the first value outside its allowed range, the
+/// robot's limits included (the adapter config.robot names checks them: makeRobotAdapter).
 void validateBehaviorConfig(const BehaviorConfig& config, const std::string& source);
 
 }  // namespace urgr

@@ -353,7 +353,7 @@ void BehaviorStateMachine::trigger(Gesture gesture, const GestureObservation& ob
       pending_.reset();
       motion_ = Motion{};
       setPosture(Posture::LyingDown, now);
-      note(now, what + ": lying down (mode 5)");
+      note(now, what + ": lying down");
       return;
     case BehaviorKind::SideStep:
     case BehaviorKind::Tilt:
@@ -376,7 +376,7 @@ void BehaviorStateMachine::trigger(Gesture gesture, const GestureObservation& ob
         case Posture::LyingDown:
           pending_ = motion;
           setPosture(Posture::StandingUp, now);
-          note(now, what + ": standing up first (mode 6)");
+          note(now, what + ": standing up first");
           return;
       }
       return;
@@ -481,7 +481,7 @@ void BehaviorStateMachine::setFault(const std::string& cause, double now) {
   disableMotion(now, full);
 }
 
-Go1Command BehaviorStateMachine::update(double now) {
+MotionIntent BehaviorStateMachine::update(double now) {
   if (last_observation_time_ && !silent_ && now - *last_observation_time_ >= config_.gesture_timeout_s) {
     silent_ = true;
     forgetGestures();
@@ -556,55 +556,50 @@ Go1Command BehaviorStateMachine::update(double now) {
     case Activity::Idle:
       break;
   }
-  return clampToGo1Ranges(motionCommand(now));
+  return motionIntent(now);
 }
 
-Go1Command BehaviorStateMachine::motionCommand(double now) const {
-  Go1Command command;
-  command.body_height = config_.robot.body_height;
-  command.foot_raise_height = config_.robot.foot_raise_height;
+MotionIntent BehaviorStateMachine::motionIntent(double now) const {
+  MotionIntent intent;
   switch (posture_) {
     case Posture::LyingDown:
     case Posture::Lying:
-      command.mode = Go1Mode::StandDown;
-      return command;
+      intent.posture = PostureIntent::LieDown;
+      return intent;
     case Posture::StandingUp:
-      command.mode = Go1Mode::StandUp;
-      return command;
+      intent.posture = PostureIntent::StandUp;
+      return intent;
     case Posture::Standing:
       break;
   }
   const GestureResponse& r = config_.response(motion_.gesture);
   switch (motion_.activity) {
     case Activity::Idle:
-      command.mode = Go1Mode::Idle;
-      return command;
+      return intent;
     case Activity::SideStep:
-      command.mode = Go1Mode::Walk;
-      command.gait = config_.robot.gait;
-      command.vy = motion_.side * r.side_step.speed_mps;
-      return command;
+      intent.walk = true;
+      intent.velocity.vy = motion_.side * r.side_step.speed_mps;
+      return intent;
     case Activity::Tilt:
-      command.mode = Go1Mode::ForceStand;
-      command.euler[1] = r.tilt.pitch_rad;
-      return command;
+      intent.posture = PostureIntent::Tilt;
+      intent.pitch_rad = r.tilt.pitch_rad;
+      return intent;
     case Activity::Approach: {
-      command.mode = Go1Mode::Walk;
-      command.gait = config_.robot.gait;
+      intent.walk = true;
       // The user is lost, or where they are is not known: walk in place, never blindly. (observe()
       // only keeps a usable position; checked again here so that no path walks on a NaN.)
-      if (!userInfoFresh(now) || !userPositionUsable(user_distance_, user_bearing_, config_.user)) return command;
+      if (!userInfoFresh(now) || !userPositionUsable(user_distance_, user_bearing_, config_.user)) return intent;
       const double bearing = user_bearing_;
-      command.yaw_speed = std::clamp(r.approach.yaw_gain * bearing, -r.approach.max_yaw_speed,
-                                     r.approach.max_yaw_speed);
+      intent.velocity.yaw_rate = std::clamp(r.approach.yaw_gain * bearing, -r.approach.max_yaw_speed,
+                                            r.approach.max_yaw_speed);
       if (!userWithinStandoff(r.approach.standoff_m)) {
         // Walk less the more the user is off to the side, none beyond 90 degrees: turn first.
-        command.vx = r.approach.speed_mps * std::max(0.0, std::cos(bearing));
+        intent.velocity.vx = r.approach.speed_mps * std::max(0.0, std::cos(bearing));
       }
-      return command;
+      return intent;
     }
   }
-  return command;
+  return intent;
 }
 
 }  // namespace urgr

@@ -8,6 +8,7 @@
 #include <sstream>
 
 #include "urgr/error.hpp"
+#include "urgr/robot_adapter.hpp"
 
 namespace urgr {
 namespace {
@@ -200,7 +201,7 @@ BehaviorConfig defaultBehaviorConfig() {
 
 void validateBehaviorConfig(const BehaviorConfig& config, const std::string& source) {
   const Validator v(source);
-  v.range("rate_hz", config.rate_hz, 1.0, 500.0, "the Go1 bridge runs at 500 Hz");
+  v.range("rate_hz", config.rate_hz, 1.0, 500.0, "Hz of the command stream");
   v.positive("gesture_timeout_s", config.gesture_timeout_s, 10.0, "");
   if (config.gesture_timeout_s < 2.0 / config.rate_hz) {
     v.fail("gesture_timeout_s", "= " + formatNumber(config.gesture_timeout_s) +
@@ -227,35 +228,22 @@ void validateBehaviorConfig(const BehaviorConfig& config, const std::string& sou
   v.range("user.max_range_m", config.user.max_range_m, 1.0, 200.0, "m; the recognizer finds people to ~28 m");
   v.range("user.max_bearing_rad", config.user.max_bearing_rad, 0.05, 3.14159266, "rad from the optical axis");
 
-  const int gait = static_cast<int>(config.robot.gait);
-  if (gait < 1 || gait > 4) {
-    v.fail("robot.gait_type", "= " + std::to_string(gait) +
-                                  " must be 1 (trot), 2 (trot running), 3 (climb stair) or 4 (trot obstacle)");
-  }
-  v.range("robot.body_height", config.robot.body_height, Go1Ranges::kBodyHeightMin,
-          Go1Ranges::kBodyHeightMax, "Go1 bodyHeight delta");
-  v.range("robot.foot_raise_height", config.robot.foot_raise_height, -Go1Ranges::kFootRaiseMax,
-          Go1Ranges::kFootRaiseMax, "Go1 footRaiseHeight delta");
-  const double yaw_limit = maxYawSpeed(config.robot.gait);
-
+  // The behaviour's own bounds; what the robot can do is its adapter's check (makeRobotAdapter below).
   for (Gesture gesture : kAllGestures) {
     const GestureResponse& g = config.response(gesture);
     const std::string prefix = "gestures." + std::string(gestureName(gesture)) + ".";
     switch (g.kind) {
       case BehaviorKind::SideStep:
-        v.range(prefix + "speed_mps", g.side_step.speed_mps, Go1Ranges::kMinEffectiveSpeed,
-                Go1Ranges::kVyMax, "m/s; the Go1 does not move below 0.2 and walks sideways at most 1.0");
+        v.positive(prefix + "speed_mps", g.side_step.speed_mps, 10.0, "m/s");
         v.positive(prefix + "duration_s", g.side_step.duration_s, 60.0, "s");
         break;
       case BehaviorKind::Tilt:
-        v.range(prefix + "pitch_rad", g.tilt.pitch_rad, -Go1Ranges::kPitchMax, Go1Ranges::kPitchMax,
-                "Go1 euler pitch");
+        v.range(prefix + "pitch_rad", g.tilt.pitch_rad, -1.5, 1.5, "rad of body pitch");
         if (g.tilt.pitch_rad == 0.0) v.fail(prefix + "pitch_rad", "= 0 would not tilt at all");
         v.positive(prefix + "hold_s", g.tilt.hold_s, 60.0, "s");
         break;
       case BehaviorKind::Approach:
-        v.range(prefix + "speed_mps", g.approach.speed_mps, Go1Ranges::kMinEffectiveSpeed,
-                Go1Ranges::kVxMax, "m/s; the Go1 does not move below 0.2 and trots forward at most 1.5");
+        v.positive(prefix + "speed_mps", g.approach.speed_mps, 10.0, "m/s");
         v.range(prefix + "standoff_m", g.approach.standoff_m, 0.5, 25.0,
                 "m; closer than 0.5 m the robot would bump into the user");
         if (g.approach.standoff_m >= config.user.max_range_m) {
@@ -263,8 +251,7 @@ void validateBehaviorConfig(const BehaviorConfig& config, const std::string& sou
                                             " must be below user.max_range_m = " + formatNumber(config.user.max_range_m));
         }
         v.positive(prefix + "yaw_gain", g.approach.yaw_gain, 20.0, "rad/s per rad of bearing");
-        v.positive(prefix + "max_yaw_speed", g.approach.max_yaw_speed, yaw_limit,
-                   "rad/s, the Go1 limit of this gait");
+        v.positive(prefix + "max_yaw_speed", g.approach.max_yaw_speed, 20.0, "rad/s");
         v.positive(prefix + "max_duration_s", g.approach.max_duration_s, 600.0, "s");
         break;
       case BehaviorKind::Keep:
@@ -279,9 +266,95 @@ void validateBehaviorConfig(const BehaviorConfig& config, const std::string& sou
     v.fail("gestures.stop.behavior", "= '" + std::string(behaviorKindName(config.response(Gesture::Stop).kind)) +
                                          "' must be halt: the stop gesture always stops the robot");
   }
+  makeRobotAdapter(config, source);
 }
 
-BehaviorConfig parseBehaviorConfig(std::string_view yaml_text, const std::string& source) {
+namespace {
+
+std::vector<std::string> splitKey(std::string_view key) {
+  std::vector<std::string> parts;
+  std::size_t start = 0;
+  while (true) {
+    const std::size_t dot = key.find('.', start);
+    parts.emplace_back(key.substr(start, dot == std::string_view::npos ? std::string_view::npos : dot - start));
+    if (dot == std::string_view::npos) return parts;
+    start = dot + 1;
+  }
+}
+
+// The map that holds the last part of `parts`, or an invalid node when a map on the way is missing.
+YAML::Node parentOf(const YAML::Node& root, const std::vector<std::string>& parts, bool create) {
+  YAML::Node node = root;
+  for (std::size_t i = 0; i + 1 < parts.size(); ++i) {
+    if (!node.IsMap()) return YAML::Node(YAML::NodeType::Undefined);
+    YAML::Node child = node[parts[i]];
+    if (!child) {
+      if (!create) return YAML::Node(YAML::NodeType::Undefined);
+      node[parts[i]] = YAML::Node(YAML::NodeType::Map);
+      child.reset(node[parts[i]]);
+    }
+    node.reset(child);
+  }
+  return node.IsMap() ? node : YAML::Node(YAML::NodeType::Undefined);
+}
+
+struct AppliedRename {
+  std::string old_key;
+  std::string new_key;
+};
+
+// Moves each old key to its new name (the old value wins over a new one beside it).
+std::vector<AppliedRename> applyRenames(YAML::Node& root, std::vector<std::string>* deprecations) {
+  std::vector<AppliedRename> applied;
+  for (const RenamedKey& rename : renamedBehaviorKeys()) {
+    const auto old_parts = splitKey(rename.old_key);
+    YAML::Node old_parent = parentOf(root, old_parts, false);
+    if (!old_parent || !old_parent[old_parts.back()]) continue;
+    const YAML::Node value = YAML::Clone(old_parent[old_parts.back()]);
+    const auto new_parts = splitKey(rename.new_key);
+    YAML::Node new_parent = parentOf(root, new_parts, true);
+    if (!new_parent) continue;  // a scalar where a map belongs: the parser names it
+    std::string note = "'" + std::string(rename.old_key) + "' is deprecated: use '" + std::string(rename.new_key) + "'";
+    if (const YAML::Node existing = new_parent[new_parts.back()]) {
+      note += " (its value " + (value.IsScalar() ? value.Scalar() : std::string("<non-scalar>")) + " replaces '" +
+              std::string(rename.new_key) + "' = " +
+              (existing.IsScalar() ? existing.Scalar() : std::string("<non-scalar>")) + ")";
+    }
+    new_parent[new_parts.back()] = value;
+    old_parent.remove(old_parts.back());
+    if (deprecations) deprecations->push_back(note);
+    applied.push_back({std::string(rename.old_key), std::string(rename.new_key)});
+  }
+  return applied;
+}
+
+// An error about a renamed key names it as the user wrote it, too.
+Error withOldNames(const Error& error, const std::vector<AppliedRename>& applied) {
+  std::string message = error.what();
+  for (const AppliedRename& rename : applied) {
+    if (message.find("'" + rename.new_key + "'") != std::string::npos) {
+      message += " (set as '" + rename.old_key + "', its deprecated name)";
+    }
+  }
+  return Error(message);
+}
+
+}  // namespace
+
+const std::vector<RenamedKey>& renamedBehaviorKeys() {
+  static const std::vector<RenamedKey> renamed = {
+      {"rate", "rate_hz"},                    // behavior_node ~rate
+      {"behavior_rate", "rate_hz"},           // behavior.launch arg
+      {"enable_on_start", "start_enabled"},   // behavior.launch arg
+      {"robot.gait_type", "robot.go1.gait_type"},
+      {"robot.body_height", "robot.go1.body_height"},
+      {"robot.foot_raise_height", "robot.go1.foot_raise_height"},
+  };
+  return renamed;
+}
+
+BehaviorConfig parseBehaviorConfig(std::string_view yaml_text, const std::string& source,
+                                   std::vector<std::string>* deprecations) {
   BehaviorConfig config = defaultBehaviorConfig();
   const YamlReader reader(source);
   YAML::Node root;
@@ -294,8 +367,10 @@ BehaviorConfig parseBehaviorConfig(std::string_view yaml_text, const std::string
     validateBehaviorConfig(config, source);
     return config;
   }
+  std::vector<AppliedRename> renamed;
   try {
     reader.requireMap(root, "");
+    renamed = applyRenames(root, deprecations);
     reader.rejectUnknownKeys(root, "",
                              {"rate_hz", "start_enabled", "gesture_timeout_s", "max_gesture_age_s",
                               "max_future_stamp_s", "recognition", "user", "posture", "robot", "gestures"});
@@ -329,14 +404,26 @@ BehaviorConfig parseBehaviorConfig(std::string_view yaml_text, const std::string
       reader.readDouble(node, "posture", "stand_up_time_s", config.stand_up_time_s);
     }
     if (const YAML::Node node = root["robot"]) {
+      // robot.adapter names the adapter; robot.<adapter> holds its numbers, read by the adapter itself.
       reader.requireMap(node, "robot");
-      reader.rejectUnknownKeys(node, "robot", {"gait_type", "body_height", "foot_raise_height"});
-      int gait = static_cast<int>(config.robot.gait);
-      reader.readInt(node, "robot", "gait_type", gait);
-      if (gait < 0 || gait > 255) reader.fail("robot.gait_type", "= " + std::to_string(gait) + " is not a gait");
-      config.robot.gait = static_cast<Go1Gait>(gait);
-      reader.readDouble(node, "robot", "body_height", config.robot.body_height);
-      reader.readDouble(node, "robot", "foot_raise_height", config.robot.foot_raise_height);
+      std::set<std::string> allowed = {"adapter"};
+      for (const std::string& name : robotAdapters().names()) allowed.insert(name);
+      reader.rejectUnknownKeys(node, "robot", allowed);
+      if (node["adapter"]) config.robot.adapter = reader.readString(node["adapter"], "robot.adapter");
+      for (const auto& item : node) {
+        const std::string name = item.first.Scalar();
+        if (name == "adapter") continue;
+        const std::string prefix = "robot." + name;
+        reader.requireMap(item.second, prefix);
+        AdapterParams& params = config.robot.params[name];
+        for (const auto& param : item.second) {
+          if (!param.first.IsScalar()) reader.fail(prefix + ".<key>", "keys must be plain names");
+          const std::string key = param.first.Scalar();
+          double value = 0.0;
+          reader.readDouble(item.second, prefix, key.c_str(), value);
+          params[key] = value;
+        }
+      }
     }
     if (const YAML::Node node = root["gestures"]) {
       reader.requireMap(node, "gestures");
@@ -353,18 +440,24 @@ BehaviorConfig parseBehaviorConfig(std::string_view yaml_text, const std::string
   } catch (const YAML::Exception& e) {
     // Any structural oddity yaml-cpp itself rejects while we walk the tree (e.g. an aliased key).
     throw Error(source + ": unexpected YAML structure: " + e.what());
+  } catch (const Error& e) {
+    throw withOldNames(e, renamed);
   }
-  validateBehaviorConfig(config, source);
+  try {
+    validateBehaviorConfig(config, source);
+  } catch (const Error& e) {
+    throw withOldNames(e, renamed);
+  }
   return config;
 }
 
-BehaviorConfig loadBehaviorConfig(const std::string& path) {
+BehaviorConfig loadBehaviorConfig(const std::string& path, std::vector<std::string>* deprecations) {
   std::ifstream in(path, std::ios::binary);
   if (!in) throw Error("behaviour config '" + path + "' cannot be opened");
   std::ostringstream text;
   text << in.rdbuf();
   if (in.bad()) throw Error("behaviour config '" + path + "' cannot be read");
-  return parseBehaviorConfig(text.str(), "behaviour config '" + path + "'");
+  return parseBehaviorConfig(text.str(), "behaviour config '" + path + "'", deprecations);
 }
 
 }  // namespace urgr

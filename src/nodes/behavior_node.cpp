@@ -1,7 +1,12 @@
-// behavior_node: urgr/gesture -> Go1 high-level commands, through the core BehaviorStateMachine.
-// This file only translates messages, parameters and time; every decision is in src/core/behavior.cpp.
+// behavior_node: urgr/gesture -> robot commands, through the core BehaviorStateMachine and the robot
+// adapter its parameters name (~robot/adapter: go1 -> high_cmd + cmd_vel, cmd_vel -> cmd_vel only).
+// This file only translates messages, parameters and time; every decision is in src/core/behavior.cpp,
+// every robot limit in the adapter (src/core/*_adapter.cpp).
 //
-// Streams high_cmd, cmd_vel and behavior/state at the configured rate, always: the Go1 bridge repeats
+// Parameters: the node's private namespace, read as one tree with the core's parser (the keys of
+// config/behavior.yaml, which launch/behavior.launch loads there), so `rosparam get` shows them.
+//
+// Streams the robot's command and behavior/state at the configured rate, always: the Go1 bridge repeats
 // the last command it received forever, so silence would keep the robot walking. Time for the state
 // machine's timers is the steady clock (immune to clock jumps and to a paused /clock); ROS time (sim
 // time with a bag) is only passed along with each gesture's stamp, to judge how old the gesture is.
@@ -10,7 +15,11 @@
 #include <chrono>
 #include <cmath>
 #include <exception>
+#include <set>
+#include <memory>
 #include <string>
+#include <type_traits>
+#include <variant>
 
 #include <geometry_msgs/Twist.h>
 #include <ros/callback_queue.h>
@@ -19,12 +28,14 @@
 #include <std_srvs/SetBool.h>
 
 #include "behavior_go1_msgs.hpp"
+#include "param_tree.hpp"
 #include "ros_params.hpp"
 #include "urgr/BehaviorState.h"
 #include "urgr/GestureStamped.h"
 #include "urgr/behavior.hpp"
 #include "urgr/behavior_input.hpp"
 #include "urgr/error.hpp"
+#include "urgr/robot_adapter.hpp"
 
 namespace {
 
@@ -35,30 +46,53 @@ double steadyNow() {
   return std::chrono::duration<double>(std::chrono::steady_clock::now().time_since_epoch()).count();
 }
 
-urgr::BehaviorConfig loadConfig(const ros::NodeHandle& pnh) {
-  const std::string path = urgr_ros::param(pnh, "config_file", "");
+// Private parameters of the node itself, not of the behaviour.
+const std::set<std::string> kNodeParams = {"config_file", "frame_id"};
+
+struct LoadedConfig {
   urgr::BehaviorConfig config;
-  std::string source;
-  if (path.empty()) {
-    ROS_WARN("behavior: ~config_file is not set; using the built-in defaults (config/behavior.yaml)");
-    config = urgr::defaultBehaviorConfig();
-    source = "built-in defaults";
-  } else {
-    config = urgr::loadBehaviorConfig(path);
-    source = "behaviour config '" + path + "'";
+  std::unique_ptr<urgr::RobotAdapter> adapter;
+};
+
+// The private namespace through the core's parser: its defaults, renamed keys and checks. A bad value
+// throws urgr::Error naming the key and the value, and the node never starts: the robot stays stopped.
+LoadedConfig loadConfig(const ros::NodeHandle& pnh) {
+  const std::string ns = pnh.getNamespace();
+  YAML::Node tree = urgr_ros::paramTree(ns, kNodeParams);
+  std::string source = "parameters of " + ns;
+  const std::string path = urgr_ros::param(pnh, "config_file", "");
+  if (!path.empty()) {
+    ROS_WARN("behavior: ~config_file is deprecated: load the file onto the parameter server instead "
+             "(<rosparam command=\"load\"> inside the node, as launch/behavior.launch does); its values are "
+             "read under the parameters set in %s", ns.c_str());
+    urgr::loadBehaviorConfig(path);  // the file on its own first, so that its errors name it
+    tree = urgr_ros::overlayTree(YAML::LoadFile(path), tree);
+    source = "behaviour config '" + path + "' with the " + source;
+  } else if (tree.size() == 0) {
+    ROS_WARN("behavior: no parameters in %s; using the built-in defaults (the values of config/behavior.yaml)",
+             ns.c_str());
   }
-  // Launch-file overrides, validated like the file itself.
-  if (pnh.hasParam("start_enabled")) config.start_enabled = urgr_ros::param(pnh, "start_enabled", false);
-  if (pnh.hasParam("rate")) config.rate_hz = urgr_ros::param(pnh, "rate", config.rate_hz);
-  urgr::validateBehaviorConfig(config, source + " with ~rate/~start_enabled (rate_hz = ~rate)");
-  return config;
+  std::vector<std::string> deprecations;
+  LoadedConfig loaded;
+  loaded.config = urgr::parseBehaviorConfig(YAML::Dump(tree), source, &deprecations);
+  for (const std::string& line : deprecations) {
+    ROS_WARN("behavior: %s: %s (docs/PARAMETERS.md lists the renamed parameters)", ns.c_str(), line.c_str());
+  }
+  loaded.adapter = urgr::makeRobotAdapter(loaded.config, source);
+  return loaded;
 }
 
 class BehaviorNode {
  public:
-  BehaviorNode(ros::NodeHandle& nh, ros::NodeHandle& pnh, const urgr::BehaviorConfig& config)
-      : machine_(config, steadyNow()), frame_id_(urgr_ros::param(pnh, "frame_id", "base_link")) {
-    high_cmd_pub_ = nh.advertise<urgr_ros::HighCmdMsg>("high_cmd", 10);
+  BehaviorNode(ros::NodeHandle& nh, ros::NodeHandle& pnh, LoadedConfig loaded)
+      : machine_(loaded.config, steadyNow()),
+        adapter_(std::move(loaded.adapter)),
+        frame_id_(urgr_ros::param(pnh, "frame_id", "base_link")) {
+    const urgr::BehaviorConfig& config = loaded.config;
+    // The Go1 takes high_cmd; cmd_vel mirrors its walking velocity for tools that read a Twist.
+    if (std::holds_alternative<urgr::Go1Command>(adapter_->stopCommand())) {
+      high_cmd_pub_ = nh.advertise<urgr_ros::HighCmdMsg>("high_cmd", 10);
+    }
     cmd_vel_pub_ = nh.advertise<geometry_msgs::Twist>("cmd_vel", 10);
     state_pub_ = nh.advertise<urgr::BehaviorState>("behavior/state", 10);
     // A queue of 30: every recognizer frame counts in the k-of-n vote, none may be dropped.
@@ -71,16 +105,16 @@ class BehaviorNode {
     watchdog_timer_ = nh.createSteadyTimer(ros::WallDuration(config.gesture_timeout_s), &BehaviorNode::onTick,
                                            this, /*oneshot=*/true, /*autostart=*/false);
     logTransitions();
-    ROS_INFO("behavior: streaming high_cmd/cmd_vel/behavior/state at %.0f Hz, gesture timeout %.2f s, "
+    ROS_INFO("behavior: robot adapter '%s', streaming %s/behavior/state at %.0f Hz, gesture timeout %.2f s, "
              "motion %s",
-             config.rate_hz, config.gesture_timeout_s,
-             config.start_enabled ? "ENABLED (start_enabled)" : "disabled until behavior/enable");
+             adapter_->name().c_str(), high_cmd_pub_ ? "high_cmd/cmd_vel" : "cmd_vel", config.rate_hz,
+             config.gesture_timeout_s, config.start_enabled ? "ENABLED (start_enabled)" : "disabled until behavior/enable");
   }
 
   /// The last words of the node: a stop, repeated so that a lossy link still delivers one.
   void publishFinalStop() {
     for (int i = 0; i < 5; ++i) {
-      publish(urgr::Go1Command{});
+      publish(adapter_->stopCommand());
       ros::WallDuration(0.01).sleep();
     }
   }
@@ -142,26 +176,45 @@ class BehaviorNode {
   void onTick(const ros::SteadyTimerEvent&) { publishCurrent(); }
 
   void publishCurrent() {
-    urgr::Go1Command command;  // a stop, unless the state machine says otherwise
+    urgr::RobotCommand command = adapter_->stopCommand();  // a stop, unless the state machine says otherwise
     try {
       machine_.observeRosTime(ros::Time::now().toSec(), steadyNow());
-      command = machine_.update(steadyNow());
+      const urgr::MotionIntent intent = machine_.update(steadyNow());
+      try {
+        command = adapter_->command(intent);
+      } catch (const std::exception& e) {
+        machine_.setFault(std::string("exception in the robot adapter '") + adapter_->name() + "': " + e.what(),
+                          steadyNow());
+        command = adapter_->stopCommand();
+      }
     } catch (const std::exception& e) {
       machine_.setFault(std::string("exception in the state machine: ") + e.what(), steadyNow());
-      command = urgr::Go1Command{};
+      command = adapter_->stopCommand();
     }
+    for (const std::string& note : adapter_->takeNotes()) ROS_INFO("behavior: %s", note.c_str());
     logTransitions();
     publish(command);
   }
 
-  void publish(const urgr::Go1Command& command) {
-    high_cmd_pub_.publish(urgr_ros::toHighCmd<urgr_ros::HighCmdMsg>(command));
+  void publish(const urgr::RobotCommand& command) {
     geometry_msgs::Twist twist;
-    if (command.mode == urgr::Go1Mode::Walk) {
-      twist.linear.x = command.vx;
-      twist.linear.y = command.vy;
-      twist.angular.z = command.yaw_speed;
-    }
+    std::visit(
+        [&](const auto& c) {
+          using T = std::decay_t<decltype(c)>;
+          if constexpr (std::is_same_v<T, urgr::Go1Command>) {
+            if (high_cmd_pub_) high_cmd_pub_.publish(urgr_ros::toHighCmd<urgr_ros::HighCmdMsg>(c));
+            if (c.mode == urgr::Go1Mode::Walk) {
+              twist.linear.x = c.vx;
+              twist.linear.y = c.vy;
+              twist.angular.z = c.yaw_speed;
+            }
+          } else {
+            twist.linear.x = c.vx;
+            twist.linear.y = c.vy;
+            twist.angular.z = c.yaw_rate;
+          }
+        },
+        command);
     cmd_vel_pub_.publish(twist);
 
     const double now = steadyNow();
@@ -190,6 +243,7 @@ class BehaviorNode {
   }
 
   urgr::BehaviorStateMachine machine_;
+  std::unique_ptr<urgr::RobotAdapter> adapter_;
   std::string frame_id_;
   ros::Publisher high_cmd_pub_, cmd_vel_pub_, state_pub_;
   ros::Subscriber gesture_sub_, estop_sub_;
@@ -206,14 +260,14 @@ int main(int argc, char** argv) {
   signal(SIGTERM, onSigint);
   ros::NodeHandle nh;
   ros::NodeHandle pnh("~");
-  urgr::BehaviorConfig config;
+  LoadedConfig loaded;
   try {
-    config = loadConfig(pnh);
+    loaded = loadConfig(pnh);
   } catch (const std::exception& e) {
     ROS_FATAL("behavior: refusing to start: %s", e.what());
     return 1;
   }
-  BehaviorNode node(nh, pnh, config);
+  BehaviorNode node(nh, pnh, std::move(loaded));
   while (ros::ok() && !g_shutdown_requested) {
     ros::getGlobalCallbackQueue()->callAvailable(ros::WallDuration(0.005));
   }

@@ -113,9 +113,13 @@ RecognizerRos::RecognizerRos(ros::NodeHandle nh, ros::NodeHandle pnh)
                        : pipeline_ ? "pipelined: person search | HQ-Net + the gesture classifier on a second thread"
                                    : "sequential");
   user_frame_ = param(pnh_, "user_frame", "urgr_user");
-  max_future_stamp_ = param(pnh_, "max_future_stamp", max_future_stamp_);
+  max_future_stamp_ = param(pnh_, "max_future_stamp_s", max_future_stamp_);
+  if (pnh_.hasParam("max_future_stamp")) {  // the old name, read for one release (docs/PARAMETERS.md)
+    max_future_stamp_ = param(pnh_, "max_future_stamp", max_future_stamp_);
+    ROS_WARN("urgr: ~max_future_stamp is deprecated: use ~max_future_stamp_s (the behaviour's name too)");
+  }
   if (!(max_future_stamp_ >= 0.0 && max_future_stamp_ <= 3600.0)) {
-    throw urgr::Error("~max_future_stamp = " + std::to_string(max_future_stamp_) + " must be in [0, 3600] s (node " +
+    throw urgr::Error("~max_future_stamp_s = " + std::to_string(max_future_stamp_) + " must be in [0, 3600] s (node " +
                       pnh_.getNamespace() + ")");
   }
 
@@ -155,7 +159,7 @@ bool RecognizerRos::acceptStamp(const ros::Time& stamp) {
 
   if ((stamp - ros_now).toSec() > max_future_stamp_) {
     // Processed, it would become the newest stamp and hold back every live frame until then.
-    ROS_WARN_THROTTLE(5, "urgr: frame stamped %.3f s ahead of ROS time (%.3f) not processed (~max_future_stamp %.2f s)%s",
+    ROS_WARN_THROTTLE(5, "urgr: frame stamped %.3f s ahead of ROS time (%.3f) not processed (~max_future_stamp_s %.2f s)%s",
                       (stamp - ros_now).toSec(), ros_now.toSec(), max_future_stamp_,
                       ros_now.isZero() ? ": ROS time is 0, use_sim_time without a /clock?" : "");
     return false;
