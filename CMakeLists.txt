@@ -277,7 +277,7 @@ if(CATKIN_ENABLE_TESTING)
   target_link_libraries(test_behavior urgr_core)
   target_compile_definitions(test_behavior PRIVATE URGR_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
   foreach(scenario beckoning low_camera pointing thumbs_down tilt_and_stop flicker watchdog restart safety
-                   disabled_start bad_config bad_inputs)
+                   disabled_start bad_config bad_inputs cmd_vel)
     add_rostest(test/behavior_${scenario}.test DEPENDENCIES behavior_node go1_sim_node)
   endforeach()
   # Real photos of people for the detector tests, copied from Debian packages (never committed), and
