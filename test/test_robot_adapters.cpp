@@ -3,10 +3,12 @@
 // behaviour keys.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <fstream>
 #include <sstream>
 #include <string>
+#include <variant>
 #include <vector>
 
 #include "urgr/behavior.hpp"
