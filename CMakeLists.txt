@@ -59,48 +59,48 @@ catkin_package(
 
 # ---------------------------------------------------------------- core library (ROS-free)
 set(URGR_CORE_SOURCES
-  src/core/gesture.cpp
-  src/core/crop.cpp
-  src/core/model_sidecar.cpp
-  src/core/onnx_net.cpp
-  src/core/sha256.cpp
-  src/core/package_files.cpp
-  src/core/pose_reading.cpp
-  src/core/model_manifest.cpp
-  src/core/image_file.cpp
-  src/core/degradation.cpp
-  src/core/camera_model.cpp
-  src/core/frame_source.cpp
-  src/core/annotate.cpp
-  src/core/recognizer.cpp
-  src/core/super_resolver.cpp
-  src/core/gesture_classifier.cpp
-  src/core/person_detector.cpp
-  src/core/person_finder.cpp
-  src/core/behavior_command.cpp
-  src/core/behavior_config.cpp
-  src/core/behavior.cpp
-  src/core/behavior_input.cpp
-  src/core/robot_adapter.cpp
-  src/core/go1_adapter.cpp
-  src/core/cmd_vel_adapter.cpp
-  src/core/go1_sim.cpp
-  src/core/evaluation.cpp
-  src/core/dataset.cpp
-  src/core/pipelined_recognizer.cpp
-  src/core/heap_tuning.cpp
-  src/core/hand_stage.cpp
-  src/core/async_person_search.cpp
-  src/core/exception_text.cpp
-  src/core/behavior_replay.cpp
-  src/core/pose_estimator.cpp
-  src/core/gesture_model.cpp
-  src/core/detector_decoder.cpp
-  # <core sources: add new src/core/*.cpp above this line>
+  src/core/common/exception_text.cpp
+  src/core/common/gesture.cpp
+  src/core/common/heap_tuning.cpp
+  src/core/common/image_file.cpp
+  src/core/common/package_files.cpp
+  src/core/models/model_sidecar.cpp
+  src/core/models/onnx_net.cpp
+  src/core/models/sha256.cpp
+  src/core/robot/behavior_command.cpp
+  src/core/robot/go1_sim.cpp
+  src/core/perception/annotate.cpp
+  src/core/perception/async_person_search.cpp
+  src/core/perception/camera_model.cpp
+  src/core/perception/crop.cpp
+  src/core/perception/degradation.cpp
+  src/core/perception/detector_decoder.cpp
+  src/core/perception/frame_source.cpp
+  src/core/perception/gesture_classifier.cpp
+  src/core/perception/gesture_model.cpp
+  src/core/perception/hand_stage.cpp
+  src/core/perception/model_manifest.cpp
+  src/core/perception/person_detector.cpp
+  src/core/perception/person_finder.cpp
+  src/core/perception/pipelined_recognizer.cpp
+  src/core/perception/pose_estimator.cpp
+  src/core/perception/pose_reading.cpp
+  src/core/perception/recognizer.cpp
+  src/core/perception/super_resolver.cpp
+  src/core/behavior/behavior.cpp
+  src/core/behavior/behavior_config.cpp
+  src/core/behavior/behavior_input.cpp
+  src/core/behavior/cmd_vel_adapter.cpp
+  src/core/behavior/go1_adapter.cpp
+  src/core/behavior/robot_adapter.cpp
+  src/core/data/behavior_replay.cpp
+  src/core/data/dataset.cpp
+  src/core/data/evaluation.cpp
+  # <core sources: add new src/core/<group>/*.cpp above this line>
 )
 # Detector decoders and gesture models register themselves by a sidecar kind (their output.kind, or
 # the crop model's): a new one is one file in its folder.
-file(GLOB URGR_PLUGIN_SOURCES CONFIGURE_DEPENDS src/core/detector_decoders/*.cpp src/core/gesture_models/*.cpp)
+file(GLOB URGR_PLUGIN_SOURCES CONFIGURE_DEPENDS src/core/perception/detector_decoders/*.cpp src/core/perception/gesture_models/*.cpp)
 list(APPEND URGR_CORE_SOURCES ${URGR_PLUGIN_SOURCES})
 add_library(urgr_core ${URGR_CORE_SOURCES})
 # No catkin include dirs here on purpose: the core must compile without ROS headers.
@@ -109,14 +109,15 @@ target_link_libraries(urgr_core PUBLIC ${OpenCV_LIBS} nlohmann_json::nlohmann_js
 set_target_properties(urgr_core PROPERTIES POSITION_INDEPENDENT_CODE ON)
 
 # ---------------------------------------------------------------- ROS wrappers, nodes, nodelets
-include_directories(include ${catkin_INCLUDE_DIRS} ${OpenCV_INCLUDE_DIRS})
+# src: the ROS glue library's headers, as "urgr_ros/..."
+include_directories(include src ${catkin_INCLUDE_DIRS} ${OpenCV_INCLUDE_DIRS})
 
 # The ROS glue shared by each node and its nodelet (one implementation, two ways to run it).
 add_library(urgr_ros
-  src/nodes/camera_ros.cpp
-  src/nodes/recognizer_ros.cpp
-  src/nodes/ros_params.cpp
-  src/nodes/param_tree.cpp
+  src/urgr_ros/camera_ros.cpp
+  src/urgr_ros/recognizer_ros.cpp
+  src/urgr_ros/ros_params.cpp
+  src/urgr_ros/param_tree.cpp
 )
 target_link_libraries(urgr_ros urgr_core ${catkin_LIBRARIES})
 add_dependencies(urgr_ros ${PROJECT_NAME}_generate_messages_cpp)
@@ -256,6 +257,9 @@ if(CATKIN_ENABLE_TESTING)
   # An installed package holds what a user runs (nodes, Python nodes, launch files, models).
   add_test(NAME install_tree COMMAND ${PROJECT_SOURCE_DIR}/test/tools/check_install.sh ${CMAKE_BINARY_DIR})
   # The core must stay ROS-free: fail the tests if a ROS header sneaks in.
+  # The core's groups stay layered (include/urgr/<group>.hpp says what each owns).
+  add_test(NAME include_layers COMMAND /usr/bin/python3 ${PROJECT_SOURCE_DIR}/test/tools/check_include_layers.py
+           --root ${PROJECT_SOURCE_DIR})
   add_test(NAME core_is_ros_free
     COMMAND ${PROJECT_SOURCE_DIR}/test/tools/check_core_is_ros_free.sh ${PROJECT_SOURCE_DIR})
 
@@ -324,7 +328,7 @@ if(CATKIN_ENABLE_TESTING)
   # The speed reference of urgr_bench: hand stage timed on the frames with a person, bad sidecars named.
   add_test(NAME reference_pipeline COMMAND /usr/bin/python3 ${PROJECT_SOURCE_DIR}/test/reference_pipeline_test.py)
   set_tests_properties(reference_pipeline PROPERTIES ENVIRONMENT PYTHONPATH=${PROJECT_SOURCE_DIR})
-  # One gesture list (include/urgr/gestures.def): messages, sidecars, behaviour YAML and Python agree.
+  # One gesture list (include/urgr/common/gestures.def): messages, sidecars, behaviour YAML and Python agree.
   add_test(NAME gesture_list COMMAND /usr/bin/python3 ${PROJECT_SOURCE_DIR}/test/gesture_list_test.py)
   set_tests_properties(gesture_list PROPERTIES ENVIRONMENT PYTHONPATH=${PROJECT_SOURCE_DIR})
   # The real-footage NONE clip maker (vtest.avi -> a dataset of NONE frames for urgr_eval).

@@ -13,19 +13,19 @@
 #include <opencv2/core.hpp>
 
 #include "fuzz_input.hpp"
-#include "urgr/annotate.hpp"
-#include "urgr/behavior.hpp"
-#include "urgr/behavior_input.hpp"
-#include "urgr/behavior_config.hpp"
-#include "urgr/crop.hpp"
-#include "urgr/error.hpp"
-#include "urgr/gesture_classifier.hpp"
-#include "urgr/model_sidecar.hpp"
-#include "urgr/person_detector.hpp"
-#include "urgr/pose_estimator.hpp"
-#include "urgr/recognizer.hpp"
-#include "urgr/robot_adapter.hpp"
-#include "urgr/super_resolver.hpp"
+#include "urgr/perception/annotate.hpp"
+#include "urgr/behavior/behavior.hpp"
+#include "urgr/behavior/behavior_input.hpp"
+#include "urgr/behavior/behavior_config.hpp"
+#include "urgr/perception/crop.hpp"
+#include "urgr/common/error.hpp"
+#include "urgr/perception/gesture_classifier.hpp"
+#include "urgr/models/model_sidecar.hpp"
+#include "urgr/perception/person_detector.hpp"
+#include "urgr/perception/pose_estimator.hpp"
+#include "urgr/perception/recognizer.hpp"
+#include "urgr/behavior/robot_adapter.hpp"
+#include "urgr/perception/super_resolver.hpp"
 
 namespace urgr_fuzz {
 namespace {

@@ -14,6 +14,8 @@
   <arg name="nodelets" default="true"/>
   <arg name="image_transport" default="raw"/>
   <arg name="behavior" default="true"/>
+  <!-- "" = config/behavior.yaml's robot.adapter (go1); cmd_vel: a geometry_msgs/Twist base. -->
+  <arg name="robot_adapter" default=""/>
   <arg name="rviz" default="false"/>
   <!-- Where the camera sits on the robot (base_link, metres): the Go1's front head camera by default. -->
   <arg name="camera_mount" default="[0.28, 0.0, 0.05]"/>
@@ -29,7 +31,9 @@
     <arg name="image_transport" value="$(arg image_transport)"/>
     <arg name="exit_at_end" value="false"/>
   </include>
-  <include if="$(arg behavior)" file="$(find urgr)/launch/behavior.launch"/>
+  <include if="$(arg behavior)" file="$(find urgr)/launch/behavior.launch">
+    <arg name="robot_adapter" value="$(arg robot_adapter)"/>
+  </include>
   <node pkg="urgr" type="markers_node.py" name="markers" output="screen">
     <rosparam param="camera_mount" subst_value="true">$(arg camera_mount)</rosparam>
   </node>

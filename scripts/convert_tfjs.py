@@ -24,7 +24,7 @@ MoveNet ends in a decoder (ArgMax + GatherNd, which 4.6 cannot run). The ONNX gr
 decoder's four inputs (keypoint heat maps, centre heat map with the graph's own centre prior applied,
 centre-to-keypoint regression, keypoint offsets); the decoder's constants are read from the graph
 (each one checked where the decoder uses it) into the sidecar's "output" block, and the C++ runtime
-(src/core/pose_estimator.cpp) decodes the same way. scripts/validate_tfjs.py compares the result with
+(src/core/perception/pose_estimator.cpp) decodes the same way. scripts/validate_tfjs.py compares the result with
 the package's own graph, decoder included, run by @tensorflow/tfjs in node.
 
 Usage:
@@ -912,7 +912,7 @@ class Graph:
 
 def movenet_decoder(model, weights, grid):
     """The decoder's constants, read where the decoder uses them and checked against the structure
-    the C++ decode implements (src/core/pose_estimator.cpp):
+    the C++ decode implements (src/core/perception/pose_estimator.cpp):
       centre  = arg max over the cells of the `center` map (row-major, first maximum)
       reg_k   = (row_c, col_c) + regression[2k, 2k+1] at the centre
       k cell  = arg max over cells of heatmaps_k / (sqrt((row - reg_y)^2 + (col - reg_x)^2) + distance_offset)
@@ -1057,7 +1057,7 @@ def movenet_provenance_md(path, spec, provenance, outputs):
         "  map with the graph's centre prior applied, regression, offsets). The decoder itself (ArgMax +",
         "  GatherNd, which OpenCV 4.6 cannot run) is not in the ONNX file: its constants are in the",
         "  sidecar's `output` block (read from the graph by the converter) and it is re-implemented in",
-        "  `src/core/pose_estimator.cpp`. `scripts/validate_tfjs.py` checks the two against the package's",
+        "  `src/core/perception/pose_estimator.cpp`. `scripts/validate_tfjs.py` checks the two against the package's",
         "  graph run by @tensorflow/tfjs.",
         "",
         "| file | SHA-256 |",

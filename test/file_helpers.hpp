@@ -9,7 +9,7 @@
 #include <random>
 #include <string>
 
-#include "urgr/error.hpp"
+#include "urgr/common/error.hpp"
 
 namespace urgr_test {
 

@@ -1,5 +1,5 @@
 #!/usr/bin/python3
-"""The gesture classes have one source, include/urgr/gestures.def (the C++ enum is generated from it):
+"""The gesture classes have one source, include/urgr/common/gestures.def (the C++ enum is generated from it):
 the message constants and comments, the shipped models' sidecars, the behaviour YAML and the Python
 package must agree with it.
 

@@ -20,9 +20,9 @@ PHOTO = "/usr/lib/python3/dist-packages/skimage/data/astronaut.png"  # python3-s
 
 def user_box_colour():
     """urgr::kUserBoxColor (BGR) read from the header, so the test follows the one definition."""
-    with open(os.path.join(HERE, "..", "include", "urgr", "annotate.hpp")) as f:
+    with open(os.path.join(HERE, "..", "include", "urgr", "perception", "annotate.hpp")) as f:
         match = re.search(r"kUserBoxColor\((\d+),\s*(\d+),\s*(\d+)\)", f.read())
-    assert match, "kUserBoxColor not found in include/urgr/annotate.hpp"
+    assert match, "kUserBoxColor not found in include/urgr/perception/annotate.hpp"
     return tuple(int(v) for v in match.groups())
 
 

@@ -6,9 +6,9 @@
 #include <cmath>
 #include <random>
 
-#include "urgr/behavior.hpp"
-#include "urgr/error.hpp"
-#include "urgr/go1_adapter.hpp"
+#include "urgr/behavior/behavior.hpp"
+#include "urgr/common/error.hpp"
+#include "urgr/behavior/go1_adapter.hpp"
 
 namespace urgr {
 namespace {

@@ -4,8 +4,8 @@
 
 #include <string>
 
-#include "urgr/behavior_config.hpp"
-#include "urgr/error.hpp"
+#include "urgr/behavior/behavior_config.hpp"
+#include "urgr/common/error.hpp"
 
 #ifndef URGR_SOURCE_DIR
 #error "URGR_SOURCE_DIR must point at the package root"

@@ -3,8 +3,8 @@
 
 #include <cmath>
 
-#include "urgr/error.hpp"
-#include "urgr/go1_sim.hpp"
+#include "urgr/common/error.hpp"
+#include "urgr/robot/go1_sim.hpp"
 
 namespace urgr {
 namespace {

@@ -5,10 +5,10 @@
 #include <cmath>
 #include <limits>
 
-#include "urgr/behavior.hpp"
-#include "urgr/behavior_input.hpp"
-#include "urgr/error.hpp"
-#include "urgr/go1_adapter.hpp"
+#include "urgr/behavior/behavior.hpp"
+#include "urgr/behavior/behavior_input.hpp"
+#include "urgr/common/error.hpp"
+#include "urgr/behavior/go1_adapter.hpp"
 
 namespace urgr {
 namespace {

@@ -3,8 +3,8 @@
 
 #include <gtest/gtest.h>
 
-#include "urgr/camera_model.hpp"
-#include "urgr/error.hpp"
+#include "urgr/perception/camera_model.hpp"
+#include "urgr/common/error.hpp"
 
 namespace {
 

@@ -3,8 +3,8 @@
 #include <gtest/gtest.h>
 #include <opencv2/imgproc.hpp>
 
-#include "urgr/crop.hpp"
-#include "urgr/error.hpp"
+#include "urgr/perception/crop.hpp"
+#include "urgr/common/error.hpp"
 
 namespace {
 

@@ -10,8 +10,8 @@
 #include <gtest/gtest.h>
 #include <opencv2/imgcodecs.hpp>
 
-#include "urgr/dataset.hpp"
-#include "urgr/error.hpp"
+#include "urgr/data/dataset.hpp"
+#include "urgr/common/error.hpp"
 
 namespace {
 

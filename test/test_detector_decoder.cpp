@@ -9,9 +9,9 @@
 #include <nlohmann/json.hpp>
 
 #include "file_helpers.hpp"
-#include "urgr/detector_decoder.hpp"
-#include "urgr/error.hpp"
-#include "urgr/person_detector.hpp"
+#include "urgr/perception/detector_decoder.hpp"
+#include "urgr/common/error.hpp"
+#include "urgr/perception/person_detector.hpp"
 
 namespace {
 

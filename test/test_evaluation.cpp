@@ -7,9 +7,9 @@
 #include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
 
-#include "urgr/behavior_replay.hpp"
-#include "urgr/error.hpp"
-#include "urgr/evaluation.hpp"
+#include "urgr/data/behavior_replay.hpp"
+#include "urgr/common/error.hpp"
+#include "urgr/data/evaluation.hpp"
 
 namespace {
 

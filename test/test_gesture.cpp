@@ -1,7 +1,7 @@
 #include <gtest/gtest.h>
 
 #include "urgr/GestureStamped.h"
-#include "urgr/gesture.hpp"
+#include "urgr/common/gesture.hpp"
 
 namespace {
 
@@ -32,7 +32,7 @@ TEST(Gesture, EveryListedGestureHasItsMessageConstantAndName) {
   EXPECT_EQ(urgr::gestureName(urgr::Gesture::enumerator), #name);             \
   EXPECT_EQ(urgr::gestureFromName(#name), urgr::Gesture::enumerator) << #name; \
   ++listed;
-#include "urgr/gestures.def"
+#include "urgr/common/gestures.def"
 #undef URGR_GESTURE
   EXPECT_EQ(listed, urgr::kGestureCount);
 }

@@ -6,8 +6,8 @@
 #include <nlohmann/json.hpp>
 
 #include "file_helpers.hpp"
-#include "urgr/gesture_model.hpp"
-#include "urgr/recognizer.hpp"
+#include "urgr/perception/gesture_model.hpp"
+#include "urgr/perception/recognizer.hpp"
 
 namespace {
 

@@ -14,13 +14,13 @@
 #include <opencv2/imgcodecs.hpp>
 
 #include "parity_helpers.hpp"
-#include "urgr/annotate.hpp"
-#include "urgr/crop.hpp"
-#include "urgr/error.hpp"
-#include "urgr/gesture_classifier.hpp"
-#include "urgr/hand_stage.hpp"
-#include "urgr/pipelined_recognizer.hpp"
-#include "urgr/recognizer.hpp"
+#include "urgr/perception/annotate.hpp"
+#include "urgr/perception/crop.hpp"
+#include "urgr/common/error.hpp"
+#include "urgr/perception/gesture_classifier.hpp"
+#include "urgr/perception/hand_stage.hpp"
+#include "urgr/perception/pipelined_recognizer.hpp"
+#include "urgr/perception/recognizer.hpp"
 
 namespace {
 

@@ -9,13 +9,13 @@
 
 #include "file_helpers.hpp"
 #include "parity_helpers.hpp"
-#include "urgr/error.hpp"
-#include "urgr/gesture_classifier.hpp"
-#include "urgr/image_file.hpp"
-#include "urgr/onnx_net.hpp"
-#include "urgr/person_detector.hpp"
-#include "urgr/recognizer.hpp"
-#include "urgr/sha256.hpp"
+#include "urgr/common/error.hpp"
+#include "urgr/perception/gesture_classifier.hpp"
+#include "urgr/common/image_file.hpp"
+#include "urgr/models/onnx_net.hpp"
+#include "urgr/perception/person_detector.hpp"
+#include "urgr/perception/recognizer.hpp"
+#include "urgr/models/sha256.hpp"
 
 namespace {
 

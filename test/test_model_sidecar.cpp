@@ -2,8 +2,8 @@
 
 #include <gtest/gtest.h>
 
-#include "urgr/error.hpp"
-#include "urgr/model_sidecar.hpp"
+#include "urgr/common/error.hpp"
+#include "urgr/models/model_sidecar.hpp"
 
 namespace {
 

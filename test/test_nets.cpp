@@ -11,10 +11,10 @@
 #include <opencv2/imgcodecs.hpp>
 
 #include "parity_helpers.hpp"
-#include "urgr/crop.hpp"
-#include "urgr/degradation.hpp"
-#include "urgr/gesture_classifier.hpp"
-#include "urgr/super_resolver.hpp"
+#include "urgr/perception/crop.hpp"
+#include "urgr/perception/degradation.hpp"
+#include "urgr/perception/gesture_classifier.hpp"
+#include "urgr/perception/super_resolver.hpp"
 
 namespace {
 

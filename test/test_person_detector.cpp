@@ -11,8 +11,8 @@
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/videoio.hpp>
 
-#include "urgr/error.hpp"
-#include "urgr/person_detector.hpp"
+#include "urgr/common/error.hpp"
+#include "urgr/perception/person_detector.hpp"
 
 namespace {
 

@@ -11,9 +11,9 @@
 #include <nlohmann/json.hpp>
 #include <opencv2/imgcodecs.hpp>
 
-#include "urgr/error.hpp"
-#include "urgr/person_detector.hpp"
-#include "urgr/person_finder.hpp"
+#include "urgr/common/error.hpp"
+#include "urgr/perception/person_detector.hpp"
+#include "urgr/perception/person_finder.hpp"
 
 namespace {
 

@@ -11,11 +11,11 @@
 #include <gtest/gtest.h>
 #include <opencv2/imgcodecs.hpp>
 
-#include "urgr/async_person_search.hpp"
-#include "urgr/error.hpp"
-#include "urgr/person_detector.hpp"
-#include "urgr/person_finder.hpp"
-#include "urgr/pipelined_recognizer.hpp"
+#include "urgr/perception/async_person_search.hpp"
+#include "urgr/common/error.hpp"
+#include "urgr/perception/person_detector.hpp"
+#include "urgr/perception/person_finder.hpp"
+#include "urgr/perception/pipelined_recognizer.hpp"
 
 namespace {
 

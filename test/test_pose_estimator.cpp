@@ -19,9 +19,9 @@
 #include <opencv2/videoio.hpp>
 
 #include "file_helpers.hpp"
-#include "urgr/error.hpp"
-#include "urgr/pose_estimator.hpp"
-#include "urgr/sha256.hpp"
+#include "urgr/common/error.hpp"
+#include "urgr/perception/pose_estimator.hpp"
+#include "urgr/models/sha256.hpp"
 
 namespace {
 

@@ -5,7 +5,7 @@
 
 #include <gtest/gtest.h>
 
-#include "urgr/pose_reading.hpp"
+#include "urgr/perception/pose_reading.hpp"
 
 namespace urgr {
 namespace {

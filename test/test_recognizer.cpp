@@ -9,8 +9,8 @@
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/videoio.hpp>
 
-#include "urgr/error.hpp"
-#include "urgr/recognizer.hpp"
+#include "urgr/common/error.hpp"
+#include "urgr/perception/recognizer.hpp"
 
 namespace {
 

@@ -11,12 +11,12 @@
 #include <variant>
 #include <vector>
 
-#include "urgr/behavior.hpp"
-#include "urgr/behavior_config.hpp"
-#include "urgr/cmd_vel_adapter.hpp"
-#include "urgr/error.hpp"
-#include "urgr/go1_adapter.hpp"
-#include "urgr/robot_adapter.hpp"
+#include "urgr/behavior/behavior.hpp"
+#include "urgr/behavior/behavior_config.hpp"
+#include "urgr/behavior/cmd_vel_adapter.hpp"
+#include "urgr/common/error.hpp"
+#include "urgr/behavior/go1_adapter.hpp"
+#include "urgr/behavior/robot_adapter.hpp"
 
 #ifndef URGR_SOURCE_DIR
 #error "URGR_SOURCE_DIR must point at the package root"

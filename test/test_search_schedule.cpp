@@ -12,9 +12,9 @@
 #include <gtest/gtest.h>
 #include <opencv2/imgcodecs.hpp>
 
-#include "urgr/error.hpp"
-#include "urgr/pipelined_recognizer.hpp"
-#include "urgr/recognizer.hpp"
+#include "urgr/common/error.hpp"
+#include "urgr/perception/pipelined_recognizer.hpp"
+#include "urgr/perception/recognizer.hpp"
 
 namespace {
 

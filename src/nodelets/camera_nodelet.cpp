@@ -2,9 +2,9 @@
 #include <nodelet/nodelet.h>
 #include <pluginlib/class_list_macros.hpp>
 
-#include "../nodes/camera_ros.hpp"
+#include "urgr_ros/camera_ros.hpp"
 
-namespace urgr {
+namespace urgr_ros {
 
 class CameraNodelet : public nodelet::Nodelet {
  private:
@@ -24,6 +24,6 @@ class CameraNodelet : public nodelet::Nodelet {
   std::unique_ptr<urgr_ros::CameraRos> camera_;
 };
 
-}  // namespace urgr
+}  // namespace urgr_ros
 
-PLUGINLIB_EXPORT_CLASS(urgr::CameraNodelet, nodelet::Nodelet)
+PLUGINLIB_EXPORT_CLASS(urgr_ros::CameraNodelet, nodelet::Nodelet)

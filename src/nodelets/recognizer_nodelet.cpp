@@ -2,9 +2,9 @@
 #include <nodelet/nodelet.h>
 #include <pluginlib/class_list_macros.hpp>
 
-#include "../nodes/recognizer_ros.hpp"
+#include "urgr_ros/recognizer_ros.hpp"
 
-namespace urgr {
+namespace urgr_ros {
 
 class RecognizerNodelet : public nodelet::Nodelet {
  private:
@@ -19,6 +19,6 @@ class RecognizerNodelet : public nodelet::Nodelet {
   std::unique_ptr<urgr_ros::RecognizerRos> recognizer_;
 };
 
-}  // namespace urgr
+}  // namespace urgr_ros
 
-PLUGINLIB_EXPORT_CLASS(urgr::RecognizerNodelet, nodelet::Nodelet)
+PLUGINLIB_EXPORT_CLASS(urgr_ros::RecognizerNodelet, nodelet::Nodelet)

@@ -1,6 +1,6 @@
 // behavior_node: urgr/gesture -> robot commands, through the core BehaviorStateMachine and the robot
 // adapter its parameters name (~robot/adapter: go1 -> high_cmd + cmd_vel, cmd_vel -> cmd_vel only).
-// This file only translates messages, parameters and time; every decision is in src/core/behavior.cpp,
+// This file only translates messages, parameters and time; every decision is in src/core/behavior/behavior.cpp,
 // every robot limit in the adapter (src/core/*_adapter.cpp).
 //
 // Parameters: the node's private namespace, read as one tree with the core's parser (the keys of
@@ -27,15 +27,15 @@
 #include <std_msgs/Bool.h>
 #include <std_srvs/SetBool.h>
 
-#include "behavior_go1_msgs.hpp"
-#include "param_tree.hpp"
-#include "ros_params.hpp"
+#include "urgr_ros/behavior_go1_msgs.hpp"
+#include "urgr_ros/param_tree.hpp"
+#include "urgr_ros/ros_params.hpp"
 #include "urgr/BehaviorState.h"
 #include "urgr/GestureStamped.h"
-#include "urgr/behavior.hpp"
-#include "urgr/behavior_input.hpp"
-#include "urgr/error.hpp"
-#include "urgr/robot_adapter.hpp"
+#include "urgr/behavior/behavior.hpp"
+#include "urgr/behavior/behavior_input.hpp"
+#include "urgr/common/error.hpp"
+#include "urgr/behavior/robot_adapter.hpp"
 
 namespace {
 

@@ -1,8 +1,8 @@
 // Publishes a camera, video file or image folder on camera/image_raw. See docs/PARAMETERS.md.
 #include <ros/ros.h>
 
-#include "camera_ros.hpp"
-#include "ros_params.hpp"
+#include "urgr_ros/camera_ros.hpp"
+#include "urgr_ros/ros_params.hpp"
 
 int main(int argc, char** argv) {
   ros::init(argc, argv, "camera_node");

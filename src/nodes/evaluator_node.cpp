@@ -12,12 +12,12 @@
 #include <ros/ros.h>
 #include <std_srvs/Trigger.h>
 
-#include "ros_params.hpp"
+#include "urgr_ros/ros_params.hpp"
 #include "urgr/GestureLabel.h"
 #include "urgr/GestureStamped.h"
-#include "urgr/error.hpp"
-#include "urgr/evaluation.hpp"
-#include "urgr/package_files.hpp"
+#include "urgr/common/error.hpp"
+#include "urgr/data/evaluation.hpp"
+#include "urgr/common/package_files.hpp"
 
 namespace {
 

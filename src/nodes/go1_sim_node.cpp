@@ -12,10 +12,10 @@
 #include <tf2_ros/transform_broadcaster.h>
 #include <visualization_msgs/Marker.h>
 
-#include "behavior_go1_msgs.hpp"
-#include "ros_params.hpp"
-#include "urgr/error.hpp"
-#include "urgr/go1_sim.hpp"
+#include "urgr_ros/behavior_go1_msgs.hpp"
+#include "urgr_ros/ros_params.hpp"
+#include "urgr/common/error.hpp"
+#include "urgr/robot/go1_sim.hpp"
 
 namespace {
 

@@ -27,11 +27,11 @@
 #include <sensor_msgs/image_encodings.h>
 #include <std_srvs/SetBool.h>
 
-#include "camera_info_conversion.hpp"
-#include "ros_params.hpp"
+#include "urgr_ros/camera_info_conversion.hpp"
+#include "urgr_ros/ros_params.hpp"
 #include "urgr/GestureStamped.h"
-#include "urgr/dataset.hpp"
-#include "urgr/error.hpp"
+#include "urgr/data/dataset.hpp"
+#include "urgr/common/error.hpp"
 
 namespace {
 

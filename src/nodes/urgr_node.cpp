@@ -1,7 +1,7 @@
 // Recognizes the user's gesture in every camera frame. See docs/PARAMETERS.md.
 #include <ros/ros.h>
 
-#include "recognizer_ros.hpp"
+#include "urgr_ros/recognizer_ros.hpp"
 
 int main(int argc, char** argv) {
   ros::init(argc, argv, "urgr_node");

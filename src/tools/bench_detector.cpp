@@ -15,8 +15,8 @@
 #include <opencv2/core/utility.hpp>
 #include <opencv2/imgcodecs.hpp>
 
-#include "urgr/error.hpp"
-#include "urgr/person_detector.hpp"
+#include "urgr/common/error.hpp"
+#include "urgr/perception/person_detector.hpp"
 
 namespace {
 

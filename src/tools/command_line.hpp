@@ -11,9 +11,9 @@
 #include <optional>
 #include <string>
 
-#include "urgr/error.hpp"
-#include "urgr/model_manifest.hpp"
-#include "urgr/recognizer.hpp"
+#include "urgr/common/error.hpp"
+#include "urgr/perception/model_manifest.hpp"
+#include "urgr/perception/recognizer.hpp"
 
 namespace urgr::tools {
 

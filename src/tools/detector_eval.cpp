@@ -22,9 +22,9 @@
 #include <opencv2/imgcodecs.hpp>
 
 #include "command_line.hpp"
-#include "urgr/error.hpp"
-#include "urgr/person_detector.hpp"
-#include "urgr/person_finder.hpp"
+#include "urgr/common/error.hpp"
+#include "urgr/perception/person_detector.hpp"
+#include "urgr/perception/person_finder.hpp"
 
 namespace {
 

@@ -22,14 +22,14 @@
 #include <opencv2/imgcodecs.hpp>
 
 #include "command_line.hpp"
-#include "urgr/crop.hpp"
-#include "urgr/dataset.hpp"
-#include "urgr/error.hpp"
-#include "urgr/hand_stage.hpp"
-#include "urgr/model_manifest.hpp"
-#include "urgr/pose_estimator.hpp"
-#include "urgr/pose_reading.hpp"
-#include "urgr/recognizer.hpp"
+#include "urgr/perception/crop.hpp"
+#include "urgr/data/dataset.hpp"
+#include "urgr/common/error.hpp"
+#include "urgr/perception/hand_stage.hpp"
+#include "urgr/perception/model_manifest.hpp"
+#include "urgr/perception/pose_estimator.hpp"
+#include "urgr/perception/pose_reading.hpp"
+#include "urgr/perception/recognizer.hpp"
 
 namespace {
 

@@ -34,12 +34,12 @@
 #include <opencv2/imgproc.hpp>
 
 #include "command_line.hpp"
-#include "urgr/dataset.hpp"
-#include "urgr/error.hpp"
-#include "urgr/frame_source.hpp"
-#include "urgr/heap_tuning.hpp"
-#include "urgr/pipelined_recognizer.hpp"
-#include "urgr/recognizer.hpp"
+#include "urgr/data/dataset.hpp"
+#include "urgr/common/error.hpp"
+#include "urgr/perception/frame_source.hpp"
+#include "urgr/common/heap_tuning.hpp"
+#include "urgr/perception/pipelined_recognizer.hpp"
+#include "urgr/perception/recognizer.hpp"
 
 namespace {
 

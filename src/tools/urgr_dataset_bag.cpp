@@ -29,10 +29,10 @@
 #include <std_msgs/String.h>
 
 #include "command_line.hpp"
-#include "../nodes/camera_info_conversion.hpp"
+#include "urgr_ros/camera_info_conversion.hpp"
 #include "urgr/GestureLabel.h"
-#include "urgr/dataset.hpp"
-#include "urgr/error.hpp"
+#include "urgr/data/dataset.hpp"
+#include "urgr/common/error.hpp"
 
 namespace {
 

@@ -37,16 +37,16 @@
 #include <sensor_msgs/Image.h>
 #include <sensor_msgs/image_encodings.h>
 
-#include "../nodes/camera_info_conversion.hpp"
+#include "urgr_ros/camera_info_conversion.hpp"
 #include "command_line.hpp"
 #include "urgr/GestureLabel.h"
-#include "urgr/behavior_replay.hpp"
-#include "urgr/dataset.hpp"
-#include "urgr/error.hpp"
-#include "urgr/evaluation.hpp"
-#include "urgr/pipelined_recognizer.hpp"
-#include "urgr/recognizer.hpp"
-#include "urgr/package_files.hpp"
+#include "urgr/data/behavior_replay.hpp"
+#include "urgr/data/dataset.hpp"
+#include "urgr/common/error.hpp"
+#include "urgr/data/evaluation.hpp"
+#include "urgr/perception/pipelined_recognizer.hpp"
+#include "urgr/perception/recognizer.hpp"
+#include "urgr/common/package_files.hpp"
 
 namespace {
 

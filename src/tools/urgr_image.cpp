@@ -15,10 +15,10 @@
 #include <yaml-cpp/yaml.h>
 
 #include "command_line.hpp"
-#include "urgr/annotate.hpp"
-#include "urgr/error.hpp"
-#include "urgr/image_file.hpp"
-#include "urgr/recognizer.hpp"
+#include "urgr/perception/annotate.hpp"
+#include "urgr/common/error.hpp"
+#include "urgr/common/image_file.hpp"
+#include "urgr/perception/recognizer.hpp"
 
 namespace {
 

@@ -7,7 +7,7 @@ mapfile -t files < <(find "$root/include/urgr" "$root/src/core" -type f \
 hits=$(grep -nE '#include *[<"](ros/|ros\.h|std_msgs|sensor_msgs|geometry_msgs|cv_bridge|image_transport|tf2|nodelet|urgr/[A-Z])' \
   "${files[@]}" || true)
 if [[ -n "$hits" ]]; then
-  echo "ROS headers in the core library (move this code to src/nodes/):"
+  echo "ROS headers in the core library (move this code to src/urgr_ros/ or src/nodes/):"
   echo "$hits"
   exit 1
 fi

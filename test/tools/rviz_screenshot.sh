@@ -28,7 +28,7 @@ if ! kill -0 "$launch" 2>/dev/null; then
   echo "rviz_screenshot: FAILED: the launch ended early; its log:"; tail -20 "$ROS_HOME/rviz_launch.log"; exit 1
 fi
 import -display "$display" -window root "$shot" || { echo "rviz_screenshot: FAILED: no screenshot"; exit 1; }
-/usr/bin/python3 - "$shot" "$here/../../include/urgr/annotate.hpp" <<'PY'
+/usr/bin/python3 - "$shot" "$here/../../include/urgr/perception/annotate.hpp" <<'PY'
 import re, sys
 import cv2
 import numpy as np

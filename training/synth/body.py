@@ -8,7 +8,7 @@ import math
 
 import numpy as np
 
-from training.urgr_train.gestures import GESTURES  # noqa: F401  (the class list: include/urgr/gestures.def)
+from training.urgr_train.gestures import GESTURES  # noqa: F401  (the class list: include/urgr/common/gestures.def)
 
 # Part tags (used by shading and shadow culling).  Furniture (the chair of a sitting person) is split
 # off into its own object by the scene so the person box does not include it.

@@ -7,4 +7,4 @@ import cv2
 # parent first: a TBB scheduler copied by fork can deadlock the worker that inherits it.
 cv2.setNumThreads(1)
 
-from .gestures import GESTURES  # noqa: E402,F401  (id order, from include/urgr/gestures.def)
+from .gestures import GESTURES  # noqa: E402,F401  (id order, from include/urgr/common/gestures.def)

@@ -1,4 +1,4 @@
-"""The gesture classes, read from include/urgr/gestures.def: the one list the C++ enum, the message
+"""The gesture classes, read from include/urgr/common/gestures.def: the one list the C++ enum, the message
 constants, the models' sidecars and the behaviour YAML are generated from or checked against."""
 import collections
 import os
@@ -6,7 +6,7 @@ import re
 
 from .paths import REPO
 
-GESTURES_DEF = os.path.join(REPO, "include", "urgr", "gestures.def")
+GESTURES_DEF = os.path.join(REPO, "include", "urgr", "common", "gestures.def")
 
 GestureEntry = collections.namedtuple("GestureEntry", "id name enumerator constant")
 

@@ -1,0 +1,48 @@
+// What the recognizer reads from the user's pose (pose_estimator.hpp): which arm gestures, where its
+// hand is, and the keypoints in the 18-point order of ROS4HRI's Skeleton2D for urgr/skeleton.
+// Keypoint names are COCO's ("left_wrist" is the person's own left wrist).
+#pragma once
+
+#include <array>
+#include <optional>
+#include <string>
+
+#include <opencv2/core.hpp>
+
+#include "urgr/perception/pose_estimator.hpp"
+
+namespace urgr {
+
+/// Keypoints below this score are not read (MoveNet's scores drop as it fails: ~0.4 on 40 px people).
+constexpr float kPoseMinScore = 0.3f;
+
+/// The arm that gestures and its hand, or nothing when neither arm is clearly raised or held out.
+struct GesturingArm {
+  std::string side;       // "left" or "right", the user's own (as GestureStamped.arm), read from the image
+                          // (the user faces the camera: their left shoulder is the one on the image's right)
+  cv::Point2f wrist;      // image pixels
+  cv::Point2f hand;       // the hand's centre, estimated along the forearm past the wrist
+  float score = 0;        // the lowest keypoint score of that arm's shoulder, elbow and wrist
+  double activity = 0;    // how far the wrist is from hanging: its rise above the hip and reach
+                          // from the shoulder, over the torso length
+};
+
+/// A hanging arm reads ~0-0.2; a wrist at shoulder height or held out sideways reads ~0.6-1.
+constexpr double kGesturingActivity = 0.35;
+
+/// The more active arm when its keypoints score at least min_score and its activity reaches
+/// kGesturingActivity; nothing otherwise (no pose, arms down, keypoints too weak).
+std::optional<GesturingArm> gesturingArm(const Pose& pose, float min_score = kPoseMinScore);
+
+/// How likely the person is making a gesture, from the pose alone, for user_policy gesturing: the more
+/// active arm's activity (0 when no arm's shoulder, elbow and wrist reach min_score) mapped linearly
+/// so that kGesturingActivity reads 0.5 and twice it 1 (clamped to [0, 1]). An arm raised from the
+/// body reads above 0.5, hanging arms ~0-0.3.
+double gesturingProbability(const Pose& pose, float min_score = kPoseMinScore);
+
+/// The 18 ROS4HRI Skeleton2D points (NOSE, NECK, RIGHT_SHOULDER, ... RIGHT_EAR) from a COCO-named pose;
+/// NECK is the shoulders' midpoint with the lower of their scores. A point the pose lacks has NaN
+/// coordinates and score 0.
+std::array<Keypoint, 18> skeleton18(const Pose& pose);
+
+}  // namespace urgr

@@ -1,0 +1,208 @@
+// The whole per-frame pipeline of the paper: person detector -> crop rule -> HQ-Net (when the user is
+// far) -> the gesture model (gesture_model.hpp: GViT on the crop, or the hand stage: hand locator on
+// the crop -> hand crop of the frame -> hand classifier); beside them the body-pose net on the user
+// (pose_estimator.hpp). The ROS node, the nodelet, urgr_image, urgr_eval and urgr_bench all run this
+// one class.
+#pragma once
+
+#include <array>
+#include <memory>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include <opencv2/core.hpp>
+
+#include "urgr/perception/camera_model.hpp"
+#include "urgr/common/gesture.hpp"
+#include "urgr/perception/gesture_classifier.hpp"
+#include "urgr/perception/gesture_model.hpp"
+#include "urgr/perception/hand_stage.hpp"
+#include "urgr/perception/person_detector.hpp"
+#include "urgr/perception/person_finder.hpp"
+#include "urgr/perception/pose_estimator.hpp"
+#include "urgr/perception/super_resolver.hpp"
+
+namespace urgr {
+
+/// When the person search runs: it costs 1-2.3 detector passes of 60-80 ms, the nets after
+/// it ~7 ms, so searching less often than every frame lets every camera frame get a gesture.
+struct PersonSearchSchedule {
+  // The search runs on every Nth frame only (1 = every frame); on the frames between, the user's box
+  // is the last search's (deterministic: evaluation, tests).
+  int detect_every = 1;
+  // Between searches move the boxes by their tracks' constant-velocity estimate. Off: on the demo
+  // clip the estimate is mostly arm-motion jitter and scene cuts, and held boxes matched the labels
+  // more often (81.2 % vs 79.5 % at detect_every 3; asynchronous user recall 0.62 vs 0.43: docs/EXPERIMENTS.md).
+  bool predict_motion = false;
+  // PipelinedRecognizer only: the search runs on its own thread on the newest frame (older ones are
+  // dropped, never queued); every frame is located with the newest completed search, predicted
+  // forward. Needs detect_every 1.
+  bool asynchronous = false;
+  // Asynchronous: a frame whose newest completed search is older than this (seconds from that
+  // search's frame to this frame), or failed, has no user: a stale box never keeps a gesture alive.
+  double max_age_s = 0.5;
+
+  /// Throws urgr::Error naming the first invalid field.
+  void validate() const;
+};
+
+struct RecognizerConfig {
+  // Each stage's ONNX file (its JSON sidecar beside it). An empty path switches the stage off:
+  // no detector = the whole frame is the user (pre-cropped input); no HQ-Net = never enhance;
+  // no classifier = gesture NONE with confidence 0. A non-empty path that cannot be loaded throws.
+  std::string detector_model;
+  std::string hqnet_model;
+  std::string classifier_model;
+  // The hand stage (hand_stage.hpp), the other gesture classifier: both files or neither, and not
+  // together with classifier_model.
+  std::string hand_locator_model;
+  std::string hand_classifier_model;
+  MirrorRead hand_mirror_read = MirrorRead::kAsModel;  // how the locator is read (hand_stage.hpp)
+  // The body-pose net (pose_estimator.hpp) on the user: keypoints for urgr/skeleton, the gesturing
+  // arm (GestureStamped.arm) and, with hand_from_pose, where the hand stage reads the hand.
+  std::string pose_model;
+  // The hand stage's crop centred on the pose's hand (past the gesturing arm's wrist) when the pose
+  // shows one, instead of the locator's peak; the locator still runs (its features feed the classifier).
+  bool hand_from_pose = false;
+
+  PersonDetectorOptions detector;
+  PersonFinderOptions finder;          // small-person search, identities and the user policy
+  PersonSearchSchedule search;         // on which frames the person search runs
+  double hqnet_max_diagonal_px = 230;  // HQ-Net runs when the user box diagonal is below this
+  double crop_ratio = 0;               // the crop rule's a; 0 = the classifier sidecar's (6.5 if none)
+  double person_height_m = 1.7;        // height prior for the range estimate
+  int min_image_size = 16;             // smaller frames are rejected: no person fits in them
+  // Larger frames are rejected before anything is copied or resized: one 8000x6000 frame costs
+  // ~600 MB in conversions and buffers, on a robot computer that may not have it.
+  int max_image_width = 3840;
+  int max_image_height = 2160;
+
+  /// Empty when a width x height frame may be processed, else why not (too small or too large).
+  std::string checkFrameSize(int width, int height) const;
+
+  /// Throws urgr::Error naming the first invalid field.
+  void validate() const;
+};
+
+struct StageMilliseconds {
+  // crop: the crop rule (with the hand stage also the copy of the frame part the hand crop reads);
+  // locate_hand: the hand locator and the hand crop rule; classify: GViT, or the hand classifier.
+  // user_guess: user_policy gesturing's gesture guess on the people of this frame's search (part of
+  // the search: of detect, or of the asynchronous search's own time); 0 when it did not run.
+  // pose: the body-pose net on the user (0 when it did not run; part of locate(), not of the nets'
+  // stage: see Located).
+  double detect = 0, crop = 0, enhance = 0, locate_hand = 0, classify = 0, total = 0, user_guess = 0, pose = 0;
+};
+
+struct Recognition {
+  std::vector<PersonDetection> persons;  // every person found, best first
+  int user = -1;                         // index into persons of the user; -1 when nobody was found
+  bool user_found() const { return user >= 0; }
+  int user_id = -1;                      // the user's identity across frames; -1 when none (it outlives
+                                         // short misses: see seenUserId())
+  /// The identity of the user seen on this frame, -1 when none is (a message's or a report's user_id).
+  int seenUserId() const { return user_found() ? user_id : -1; }
+  int people_seen = 0;                   // distinct people since start or reset()
+  std::vector<cv::Rect> search_regions;  // where the detector looked on this frame (none between searches)
+  int search_age_frames = 0;             // 0: the person search ran on this frame; n: the boxes are those
+                                         // of the search n frames earlier, predicted to this frame
+  double search_age_ms = 0;              // asynchronous search: from that search's frame to this one
+  bool search_stale = false;             // asynchronous search: no usable search (none yet, older than
+                                         // max_age_s, failed, other frame size): no user on this frame
+  int people_guessed = 0;                // user_policy gesturing: people its guess read on this frame's search
+
+  bool classified = false;               // a classifier ran on the user's crop (or hand crop)
+  GestureScores scores;                  // meaningful when classified
+  bool enhanced = false;                 // HQ-Net restored the crop
+  cv::Rect crop_region;                  // the crop fed to the nets, in frame pixels
+  bool hand_located = false;             // the hand stage ran: the two fields below are meaningful
+  cv::Rect hand_region;                  // the hand crop, frame pixels (may reach past the frame's edge)
+  float hand_confidence = 0;             // the hand locator's peak probability (diagnostic)
+  bool hand_from_pose = false;           // hand_region is centred on the pose's hand, not the locator's peak
+  Pose pose;                             // the user's keypoints in frame pixels; empty without a pose net or user
+  std::string arm;                       // the gesturing arm from the pose: "left", "right" (the user's own) or ""
+  UserPosition position{};               // NaN fields when the camera or the user is unknown
+  StageMilliseconds ms;
+};
+
+class Recognizer {
+ public:
+  /// Loads every configured model. Throws urgr::Error naming the first file that fails.
+  explicit Recognizer(const RecognizerConfig& config);
+  /// The person detector given as a function (test doubles) instead of config.detector_model, which
+  /// must be empty; the small-person search runs it as it runs the real one.
+  Recognizer(const RecognizerConfig& config, PersonFinder::DetectFn detector);
+  ~Recognizer();
+
+  /// One BGR 8-bit frame. `camera` may be null or invalid (then range and bearing are NaN).
+  /// Throws urgr::Error for an empty, too small or non-8UC3 frame; the pipeline state is unchanged.
+  Recognition recognize(const cv::Mat& bgr, const CameraIntrinsics* camera = nullptr);
+
+  /// recognize() in its two stages, for PipelinedRecognizer. locate() is the stateful part (person
+  /// search and identities, range estimate, the crop) and must see the frames in order;
+  /// enhanceAndClassify() runs HQ-Net and the classifier on that crop and shares no state with
+  /// locate(), so the nets of frame t may run on another thread while frame t+1 is located.
+  struct Located {
+    Recognition result;  // everything but the nets' output; ms.detect, ms.crop filled
+    cv::Mat crop;        // the user's crop at the first net's input size; empty when no net runs
+    bool enhance = false;
+    // A gesture model that reads the full-resolution frame beyond the person crop (the hand stage):
+    // a copy of the part it can read, since the caller may reuse the frame's buffer before
+    // enhanceAndClassify() runs.
+    FramePart hand_frame_part;
+    // The gesturing arm's hand from the pose (frame pixels), for hand_from_pose.
+    std::optional<cv::Point2f> pose_hand;
+  };
+  /// Throws urgr::Error as recognize(). With search.detect_every N > 1 the search runs on every Nth
+  /// frame (the first, and whenever the frame size changes) and the frames between get its boxes
+  /// predicted forward (predictFound).
+  Located locate(const cv::Mat& bgr, const CameraIntrinsics* camera = nullptr);
+  /// locate() in its two parts, for the asynchronous search (PipelinedRecognizer). search() is the
+  /// person search alone (the stateful part: call it from one thread, frames in order;
+  /// `frames_since_last_search` as PersonFinder::find); without a detector the whole frame is the user.
+  FoundPeople search(const cv::Mat& bgr, int frames_since_last_search = 1);
+  /// The rest of locate() on people found by search() (or predicted from it): the frame checks, range
+  /// estimate, crop and the body pose (with a pose net; it reads `bgr` itself, and keeps the pipelined
+  /// recognizer's two threads about equally busy); ms.detect 0. Shares no state with search() (call it
+  /// from one thread: the pose net is one cv::dnn::Net). Throws urgr::Error as recognize().
+  Located locateFound(const cv::Mat& bgr, const CameraIntrinsics* camera, const FoundPeople& people) const;
+  /// Throws urgr::Error when a net fails.
+  Recognition enhanceAndClassify(Located located);
+
+  /// Forgets tracked people, the user and the last search: for unrelated images (a dataset) or after a
+  /// camera jump.
+  void reset();
+
+  /// Human-readable lines on which stages are off and why, for start-up logs and the demo.
+  std::vector<std::string> describeStages() const;
+
+  const RecognizerConfig& config() const { return config_; }
+  double cropRatio() const { return crop_ratio_; }
+
+ private:
+  RecognizerConfig config_;
+  double crop_ratio_ = 6.5;
+  std::unique_ptr<PersonDetector> detector_;
+  std::unique_ptr<PersonFinder> finder_;  // runs detector_ over the regions of each frame
+  std::unique_ptr<SuperResolver> hqnet_;
+  // The gesture model (gesture_model.hpp), made from its crop model's sidecar kind: the
+  // person-crop classifier (classifier_model) or the hand stage (hand_locator_model + hand_classifier_model).
+  std::unique_ptr<GestureModel> gesture_;
+  std::unique_ptr<PoseEstimator> pose_;
+  // user_policy gesturing: a second copy of the gesture net for choosing the user. The search runs on
+  // another thread than the nets in the pipelined and asynchronous modes, and one cv::dnn::Net must
+  // not run on two threads at once.
+  std::unique_ptr<PoseEstimator> user_guess_pose_;
+  std::unique_ptr<GestureGuess> user_guess_model_;
+  /// user_policy gesturing: loads the guess and installs it in the finder. With a pose model, each
+  /// person's pose read as gesturing (an arm raised from the body: gesturingProbability); without one,
+  /// 1 - P(NONE) of the gesture net on each person's crop.
+  void installGestureGuess();
+  std::vector<double> guessGesturing(const cv::Mat& bgr, const std::vector<PersonDetection>& people);
+  // search.detect_every > 1: the newest search and the frames located since.
+  std::optional<FoundPeople> last_search_;
+  int frames_since_search_ = 0;
+};
+
+}  // namespace urgr

@@ -1,0 +1,79 @@
+// The hand stage (hand_stage.hpp): the locator finds the hand on the person crop, the hand classifier
+// reads a square of the full-resolution frame there (or where the pose puts the hand).
+#include <chrono>
+
+#include "urgr/perception/crop.hpp"
+#include "urgr/common/error.hpp"
+#include "urgr/perception/gesture_model.hpp"
+
+namespace urgr {
+namespace {
+
+double millisecondsSince(std::chrono::steady_clock::time_point start) {
+  return std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start).count();
+}
+
+// The locator's own person-crop guess, plain read: a tenth of the whole stage's cost.
+class LocatorGuess : public GestureGuess {
+ public:
+  explicit LocatorGuess(const std::string& onnx) : onnx_(onnx), locator_(onnx) {}
+  double gesturing(const cv::Mat& bgr, const cv::Rect2f& box, double crop_ratio) override {
+    const cv::Mat crop = cropUser(bgr, box, locator_.inputSize(), crop_ratio);
+    const HandLocation guess = locator_.locate(crop, cropRegion(box, bgr.size(), crop_ratio));
+    const GestureScores scores = scoresFromOutput(guess.person_logits, locator_.sidecar().classes, true, onnx_);
+    return 1.0 - scores.probabilities[static_cast<std::size_t>(gestureId(Gesture::None))];
+  }
+
+ private:
+  std::string onnx_;
+  HandLocator locator_;
+};
+
+class HandStageModel : public GestureModel {
+ public:
+  explicit HandStageModel(const GestureModelFiles& files)
+      : files_(files), stage_(checked(files).crop_model, files.second_model, files.mirror_read) {}
+  cv::Size personCropSize() const override { return stage_.locator().inputSize(); }
+  std::optional<double> cropRatio() const override { return stage_.locator().sidecar().crop_a; }
+  bool trainedBehindHqNet() const override { return stage_.locator().trainedBehindHqNet(); }
+  bool readsHandCentre() const override { return true; }
+  FramePart keepFramePart(const cv::Mat& frame, const cv::Rect& crop_region, double box_height) const override {
+    return stage_.keepFramePart(frame, crop_region, box_height);
+  }
+  GestureReading read(const GestureInput& input) override {
+    if (input.frame_part == nullptr) throw Error("hand stage: read() needs the frame part keepFramePart() kept");
+    GestureReading reading;
+    auto start = std::chrono::steady_clock::now();
+    const LocatedHand hand = stage_.locateHand(input.person_crop, input.crop_region, input.box.height,
+                                               *input.frame_part, input.hand_centre);
+    reading.hand_located = true;
+    reading.hand_from_pose = input.hand_centre.has_value();
+    reading.hand_region = hand.region;
+    reading.hand_confidence = hand.location.confidence;
+    reading.locate_ms = millisecondsSince(start);
+    start = std::chrono::steady_clock::now();
+    reading.scores = stage_.classify(hand);
+    reading.classify_ms = millisecondsSince(start);
+    return reading;
+  }
+  std::unique_ptr<GestureGuess> makeGuess() const override { return std::make_unique<LocatorGuess>(files_.crop_model); }
+  std::string describe() const override { return stage_.describe(); }
+
+ private:
+  static const GestureModelFiles& checked(const GestureModelFiles& files) {
+    if (files.second_model.empty()) {
+      throw Error("hand stage: the hand locator " + files.crop_model + " needs its hand classifier (hand_classifier_model)");
+    }
+    return files;
+  }
+  GestureModelFiles files_;
+  // mutable: the stage's nets run forward passes (cv::dnn::Net::forward is not const).
+  mutable HandStage stage_;
+};
+
+}  // namespace
+}  // namespace urgr
+
+URGR_REGISTER_GESTURE_MODEL("hand_heatmap", [](const urgr::GestureModelFiles& files) -> std::unique_ptr<urgr::GestureModel> {
+  return std::make_unique<urgr::HandStageModel>(files);
+})

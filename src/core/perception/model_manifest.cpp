@@ -1,0 +1,128 @@
+#include "urgr/perception/model_manifest.hpp"
+
+#include <filesystem>
+#include <fstream>
+#include <iterator>
+#include <sstream>
+
+#include <nlohmann/json.hpp>
+
+#include "urgr/common/error.hpp"
+
+namespace urgr {
+namespace {
+
+namespace fs = std::filesystem;
+using nlohmann::json;
+
+constexpr const char* kKeys[] = {"detector_model", "hqnet_model", "classifier_model", "hand_locator_model",
+                                 "hand_classifier_model", "pose_model"};
+constexpr std::size_t kKeyCount = std::size(kKeys);
+
+struct Stages {
+  std::string detector, hqnet, classifier, locator, hand, pose;
+};
+
+Stages readManifest(const fs::path& path) {
+  std::ifstream in(path);
+  if (!in) throw Error("model manifest " + path.string() + ": cannot be opened");
+  std::stringstream text;
+  text << in.rdbuf();
+  json doc;
+  try {
+    doc = json::parse(text.str());
+  } catch (const json::exception& e) {
+    throw Error("model manifest " + path.string() + ": not valid JSON (" + e.what() + ")");
+  }
+  const auto fail = [&](const std::string& what) { throw Error("model manifest " + path.string() + ": " + what); };
+  if (!doc.is_object() || doc.value("format", json()) != "urgr-recognizer-manifest") {
+    fail("\"format\" must be \"urgr-recognizer-manifest\"");
+  }
+  if (doc.value("version", json()) != 1) fail("unsupported \"version\" (this build reads version 1)");
+  std::string values[kKeyCount];
+  for (std::size_t i = 0; i < kKeyCount; ++i) {
+    if (!doc.contains(kKeys[i])) fail(std::string("missing \"") + kKeys[i] + "\" (\"\" for a stage that does not ship)");
+    if (!doc[kKeys[i]].is_string()) fail(std::string("\"") + kKeys[i] + "\" must be a file name or \"\"");
+    const std::string file = doc[kKeys[i]].get<std::string>();
+    if (file.empty()) continue;
+    const fs::path resolved = fs::path(file).is_absolute() ? fs::path(file) : path.parent_path() / file;
+    if (!fs::is_regular_file(resolved)) fail(std::string("\"") + kKeys[i] + "\" names " + resolved.string() + ", which does not exist");
+    values[i] = resolved.string();
+  }
+  return {values[0], values[1], values[2], values[3], values[4], values[5]};
+}
+
+// A folder without a manifest (a training run's output, a lab's own models): the usual file names.
+Stages byPresence(const fs::path& dir) {
+  const auto present = [&](const char* name) {
+    const fs::path p = dir / name;
+    return fs::is_regular_file(p) ? p.string() : std::string();
+  };
+  Stages s{present("person_detector.onnx"), present("hqnet.onnx"), present("gvit.onnx"), present("hand_locator.onnx"),
+           present("hand_classifier.onnx"), present("pose_estimator.onnx")};
+  if (!s.classifier.empty() || s.locator.empty() || s.hand.empty()) s.locator = s.hand = std::string();
+  return s;
+}
+
+std::string explicitPath(const std::string& value) { return value == "none" ? std::string() : value; }
+
+}  // namespace
+
+void ModelSelection::applyTo(RecognizerConfig& config) const {
+  config.detector_model = detector_model;
+  config.hqnet_model = hqnet_model;
+  config.classifier_model = classifier_model;
+  config.hand_locator_model = hand_locator_model;
+  config.hand_classifier_model = hand_classifier_model;
+  config.pose_model = pose_model;
+}
+
+ModelSelection selectModels(const std::string& models_dir, const ModelOverrides& overrides) {
+  const fs::path manifest = fs::path(models_dir) / kRecognizerManifest;
+  const bool has_manifest = fs::exists(manifest);
+  const Stages chosen = has_manifest ? readManifest(manifest) : byPresence(models_dir);
+  const std::string origin = has_manifest ? manifest.string() : models_dir + " (no " + kRecognizerManifest + ": by file name)";
+
+  ModelSelection s;
+  s.origin = origin;
+  const auto stage = [&](const char* what, const std::optional<std::string>& given, const std::string& listed,
+                         std::string& out) {
+    if (given) {
+      out = explicitPath(*given);
+      s.notes.push_back(std::string(what) + (out.empty() ? ": off (asked for)" : ": " + out + " (asked for)"));
+    } else {
+      out = listed;
+      s.notes.push_back(std::string(what) + (out.empty() ? ": off, none ships in " + origin : ": " + out));
+    }
+  };
+  stage("person detector", overrides.detector_model, chosen.detector, s.detector_model);
+  stage("HQ-Net", overrides.hqnet_model, chosen.hqnet, s.hqnet_model);
+  stage("body pose", overrides.pose_model, chosen.pose, s.pose_model);
+  if (overrides.classifier_model || overrides.hand_locator_model || overrides.hand_classifier_model) {
+    s.classifier_model = explicitPath(overrides.classifier_model.value_or(""));
+    s.hand_locator_model = explicitPath(overrides.hand_locator_model.value_or(""));
+    s.hand_classifier_model = explicitPath(overrides.hand_classifier_model.value_or(""));
+    if (!s.classifier_model.empty()) {
+      s.notes.push_back("gesture classifier: " + s.classifier_model + " (asked for)");
+    } else if (!s.hand_locator_model.empty() || !s.hand_classifier_model.empty()) {
+      s.notes.push_back("gesture classifier: the hand stage, " + s.hand_locator_model + " + " + s.hand_classifier_model +
+                        " (asked for)");
+    } else {
+      s.notes.push_back("gesture classifier: off (asked for)");
+    }
+  } else {
+    s.classifier_model = chosen.classifier;
+    s.hand_locator_model = chosen.locator;
+    s.hand_classifier_model = chosen.hand;
+    if (!s.classifier_model.empty()) {
+      s.notes.push_back("gesture classifier: " + s.classifier_model);
+    } else if (!s.hand_locator_model.empty() || !s.hand_classifier_model.empty()) {
+      s.notes.push_back("gesture classifier: the hand stage, " + s.hand_locator_model + " + " + s.hand_classifier_model);
+    } else {
+      s.notes.push_back("gesture classifier: off, none ships in " + origin);
+    }
+  }
+  return s;
+}
+
+}  // namespace urgr

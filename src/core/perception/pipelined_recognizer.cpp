@@ -1,0 +1,188 @@
+#include "urgr/perception/pipelined_recognizer.hpp"
+
+#include <utility>
+
+#include <opencv2/core.hpp>
+
+#include "urgr/common/error.hpp"
+#include "urgr/common/exception_text.hpp"
+
+namespace urgr {
+namespace {
+
+/// cv::setNumThreads() is process-wide: a detector switching it around every pass (threads > 0) would
+/// re-create the thread pool under the nets running on the other thread. Both stages use the global
+/// setting instead (OpenCV runs a parallel loop that starts while another one runs serially).
+RecognizerConfig withGlobalThreads(RecognizerConfig config) {
+  config.detector.threads = 0;
+  return config;
+}
+
+}  // namespace
+
+const Recognition& PipelinedResult::get() const {
+  if (!ok()) throw Error("frame " + std::to_string(sequence) + ": " + error);
+  return recognition;
+}
+
+PipelinedRecognizer::PipelinedRecognizer(const RecognizerConfig& config, ResultCallback on_result)
+    : recognizer_(std::make_unique<Recognizer>(withGlobalThreads(config))),
+      nets_([this](Recognizer::Located located) { return recognizer_->enhanceAndClassify(std::move(located)); }),
+      on_result_(std::move(on_result)),
+      schedule_(config.search) {
+  if (!on_result_) throw Error("pipelined recognizer: no result callback given");
+  if (schedule_.asynchronous) {
+    locate_found_ = [this](const cv::Mat& bgr, const CameraIntrinsics* camera, const FoundPeople& people) {
+      return recognizer_->locateFound(bgr, camera, people);
+    };
+    search_ = std::make_unique<AsyncPersonSearch>(
+        [this](const cv::Mat& bgr, int frames_since_last_search) { return recognizer_->search(bgr, frames_since_last_search); });
+  } else {
+    locate_ = [this](const cv::Mat& bgr, const CameraIntrinsics* camera) { return recognizer_->locate(bgr, camera); };
+  }
+  worker_ = std::thread(&PipelinedRecognizer::work, this);
+}
+
+PipelinedRecognizer::PipelinedRecognizer(SearchStage search, LocateFoundStage locate_found, NetStage nets,
+                                         const PersonSearchSchedule& schedule, ResultCallback on_result)
+    : locate_found_(std::move(locate_found)), nets_(std::move(nets)), on_result_(std::move(on_result)), schedule_(schedule) {
+  schedule_.asynchronous = true;
+  schedule_.validate();
+  if (!search || !locate_found_ || !nets_ || !on_result_) {
+    throw Error("pipelined recognizer: a stage or the result callback is missing");
+  }
+  search_ = std::make_unique<AsyncPersonSearch>(std::move(search));
+  worker_ = std::thread(&PipelinedRecognizer::work, this);
+}
+
+PipelinedRecognizer::PipelinedRecognizer(LocateStage locate, NetStage nets, ResultCallback on_result)
+    : locate_(std::move(locate)), nets_(std::move(nets)), on_result_(std::move(on_result)) {
+  if (!locate_ || !nets_ || !on_result_) throw Error("pipelined recognizer: a stage or the result callback is missing");
+  worker_ = std::thread(&PipelinedRecognizer::work, this);
+}
+
+PipelinedRecognizer::~PipelinedRecognizer() {
+  search_.reset();
+  {
+    std::lock_guard<std::mutex> lock(mutex_);
+    stopping_ = true;
+  }
+  changed_.notify_all();
+  worker_.join();
+}
+
+void PipelinedRecognizer::rethrowCallbackFailure() {
+  if (callback_failure_.empty()) return;
+  const std::string failure = std::move(callback_failure_);
+  callback_failure_.clear();
+  throw Error("pipelined recognizer: the result callback failed: " + failure);
+}
+
+std::uint64_t PipelinedRecognizer::submit(const cv::Mat& bgr, const CameraIntrinsics* camera, std::uint64_t tag) {
+  {
+    std::lock_guard<std::mutex> lock(mutex_);
+    rethrowCallbackFailure();
+  }
+  Job job;
+  job.submitted = std::chrono::steady_clock::now();
+  job.result.tag = tag;
+  job.result.sequence = next_sequence_++;
+  try {
+    job.located = search_ ? locateWithNewestSearch(bgr, camera, job.result.sequence, job.submitted) : locate_(bgr, camera);
+  } catch (...) {
+    job.result.error = exceptionText(std::current_exception());
+  }
+  std::unique_lock<std::mutex> lock(mutex_);
+  changed_.wait(lock, [&] { return queue_.empty(); });
+  queue_.push_back(std::move(job));
+  changed_.notify_all();
+  return queue_.back().result.sequence;
+}
+
+void PipelinedRecognizer::flush() {
+  std::unique_lock<std::mutex> lock(mutex_);
+  changed_.wait(lock, [&] { return queue_.empty() && !busy_; });
+  rethrowCallbackFailure();
+}
+
+void PipelinedRecognizer::reset() {
+  flush();
+  if (search_) search_->clear();  // first: a search running now would track on into the new sequence
+  if (recognizer_) recognizer_->reset();
+}
+
+std::optional<AsyncPersonSearch::Stats> PipelinedRecognizer::searchStats() const {
+  if (!search_) return std::nullopt;
+  return search_->stats();
+}
+
+Recognizer::Located PipelinedRecognizer::locateWithNewestSearch(const cv::Mat& bgr, const CameraIntrinsics* camera,
+                                                                std::uint64_t sequence,
+                                                                std::chrono::steady_clock::time_point now) {
+  AsyncPersonSearch::Completed newest = search_->newest();
+  const auto failed = [&](const AsyncPersonSearch::Completed& search) {
+    reported_failure_ = search.id;
+    return Error("person search on frame " + std::to_string(search.frame) + " failed: " + search.error);
+  };
+  if (newest.id != 0 && !newest.ok() && newest.id != reported_failure_) throw failed(newest);
+  const auto usable = [&](const AsyncPersonSearch::Completed& search) {
+    const double age_ms = std::chrono::duration<double, std::milli>(now - search.offered).count();
+    return search.id != 0 && search.ok() && age_ms <= 1000.0 * schedule_.max_age_s && search.people.frame == bgr.size();
+  };
+  bool searched_now = false;
+  if (!usable(newest) && search_->idle()) {
+    // Nothing usable, and the search has nothing to do: the first frame, a camera slower than the
+    // search, or a gap in the frames. This frame's own search costs only latency here, and gives it
+    // a user where the rule above would give none.
+    locate_found_(bgr, camera, FoundPeople{});  // a bad frame throws here and never reaches the search
+    newest = search_->searchAndWait(bgr, sequence, now);
+    if (!newest.ok()) throw failed(newest);
+    searched_now = true;
+  }
+  FoundPeople people;  // nobody, unless the newest search is usable
+  people.frame = bgr.size();
+  if (newest.id != 0) people.frames_since_search = static_cast<int>(sequence - newest.frame);
+  const bool fresh = usable(newest);
+  if (fresh) people = predictFound(newest.people, static_cast<int>(sequence - newest.frame), schedule_.predict_motion);
+  Recognizer::Located located = locate_found_(bgr, camera, people);  // throws on a bad frame: it is not searched
+  located.result.search_stale = !fresh;
+  if (newest.id != 0) located.result.search_age_ms = std::chrono::duration<double, std::milli>(now - newest.offered).count();
+  if (!searched_now) search_->offer(bgr, sequence, now);
+  return located;
+}
+
+void PipelinedRecognizer::work() {
+  std::unique_lock<std::mutex> lock(mutex_);
+  for (;;) {
+    changed_.wait(lock, [&] { return !queue_.empty() || stopping_; });
+    if (queue_.empty()) return;  // stopping, and every frame delivered
+    Job job = std::move(queue_.front());
+    queue_.pop_front();
+    busy_ = true;
+    changed_.notify_all();  // submit() may queue the next frame while this one runs
+    lock.unlock();
+
+    if (job.result.ok()) {
+      try {
+        job.result.recognition = nets_(std::move(job.located));
+      } catch (...) {
+        job.result.error = exceptionText(std::current_exception());
+      }
+    }
+    job.result.latency_ms =
+        std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - job.submitted).count();
+    std::string failure;
+    try {
+      on_result_(std::move(job.result));
+    } catch (...) {
+      failure = exceptionText(std::current_exception());
+    }
+
+    lock.lock();
+    if (!failure.empty() && callback_failure_.empty()) callback_failure_ = failure;
+    busy_ = false;
+    changed_.notify_all();
+  }
+}
+
+}  // namespace urgr
