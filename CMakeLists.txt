@@ -47,6 +47,7 @@ add_message_files(FILES
   HighState.msg
   NormalizedPointOfInterest2D.msg
   Skeleton2D.msg
+  HandLandmarks2D.msg
   # <messages: add new .msg files above this line>
 )
 generate_messages(DEPENDENCIES std_msgs sensor_msgs geometry_msgs)
@@ -85,6 +86,7 @@ set(URGR_CORE_SOURCES
   src/core/perception/pipelined_recognizer.cpp
   src/core/perception/pose_estimator.cpp
   src/core/perception/pose_reading.cpp
+  src/core/perception/hand_landmarks.cpp
   src/core/perception/recognizer.cpp
   src/core/perception/super_resolver.cpp
   src/core/behavior/behavior.cpp
@@ -241,7 +243,8 @@ if(CATKIN_ENABLE_TESTING)
     test/test_pose_reading.cpp
     test/test_nets.cpp
     test/test_pose_estimator.cpp
-    test/test_gesture_model.cpp)
+    test/test_gesture_model.cpp
+    test/test_hand_landmarks.cpp)
   target_link_libraries(test_core urgr_core)
   add_dependencies(test_core ${PROJECT_NAME}_generate_messages_cpp)
   target_compile_definitions(test_core PRIVATE

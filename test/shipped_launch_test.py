@@ -14,7 +14,7 @@ import rostest
 from sensor_msgs.msg import Image
 from visualization_msgs.msg import Marker, MarkerArray
 
-from urgr.msg import GestureStamped, Skeleton2D
+from urgr.msg import GestureStamped, HandLandmarks2D, Skeleton2D
 
 NAMES = ["none", "pointing", "thumbs_down", "thumbs_up", "stop", "beckoning"]
 
@@ -25,6 +25,8 @@ class ShippedLaunchTest(unittest.TestCase):
         frames, gestures, skeletons = [], [], []
         rospy.Subscriber("urgr/gesture", GestureStamped, gestures.append, queue_size=100)
         rospy.Subscriber("urgr/skeleton", Skeleton2D, skeletons.append, queue_size=100)
+        hands = []
+        rospy.Subscriber("urgr/hand_landmarks", HandLandmarks2D, hands.append, queue_size=100)
         rospy.Subscriber("camera/image_raw", Image, lambda m: frames.append(m.header.stamp), queue_size=100)
         figures = []  # markers_node's skeleton: the bones' LINE_LIST markers
         rospy.Subscriber("urgr/markers", MarkerArray, lambda a: figures.extend(
@@ -64,6 +66,15 @@ class ShippedLaunchTest(unittest.TestCase):
                 if p.c >= 0.3:
                     self.assertTrue(0.0 <= p.x <= 1.0 and 0.0 <= p.y <= 1.0, (p.x, p.y))
             self.assertIn(g.arm, ("", "left", "right"))
+        # The shipped hand-landmark net: one message per frame; where it read a hand, 21 points on the
+        # gesturing arm's side.
+        self.assertEqual([h.header.stamp for h in hands], frames, "one urgr/hand_landmarks per frame")
+        for g, h in zip(gestures, hands):
+            if h.landmarks:
+                self.assertEqual(len(h.landmarks), 21)
+                self.assertEqual(h.side, g.arm)
+                self.assertTrue(0.0 <= h.presence <= 1.0)
+        rospy.loginfo("shipped launch: hands read on %d of %d frames", sum(1 for h in hands if h.landmarks), len(hands))
         with_range = [g for g in found if not math.isnan(g.distance)]
         self.assertGreaterEqual(len(with_range), len(found) - 1, "camera_info gives a distance")
         if rospy.get_param("~markers", False):

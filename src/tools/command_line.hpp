@@ -100,7 +100,7 @@ class CommandLine {
 /// --classifier F, --hand-locator F, --hand-classifier F: the two kinds of gesture classifier;
 /// --hand-mirror-read model|on|off: how the hand stage reads its locator (urgr_node's ~hand_mirror_read).
 /// The model flags every tool takes: --detector, --hqnet, --classifier, --hand-locator,
-/// --hand-classifier, --pose (each a file that must load; "" or none: the stage off) on top of --models DIR's
+/// --hand-classifier, --pose, --hand-landmarks (each a file that must load; "" or none: the stage off) on top of --models DIR's
 /// manifest (model_manifest.hpp), and --hand-mirror-read.
 struct ModelFlags {
   urgr::ModelOverrides overrides;
@@ -124,6 +124,8 @@ struct ModelFlags {
       overrides.hand_classifier_model = value();
     } else if (flag == "--pose") {
       overrides.pose_model = value();
+    } else if (flag == "--hand-landmarks") {
+      overrides.hand_landmarks_model = value();
     } else if (flag == "--hand-mirror-read") {
       const std::string name = value();
       try {

@@ -34,6 +34,7 @@ void usage(std::ostream& out) {
          "  --detector/--hqnet/--classifier F   an explicit model file (must load); \"\" or none = stage off\n"
          "  --hand-locator F --hand-classifier F  the hand stage instead of --classifier (both must load)\n"
          "  --pose F           the body-pose net (keypoints in \"pose\", the gesturing arm in \"arm\")\n"
+         "  --hand-landmarks F the hand-landmark net (the gesturing hand's 21 points in \"hand_landmarks\")\n"
          "  --camera-info FILE a ROS camera_info YAML (camera_calibration format) for distances\n"
          "  --hfov-deg D       without --camera-info: assume a pinhole camera of this field of view (default 65)\n"
          "  --user-policy P    who is the user among several people: highest_score (default), largest_box or\n"
@@ -186,7 +187,17 @@ int main(int argc, char** argv) {
         }
       }
       out["arm"] = r.arm.empty() ? json(nullptr) : json(r.arm);
-      out["ms"] = {{"pose", r.ms.pose}, {"detect", r.ms.detect}, {"crop", r.ms.crop}, {"enhance", r.ms.enhance},
+      // The gesturing hand's 21 landmarks (frame pixels) where the hand was near enough; else null.
+      if (r.hand_landmarks.empty()) {
+        out["hand_landmarks"] = nullptr;
+      } else {
+        json points = json::array();
+        for (const urgr::Keypoint& k : r.hand_landmarks.points) {
+          points.push_back({{"name", k.name}, {"x", finiteOrNull(k.point.x)}, {"y", finiteOrNull(k.point.y)}});
+        }
+        out["hand_landmarks"] = {{"presence", r.hand_landmarks.presence}, {"points", points}};
+      }
+      out["ms"] = {{"pose", r.ms.pose}, {"hand_landmarks", r.ms.hand_landmarks}, {"detect", r.ms.detect}, {"crop", r.ms.crop}, {"enhance", r.ms.enhance},
                    {"locate_hand", r.ms.locate_hand}, {"classify", r.ms.classify}, {"total", r.ms.total}};
       std::cout << out.dump() << std::endl;
       if (!annotate_dir.empty()) {

@@ -13,6 +13,7 @@
 #include "urgr_ros/camera_info_conversion.hpp"
 #include "urgr_ros/ros_params.hpp"
 #include "urgr/GestureStamped.h"
+#include "urgr/HandLandmarks2D.h"
 #include "urgr/Skeleton2D.h"
 #include "urgr/perception/annotate.hpp"
 #include "urgr/common/error.hpp"
@@ -38,12 +39,17 @@ urgr::RecognizerConfig readRecognizerConfig(const ros::NodeHandle& pnh) {
   given("hand_locator_model", overrides.hand_locator_model);
   given("hand_classifier_model", overrides.hand_classifier_model);
   given("pose_model", overrides.pose_model);
+  given("hand_landmarks_model", overrides.hand_landmarks_model);
   const std::string models_dir = param(pnh, "models_dir", ros::package::getPath("urgr") + "/models");
   const urgr::ModelSelection models = urgr::selectModels(models_dir, overrides);
   models.applyTo(config);
   // Which file each stage runs, and why one is off, follows in describeStages(): one line per stage.
   ROS_INFO("urgr: models from %s; a set *_model parameter replaces one", models.origin.c_str());
   config.hand_from_pose = param(pnh, "hand_from_pose", config.hand_from_pose);
+  config.hand_landmarks_min_forearm_px =
+      param(pnh, "hand_landmarks_min_forearm_px", config.hand_landmarks_min_forearm_px);
+  config.hand_landmarks_side_over_forearm =
+      param(pnh, "hand_landmarks_side_over_forearm", config.hand_landmarks_side_over_forearm);
   config.hand_mirror_read = urgr::mirrorReadFromName(param(pnh, "hand_mirror_read", std::string(urgr::mirrorReadName(config.hand_mirror_read))));
   // Every default is the core's (one place); config/recognizer.yaml holds the shipped values.
   config.detector.score_threshold = static_cast<float>(param(pnh, "score_threshold", double(config.detector.score_threshold)));
@@ -127,6 +133,10 @@ RecognizerRos::RecognizerRos(ros::NodeHandle nh, ros::NodeHandle pnh)
   position_pub_ = nh_.advertise<geometry_msgs::PointStamped>("urgr/user_position", 10);
   // One per frame while a pose net runs, with the frame's stamp (empty skeleton: no user this frame).
   if (!recognizer().config().pose_model.empty()) skeleton_pub_ = nh_.advertise<urgr::Skeleton2D>("urgr/skeleton", 10);
+  // Likewise one per frame while a hand-landmark net runs (empty: no hand read this frame).
+  if (!recognizer().config().hand_landmarks_model.empty()) {
+    hand_landmarks_pub_ = nh_.advertise<urgr::HandLandmarks2D>("urgr/hand_landmarks", 10);
+  }
   annotated_pub_ = transport_.advertise("urgr/image_annotated", 1);
   info_sub_ = nh_.subscribe("camera/camera_info", 1, &RecognizerRos::onCameraInfo, this);
   // Queue of one: a frame that arrives while the last one is processed replaces any older waiting
@@ -337,6 +347,23 @@ void RecognizerRos::publish(const Frame& frame, const urgr::Recognition& result)
       }
     }
     skeleton_pub_.publish(skeleton);
+  }
+  if (hand_landmarks_pub_) {
+    urgr::HandLandmarks2D hand;
+    hand.header = image->header;
+    if (!result.hand_landmarks.empty()) {
+      const float width = static_cast<float>(frame.bgr->image.cols), height = static_cast<float>(frame.bgr->image.rows);
+      hand.side = result.arm;
+      hand.presence = result.hand_landmarks.presence;
+      for (const urgr::Keypoint& k : result.hand_landmarks.points) {
+        urgr::NormalizedPointOfInterest2D point;
+        point.x = k.point.x / width;
+        point.y = k.point.y / height;
+        point.c = k.score;
+        hand.landmarks.push_back(point);
+      }
+    }
+    hand_landmarks_pub_.publish(hand);
   }
 
   if (result.user_found() && std::isfinite(result.position.range_m)) {

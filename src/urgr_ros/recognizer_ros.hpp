@@ -1,6 +1,7 @@
 // urgr_node / urgr/RecognizerNodelet: runs the core Recognizer on camera/image_raw and publishes
 // urgr/gesture (+ urgr/image_annotated while subscribed, the user's position as PointStamped and tf,
-// the user's body keypoints as urgr/Skeleton2D on urgr/skeleton when a pose net runs).
+// the user's body keypoints as urgr/Skeleton2D on urgr/skeleton when a pose net runs, and the gesturing
+// hand's landmarks as urgr/HandLandmarks2D on urgr/hand_landmarks when a hand-landmark net runs).
 // See docs/PARAMETERS.md.
 #pragma once
 
@@ -51,7 +52,7 @@ class RecognizerRos {
   image_transport::Subscriber image_sub_;
   image_transport::Publisher annotated_pub_;
   ros::Subscriber info_sub_;
-  ros::Publisher gesture_pub_, position_pub_, skeleton_pub_;
+  ros::Publisher gesture_pub_, position_pub_, skeleton_pub_, hand_landmarks_pub_;
   tf2_ros::TransformBroadcaster tf_broadcaster_;
   std::string user_frame_;
 

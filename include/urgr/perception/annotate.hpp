@@ -22,6 +22,12 @@ inline const cv::Scalar kSkeletonColor(0, 200, 255);
 /// ("left", "right" or "") highlighted.
 void drawSkeleton(cv::Mat& bgr, const Pose& pose, const std::string& gesturing_arm);
 
+/// Hand landmarks are drawn when the net is at least this sure its crop holds a hand.
+constexpr float kHandLandmarksMinPresence = 0.5f;
+
+/// The hand's five fingers, wrist to tip, in kHandBoxColor (nothing below kHandLandmarksMinPresence).
+void drawHandLandmarks(cv::Mat& bgr, const HandLandmarks& hand);
+
 /// Draws every person (user in kUserBoxColor, others grey), the hand square when the hand stage ran
 /// (kHandBoxColor), the user's skeleton when a pose net ran, the gesture name and confidence, the estimated distance, whether HQ-Net ran, and
 /// `fps` when positive, onto `bgr` in place.

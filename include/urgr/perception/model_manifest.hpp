@@ -6,9 +6,10 @@
 //   {"format": "urgr-recognizer-manifest", "version": 1,
 //    "detector_model": "person_detector.onnx", "hqnet_model": "", "classifier_model": "",
 //    "hand_locator_model": "hand_locator.onnx", "hand_classifier_model": "hand_classifier.onnx",
-//    "pose_model": "pose_estimator.onnx"}
+//    "pose_model": "pose_estimator.onnx", "hand_landmarks_model": "hand_landmarks.onnx"}
 //
-// Paths are relative to the manifest's folder. The keys are the node's model parameters.
+// Paths are relative to the manifest's folder. The keys are the node's model parameters;
+// hand_landmarks_model may be absent (off).
 #pragma once
 
 #include <optional>
@@ -27,11 +28,12 @@ inline constexpr const char* kRecognizerManifest = "recognizer.json";
 /// group, the gesture model: any of them given replaces the manifest's gesture model as a whole.
 struct ModelOverrides {
   std::optional<std::string> detector_model, hqnet_model, classifier_model, hand_locator_model, hand_classifier_model,
-      pose_model;
+      pose_model, hand_landmarks_model;
 };
 
 struct ModelSelection {
-  std::string detector_model, hqnet_model, classifier_model, hand_locator_model, hand_classifier_model, pose_model;
+  std::string detector_model, hqnet_model, classifier_model, hand_locator_model, hand_classifier_model, pose_model,
+      hand_landmarks_model;
   /// One line per stage saying which file it runs and where that came from, or why it is off.
   std::vector<std::string> notes;
   /// Where the stages came from: the manifest's path, or the folder read by file name.

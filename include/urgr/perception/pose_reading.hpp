@@ -20,7 +20,8 @@ constexpr float kPoseMinScore = 0.3f;
 struct GesturingArm {
   std::string side;       // "left" or "right", the user's own (as GestureStamped.arm), read from the image
                           // (the user faces the camera: their left shoulder is the one on the image's right)
-  cv::Point2f wrist;      // image pixels
+  cv::Point2f elbow;      // image pixels
+  cv::Point2f wrist;
   cv::Point2f hand;       // the hand's centre, estimated along the forearm past the wrist
   float score = 0;        // the lowest keypoint score of that arm's shoulder, elbow and wrist
   double activity = 0;    // how far the wrist is from hanging: its rise above the hip and reach

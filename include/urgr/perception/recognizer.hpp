@@ -17,6 +17,7 @@
 #include "urgr/common/gesture.hpp"
 #include "urgr/perception/gesture_classifier.hpp"
 #include "urgr/perception/gesture_model.hpp"
+#include "urgr/perception/hand_landmarks.hpp"
 #include "urgr/perception/hand_stage.hpp"
 #include "urgr/perception/person_detector.hpp"
 #include "urgr/perception/person_finder.hpp"
@@ -65,6 +66,13 @@ struct RecognizerConfig {
   // The hand stage's crop centred on the pose's hand (past the gesturing arm's wrist) when the pose
   // shows one, instead of the locator's peak; the locator still runs (its features feed the classifier).
   bool hand_from_pose = false;
+  // The 21 hand landmarks (hand_landmarks.hpp) on the gesturing arm's hand, where the pose shows its
+  // forearm at least hand_landmarks_min_forearm_px long (a ~32 px hand: nearer than ~3 m on a 640x480
+  // webcam); the crop is a square of hand_landmarks_side_over_forearm x the forearm around the pose's
+  // hand, turned so that the forearm points up.
+  std::string hand_landmarks_model;
+  double hand_landmarks_min_forearm_px = 40;
+  double hand_landmarks_side_over_forearm = 1.6;
 
   PersonDetectorOptions detector;
   PersonFinderOptions finder;          // small-person search, identities and the user policy
@@ -91,8 +99,9 @@ struct StageMilliseconds {
   // user_guess: user_policy gesturing's gesture guess on the people of this frame's search (part of
   // the search: of detect, or of the asynchronous search's own time); 0 when it did not run.
   // pose: the body-pose net on the user (0 when it did not run; part of locate(), not of the nets'
-  // stage: see Located).
-  double detect = 0, crop = 0, enhance = 0, locate_hand = 0, classify = 0, total = 0, user_guess = 0, pose = 0;
+  // stage: see Located); hand_landmarks likewise, the hand-landmark net.
+  double detect = 0, crop = 0, enhance = 0, locate_hand = 0, classify = 0, total = 0, user_guess = 0, pose = 0,
+         hand_landmarks = 0;
 };
 
 struct Recognition {
@@ -122,6 +131,8 @@ struct Recognition {
   bool hand_from_pose = false;           // hand_region is centred on the pose's hand, not the locator's peak
   Pose pose;                             // the user's keypoints in frame pixels; empty without a pose net or user
   std::string arm;                       // the gesturing arm from the pose: "left", "right" (the user's own) or ""
+  HandLandmarks hand_landmarks;          // that arm's hand, 21 landmarks; empty when not read (no model,
+                                         // no gesturing arm, or its hand too small)
   UserPosition position{};               // NaN fields when the camera or the user is unknown
   StageMilliseconds ms;
 };
@@ -190,6 +201,7 @@ class Recognizer {
   // person-crop classifier (classifier_model) or the hand stage (hand_locator_model + hand_classifier_model).
   std::unique_ptr<GestureModel> gesture_;
   std::unique_ptr<PoseEstimator> pose_;
+  std::unique_ptr<HandLandmarker> hand_landmarker_;
   // user_policy gesturing: a second copy of the gesture net for choosing the user. The search runs on
   // another thread than the nets in the pipelined and asynchronous modes, and one cv::dnn::Net must
   // not run on two threads at once.

@@ -48,6 +48,24 @@ void drawSkeleton(cv::Mat& bgr, const Pose& pose, const std::string& gesturing_a
   }
 }
 
+void drawHandLandmarks(cv::Mat& bgr, const HandLandmarks& hand) {
+  if (hand.empty() || hand.presence < kHandLandmarksMinPresence) return;
+  // MediaPipe's hand: each finger a chain from the wrist to its tip, by landmark name.
+  static const std::vector<std::vector<const char*>> kFingers = {
+      {"wrist", "thumb_cmc", "thumb_mcp", "thumb_ip", "thumb_tip"},
+      {"wrist", "index_finger_mcp", "index_finger_pip", "index_finger_dip", "index_finger_tip"},
+      {"wrist", "middle_finger_mcp", "middle_finger_pip", "middle_finger_dip", "middle_finger_tip"},
+      {"wrist", "ring_finger_mcp", "ring_finger_pip", "ring_finger_dip", "ring_finger_tip"},
+      {"wrist", "pinky_mcp", "pinky_pip", "pinky_dip", "pinky_tip"}};
+  for (const auto& finger : kFingers) {
+    for (std::size_t i = 1; i < finger.size(); ++i) {
+      const Keypoint* a = hand.find(finger[i - 1]);
+      const Keypoint* b = hand.find(finger[i]);
+      if (a && b) cv::line(bgr, a->point, b->point, kHandBoxColor, 1, cv::LINE_AA);
+    }
+  }
+}
+
 void drawRecognition(cv::Mat& bgr, const Recognition& recognition, double fps) {
   for (std::size_t i = 0; i < recognition.persons.size(); ++i) {
     if (static_cast<int>(i) == recognition.user) continue;
@@ -59,6 +77,7 @@ void drawRecognition(cv::Mat& bgr, const Recognition& recognition, double fps) {
     cv::rectangle(bgr, user.box, kUserBoxColor, 2);
     if (recognition.hand_located) cv::rectangle(bgr, recognition.hand_region, kHandBoxColor, 1);
     drawSkeleton(bgr, recognition.pose, recognition.arm);
+    drawHandLandmarks(bgr, recognition.hand_landmarks);
     const char* gesture = recognition.classified ? gestureName(recognition.scores.gesture).data() : "no classifier";
     std::snprintf(text, sizeof text, "%s %.0f%%", gesture, 100.0 * recognition.scores.confidence);
     label(bgr, text, {static_cast<int>(user.box.x), static_cast<int>(user.box.y) - 4}, kUserBoxColor);

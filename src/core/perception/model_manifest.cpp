@@ -16,11 +16,13 @@ namespace fs = std::filesystem;
 using nlohmann::json;
 
 constexpr const char* kKeys[] = {"detector_model", "hqnet_model", "classifier_model", "hand_locator_model",
-                                 "hand_classifier_model", "pose_model"};
+                                 "hand_classifier_model", "pose_model", "hand_landmarks_model"};
 constexpr std::size_t kKeyCount = std::size(kKeys);
+// Keys a manifest may leave out (stages added after version 1 was first written): absent = off.
+constexpr std::size_t kFirstOptionalKey = 6;
 
 struct Stages {
-  std::string detector, hqnet, classifier, locator, hand, pose;
+  std::string detector, hqnet, classifier, locator, hand, pose, landmarks;
 };
 
 Stages readManifest(const fs::path& path) {
@@ -41,7 +43,10 @@ Stages readManifest(const fs::path& path) {
   if (doc.value("version", json()) != 1) fail("unsupported \"version\" (this build reads version 1)");
   std::string values[kKeyCount];
   for (std::size_t i = 0; i < kKeyCount; ++i) {
-    if (!doc.contains(kKeys[i])) fail(std::string("missing \"") + kKeys[i] + "\" (\"\" for a stage that does not ship)");
+    if (!doc.contains(kKeys[i])) {
+      if (i >= kFirstOptionalKey) continue;
+      fail(std::string("missing \"") + kKeys[i] + "\" (\"\" for a stage that does not ship)");
+    }
     if (!doc[kKeys[i]].is_string()) fail(std::string("\"") + kKeys[i] + "\" must be a file name or \"\"");
     const std::string file = doc[kKeys[i]].get<std::string>();
     if (file.empty()) continue;
@@ -49,7 +54,7 @@ Stages readManifest(const fs::path& path) {
     if (!fs::is_regular_file(resolved)) fail(std::string("\"") + kKeys[i] + "\" names " + resolved.string() + ", which does not exist");
     values[i] = resolved.string();
   }
-  return {values[0], values[1], values[2], values[3], values[4], values[5]};
+  return {values[0], values[1], values[2], values[3], values[4], values[5], values[6]};
 }
 
 // A folder without a manifest (a training run's output, a lab's own models): the usual file names.
@@ -59,7 +64,7 @@ Stages byPresence(const fs::path& dir) {
     return fs::is_regular_file(p) ? p.string() : std::string();
   };
   Stages s{present("person_detector.onnx"), present("hqnet.onnx"), present("gvit.onnx"), present("hand_locator.onnx"),
-           present("hand_classifier.onnx"), present("pose_estimator.onnx")};
+           present("hand_classifier.onnx"), present("pose_estimator.onnx"), present("hand_landmarks.onnx")};
   if (!s.classifier.empty() || s.locator.empty() || s.hand.empty()) s.locator = s.hand = std::string();
   return s;
 }
@@ -75,6 +80,7 @@ void ModelSelection::applyTo(RecognizerConfig& config) const {
   config.hand_locator_model = hand_locator_model;
   config.hand_classifier_model = hand_classifier_model;
   config.pose_model = pose_model;
+  config.hand_landmarks_model = hand_landmarks_model;
 }
 
 ModelSelection selectModels(const std::string& models_dir, const ModelOverrides& overrides) {
@@ -98,6 +104,7 @@ ModelSelection selectModels(const std::string& models_dir, const ModelOverrides&
   stage("person detector", overrides.detector_model, chosen.detector, s.detector_model);
   stage("HQ-Net", overrides.hqnet_model, chosen.hqnet, s.hqnet_model);
   stage("body pose", overrides.pose_model, chosen.pose, s.pose_model);
+  stage("hand landmarks", overrides.hand_landmarks_model, chosen.landmarks, s.hand_landmarks_model);
   if (overrides.classifier_model || overrides.hand_locator_model || overrides.hand_classifier_model) {
     s.classifier_model = explicitPath(overrides.classifier_model.value_or(""));
     s.hand_locator_model = explicitPath(overrides.hand_locator_model.value_or(""));

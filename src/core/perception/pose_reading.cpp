@@ -36,6 +36,7 @@ std::optional<GesturingArm> mostActiveArm(const Pose& pose, float min_score) {
     const double activity = std::max(rise, reach);
     GesturingArm arm;
     arm.side = side;
+    arm.elbow = elbow->point;
     arm.wrist = wrist->point;
     arm.hand = wrist->point + static_cast<float>(kHandBeyondWrist) * (wrist->point - elbow->point);
     arm.score = std::min({shoulder->score, elbow->score, wrist->score});

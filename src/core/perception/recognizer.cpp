@@ -49,6 +49,8 @@ void RecognizerConfig::validate() const {
   requireRange("hqnet_max_diagonal_px", hqnet_max_diagonal_px, 0.0, 1e5);
   if (crop_ratio != 0) requireRange("crop_ratio", crop_ratio, 0.5, 100.0);
   requireRange("person_height_m", person_height_m, 0.3, 3.0);
+  requireRange("hand_landmarks_min_forearm_px", hand_landmarks_min_forearm_px, 2.0, 4096.0);
+  requireRange("hand_landmarks_side_over_forearm", hand_landmarks_side_over_forearm, 0.5, 10.0);
   requireRange("min_image_size", min_image_size, 1, 4096);
   requireRange("max_image_width", max_image_width, std::max(min_image_size, 64), 16384);
   requireRange("max_image_height", max_image_height, std::max(min_image_size, 64), 16384);
@@ -80,6 +82,13 @@ Recognizer::Recognizer(const RecognizerConfig& config) : config_(config) {
     gesture_ = makeGestureModel(files);
   }
   if (!config_.pose_model.empty()) pose_ = std::make_unique<PoseEstimator>(config_.pose_model);
+  if (!config_.hand_landmarks_model.empty()) {
+    if (!pose_) {
+      throw Error("recognizer: hand_landmarks_model reads the hand the body pose shows and needs a pose model "
+                  "(pose_model)");
+    }
+    hand_landmarker_ = std::make_unique<HandLandmarker>(config_.hand_landmarks_model);
+  }
   if (config_.hand_from_pose && !(pose_ && gesture_ && gesture_->readsHandCentre())) {
     throw Error("recognizer: hand_from_pose places the hand stage's crop from the pose and needs both a pose model "
                 "(pose_model) and the hand stage (hand_locator_model + hand_classifier_model)");
@@ -218,6 +227,12 @@ std::vector<std::string> Recognizer::describeStages() const {
                               " keypoints on the user's crop: urgr/skeleton, the gesturing arm" +
                               (config_.hand_from_pose ? ", the hand stage's crop centre)" : ")")
                         : "body pose: OFF (no model configured): no skeleton, the gesturing arm unknown");
+  if (hand_landmarker_) {
+    std::ostringstream line;
+    line << "hand landmarks: " << config_.hand_landmarks_model << " (21 points on the gesturing hand where its forearm "
+         << "is at least " << config_.hand_landmarks_min_forearm_px << " px long: urgr/hand_landmarks)";
+    lines.push_back(line.str());
+  }
   std::ostringstream crop;
   crop << "crop rule: box + diag/" << crop_ratio_ << " on every side";
   lines.push_back(crop.str());
@@ -324,14 +339,23 @@ Recognizer::Located Recognizer::locateFound(const cv::Mat& bgr, const CameraIntr
       // recognizer runs those on its second thread, and the two stages then cost about the same.
       const auto stage = std::chrono::steady_clock::now();
       result.pose = pose_->estimate(bgr, box);
-      if (const auto arm = gesturingArm(result.pose)) {
+      const auto arm = gesturingArm(result.pose);
+      if (arm) {
         result.arm = arm->side;
         located.pose_hand = arm->hand;
       }
       result.ms.pose = millisecondsSince(stage);
+      const cv::Point2f forearm = arm ? arm->wrist - arm->elbow : cv::Point2f();
+      const double forearm_px = std::hypot(forearm.x, forearm.y);
+      if (hand_landmarker_ && arm && forearm_px >= config_.hand_landmarks_min_forearm_px) {
+        const auto landmarks = std::chrono::steady_clock::now();
+        result.hand_landmarks = hand_landmarker_->estimate(
+            bgr, arm->hand, static_cast<float>(config_.hand_landmarks_side_over_forearm * forearm_px), forearm);
+        result.ms.hand_landmarks = millisecondsSince(landmarks);
+      }
     }
   }
-  result.ms.total = result.ms.crop + result.ms.pose;
+  result.ms.total = result.ms.crop + result.ms.pose + result.ms.hand_landmarks;
   return located;
 }
 
