@@ -22,6 +22,7 @@
 #include "urgr/perception/gesture_classifier.hpp"
 #include "urgr/models/model_sidecar.hpp"
 #include "urgr/perception/person_detector.hpp"
+#include "urgr/perception/hand_landmarks.hpp"
 #include "urgr/perception/pose_estimator.hpp"
 #include "urgr/perception/recognizer.hpp"
 #include "urgr/behavior/robot_adapter.hpp"
@@ -342,8 +343,10 @@ urgr::RecognizerConfig pipeline(int index, const ModelDirs& dirs) {
       config.detector_model = shipped + "person_detector.onnx";
       config.classifier_model = test + "gvit.onnx";
       break;
-    default:  // the whole frame as the user, read by the shipped body-pose net
+    default:  // the whole frame as the user, read by the shipped body-pose and hand-landmark nets
       config.pose_model = shipped + "pose_estimator.onnx";
+      config.hand_landmarks_model = shipped + "hand_landmarks.onnx";
+      config.hand_landmarks_min_forearm_px = 2;  // any forearm: the landmarks run on most poses
       break;
   }
   return config;
@@ -385,6 +388,10 @@ void fuzzRecognizer(const std::uint8_t* data, std::size_t size, const ModelDirs&
   }
   // The pose pipeline also reads the pose of any box (NaN, inf, huge, outside the frame) directly.
   const cv::Rect2f pose_box(in.take<float>(), in.take<float>(), in.take<float>(), in.take<float>());
+  // ... and the hand landmarks of any square: centre, side, up (NaN, inf, zero, huge).
+  const cv::Point2f hand_centre(in.take<float>(), in.take<float>());
+  const float hand_side = in.take<float>();
+  const cv::Point2f hand_up(in.take<float>(), in.take<float>());
   const std::string pixels = in.takeRest();
 
   const int type = CV_MAKETYPE(depth, channels);
@@ -429,7 +436,17 @@ void fuzzRecognizer(const std::uint8_t* data, std::size_t size, const ModelDirs&
               "pose keypoint " + k.name + " not finite or its score not in [0, 1]");
     }
   }
+  if (!result.hand_landmarks.empty()) {
+    require(result.hand_landmarks.points.size() == 21, "hand landmarks of " +
+                                                           std::to_string(result.hand_landmarks.points.size()) + " points");
+    for (const auto& k : result.hand_landmarks.points) {
+      require(std::isfinite(k.point.x) && std::isfinite(k.point.y), "hand landmark " + k.name + " not finite");
+    }
+  }
   if (index == kPipelines - 1) {
+    static urgr::HandLandmarker landmarker(dirs.shipped_models + "/hand_landmarks.onnx");
+    const urgr::HandLandmarks hand = landmarker.estimate(frame, hand_centre, hand_side, hand_up);
+    require(hand.empty() || hand.points.size() == 21, "hand landmarks of a fuzzed square: not 21 points");
     static urgr::PoseEstimator estimator(dirs.shipped_models + "/pose_estimator.onnx");
     const urgr::Pose pose = estimator.estimate(frame, pose_box);  // an 8UC3 frame: only an empty pose may come
     for (const auto& k : pose.keypoints) {
