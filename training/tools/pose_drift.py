@@ -9,8 +9,13 @@ Two numbers per height, each over person height:
   error  - the wrists' distance from the hand-marked wrists (the people with marks).
 Printed as the median over wrists, the share under 0.05 and the worst.
 
-  training/tools/pose_drift.py [--model models/pose_estimator.onnx] [--heights 100 60 40 30]
-                               [--crop-scales 1.25] [--markdown]
+--hqnet CKPT adds a row per height with HQ-Net in front of the pose: the person's crop (the crop rule,
+diag / a margin) restored at HQ-Net's input size as the runtime restores it, then the image upscaled
+(bicubic) by the factor that gives the crop region HQ-Net's size, with the restored crop pasted over
+its region; the pose's square crop is then taken from that image.
+
+  python3 -m training.tools.pose_drift [--model models/pose_estimator.onnx] [--heights 100 60 40 30]
+                                       [--crop-scales 1.25] [--hqnet RUN/best.pt] [--markdown]
 """
 import argparse
 import json
@@ -40,6 +45,35 @@ def wrists(net, sidecar, image, box, scale):
         y, x, score = keypoints[sidecar["keypoints"].index(name)]
         out[name] = (left + x * side - 0.5, top + y * side - 0.5, float(score))
     return out
+
+
+def hqnet_view(hqnet, image, box):
+    """(image, box, factor): `image` upscaled by `factor` with HQ-Net's restoration of the person's
+    crop pasted over the crop region, and the box in its pixels."""
+    import torch
+    from training.urgr_train.crop import crop_rect, resize
+    from training.urgr_train.preprocess import canny_edges, requantise, to_image, to_tensor
+    size = hqnet.image_size
+    x0, y0, w, h = crop_rect(box, image.shape[1], image.shape[0], hqnet.crop_a)
+    crop = resize(image[y0:y0 + h, x0:x0 + w], size, size)
+    with torch.no_grad():
+        restored = requantise(hqnet(to_tensor(crop)[None], torch.from_numpy(canny_edges(crop))[None, None]))[0]
+    factor = max(1.0, size / max(w, h))
+    big = cv2.resize(image, (round(image.shape[1] * factor), round(image.shape[0] * factor)),
+                     interpolation=cv2.INTER_CUBIC)
+    bx0, by0 = round(x0 * factor), round(y0 * factor)
+    bw = min(round(w * factor), big.shape[1] - bx0)
+    bh = min(round(h * factor), big.shape[0] - by0)
+    big[by0:by0 + bh, bx0:bx0 + bw] = cv2.resize(to_image(restored), (bw, bh), interpolation=cv2.INTER_CUBIC)
+    return big, [v * factor for v in box], factor
+
+
+def load_hqnet(path):
+    from training.urgr_train.sr import load_hqnet as load
+    model, state = load(path, "cpu")
+    model.image_size = state["config"].get("image_size", 96)
+    model.crop_a = (state.get("args") or {}).get("crop_a", 6.5)  # the crop rule it was trained on
+    return model
 
 
 def mark_errors(person, points):
@@ -73,6 +107,7 @@ def main():
     parser.add_argument("--model", default=os.path.join(REPO, "models", "pose_estimator.onnx"))
     parser.add_argument("--heights", type=int, nargs="+", default=[100, 60, 40, 30])
     parser.add_argument("--crop-scales", type=float, nargs="+", help="default: the sidecar's crop.scale")
+    parser.add_argument("--hqnet", help="an HQ-Net checkpoint (train_hqnet.py): also the rows with it in front")
     parser.add_argument("--markdown", action="store_true")
     args = parser.parse_args()
 
@@ -82,14 +117,18 @@ def main():
     people = runtime.load_people()
     frames = {p["id"]: runtime.read_frame(people["images"][p["image"]], p.get("frame")) for p in people["people"]}
     scales = args.crop_scales or [sidecar["crop"]["scale"]]
-    header = ["crop scale", "person height (px)", "wrist drift from full resolution", "wrist error against the marks",
+    hqnet = load_hqnet(args.hqnet) if args.hqnet else None
+    header = ["crop scale", "upscaling", "person height (px)", "wrist drift from full resolution", "wrist error against the marks",
               "wrist score (median)"]
     print("| " + " | ".join(header) + " |" if args.markdown else "\t".join(header))
     if args.markdown:
         print("|" + "---|" * len(header))
     for scale in scales:
         full = {p["id"]: wrists(net, sidecar, frames[p["id"]], p["box"], scale) for p in people["people"]}
-        for height in ["full"] + args.heights:
+        rows = [(h, "bicubic") for h in ["full"] + args.heights]
+        if hqnet is not None:
+            rows += [(h, "HQ-Net") for h in args.heights]
+        for height, upscaling in rows:
             drift, error, scores = [], [], []
             for person in people["people"]:
                 image, box = frames[person["id"]], person["box"]
@@ -101,6 +140,9 @@ def main():
                     box = [box[0] * fx, box[1] * fy, box[2] * fx, box[3] * fy]
                 else:
                     fx = fy = 1.0
+                if upscaling == "HQ-Net":
+                    image, box, view = hqnet_view(hqnet, image, box)
+                    fx, fy = fx * view, fy * view
                 found = wrists(net, sidecar, image, box, scale)
                 if found is None:
                     continue
@@ -113,7 +155,7 @@ def main():
                     drift.append(np.hypot(points[name][0] - reference[0], points[name][1] - reference[1]) /
                                  person["height"])
                 error.extend(mark_errors(person, points))
-            row = [f"{scale:g}", str(height), summary(drift) if height != "full" else "0", summary(error),
+            row = [f"{scale:g}", upscaling, str(height), summary(drift) if height != "full" else "0", summary(error),
                    f"{np.median(scores):.2f}"]
             print("| " + " | ".join(row) + " |" if args.markdown else "\t".join(row))
     return 0
