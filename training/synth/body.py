@@ -361,8 +361,12 @@ def _mirror(v):
     return None if v is None else np.array([-v[0], v[1], v[2]])
 
 
-def build_figure(body, pose, rng):
-    """Primitives of the posed figure in the body frame (feet on z = 0)."""
+def build_figure(body, pose, rng, joints=None):
+    """Primitives of the posed figure in the body frame (feet on z = 0). `joints`, when a dict, receives
+    the skeleton's joints in the same frame under COCO's keypoint names (the figure's own left and
+    right): nose, shoulders, elbows, wrists, hips, knees, ankles. Recording them draws nothing from rng."""
+    joints = {} if joints is None else joints
+    side_name = {1: "right", -1: "left"}
     H, s, g = body.H, body.s, body.girth
     prims = []
     ankle_h = 0.045 * H
@@ -404,6 +408,8 @@ def build_figure(body, pose, rng):
     for side, a, pole in zip((1, -1), ank, poles):
         hip = np.array([side * hip_w, 0.0, hip_z])
         knee, ankle = ik_two_bone(hip, a, l_thigh, l_shin, pole)
+        joints[side_name[side] + "_hip"], joints[side_name[side] + "_knee"] = hip.copy(), np.asarray(knee).copy()
+        joints[side_name[side] + "_ankle"] = np.asarray(ankle).copy()
         prims.append(cone(hip, knee, leg_r, 0.052 * s * g, pants, mat2=thigh_mat2, split=0.55))
         calf = knee + 0.35 * (ankle - knee)
         shin_mat = skin if body.shorts else pants
@@ -453,8 +459,9 @@ def build_figure(body, pose, rng):
     head_c = up([0, 0.012 * s, z_of(0.935)])
     hr = np.array([0.078, 0.098, 0.118]) * s
     prims.append(ell(head_c, Rh, hr, skin, PART_HEAD))
-    prims.append(ell(head_c + Rh @ np.array([0, hr[1] * 0.95, -0.012 * s]), Rh,
-                     np.array([0.011, 0.018, 0.026]) * s, skin, PART_HEAD))  # nose
+    nose = head_c + Rh @ np.array([0, hr[1] * 0.95, -0.012 * s])
+    prims.append(ell(nose, Rh, np.array([0.011, 0.018, 0.026]) * s, skin, PART_HEAD))
+    joints["nose"] = np.asarray(nose).copy()
     if body.hair_style != "bald":
         prims.append(ell(head_c + Rh @ (np.array([0, -0.018, 0.02]) * s), Rh, hr * np.array([1.06, 1.02, 0.99]),
                          body.hair, PART_HAIR))
@@ -481,6 +488,8 @@ def build_figure(body, pose, rng):
         else:
             E = S + l_up * (Rt @ mir(ap.u))
             W = E + l_fore * (Rt @ mir(ap.v))
+        for joint, point in (("shoulder", S), ("elbow", E), ("wrist", W)):
+            joints[side_name[side] + "_" + joint] = np.asarray(point, dtype=np.float64).copy()
         fore_mat2 = skin if body.sleeve < 1.5 else top
         upper_split = body.sleeve if body.sleeve < 0.9 else 2.0
         prims.append(cone(S, E, 0.05 * s * body.limb, 0.04 * s * body.limb, top, mat2=skin, split=upper_split))

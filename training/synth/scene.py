@@ -81,11 +81,13 @@ def _person_figure(rng, gesture, arm, pos, face_yaw, edge, extra_walk=False):
     body = B.Body(rng, gloves=edge.get("gloves", False))
     pose, none_pose = B.sample_pose(rng, gesture, arm, both_arms_up=edge.get("both_arms_up", False),
                                     sitting=edge.get("sitting", False), walking=extra_walk)
-    prims = B.build_figure(body, pose, rng)
+    joints = {}
+    prims = B.build_figure(body, pose, rng, joints)
     yaw = face_yaw
     if none_pose == "waving_other":
         yaw += rng.choice([-1, 1]) * rng.uniform(0.5, 1.3)
     fig = R.Figure(prims, body.mats, _rotz(yaw), np.array([pos[0], pos[1], 0.0]))
+    fig.joints = {name: fig.R @ p + fig.T for name, p in joints.items()}  # world frame
     return fig, none_pose, body
 
 
@@ -405,6 +407,10 @@ def render_sample(seed, split, opts, hand_box_only=False):
         "person_box": box,
         "person_box_full": full_box,
         "hand_box": gesture_hand,
+        # The figure's true joints in image pixels (COCO names, the figure's own sides; amodal: where
+        # the joint is, seen or not), for measuring pose nets on the renders (synth/realism.py).
+        "joints": {name: [round(float(u), 2), round(float(v), 2)]
+                   for name, (u, v) in sorted((n, cam.project_world(p)[:2]) for n, p in target.joints.items())},
         # 0-1, how much of hand_box the camera sees (hand_visibility); None for NONE.
         "hand_visible": visible_hand,
         "arm": None if gesture == "none" else arm,

@@ -109,6 +109,29 @@ class SampleTest(unittest.TestCase):
         self.assertIsNone(none["hand_box"])
         self.assertIsNone(none["hand_visible"])
 
+    def test_joints_are_the_figures_skeleton_in_image_pixels(self):
+        # The 13 COCO joints, in the person box; the gesturing arm's wrist beside its hand box, the
+        # figure's right side on the image left (it faces the camera), head above the ankles.
+        names = {"nose"} | {f"{s}_{j}" for s in ("left", "right")
+                            for j in ("shoulder", "elbow", "wrist", "hip", "knee", "ankle")}
+        for arm in ("right", "left"):
+            for seed in range(2):
+                opts = scene.Options(4, 6, 0, edge_p={}, gesture="pointing", arm=arm)
+                label = scene.render_sample(seed, "train", opts)["label"]
+                joints = label["joints"]
+                self.assertEqual(set(joints), names)
+                x, y, w, h = label["person_box_full"]  # amodal, as the joints
+                for name, (u, v) in joints.items():
+                    if not (0 <= u < 640 and 0 <= v < 480):
+                        continue  # a joint past the frame's edge (a near figure cut by it)
+                    self.assertTrue(x - 0.1 * w <= u <= x + 1.1 * w and y - 0.05 * h <= v <= y + 1.05 * h,
+                                    (arm, seed, name, u, v, label["person_box_full"]))
+                hx, hy, hw, hh = label["hand_box"]
+                wu, wv = joints[f"{arm}_wrist"]
+                self.assertLess(math.hypot(wu - (hx + hw / 2), wv - (hy + hh / 2)), max(hw, hh), (arm, seed))
+                self.assertLess(joints["right_shoulder"][0], joints["left_shoulder"][0])
+                self.assertLess(joints["nose"][1], joints["left_ankle"][1] - 0.8 * h)
+
     def test_hand_visibility_counts_what_covers_the_hand_and_the_frame_edge(self):
         amodal = np.zeros((20, 30), np.float32)
         amodal[5:15, 10:20] = 1.0
@@ -146,6 +169,24 @@ class SampleTest(unittest.TestCase):
             scene.Options(gesture="waving")
         with self.assertRaisesRegex(ValueError, "split"):
             scene.render_sample(1, "training", self.opts)
+
+
+class RealismTest(unittest.TestCase):
+    def test_the_shipped_pose_net_finds_the_rendered_shoulders_where_the_labels_put_them(self):
+        # Near renders: MoveNet's shoulders lie within a few hundredths of the box height of the
+        # labelled joints (measured ~0.02 at 2-10 m); a joint label in the wrong place or frame fails.
+        from training.synth import realism
+        with tempfile.TemporaryDirectory() as out:
+            rc, _ = _run_cli(["--out", out, "--split", "val", "--seed", "5", "--count", "4", "--distance-min", "4",
+                              "--distance-max", "6", "--workers", "1", "--hr-size", "0", "--no-edge-cases"])
+            self.assertEqual(rc, 0)
+            with open(os.path.join(out, "labels.jsonl")) as f:
+                records = [json.loads(line) for line in f]
+            tally = realism.measure(records, out, realism.Pose(os.path.join(realism.REPO, "models", "pose_estimator.onnx")))
+        self.assertEqual(sum(t["records"] for t in tally.values()), 4)
+        shoulders = [e for t in tally.values() for e in t["shoulder"]]
+        self.assertEqual(len(shoulders), 8)
+        self.assertLess(float(np.median(shoulders)), 0.06)
 
 
 class SplitTest(unittest.TestCase):

@@ -1,0 +1,160 @@
+"""How human the renders look to nets trained on real people: the shipped body-pose net (MoveNet,
+models/pose_estimator.onnx, run and decoded as the C++ runtime does it) on each record's labelled person
+box, against the renderer's true joints (the label's "joints"), per distance bin; and, from
+urgr_hand_placement --detector's JSON, how often the shipped detector's search finds the rendered user.
+
+  python3 -m training.synth.realism --data DATA [--split val] [--limit N] [--placement-json F] [--markdown]
+
+Per bin: the wrists', elbows' and shoulders' median distance from the true joint over the person box
+height; the share of wrists within one hand length (0.108 x the box height, a hand's length over
+stature) with the net's own left/right, and with either side (the nets take a faceless figure for one
+seen from behind and swap its sides); the median wrist score. F (urgr_hand_placement --dataset DATA
+--detector --out-json F) adds the detector's recall of the user: 1 - person_missed over the gesture
+records of each bin.
+"""
+import argparse
+import json
+import os
+import sys
+
+import cv2
+import numpy as np
+
+from scripts import validate_tfjs as runtime  # the pose crop rule and decode, as in the C++
+
+REPO = os.path.normpath(os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", ".."))
+BINS = [(2, 5), (5, 10), (10, 15), (15, 20), (20, 25), (25, 28)]
+HAND_OVER_STATURE = 0.108
+JOINTS = ("wrist", "elbow", "shoulder")
+
+
+def bin_name(distance):
+    for low, high in BINS:
+        if distance < high:
+            return f"{low}-{high}"
+    return f"{BINS[-1][0]}-{BINS[-1][1]}"
+
+
+class Pose:
+    def __init__(self, model):
+        with open(os.path.splitext(model)[0] + ".json") as f:
+            self.sidecar = json.load(f)
+        self.net = cv2.dnn.readNetFromONNX(model)
+
+    def __call__(self, image, box):
+        """COCO name -> (x, y, score) in image pixels, continuous coordinates (as the labels); None when
+        the box gives no crop."""
+        rect = runtime.square_crop_rect(box, (image.shape[1], image.shape[0]), self.sidecar["crop"]["scale"])
+        if rect is None:
+            return None
+        self.net.setInput(runtime.movenet_blob(runtime.net_input(image, rect, self.sidecar["input"]["width"])))
+        names = self.sidecar["output"]["names"]
+        keypoints = runtime.movenet_decode(dict(zip(names, self.net.forward(names))), self.sidecar["output"])
+        left, top, side = rect
+        return {name: (left + float(x) * side, top + float(y) * side, float(score))
+                for name, (y, x, score) in zip(self.sidecar["keypoints"], keypoints)}
+
+
+def measure(records, folder, pose):
+    """Per bin: lists of errors (over box height) per joint, wrist hits (own side, either side), scores."""
+    tally = {}
+    for record in records:
+        joints, box = record.get("joints"), record["person_box"]
+        if not joints:
+            continue
+        image = cv2.imread(os.path.join(folder, record["image"]), cv2.IMREAD_COLOR)
+        if image is None:
+            raise SystemExit(f"realism: cannot read {record['image']}")
+        found = pose(image, box)
+        if found is None:
+            continue
+        height = float(box[3])
+        t = tally.setdefault(bin_name(record["distance_m"]), {"records": 0, "own": [], "either": [], "scores": [],
+                                                              **{j: [] for j in JOINTS}})
+        t["records"] += 1
+        hand = HAND_OVER_STATURE * height
+
+        def error(net_name, true_name):
+            x, y, _ = found[net_name]
+            u, v = joints[true_name]
+            return float(np.hypot(x - u, y - v))
+
+        for joint in JOINTS:
+            for side in ("left", "right"):
+                name = f"{side}_{joint}"
+                if name in joints:
+                    t[joint].append(error(name, name) / height)
+        for side, other in (("left", "right"), ("right", "left")):
+            name = f"{side}_wrist"
+            if name not in joints:
+                continue
+            own = error(name, name)
+            t["own"].append(own <= hand)
+            t["either"].append(min(own, error(f"{other}_wrist", name)) <= hand)
+            t["scores"].append(found[name][2])
+    return tally
+
+
+def main():
+    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--data", required=True, help="a dataset folder whose labels carry joints (synth.generate)")
+    parser.add_argument("--split", default="all", help="records of this split (default: all)")
+    parser.add_argument("--limit", type=int, default=0, help="at most this many records (0: all)")
+    parser.add_argument("--model", default=os.path.join(REPO, "models", "pose_estimator.onnx"))
+    parser.add_argument("--placement-json", help="urgr_hand_placement --detector --out-json F: the detector's recall")
+    parser.add_argument("--out-json", help="also write the table as JSON")
+    parser.add_argument("--markdown", action="store_true")
+    args = parser.parse_args()
+
+    records = []
+    with open(os.path.join(args.data, "labels.jsonl")) as f:
+        for line in f:
+            record = json.loads(line)
+            if args.split == "all" or record.get("split") == args.split:
+                records.append(record)
+    if args.limit:
+        records = records[:args.limit]
+    if not any(r.get("joints") for r in records):
+        raise SystemExit(f"realism: no record of {args.data} has joints (render it with synth.generate)")
+    tally = measure(records, args.data, Pose(args.model))
+    placement = {}
+    if args.placement_json:
+        with open(args.placement_json) as f:
+            placement = json.load(f).get("bins", {})
+
+    header = ["bin (m)", "records", "wrist / elbow / shoulder error (median, / box height)",
+              "wrist within a hand length (own side)", "(either side)", "wrist score", "detector finds the user"]
+    rows, report = [], {}
+    for low, high in BINS:
+        name = f"{low}-{high}"
+        if name not in tally:
+            continue
+        t = tally[name]
+        errors = " / ".join(f"{np.median(t[j]):.3f}" for j in JOINTS)
+        recall = placement.get(name, {}).get("person_missed")
+        recall_text = "-" if recall is None else f"{100 * (1 - recall):.1f} %"
+        row = [name, str(t["records"]), errors, f"{100 * np.mean(t['own']):.1f} %", f"{100 * np.mean(t['either']):.1f} %",
+               f"{np.median(t['scores']):.2f}", recall_text]
+        rows.append(row)
+        report[name] = {"records": t["records"], **{f"{j}_median_error": float(np.median(t[j])) for j in JOINTS},
+                        "wrist_within_hand_own_side": float(np.mean(t["own"])),
+                        "wrist_within_hand_either_side": float(np.mean(t["either"])),
+                        "wrist_score_median": float(np.median(t["scores"])),
+                        "detector_recall": None if recall is None else 1 - recall}
+    if args.markdown:
+        print("| " + " | ".join(header) + " |")
+        print("|" + "---|" * len(header))
+        for row in rows:
+            print("| " + " | ".join(row) + " |")
+    else:
+        print("\t".join(header))
+        for row in rows:
+            print("\t".join(row))
+    if args.out_json:
+        with open(args.out_json, "w") as f:
+            json.dump({"data": args.data, "bins": report}, f, indent=2)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
