@@ -201,6 +201,7 @@ int main(int argc, char** argv) {
                             {"distance_m", record.distance_m}, {"arm", record.arm},
                             {"pose_arm", arm ? json(arm->side) : json(nullptr)},
                             {"pose_activity", arm ? json(arm->activity) : json(nullptr)},
+                            {"pose_score", arm ? json(arm->score) : json(nullptr)},
                             {"locator_hit", contains(located.region, hand_centre)},
                             {"pose_hit", pose_region ? json(contains(*pose_region, hand_centre)) : json(nullptr)}}
                            .dump()
