@@ -121,7 +121,7 @@ TEST(DetectorDecoder, AnUnknownKindIsAnErrorNamingTheKnownKinds) {
   DetectorWithOutput model({{"names", {"cls_stride8"}}, {"kind", "yolo_v8"}});
   const std::string message = errorOf([&] { urgr::PersonDetector(model.onnx, urgr::PersonDetectorOptions{}); });
   EXPECT_NE(message.find("\"yolo_v8\""), std::string::npos) << message;
-  EXPECT_NE(message.find("\"nanodet_gfl\""), std::string::npos) << message;
+  EXPECT_NE(message.find("known kinds: nanodet_gfl"), std::string::npos) << message;
   EXPECT_NE(message.find(kDoubleKind), std::string::npos) << message;
   EXPECT_NE(message.find("person_detector.json"), std::string::npos) << message;
 }

@@ -10,3 +10,4 @@
 #include "urgr/common/heap_tuning.hpp"
 #include "urgr/common/image_file.hpp"
 #include "urgr/common/package_files.hpp"
+#include "urgr/common/registry.hpp"

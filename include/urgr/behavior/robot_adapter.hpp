@@ -20,6 +20,7 @@
 #include <variant>
 #include <vector>
 
+#include "urgr/common/registry.hpp"
 #include "urgr/robot/behavior_command.hpp"
 #include "urgr/behavior/behavior_config.hpp"
 #include "urgr/behavior/motion_intent.hpp"
@@ -94,8 +95,8 @@ class RobotAdapterRegistry {
 
   /// Registers `factory` under `name`; a name registered twice is an Error.
   void add(const std::string& name, Factory factory);
-  bool contains(const std::string& name) const { return factories_.count(name) > 0; }
-  std::vector<std::string> names() const;
+  bool contains(const std::string& name) const { return factories_.contains(name); }
+  std::vector<std::string> names() const { return factories_.names(); }
 
   /// The adapter `name` made with `params` (keys named robot.<name>.<key> in errors, after `source`).
   /// An unknown name is an Error listing the registered ones.
@@ -103,7 +104,7 @@ class RobotAdapterRegistry {
                                        const std::string& source) const;
 
  private:
-  std::map<std::string, Factory> factories_;
+  Registry<Factory> factories_{"robot adapter"};
 };
 
 /// Adds go1 and cmd_vel to `registry`.

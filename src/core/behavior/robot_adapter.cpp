@@ -89,28 +89,19 @@ void requirePositive(const std::string& source, const std::string& key, double v
 // ---------------------------------------------------------------------------- RobotAdapterRegistry
 
 void RobotAdapterRegistry::add(const std::string& name, Factory factory) {
+  // "adapter" is the config key beside the adapters' blocks (robot.adapter, robot.<name>).
   if (name.empty() || name == "adapter") throw Error("robot adapter name '" + name + "' is reserved");
-  if (!factory) throw Error("robot adapter '" + name + "' registered without a factory");
-  if (!factories_.emplace(name, std::move(factory)).second) {
-    throw Error("robot adapter '" + name + "' is registered twice");
-  }
-}
-
-std::vector<std::string> RobotAdapterRegistry::names() const {
-  std::vector<std::string> out;
-  for (const auto& [name, factory] : factories_) out.push_back(name);
-  return out;
+  factories_.add(name, std::move(factory));
 }
 
 std::unique_ptr<RobotAdapter> RobotAdapterRegistry::create(const std::string& name, const AdapterParams& params,
                                                            const std::string& source) const {
-  const auto it = factories_.find(name);
-  if (it == factories_.end()) {
-    std::string list;
-    for (const auto& known : names()) list += (list.empty() ? "" : ", ") + known;
-    throw Error(source + ": 'robot.adapter' = '" + name + "' is not a robot adapter (expected one of: " + list + ")");
+  const Factory factory = factories_.find(name);
+  if (!factory) {
+    throw Error(source + ": 'robot.adapter' = '" + name + "' is not a robot adapter (expected one of: " +
+                factories_.namesText() + ")");
   }
-  std::unique_ptr<RobotAdapter> adapter = it->second(AdapterParamReader(params, source, "robot." + name));
+  std::unique_ptr<RobotAdapter> adapter = factory(AdapterParamReader(params, source, "robot." + name));
   if (!adapter) throw Error(source + ": robot adapter '" + name + "' could not be made");
   return adapter;
 }
@@ -121,11 +112,9 @@ void registerBuiltinRobotAdapters(RobotAdapterRegistry& registry) {
 }
 
 RobotAdapterRegistry& robotAdapters() {
-  static RobotAdapterRegistry registry = [] {
-    RobotAdapterRegistry r;
-    registerBuiltinRobotAdapters(r);
-    return r;
-  }();
+  static RobotAdapterRegistry registry;
+  static const bool built_in = (registerBuiltinRobotAdapters(registry), true);
+  (void)built_in;
   return registry;
 }
 

@@ -1,31 +1,18 @@
 #include "urgr/perception/gesture_model.hpp"
 
 #include <filesystem>
-#include <map>
-#include <mutex>
 
 #include "urgr/common/error.hpp"
+#include "urgr/common/registry.hpp"
 #include "urgr/models/model_sidecar.hpp"
 
 namespace urgr {
 namespace {
 
-// Function-local statics: registration runs during static initialisation of other files, in an
-// order the language leaves open.
-std::map<std::string, GestureModelFactory>& registry() {
-  static std::map<std::string, GestureModelFactory> factories;
-  return factories;
-}
-
-std::mutex& registryMutex() {
-  static std::mutex mutex;
-  return mutex;
-}
-
-std::string knownKinds() {
-  std::string list;
-  for (const std::string& kind : gestureModelKinds()) list += (list.empty() ? "" : ", ") + kind;
-  return list.empty() ? "(none)" : list;
+// Built on first use: model files register during static initialisation, in any order.
+Registry<GestureModelFactory>& registry() {
+  static Registry<GestureModelFactory> models("gesture model");
+  return models;
 }
 
 }  // namespace
@@ -33,20 +20,11 @@ std::string knownKinds() {
 FramePart GestureModel::keepFramePart(const cv::Mat&, const cv::Rect&, double) const { return {}; }
 
 bool registerGestureModel(const std::string& kind, GestureModelFactory factory) {
-  if (kind.empty() || !factory) throw Error("gesture model registry: a model needs a kind and a factory");
-  std::lock_guard<std::mutex> lock(registryMutex());
-  if (!registry().emplace(kind, std::move(factory)).second) {
-    throw Error("gesture model registry: kind \"" + kind + "\" is registered twice");
-  }
+  registry().add(kind, std::move(factory));
   return true;
 }
 
-std::vector<std::string> gestureModelKinds() {
-  std::lock_guard<std::mutex> lock(registryMutex());
-  std::vector<std::string> kinds;
-  for (const auto& entry : registry()) kinds.push_back(entry.first);
-  return kinds;
-}
+std::vector<std::string> gestureModelKinds() { return registry().names(); }
 
 std::unique_ptr<GestureModel> makeGestureModel(const GestureModelFiles& files) {
   const std::string sidecar_path = ModelSidecar::pathFor(files.crop_model);
@@ -58,17 +36,14 @@ std::unique_ptr<GestureModel> makeGestureModel(const GestureModelFiles& files) {
                 " (its output.kind says which gesture model it is)");
   }
   const ModelSidecar sidecar = ModelSidecar::load(sidecar_path);
-  GestureModelFactory factory;
-  {
-    std::lock_guard<std::mutex> lock(registryMutex());
-    const auto found = registry().find(sidecar.output_kind);
-    if (found != registry().end()) factory = found->second;
-  }
+  const GestureModelFactory factory = registry().find(sidecar.output_kind);
   if (!factory) {
     throw Error("gesture model: " + sidecar_path + " names output.kind \"" + sidecar.output_kind +
-                "\", which no gesture model reads (known kinds: " + knownKinds() + ")");
+                "\", which no gesture model reads (known kinds: " + registry().namesText() + ")");
   }
-  return factory(files);
+  std::unique_ptr<GestureModel> model = factory(files);
+  if (!model) throw Error("gesture model: the \"" + sidecar.output_kind + "\" factory made nothing for " + files.crop_model);
+  return model;
 }
 
 }  // namespace urgr
