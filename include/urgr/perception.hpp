@@ -14,6 +14,7 @@
 #include "urgr/perception/frame_source.hpp"
 #include "urgr/perception/gesture_classifier.hpp"
 #include "urgr/perception/gesture_model.hpp"
+#include "urgr/perception/hand_landmarks.hpp"
 #include "urgr/perception/hand_stage.hpp"
 #include "urgr/perception/model_manifest.hpp"
 #include "urgr/perception/person_detector.hpp"

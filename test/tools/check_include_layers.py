@@ -5,7 +5,8 @@ reached up (the behaviour including perception, the model files including the re
 tie the parts a lab replaces to the parts it keeps.
 
   test/tools/check_include_layers.py [--root REPO]
-Exit 1 listing every include that crosses a layer, or a file of the core outside the groups."""
+Exit 1 listing every include that crosses a layer, a file of the core outside the groups, or a
+header its group's umbrella header (include/urgr/<group>.hpp) leaves out."""
 import argparse
 import os
 import re
@@ -64,6 +65,16 @@ def main():
                 for target in targets:
                     if target != group and target not in LAYERS.get(group, ()):
                         problems.append('%s (%s) includes a header of %s' % (rel, group, target))
+    # Each group's umbrella header includes every header of its group.
+    for group in LAYERS:
+        umbrella = os.path.join(args.root, "include", "urgr", group + ".hpp")
+        folder = os.path.join(args.root, "include", "urgr", group)
+        if not os.path.isdir(folder):
+            continue
+        text = open(umbrella, encoding="utf-8").read() if os.path.exists(umbrella) else ""
+        for name in sorted(os.listdir(folder)):
+            if name.endswith(".hpp") and f'#include "urgr/{group}/{name}"' not in text:
+                problems.append(f"include/urgr/{group}.hpp does not include urgr/{group}/{name}")
     for p in problems:
         print("check_include_layers: " + p)
     print("check_include_layers: %d files checked, %d problems" % (checked, len(problems)))
