@@ -6,8 +6,13 @@
 #include <nlohmann/json.hpp>
 
 #include "file_helpers.hpp"
-#include "urgr/perception/gesture_model.hpp"
-#include "urgr/perception/recognizer.hpp"
+// Every group's umbrella header, so that each compiles on its own terms (and with the others).
+#include "urgr/behavior.hpp"
+#include "urgr/common.hpp"
+#include "urgr/data.hpp"
+#include "urgr/models.hpp"
+#include "urgr/perception.hpp"
+#include "urgr/robot.hpp"
 
 namespace {
 
