@@ -50,7 +50,7 @@ find_package(catkin QUIET COMPONENTS roscpp rosbag cv_bridge sensor_msgs std_msg
 if(catkin_FOUND AND EXISTS ${URGR_CATKIN_BUILD}/devel/include/urgr/GestureLabel.h)
   add_executable(fuzz_eval_bag fuzz_eval_bag.cpp eval_bag.cpp ${URGR_ROOT}/src/tools/urgr_eval.cpp)
   set_source_files_properties(${URGR_ROOT}/src/tools/urgr_eval.cpp PROPERTIES COMPILE_DEFINITIONS main=urgr_eval_main)
-  target_include_directories(fuzz_eval_bag PRIVATE ${URGR_CATKIN_BUILD}/devel/include ${catkin_INCLUDE_DIRS})
+  target_include_directories(fuzz_eval_bag PRIVATE ${URGR_ROOT}/src ${URGR_CATKIN_BUILD}/devel/include ${catkin_INCLUDE_DIRS})
   target_compile_definitions(fuzz_eval_bag PRIVATE URGR_MODELS_DIR="${URGR_ROOT}/models")
   target_link_libraries(fuzz_eval_bag urgr_core_fuzz urgr_detector_decoders_fuzz ${catkin_LIBRARIES} -fsanitize=fuzzer)
 else()
