@@ -3,14 +3,17 @@ models/pose_estimator.onnx, run and decoded as the C++ runtime does it) on each 
 box, against the renderer's true joints (the label's "joints"), per distance bin; and, from
 urgr_hand_placement --detector's JSON, how often the shipped detector's search finds the rendered user.
 
-  python3 -m training.synth.realism --data DATA [--split val] [--limit N] [--placement-json F] [--markdown]
+  python3 -m training.synth.realism --data DATA [--split val] [--limit N] [--placement-json F]
+                                   [--hqnet RUN/best.pt] [--markdown]
 
 Per bin: the wrists', elbows' and shoulders' median distance from the true joint over the person box
 height; the share of wrists within one hand length (0.108 x the box height, a hand's length over
 stature) with the net's own left/right, and with either side (the nets take a faceless figure for one
 seen from behind and swap its sides); the median wrist score. F (urgr_hand_placement --dataset DATA
 --detector --out-json F) adds the detector's recall of the user: 1 - person_missed over the gesture
-records of each bin.
+records of each bin. --hqnet adds the same table with HQ-Net in front of the pose where the runtime runs
+it (person box diagonal under 230 px): the crop restored, the image upscaled around it
+(training.urgr_train.sr.hqnet_view).
 """
 import argparse
 import json
@@ -21,6 +24,7 @@ import cv2
 import numpy as np
 
 from scripts import validate_tfjs as runtime  # the pose crop rule and decode, as in the C++
+from training.urgr_train import sr
 
 REPO = os.path.normpath(os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", ".."))
 BINS = [(2, 5), (5, 10), (10, 15), (15, 20), (20, 25), (25, 28)]
@@ -55,8 +59,9 @@ class Pose:
                 for name, (y, x, score) in zip(self.sidecar["keypoints"], keypoints)}
 
 
-def measure(records, folder, pose):
-    """Per bin: lists of errors (over box height) per joint, wrist hits (own side, either side), scores."""
+def measure(records, folder, pose, hqnet=None):
+    """Per bin: lists of errors (over box height) per joint, wrist hits (own side, either side), scores.
+    With `hqnet`, the pose reads HQ-Net's view where the box diagonal is under the runtime's limit."""
     tally = {}
     for record in records:
         joints, box = record.get("joints"), record["person_box"]
@@ -65,7 +70,14 @@ def measure(records, folder, pose):
         image = cv2.imread(os.path.join(folder, record["image"]), cv2.IMREAD_COLOR)
         if image is None:
             raise SystemExit(f"realism: cannot read {record['image']}")
-        found = pose(image, box)
+        factor = 1.0
+        if hqnet is not None and float(np.hypot(box[2], box[3])) < sr.DEFAULT_SR_MAX_DIAG:
+            image, view_box, factor = sr.hqnet_view(hqnet, image, box)
+            found = pose(image, view_box)
+            if found is not None:  # back to the frame's pixels (continuous coordinates scale as they are)
+                found = {k: (x / factor, y / factor, score) for k, (x, y, score) in found.items()}
+        else:
+            found = pose(image, box)
         if found is None:
             continue
         height = float(box[3])
@@ -102,6 +114,7 @@ def main():
     parser.add_argument("--limit", type=int, default=0, help="at most this many records (0: all)")
     parser.add_argument("--model", default=os.path.join(REPO, "models", "pose_estimator.onnx"))
     parser.add_argument("--placement-json", help="urgr_hand_placement --detector --out-json F: the detector's recall")
+    parser.add_argument("--hqnet", help="an HQ-Net checkpoint (train_hqnet.py): the table again with it in front")
     parser.add_argument("--out-json", help="also write the table as JSON")
     parser.add_argument("--markdown", action="store_true")
     args = parser.parse_args()
@@ -116,31 +129,35 @@ def main():
         records = records[:args.limit]
     if not any(r.get("joints") for r in records):
         raise SystemExit(f"realism: no record of {args.data} has joints (render it with synth.generate)")
-    tally = measure(records, args.data, Pose(args.model))
+    pose = Pose(args.model)
+    tallies = [("bicubic", measure(records, args.data, pose))]
+    if args.hqnet:
+        tallies.append(("HQ-Net", measure(records, args.data, pose, sr.load_hqnet_view(args.hqnet))))
     placement = {}
     if args.placement_json:
         with open(args.placement_json) as f:
             placement = json.load(f).get("bins", {})
 
-    header = ["bin (m)", "records", "wrist / elbow / shoulder error (median, / box height)",
+    header = ["upscaling", "bin (m)", "records", "wrist / elbow / shoulder error (median, / box height)",
               "wrist within a hand length (own side)", "(either side)", "wrist score", "detector finds the user"]
     rows, report = [], {}
-    for low, high in BINS:
-        name = f"{low}-{high}"
-        if name not in tally:
-            continue
-        t = tally[name]
-        errors = " / ".join(f"{np.median(t[j]):.3f}" for j in JOINTS)
-        recall = placement.get(name, {}).get("person_missed")
-        recall_text = "-" if recall is None else f"{100 * (1 - recall):.1f} %"
-        row = [name, str(t["records"]), errors, f"{100 * np.mean(t['own']):.1f} %", f"{100 * np.mean(t['either']):.1f} %",
-               f"{np.median(t['scores']):.2f}", recall_text]
-        rows.append(row)
-        report[name] = {"records": t["records"], **{f"{j}_median_error": float(np.median(t[j])) for j in JOINTS},
-                        "wrist_within_hand_own_side": float(np.mean(t["own"])),
-                        "wrist_within_hand_either_side": float(np.mean(t["either"])),
-                        "wrist_score_median": float(np.median(t["scores"])),
-                        "detector_recall": None if recall is None else 1 - recall}
+    for upscaling, tally in tallies:
+        for low, high in BINS:
+            name = f"{low}-{high}"
+            if name not in tally:
+                continue
+            t = tally[name]
+            errors = " / ".join(f"{np.median(t[j]):.3f}" for j in JOINTS)
+            recall = placement.get(name, {}).get("person_missed")
+            recall_text = "-" if recall is None else f"{100 * (1 - recall):.1f} %"
+            rows.append([upscaling, name, str(t["records"]), errors, f"{100 * np.mean(t['own']):.1f} %",
+                         f"{100 * np.mean(t['either']):.1f} %", f"{np.median(t['scores']):.2f}", recall_text])
+            report.setdefault(upscaling, {})[name] = {
+                "records": t["records"], **{f"{j}_median_error": float(np.median(t[j])) for j in JOINTS},
+                "wrist_within_hand_own_side": float(np.mean(t["own"])),
+                "wrist_within_hand_either_side": float(np.mean(t["either"])),
+                "wrist_score_median": float(np.median(t["scores"])),
+                "detector_recall": None if recall is None else 1 - recall}
     if args.markdown:
         print("| " + " | ".join(header) + " |")
         print("|" + "---|" * len(header))

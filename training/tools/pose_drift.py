@@ -27,6 +27,7 @@ import numpy as np
 
 REPO = os.path.normpath(os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", ".."))
 from scripts import validate_tfjs as runtime  # (the crop rule and the decode, as in the C++)
+from training.urgr_train import sr
 
 WRISTS = ("left_wrist", "right_wrist")
 
@@ -45,35 +46,6 @@ def wrists(net, sidecar, image, box, scale):
         y, x, score = keypoints[sidecar["keypoints"].index(name)]
         out[name] = (left + x * side - 0.5, top + y * side - 0.5, float(score))
     return out
-
-
-def hqnet_view(hqnet, image, box):
-    """(image, box, factor): `image` upscaled by `factor` with HQ-Net's restoration of the person's
-    crop pasted over the crop region, and the box in its pixels."""
-    import torch
-    from training.urgr_train.crop import crop_rect, resize
-    from training.urgr_train.preprocess import canny_edges, requantise, to_image, to_tensor
-    size = hqnet.image_size
-    x0, y0, w, h = crop_rect(box, image.shape[1], image.shape[0], hqnet.crop_a)
-    crop = resize(image[y0:y0 + h, x0:x0 + w], size, size)
-    with torch.no_grad():
-        restored = requantise(hqnet(to_tensor(crop)[None], torch.from_numpy(canny_edges(crop))[None, None]))[0]
-    factor = max(1.0, size / max(w, h))
-    big = cv2.resize(image, (round(image.shape[1] * factor), round(image.shape[0] * factor)),
-                     interpolation=cv2.INTER_CUBIC)
-    bx0, by0 = round(x0 * factor), round(y0 * factor)
-    bw = min(round(w * factor), big.shape[1] - bx0)
-    bh = min(round(h * factor), big.shape[0] - by0)
-    big[by0:by0 + bh, bx0:bx0 + bw] = cv2.resize(to_image(restored), (bw, bh), interpolation=cv2.INTER_CUBIC)
-    return big, [v * factor for v in box], factor
-
-
-def load_hqnet(path):
-    from training.urgr_train.sr import load_hqnet as load
-    model, state = load(path, "cpu")
-    model.image_size = state["config"].get("image_size", 96)
-    model.crop_a = (state.get("args") or {}).get("crop_a", 6.5)  # the crop rule it was trained on
-    return model
 
 
 def mark_errors(person, points):
@@ -117,7 +89,7 @@ def main():
     people = runtime.load_people()
     frames = {p["id"]: runtime.read_frame(people["images"][p["image"]], p.get("frame")) for p in people["people"]}
     scales = args.crop_scales or [sidecar["crop"]["scale"]]
-    hqnet = load_hqnet(args.hqnet) if args.hqnet else None
+    hqnet = sr.load_hqnet_view(args.hqnet) if args.hqnet else None
     header = ["crop scale", "upscaling", "person height (px)", "wrist drift from full resolution", "wrist error against the marks",
               "wrist score (median)"]
     print("| " + " | ".join(header) + " |" if args.markdown else "\t".join(header))
@@ -141,7 +113,7 @@ def main():
                 else:
                     fx = fy = 1.0
                 if upscaling == "HQ-Net":
-                    image, box, view = hqnet_view(hqnet, image, box)
+                    image, box, view = sr.hqnet_view(hqnet, image, box)
                     fx, fy = fx * view, fy * view
                 found = wrists(net, sidecar, image, box, scale)
                 if found is None:

@@ -161,3 +161,31 @@ class SrMemo(Dataset):
                 "label": GESTURES.index(record["gesture"]), "distance": float(record["distance_m"]),
                 "diag": box_diagonal(record["person_box"]), "index": index}
 
+
+def hqnet_view(hqnet, image, box):
+    """(image, box, factor): `image` upscaled by `factor` with HQ-Net's restoration of the person's
+    crop pasted over the crop region, and the box in its pixels."""
+    import cv2
+    from .crop import crop_rect, resize
+    from .preprocess import canny_edges, to_image
+    size = hqnet.image_size
+    x0, y0, w, h = crop_rect(box, image.shape[1], image.shape[0], hqnet.crop_a)
+    crop = resize(image[y0:y0 + h, x0:x0 + w], size, size)
+    with torch.no_grad():
+        restored = requantise(hqnet(to_tensor(crop)[None], torch.from_numpy(canny_edges(crop))[None, None]))[0]
+    factor = max(1.0, size / max(w, h))
+    big = cv2.resize(image, (round(image.shape[1] * factor), round(image.shape[0] * factor)),
+                     interpolation=cv2.INTER_CUBIC)
+    bx0, by0 = round(x0 * factor), round(y0 * factor)
+    bw = min(round(w * factor), big.shape[1] - bx0)
+    bh = min(round(h * factor), big.shape[0] - by0)
+    big[by0:by0 + bh, bx0:bx0 + bw] = cv2.resize(to_image(restored), (bw, bh), interpolation=cv2.INTER_CUBIC)
+    return big, [v * factor for v in box], factor
+
+
+def load_hqnet_view(path):
+    """An HQ-Net checkpoint for hqnet_view(): the net, its input size and the crop rule's a."""
+    model, state = load_hqnet(path, "cpu")
+    model.image_size = state["config"].get("image_size", 96)
+    model.crop_a = (state.get("args") or {}).get("crop_a", 6.5)  # the crop rule it was trained on
+    return model
