@@ -8,9 +8,9 @@
 # on 2 cores: off keeps it, or the one-locator pair in models/single_locator/ (docs/BENCHMARKS.md).
 hand_mirror_read: model
 hand_from_pose: false        # centre the hand stage's crop on the pose's hand (past the gesturing wrist)
+                             # instead of the locator's peak; off: measured worse on the synthetic val split
 hand_landmarks_min_forearm_px: 40.0     # read the gesturing hand's landmarks where the forearm is this long
 hand_landmarks_side_over_forearm: 1.6   # their crop's side over the forearm length
-                             # instead of the locator's peak; off until measured on the synthetic val split
 score_threshold: 0.35        # person detector confidence to keep a box
 nms_threshold: 0.5           # IoU above which overlapping person boxes are merged
 threads: 2                   # OpenCV threads for the nets (the robot's CPU has few cores)

@@ -38,6 +38,29 @@ def segments(distances, hold, pause):
     return out
 
 
+def blend_arm(start, end, alpha):
+    """An arm `alpha` (0..1) of the way from pose `start` to pose `end` (both in direction form: u, v,
+    f): the directions blended and renormalised, the finger curls blended, the hand's categorical
+    traits (thumb, prop, which palm axis is given) those of the nearer pose."""
+    def mix(a, b):
+        return B._n((1 - alpha) * np.asarray(a, dtype=np.float64) + alpha * np.asarray(b, dtype=np.float64))
+    near = start if alpha < 0.5 else end
+    return B.ArmPose(u=mix(start.u, end.u), v=mix(start.v, end.v), f=mix(start.f, end.f), n=near.n, t=near.t,
+                     curls=tuple((1 - alpha) * a + alpha * b for a, b in zip(start.curls, end.curls)),
+                     curls2=tuple((1 - alpha) * a + alpha * b for a, b in zip(start.curls2, end.curls2)),
+                     thumb=near.thumb, prop=near.prop if alpha >= 0.5 else None)
+
+
+def onset_fraction(i, n_frames, onset):
+    """How far the arm is raised on frame i of a gesture held n_frames with onset frames to rise and
+    as many to fall: (k + 1) / (onset + 1) on the k-th frame of the rise, the same backwards at the
+    end, 1 between."""
+    if onset <= 0:
+        return 1.0
+    k = min(i, n_frames - 1 - i)
+    return 1.0 if k >= onset else (k + 1) / (onset + 1)
+
+
 def main(argv=None):
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--out", required=True)
@@ -46,12 +69,18 @@ def main(argv=None):
     p.add_argument("--hold", type=int, default=6, help="frames per gesture")
     p.add_argument("--pause", type=int, default=3, help="frames of no gesture between gestures")
     p.add_argument("--quality", type=int, default=82, help="JPEG quality of the frames")
+    p.add_argument("--onset", type=int, default=0,
+                   help="frames over which the arm rises into each gesture and falls out of it (0: the pose "
+                        "cuts in; 9-15 at 30 frames/s is a real arm's 0.3-0.5 s); the label is the gesture "
+                        "throughout, and each line says how far the arm is raised ('onset')")
     p.add_argument("--bystanders", type=int, default=0,
                    help="people who make no gesture (everyday poses), standing nearer the camera than the user "
                         "at each distance: who the recognizer takes for the user (models/README.md)")
     a = p.parse_args(argv)
     if a.hold < 1 or a.pause < 1 or not all(1.0 <= d <= 40.0 for d in a.distances):
         p.error("--hold/--pause must be >= 1 and distances within 1-40 m")
+    if not 0 <= a.onset <= a.hold // 2:
+        p.error("--onset must be 0..hold/2 (%d)" % (a.hold // 2))
     if not 0 <= a.bystanders <= 3:
         p.error("--bystanders must be 0-3")
     frames_dir = os.path.join(a.out, "frames")
@@ -70,7 +99,7 @@ def main(argv=None):
     frame = 0
     lines = []
     scene_cache = {}
-    for d, gesture, arm, n_frames in segments(a.distances, a.hold, a.pause):
+    for segment, (d, gesture, arm, n_frames) in enumerate(segments(a.distances, a.hold, a.pause)):
         if d not in scene_cache:
             k = len(scene_cache)
             backdrop = bgs.ProceduralBackdrop(20 * (a.seed + 31 * k) + test_ids[k % len(test_ids)], d)
@@ -102,7 +131,22 @@ def main(argv=None):
             pose, _ = B.sample_pose(rng, "none", "right")
             pose.right, pose.left = B.relaxed_arm(rng), B.relaxed_arm(rng)  # a pause: arms down
         prims = B.build_figure(person, pose, rng)
-        for _ in range(n_frames):
+        # With --onset the gesturing arm is posed anew on the rise and fall, from a relaxed arm of the
+        # segment's own stream; the figure's other draws repeat from one seed, so only the arm moves.
+        rising = a.onset > 0 and gesture != "none"
+        if rising:
+            figure_seed = [a.seed, 2, segment]
+            relaxed = B.relaxed_arm(np.random.default_rng([a.seed, 3, segment]))
+            raised = pose.right if arm == "right" else pose.left
+        for i in range(n_frames):
+            alpha = onset_fraction(i, n_frames, a.onset) if rising else (1.0 if gesture != "none" else 0.0)
+            if rising:
+                moving = blend_arm(relaxed, raised, alpha)
+                if arm == "right":
+                    pose.right = moving
+                else:
+                    pose.left = moving
+                prims = B.build_figure(person, pose, np.random.default_rng(figure_seed))
             # Small sway and a fresh noise draw per frame, so held gestures are not frozen copies.
             sway = rng.normal(0, 0.015, 2)
             pos = (d * math.sin(az) + sway[0], d * math.cos(az) + sway[1])
@@ -116,7 +160,8 @@ def main(argv=None):
             cv2.imwrite(os.path.join(a.out, name), u8[..., ::-1], [cv2.IMWRITE_JPEG_QUALITY, a.quality])
             lines.append({"frame": frame, "image": name, "gesture": gesture, "arm": arm, "distance_m": d,
                           "person_box": box, "camera": cam.label(), "background": backdrop.id, "seed": a.seed,
-                          **({"bystanders": a.bystanders} if a.bystanders else {})})
+                          **({"bystanders": a.bystanders} if a.bystanders else {}),
+                          **({"onset": round(alpha, 3)} if a.onset else {})})
             frame += 1
     with open(os.path.join(a.out, "labels.jsonl"), "w") as f:
         for line in lines:
