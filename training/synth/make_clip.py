@@ -130,12 +130,13 @@ def main(argv=None):
         if gesture == "none":
             pose, _ = B.sample_pose(rng, "none", "right")
             pose.right, pose.left = B.relaxed_arm(rng), B.relaxed_arm(rng)  # a pause: arms down
+        figure_draws = dict(rng.bit_generator.state)
         prims = B.build_figure(person, pose, rng)
         # With --onset the gesturing arm is posed anew on the rise and fall, from a relaxed arm of the
-        # segment's own stream; the figure's other draws repeat from one seed, so only the arm moves.
+        # segment's own stream; the figure is rebuilt from the same draws, so only the arm moves and
+        # the held frames are those of the clip without onsets.
         rising = a.onset > 0 and gesture != "none"
         if rising:
-            figure_seed = [a.seed, 2, segment]
             relaxed = B.relaxed_arm(np.random.default_rng([a.seed, 3, segment]))
             raised = pose.right if arm == "right" else pose.left
         for i in range(n_frames):
@@ -146,7 +147,9 @@ def main(argv=None):
                     pose.right = moving
                 else:
                     pose.left = moving
-                prims = B.build_figure(person, pose, np.random.default_rng(figure_seed))
+                again = np.random.default_rng()
+                again.bit_generator.state = figure_draws
+                prims = B.build_figure(person, pose, again)
             # Small sway and a fresh noise draw per frame, so held gestures are not frozen copies.
             sway = rng.normal(0, 0.015, 2)
             pos = (d * math.sin(az) + sway[0], d * math.cos(az) + sway[1])

@@ -384,6 +384,38 @@ if __name__ == "__main__":
     unittest.main()
 
 
+class MakeClipOnsetTest(unittest.TestCase):
+    """make_clip.py --onset: the arm rises into each gesture and falls out of it; only the arm moves."""
+
+    def test_the_arm_rises_and_falls_and_nothing_else_changes(self):
+        from training.synth import make_clip
+        with tempfile.TemporaryDirectory() as tmp:
+            def clip(name, *extra):
+                out = os.path.join(tmp, name)
+                with contextlib.redirect_stdout(io.StringIO()):
+                    make_clip.main(["--out", out, "--distances", "4", "--hold", "6", "--pause", "1", *extra])
+                with open(os.path.join(out, "labels.jsonl")) as f:
+                    labels = [json.loads(line) for line in f]
+                return labels, [cv2.imread(os.path.join(out, r["image"])).astype(int) for r in labels]
+            cut, cut_frames = clip("cut")
+            rise, rise_frames = clip("rise", "--onset", "2")
+        self.assertEqual([r["gesture"] for r in cut], [r["gesture"] for r in rise])
+        self.assertNotIn("onset", cut[0])
+        first = [r.get("onset") for r in rise[:8]]  # a pause frame, then the first gesture's six
+        self.assertEqual(first, [0.0, 0.333, 0.667, 1.0, 1.0, 0.667, 0.333, 0.0])
+        for r, a, b in zip(rise, rise_frames, cut_frames):
+            changed = int(np.count_nonzero(np.abs(a - b).max(axis=2) > 40))
+            if r["gesture"] == "none":
+                self.assertEqual(changed, 0, "the pauses are those of the clip without onsets")
+            elif r["onset"] < 1.0:
+                self.assertGreater(changed, 20, "a rising arm is not yet where the held one is")
+            else:
+                self.assertLess(changed, 20, "held: the same pose as the clip without onsets")
+        with self.assertRaises(SystemExit):
+            with contextlib.redirect_stderr(io.StringIO()):
+                make_clip.main(["--out", os.path.join(tmp, "bad"), "--hold", "4", "--onset", "3"])
+
+
 class GesturePairDifferenceTest(unittest.TestCase):
     """training/tools/gesture_pair_difference.py: one seed is one scene whatever the gesture, so the
     pixels it counts are the gesture's alone."""
