@@ -120,7 +120,12 @@ TEST(HandLandmarks, BadInputsAreAnEmptyReadingOrANamedError) {
   EXPECT_TRUE(shipped().estimate(frame, {50, 50}, 1.5f).empty());
   EXPECT_TRUE(shipped().estimate(frame, {50, 50}, nan).empty());
   EXPECT_TRUE(shipped().estimate(frame, {50, 50}, 40, {0, 0}).empty());
-  EXPECT_FALSE(shipped().estimate(frame, {-500, -500}, 40).empty()) << "a crop wholly outside reads black, no crash";
+  EXPECT_TRUE(shipped().estimate(frame, {-500, -500}, 40).empty()) << "a square that misses the frame";
+  EXPECT_FALSE(shipped().estimate(frame, {-10, -10}, 40).empty()) << "one that reaches it reads black past its edge";
+  EXPECT_TRUE(shipped().estimate(frame, {-7e28f, 10}, 40).empty()) << "a centre no integer corner can hold";
+  EXPECT_TRUE(shipped().estimate(frame, {50, 50}, 1e30f).empty()) << "a square of many frames";
+  EXPECT_TRUE(shipped().estimate(frame, {50, 50}, 641).empty());
+  EXPECT_FALSE(shipped().estimate(frame, {50, 50}, 640).empty());
   EXPECT_THROW(shipped().estimate(cv::Mat(), {50, 50}, 40), urgr::Error);
   EXPECT_THROW(shipped().estimate(cv::Mat(10, 10, CV_8UC1), {5, 5}, 8), urgr::Error);
 

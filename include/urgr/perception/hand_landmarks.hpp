@@ -43,8 +43,9 @@ class HandLandmarker {
   HandLandmarker(HandLandmarker&&) noexcept;
   HandLandmarker& operator=(HandLandmarker&&) noexcept;
 
-  /// The landmarks in the square crop described above. Empty (not an error) for a side below 2 px,
-  /// a non-finite centre or side, or a zero `up`. Throws urgr::Error for an empty or non-8UC3 image.
+  /// The landmarks in the square crop described above. Empty (not an error) for a side below 2 px or
+  /// above 4 x the frame's larger side, a non-finite centre or side, a square that misses the frame,
+  /// or a zero `up`. Throws urgr::Error for an empty or non-8UC3 image.
   HandLandmarks estimate(const cv::Mat& bgr, cv::Point2f centre, float side, cv::Point2f up = {0, -1});
 
   /// The net input estimate() reads (BGR, the input size), for tests and overlays.

@@ -106,6 +106,13 @@ struct HandLandmarker::Impl {
         !std::isfinite(up.x) || !std::isfinite(up.y) || std::hypot(up.x, up.y) < 1e-6) {
       return {};
     }
+    // A square larger than a few frames, or one that does not reach the frame, holds no hand to read
+    // (and past these bounds its corner would not fit in an integer).
+    const double limit = 4.0 * std::max(bgr.cols, bgr.rows);
+    if (side > limit || std::abs(centre.x - bgr.cols / 2.0) > side / 2.0 + bgr.cols / 2.0 ||
+        std::abs(centre.y - bgr.rows / 2.0) > side / 2.0 + bgr.rows / 2.0) {
+      return {};
+    }
     double left = 0, top = 0;
     long s = 0;
     const cv::Matx23d map = netToFrame(centre, side, up, &left, &top, &s);
