@@ -92,17 +92,16 @@ set(URGR_CORE_SOURCES
   src/core/behavior/behavior.cpp
   src/core/behavior/behavior_config.cpp
   src/core/behavior/behavior_input.cpp
-  src/core/behavior/cmd_vel_adapter.cpp
-  src/core/behavior/go1_adapter.cpp
   src/core/behavior/robot_adapter.cpp
   src/core/data/behavior_replay.cpp
   src/core/data/dataset.cpp
   src/core/data/evaluation.cpp
   # <core sources: add new src/core/<group>/*.cpp above this line>
 )
-# Detector decoders and gesture models register themselves by a sidecar kind (their output.kind, or
-# the crop model's): a new one is one file in its folder.
-file(GLOB URGR_PLUGIN_SOURCES CONFIGURE_DEPENDS src/core/perception/detector_decoders/*.cpp src/core/perception/gesture_models/*.cpp)
+# Detector decoders, gesture models and robot adapters register themselves (by a sidecar kind: their
+# output.kind or the crop model's; by name): a new one is one file in its folder.
+file(GLOB URGR_PLUGIN_SOURCES CONFIGURE_DEPENDS src/core/perception/detector_decoders/*.cpp
+     src/core/perception/gesture_models/*.cpp src/core/behavior/robot_adapters/*.cpp)
 list(APPEND URGR_CORE_SOURCES ${URGR_PLUGIN_SOURCES})
 add_library(urgr_core ${URGR_CORE_SOURCES})
 # No catkin include dirs here on purpose: the core must compile without ROS headers.

@@ -27,12 +27,13 @@ find_package(nlohmann_json 3 REQUIRED)
 find_package(yaml-cpp REQUIRED)
 
 file(GLOB_RECURSE URGR_CORE_SOURCES ${URGR_ROOT}/src/core/*.cpp)
-list(FILTER URGR_CORE_SOURCES EXCLUDE REGEX "/(detector_decoders|gesture_models)/")
+list(FILTER URGR_CORE_SOURCES EXCLUDE REGEX "/(detector_decoders|gesture_models|robot_adapters)/")
 add_library(urgr_core_fuzz STATIC ${URGR_CORE_SOURCES} core_targets.cpp)
-# The detector decoders and gesture models register themselves at static initialisation and nothing
-# refers to them by name: linked as objects, so that a static library cannot drop them.
+# The detector decoders, gesture models and robot adapters register themselves at static
+# initialisation and nothing refers to them by name: linked as objects, so that a static library
+# cannot drop them.
 file(GLOB URGR_DETECTOR_DECODER_SOURCES ${URGR_ROOT}/src/core/perception/detector_decoders/*.cpp
-     ${URGR_ROOT}/src/core/perception/gesture_models/*.cpp)
+     ${URGR_ROOT}/src/core/perception/gesture_models/*.cpp ${URGR_ROOT}/src/core/behavior/robot_adapters/*.cpp)
 add_library(urgr_detector_decoders_fuzz OBJECT ${URGR_DETECTOR_DECODER_SOURCES})
 target_include_directories(urgr_detector_decoders_fuzz PRIVATE ${URGR_ROOT}/include ${OpenCV_INCLUDE_DIRS})
 target_link_libraries(urgr_detector_decoders_fuzz PRIVATE nlohmann_json::nlohmann_json)

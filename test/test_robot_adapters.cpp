@@ -292,9 +292,8 @@ class TestDoubleAdapter : public RobotAdapter {
   double gain_;
 };
 
-void registerTestDouble() {
-  if (!robotAdapters().contains("test_double")) robotAdapters().add("test_double", &TestDoubleAdapter::create);
-}
+// Registered as go1 and cmd_vel register themselves, at static initialisation from its own file.
+URGR_REGISTER_ROBOT_ADAPTER("test_double", &TestDoubleAdapter::create)
 
 TEST(RobotAdapterRegistry, HoldsTheBuiltInAdapters) {
   const std::vector<std::string> names = robotAdapters().names();
@@ -304,7 +303,6 @@ TEST(RobotAdapterRegistry, HoldsTheBuiltInAdapters) {
 }
 
 TEST(RobotAdapterRegistry, ATestDoubleRegisteredLikeTheRealOnesDrivesTheBehaviour) {
-  registerTestDouble();
   const BehaviorConfig config = parseBehaviorConfig(
       "start_enabled: true\nrobot: {adapter: test_double, test_double: {gain: 2.0}}\n", "test.yaml");
   const auto adapter = makeRobotAdapter(config, "test.yaml");
@@ -329,8 +327,9 @@ TEST(RobotAdapterRegistry, UnknownAndDuplicateNamesAreErrors) {
   EXPECT_NE(unknown.find("'robot.adapter' = 'spot'"), std::string::npos) << unknown;
   EXPECT_NE(unknown.find("cmd_vel, go1"), std::string::npos) << "the error lists the registered ones: " << unknown;
   EXPECT_NE(errorOf("robot: {spot: {speed: 1}}").find("robot.spot"), std::string::npos);
+  EXPECT_THROW(robotAdapters().add("go1", &Go1Adapter::create), Error) << "go1 registers itself once";
   RobotAdapterRegistry registry;
-  registerBuiltinRobotAdapters(registry);
+  registry.add("go1", &Go1Adapter::create);
   EXPECT_THROW(registry.add("go1", &Go1Adapter::create), Error);
   EXPECT_THROW(registry.add("adapter", &Go1Adapter::create), Error);
   EXPECT_THROW(registry.create("spot", {}, "test"), Error);

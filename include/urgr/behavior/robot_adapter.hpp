@@ -4,8 +4,8 @@
 // at start, and clamps every command it makes.
 //
 // Adapters are made by name from a registry (robot.adapter in the behaviour config). Adding a robot:
-// one file with its RobotAdapter and a factory, and one add() line in registerBuiltinRobotAdapters
-// (robot_adapter.cpp). Its parameters are the numbers under robot.<name> in the config.
+// one file in src/core/behavior/robot_adapters/ with its RobotAdapter and a factory, registered there
+// with URGR_REGISTER_ROBOT_ADAPTER. Its parameters are the numbers under robot.<name> in the config.
 //
 // A robot command is one of the message kinds the behaviour node knows how to publish (RobotCommand):
 // a Go1 HighCmd (high_cmd) or a body velocity (cmd_vel, geometry_msgs/Twist). A robot with another
@@ -107,10 +107,8 @@ class RobotAdapterRegistry {
   Registry<Factory> factories_{"robot adapter"};
 };
 
-/// Adds go1 and cmd_vel to `registry`.
-void registerBuiltinRobotAdapters(RobotAdapterRegistry& registry);
-
-/// The registry the behaviour config and node use: the built-in adapters, and whatever a program adds.
+/// The registry the behaviour config and node use: every adapter file's (go1, cmd_vel), and whatever a
+/// program adds. Built on first use, so adapter files may register during static initialisation.
 RobotAdapterRegistry& robotAdapters();
 
 /// The adapter config.robot names, made with its parameters and checked against the behaviour; every
@@ -118,3 +116,13 @@ RobotAdapterRegistry& robotAdapters();
 std::unique_ptr<RobotAdapter> makeRobotAdapter(const BehaviorConfig& config, const std::string& source);
 
 }  // namespace urgr
+
+#define URGR_ROBOT_ADAPTER_CONCAT_(a, b) a##b
+#define URGR_ROBOT_ADAPTER_NAME_(line) URGR_ROBOT_ADAPTER_CONCAT_(urgr_robot_adapter_registered_, line)
+/// Registers the factory that follows `name` in robotAdapters() at static initialisation; use at
+/// namespace scope in the adapter's own file.
+#define URGR_REGISTER_ROBOT_ADAPTER(name, ...)                                                       \
+  namespace {                                                                                       \
+  [[maybe_unused]] const bool URGR_ROBOT_ADAPTER_NAME_(__LINE__) =                                  \
+      (::urgr::robotAdapters().add(name, __VA_ARGS__), true);                                       \
+  }

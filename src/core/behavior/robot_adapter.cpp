@@ -3,9 +3,7 @@
 #include <cmath>
 #include <sstream>
 
-#include "urgr/behavior/cmd_vel_adapter.hpp"
 #include "urgr/common/error.hpp"
-#include "urgr/behavior/go1_adapter.hpp"
 
 namespace urgr {
 namespace {
@@ -106,15 +104,8 @@ std::unique_ptr<RobotAdapter> RobotAdapterRegistry::create(const std::string& na
   return adapter;
 }
 
-void registerBuiltinRobotAdapters(RobotAdapterRegistry& registry) {
-  registry.add("go1", &Go1Adapter::create);
-  registry.add("cmd_vel", &CmdVelAdapter::create);
-}
-
 RobotAdapterRegistry& robotAdapters() {
   static RobotAdapterRegistry registry;
-  static const bool built_in = (registerBuiltinRobotAdapters(registry), true);
-  (void)built_in;
   return registry;
 }
 

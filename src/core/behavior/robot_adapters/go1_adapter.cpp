@@ -81,3 +81,5 @@ Go1Command Go1Adapter::go1Command(const MotionIntent& intent) const {
 }
 
 }  // namespace urgr
+
+URGR_REGISTER_ROBOT_ADAPTER("go1", &urgr::Go1Adapter::create)

@@ -69,3 +69,5 @@ BodyVelocity CmdVelAdapter::velocity(const MotionIntent& intent) {
 }
 
 }  // namespace urgr
+
+URGR_REGISTER_ROBOT_ADAPTER("cmd_vel", &urgr::CmdVelAdapter::create)
