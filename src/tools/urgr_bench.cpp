@@ -241,6 +241,7 @@ int main(int argc, char** argv) {
       ms["crop"].push_back(r.ms.crop);
       if (r.enhanced) ms["hqnet"].push_back(r.ms.enhance);
       if (!r.pose.empty()) ms["pose"].push_back(r.ms.pose);
+      if (!r.hand_landmarks.empty()) ms["hand_lmk"].push_back(r.ms.hand_landmarks);
       // hand_loc: the hand locator and the hand crop rule; hand_cls: the hand classifier.
       if (r.hand_located) ms["hand_loc"].push_back(r.ms.locate_hand);
       if (r.classified) ms[r.hand_located ? "hand_cls" : "gvit"].push_back(r.ms.classify);
@@ -374,7 +375,8 @@ int main(int argc, char** argv) {
                      {"people_guessed", config.search.asynchronous ? json(nullptr) : json(people_guessed)},
                      {"stale_frames", stale_frames}};
     std::printf("%-10s %9s %9s %9s %7s\n", "stage", "median_ms", "p95_ms", "mean_ms", "count");
-    for (const char* stage : {"decode", "detect", "search", "user_guess", "crop", "pose", "hqnet", "gvit", "hand_loc", "hand_cls",
+    for (const char* stage : {"decode", "detect", "search", "user_guess", "crop", "pose", "hand_lmk", "hqnet", "gvit",
+                              "hand_loc", "hand_cls",
                               "total", "latency", "box_age"}) {
       const Stats s = summarise(ms[stage]);
       std::printf("%-10s %9.2f %9.2f %9.2f %7zu\n", stage, s.median, s.p95, s.mean, ms[stage].size());
@@ -386,7 +388,8 @@ int main(int argc, char** argv) {
     out["peak_rss_mb"] = peakRssMb();
     out["loadavg_start"] = load_start;
     out["loadavg_end"] = loadAverage();
-    out["models"] = {{"detector", config.detector_model}, {"hqnet", config.hqnet_model}, {"pose", config.pose_model}, {"classifier", config.classifier_model},
+    out["models"] = {{"detector", config.detector_model}, {"hqnet", config.hqnet_model}, {"pose", config.pose_model},
+                     {"hand_landmarks", config.hand_landmarks_model}, {"classifier", config.classifier_model},
                      {"hand_locator", config.hand_locator_model}, {"hand_classifier", config.hand_classifier_model},
                      {"hand_mirror_read", urgr::mirrorReadName(config.hand_mirror_read)}};
     std::printf("person search: %zu searches (%.1f/s), %d of %d frames with a user, %d with no usable search\n", searches,
