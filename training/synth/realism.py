@@ -23,8 +23,8 @@ import sys
 import cv2
 import numpy as np
 
-from scripts import validate_tfjs as runtime  # the pose crop rule and decode, as in the C++
 from training.urgr_train import sr
+from training.urgr_train.pose_cache import PoseNet
 
 REPO = os.path.normpath(os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", ".."))
 BINS = [(2, 5), (5, 10), (10, 15), (15, 20), (20, 25), (25, 28)]
@@ -37,26 +37,6 @@ def bin_name(distance):
         if distance < high:
             return f"{low}-{high}"
     return f"{BINS[-1][0]}-{BINS[-1][1]}"
-
-
-class Pose:
-    def __init__(self, model):
-        with open(os.path.splitext(model)[0] + ".json") as f:
-            self.sidecar = json.load(f)
-        self.net = cv2.dnn.readNetFromONNX(model)
-
-    def __call__(self, image, box):
-        """COCO name -> (x, y, score) in image pixels, continuous coordinates (as the labels); None when
-        the box gives no crop."""
-        rect = runtime.square_crop_rect(box, (image.shape[1], image.shape[0]), self.sidecar["crop"]["scale"])
-        if rect is None:
-            return None
-        self.net.setInput(runtime.movenet_blob(runtime.net_input(image, rect, self.sidecar["input"]["width"])))
-        names = self.sidecar["output"]["names"]
-        keypoints = runtime.movenet_decode(dict(zip(names, self.net.forward(names))), self.sidecar["output"])
-        left, top, side = rect
-        return {name: (left + float(x) * side, top + float(y) * side, float(score))
-                for name, (y, x, score) in zip(self.sidecar["keypoints"], keypoints)}
 
 
 def measure(records, folder, pose, hqnet=None):
@@ -129,7 +109,7 @@ def main():
         records = records[:args.limit]
     if not any(r.get("joints") for r in records):
         raise SystemExit(f"realism: no record of {args.data} has joints (render it with synth.generate)")
-    pose = Pose(args.model)
+    pose = PoseNet(args.model)
     tallies = [("bicubic", measure(records, args.data, pose))]
     if args.hqnet:
         tallies.append(("HQ-Net", measure(records, args.data, pose, sr.load_hqnet_view(args.hqnet))))

@@ -182,7 +182,7 @@ class RealismTest(unittest.TestCase):
             self.assertEqual(rc, 0)
             with open(os.path.join(out, "labels.jsonl")) as f:
                 records = [json.loads(line) for line in f]
-            tally = realism.measure(records, out, realism.Pose(os.path.join(realism.REPO, "models", "pose_estimator.onnx")))
+            tally = realism.measure(records, out, realism.PoseNet())
         self.assertEqual(sum(t["records"] for t in tally.values()), 4)
         shoulders = [e for t in tally.values() for e in t["shoulder"]]
         self.assertEqual(len(shoulders), 8)
