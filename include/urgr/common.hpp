@@ -11,3 +11,4 @@
 #include "urgr/common/image_file.hpp"
 #include "urgr/common/package_files.hpp"
 #include "urgr/common/registry.hpp"
+#include "urgr/common/stopwatch.hpp"

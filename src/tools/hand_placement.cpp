@@ -28,6 +28,7 @@
 #include "urgr/perception/hand_stage.hpp"
 #include "urgr/perception/model_manifest.hpp"
 #include "urgr/perception/pose_estimator.hpp"
+#include "urgr/perception/person_finder.hpp"
 #include "urgr/perception/pose_reading.hpp"
 #include "urgr/perception/recognizer.hpp"
 
@@ -72,12 +73,6 @@ struct Tally {
 bool contains(const cv::Rect& region, const cv::Point2d& point) {
   return point.x >= region.x && point.x < region.x + region.width && point.y >= region.y &&
          point.y < region.y + region.height;
-}
-
-double iou(const cv::Rect2f& a, const cv::Rect2f& b) {
-  const float overlap = (a & b).area();
-  const float joined = a.area() + b.area() - overlap;
-  return joined > 0 ? overlap / joined : 0.0;
 }
 
 double errorOver(const cv::Rect& region, const cv::Point2d& point) {
@@ -168,8 +163,9 @@ int main(int argc, char** argv) {
         double best = 0.3;
         bool matched = false;
         for (const urgr::TrackedPerson& person : found.persons) {
-          if (iou(person.box, cv::Rect2f(*record.person_box)) >= best) {
-            best = iou(person.box, cv::Rect2f(*record.person_box));
+          const double overlap = urgr::boxIou(person.box, cv::Rect2f(*record.person_box));
+          if (overlap >= best) {
+            best = overlap;
             box = person.box;
             matched = true;
           }

@@ -18,7 +18,6 @@ its region; the pose's square crop is then taken from that image.
                                        [--crop-scales 1.25] [--hqnet RUN/best.pt] [--markdown]
 """
 import argparse
-import json
 import os
 import sys
 
@@ -28,24 +27,17 @@ import numpy as np
 REPO = os.path.normpath(os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", ".."))
 from scripts import validate_tfjs as runtime  # (the crop rule and the decode, as in the C++)
 from training.urgr_train import sr
+from training.urgr_train.pose_cache import PoseNet
 
 WRISTS = ("left_wrist", "right_wrist")
 
 
-def wrists(net, sidecar, image, box, scale):
-    """The two wrists in image pixels (pixel-centre coordinates) and their scores."""
-    rect = runtime.square_crop_rect(box, (image.shape[1], image.shape[0]), scale)
-    if rect is None:
+def wrists(pose, image, box, scale):
+    """The two wrists in image pixels (pixel-centre coordinates, as the C++ reports them) and their scores."""
+    found = pose(image, box, scale)
+    if found is None:
         return None
-    net.setInput(runtime.movenet_blob(runtime.net_input(image, rect, sidecar["input"]["width"])))
-    names = sidecar["output"]["names"]
-    keypoints = runtime.movenet_decode(dict(zip(names, net.forward(names))), sidecar["output"])
-    left, top, side = rect
-    out = {}
-    for name in WRISTS:
-        y, x, score = keypoints[sidecar["keypoints"].index(name)]
-        out[name] = (left + x * side - 0.5, top + y * side - 0.5, float(score))
-    return out
+    return {name: (found[name][0] - 0.5, found[name][1] - 0.5, found[name][2]) for name in WRISTS}
 
 
 def mark_errors(person, points):
@@ -83,12 +75,10 @@ def main():
     parser.add_argument("--markdown", action="store_true")
     args = parser.parse_args()
 
-    with open(os.path.splitext(args.model)[0] + ".json") as f:
-        sidecar = json.load(f)
-    net = cv2.dnn.readNetFromONNX(args.model)
+    pose = PoseNet(args.model)
     people = runtime.load_people()
     frames = {p["id"]: runtime.read_frame(people["images"][p["image"]], p.get("frame")) for p in people["people"]}
-    scales = args.crop_scales or [sidecar["crop"]["scale"]]
+    scales = args.crop_scales or [pose.sidecar["crop"]["scale"]]
     hqnet = sr.load_hqnet_view(args.hqnet) if args.hqnet else None
     header = ["crop scale", "upscaling", "person height (px)", "wrist drift from full resolution", "wrist error against the marks",
               "wrist score (median)"]
@@ -96,7 +86,7 @@ def main():
     if args.markdown:
         print("|" + "---|" * len(header))
     for scale in scales:
-        full = {p["id"]: wrists(net, sidecar, frames[p["id"]], p["box"], scale) for p in people["people"]}
+        full = {p["id"]: wrists(pose, frames[p["id"]], p["box"], scale) for p in people["people"]}
         rows = [(h, "bicubic") for h in ["full"] + args.heights]
         if hqnet is not None:
             rows += [(h, "HQ-Net") for h in args.heights]
@@ -115,7 +105,7 @@ def main():
                 if upscaling == "HQ-Net":
                     image, box, view = sr.hqnet_view(hqnet, image, box)
                     fx, fy = fx * view, fy * view
-                found = wrists(net, sidecar, image, box, scale)
+                found = wrists(pose, image, box, scale)
                 if found is None:
                     continue
                 points = {}

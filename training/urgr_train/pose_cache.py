@@ -29,10 +29,11 @@ class PoseNet:
         self.net = cv2.dnn.readNetFromONNX(model)
         self.names = list(self.sidecar["keypoints"])
 
-    def __call__(self, image, box):
+    def __call__(self, image, box, crop_scale=None):
         """COCO name -> (x, y, score) in image pixels, continuous coordinates (as the labels); None
-        when the box gives no crop."""
-        rect = runtime.square_crop_rect(box, (image.shape[1], image.shape[0]), self.sidecar["crop"]["scale"])
+        when the box gives no crop. crop_scale: the square's side over the box's (default: the sidecar's)."""
+        scale = self.sidecar["crop"]["scale"] if crop_scale is None else crop_scale
+        rect = runtime.square_crop_rect(box, (image.shape[1], image.shape[0]), scale)
         if rect is None:
             return None
         self.net.setInput(runtime.movenet_blob(runtime.net_input(image, rect, self.sidecar["input"]["width"])))

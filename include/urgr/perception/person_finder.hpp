@@ -33,6 +33,9 @@ enum class UserPolicy { HighestScore, LargestBox, Gesturing };
 
 /// "highest_score", "largest_box" or "gesturing"; throws urgr::Error naming the value otherwise.
 UserPolicy userPolicyFromName(const std::string& name);
+
+/// Intersection over union of two boxes (0 when both are empty).
+double boxIou(const cv::Rect2f& a, const cv::Rect2f& b);
 const char* userPolicyName(UserPolicy policy);
 
 struct PersonFinderOptions {

@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <optional>
 #include <set>
 
 #include <opencv2/dnn.hpp>
@@ -81,54 +82,61 @@ struct HandLandmarker::Impl {
     }
   }
 
-  /// The frame-index -> net-input-index affine map of the crop (inverse of the sampling).
-  cv::Matx23d netToFrame(cv::Point2f centre, float side, cv::Point2f up, double* left, double* top,
-                         long* whole_side) const {
-    const long s = std::max(1L, roundHalfUp(side));
-    *whole_side = s;
-    *left = static_cast<double>(roundHalfUp(centre.x - s / 2.0));
-    *top = static_cast<double>(roundHalfUp(centre.y - s / 2.0));
-    const double norm = std::hypot(up.x, up.y);
-    const double ux = up.x / norm, uy = up.y / norm;
-    // R takes the net's up (0, -1) to `up`; about the square's centre.
-    const double r00 = -uy, r01 = -ux, r10 = ux, r11 = -uy;
-    const double k = static_cast<double>(s) / size;
-    const double cx = *left + s / 2.0, cy = *top + s / 2.0;  // continuous (edge) coordinates
-    // frame_continuous = c + R * (net_continuous * k - s/2); index = continuous - 0.5 on both sides.
-    const double half = 0.5 * k - s / 2.0;
-    return cv::Matx23d(r00 * k, r01 * k, cx + r00 * half + r01 * half - 0.5,  //
-                       r10 * k, r11 * k, cy + r10 * half + r11 * half - 0.5);
-  }
+  /// The square a crop reads, in whole frame pixels, and the net-input-index -> frame-index affine map
+  /// (the inverse of the sampling).
+  struct Square {
+    double left = 0, top = 0;
+    long side = 0;
+    cv::Matx23d net_to_frame;
+  };
 
-  cv::Mat input(const cv::Mat& bgr, cv::Point2f centre, float side, cv::Point2f up) const {
+  /// The square for `centre`, `side`, `up`; nothing for the inputs estimate() reads as no hand.
+  std::optional<Square> square(const cv::Mat& bgr, cv::Point2f centre, float side, cv::Point2f up) const {
     if (bgr.empty() || bgr.type() != CV_8UC3) throw Error("hand landmarks: expects a non-empty 8-bit BGR image");
     if (!std::isfinite(centre.x) || !std::isfinite(centre.y) || !std::isfinite(side) || !(side >= 2.0f) ||
         !std::isfinite(up.x) || !std::isfinite(up.y) || std::hypot(up.x, up.y) < 1e-6) {
-      return {};
+      return std::nullopt;
     }
     // A square larger than a few frames, or one that does not reach the frame, holds no hand to read
     // (and past these bounds its corner would not fit in an integer).
     const double limit = 4.0 * std::max(bgr.cols, bgr.rows);
     if (side > limit || std::abs(centre.x - bgr.cols / 2.0) > side / 2.0 + bgr.cols / 2.0 ||
         std::abs(centre.y - bgr.rows / 2.0) > side / 2.0 + bgr.rows / 2.0) {
-      return {};
+      return std::nullopt;
     }
-    double left = 0, top = 0;
-    long s = 0;
-    const cv::Matx23d map = netToFrame(centre, side, up, &left, &top, &s);
-    const bool upright = up.x == 0.0f && up.y < 0.0f;
+    Square sq;
+    sq.side = std::max(1L, roundHalfUp(side));
+    const long s = sq.side;
+    sq.left = static_cast<double>(roundHalfUp(centre.x - s / 2.0));
+    sq.top = static_cast<double>(roundHalfUp(centre.y - s / 2.0));
+    const double norm = std::hypot(up.x, up.y);
+    const double ux = up.x / norm, uy = up.y / norm;
+    // R takes the net's up (0, -1) to `up`; about the square's centre.
+    const double r00 = -uy, r01 = -ux, r10 = ux, r11 = -uy;
+    const double k = static_cast<double>(s) / size;
+    const double cx = sq.left + s / 2.0, cy = sq.top + s / 2.0;  // continuous (edge) coordinates
+    // frame_continuous = c + R * (net_continuous * k - s/2); index = continuous - 0.5 on both sides.
+    const double half = 0.5 * k - s / 2.0;
+    sq.net_to_frame = cv::Matx23d(r00 * k, r01 * k, cx + r00 * half + r01 * half - 0.5,  //
+                                  r10 * k, r11 * k, cy + r10 * half + r11 * half - 0.5);
+    return sq;
+  }
+
+  /// The net input for `sq` (upright: `up` straight up).
+  cv::Mat input(const cv::Mat& bgr, const Square& sq, bool upright) const {
+    const long s = sq.side;
     cv::Mat out;
     if (upright) {
       // No turn: the square copied (black past the frame) and resized, as the converter's check crops.
       cv::Mat canvas(static_cast<int>(s), static_cast<int>(s), CV_8UC3, cv::Scalar::all(0));
-      const cv::Rect square(static_cast<int>(left), static_cast<int>(top), static_cast<int>(s), static_cast<int>(s));
-      const cv::Rect inside = square & cv::Rect(0, 0, bgr.cols, bgr.rows);
-      if (!inside.empty()) bgr(inside).copyTo(canvas(inside - square.tl()));
+      const cv::Rect rect(static_cast<int>(sq.left), static_cast<int>(sq.top), static_cast<int>(s), static_cast<int>(s));
+      const cv::Rect inside = rect & cv::Rect(0, 0, bgr.cols, bgr.rows);
+      if (!inside.empty()) bgr(inside).copyTo(canvas(inside - rect.tl()));
       if (s == size) return canvas;
       cv::resize(canvas, out, cv::Size(size, size), 0, 0, s < size ? cv::INTER_CUBIC : cv::INTER_AREA);
       return out;
     }
-    cv::warpAffine(bgr, out, cv::Mat(map), cv::Size(size, size),
+    cv::warpAffine(bgr, out, cv::Mat(sq.net_to_frame), cv::Size(size, size),
                    (s < size ? cv::INTER_CUBIC : cv::INTER_LINEAR) | cv::WARP_INVERSE_MAP, cv::BORDER_CONSTANT,
                    cv::Scalar::all(0));
     return out;
@@ -148,13 +156,15 @@ HandLandmarker::HandLandmarker(HandLandmarker&&) noexcept = default;
 HandLandmarker& HandLandmarker::operator=(HandLandmarker&&) noexcept = default;
 
 cv::Mat HandLandmarker::netInput(const cv::Mat& bgr, cv::Point2f centre, float side, cv::Point2f up) const {
-  return impl_->input(bgr, centre, side, up);
+  const auto sq = impl_->square(bgr, centre, side, up);
+  return sq ? impl_->input(bgr, *sq, up.x == 0.0f && up.y < 0.0f) : cv::Mat();
 }
 
 HandLandmarks HandLandmarker::estimate(const cv::Mat& bgr, cv::Point2f centre, float side, cv::Point2f up) {
-  const cv::Mat input = impl_->input(bgr, centre, side, up);
   HandLandmarks result;
-  if (input.empty()) return result;
+  const auto sq = impl_->square(bgr, centre, side, up);
+  if (!sq) return result;
+  const cv::Mat input = impl_->input(bgr, *sq, up.x == 0.0f && up.y < 0.0f);
   std::vector<cv::Mat> outputs;
   const std::vector<std::string> wanted = {kLandmarkOutput, kPresenceOutput};
   try {
@@ -173,11 +183,9 @@ HandLandmarks HandLandmarker::estimate(const cv::Mat& bgr, cv::Point2f centre, f
   if (!std::isfinite(result.presence)) {
     throw Error("hand landmarks " + impl_->sidecar.onnx_file + ": a non-finite hand presence");
   }
-  double left = 0, top = 0;
-  long s = 0;
-  const cv::Matx23d map = impl_->netToFrame(centre, side, up, &left, &top, &s);
-  result.centre = cv::Point2f(static_cast<float>(left + s / 2.0), static_cast<float>(top + s / 2.0));
-  result.side = static_cast<float>(s);
+  const cv::Matx23d& map = sq->net_to_frame;
+  result.centre = cv::Point2f(static_cast<float>(sq->left + sq->side / 2.0), static_cast<float>(sq->top + sq->side / 2.0));
+  result.side = static_cast<float>(sq->side);
   result.up = up;
   for (int i = 0; i < kLandmarks; ++i) {
     // Net-input continuous coordinates -> net pixel index -> frame pixel index (= pixel-centre coordinates).

@@ -7,6 +7,7 @@
 #include <sstream>
 
 #include "urgr/common/error.hpp"
+#include "urgr/common/stopwatch.hpp"
 
 namespace urgr {
 namespace {
@@ -20,11 +21,15 @@ void requireRange(const char* name, T value, T low, T high) {
   }
 }
 
-double iou(const cv::Rect2f& a, const cv::Rect2f& b) {
+}  // namespace
+
+double boxIou(const cv::Rect2f& a, const cv::Rect2f& b) {
   const double inter = (a & b).area();
   const double uni = a.area() + b.area() - inter;
   return uni > 0 ? inter / uni : 0.0;
 }
+
+namespace {
 
 cv::Point2f centre(const cv::Rect2f& r) { return {r.x + r.width / 2, r.y + r.height / 2}; }
 
@@ -53,7 +58,7 @@ std::vector<Candidate> merge(std::vector<Candidate> boxes, double merge_iou) {
     bool duplicate = false;
     for (auto& k : kept) {
       const double inter = (box & k.detection.box).area();
-      if (iou(box, k.detection.box) > merge_iou || inter > 0.8 * std::min(box.area(), k.detection.box.area())) {
+      if (boxIou(box, k.detection.box) > merge_iou || inter > 0.8 * std::min(box.area(), k.detection.box.area())) {
         duplicate = true;
         k.window_only = k.window_only && candidate.window_only;
         break;
@@ -240,7 +245,7 @@ void PersonFinder::chooseByGesture(const cv::Mat& bgr, const std::vector<PersonD
   for (std::size_t d : order) read.push_back(people[d]);
   const auto guess_start = std::chrono::steady_clock::now();
   const std::vector<double> gesturing = guess_(bgr, read);
-  out.guess_ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - guess_start).count();
+  out.guess_ms = millisecondsSince(guess_start);
   out.people_guessed = static_cast<int>(read.size());
   if (gesturing.size() != read.size()) {
     throw Error("person finder: the gesture guess gave " + std::to_string(gesturing.size()) + " values for " +
@@ -302,7 +307,7 @@ FoundPeople PersonFinder::find(const cv::Mat& bgr, int frames_since_last_find) {
       // A weak box of the user's window may only continue the user: it starts or feeds nobody else.
       if (candidates[d].window_only && tracks_[t].id != user_id_) continue;
       const cv::Rect2f& box = candidates[d].detection.box;
-      const double overlap = iou(p, box);
+      const double overlap = boxIou(p, box);
       if (overlap >= options_.match_iou) {
         pairs.push_back({1.0 + overlap, t, d});
         continue;

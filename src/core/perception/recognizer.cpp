@@ -9,13 +9,11 @@
 
 #include "urgr/perception/crop.hpp"
 #include "urgr/common/error.hpp"
+#include "urgr/common/stopwatch.hpp"
 
 namespace urgr {
 namespace {
 
-double millisecondsSince(std::chrono::steady_clock::time_point start) {
-  return std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start).count();
-}
 
 void requireRange(const char* name, double value, double low, double high) {
   if (!(value >= low && value <= high)) {

@@ -4,14 +4,12 @@
 
 #include "urgr/perception/crop.hpp"
 #include "urgr/common/error.hpp"
+#include "urgr/common/stopwatch.hpp"
 #include "urgr/perception/gesture_model.hpp"
 
 namespace urgr {
 namespace {
 
-double millisecondsSince(std::chrono::steady_clock::time_point start) {
-  return std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start).count();
-}
 
 // The locator's own person-crop guess, plain read: a tenth of the whole stage's cost.
 class LocatorGuess : public GestureGuess {
