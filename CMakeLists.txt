@@ -86,6 +86,7 @@ set(URGR_CORE_SOURCES
   src/core/perception/pipelined_recognizer.cpp
   src/core/perception/pose_estimator.cpp
   src/core/perception/pose_reading.cpp
+  src/core/perception/user_follower.cpp
   src/core/perception/hand_landmarks.cpp
   src/core/perception/recognizer.cpp
   src/core/perception/super_resolver.cpp
@@ -243,7 +244,9 @@ if(CATKIN_ENABLE_TESTING)
     test/test_nets.cpp
     test/test_pose_estimator.cpp
     test/test_gesture_model.cpp
-    test/test_hand_landmarks.cpp)
+    test/test_hand_landmarks.cpp
+    test/test_hand_prior.cpp
+    test/test_user_follower.cpp)
   target_link_libraries(test_core urgr_core)
   add_dependencies(test_core ${PROJECT_NAME}_generate_messages_cpp)
   target_compile_definitions(test_core PRIVATE

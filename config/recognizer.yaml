@@ -9,6 +9,9 @@
 hand_mirror_read: model
 hand_from_pose: false        # centre the hand stage's crop on the pose's hand (past the gesturing wrist)
                              # instead of the locator's peak; off: measured worse on the synthetic val split
+hand_pose_prior_gain: 8.0         # the pose's hands as a prior on the locator's heat map (logits at a hand); 0: off
+hand_pose_prior_sigma: 0.1        # the prior's width over the person box height
+hand_pose_prior_idle_weight: 0.25 # a hanging arm's hand weighs this much of a raised one's
 hand_landmarks_min_forearm_px: 40.0     # read the gesturing hand's landmarks where the forearm is this long
 hand_landmarks_side_over_forearm: 1.6   # their crop's side over the forearm length
 score_threshold: 0.35        # person detector confidence to keep a box
@@ -23,7 +26,9 @@ pipelined: true              # person search | HQ-Net + the classifier of the pr
 detect_every: 3              # person search on every Nth frame; the frames between get the last search's boxes
 tiles_per_frame_tracked: 0   # zoomed tiles per search while the user is tracked (1: more bystanders found, slower)
 predict_motion: false        # between searches move the boxes by their tracks' velocity (measured worse: hold them)
-async_search: false          # person search on its own thread: every frame a gesture (needs pipelined, detect_every 1)
+follow_pose: true            # between searches the user's box follows the body pose (head, torso, legs) of the frame before
+async_search: false          # person search on its own thread: every frame a gesture (needs pipelined; detect_every N:
+                             # while the user is tracked, every Nth frame offered to it)
 max_search_age: 0.5          # s, async_search: a frame whose newest search is older has no user (gesture none)
 detector_input_size: 0        # detector net input side; 0 = the sidecar's 416 (320: ~1.7x faster, misses far people)
 small_person_search: true     # zoomed tiles + a window around the tracked user (finds 25 m users)

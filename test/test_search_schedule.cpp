@@ -11,10 +11,12 @@
 
 #include <gtest/gtest.h>
 #include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
 
 #include "urgr/common/error.hpp"
 #include "urgr/perception/pipelined_recognizer.hpp"
 #include "urgr/perception/recognizer.hpp"
+#include "standing_pose.hpp"
 
 namespace {
 
@@ -72,8 +74,8 @@ TEST(SearchSchedule, InvalidSchedulesAreErrorsNamingTheField) {
   urgr::RecognizerConfig config = everyNth(0);
   EXPECT_NE(error(config).find("detect_every"), std::string::npos) << error(config);
   config = everyNth(2);
-  config.search.asynchronous = true;
-  EXPECT_NE(error(config).find("detect_every"), std::string::npos) << error(config);
+  config.search.asynchronous = true;  // the search offered every 2nd frame
+  EXPECT_EQ(error(config), "");
   config = {};
   config.search.max_age_s = 0;
   EXPECT_NE(error(config).find("max_search_age_s"), std::string::npos) << error(config);
@@ -200,6 +202,42 @@ TEST(SearchSchedule, DetectEveryWithTheRealDetectorPredictsTheDemoUserBetweenSea
     }
   }
   EXPECT_GE(predicted_with_user, 6) << "the demo user should be predicted on most frames between searches";
+}
+
+// The demo user (8 m, ~125 px tall) made to walk 3 px a frame to the right (the frame shifted), searched
+// every 6th frame: with follow_pose the box on the frames between follows the shipped pose net's
+// keypoints one frame behind; held, it would stay up to 15 px behind.
+TEST(SearchSchedule, WithFollowPoseTheBoxFollowsAWalkingUserBetweenSearches) {
+  urgr::RecognizerConfig config = everyNth(6, false);
+  config.detector_model = URGR_SOURCE_DIR "/models/person_detector.onnx";
+  config.pose_model = URGR_SOURCE_DIR "/models/pose_estimator.onnx";
+  config.search.follow_pose = true;
+  urgr::Recognizer recognizer(config);
+  const cv::Mat base = cv::imread(URGR_SOURCE_DIR "/test/fixtures/demo/frames/frame_00100.jpg", cv::IMREAD_COLOR);
+  ASSERT_FALSE(base.empty());
+  constexpr float kWalk = 3.0f;
+  float searched_x = 0;
+  int followed = 0;
+  for (int n = 0; n < 18; ++n) {
+    SCOPED_TRACE("frame " + std::to_string(n));
+    cv::Mat frame;
+    const cv::Mat shift = (cv::Mat_<double>(2, 3) << 1, 0, kWalk * n, 0, 1, 0);
+    cv::warpAffine(base, frame, shift, base.size(), cv::INTER_LINEAR, cv::BORDER_REPLICATE);
+    const urgr::Recognition r = recognizer.recognize(frame);
+    ASSERT_TRUE(r.user_found());
+    const cv::Rect2f& box = r.persons[static_cast<std::size_t>(r.user)].box;
+    if (r.search_age_frames == 0) {
+      searched_x = box.x - kWalk * n;  // where the search puts the unshifted user
+      EXPECT_FALSE(r.user_followed);
+      continue;
+    }
+    EXPECT_TRUE(r.user_followed);
+    if (r.search_age_frames >= 2) {
+      ++followed;
+      EXPECT_NEAR(box.x, searched_x + kWalk * (n - 1), 2.5) << "one frame behind the walking user";
+    }
+  }
+  EXPECT_EQ(followed, 12);
 }
 
 TEST(SearchSchedule, AUserMissedIsHandedOverAfterMaxMissedFramesWhateverTheSearchRate) {
@@ -524,6 +562,53 @@ TEST(AsyncSearch, ResetForgetsEverySearch) {
   rig.pipeline->reset();
   rig.pipeline->submit(numberedFrame(2));
   EXPECT_EQ(rig.recognition(2).search_age_frames, 0) << "a search of before reset() must not place the user";
+}
+
+// detect_every 5 with the asynchronous search: while it has the user, frames offered to the search every
+// 5th only; and with
+// follow_pose the user's box between searches follows the pose (here a fake one: the person where
+// personOn() puts them) one frame behind, where the held box would stay at the search's frame.
+TEST(AsyncSearch, DetectEveryOffersEveryNthFrameAndFollowPoseCarriesTheBox) {
+  FakeSearch search;
+  urgr::Recognizer crop{urgr::RecognizerConfig{}};
+  std::vector<urgr::PipelinedResult> delivered;
+  urgr::PersonSearchSchedule schedule;
+  schedule.asynchronous = true;
+  schedule.max_age_s = 10.0;
+  schedule.detect_every = 5;
+  schedule.follow_pose = true;  // predict_motion stays off: the follower alone moves the box
+  {
+    urgr::PipelinedRecognizer pipeline(
+        [&](const cv::Mat& bgr, int since) { return search(bgr, since); },
+        [&](const cv::Mat& bgr, const urgr::CameraIntrinsics* camera, const urgr::FoundPeople& people) {
+          urgr::Recognizer::Located located = crop.locateFound(bgr, camera, people);
+          located.result.pose = urgr_test::standingPose(personOn(frameNumber(bgr)));
+          return located;
+        },
+        [](urgr::Recognizer::Located l) { return l.result; }, schedule,
+        [&](urgr::PipelinedResult&& r) { delivered.push_back(std::move(r)); });
+    for (int n = 0; n < 40; ++n) {
+      pipeline.submit(numberedFrame(n));
+      std::this_thread::sleep_for(std::chrono::milliseconds(5));
+    }
+    pipeline.flush();
+  }
+  {
+    std::lock_guard<std::mutex> lock(search.mutex);
+    ASSERT_GE(search.calls.size(), 4u);
+    for (const auto& [frame, since] : search.calls) EXPECT_EQ(frame % 5, 0) << "frame " << frame << " was offered";
+  }
+  ASSERT_EQ(delivered.size(), 40u);
+  int followed = 0;
+  for (int n = 0; n < 40; ++n) {
+    SCOPED_TRACE("frame " + std::to_string(n));
+    ASSERT_TRUE(delivered[static_cast<std::size_t>(n)].ok());
+    const urgr::Recognition& r = delivered[static_cast<std::size_t>(n)].recognition;
+    if (!r.user_found() || !r.user_followed) continue;
+    ++followed;
+    EXPECT_NEAR(r.persons[static_cast<std::size_t>(r.user)].box.x, personOn(n - 1).x, 1e-3);
+  }
+  EXPECT_GE(followed, 20) << "most frames between searches follow the pose";
 }
 
 TEST(AsyncSearch, TheRealPipelineLocatesTheDemoUserOnFramesAtCameraRate) {

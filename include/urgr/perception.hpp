@@ -24,3 +24,4 @@
 #include "urgr/perception/pose_reading.hpp"
 #include "urgr/perception/recognizer.hpp"
 #include "urgr/perception/super_resolver.hpp"
+#include "urgr/perception/user_follower.hpp"

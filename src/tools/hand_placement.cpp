@@ -5,9 +5,13 @@
 // the hand square's side; and how often the pose's gesturing arm is the labelled one. With --detector,
 // end to end: the boxes come from the shipped detector's search of each still frame (as urgr_image's),
 // and a record whose person it misses is a miss for both placements. Prints a table and one JSON line
-// (--out-json writes it to a file).
+// (--out-json writes it to a file). With --prior-gain / --prior-sigma it also places the hand at the
+// locator's peak with the pose's hands as a prior (hand_stage.hpp HandPrior; the recognizer's
+// hand_pose_prior_gain / _sigma), each combination of the lists a column of its own: the measurement
+// those parameters are chosen by.
 //
-//   urgr_hand_placement --dataset DIR [--models DIR] [--detector] [--limit N] [--out-json FILE] [--out-records FILE]
+//   urgr_hand_placement --dataset DIR [--models DIR] [--detector] [--limit N] [--prior-gain G,..]
+//                       [--prior-sigma S,..] [--prior-idle-weight W] [--out-json FILE] [--out-records FILE]
 #include <algorithm>
 #include <cmath>
 #include <fstream>
@@ -15,6 +19,7 @@
 #include <iostream>
 #include <map>
 #include <optional>
+#include <sstream>
 #include <string>
 #include <vector>
 
@@ -45,12 +50,17 @@ void usage(std::ostream& out) {
          "                  frame: 9 tiles, as urgr_image), matched to the labelled box (IoU >= 0.3); a missed\n"
          "                  person is a miss for both placements (default: the labelled boxes)\n"
          "  --limit N       read at most N gesture records (default: all)\n"
+         "  --prior-gain G,..  the pose prior's gains to measure (the recognizer's hand_pose_prior_gain; default:\n"
+         "                  its default)\n"
+         "  --prior-sigma S,.. the pose prior's widths over the box height (hand_pose_prior_sigma; default: its default)\n"
+         "  --prior-idle-weight W  the weight of a hanging arm's hand (hand_pose_prior_idle_weight; default: its default)\n"
          "  --out-json F    also write the result as JSON to F\n"
          "  --out-records F one JSON line per record read (image, gesture, labelled and pose arm, hits)\n";
 }
 
 struct Tally {
   int records = 0, locator_hits = 0, pose_hits = 0, combined_hits = 0, pose_found = 0, person_missed = 0;
+  std::vector<int> prior_hits;  // per (gain, sigma) combination of the pose prior
   int arm_labelled = 0, arm_agrees = 0;  // records with a labelled arm where the pose found one; agreeing
   std::vector<double> locator_error, pose_error;  // centre distance over the hand square's side
 
@@ -68,6 +78,9 @@ struct Tally {
             {"arm_compared", arm_labelled},
             {"arm_agreement", arm_labelled ? static_cast<double>(arm_agrees) / arm_labelled : std::nan("")}};
   }
+  double priorRate(std::size_t k) const {
+    return records && k < prior_hits.size() ? static_cast<double>(prior_hits[k]) / records : std::nan("");
+  }
 };
 
 bool contains(const cv::Rect& region, const cv::Point2d& point) {
@@ -80,10 +93,31 @@ double errorOver(const cv::Rect& region, const cv::Point2d& point) {
   return cv::norm(centre - point) / std::max(1, region.width);
 }
 
+std::vector<double> numberList(const std::string& flag, const std::string& text) {
+  std::vector<double> out;
+  std::stringstream in(text);
+  std::string item;
+  while (std::getline(in, item, ',')) {
+    std::size_t used = 0;
+    double value = 0;
+    try {
+      value = std::stod(item, &used);
+    } catch (const std::exception&) {
+      used = 0;
+    }
+    if (used != item.size() || !std::isfinite(value) || value < 0) {
+      throw urgr::Error(flag + " takes comma-separated numbers >= 0, got \"" + text + "\"");
+    }
+    out.push_back(value);
+  }
+  if (out.empty()) throw urgr::Error(flag + " takes comma-separated numbers >= 0, got \"" + text + "\"");
+  return out;
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
-  std::string dataset_dir, models_dir = URGR_MODELS_DIR, out_json, out_records;
+  std::string dataset_dir, models_dir = URGR_MODELS_DIR, out_json, out_records, prior_gains, prior_sigmas, idle_weight_arg;
   int limit = 0;
   bool end_to_end = false;
   urgr::tools::CommandLine args("urgr_hand_placement", argc, argv, usage);
@@ -100,6 +134,12 @@ int main(int argc, char** argv) {
       end_to_end = true;
     } else if (arg == "--limit") {
       limit = args.integer(1, 10000000);
+    } else if (arg == "--prior-gain") {
+      prior_gains = args.value();
+    } else if (arg == "--prior-sigma") {
+      prior_sigmas = args.value();
+    } else if (arg == "--prior-idle-weight") {
+      idle_weight_arg = args.value();
     } else if (arg == "--out-json") {
       out_json = args.value();
     } else if (arg == "--out-records") {
@@ -116,6 +156,20 @@ int main(int argc, char** argv) {
     const urgr::ModelSelection models = urgr::selectModels(models_dir, {});
     if (models.hand_locator_model.empty() || models.pose_model.empty()) {
       throw urgr::Error(models_dir + " has no hand stage or no pose net to compare");
+    }
+    const urgr::RecognizerConfig defaults;
+    const std::vector<double> gains =
+        prior_gains.empty() ? std::vector<double>{defaults.hand_pose_prior_gain} : numberList("--prior-gain", prior_gains);
+    const std::vector<double> sigmas = prior_sigmas.empty() ? std::vector<double>{defaults.hand_pose_prior_sigma}
+                                                            : numberList("--prior-sigma", prior_sigmas);
+    const double idle_weight = idle_weight_arg.empty() ? defaults.hand_pose_prior_idle_weight
+                                                       : numberList("--prior-idle-weight", idle_weight_arg).front();
+    std::vector<std::pair<double, double>> priors;  // (gain, sigma)
+    for (double g : gains) {
+      for (double sg : sigmas) {
+        if (!(sg > 0)) throw urgr::Error("--prior-sigma must be > 0");
+        priors.emplace_back(g, sg);
+      }
     }
     urgr::HandStage hand(models.hand_locator_model, models.hand_classifier_model);
     urgr::PoseEstimator pose(models.pose_model);
@@ -174,6 +228,7 @@ int main(int argc, char** argv) {
           for (Tally* t : {&all, &per_bin[bin]}) {
             ++t->records;
             ++t->person_missed;
+            t->prior_hits.resize(priors.size());
           }
           if (records_out) {
             records_out << json{{"image", record.image}, {"gesture", std::string(urgr::gestureName(record.gesture))},
@@ -188,7 +243,14 @@ int main(int argc, char** argv) {
       const cv::Mat crop = urgr::cropUser(bgr, box, hand.locator().inputSize(), a);
       const urgr::FramePart part = hand.keepFramePart(bgr, region, box.height);
       const urgr::LocatedHand located = hand.locateHand(crop, region, box.height, part);
-      const auto arm = urgr::gesturingArm(pose.estimate(bgr, box));
+      const urgr::Pose body = pose.estimate(bgr, box);
+      const auto arm = urgr::gesturingArm(body);
+      std::vector<bool> prior_hit;
+      for (const auto& [gain, sigma] : priors) {
+        const urgr::HandPrior prior = urgr::handPriorFromPose(body, gain, sigma, idle_weight);
+        const cv::Point2d peak = hand.priorPeak(located.location, region, box.height, prior).first;
+        prior_hit.push_back(contains(hand.handRegionAt(peak, box.height), hand_centre));
+      }
       // The square the hand stage would read with hand_from_pose: the same rule around the pose's hand.
       const std::optional<cv::Rect> pose_region =
           arm ? std::optional<cv::Rect>(hand.handRegionAt(arm->hand, box.height)) : std::nullopt;
@@ -199,12 +261,15 @@ int main(int argc, char** argv) {
                             {"pose_activity", arm ? json(arm->activity) : json(nullptr)},
                             {"pose_score", arm ? json(arm->score) : json(nullptr)},
                             {"locator_hit", contains(located.region, hand_centre)},
+                            {"prior_hits", prior_hit},
                             {"pose_hit", pose_region ? json(contains(*pose_region, hand_centre)) : json(nullptr)}}
                            .dump()
                     << "\n";
       }
       for (Tally* t : {&all, &per_bin[bin]}) {
         ++t->records;
+        t->prior_hits.resize(priors.size());
+        for (std::size_t k = 0; k < priors.size(); ++k) t->prior_hits[k] += prior_hit[k];
         const bool locator_hit = contains(located.region, hand_centre);
         t->locator_hits += locator_hit;
         t->locator_error.push_back(errorOver(located.region, hand_centre));
@@ -251,6 +316,26 @@ int main(int argc, char** argv) {
               << "(hit: the hand square contains the labelled hand's centre; pose: records where the pose found a\n"
                  " gesturing arm, the rest count as misses; pose-or-locator: the pose where it found an arm, else the locator;\n"
                  " person missed: --detector found no box on the labelled person, a miss for every placement)\n";
+    out["priors"] = json::array();
+    std::cout << "\nthe locator with the pose's hands as a prior (hand_pose_prior_gain / _sigma), hit rate %:\n"
+              << "gain   sigma ";
+    for (const auto& [upper, name] : bins) {
+      if (per_bin.count(name)) std::cout << std::setw(8) << name;
+    }
+    std::cout << "     all\n";
+    for (std::size_t k = 0; k < priors.size(); ++k) {
+      json row = {{"gain", priors[k].first}, {"sigma", priors[k].second}, {"all", all.priorRate(k)}, {"bins", json::object()}};
+      std::cout << std::left << std::setw(7) << std::setprecision(2) << priors[k].first << std::setw(6)
+                << priors[k].second << std::right << std::setprecision(1);
+      for (const auto& [upper, name] : bins) {
+        if (!per_bin.count(name)) continue;
+        row["bins"][name] = per_bin[name].priorRate(k);
+        std::cout << std::setw(8) << 100 * per_bin[name].priorRate(k);
+      }
+      std::cout << std::setw(8) << 100 * all.priorRate(k) << "\n";
+      out["priors"].push_back(row);
+    }
+    std::cout << "(gain 0: the locator alone)\n";
     std::cout << out.dump() << std::endl;
     if (!out_json.empty()) std::ofstream(out_json) << out.dump(2) << "\n";
   } catch (const std::exception& e) {

@@ -10,7 +10,7 @@
 //
 //   urgr_bench [--models DIR] [--classifier F | --hand-locator F --hand-classifier F] [--hand-mirror-read M]
 //              [--source CLIP|FOLDER | --dataset DIR] [--frames N] [--warmup N] [--threads N] [--pipelined] [--window-input N] [--window-scale S] [--detector-input N]
-//              [--tiles-tracked N] [--full-every N] [--plain] [--detect-every K] [--predict-motion]
+//              [--tiles-tracked N] [--full-every N] [--plain] [--detect-every K] [--predict-motion] [--[no-]follow-pose]
 //              [--user-policy P]
 //              [--async [--rate HZ] [--max-search-age S]] [--release-memory] [--reference CMD]
 // --release-memory leaves glibc's default of giving freed memory back (urgr/heap_tuning.hpp).
@@ -111,7 +111,7 @@ int usage(std::ostream& out, int code) {
          "                  [--hand-mirror-read model|on|off]\n"
          "                  [--source CLIP|FOLDER | --dataset DIR] [--frames N] [--warmup N]\n"
          "                  [--threads N] [--pipelined] [--window-input N] [--window-scale S] [--detector-input N]\n"
-         "                  [--tiles-tracked N] [--full-every N] [--plain] [--detect-every K] [--predict-motion]\n"
+         "                  [--tiles-tracked N] [--full-every N] [--plain] [--detect-every K] [--predict-motion] [--[no-]follow-pose]\n"
          "                  [--user-policy highest_score|largest_box|gesturing]\n"
          "                  [--async [--rate HZ (default 30)] [--max-search-age S]] [--release-memory]\n"
          "                  [--reference 'CMD'  (a reference pipeline printing a JSON line with \"fps\")]\n";
@@ -170,6 +170,8 @@ int main(int argc, char** argv) {
     else if (arg == "--plain") config.finder.small_person_search = false;
     else if (arg == "--detect-every") config.search.detect_every = integer();
     else if (arg == "--predict-motion") config.search.predict_motion = true;
+    else if (arg == "--follow-pose") config.search.follow_pose = true;
+    else if (arg == "--no-follow-pose") config.search.follow_pose = false;
     else if (arg == "--async") config.search.asynchronous = pipelined = true;
     else if (arg == "--rate") rate_hz = std::atof(value().c_str());
     else if (arg == "--max-search-age") config.search.max_age_s = std::atof(value().c_str());
@@ -364,6 +366,7 @@ int main(int argc, char** argv) {
                      {"user_policy", urgr::userPolicyName(config.finder.policy)}};
     out["search"] = {{"detect_every", config.search.detect_every},
                      {"predict_motion", config.search.predict_motion},
+                     {"follow_pose", config.search.follow_pose},
                      {"asynchronous", config.search.asynchronous},
                      {"max_age_s", config.search.max_age_s},
                      {"rate_hz", config.search.asynchronous ? json(rate_hz) : json(nullptr)},

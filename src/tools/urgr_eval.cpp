@@ -63,7 +63,7 @@ void usage(std::ostream& out) {
          "                 [--hand-mirror-read model|on|off]\n"
          "                 [--image-topic T] [--label-topic T]\n"
          "                 [--camera-info-topic T] [--bins LIST] [--split S] [--hfov-deg D]\n"
-         "                 [--threads N] [--no-plots] [--detect-every K | --async [--rate HZ] [--max-search-age S]]\n"
+         "                 [--threads N] [--no-plots] [--detect-every K] [--async [--rate HZ] [--max-search-age S]]\n"
          "                 [--predict-motion] [--tiles-untracked N] [--tiles-tracked N] [--window-input N]\n"
          "                 [--user-policy P] [--score-threshold T] [--user-start-score S] [--user-min-height-ratio R]\n"
          "                 [--max-missed N] [--behavior YAML]\n"
@@ -86,6 +86,9 @@ void usage(std::ostream& out) {
          "  --detect-every K     the person search on every Kth frame only; the frames between get the last\n"
          "                       search's boxes (default 1: every frame)\n"
          "  --predict-motion     with --detect-every/--async: move those boxes by their tracks' velocity\n"
+         "  --[no-]follow-pose   with --detect-every/--async: the user's box follows the body pose between\n"
+         "                       searches (~follow_pose; default on); with --async, --detect-every K offers\n"
+         "                       the search every Kth frame only while the user is followed\n"
          "  --async              dataset --sequence: the person search on its own thread (as urgr_node's\n"
          "                       ~async_search), frames handed over at --rate HZ (default 30) in real time\n"
          "  --max-search-age S   --async: a frame whose newest search is older has no user (default 0.5)\n"
@@ -644,6 +647,10 @@ int main(int argc, char** argv) {
       o.search.detect_every = args.integer(1, 1000);
     } else if (arg == "--predict-motion") {
       o.search.predict_motion = true;
+    } else if (arg == "--follow-pose") {
+      o.search.follow_pose = true;
+    } else if (arg == "--no-follow-pose") {
+      o.search.follow_pose = false;
     } else if (arg == "--async") {
       o.search.asynchronous = true;
     } else if (arg == "--rate") {
@@ -661,8 +668,8 @@ int main(int argc, char** argv) {
     usage(std::cerr);
     return 2;
   }
-  if (o.search.asynchronous && (o.dataset.empty() || !o.sequence || o.search.detect_every != 1)) {
-    std::cerr << "urgr_eval: --async needs --dataset DIR --sequence (a clip) and no --detect-every\n";
+  if (o.search.asynchronous && (o.dataset.empty() || !o.sequence)) {
+    std::cerr << "urgr_eval: --async needs --dataset DIR --sequence (a clip)\n";
     usage(std::cerr);
     return 2;
   }
@@ -725,6 +732,7 @@ int main(int argc, char** argv) {
                        {"max_missed", config.finder.max_missed},
                        {"detect_every", o.search.detect_every}, {"predict_motion", o.search.predict_motion},
                        {"asynchronous", o.search.asynchronous}, {"max_age_s", o.search.max_age_s},
+                       {"follow_pose", o.search.follow_pose},
                        {"rate_hz", o.search.asynchronous ? json(o.rate_hz) : json(nullptr)}};
   context["input"] = fs::absolute(o.bag.empty() ? o.dataset : o.bag).string();
   context["models"] = {{"detector", config.detector_model}, {"hqnet", config.hqnet_model},

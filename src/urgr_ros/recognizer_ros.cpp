@@ -46,6 +46,9 @@ urgr::RecognizerConfig readRecognizerConfig(const ros::NodeHandle& pnh) {
   // Which file each stage runs, and why one is off, follows in describeStages(): one line per stage.
   ROS_INFO("urgr: models from %s; a set *_model parameter replaces one", models.origin.c_str());
   config.hand_from_pose = param(pnh, "hand_from_pose", config.hand_from_pose);
+  config.hand_pose_prior_gain = param(pnh, "hand_pose_prior_gain", config.hand_pose_prior_gain);
+  config.hand_pose_prior_sigma = param(pnh, "hand_pose_prior_sigma", config.hand_pose_prior_sigma);
+  config.hand_pose_prior_idle_weight = param(pnh, "hand_pose_prior_idle_weight", config.hand_pose_prior_idle_weight);
   config.hand_landmarks_min_forearm_px =
       param(pnh, "hand_landmarks_min_forearm_px", config.hand_landmarks_min_forearm_px);
   config.hand_landmarks_side_over_forearm =
@@ -79,6 +82,7 @@ urgr::RecognizerConfig readRecognizerConfig(const ros::NodeHandle& pnh) {
   auto& search = config.search;
   search.detect_every = param(pnh, "detect_every", search.detect_every);
   search.predict_motion = param(pnh, "predict_motion", search.predict_motion);
+  search.follow_pose = param(pnh, "follow_pose", search.follow_pose);
   search.asynchronous = param(pnh, "async_search", search.asynchronous);
   search.max_age_s = param(pnh, "max_search_age", search.max_age_s);
   config.hqnet_max_diagonal_px = param(pnh, "hqnet_max_diagonal_px", config.hqnet_max_diagonal_px);

@@ -35,6 +35,7 @@ struct GestureInput {
   const FramePart* frame_part = nullptr;  // keepFramePart()'s copy (empty when the model keeps none)
   const Pose* pose = nullptr;             // the user's pose; empty without a pose net
   std::optional<cv::Point2f> hand_centre;  // where to read the hand (the pose's, with hand_from_pose)
+  HandPrior hand_prior;                     // the pose's hands as a prior where the model places a hand
 };
 
 /// What a gesture model read.
@@ -44,6 +45,7 @@ struct GestureReading {
   cv::Rect hand_region;        // frame pixels (may reach past the frame's edge)
   float hand_confidence = 0;
   bool hand_from_pose = false;  // hand_region was centred on GestureInput::hand_centre
+  bool hand_prior_moved = false;  // GestureInput::hand_prior moved the hand from where the model alone put it
   double locate_ms = 0;         // placing the hand (0 for a model that reads the crop alone)
   double classify_ms = 0;
 };

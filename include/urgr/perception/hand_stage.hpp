@@ -7,6 +7,7 @@
 
 #include <optional>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include <opencv2/core.hpp>
@@ -23,7 +24,28 @@ struct HandLocation {
   float confidence = 0;               // the peak's softmax probability over the grid (diagnostic)
   std::vector<float> features;        // the locator's `features`, as the hand classifier takes them
   std::vector<float> person_logits;   // the locator's guess from the person crop alone (diagnostic)
+  std::vector<float> heatmap;         // the G*G heat map's logits (row-major), as the net gave them
 };
+
+/// Where the body pose puts the user's hands (pose_reading.hpp poseHands()), read as a prior on the
+/// locator's heat map: the locator (trained on renders) still chooses the hand, but a cell near a
+/// hand the pose net (trained on real people) sees gains up to `gain` logits, so that a heat-map peak
+/// on the feet or the background loses to a weaker one at a wrist.
+struct HandPrior {
+  std::vector<cv::Point2f> hands;  // frame pixels
+  std::vector<float> weights;      // one per hand, in [0, 1] (the keypoints' scores)
+  double gain = 0;                 // logits added at a hand with weight 1; 0: no prior
+  double sigma_over_box_height = 0.1;  // the bump's standard deviation over the person box height
+
+  bool active() const { return gain > 0 && !hands.empty(); }
+};
+
+/// heatmap[c] + gain * max_k weight_k * exp(-d_k(c)^2 / (2 sigma^2)), d_k(c) the frame distance from
+/// cell c's centre (HandLocator::cellCentre over crop_region) to hand k, sigma = sigma_over_box_height
+/// x box_height. Non-finite hands are skipped. Throws urgr::Error when the heat map is not G*G values,
+/// hands and weights differ in count, or gain / sigma is negative or not finite.
+std::vector<float> withHandPrior(const std::vector<float>& heatmap, int grid, const cv::Rect& crop_region,
+                                 double box_height, const HandPrior& prior);
 
 /// The frame point of a G x G heat map's peak over `crop_region` (the hand classifier sidecar's
 /// `hand_crop.centre`): the first arg-max cell's centre for window_radius 0 ("hand_locator_argmax");
@@ -153,6 +175,8 @@ struct LocatedHand {
   HandLocation location;
   cv::Rect region;  // the hand crop rule's square, frame pixels (may reach past the frame)
   cv::Mat crop;     // that square at the hand classifier's input size
+  bool centred_on_given = false;  // the square is centred on locateHand()'s `centre`, not a heat-map peak
+  bool prior_moved = false;       // the pose prior moved the peak to another cell than the locator's own
 };
 
 /// Locator and classifier, checked at start-up to fit each other.
@@ -174,9 +198,17 @@ class HandStage {
   FramePart keepFramePart(const cv::Mat& frame, const cv::Rect& crop_region, double box_height) const;
 
   /// Locator on the person crop, then the hand crop rule on `frame_part` (keepFramePart() of the frame),
-  /// centred on `centre` (frame pixels, e.g. the pose's hand) when given, else on the locator's peak.
+  /// centred on `centre` (frame pixels, e.g. the pose's hand) when given and finite, else on the peak
+  /// of the locator's heat map with `prior` added (withHandPrior(); the locator's own peak when the
+  /// prior is not active). location.centre and cell are the peak used.
   LocatedHand locateHand(const cv::Mat& person_crop, const cv::Rect& crop_region, double box_height,
-                         const FramePart& frame_part, std::optional<cv::Point2f> centre = std::nullopt);
+                         const FramePart& frame_part, std::optional<cv::Point2f> centre = std::nullopt,
+                         const HandPrior& prior = {});
+
+  /// The peak of `location`'s heat map with `prior` added, as locateHand() places it (frame pixels),
+  /// and its cell.
+  std::pair<cv::Point2d, int> priorPeak(const HandLocation& location, const cv::Rect& crop_region, double box_height,
+                                        const HandPrior& prior) const;
 
   /// The hand crop rule's square (frame pixels) around `centre` for a person box `box_height` tall.
   cv::Rect handRegionAt(const cv::Point2d& centre, double box_height) const;

@@ -105,6 +105,7 @@ struct FoundPeople {
   std::vector<cv::Rect> regions;       // the regions searched on this frame (for overlays and tests)
   cv::Size frame;                      // size of the frame searched
   int frames_since_search = 0;         // 0: searched on this frame; n: predictFound() n frames on
+  bool user_followed = false;          // the user's box is the pose follower's, not the search's
   // user_policy gesturing: how many people the gesture guess read on this search, and its wall time
   // (part of the search's; 0 and 0 when it did not run)
   int people_guessed = 0;

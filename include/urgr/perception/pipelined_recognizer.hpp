@@ -26,6 +26,7 @@
 
 #include "urgr/perception/async_person_search.hpp"
 #include "urgr/perception/recognizer.hpp"
+#include "urgr/perception/user_follower.hpp"
 
 namespace urgr {
 
@@ -103,6 +104,10 @@ class PipelinedRecognizer {
   /// submit()'s locate stage in the asynchronous mode: the newest search predicted to this frame.
   Recognizer::Located locateWithNewestSearch(const cv::Mat& bgr, const CameraIntrinsics* camera,
                                              std::uint64_t sequence, std::chrono::steady_clock::time_point now);
+  /// After a frame located with the newest search `search` (null: none usable): anchors the follower
+  /// to a search it has not seen, then follows the pose to the next frame's box. False when the
+  /// follower was anchored and the pose lost the user on this frame.
+  bool learnFollow(const Recognition& seen, const AsyncPersonSearch::Completed* search, std::uint64_t sequence);
 
   std::unique_ptr<Recognizer> recognizer_;
   LocateStage locate_;        // synchronous: the whole locate() in submit()
@@ -111,6 +116,12 @@ class PipelinedRecognizer {
   ResultCallback on_result_;
   PersonSearchSchedule schedule_;
   std::uint64_t reported_failure_ = 0;  // id of the newest failed search already given to a frame
+  // Asynchronous search with schedule_.follow_pose: the user's box follows the pose between searches;
+  // a search is anchored with the pose read on its own frame (kept here for the last frames).
+  UserFollower follower_;
+  std::deque<std::pair<std::uint64_t, Pose>> recent_poses_;
+  std::uint64_t anchored_search_ = 0;   // id of the search the follower is anchored to
+  std::optional<std::uint64_t> last_offered_;  // the frame last offered to the search (detect_every)
 
   std::mutex mutex_;
   std::condition_variable changed_;

@@ -6,15 +6,36 @@
 #include <array>
 #include <optional>
 #include <string>
+#include <vector>
 
 #include <opencv2/core.hpp>
 
+#include "urgr/perception/hand_stage.hpp"
 #include "urgr/perception/pose_estimator.hpp"
 
 namespace urgr {
 
 /// Keypoints below this score are not read (MoveNet's scores drop as it fails: ~0.4 on 40 px people).
 constexpr float kPoseMinScore = 0.3f;
+
+/// Where one arm's hand is, from its elbow and wrist alone (held low or raised: thumbs and beckoning
+/// are often held below the elbow).
+struct PoseHand {
+  std::string side;  // the net's own label ("left" / "right")
+  cv::Point2f hand;  // image pixels: past the wrist along the forearm, as GesturingArm::hand
+  float score = 0;   // the lower of the elbow's and the wrist's scores
+  double activity = -1;  // GesturingArm::activity where the shoulder is seen too, else -1 (unknown)
+};
+
+/// Each arm whose elbow and wrist score at least min_score (0, 1 or 2 hands).
+std::vector<PoseHand> poseHands(const Pose& pose, float min_score = kPoseMinScore);
+
+/// The pose's hands as a prior on the hand locator's heat map (hand_stage.hpp HandPrior): each of
+/// poseHands() weighted by its score, times idle_weight unless its arm is raised or held out
+/// (activity >= kGesturingActivity). The hanging hand weighs less: where the pose misses the
+/// gesturing arm, a full-weight idle hand would draw the crop away from the gesture.
+HandPrior handPriorFromPose(const Pose& pose, double gain, double sigma_over_box_height, double idle_weight,
+                            float min_score = kPoseMinScore);
 
 /// The arm that gestures and its hand, or nothing when neither arm is clearly raised or held out.
 struct GesturingArm {

@@ -22,6 +22,7 @@
 #include "urgr/perception/person_detector.hpp"
 #include "urgr/perception/person_finder.hpp"
 #include "urgr/perception/pose_estimator.hpp"
+#include "urgr/perception/user_follower.hpp"
 #include "urgr/perception/super_resolver.hpp"
 
 namespace urgr {
@@ -36,9 +37,16 @@ struct PersonSearchSchedule {
   // clip the estimate is mostly arm-motion jitter and scene cuts, and held boxes matched the labels
   // more often (81.2 % vs 79.5 % at detect_every 3; asynchronous user recall 0.62 vs 0.43: docs/EXPERIMENTS.md).
   bool predict_motion = false;
+  // Between searches the user's box follows the body pose (user_follower.hpp): the last search's box
+  // carried to where the user's head, torso and legs are on the frame before; when the pose loses them
+  // there (after it had them on the search's frame), the next frame is searched. Needs a pose model
+  // (without one it does nothing); predict_motion still moves the other people.
+  bool follow_pose = true;
   // PipelinedRecognizer only: the search runs on its own thread on the newest frame (older ones are
   // dropped, never queued); every frame is located with the newest completed search, predicted
-  // forward. Needs detect_every 1.
+  // forward (and followed by the pose). With detect_every N > 1, while the newest search has the user,
+  // a frame is offered to the search only when N frames have passed since the last one offered (the
+  // search then leaves CPU to the nets); without a user every frame is.
   bool asynchronous = false;
   // Asynchronous: a frame whose newest completed search is older than this (seconds from that
   // search's frame to this frame), or failed, has no user: a stale box never keeps a gesture alive.
@@ -66,6 +74,14 @@ struct RecognizerConfig {
   // The hand stage's crop centred on the pose's hand (past the gesturing arm's wrist) when the pose
   // shows one, instead of the locator's peak; the locator still runs (its features feed the classifier).
   bool hand_from_pose = false;
+  // The pose's hands (each arm whose elbow and wrist it sees) as a prior on the hand locator's heat map
+  // (pose_reading.hpp handPriorFromPose): a cell near one gains up to hand_pose_prior_gain logits, times
+  // the keypoints' score (and hand_pose_prior_idle_weight for a hanging arm), falling off with a
+  // standard deviation of hand_pose_prior_sigma x the box height. Gain 0 switches it off;
+  // hand_from_pose, where it applies, takes precedence.
+  double hand_pose_prior_gain = 8;
+  double hand_pose_prior_sigma = 0.1;
+  double hand_pose_prior_idle_weight = 0.25;
   // The 21 hand landmarks (hand_landmarks.hpp) on the gesturing arm's hand, where the pose shows its
   // forearm at least hand_landmarks_min_forearm_px long (a ~32 px hand: nearer than ~3 m on a 640x480
   // webcam); the crop is a square of hand_landmarks_side_over_forearm x the forearm around the pose's
@@ -129,6 +145,8 @@ struct Recognition {
   cv::Rect hand_region;                  // the hand crop, frame pixels (may reach past the frame's edge)
   float hand_confidence = 0;             // the hand locator's peak probability (diagnostic)
   bool hand_from_pose = false;           // hand_region is centred on the pose's hand, not the locator's peak
+  bool hand_prior_moved = false;         // the pose prior moved the hand from the locator's own peak
+  bool user_followed = false;            // the user's box was carried from the last search by the pose
   Pose pose;                             // the user's keypoints in frame pixels; empty without a pose net or user
   std::string arm;                       // the gesturing arm from the pose: "left", "right" (the user's own) or ""
   HandLandmarks hand_landmarks;          // that arm's hand, 21 landmarks; empty when not read (no model,
@@ -164,6 +182,8 @@ class Recognizer {
     FramePart hand_frame_part;
     // The gesturing arm's hand from the pose (frame pixels), for hand_from_pose.
     std::optional<cv::Point2f> pose_hand;
+    // The pose's hands as a prior on the hand stage's heat map (hand_pose_prior_gain).
+    HandPrior hand_prior;
   };
   /// Throws urgr::Error as recognize(). With search.detect_every N > 1 the search runs on every Nth
   /// frame (the first, and whenever the frame size changes) and the frames between get its boxes
@@ -215,6 +235,8 @@ class Recognizer {
   // search.detect_every > 1: the newest search and the frames located since.
   std::optional<FoundPeople> last_search_;
   int frames_since_search_ = 0;
+  UserFollower follower_;  // search.follow_pose: the user's box between searches
+  bool search_next_ = false;  // the follower lost the user: the next frame is searched
 };
 
 }  // namespace urgr

@@ -209,6 +209,40 @@ cv::Point2d heatPeakPoint(const std::vector<float>& heatmap, int grid, const cv:
   return peakPointAt(heatmap, grid, cell, crop_region, window_radius);
 }
 
+std::vector<float> withHandPrior(const std::vector<float>& heatmap, int grid, const cv::Rect& crop_region,
+                                 double box_height, const HandPrior& prior) {
+  if (grid <= 0 || heatmap.size() != static_cast<std::size_t>(grid) * static_cast<std::size_t>(grid)) {
+    throw Error("hand prior: " + std::to_string(heatmap.size()) + " heat values for a grid of " + std::to_string(grid));
+  }
+  if (prior.hands.size() != prior.weights.size()) {
+    throw Error("hand prior: " + std::to_string(prior.hands.size()) + " hands but " +
+                std::to_string(prior.weights.size()) + " weights");
+  }
+  if (!(prior.gain >= 0) || !std::isfinite(prior.gain)) throw Error("hand prior: gain must be a finite number >= 0");
+  const double sigma = prior.sigma_over_box_height * box_height;
+  if (!(prior.sigma_over_box_height > 0) || !std::isfinite(sigma) || !(sigma > 0)) {
+    throw Error("hand prior: sigma_over_box_height and the box height must be finite and > 0");
+  }
+  std::vector<float> out = heatmap;
+  if (prior.gain == 0) return out;
+  for (int row = 0; row < grid; ++row) {
+    for (int col = 0; col < grid; ++col) {
+      const double x = crop_region.x + (col + 0.5) / grid * crop_region.width;
+      const double y = crop_region.y + (row + 0.5) / grid * crop_region.height;
+      double bump = 0;
+      for (std::size_t k = 0; k < prior.hands.size(); ++k) {
+        const cv::Point2f& hand = prior.hands[k];
+        const double weight = std::clamp(static_cast<double>(prior.weights[k]), 0.0, 1.0);
+        if (!std::isfinite(hand.x) || !std::isfinite(hand.y) || !std::isfinite(weight)) continue;
+        const double d2 = (x - hand.x) * (x - hand.x) + (y - hand.y) * (y - hand.y);
+        bump = std::max(bump, weight * std::exp(-d2 / (2 * sigma * sigma)));
+      }
+      out[static_cast<std::size_t>(row * grid + col)] += static_cast<float>(prior.gain * bump);
+    }
+  }
+  return out;
+}
+
 HandLocation HandLocator::locate(const cv::Mat& crop_bgr, const cv::Rect& crop_region, int window_radius,
                                  bool mirror_average) {
   if (crop_region.empty()) throw Error("hand locator: empty crop region");
@@ -261,6 +295,7 @@ HandLocation HandLocator::locate(const cv::Mat& crop_bgr, const cv::Rect& crop_r
   location.centre = peakPointAt(heatmap, grid_, location.cell, crop_region, window_radius);
   location.person_logits = std::move(person_logits);
   location.features = std::move(features);
+  location.heatmap = std::move(heatmap);
   return location;
 }
 
@@ -409,12 +444,27 @@ cv::Rect HandStage::handRegionAt(const cv::Point2d& centre, double box_height) c
   return handRegion(centre, box_height, classifier_.sideOverBoxHeight());
 }
 
+std::pair<cv::Point2d, int> HandStage::priorPeak(const HandLocation& location, const cv::Rect& crop_region,
+                                                 double box_height, const HandPrior& prior) const {
+  if (!prior.active()) return {location.centre, location.cell};
+  const std::vector<float> heat = withHandPrior(location.heatmap, locator_.grid(), crop_region, box_height, prior);
+  const int cell = static_cast<int>(std::max_element(heat.begin(), heat.end()) - heat.begin());
+  return {peakPointAt(heat, locator_.grid(), cell, crop_region, classifier_.centreWindowRadius()), cell};
+}
+
 LocatedHand HandStage::locateHand(const cv::Mat& person_crop, const cv::Rect& crop_region, double box_height,
-                                  const FramePart& frame_part, std::optional<cv::Point2f> centre) {
+                                  const FramePart& frame_part, std::optional<cv::Point2f> centre,
+                                  const HandPrior& prior) {
   LocatedHand hand;
   hand.location = locator_.locate(person_crop, crop_region, classifier_.centreWindowRadius(), mirror_read_);
-  const bool usable = centre && std::isfinite(centre->x) && std::isfinite(centre->y);
-  hand.region = handRegionAt(usable ? cv::Point2d(*centre) : cv::Point2d(hand.location.centre), box_height);
+  hand.centred_on_given = centre && std::isfinite(centre->x) && std::isfinite(centre->y);
+  if (!hand.centred_on_given && prior.active()) {
+    const auto [point, cell] = priorPeak(hand.location, crop_region, box_height, prior);
+    hand.prior_moved = cell != hand.location.cell;
+    hand.location.centre = point;
+    hand.location.cell = cell;
+  }
+  hand.region = handRegionAt(hand.centred_on_given ? cv::Point2d(*centre) : cv::Point2d(hand.location.centre), box_height);
   hand.crop = cropHand(frame_part.pixels, hand.region, classifier_.inputSize(), frame_part.origin, frame_part.frame_size);
   return hand;
 }

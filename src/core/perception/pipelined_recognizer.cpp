@@ -109,6 +109,10 @@ void PipelinedRecognizer::reset() {
   flush();
   if (search_) search_->clear();  // first: a search running now would track on into the new sequence
   if (recognizer_) recognizer_->reset();
+  follower_.reset();
+  recent_poses_.clear();
+  anchored_search_ = 0;
+  last_offered_.reset();
 }
 
 std::optional<AsyncPersonSearch::Stats> PipelinedRecognizer::searchStats() const {
@@ -143,12 +147,49 @@ Recognizer::Located PipelinedRecognizer::locateWithNewestSearch(const cv::Mat& b
   people.frame = bgr.size();
   if (newest.id != 0) people.frames_since_search = static_cast<int>(sequence - newest.frame);
   const bool fresh = usable(newest);
-  if (fresh) people = predictFound(newest.people, static_cast<int>(sequence - newest.frame), schedule_.predict_motion);
+  if (fresh) {
+    people = predictFound(newest.people, static_cast<int>(sequence - newest.frame), schedule_.predict_motion);
+    if (schedule_.follow_pose && anchored_search_ == newest.id) followUser(follower_, people);
+  }
   Recognizer::Located located = locate_found_(bgr, camera, people);  // throws on a bad frame: it is not searched
   located.result.search_stale = !fresh;
   if (newest.id != 0) located.result.search_age_ms = std::chrono::duration<double, std::milli>(now - newest.offered).count();
-  if (!searched_now) search_->offer(bgr, sequence, now);
+  const bool lost = schedule_.follow_pose && !learnFollow(located.result, fresh ? &newest : nullptr, sequence);
+  // detect_every N: while the newest search has the user, a frame for the search only every Nth frame,
+  // so that it leaves CPU to the nets; without a user, or when the pose lost them, every frame, so that
+  // the user is found again at once.
+  const bool user_tracked = fresh && newest.people.user >= 0;
+  const bool due = !user_tracked || lost || !last_offered_ ||
+                   sequence - *last_offered_ >= static_cast<std::uint64_t>(schedule_.detect_every);
+  if (searched_now) {
+    last_offered_ = sequence;
+  } else if (due) {
+    search_->offer(bgr, sequence, now);
+    last_offered_ = sequence;
+  }
   return located;
+}
+
+bool PipelinedRecognizer::learnFollow(const Recognition& seen, const AsyncPersonSearch::Completed* search,
+                                      std::uint64_t sequence) {
+  // The poses of the last frames, for anchoring a search that ran on one of them.
+  constexpr std::size_t kKeptPoses = 64;
+  recent_poses_.emplace_back(sequence, seen.pose);
+  if (recent_poses_.size() > kKeptPoses) recent_poses_.pop_front();
+  if (!seen.user_found()) return true;
+  if (search != nullptr && search->id != anchored_search_) {
+    // A new search: its user's box, with the pose read on the frame it searched (if still kept).
+    anchored_search_ = search->id;
+    follower_.reset();
+    const FoundPeople& found = search->people;
+    if (found.user < 0 || found.user_id != seen.user_id) return true;
+    for (const auto& [frame, pose] : recent_poses_) {
+      if (frame != search->frame) continue;
+      follower_.anchor(found.user_id, found.persons[static_cast<std::size_t>(found.user)].box, pose);
+      break;
+    }
+  }
+  return !follower_.anchored() || follower_.advance(seen.user_id, seen.pose);
 }
 
 void PipelinedRecognizer::work() {

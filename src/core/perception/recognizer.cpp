@@ -34,10 +34,6 @@ std::string cropModelName(const RecognizerConfig& config) {
 void PersonSearchSchedule::validate() const {
   requireRange("detect_every", detect_every, 1, 1000);
   requireRange("max_search_age_s", max_age_s, 0.001, 60.0);
-  if (asynchronous && detect_every != 1) {
-    throw Error("recognizer: the asynchronous person search runs as often as it can and needs detect_every 1, got " +
-                std::to_string(detect_every));
-  }
 }
 
 void RecognizerConfig::validate() const {
@@ -49,6 +45,9 @@ void RecognizerConfig::validate() const {
   requireRange("person_height_m", person_height_m, 0.3, 3.0);
   requireRange("hand_landmarks_min_forearm_px", hand_landmarks_min_forearm_px, 2.0, 4096.0);
   requireRange("hand_landmarks_side_over_forearm", hand_landmarks_side_over_forearm, 0.5, 10.0);
+  requireRange("hand_pose_prior_gain", hand_pose_prior_gain, 0.0, 50.0);
+  requireRange("hand_pose_prior_sigma", hand_pose_prior_sigma, 0.01, 2.0);
+  requireRange("hand_pose_prior_idle_weight", hand_pose_prior_idle_weight, 0.0, 1.0);
   requireRange("min_image_size", min_image_size, 1, 4096);
   requireRange("max_image_width", max_image_width, std::max(min_image_size, 64), 16384);
   requireRange("max_image_height", max_image_height, std::max(min_image_size, 64), 16384);
@@ -169,6 +168,8 @@ void Recognizer::reset() {
   if (finder_) finder_->reset();
   last_search_.reset();
   frames_since_search_ = 0;
+  follower_.reset();
+  search_next_ = false;
 }
 
 std::vector<std::string> Recognizer::describeStages() const {
@@ -223,7 +224,10 @@ std::vector<std::string> Recognizer::describeStages() const {
   }
   lines.push_back(pose_ ? "body pose: " + config_.pose_model + " (" + std::to_string(pose_->keypointNames().size()) +
                               " keypoints on the user's crop: urgr/skeleton, the gesturing arm" +
-                              (config_.hand_from_pose ? ", the hand stage's crop centre)" : ")")
+                              (config_.hand_from_pose ? ", the hand stage's crop centre)"
+                               : config_.hand_pose_prior_gain > 0 && gesture_ && gesture_->readsHandCentre()
+                                   ? ", a prior on where the hand stage finds the hand)"
+                                   : ")")
                         : "body pose: OFF (no model configured): no skeleton, the gesturing arm unknown");
   if (hand_landmarker_) {
     std::ostringstream line;
@@ -269,17 +273,30 @@ Recognizer::Located Recognizer::locate(const cv::Mat& bgr, const CameraIntrinsic
   const auto stage = std::chrono::steady_clock::now();
   const int every = config_.search.detect_every;
   FoundPeople people;
-  if (last_search_ && frames_since_search_ + 1 < every && last_search_->frame == bgr.size()) {
+  const bool follow = config_.search.follow_pose && pose_ != nullptr;
+  if (last_search_ && frames_since_search_ + 1 < every && last_search_->frame == bgr.size() && !search_next_) {
     people = predictFound(*last_search_, ++frames_since_search_, config_.search.predict_motion);
+    if (follow) followUser(follower_, people);
   } else {
     people = search(bgr, last_search_ ? frames_since_search_ + 1 : 1);
     if (every > 1) last_search_ = people;
     frames_since_search_ = 0;
+    search_next_ = false;
   }
   const double detect_ms = millisecondsSince(stage);
   Located located = locateFound(bgr, camera, people);
   located.result.ms.detect = detect_ms;
   located.result.ms.total += detect_ms;
+  const Recognition& seen = located.result;
+  if (follow && seen.user_found()) {
+    if (people.frames_since_search == 0) {
+      follower_.anchor(seen.user_id, seen.persons[static_cast<std::size_t>(seen.user)].box, seen.pose);
+    } else if (follower_.anchored() && !follower_.advance(seen.user_id, seen.pose)) {
+      // The pose no longer finds the user in the box (they moved off it, or something came between):
+      // search the next frame rather than crop the held box until the schedule's next search.
+      search_next_ = true;
+    }
+  }
   return located;
 }
 
@@ -306,6 +323,7 @@ Recognizer::Located Recognizer::locateFound(const cv::Mat& bgr, const CameraIntr
   result.people_seen = people.people_seen;
   result.search_regions = people.regions;
   result.search_age_frames = people.frames_since_search;
+  result.user_followed = people.user_followed;
   if (people.frames_since_search == 0) {
     result.people_guessed = people.people_guessed;
     result.ms.user_guess = people.guess_ms;
@@ -342,6 +360,10 @@ Recognizer::Located Recognizer::locateFound(const cv::Mat& bgr, const CameraIntr
         result.arm = arm->side;
         located.pose_hand = arm->hand;
       }
+      if (config_.hand_pose_prior_gain > 0) {
+        located.hand_prior = handPriorFromPose(result.pose, config_.hand_pose_prior_gain, config_.hand_pose_prior_sigma,
+                                               config_.hand_pose_prior_idle_weight);
+      }
       result.ms.pose = millisecondsSince(stage);
       const cv::Point2f forearm = arm ? arm->wrist - arm->elbow : cv::Point2f();
       const double forearm_px = std::hypot(forearm.x, forearm.y);
@@ -375,11 +397,13 @@ Recognition Recognizer::enhanceAndClassify(Located located) {
     input.frame_part = &located.hand_frame_part;
     input.pose = &result.pose;
     if (config_.hand_from_pose) input.hand_centre = located.pose_hand;
+    input.hand_prior = std::move(located.hand_prior);
     const GestureReading reading = gesture_->read(input);
     result.scores = reading.scores;
     result.classified = true;
     result.hand_located = reading.hand_located;
     result.hand_from_pose = reading.hand_from_pose;
+    result.hand_prior_moved = reading.hand_prior_moved;
     result.hand_region = reading.hand_region;
     result.hand_confidence = reading.hand_confidence;
     result.ms.locate_hand = reading.locate_ms;

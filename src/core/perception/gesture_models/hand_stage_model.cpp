@@ -43,9 +43,10 @@ class HandStageModel : public GestureModel {
     GestureReading reading;
     auto start = std::chrono::steady_clock::now();
     const LocatedHand hand = stage_.locateHand(input.person_crop, input.crop_region, input.box.height,
-                                               *input.frame_part, input.hand_centre);
+                                               *input.frame_part, input.hand_centre, input.hand_prior);
     reading.hand_located = true;
-    reading.hand_from_pose = input.hand_centre.has_value();
+    reading.hand_from_pose = hand.centred_on_given;
+    reading.hand_prior_moved = hand.prior_moved;
     reading.hand_region = hand.region;
     reading.hand_confidence = hand.location.confidence;
     reading.locate_ms = millisecondsSince(start);
