@@ -343,6 +343,16 @@ urgr::RecognizerConfig pipeline(int index, const ModelDirs& dirs) {
       config.detector_model = shipped + "person_detector.onnx";
       config.classifier_model = test + "gvit.onnx";
       break;
+    case 6:  // the shipped recognizer: detector, pose, hand stage with the pose prior, searched every
+             // 3rd frame with the user followed by the pose between searches (state across inputs)
+      config.detector_model = shipped + "person_detector.onnx";
+      config.pose_model = shipped + "pose_estimator.onnx";
+      config.hand_locator_model = shipped + "hand_locator.onnx";
+      config.hand_classifier_model = shipped + "hand_classifier.onnx";
+      config.detector.score_threshold = 0.05f;
+      config.search.detect_every = 3;
+      config.search.follow_pose = true;
+      break;
     default:  // the whole frame as the user, read by the shipped body-pose and hand-landmark nets
       config.pose_model = shipped + "pose_estimator.onnx";
       config.hand_landmarks_model = shipped + "hand_landmarks.onnx";
@@ -351,7 +361,7 @@ urgr::RecognizerConfig pipeline(int index, const ModelDirs& dirs) {
   }
   return config;
 }
-constexpr int kPipelines = 7;
+constexpr int kPipelines = 8;
 
 urgr::Recognizer& recognizerFor(int index, const ModelDirs& dirs) {
   static std::array<std::unique_ptr<urgr::Recognizer>, kPipelines> cache;

@@ -166,6 +166,18 @@ class Body:
         self.cap = self._mat(_cloth_colour(rng), "solid", rng)
         self.prop = self._mat(np.array(rng.choice([(0.55, 0.42, 0.28), (0.08, 0.08, 0.09), (0.7, 0.7, 0.72)])),
                               "noise", rng)
+        # The face (eyes, brows, mouth) takes no random draw: each seed renders the same figure as it did
+        # before the face was added, now with one.
+        self.eye = self._plain_mat((0.05, 0.04, 0.035))
+        self.eye_white = self._plain_mat((0.78, 0.74, 0.70))
+        self.lips = self._plain_mat(np.clip(np.asarray(skin) * np.array([0.78, 0.55, 0.55]), 0, 1))
+
+    def _plain_mat(self, albedo, spec=0.08):
+        """A material without texture or random parameters."""
+        albedo = np.asarray(albedo, dtype=np.float64)
+        self.mats.append({"albedo": albedo, "pattern": "skin", "spec": spec, "albedo2": albedo, "scale": 10.0,
+                          "phase": [0.0] * 8, "noise": 0.0})
+        return len(self.mats) - 1
 
     def _mat(self, albedo, pattern, rng, spec=0.04):
         m = {"albedo": np.asarray(albedo, dtype=np.float64), "pattern": str(pattern), "spec": spec,
@@ -462,6 +474,20 @@ def build_figure(body, pose, rng, joints=None):
     nose = head_c + Rh @ np.array([0, hr[1] * 0.95, -0.012 * s])
     prims.append(ell(nose, Rh, np.array([0.011, 0.018, 0.026]) * s, skin, PART_HEAD))
     joints["nose"] = np.asarray(nose).copy()
+    # Eyes, brows and mouth, each just proud of the head's surface: nets trained on real people read
+    # a faceless head as one seen from behind and swap the figure's left and right.
+    for ex in (-0.032, 0.032):
+        prims.append(ell(head_c + Rh @ (np.array([ex, 0.085, 0.012]) * s), Rh, np.array([0.015, 0.006, 0.007]) * s,
+                         body.eye_white, PART_HEAD))
+        prims.append(ell(head_c + Rh @ (np.array([ex, 0.088, 0.012]) * s), Rh, np.array([0.007, 0.005, 0.007]) * s,
+                         body.eye, PART_HEAD))
+        # An ear at each side of the head, skin, level with the eyes.
+        prims.append(ell(head_c + Rh @ (np.array([1.02 * hr[0] / s * np.sign(ex), -0.005, 0.0]) * s), Rh,
+                         np.array([0.012, 0.022, 0.03]) * s, skin, PART_HEAD))
+        prims.append(ell(head_c + Rh @ (np.array([ex, 0.083, 0.034]) * s), Rh, np.array([0.018, 0.005, 0.004]) * s,
+                         body.hair if body.hair_style != "bald" else body.eye, PART_HEAD))
+    prims.append(ell(head_c + Rh @ (np.array([0, 0.088, -0.045]) * s), Rh, np.array([0.02, 0.005, 0.006]) * s,
+                     body.lips, PART_HEAD))
     if body.hair_style != "bald":
         prims.append(ell(head_c + Rh @ (np.array([0, -0.018, 0.02]) * s), Rh, hr * np.array([1.06, 1.02, 0.99]),
                          body.hair, PART_HAIR))

@@ -8,8 +8,8 @@ urgr_hand_placement --detector's JSON, how often the shipped detector's search f
 
 Per bin: the wrists', elbows' and shoulders' median distance from the true joint over the person box
 height; the share of wrists within one hand length (0.108 x the box height, a hand's length over
-stature) with the net's own left/right, and with either side (the nets take a faceless figure for one
-seen from behind and swap its sides); the median wrist score. F (urgr_hand_placement --dataset DATA
+stature) with the net's own left/right, and with either side (a net that takes the figure for one
+seen from behind swaps its sides); the median wrist score. F (urgr_hand_placement --dataset DATA
 --detector --out-json F) adds the detector's recall of the user: 1 - person_missed over the gesture
 records of each bin. --hqnet adds the same table with HQ-Net in front of the pose where the runtime runs
 it (person box diagonal under 230 px): the crop restored, the image upscaled around it

@@ -76,9 +76,9 @@ class UserFollower {
   std::vector<Reference> references_;
 };
 
-/// Puts the follower's last box for the user of `people` (a prediction from the last search) in place
-/// of the search's, and marks people.user_followed; nothing when the follower has no box for that user
-/// or the box lies outside the frame.
+/// Puts the follower's last box for the user of `people` (a prediction from the last search), cut to
+/// the frame, in place of the search's, and marks people.user_followed; nothing when the follower has
+/// no box for that user or the box lies outside the frame.
 void followUser(const UserFollower& follower, FoundPeople& people);
 
 /// The keypoints the follower reads: head, shoulders, hips, knees, ankles (not elbows or wrists,

@@ -133,8 +133,9 @@ void followUser(const UserFollower& follower, FoundPeople& people) {
   const auto box = follower.lastBox(people.user_id);
   if (!box) return;
   const cv::Rect2f whole(0, 0, static_cast<float>(people.frame.width), static_cast<float>(people.frame.height));
-  if ((*box & whole).area() <= 0) return;
-  people.persons[static_cast<std::size_t>(people.user)].box = *box;
+  const cv::Rect2f inside = *box & whole;  // boxes stay in the frame, as the detector's do
+  if (inside.area() <= 0) return;
+  people.persons[static_cast<std::size_t>(people.user)].box = inside;
   people.user_followed = true;
 }
 

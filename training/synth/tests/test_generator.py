@@ -132,6 +132,29 @@ class SampleTest(unittest.TestCase):
                 self.assertLess(joints["right_shoulder"][0], joints["left_shoulder"][0])
                 self.assertLess(joints["nose"][1], joints["left_ankle"][1] - 0.8 * h)
 
+    def test_the_figure_has_a_face_in_front_of_its_head(self):
+        # Eyes (whites and pupils) and mouth proud of the head's front (the figure faces +y), so that
+        # they show; untextured materials.
+        from training.synth import body as body_mod
+        for seed in range(3):
+            rng = np.random.default_rng(seed)
+            figure = body_mod.Body(rng)
+            pose = body_mod.sample_pose(rng, "none", "right")[0]
+            pose.head_yaw = pose.head_pitch = 0.0
+            prims = body_mod.build_figure(figure, pose, rng)
+            head = max((p for p in prims if p.part == body_mod.PART_HEAD and p.mat == figure.skin),
+                       key=lambda p: float(np.prod(p.r)))  # the skull, the largest skin ellipsoid of the head
+            eyes = [p for p in prims if p.mat in (figure.eye, figure.eye_white)]
+            self.assertEqual(len(eyes), 4)
+            self.assertEqual(len([p for p in prims if p.mat == figure.lips]), 1)
+            for p in eyes + [q for q in prims if q.mat == figure.lips]:
+                front = p.c + p.R @ np.array([0.0, p.r[1], 0.0])
+                local = head.R.T @ (front - head.c) / head.r
+                self.assertGreater(float(local @ local), 1.0, "a face part hidden inside the head")
+                self.assertGreater(float((head.R.T @ (p.c - head.c))[1]), 0.0, "the face is on the front")
+            for mat in (figure.eye, figure.eye_white, figure.lips):
+                self.assertEqual(figure.mats[mat]["noise"], 0.0)
+
     def test_hand_visibility_counts_what_covers_the_hand_and_the_frame_edge(self):
         amodal = np.zeros((20, 30), np.float32)
         amodal[5:15, 10:20] = 1.0
