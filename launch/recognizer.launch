@@ -22,6 +22,7 @@
   <arg name="score_threshold" default=""/>
   <arg name="async_search" default=""/>
   <arg name="detect_every" default=""/>
+  <arg name="follow_pose" default=""/>
   <arg name="tiles_per_frame_tracked" default=""/>
   <arg name="hand_mirror_read" default=""/>
   <arg name="user_policy" default=""/>
@@ -51,6 +52,7 @@
     <param if="$(eval arg('score_threshold') != '')" name="score_threshold" type="double" value="$(arg score_threshold)"/>
     <param if="$(eval arg('async_search') != '')" name="async_search" type="bool" value="$(arg async_search)"/>
     <param if="$(eval arg('detect_every') != '')" name="detect_every" type="int" value="$(arg detect_every)"/>
+    <param if="$(eval arg('follow_pose') != '')" name="follow_pose" type="bool" value="$(arg follow_pose)"/>
     <param if="$(eval arg('tiles_per_frame_tracked') != '')" name="tiles_per_frame_tracked" type="int" value="$(arg tiles_per_frame_tracked)"/>
     <param if="$(eval arg('hand_mirror_read') != '')" name="hand_mirror_read" value="$(arg hand_mirror_read)"/>
     <param if="$(eval arg('user_policy') != '')" name="user_policy" value="$(arg user_policy)"/>
