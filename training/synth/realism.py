@@ -1,19 +1,20 @@
 """How human the renders look to nets trained on real people: the shipped body-pose net (MoveNet,
 models/pose_estimator.onnx, run and decoded as the C++ runtime does it) on each record's labelled person
 box, against the renderer's true joints (the label's "joints"), per distance bin; and, from
-urgr_hand_placement --detector's JSON, how often the shipped detector's search finds the rendered user.
+urgr_hand_placement --detector's output, how often the shipped detector's search finds the rendered user.
 
-  python3 -m training.synth.realism --data DATA [--split val] [--limit N] [--placement-json F]
-                                   [--hqnet RUN/best.pt] [--markdown]
+  python3 -m training.synth.realism --data DATA [--split val] [--limit N]
+                                   [--placement-json F | --placement-records R] [--hqnet RUN/best.pt] [--markdown]
 
 Per bin: the wrists', elbows' and shoulders' median distance from the true joint over the person box
 height; the share of wrists within one hand length (0.108 x the box height, a hand's length over
 stature) with the net's own left/right, and with either side (a net that takes the figure for one
 seen from behind swaps its sides); the median wrist score. F (urgr_hand_placement --dataset DATA
 --detector --out-json F) adds the detector's recall of the user: 1 - person_missed over the gesture
-records of each bin. --hqnet adds the same table with HQ-Net in front of the pose where the runtime runs
-it (person box diagonal under 230 px): the crop restored, the image upscaled around it
-(training.urgr_train.sr.hqnet_view).
+records of each bin; R (its --out-records R instead) adds it also over the fully visible users alone
+(fully_visible(): nothing cuts or covers them), the records the realism targets are set on. --hqnet
+adds the same table with HQ-Net in front of the pose where the runtime runs it (person box diagonal
+under 230 px): the crop restored, the image upscaled around it (training.urgr_train.sr.hqnet_view).
 """
 import argparse
 import json
@@ -87,6 +88,44 @@ def measure(records, folder, pose, hqnet=None):
     return tally
 
 
+def fully_visible(record):
+    """The user whole in the frame (the visible box is the amodal one) with no occluder or passer-by in
+    front and the gesturing hand seen."""
+    box, full = record.get("person_box"), record.get("person_box_full")
+    if not box or not full or any(abs(a - b) > 1.0 for a, b in zip(box, full)):
+        return False
+    edge = set(record.get("edge_cases") or [])
+    return not (edge & {"occluder", "passer"}) and record.get("hand_visible", 1.0) >= 0.5
+
+
+def recall_from_records(path, records):
+    """Per bin, (recall over every gesture record read, recall over the fully visible ones, count of
+    those) from urgr_hand_placement --out-records."""
+    by_image = {r["image"]: r for r in records}
+    found = {}
+    with open(path) as f:
+        for line in f:
+            row = json.loads(line)
+            record = by_image.get(row["image"])
+            if record is None:
+                continue
+            name = bin_name(record["distance_m"])
+            hit = not row.get("person_missed", False)
+            found.setdefault(name, {"all": [], "visible": []})["all"].append(hit)
+            if fully_visible(record):
+                found[name]["visible"].append(hit)
+    return {name: (float(np.mean(v["all"])) if v["all"] else None,
+                   float(np.mean(v["visible"])) if v["visible"] else None, len(v["visible"]))
+            for name, v in found.items()}
+
+
+def bin_name(distance_m):
+    for low, high in BINS:
+        if distance_m < high:
+            return f"{low}-{high}"
+    return f"{BINS[-1][0]}-{BINS[-1][1]}"
+
+
 def main():
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--data", required=True, help="a dataset folder whose labels carry joints (synth.generate)")
@@ -94,6 +133,8 @@ def main():
     parser.add_argument("--limit", type=int, default=0, help="at most this many records (0: all)")
     parser.add_argument("--model", default=os.path.join(REPO, "models", "pose_estimator.onnx"))
     parser.add_argument("--placement-json", help="urgr_hand_placement --detector --out-json F: the detector's recall")
+    parser.add_argument("--placement-records",
+                        help="urgr_hand_placement --detector --out-records R: the recall, also of fully visible users")
     parser.add_argument("--hqnet", help="an HQ-Net checkpoint (train_hqnet.py): the table again with it in front")
     parser.add_argument("--out-json", help="also write the table as JSON")
     parser.add_argument("--markdown", action="store_true")
@@ -113,13 +154,19 @@ def main():
     tallies = [("bicubic", measure(records, args.data, pose))]
     if args.hqnet:
         tallies.append(("HQ-Net", measure(records, args.data, pose, sr.load_hqnet_view(args.hqnet))))
+    if args.placement_json and args.placement_records:
+        parser.error("give --placement-json or --placement-records, not both")
     placement = {}
     if args.placement_json:
         with open(args.placement_json) as f:
-            placement = json.load(f).get("bins", {})
+            placement = {name: (None if b.get("person_missed") is None else 1 - b["person_missed"], None, 0)
+                         for name, b in json.load(f).get("bins", {}).items()}
+    elif args.placement_records:
+        placement = recall_from_records(args.placement_records, records)
 
     header = ["upscaling", "bin (m)", "records", "wrist / elbow / shoulder error (median, / box height)",
-              "wrist within a hand length (own side)", "(either side)", "wrist score", "detector finds the user"]
+              "wrist within a hand length (own side)", "(either side)", "wrist score", "detector finds the user",
+              "(fully visible)"]
     rows, report = [], {}
     for upscaling, tally in tallies:
         for low, high in BINS:
@@ -128,16 +175,19 @@ def main():
                 continue
             t = tally[name]
             errors = " / ".join(f"{np.median(t[j]):.3f}" for j in JOINTS)
-            recall = placement.get(name, {}).get("person_missed")
-            recall_text = "-" if recall is None else f"{100 * (1 - recall):.1f} %"
+            recall, visible_recall, visible = placement.get(name, (None, None, 0))
+            recall_text = "-" if recall is None else f"{100 * recall:.1f} %"
+            visible_text = "-" if visible_recall is None else f"{100 * visible_recall:.1f} % of {visible}"
             rows.append([upscaling, name, str(t["records"]), errors, f"{100 * np.mean(t['own']):.1f} %",
-                         f"{100 * np.mean(t['either']):.1f} %", f"{np.median(t['scores']):.2f}", recall_text])
+                         f"{100 * np.mean(t['either']):.1f} %", f"{np.median(t['scores']):.2f}", recall_text,
+                         visible_text])
             report.setdefault(upscaling, {})[name] = {
                 "records": t["records"], **{f"{j}_median_error": float(np.median(t[j])) for j in JOINTS},
                 "wrist_within_hand_own_side": float(np.mean(t["own"])),
                 "wrist_within_hand_either_side": float(np.mean(t["either"])),
                 "wrist_score_median": float(np.median(t["scores"])),
-                "detector_recall": None if recall is None else 1 - recall}
+                "detector_recall": recall, "detector_recall_fully_visible": visible_recall,
+                "fully_visible_records": visible}
     if args.markdown:
         print("| " + " | ".join(header) + " |")
         print("|" + "---|" * len(header))

@@ -212,6 +212,26 @@ class RealismTest(unittest.TestCase):
         self.assertLess(float(np.median(shoulders)), 0.06)
 
 
+    def test_detector_recall_is_counted_over_every_user_and_over_the_fully_visible_ones(self):
+        from training.synth import realism
+        whole = {"person_box": [10, 10, 20, 50], "person_box_full": [10, 10, 20, 50], "edge_cases": [],
+                 "hand_visible": 1.0}
+        records = [dict(whole, image="a.jpg", distance_m=3.0),
+                   dict(whole, image="b.jpg", distance_m=3.5, person_box=[0, 10, 12, 50],
+                        person_box_full=[-8, 10, 20, 50]),  # cut by the frame's edge
+                   dict(whole, image="c.jpg", distance_m=4.0, edge_cases=["occluder"]),
+                   dict(whole, image="d.jpg", distance_m=12.0)]
+        self.assertEqual([realism.fully_visible(r) for r in records], [True, False, False, True])
+        with tempfile.TemporaryDirectory() as out:
+            path = os.path.join(out, "records.jsonl")
+            with open(path, "w") as f:
+                for image, missed in (("a.jpg", False), ("b.jpg", True), ("c.jpg", True), ("d.jpg", True)):
+                    f.write(json.dumps({"image": image, **({"person_missed": True} if missed else {})}) + "\n")
+            recall = realism.recall_from_records(path, records)
+        self.assertEqual(recall["2-5"], (1 / 3, 1.0, 1))
+        self.assertEqual(recall["10-15"], (0.0, 0.0, 1))
+
+
 class SplitTest(unittest.TestCase):
     def test_backdrops_of_different_splits_never_overlap(self):
         ids = {s: {p[0] for p in backgrounds.PHOTOS if p[8] == s} for s in backgrounds.SPLITS}
