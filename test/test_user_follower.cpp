@@ -89,7 +89,7 @@ TEST(UserFollower, FollowsNothingWithoutAnAnchorOrEnoughKeypoints) {
 TEST(UserFollower, FollowUserPutsTheFollowedBoxInPlaceOfTheSearchs) {
   urgr::UserFollower follower;
   follower.anchor(7, kBox, personIn(kBox));
-  follower.update(7, cv::Rect2f(210, 100, 40, 100));
+  ASSERT_TRUE(follower.advance(7, personIn(cv::Rect2f(210, 100, 40, 100))));
   urgr::FoundPeople people;
   people.frame = cv::Size(640, 480);
   people.persons.push_back({5, cv::Rect2f(10, 10, 20, 50), 0.9f, 3, {0, 0}});
@@ -101,7 +101,7 @@ TEST(UserFollower, FollowUserPutsTheFollowedBoxInPlaceOfTheSearchs) {
   EXPECT_EQ(people.persons[1].box, cv::Rect2f(210, 100, 40, 100));
   EXPECT_EQ(people.persons[0].box, cv::Rect2f(10, 10, 20, 50));  // only the user
   // A box past the frame is not used.
-  follower.update(7, cv::Rect2f(700, 100, 40, 100));
+  follower.anchor(7, cv::Rect2f(700, 100, 40, 100), personIn(cv::Rect2f(700, 100, 40, 100)));
   people.persons[1].box = kBox;
   people.user_followed = false;
   urgr::followUser(follower, people);

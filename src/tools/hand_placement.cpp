@@ -246,8 +246,10 @@ int main(int argc, char** argv) {
       const urgr::Pose body = pose.estimate(bgr, box);
       const auto arm = urgr::gesturingArm(body);
       std::vector<bool> prior_hit;
+      urgr::HandPrior prior = urgr::handPriorFromPose(body, 0, 0.1, idle_weight);  // the hands, once
       for (const auto& [gain, sigma] : priors) {
-        const urgr::HandPrior prior = urgr::handPriorFromPose(body, gain, sigma, idle_weight);
+        prior.gain = gain;
+        prior.sigma_over_box_height = sigma;
         const cv::Point2d peak = hand.priorPeak(located.location, region, box.height, prior).first;
         prior_hit.push_back(contains(hand.handRegionAt(peak, box.height), hand_centre));
       }

@@ -119,13 +119,6 @@ def recall_from_records(path, records):
             for name, v in found.items()}
 
 
-def bin_name(distance_m):
-    for low, high in BINS:
-        if distance_m < high:
-            return f"{low}-{high}"
-    return f"{BINS[-1][0]}-{BINS[-1][1]}"
-
-
 def main():
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--data", required=True, help="a dataset folder whose labels carry joints (synth.generate)")

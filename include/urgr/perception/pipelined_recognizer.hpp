@@ -117,7 +117,7 @@ class PipelinedRecognizer {
   PersonSearchSchedule schedule_;
   std::uint64_t reported_failure_ = 0;  // id of the newest failed search already given to a frame
   // Asynchronous search with schedule_.follow_pose: the user's box follows the pose between searches;
-  // a search is anchored with the pose read on its own frame (kept here for the last frames).
+  // a search is anchored with the pose read on its own frame (kept for the last frames offered to it).
   UserFollower follower_;
   std::deque<std::pair<std::uint64_t, Pose>> recent_poses_;
   std::uint64_t anchored_search_ = 0;   // id of the search the follower is anchored to

@@ -18,6 +18,9 @@ namespace urgr {
 /// Keypoints below this score are not read (MoveNet's scores drop as it fails: ~0.4 on 40 px people).
 constexpr float kPoseMinScore = 0.3f;
 
+/// The palm's centre: past the wrist along the forearm (image pixels).
+cv::Point2f handPastWrist(const cv::Point2f& elbow, const cv::Point2f& wrist);
+
 /// Where one arm's hand is, from its elbow and wrist alone (held low or raised: thumbs and beckoning
 /// are often held below the elbow).
 struct PoseHand {

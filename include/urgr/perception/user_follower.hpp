@@ -44,14 +44,11 @@ class UserFollower {
   /// when there is no anchor for `user_id` or too few keypoints are usable in both.
   std::optional<cv::Rect2f> follow(int user_id, const Pose& pose) const;
 
-  /// Records `box` as the user's box on the frame just read (the next follow() is limited from it).
-  void update(int user_id, const cv::Rect2f& box);
-
-  /// follow(), and update() with its box when it gives one: after a frame between searches, the box
-  /// for the next. Returns whether it followed.
+  /// follow(), and records its box when it gives one (the next step is limited from it): after a
+  /// frame between searches, the box for the next. Returns whether it followed.
   bool advance(int user_id, const Pose& pose);
 
-  /// The box recorded last for `user_id` (anchor() or update()); nothing for another user or none.
+  /// The box recorded last for `user_id` (anchor() or advance()); nothing for another user or none.
   std::optional<cv::Rect2f> lastBox(int user_id) const;
 
   /// Whether an anchor is set (anchor() found enough keypoints); follow() may still fail on a frame.

@@ -161,33 +161,34 @@ Recognizer::Located PipelinedRecognizer::locateWithNewestSearch(const cv::Mat& b
   const bool user_tracked = fresh && newest.people.user >= 0;
   const bool due = !user_tracked || lost || !last_offered_ ||
                    sequence - *last_offered_ >= static_cast<std::uint64_t>(schedule_.detect_every);
-  if (searched_now) {
+  if (!searched_now && due) search_->offer(bgr, sequence, now);
+  if (searched_now || due) {
     last_offered_ = sequence;
-  } else if (due) {
-    search_->offer(bgr, sequence, now);
-    last_offered_ = sequence;
+    // Only a frame handed to the search can be a search's frame: its pose anchors that search later.
+    constexpr std::size_t kKeptPoses = 8;
+    if (schedule_.follow_pose) {
+      recent_poses_.emplace_back(sequence, located.result.pose);
+      if (recent_poses_.size() > kKeptPoses) recent_poses_.pop_front();
+    }
   }
   return located;
 }
 
 bool PipelinedRecognizer::learnFollow(const Recognition& seen, const AsyncPersonSearch::Completed* search,
                                       std::uint64_t sequence) {
-  // The poses of the last frames, for anchoring a search that ran on one of them.
-  constexpr std::size_t kKeptPoses = 64;
-  recent_poses_.emplace_back(sequence, seen.pose);
-  if (recent_poses_.size() > kKeptPoses) recent_poses_.pop_front();
   if (!seen.user_found()) return true;
   if (search != nullptr && search->id != anchored_search_) {
-    // A new search: its user's box, with the pose read on the frame it searched (if still kept).
+    // A new search: its user's box, with the pose read on the frame it searched (this one, or one of
+    // the last offered to it, if still kept).
     anchored_search_ = search->id;
     follower_.reset();
     const FoundPeople& found = search->people;
     if (found.user < 0 || found.user_id != seen.user_id) return true;
-    for (const auto& [frame, pose] : recent_poses_) {
-      if (frame != search->frame) continue;
-      follower_.anchor(found.user_id, found.persons[static_cast<std::size_t>(found.user)].box, pose);
-      break;
+    const Pose* pose = search->frame == sequence ? &seen.pose : nullptr;
+    for (const auto& [frame, kept] : recent_poses_) {
+      if (frame == search->frame) pose = &kept;
     }
+    if (pose != nullptr) follower_.anchor(found.user_id, found.persons[static_cast<std::size_t>(found.user)].box, *pose);
   }
   return !follower_.anchored() || follower_.advance(seen.user_id, seen.pose);
 }

@@ -15,10 +15,6 @@ const Keypoint* confident(const Pose& pose, const std::string& name, float min_s
   return k && k->score >= min_score && std::isfinite(k->point.x) && std::isfinite(k->point.y) ? k : nullptr;
 }
 
-cv::Point2f handPastWrist(const cv::Point2f& elbow, const cv::Point2f& wrist) {
-  return wrist + static_cast<float>(kHandBeyondWrist) * (wrist - elbow);
-}
-
 /// One arm, with the net's own side label, when its shoulder, elbow and wrist reach min_score.
 std::optional<GesturingArm> armReading(const Pose& pose, const std::string& side, float min_score) {
   const Keypoint* shoulder = confident(pose, side + "_shoulder", min_score);
@@ -57,6 +53,10 @@ std::optional<GesturingArm> mostActiveArm(const Pose& pose, float min_score) {
 }
 
 }  // namespace
+
+cv::Point2f handPastWrist(const cv::Point2f& elbow, const cv::Point2f& wrist) {
+  return wrist + static_cast<float>(kHandBeyondWrist) * (wrist - elbow);
+}
 
 std::vector<PoseHand> poseHands(const Pose& pose, float min_score) {
   std::vector<PoseHand> hands;

@@ -5,6 +5,7 @@
 #include <string>
 
 #include "urgr/common/error.hpp"
+#include "urgr/perception/pose_reading.hpp"
 
 namespace urgr {
 
@@ -21,9 +22,7 @@ bool isFollowedKeypoint(const std::string& name) {
 
 namespace {
 
-// The palm's centre past the wrist along the forearm (as pose_reading.cpp's hand), and the margin
-// around an arm's points, over the box height.
-constexpr double kHandBeyondWrist = 0.3;
+// The margin around an arm's points, over the box height.
 constexpr double kArmMargin = 0.04;
 
 bool usable(const Keypoint& k, float min_score) {
@@ -100,7 +99,7 @@ std::optional<std::pair<cv::Rect2f, cv::Rect2f>> UserFollower::followBodyAndArms
     const Keypoint* elbow = pose.find(std::string(side) + "_elbow");
     const Keypoint* wrist = pose.find(std::string(side) + "_wrist");
     if (!elbow || !wrist || !usable(*elbow, options_.min_score) || !usable(*wrist, options_.min_score)) continue;
-    const cv::Point2f hand = wrist->point + static_cast<float>(kHandBeyondWrist) * (wrist->point - elbow->point);
+    const cv::Point2f hand = handPastWrist(elbow->point, wrist->point);
     for (const cv::Point2f& p : {elbow->point, wrist->point, hand}) {
       const float left = std::min(box.x, static_cast<float>(p.x - margin));
       const float top = std::min(box.y, static_cast<float>(p.y - margin));
@@ -114,10 +113,6 @@ std::optional<std::pair<cv::Rect2f, cv::Rect2f>> UserFollower::followBodyAndArms
   // A jump this large is the pose net on someone else (or on nothing), not the user walking.
   if (std::hypot(moved.x, moved.y) > options_.max_shift * last_height) return std::nullopt;
   return std::make_pair(body, box);
-}
-
-void UserFollower::update(int user_id, const cv::Rect2f& box) {
-  if (user_id == user_id_ && finiteBox(box)) last_box_ = last_body_ = box;
 }
 
 bool UserFollower::advance(int user_id, const Pose& pose) {
