@@ -81,11 +81,12 @@ COCO_KEYPOINTS = ["nose", "left_eye", "right_eye", "left_ear", "right_ear", "lef
 # Limbs to draw, as pairs of keypoint indices (COCO's skeleton, 0-based).
 COCO_SKELETON = [[0, 1], [0, 2], [1, 3], [2, 4], [5, 6], [5, 7], [7, 9], [6, 8], [8, 10], [5, 11], [6, 12],
                  [11, 12], [11, 13], [13, 15], [12, 14], [14, 16]]
-# The square crop around the person box: side = max(w, h) * CROP_SCALE. Lightning's arm keypoints
-# agreed with Thunder's equally well from 1.0 to 1.4 on 82 views of real pedestrians (median 0.012-0.014
-# of the person height); 1.25 leaves room for a hand raised at the box's edge.
-# training/tools/pose_drift.py --crop-scales ... measures it against hand-marked wrists.
-CROP_SCALE = 1.25
+# The square crop around the person box: side = max(w, h) * CROP_SCALE. Chosen on the renders of
+# the val split (wrists within a hand length of the true joint, 600 records): 1.0 reads 83.6 / 82.4 %
+# at 2-5 / 5-10 m against 72.7 / 76.4 % at 1.25 and 81.2 / 78.0 % at 1.1, level or better beyond. A
+# detector's box already holds a raised arm; a wider square only makes the person smaller in the input.
+# training/tools/pose_drift.py --crop-scales and training.synth.realism --crop-scale measure it.
+CROP_SCALE = 1.0
 # The TF nodes MoveNet's decoder reads, below the StatefulPartitionedCall/ prefix (checked, not trusted).
 MOVENET_CUT = {
     "heatmaps": "Sigmoid",        # sigmoid of the keypoint heat maps, [1, G, G, 17]

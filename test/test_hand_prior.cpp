@@ -98,8 +98,8 @@ TEST(HandPrior, BadInputIsAnErrorAndNonFiniteHandsAreSkipped) {
 // (0.45 x the box height) from the locator alone and with the shipped pose net's hands as a prior at
 // the recognizer's default gain. A placement is right when the square holds a marked wrist (the photos
 // do not say which hand gestures). The locator, trained on renders only, puts the square on a marked
-// wrist for 4 of the 10 people and for 4 of the 6 whose pose shows a raised arm; with the prior 6 of 10,
-// and all 6 with a raised arm (the other four walk with their arms down: a hanging hand weighs a
+// wrist for 4 of the 10 people and for 4 of the 7 whose pose shows a raised arm; with the prior 7 of 10,
+// all 7 with a raised arm (the other three walk with their arms down: a hanging hand weighs a
 // quarter, so the locator's own choice mostly stands there).
 TEST(HandPrior, PutsTheHandStagesCropOnTheWristsOfRealPeople) {
   const urgr::ModelSelection models = urgr::selectModels(fs::path(URGR_SOURCE_DIR) / "models", {});
@@ -153,8 +153,8 @@ TEST(HandPrior, PutsTheHandStagesCropOnTheWristsOfRealPeople) {
   std::cout << "\n";
   ASSERT_EQ(people, 10);
   const int locator = hits.front(), shipped = hits.back();
-  EXPECT_GE(shipped, locator + 2) << "the prior must put the hand on real people's wrists more often than the locator";
-  EXPECT_GE(raised, 5);
+  EXPECT_GE(shipped, locator + 3) << "the prior must put the hand on real people's wrists more often than the locator";
+  EXPECT_GE(raised, 6);
   EXPECT_EQ(raised_hits.back(), raised) << "where the pose sees a raised arm the crop must be on a marked wrist";
   RecordProperty("locator_alone", std::to_string(locator) + " of " + std::to_string(people));
   RecordProperty("with_pose_prior", std::to_string(shipped) + " of " + std::to_string(people));

@@ -120,10 +120,9 @@ TEST(PoseEstimator, MatchesTheTfjsGraphOnRealCrops) {
 }
 
 // Wrists marked by hand on zoomed views of real people (people.json). MoveNet Lightning at the
-// shipped crop (box x 1.25) puts 10 of the 13 marked wrists within 0.05 of the person height; the other
-// three are at 0.053-0.070 (a wrist placed in the palm 17 px from the joint, one inside a black sleeve,
-// one of a man half hidden by the woman behind him). The test holds that: at least 10 within 0.05,
-// none beyond 0.08.
+// shipped crop (the square of the box's longer side) puts 12 of the 13 marked wrists within 0.05 of the
+// person height; the other, 0.065, is of a man half hidden by the woman behind him, whose box holds
+// both. The test holds that: at least 12 within 0.05, none beyond 0.07.
 TEST(PoseEstimator, FindsHandMarkedWristsOfRealPeople) {
   urgr::PoseEstimator& estimator = shippedEstimator();
   int marks = 0, within = 0;
@@ -164,12 +163,12 @@ TEST(PoseEstimator, FindsHandMarkedWristsOfRealPeople) {
       within += error <= 0.05;
       worst = std::max(worst, error);
       table << "  " << person["id"].get<std::string>() << " " << name << ": " << error << "\n";
-      EXPECT_LE(error, 0.08) << person["id"] << " " << name;
+      EXPECT_LE(error, 0.07) << person["id"] << " " << name;
     }
   }
   std::cout << "[ pose ] wrist distance from the hand marks, over person height:\n" << table.str();
   EXPECT_EQ(marks, 13);
-  EXPECT_GE(within, 10) << "of " << marks << " marked wrists within 0.05 of the person height:\n" << table.str();
+  EXPECT_GE(within, 12) << "of " << marks << " marked wrists within 0.05 of the person height:\n" << table.str();
   RecordProperty("wrists_within_0_05", std::to_string(within) + " of " + std::to_string(marks));
   RecordProperty("worst_wrist_error", std::to_string(worst));
 }
@@ -219,10 +218,11 @@ TEST(PoseEstimator, BadImagesAreErrorsBadBoxesGiveAnEmptyPose) {
       {"the whole image", cv::Rect2f(0, 0, 160, 120)},
       {"2 px", cv::Rect2f(80, 60, 2, 2)},
   };
+  const double crop_scale = readJson(fs::path(kModel).replace_extension(".json"))["crop"]["scale"];
   for (const auto& [label, b] : clipped_cases) {
     const urgr::Pose pose = estimator.estimate(image, b);
     ASSERT_EQ(pose.keypoints.size(), 17u) << label;
-    EXPECT_LE(pose.crop.width, 1.25f * 160 + 1) << label;
+    EXPECT_LE(pose.crop.width, crop_scale * 160 + 1) << label;
     for (const urgr::Keypoint& k : pose.keypoints) {
       EXPECT_TRUE(std::isfinite(k.point.x) && std::isfinite(k.point.y)) << label << " " << k.name;
       EXPECT_TRUE(k.score >= 0 && k.score <= 1) << label << " " << k.name;
@@ -230,9 +230,10 @@ TEST(PoseEstimator, BadImagesAreErrorsBadBoxesGiveAnEmptyPose) {
   }
   // A tiny image still works (the crop is upscaled from a few pixels).
   EXPECT_EQ(estimator.estimate(cv::Mat(3, 3, CV_8UC3, cv::Scalar::all(90)), cv::Rect2f(0, 0, 3, 3)).keypoints.size(), 17u);
-  // The crop rule: a 40 x 80 box at (10, 10) -> a square of side 100 around (30, 50).
+  // The crop rule: a 40 x 80 box at (10, 10) -> a square of side 80 x crop.scale around (30, 50).
   const urgr::Pose pose = estimator.estimate(image, cv::Rect2f(10, 10, 40, 80));
-  EXPECT_EQ(pose.crop, cv::Rect2f(-20, 0, 100, 100));
+  const float side = std::round(80 * crop_scale);
+  EXPECT_EQ(pose.crop, cv::Rect2f(std::round(30 - side / 2), std::round(50 - side / 2), side, side));
   EXPECT_EQ(pose.keypoints[9].name, "left_wrist");
   EXPECT_EQ(pose.find("left_wrist"), &pose.keypoints[9]);
 }

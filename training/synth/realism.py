@@ -4,7 +4,8 @@ box, against the renderer's true joints (the label's "joints"), per distance bin
 urgr_hand_placement --detector's output, how often the shipped detector's search finds the rendered user.
 
   python3 -m training.synth.realism --data DATA [--split val] [--limit N]
-                                   [--placement-json F | --placement-records R] [--hqnet RUN/best.pt] [--markdown]
+                                   [--placement-json F | --placement-records R] [--hqnet RUN/best.pt]
+                                   [--crop-scale S] [--markdown]
 
 Per bin: the wrists', elbows' and shoulders' median distance from the true joint over the person box
 height; the share of wrists within one hand length (0.108 x the box height, a hand's length over
@@ -40,9 +41,10 @@ def bin_name(distance):
     return f"{BINS[-1][0]}-{BINS[-1][1]}"
 
 
-def measure(records, folder, pose, hqnet=None):
+def measure(records, folder, pose, hqnet=None, crop_scale=None):
     """Per bin: lists of errors (over box height) per joint, wrist hits (own side, either side), scores.
-    With `hqnet`, the pose reads HQ-Net's view where the box diagonal is under the runtime's limit."""
+    With `hqnet`, the pose reads HQ-Net's view where the box diagonal is under the runtime's limit;
+    crop_scale: the pose's square over the box (default: the model's sidecar)."""
     tally = {}
     for record in records:
         joints, box = record.get("joints"), record["person_box"]
@@ -54,11 +56,11 @@ def measure(records, folder, pose, hqnet=None):
         factor = 1.0
         if hqnet is not None and float(np.hypot(box[2], box[3])) < sr.DEFAULT_SR_MAX_DIAG:
             image, view_box, factor = sr.hqnet_view(hqnet, image, box)
-            found = pose(image, view_box)
+            found = pose(image, view_box, crop_scale)
             if found is not None:  # back to the frame's pixels (continuous coordinates scale as they are)
                 found = {k: (x / factor, y / factor, score) for k, (x, y, score) in found.items()}
         else:
-            found = pose(image, box)
+            found = pose(image, box, crop_scale)
         if found is None:
             continue
         height = float(box[3])
@@ -128,6 +130,7 @@ def main():
     parser.add_argument("--placement-json", help="urgr_hand_placement --detector --out-json F: the detector's recall")
     parser.add_argument("--placement-records",
                         help="urgr_hand_placement --detector --out-records R: the recall, also of fully visible users")
+    parser.add_argument("--crop-scale", type=float, help="the pose's square crop over the box (default: the sidecar's)")
     parser.add_argument("--hqnet", help="an HQ-Net checkpoint (train_hqnet.py): the table again with it in front")
     parser.add_argument("--out-json", help="also write the table as JSON")
     parser.add_argument("--markdown", action="store_true")
@@ -144,9 +147,9 @@ def main():
     if not any(r.get("joints") for r in records):
         raise SystemExit(f"realism: no record of {args.data} has joints (render it with synth.generate)")
     pose = PoseNet(args.model)
-    tallies = [("bicubic", measure(records, args.data, pose))]
+    tallies = [("bicubic", measure(records, args.data, pose, crop_scale=args.crop_scale))]
     if args.hqnet:
-        tallies.append(("HQ-Net", measure(records, args.data, pose, sr.load_hqnet_view(args.hqnet))))
+        tallies.append(("HQ-Net", measure(records, args.data, pose, sr.load_hqnet_view(args.hqnet), args.crop_scale)))
     if args.placement_json and args.placement_records:
         parser.error("give --placement-json or --placement-records, not both")
     placement = {}

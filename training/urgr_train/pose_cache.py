@@ -3,7 +3,8 @@ classifier that reads the pose trains without running the pose net every epoch.
 
 The pose is the runtime's: the shipped MoveNet (models/pose_estimator.onnx) on the record's labelled
 person box, the square crop rule and decode of scripts/validate_tfjs.py (which the C++ matches). The
-cache is one .npz per pose model, named by the model's sha256, in `<data>/pose_cache/`:
+cache is one .npz per pose model and crop, named by the model's sha256 and crop scale, in
+`<data>/pose_cache/`:
   images [N] (the records' image paths), keypoints [N, K, 3] (x, y in frame pixels, continuous
   coordinates as the labels; score), names [K] (the sidecar's keypoint order), model_sha256, crop_scale.
 A record whose box gives no crop has NaN keypoints. Building resumes: records already in the file are
@@ -45,9 +46,12 @@ class PoseNet:
 
 
 def cache_path(folder, model=DEFAULT_MODEL):
+    """Named by the model's sha256 and its sidecar's crop scale: keypoints read on another crop of the
+    same net are another cache."""
     with open(os.path.splitext(model)[0] + ".json") as f:
-        sha = json.load(f)["onnx_sha256"]
-    return os.path.join(folder, "pose_cache", f"pose_{sha[:16]}.npz")
+        sidecar = json.load(f)
+    sha, scale = sidecar["onnx_sha256"], float(sidecar["crop"]["scale"])
+    return os.path.join(folder, "pose_cache", f"pose_{sha[:16]}_crop{scale:g}.npz")
 
 
 def load(folder, model=DEFAULT_MODEL):
