@@ -4,7 +4,8 @@ the format), so that a classifier reading the pose does not run the pose net eve
 
   /usr/bin/python3 -m training.cache_pose --data DATASET [--split train val] [--model models/pose_estimator.onnx]
 
-Resumes: records already cached are skipped. One cache per pose model (named by its sha256).
+Resumes: records already cached are skipped. One cache per pose model and crop (named by its sha256
+and crop scale).
 """
 import argparse
 import time

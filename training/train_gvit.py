@@ -4,6 +4,8 @@
 Single process:   /usr/bin/python3 -m training.train_gvit --data DATASET --out runs/gvit
 Several (DDP):    torchrun --nproc_per_node=N -m training.train_gvit --data DATASET --out runs/gvit [--device cuda]
 Ablation:         --model gvit|vit|gcn|cnn|densenet   x   --sr-model none|bicubic|hqnet --hqnet-checkpoint runs/hqnet/best.pt
+Told the pose:    --pose-maps (the shipped pose net's keypoints, cached by training.cache_pose, as 17 more
+                  input channels: GViT's pixel graph gets them as node features; urgr_train/pose_maps.py)
 best.pt keeps the highest validation accuracy.
 """
 import argparse
@@ -13,6 +15,7 @@ import torch.nn.functional as F
 
 from training.urgr_train import GESTURES, engine
 from training.urgr_train.dataset import GestureDataset
+from training.urgr_train import pose_cache
 from training.urgr_train.models import CLASSIFIER_NAMES, DEFAULT_GVIT as D, build_classifier
 from training.urgr_train.sr import DEFAULT_SR_MAX_DIAG, SR_MODES, SrMemo, dataset_description, enhance_batch, load_hqnet
 
@@ -47,6 +50,10 @@ def parse_args(argv=None):
     m.add_argument("--block-config", type=engine.int_list, default=[4, 8, 12, 8], help="DenseNet baseline")
     m.add_argument("--num-init-features", type=int, default=32, help="DenseNet baseline")
     m.add_argument("--label-smoothing", type=float, default=0.0, help="cross-entropy label smoothing")
+    m.add_argument("--pose-maps", action="store_true",
+                   help="the body pose's keypoints as more input channels (one map each, pose_maps.py), read from "
+                        "the pose cache of --data (python3 -m training.cache_pose --data DATA)")
+    m.add_argument("--pose-model", default=pose_cache.DEFAULT_MODEL, help="--pose-maps: the pose net whose cache is read")
     s = parser.add_argument_group("super-resolution in front of the classifier")
     s.add_argument("--sr-model", choices=SR_MODES, default="none",
                    help="none: the runtime resize; bicubic: bicubic resize of the crop; hqnet: HQ-Net on far users")
@@ -113,11 +120,23 @@ def main(argv=None):
     ctx = engine.Context(args.device)
     engine.seed_everything(args.seed + ctx.rank)
     interpolation = "cubic" if args.sr_model == "bicubic" else "runtime"
+    pose = None
+    if args.pose_maps:
+        if args.sr_model == "hqnet":
+            raise SystemExit("--pose-maps with --sr-model hqnet is not supported (HQ-Net restores 3 channels)")
+        cached = pose_cache.load(args.data, args.pose_model)
+        if not cached:
+            raise SystemExit(f"no pose cache for {args.pose_model} in {args.data}: run python3 -m training.cache_pose "
+                             f"--data {args.data}")
+        pose = (cached, pose_cache.PoseNet(args.pose_model).names)
     common = dict(size=args.image_size, a=args.crop_a, seed=args.seed, interpolation=interpolation,
-                  with_edges=args.sr_model == "hqnet", cache_dir=args.cache, cache_workers=max(1, args.workers))
+                  with_edges=args.sr_model == "hqnet", cache_dir=args.cache, cache_workers=max(1, args.workers),
+                  pose=pose)
     train_set = GestureDataset(args.data, args.train_split, augment=not args.no_augment, **common)
     val_set = GestureDataset(args.data, args.val_split, augment=False, **common)
     config = model_config(args)
+    if pose is not None:
+        config["in_channels"] = 3 + len(pose[1])
     model = build_classifier(args.model, **config)
     sr = SrFront(args.sr_model, args.hqnet_checkpoint, args.sr_max_diag, args.image_size, ctx.device)
     if args.sr_memo_draws:
@@ -150,6 +169,7 @@ def main(argv=None):
     meta = {"task": "classifier", "model_name": args.model, "config": config, "classes": list(GESTURES),
             "sr": {"mode": args.sr_model, "hqnet_checkpoint": args.hqnet_checkpoint, "max_diag": args.sr_max_diag,
                    "memo_draws": args.sr_memo_draws},
+            "pose_maps": None if pose is None else {"keypoints": list(pose[1]), "model": args.pose_model},
             "data": dataset_description(args.data, len(train_set), len(val_set))}
     best = engine.fit(args, ctx, model, train_set, step_loss, validate, meta, higher_is_better=True)
     if ctx.is_main and best:

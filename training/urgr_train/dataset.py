@@ -19,6 +19,7 @@ from . import GESTURES
 from .crop import DEFAULT_A, RUNTIME_INTERPOLATION, box_diagonal, crop_person, crop_rect, resize
 from .crop_cache import CropCache
 from .degradation import degrade
+from .pose_maps import keypoint_maps
 from .preprocess import canny_edges, to_tensor
 
 REQUIRED_KEYS = ("image", "gesture", "distance_m", "person_box")
@@ -160,13 +161,20 @@ class GestureDataset(_SeededDataset):
     """Items: {'image': 3xSxS normalised, 'label', 'distance', 'diag' (person box diagonal in frame
     pixels), 'index'} (+ 'edges' 1xSxS when with_edges, for HQ-Net applied by the trainer).
     interpolation: how the crop is resized ('runtime' = as the C++ core, 'cubic' = the paper's
-    bicubic SR baseline)."""
+    bicubic SR baseline). pose: (image path -> keypoints [K, 3], keypoint names) from pose_cache.load:
+    'image' then carries K more channels, the keypoints' maps in the crop (pose_maps.py)."""
 
     def __init__(self, folder, split, size, a=DEFAULT_A, augment=False, seed=0, interpolation=RUNTIME_INTERPOLATION,
-                 with_edges=False, records=None, cache_dir=None, cache_workers=2):
+                 with_edges=False, records=None, cache_dir=None, cache_workers=2, pose=None):
         super().__init__(seed)
         self.folder, self.size, self.a = folder, size, a
         self.records = self.select_records(folder, split, records)
+        self.pose = pose
+        if pose is not None:
+            missing = [r["image"] for r in self.records if r["image"] not in pose[0]]
+            if missing:
+                raise ValueError(f"{len(missing)} records of {folder} ({split}) have no cached pose, e.g. "
+                                 f"{missing[0]}: run python3 -m training.cache_pose --data {folder}")
         self.augment = Augmenter(augment)
         self.interpolation, self.with_edges = interpolation, with_edges
         if cache_dir:
@@ -181,10 +189,16 @@ class GestureDataset(_SeededDataset):
         image, origin, frame_size = self.frame(record)
         box = self.augment.jitter_box(record["person_box"], rng)
         crop = crop_person(image, box, self.size, self.size, self.a, self.interpolation, origin, frame_size)
-        if self.augment.draw_flip(rng):
+        flip = self.augment.draw_flip(rng)
+        if flip:
             crop = cv2.flip(crop, 1)
         crop = self.augment.photometric_jitter(crop, rng)
-        item = {"image": to_tensor(crop), "label": GESTURES.index(record["gesture"]),
+        pixels = to_tensor(crop)
+        if self.pose is not None:
+            keypoints, names = self.pose[0][record["image"]], self.pose[1]
+            maps = keypoint_maps(keypoints, box, frame_size, self.size, self.a, names, flip)
+            pixels = torch.cat([pixels, torch.from_numpy(maps)], 0)
+        item = {"image": pixels, "label": GESTURES.index(record["gesture"]),
                 "distance": float(record["distance_m"]), "diag": box_diagonal(record["person_box"]),
                 "index": index}
         if self.with_edges:
