@@ -33,6 +33,10 @@ class PoseCacheTest(unittest.TestCase):
             self.assertEqual(computed, len(records) - 3, "the first three were kept")
             cached = pose_cache.load(tmp)
             self.assertEqual(set(cached), {r["image"] for r in records})
+            bases = {id(v.base) for v in cached.values()}
+            self.assertEqual(len(bases), 1, "one array for the whole cache, not a copy of it per record")
+            self.assertIn(".npz", os.path.basename(path))
+            self.assertIn("_crop", os.path.basename(path), "named by the crop too")
             net = pose_cache.PoseNet()
             for record in records[:-1]:
                 image = cv2.imread(os.path.join(tmp, record["image"]), cv2.IMREAD_COLOR)

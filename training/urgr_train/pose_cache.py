@@ -60,7 +60,9 @@ def load(folder, model=DEFAULT_MODEL):
     if not os.path.exists(path):
         return {}
     with np.load(path, allow_pickle=False) as data:
-        return {str(image): data["keypoints"][i] for i, image in enumerate(data["images"])}
+        # Each data[...] reads the whole array from the file: once, not once per record (N copies).
+        images, keypoints = data["images"], data["keypoints"]
+    return {str(image): keypoints[i] for i, image in enumerate(images)}
 
 
 def _save(path, images, keypoints, names, sha, crop_scale):
