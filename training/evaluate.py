@@ -25,10 +25,11 @@ import torch.nn.functional as F
 from training.urgr_train import GESTURES
 from training.urgr_train.dataset import DISTANCE_BINS, GestureDataset, HQPairDataset, distance_bin, psnr_from_mse
 from training.urgr_train.engine import configure_cpu, load_checkpoint, validation_loader
+from training.urgr_train import pose_cache
 from training.urgr_train.models import build_classifier
 from training.urgr_train.preprocess import to_pixels
 from training.urgr_train.sr import DEFAULT_SR_MAX_DIAG, SR_MODES, build_front, enhance_batch, load_hqnet, trained_front
-from training.urgr_train.paths import portable_path
+from training.urgr_train.paths import REPO, portable_path
 
 BIN_LABELS = [f"{lo}-{hi}" for lo, hi in DISTANCE_BINS]
 
@@ -131,10 +132,21 @@ def evaluate_classifier(args, device):
         hqnet, hq_state = load_hqnet(args.hqnet_checkpoint, device)
         if hq_state["config"]["image_size"] != size:
             raise SystemExit("HQ-Net and classifier input sizes differ")
+    pose = None
+    if state.get("pose_maps"):
+        # Trained with train_gvit.py --pose-maps: the same pose net's keypoints, cached for this dataset.
+        model_path = state["pose_maps"]["model"]
+        if not os.path.isabs(model_path):  # portable_path: relative to the repository
+            model_path = os.path.join(REPO, model_path)
+        cached = pose_cache.load(args.data, model_path)
+        if not cached:
+            raise SystemExit(f"{args.classifier} reads the pose of {model_path}, which {args.data} has no cache "
+                             f"of: run python3 -m training.cache_pose --data {args.data} --model {model_path}")
+        pose = (cached, list(state["pose_maps"]["keypoints"]))
     dataset = GestureDataset(args.data, args.split, size, a=args.crop_a,
                              interpolation="cubic" if args.sr_model == "bicubic" else "runtime",
                              with_edges=args.sr_model == "hqnet", cache_dir=args.cache,
-                             cache_workers=max(1, args.workers))
+                             cache_workers=max(1, args.workers), pose=pose)
     rows, confidences, all_probabilities = [], [], []
     with torch.no_grad():
         for batch in validation_loader(dataset, args.batch_size, args.workers):

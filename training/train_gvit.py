@@ -16,6 +16,7 @@ import torch.nn.functional as F
 from training.urgr_train import GESTURES, engine
 from training.urgr_train.dataset import GestureDataset
 from training.urgr_train import pose_cache
+from training.urgr_train.paths import portable_path
 from training.urgr_train.models import CLASSIFIER_NAMES, DEFAULT_GVIT as D, build_classifier
 from training.urgr_train.sr import DEFAULT_SR_MAX_DIAG, SR_MODES, SrMemo, dataset_description, enhance_batch, load_hqnet
 
@@ -169,7 +170,7 @@ def main(argv=None):
     meta = {"task": "classifier", "model_name": args.model, "config": config, "classes": list(GESTURES),
             "sr": {"mode": args.sr_model, "hqnet_checkpoint": args.hqnet_checkpoint, "max_diag": args.sr_max_diag,
                    "memo_draws": args.sr_memo_draws},
-            "pose_maps": None if pose is None else {"keypoints": list(pose[1]), "model": args.pose_model},
+            "pose_maps": None if pose is None else {"keypoints": list(pose[1]), "model": portable_path(args.pose_model)},
             "data": dataset_description(args.data, len(train_set), len(val_set))}
     best = engine.fit(args, ctx, model, train_set, step_loss, validate, meta, higher_is_better=True)
     if ctx.is_main and best:
