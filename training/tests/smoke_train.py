@@ -1,8 +1,8 @@
 #!/usr/bin/python3
 """Smoke test of the whole training pipeline from a clean clone (< 3 min on 2 cores):
 tiny generated dataset -> a few steps of train_hqnet.py and train_gvit.py (loss must fall) ->
-resume -> GViT on HQ-Net output, online and from the crop cache + SR memo -> evaluate.py (with the
-cache) -> export_onnx.py (cv2.dnn parity) -> the exports load and run in cv2.dnn as their sidecars
+resume -> GViT on HQ-Net output, online and from the crop cache + SR memo -> the pose cache and GViT on
+the pose maps (evaluated) -> evaluate.py (with the cache) -> export_onnx.py (cv2.dnn parity) -> the exports load and run in cv2.dnn as their sidecars
 describe -> a 2-process DDP run (gloo) through torchrun.
 
   /usr/bin/python3 training/tests/smoke_train.py [--keep DIR] [--no-ddp]
@@ -133,6 +133,17 @@ def main():
                                                         "--cache", cache, "--sr-memo-draws", "2"], env)
         if not any(name.startswith("sr-") for d in os.listdir(cache) for name in os.listdir(os.path.join(cache, d))):
             raise SmokeFailure(f"--sr-memo-draws: no SR memo in {cache}")
+        # GViT told the pose: the frozen pose net's keypoints cached once, then read as input maps.
+        run("cache_pose.py", [PY, "-m", "training.cache_pose", "--data", data], env)
+        gv_pose = os.path.join(work, "gvit_pose")
+        run("train_gvit.py --pose-maps", [PY, "-m", "training.train_gvit", *common, *gvit_small, "--out", gv_pose,
+                                          "--max-steps", "3", "--batch-size", "8", "--pose-maps"], env)
+        pose_report = os.path.join(work, "eval_pose.json")
+        run("evaluate.py (pose maps)", [PY, "-m", "training.evaluate", "--data", data, "--split", "val",
+                                        "--classifier", os.path.join(gv_pose, "best.pt"), "--workers", "0",
+                                        "--out-json", pose_report], env)
+        if not 0 <= json.load(open(pose_report))["classification"]["accuracy"] <= 1:
+            raise SmokeFailure("evaluate.py: the pose-maps classifier's report lacks accuracy")
         report = os.path.join(work, "eval.json")
         run("evaluate.py", [PY, "-m", "training.evaluate", "--data", data, "--split", "val",
                             "--classifier", os.path.join(gv, "best.pt"), "--sr-model", "hqnet",
