@@ -1,9 +1,10 @@
 #!/usr/bin/python3
 """Smoke test of the whole training pipeline from a clean clone (< 3 min on 2 cores):
 tiny generated dataset -> a few steps of train_hqnet.py and train_gvit.py (loss must fall) ->
-resume -> GViT on HQ-Net output, online and from the crop cache + SR memo -> the pose cache and GViT on
-the pose maps (evaluated) -> evaluate.py (with the cache) -> export_onnx.py (cv2.dnn parity) -> the exports load and run in cv2.dnn as their sidecars
-describe -> a 2-process DDP run (gloo) through torchrun.
+resume -> GViT on HQ-Net output, online and from the crop cache + SR memo -> the pose cache and GViT
+on the pose maps (evaluated) -> evaluate.py (with the cache) -> export_onnx.py (cv2.dnn parity) ->
+the exports load and run in cv2.dnn as their sidecars describe -> a 2-process DDP run (gloo) through
+torchrun.
 
   /usr/bin/python3 training/tests/smoke_train.py [--keep DIR] [--no-ddp]
 Exit status 0 on success; on failure the failing step and its output are printed.
