@@ -28,7 +28,8 @@ from training.urgr_train.sr import hqnet_front
 def add_hand_boxes(folder):
     """Gives every gesture record a hand box in the top-right quarter of its person box."""
     path = os.path.join(folder, "labels.jsonl")
-    records = [json.loads(line) for line in open(path, encoding="utf-8")]
+    with open(path, encoding="utf-8") as f:
+        records = [json.loads(line) for line in f]
     with open(path, "w", encoding="utf-8") as f:
         for r in records:
             x, y, w, h = r["person_box"]
