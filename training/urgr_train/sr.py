@@ -91,7 +91,10 @@ def build_front(front, image_size, device="cpu"):
 
 def dataset_description(folder, train_count=None, val_count=None):
     labels = os.path.join(folder, "labels.jsonl")
-    digest = hashlib.sha256(open(labels, "rb").read()).hexdigest() if os.path.isfile(labels) else None
+    digest = None
+    if os.path.isfile(labels):
+        with open(labels, "rb") as f:
+            digest = hashlib.sha256(f.read()).hexdigest()
     return {"folder": portable_path(folder), "labels_sha256": digest, "train_records": train_count,
             "val_records": val_count}
 
