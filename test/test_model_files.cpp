@@ -14,6 +14,7 @@
 #include "urgr/common/image_file.hpp"
 #include "urgr/models/onnx_net.hpp"
 #include "urgr/perception/person_detector.hpp"
+#include "urgr/perception/model_manifest.hpp"
 #include "urgr/perception/recognizer.hpp"
 #include "urgr/models/sha256.hpp"
 
@@ -87,6 +88,41 @@ std::string jpegOf(int width, int height) {
   std::vector<uchar> encoded;
   cv::imencode(".jpg", image, encoded);
   return std::string(encoded.begin(), encoded.end());
+}
+
+// The shipped manifest with the pose switched off (urgr_eval --pose none, ~pose_model none): the hand
+// landmarks, which read the hand the pose shows, go with it instead of failing the recognizer's start;
+// asked for explicitly without a pose they still fail it, naming both.
+TEST(ModelManifest, ThePoseOffTakesTheManifestsHandLandmarksWithIt) {
+  const fs::path shipped = fs::path(URGR_SOURCE_DIR) / "models";
+  const urgr::ModelSelection full = urgr::selectModels(shipped.string(), {});
+  ASSERT_FALSE(full.pose_model.empty());
+  ASSERT_FALSE(full.hand_landmarks_model.empty()) << "the shipped manifest runs the hand landmarks";
+
+  urgr::ModelOverrides no_pose;
+  no_pose.pose_model = "none";
+  const urgr::ModelSelection off = urgr::selectModels(shipped.string(), no_pose);
+  EXPECT_TRUE(off.pose_model.empty());
+  EXPECT_TRUE(off.hand_landmarks_model.empty());
+  bool said = false;
+  for (const std::string& note : off.notes) said = said || note.find("hand landmarks: off") != std::string::npos;
+  EXPECT_TRUE(said) << "a note says why the landmarks are off";
+  urgr::RecognizerConfig config;
+  off.applyTo(config);
+  EXPECT_NO_THROW(config.validate());
+
+  no_pose.hand_landmarks_model = full.hand_landmarks_model;
+  const urgr::ModelSelection asked = urgr::selectModels(shipped.string(), no_pose);
+  EXPECT_EQ(asked.hand_landmarks_model, full.hand_landmarks_model);
+  urgr::RecognizerConfig explicit_config;
+  explicit_config.hand_landmarks_model = asked.hand_landmarks_model;
+  explicit_config.pose_model = asked.pose_model;
+  try {
+    urgr::Recognizer recognizer(explicit_config);
+    ADD_FAILURE() << "landmarks asked for without a pose must be refused";
+  } catch (const urgr::Error& e) {
+    EXPECT_NE(std::string(e.what()).find("pose_model"), std::string::npos) << e.what();
+  }
 }
 
 TEST(ImageFile, AWholeJpegPassesATruncatedOneDoesNot) {

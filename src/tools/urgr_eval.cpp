@@ -74,6 +74,8 @@ void usage(std::ostream& out) {
          "                         stage's file (without one: person_detector, hqnet, gvit or hand_locator + hand_classifier .onnx)\n"
          "  --detector/--hqnet/--classifier F   an explicit model file (must load); \"\" or none = stage off\n"
          "  --hand-locator F --hand-classifier F  the hand stage instead of --classifier (both must load)\n"
+         "  --pose F --hand-landmarks F  the body-pose and hand-landmark nets (none: off; the pose off takes the\n"
+         "                       manifest's hand landmarks with it)\n"
          "  --hand-mirror-read M  model (as the hand classifier sidecar says), on or off: the locator read\n"
          "                       with its mirror image (~hand_mirror_read)\n"
          "  --image-topic T      sensor_msgs/Image or CompressedImage topic (default /camera/image_raw)\n"

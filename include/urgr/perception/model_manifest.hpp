@@ -43,7 +43,8 @@ struct ModelSelection {
 };
 
 /// The stages for `models_dir` (its recognizer.json; a folder without one: the files it holds by
-/// their usual names, gvit.onnx before the hand stage; pose_estimator.onnx) with `overrides` on top. Throws urgr::Error
+/// their usual names, gvit.onnx before the hand stage; pose_estimator.onnx) with `overrides` on top.
+/// A pose switched off takes the manifest's hand landmarks with it (they read the hand it shows). Throws urgr::Error
 /// naming the manifest for a malformed one or one that names a file that does not exist.
 ModelSelection selectModels(const std::string& models_dir, const ModelOverrides& overrides);
 

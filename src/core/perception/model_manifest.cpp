@@ -104,7 +104,13 @@ ModelSelection selectModels(const std::string& models_dir, const ModelOverrides&
   stage("person detector", overrides.detector_model, chosen.detector, s.detector_model);
   stage("HQ-Net", overrides.hqnet_model, chosen.hqnet, s.hqnet_model);
   stage("body pose", overrides.pose_model, chosen.pose, s.pose_model);
-  stage("hand landmarks", overrides.hand_landmarks_model, chosen.landmarks, s.hand_landmarks_model);
+  if (s.pose_model.empty() && !overrides.hand_landmarks_model && !chosen.landmarks.empty()) {
+    // The landmarks read the hand the pose shows: with the pose off they go too (asked for explicitly
+    // without a pose, they stay an error of the recognizer's configuration).
+    s.notes.push_back("hand landmarks: off (they read the hand the body pose shows, and the pose is off)");
+  } else {
+    stage("hand landmarks", overrides.hand_landmarks_model, chosen.landmarks, s.hand_landmarks_model);
+  }
   if (overrides.classifier_model || overrides.hand_locator_model || overrides.hand_classifier_model) {
     s.classifier_model = explicitPath(overrides.classifier_model.value_or(""));
     s.hand_locator_model = explicitPath(overrides.hand_locator_model.value_or(""));
