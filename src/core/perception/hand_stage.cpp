@@ -161,11 +161,18 @@ std::vector<cv::Mat> HandLocator::forwardBlob(const cv::Mat& blob) {
   return outputs;
 }
 
+namespace {
+
+// The frame point at grid coordinates (u, v) (cell (row, col)'s centre is (col + 0.5, row + 0.5)) of a
+// grid x grid heat map spread over crop_region.
+cv::Point2d gridPoint(double u, double v, int grid, const cv::Rect& crop_region) {
+  return {crop_region.x + u / grid * crop_region.width, crop_region.y + v / grid * crop_region.height};
+}
+
+}  // namespace
+
 cv::Point2d HandLocator::cellCentre(int cell, const cv::Rect& crop_region) const {
-  const int row = cell / grid_;
-  const int col = cell % grid_;
-  return {crop_region.x + (col + 0.5) / grid_ * crop_region.width,
-          crop_region.y + (row + 0.5) / grid_ * crop_region.height};
+  return gridPoint(cell % grid_ + 0.5, cell / grid_ + 0.5, grid_, crop_region);
 }
 
 namespace {
@@ -192,7 +199,7 @@ cv::Point2d peakPointAt(const std::vector<float>& heatmap, int grid, int cell, c
     u = sum_u / total;  // total >= 1: the peak cell's own weight
     v = sum_v / total;
   }
-  return {crop_region.x + u / grid * crop_region.width, crop_region.y + v / grid * crop_region.height};
+  return gridPoint(u, v, grid, crop_region);
 }
 
 }  // namespace
@@ -225,17 +232,19 @@ std::vector<float> withHandPrior(const std::vector<float>& heatmap, int grid, co
   }
   std::vector<float> out = heatmap;
   if (prior.gain == 0) return out;
+  std::vector<std::pair<cv::Point2d, double>> hands;  // the finite ones, weights clamped to [0, 1]
+  for (std::size_t k = 0; k < prior.hands.size(); ++k) {
+    const cv::Point2f& hand = prior.hands[k];
+    const double weight = std::clamp(static_cast<double>(prior.weights[k]), 0.0, 1.0);
+    if (std::isfinite(hand.x) && std::isfinite(hand.y) && std::isfinite(weight)) hands.emplace_back(hand, weight);
+  }
   for (int row = 0; row < grid; ++row) {
     for (int col = 0; col < grid; ++col) {
-      const double x = crop_region.x + (col + 0.5) / grid * crop_region.width;
-      const double y = crop_region.y + (row + 0.5) / grid * crop_region.height;
+      const cv::Point2d centre = gridPoint(col + 0.5, row + 0.5, grid, crop_region);
       double bump = 0;
-      for (std::size_t k = 0; k < prior.hands.size(); ++k) {
-        const cv::Point2f& hand = prior.hands[k];
-        const double weight = std::clamp(static_cast<double>(prior.weights[k]), 0.0, 1.0);
-        if (!std::isfinite(hand.x) || !std::isfinite(hand.y) || !std::isfinite(weight)) continue;
-        const double d2 = (x - hand.x) * (x - hand.x) + (y - hand.y) * (y - hand.y);
-        bump = std::max(bump, weight * std::exp(-d2 / (2 * sigma * sigma)));
+      for (const auto& [hand, weight] : hands) {
+        const cv::Point2d d = centre - hand;
+        bump = std::max(bump, weight * std::exp(-d.dot(d) / (2 * sigma * sigma)));
       }
       out[static_cast<std::size_t>(row * grid + col)] += static_cast<float>(prior.gain * bump);
     }
