@@ -138,11 +138,9 @@ def evaluate_classifier(args, device):
         model_path = state["pose_maps"]["model"]
         if not os.path.isabs(model_path):  # portable_path: relative to the repository
             model_path = os.path.join(REPO, model_path)
-        cached = pose_cache.load(args.data, model_path)
-        if not cached:
-            raise SystemExit(f"{args.classifier} reads the pose of {model_path}, which {args.data} has no cache "
-                             f"of: run python3 -m training.cache_pose --data {args.data} --model {model_path}")
-        pose = (cached, list(state["pose_maps"]["keypoints"]))
+        pose = pose_cache.load_required(args.data, model_path)
+        if pose[1] != list(state["pose_maps"]["keypoints"]):
+            raise SystemExit(f"{args.classifier} was trained on other keypoints than {model_path} gives")
     dataset = GestureDataset(args.data, args.split, size, a=args.crop_a,
                              interpolation="cubic" if args.sr_model == "bicubic" else "runtime",
                              with_edges=args.sr_model == "hqnet", cache_dir=args.cache,

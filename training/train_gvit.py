@@ -125,11 +125,7 @@ def main(argv=None):
     if args.pose_maps:
         if args.sr_model == "hqnet":
             raise SystemExit("--pose-maps with --sr-model hqnet is not supported (HQ-Net restores 3 channels)")
-        cached = pose_cache.load(args.data, args.pose_model)
-        if not cached:
-            raise SystemExit(f"no pose cache for {args.pose_model} in {args.data}: run python3 -m training.cache_pose "
-                             f"--data {args.data}")
-        pose = (cached, pose_cache.PoseNet(args.pose_model).names)
+        pose = pose_cache.load_required(args.data, args.pose_model)
     common = dict(size=args.image_size, a=args.crop_a, seed=args.seed, interpolation=interpolation,
                   with_edges=args.sr_model == "hqnet", cache_dir=args.cache, cache_workers=max(1, args.workers),
                   pose=pose)

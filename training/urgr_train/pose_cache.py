@@ -65,6 +65,17 @@ def load(folder, model=DEFAULT_MODEL):
     return {str(image): keypoints[i] for i, image in enumerate(images)}
 
 
+def load_required(folder, model=DEFAULT_MODEL):
+    """(load(folder, model), the sidecar's keypoint names) for a classifier that reads the pose; exits
+    naming the command that builds the cache when there is none."""
+    cached = load(folder, model)
+    if not cached:
+        raise SystemExit(f"no pose cache of {model} in {folder}: run python3 -m training.cache_pose --data {folder} "
+                         f"--model {model}")
+    with open(os.path.splitext(model)[0] + ".json") as f:
+        return cached, list(json.load(f)["keypoints"])
+
+
 def _save(path, images, keypoints, names, sha, crop_scale):
     os.makedirs(os.path.dirname(path), exist_ok=True)
     tmp = path + ".tmp.npz"
