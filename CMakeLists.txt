@@ -87,6 +87,7 @@ set(URGR_CORE_SOURCES
   src/core/perception/pose_estimator.cpp
   src/core/perception/pose_reading.cpp
   src/core/perception/user_follower.cpp
+  src/core/perception/scene_cut.cpp
   src/core/perception/hand_landmarks.cpp
   src/core/perception/recognizer.cpp
   src/core/perception/super_resolver.cpp
@@ -312,7 +313,7 @@ if(CATKIN_ENABLE_TESTING)
   add_custom_target(urgr_test_images DEPENDS ${URGR_TEST_IMAGES_DIR}/stamp)
   add_dependencies(tests urgr_test_images)
   urgr_add_gtest(test_person_detector test/test_person_detector.cpp test/test_person_finder.cpp
-    test/test_detector_decoder.cpp)
+    test/test_detector_decoder.cpp test/test_scene_cut.cpp)
   target_compile_definitions(test_person_detector PRIVATE
     URGR_SOURCE_DIR="${PROJECT_SOURCE_DIR}" URGR_TEST_IMAGES_DIR="${URGR_TEST_IMAGES_DIR}")
   # Evaluation metrics and the dataset folder format.
@@ -330,6 +331,9 @@ if(CATKIN_ENABLE_TESTING)
   add_test(NAME detector_flags
     COMMAND ${CATKIN_DEVEL_PREFIX}/env.sh /usr/bin/python3 ${PROJECT_SOURCE_DIR}/test/detector_flags_test.py
             $<TARGET_FILE_DIR:urgr_image>)
+  # urgr_bench with the shipped models on the demo clip: its JSON and --frames-out agree with the clip.
+  add_test(NAME bench_tool
+    COMMAND /usr/bin/python3 ${PROJECT_SOURCE_DIR}/test/bench_tool_test.py $<TARGET_FILE_DIR:urgr_bench>)
   # The speed reference of urgr_bench: hand stage timed on the frames with a person, bad sidecars named.
   add_test(NAME reference_pipeline COMMAND /usr/bin/python3 ${PROJECT_SOURCE_DIR}/test/reference_pipeline_test.py)
   set_tests_properties(reference_pipeline PROPERTIES ENVIRONMENT PYTHONPATH=${PROJECT_SOURCE_DIR})

@@ -30,6 +30,7 @@ follow_pose: true            # between searches the user's box follows the body 
 async_search: false          # person search on its own thread: every frame a gesture (needs pipelined; detect_every N:
                              # while the user is tracked, every Nth frame offered to it)
 max_search_age: 0.5          # s, async_search: a frame whose newest search is older has no user (gesture none)
+scene_cut_threshold: 8.0     # grey levels: a frame this unlike the one before forgets the people tracked and is searched (0: off)
 detector_input_size: 0        # detector net input side; 0 = the sidecar's 416 (320: ~1.7x faster, misses far people)
 small_person_search: true     # zoomed tiles + a window around the tracked user (finds 25 m users)
 user_policy: highest_score    # who becomes the user when nobody is tracked: highest_score | largest_box | gesturing

@@ -125,6 +125,39 @@ TEST(PersonFinder, TilesOverlapAndCoverTheFrameWithinOneScan) {
   EXPECT_EQ(tiles[0].width * 3, tiles[0].height * 4) << "tiles keep the frame's aspect";
 }
 
+// A person small enough to need a tile stands far away, near the horizon: across the middle of a level
+// camera's frame. The middle row of tiles is scanned first.
+TEST(PersonFinder, TheMiddleRowOfTilesIsScannedFirst) {
+  FakeDetector fake;
+  urgr::PersonFinder finder(wrap(fake), {});
+  std::vector<cv::Rect> tiles;
+  for (int frame = 0; frame < 5; ++frame) {
+    const auto found = finder.find(blankFrame());
+    for (std::size_t r = 1; r < found.regions.size(); ++r) tiles.push_back(found.regions[r]);
+  }
+  ASSERT_GE(tiles.size(), 9u);
+  for (std::size_t i = 0; i < 3; ++i) {
+    EXPECT_LT(tiles[i].y, kFrame.height / 2) << "tile " << i;
+    EXPECT_GT(tiles[i].br().y, kFrame.height / 2) << "tile " << i;
+    EXPECT_GT(tiles[i].y, 0) << "tile " << i << " is of the top row";
+    EXPECT_LT(tiles[i].br().y, kFrame.height) << "tile " << i << " is of the bottom row";
+  }
+  EXPECT_EQ(tiles[0].x, 0);
+  EXPECT_EQ(tiles[2].br().x, kFrame.width) << "the middle row left to right";
+}
+
+TEST(PersonFinder, ForgetPeopleDropsTheUserAndNeverGivesTheirIdentityAgain) {
+  FakeDetector fake({{{100, 100, 40, 100}, 0.9f}});
+  urgr::PersonFinder finder(wrap(fake), {});
+  EXPECT_EQ(finder.find(blankFrame()).user_id, 0);
+  EXPECT_EQ(finder.find(blankFrame()).user_id, 0);
+  finder.forgetPeople();
+  const auto found = finder.find(blankFrame());
+  EXPECT_EQ(found.user_id, 1) << "the person after a scene cut is not the user of before";
+  EXPECT_EQ(found.people_seen, 2);
+  EXPECT_EQ(found.regions[0], cv::Rect(0, 0, 640, 480)) << "nobody tracked: the whole frame is searched";
+}
+
 TEST(PersonFinder, SmallPersonMissedByThePlainPassIsFoundByTilesAndThenTracked) {
   FakeDetector fake({{{412, 300, 16, 40}, 0.6f}});  // ~35 px in the full-frame net input: missed there
   urgr::PersonFinderOptions plain;

@@ -3,6 +3,7 @@
 // the newest completed search. Fake detectors and searches read the frame's number from its first
 // pixel and place one person moving 6 px per frame to the right, so every expected box is known.
 #include <atomic>
+#include <cmath>
 #include <chrono>
 #include <condition_variable>
 #include <mutex>
@@ -24,8 +25,9 @@ using Clock = std::chrono::steady_clock;
 const cv::Size kFrame(640, 480);
 constexpr float kStep = 6.0f;  // the person's motion, px per frame
 
-cv::Mat numberedFrame(int n, cv::Size size = kFrame) {
-  cv::Mat frame(size, CV_8UC3, cv::Scalar::all(90));
+// `grey`: the picture; frames of two greys are two scenes (a scene cut between them).
+cv::Mat numberedFrame(int n, cv::Size size = kFrame, int grey = 90) {
+  cv::Mat frame(size, CV_8UC3, cv::Scalar::all(grey));
   frame.at<cv::Vec3b>(0, 0) = cv::Vec3b(static_cast<uchar>(n % 256), static_cast<uchar>(n / 256), 0);
   return frame;
 }
@@ -76,6 +78,11 @@ TEST(SearchSchedule, InvalidSchedulesAreErrorsNamingTheField) {
   config = everyNth(2);
   config.search.asynchronous = true;  // the search offered every 2nd frame
   EXPECT_EQ(error(config), "");
+  config = {};
+  config.search.scene_cut_threshold = -1;
+  EXPECT_NE(error(config).find("scene_cut_threshold"), std::string::npos) << error(config);
+  config.search.scene_cut_threshold = std::nan("");
+  EXPECT_NE(error(config).find("scene_cut_threshold"), std::string::npos) << error(config);
   config = {};
   config.search.max_age_s = 0;
   EXPECT_NE(error(config).find("max_search_age_s"), std::string::npos) << error(config);
@@ -172,6 +179,42 @@ TEST(SearchSchedule, AFrameOfAnotherSizeIsSearchedAtOnce) {
   const urgr::Recognition r = recognizer.recognize(numberedFrame(2, cv::Size(800, 600)));
   EXPECT_EQ(r.search_age_frames, 0);
   EXPECT_EQ(fake.frames_searched, (std::set<int>{0, 2}));
+}
+
+// A cut to another picture (a clip's cut, a looped bag, a bumped camera): the boxes held from the
+// last search would crop where somebody stood in the other picture. The cut frame is searched at
+// once, and whoever it finds is a new identity, not the user of before.
+TEST(SearchSchedule, ASceneCutIsSearchedAtOnceAndItsPersonIsANewIdentity) {
+  FakeDetector fake;
+  urgr::Recognizer recognizer(everyNth(5), wrap(fake));
+  for (int n = 0; n < 3; ++n) {
+    const urgr::Recognition r = recognizer.recognize(numberedFrame(n));
+    EXPECT_EQ(r.scene_cut, n == 0) << "frame " << n << ": the first frame is a cut, its followers are not";
+    EXPECT_EQ(r.user_id, 0);
+  }
+  const urgr::Recognition cut = recognizer.recognize(numberedFrame(3, kFrame, 200));
+  EXPECT_TRUE(cut.scene_cut);
+  EXPECT_EQ(cut.search_age_frames, 0) << "searched on its own frame, two frames before the schedule's";
+  ASSERT_TRUE(cut.user_found());
+  EXPECT_EQ(cut.user_id, 1) << "the person after the cut must not inherit the user's identity";
+  const urgr::Recognition after = recognizer.recognize(numberedFrame(4, kFrame, 200));
+  EXPECT_FALSE(after.scene_cut);
+  EXPECT_EQ(after.search_age_frames, 1) << "the schedule counts from the cut's search";
+  EXPECT_EQ(after.user_id, 1);
+  EXPECT_EQ(fake.frames_searched, (std::set<int>{0, 3}));
+}
+
+TEST(SearchSchedule, WithTheSceneCutTestOffACutWaitsForTheSchedule) {
+  FakeDetector fake;
+  urgr::RecognizerConfig config = everyNth(5);
+  config.search.scene_cut_threshold = 0;
+  urgr::Recognizer recognizer(config, wrap(fake));
+  for (int n = 0; n < 3; ++n) recognizer.recognize(numberedFrame(n));
+  const urgr::Recognition cut = recognizer.recognize(numberedFrame(3, kFrame, 200));
+  EXPECT_FALSE(cut.scene_cut);
+  EXPECT_EQ(cut.search_age_frames, 3);
+  EXPECT_EQ(cut.user_id, 0);
+  EXPECT_EQ(fake.frames_searched, (std::set<int>{0}));
 }
 
 TEST(SearchSchedule, ResetForgetsTheLastSearch) {
@@ -552,6 +595,25 @@ TEST(AsyncSearch, ShutdownWithFramesInFlightDeliversEveryFrameAndStopsTheSearch)
   ASSERT_EQ(delivered.size(), 8u);
   for (std::size_t n = 0; n < delivered.size(); ++n) EXPECT_EQ(delivered[n].tag, n);
   EXPECT_LT(elapsed, 2000.0) << "shutdown waits for one search and the queued nets, nothing more";
+}
+
+// A cut: the search running when it comes saw the other picture, so the cut frame waits for it to end
+// and then for its own search, instead of taking the user's box from either.
+TEST(AsyncSearch, ASceneCutWaitsForItsOwnSearch) {
+  AsyncRig rig;
+  rig.pipeline->submit(numberedFrame(0));
+  rig.pipeline->submit(numberedFrame(1));  // offered to the search
+  rig.pipeline->submit(numberedFrame(2, kFrame, 200));
+  const urgr::Recognition& cut = rig.recognition(2);
+  EXPECT_TRUE(cut.scene_cut);
+  EXPECT_EQ(cut.search_age_frames, 0) << "a search of the picture before the cut must not place the user";
+  ASSERT_TRUE(cut.user_found());
+  EXPECT_EQ(cut.persons[static_cast<std::size_t>(cut.user)].box, personOn(2));
+  EXPECT_FALSE(rig.recognition(1).scene_cut);
+  std::lock_guard<std::mutex> lock(rig.search.mutex);
+  ASSERT_FALSE(rig.search.calls.empty());
+  EXPECT_EQ(rig.search.calls.back().first, 2);
+  EXPECT_EQ(rig.search.calls.back().second, 1) << "the cut starts a new sequence of searches";
 }
 
 TEST(AsyncSearch, ResetForgetsEverySearch) {

@@ -11,6 +11,7 @@
 //   urgr_bench [--models DIR] [--classifier F | --hand-locator F --hand-classifier F] [--hand-mirror-read M]
 //              [--source CLIP|FOLDER | --dataset DIR] [--frames N] [--warmup N] [--threads N] [--pipelined] [--window-input N] [--window-scale S] [--detector-input N]
 //              [--tiles-tracked N] [--full-every N] [--plain] [--detect-every K] [--predict-motion] [--[no-]follow-pose]
+//              [--scene-cut-threshold T]
 //              [--user-policy P]
 //              [--async [--rate HZ] [--max-search-age S]] [--release-memory] [--reference CMD]
 // --release-memory leaves glibc's default of giving freed memory back (urgr/heap_tuning.hpp).
@@ -112,16 +113,18 @@ int usage(std::ostream& out, int code) {
          "                  [--source CLIP|FOLDER | --dataset DIR] [--frames N] [--warmup N]\n"
          "                  [--threads N] [--pipelined] [--window-input N] [--window-scale S] [--detector-input N]\n"
          "                  [--tiles-tracked N] [--full-every N] [--plain] [--detect-every K] [--predict-motion] [--[no-]follow-pose]\n"
+         "                  [--scene-cut-threshold T (grey levels, 0 = off)]\n"
          "                  [--user-policy highest_score|largest_box|gesturing]\n"
          "                  [--async [--rate HZ (default 30)] [--max-search-age S]] [--release-memory]\n"
-         "                  [--reference 'CMD'  (a reference pipeline printing a JSON line with \"fps\")]\n";
+         "                  [--reference 'CMD'  (a reference pipeline printing a JSON line with \"fps\")]\n"
+         "                  [--frames-out FILE  (one JSON line per timed frame: the user's box against the label)]\n";
   return code;
 }
 
 }  // namespace
 
 int main(int argc, char** argv) {
-  std::string models_dir = URGR_MODELS_DIR, source, dataset_dir, reference;
+  std::string models_dir = URGR_MODELS_DIR, source, dataset_dir, reference, frames_out;
   int frames_wanted = 200, warmup = 10, threads = 2;
   double rate_hz = 30;
   bool pipelined = false, release_memory = false;
@@ -175,8 +178,10 @@ int main(int argc, char** argv) {
     else if (arg == "--async") config.search.asynchronous = pipelined = true;
     else if (arg == "--rate") rate_hz = std::atof(value().c_str());
     else if (arg == "--max-search-age") config.search.max_age_s = std::atof(value().c_str());
+    else if (arg == "--scene-cut-threshold") config.search.scene_cut_threshold = std::atof(value().c_str());
     else if (arg == "--release-memory") release_memory = true;
     else if (arg == "--reference") reference = value();
+    else if (arg == "--frames-out") frames_out = value();
     else if (arg == "-h" || arg == "--help") return usage(std::cout, 0);
     else return usage(std::cerr, 2);
   }
@@ -233,8 +238,9 @@ int main(int argc, char** argv) {
       int frames = 0, user_found = 0;
     };
     std::map<double, Score> recall;  // by labelled distance
+    std::map<int, json> frame_records;  // --frames-out, by frame
     std::string first_error;
-    int stale_frames = 0, frames_with_user = 0, people_guessed = 0;
+    int stale_frames = 0, frames_with_user = 0, people_guessed = 0, scene_cuts = 0;
     std::mutex results_mutex;  // the pipelined recognizer delivers on its worker thread
     auto record = [&](int n, const urgr::Recognition& r, double latency) {
       std::lock_guard<std::mutex> lock(results_mutex);
@@ -260,7 +266,19 @@ int main(int argc, char** argv) {
       }
       if (r.user_found() && config.search.asynchronous) ms["box_age"].push_back(r.search_age_ms);
       stale_frames += r.search_stale;
+      scene_cuts += r.scene_cut;
       frames_with_user += r.user_found();
+      if (!frames_out.empty()) {
+        json& line = frame_records[n];
+        line = {{"frame", n}, {"user_found", r.user_found()}, {"user_id", r.seenUserId()},
+                {"search_age_frames", r.search_age_frames}, {"search_stale", r.search_stale},
+                {"user_followed", r.user_followed}, {"scene_cut", r.scene_cut}, {"latency_ms", latency},
+                {"iou_with_label", nullptr}};
+        if (!labels.empty() && r.user_found()) {
+          const auto& label = labels[static_cast<std::size_t>(n) % labels.size()];
+          if (label.person_box) line["iou_with_label"] = iou(r.persons[static_cast<std::size_t>(r.user)].box, *label.person_box);
+        }
+      }
       if (!labels.empty()) {
         const auto& label = labels[static_cast<std::size_t>(n) % labels.size()];
         if (!label.person_box) return;
@@ -369,6 +387,8 @@ int main(int argc, char** argv) {
                      {"follow_pose", config.search.follow_pose},
                      {"asynchronous", config.search.asynchronous},
                      {"max_age_s", config.search.max_age_s},
+                     {"scene_cut_threshold", config.search.scene_cut_threshold},
+                     {"scene_cuts", scene_cuts},
                      {"rate_hz", config.search.asynchronous ? json(rate_hz) : json(nullptr)},
                      {"searches", searches},
                      {"searches_per_s", searches / wall},
@@ -412,6 +432,11 @@ int main(int argc, char** argv) {
       }
       out["user_recall"] = static_cast<double>(found) / frames;
       std::printf("user found (IoU >= 0.5 with the label) in %.3f of %d labelled frames\n", out["user_recall"].get<double>(), frames);
+    }
+    if (!frames_out.empty()) {
+      std::ofstream lines(frames_out);
+      for (const auto& [n, line] : frame_records) lines << line.dump() << "\n";
+      if (!lines) throw urgr::Error("cannot write " + frames_out);
     }
 
     if (!reference.empty()) {

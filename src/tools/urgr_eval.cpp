@@ -94,6 +94,9 @@ void usage(std::ostream& out) {
          "  --async              dataset --sequence: the person search on its own thread (as urgr_node's\n"
          "                       ~async_search), frames handed over at --rate HZ (default 30) in real time\n"
          "  --max-search-age S   --async: a frame whose newest search is older has no user (default 0.5)\n"
+         "  --scene-cut-threshold T  --sequence: a frame whose grey thumbnail differs from the one before by more\n"
+         "                       (mean, grey levels) is a scene cut: people forgotten, frame searched (default 8;\n"
+         "                       0 = off; ~scene_cut_threshold)\n"
          "  --tiles-untracked N  zoomed tiles per search while no user is tracked (~tiles_per_frame; 9 = the\n"
          "                       whole 3x3 grid: a single image searched as a still scene over 5 frames would be)\n"
          "  --tiles-tracked N    zoomed tiles per search while the user is tracked (~tiles_per_frame_tracked)\n"
@@ -659,6 +662,8 @@ int main(int argc, char** argv) {
       o.rate_hz = args.number(0.1, 1000);
     } else if (arg == "--max-search-age") {
       o.search.max_age_s = args.number(0.001, 60);
+    } else if (arg == "--scene-cut-threshold") {
+      o.search.scene_cut_threshold = args.number(0, 255);
     } else if (arg == "--behavior") {
       o.behavior_config = args.value();
     } else {
@@ -735,6 +740,7 @@ int main(int argc, char** argv) {
                        {"detect_every", o.search.detect_every}, {"predict_motion", o.search.predict_motion},
                        {"asynchronous", o.search.asynchronous}, {"max_age_s", o.search.max_age_s},
                        {"follow_pose", o.search.follow_pose},
+                       {"scene_cut_threshold", o.search.scene_cut_threshold},
                        {"rate_hz", o.search.asynchronous ? json(o.rate_hz) : json(nullptr)}};
   context["input"] = fs::absolute(o.bag.empty() ? o.dataset : o.bag).string();
   context["models"] = {{"detector", config.detector_model}, {"hqnet", config.hqnet_model},

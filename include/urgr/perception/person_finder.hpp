@@ -149,6 +149,9 @@ class PersonFinder {
 
   /// Forgets every identity and the user (e.g. after the camera moved a lot or a new session).
   void reset();
+  /// Forgets the people tracked and the user but not the identities given out: whoever the next
+  /// search finds gets a new identity (after a scene cut, the person there is not the user of before).
+  void forgetPeople();
 
   const PersonFinderOptions& options() const { return options_; }
 
@@ -186,7 +189,8 @@ class PersonFinder {
   int next_id_ = 0;
   int user_id_ = -1;
   long frame_index_ = 0;
-  int next_tile_ = 0;
+  int next_tile_ = 0;        // position in tile_order_ of the next tile to scan
+  std::vector<int> tile_order_;  // tile indices (row-major) in the order scanned
   cv::Size frame_size_;
 };
 

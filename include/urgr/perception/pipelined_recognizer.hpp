@@ -26,6 +26,7 @@
 
 #include "urgr/perception/async_person_search.hpp"
 #include "urgr/perception/recognizer.hpp"
+#include "urgr/perception/scene_cut.hpp"
 #include "urgr/perception/user_follower.hpp"
 
 namespace urgr {
@@ -108,6 +109,7 @@ class PipelinedRecognizer {
   /// to a search it has not seen, then follows the pose to the next frame's box. False when the
   /// follower was anchored and the pose lost the user on this frame.
   bool learnFollow(const Recognition& seen, const AsyncPersonSearch::Completed* search, std::uint64_t sequence);
+  void forgetFollowing();  // the follower and the record of the frames offered to the search
 
   std::unique_ptr<Recognizer> recognizer_;
   LocateStage locate_;        // synchronous: the whole locate() in submit()
@@ -122,6 +124,7 @@ class PipelinedRecognizer {
   std::deque<std::pair<std::uint64_t, Pose>> recent_poses_;
   std::uint64_t anchored_search_ = 0;   // id of the search the follower is anchored to
   std::optional<std::uint64_t> last_offered_;  // the frame last offered to the search (detect_every)
+  SceneCutDetector scene_cut_;  // asynchronous: a cut forgets every search and searches the frame
 
   std::mutex mutex_;
   std::condition_variable changed_;

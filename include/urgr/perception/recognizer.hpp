@@ -22,6 +22,7 @@
 #include "urgr/perception/person_detector.hpp"
 #include "urgr/perception/person_finder.hpp"
 #include "urgr/perception/pose_estimator.hpp"
+#include "urgr/perception/scene_cut.hpp"
 #include "urgr/perception/user_follower.hpp"
 #include "urgr/perception/super_resolver.hpp"
 
@@ -51,6 +52,12 @@ struct PersonSearchSchedule {
   // Asynchronous: a frame whose newest completed search is older than this (seconds from that
   // search's frame to this frame), or failed, has no user: a stale box never keeps a gesture alive.
   double max_age_s = 0.5;
+  // A frame unlike the one before (scene_cut.hpp: mean absolute difference of grey thumbnails above
+  // this many grey levels; 0 = never) is a scene cut: the people tracked are forgotten (whoever is
+  // found next has a new identity) and the frame is searched at once, before it is read. Without it
+  // a clip's cut held the last scene's box for up to a search period, and with the zoomed tiles off
+  // while tracked a far user of the new scene stayed unfound until the old track expired.
+  double scene_cut_threshold = 8.0;
 
   /// Throws urgr::Error naming the first invalid field.
   void validate() const;
@@ -135,6 +142,8 @@ struct Recognition {
   double search_age_ms = 0;              // asynchronous search: from that search's frame to this one
   bool search_stale = false;             // asynchronous search: no usable search (none yet, older than
                                          // max_age_s, failed, other frame size): no user on this frame
+  bool scene_cut = false;                // unlike the frame before (search.scene_cut_threshold): the people
+                                         // tracked were forgotten and this frame searched
   int people_guessed = 0;                // user_policy gesturing: people its guess read on this frame's search
 
   bool classified = false;               // a classifier ran on the user's crop (or hand crop)
@@ -204,6 +213,9 @@ class Recognizer {
   /// Forgets tracked people, the user and the last search: for unrelated images (a dataset) or after a
   /// camera jump.
   void reset();
+  /// Forgets the people tracked, the user and the last search, but keeps giving out new identities
+  /// (a scene cut: whoever is found next is not the user of before). Not while a search() runs.
+  void forgetPeople();
 
   /// Human-readable lines on which stages are off and why, for start-up logs and the demo.
   std::vector<std::string> describeStages() const;
@@ -237,6 +249,7 @@ class Recognizer {
   int frames_since_search_ = 0;
   UserFollower follower_;  // search.follow_pose: the user's box between searches
   bool search_next_ = false;  // the follower lost the user: the next frame is searched
+  SceneCutDetector scene_cut_;  // locate(): frames in a row (the asynchronous search has its own)
 };
 
 }  // namespace urgr

@@ -31,6 +31,7 @@ PipelinedRecognizer::PipelinedRecognizer(const RecognizerConfig& config, ResultC
       on_result_(std::move(on_result)),
       schedule_(config.search) {
   if (!on_result_) throw Error("pipelined recognizer: no result callback given");
+  scene_cut_ = SceneCutDetector(schedule_.scene_cut_threshold);
   if (schedule_.asynchronous) {
     locate_found_ = [this](const cv::Mat& bgr, const CameraIntrinsics* camera, const FoundPeople& people) {
       return recognizer_->locateFound(bgr, camera, people);
@@ -48,6 +49,7 @@ PipelinedRecognizer::PipelinedRecognizer(SearchStage search, LocateFoundStage lo
     : locate_found_(std::move(locate_found)), nets_(std::move(nets)), on_result_(std::move(on_result)), schedule_(schedule) {
   schedule_.asynchronous = true;
   schedule_.validate();
+  scene_cut_ = SceneCutDetector(schedule_.scene_cut_threshold);
   if (!search || !locate_found_ || !nets_ || !on_result_) {
     throw Error("pipelined recognizer: a stage or the result callback is missing");
   }
@@ -109,6 +111,11 @@ void PipelinedRecognizer::reset() {
   flush();
   if (search_) search_->clear();  // first: a search running now would track on into the new sequence
   if (recognizer_) recognizer_->reset();
+  forgetFollowing();
+  scene_cut_.reset();
+}
+
+void PipelinedRecognizer::forgetFollowing() {
   follower_.reset();
   recent_poses_.clear();
   anchored_search_ = 0;
@@ -123,6 +130,14 @@ std::optional<AsyncPersonSearch::Stats> PipelinedRecognizer::searchStats() const
 Recognizer::Located PipelinedRecognizer::locateWithNewestSearch(const cv::Mat& bgr, const CameraIntrinsics* camera,
                                                                 std::uint64_t sequence,
                                                                 std::chrono::steady_clock::time_point now) {
+  const bool cut = scene_cut_.isCut(bgr);
+  if (cut) {
+    // Every search so far, and the one running, saw another picture: wait for it, forget them all and
+    // the people tracked, and let this frame search (below: nothing is usable and the search is idle).
+    search_->clear();
+    if (recognizer_) recognizer_->forgetPeople();
+    forgetFollowing();
+  }
   AsyncPersonSearch::Completed newest = search_->newest();
   const auto failed = [&](const AsyncPersonSearch::Completed& search) {
     reported_failure_ = search.id;
@@ -153,6 +168,7 @@ Recognizer::Located PipelinedRecognizer::locateWithNewestSearch(const cv::Mat& b
   }
   Recognizer::Located located = locate_found_(bgr, camera, people);  // throws on a bad frame: it is not searched
   located.result.search_stale = !fresh;
+  located.result.scene_cut = cut;
   if (newest.id != 0) located.result.search_age_ms = std::chrono::duration<double, std::milli>(now - newest.offered).count();
   const bool lost = schedule_.follow_pose && !learnFollow(located.result, fresh ? &newest : nullptr, sequence);
   // detect_every N: while the newest search has the user, a frame for the search only every Nth frame,

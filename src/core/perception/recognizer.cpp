@@ -34,6 +34,7 @@ std::string cropModelName(const RecognizerConfig& config) {
 void PersonSearchSchedule::validate() const {
   requireRange("detect_every", detect_every, 1, 1000);
   requireRange("max_search_age_s", max_age_s, 0.001, 60.0);
+  requireRange("scene_cut_threshold", scene_cut_threshold, 0.0, 255.0);
 }
 
 void RecognizerConfig::validate() const {
@@ -66,6 +67,7 @@ void RecognizerConfig::validate() const {
 
 Recognizer::Recognizer(const RecognizerConfig& config) : config_(config) {
   config_.validate();
+  scene_cut_ = SceneCutDetector(config_.search.scene_cut_threshold);
   if (!config_.detector_model.empty()) {
     detector_ = std::make_unique<PersonDetector>(config_.detector_model, config_.detector);
     finder_ = std::make_unique<PersonFinder>(*detector_, config_.finder);
@@ -165,7 +167,13 @@ Recognizer::Recognizer(const RecognizerConfig& config, PersonFinder::DetectFn de
 Recognizer::~Recognizer() = default;
 
 void Recognizer::reset() {
+  forgetPeople();
   if (finder_) finder_->reset();
+  scene_cut_.reset();
+}
+
+void Recognizer::forgetPeople() {
+  if (finder_) finder_->forgetPeople();
   last_search_.reset();
   frames_since_search_ = 0;
   follower_.reset();
@@ -271,6 +279,8 @@ void checkFrame(const cv::Mat& bgr, const RecognizerConfig& config) {
 Recognizer::Located Recognizer::locate(const cv::Mat& bgr, const CameraIntrinsics* camera) {
   checkFrame(bgr, config_);
   const auto stage = std::chrono::steady_clock::now();
+  const bool cut = scene_cut_.isCut(bgr);
+  if (cut) forgetPeople();  // then searched below: nobody is tracked
   const int every = config_.search.detect_every;
   FoundPeople people;
   const bool follow = config_.search.follow_pose && pose_ != nullptr;
@@ -285,6 +295,7 @@ Recognizer::Located Recognizer::locate(const cv::Mat& bgr, const CameraIntrinsic
   }
   const double detect_ms = millisecondsSince(stage);
   Located located = locateFound(bgr, camera, people);
+  located.result.scene_cut = cut;
   located.result.ms.detect = detect_ms;
   located.result.ms.total += detect_ms;
   const Recognition& seen = located.result;
