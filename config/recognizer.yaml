@@ -19,10 +19,9 @@ nms_threshold: 0.5           # IoU above which overlapping person boxes are merg
 threads: 2                   # OpenCV threads for the nets (the robot's CPU has few cores)
 pipelined: true              # person search | HQ-Net + the classifier of the previous frame on a second thread
 # When the person search runs (docs/BENCHMARKS.md): every 3rd frame with no zoomed tile per search while
-# the user is tracked answers 25 instead of 5-6 camera frames/s in the live graph (p95 119 ms) for ~1
-# point of accuracy on a clip of 1-s gestures (its gain on the committed demo clips comes from their pose
-# cuts every 3 frames). async_search: 30 frames/s, p95 33 ms with hand_mirror_read: off (on: 26/s, p95
-# 164 ms with the shipped pair), 10-31 points lost on the rendered clips.
+# the user is tracked: urgr_bench 22 frames/s (p95 ~164 ms), within a point of searching every frame on
+# a clip whose arms rise over 0.4 s (its gain on the committed demo clips comes from their pose cuts every
+# 3 frames). config/recognizer_realtime.yaml: the search on its own thread, 30 frames/s, p95 ~70 ms.
 detect_every: 3              # person search on every Nth frame; the frames between get the last search's boxes
 tiles_per_frame_tracked: 0   # zoomed tiles per search while the user is tracked (1: more bystanders found, slower)
 predict_motion: false        # between searches move the boxes by their tracks' velocity (measured worse: hold them)

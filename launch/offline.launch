@@ -13,6 +13,8 @@
   <arg name="hand_locator_model" default=""/>
   <arg name="hand_classifier_model" default=""/>
   <arg name="pose_model" default=""/>
+  <!-- A YAML file of urgr_node parameters loaded over config/recognizer.yaml. -->
+  <arg name="recognizer_params" default=""/>
   <arg name="image_transport" default="raw"/>
   <arg name="rviz" default="false"/>
   <arg name="evaluate" default="false"/>
@@ -36,6 +38,7 @@
     <arg name="hand_locator_model" value="$(arg hand_locator_model)"/>
     <arg name="hand_classifier_model" value="$(arg hand_classifier_model)"/>
     <arg name="pose_model" value="$(arg pose_model)"/>
+    <arg name="recognizer_params" value="$(arg recognizer_params)"/>
     <arg name="image_transport" value="$(arg image_transport)"/>
   </include>
   <node if="$(arg evaluate)" pkg="urgr" type="evaluator_node" name="evaluator" output="screen">

@@ -26,6 +26,8 @@
   <arg name="tiles_per_frame_tracked" default=""/>
   <arg name="hand_mirror_read" default=""/>
   <arg name="user_policy" default=""/>
+  <!-- A YAML file of urgr_node parameters loaded over config/recognizer.yaml (and under the args above). -->
+  <arg name="recognizer_params" default=""/>
   <arg name="image_transport" default="raw"/>
   <arg name="nodelets" default="false"/>
   <arg name="camera_required" default="false"/>
@@ -42,6 +44,7 @@
   </group>
   <group ns="urgr">
     <rosparam command="load" file="$(find urgr)/config/recognizer.yaml"/>
+    <rosparam if="$(eval arg('recognizer_params') != '')" command="load" file="$(arg recognizer_params)"/>
     <param name="models_dir" value="$(arg models_dir)"/>
     <param if="$(eval arg('detector_model') != '')" name="detector_model" value="$(arg detector_model)"/>
     <param if="$(eval arg('hqnet_model') != '')" name="hqnet_model" value="$(arg hqnet_model)"/>

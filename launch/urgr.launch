@@ -11,6 +11,8 @@
   <arg name="models_dir" default="$(find urgr)/models"/>
   <!-- "" = config/recognizer.yaml's user_policy. -->
   <arg name="user_policy" default=""/>
+  <!-- A YAML file of urgr_node parameters loaded over config/recognizer.yaml. -->
+  <arg name="recognizer_params" default=""/>
   <arg name="nodelets" default="true"/>
   <arg name="image_transport" default="raw"/>
   <arg name="behavior" default="true"/>
@@ -27,6 +29,7 @@
     <arg name="camera_info_url" value="$(arg camera_info_url)"/>
     <arg name="models_dir" value="$(arg models_dir)"/>
     <arg name="user_policy" value="$(arg user_policy)"/>
+    <arg name="recognizer_params" value="$(arg recognizer_params)"/>
     <arg name="nodelets" value="$(arg nodelets)"/>
     <arg name="image_transport" value="$(arg image_transport)"/>
     <arg name="exit_at_end" value="false"/>

@@ -1,8 +1,9 @@
 #!/usr/bin/env bash
-# urgr_bench on the demo clip for each hand-stage pair given, back to back, RUNS times, in the three
-# schedules of docs/BENCHMARKS.md (node default; asynchronous at 30 Hz; the same with the mirror read off),
-# one summary line per run: frames/s, CPU ms per frame, peak RSS, load, and median / p95 ms of
-# hand_loc, hand_cls, latency and search.
+# urgr_bench on the demo clip for each hand-stage pair given, back to back, RUNS times, in the two
+# schedules of docs/BENCHMARKS.md (the node default, config/recognizer.yaml; and
+# config/recognizer_realtime.yaml: the asynchronous search at 30 Hz, offered every 10th frame at nice 5,
+# the mirror read off), one summary line per run: frames/s, CPU ms per frame, peak RSS, load, user
+# recall, and median / p95 ms of hand_loc, hand_cls, pose, latency and search.
 #   scripts/bench_hand_pairs.sh [BUILD_DIR] DIR [DIR ...]     (each DIR holds hand_locator.* + hand_classifier.*)
 #   e.g. scripts/bench_hand_pairs.sh build-urgr models/single_locator models
 # RUNS=N (default 2), FRAMES=N (default 288). Run on a quiet machine: another job beside it moves every number.
@@ -17,8 +18,9 @@ summary() {
   tail -1 | /usr/bin/python3 -c '
 import json, sys
 d = json.loads(sys.stdin.read()); s = d["stages"]
-print("  fps %.1f cpu %.0f ms rss %.0f MB load %.2f " % (d["fps"], d["cpu_ms_per_frame"], d["peak_rss_mb"], d["loadavg_start"])
-      + " ".join("%s %.1f/%.1f" % (k, s[k]["median_ms"], s[k]["p95_ms"]) for k in ("hand_loc", "hand_cls", "latency", "search")))'
+print("  fps %.1f cpu %.0f ms rss %.0f MB load %.2f recall %.3f " % (d["fps"], d["cpu_ms_per_frame"], d["peak_rss_mb"],
+                                                                   d["loadavg_start"], d["user_recall"])
+      + " ".join("%s %.1f/%.1f" % (k, s[k]["median_ms"], s[k]["p95_ms"]) for k in ("hand_loc", "hand_cls", "pose", "latency", "search")))'
 }
 for run in $(seq "${RUNS:-2}"); do
   for dir in "$@"; do
@@ -26,9 +28,8 @@ for run in $(seq "${RUNS:-2}"); do
     common=(--dataset test/fixtures/demo --frames "${FRAMES:-288}" --threads 1 "${pair[@]}")
     echo "== run $run, $dir: node default (--pipelined --detect-every 3 --tiles-tracked 0)"
     "$bench" "${common[@]}" --pipelined --detect-every 3 --tiles-tracked 0 2>/dev/null | summary
-    echo "== run $run, $dir: --async --rate 30 --tiles-tracked 0"
-    "$bench" "${common[@]}" --async --rate 30 --tiles-tracked 0 2>/dev/null | summary
-    echo "== run $run, $dir: --async --rate 30 --tiles-tracked 0 --hand-mirror-read off"
-    "$bench" "${common[@]}" --async --rate 30 --tiles-tracked 0 --hand-mirror-read off 2>/dev/null | summary
+    echo "== run $run, $dir: realtime (--async --rate 30 --detect-every 10 --search-nice 5 --tiles-tracked 0 --hand-mirror-read off)"
+    "$bench" "${common[@]}" --async --rate 30 --detect-every 10 --search-nice 5 --tiles-tracked 0 --hand-mirror-read off \
+      2>/dev/null | summary
   done
 done

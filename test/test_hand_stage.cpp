@@ -128,7 +128,7 @@ struct ParityCase {
 // when they are there (their fixture must then exist).
 std::vector<ParityCase> parityCases(const std::string& name) {
   std::vector<ParityCase> cases{{kTestModels / (name + ".onnx"), kTestModels / (name + "_parity.json")}};
-  for (const fs::path sub : {fs::path(), fs::path("single_locator")}) {
+  for (const fs::path& sub : {fs::path(), fs::path("single_locator")}) {
     if (fs::exists(kShippedModels / sub / (name + ".onnx"))) {
       cases.push_back({kShippedModels / sub / (name + ".onnx"), kShippedFixtures / sub / (name + "_parity.json")});
     }

@@ -3,12 +3,19 @@
 // the newest completed search. Fake detectors and searches read the frame's number from its first
 // pixel and place one person moving 6 px per frame to the right, so every expected box is known.
 #include <atomic>
+#include <cerrno>
 #include <cmath>
 #include <chrono>
 #include <condition_variable>
 #include <mutex>
 #include <set>
 #include <thread>
+
+#ifdef __linux__
+#include <sys/resource.h>
+#include <sys/syscall.h>
+#include <unistd.h>
+#endif
 
 #include <gtest/gtest.h>
 #include <opencv2/imgcodecs.hpp>
@@ -83,6 +90,9 @@ TEST(SearchSchedule, InvalidSchedulesAreErrorsNamingTheField) {
   EXPECT_NE(error(config).find("scene_cut_threshold"), std::string::npos) << error(config);
   config.search.scene_cut_threshold = std::nan("");
   EXPECT_NE(error(config).find("scene_cut_threshold"), std::string::npos) << error(config);
+  config = {};
+  config.search.search_nice = 20;
+  EXPECT_NE(error(config).find("async_search_nice"), std::string::npos) << error(config);
   config = {};
   config.search.max_age_s = 0;
   EXPECT_NE(error(config).find("max_search_age_s"), std::string::npos) << error(config);
@@ -672,6 +682,68 @@ TEST(AsyncSearch, DetectEveryOffersEveryNthFrameAndFollowPoseCarriesTheBox) {
   }
   EXPECT_GE(followed, 20) << "most frames between searches follow the pose";
 }
+
+// detect_every far longer than max_age: the search is still offered in time for it to end (taking as
+// long as the last one, with a margin) before the newest search is too old to use, so the user is
+// never dropped for age. Searches of 100 ms, max_age 1 s, frames every 10 ms for 2.5 s.
+TEST(AsyncSearch, TheNextSearchIsOfferedBeforeTheNewestIsTooOld) {
+  FakeSearch search;
+  search.duration = std::chrono::milliseconds(100);
+  urgr::Recognizer crop{urgr::RecognizerConfig{}};
+  std::vector<urgr::PipelinedResult> delivered;
+  urgr::PersonSearchSchedule schedule;
+  schedule.asynchronous = true;
+  schedule.max_age_s = 1.0;
+  schedule.detect_every = 1000;
+  schedule.predict_motion = true;
+  {
+    urgr::PipelinedRecognizer pipeline(
+        [&](const cv::Mat& bgr, int since) { return search(bgr, since); },
+        [&](const cv::Mat& bgr, const urgr::CameraIntrinsics* camera, const urgr::FoundPeople& people) {
+          return crop.locateFound(bgr, camera, people);
+        },
+        [](urgr::Recognizer::Located l) { return l.result; }, schedule,
+        [&](urgr::PipelinedResult&& r) { delivered.push_back(std::move(r)); });
+    const auto start = Clock::now();
+    for (int n = 0; n < 250; ++n) {
+      std::this_thread::sleep_until(start + std::chrono::milliseconds(10 * n));
+      pipeline.submit(numberedFrame(n));
+    }
+    pipeline.flush();
+  }
+  ASSERT_EQ(delivered.size(), 250u);
+  int stale = 0;
+  for (const auto& r : delivered) {
+    ASSERT_TRUE(r.ok()) << r.error;
+    stale += r.recognition.search_stale;
+  }
+  EXPECT_LE(stale, 3) << "without offering early, every frame from 1 s on (~150) had no usable search";
+  std::lock_guard<std::mutex> lock(search.mutex);
+  EXPECT_GE(search.calls.size(), 3u) << "the frame 0 search, then one before each turned 1 s old";
+  EXPECT_LE(search.calls.size(), 6u) << "offered early, not on every frame";
+}
+
+#ifdef __linux__
+// The search thread runs at a lower priority than the thread that submits frames, so the frame's own
+// path gets a core first.
+TEST(AsyncSearch, TheSearchThreadRunsAtTheNiceValueAsked) {
+  std::atomic<int> search_nice{-100};
+  urgr::AsyncPersonSearch search(
+      [&](const cv::Mat& bgr, int) {
+        errno = 0;
+        search_nice = getpriority(PRIO_PROCESS, static_cast<id_t>(syscall(SYS_gettid)));
+        urgr::FoundPeople found;
+        found.frame = bgr.size();
+        return found;
+      },
+      5);
+  search.searchAndWait(numberedFrame(0), 0, Clock::now());
+  const int own = getpriority(PRIO_PROCESS, static_cast<id_t>(syscall(SYS_gettid)));
+  EXPECT_EQ(search_nice.load(), std::min(19, own + 5));
+  EXPECT_THROW(urgr::AsyncPersonSearch([](const cv::Mat&, int) { return urgr::FoundPeople{}; }, 20), urgr::Error);
+  EXPECT_THROW(urgr::AsyncPersonSearch([](const cv::Mat&, int) { return urgr::FoundPeople{}; }, -1), urgr::Error);
+}
+#endif
 
 TEST(AsyncSearch, TheRealPipelineLocatesTheDemoUserOnFramesAtCameraRate) {
   urgr::RecognizerConfig config;

@@ -23,5 +23,6 @@
 #include "urgr/perception/pose_estimator.hpp"
 #include "urgr/perception/pose_reading.hpp"
 #include "urgr/perception/recognizer.hpp"
+#include "urgr/perception/scene_cut.hpp"
 #include "urgr/perception/super_resolver.hpp"
 #include "urgr/perception/user_follower.hpp"

@@ -115,7 +115,7 @@ int usage(std::ostream& out, int code) {
          "                  [--tiles-tracked N] [--full-every N] [--plain] [--detect-every K] [--predict-motion] [--[no-]follow-pose]\n"
          "                  [--scene-cut-threshold T (grey levels, 0 = off)]\n"
          "                  [--user-policy highest_score|largest_box|gesturing]\n"
-         "                  [--async [--rate HZ (default 30)] [--max-search-age S]] [--release-memory]\n"
+         "                  [--async [--rate HZ (default 30)] [--max-search-age S] [--search-nice N]] [--release-memory]\n"
          "                  [--reference 'CMD'  (a reference pipeline printing a JSON line with \"fps\")]\n"
          "                  [--frames-out FILE  (one JSON line per timed frame: the user's box against the label)]\n";
   return code;
@@ -179,6 +179,7 @@ int main(int argc, char** argv) {
     else if (arg == "--rate") rate_hz = std::atof(value().c_str());
     else if (arg == "--max-search-age") config.search.max_age_s = std::atof(value().c_str());
     else if (arg == "--scene-cut-threshold") config.search.scene_cut_threshold = std::atof(value().c_str());
+    else if (arg == "--search-nice") config.search.search_nice = integer();
     else if (arg == "--release-memory") release_memory = true;
     else if (arg == "--reference") reference = value();
     else if (arg == "--frames-out") frames_out = value();
@@ -388,6 +389,7 @@ int main(int argc, char** argv) {
                      {"asynchronous", config.search.asynchronous},
                      {"max_age_s", config.search.max_age_s},
                      {"scene_cut_threshold", config.search.scene_cut_threshold},
+                     {"search_nice", config.search.search_nice},
                      {"scene_cuts", scene_cuts},
                      {"rate_hz", config.search.asynchronous ? json(rate_hz) : json(nullptr)},
                      {"searches", searches},

@@ -94,6 +94,7 @@ void usage(std::ostream& out) {
          "  --async              dataset --sequence: the person search on its own thread (as urgr_node's\n"
          "                       ~async_search), frames handed over at --rate HZ (default 30) in real time\n"
          "  --max-search-age S   --async: a frame whose newest search is older has no user (default 0.5)\n"
+         "  --search-nice N      --async: the search thread's nice value above the process's (~async_search_nice)\n"
          "  --scene-cut-threshold T  --sequence: a frame whose grey thumbnail differs from the one before by more\n"
          "                       (mean, grey levels) is a scene cut: people forgotten, frame searched (default 8;\n"
          "                       0 = off; ~scene_cut_threshold)\n"
@@ -664,6 +665,8 @@ int main(int argc, char** argv) {
       o.search.max_age_s = args.number(0.001, 60);
     } else if (arg == "--scene-cut-threshold") {
       o.search.scene_cut_threshold = args.number(0, 255);
+    } else if (arg == "--search-nice") {
+      o.search.search_nice = args.integer(0, 19);
     } else if (arg == "--behavior") {
       o.behavior_config = args.value();
     } else {
@@ -741,6 +744,7 @@ int main(int argc, char** argv) {
                        {"asynchronous", o.search.asynchronous}, {"max_age_s", o.search.max_age_s},
                        {"follow_pose", o.search.follow_pose},
                        {"scene_cut_threshold", o.search.scene_cut_threshold},
+                       {"search_nice", o.search.search_nice},
                        {"rate_hz", o.search.asynchronous ? json(o.rate_hz) : json(nullptr)}};
   context["input"] = fs::absolute(o.bag.empty() ? o.dataset : o.bag).string();
   context["models"] = {{"detector", config.detector_model}, {"hqnet", config.hqnet_model},

@@ -86,6 +86,7 @@ urgr::RecognizerConfig readRecognizerConfig(const ros::NodeHandle& pnh) {
   search.asynchronous = param(pnh, "async_search", search.asynchronous);
   search.max_age_s = param(pnh, "max_search_age", search.max_age_s);
   search.scene_cut_threshold = param(pnh, "scene_cut_threshold", search.scene_cut_threshold);
+  search.search_nice = param(pnh, "async_search_nice", search.search_nice);
   config.hqnet_max_diagonal_px = param(pnh, "hqnet_max_diagonal_px", config.hqnet_max_diagonal_px);
   config.crop_ratio = param(pnh, "crop_ratio", config.crop_ratio);
   config.person_height_m = param(pnh, "person_height_m", config.person_height_m);

@@ -33,6 +33,7 @@ class AsyncPersonSearch {
     Clock::time_point offered; // when that frame was offered
     FoundPeople people;        // meaningful when ok()
     std::string error;         // what the search threw; empty when it succeeded
+    double duration_ms = 0;    // how long the search ran
     bool ok() const { return error.empty(); }
   };
 
@@ -44,8 +45,11 @@ class AsyncPersonSearch {
   };                               // gesturing; part of its duration), 0 where the guess did not run
   static constexpr std::size_t kKeptDurations = 4096;
 
-  /// Starts the search thread. Throws urgr::Error when `search` is empty.
-  explicit AsyncPersonSearch(SearchFn search);
+  /// Starts the search thread. Throws urgr::Error when `search` is empty. `nice` > 0 lowers the
+  /// search thread's scheduling priority (Linux: the thread's own nice value, raised by that much) so
+  /// that the frame's own path (crop, pose, the nets) runs first when both want a core; where the
+  /// system refuses, the thread runs at the process's priority.
+  explicit AsyncPersonSearch(SearchFn search, int nice = 0);
   /// Lets a search in progress finish (a frame still waiting is dropped), then stops the thread.
   ~AsyncPersonSearch();
   AsyncPersonSearch(const AsyncPersonSearch&) = delete;
@@ -71,6 +75,7 @@ class AsyncPersonSearch {
   void work();
 
   SearchFn search_;
+  int nice_ = 0;
   mutable std::mutex mutex_;
   std::condition_variable changed_;
   struct Waiting {

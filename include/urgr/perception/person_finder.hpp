@@ -151,6 +151,7 @@ class PersonFinder {
   void reset();
   /// Forgets the people tracked and the user but not the identities given out: whoever the next
   /// search finds gets a new identity (after a scene cut, the person there is not the user of before).
+  /// The next search covers the whole frame and starts the tiles' scan over.
   void forgetPeople();
 
   const PersonFinderOptions& options() const { return options_; }

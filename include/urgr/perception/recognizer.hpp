@@ -52,6 +52,9 @@ struct PersonSearchSchedule {
   // Asynchronous: a frame whose newest completed search is older than this (seconds from that
   // search's frame to this frame), or failed, has no user: a stale box never keeps a gesture alive.
   double max_age_s = 0.5;
+  // Asynchronous: the search thread's nice value above the process's (0..19), so that the frame's own
+  // path runs first when both want a core (the search's boxes are followed by the pose meanwhile).
+  int search_nice = 0;
   // A frame unlike the one before (scene_cut.hpp: mean absolute difference of grey thumbnails above
   // this many grey levels; 0 = never) is a scene cut: the people tracked are forgotten (whoever is
   // found next has a new identity) and the frame is searched at once, before it is read. Without it

@@ -1,15 +1,25 @@
 #include "urgr/perception/async_person_search.hpp"
 
+#include <algorithm>
+#include <cerrno>
 #include <limits>
+#include <string>
 #include <utility>
+
+#ifdef __linux__
+#include <sys/resource.h>
+#include <sys/syscall.h>
+#include <unistd.h>
+#endif
 
 #include "urgr/common/error.hpp"
 #include "urgr/common/exception_text.hpp"
 
 namespace urgr {
 
-AsyncPersonSearch::AsyncPersonSearch(SearchFn search) : search_(std::move(search)) {
+AsyncPersonSearch::AsyncPersonSearch(SearchFn search, int nice) : search_(std::move(search)), nice_(nice) {
   if (!search_) throw Error("asynchronous person search: no search function given");
+  if (nice < 0 || nice > 19) throw Error("asynchronous person search: nice must be in [0, 19], got " + std::to_string(nice));
   thread_ = std::thread(&AsyncPersonSearch::work, this);
 }
 
@@ -69,6 +79,16 @@ AsyncPersonSearch::Stats AsyncPersonSearch::stats() const {
 }
 
 void AsyncPersonSearch::work() {
+#ifdef __linux__
+  if (nice_ > 0) {
+    // Linux gives each thread its own nice value (setpriority on the thread id); the change only ever
+    // lowers the priority, which needs no privilege.
+    const auto thread_id = static_cast<id_t>(syscall(SYS_gettid));
+    errno = 0;
+    const int current = getpriority(PRIO_PROCESS, thread_id);
+    if (errno == 0) setpriority(PRIO_PROCESS, thread_id, std::min(19, current + nice_));
+  }
+#endif
   std::unique_lock<std::mutex> lock(mutex_);
   std::uint64_t completed = 0;
   for (;;) {
@@ -91,6 +111,7 @@ void AsyncPersonSearch::work() {
       result.error = exceptionText(std::current_exception());
     }
     const double ms = std::chrono::duration<double, std::milli>(Clock::now() - start).count();
+    result.duration_ms = ms;
 
     lock.lock();
     result.id = ++completed;

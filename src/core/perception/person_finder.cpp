@@ -136,8 +136,9 @@ PersonFinder::PersonFinder(SizedDetectFn detect, const PersonFinderOptions& opti
   options_.validate();
   if (!detect_) throw Error("person finder: no detector given");
   // The rows nearest the frame's middle first: a level camera sees the horizon across the middle of the
-  // frame, and a person far enough away to need a zoomed tile stands near it. After a scene cut the
-  // 20-24 m users of the demo clip were found in 3-9 instead of 11-20 frames by the asynchronous search.
+  // frame, and a person far enough away to need a zoomed tile stands near it (with the scan started over
+  // at each scene cut, the demo clip's 20 and 24 m users were found on the cut frame, against 3-20
+  // frames later in row-major order).
   std::vector<int> rows(static_cast<std::size_t>(options_.tile_rows));
   for (int r = 0; r < options_.tile_rows; ++r) rows[static_cast<std::size_t>(r)] = r;
   const double middle = (options_.tile_rows - 1) / 2.0;
@@ -150,13 +151,13 @@ PersonFinder::PersonFinder(SizedDetectFn detect, const PersonFinderOptions& opti
 void PersonFinder::reset() {
   forgetPeople();
   next_id_ = 0;
-  next_tile_ = 0;
 }
 
 void PersonFinder::forgetPeople() {
   tracks_.clear();
   user_id_ = -1;
   frame_index_ = 0;  // the next search covers the whole frame
+  next_tile_ = 0;    // ... and starts the tiles' scan over, at the middle row
 }
 
 cv::Rect2f PersonFinder::predicted(const Track& track) const {

@@ -37,7 +37,8 @@ PipelinedRecognizer::PipelinedRecognizer(const RecognizerConfig& config, ResultC
       return recognizer_->locateFound(bgr, camera, people);
     };
     search_ = std::make_unique<AsyncPersonSearch>(
-        [this](const cv::Mat& bgr, int frames_since_last_search) { return recognizer_->search(bgr, frames_since_last_search); });
+        [this](const cv::Mat& bgr, int frames_since_last_search) { return recognizer_->search(bgr, frames_since_last_search); },
+        schedule_.search_nice);
   } else {
     locate_ = [this](const cv::Mat& bgr, const CameraIntrinsics* camera) { return recognizer_->locate(bgr, camera); };
   }
@@ -53,7 +54,7 @@ PipelinedRecognizer::PipelinedRecognizer(SearchStage search, LocateFoundStage lo
   if (!search || !locate_found_ || !nets_ || !on_result_) {
     throw Error("pipelined recognizer: a stage or the result callback is missing");
   }
-  search_ = std::make_unique<AsyncPersonSearch>(std::move(search));
+  search_ = std::make_unique<AsyncPersonSearch>(std::move(search), schedule_.search_nice);
   worker_ = std::thread(&PipelinedRecognizer::work, this);
 }
 
@@ -173,9 +174,14 @@ Recognizer::Located PipelinedRecognizer::locateWithNewestSearch(const cv::Mat& b
   const bool lost = schedule_.follow_pose && !learnFollow(located.result, fresh ? &newest : nullptr, sequence);
   // detect_every N: while the newest search has the user, a frame for the search only every Nth frame,
   // so that it leaves CPU to the nets; without a user, or when the pose lost them, every frame, so that
-  // the user is found again at once.
+  // the user is found again at once. And whatever N says, early enough that the next search (taking
+  // about as long as the newest did, with a margin) ends before the newest is too old to use: at 30
+  // frames/s, N = 10 and a search of 200 ms on a loaded machine, the user had been dropped for 3-5
+  // frames of every 10.
   const bool user_tracked = fresh && newest.people.user >= 0;
-  const bool due = !user_tracked || lost || !last_offered_ ||
+  const bool ageing = user_tracked && search_->idle() &&
+                      located.result.search_age_ms + 1.5 * newest.duration_ms >= 1000.0 * schedule_.max_age_s;
+  const bool due = !user_tracked || lost || ageing || !last_offered_ ||
                    sequence - *last_offered_ >= static_cast<std::uint64_t>(schedule_.detect_every);
   if (!searched_now && due) search_->offer(bgr, sequence, now);
   if (searched_now || due) {

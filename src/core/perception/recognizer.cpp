@@ -35,6 +35,7 @@ void PersonSearchSchedule::validate() const {
   requireRange("detect_every", detect_every, 1, 1000);
   requireRange("max_search_age_s", max_age_s, 0.001, 60.0);
   requireRange("scene_cut_threshold", scene_cut_threshold, 0.0, 255.0);
+  requireRange("async_search_nice", search_nice, 0, 19);
 }
 
 void RecognizerConfig::validate() const {
