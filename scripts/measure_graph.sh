@@ -47,8 +47,11 @@ if [[ -n "${URGR_AUTOGROUP_NICE:-}" ]]; then
   done
 fi
 before=$(graph_ticks); start_ns=$(date +%s%N)
+# As nodelets the recognizer lives in the manager's process: its peak RSS is the manager's.
+rss_node=/urgr
+for arg in "$@"; do [[ "$arg" == "nodelets:=true" ]] && rss_node=/urgr_manager; done
 /usr/bin/time -f "measure_graph.py %U %S" -o "$ROS_HOME/measure.cpu" \
-  rosrun urgr measure_graph.py _duration:="$seconds" > "$ROS_HOME/measure.out"
+  rosrun urgr measure_graph.py _duration:="$seconds" _rss_node:="$rss_node" > "$ROS_HOME/measure.out"
 after=$(graph_ticks); wall=$(( ($(date +%s%N) - start_ns) / 1000000 ))
 hz=$(getconf CLK_TCK)
 awk -v wall_ms="$wall" -v hz="$hz" 'FNR == NR { t[$1] = $3; next }

@@ -3,8 +3,9 @@
 GestureStamped, with its stamp; every frame with a user is read by the shipped gesture model (one
 probability per class).
 
-Run by shipped_urgr.test, shipped_recognizer.test and shipped_offline.test (~frames: how many frames
-the source holds)."""
+Run by shipped_urgr.test, shipped_recognizer.test, shipped_offline.test and shipped_realtime.test
+(~frames: how many frames the source holds; ~expect_params: parameters the launch must have set, e.g.
+from a recognizer_params overlay)."""
 import math
 import time
 import unittest
@@ -20,6 +21,10 @@ NAMES = ["none", "pointing", "thumbs_down", "thumbs_up", "stop", "beckoning"]
 
 
 class ShippedLaunchTest(unittest.TestCase):
+    def test_the_parameters_asked_for_are_set(self):
+        for name, value in rospy.get_param("~expect_params", {}).items():
+            self.assertEqual(rospy.get_param(name), value, name)
+
     def test_every_frame_gets_one_classified_gesture(self):
         expected = rospy.get_param("~frames")
         frames, gestures, skeletons = [], [], []

@@ -2,6 +2,7 @@
 // so that a damaged one is an error, and frames refused by size before any work.
 #include <filesystem>
 #include <fstream>
+#include <utility>
 
 #include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
@@ -123,6 +124,28 @@ TEST(ModelManifest, ThePoseOffTakesTheManifestsHandLandmarksWithIt) {
   } catch (const urgr::Error& e) {
     EXPECT_NE(std::string(e.what()).find("pose_model"), std::string::npos) << e.what();
   }
+}
+
+// models/single_locator/recognizer.json: the shipped recognizer with the one-locator pair. Its other
+// stages are the very files of models/ (not copies that could drift), and the pair loads as a pair
+// (the classifier's locator probe matches).
+TEST(ModelManifest, TheOneLocatorManifestRunsTheShippedStagesWithItsOwnPair) {
+  const fs::path shipped = fs::path(URGR_SOURCE_DIR) / "models";
+  const urgr::ModelSelection full = urgr::selectModels(shipped.string(), {});
+  const urgr::ModelSelection single = urgr::selectModels((shipped / "single_locator").string(), {});
+  for (const auto& [a, b] : {std::pair{full.detector_model, single.detector_model},
+                             std::pair{full.pose_model, single.pose_model},
+                             std::pair{full.hand_landmarks_model, single.hand_landmarks_model}}) {
+    ASSERT_FALSE(b.empty());
+    EXPECT_TRUE(fs::equivalent(a, b)) << a << " / " << b;
+  }
+  EXPECT_TRUE(fs::equivalent(single.hand_locator_model, shipped / "single_locator" / "hand_locator.onnx"));
+  EXPECT_TRUE(fs::equivalent(single.hand_classifier_model, shipped / "single_locator" / "hand_classifier.onnx"));
+  EXPECT_TRUE(single.classifier_model.empty());
+  EXPECT_TRUE(single.hqnet_model.empty());
+  urgr::RecognizerConfig config;
+  single.applyTo(config);
+  EXPECT_NO_THROW(urgr::Recognizer recognizer(config));
 }
 
 TEST(ImageFile, AWholeJpegPassesATruncatedOneDoesNot) {

@@ -7,6 +7,7 @@
 #include <cmath>
 #include <chrono>
 #include <condition_variable>
+#include <future>
 #include <mutex>
 #include <set>
 #include <thread>
@@ -607,23 +608,66 @@ TEST(AsyncSearch, ShutdownWithFramesInFlightDeliversEveryFrameAndStopsTheSearch)
   EXPECT_LT(elapsed, 2000.0) << "shutdown waits for one search and the queued nets, nothing more";
 }
 
-// A cut: the search running when it comes saw the other picture, so the cut frame waits for it to end
-// and then for its own search, instead of taking the user's box from either.
-TEST(AsyncSearch, ASceneCutWaitsForItsOwnSearch) {
+// A cut: the search running when it comes saw the other picture. Its result is never used, and the cut
+// frame does not wait for it (the camera's frames would stall behind it): the frames until the cut
+// frame's own search ends have no user, and that search starts a new sequence.
+TEST(AsyncSearch, ASceneCutUsesNoSearchOfThePictureBeforeAndDoesNotWait) {
   AsyncRig rig;
-  rig.pipeline->submit(numberedFrame(0));
-  rig.pipeline->submit(numberedFrame(1));  // offered to the search
-  rig.pipeline->submit(numberedFrame(2, kFrame, 200));
-  const urgr::Recognition& cut = rig.recognition(2);
+  rig.search.setHold({1});
+  rig.pipeline->submit(numberedFrame(0));  // the first frame: its own search
+  rig.pipeline->submit(numberedFrame(1));  // offered; its search is held
+  rig.search.awaitCalls(2);
+  auto submitted = std::async(std::launch::async, [&] { rig.pipeline->submit(numberedFrame(2, kFrame, 200)); });
+  const bool waited = submitted.wait_for(std::chrono::seconds(5)) != std::future_status::ready;
+  rig.search.release();
+  submitted.get();
+  EXPECT_FALSE(waited) << "the cut frame waited for the search of the picture before";
+  const urgr::Recognition cut = rig.recognition(2);
   EXPECT_TRUE(cut.scene_cut);
-  EXPECT_EQ(cut.search_age_frames, 0) << "a search of the picture before the cut must not place the user";
-  ASSERT_TRUE(cut.user_found());
-  EXPECT_EQ(cut.persons[static_cast<std::size_t>(cut.user)].box, personOn(2));
-  EXPECT_FALSE(rig.recognition(1).scene_cut);
+  EXPECT_FALSE(cut.user_found()) << "no box of the picture before the cut";
+  rig.awaitSearches(3);  // frame 1's (not to be used), then the cut frame's
+  rig.pipeline->submit(numberedFrame(3, kFrame, 200));
+  const urgr::Recognition after = rig.recognition(3);
+  EXPECT_FALSE(after.scene_cut);
+  ASSERT_TRUE(after.user_found());
+  EXPECT_EQ(after.search_age_frames, 1) << "placed by the cut frame's search";
   std::lock_guard<std::mutex> lock(rig.search.mutex);
-  ASSERT_FALSE(rig.search.calls.empty());
-  EXPECT_EQ(rig.search.calls.back().first, 2);
-  EXPECT_EQ(rig.search.calls.back().second, 1) << "the cut starts a new sequence of searches";
+  ASSERT_GE(rig.search.calls.size(), 3u);
+  EXPECT_EQ(rig.search.calls[2].first, 2);
+  EXPECT_EQ(rig.search.calls[2].second, 1) << "the cut starts a new sequence of searches";
+}
+
+// The people are forgotten on the search thread, right before the search of the frame offered with
+// forget_first, or of the newer frame that replaced it while waiting.
+TEST(AsyncSearch, ForgetFirstRunsBeforeThatFramesSearchAndOutlivesADroppedFrame) {
+  std::mutex mutex;
+  std::vector<std::string> events;
+  std::promise<void> go, started;
+  std::shared_future<void> released = go.get_future().share();
+  urgr::AsyncPersonSearch search(
+      [&](const cv::Mat& bgr, int since) {
+        const int n = frameNumber(bgr);
+        if (n == 0) {
+          started.set_value();
+          released.wait();
+        }
+        std::lock_guard<std::mutex> lock(mutex);
+        events.push_back("search " + std::to_string(n) + " since " + std::to_string(since));
+        return urgr::FoundPeople{};
+      },
+      0,
+      [&] {
+        std::lock_guard<std::mutex> lock(mutex);
+        events.push_back("forget");
+      });
+  search.offer(numberedFrame(0), 0, Clock::now());
+  started.get_future().wait();  // frame 0 taken: the next offers wait behind it
+  search.offer(numberedFrame(1), 1, Clock::now(), true);
+  search.offer(numberedFrame(2), 2, Clock::now());  // frame 1 is dropped; its request is not
+  go.set_value();
+  search.waitIdle();
+  std::lock_guard<std::mutex> lock(mutex);
+  EXPECT_EQ(events, (std::vector<std::string>{"search 0 since 1", "forget", "search 2 since 1"}));
 }
 
 TEST(AsyncSearch, ResetForgetsEverySearch) {

@@ -45,26 +45,33 @@ class AsyncPersonSearch {
   };                               // gesturing; part of its duration), 0 where the guess did not run
   static constexpr std::size_t kKeptDurations = 4096;
 
+  /// Forgets the people the search tracks (a scene cut); called on the search thread, between searches.
+  using ForgetFn = std::function<void()>;
+
   /// Starts the search thread. Throws urgr::Error when `search` is empty. `nice` > 0 lowers the
   /// search thread's scheduling priority (Linux: the thread's own nice value, raised by that much) so
   /// that the frame's own path (crop, pose, the nets) runs first when both want a core; where the
-  /// system refuses, the thread runs at the process's priority.
-  explicit AsyncPersonSearch(SearchFn search, int nice = 0);
+  /// system refuses, the thread runs at the process's priority. `forget` (may be empty) runs before
+  /// the search of a frame offered with `forget_first`.
+  explicit AsyncPersonSearch(SearchFn search, int nice = 0, ForgetFn forget = {});
   /// Lets a search in progress finish (a frame still waiting is dropped), then stops the thread.
   ~AsyncPersonSearch();
   AsyncPersonSearch(const AsyncPersonSearch&) = delete;
   AsyncPersonSearch& operator=(const AsyncPersonSearch&) = delete;
 
   /// Hands frame number `frame` (increasing) to the search, copied: the caller may reuse its buffer.
-  /// A frame offered earlier and not yet taken by the search thread is dropped.
-  void offer(const cv::Mat& bgr, std::uint64_t frame, Clock::time_point offered);
+  /// A frame offered earlier and not yet taken by the search thread is dropped. `forget_first`: the
+  /// people tracked are forgotten before this frame's search (or a newer one's, if this one is
+  /// dropped), which then starts a new sequence (frames_since_last_search 1).
+  void offer(const cv::Mat& bgr, std::uint64_t frame, Clock::time_point offered, bool forget_first = false);
   /// The newest completed search.
   Completed newest() const;
   /// No frame waiting, no search running.
   bool idle() const;
   /// offer(), then waits for that frame's search and returns it. Call it only when idle() (from the
   /// one thread that offers frames, so nothing can slip in between).
-  Completed searchAndWait(const cv::Mat& bgr, std::uint64_t frame, Clock::time_point offered);
+  Completed searchAndWait(const cv::Mat& bgr, std::uint64_t frame, Clock::time_point offered,
+                          bool forget_first = false);
   /// Waits until the search thread has taken and finished every frame offered so far.
   void waitIdle();
   /// waitIdle(), then forgets every search (the next one starts a new sequence).
@@ -76,12 +83,14 @@ class AsyncPersonSearch {
 
   SearchFn search_;
   int nice_ = 0;
+  ForgetFn forget_;
   mutable std::mutex mutex_;
   std::condition_variable changed_;
   struct Waiting {
     cv::Mat bgr;
     std::uint64_t frame;
     Clock::time_point offered;
+    bool forget_first;
   };
   std::optional<Waiting> waiting_;            // the newest frame offered, not yet taken
   std::optional<std::uint64_t> last_searched_;  // number of the frame the previous search ran on

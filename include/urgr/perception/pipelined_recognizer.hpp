@@ -124,7 +124,9 @@ class PipelinedRecognizer {
   std::deque<std::pair<std::uint64_t, Pose>> recent_poses_;
   std::uint64_t anchored_search_ = 0;   // id of the search the follower is anchored to
   std::optional<std::uint64_t> last_offered_;  // the frame last offered to the search (detect_every)
-  SceneCutDetector scene_cut_;  // asynchronous: a cut forgets every search and searches the frame
+  SceneCutDetector scene_cut_;  // asynchronous: a frame unlike the one before (below)
+  std::uint64_t first_after_cut_ = 0;  // only a search of this frame or a later one is used
+  bool forget_on_offer_ = false;       // the next frame offered to the search forgets the people first
 
   std::mutex mutex_;
   std::condition_variable changed_;

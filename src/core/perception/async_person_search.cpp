@@ -17,7 +17,8 @@
 
 namespace urgr {
 
-AsyncPersonSearch::AsyncPersonSearch(SearchFn search, int nice) : search_(std::move(search)), nice_(nice) {
+AsyncPersonSearch::AsyncPersonSearch(SearchFn search, int nice, ForgetFn forget)
+    : search_(std::move(search)), nice_(nice), forget_(std::move(forget)) {
   if (!search_) throw Error("asynchronous person search: no search function given");
   if (nice < 0 || nice > 19) throw Error("asynchronous person search: nice must be in [0, 19], got " + std::to_string(nice));
   thread_ = std::thread(&AsyncPersonSearch::work, this);
@@ -33,10 +34,11 @@ AsyncPersonSearch::~AsyncPersonSearch() {
   thread_.join();
 }
 
-void AsyncPersonSearch::offer(const cv::Mat& bgr, std::uint64_t frame, Clock::time_point offered) {
-  Waiting next{bgr.clone(), frame, offered};  // outside the lock: ~0.3 ms for 640x480
+void AsyncPersonSearch::offer(const cv::Mat& bgr, std::uint64_t frame, Clock::time_point offered, bool forget_first) {
+  Waiting next{bgr.clone(), frame, offered, forget_first};  // outside the lock: ~0.3 ms for 640x480
   {
     std::lock_guard<std::mutex> lock(mutex_);
+    if (waiting_ && waiting_->forget_first) next.forget_first = true;  // a dropped frame's request stands
     waiting_ = std::move(next);
     ++stats_.offered;
   }
@@ -54,8 +56,8 @@ bool AsyncPersonSearch::idle() const {
 }
 
 AsyncPersonSearch::Completed AsyncPersonSearch::searchAndWait(const cv::Mat& bgr, std::uint64_t frame,
-                                                              Clock::time_point offered) {
-  offer(bgr, frame, offered);
+                                                              Clock::time_point offered, bool forget_first) {
+  offer(bgr, frame, offered, forget_first);
   std::unique_lock<std::mutex> lock(mutex_);
   changed_.wait(lock, [&] { return newest_.id != 0 && newest_.frame == frame; });
   return newest_;
@@ -96,6 +98,7 @@ void AsyncPersonSearch::work() {
     if (stopping_) return;
     Waiting frame = std::move(*waiting_);
     waiting_.reset();
+    if (frame.forget_first) last_searched_.reset();
     const std::uint64_t gap = last_searched_ ? frame.frame - *last_searched_ : 1;
     last_searched_ = frame.frame;
     searching_ = true;
@@ -106,6 +109,7 @@ void AsyncPersonSearch::work() {
     result.offered = frame.offered;
     const auto start = Clock::now();
     try {
+      if (frame.forget_first && forget_) forget_();
       result.people = search_(frame.bgr, static_cast<int>(std::min<std::uint64_t>(gap, std::numeric_limits<int>::max())));
     } catch (...) {
       result.error = exceptionText(std::current_exception());

@@ -38,7 +38,7 @@ PipelinedRecognizer::PipelinedRecognizer(const RecognizerConfig& config, ResultC
     };
     search_ = std::make_unique<AsyncPersonSearch>(
         [this](const cv::Mat& bgr, int frames_since_last_search) { return recognizer_->search(bgr, frames_since_last_search); },
-        schedule_.search_nice);
+        schedule_.search_nice, [this] { recognizer_->forgetPeople(); });
   } else {
     locate_ = [this](const cv::Mat& bgr, const CameraIntrinsics* camera) { return recognizer_->locate(bgr, camera); };
   }
@@ -114,6 +114,8 @@ void PipelinedRecognizer::reset() {
   if (recognizer_) recognizer_->reset();
   forgetFollowing();
   scene_cut_.reset();
+  first_after_cut_ = 0;
+  forget_on_offer_ = false;
 }
 
 void PipelinedRecognizer::forgetFollowing() {
@@ -133,10 +135,12 @@ Recognizer::Located PipelinedRecognizer::locateWithNewestSearch(const cv::Mat& b
                                                                 std::chrono::steady_clock::time_point now) {
   const bool cut = scene_cut_.isCut(bgr);
   if (cut) {
-    // Every search so far, and the one running, saw another picture: wait for it, forget them all and
-    // the people tracked, and let this frame search (below: nothing is usable and the search is idle).
-    search_->clear();
-    if (recognizer_) recognizer_->forgetPeople();
+    // Every search so far, and any running, saw another picture: none is used from here on, and the
+    // search forgets the people it tracked before it searches this frame (offered below: nothing is
+    // usable, so it is due). The frames until that search ends have no user, rather than wait for it
+    // (a looped clip's cuts had stalled the camera's frames for the search's ~200 ms each).
+    first_after_cut_ = sequence;
+    forget_on_offer_ = true;
     forgetFollowing();
   }
   AsyncPersonSearch::Completed newest = search_->newest();
@@ -147,7 +151,8 @@ Recognizer::Located PipelinedRecognizer::locateWithNewestSearch(const cv::Mat& b
   if (newest.id != 0 && !newest.ok() && newest.id != reported_failure_) throw failed(newest);
   const auto usable = [&](const AsyncPersonSearch::Completed& search) {
     const double age_ms = std::chrono::duration<double, std::milli>(now - search.offered).count();
-    return search.id != 0 && search.ok() && age_ms <= 1000.0 * schedule_.max_age_s && search.people.frame == bgr.size();
+    return search.id != 0 && search.ok() && age_ms <= 1000.0 * schedule_.max_age_s && search.people.frame == bgr.size() &&
+           search.frame >= first_after_cut_;
   };
   bool searched_now = false;
   if (!usable(newest) && search_->idle()) {
@@ -155,7 +160,8 @@ Recognizer::Located PipelinedRecognizer::locateWithNewestSearch(const cv::Mat& b
     // search, or a gap in the frames. This frame's own search costs only latency here, and gives it
     // a user where the rule above would give none.
     locate_found_(bgr, camera, FoundPeople{});  // a bad frame throws here and never reaches the search
-    newest = search_->searchAndWait(bgr, sequence, now);
+    newest = search_->searchAndWait(bgr, sequence, now, forget_on_offer_);
+    forget_on_offer_ = false;
     if (!newest.ok()) throw failed(newest);
     searched_now = true;
   }
@@ -183,7 +189,10 @@ Recognizer::Located PipelinedRecognizer::locateWithNewestSearch(const cv::Mat& b
                       located.result.search_age_ms + 1.5 * newest.duration_ms >= 1000.0 * schedule_.max_age_s;
   const bool due = !user_tracked || lost || ageing || !last_offered_ ||
                    sequence - *last_offered_ >= static_cast<std::uint64_t>(schedule_.detect_every);
-  if (!searched_now && due) search_->offer(bgr, sequence, now);
+  if (!searched_now && due) {
+    search_->offer(bgr, sequence, now, forget_on_offer_);
+    forget_on_offer_ = false;
+  }
   if (searched_now || due) {
     last_offered_ = sequence;
     // Only a frame handed to the search can be a search's frame: its pose anchors that search later.
