@@ -385,12 +385,18 @@ struct FakeSearch {
   }
 };
 
+urgr::PersonSearchSchedule asyncSchedule(double max_age_s, int detect_every) {
+  urgr::PersonSearchSchedule schedule;
+  schedule.asynchronous = true;
+  schedule.max_age_s = max_age_s;
+  schedule.detect_every = detect_every;
+  return schedule;
+}
+
 struct AsyncRig {
   explicit AsyncRig(double max_age_s = 0.5) : AsyncRig(max_age_s, [](urgr::Recognizer::Located l) { return l.result; }) {}
   AsyncRig(double max_age_s, urgr::PipelinedRecognizer::NetStage nets) {
-    urgr::PersonSearchSchedule schedule;
-    schedule.asynchronous = true;
-    schedule.max_age_s = max_age_s;
+    urgr::PersonSearchSchedule schedule = asyncSchedule(max_age_s, 1);
     schedule.predict_motion = true;  // the fake person moves; the boxes must follow
     pipeline = std::make_unique<urgr::PipelinedRecognizer>(
         [this](const cv::Mat& bgr, int since) { return search(bgr, since); },
@@ -688,10 +694,7 @@ TEST(AsyncSearch, DetectEveryOffersEveryNthFrameAndFollowPoseCarriesTheBox) {
   FakeSearch search;
   urgr::Recognizer crop{urgr::RecognizerConfig{}};
   std::vector<urgr::PipelinedResult> delivered;
-  urgr::PersonSearchSchedule schedule;
-  schedule.asynchronous = true;
-  schedule.max_age_s = 10.0;
-  schedule.detect_every = 5;
+  urgr::PersonSearchSchedule schedule = asyncSchedule(10.0, 5);
   schedule.follow_pose = true;  // predict_motion stays off: the follower alone moves the box
   {
     urgr::PipelinedRecognizer pipeline(
@@ -735,10 +738,7 @@ TEST(AsyncSearch, TheNextSearchIsOfferedBeforeTheNewestIsTooOld) {
   search.duration = std::chrono::milliseconds(100);
   urgr::Recognizer crop{urgr::RecognizerConfig{}};
   std::vector<urgr::PipelinedResult> delivered;
-  urgr::PersonSearchSchedule schedule;
-  schedule.asynchronous = true;
-  schedule.max_age_s = 1.0;
-  schedule.detect_every = 1000;
+  urgr::PersonSearchSchedule schedule = asyncSchedule(1.0, 1000);
   schedule.predict_motion = true;
   {
     urgr::PipelinedRecognizer pipeline(
