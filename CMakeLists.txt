@@ -331,6 +331,10 @@ if(CATKIN_ENABLE_TESTING)
   add_test(NAME detector_flags
     COMMAND ${CATKIN_DEVEL_PREFIX}/env.sh /usr/bin/python3 ${PROJECT_SOURCE_DIR}/test/detector_flags_test.py
             $<TARGET_FILE_DIR:urgr_image>)
+  # The node's search schedule against every frame on a rendered clip whose arms rise over 0.4 s.
+  add_test(NAME onset_schedule
+    COMMAND /usr/bin/python3 ${PROJECT_SOURCE_DIR}/test/onset_schedule_test.py $<TARGET_FILE_DIR:urgr_eval>
+            ${CMAKE_BINARY_DIR}/test_onset_schedule)
   # urgr_bench with the shipped models on the demo clip: its JSON and --frames-out agree with the clip.
   add_test(NAME bench_tool
     COMMAND /usr/bin/python3 ${PROJECT_SOURCE_DIR}/test/bench_tool_test.py $<TARGET_FILE_DIR:urgr_bench>)
