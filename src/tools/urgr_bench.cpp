@@ -25,6 +25,7 @@
 #include <fstream>
 #include <map>
 #include <mutex>
+#include <optional>
 #include <string>
 #include <thread>
 #include <vector>
@@ -269,23 +270,23 @@ int main(int argc, char** argv) {
       stale_frames += r.search_stale;
       scene_cuts += r.scene_cut;
       frames_with_user += r.user_found();
+      // The user's box against the labelled one (recall; --frames-out), where both exist.
+      const urgr::DatasetRecord* label =
+          labels.empty() || !labels[static_cast<std::size_t>(n) % labels.size()].person_box
+              ? nullptr
+              : &labels[static_cast<std::size_t>(n) % labels.size()];
+      std::optional<double> label_iou;
+      if (label != nullptr && r.user_found()) label_iou = iou(r.persons[static_cast<std::size_t>(r.user)].box, *label->person_box);
       if (!frames_out.empty()) {
-        json& line = frame_records[n];
-        line = {{"frame", n}, {"user_found", r.user_found()}, {"user_id", r.seenUserId()},
-                {"search_age_frames", r.search_age_frames}, {"search_stale", r.search_stale},
-                {"user_followed", r.user_followed}, {"scene_cut", r.scene_cut}, {"latency_ms", latency},
-                {"iou_with_label", nullptr}};
-        if (!labels.empty() && r.user_found()) {
-          const auto& label = labels[static_cast<std::size_t>(n) % labels.size()];
-          if (label.person_box) line["iou_with_label"] = iou(r.persons[static_cast<std::size_t>(r.user)].box, *label.person_box);
-        }
+        frame_records[n] = {{"frame", n}, {"user_found", r.user_found()}, {"user_id", r.seenUserId()},
+                            {"search_age_frames", r.search_age_frames}, {"search_stale", r.search_stale},
+                            {"user_followed", r.user_followed}, {"scene_cut", r.scene_cut}, {"latency_ms", latency},
+                            {"iou_with_label", label_iou ? json(*label_iou) : json(nullptr)}};
       }
-      if (!labels.empty()) {
-        const auto& label = labels[static_cast<std::size_t>(n) % labels.size()];
-        if (!label.person_box) return;
-        Score& score = recall[label.distance_m];
+      if (label != nullptr) {
+        Score& score = recall[label->distance_m];
         ++score.frames;
-        score.user_found += r.user_found() && iou(r.persons[static_cast<std::size_t>(r.user)].box, *label.person_box) >= 0.5;
+        score.user_found += label_iou && *label_iou >= 0.5;
       }
     };
     // Frame n of the timed run, or (timed = false) of the warm-up.

@@ -59,9 +59,9 @@ struct PersonSearchSchedule {
   // this many grey levels; 0 = never) is a scene cut: the people tracked are forgotten (whoever is
   // found next has a new identity) and the frame is searched at once, before it is read (asynchronous:
   // no earlier search is used again, and the frames until the cut frame's search ends have no user;
-  // PipelinedRecognizer). Without it
-  // a clip's cut held the last scene's box for up to a search period, and with the zoomed tiles off
-  // while tracked a far user of the new scene stayed unfound until the old track expired.
+  // PipelinedRecognizer). Without it a clip's cut held the last scene's box for up to a search period,
+  // and with the zoomed tiles off while tracked a far user of the new scene stayed unfound until the
+  // old track expired.
   double scene_cut_threshold = 8.0;
 
   /// Throws urgr::Error naming the first invalid field.

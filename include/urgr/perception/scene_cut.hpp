@@ -25,7 +25,6 @@ class SceneCutDetector {
 
   /// The difference isCut() measured last (grey levels; 0 for the first frame).
   double lastDifference() const { return last_difference_; }
-  double threshold() const { return threshold_; }
   bool enabled() const { return threshold_ > 0; }
 
   /// Forgets the previous frame: the next one is a cut.
@@ -35,7 +34,7 @@ class SceneCutDetector {
   double threshold_;
   double last_difference_ = 0;
   cv::Size frame_size_;
-  cv::Mat grey_, thumbnail_, previous_;  // reused: nothing is allocated per frame after the first
+  cv::Mat small_, thumbnail_, previous_;  // reused: nothing is allocated per frame after the first
 };
 
 }  // namespace urgr

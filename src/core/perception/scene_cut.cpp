@@ -25,12 +25,13 @@ bool SceneCutDetector::isCut(const cv::Mat& bgr) {
   if (!enabled() || bgr.empty() || bgr.depth() != CV_8U || (bgr.channels() != 1 && bgr.channels() != 3)) {
     return false;  // the recognizer refuses such a frame with its own error
   }
+  // Shrink first: the grey conversion then runs on 1,200 pixels, not the whole frame.
   if (bgr.channels() == 3) {
-    cv::cvtColor(bgr, grey_, cv::COLOR_BGR2GRAY);
+    cv::resize(bgr, small_, kThumbnail, 0, 0, cv::INTER_AREA);
+    cv::cvtColor(small_, thumbnail_, cv::COLOR_BGR2GRAY);
   } else {
-    bgr.copyTo(grey_);
+    cv::resize(bgr, thumbnail_, kThumbnail, 0, 0, cv::INTER_AREA);
   }
-  cv::resize(grey_, thumbnail_, kThumbnail, 0, 0, cv::INTER_AREA);
   const bool first = previous_.empty() || bgr.size() != frame_size_;
   last_difference_ = first ? 0.0 : cv::norm(thumbnail_, previous_, cv::NORM_L1) / static_cast<double>(kThumbnail.area());
   thumbnail_.copyTo(previous_);
