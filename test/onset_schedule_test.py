@@ -1,6 +1,6 @@
 #!/usr/bin/python3
 """The node's person-search schedule against searching every frame, on a rendered clip whose arms rise
-and fall over 0.4 s as a real arm does (training.synth.make_clip --onset 12; 4 m and 12 m, 478 frames),
+and fall over 0.4 s as a real arm does (training.synth.make_clip --onset 12 --figure 1; 4 m and 12 m, 478 frames),
 through urgr_eval with the shipped models: the default schedule (a search every 3rd frame, the pose
 following the user between searches) must read the clip about as well as a search on every frame.
 Measured when written: every frame 66.5 %, the default 67.2 %.
@@ -30,7 +30,8 @@ class OnsetScheduleTest(unittest.TestCase):
         cls.clip = os.path.join(WORK_DIR, "onset_clip")
         if not os.path.exists(os.path.join(cls.clip, "labels.jsonl")):
             subprocess.run(["/usr/bin/python3", "-m", "training.synth.make_clip", "--out", cls.clip, "--seed", "7",
-                            "--distances", "4", "12", "--hold", "31", "--pause", "14", "--onset", "12"],
+                            "--distances", "4", "12", "--hold", "31", "--pause", "14", "--onset", "12",
+                            "--figure", "1"],
                            check=True, cwd=ROOT, capture_output=True, text=True, timeout=900,
                            env=dict(os.environ, PYTHONPATH=ROOT))
         cls.every_frame = evaluate(cls.clip, os.path.join(WORK_DIR, "every_frame"))

@@ -25,6 +25,8 @@ SR_MEMO_DRAWS=${SR_MEMO_DRAWS:-3}
 EXPORT=${EXPORT:-1}
 MIN_EXPORT_VAL_ACC=${MIN_EXPORT_VAL_ACC:-0.9}   # a weaker classifier is kept in RUNS_DIR, not shipped
 CLASSIFIER=${CLASSIFIER:-hand}
+# The rendered figure's version (synth generate.py --figure): the shipped models were trained on figure 1.
+FIGURE=${FIGURE:-1}
 # The locator: the wider net (stem 48,96; deep 160,256) from scratch in one 16-epoch cosine schedule
 # (the default width levelled off at ~73.5% val; docs/EXPERIMENTS.md section 2). The hand-only net:
 # 1 epoch at the labelled hand centres, then 4 on half located centres; fuse_hand.py chooses its
@@ -40,9 +42,9 @@ stage() { echo "=== $(date -u +%H:%M:%S) $*"; }
 
 # Seeds fix the datasets: 1000 train, 2000 val, 3000 test (backgrounds are split as well). The
 # held-out splits come first so that training can start on a partly generated train split.
-stage "generate val ($VAL_COUNT)";     nice -n 10 $PY -m training.synth.generate --out "$data" --split val --seed 2000 --count "$VAL_COUNT" --workers "$WORKERS"
-stage "generate test ($TEST_COUNT)";   nice -n 10 $PY -m training.synth.generate --out "$data" --split test --seed 3000 --count "$TEST_COUNT" --workers "$WORKERS"
-stage "generate train ($TRAIN_COUNT)"; nice -n 10 $PY -m training.synth.generate --out "$data" --split train --seed 1000 --count "$TRAIN_COUNT" --workers "$WORKERS"
+stage "generate val ($VAL_COUNT)";     nice -n 10 $PY -m training.synth.generate --out "$data" --split val --seed 2000 --count "$VAL_COUNT" --workers "$WORKERS" --figure "$FIGURE"
+stage "generate test ($TEST_COUNT)";   nice -n 10 $PY -m training.synth.generate --out "$data" --split test --seed 3000 --count "$TEST_COUNT" --workers "$WORKERS" --figure "$FIGURE"
+stage "generate train ($TRAIN_COUNT)"; nice -n 10 $PY -m training.synth.generate --out "$data" --split train --seed 1000 --count "$TRAIN_COUNT" --workers "$WORKERS" --figure "$FIGURE"
 [[ "${GENERATE_ONLY:-0}" == 1 ]] && { stage "generated only (GENERATE_ONLY=1)"; exit 0; }
 
 resume() { [[ -f "$1/last.pt" ]] && echo "--resume $1/last.pt" || true; }

@@ -25,7 +25,8 @@ def options_by_split(generator_json):
             raise SystemExit(f"add_hand_boxes: {generator_json} has two option sets for split {split!r}")
         found[split] = options
     return {split: scene.Options(o["distance_min"], o["distance_max"], o["hr_size"], o["edge_p"],
-                                 tuple(o["force_edge"]), o["gesture"], o["arm"], o["photo_fraction"])
+                                 tuple(o["force_edge"]), o["gesture"], o["arm"], o["photo_fraction"],
+                                 figure=o.get("figure", 1))
             for split, o in found.items()}
 
 

@@ -121,6 +121,9 @@ def parse_args(argv):
     p.add_argument("--clutter-fraction", type=float, default=scene.bgs.CLUTTER_FRACTION,
                    help="train split: share of procedural scenes with a clutter texture (a far billboard "
                         "outdoors, murals indoors; 0, the default, renders no clutter)")
+    p.add_argument("--figure", type=int, choices=scene.FIGURES, default=scene.FIGURE_LATEST,
+                   help="the figure's version: 1 renders the splits the shipped models were trained and measured "
+                        "on; 2 (the default) adds the figure's ambient occlusion and cloth standing off the limbs")
     a = p.parse_args(argv)
     if a.count < 0:
         p.error("--count must be >= 0, got %d" % a.count)
@@ -143,7 +146,7 @@ def parse_args(argv):
             p.error("--edge-p %s: %g is not in [0, 1]" % (k, edge_p[k]))
     try:
         opts = scene.Options(a.distance_min, a.distance_max, a.hr_size, edge_p, tuple(a.edge_case),
-                             a.gesture, a.arm, a.photo_fraction, a.clutter_fraction)
+                             a.gesture, a.arm, a.photo_fraction, a.clutter_fraction, a.figure)
     except ValueError as e:
         p.error(str(e))
     return a, opts

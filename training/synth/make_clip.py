@@ -76,6 +76,8 @@ def main(argv=None):
     p.add_argument("--bystanders", type=int, default=0,
                    help="people who make no gesture (everyday poses), standing nearer the camera than the user "
                         "at each distance: who the recognizer takes for the user (models/README.md)")
+    p.add_argument("--figure", type=int, choices=scene.FIGURES, default=scene.FIGURE_LATEST,
+                   help="the rendered figure's version (generate.py --figure; default 2)")
     a = p.parse_args(argv)
     if a.hold < 1 or a.pause < 1 or not all(1.0 <= d <= 40.0 for d in a.distances):
         p.error("--hold/--pause must be >= 1 and distances within 1-40 m")
@@ -122,7 +124,8 @@ def main(argv=None):
                     ab = float(np.clip(ab, -0.8 * (backdrop.half_w - 0.8) / db, 0.8 * (backdrop.half_w - 0.8) / db))
                 pb = (db * math.sin(ab), db * math.cos(ab))
                 f, _, _ = scene._person_figure(bystander_rng, "none", "right", pb,
-                                               scene._facing_camera(*pb) + bystander_rng.normal(0, 0.6), {})
+                                               scene._facing_camera(*pb) + bystander_rng.normal(0, 0.6), {},
+                                               figure=a.figure)
                 others.append((f, "bystander"))
             scene_cache[d] = (backdrop, cam, backdrop.render(cam, light), light, az, params, others)
         backdrop, cam, bg, light, az, params, others = scene_cache[d]
@@ -131,7 +134,8 @@ def main(argv=None):
             pose, _ = B.sample_pose(rng, "none", "right")
             pose.right, pose.left = B.relaxed_arm(rng), B.relaxed_arm(rng)  # a pause: arms down
         figure_draws = dict(rng.bit_generator.state)
-        prims = B.build_figure(person, pose, rng)
+        cloth = scene.figure_style(a.figure)[0]
+        prims = B.build_figure(person, pose, rng, cloth_looseness=cloth)
         # With --onset the gesturing arm is posed anew on the rise and fall, from a relaxed arm of the
         # segment's own stream; the figure is rebuilt from the same draws, so only the arm moves and
         # the held frames are those of the clip without onsets.
@@ -149,13 +153,13 @@ def main(argv=None):
                     pose.left = moving
                 again = np.random.default_rng()
                 again.bit_generator.state = figure_draws
-                prims = B.build_figure(person, pose, again)
+                prims = B.build_figure(person, pose, again, cloth_looseness=cloth)
             # Small sway and a fresh noise draw per frame, so held gestures are not frozen copies.
             sway = rng.normal(0, 0.015, 2)
             pos = (d * math.sin(az) + sway[0], d * math.cos(az) + sway[1])
             fig = R.Figure(prims, person.mats, scene._rotz(scene._facing_camera(*pos) + 0.1 * math.sin(frame / 7.0)),
                            np.array([pos[0], pos[1], 0.0]))
-            img, vis, _, _ = scene.draw_view(cam, bg, None, fig, others, light, 0.5, 0.35)
+            img, vis, _, _ = scene.draw_view(cam, bg, None, fig, others, light, 0.5, 0.35, a.figure)
             box = scene._box_of(vis)
             params["noise_seed"] = int(rng.integers(0, 2 ** 31 - 1))
             u8 = sensor.apply(img, params)

@@ -9,7 +9,8 @@ urgr_hand_placement --detector's output, how often the shipped detector's search
 
 Per bin: the wrists', elbows' and shoulders' median distance from the true joint over the person box
 height; the share of wrists within one hand length (0.108 x the box height, a hand's length over
-stature) with the net's own left/right, and with either side (a net that takes the figure for one
+stature) with the net's own left/right, of every record and of the fully visible users (below), and
+with either side (a net that takes the figure for one
 seen from behind swaps its sides); the median wrist score. F (urgr_hand_placement --dataset DATA
 --detector --out-json F) adds the detector's recall of the user: 1 - person_missed over the gesture
 records of each bin; R (its --out-records R instead) adds it also over the fully visible users alone
@@ -65,7 +66,8 @@ def measure(records, folder, pose, hqnet=None, crop_scale=None):
             continue
         height = float(box[3])
         t = tally.setdefault(bin_name(record["distance_m"]), {"records": 0, "own": [], "either": [], "scores": [],
-                                                              **{j: [] for j in JOINTS}})
+                                                              "own_visible": [], **{j: [] for j in JOINTS}})
+        visible = fully_visible(record)
         t["records"] += 1
         hand = HAND_OVER_STATURE * height
 
@@ -85,6 +87,8 @@ def measure(records, folder, pose, hqnet=None, crop_scale=None):
                 continue
             own = error(name, name)
             t["own"].append(own <= hand)
+            if visible:
+                t["own_visible"].append(own <= hand)
             t["either"].append(min(own, error(f"{other}_wrist", name)) <= hand)
             t["scores"].append(found[name][2])
     return tally
@@ -97,7 +101,8 @@ def fully_visible(record):
     if not box or not full or any(abs(a - b) > 1.0 for a, b in zip(box, full)):
         return False
     edge = set(record.get("edge_cases") or [])
-    return not (edge & {"occluder", "passer"}) and record.get("hand_visible", 1.0) >= 0.5
+    hand_visible = record.get("hand_visible")  # null for `none`: no gesturing hand to hide
+    return not (edge & {"occluder", "passer"}) and (hand_visible is None or hand_visible >= 0.5)
 
 
 def recall_from_records(path, records):
@@ -161,7 +166,8 @@ def main():
         placement = recall_from_records(args.placement_records, records)
 
     header = ["upscaling", "bin (m)", "records", "wrist / elbow / shoulder error (median, / box height)",
-              "wrist within a hand length (own side)", "(either side)", "wrist score", "detector finds the user",
+              "wrist within a hand length (own side)", "(fully visible)", "(either side)", "wrist score",
+              "detector finds the user",
               "(fully visible)"]
     rows, report = [], {}
     for upscaling, tally in tallies:
@@ -174,13 +180,18 @@ def main():
             recall, visible_recall, visible = placement.get(name, (None, None, 0))
             recall_text = "-" if recall is None else f"{100 * recall:.1f} %"
             visible_text = "-" if visible_recall is None else f"{100 * visible_recall:.1f} % of {visible}"
-            rows.append([upscaling, name, str(t["records"]), errors, f"{100 * np.mean(t['own']):.1f} %",
+            own_visible = (f"{100 * np.mean(t['own_visible']):.1f} % of {len(t['own_visible'])}"
+                           if t["own_visible"] else "-")
+            rows.append([upscaling, name, str(t["records"]), errors, f"{100 * np.mean(t['own']):.1f} %", own_visible,
                          f"{100 * np.mean(t['either']):.1f} %", f"{np.median(t['scores']):.2f}", recall_text,
                          visible_text])
             report.setdefault(upscaling, {})[name] = {
                 "records": t["records"], **{f"{j}_median_error": float(np.median(t[j])) for j in JOINTS},
                 "wrist_within_hand_own_side": float(np.mean(t["own"])),
                 "wrist_within_hand_either_side": float(np.mean(t["either"])),
+                "wrist_within_hand_own_side_fully_visible":
+                    float(np.mean(t["own_visible"])) if t["own_visible"] else None,
+                "fully_visible_wrists": len(t["own_visible"]),
                 "wrist_score_median": float(np.median(t["scores"])),
                 "detector_recall": recall, "detector_recall_fully_visible": visible_recall,
                 "fully_visible_records": visible}

@@ -197,13 +197,45 @@ def sun_visibility(fig, cam, light, t, normals, pid, dirs, rect, ss):
     return vis
 
 
+def ambient_occlusion(t, dirs, pid, cam, ss, radius_m=0.2, strength=1.0, samples=16):
+    """Sky visibility of each hit pixel from the depth buffer (screen-space ambient occlusion): the
+    share of points on a fixed spiral within radius_m (world, at the figure's depth) that lie in front
+    of the pixel by more than a bias and less than a body's thickness. 1 = open sky. The torso beside an
+    arm held across it, the armpit, the inside of a bent elbow and the neck under the chin darken, as
+    on real people under overcast or indoor light, where the renderer's sky term alone leaves a sleeve
+    in front of a same-coloured shirt without an edge."""
+    H, W = pid.shape
+    hit = pid >= 0
+    if not hit.any():
+        return np.ones((H, W), dtype=np.float32)
+    far = np.float32(1e6)  # metres: the background, never in front of anything
+    z = np.where(hit, t * dirs[2], far).astype(np.float32)
+    z_fig = float(np.median(z[hit]))
+    r_px = radius_m * cam.fx * ss / max(z_fig, 1e-3)
+    if r_px < 1.0:
+        return np.ones((H, W), dtype=np.float32)
+    pad = int(math.ceil(r_px)) + 1
+    zp = np.pad(z, pad, mode="constant", constant_values=far)
+    bias, depth_range = 0.015, 0.35
+    occluded = np.zeros((H, W), dtype=np.float32)
+    golden = math.pi * (3.0 - math.sqrt(5.0))
+    for k in range(samples):
+        rho = r_px * math.sqrt((k + 0.5) / samples)
+        du, dv = int(round(rho * math.cos(k * golden))), int(round(rho * math.sin(k * golden)))
+        zs = zp[pad + dv:pad + dv + H, pad + du:pad + du + W]
+        gap = z - zs
+        occluded += ((gap > bias) & (gap < depth_range)).astype(np.float32)
+    return np.where(hit, 1.0 - strength * occluded / samples, 1.0).astype(np.float32)
+
+
 def _fig_bounds(fig):
     los, his = zip(*(p.aabb() for p in fig.prims))
     return np.min(los, axis=0), np.max(his, axis=0)
 
 
-def shade(fig, cam, light, t, normals, pid, dirs, exposure, sun_vis=None):
-    """Linear RGB (H, W, 3) and coverage (H, W) of a cast figure."""
+def shade(fig, cam, light, t, normals, pid, dirs, exposure, sun_vis=None, sky_vis=None):
+    """Linear RGB (H, W, 3) and coverage (H, W) of a cast figure. sun_vis: 0 where the sun is blocked;
+    sky_vis: the ambient occlusion (1 = open sky)."""
     hit = pid >= 0
     H, W = pid.shape
     rgb = np.zeros((H, W, 3), dtype=np.float32)
@@ -246,6 +278,8 @@ def shade(fig, cam, light, t, normals, pid, dirs, exposure, sun_vis=None):
     # Crude occlusion: surfaces facing down and the fingers' insides get less sky.
     parts = np.array([p.part for p in prims])[ids]
     occl = np.where(parts == PART_FINGER, 0.75, 1.0).astype(np.float32)
+    if sky_vis is not None:
+        occl = occl * sky_vis[hit]
     diffuse = (light.sun[None] * ndl[:, None] +
                light.sky[None] * (0.55 + 0.45 * up)[:, None] * occl[:, None] +
                light.ground[None] * (0.5 - 0.5 * up)[:, None] * occl[:, None])
@@ -336,7 +370,7 @@ def downsample(arr, ss):
     return arr.reshape(h, ss, w, ss, *arr.shape[2:]).mean(axis=(1, 3))
 
 
-def render_figure(fig, cam, light, exposure, max_ss=4, target_px=220, self_shadow=True):
+def render_figure(fig, cam, light, exposure, max_ss=4, target_px=220, self_shadow=True, occlusion=True):
     """Premultiplied linear RGB, coverage, the integer rect in cam's image and the coverage without
     furniture (what a person detector boxes), or None if off-screen."""
     rects = prim_rects(fig, cam)
@@ -350,7 +384,8 @@ def render_figure(fig, cam, light, exposure, max_ss=4, target_px=220, self_shado
     ss = int(np.clip(round(target_px / max(height_px, 1.0)), 1, max_ss))
     t, normals, pid, dirs = cast(fig, cam, rect, ss, rects)
     sun_vis = sun_visibility(fig, cam, light, t, normals, pid, dirs, rect, ss) if self_shadow else None
-    rgb, cov = shade(fig, cam, light, t, normals, pid, dirs, exposure, sun_vis)
+    sky_vis = ambient_occlusion(t, dirs, pid, cam, ss) if occlusion else None
+    rgb, cov = shade(fig, cam, light, t, normals, pid, dirs, exposure, sun_vis, sky_vis)
     furniture = np.array([p.part == PART_FURNITURE for p in fig.prims] + [False])
     body_cov = cov * ~furniture[pid]  # pid -1 indexes the trailing False
     return downsample(rgb, ss), downsample(cov, ss), rect, downsample(body_cov, ss)

@@ -24,9 +24,24 @@ DEFAULT_EDGE_P = {"gloves": 0.08, "occluder": 0.12, "bystanders": 0.12, "passer"
                   "both_arms_up": 0.05, "poor_light": 0.08, "multi_gesturers": 0.03}
 
 
+# The figure's versions: 1, the renders the shipped models were trained and measured on; 2 adds the
+# figure's ambient occlusion and cloth that stands off the limbs (synth/README.md, "Realism"). A seed
+# poses and places the same scene in both: only the figure's shape and shading differ.
+FIGURES = (1, 2)
+FIGURE_LATEST = 2
+
+
+def figure_style(figure):
+    """(cloth looseness, ambient occlusion) of a figure version."""
+    if figure not in FIGURES:
+        raise ValueError("figure must be one of %s, got %r" % (", ".join(map(str, FIGURES)), figure))
+    return (1.0, False) if figure == 1 else (B.CLOTH_LOOSENESS, True)
+
+
 class Options:
     def __init__(self, distance_min=2.0, distance_max=28.0, hr_size=256, edge_p=None, force_edge=(),
-                 gesture=None, arm=None, photo_fraction=0.55, clutter_fraction=bgs.CLUTTER_FRACTION):
+                 gesture=None, arm=None, photo_fraction=0.55, clutter_fraction=bgs.CLUTTER_FRACTION,
+                 figure=FIGURE_LATEST):
         if not 0.5 <= distance_min <= distance_max <= 60:
             raise ValueError("distance range [%s, %s] m is not valid (need 0.5 <= min <= max <= 60)"
                              % (distance_min, distance_max))
@@ -46,6 +61,8 @@ class Options:
         if not 0.0 <= clutter_fraction <= 1.0:
             raise ValueError("clutter_fraction must be in [0, 1], got %r" % clutter_fraction)
         self.clutter_fraction = float(clutter_fraction)
+        figure_style(figure)  # validates
+        self.figure = int(figure)
 
     def describe(self):
         out = {"distance_min": self.distance_min, "distance_max": self.distance_max, "hr_size": self.hr_size,
@@ -53,6 +70,8 @@ class Options:
                "arm": self.arm, "photo_fraction": self.photo_fraction}
         if self.clutter_fraction:  # without clutter the images are those of before the option: folders resume
             out["clutter_fraction"] = self.clutter_fraction
+        if self.figure != 1:  # likewise figure 1: the folders made before there were versions
+            out["figure"] = self.figure
         return out
 
 
@@ -77,12 +96,12 @@ class _Ctx:
     photos = bgs.PhotoCache()
 
 
-def _person_figure(rng, gesture, arm, pos, face_yaw, edge, extra_walk=False):
+def _person_figure(rng, gesture, arm, pos, face_yaw, edge, extra_walk=False, figure=FIGURE_LATEST):
     body = B.Body(rng, gloves=edge.get("gloves", False))
     pose, none_pose = B.sample_pose(rng, gesture, arm, both_arms_up=edge.get("both_arms_up", False),
                                     sitting=edge.get("sitting", False), walking=extra_walk)
     joints = {}
-    prims = B.build_figure(body, pose, rng, joints)
+    prims = B.build_figure(body, pose, rng, joints, cloth_looseness=figure_style(figure)[0])
     yaw = face_yaw
     if none_pose == "waving_other":
         yaw += rng.choice([-1, 1]) * rng.uniform(0.5, 1.3)
@@ -209,7 +228,7 @@ def _apply_shadows(img, cam, figs, light, ground_row, strength, ao_strength):
         img[Y0:Y1, X0:X1] *= (1 - k * m)[..., None]
 
 
-def draw_view(view_cam, bg_img, ground_v, target, others, light, shadow_k, ao_k):
+def draw_view(view_cam, bg_img, ground_v, target, others, light, shadow_k, ao_k, figure=FIGURE_LATEST):
     """The target and the other objects ((figure, role) pairs) with their ground shadows over a
     backdrop image.  Returns the sRGB image, the target's visible person coverage and its amodal
     coverage (both None when the target is off-screen), and the visible boxes of the other people."""
@@ -220,7 +239,7 @@ def draw_view(view_cam, bg_img, ground_v, target, others, light, shadow_k, ao_k)
     order = sorted(range(len(figs)), key=lambda i: -figs[i].distance_from(view_cam))
     layers, ids = [], []
     for i in order:
-        out = R.render_figure(figs[i], view_cam, light, 1.0)
+        out = R.render_figure(figs[i], view_cam, light, 1.0, occlusion=figure_style(figure)[1])
         if out is not None:
             layers.append(out)
             ids.append(i)
@@ -328,7 +347,7 @@ def render_sample(seed, split, opts, hand_box_only=False):
 
     light = _light(rng, backdrop.stats(), backdrop.indoor, edge["poor_light"])
     face = _facing_camera(*pos) + float(rng.normal(0, 0.3))
-    target, none_pose, body = _person_figure(rng, gesture, arm, pos, face, edge)
+    target, none_pose, body = _person_figure(rng, gesture, arm, pos, face, edge, figure=opts.figure)
     # The gesturing hand (training can learn where to look; docs/EXPERIMENTS.md section 1).
     gesture_hand = None if gesture == "none" else hand_box(target, arm == "right", cam)
     if hand_box_only:
@@ -343,14 +362,14 @@ def render_sample(seed, split, opts, hand_box_only=False):
             g = gesture if edge["multi_gesturers"] else "none"
             f, _, _ = _person_figure(rng, g, "right" if rng.random() < 0.5 else "left", pb,
                                      _facing_camera(*pb) + rng.normal(0, 0.8), {},
-                                     extra_walk=rng.random() < 0.3)
+                                     extra_walk=rng.random() < 0.3, figure=opts.figure)
             others.append((f, "bystander"))
     if edge["passer"] and d > 3.5:
         dp = float(rng.uniform(1.5, min(d - 1.5, 8)))
         ap = az + rng.uniform(-0.06, 0.06)
         pp = (dp * math.sin(ap), dp * math.cos(ap))
         f, _, _ = _person_figure(rng, "none", "right", pp, ap + math.pi / 2 * rng.choice([-1, 1]), {},
-                                 extra_walk=True)
+                                 extra_walk=True, figure=opts.figure)
         others.append((f, "passer"))
     occ_kind = None
     if edge["occluder"] and d > 3.0:
@@ -363,7 +382,7 @@ def render_sample(seed, split, opts, hand_box_only=False):
     ao_k = float(rng.uniform(0.25, 0.45))
 
     def draw(view_cam, bg_img, ground_v):
-        return draw_view(view_cam, bg_img, ground_v, target, others, light, shadow_k, ao_k)
+        return draw_view(view_cam, bg_img, ground_v, target, others, light, shadow_k, ao_k, opts.figure)
 
     bg = backdrop.render(0, 0, WIDTH, HEIGHT, WIDTH, HEIGHT) if is_photo else backdrop.render(cam, light)
     photo_dim = float(rng.uniform(0.05, 0.2)) if (is_photo and edge["poor_light"]) else 1.0

@@ -155,6 +155,84 @@ class SampleTest(unittest.TestCase):
             for mat in (figure.eye, figure.eye_white, figure.lips):
                 self.assertEqual(figure.mats[mat]["noise"], 0.0)
 
+    def test_ambient_occlusion_darkens_a_surface_beside_what_stands_in_front_of_it(self):
+        from types import SimpleNamespace
+        from training.synth import render
+        cam = SimpleNamespace(fx=500.0)
+        H, W = 60, 80
+        pid = np.zeros((H, W), np.int16)
+        pid[:, 70:] = -1  # background on the right
+        t = np.full((H, W), 5.0, np.float32)
+        t[:, 30:34] = 4.8  # a bar (an arm) 20 cm in front of the plane (the torso)
+        t[pid < 0] = np.inf
+        dirs = (np.zeros((H, W)), np.zeros((H, W)), np.ones((H, W)))
+        sky = render.ambient_occlusion(t, dirs, pid, cam, ss=1, radius_m=0.1)  # 10 px at 5 m
+        self.assertTrue(np.all(sky[pid < 0] == 1.0))
+        self.assertTrue(np.all(sky[:, 30:34] == 1.0), "nothing stands in front of the bar")
+        self.assertLess(sky[30, 28], 0.9, "the plane right beside the bar")
+        self.assertLess(sky[30, 28], sky[30, 24])
+        self.assertEqual(sky[30, 5], 1.0, "the plane far from the bar")
+        self.assertTrue(np.all((sky >= 0) & (sky <= 1)))
+        t[:, 30:34] = 4.0  # a metre in front: another object, not a body part beside the surface
+        self.assertTrue(np.all(render.ambient_occlusion(t, dirs, pid, cam, ss=1, radius_m=0.1) == 1.0))
+
+    def test_the_figure_is_darker_where_its_parts_crowd_and_nowhere_brighter(self):
+        from training.synth import body as body_mod, camera, render
+        rng = np.random.default_rng(3)
+        figure = body_mod.Body(rng)
+        pose = body_mod.sample_pose(rng, "thumbs_up", "right")[0]
+        prims = body_mod.build_figure(figure, pose, rng)
+        fig = render.Figure(prims, figure.mats, scene._rotz(math.pi), np.array([0.0, 4.0, 0.0]))  # facing the camera
+        cam = camera.Camera.from_fov(70, 640, 480, height_m=1.2, pitch_rad=0.0)
+        light = render.Light([0.3, -0.5, 0.8], (0.2, 0.2, 0.2), (1.0, 1.0, 1.0), (0.3, 0.3, 0.3))
+        lit, cov, rect, _ = render.render_figure(fig, cam, light, 1.0, occlusion=False)
+        occluded, cov2, rect2, _ = render.render_figure(fig, cam, light, 1.0)
+        self.assertEqual(rect, rect2)
+        np.testing.assert_array_equal(cov, cov2)
+        self.assertTrue(np.all(occluded <= lit + 1e-6))
+        darker = ((lit - occluded).max(axis=2) > 0.02).sum() / (cov > 0).sum()
+        self.assertGreater(darker, 0.1)  # the arms' and legs' insides, the torso beside them (~0.45)
+        self.assertLess(darker, 0.8)  # not the whole figure
+
+    def test_the_figure_versions_pose_the_same_scene_and_shape_and_shade_it_apart(self):
+        one = scene.render_sample(21, "val", scene.Options(3, 6, 0, figure=1))
+        two = scene.render_sample(21, "val", scene.Options(3, 6, 0, figure=2))
+        for key in ("gesture", "arm", "distance_m", "camera", "joints", "background", "sensor", "hand_box"):
+            self.assertEqual(one["label"][key], two["label"][key], key)
+        self.assertFalse(np.array_equal(one["image"], two["image"]))
+        self.assertEqual(scene.figure_style(1), (1.0, False))
+        self.assertEqual(scene.figure_style(2), (scene.B.CLOTH_LOOSENESS, True))
+        # Folders made before the versions are figure 1 and resume as such; figure 2 is recorded.
+        self.assertNotIn("figure", scene.Options(figure=1).describe())
+        self.assertEqual(scene.Options().describe()["figure"], scene.FIGURE_LATEST)
+        with self.assertRaisesRegex(ValueError, "figure"):
+            scene.Options(figure=3)
+
+    def test_sleeves_and_trouser_legs_stand_off_the_limbs_they_cover(self):
+        from training.synth import body as body_mod
+        rng = np.random.default_rng(4)
+        figure = body_mod.Body(rng)
+        pose = body_mod.sample_pose(rng, "none", "right")[0]
+
+        def radii(sleeve, shorts):
+            figure.sleeve, figure.shorts = sleeve, shorts
+            joints = {}
+            prims = body_mod.build_figure(figure, pose, np.random.default_rng(9), joints)
+
+            def cone_between(a, b):
+                found = [p for p in prims if p.kind == "cone" and np.allclose(p.a, joints[a])
+                         and np.allclose(p.b, joints[b])]
+                self.assertEqual(len(found), 1, (a, b))
+                return found[0]
+            return (cone_between("right_elbow", "right_wrist").rb, cone_between("right_shoulder", "right_elbow").ra,
+                    cone_between("right_hip", "right_knee").rb)
+
+        bare = radii(0.45, True)  # short sleeves, shorts
+        covered = radii(2.0, False)  # long sleeves, trousers
+        for b, c in zip(bare, covered):
+            self.assertAlmostEqual(c / b, body_mod.CLOTH_LOOSENESS)
+        self.assertGreater(body_mod.CLOTH_LOOSENESS, 1.0)
+
     def test_hand_visibility_counts_what_covers_the_hand_and_the_frame_edge(self):
         amodal = np.zeros((20, 30), np.float32)
         amodal[5:15, 10:20] = 1.0
@@ -222,6 +300,7 @@ class RealismTest(unittest.TestCase):
                    dict(whole, image="c.jpg", distance_m=4.0, edge_cases=["occluder"]),
                    dict(whole, image="d.jpg", distance_m=12.0)]
         self.assertEqual([realism.fully_visible(r) for r in records], [True, False, False, True])
+        self.assertTrue(realism.fully_visible(dict(whole, hand_visible=None)), "a `none` record has no hand")
         with tempfile.TemporaryDirectory() as out:
             path = os.path.join(out, "records.jsonl")
             with open(path, "w") as f:
