@@ -178,8 +178,14 @@ def main(argv=None):
     if key in runs and runs[key]["options"] != wanted:
         # Image names depend only on split, seed and index: resuming with other options would mix two
         # datasets under one name.
-        sys.exit("generate: %s already holds split %s seed %d made with other options %s; use another "
-                 "--out or --seed" % (a.out, a.split, a.seed, json.dumps(runs[key]["options"], sort_keys=True)))
+        made = runs[key]["options"]
+        differ = {k: (made.get(k), wanted.get(k)) for k in sorted(set(made) | set(wanted)) if made.get(k) != wanted.get(k)}
+        if "figure" in differ:  # folders made without the option are figure 1
+            differ["figure"] = (made.get("figure", 1), wanted.get("figure", 1))
+        sys.exit("generate: %s already holds split %s seed %d made with other options (%s); use another "
+                 "--out or --seed, or the same options" % (
+                     a.out, a.split, a.seed,
+                     "; ".join("%s: made %s, asked %s" % (k, json.dumps(m), json.dumps(w)) for k, (m, w) in differ.items())))
     runs[key] = {"generator": "urgr training/synth", "options": wanted, "count": max(a.count, runs.get(key, {}).get("count", 0))}
     tmp = runs_path + ".tmp"
     with open(tmp, "w") as f:

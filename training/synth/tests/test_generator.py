@@ -452,6 +452,11 @@ class CliTest(unittest.TestCase):
             with contextlib.redirect_stderr(err), self.assertRaises(SystemExit) as cm:
                 generate.main(base + ["--edge-case", "gloves"])
             self.assertIn("other options", str(cm.exception))
+            self.assertIn('force_edge: made [], asked ["gloves"]', str(cm.exception))
+            # A folder of figure 2 (the default) does not take figure 1, and says which.
+            with contextlib.redirect_stderr(err), self.assertRaises(SystemExit) as cm:
+                generate.main(base + ["--figure", "1"])
+            self.assertIn("figure: made 2, asked 1", str(cm.exception))
             # Clutter renders another train split; --clutter-fraction 0 is the folder as it was made.
             with contextlib.redirect_stderr(err), self.assertRaises(SystemExit):
                 generate.main(base + ["--clutter-fraction", "0.5"])
