@@ -228,11 +228,18 @@ def breakdown(rows, records, confidences=None):
                  and keep(records[i]["hand_visible"])]
         if pairs:
             per_hand_visibility[name] = {"count": len(pairs), "accuracy": accuracy_of(pairs)}
+    # The gesturing arm's placement (renders of figure 2: `default` or another way of doing the gesture).
+    per_arm_placement = {}
+    for name in sorted({r["arm_placement"] for r in records if r.get("arm_placement")}):
+        pairs = [(t, p) for t, p, _, i, _ in rows if records[i].get("arm_placement") == name]
+        if pairs:
+            per_arm_placement[name] = {"count": len(pairs), "accuracy": accuracy_of(pairs)}
     pairs = [(t, p) for t, p, *_ in rows]
     result = {"count": len(rows), "accuracy": accuracy_of(pairs), "confusion": confusion(pairs),
               "per_distance_bin": per_bin, "per_arm": per_arm, "per_edge_case": per_edge_case,
               "per_background_kind": per_background, "per_photo": per_photo,
-              "per_hand_visibility": per_hand_visibility, "classes": list(GESTURES)}
+              "per_hand_visibility": per_hand_visibility, "per_arm_placement": per_arm_placement,
+              "classes": list(GESTURES)}
     if confidences is not None:
         result["selective"] = selective(rows, confidences)
     return result
@@ -345,6 +352,8 @@ def markdown(results):
             lines.append(f"| photo: {photo} | {b['count']} | {100 * b['accuracy']:.1f}% |")
         for name, b in c.get("per_hand_visibility", {}).items():
             lines.append(f"| gesturing hand {name} | {b['count']} | {100 * b['accuracy']:.1f}% |")
+        for name, b in c.get("per_arm_placement", {}).items():
+            lines.append(f"| arm placement: {name} | {b['count']} | {100 * b['accuracy']:.1f}% |")
         if "selective" in c:
             lines += ["", "| confidence at least | coverage | accuracy on those | NONE read as a gesture |", "|---|---|---|---|"]
             for t, v in c["selective"].items():

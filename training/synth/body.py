@@ -266,6 +266,71 @@ def gesture_arm(gesture, rng):
     raise ValueError("gesture_arm: unknown gesture %r" % gesture)
 
 
+# Figure 2 performs a share of the gestures in another arm placement than gesture_arm's (height, reach,
+# elbow bend, out to the side), keeping each class's hand shape and, for pointing, the arm's side (the
+# behaviour layer steps toward it). A placement is drawn from its own random stream, so the scene's
+# other draws stay those of figure 1.
+ARM_VARIETY = 0.35
+ARM_PLACEMENTS = {
+    "pointing": ("forward_out", "raised", "elbow_bent"),
+    "thumbs_up": ("low_out", "high"),
+    "thumbs_down": ("low_out", "out_to_side"),
+    "stop": ("out_to_side", "high"),
+    "beckoning": ("raised_palm_in", "low_out"),
+}
+
+
+def placed_arm(gesture, placement, rng):
+    """gesture_arm's right-arm pose for `gesture` moved to another placement (ARM_PLACEMENTS): the same
+    hand shape, another upper arm (u) and forearm (v) direction and the hand turned with them."""
+    base = gesture_arm(gesture, rng)
+    if placement not in ARM_PLACEMENTS.get(gesture, ()):
+        raise ValueError("placed_arm: %r is not a placement of %r" % (placement, gesture))
+    if gesture == "pointing":
+        if placement == "forward_out":  # ahead and out to the arm's side
+            u = _n([_U(rng, 0.5, 1.0), 1, _U(rng, -0.15, 0.25)])
+            v = _n(u + rng.normal(0, 0.06, 3))
+        elif placement == "raised":  # up and out, as at something high
+            u = _n([1, _U(rng, -0.1, 0.4), _U(rng, 0.35, 0.8)])
+            v = _n(u + rng.normal(0, 0.06, 3))
+        else:  # the elbow low and bent, the forearm out to the side
+            u = _n([_U(rng, 0.4, 0.8), _U(rng, 0.0, 0.4), -1])
+            v = _n([1, _U(rng, 0.0, 0.5), _U(rng, -0.1, 0.3)])
+        base.u, base.v, base.f = u, v, v
+        return base
+    if gesture in ("thumbs_up", "thumbs_down"):
+        if placement == "low_out":  # the fist out at the hip, forearm forward-out
+            u = _n([_U(rng, 0.3, 0.7), _U(rng, 0.0, 0.4), -1])
+            v = _n([_U(rng, 0.4, 0.9), _U(rng, 0.4, 1.0), _U(rng, -0.3, 0.3)])
+        elif placement == "high":  # the fist raised at head height
+            u = _n([_U(rng, 0.6, 1.0), _U(rng, 0.2, 0.6), _U(rng, -0.1, 0.3)])
+            v = _n([_U(rng, -0.1, 0.3), _U(rng, 0.1, 0.5), 1])
+        else:  # the whole arm out to the side
+            u = _n([1, _U(rng, 0.0, 0.4), _U(rng, -0.6, -0.1)])
+            v = _n(u + rng.normal(0, 0.08, 3))
+        base.u, base.v, base.f = u, v, _n(v + rng.normal(0, 0.1, 3))
+        return base
+    if gesture == "stop":
+        if placement == "out_to_side":  # upper arm out to the side, forearm up, palm to the camera
+            base.u = _n([1, _U(rng, 0.1, 0.5), _U(rng, -0.3, 0.1)])
+            base.v = _n([_U(rng, -0.1, 0.2), _U(rng, 0.0, 0.3), 1])
+        else:  # the arm forward and raised above the shoulder
+            base.u = _n([_U(rng, 0.0, 0.4), 1, _U(rng, 0.25, 0.7)])
+            base.v = _n(base.u + rng.normal(0, 0.05, 3))
+        return base
+    # beckoning
+    if placement == "raised_palm_in":  # forearm up in front of the shoulder, palm toward the body
+        base.u = _n([_U(rng, 0.3, 0.7), _U(rng, 0.3, 0.8), _U(rng, -0.7, -0.2)])
+        base.v = _n([_U(rng, -0.2, 0.2), _U(rng, 0.2, 0.6), 1])
+        base.f = _n(base.v + np.array([0, 0.2, 0]))
+        base.n = _n([0, -1.0, _U(rng, -0.2, 0.3)])
+    else:  # the hand low and out to the side, palm up
+        base.u = _n([_U(rng, 0.3, 0.7), _U(rng, 0.0, 0.4), -1])
+        base.v = _n([_U(rng, 0.4, 0.9), _U(rng, 0.5, 1.0), _U(rng, -0.2, 0.2)])
+        base.f = _n(base.v * np.array([1, 1, 0.3]))
+    return base
+
+
 def relaxed_arm(rng):
     u = _n([_U(rng, 0.05, 0.25), _U(rng, -0.15, 0.15), -1])
     v = _n([_U(rng, -0.05, 0.15), _U(rng, 0.0, 0.45), -1])
@@ -290,9 +355,11 @@ class Pose:
         self.lean, self.twist, self.side_lean, self.body_prop = lean, twist, side_lean, body_prop
 
 
-def sample_pose(rng, gesture, arm, both_arms_up=False, sitting=False, walking=False):
+def sample_pose(rng, gesture, arm, both_arms_up=False, sitting=False, walking=False, placement_rng=None,
+                arm_variety=0.0):
     """Pose for `gesture` done with `arm` ('left'/'right'; ignored for none).  Returns (pose, extra)
-    where extra names the everyday pose for none."""
+    where extra names the everyday pose for none, or for a gesture the arm's placement ('default' or one
+    of ARM_PLACEMENTS, drawn from placement_rng with probability arm_variety; None without placement_rng)."""
     lean = _U(rng, -0.05, 0.08)
     twist = _U(rng, -0.2, 0.2)
     head_yaw, head_pitch = _U(rng, -0.35, 0.35), _U(rng, -0.15, 0.15)
@@ -363,6 +430,11 @@ def sample_pose(rng, gesture, arm, both_arms_up=False, sitting=False, walking=Fa
         right, left = (a, b) if side else (b, a)
     else:
         g = gesture_arm(gesture, rng)
+        if placement_rng is not None:
+            extra = "default"
+            if placement_rng.random() < arm_variety:
+                extra = str(placement_rng.choice(ARM_PLACEMENTS[gesture]))
+                g = placed_arm(gesture, extra, placement_rng)
         o = raised_arm(rng) if both_arms_up else (
             relaxed_arm(rng) if rng.random() < 0.7 else
             ArmPose(target=np.array([0.17, 0.06, 0.50]), pole=np.array([1.0, -0.4, 0]), hidden=True)

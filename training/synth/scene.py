@@ -25,17 +25,18 @@ DEFAULT_EDGE_P = {"gloves": 0.08, "occluder": 0.12, "bystanders": 0.12, "passer"
 
 
 # The figure's versions: 1, the renders the shipped models were trained and measured on; 2 adds the
-# figure's ambient occlusion and cloth that stands off the limbs (synth/README.md, "Realism"). A seed
-# poses and places the same scene in both: only the figure's shape and shading differ.
+# figure's ambient occlusion, cloth that stands off the limbs and other arm placements for a share of
+# the gestures (synth/README.md, "Realism"). A seed places the same scene and person in both; only
+# the figure's shape, shading and, for the gestures given another placement, the gesturing arm differ.
 FIGURES = (1, 2)
 FIGURE_LATEST = 2
 
 
 def figure_style(figure):
-    """(cloth looseness, ambient occlusion) of a figure version."""
+    """(cloth looseness, ambient occlusion, share of gestures in another arm placement) of a version."""
     if figure not in FIGURES:
         raise ValueError("figure must be one of %s, got %r" % (", ".join(map(str, FIGURES)), figure))
-    return (1.0, False) if figure == 1 else (B.CLOTH_LOOSENESS, True)
+    return (1.0, False, 0.0) if figure == 1 else (B.CLOTH_LOOSENESS, True, B.ARM_VARIETY)
 
 
 class Options:
@@ -96,10 +97,15 @@ class _Ctx:
     photos = bgs.PhotoCache()
 
 
-def _person_figure(rng, gesture, arm, pos, face_yaw, edge, extra_walk=False, figure=FIGURE_LATEST):
+def _person_figure(rng, gesture, arm, pos, face_yaw, edge, extra_walk=False, figure=FIGURE_LATEST,
+                   placement_rng=None):
+    """The figure, what sample_pose names its pose (none's everyday pose; a gesture's arm placement
+    where placement_rng is given and the figure has them, else None) and its Body."""
     body = B.Body(rng, gloves=edge.get("gloves", False))
+    variety = figure_style(figure)[2]
     pose, none_pose = B.sample_pose(rng, gesture, arm, both_arms_up=edge.get("both_arms_up", False),
-                                    sitting=edge.get("sitting", False), walking=extra_walk)
+                                    sitting=edge.get("sitting", False), walking=extra_walk,
+                                    placement_rng=placement_rng if variety > 0 else None, arm_variety=variety)
     joints = {}
     prims = B.build_figure(body, pose, rng, joints, cloth_looseness=figure_style(figure)[0])
     yaw = face_yaw
@@ -347,7 +353,10 @@ def render_sample(seed, split, opts, hand_box_only=False):
 
     light = _light(rng, backdrop.stats(), backdrop.indoor, edge["poor_light"])
     face = _facing_camera(*pos) + float(rng.normal(0, 0.3))
-    target, none_pose, body = _person_figure(rng, gesture, arm, pos, face, edge, figure=opts.figure)
+    target, none_pose, body = _person_figure(rng, gesture, arm, pos, face, edge, figure=opts.figure,
+                                             placement_rng=np.random.default_rng([seed, 5]))
+    arm_placement = none_pose if gesture != "none" else None
+    none_pose = none_pose if gesture == "none" else None
     # The gesturing hand (training can learn where to look; docs/EXPERIMENTS.md section 1).
     gesture_hand = None if gesture == "none" else hand_box(target, arm == "right", cam)
     if hand_box_only:
@@ -443,6 +452,7 @@ def render_sample(seed, split, opts, hand_box_only=False):
         "background_mirrored": bool(is_photo and backdrop.flip),
         "split": split,
         "none_pose": none_pose,
+        **({} if opts.figure == 1 else {"arm_placement": arm_placement}),
         "edge_cases": sorted(k for k, v in edge.items() if v),
         "occluder": occ_kind,
         "bystanders": sum(1 for _, r in others if r == "bystander"),

@@ -53,6 +53,18 @@ class BreakdownTest(unittest.TestCase):
         self.assertIn("| gesturing hand hidden (< 0.5) | 1 | 0.0% |", evaluate.markdown({"classification": c}))
         self.assertEqual(evaluate.breakdown(self.rows, self.records, [0.9] * 5)["per_hand_visibility"], {})
 
+    def test_gesture_samples_count_by_their_arm_placement(self):
+        records = [dict(r) for r in self.records]
+        for r, placement in zip(records, ("default", "raised", "raised", None, "default")):  # NONE: null
+            r["arm_placement"] = placement
+        del records[4]["arm_placement"]  # figure 1 records have no placement
+        b = evaluate.breakdown(self.rows, records, [0.9] * 5)
+        self.assertEqual(b["per_arm_placement"], {"default": {"count": 1, "accuracy": 1.0},
+                                                  "raised": {"count": 2, "accuracy": 0.5}})
+        c = {"model": "m", "sr_model": "none", "enhanced_fraction": 0.0, **b}
+        self.assertIn("| arm placement: raised | 2 | 50.0% |", evaluate.markdown({"classification": c}))
+        self.assertEqual(evaluate.breakdown(self.rows, self.records, [0.9] * 5)["per_arm_placement"], {})
+
     def test_an_output_in_a_missing_folder_is_refused_before_evaluating(self):
         import contextlib
         import io

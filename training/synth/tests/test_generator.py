@@ -194,19 +194,62 @@ class SampleTest(unittest.TestCase):
         self.assertGreater(darker, 0.1)  # the arms' and legs' insides, the torso beside them (~0.45)
         self.assertLess(darker, 0.8)  # not the whole figure
 
-    def test_the_figure_versions_pose_the_same_scene_and_shape_and_shade_it_apart(self):
-        one = scene.render_sample(21, "val", scene.Options(3, 6, 0, figure=1))
-        two = scene.render_sample(21, "val", scene.Options(3, 6, 0, figure=2))
-        for key in ("gesture", "arm", "distance_m", "camera", "joints", "background", "sensor", "hand_box"):
-            self.assertEqual(one["label"][key], two["label"][key], key)
-        self.assertFalse(np.array_equal(one["image"], two["image"]))
-        self.assertEqual(scene.figure_style(1), (1.0, False))
-        self.assertEqual(scene.figure_style(2), (scene.B.CLOTH_LOOSENESS, True))
+    def test_the_figure_versions_place_the_same_scene_and_shape_and_shade_it_apart(self):
+        placements = set()
+        for seed in range(21, 29):
+            one = scene.render_sample(seed, "val", scene.Options(3, 6, 0, figure=1))
+            two = scene.render_sample(seed, "val", scene.Options(3, 6, 0, figure=2))
+            a, b = one["label"], two["label"]
+            for key in ("gesture", "arm", "distance_m", "camera", "background", "sensor", "none_pose"):
+                self.assertEqual(a[key], b[key], key)
+            self.assertNotIn("arm_placement", a)
+            self.assertFalse(np.array_equal(one["image"], two["image"]))
+            placement = b["arm_placement"]
+            placements.add(placement)
+            if a["gesture"] == "none":
+                self.assertIsNone(placement)
+                self.assertEqual(a["joints"], b["joints"])
+                continue
+            moved = {name for name in a["joints"] if a["joints"][name] != b["joints"][name]}
+            if placement == "default":
+                self.assertEqual(moved, set(), seed)
+            else:  # only the gesturing arm moves
+                self.assertIn(placement, scene.B.ARM_PLACEMENTS[a["gesture"]])
+                self.assertTrue(moved <= {a["arm"] + "_elbow", a["arm"] + "_wrist"}, (seed, moved))
+        self.assertGreater(len(placements - {None, "default"}), 0, placements)
+        self.assertEqual(scene.figure_style(1), (1.0, False, 0.0))
+        self.assertEqual(scene.figure_style(2), (scene.B.CLOTH_LOOSENESS, True, scene.B.ARM_VARIETY))
         # Folders made before the versions are figure 1 and resume as such; figure 2 is recorded.
         self.assertNotIn("figure", scene.Options(figure=1).describe())
         self.assertEqual(scene.Options().describe()["figure"], scene.FIGURE_LATEST)
         with self.assertRaisesRegex(ValueError, "figure"):
             scene.Options(figure=3)
+
+    def test_every_arm_placement_keeps_the_gesture_on_its_arms_side(self):
+        # Pointing steps the robot toward the pointing arm's side: every placement reaches out that way
+        # (the figure's right is +x in its own frame), and every placement keeps the class's hand shape.
+        from training.synth import body as body_mod
+        for gesture, placements in body_mod.ARM_PLACEMENTS.items():
+            base = body_mod.gesture_arm(gesture, np.random.default_rng(0))
+            for placement in placements:
+                for seed in range(5):
+                    rng = np.random.default_rng(seed)
+                    figure = body_mod.Body(rng)
+                    pose = body_mod.sample_pose(rng, gesture, "right")[0]
+                    pose.right = body_mod.placed_arm(gesture, placement, np.random.default_rng(seed))
+                    pose.twist = pose.lean = pose.side_lean = 0.0
+                    joints = {}
+                    body_mod.build_figure(figure, pose, rng, joints)
+                    reach = joints["right_wrist"][0] - joints["right_shoulder"][0]
+                    if gesture == "pointing":
+                        self.assertGreater(reach, 0.25, (placement, seed))
+                    self.assertEqual(pose.right.thumb, base.thumb, (gesture, placement))
+                    if gesture == "pointing":  # the index out, the other fingers curled
+                        self.assertEqual(pose.right.curls[1:], base.curls[1:])
+                    elif gesture.startswith("thumbs"):  # a fist
+                        self.assertEqual(pose.right.curls, body_mod.FIST)
+        with self.assertRaises(ValueError):
+            body_mod.placed_arm("stop", "raised_palm_in", np.random.default_rng(0))
 
     def test_sleeves_and_trouser_legs_stand_off_the_limbs_they_cover(self):
         from training.synth import body as body_mod
