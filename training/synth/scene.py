@@ -353,10 +353,10 @@ def render_sample(seed, split, opts, hand_box_only=False):
 
     light = _light(rng, backdrop.stats(), backdrop.indoor, edge["poor_light"])
     face = _facing_camera(*pos) + float(rng.normal(0, 0.3))
-    target, none_pose, body = _person_figure(rng, gesture, arm, pos, face, edge, figure=opts.figure,
+    target, pose_name, body = _person_figure(rng, gesture, arm, pos, face, edge, figure=opts.figure,
                                              placement_rng=np.random.default_rng([seed, 5]))
-    arm_placement = none_pose if gesture != "none" else None
-    none_pose = none_pose if gesture == "none" else None
+    none_pose = pose_name if gesture == "none" else None
+    arm_placement = None if gesture == "none" else pose_name
     # The gesturing hand (training can learn where to look; docs/EXPERIMENTS.md section 1).
     gesture_hand = None if gesture == "none" else hand_box(target, arm == "right", cam)
     if hand_box_only:
