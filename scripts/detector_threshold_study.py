@@ -33,14 +33,7 @@ import numpy as np
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 from scripts.reference_pipeline import Detector
-
-
-def iou(a, b):
-    iw = max(0.0, min(a[0] + a[2], b[0] + b[2]) - max(a[0], b[0]))
-    ih = max(0.0, min(a[1] + a[3], b[1] + b[3]) - max(a[1], b[1]))
-    inter = iw * ih
-    union = a[2] * a[3] + b[2] * b[3] - inter
-    return inter / union if union > 0 else 0.0
+from training.urgr_train.crop import box_iou
 
 
 def share_table(groups, thresholds):
@@ -68,10 +61,10 @@ def recall(args, thresholds):
         if image is None:
             raise SystemExit(f"detector_threshold_study: cannot read {r['image']}")
         found = detector(image)
-        best = max([s for box, s in found if iou(box, r["person_box"]) >= 0.5], default=0.0)
+        best = max([s for box, s in found if box_iou(box, r["person_box"]) >= 0.5], default=0.0)
         rows.append({"image": r["image"], "best": best, "height_px": r["person_box"][3],
                      "background": "/".join(r["background"].split("/")[:2]),
-                     "others": [s for box, s in found if iou(box, r["person_box"]) < 0.5]})
+                     "others": [s for box, s in found if box_iou(box, r["person_box"]) < 0.5]})
         if (i + 1) % 500 == 0:
             print(f"{i + 1} of {len(records)}", file=sys.stderr, flush=True)
     with open(os.path.join(args.out, "recall.jsonl"), "w") as f:

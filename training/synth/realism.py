@@ -27,6 +27,7 @@ import cv2
 import numpy as np
 
 from training.urgr_train import sr
+from training.urgr_train.tables import print_table
 from training.urgr_train.pose_cache import PoseNet
 
 REPO = os.path.normpath(os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", ".."))
@@ -195,15 +196,7 @@ def main():
                 "wrist_score_median": float(np.median(t["scores"])),
                 "detector_recall": recall, "detector_recall_fully_visible": visible_recall,
                 "fully_visible_records": visible}
-    if args.markdown:
-        print("| " + " | ".join(header) + " |")
-        print("|" + "---|" * len(header))
-        for row in rows:
-            print("| " + " | ".join(row) + " |")
-    else:
-        print("\t".join(header))
-        for row in rows:
-            print("\t".join(row))
+    print_table(header, rows, args.markdown)
     if args.out_json:
         with open(args.out_json, "w") as f:
             json.dump({"data": args.data, "bins": report}, f, indent=2)

@@ -32,8 +32,8 @@ class ShrunkFrameTest(unittest.TestCase):
         self.assertTrue(detector_drift.found([{"box": [101, 102, 20, 48]}], box))
         self.assertFalse(detector_drift.found([{"box": [115, 100, 20, 50]}], box))  # IoU 0.14
         self.assertFalse(detector_drift.found([], box))
-        self.assertAlmostEqual(detector_drift.iou(box, box), 1.0)
-        self.assertEqual(detector_drift.iou(box, [0, 0, 0, 0]), 0.0)
+        self.assertAlmostEqual(detector_drift.box_iou(box, box), 1.0)
+        self.assertEqual(detector_drift.box_iou(box, [0, 0, 0, 0]), 0.0)
 
 
 if __name__ == "__main__":

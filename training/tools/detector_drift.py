@@ -24,6 +24,8 @@ import numpy as np
 
 REPO = os.path.normpath(os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", ".."))
 from scripts import validate_tfjs as runtime  # (the people fixture and its images)
+from training.urgr_train.crop import box_iou
+from training.urgr_train.tables import print_table
 
 WIDTH, HEIGHT = 640, 480
 MATCH_IOU = 0.3
@@ -47,17 +49,9 @@ def shrunk_frame(image, box, height):
     return frame, [box[0] * fx + ox, box[1] * fy + oy, box[2] * fx, box[3] * fy]
 
 
-def iou(a, b):
-    ix = max(0.0, min(a[0] + a[2], b[0] + b[2]) - max(a[0], b[0]))
-    iy = max(0.0, min(a[1] + a[3], b[1] + b[3]) - max(a[1], b[1]))
-    inter = ix * iy
-    union = a[2] * a[3] + b[2] * b[3] - inter
-    return inter / union if union > 0 else 0.0
-
-
 def found(persons, box):
     """Whether any reported person box matches the labelled box."""
-    return any(iou(p["box"], box) >= MATCH_IOU for p in persons)
+    return any(box_iou(p["box"], box) >= MATCH_IOU for p in persons)
 
 
 def main(argv=None):
@@ -95,16 +89,7 @@ def main(argv=None):
         hits = [(pid, found(answers[path], box)) for path, pid, h, box in jobs if h == height]
         missed = [pid for pid, hit in hits if not hit]
         rows.append([str(height), f"{sum(hit for _, hit in hits)} of {len(hits)}", ", ".join(missed) or "-"])
-    header = ["person height (px)", "found", "missed"]
-    if args.markdown:
-        print("| " + " | ".join(header) + " |")
-        print("|" + "---|" * len(header))
-        for row in rows:
-            print("| " + " | ".join(row) + " |")
-    else:
-        print("\t".join(header))
-        for row in rows:
-            print("\t".join(row))
+    print_table(["person height (px)", "found", "missed"], rows, args.markdown)
     return 0
 
 
