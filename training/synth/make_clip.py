@@ -134,7 +134,7 @@ def main(argv=None):
             pose, _ = B.sample_pose(rng, "none", "right")
             pose.right, pose.left = B.relaxed_arm(rng), B.relaxed_arm(rng)  # a pause: arms down
         figure_draws = dict(rng.bit_generator.state)
-        cloth = scene.figure_style(a.figure)[0]
+        cloth = scene.figure_style(a.figure).cloth_looseness
         prims = B.build_figure(person, pose, rng, cloth_looseness=cloth)
         # With --onset the gesturing arm is posed anew on the rise and fall, from a relaxed arm of the
         # segment's own stream; the figure is rebuilt from the same draws, so only the arm moves and

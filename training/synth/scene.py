@@ -3,6 +3,7 @@
 render_sample(seed, split, options) is a pure function of its arguments (all randomness comes from
 numpy Generators seeded from `seed`), which is what makes the dataset reproducible and resumable.
 """
+import collections
 import math
 
 import cv2
@@ -30,13 +31,15 @@ DEFAULT_EDGE_P = {"gloves": 0.08, "occluder": 0.12, "bystanders": 0.12, "passer"
 # the figure's shape, shading and, for the gestures given another placement, the gesturing arm differ.
 FIGURES = (1, 2)
 FIGURE_LATEST = 2
+FigureStyle = collections.namedtuple("FigureStyle", "cloth_looseness ambient_occlusion arm_variety")
 
 
 def figure_style(figure):
-    """(cloth looseness, ambient occlusion, share of gestures in another arm placement) of a version."""
+    """The FigureStyle of a version: sleeves' and trousers' radius over the limb's, whether the figure
+    is shaded with its ambient occlusion, the share of gestures in another arm placement."""
     if figure not in FIGURES:
         raise ValueError("figure must be one of %s, got %r" % (", ".join(map(str, FIGURES)), figure))
-    return (1.0, False, 0.0) if figure == 1 else (B.CLOTH_LOOSENESS, True, B.ARM_VARIETY)
+    return FigureStyle(1.0, False, 0.0) if figure == 1 else FigureStyle(B.CLOTH_LOOSENESS, True, B.ARM_VARIETY)
 
 
 class Options:
@@ -102,12 +105,13 @@ def _person_figure(rng, gesture, arm, pos, face_yaw, edge, extra_walk=False, fig
     """The figure, what sample_pose names its pose (none's everyday pose; a gesture's arm placement
     where placement_rng is given and the figure has them, else None) and its Body."""
     body = B.Body(rng, gloves=edge.get("gloves", False))
-    variety = figure_style(figure)[2]
+    style = figure_style(figure)
     pose, none_pose = B.sample_pose(rng, gesture, arm, both_arms_up=edge.get("both_arms_up", False),
                                     sitting=edge.get("sitting", False), walking=extra_walk,
-                                    placement_rng=placement_rng if variety > 0 else None, arm_variety=variety)
+                                    placement_rng=placement_rng if style.arm_variety > 0 else None,
+                                    arm_variety=style.arm_variety)
     joints = {}
-    prims = B.build_figure(body, pose, rng, joints, cloth_looseness=figure_style(figure)[0])
+    prims = B.build_figure(body, pose, rng, joints, cloth_looseness=style.cloth_looseness)
     yaw = face_yaw
     if none_pose == "waving_other":
         yaw += rng.choice([-1, 1]) * rng.uniform(0.5, 1.3)
@@ -244,8 +248,9 @@ def draw_view(view_cam, bg_img, ground_v, target, others, light, shadow_k, ao_k,
     figs = [target] + [f for f, _ in others]
     order = sorted(range(len(figs)), key=lambda i: -figs[i].distance_from(view_cam))
     layers, ids = [], []
+    occlusion = figure_style(figure).ambient_occlusion
     for i in order:
-        out = R.render_figure(figs[i], view_cam, light, 1.0, occlusion=figure_style(figure)[1])
+        out = R.render_figure(figs[i], view_cam, light, 1.0, occlusion=occlusion)
         if out is not None:
             layers.append(out)
             ids.append(i)
