@@ -33,6 +33,11 @@ def _classification(report, name):
     return block
 
 
+def _keys_in_order(blocks, key):
+    """The keys of every block's `key` mapping, each once, in the order the blocks first give them."""
+    return list(dict.fromkeys(name for b in blocks for name in b.get(key, {})))
+
+
 def comparison_rows(reports, groups=DEFAULT_ROWS):
     """reports: [(name, evaluate JSON)]. Returns [(row label, [cell per report])]; a cell is
     (value in 0..1 or None, sample count or None)."""
@@ -46,24 +51,13 @@ def comparison_rows(reports, groups=DEFAULT_ROWS):
         elif group == "hand":
             rows.append(("hand located (gesture samples)", [(b.get("hand_hit_rate"), None) for b in blocks]))
         elif group == "none":
-            thresholds = []
-            for b in blocks:
-                for t in b.get("selective", {}):
-                    if t not in thresholds:
-                        thresholds.append(t)
-            for t in sorted(thresholds, key=float):
+            for t in sorted(_keys_in_order(blocks, "selective"), key=float):
                 rows.append(("NONE read as a gesture, confidence >= %s" % t,
                              [(b.get("selective", {}).get(t, {}).get("none_read_as_gesture"), None) for b in blocks]))
         else:
             key, prefix = _BREAKDOWNS[group]
-            labels = []
-            for b in blocks:
-                for label in b.get(key, {}):
-                    if label not in labels:
-                        labels.append(label)
-            if group != "bins":
-                labels.sort()
-            for label in labels:
+            labels = _keys_in_order(blocks, key)
+            for label in labels if group == "bins" else sorted(labels):
                 cells = []
                 for b in blocks:
                     entry = b.get(key, {}).get(label)

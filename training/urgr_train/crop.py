@@ -68,10 +68,6 @@ def crop_person(image, person_box, width, height, a=DEFAULT_A, interpolation=RUN
     return resize(image[y0:y0 + h, x0:x0 + w], width, height, interpolation)
 
 
-# ---------------------------------------------------------------------------------------------
-# The hand crop rule of the hand stage (hand locator -> hand classifier; training/README.md 'Hand
-# stage'). The C++ core's urgr::handRegion / urgr::cropHand are the same.
-# ---------------------------------------------------------------------------------------------
 def box_iou(a, b):
     """Intersection over union of two [x, y, w, h] boxes (0 for empty ones)."""
     iw = max(0.0, min(a[0] + a[2], b[0] + b[2]) - max(a[0], b[0]))
@@ -81,6 +77,10 @@ def box_iou(a, b):
     return inter / union if union > 0 else 0.0
 
 
+# ---------------------------------------------------------------------------------------------
+# The hand crop rule of the hand stage (hand locator -> hand classifier; training/README.md 'Hand
+# stage'). The C++ core's urgr::handRegion / urgr::cropHand are the same.
+# ---------------------------------------------------------------------------------------------
 def round_half_up(value):
     """floor(v + 0.5): the same in C++ (std::floor) for every value, unlike Python's round()."""
     return math.floor(value + 0.5)
