@@ -46,6 +46,18 @@ PHOTOS = [
     ("lomiri/sunset", _BG + "sunset_by_Aitzol_Berasategi.jpg",
      "CC-BY-4.0, Aitzol Berasategi 2018 (lomiri-wallpapers-16.04)", 0.53, 0.57, (0.0, 1.0), 28, False, "test"),
 ]
+# Where feet can stand, for the photos whose ground is no band of rows (figure 3 on): an outline in
+# fractions of the photo (x, y), traced by hand. On the facades' street the cobbles narrow toward the
+# vanishing point and a low wall and pillars fill the right; the rule of rows and x range above put
+# far users on walls. On the sunset hill the stone table would hold them.
+GROUND_OUTLINES = {
+    "opencv/leuvenA": ((0.0, 0.72), (0.15, 0.70), (0.26, 0.68), (0.30, 0.64), (0.36, 0.64), (0.40, 0.67),
+                       (0.50, 0.68), (0.555, 0.72), (0.56, 0.80), (0.70, 0.82), (0.73, 0.85), (0.95, 0.98),
+                       (1.0, 0.99), (1.0, 1.0), (0.0, 1.0)),
+    "lomiri/sunset": ((0.0, 0.57), (1.0, 0.57), (1.0, 1.0), (0.80, 1.0), (0.80, 0.74), (0.92, 0.72),
+                      (0.92, 0.66), (0.63, 0.65), (0.63, 0.72), (0.69, 0.74), (0.69, 1.0), (0.0, 1.0)),
+}
+
 # Clutter textures for the procedural scenes of the train split: macro photographs (leaves, bark,
 # bamboo, flowers, brushes, wood) that are no scene to stand a person in, but carry the clutter that
 # two of the three test photos put behind the person (a forest's trunks, brick facades: 64.0% and
@@ -181,7 +193,8 @@ class PhotoCache:
 class PhotoBackdrop:
     """A 4:3 window of a photo mapped onto the camera image; k photo pixels per image pixel."""
 
-    def __init__(self, entry, img, rng, cam_w, cam_h, fy, cy, pitch_range):
+    def __init__(self, entry, img, rng, cam_w, cam_h, fy, cy, pitch_range, ground_outline=False):
+        """ground_outline: feet stand inside the photo's GROUND_OUTLINES entry where it has one."""
         self.entry = entry
         self.id, self.path, self.licence, self.hz, self.ground, self.xr, self.max_d, self.indoor, _ = entry
         self.xr = tuple(self.xr)
@@ -202,15 +215,34 @@ class PhotoBackdrop:
         lo, hi = max(lo, 0.0), min(hi, ph - cam_h * self.k)
         self.y0 = float(rng.uniform(lo, hi)) if hi > lo else float(np.clip(0.5 * (lo + hi), 0, ph - cam_h * self.k))
         self.pitch = math.atan(((hz_px - self.y0) / self.k - cy) / fy)
+        outline = GROUND_OUTLINES.get(self.id) if ground_outline else None
+        self.outline = None
+        if outline is not None:  # in camera pixels of this crop (mirrored with the photo)
+            o = np.array(outline, dtype=np.float64)
+            if self.flip:
+                o[:, 0] = 1.0 - o[:, 0]
+            self.outline = np.stack([(o[:, 0] * pw - self.x0) / self.k, (o[:, 1] * ph - self.y0) / self.k], 1)
 
     def ground_rows(self):
         """Image rows (in camera pixels) of the photo's horizon and first standable ground row."""
         ph = self.img.shape[0]
         return (self.hz * ph - self.y0) / self.k, (self.ground * ph - self.y0) / self.k
 
-    def usable_x(self, cam_w):
+    def usable_x(self):
         pw = self.img.shape[1]
         return ((self.xr[0] * pw - self.x0) / self.k, (self.xr[1] * pw - self.x0) / self.k)
+
+    def standable_spans(self, v):
+        """The (u0, u1) camera-pixel intervals of image row v where feet can stand, left to right: the
+        outline's inside on that row, or the usable x range where the photo has no outline (rows above the
+        first standable ground row hold none)."""
+        if self.outline is None:
+            return [self.usable_x()] if v >= self.ground_rows()[1] else []
+        a, b = self.outline, np.roll(self.outline, -1, axis=0)
+        cross = (a[:, 1] <= v) != (b[:, 1] <= v)  # edges the row crosses (half-open: vertices counted once)
+        t = (v - a[cross, 1]) / (b[cross, 1] - a[cross, 1])
+        xs = np.sort(a[cross, 0] + t * (b[cross, 0] - a[cross, 0]))
+        return [(float(xs[i]), float(xs[i + 1])) for i in range(0, len(xs) - 1, 2)]
 
     def render(self, x, y, w, h, out_w, out_h):
         """sRGB float image of image-pixel rectangle (x, y, w, h) resampled to out_w x out_h."""

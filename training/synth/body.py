@@ -219,6 +219,14 @@ def _U(rng, a, b):
 # found 86.7 % of 195 fully visible users at 8-20 m (84.1 % at 1.0, 86.2 % at 1.4) and the pose's wrist
 # fell within a hand length for 73.8 % (72.1 / 74.8 %).
 CLOTH_LOOSENESS = 1.25
+# Figure 3's girth over the earlier figures': their mean breadths at 1.75 m, hips 33.7 cm and chest
+# 31.8 cm, are a bare adult's (standing hip breadth about 34.5-36.5 cm, chest breadth 28-33 cm), with
+# nothing for clothes on the torso; 1.15 gives 38.7 and 36.5 cm, a clothed adult's. The shipped
+# detector on the full frame finds more of the fully visible val users at 2-20 m with it (363 renders:
+# 72.5 -> 78.0 %, mean score 0.492 -> 0.534; 1.3 would give 80.7 %, past a clothed adult's breadth);
+# the pose's wrists stay level. Broader legs alone gave a third of that, a torso without the waist's
+# narrowing nothing.
+BULK = 1.15
 # Hip-joint height as a fraction of stature for straight legs (ankle 0.045 H + legs 0.495 H).
 HIP_FRAC = 0.045 + 0.495 * 0.995
 
@@ -450,13 +458,14 @@ def _mirror(v):
     return None if v is None else np.array([-v[0], v[1], v[2]])
 
 
-def build_figure(body, pose, rng, joints=None, cloth_looseness=CLOTH_LOOSENESS):
+def build_figure(body, pose, rng, joints=None, cloth_looseness=CLOTH_LOOSENESS, bulk=1.0):
     """Primitives of the posed figure in the body frame (feet on z = 0). `joints`, when a dict, receives
     the skeleton's joints in the same frame under COCO's keypoint names (the figure's own left and
-    right): nose, shoulders, elbows, wrists, hips, knees, ankles. Recording them draws nothing from rng."""
+    right): nose, shoulders, elbows, wrists, hips, knees, ankles. Recording them draws nothing from rng.
+    bulk scales the body's girth (torso, hips and legs; BULK)."""
     joints = {} if joints is None else joints
     side_name = {1: "right", -1: "left"}
-    H, s, g = body.H, body.s, body.girth
+    H, s, g = body.H, body.s, body.girth * bulk
     prims = []
     ankle_h = 0.045 * H
     l_thigh, l_shin = 0.245 * H, 0.25 * H

@@ -123,8 +123,9 @@ def parse_args(argv):
                         "outdoors, murals indoors; 0, the default, renders no clutter)")
     p.add_argument("--figure", type=int, choices=scene.FIGURES, default=scene.FIGURE_LATEST,
                    help="the figure's version: 1 renders the splits the shipped models were trained and measured "
-                        "on; 2 (the default) adds the figure's ambient occlusion, cloth standing off the limbs and other "
-                        "arm placements for 35 %% of the gestures")
+                        "on; 2 adds the figure's ambient occlusion, cloth standing off the limbs and other "
+                        "arm placements for 35 %% of the gestures; 3 (the default) adds the webcam's auto-exposure and "
+                        "feet only on the photos' standable ground")
     a = p.parse_args(argv)
     if a.count < 0:
         p.error("--count must be >= 0, got %d" % a.count)

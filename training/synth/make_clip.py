@@ -77,7 +77,8 @@ def main(argv=None):
                    help="people who make no gesture (everyday poses), standing nearer the camera than the user "
                         "at each distance: who the recognizer takes for the user (models/README.md)")
     p.add_argument("--figure", type=int, choices=scene.FIGURES, default=scene.FIGURE_LATEST,
-                   help="the rendered figure's version (generate.py --figure; default 2)")
+                   help="the rendered figure's version (generate.py --figure; default %d; a clip keeps one "
+                        "exposure per distance and stands on procedural ground: 3 is 2 with figure 3's girth)" % scene.FIGURE_LATEST)
     a = p.parse_args(argv)
     if a.hold < 1 or a.pause < 1 or not all(1.0 <= d <= 40.0 for d in a.distances):
         p.error("--hold/--pause must be >= 1 and distances within 1-40 m")
@@ -134,8 +135,8 @@ def main(argv=None):
             pose, _ = B.sample_pose(rng, "none", "right")
             pose.right, pose.left = B.relaxed_arm(rng), B.relaxed_arm(rng)  # a pause: arms down
         figure_draws = dict(rng.bit_generator.state)
-        cloth = scene.figure_style(a.figure).cloth_looseness
-        prims = B.build_figure(person, pose, rng, cloth_looseness=cloth)
+        cloth, bulk = scene.figure_style(a.figure).cloth_looseness, scene.figure_style(a.figure).bulk
+        prims = B.build_figure(person, pose, rng, cloth_looseness=cloth, bulk=bulk)
         # With --onset the gesturing arm is posed anew on the rise and fall, from a relaxed arm of the
         # segment's own stream; the figure is rebuilt from the same draws, so only the arm moves and
         # the held frames are those of the clip without onsets.
@@ -153,7 +154,7 @@ def main(argv=None):
                     pose.left = moving
                 again = np.random.default_rng()
                 again.bit_generator.state = figure_draws
-                prims = B.build_figure(person, pose, again, cloth_looseness=cloth)
+                prims = B.build_figure(person, pose, again, cloth_looseness=cloth, bulk=bulk)
             # Small sway and a fresh noise draw per frame, so held gestures are not frozen copies.
             sway = rng.normal(0, 0.015, 2)
             pos = (d * math.sin(az) + sway[0], d * math.cos(az) + sway[1])

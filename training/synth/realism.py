@@ -17,6 +17,9 @@ records of each bin; R (its --out-records R instead) adds it also over the fully
 (fully_visible(): nothing cuts or covers them), the records the realism targets are set on. --hqnet
 adds the same table with HQ-Net in front of the pose where the runtime runs it (person box diagonal
 under 230 px): the crop restored, the image upscaled around it (training.urgr_train.sr.hqnet_view).
+Then the generator's targets (TARGETS, on fully visible users: the detector finds the user at 2-20 m,
+the wrist within a hand length at 2-10 m and 10-20 m), each measured and how far short, and with R the
+detector's recall per backdrop at 2-20 m: where its misses gather.
 """
 import argparse
 import json
@@ -106,22 +109,61 @@ def fully_visible(record):
     return not (edge & {"occluder", "passer"}) and (hand_visible is None or hand_visible >= 0.5)
 
 
-def recall_from_records(path, records):
-    """Per bin, (recall over every gesture record read, recall over the fully visible ones, count of
-    those) from urgr_hand_placement --out-records."""
+def detector_hits(path, records):
+    """(record, found) for each record urgr_hand_placement --out-records read (its gesture records)."""
     by_image = {r["image"]: r for r in records}
-    found = {}
+    hits = []
     with open(path) as f:
         for line in f:
             row = json.loads(line)
             record = by_image.get(row["image"])
-            if record is None:
-                continue
-            name = bin_name(record["distance_m"])
-            hit = not row.get("person_missed", False)
-            found.setdefault(name, {"all": [], "visible": []})["all"].append(hit)
-            if fully_visible(record):
-                found[name]["visible"].append(hit)
+            if record is not None:
+                hits.append((record, not row.get("person_missed", False)))
+    return hits
+
+
+def backdrop_name(record):
+    """A photo's id, else the kind of procedural scene (room, outdoor)."""
+    return record["background"] if record.get("background_kind") == "photo" else record.get("background_kind")
+
+
+# The issue's targets, on fully visible users: (name, measure, distance range in m, goal).
+TARGETS = (("detector finds the user", "detector", (2, 20), 0.90),
+           ("wrist within a hand length (own side)", "wrist", (2, 10), 0.90),
+           ("wrist within a hand length (own side)", "wrist", (10, 20), 0.70))
+
+
+def target_rows(tally, hits):
+    """Each target's (name, range, measured share or None, count, goal) over the fully visible users."""
+    rows = []
+    for name, kind, (low, high), goal in TARGETS:
+        if kind == "detector":
+            values = [hit for record, hit in hits if low <= record["distance_m"] < high and fully_visible(record)]
+        else:
+            values = [v for (b_low, b_high) in BINS if low <= b_low and b_high <= high
+                      for v in tally.get(f"{b_low}-{b_high}", {}).get("own_visible", [])]
+        rows.append((name, (low, high), float(np.mean(values)) if values else None, len(values), goal))
+    return rows
+
+
+def recall_by_backdrop(hits, low=2, high=20):
+    """{backdrop: (recall, count)} of the fully visible users at low-high m: where the detector's misses gather."""
+    found = {}
+    for record, hit in hits:
+        if low <= record["distance_m"] < high and fully_visible(record):
+            found.setdefault(backdrop_name(record), []).append(hit)
+    return {name: (float(np.mean(v)), len(v)) for name, v in sorted(found.items())}
+
+
+def recall_from_records(path, records):
+    """Per bin, (recall over every gesture record read, recall over the fully visible ones, count of
+    those) from urgr_hand_placement --out-records."""
+    found = {}
+    for record, hit in detector_hits(path, records):
+        name = bin_name(record["distance_m"])
+        found.setdefault(name, {"all": [], "visible": []})["all"].append(hit)
+        if fully_visible(record):
+            found[name]["visible"].append(hit)
     return {name: (float(np.mean(v["all"])) if v["all"] else None,
                    float(np.mean(v["visible"])) if v["visible"] else None, len(v["visible"]))
             for name, v in found.items()}
@@ -197,9 +239,29 @@ def main():
                 "detector_recall": recall, "detector_recall_fully_visible": visible_recall,
                 "fully_visible_records": visible}
     print_table(header, rows, args.markdown)
+    # The targets and, with the detector's records, where its misses gather (bicubic: the runtime's default).
+    hits = detector_hits(args.placement_records, records) if args.placement_records else []
+    targets = target_rows(tallies[0][1], hits)
+    target_table = []
+    for name, (low, high), share, count, goal in targets:
+        if share is None:
+            continue
+        target_table.append([name, f"{low}-{high}", f"{100 * share:.1f} % of {count}", f"{100 * goal:.0f} %",
+                             "met" if share >= goal else f"{100 * (goal - share):.1f} points short"])
+    print()
+    print_table(["target (fully visible users)", "m", "measured", "goal", ""], target_table, args.markdown)
+    by_backdrop = recall_by_backdrop(hits)
+    if by_backdrop:
+        print()
+        print_table(["backdrop", "detector finds the fully visible user, 2-20 m"],
+                    [[name, f"{100 * r:.1f} % of {n}"] for name, (r, n) in by_backdrop.items()], args.markdown)
     if args.out_json:
         with open(args.out_json, "w") as f:
-            json.dump({"data": args.data, "bins": report}, f, indent=2)
+            json.dump({"data": args.data, "bins": report,
+                       "targets": [{"name": name, "range_m": [low, high], "measured": share, "count": count,
+                                    "goal": goal} for name, (low, high), share, count, goal in targets],
+                       "detector_by_backdrop_2_20m": {k: {"recall": r, "count": n} for k, (r, n) in by_backdrop.items()}},
+                      f, indent=2)
     return 0
 
 

@@ -25,21 +25,56 @@ DEFAULT_EDGE_P = {"gloves": 0.08, "occluder": 0.12, "bystanders": 0.12, "passer"
                   "both_arms_up": 0.05, "poor_light": 0.08, "multi_gesturers": 0.03}
 
 
-# The figure's versions: 1, the renders the shipped models were trained and measured on; 2 adds the
+# The renders' versions: 1, the renders the shipped models were trained and measured on; 2 adds the
 # figure's ambient occlusion, cloth that stands off the limbs and other arm placements for a share of
-# the gestures (synth/README.md, "Realism"). A seed places the same scene and person in both; only
-# the figure's shape, shading and, for the gestures given another placement, the gesturing arm differ.
-FIGURES = (1, 2)
-FIGURE_LATEST = 2
-FigureStyle = collections.namedtuple("FigureStyle", "cloth_looseness ambient_occlusion arm_variety")
+# the gestures (synth/README.md, "Realism"); 3 adds the webcam's auto-exposure, feet only on the
+# photos' standable ground (backgrounds.GROUND_OUTLINES) and a clothed adult's girth (body.BULK).
+# A seed places the same scene and person in 1 and 2; only the figure's shape, shading and, for the
+# gestures given another placement, the gesturing arm differ. 3 renders 2's scenes and people,
+# exposed as a webcam would and a little broader, save where an outline moves or refuses the user's
+# spot.
+FIGURES = (1, 2, 3)
+FIGURE_LATEST = 3
+FigureStyle = collections.namedtuple(
+    "FigureStyle", "cloth_looseness ambient_occlusion arm_variety auto_exposure ground_outline bulk")
 
 
 def figure_style(figure):
     """The FigureStyle of a version: sleeves' and trousers' radius over the limb's, whether the figure
-    is shaded with its ambient occlusion, the share of gestures in another arm placement."""
+    is shaded with its ambient occlusion, the share of gestures in another arm placement, whether the
+    frame is auto-exposed (auto_exposure_gain), whether feet stand inside the photos' ground outlines,
+    the body's girth over figure 1's (body.BULK)."""
     if figure not in FIGURES:
         raise ValueError("figure must be one of %s, got %r" % (", ".join(map(str, FIGURES)), figure))
-    return FigureStyle(1.0, False, 0.0) if figure == 1 else FigureStyle(B.CLOTH_LOOSENESS, True, B.ARM_VARIETY)
+    if figure == 1:
+        return FigureStyle(1.0, False, 0.0, False, False, 1.0)
+    latest = figure >= 3
+    return FigureStyle(B.CLOTH_LOOSENESS, True, B.ARM_VARIETY, latest, latest, B.BULK if latest else 1.0)
+
+
+# The webcam's auto-exposure (figure 3 on): the meter's target, linear luminance of the centre-weighted
+# mean (an 18 % grey card reads 0.18; webcams aim a little lower), and the gain's range. A dark scene
+# is lifted by at most 4x: the first 2x from a longer exposure (what a 30 Hz frame has room for), the
+# rest analog gain, which lifts the sensor's noise with the signal; a bright one is dimmed to 0.4x.
+# Poor light is a scene too dark for the exposure to reach: it is not lifted here.
+AE_TARGET = (0.10, 0.18)
+AE_GAIN = (0.4, 4.0)
+
+
+def auto_exposure_gain(frame_srgb, rng, poor_light):
+    """The gain a webcam's auto-exposure gives the composed sRGB frame (linear light)."""
+    small = cv2.resize(frame_srgb, (32, 24), interpolation=cv2.INTER_AREA)
+    lum = R.srgb_to_lin(np.clip(small, 0, 1)) @ np.array([0.2126, 0.7152, 0.0722], dtype=np.float32)
+    yy, xx = np.mgrid[0:24, 0:32].astype(np.float32)
+    weight = np.exp(-(((xx - 15.5) / 11.0) ** 2 + ((yy - 11.5) / 8.0) ** 2))  # centre-weighted metering
+    meter = float((lum * weight).sum() / weight.sum())
+    gain = float(np.clip(rng.uniform(*AE_TARGET) / max(meter, 1e-4), *AE_GAIN))
+    return min(gain, 1.0) if poor_light else gain
+
+
+def exposed(frame_srgb, gain):
+    """The sRGB frame with its linear light scaled by gain (clipped as a sensor saturates)."""
+    return R.lin_to_srgb(np.clip(R.srgb_to_lin(np.clip(frame_srgb, 0, 1)) * gain, 0, 1)).astype(np.float32)
 
 
 class Options:
@@ -111,7 +146,7 @@ def _person_figure(rng, gesture, arm, pos, face_yaw, edge, extra_walk=False, fig
                                     placement_rng=placement_rng if style.arm_variety > 0 else None,
                                     arm_variety=style.arm_variety)
     joints = {}
-    prims = B.build_figure(body, pose, rng, joints, cloth_looseness=style.cloth_looseness)
+    prims = B.build_figure(body, pose, rng, joints, cloth_looseness=style.cloth_looseness, bulk=style.bulk)
     yaw = face_yaw
     if none_pose == "waving_other":
         yaw += rng.choice([-1, 1]) * rng.uniform(0.5, 1.3)
@@ -304,6 +339,27 @@ def hand_visibility(visible, amodal, hand, width=WIDTH, height=HEIGHT):
     return round((cx1 - cx0) * (cy1 - cy0) / area * seen, 3)
 
 
+def _stand_inside_outline(bd, cam, u, d, margin=10.0, min_span=40.0):
+    """(position, azimuth) of a user d metres away whose feet stand inside the photo's ground outline,
+    the image column as near u as the outline allows (inside the frame's middle 80 %, margin pixels in
+    from the outline's sides, on a stretch at least min_span wide), or (None, None) where that row has
+    no such stretch."""
+    for _ in range(3):  # the feet's row moves a little with the column: settle both
+        az = math.atan2(u - cam.cx, cam.fx)
+        pos = (d * math.sin(az), d * math.cos(az))
+        feet_v = cam.project_world([pos[0], pos[1], 0.0])[1]
+        spans = [(max(a + margin, 0.1 * WIDTH), min(b - margin, 0.9 * WIDTH))
+                 for a, b in bd.standable_spans(feet_v) if b - a >= min_span]
+        spans = [(a, b) for a, b in spans if b >= a]  # what is left inside the frame's middle
+        if not spans:
+            return None, None
+        a, b = min(spans, key=lambda ab: 0.0 if ab[0] <= u <= ab[1] else min(abs(u - ab[0]), abs(u - ab[1])))
+        if a <= u <= b:
+            return pos, az
+        u = float(np.clip(u, a, b))
+    return None, None
+
+
 def render_sample(seed, split, opts, hand_box_only=False):
     """Returns {"image": uint8 RGB 480x640x3, "hr_image": uint8 RGB or None, "label": dict}.
     hand_box_only: stop once the target figure is posed and return {"hand_box": ...} (the label's
@@ -312,6 +368,7 @@ def render_sample(seed, split, opts, hand_box_only=False):
     if split not in bgs.SPLITS:
         raise ValueError("split must be one of %s, got %r" % (bgs.SPLITS, split))
     rng = np.random.default_rng(seed)
+    style = figure_style(opts.figure)
     gesture = opts.gesture or B.GESTURES[int(rng.integers(0, len(B.GESTURES)))]
     arm = opts.arm or ("right" if rng.random() < 0.5 else "left")
     edge = {e: (e in opts.force_edge) or (rng.random() < opts.edge_p.get(e, 0.0)) for e in EDGE_CASES}
@@ -329,13 +386,20 @@ def render_sample(seed, split, opts, hand_box_only=False):
     if photos and rng.random() < opts.photo_fraction:
         for _ in range(4):
             entry = photos[int(rng.integers(0, len(photos)))]
-            bd = bgs.PhotoBackdrop(entry, _Ctx.photos.get(entry[1]), rng, WIDTH, HEIGHT, fx, cy, prange)
+            bd = bgs.PhotoBackdrop(entry, _Ctx.photos.get(entry[1]), rng, WIDTH, HEIGHT, fx, cy, prange,
+                                   ground_outline=style.ground_outline)
             cam = Camera(fx, fx, cx, cy, WIDTH, HEIGHT, cam_h, bd.pitch)
-            ux0, ux1 = bd.usable_x(WIDTH)
+            ux0, ux1 = bd.usable_x()
             u = float(np.clip(u_target, max(ux0, 0.1 * WIDTH), min(ux1, 0.9 * WIDTH)))
             az = math.atan2(u - cx, fx)
             pos = (d * math.sin(az), d * math.cos(az))
             feet_v = cam.project_world([pos[0], pos[1], 0.0])[1]
+            if bd.outline is not None:
+                pos, az = _stand_inside_outline(bd, cam, u, d)
+                if pos is not None:
+                    backdrop = bd
+                    break
+                continue
             _, ground_v = bd.ground_rows()
             if feet_v >= ground_v and ux1 - ux0 > 40:
                 backdrop = bd
@@ -416,6 +480,15 @@ def render_sample(seed, split, opts, hand_box_only=False):
     missing = [e for e in opts.force_edge if not edge[e]]
     if missing:  # e.g. no room for a passer-by at 3 m, or it hid the person: the caller draws a new seed
         raise RuntimeError("seed %d: forced edge case %s could not be staged" % (seed, ", ".join(missing)))
+    exposure = 1.0
+    if style.auto_exposure:
+        exposure = auto_exposure_gain(frame, np.random.default_rng([seed, 6]), edge["poor_light"])
+        frame = exposed(frame, exposure)
+        # Past 2x the exposure time is spent (AE_GAIN's note) and analog gain lifts the noise too.
+        noise_gain = max(1.0, exposure / 2.0)
+        params["shot"] *= noise_gain
+        params["read"] *= noise_gain
+        params["auto_exposure"] = exposure
     image = sensor.apply(frame, params)
     visible_hand = None if gesture_hand is None else hand_visibility(vis, amodal, gesture_hand)
 
@@ -432,6 +505,8 @@ def render_sample(seed, split, opts, hand_box_only=False):
             hbg = backdrop.render(hcam, light)
             hground = None
         hframe = draw(hcam, hbg, hground)[0]
+        if exposure != 1.0:
+            hframe = exposed(hframe, exposure)
         hr = sensor.apply(hframe, params, zoomed=True)
 
     label = {

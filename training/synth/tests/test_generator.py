@@ -217,13 +217,102 @@ class SampleTest(unittest.TestCase):
                 self.assertIn(placement, scene.B.ARM_PLACEMENTS[a["gesture"]])
                 self.assertTrue(moved <= {a["arm"] + "_elbow", a["arm"] + "_wrist"}, (seed, moved))
         self.assertGreater(len(placements - {None, "default"}), 0, placements)
-        self.assertEqual(scene.figure_style(1), (1.0, False, 0.0))
-        self.assertEqual(scene.figure_style(2), (scene.B.CLOTH_LOOSENESS, True, scene.B.ARM_VARIETY))
-        # Folders made before the versions are figure 1 and resume as such; figure 2 is recorded.
+        self.assertEqual(scene.figure_style(1), (1.0, False, 0.0, False, False, 1.0))
+        self.assertEqual(scene.figure_style(2), (scene.B.CLOTH_LOOSENESS, True, scene.B.ARM_VARIETY, False, False, 1.0))
+        self.assertEqual(scene.figure_style(3),
+                         (scene.B.CLOTH_LOOSENESS, True, scene.B.ARM_VARIETY, True, True, scene.B.BULK))
+        # Folders made before the versions are figure 1 and resume as such; later versions are recorded.
         self.assertNotIn("figure", scene.Options(figure=1).describe())
         self.assertEqual(scene.Options().describe()["figure"], scene.FIGURE_LATEST)
         with self.assertRaisesRegex(ValueError, "figure"):
-            scene.Options(figure=3)
+            scene.Options(figure=4)
+
+    def test_figure_3_exposes_figure_2s_scenes_as_a_webcam_would_with_a_broader_figure(self):
+        exposures = []
+        for seed in range(40, 52):
+            two = scene.render_sample(seed, "val", scene.Options(3, 6, 0, photo_fraction=0.0, figure=2))
+            three = scene.render_sample(seed, "val", scene.Options(3, 6, 0, photo_fraction=0.0, figure=3))
+            a, b = two["label"], three["label"]
+            for key in ("gesture", "arm", "distance_m", "camera", "background", "arm_placement"):
+                self.assertEqual(a[key], b[key], key)
+            # The girth widens the torso and sets the shoulders apart; legs and head stand where they did.
+            for joint in ("nose", "left_hip", "right_hip", "left_knee", "right_knee", "left_ankle", "right_ankle"):
+                self.assertEqual(a["joints"][joint], b["joints"][joint], joint)
+            span = lambda lab: abs(lab["joints"]["left_shoulder"][0] - lab["joints"]["right_shoulder"][0])  # noqa: E731
+            self.assertGreater(span(b), span(a))
+            self.assertNotIn("auto_exposure", a["sensor"])
+            gain = b["sensor"]["auto_exposure"]
+            lo, hi = scene.AE_GAIN
+            self.assertTrue(lo <= gain <= (1.0 if "poor_light" in b["edge_cases"] else hi), gain)
+            exposures.append(gain)
+            # The frame moved the way the gain says (the same noise seed: the sensor's draws match).
+            ratio = float(three["image"].mean()) / max(float(two["image"].mean()), 1.0)
+            if gain > 1.15:
+                self.assertGreater(ratio, 1.03, (seed, gain))
+            elif gain < 0.85:
+                self.assertLess(ratio, 0.97, (seed, gain))
+        self.assertGreater(max(exposures) - min(exposures), 0.2, exposures)  # scenes differ in brightness
+
+    def test_auto_exposure_meters_the_frame_toward_its_target_within_the_gains_range(self):
+        rng = lambda: np.random.default_rng(0)  # noqa: E731
+        mid = float(np.random.default_rng(0).uniform(*scene.AE_TARGET))
+        for lin in (0.05, 0.12, 0.3):
+            frame = np.full((48, 64, 3), scene.R.lin_to_srgb(np.float32(lin)), dtype=np.float32)
+            gain = scene.auto_exposure_gain(frame, rng(), False)
+            self.assertAlmostEqual(gain, mid / lin, delta=0.02 * mid / lin)
+            lifted = scene.exposed(frame, gain)
+            self.assertAlmostEqual(float(scene.R.srgb_to_lin(lifted).mean()), mid, delta=0.01)
+        dark = np.full((48, 64, 3), 0.01, dtype=np.float32)
+        self.assertEqual(scene.auto_exposure_gain(dark, rng(), False), scene.AE_GAIN[1])
+        self.assertEqual(scene.auto_exposure_gain(dark, rng(), True), 1.0)  # poor light stays dark
+        bright = np.ones((48, 64, 3), dtype=np.float32)
+        self.assertEqual(scene.auto_exposure_gain(bright, rng(), False), scene.AE_GAIN[0])
+        # Centre-weighted: a bright patch in the middle meters brighter than the same patch in a corner.
+        centre, corner = np.full((48, 64, 3), 0.1, np.float32), np.full((48, 64, 3), 0.1, np.float32)
+        centre[16:32, 21:43] = 0.8
+        corner[0:16, 0:22] = 0.8
+        self.assertLess(scene.auto_exposure_gain(centre, rng(), False), scene.auto_exposure_gain(corner, rng(), False))
+
+    def test_figure_3_stands_feet_only_inside_a_photos_ground_outline(self):
+        entry = next(e for e in backgrounds.PHOTOS if e[0] == "opencv/leuvenA")
+        img = scene._Ctx.photos.get(entry[1])
+        inside = outside_old_rule = refused = 0
+        for seed in range(60):
+            rng = np.random.default_rng(seed)
+            fx = 500.0
+            prange = scene._pitch_range(1.2, 15.0, math.atan2(240, fx))
+            bd = backgrounds.PhotoBackdrop(entry, img, rng, 640, 480, fx, 240.0, prange, ground_outline=True)
+            self.assertIsNone(backgrounds.PhotoBackdrop(entry, img, np.random.default_rng(seed), 640, 480, fx,
+                                                        240.0, prange).outline)
+            cam = scene.Camera(fx, fx, 320.0, 240.0, 640, 480, float(rng.uniform(0.5, 1.8)), bd.pitch)
+            contour = bd.outline.astype(np.float32).reshape(-1, 1, 2)
+            for d in (4.0, 9.0, 16.0, 25.0):
+                u = float(rng.uniform(0.15, 0.85)) * 640
+                pos, _ = scene._stand_inside_outline(bd, cam, u, d)
+                # Where the rule of rows and x range alone would have put these feet:
+                az = math.atan2(u - cam.cx, cam.fx)
+                old_u, old_v = cam.project_world([d * math.sin(az), d * math.cos(az), 0.0])[:2]
+                if old_v >= bd.ground_rows()[1] and cv2.pointPolygonTest(contour, (old_u, old_v), False) < 0:
+                    outside_old_rule += 1
+                if pos is None:
+                    refused += 1
+                    continue
+                fu, fv = cam.project_world([pos[0], pos[1], 0.0])[:2]
+                self.assertGreaterEqual(cv2.pointPolygonTest(contour, (float(fu), float(fv)), False), 0, (seed, d))
+                self.assertTrue(0.1 * 640 <= fu <= 0.9 * 640)
+                inside += 1
+        self.assertGreater(inside, 60)
+        self.assertGreater(outside_old_rule, 10)  # the outline matters: the old rule stood feet on walls
+        self.assertGreater(refused, 0)
+        # A row is cut into the outline's stretches, left to right (the sunset's stone table splits it).
+        sunset = next(e for e in backgrounds.PHOTOS if e[0] == "lomiri/sunset")
+        bd = backgrounds.PhotoBackdrop(sunset, scene._Ctx.photos.get(sunset[1]), np.random.default_rng(1), 640, 480,
+                                       500.0, 240.0, (-0.05, 0.05), ground_outline=True)
+        row = (0.85 * bd.img.shape[0] - bd.y0) / bd.k
+        spans = bd.standable_spans(row)
+        self.assertEqual(len(spans), 2, spans)
+        self.assertLess(spans[0][1], spans[1][0])
+        self.assertEqual(bd.standable_spans((0.5 * bd.img.shape[0] - bd.y0) / bd.k), [])  # the sky
 
     def test_every_arm_placement_keeps_the_gesture_on_its_arms_side(self):
         # Pointing steps the robot toward the pointing arm's side: every placement reaches out that way
@@ -350,8 +439,20 @@ class RealismTest(unittest.TestCase):
                 for image, missed in (("a.jpg", False), ("b.jpg", True), ("c.jpg", True), ("d.jpg", True)):
                     f.write(json.dumps({"image": image, **({"person_missed": True} if missed else {})}) + "\n")
             recall = realism.recall_from_records(path, records)
+            hits = realism.detector_hits(path, [dict(r, background="opencv/leuvenA" if r["image"] == "a.jpg"
+                                                     else "outdoor/7", background_kind="photo"
+                                                     if r["image"] == "a.jpg" else "outdoor") for r in records])
         self.assertEqual(recall["2-5"], (1 / 3, 1.0, 1))
         self.assertEqual(recall["10-15"], (0.0, 0.0, 1))
+        # The targets read the fully visible users only (a and d), each against its goal and range.
+        wrists = {"2-5": {"own_visible": [True, True, False]}, "5-10": {"own_visible": [True]},
+                  "10-15": {"own_visible": [False]}, "15-20": {"own_visible": [True]}, "20-25": {"own_visible": [True]}}
+        rows = realism.target_rows(wrists, hits)
+        self.assertEqual([(r[0].split()[0], r[1], r[2], r[3], r[4]) for r in rows],
+                         [("detector", (2, 20), 0.5, 2, 0.90), ("wrist", (2, 10), 0.75, 4, 0.90),
+                          ("wrist", (10, 20), 0.5, 2, 0.70)])
+        self.assertEqual(realism.recall_by_backdrop(hits), {"opencv/leuvenA": (1.0, 1), "outdoor": (0.0, 1)})
+        self.assertIsNone(realism.target_rows(wrists, [])[0][2])  # no detector records: nothing claimed
 
 
 class SplitTest(unittest.TestCase):
@@ -404,7 +505,10 @@ class ClutterTest(unittest.TestCase):
             plain, cluttered = (scene.render_sample(seed, "train", opts[f]) for f in (0.0, 1.0))
             self.assertIsNone(plain["label"]["background_clutter"])
             self.assertEqual(cluttered["label"]["background_clutter"], {"id": "test/noise", "licence": "CC0 (test)"})
-            strip = lambda label: {k: v for k, v in label.items() if k != "background_clutter"}
+            # The auto-exposure meters what the clutter adds: its gain and the noise it lifts may move.
+            exposure = {"auto_exposure", "shot", "read"}
+            strip = lambda label: {**{k: v for k, v in label.items() if k != "background_clutter"},  # noqa: E731
+                                   "sensor": {k: v for k, v in label["sensor"].items() if k not in exposure}}
             self.assertEqual(json.dumps(strip(plain["label"]), sort_keys=True),
                              json.dumps(strip(cluttered["label"]), sort_keys=True))
             changed += int(not np.array_equal(plain["image"], cluttered["image"]))
@@ -496,10 +600,10 @@ class CliTest(unittest.TestCase):
                 generate.main(base + ["--edge-case", "gloves"])
             self.assertIn("other options", str(cm.exception))
             self.assertIn('force_edge: made [], asked ["gloves"]', str(cm.exception))
-            # A folder of figure 2 (the default) does not take figure 1, and says which.
+            # A folder of the latest figure (the default) does not take figure 1, and says which.
             with contextlib.redirect_stderr(err), self.assertRaises(SystemExit) as cm:
                 generate.main(base + ["--figure", "1"])
-            self.assertIn("figure: made 2, asked 1", str(cm.exception))
+            self.assertIn("figure: made %d, asked 1" % scene.FIGURE_LATEST, str(cm.exception))
             # Clutter renders another train split; --clutter-fraction 0 is the folder as it was made.
             with contextlib.redirect_stderr(err), self.assertRaises(SystemExit):
                 generate.main(base + ["--clutter-fraction", "0.5"])
