@@ -224,8 +224,8 @@ CLOTH_LOOSENESS = 1.25
 # nothing for clothes on the torso; 1.15 gives 38.7 and 36.5 cm, a clothed adult's. The shipped
 # detector on the full frame finds more of the fully visible val users at 2-20 m with it (363 renders:
 # 72.5 -> 78.0 %, mean score 0.492 -> 0.534; 1.3 would give 80.7 %, past a clothed adult's breadth);
-# the pose's wrists stay level. Broader legs alone gave a third of that, a torso without the waist's
-# narrowing nothing.
+# the pose's wrists stay level. On the test split's renders broader legs alone gave a third of the
+# girth's gain, a torso without the waist's narrowing nothing.
 BULK = 1.15
 # Hip-joint height as a fraction of stature for straight legs (ankle 0.045 H + legs 0.495 H).
 HIP_FRAC = 0.045 + 0.495 * 0.995

@@ -78,7 +78,8 @@ def main(argv=None):
                         "at each distance: who the recognizer takes for the user (models/README.md)")
     p.add_argument("--figure", type=int, choices=scene.FIGURES, default=scene.FIGURE_LATEST,
                    help="the rendered figure's version (generate.py --figure; default %d; a clip keeps one "
-                        "exposure per distance and stands on procedural ground: 3 is 2 with figure 3's girth)" % scene.FIGURE_LATEST)
+                        "exposure per distance and stands on procedural ground: 3 is 2 with figure 3's girth)"
+                        % scene.FIGURE_LATEST)
     a = p.parse_args(argv)
     if a.hold < 1 or a.pause < 1 or not all(1.0 <= d <= 40.0 for d in a.distances):
         p.error("--hold/--pause must be >= 1 and distances within 1-40 m")
