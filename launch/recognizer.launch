@@ -25,6 +25,7 @@
   <arg name="follow_pose" default=""/>
   <arg name="tiles_per_frame_tracked" default=""/>
   <arg name="hand_mirror_read" default=""/>
+  <arg name="hand_quick_read" default=""/>
   <arg name="user_policy" default=""/>
   <!-- A YAML file of urgr_node parameters loaded over config/recognizer.yaml (and under the args above). -->
   <arg name="recognizer_params" default=""/>
@@ -58,6 +59,7 @@
     <param if="$(eval arg('follow_pose') != '')" name="follow_pose" type="bool" value="$(arg follow_pose)"/>
     <param if="$(eval arg('tiles_per_frame_tracked') != '')" name="tiles_per_frame_tracked" type="int" value="$(arg tiles_per_frame_tracked)"/>
     <param if="$(eval arg('hand_mirror_read') != '')" name="hand_mirror_read" value="$(arg hand_mirror_read)"/>
+    <param if="$(eval arg('hand_quick_read') != '')" name="hand_quick_read" type="bool" value="$(arg hand_quick_read)"/>
     <param if="$(eval arg('user_policy') != '')" name="user_policy" value="$(arg user_policy)"/>
     <param name="image_transport" value="$(arg image_transport)"/>
   </group>

@@ -6,6 +6,8 @@
 # recall, and median / p95 ms of hand_loc, hand_cls, pose, latency and search.
 #   scripts/bench_hand_pairs.sh [BUILD_DIR] DIR [DIR ...]     (each DIR holds hand_locator.* + hand_classifier.*)
 #   e.g. scripts/bench_hand_pairs.sh build-urgr models/single_locator models
+# A DIR with a recognizer.json runs as that manifest says (--models DIR: the shipped one adds its hand
+# quick read); one without, as the pair of files it holds. HAND_QUICK_READ=off passes --hand-quick-read off.
 # RUNS=N (default 2), FRAMES=N (default 288). Run on a quiet machine: another job beside it moves every number.
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -18,13 +20,21 @@ summary() {
   tail -1 | /usr/bin/python3 -c '
 import json, sys
 d = json.loads(sys.stdin.read()); s = d["stages"]
+q = d.get("hand_quick_read", {})
+quick = " quick read answered %d passed on %d" % (q["answered"], q["passed_on"]) if q.get("answered", 0) + q.get("passed_on", 0) else ""
 print("  fps %.1f cpu %.0f ms rss %.0f MB load %.2f recall %.3f " % (d["fps"], d["cpu_ms_per_frame"], d["peak_rss_mb"],
                                                                    d["loadavg_start"], d["user_recall"])
-      + " ".join("%s %.1f/%.1f" % (k, s[k]["median_ms"], s[k]["p95_ms"]) for k in ("hand_loc", "hand_cls", "pose", "latency", "search")))'
+      + " ".join("%s %.1f/%.1f" % (k, s[k]["median_ms"], s[k]["p95_ms"]) for k in ("hand_loc", "hand_cls", "pose", "latency", "search"))
+      + " hand_loc mean %.1f" % s["hand_loc"]["mean_ms"] + quick)'
 }
 for run in $(seq "${RUNS:-2}"); do
   for dir in "$@"; do
-    pair=(--hand-locator "$dir/hand_locator.onnx" --hand-classifier "$dir/hand_classifier.onnx")
+    if [[ -f "$dir/recognizer.json" ]]; then
+      pair=(--models "$dir")
+    else
+      pair=(--hand-locator "$dir/hand_locator.onnx" --hand-classifier "$dir/hand_classifier.onnx")
+    fi
+    [[ -n "${HAND_QUICK_READ:-}" ]] && pair+=(--hand-quick-read "$HAND_QUICK_READ")
     common=(--dataset test/fixtures/demo --frames "${FRAMES:-288}" --threads 1 "${pair[@]}")
     echo "== run $run, $dir: node default (--pipelined --detect-every 3 --tiles-tracked 0)"
     "$bench" "${common[@]}" --pipelined --detect-every 3 --tiles-tracked 0 2>/dev/null | summary

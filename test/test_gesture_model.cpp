@@ -63,15 +63,23 @@ fs::path modelOfKind(const urgr_test::TempDir& dir, const std::string& kind) {
   return dir.path / "model.onnx";
 }
 
+// The files of a gesture model without a quick read.
+urgr::GestureModelFiles filesOf(const std::string& crop_model, const std::string& second_model) {
+  urgr::GestureModelFiles files;
+  files.crop_model = crop_model;
+  files.second_model = second_model;
+  return files;
+}
+
 TEST(GestureModel, TheBuiltInModelsAreRegisteredByTheirSidecarKinds) {
   const std::vector<std::string> kinds = urgr::gestureModelKinds();
   for (const char* kind : {"class_logits", "class_probabilities", "hand_heatmap", "test_constant_thumbs_up"}) {
     EXPECT_NE(std::find(kinds.begin(), kinds.end(), kind), kinds.end()) << kind;
   }
-  const auto classifier = urgr::makeGestureModel({(kTestModels / "gvit.onnx").string(), "", urgr::MirrorRead::kAsModel});
+  const auto classifier = urgr::makeGestureModel(filesOf((kTestModels / "gvit.onnx").string(), ""));
   EXPECT_FALSE(classifier->readsHandCentre());
-  const auto hand = urgr::makeGestureModel({(kTestModels / "hand_locator.onnx").string(),
-                                            (kTestModels / "hand_classifier.onnx").string(), urgr::MirrorRead::kAsModel});
+  const auto hand = urgr::makeGestureModel(filesOf((kTestModels / "hand_locator.onnx").string(),
+                                            (kTestModels / "hand_classifier.onnx").string()));
   EXPECT_TRUE(hand->readsHandCentre());
   EXPECT_NE(hand->describe().find("hand_classifier.onnx"), std::string::npos) << hand->describe();
 }
@@ -112,11 +120,10 @@ TEST(GestureModel, AnUnknownKindOrATwiceRegisteredOneIsAnError) {
 
 TEST(GestureModel, TheHandStageNeedsItsSecondModel) {
   const std::string error = urgr_test::errorOf(
-      [&] { urgr::makeGestureModel({(kTestModels / "hand_locator.onnx").string(), "", urgr::MirrorRead::kAsModel}); });
+      [&] { urgr::makeGestureModel(filesOf((kTestModels / "hand_locator.onnx").string(), "")); });
   EXPECT_NE(error.find("hand_classifier_model"), std::string::npos) << error;
   const std::string two = urgr_test::errorOf([&] {
-    urgr::makeGestureModel({(kTestModels / "gvit.onnx").string(), (kTestModels / "hand_classifier.onnx").string(),
-                            urgr::MirrorRead::kAsModel});
+    urgr::makeGestureModel(filesOf((kTestModels / "gvit.onnx").string(), (kTestModels / "hand_classifier.onnx").string()));
   });
   EXPECT_NE(two.find("belongs to the hand stage"), std::string::npos) << two;
 }

@@ -19,6 +19,7 @@
 #include "urgr/common/error.hpp"
 #include "urgr/perception/gesture_classifier.hpp"
 #include "urgr/perception/hand_stage.hpp"
+#include "urgr/perception/model_manifest.hpp"
 #include "urgr/perception/pipelined_recognizer.hpp"
 #include "urgr/perception/recognizer.hpp"
 
@@ -942,3 +943,80 @@ TEST(RecognizerHandStage, TheOverlayDrawsTheHandSquare) {
 }
 
 }  // namespace
+
+// ------------------------------------------------------------------------------------- quick read
+
+// The shipped recognizer with the manifest's quick read (the one-locator pair, no mirror read, ahead of
+// the two-locator pair), against the same recognizer without it and against one that runs only the
+// quick pair, frame by frame on the demo clip: where the quick read answered, its answer is the quick
+// pair's alone and that pair was at least min_confidence sure; where it passed on, the answer is the
+// full pair's and the quick pair was less sure. Both must happen on these frames, or the test would
+// not tell a quick read that always (or never) answers from a right one.
+TEST(HandQuickRead, TheQuickPairAnswersWhenSureAndPassesTheFrameOnOtherwise) {
+  const urgr::ModelSelection shipped = urgr::selectModels(kShippedModels.string(), {});
+  ASSERT_FALSE(shipped.hand_quick_locator_model.empty()) << "the shipped manifest has a quick read";
+  urgr::RecognizerConfig with_quick;
+  shipped.applyTo(with_quick);
+  urgr::RecognizerConfig full = with_quick;
+  full.hand_quick_locator_model = full.hand_quick_classifier_model = "";
+  urgr::RecognizerConfig quick_alone = full;
+  quick_alone.hand_locator_model = shipped.hand_quick_locator_model;
+  quick_alone.hand_classifier_model = shipped.hand_quick_classifier_model;
+  quick_alone.hand_mirror_read = urgr::MirrorRead::kOff;
+  urgr::Recognizer a(with_quick), b(full), c(quick_alone);
+  int answered = 0, passed_on = 0;
+  for (int n = 0; n < 288; n += 12) {
+    char name[64];
+    std::snprintf(name, sizeof name, "frame_%05d.jpg", n);
+    const cv::Mat frame = cv::imread((kShippedFixtures.parent_path() / "demo" / "frames" / name).string());
+    ASSERT_FALSE(frame.empty()) << name;
+    const urgr::Recognition ra = a.recognize(frame), rb = b.recognize(frame), rc = c.recognize(frame);
+    ASSERT_EQ(ra.classified, rb.classified) << name;
+    if (!ra.classified) continue;
+    EXPECT_EQ(rb.hand_quick_read, urgr::QuickRead::kNone);
+    if (ra.hand_quick_read == urgr::QuickRead::kAnswered) {
+      ++answered;
+      EXPECT_GE(rc.scores.confidence, with_quick.hand_quick_min_confidence) << name;
+      expectSameScores(ra.scores, rc.scores);
+      EXPECT_EQ(ra.hand_region, rc.hand_region) << name;
+    } else {
+      ASSERT_EQ(ra.hand_quick_read, urgr::QuickRead::kPassedOn) << name;
+      ++passed_on;
+      EXPECT_LT(rc.scores.confidence, with_quick.hand_quick_min_confidence) << name;
+      expectSameScores(ra.scores, rb.scores);
+      EXPECT_EQ(ra.hand_region, rb.hand_region) << name;
+      EXPECT_GT(ra.ms.locate_hand, rb.ms.locate_hand * 0.5) << "a passed-on frame pays for both reads";
+    }
+  }
+  EXPECT_GT(answered, 0);
+  EXPECT_GT(passed_on, 0);
+  RecordProperty("answered", answered);
+  RecordProperty("passed_on", passed_on);
+}
+
+TEST(HandQuickRead, BadQuickReadSettingsAreRefusedNamingWhatIsWrong) {
+  const urgr::ModelSelection shipped = urgr::selectModels(kShippedModels.string(), {});
+  urgr::RecognizerConfig good;
+  shipped.applyTo(good);
+  ASSERT_NO_THROW(good.validate());
+  for (const double bad : {0.0, -0.5, 1.5, std::nan("")}) {
+    urgr::RecognizerConfig config = good;
+    config.hand_quick_min_confidence = bad;
+    const std::string error = errorOf([&] { config.validate(); });
+    EXPECT_NE(error.find("hand_quick_min_confidence"), std::string::npos) << bad << ": " << error;
+  }
+  urgr::RecognizerConfig one_file = good;
+  one_file.hand_quick_classifier_model = "";
+  EXPECT_NE(errorOf([&] { one_file.validate(); }).find("needs both"), std::string::npos);
+  urgr::RecognizerConfig no_hand_stage = good;
+  no_hand_stage.hand_locator_model = no_hand_stage.hand_classifier_model = "";
+  EXPECT_NE(errorOf([&] { no_hand_stage.validate(); }).find("no hand stage"), std::string::npos);
+  // A quick pair that reads another person crop than the full pair (the test pair: 32 px) is refused
+  // at start-up, naming both.
+  urgr::RecognizerConfig other_crop = good;
+  other_crop.hand_quick_locator_model = kLocator;
+  other_crop.hand_quick_classifier_model = kClassifier;
+  const std::string error = errorOf([&] { urgr::Recognizer recognizer(other_crop); });
+  EXPECT_NE(error.find("another person crop"), std::string::npos) << error;
+  EXPECT_NE(error.find(kLocator), std::string::npos) << error;
+}

@@ -126,6 +126,81 @@ TEST(ModelManifest, ThePoseOffTakesTheManifestsHandLandmarksWithIt) {
   }
 }
 
+// The shipped manifest's quick read (the one-locator pair ahead of the two-locator one): on by default,
+// off when asked, and gone with a gesture model named by hand (its threshold was chosen for this pair).
+TEST(ModelManifest, TheQuickReadComesWithTheManifestsHandStageOnly) {
+  const urgr::ModelSelection full = urgr::selectModels(kShippedModels.string(), {});
+  ASSERT_FALSE(full.hand_quick_locator_model.empty());
+  EXPECT_TRUE(fs::equivalent(full.hand_quick_locator_model, kShippedModels / "single_locator" / "hand_locator.onnx"));
+  EXPECT_TRUE(fs::equivalent(full.hand_quick_classifier_model, kShippedModels / "single_locator" / "hand_classifier.onnx"));
+  EXPECT_GT(full.hand_quick_min_confidence, 0.0);
+  EXPECT_LE(full.hand_quick_min_confidence, 1.0);
+  urgr::RecognizerConfig config;
+  full.applyTo(config);
+  EXPECT_EQ(config.hand_quick_locator_model, full.hand_quick_locator_model);
+  EXPECT_EQ(config.hand_quick_min_confidence, full.hand_quick_min_confidence);
+  EXPECT_NO_THROW(config.validate());
+
+  const auto noted = [](const urgr::ModelSelection& s, const std::string& what) {
+    for (const std::string& note : s.notes) {
+      if (note.find(what) != std::string::npos) return true;
+    }
+    return false;
+  };
+  EXPECT_TRUE(noted(full, "hand quick read: " + full.hand_quick_locator_model));
+  urgr::ModelOverrides off;
+  off.hand_quick_read = false;
+  const urgr::ModelSelection without = urgr::selectModels(kShippedModels.string(), off);
+  EXPECT_TRUE(without.hand_quick_locator_model.empty());
+  EXPECT_TRUE(without.hand_quick_classifier_model.empty());
+  EXPECT_EQ(without.hand_locator_model, full.hand_locator_model);
+  EXPECT_TRUE(noted(without, "hand quick read: off (asked for)"));
+  urgr::ModelOverrides other_pair;
+  other_pair.hand_locator_model = full.hand_quick_locator_model;
+  other_pair.hand_classifier_model = full.hand_quick_classifier_model;
+  const urgr::ModelSelection replaced = urgr::selectModels(kShippedModels.string(), other_pair);
+  EXPECT_TRUE(replaced.hand_quick_locator_model.empty());
+  EXPECT_TRUE(noted(replaced, "which a model flag replaced"));
+  // The one-locator folder's manifest has none: its pair is the cheap one already.
+  EXPECT_TRUE(urgr::selectModels((kShippedModels / "single_locator").string(), {}).hand_quick_locator_model.empty());
+}
+
+TEST(ModelManifest, AMalformedQuickReadIsRefusedNamingTheKey) {
+  TempDir dir;
+  for (const char* name : {"hand_locator.onnx", "hand_classifier.onnx", "quick_locator.onnx", "quick_classifier.onnx"}) {
+    writeBytes(dir.path / name, "x");
+  }
+  const auto manifest = [&](const std::string& quick) {
+    writeBytes(dir.path / "recognizer.json",
+               R"({"format": "urgr-recognizer-manifest", "version": 1, "detector_model": "", "hqnet_model": "",
+                  "classifier_model": "", "hand_locator_model": "hand_locator.onnx",
+                  "hand_classifier_model": "hand_classifier.onnx", "pose_model": "", "hand_quick_read": )" +
+                   quick + "}");
+    return errorOf([&] { urgr::selectModels(dir.path.string(), {}); });
+  };
+  const std::string files = R"("hand_locator_model": "quick_locator.onnx", "hand_classifier_model": "quick_classifier.onnx")";
+  EXPECT_EQ(manifest("{" + files + R"(, "min_confidence": 0.85})"), "");
+  EXPECT_EQ(urgr::selectModels(dir.path.string(), {}).hand_quick_min_confidence, 0.85);
+  const std::vector<std::pair<std::string, std::string>> bad = {
+      {R"("quick_locator.onnx")", "must be an object"},
+      {"{" + files + "}", "lacks \"min_confidence\""},
+      {R"({"hand_locator_model": "quick_locator.onnx", "min_confidence": 0.9})", "lacks \"hand_classifier_model\""},
+      {"{" + files + R"(, "min_confidence": 0})", "in (0, 1]"},
+      {"{" + files + R"(, "min_confidence": 1.5})", "in (0, 1]"},
+      {"{" + files + R"(, "min_confidence": "0.9"})", "in (0, 1]"},
+      {R"({"hand_locator_model": "missing.onnx", "hand_classifier_model": "quick_classifier.onnx", "min_confidence": 0.9})",
+       "missing.onnx, which does not exist"},
+      {R"({"hand_locator_model": "", "hand_classifier_model": "", "min_confidence": 0.9})", "names no file"},
+      {R"({"hand_locator_model": 3, "hand_classifier_model": "quick_classifier.onnx", "min_confidence": 0.9})",
+       "\"hand_locator_model\" must be a file name"},
+  };
+  for (const auto& [quick, expected] : bad) {
+    const std::string error = manifest(quick);
+    EXPECT_NE(error.find(expected), std::string::npos) << quick << " -> " << error;
+    EXPECT_NE(error.find("recognizer.json"), std::string::npos) << error;
+  }
+}
+
 // models/single_locator/recognizer.json: the shipped recognizer with the one-locator pair. Its other
 // stages are the very files of models/ (not copies that could drift), and the pair loads as a pair
 // (the classifier's locator probe matches).

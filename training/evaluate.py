@@ -48,6 +48,9 @@ def parse_args(argv=None):
     parser.add_argument("--sr-max-diag", type=float, default=DEFAULT_SR_MAX_DIAG)
     parser.add_argument("--sr-only", action="store_true", help="only the HQ-Net PSNR/MSE evaluation")
     parser.add_argument("--crop-a", type=float, default=6.5)
+    parser.add_argument("--mirror-read", choices=["model", "on", "off"], default="model",
+                        help="hand stage: the locator read with its mirror image as the classifier's sidecar "
+                             "says (model), or forced on / off (urgr_node's ~hand_mirror_read)")
     parser.add_argument("--cache", metavar="DIR", help="crop cache folder (as train_gvit.py --cache)")
     parser.add_argument("--batch-size", type=int, default=32)
     parser.add_argument("--workers", type=int, default=2)
@@ -257,6 +260,8 @@ def evaluate_hand_stage(args):
         print(f"evaluate: {args.hand_classifier} records no locator probe; the pair is not checked", flush=True)
     side = state["hand_crop"]["side_over_box_height"]
     mirror_average = mirror_average_of(state["hand_crop"])  # the reading the classifier was fused under
+    if args.mirror_read != "model":
+        mirror_average = args.mirror_read == "on"
     # The SR front: the one the locator was trained behind, unless --sr-model names another (the
     # ablation rows: a front put before a locator that never saw it).
     trained = trained_front(loc_state)

@@ -99,9 +99,10 @@ class CommandLine {
 
 /// --classifier F, --hand-locator F, --hand-classifier F: the two kinds of gesture classifier;
 /// --hand-mirror-read model|on|off: how the hand stage reads its locator (urgr_node's ~hand_mirror_read).
+/// --hand-quick-read on|off: the manifest's quick read ahead of the hand stage (urgr_node's ~hand_quick_read).
 /// The model flags every tool takes: --detector, --hqnet, --classifier, --hand-locator,
 /// --hand-classifier, --pose, --hand-landmarks (each a file that must load; "" or none: the stage off) on top of --models DIR's
-/// manifest (model_manifest.hpp), and --hand-mirror-read.
+/// manifest (model_manifest.hpp), --hand-mirror-read and --hand-quick-read.
 struct ModelFlags {
   urgr::ModelOverrides overrides;
   urgr::MirrorRead hand_mirror_read = urgr::MirrorRead::kAsModel;
@@ -126,6 +127,13 @@ struct ModelFlags {
       overrides.pose_model = value();
     } else if (flag == "--hand-landmarks") {
       overrides.hand_landmarks_model = value();
+    } else if (flag == "--hand-quick-read") {
+      const std::string name = value();
+      if (name != "on" && name != "off") {
+        std::cerr << tool << ": --hand-quick-read must be on or off, got \"" << name << "\"\n";
+        std::exit(2);
+      }
+      overrides.hand_quick_read = name == "on";
     } else if (flag == "--hand-mirror-read") {
       const std::string name = value();
       try {

@@ -9,6 +9,7 @@
 // hands them over (without a rate the frames would race past the search).
 //
 //   urgr_bench [--models DIR] [--classifier F | --hand-locator F --hand-classifier F] [--hand-mirror-read M]
+//              [--hand-quick-read on|off]
 //              [--source CLIP|FOLDER | --dataset DIR] [--frames N] [--warmup N] [--threads N] [--pipelined] [--window-input N] [--window-scale S] [--detector-input N]
 //              [--tiles-tracked N] [--full-every N] [--plain] [--detect-every K] [--predict-motion] [--[no-]follow-pose]
 //              [--scene-cut-threshold T]
@@ -110,7 +111,7 @@ double iou(const cv::Rect2f& a, const cv::Rect2d& b) {
 
 int usage(std::ostream& out, int code) {
   out << "usage: urgr_bench [--models DIR] [--detector F] [--hqnet F] [--classifier F | --hand-locator F --hand-classifier F]\n"
-         "                  [--hand-mirror-read model|on|off]\n"
+         "                  [--hand-mirror-read model|on|off] [--hand-quick-read on|off]\n"
          "                  [--source CLIP|FOLDER | --dataset DIR] [--frames N] [--warmup N]\n"
          "                  [--threads N] [--pipelined] [--window-input N] [--window-scale S] [--detector-input N]\n"
          "                  [--tiles-tracked N] [--full-every N] [--plain] [--detect-every K] [--predict-motion] [--[no-]follow-pose]\n"
@@ -243,6 +244,7 @@ int main(int argc, char** argv) {
     std::map<int, json> frame_records;  // --frames-out, by frame
     std::string first_error;
     int stale_frames = 0, frames_with_user = 0, people_guessed = 0, scene_cuts = 0;
+    int quick_answered = 0, quick_passed_on = 0;  // the hand stage's quick read
     std::mutex results_mutex;  // the pipelined recognizer delivers on its worker thread
     auto record = [&](int n, const urgr::Recognition& r, double latency) {
       std::lock_guard<std::mutex> lock(results_mutex);
@@ -268,6 +270,8 @@ int main(int argc, char** argv) {
       }
       if (r.user_found() && config.search.asynchronous) ms["box_age"].push_back(r.search_age_ms);
       stale_frames += r.search_stale;
+      quick_answered += r.hand_quick_read == urgr::QuickRead::kAnswered;
+      quick_passed_on += r.hand_quick_read == urgr::QuickRead::kPassedOn;
       scene_cuts += r.scene_cut;
       frames_with_user += r.user_found();
       // The user's box against the labelled one (recall; --frames-out), where both exist.
@@ -417,7 +421,16 @@ int main(int argc, char** argv) {
     out["models"] = {{"detector", config.detector_model}, {"hqnet", config.hqnet_model}, {"pose", config.pose_model},
                      {"hand_landmarks", config.hand_landmarks_model}, {"classifier", config.classifier_model},
                      {"hand_locator", config.hand_locator_model}, {"hand_classifier", config.hand_classifier_model},
-                     {"hand_mirror_read", urgr::mirrorReadName(config.hand_mirror_read)}};
+                     {"hand_mirror_read", urgr::mirrorReadName(config.hand_mirror_read)},
+                     {"hand_quick_locator", config.hand_quick_locator_model},
+                     {"hand_quick_classifier", config.hand_quick_classifier_model},
+                     {"hand_quick_min_confidence", config.hand_quick_min_confidence}};
+    // The hand stage's quick read: on how many classified frames its answer stood alone.
+    out["hand_quick_read"] = {{"answered", quick_answered}, {"passed_on", quick_passed_on}};
+    if (quick_answered + quick_passed_on > 0) {
+      std::printf("hand quick read: answered %d of %d frames, passed on %d to the hand stage\n", quick_answered,
+                  quick_answered + quick_passed_on, quick_passed_on);
+    }
     std::printf("person search: %zu searches (%.1f/s), %d of %d frames with a user, %d with no usable search\n", searches,
                 searches / wall, frames_with_user, frames_wanted, stale_frames);
     std::printf("sustained %.1f frames/s, CPU %.0f%% (%.1f ms per frame), peak RSS %.0f MB, load average %.2f -> %.2f\n",

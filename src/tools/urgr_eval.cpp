@@ -60,7 +60,7 @@ constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
 void usage(std::ostream& out) {
   out << "usage: urgr_eval (--bag FILE | --dataset DIR) [--out DIR] [--models DIR] [--detector F]\n"
          "                 [--hqnet F] [--classifier F | --hand-locator F --hand-classifier F]\n"
-         "                 [--hand-mirror-read model|on|off]\n"
+         "                 [--hand-mirror-read model|on|off] [--hand-quick-read on|off]\n"
          "                 [--image-topic T] [--label-topic T]\n"
          "                 [--camera-info-topic T] [--bins LIST] [--split S] [--hfov-deg D]\n"
          "                 [--threads N] [--no-plots] [--detect-every K] [--async [--rate HZ] [--max-search-age S]]\n"
@@ -78,6 +78,8 @@ void usage(std::ostream& out) {
          "                       manifest's hand landmarks with it)\n"
          "  --hand-mirror-read M  model (as the hand classifier sidecar says), on or off: the locator read\n"
          "                       with its mirror image (~hand_mirror_read)\n"
+         "  --hand-quick-read on|off  the manifest's quick read ahead of the hand stage (default on;\n"
+         "                       ~hand_quick_read)\n"
          "  --image-topic T      sensor_msgs/Image or CompressedImage topic (default /camera/image_raw)\n"
          "  --label-topic T      urgr/GestureLabel topic (default /urgr/label)\n"
          "  --camera-info-topic T  sensor_msgs/CameraInfo topic for distances (default /camera/camera_info)\n"

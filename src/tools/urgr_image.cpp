@@ -2,7 +2,7 @@
 // detector). Prints one JSON object per image on stdout.
 //
 //   urgr_image [--models DIR] [--detector F] [--hqnet F] [--classifier F | --hand-locator F --hand-classifier F]
-//              [--hand-mirror-read model|on|off] [--user-policy P] [--camera-info FILE] [--hfov-deg D]
+//              [--hand-mirror-read model|on|off] [--hand-quick-read on|off] [--user-policy P] [--camera-info FILE] [--hfov-deg D]
 //              [--tiles N] [--score-threshold T] [--annotate DIR] IMAGE...
 #include <cmath>
 #include <filesystem>
@@ -27,7 +27,7 @@ using nlohmann::json;
 
 void usage(std::ostream& out) {
   out << "usage: urgr_image [--models DIR] [--detector F] [--hqnet F] [--classifier F | --hand-locator F --hand-classifier F]\n"
-         "                  [--hand-mirror-read model|on|off] [--user-policy P] [--camera-info FILE] [--hfov-deg D]\n"
+         "                  [--hand-mirror-read model|on|off] [--hand-quick-read on|off] [--user-policy P] [--camera-info FILE] [--hfov-deg D]\n"
          "                  [--tiles N] [--score-threshold T] [--annotate DIR] IMAGE...\n"
          "  --models DIR       models folder (default: " URGR_MODELS_DIR "): its recognizer.json names each\n"
          "                       stage's file (without one: person_detector, hqnet, gvit or hand_locator + hand_classifier .onnx)\n"
@@ -174,7 +174,10 @@ int main(int argc, char** argv) {
       out["enhanced"] = r.enhanced;
       out["hand"] = r.hand_located ? json{{"region", {r.hand_region.x, r.hand_region.y, r.hand_region.width,
                                                       r.hand_region.height}},
-                                          {"confidence", r.hand_confidence}}
+                                          {"confidence", r.hand_confidence},
+                                          // "answered": the quick read's answer stood; "passed_on": the
+                                          // hand stage read it; "none": no quick read
+                                          {"quick_read", urgr::quickReadName(r.hand_quick_read)}}
                                    : json(nullptr);
       // The user's keypoints (frame pixels) and the arm the pose reads as gesturing; null without a pose.
       if (r.pose.empty()) {

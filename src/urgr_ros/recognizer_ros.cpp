@@ -40,6 +40,7 @@ urgr::RecognizerConfig readRecognizerConfig(const ros::NodeHandle& pnh) {
   given("hand_classifier_model", overrides.hand_classifier_model);
   given("pose_model", overrides.pose_model);
   given("hand_landmarks_model", overrides.hand_landmarks_model);
+  if (pnh.hasParam("hand_quick_read")) overrides.hand_quick_read = param(pnh, "hand_quick_read", true);
   const std::string models_dir = param(pnh, "models_dir", ros::package::getPath("urgr") + "/models");
   const urgr::ModelSelection models = urgr::selectModels(models_dir, overrides);
   models.applyTo(config);

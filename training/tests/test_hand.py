@@ -489,6 +489,21 @@ class FuseHandCommandTest(unittest.TestCase):
         self.assertEqual(from_onnx["accuracy"], classification["accuracy"])
         self.assertEqual(from_onnx["confusion"], classification["confusion"])
         self.assertIs(from_onnx["locator_mirror_average"], True)
+        # --mirror-read off reads the locator on the crop alone (urgr_node's ~hand_mirror_read off), as
+        # the classifier's dataset does without the mirror average.
+        plain_report = os.path.join(folder, "eval_plain.json")
+        evaluate.main(["--data", data, "--split", "val", "--cache", cache, "--workers", "0", "--mirror-read", "off",
+                       "--hand-locator", locator_path, "--hand-classifier", os.path.join(runs, "mirror", "best.pt"),
+                       "--out-json", plain_report])
+        with open(plain_report) as f:
+            plain = json.load(f)["classification"]
+        self.assertIs(plain["locator_mirror_average"], False)
+        plain_set, _ = classifier_dataset(data, "val", locator, 16, 0.45, 6.5, cache, window_radius=1,
+                                          mirror_average=False)
+        with torch.no_grad():
+            correct = [int(mirrored(b["hand"], b["features"]).argmax(1).eq(b["label"]).sum())
+                       for b in validation_loader(plain_set, 8, 0)]
+        self.assertAlmostEqual(plain["accuracy"], sum(correct) / len(plain_set), places=6)
         self.check_the_pair_is_recorded(folder, data, cache, out, locator_path, os.path.join(runs, "mirror", "best.pt"))
         # A net whose hand head is not one linear layer (sum fusion) cannot be fused.
         train_hand.main(hand_args + ["--out", os.path.join(runs, "sum"), "--fusion", "sum"] + common)

@@ -25,7 +25,20 @@ struct GestureModelFiles {
   std::string crop_model;    // reads the person crop: classifier_model, or hand_locator_model
   std::string second_model;  // a second net where the kind has one (hand_classifier_model), else ""
   MirrorRead mirror_read = MirrorRead::kAsModel;  // the hand stage's locator read
+  // The hand stage's quick read: a cheaper locator + classifier pair (read without its mirror image)
+  // runs first; its answer stands when its top probability is at least quick_min_confidence, else
+  // the full pair reads the frame. Empty: every frame is read by the full pair.
+  std::string quick_crop_model, quick_second_model;
+  double quick_min_confidence = 0;
 };
+
+/// Who read a frame's gesture when the model has a quick read (GestureModelFiles::quick_*).
+enum class QuickRead {
+  kNone,      // the model has no quick read (or did not run)
+  kAnswered,  // the quick read was confident enough: its answer stands
+  kPassedOn,  // it was not: the full model read the frame
+};
+const char* quickReadName(QuickRead read);  // "none", "answered", "passed_on"
 
 /// One frame's user, as a gesture model reads it.
 struct GestureInput {
@@ -46,6 +59,7 @@ struct GestureReading {
   float hand_confidence = 0;
   bool hand_from_pose = false;  // hand_region was centred on GestureInput::hand_centre
   bool hand_prior_moved = false;  // GestureInput::hand_prior moved the hand from where the model alone put it
+  QuickRead quick_read = QuickRead::kNone;
   double locate_ms = 0;         // placing the hand (0 for a model that reads the crop alone)
   double classify_ms = 0;
 };

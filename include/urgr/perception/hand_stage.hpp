@@ -224,6 +224,7 @@ class HandStage {
   std::string describe() const;
 
   HandLocator& locator() { return locator_; }
+  const HandLocator& locator() const { return locator_; }
   HandClassifier& classifier() { return classifier_; }
 
  private:

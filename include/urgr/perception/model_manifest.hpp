@@ -6,10 +6,13 @@
 //   {"format": "urgr-recognizer-manifest", "version": 1,
 //    "detector_model": "person_detector.onnx", "hqnet_model": "", "classifier_model": "",
 //    "hand_locator_model": "hand_locator.onnx", "hand_classifier_model": "hand_classifier.onnx",
-//    "pose_model": "pose_estimator.onnx", "hand_landmarks_model": "hand_landmarks.onnx"}
+//    "pose_model": "pose_estimator.onnx", "hand_landmarks_model": "hand_landmarks.onnx",
+//    "hand_quick_read": {"hand_locator_model": "single_locator/hand_locator.onnx",
+//                        "hand_classifier_model": "single_locator/hand_classifier.onnx", "min_confidence": 0.9}}
 //
 // Paths are relative to the manifest's folder. The keys are the node's model parameters;
-// hand_landmarks_model may be absent (off).
+// hand_landmarks_model may be absent (off), and so may hand_quick_read (the hand stage's quick read,
+// RecognizerConfig::hand_quick_*: its threshold belongs to the pair it was chosen for).
 #pragma once
 
 #include <optional>
@@ -29,11 +32,16 @@ inline constexpr const char* kRecognizerManifest = "recognizer.json";
 struct ModelOverrides {
   std::optional<std::string> detector_model, hqnet_model, classifier_model, hand_locator_model, hand_classifier_model,
       pose_model, hand_landmarks_model;
+  /// false: the manifest's hand quick read is off (the hand stage reads every frame). A replaced
+  /// gesture model (any of the three above given) goes without it whatever this says.
+  std::optional<bool> hand_quick_read;
 };
 
 struct ModelSelection {
   std::string detector_model, hqnet_model, classifier_model, hand_locator_model, hand_classifier_model, pose_model,
       hand_landmarks_model;
+  std::string hand_quick_locator_model, hand_quick_classifier_model;  // empty: no quick read
+  double hand_quick_min_confidence = 0;
   /// One line per stage saying which file it runs and where that came from, or why it is off.
   std::vector<std::string> notes;
   /// Where the stages came from: the manifest's path, or the folder read by file name.

@@ -80,6 +80,13 @@ struct RecognizerConfig {
   std::string hand_locator_model;
   std::string hand_classifier_model;
   MirrorRead hand_mirror_read = MirrorRead::kAsModel;  // how the locator is read (hand_stage.hpp)
+  // The hand stage's quick read (both files or neither; needs the hand stage): a cheaper locator +
+  // classifier pair, read without its mirror image, runs first, and its answer stands when its top
+  // probability is at least hand_quick_min_confidence, in (0, 1]; otherwise the full pair above reads
+  // the frame too. The models' manifest names the shipped pair and its threshold (chosen on val).
+  std::string hand_quick_locator_model;
+  std::string hand_quick_classifier_model;
+  double hand_quick_min_confidence = 0;
   // The body-pose net (pose_estimator.hpp) on the user: keypoints for urgr/skeleton, the gesturing
   // arm (GestureStamped.arm) and, with hand_from_pose, where the hand stage reads the hand.
   std::string pose_model;
@@ -160,6 +167,7 @@ struct Recognition {
   float hand_confidence = 0;             // the hand locator's peak probability (diagnostic)
   bool hand_from_pose = false;           // hand_region is centred on the pose's hand, not the locator's peak
   bool hand_prior_moved = false;         // the pose prior moved the hand from the locator's own peak
+  QuickRead hand_quick_read = QuickRead::kNone;  // whether the hand stage's quick read answered alone
   bool user_followed = false;            // the user's box was carried from the last search by the pose
   Pose pose;                             // the user's keypoints in frame pixels; empty without a pose net or user
   std::string arm;                       // the gesturing arm from the pose: "left", "right" (the user's own) or ""

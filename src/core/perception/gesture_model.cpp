@@ -19,6 +19,18 @@ Registry<GestureModelFactory>& registry() {
 
 FramePart GestureModel::keepFramePart(const cv::Mat&, const cv::Rect&, double) const { return {}; }
 
+const char* quickReadName(QuickRead read) {
+  switch (read) {
+    case QuickRead::kAnswered:
+      return "answered";
+    case QuickRead::kPassedOn:
+      return "passed_on";
+    case QuickRead::kNone:
+      break;
+  }
+  return "none";
+}
+
 bool registerGestureModel(const std::string& kind, GestureModelFactory factory) {
   registry().add(kind, std::move(factory));
   return true;

@@ -23,6 +23,8 @@ constexpr std::size_t kFirstOptionalKey = 6;
 
 struct Stages {
   std::string detector, hqnet, classifier, locator, hand, pose, landmarks;
+  std::string quick_locator, quick_classifier;  // the hand stage's quick read ("hand_quick_read")
+  double quick_min_confidence = 0;
 };
 
 Stages readManifest(const fs::path& path) {
@@ -41,20 +43,50 @@ Stages readManifest(const fs::path& path) {
     fail("\"format\" must be \"urgr-recognizer-manifest\"");
   }
   if (doc.value("version", json()) != 1) fail("unsupported \"version\" (this build reads version 1)");
+  const auto file_at = [&](const json& object, const std::string& key) {
+    if (!object[key].is_string()) fail("\"" + key + "\" must be a file name or \"\"");
+    const std::string file = object[key].get<std::string>();
+    if (file.empty()) return file;
+    const fs::path resolved = fs::path(file).is_absolute() ? fs::path(file) : path.parent_path() / file;
+    if (!fs::is_regular_file(resolved)) fail("\"" + key + "\" names " + resolved.string() + ", which does not exist");
+    return resolved.string();
+  };
   std::string values[kKeyCount];
   for (std::size_t i = 0; i < kKeyCount; ++i) {
     if (!doc.contains(kKeys[i])) {
       if (i >= kFirstOptionalKey) continue;
       fail(std::string("missing \"") + kKeys[i] + "\" (\"\" for a stage that does not ship)");
     }
-    if (!doc[kKeys[i]].is_string()) fail(std::string("\"") + kKeys[i] + "\" must be a file name or \"\"");
-    const std::string file = doc[kKeys[i]].get<std::string>();
-    if (file.empty()) continue;
-    const fs::path resolved = fs::path(file).is_absolute() ? fs::path(file) : path.parent_path() / file;
-    if (!fs::is_regular_file(resolved)) fail(std::string("\"") + kKeys[i] + "\" names " + resolved.string() + ", which does not exist");
-    values[i] = resolved.string();
+    values[i] = file_at(doc, kKeys[i]);
   }
-  return {values[0], values[1], values[2], values[3], values[4], values[5], values[6]};
+  Stages stages;
+  stages.detector = values[0];
+  stages.hqnet = values[1];
+  stages.classifier = values[2];
+  stages.locator = values[3];
+  stages.hand = values[4];
+  stages.pose = values[5];
+  stages.landmarks = values[6];
+  if (doc.contains("hand_quick_read")) {
+    // Optional: {"hand_locator_model": F, "hand_classifier_model": F, "min_confidence": C}.
+    const json& quick = doc["hand_quick_read"];
+    if (!quick.is_object()) fail("\"hand_quick_read\" must be an object (hand_locator_model, hand_classifier_model, min_confidence)");
+    for (const char* key : {"hand_locator_model", "hand_classifier_model", "min_confidence"}) {
+      if (!quick.contains(key)) fail(std::string("\"hand_quick_read\" lacks \"") + key + "\"");
+    }
+    stages.quick_locator = file_at(quick, "hand_locator_model");
+    stages.quick_classifier = file_at(quick, "hand_classifier_model");
+    if (stages.quick_locator.empty() || stages.quick_classifier.empty()) {
+      fail("\"hand_quick_read\" names no file (leave the key out where no quick read ships)");
+    }
+    const json& c = quick["min_confidence"];
+    if (!c.is_number() || !(c.get<double>() > 0 && c.get<double>() <= 1)) {
+      fail("\"hand_quick_read.min_confidence\" must be a number in (0, 1], got " + c.dump());
+    }
+    stages.quick_min_confidence = c.get<double>();
+    if (stages.locator.empty()) fail("\"hand_quick_read\" reads ahead of the hand stage, which the manifest leaves off");
+  }
+  return stages;
 }
 
 // A folder without a manifest (a training run's output, a lab's own models): the usual file names.
@@ -63,8 +95,14 @@ Stages byPresence(const fs::path& dir) {
     const fs::path p = dir / name;
     return fs::is_regular_file(p) ? p.string() : std::string();
   };
-  Stages s{present("person_detector.onnx"), present("hqnet.onnx"), present("gvit.onnx"), present("hand_locator.onnx"),
-           present("hand_classifier.onnx"), present("pose_estimator.onnx"), present("hand_landmarks.onnx")};
+  Stages s;
+  s.detector = present("person_detector.onnx");
+  s.hqnet = present("hqnet.onnx");
+  s.classifier = present("gvit.onnx");
+  s.locator = present("hand_locator.onnx");
+  s.hand = present("hand_classifier.onnx");
+  s.pose = present("pose_estimator.onnx");
+  s.landmarks = present("hand_landmarks.onnx");
   if (!s.classifier.empty() || s.locator.empty() || s.hand.empty()) s.locator = s.hand = std::string();
   return s;
 }
@@ -81,6 +119,9 @@ void ModelSelection::applyTo(RecognizerConfig& config) const {
   config.hand_classifier_model = hand_classifier_model;
   config.pose_model = pose_model;
   config.hand_landmarks_model = hand_landmarks_model;
+  config.hand_quick_locator_model = hand_quick_locator_model;
+  config.hand_quick_classifier_model = hand_quick_classifier_model;
+  config.hand_quick_min_confidence = hand_quick_min_confidence;
 }
 
 ModelSelection selectModels(const std::string& models_dir, const ModelOverrides& overrides) {
@@ -123,6 +164,10 @@ ModelSelection selectModels(const std::string& models_dir, const ModelOverrides&
     } else {
       s.notes.push_back("gesture classifier: off (asked for)");
     }
+    // The quick read's threshold was chosen for the manifest's pair: another gesture model goes without it.
+    if (!chosen.quick_locator.empty()) {
+      s.notes.push_back("hand quick read: off (it belongs to the manifest's hand stage, which a model flag replaced)");
+    }
   } else {
     s.classifier_model = chosen.classifier;
     s.hand_locator_model = chosen.locator;
@@ -133,6 +178,20 @@ ModelSelection selectModels(const std::string& models_dir, const ModelOverrides&
       s.notes.push_back("gesture classifier: the hand stage, " + s.hand_locator_model + " + " + s.hand_classifier_model);
     } else {
       s.notes.push_back("gesture classifier: off, none ships in " + origin);
+    }
+    if (!chosen.quick_locator.empty()) {
+      if (overrides.hand_quick_read.value_or(true)) {
+        s.hand_quick_locator_model = chosen.quick_locator;
+        s.hand_quick_classifier_model = chosen.quick_classifier;
+        s.hand_quick_min_confidence = chosen.quick_min_confidence;
+        std::ostringstream note;
+        note << "hand quick read: " << s.hand_quick_locator_model << " + " << s.hand_quick_classifier_model
+             << ", its answer stands at a top probability of " << s.hand_quick_min_confidence
+             << " or more, else the hand stage reads the frame";
+        s.notes.push_back(note.str());
+      } else {
+        s.notes.push_back("hand quick read: off (asked for): the hand stage reads every frame");
+      }
     }
   }
   return s;

@@ -58,6 +58,21 @@ void RecognizerConfig::validate() const {
                 (hand_locator_model.empty() ? "hand_classifier_model \"" + hand_classifier_model + "\""
                                             : "hand_locator_model \"" + hand_locator_model + "\""));
   }
+  if (hand_quick_locator_model.empty() != hand_quick_classifier_model.empty()) {
+    throw Error("recognizer: the hand stage's quick read needs both hand_quick_locator_model and "
+                "hand_quick_classifier_model, got only \"" +
+                (hand_quick_locator_model.empty() ? hand_quick_classifier_model : hand_quick_locator_model) + "\"");
+  }
+  if (!hand_quick_locator_model.empty()) {
+    if (hand_locator_model.empty()) {
+      throw Error("recognizer: the quick read \"" + hand_quick_locator_model + "\" reads ahead of the hand stage, " +
+                  "and no hand stage is configured (hand_locator_model + hand_classifier_model)");
+    }
+    if (!(hand_quick_min_confidence > 0 && hand_quick_min_confidence <= 1)) {
+      throw Error("recognizer: hand_quick_min_confidence must be in (0, 1], got " +
+                  std::to_string(hand_quick_min_confidence));
+    }
+  }
   if (!classifier_model.empty() && !hand_locator_model.empty()) {
     throw Error("recognizer: classifier_model \"" + classifier_model + "\" and the hand stage (hand_locator_model \"" +
                 hand_locator_model + "\") are two gesture classifiers: choose one classifier");
@@ -79,6 +94,9 @@ Recognizer::Recognizer(const RecognizerConfig& config) : config_(config) {
     files.crop_model = config_.classifier_model.empty() ? config_.hand_locator_model : config_.classifier_model;
     files.second_model = config_.hand_classifier_model;
     files.mirror_read = config_.hand_mirror_read;
+    files.quick_crop_model = config_.hand_quick_locator_model;
+    files.quick_second_model = config_.hand_quick_classifier_model;
+    files.quick_min_confidence = config_.hand_quick_min_confidence;
     gesture_ = makeGestureModel(files);
   }
   if (!config_.pose_model.empty()) pose_ = std::make_unique<PoseEstimator>(config_.pose_model);
@@ -416,6 +434,7 @@ Recognition Recognizer::enhanceAndClassify(Located located) {
     result.hand_located = reading.hand_located;
     result.hand_from_pose = reading.hand_from_pose;
     result.hand_prior_moved = reading.hand_prior_moved;
+    result.hand_quick_read = reading.quick_read;
     result.hand_region = reading.hand_region;
     result.hand_confidence = reading.hand_confidence;
     result.ms.locate_hand = reading.locate_ms;
