@@ -343,12 +343,16 @@ urgr::RecognizerConfig pipeline(int index, const ModelDirs& dirs) {
       config.detector_model = shipped + "person_detector.onnx";
       config.classifier_model = test + "gvit.onnx";
       break;
-    case 6:  // the shipped recognizer: detector, pose, hand stage with the pose prior, searched every
-             // 3rd frame with the user followed by the pose between searches (state across inputs)
+    case 6:  // the shipped recognizer: detector, pose, hand stage with the pose prior and its quick read,
+             // searched every 3rd frame with the user followed by the pose between searches (state
+             // across inputs)
       config.detector_model = shipped + "person_detector.onnx";
       config.pose_model = shipped + "pose_estimator.onnx";
       config.hand_locator_model = shipped + "hand_locator.onnx";
       config.hand_classifier_model = shipped + "hand_classifier.onnx";
+      config.hand_quick_locator_model = shipped + "single_locator/hand_locator.onnx";
+      config.hand_quick_classifier_model = shipped + "single_locator/hand_classifier.onnx";
+      config.hand_quick_min_confidence = 0.9;
       config.detector.score_threshold = 0.05f;
       config.search.detect_every = 3;
       config.search.follow_pose = true;

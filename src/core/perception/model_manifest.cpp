@@ -51,22 +51,17 @@ Stages readManifest(const fs::path& path) {
     if (!fs::is_regular_file(resolved)) fail("\"" + key + "\" names " + resolved.string() + ", which does not exist");
     return resolved.string();
   };
-  std::string values[kKeyCount];
+  Stages stages;
+  // In kKeys' order.
+  std::string* const fields[kKeyCount] = {&stages.detector, &stages.hqnet, &stages.classifier, &stages.locator,
+                                          &stages.hand,     &stages.pose,  &stages.landmarks};
   for (std::size_t i = 0; i < kKeyCount; ++i) {
     if (!doc.contains(kKeys[i])) {
       if (i >= kFirstOptionalKey) continue;
       fail(std::string("missing \"") + kKeys[i] + "\" (\"\" for a stage that does not ship)");
     }
-    values[i] = file_at(doc, kKeys[i]);
+    *fields[i] = file_at(doc, kKeys[i]);
   }
-  Stages stages;
-  stages.detector = values[0];
-  stages.hqnet = values[1];
-  stages.classifier = values[2];
-  stages.locator = values[3];
-  stages.hand = values[4];
-  stages.pose = values[5];
-  stages.landmarks = values[6];
   if (doc.contains("hand_quick_read")) {
     // Optional: {"hand_locator_model": F, "hand_classifier_model": F, "min_confidence": C}.
     const json& quick = doc["hand_quick_read"];
