@@ -5,6 +5,11 @@
 # resumes from last.pt), so a run may be stopped and restarted, or moved to another machine.
 #   training/make_default_models.sh [DATA_DIR] [RUNS_DIR] [CACHE_DIR]
 # Sizes come from the environment, e.g. TRAIN_COUNT=50000 EPOCHS_GVIT=30 training/make_default_models.sh
+# ENSEMBLE=1 (hand stage) goes on to the shipped form: a second, wider locator (on DATA_B's train split,
+# default DATA's), the two joined and fused, the one-locator pair exported to EXPORT_DIR/single_locator
+# and the pair of two to EXPORT_DIR, and the quick read's threshold chosen on val into EXPORT_DIR's
+# recognizer.json. EXPORT_DIR (default models/) and FIXTURE_DIR (default test/fixtures/nets) say where
+# the exported files and their parity fixtures go.
 # CACHE_DIR (default: beside DATA_DIR, .../cache) holds the crop caches (~80 KB per sample) and the
 # GViT's SR memo (SR_MEMO_DRAWS x 28 KB per train sample); training/README.md 'Speed on a CPU'.
 set -euo pipefail
@@ -25,6 +30,9 @@ SR_MEMO_DRAWS=${SR_MEMO_DRAWS:-3}
 EXPORT=${EXPORT:-1}
 MIN_EXPORT_VAL_ACC=${MIN_EXPORT_VAL_ACC:-0.9}   # a weaker classifier is kept in RUNS_DIR, not shipped
 CLASSIFIER=${CLASSIFIER:-hand}
+ENSEMBLE=${ENSEMBLE:-0}
+EXPORT_DIR=${EXPORT_DIR:-$root/models}
+FIXTURE_DIR=${FIXTURE_DIR:-$root/test/fixtures/nets}
 # The rendered figure's version (synth generate.py --figure): the shipped models were trained on figure 1.
 FIGURE=${FIGURE:-1}
 # The locator: the wider net (stem 48,96; deep 160,256) from scratch in one 16-epoch cosine schedule
@@ -79,12 +87,52 @@ if [[ "$CLASSIFIER" == hand ]]; then
       --hand-locator "$runs/hand_locator/best.pt" --hand-classifier "$runs/hand_classifier/best.pt" \
       --out-json "$runs/eval_hand_$split.json" --out-md "$runs/eval_hand_$split.md"
   done
-  if [[ "$EXPORT" == 1 ]]; then
-    stage "export to models/ (the classifier first: below MIN_EXPORT_VAL_ACC=$MIN_EXPORT_VAL_ACC nothing is exported)"
-    $PY -m training.export_onnx --checkpoint "$runs/hand_classifier/best.pt" --metrics "$runs/eval_hand_test.json" \
-      --min-val-accuracy "$MIN_EXPORT_VAL_ACC" --description "hand classifier trained on urgr synthetic data (seed 1000)"
-    $PY -m training.export_onnx --checkpoint "$runs/hand_locator/best.pt" --metrics "$runs/eval_hand_test.json" \
-      --description "hand locator trained on urgr synthetic data (seed 1000)"
+  # Where the one-locator pair goes: models/ itself, or its single_locator/ beside the pair of two.
+  single_dir=$EXPORT_DIR; [[ "$ENSEMBLE" == 1 ]] && single_dir=$EXPORT_DIR/single_locator
+  export_pair() {  # export_pair LOCATOR CLASSIFIER METRICS DIR WHAT
+    mkdir -p "$4"
+    stage "export $5 to $4 (the classifier first: below MIN_EXPORT_VAL_ACC=$MIN_EXPORT_VAL_ACC nothing is exported)"
+    $PY -m training.export_onnx --checkpoint "$2" --name hand_classifier --metrics "$3" --out-dir "$4" \
+      --fixture-dir "$FIXTURE_DIR" --min-val-accuracy "$MIN_EXPORT_VAL_ACC" \
+      --description "hand classifier ($5) trained on urgr synthetic data (figure $FIGURE, seed 1000)"
+    $PY -m training.export_onnx --checkpoint "$1" --name hand_locator --metrics "$3" --out-dir "$4" \
+      --fixture-dir "$FIXTURE_DIR" --description "hand locator ($5) trained on urgr synthetic data (figure $FIGURE, seed 1000)"
+  }
+  [[ "$EXPORT" == 1 ]] && export_pair "$runs/hand_locator/best.pt" "$runs/hand_classifier/best.pt" \
+    "$runs/eval_hand_test.json" "$single_dir" "the one-locator pair"
+  if [[ "$ENSEMBLE" == 1 ]]; then
+    data_b=${DATA_B:-$data}
+    stage "train the second locator (deep stages 256,384) on $data_b"
+    # shellcheck disable=SC2046
+    nice -n 10 $PY -m training.train_hand --stage locator --data "$data_b" --cache "${CACHE_B:-$cache}" \
+      --out "$runs/locator_b" --epochs "$EPOCHS_LOCATOR" --stem-channels 48,96 --deep-channels 256,384 --lr 0.002 \
+      --warmup-steps 200 --workers 1 --no-progress $(resume "$runs/locator_b")
+    stage "join the two locators (the heat map member A's alone) and fuse the hand-only net with them"
+    nice -n 10 $PY -m training.ensemble_locators --locators "$runs/hand_locator/best.pt" "$runs/locator_b/best.pt" \
+      --heatmap-weights 1,0 --data "$data" --cache "$cache" --mirror-average --out "$runs/ensemble"
+    nice -n 10 $PY -m training.fuse_hand --hand "$runs/hand_classifier/best.pt" --locator "$runs/ensemble/best.pt" \
+      --data "$data" --cache "$cache" --mirror-average --weights 0,0.1,0.2,0.3,0.5,1 --out "$runs/fused"
+    for split in val test; do
+      stage "evaluate the two-locator stage and the quick read's pair on $split"
+      nice -n 10 $PY -m training.evaluate --data "$data" --split $split --cache "$cache" \
+        --hand-locator "$runs/ensemble/best.pt" --hand-classifier "$runs/fused/best.pt" \
+        --out-probabilities "$runs/full_$split.npy" --out-json "$runs/eval_ensemble_$split.json" \
+        --out-md "$runs/eval_ensemble_$split.md"
+      nice -n 10 $PY -m training.evaluate --data "$data" --split $split --cache "$cache" --mirror-read off \
+        --hand-locator "$runs/hand_locator/best.pt" --hand-classifier "$runs/hand_classifier/best.pt" \
+        --out-probabilities "$runs/quick_$split.npy" --out-json "$runs/eval_quick_$split.json"
+    done
+    if [[ "$EXPORT" == 1 ]]; then
+      export_pair "$runs/ensemble/best.pt" "$runs/fused/best.pt" "$runs/eval_ensemble_test.json" "$EXPORT_DIR" \
+        "the two-locator pair"
+      stage "the quick read's threshold, chosen on val, into $EXPORT_DIR/recognizer.json"
+      $PY -m training.tools.quick_read_threshold --data "$data" --split val --quick "$runs/quick_val.npy" \
+        --full "$runs/full_val.npy" --write-manifest "$EXPORT_DIR/recognizer.json"
+    fi
+    $PY -m training.tools.quick_read_threshold --data "$data" --split test --quick "$runs/quick_test.npy" \
+      --full "$runs/full_test.npy" --out-json "$runs/quick_read_test.json"
+    stage "done: $runs/eval_ensemble_test.md, $runs/quick_read_test.json"
+    exit 0
   fi
   stage "done: $runs/eval_hand_test.md"
   exit 0

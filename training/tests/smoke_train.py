@@ -3,8 +3,9 @@
 tiny generated dataset -> a few steps of train_hqnet.py and train_gvit.py (loss must fall) ->
 resume -> GViT on HQ-Net output, online and from the crop cache + SR memo -> the pose cache and GViT
 on the pose maps (evaluated) -> evaluate.py (with the cache) -> export_onnx.py (cv2.dnn parity) ->
-the exports load and run in cv2.dnn as their sidecars describe -> a 2-process DDP run (gloo) through
-torchrun.
+the exports load and run in cv2.dnn as their sidecars describe -> the shipped hand stage's recipe
+(make_default_models.sh ENSEMBLE=1, tiny: both pairs and the quick read's threshold) -> a 2-process
+DDP run (gloo) through torchrun.
 
   /usr/bin/python3 training/tests/smoke_train.py [--keep DIR] [--no-ddp]
 Exit status 0 on success; on failure the failing step and its output are printed.
@@ -90,6 +91,32 @@ def check_opencv_loads(models_dir, name):
     print(f"ok   cv2.dnn loads and runs {name}.onnx -> {tuple(out.shape)}", flush=True)
 
 
+def check_shipped_hand_recipe(work):
+    """training/make_default_models.sh ENSEMBLE=1 at a tiny size: generation, both locators, the fusions,
+    the evaluations, the export of both pairs and the quick read's threshold into the manifest."""
+    models = os.path.join(work, "hand_models")
+    os.makedirs(models)
+    shutil.copy(os.path.join(REPO, "models", "recognizer.json"), models)
+    sizes = {"TRAIN_COUNT": "36", "VAL_COUNT": "18", "TEST_COUNT": "12", "EPOCHS_LOCATOR": "1", "EPOCHS_HAND": "1",
+             "EPOCHS_HAND_LOCATED": "1", "MIN_EXPORT_VAL_ACC": "0", "ENSEMBLE": "1", "EXPORT_DIR": models,
+             "FIXTURE_DIR": os.path.join(work, "hand_fixtures"), "OMP_NUM_THREADS": "2"}
+    run("make_default_models.sh ENSEMBLE=1 (tiny)",
+        ["bash", os.path.join(REPO, "training", "make_default_models.sh"), os.path.join(work, "hand_data"),
+         os.path.join(work, "hand_runs")], sizes)
+    for folder in (models, os.path.join(models, "single_locator")):
+        for name in ("hand_locator", "hand_classifier"):
+            if not os.path.isfile(os.path.join(folder, f"{name}.onnx")):
+                raise SmokeFailure(f"make_default_models.sh: no {name}.onnx in {folder}")
+        check_opencv_loads(folder, "hand_locator")
+    with open(os.path.join(models, "recognizer.json")) as f:
+        threshold = json.load(f)["hand_quick_read"]["min_confidence"]
+    with open(os.path.join(work, "hand_runs", "quick_read_test.json")) as f:
+        table = json.load(f)
+    if threshold not in [r["threshold"] for r in table["rows"]] + [1.0]:
+        raise SmokeFailure(f"make_default_models.sh: the manifest's quick read threshold {threshold} is not one it chose from")
+    print(f"ok   both pairs exported, the quick read's threshold {threshold:g} in the manifest", flush=True)
+
+
 def main():
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--keep", help="work in this folder and keep it (default: a temporary folder, removed)")
@@ -158,6 +185,7 @@ def main():
                                            "--name", name, "--out-dir", models, "--fixture-dir", fixtures,
                                            "--allow-uniform-attention", "--metrics", report])
             check_opencv_loads(models, name)
+        check_shipped_hand_recipe(work)
         if not args.no_ddp:
             torchrun = shutil.which("torchrun")
             if torchrun is None:

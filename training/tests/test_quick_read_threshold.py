@@ -46,6 +46,12 @@ class QuickReadThresholdTest(unittest.TestCase):
         np.testing.assert_array_equal(passed_on, [False, False, True, True])
         np.testing.assert_allclose(confidences, [0.99, 0.95, 0.7, 0.9], rtol=1e-6)
 
+    def test_the_chosen_threshold_is_the_lowest_that_keeps_the_full_pairs_accuracy(self):
+        rows = tool.table(self.truth, self.quick, self.full, [0.0, 0.5, 0.9, 0.95])
+        self.assertEqual([r["against_full"] for r in rows], [-1, -1, 0, 0])
+        self.assertEqual(tool.chosen_threshold(rows), 0.9)
+        self.assertEqual(tool.chosen_threshold(rows[:2]), 1.0)  # none keeps it: every frame passed on
+
     def test_main_reads_the_split_and_refuses_files_of_another_shape(self):
         with tempfile.TemporaryDirectory() as d:
             with open(os.path.join(d, "labels.jsonl"), "w") as f:
@@ -61,6 +67,22 @@ class QuickReadThresholdTest(unittest.TestCase):
                 result = json.load(f)
             self.assertEqual(result["records"], 4)
             self.assertEqual(result["rows"][0]["accuracy"], 0.75)
+            self.assertEqual(result["chosen"], 0.9)
+            # --write-manifest: the chosen threshold lands in the block, the rest of the manifest stays.
+            manifest = os.path.join(d, "recognizer.json")
+            with open(manifest, "w") as f:
+                json.dump({"format": "urgr-recognizer-manifest", "hand_quick_read": {"min_confidence": 0.5}}, f)
+            tool.main(["--data", d, "--split", "val", "--quick", os.path.join(d, "q.npy"), "--full",
+                       os.path.join(d, "f.npy"), "--thresholds", "0.5", "0.9", "0.95", "--write-manifest", manifest])
+            with open(manifest) as f:
+                written = json.load(f)
+            self.assertEqual(written, {"format": "urgr-recognizer-manifest", "hand_quick_read": {"min_confidence": 0.9}})
+            with open(manifest, "w") as f:
+                json.dump({"format": "urgr-recognizer-manifest"}, f)
+            with self.assertRaises(SystemExit) as no_block:
+                tool.main(["--data", d, "--split", "val", "--quick", os.path.join(d, "q.npy"), "--full",
+                           os.path.join(d, "f.npy"), "--write-manifest", manifest])
+            self.assertIn("no hand_quick_read block", str(no_block.exception))
             np.save(os.path.join(d, "short.npy"), self.full[:3])
             with self.assertRaises(SystemExit) as caught:
                 tool.main(["--data", d, "--quick", os.path.join(d, "q.npy"), "--full", os.path.join(d, "short.npy")])

@@ -13,7 +13,9 @@ Choose the threshold on val (models/recognizer.json `hand_quick_read.min_confide
   python3 -m training.tools.quick_read_threshold --data DATA --split val --quick quick.npy --full full.npy
 
 The probability files are evaluate.py --out-probabilities (one row per record of the split, in label
-file order)."""
+file order). --choose prints the lowest threshold of the list at which the split keeps the full pair's
+accuracy (1 where none does: every frame is then passed on); --write-manifest M puts it in manifest M's
+hand_quick_read.min_confidence."""
 import argparse
 import json
 import os
@@ -55,6 +57,23 @@ def table(truth, quick, full, thresholds):
     return rows
 
 
+def chosen_threshold(rows):
+    """The lowest threshold whose accuracy is at least the full pair's; 1.0 when none is."""
+    keeping = [r["threshold"] for r in rows if r["against_full"] >= 0]
+    return min(keeping) if keeping else 1.0
+
+
+def write_manifest(path, threshold):
+    """Sets hand_quick_read.min_confidence of the manifest at `path`, keeping its other keys and order."""
+    with open(path) as f:
+        manifest = json.load(f)
+    if not isinstance(manifest.get("hand_quick_read"), dict):
+        raise SystemExit(f"quick_read_threshold: {path} has no hand_quick_read block to set")
+    manifest["hand_quick_read"]["min_confidence"] = threshold
+    with open(path, "w") as f:
+        f.write(json.dumps(manifest, indent=2) + "\n")
+
+
 def main(argv=None):
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--data", required=True)
@@ -63,6 +82,8 @@ def main(argv=None):
     parser.add_argument("--full", required=True, help="the full pair's probabilities (.npy)")
     parser.add_argument("--thresholds", type=float, nargs="+", default=[0.7, 0.8, 0.85, 0.9, 0.95, 0.99])
     parser.add_argument("--out-json")
+    parser.add_argument("--choose", action="store_true", help="print the chosen threshold (see above)")
+    parser.add_argument("--write-manifest", metavar="MANIFEST", help="set the chosen threshold in this manifest")
     args = parser.parse_args(argv)
     truth = labels_of(args.data, args.split)
     quick, full = np.load(args.quick), np.load(args.full)
@@ -78,9 +99,14 @@ def main(argv=None):
     for r in rows:
         print(f"| {r['threshold']:g} | {100 * r['passed_on']:.1f} % | {100 * r['accuracy']:.2f} % | "
               f"{r['against_full']:+d} | {r['none_as_gesture']} ({r['none_as_gesture_acted']}) |")
+    chosen = chosen_threshold(rows)
+    if args.choose or args.write_manifest:
+        print(f"chosen threshold: {chosen:g}")
+    if args.write_manifest:
+        write_manifest(args.write_manifest, chosen)
     if args.out_json:
         with open(args.out_json, "w") as f:
-            json.dump({"split": args.split, "records": len(truth), "rows": rows}, f, indent=1)
+            json.dump({"split": args.split, "records": len(truth), "rows": rows, "chosen": chosen}, f, indent=1)
 
 
 if __name__ == "__main__":
