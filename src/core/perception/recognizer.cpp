@@ -381,8 +381,10 @@ Recognizer::Located Recognizer::locateFound(const cv::Mat& bgr, const CameraIntr
       result.ms.crop = millisecondsSince(stage);
     }
     if (pose_) {
-      // Here, on the frame's own thread, rather than beside the gesture nets: the pipelined
-      // recognizer runs those on its second thread, and the two stages then cost about the same.
+      // Here, on the frame's own thread, rather than beside the gesture nets on the pipelined
+      // recognizer's second thread: locate() hands this pose to the user follower before the next
+      // frame is located (which box that frame gets, or whether it is searched). With the hand quick
+      // read this thread is the slower of the two (~38 against ~17 ms a frame, docs/BENCHMARKS.md).
       const auto stage = std::chrono::steady_clock::now();
       result.pose = pose_->estimate(bgr, box);
       const auto arm = gesturingArm(result.pose);
