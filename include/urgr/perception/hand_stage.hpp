@@ -226,6 +226,7 @@ class HandStage {
   HandLocator& locator() { return locator_; }
   const HandLocator& locator() const { return locator_; }
   HandClassifier& classifier() { return classifier_; }
+  const HandClassifier& classifier() const { return classifier_; }
 
  private:
   HandLocator locator_;

@@ -31,23 +31,16 @@ class LocatorGuess : public GestureGuess {
 
 // The quick read's pair, read without its mirror image, checked to read what the full pair reads: the
 // same person crop (size and crop rule) and a hand square of the same rule, so that the frame part
-// kept for the full pair serves both.
+// kept for the full pair serves both. Its files and threshold were checked with the rest of the
+// recognizer's configuration (RecognizerConfig::validate).
 std::optional<HandStage> quickStage(const GestureModelFiles& files, const HandStage& full) {
-  if (files.quick_crop_model.empty() && files.quick_second_model.empty()) return std::nullopt;
-  if (files.quick_crop_model.empty() || files.quick_second_model.empty()) {
-    throw Error("hand stage: the quick read needs both a hand locator and a hand classifier, got only " +
-                (files.quick_crop_model.empty() ? files.quick_second_model : files.quick_crop_model));
-  }
-  if (!(files.quick_min_confidence > 0 && files.quick_min_confidence <= 1)) {
-    throw Error("hand stage: the quick read's min_confidence must be in (0, 1], got " +
-                std::to_string(files.quick_min_confidence));
-  }
+  if (files.quick_crop_model.empty()) return std::nullopt;
   HandStage quick(files.quick_crop_model, files.quick_second_model, MirrorRead::kOff);
   const HandLocator& q = quick.locator();
   const HandLocator& f = full.locator();
   const bool same_crop = q.inputSize() == f.inputSize() && q.sidecar().crop_a == f.sidecar().crop_a &&
                          q.trainedBehindHqNet() == f.trainedBehindHqNet();
-  const bool same_hand = quick.handRegionAt({0, 0}, 100) == full.handRegionAt({0, 0}, 100);
+  const bool same_hand = quick.classifier().sideOverBoxHeight() == full.classifier().sideOverBoxHeight();
   if (!same_crop || !same_hand) {
     throw Error("hand stage: the quick read " + files.quick_crop_model + " reads another " +
                 (same_crop ? "hand crop" : "person crop (size, crop rule or HQ-Net front)") + " than " +
