@@ -10,6 +10,11 @@
 # and the pair of two to EXPORT_DIR, and the quick read's threshold chosen on val into EXPORT_DIR's
 # recognizer.json. EXPORT_DIR (default models/) and FIXTURE_DIR (default test/fixtures/nets) say where
 # the exported files and their parity fixtures go.
+# INIT_DIR=models (with ENSEMBLE=1) fine-tunes the models exported there instead of training from
+# scratch: each locator and the hand net start from its exported weights (member B out of the
+# two-locator file, train_hand.py --init-member), at FINE_TUNE_LR for EPOCHS_LOCATOR and EPOCHS_HAND_LOCATED
+# epochs; the hand net skips its labelled-centre step (it knows hand shapes) and trains in its exported
+# late-fused form. For a new rendered figure or a lab's recordings with hand boxes, in hours, not days.
 # CACHE_DIR (default: beside DATA_DIR, .../cache) holds the crop caches (~80 KB per sample) and the
 # GViT's SR memo (SR_MEMO_DRAWS x 28 KB per train sample); training/README.md 'Speed on a CPU'.
 set -euo pipefail
@@ -45,6 +50,19 @@ EPOCHS_LOCATOR=${EPOCHS_LOCATOR:-16}
 LOCATOR_ARCH=${LOCATOR_ARCH:---stem-channels 48,96 --deep-channels 160,256}
 EPOCHS_HAND=${EPOCHS_HAND:-1}
 EPOCHS_HAND_LOCATED=${EPOCHS_HAND_LOCATED:-4}
+INIT_DIR=${INIT_DIR:-}
+FINE_TUNE_LR=${FINE_TUNE_LR:-0.0005}
+if [[ -n "$INIT_DIR" && "$ENSEMBLE" != 1 ]]; then echo "INIT_DIR fine-tunes the shipped two-locator form: set ENSEMBLE=1" >&2; exit 2; fi
+# From scratch or from INIT_DIR's exported models: the start and the schedule of each training step.
+if [[ -n "$INIT_DIR" ]]; then
+  START_A=(--init-from "$INIT_DIR/single_locator/hand_locator.onnx" --lr "$FINE_TUNE_LR" --warmup-steps 50)
+  START_B=(--init-from "$INIT_DIR/hand_locator.onnx" --init-member 1 --lr "$FINE_TUNE_LR" --warmup-steps 50)
+  ORIGIN="fine-tuned from $INIT_DIR's on urgr synthetic data"
+else
+  START_A=(--lr 0.002 --warmup-steps 200)
+  START_B=(--lr 0.002 --warmup-steps 200)
+  ORIGIN="trained on urgr synthetic data"
+fi
 mkdir -p "$data" "$runs"
 stage() { echo "=== $(date -u +%H:%M:%S) $*"; }
 
@@ -61,7 +79,7 @@ if [[ "$CLASSIFIER" == hand ]]; then
   stage "train the hand locator"
   # shellcheck disable=SC2046,SC2086  # resume and LOCATOR_ARCH are split into words on purpose
   nice -n 10 $PY -m training.train_hand --stage locator --data "$data" --cache "$cache" \
-    --out "$runs/hand_locator" --epochs "$EPOCHS_LOCATOR" $LOCATOR_ARCH --lr 0.002 --warmup-steps 200 \
+    --out "$runs/hand_locator" --epochs "$EPOCHS_LOCATOR" $LOCATOR_ARCH "${START_A[@]}" \
     --workers 1 --no-progress $(resume "$runs/hand_locator")
   # A hand-only net (locator features dropped; its auxiliary head is the hand crop alone): first at
   # the labelled hand centres, where it learns hand shapes, then on half the locator's window-mean
@@ -69,15 +87,27 @@ if [[ "$CLASSIFIER" == hand ]]; then
   hand_only=(--stage classifier --data "$data" --cache "$cache" --locator "$runs/hand_locator/best.pt"
              --epochs "$EPOCHS_HAND" --workers 1 --fusion concat --aux-weight 1.0 --feature-drop 1.0 --hand-side 0.45
              --no-hand-flip --no-progress)
-  stage "train the hand-only net at the labelled hand centres"
-  # shellcheck disable=SC2046
-  nice -n 10 $PY -m training.train_hand "${hand_only[@]}" --out "$runs/hand_only_labelled" \
-    --true-centre-fraction 1.0 --centre-jitter 0 $(resume "$runs/hand_only_labelled")
-  stage "continue it on the located hand centres"
-  # shellcheck disable=SC2046
-  nice -n 10 $PY -m training.train_hand "${hand_only[@]}" --out "$runs/hand_only" \
-    --epochs "$EPOCHS_HAND_LOCATED" --init-from "$runs/hand_only_labelled/best.pt" --true-centre-fraction 0.5 --centre-jitter 0.03 --centre-window 2 \
-    --lr 0.001 --warmup-steps 50 $(resume "$runs/hand_only")
+  located=(--epochs "$EPOCHS_HAND_LOCATED" --true-centre-fraction 0.5 --centre-jitter 0.03 --centre-window 2
+           --warmup-steps 50)
+  if [[ -n "$INIT_DIR" ]]; then
+    # The exported hand net is late-fused (its hand head beside the locator's guess, which starts
+    # again as the new locator's own); the hand-only loss keeps the hand head readable alone for fuse_hand.
+    hand_only=(--stage classifier --data "$data" --cache "$cache" --locator "$runs/hand_locator/best.pt"
+               --workers 1 --fusion late --aux-weight 1.0 --hand-side 0.45 --no-hand-flip --no-progress)
+    stage "fine-tune the hand net on the located hand centres"
+    # shellcheck disable=SC2046
+    nice -n 10 $PY -m training.train_hand "${hand_only[@]}" --out "$runs/hand_only" "${located[@]}" \
+      --init-from "$INIT_DIR/single_locator/hand_classifier.onnx" --lr "$FINE_TUNE_LR" $(resume "$runs/hand_only")
+  else
+    stage "train the hand-only net at the labelled hand centres"
+    # shellcheck disable=SC2046
+    nice -n 10 $PY -m training.train_hand "${hand_only[@]}" --out "$runs/hand_only_labelled" \
+      --true-centre-fraction 1.0 --centre-jitter 0 $(resume "$runs/hand_only_labelled")
+    stage "continue it on the located hand centres"
+    # shellcheck disable=SC2046
+    nice -n 10 $PY -m training.train_hand "${hand_only[@]}" --out "$runs/hand_only" "${located[@]}" \
+      --init-from "$runs/hand_only_labelled/best.pt" --lr 0.001 $(resume "$runs/hand_only")
+  fi
   stage "fuse it with the locator's guess (the hand weight chosen on val)"
   nice -n 10 $PY -m training.fuse_hand --hand "$runs/hand_only/best.pt" --locator "$runs/hand_locator/best.pt" \
     --data "$data" --cache "$cache" --mirror-average --out "$runs/hand_classifier"
@@ -94,9 +124,9 @@ if [[ "$CLASSIFIER" == hand ]]; then
     stage "export $5 to $4 (the classifier first: below MIN_EXPORT_VAL_ACC=$MIN_EXPORT_VAL_ACC nothing is exported)"
     $PY -m training.export_onnx --checkpoint "$2" --name hand_classifier --metrics "$3" --out-dir "$4" \
       --fixture-dir "$FIXTURE_DIR" --min-val-accuracy "$MIN_EXPORT_VAL_ACC" \
-      --description "hand classifier ($5) trained on urgr synthetic data (figure $FIGURE, seed 1000)"
+      --description "hand classifier ($5) $ORIGIN (figure $FIGURE, seed 1000)"
     $PY -m training.export_onnx --checkpoint "$1" --name hand_locator --metrics "$3" --out-dir "$4" \
-      --fixture-dir "$FIXTURE_DIR" --description "hand locator ($5) trained on urgr synthetic data (figure $FIGURE, seed 1000)"
+      --fixture-dir "$FIXTURE_DIR" --description "hand locator ($5) $ORIGIN (figure $FIGURE, seed 1000)"
   }
   [[ "$EXPORT" == 1 ]] && export_pair "$runs/hand_locator/best.pt" "$runs/hand_classifier/best.pt" \
     "$runs/eval_hand_test.json" "$single_dir" "the one-locator pair"
@@ -105,8 +135,8 @@ if [[ "$CLASSIFIER" == hand ]]; then
     stage "train the second locator (deep stages 256,384) on $data_b"
     # shellcheck disable=SC2046
     nice -n 10 $PY -m training.train_hand --stage locator --data "$data_b" --cache "${CACHE_B:-$cache}" \
-      --out "$runs/locator_b" --epochs "$EPOCHS_LOCATOR" --stem-channels 48,96 --deep-channels 256,384 --lr 0.002 \
-      --warmup-steps 200 --workers 1 --no-progress $(resume "$runs/locator_b")
+      --out "$runs/locator_b" --epochs "$EPOCHS_LOCATOR" --stem-channels 48,96 --deep-channels 256,384 \
+      "${START_B[@]}" --workers 1 --no-progress $(resume "$runs/locator_b")
     stage "join the two locators (the heat map member A's alone) and fuse the hand-only net with them"
     nice -n 10 $PY -m training.ensemble_locators --locators "$runs/hand_locator/best.pt" "$runs/locator_b/best.pt" \
       --heatmap-weights 1,0 --data "$data" --cache "$cache" --mirror-average --out "$runs/ensemble"

@@ -45,6 +45,12 @@ def parse_args(argv=None):
                    help="start from this checkpoint's weights (same stage and architecture; optimiser, epoch and "
                         "schedule start afresh, unlike --resume): e.g. a locator trained on fewer records, or "
                         "an exported model with its sidecar (models/hand_locator.onnx: fine-tune the shipped one)")
+    h.add_argument("--init-member", type=int, metavar="K",
+                   help="locator: with --init-from a locator ensemble (models/hand_locator.onnx), start from its "
+                        "member K (0-based) alone; the member's own guess is taken from the ensemble's (the mean "
+                        "of the members': K's columns x the member count, the mean bias); an exported ensemble "
+                        "has no heat-map head for a member without weight in its heat map, so that head starts "
+                        "at random")
     h.add_argument("--locator", help="locator checkpoint (train_hand.py --stage locator best.pt), for --stage classifier")
     h.add_argument("--locator-size", type=int, default=DL["image_size"], help="locator input (person crop) size")
     h.add_argument("--stem-channels", type=engine.int_list, default=DL["stem_channels"], help="locator: to the heat-map grid")
@@ -101,22 +107,51 @@ def parse_args(argv=None):
         parser.error("--teacher is a locator option")
     if args.teacher and not (args.distill_weight > 0 and args.distill_temperature > 0):
         parser.error("--distill-weight and --distill-temperature must be > 0")
+    if args.init_member is not None and not (args.stage == "locator" and args.init_from):
+        parser.error("--init-member goes with --stage locator and --init-from (a locator ensemble)")
     if args.mirror_average and args.stage != "classifier":
         parser.error("--mirror-average is a classifier option (the locator is trained on mirrored crops anyway)")
     return args
 
 
-def warm_start(model, checkpoint, task, config):
-    """Loads the weights of `checkpoint` into `model` and returns the checkpoint (None without one);
-    refuses another task or architecture."""
+def ensemble_member_state(ensemble, state, member, checkpoint):
+    """The checkpoint dict of member `member` of a LocatorEnsemble checkpoint `state` (net `ensemble`),
+    as one locator's: its own guess rebuilt from the ensemble's mean guess (LocatorEnsemble.set_mean_guess
+    inverted: the member's columns x the member count; the bias, which only the mean of is stored, the
+    ensemble's). An exported ensemble has no heat-map head for a member without heat-map weight: that
+    member keeps the random head it was built with."""
+    members = state["config"]["members"]
+    if not 0 <= member < len(members):
+        raise SystemExit(f"--init-member {member}: {checkpoint} has {len(members)} members (0-{len(members) - 1})")
+    net = ensemble.members[member]
+    start = sum(m.feature_size for m in ensemble.members[:member])
+    with torch.no_grad():
+        net.cls.weight.copy_(ensemble.cls.weight[:, start:start + net.feature_size] * len(members))
+        net.cls.bias.copy_(ensemble.cls.bias)
+    if not ensemble.heatmap_weights[member] and state.get("imported_from"):  # the export drops the unread head
+        print(f"member {member} of {checkpoint} has no weight in its heat map: its heat-map head starts at random",
+              flush=True)
+    out = {k: v for k, v in state.items() if k not in ("model", "config", "ensemble")}
+    out.update(config=dict(members[member]), model=net.state_dict(), val=None,
+               ensemble_member={"checkpoint": checkpoint, "member": member})
+    return out
+
+
+def warm_start(model, checkpoint, task, config, member=None):
+    """Loads the weights of `checkpoint` (with `member`: that member of a locator ensemble) into `model`
+    and returns the checkpoint (None without one); refuses another task or architecture."""
     if not checkpoint:
         return None
-    _, state = load_hand_checkpoint(checkpoint, task)
+    net, state = load_hand_checkpoint(checkpoint, task)
+    if member is not None:
+        if "members" not in state["config"]:
+            raise SystemExit(f"--init-member: {checkpoint} is one locator, not an ensemble")
+        state = ensemble_member_state(net, state, member, checkpoint)
     defaults = DL if task == "hand_locator" else DC  # checkpoints of older runs lack later keys (fusion)
     if dict(defaults, **state["config"]) != dict(defaults, **config):
         raise SystemExit(f"--init-from {checkpoint}: its architecture {state['config']} differs from this run's {config}")
     model.load_state_dict(state["model"])
-    print(f"initialised from {checkpoint} (epoch {state.get('epoch')}, val {state.get('val', {}).get('metric')})", flush=True)
+    print(f"initialised from {checkpoint} (epoch {state.get('epoch')}, val {(state.get('val') or {}).get('metric')})", flush=True)
     return state
 
 
@@ -168,7 +203,7 @@ def train_locator(args, ctx):
     cfg = {"image_size": args.locator_size, "stem_channels": list(args.stem_channels),
            "deep_channels": list(args.deep_channels)}
     model = build_hand_locator(**cfg)
-    start = warm_start(model, args.init_from, "hand_locator", cfg)
+    start = warm_start(model, args.init_from, "hand_locator", cfg, args.init_member)
     sr_front = {"model": args.sr_model}
     if args.sr_model == "hqnet":
         sr_front.update(hqnet_checkpoint=os.path.abspath(args.hqnet_checkpoint), max_diag=args.sr_max_diag)

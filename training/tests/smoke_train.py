@@ -4,7 +4,7 @@ tiny generated dataset -> a few steps of train_hqnet.py and train_gvit.py (loss 
 resume -> GViT on HQ-Net output, online and from the crop cache + SR memo -> the pose cache and GViT
 on the pose maps (evaluated) -> evaluate.py (with the cache) -> export_onnx.py (cv2.dnn parity) ->
 the exports load and run in cv2.dnn as their sidecars describe -> the shipped hand stage's recipe
-(make_default_models.sh ENSEMBLE=1, tiny: both pairs and the quick read's threshold) -> a 2-process
+(make_default_models.sh ENSEMBLE=1, tiny: both pairs and the quick read's threshold; then INIT_DIR, fine-tuning them) -> a 2-process
 DDP run (gloo) through torchrun.
 
   /usr/bin/python3 training/tests/smoke_train.py [--keep DIR] [--no-ddp]
@@ -115,6 +115,21 @@ def check_shipped_hand_recipe(work):
     if threshold not in [r["threshold"] for r in table["rows"]] + [1.0]:
         raise SmokeFailure(f"make_default_models.sh: the manifest's quick read threshold {threshold} is not one it chose from")
     print(f"ok   both pairs exported, the quick read's threshold {threshold:g} in the manifest", flush=True)
+    # INIT_DIR: the same recipe fine-tuning what it just exported (locator B out of the two-locator file).
+    tuned = os.path.join(work, "hand_models_tuned")
+    os.makedirs(tuned)
+    shutil.copy(os.path.join(REPO, "models", "recognizer.json"), tuned)
+    run("make_default_models.sh ENSEMBLE=1 INIT_DIR (tiny)",
+        ["bash", os.path.join(REPO, "training", "make_default_models.sh"), os.path.join(work, "hand_data"),
+         os.path.join(work, "hand_runs_tuned")], dict(sizes, INIT_DIR=models, EXPORT_DIR=tuned))
+    for folder in (tuned, os.path.join(tuned, "single_locator")):
+        for name in ("hand_locator", "hand_classifier"):
+            with open(os.path.join(folder, f"{name}.json")) as f:
+                description = json.load(f)["training"]["description"]
+            if "fine-tuned from" not in description:
+                raise SmokeFailure(f"INIT_DIR: {folder}/{name}.json does not say it was fine-tuned: {description!r}")
+        check_opencv_loads(folder, "hand_locator")
+    print("ok   INIT_DIR fine-tunes the exported pairs and exports them again", flush=True)
 
 
 def main():

@@ -123,6 +123,41 @@ class EnsembleScriptTest(LocatorScriptCase):
             for got, expected in zip(imported(x), want(x)):
                 torch.testing.assert_close(got, expected, atol=1e-4, rtol=0)
 
+    def test_a_member_comes_out_of_an_ensemble_as_the_locator_it_was(self):
+        """train_hand.py --init-from ENSEMBLE --init-member K: the member's trunk and features are its own,
+        its guess the one the ensemble's mean guess was made of (up to a per-class constant: only the
+        mean bias is stored); from the exported ensemble, a member whose heat map it does not read has a
+        fresh head (the export drops it)."""
+        a, b = member(1), member(2, WIDE)
+        paths = [self.checkpoint("ma", a), self.checkpoint("mb", b, WIDE)]
+        out = os.path.join(self.dir, "split")
+        ensemble_locators.main(["--locators", *paths, "--heatmap-weights", "1,0", "--out", out, "--data", self.data])
+        checkpoint = os.path.join(out, "best.pt")
+        models = os.path.join(self.dir, "split_models")
+        export_onnx.main(["--checkpoint", checkpoint, "--out-dir", models, "--fixture-dir", ""])
+        exported = os.path.join(models, "hand_locator.onnx")
+        x = crops(4, n=5)
+        for source, tolerance in ((checkpoint, 1e-5), (exported, 1e-4)):
+            for k, (want_net, config) in enumerate([(a, LOCATOR), (b, WIDE)]):
+                net = build_hand_locator(**config).eval()
+                state = train_hand.warm_start(net, source, "hand_locator", config, member=k)
+                self.assertEqual(state["ensemble_member"]["member"], k)
+                with torch.no_grad():
+                    (heat, guess, features), (want_heat, want_guess, want_features) = net(x), want_net.eval()(x)
+                torch.testing.assert_close(features, want_features, atol=tolerance, rtol=0)
+                offset = guess - want_guess  # the same for every crop: weights right, bias the mean one
+                torch.testing.assert_close(offset, offset[:1].expand_as(offset), atol=tolerance, rtol=0)
+                if k == 0 or source == checkpoint:
+                    torch.testing.assert_close(heat, want_heat, atol=tolerance, rtol=0)
+                else:
+                    self.assertGreater((heat - want_heat).abs().max().item(), 1e-3)
+        with self.assertRaisesRegex(SystemExit, "has 2 members"):
+            train_hand.warm_start(build_hand_locator(**WIDE), checkpoint, "hand_locator", WIDE, member=2)
+        with self.assertRaisesRegex(SystemExit, "differs"):
+            train_hand.warm_start(build_hand_locator(**LOCATOR), checkpoint, "hand_locator", LOCATOR, member=1)
+        with self.assertRaisesRegex(SystemExit, "not an ensemble"):
+            train_hand.warm_start(build_hand_locator(**LOCATOR), paths[0], "hand_locator", LOCATOR, member=0)
+
     def test_members_behind_an_sr_front_or_ensembles_are_refused(self):
         plain = self.checkpoint("plain", member(1))
         behind = self.checkpoint("behind", member(2), sr_front={"model": "bicubic"})
