@@ -119,9 +119,12 @@ def check_shipped_hand_recipe(work):
     tuned = os.path.join(work, "hand_models_tuned")
     os.makedirs(tuned)
     shutil.copy(os.path.join(REPO, "models", "recognizer.json"), tuned)
-    run("make_default_models.sh ENSEMBLE=1 INIT_DIR (tiny)",
+    out = run("make_default_models.sh ENSEMBLE=1 INIT_DIR (tiny)",
         ["bash", os.path.join(REPO, "training", "make_default_models.sh"), os.path.join(work, "hand_data"),
          os.path.join(work, "hand_runs_tuned")], dict(sizes, INIT_DIR=models, EXPORT_DIR=tuned))
+    starts = out.count(f"initialised from {models}")
+    if starts != 3 or "member 1 of" not in out:  # locator A, the hand net, locator B (out of the pair of two)
+        raise SmokeFailure(f"INIT_DIR: {starts} of the 3 training steps started from {models}'s exports")
     for folder in (tuned, os.path.join(tuned, "single_locator")):
         for name in ("hand_locator", "hand_classifier"):
             with open(os.path.join(folder, f"{name}.json")) as f:
