@@ -29,6 +29,8 @@ TRAIN_COUNT=${TRAIN_COUNT:-50000}
 VAL_COUNT=${VAL_COUNT:-2000}
 TEST_COUNT=${TEST_COUNT:-3000}
 WORKERS=${WORKERS:-2}
+# The zoomed pair beside each frame (HQ-Net's training target): the hand stage needs none (HR_SIZE=0).
+HR_SIZE=${HR_SIZE:-256}
 EPOCHS_HQNET=${EPOCHS_HQNET:-10}
 EPOCHS_GVIT=${EPOCHS_GVIT:-30}
 SR_MEMO_DRAWS=${SR_MEMO_DRAWS:-3}
@@ -68,9 +70,9 @@ stage() { echo "=== $(date -u +%H:%M:%S) $*"; }
 
 # Seeds fix the datasets: 1000 train, 2000 val, 3000 test (backgrounds are split as well). The
 # held-out splits come first so that training can start on a partly generated train split.
-stage "generate val ($VAL_COUNT)";     nice -n 10 $PY -m training.synth.generate --out "$data" --split val --seed 2000 --count "$VAL_COUNT" --workers "$WORKERS" --figure "$FIGURE"
-stage "generate test ($TEST_COUNT)";   nice -n 10 $PY -m training.synth.generate --out "$data" --split test --seed 3000 --count "$TEST_COUNT" --workers "$WORKERS" --figure "$FIGURE"
-stage "generate train ($TRAIN_COUNT)"; nice -n 10 $PY -m training.synth.generate --out "$data" --split train --seed 1000 --count "$TRAIN_COUNT" --workers "$WORKERS" --figure "$FIGURE"
+stage "generate val ($VAL_COUNT)";     nice -n 10 $PY -m training.synth.generate --out "$data" --split val --seed 2000 --count "$VAL_COUNT" --workers "$WORKERS" --figure "$FIGURE" --hr-size "$HR_SIZE"
+stage "generate test ($TEST_COUNT)";   nice -n 10 $PY -m training.synth.generate --out "$data" --split test --seed 3000 --count "$TEST_COUNT" --workers "$WORKERS" --figure "$FIGURE" --hr-size "$HR_SIZE"
+stage "generate train ($TRAIN_COUNT)"; nice -n 10 $PY -m training.synth.generate --out "$data" --split train --seed 1000 --count "$TRAIN_COUNT" --workers "$WORKERS" --figure "$FIGURE" --hr-size "$HR_SIZE"
 [[ "${GENERATE_ONLY:-0}" == 1 ]] && { stage "generated only (GENERATE_ONLY=1)"; exit 0; }
 
 resume() { [[ -f "$1/last.pt" ]] && echo "--resume $1/last.pt" || true; }
