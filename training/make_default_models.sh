@@ -120,18 +120,20 @@ if [[ "$CLASSIFIER" == hand ]]; then
       --out-json "$runs/eval_hand_$split.json" --out-md "$runs/eval_hand_$split.md"
   done
   # Where the one-locator pair goes: models/ itself, or its single_locator/ beside the pair of two.
-  single_dir=$EXPORT_DIR; [[ "$ENSEMBLE" == 1 ]] && single_dir=$EXPORT_DIR/single_locator
-  export_pair() {  # export_pair LOCATOR CLASSIFIER METRICS DIR WHAT
-    mkdir -p "$4"
+  # Their parity fixtures likewise: FIXTURE_DIR, or its single_locator/.
+  single_dir=$EXPORT_DIR; single_fixtures=$FIXTURE_DIR
+  [[ "$ENSEMBLE" == 1 ]] && single_dir=$EXPORT_DIR/single_locator && single_fixtures=$FIXTURE_DIR/single_locator
+  export_pair() {  # export_pair LOCATOR CLASSIFIER METRICS DIR WHAT FIXTURES
+    mkdir -p "$4" "$6"
     stage "export $5 to $4 (the classifier first: below MIN_EXPORT_VAL_ACC=$MIN_EXPORT_VAL_ACC nothing is exported)"
     $PY -m training.export_onnx --checkpoint "$2" --name hand_classifier --metrics "$3" --out-dir "$4" \
-      --fixture-dir "$FIXTURE_DIR" --min-val-accuracy "$MIN_EXPORT_VAL_ACC" \
+      --fixture-dir "$6" --min-val-accuracy "$MIN_EXPORT_VAL_ACC" \
       --description "hand classifier ($5) $ORIGIN (figure $FIGURE, seed 1000)"
     $PY -m training.export_onnx --checkpoint "$1" --name hand_locator --metrics "$3" --out-dir "$4" \
-      --fixture-dir "$FIXTURE_DIR" --description "hand locator ($5) $ORIGIN (figure $FIGURE, seed 1000)"
+      --fixture-dir "$6" --description "hand locator ($5) $ORIGIN (figure $FIGURE, seed 1000)"
   }
   [[ "$EXPORT" == 1 ]] && export_pair "$runs/hand_locator/best.pt" "$runs/hand_classifier/best.pt" \
-    "$runs/eval_hand_test.json" "$single_dir" "the one-locator pair"
+    "$runs/eval_hand_test.json" "$single_dir" "the one-locator pair" "$single_fixtures"
   if [[ "$ENSEMBLE" == 1 ]]; then
     data_b=${DATA_B:-$data}
     stage "train the second locator (deep stages 256,384) on $data_b"
@@ -156,7 +158,7 @@ if [[ "$CLASSIFIER" == hand ]]; then
     done
     if [[ "$EXPORT" == 1 ]]; then
       export_pair "$runs/ensemble/best.pt" "$runs/fused/best.pt" "$runs/eval_ensemble_test.json" "$EXPORT_DIR" \
-        "the two-locator pair"
+        "the two-locator pair" "$FIXTURE_DIR"
       stage "the quick read's threshold, chosen on val, into $EXPORT_DIR/recognizer.json"
       $PY -m training.tools.quick_read_threshold --data "$data" --split val --quick "$runs/quick_val.npy" \
         --full "$runs/full_val.npy" --write-manifest "$EXPORT_DIR/recognizer.json"

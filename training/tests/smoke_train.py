@@ -108,6 +108,10 @@ def check_shipped_hand_recipe(work):
             if not os.path.isfile(os.path.join(folder, f"{name}.onnx")):
                 raise SmokeFailure(f"make_default_models.sh: no {name}.onnx in {folder}")
         check_opencv_loads(folder, "hand_locator")
+    for folder in ("hand_fixtures", os.path.join("hand_fixtures", "single_locator")):  # each pair's own
+        for name in ("hand_locator", "hand_classifier"):
+            if not os.path.isfile(os.path.join(work, folder, f"{name}_parity.json")):
+                raise SmokeFailure(f"make_default_models.sh: no {name} parity fixture in {folder}")
     with open(os.path.join(models, "recognizer.json")) as f:
         threshold = json.load(f)["hand_quick_read"]["min_confidence"]
     with open(os.path.join(work, "hand_runs", "quick_read_test.json")) as f:
