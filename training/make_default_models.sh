@@ -59,7 +59,7 @@ if [[ -n "$INIT_DIR" && "$ENSEMBLE" != 1 ]]; then echo "INIT_DIR fine-tunes the 
 if [[ -n "$INIT_DIR" ]]; then
   START_A=(--init-from "$INIT_DIR/single_locator/hand_locator.onnx" --lr "$FINE_TUNE_LR" --warmup-steps 50)
   START_B=(--init-from "$INIT_DIR/hand_locator.onnx" --init-member 1 --lr "$FINE_TUNE_LR" --warmup-steps 50)
-  ORIGIN="fine-tuned from $INIT_DIR's on urgr synthetic data"
+  ORIGIN="fine-tuned from the pair then in $(basename "$INIT_DIR")/ on urgr synthetic data"
 else
   START_A=(--lr 0.002 --warmup-steps 200)
   START_B=(--lr 0.002 --warmup-steps 200)
