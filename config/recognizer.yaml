@@ -8,9 +8,9 @@
 # on 2 cores: off keeps it, or the one-locator pair in models/single_locator/ (docs/BENCHMARKS.md).
 hand_mirror_read: model
 # The manifest's quick read: the one-locator pair (no mirror image) reads first and its answer stands
-# where it is at least the manifest's min_confidence sure (0.9: the synthetic val and test accuracy of
-# the full pair unchanged); the full pair reads the other frames. On the demo clip it answers ~4 frames
-# in 5 and the hand stage's mean cost falls from ~32 to ~14 ms. false: the full pair reads every frame.
+# where it is at least the manifest's min_confidence sure (0.95: the synthetic val and test accuracy of
+# the full pair unchanged); the full pair reads the other frames. On the demo clip it answers ~2 frames
+# in 3 and the hand stage's mean cost falls from ~32 to ~16 ms. false: the full pair reads every frame.
 hand_quick_read: true
 hand_from_pose: false        # centre the hand stage's crop on the pose's hand (past the gesturing wrist)
                              # instead of the locator's peak; off: measured worse on the synthetic val split

@@ -8,7 +8,7 @@
 //    "hand_locator_model": "hand_locator.onnx", "hand_classifier_model": "hand_classifier.onnx",
 //    "pose_model": "pose_estimator.onnx", "hand_landmarks_model": "hand_landmarks.onnx",
 //    "hand_quick_read": {"hand_locator_model": "single_locator/hand_locator.onnx",
-//                        "hand_classifier_model": "single_locator/hand_classifier.onnx", "min_confidence": 0.9}}
+//                        "hand_classifier_model": "single_locator/hand_classifier.onnx", "min_confidence": 0.95}}
 //
 // Paths are relative to the manifest's folder. The keys are the node's model parameters;
 // hand_landmarks_model may be absent (off), and so may hand_quick_read (the hand stage's quick read,
