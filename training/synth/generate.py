@@ -6,9 +6,12 @@
 Writes DIR/images/<split>_<S>_<index>.jpg (640x480, JPEG q95), DIR/hr/<same>.jpg (the zoomed pair,
 --hr-size square, JPEG q95) and appends one JSON line per sample to DIR/labels.jsonl.  Every file is
 written to a temporary name and renamed; a label line is appended only after its images exist, so an
-interrupted run resumes where it stopped (samples whose label is present are skipped).
+interrupted run resumes where it stopped (samples whose label is present are skipped). One
+generator writes to a folder at a time: a second is refused while the first holds DIR/.generate.lock.
 """
 import argparse
+import contextlib
+import fcntl
 import json
 import multiprocessing as mp
 import os
@@ -154,10 +157,31 @@ def parse_args(argv):
     return a, opts
 
 
+@contextlib.contextmanager
+def folder_lock(out):
+    """Holds DIR/.generate.lock for the run: two generators appending to one labels.jsonl would write
+    each record they share twice (the done-set is read once, at the start). The lock goes with the
+    process, however it ends."""
+    path = os.path.join(out, ".generate.lock")
+    with open(path, "a") as f:
+        try:
+            fcntl.flock(f, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except BlockingIOError:
+            sys.exit("generate: another generator is writing to %s (it holds %s); wait for it to end, or "
+                     "use another --out" % (out, path))
+        yield
+
+
 def main(argv=None):
     a, opts = parse_args(sys.argv[1:] if argv is None else argv)
     os.makedirs(os.path.join(a.out, "images"), exist_ok=True)
     os.makedirs(os.path.join(a.out, "hr"), exist_ok=True)
+    with folder_lock(a.out):
+        return generate(a, opts)
+
+
+def generate(a, opts):
+    """Renders what `a` asks for that the folder lacks (main(), under the folder's lock)."""
     for sub in ("images", "hr"):  # temporaries of writes that an interruption cut short
         folder = os.path.join(a.out, sub)
         for name in os.listdir(folder):

@@ -610,6 +610,19 @@ class CliTest(unittest.TestCase):
             self.assertEqual(_run_cli(base + ["--clutter-fraction", "0"])[0], 0)
             self.assertEqual(_run_cli(base + ["--seed", "3"])[0], 0)  # another seed is another dataset
 
+    def test_a_second_generator_on_the_same_folder_is_refused(self):
+        import fcntl
+        with tempfile.TemporaryDirectory() as d:
+            base = ["--out", d, "--count", "1", "--seed", "2", "--hr-size", "0", "--workers", "1"]
+            with open(os.path.join(d, ".generate.lock"), "a") as held:  # as a generator still running would
+                fcntl.flock(held, fcntl.LOCK_EX | fcntl.LOCK_NB)
+                with self.assertRaises(SystemExit) as cm:
+                    generate.main(base)
+                self.assertIn("another generator is writing to", str(cm.exception))
+            self.assertFalse(os.path.exists(os.path.join(d, "labels.jsonl")))
+            self.assertEqual(_run_cli(base)[0], 0)  # once it has ended, the folder is free again
+            self.assertEqual(_run_cli(base)[0], 0)  # and free after each run
+
     def test_bad_arguments_exit_with_a_message(self):
         err = io.StringIO()
         with contextlib.redirect_stderr(err), self.assertRaises(SystemExit):
