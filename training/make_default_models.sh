@@ -86,21 +86,19 @@ if [[ "$CLASSIFIER" == hand ]]; then
   # A hand-only net (locator features dropped; its auxiliary head is the hand crop alone): first at
   # the labelled hand centres, where it learns hand shapes, then on half the locator's window-mean
   # centres, what the runtime gives it.
-  hand_only=(--stage classifier --data "$data" --cache "$cache" --locator "$runs/hand_locator/best.pt"
-             --epochs "$EPOCHS_HAND" --workers 1 --fusion concat --aux-weight 1.0 --feature-drop 1.0 --hand-side 0.45
-             --no-hand-flip --no-progress)
+  hand_net=(--stage classifier --data "$data" --cache "$cache" --locator "$runs/hand_locator/best.pt"
+            --workers 1 --aux-weight 1.0 --hand-side 0.45 --no-hand-flip --no-progress)
   located=(--epochs "$EPOCHS_HAND_LOCATED" --true-centre-fraction 0.5 --centre-jitter 0.03 --centre-window 2
            --warmup-steps 50)
   if [[ -n "$INIT_DIR" ]]; then
     # The exported hand net is late-fused (its hand head beside the locator's guess, which starts
     # again as the new locator's own); the hand-only loss keeps the hand head readable alone for fuse_hand.
-    hand_only=(--stage classifier --data "$data" --cache "$cache" --locator "$runs/hand_locator/best.pt"
-               --workers 1 --fusion late --aux-weight 1.0 --hand-side 0.45 --no-hand-flip --no-progress)
     stage "fine-tune the hand net on the located hand centres"
     # shellcheck disable=SC2046
-    nice -n 10 $PY -m training.train_hand "${hand_only[@]}" --out "$runs/hand_only" "${located[@]}" \
+    nice -n 10 $PY -m training.train_hand "${hand_net[@]}" --fusion late --out "$runs/hand_only" "${located[@]}" \
       --init-from "$INIT_DIR/single_locator/hand_classifier.onnx" --lr "$FINE_TUNE_LR" $(resume "$runs/hand_only")
   else
+    hand_only=("${hand_net[@]}" --epochs "$EPOCHS_HAND" --fusion concat --feature-drop 1.0)
     stage "train the hand-only net at the labelled hand centres"
     # shellcheck disable=SC2046
     nice -n 10 $PY -m training.train_hand "${hand_only[@]}" --out "$runs/hand_only_labelled" \
