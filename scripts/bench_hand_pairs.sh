@@ -1,9 +1,10 @@
 #!/usr/bin/env bash
 # urgr_bench on the demo clip for each hand-stage pair given, back to back, RUNS times, in the two
-# schedules of docs/BENCHMARKS.md (the node default, config/recognizer.yaml; and
-# config/recognizer_realtime.yaml: the asynchronous search at 30 Hz, offered every 10th frame at nice 5,
-# the mirror read off), one summary line per run: frames/s, CPU ms per frame, peak RSS, load, user
-# recall, and median / p95 ms of hand_loc, hand_cls, pose, latency and search.
+# schedules of docs/BENCHMARKS.md (the node default, config/recognizer.yaml: a search every 3rd frame,
+# 2 OpenCV threads; and config/recognizer_realtime.yaml: the asynchronous search at 30 Hz, offered every
+# 10th frame at nice 5, the mirror read off, 1 OpenCV thread), one summary line per run: frames/s, CPU
+# ms per frame, peak RSS, load, user recall, and median / p95 ms of hand_loc, hand_cls, pose, latency
+# and search. THREADS=N runs both schedules at N OpenCV threads instead.
 #   scripts/bench_hand_pairs.sh [BUILD_DIR] DIR [DIR ...]     (each DIR holds hand_locator.* + hand_classifier.*)
 #   e.g. scripts/bench_hand_pairs.sh build-urgr models/single_locator models
 # A DIR with a recognizer.json runs as that manifest says (--models DIR: the shipped one adds its hand
@@ -35,11 +36,11 @@ for run in $(seq "${RUNS:-2}"); do
       pair=(--hand-locator "$dir/hand_locator.onnx" --hand-classifier "$dir/hand_classifier.onnx")
     fi
     [[ -n "${HAND_QUICK_READ:-}" ]] && pair+=(--hand-quick-read "$HAND_QUICK_READ")
-    common=(--dataset test/fixtures/demo --frames "${FRAMES:-288}" --threads 1 "${pair[@]}")
-    echo "== run $run, $dir: node default (--pipelined --detect-every 3 --tiles-tracked 0)"
-    "$bench" "${common[@]}" --pipelined --detect-every 3 --tiles-tracked 0 2>/dev/null | summary
-    echo "== run $run, $dir: realtime (--async --rate 30 --detect-every 10 --search-nice 5 --tiles-tracked 0 --hand-mirror-read off)"
-    "$bench" "${common[@]}" --async --rate 30 --detect-every 10 --search-nice 5 --tiles-tracked 0 --hand-mirror-read off \
-      2>/dev/null | summary
+    common=(--dataset test/fixtures/demo --frames "${FRAMES:-288}" "${pair[@]}")
+    echo "== run $run, $dir: node default (--threads ${THREADS:-2} --pipelined --detect-every 3 --tiles-tracked 0)"
+    "$bench" "${common[@]}" --threads "${THREADS:-2}" --pipelined --detect-every 3 --tiles-tracked 0 2>/dev/null | summary
+    echo "== run $run, $dir: realtime (--threads ${THREADS:-1} --async --rate 30 --detect-every 10 --search-nice 5 --tiles-tracked 0 --hand-mirror-read off)"
+    "$bench" "${common[@]}" --threads "${THREADS:-1}" --async --rate 30 --detect-every 10 --search-nice 5 --tiles-tracked 0 \
+      --hand-mirror-read off 2>/dev/null | summary
   done
 done

@@ -12,6 +12,7 @@
 #include <opencv2/imgcodecs.hpp>
 
 #include "urgr/perception/async_person_search.hpp"
+#include "urgr/perception/model_manifest.hpp"
 #include "urgr/common/error.hpp"
 #include "urgr/perception/person_detector.hpp"
 #include "urgr/perception/person_finder.hpp"
@@ -95,6 +96,53 @@ TEST(PipelinedRecognizer, SameResultsInTheSameOrderAsTheSequentialRecognizer) {
   EXPECT_GE(users, 10) << "the detector should find the demo user in most of these frames";
   EXPECT_GT(enhanced, 0) << "no far user went through HQ-Net";
   EXPECT_GT(near_unenhanced, 0) << "no near user skipped HQ-Net";
+}
+
+// The shipped models on the node's default schedule (a search every 3rd frame, the user's box followed
+// by the pose between searches, whose anchor is each search's pose): every box, pose and gesture must
+// be the sequential recognizer's, over the clip's scene cut, in a stretch where the follower carries
+// the box, with each frame's buffer gone as soon as it was submitted.
+TEST(PipelinedRecognizer, WithThePoseFollowingTheUserGivesTheSequentialResults) {
+  urgr::RecognizerConfig config;
+  urgr::selectModels(URGR_SOURCE_DIR "/models", {}).applyTo(config);
+  ASSERT_FALSE(config.pose_model.empty()) << "the shipped manifest runs the pose";
+  config.search.detect_every = 3;
+  config.search.follow_pose = true;
+  config.finder.tiles_per_frame_tracked = 0;
+  std::vector<cv::Mat> frames;
+  for (int i = 30; i < 66; ++i) {
+    char name[64];
+    std::snprintf(name, sizeof name, "/test/fixtures/demo/frames/frame_%05d.jpg", i);
+    frames.push_back(cv::imread(std::string(URGR_SOURCE_DIR) + name, cv::IMREAD_COLOR));
+    ASSERT_FALSE(frames.back().empty()) << name;
+  }
+  urgr::Recognizer sequential(config);
+  std::vector<urgr::Recognition> expected;
+  for (const auto& frame : frames) expected.push_back(sequential.recognize(frame));
+  std::vector<urgr::PipelinedResult> delivered;
+  {
+    urgr::PipelinedRecognizer pipelined(config, [&](urgr::PipelinedResult&& r) { delivered.push_back(std::move(r)); });
+    for (const auto& frame : frames) pipelined.submit(frame.clone());  // the caller's buffer gone at once
+    pipelined.flush();
+  }
+  ASSERT_EQ(delivered.size(), frames.size());
+  int followed = 0, with_pose = 0;
+  for (std::size_t i = 0; i < frames.size(); ++i) {
+    ASSERT_TRUE(delivered[i].ok()) << delivered[i].error;
+    const urgr::Recognition& got = delivered[i].get();
+    expectSameRecognition(got, expected[i], i);
+    EXPECT_EQ(got.user_followed, expected[i].user_followed) << "frame " << i;
+    ASSERT_EQ(got.pose.keypoints.size(), expected[i].pose.keypoints.size()) << "frame " << i;
+    for (std::size_t k = 0; k < got.pose.keypoints.size(); ++k) {
+      EXPECT_NEAR(got.pose.keypoints[k].point.x, expected[i].pose.keypoints[k].point.x, 1e-3) << "frame " << i;
+      EXPECT_NEAR(got.pose.keypoints[k].point.y, expected[i].pose.keypoints[k].point.y, 1e-3) << "frame " << i;
+    }
+    EXPECT_EQ(got.hand_region, expected[i].hand_region) << "frame " << i;
+    followed += expected[i].user_followed;
+    with_pose += !expected[i].pose.empty();
+  }
+  EXPECT_GE(with_pose, 30) << "the comparison needs the user's pose on most frames";
+  EXPECT_GE(followed, 8) << "the follower must have carried the box on some frames, or its anchor went untested";
 }
 
 TEST(PipelinedRecognizer, BadFramesGetTheirErrorInTheirPlace) {

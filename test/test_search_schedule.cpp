@@ -169,17 +169,19 @@ TEST(SearchSchedule, WithoutMotionPredictionTheBoxStaysWhereTheSearchFoundIt) {
   }
 }
 
-TEST(SearchSchedule, AUserTheLastSearchDidNotSeeIsNotPredictedOnTheFramesAfterIt) {
+// A search that missed the user is not held for the frames after it (they would go without a user
+// until the schedule's next search): the next frame is searched, and the user found there keeps their
+// identity; the schedule goes on from that search.
+TEST(SearchSchedule, ASearchThatMissedTheUserIsFollowedByASearchOnTheNextFrame) {
   FakeDetector fake;
-  fake.hidden = {6};
+  fake.hidden = {6, 7};
   urgr::Recognizer recognizer(everyNth(3), wrap(fake));
-  for (int n = 0; n < 12; ++n) {
+  for (int n = 0; n < 14; ++n) {
     const urgr::Recognition r = recognizer.recognize(numberedFrame(n));
-    EXPECT_EQ(r.user_found(), n < 6 || n >= 9) << "frame " << n;
-    if (n >= 6 && n < 9) {
-      EXPECT_EQ(r.user_id, 0) << "the identity lives on (max_missed), unseen";
-    }
+    EXPECT_EQ(r.user_found(), n != 6 && n != 7) << "frame " << n;
+    EXPECT_EQ(r.user_id, 0) << "frame " << n << ": the identity lives on (max_missed), unseen or found again";
   }
+  EXPECT_EQ(fake.frames_searched, (std::set<int>{0, 3, 6, 7, 8, 11}));
 }
 
 TEST(SearchSchedule, AFrameOfAnotherSizeIsSearchedAtOnce) {

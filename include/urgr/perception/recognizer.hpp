@@ -32,7 +32,8 @@ namespace urgr {
 /// it ~7 ms, so searching less often than every frame lets every camera frame get a gesture.
 struct PersonSearchSchedule {
   // The search runs on every Nth frame only (1 = every frame); on the frames between, the user's box
-  // is the last search's (deterministic: evaluation, tests).
+  // is the last search's (deterministic: evaluation, tests). A search that did not see the user is
+  // followed by another on the next frame.
   int detect_every = 1;
   // Between searches move the boxes by their tracks' constant-velocity estimate. Off: on the demo
   // clip the estimate is mostly arm-motion jitter and scene cuts, and held boxes matched the labels

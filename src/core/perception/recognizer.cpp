@@ -303,7 +303,10 @@ Recognizer::Located Recognizer::locate(const cv::Mat& bgr, const CameraIntrinsic
   const int every = config_.search.detect_every;
   FoundPeople people;
   const bool follow = config_.search.follow_pose && pose_ != nullptr;
-  if (last_search_ && frames_since_search_ + 1 < every && last_search_->frame == bgr.size() && !search_next_) {
+  // Between searches only while the last one saw the user: a frame without one is searched again at
+  // once (nobody to read meanwhile), as the asynchronous search does.
+  if (last_search_ && last_search_->user >= 0 && frames_since_search_ + 1 < every &&
+      last_search_->frame == bgr.size() && !search_next_) {
     people = predictFound(*last_search_, ++frames_since_search_, config_.search.predict_motion);
     if (follow) followUser(follower_, people);
   } else {
