@@ -32,17 +32,16 @@ urgr::RecognizerConfig fullConfig() {
   return config;
 }
 
-// Consecutive demo-clip frames across the clip's cut from 4 m to 8 m: the search from scratch, the
-// tracked window, a new identity, HQ-Net (the 8 m user) and its skipping (the 4 m user) all take part.
-std::vector<cv::Mat> demoFrames() {
+// Consecutive demo-clip frames [first, end); by default across the clip's cut from 4 m to 8 m: the
+// search from scratch, the tracked window, a new identity, HQ-Net (the 8 m user) and its skipping (the
+// 4 m user) all take part.
+std::vector<cv::Mat> demoFrames(int first = 40, int end = 54) {
   std::vector<cv::Mat> frames;
-  {
-    for (int i = 40; i < 54; ++i) {
-      char name[64];
-      std::snprintf(name, sizeof name, "/test/fixtures/demo/frames/frame_%05d.jpg", i);
-      frames.push_back(cv::imread(std::string(URGR_SOURCE_DIR) + name, cv::IMREAD_COLOR));
-      EXPECT_FALSE(frames.back().empty()) << name;
-    }
+  for (int i = first; i < end; ++i) {
+    char name[64];
+    std::snprintf(name, sizeof name, "/test/fixtures/demo/frames/frame_%05d.jpg", i);
+    frames.push_back(cv::imread(std::string(URGR_SOURCE_DIR) + name, cv::IMREAD_COLOR));
+    EXPECT_FALSE(frames.back().empty()) << name;
   }
   return frames;
 }
@@ -109,13 +108,7 @@ TEST(PipelinedRecognizer, WithThePoseFollowingTheUserGivesTheSequentialResults) 
   config.search.detect_every = 3;
   config.search.follow_pose = true;
   config.finder.tiles_per_frame_tracked = 0;
-  std::vector<cv::Mat> frames;
-  for (int i = 30; i < 66; ++i) {
-    char name[64];
-    std::snprintf(name, sizeof name, "/test/fixtures/demo/frames/frame_%05d.jpg", i);
-    frames.push_back(cv::imread(std::string(URGR_SOURCE_DIR) + name, cv::IMREAD_COLOR));
-    ASSERT_FALSE(frames.back().empty()) << name;
-  }
+  const std::vector<cv::Mat> frames = demoFrames(30, 66);
   urgr::Recognizer sequential(config);
   std::vector<urgr::Recognition> expected;
   for (const auto& frame : frames) expected.push_back(sequential.recognize(frame));
