@@ -30,7 +30,7 @@ pipelined: true              # person search | HQ-Net + the classifier of the pr
 detect_every: 3              # person search on every Nth frame; the frames between get the last search's boxes
 tiles_per_frame_tracked: 0   # zoomed tiles per search while the user is tracked (1: more bystanders found, slower)
 predict_motion: false        # between searches move the boxes by their tracks' velocity (measured worse: hold them)
-follow_pose: true            # between searches the user's box follows the body pose (head, torso, legs) of the frame before
+follow_pose: true            # between searches the user's box follows the body pose (head, torso, legs; the arms widen it)
 async_search: false          # person search on its own thread: every frame a gesture (needs pipelined; detect_every N:
                              # while the user is tracked, every Nth frame offered to it)
 max_search_age: 0.5          # s, async_search: a frame whose newest search is older has no user (gesture none)

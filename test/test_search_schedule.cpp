@@ -261,8 +261,9 @@ TEST(SearchSchedule, DetectEveryWithTheRealDetectorPredictsTheDemoUserBetweenSea
 }
 
 // The demo user (8 m, ~125 px tall) made to walk 3 px a frame to the right (the frame shifted), searched
-// every 6th frame: with follow_pose the box on the frames between follows the shipped pose net's
-// keypoints one frame behind; held, it would stay up to 15 px behind.
+// every 6th frame: with follow_pose the box on the frames between is carried by the shipped pose net's
+// keypoints of that frame itself (read on the box from the frame before, then fitted again), so it
+// stays on the user; carried by the frame before's pose it was 2.8-5.3 px behind, held up to 15 px.
 TEST(SearchSchedule, WithFollowPoseTheBoxFollowsAWalkingUserBetweenSearches) {
   urgr::RecognizerConfig config = everyNth(6, false);
   config.detector_model = URGR_SOURCE_DIR "/models/person_detector.onnx";
@@ -290,7 +291,7 @@ TEST(SearchSchedule, WithFollowPoseTheBoxFollowsAWalkingUserBetweenSearches) {
     EXPECT_TRUE(r.user_followed);
     if (r.search_age_frames >= 2) {
       ++followed;
-      EXPECT_NEAR(box.x, searched_x + kWalk * (n - 1), 2.5) << "one frame behind the walking user";
+      EXPECT_NEAR(box.x, searched_x + kWalk * n, 2.5) << "where the walking user is on this frame";
     }
   }
   EXPECT_EQ(followed, 12);
@@ -691,7 +692,8 @@ TEST(AsyncSearch, ResetForgetsEverySearch) {
 // detect_every 5 with the asynchronous search: while it has the user, frames offered to the search every
 // 5th only; and with
 // follow_pose the user's box between searches follows the pose (here a fake one: the person where
-// personOn() puts them) one frame behind, where the held box would stay at the search's frame.
+// personOn() puts them, set after locateFound, so the box is not fitted again to the frame's own pose)
+// one frame behind, where the held box would stay at the search's frame.
 TEST(AsyncSearch, DetectEveryOffersEveryNthFrameAndFollowPoseCarriesTheBox) {
   FakeSearch search;
   urgr::Recognizer crop{urgr::RecognizerConfig{}};

@@ -63,6 +63,47 @@ TEST(UserFollower, TheTorsoPlacesTheBoxARaisedArmWidensIt) {
   expectBox(follower.follow(0, personIn(kBox)), kBox);
 }
 
+TEST(UserFollower, AnArmHeldOutAtTheSearchDoesNotKeepTheBoxWideAfterItDrops) {
+  // The search found the user with the right arm held out: the detector's box reaches past the hand.
+  urgr::Pose held_out = personIn(kBox);
+  for (urgr::Keypoint& k : held_out.keypoints) {
+    if (k.name == "right_elbow") k.point = {250, 120};
+    if (k.name == "right_wrist") k.point = {270, 120};
+  }
+  const cv::Rect2f searched(200, 100, 82, 100);
+  urgr::UserFollower follower;
+  follower.anchor(0, searched, held_out);
+  // The arm still out: the search's box.
+  expectBox(follower.follow(0, held_out), searched);
+  // The arm down (both arms seen at the sides): the box comes in to the body, about the box of a
+  // person standing there (kBox), not the search's 82 px.
+  const auto dropped = follower.follow(0, personIn(kBox));
+  ASSERT_TRUE(dropped.has_value());
+  EXPECT_NEAR(dropped->x, kBox.x, 1e-3);
+  EXPECT_NEAR(dropped->x + dropped->width, kBox.x + kBox.width, 3.0);
+  EXPECT_NEAR(dropped->y, kBox.y, 1e-3);
+  EXPECT_NEAR(dropped->height, kBox.height, 1e-3);
+  // The arm not seen (too weak to read): it may still be out, so the search's edge stays.
+  urgr::Pose unseen = personIn(kBox);
+  for (urgr::Keypoint& k : unseen.keypoints) {
+    if (k.name == "right_elbow" || k.name == "right_wrist") k.score = 0.1f;
+  }
+  expectBox(follower.follow(0, unseen), searched);
+  // A raised arm at the search likewise: its box's top comes down to the head once the arm is down.
+  urgr::Pose raised = personIn(kBox);
+  for (urgr::Keypoint& k : raised.keypoints) {
+    if (k.name == "right_elbow") k.point = {232, 90};
+    if (k.name == "right_wrist") k.point = {234, 65};
+  }
+  const cv::Rect2f searched_raised(200, 55, 40, 145);
+  follower.anchor(0, searched_raised, raised);
+  expectBox(follower.follow(0, raised), searched_raised);
+  const auto lowered = follower.follow(0, personIn(kBox));
+  ASSERT_TRUE(lowered.has_value());
+  EXPECT_NEAR(lowered->y, kBox.y, 4.0);
+  EXPECT_NEAR(lowered->y + lowered->height, kBox.y + kBox.height, 1e-3);
+}
+
 TEST(UserFollower, FollowsNothingWithoutAnAnchorOrEnoughKeypoints) {
   urgr::UserFollower follower;
   EXPECT_FALSE(follower.follow(0, personIn(kBox)).has_value());  // no anchor

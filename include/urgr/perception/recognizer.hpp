@@ -220,7 +220,10 @@ class Recognizer {
   /// estimate, crop and the body pose (with a pose net; it reads `bgr` itself, and keeps the pipelined
   /// recognizer's two threads about equally busy); ms.detect 0. Shares no state with search() (call it
   /// from one thread: the pose net is one cv::dnn::Net). Throws urgr::Error as recognize().
-  Located locateFound(const cv::Mat& bgr, const CameraIntrinsics* camera, const FoundPeople& people) const;
+  /// `follower`: the one that gave people's user box (people.user_followed); the box it fits to this
+  /// frame's own pose replaces that box before the crop, so a moved arm is not cropped a frame late.
+  Located locateFound(const cv::Mat& bgr, const CameraIntrinsics* camera, const FoundPeople& people,
+                      const UserFollower* follower = nullptr) const;
   /// Throws urgr::Error when a net fails.
   Recognition enhanceAndClassify(Located located);
 

@@ -6,6 +6,7 @@
 // user where they stood a few frames ago.
 #pragma once
 
+#include <array>
 #include <optional>
 #include <utility>
 #include <string>
@@ -67,7 +68,10 @@ class UserFollower {
 
   UserFollowerOptions options_;
   int user_id_ = -1;
-  cv::Rect2f anchor_box_;
+  cv::Rect2f anchor_box_;    // the search's box with the arms that stuck out of it taken out
+  cv::Rect2f anchor_whole_;  // the search's box
+  std::array<unsigned, 3> arms_out_{};  // per side (left, right, top): the arms that explained its edge
+  std::array<double, 4> edge_residual_{};  // the search's box minus the model's on its frame (left, top, right, bottom)
   cv::Rect2f last_box_;   // the user's box last recorded (widened to the arms)
   cv::Rect2f last_body_;  // ... and before widening: what the next step's scale and shift are limited from
   std::vector<Reference> references_;

@@ -34,7 +34,7 @@ PipelinedRecognizer::PipelinedRecognizer(const RecognizerConfig& config, ResultC
   scene_cut_ = SceneCutDetector(schedule_.scene_cut_threshold);
   if (schedule_.asynchronous) {
     locate_found_ = [this](const cv::Mat& bgr, const CameraIntrinsics* camera, const FoundPeople& people) {
-      return recognizer_->locateFound(bgr, camera, people);
+      return recognizer_->locateFound(bgr, camera, people, &follower_);
     };
     search_ = std::make_unique<AsyncPersonSearch>(
         [this](const cv::Mat& bgr, int frames_since_last_search) { return recognizer_->search(bgr, frames_since_last_search); },

@@ -316,7 +316,7 @@ Recognizer::Located Recognizer::locate(const cv::Mat& bgr, const CameraIntrinsic
     search_next_ = false;
   }
   const double detect_ms = millisecondsSince(stage);
-  Located located = locateFound(bgr, camera, people);
+  Located located = locateFound(bgr, camera, people, follow ? &follower_ : nullptr);
   located.result.scene_cut = cut;
   located.result.ms.detect = detect_ms;
   located.result.ms.total += detect_ms;
@@ -346,7 +346,7 @@ FoundPeople Recognizer::search(const cv::Mat& bgr, int frames_since_last_search)
 }
 
 Recognizer::Located Recognizer::locateFound(const cv::Mat& bgr, const CameraIntrinsics* camera,
-                                            const FoundPeople& people) const {
+                                            const FoundPeople& people, const UserFollower* follower) const {
   checkFrame(bgr, config_);
   Located located;
   Recognition& result = located.result;
@@ -363,7 +363,41 @@ Recognizer::Located Recognizer::locateFound(const cv::Mat& bgr, const CameraIntr
   }
 
   if (result.user_found()) {
-    const cv::Rect2f& box = result.persons[static_cast<std::size_t>(result.user)].box;
+    cv::Rect2f& box = result.persons[static_cast<std::size_t>(result.user)].box;
+    if (pose_) {
+      // Here, on the frame's own thread, rather than beside the gesture nets on the pipelined
+      // recognizer's second thread: locate() hands this pose to the user follower before the next
+      // frame is located (which box that frame gets, or whether it is searched). With the hand quick
+      // read this thread is the slower of the two (~38 against ~17 ms a frame, docs/BENCHMARKS.md).
+      const auto stage = std::chrono::steady_clock::now();
+      result.pose = pose_->estimate(bgr, box);
+      const auto arm = gesturingArm(result.pose);
+      if (arm) {
+        result.arm = arm->side;
+        located.pose_hand = arm->hand;
+      }
+      if (config_.hand_pose_prior_gain > 0) {
+        located.hand_prior = handPriorFromPose(result.pose, config_.hand_pose_prior_gain, config_.hand_pose_prior_sigma,
+                                               config_.hand_pose_prior_idle_weight);
+      }
+      if (people.user_followed && follower != nullptr) {
+        // Between searches the box came from the poses of earlier frames; this frame's own pose
+        // carries it again, so an arm that moved since (a gesture's start or end) is in the crop now
+        // rather than a frame late. The pose itself stays the one read on the earlier box's crop.
+        const cv::Rect2f whole(0, 0, static_cast<float>(bgr.cols), static_cast<float>(bgr.rows));
+        const auto refit = follower->follow(result.user_id, result.pose);
+        if (refit && (*refit & whole).area() > 0) box = *refit & whole;
+      }
+      result.ms.pose = millisecondsSince(stage);
+      const cv::Point2f forearm = arm ? arm->wrist - arm->elbow : cv::Point2f();
+      const double forearm_px = std::hypot(forearm.x, forearm.y);
+      if (hand_landmarker_ && arm && forearm_px >= config_.hand_landmarks_min_forearm_px) {
+        const auto landmarks = std::chrono::steady_clock::now();
+        result.hand_landmarks = hand_landmarker_->estimate(
+            bgr, arm->hand, static_cast<float>(config_.hand_landmarks_side_over_forearm * forearm_px), forearm);
+        result.ms.hand_landmarks = millisecondsSince(landmarks);
+      }
+    }
     if (camera != nullptr && camera->valid()) {
       const CameraIntrinsics frame_camera =
           camera->width == bgr.cols && camera->height == bgr.rows ? *camera : camera->scaledTo(bgr.cols, bgr.rows);
@@ -382,32 +416,6 @@ Recognizer::Located Recognizer::locateFound(const cv::Mat& bgr, const CameraIntr
       located.crop = cropUser(bgr, box, crop_size, crop_ratio_);
       if (gesture_) located.hand_frame_part = gesture_->keepFramePart(bgr, result.crop_region, box.height);
       result.ms.crop = millisecondsSince(stage);
-    }
-    if (pose_) {
-      // Here, on the frame's own thread, rather than beside the gesture nets on the pipelined
-      // recognizer's second thread: locate() hands this pose to the user follower before the next
-      // frame is located (which box that frame gets, or whether it is searched). With the hand quick
-      // read this thread is the slower of the two (~38 against ~17 ms a frame, docs/BENCHMARKS.md).
-      const auto stage = std::chrono::steady_clock::now();
-      result.pose = pose_->estimate(bgr, box);
-      const auto arm = gesturingArm(result.pose);
-      if (arm) {
-        result.arm = arm->side;
-        located.pose_hand = arm->hand;
-      }
-      if (config_.hand_pose_prior_gain > 0) {
-        located.hand_prior = handPriorFromPose(result.pose, config_.hand_pose_prior_gain, config_.hand_pose_prior_sigma,
-                                               config_.hand_pose_prior_idle_weight);
-      }
-      result.ms.pose = millisecondsSince(stage);
-      const cv::Point2f forearm = arm ? arm->wrist - arm->elbow : cv::Point2f();
-      const double forearm_px = std::hypot(forearm.x, forearm.y);
-      if (hand_landmarker_ && arm && forearm_px >= config_.hand_landmarks_min_forearm_px) {
-        const auto landmarks = std::chrono::steady_clock::now();
-        result.hand_landmarks = hand_landmarker_->estimate(
-            bgr, arm->hand, static_cast<float>(config_.hand_landmarks_side_over_forearm * forearm_px), forearm);
-        result.ms.hand_landmarks = millisecondsSince(landmarks);
-      }
     }
   }
   result.ms.total = result.ms.crop + result.ms.pose + result.ms.hand_landmarks;

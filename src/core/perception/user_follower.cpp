@@ -1,7 +1,9 @@
 #include "urgr/perception/user_follower.hpp"
 
 #include <algorithm>
+#include <array>
 #include <cmath>
+#include <limits>
 #include <string>
 
 #include "urgr/common/error.hpp"
@@ -34,6 +36,74 @@ bool finiteBox(const cv::Rect2f& box) {
          box.width > 0 && box.height > 0;
 }
 
+// Where no side of the anchor shows how far the outline reaches past the body keypoints: the share of
+// the body height between the outermost shoulder or hip keypoint and the edge of a standing person's
+// box, and between the highest face keypoint and the top of the head.
+constexpr double kDefaultSideMargin = 0.06;
+constexpr double kHeadAboveFace = 0.07;
+// The most the search's box may differ from the body-and-arms model on its own frame, per edge, over
+// the box height, for that difference to be carried to later frames.
+constexpr double kMaxEdgeResidual = 0.05;
+
+const char* const kArmSides[2] = {"left", "right"};
+
+// One arm's elbow, wrist and the hand past it, where the pose sees elbow and wrist.
+std::optional<std::array<cv::Point2f, 3>> armPoints(const Pose& pose, int arm, float min_score) {
+  const Keypoint* elbow = pose.find(std::string(kArmSides[arm]) + "_elbow");
+  const Keypoint* wrist = pose.find(std::string(kArmSides[arm]) + "_wrist");
+  if (!elbow || !wrist || !usable(*elbow, min_score) || !usable(*wrist, min_score)) return std::nullopt;
+  return std::array<cv::Point2f, 3>{elbow->point, wrist->point, handPastWrist(elbow->point, wrist->point)};
+}
+
+// The search's box with the arms that stick out of it taken out: a detector's box holds an arm held out
+// or raised, and a box followed from it would stay that wide after the arm drops. Each side whose edge an
+// arm's points explain is brought in to the body keypoints plus the outline margin read on the other
+// side (where that arm hangs), the top to the face plus a head; `arms_out` records, per side (left,
+// right, top), the arms (bit 0 the pose's left, bit 1 its right) that explained it. Sides that no arm
+// explains stay where the detector put them.
+cv::Rect2f bodyBoxOf(const cv::Rect2f& box, const Pose& pose, float min_score, std::array<unsigned, 3>& arms_out) {
+  arms_out = {0, 0, 0};
+  double left = std::numeric_limits<double>::infinity(), right = -left, top = left;
+  int body_points = 0;
+  for (const Keypoint& k : pose.keypoints) {
+    if (!isFollowedKeypoint(k.name) || !usable(k, min_score)) continue;
+    left = std::min(left, static_cast<double>(k.point.x));
+    right = std::max(right, static_cast<double>(k.point.x));
+    top = std::min(top, static_cast<double>(k.point.y));
+    ++body_points;
+  }
+  if (body_points < 2) return box;
+  const double bottom = box.y + box.height;
+  const double body_height = (bottom - top) * (1.0 + kHeadAboveFace);
+  if (!(body_height > 0)) return box;
+  const double arm_margin = kArmMargin * body_height;
+  const double default_margin = kDefaultSideMargin * body_height;
+  const double head_top = top - kHeadAboveFace * (bottom - top);
+  for (int arm = 0; arm < 2; ++arm) {
+    const auto points = armPoints(pose, arm, min_score);
+    if (!points) continue;
+    for (const cv::Point2f& p : *points) {
+      if (p.x - arm_margin < left - default_margin) arms_out[0] |= 1u << arm;
+      if (p.x + arm_margin > right + default_margin) arms_out[1] |= 1u << arm;
+      if (p.y - arm_margin < head_top) arms_out[2] |= 1u << arm;
+    }
+  }
+  const double margin_left = left - box.x, margin_right = box.x + box.width - right;
+  auto outline = [&](double other_side_margin, bool other_out) {
+    return other_out ? default_margin : std::clamp(other_side_margin, 0.5 * default_margin, 2.0 * default_margin);
+  };
+  const double new_left = arms_out[0] ? std::max<double>(box.x, left - outline(margin_right, arms_out[1] != 0)) : box.x;
+  const double new_right = arms_out[1] ? std::min<double>(box.x + box.width, right + outline(margin_left, arms_out[0] != 0))
+                                       : box.x + box.width;
+  const double new_top = arms_out[2] ? std::max<double>(box.y, head_top) : box.y;
+  if (!(new_right - new_left > 0) || !(bottom - new_top > 0)) {
+    arms_out = {0, 0, 0};
+    return box;
+  }
+  return cv::Rect2f(static_cast<float>(new_left), static_cast<float>(new_top), static_cast<float>(new_right - new_left),
+                    static_cast<float>(bottom - new_top));
+}
+
 }  // namespace
 
 UserFollower::UserFollower(const UserFollowerOptions& options) : options_(options) { options_.validate(); }
@@ -41,17 +111,30 @@ UserFollower::UserFollower(const UserFollowerOptions& options) : options_(option
 void UserFollower::anchor(int user_id, const cv::Rect2f& box, const Pose& pose) {
   reset();
   if (user_id < 0 || !finiteBox(box)) return;
+  const cv::Rect2f body = bodyBoxOf(box, pose, options_.min_score, arms_out_);
   std::vector<Reference> references;
   for (const Keypoint& k : pose.keypoints) {
     if (!isFollowedKeypoint(k.name) || !usable(k, options_.min_score)) continue;
-    references.push_back({k.name, {(k.point.x - box.x) / box.height, (k.point.y - box.y) / box.height}});
+    references.push_back({k.name, {(k.point.x - body.x) / body.height, (k.point.y - body.y) / body.height}});
   }
   if (static_cast<int>(references.size()) < options_.min_keypoints) return;
   user_id_ = user_id;
-  anchor_box_ = box;
+  anchor_box_ = body;
+  anchor_whole_ = box;
   last_box_ = box;
-  last_body_ = box;
+  last_body_ = body;
   references_ = std::move(references);
+  // What the body-and-arms model of the box misses on the search's own frame (clothing, the outline
+  // past a joint), per edge in units of the box height, is added back to every box followed from it.
+  edge_residual_ = {0, 0, 0, 0};
+  const auto model = followBodyAndArms(user_id, pose);
+  if (model) {
+    const cv::Rect2f& m = model->second;
+    const double h = body.height, limit = kMaxEdgeResidual;
+    edge_residual_ = {std::clamp((box.x - m.x) / h, -limit, limit), std::clamp((box.y - m.y) / h, -limit, limit),
+                      std::clamp((box.br().x - m.br().x) / h, -limit, limit),
+                      std::clamp((box.br().y - m.br().y) / h, -limit, limit)};
+  }
 }
 
 std::optional<cv::Rect2f> UserFollower::follow(int user_id, const Pose& pose) const {
@@ -92,21 +175,52 @@ std::optional<std::pair<cv::Rect2f, cv::Rect2f>> UserFollower::followBodyAndArms
                  static_cast<float>(height));
   if (!finiteBox(box)) return std::nullopt;
   const cv::Rect2f body = box;
+  // The sides the anchor's body box was brought in on keep the search's edges unless the pose sees both
+  // arms now: an arm it does not see may still be out, and the detector saw it. (Both arms, not the one
+  // that stuck out: on a figure it takes for one seen from behind the net swaps its side labels from
+  // frame to frame.)
+  std::array<std::optional<std::array<cv::Point2f, 3>>, 2> arms;
+  bool both_seen = true;
+  for (int arm = 0; arm < 2; ++arm) {
+    arms[arm] = armPoints(pose, arm, options_.min_score);
+    both_seen = both_seen && arms[arm].has_value();
+  }
+  const double unit = height / anchor_box_.height;  // anchor pixels to pixels now
+  // Per edge (left, top, right, bottom): whether it is the search's own, carried.
+  const std::array<bool, 4> searched_edge = {arms_out_[0] != 0 && !both_seen, arms_out_[2] != 0 && !both_seen,
+                                             arms_out_[1] != 0 && !both_seen, false};
+  if (searched_edge[0]) {
+    const float left = static_cast<float>(box.x + (anchor_whole_.x - anchor_box_.x) * unit);
+    box.width += box.x - left;
+    box.x = left;
+  }
+  if (searched_edge[2]) {
+    box.width = static_cast<float>(box.width + (anchor_whole_.br().x - anchor_box_.br().x) * unit);
+  }
+  if (searched_edge[1]) {
+    const float top = static_cast<float>(box.y + (anchor_whole_.y - anchor_box_.y) * unit);
+    box.height += box.y - top;
+    box.y = top;
+  }
   // A detector's box holds the arms too: one raised or held out since the search widens the box to
   // its elbow and hand (past the wrist), as the box the nets were trained on would.
   const double margin = kArmMargin * height;
-  for (const char* side : {"left", "right"}) {
-    const Keypoint* elbow = pose.find(std::string(side) + "_elbow");
-    const Keypoint* wrist = pose.find(std::string(side) + "_wrist");
-    if (!elbow || !wrist || !usable(*elbow, options_.min_score) || !usable(*wrist, options_.min_score)) continue;
-    const cv::Point2f hand = handPastWrist(elbow->point, wrist->point);
-    for (const cv::Point2f& p : {elbow->point, wrist->point, hand}) {
+  for (const auto& points : arms) {
+    if (!points) continue;
+    for (const cv::Point2f& p : *points) {
       const float left = std::min(box.x, static_cast<float>(p.x - margin));
       const float top = std::min(box.y, static_cast<float>(p.y - margin));
       const float right = std::max(box.x + box.width, static_cast<float>(p.x + margin));
       const float bottom = std::max(box.y + box.height, static_cast<float>(p.y + margin));
       box = cv::Rect2f(left, top, right - left, bottom - top);
     }
+  }
+  {
+    auto residual = [&](int edge) { return searched_edge[edge] ? 0.0 : edge_residual_[edge] * height; };
+    const double left = box.x + residual(0), top = box.y + residual(1);
+    const double right = box.br().x + residual(2), bottom = box.br().y + residual(3);
+    box = cv::Rect2f(static_cast<float>(left), static_cast<float>(top), static_cast<float>(right - left),
+                     static_cast<float>(bottom - top));
   }
   if (!finiteBox(box)) return std::nullopt;
   const cv::Point2d moved = (body.tl() + body.br()) * 0.5 - (last_body_.tl() + last_body_.br()) * 0.5;
