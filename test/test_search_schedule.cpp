@@ -297,6 +297,58 @@ TEST(SearchSchedule, WithFollowPoseTheBoxFollowsAWalkingUserBetweenSearches) {
   EXPECT_EQ(followed, 12);
 }
 
+// The same walking user with the asynchronous search (as the realtime overlay runs it): a frame that
+// the pose follows is located with the newest search's box carried to that frame's own pose, so the
+// box is where the user is on that frame, whichever earlier frame the search ran on.
+TEST(AsyncSearch, WithFollowPoseTheBoxIsWhereAWalkingUserIsOnEachFrame) {
+  urgr::RecognizerConfig config = everyNth(6, false);
+  config.detector_model = URGR_SOURCE_DIR "/models/person_detector.onnx";
+  config.pose_model = URGR_SOURCE_DIR "/models/pose_estimator.onnx";
+  config.search.follow_pose = true;
+  config.search.asynchronous = true;
+  const cv::Mat base = cv::imread(URGR_SOURCE_DIR "/test/fixtures/demo/frames/frame_00100.jpg", cv::IMREAD_COLOR);
+  ASSERT_FALSE(base.empty());
+  constexpr float kWalk = 3.0f;
+  std::vector<urgr::PipelinedResult> delivered;
+  {
+    urgr::PipelinedRecognizer pipelined(config, [&](urgr::PipelinedResult&& r) { delivered.push_back(std::move(r)); });
+    for (int n = 0; n < 30; ++n) {
+      cv::Mat frame;
+      const cv::Mat shift = (cv::Mat_<double>(2, 3) << 1, 0, kWalk * n, 0, 1, 0);
+      cv::warpAffine(base, frame, shift, base.size(), cv::INTER_LINEAR, cv::BORDER_REPLICATE);
+      pipelined.submit(frame);
+      std::this_thread::sleep_for(std::chrono::milliseconds(40));
+    }
+    pipelined.flush();
+  }
+  ASSERT_EQ(delivered.size(), 30u);
+  int searches = 0, followed = 0;
+  float searched_x = 0;  // where the newest search put the unshifted user
+  double total_off = 0;
+  for (std::size_t n = 0; n < delivered.size(); ++n) {
+    SCOPED_TRACE("frame " + std::to_string(n));
+    ASSERT_TRUE(delivered[n].ok()) << delivered[n].error;
+    const urgr::Recognition& r = delivered[n].get();
+    if (!r.user_found()) continue;
+    const float x = r.persons[static_cast<std::size_t>(r.user)].box.x;
+    const float n_walked = kWalk * static_cast<float>(n);
+    if (!r.user_followed) {
+      // The first frame located with a new search: its box as the search found it, on its own frame.
+      searched_x = x - kWalk * static_cast<float>(static_cast<int>(n) - r.search_age_frames);
+      ++searches;
+      continue;
+    }
+    ++followed;
+    const double off = x - (searched_x + n_walked);
+    total_off += std::abs(off);
+    EXPECT_LE(std::abs(off), 3.5) << "where the walking user is on this frame, not on an earlier one";
+  }
+  EXPECT_GE(searches, 2) << "the search should have run more than once";
+  ASSERT_GE(followed, 10) << "most frames between searches follow the pose";
+  // Carried by the pose of the frame before, the box is a frame's walk (3 px) behind on average.
+  EXPECT_LE(total_off / followed, 1.5) << "mean distance from where the user is, over " << followed << " frames";
+}
+
 TEST(SearchSchedule, AUserMissedIsHandedOverAfterMaxMissedFramesWhateverTheSearchRate) {
   const cv::Rect2f user(100, 200, 40, 100), bystander(400, 200, 40, 100);
   bool user_visible = true;
