@@ -698,6 +698,30 @@ TEST(AsyncSearch, ASceneCutUsesNoSearchOfThePictureBeforeAndDoesNotWait) {
   EXPECT_EQ(rig.search.calls[2].second, 1) << "the cut starts a new sequence of searches";
 }
 
+// A cut while the search is idle: the cut frame is offered to the search and answered at once, without
+// a user, rather than wait for its own search as the first frame does (waiting, the camera's next frames
+// were dropped at the subscriber: ~3 of every looped demo clip's cuts in the live graph).
+TEST(AsyncSearch, ASceneCutWithTheSearchIdleDoesNotWaitForItsOwnSearch) {
+  AsyncRig rig;
+  rig.search.setHold({2});
+  rig.pipeline->submit(numberedFrame(0));  // the first frame waits for its own search
+  ASSERT_TRUE(rig.recognition(0).user_found());
+  rig.awaitSearches(1);
+  auto submitted = std::async(std::launch::async, [&] { rig.pipeline->submit(numberedFrame(2, kFrame, 200)); });
+  const bool waited = submitted.wait_for(std::chrono::seconds(5)) != std::future_status::ready;
+  rig.search.release();
+  submitted.get();
+  EXPECT_FALSE(waited) << "the cut frame waited for its own search";
+  const urgr::Recognition cut = rig.recognition(1);
+  EXPECT_TRUE(cut.scene_cut);
+  EXPECT_FALSE(cut.user_found()) << "no box of the picture before the cut";
+  rig.awaitSearches(2);
+  rig.pipeline->submit(numberedFrame(3, kFrame, 200));
+  const urgr::Recognition after = rig.recognition(2);
+  ASSERT_TRUE(after.user_found()) << "the cut frame's search places the new scene's user";
+  EXPECT_EQ(after.search_age_frames, 1);
+}
+
 // The people are forgotten on the search thread, right before the search of the frame offered with
 // forget_first, or of the newer frame that replaced it while waiting.
 TEST(AsyncSearch, ForgetFirstRunsBeforeThatFramesSearchAndOutlivesADroppedFrame) {

@@ -155,10 +155,12 @@ Recognizer::Located PipelinedRecognizer::locateWithNewestSearch(const cv::Mat& b
            search.frame >= first_after_cut_;
   };
   bool searched_now = false;
-  if (!usable(newest) && search_->idle()) {
+  if (!usable(newest) && search_->idle() && (!cut || newest.id == 0)) {
     // Nothing usable, and the search has nothing to do: the first frame, a camera slower than the
     // search, or a gap in the frames. This frame's own search costs only latency here, and gives it
-    // a user where the rule above would give none.
+    // a user where the rule above would give none. Not at a cut after the first frame: the camera's next
+    // frames would be dropped while this one waited, and they learn the new scene's user no later
+    // without the wait.
     locate_found_(bgr, camera, FoundPeople{});  // a bad frame throws here and never reaches the search
     newest = search_->searchAndWait(bgr, sequence, now, forget_on_offer_);
     forget_on_offer_ = false;
