@@ -260,6 +260,14 @@ TEST(SearchSchedule, DetectEveryWithTheRealDetectorPredictsTheDemoUserBetweenSea
   EXPECT_GE(predicted_with_user, 6) << "the demo user should be predicted on most frames between searches";
 }
 
+// `base` shifted `dx` px to the right (the picture's left edge repeated): a user walking.
+cv::Mat walked(const cv::Mat& base, float dx) {
+  cv::Mat frame;
+  const cv::Mat shift = (cv::Mat_<double>(2, 3) << 1, 0, dx, 0, 1, 0);
+  cv::warpAffine(base, frame, shift, base.size(), cv::INTER_LINEAR, cv::BORDER_REPLICATE);
+  return frame;
+}
+
 // The demo user (8 m, ~125 px tall) made to walk 3 px a frame to the right (the frame shifted), searched
 // every 6th frame: with follow_pose the box on the frames between is carried by the shipped pose net's
 // keypoints of that frame itself (read on the box from the frame before, then fitted again), so it
@@ -277,10 +285,7 @@ TEST(SearchSchedule, WithFollowPoseTheBoxFollowsAWalkingUserBetweenSearches) {
   int followed = 0;
   for (int n = 0; n < 18; ++n) {
     SCOPED_TRACE("frame " + std::to_string(n));
-    cv::Mat frame;
-    const cv::Mat shift = (cv::Mat_<double>(2, 3) << 1, 0, kWalk * n, 0, 1, 0);
-    cv::warpAffine(base, frame, shift, base.size(), cv::INTER_LINEAR, cv::BORDER_REPLICATE);
-    const urgr::Recognition r = recognizer.recognize(frame);
+    const urgr::Recognition r = recognizer.recognize(walked(base, kWalk * n));
     ASSERT_TRUE(r.user_found());
     const cv::Rect2f& box = r.persons[static_cast<std::size_t>(r.user)].box;
     if (r.search_age_frames == 0) {
@@ -313,10 +318,7 @@ TEST(AsyncSearch, WithFollowPoseTheBoxIsWhereAWalkingUserIsOnEachFrame) {
   {
     urgr::PipelinedRecognizer pipelined(config, [&](urgr::PipelinedResult&& r) { delivered.push_back(std::move(r)); });
     for (int n = 0; n < 30; ++n) {
-      cv::Mat frame;
-      const cv::Mat shift = (cv::Mat_<double>(2, 3) << 1, 0, kWalk * n, 0, 1, 0);
-      cv::warpAffine(base, frame, shift, base.size(), cv::INTER_LINEAR, cv::BORDER_REPLICATE);
-      pipelined.submit(frame);
+      pipelined.submit(walked(base, kWalk * n));
       std::this_thread::sleep_for(std::chrono::milliseconds(40));
     }
     pipelined.flush();
@@ -476,6 +478,15 @@ struct AsyncRig {
     pipeline->flush();
     std::lock_guard<std::mutex> lock(mutex);
     return delivered.at(sequence);
+  }
+  /// Submits `frame` from another thread while a held search runs, then releases the search: whether the
+  /// submit had to wait for it (given up after 5 s).
+  bool submitWaitedForTheHeldSearch(const cv::Mat& frame) {
+    auto submitted = std::async(std::launch::async, [&] { pipeline->submit(frame); });
+    const bool waited = submitted.wait_for(std::chrono::seconds(5)) != std::future_status::ready;
+    search.release();
+    submitted.get();
+    return waited;
   }
   const urgr::Recognition& recognition(std::size_t sequence) {
     const urgr::PipelinedResult& r = result(sequence);
@@ -678,11 +689,7 @@ TEST(AsyncSearch, ASceneCutUsesNoSearchOfThePictureBeforeAndDoesNotWait) {
   rig.pipeline->submit(numberedFrame(0));  // the first frame: its own search
   rig.pipeline->submit(numberedFrame(1));  // offered; its search is held
   rig.search.awaitCalls(2);
-  auto submitted = std::async(std::launch::async, [&] { rig.pipeline->submit(numberedFrame(2, kFrame, 200)); });
-  const bool waited = submitted.wait_for(std::chrono::seconds(5)) != std::future_status::ready;
-  rig.search.release();
-  submitted.get();
-  EXPECT_FALSE(waited) << "the cut frame waited for the search of the picture before";
+  EXPECT_FALSE(rig.submitWaitedForTheHeldSearch(numberedFrame(2, kFrame, 200))) << "the cut frame waited for the search of the picture before";
   const urgr::Recognition cut = rig.recognition(2);
   EXPECT_TRUE(cut.scene_cut);
   EXPECT_FALSE(cut.user_found()) << "no box of the picture before the cut";
@@ -707,11 +714,7 @@ TEST(AsyncSearch, ASceneCutWithTheSearchIdleDoesNotWaitForItsOwnSearch) {
   rig.pipeline->submit(numberedFrame(0));  // the first frame waits for its own search
   ASSERT_TRUE(rig.recognition(0).user_found());
   rig.awaitSearches(1);
-  auto submitted = std::async(std::launch::async, [&] { rig.pipeline->submit(numberedFrame(2, kFrame, 200)); });
-  const bool waited = submitted.wait_for(std::chrono::seconds(5)) != std::future_status::ready;
-  rig.search.release();
-  submitted.get();
-  EXPECT_FALSE(waited) << "the cut frame waited for its own search";
+  EXPECT_FALSE(rig.submitWaitedForTheHeldSearch(numberedFrame(2, kFrame, 200))) << "the cut frame waited for its own search";
   const urgr::Recognition cut = rig.recognition(1);
   EXPECT_TRUE(cut.scene_cut);
   EXPECT_FALSE(cut.user_found()) << "no box of the picture before the cut";

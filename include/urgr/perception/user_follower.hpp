@@ -70,7 +70,7 @@ class UserFollower {
   int user_id_ = -1;
   cv::Rect2f anchor_box_;    // the search's box with the arms that stuck out of it taken out
   cv::Rect2f anchor_whole_;  // the search's box
-  std::array<bool, 3> brought_in_{};  // which sides (left, right, top) of the search's box an arm explained
+  std::array<bool, 4> brought_in_{};  // which edges (left, top, right, bottom) of the search's box an arm explained
   std::array<double, 4> edge_residual_{};  // the search's box minus the model's on its frame (left, top, right, bottom)
   cv::Rect2f last_box_;   // the user's box last recorded (widened to the arms)
   cv::Rect2f last_body_;  // ... and before widening: what the next step's scale and shift are limited from

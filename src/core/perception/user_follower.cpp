@@ -58,10 +58,10 @@ std::optional<std::array<cv::Point2f, 3>> armPoints(const Pose& pose, int arm, f
 // The search's box with the arms that stick out of it taken out: a detector's box holds an arm held out
 // or raised, and a box followed from it would stay that wide after the arm drops. Each side whose edge an
 // arm's points explain is brought in to the body keypoints plus the outline margin read on the other
-// side (where that arm hangs), the top to the face plus a head; `brought_in` records which sides (left,
-// right, top) were. Sides that no arm explains stay where the detector put them.
-cv::Rect2f bodyBoxOf(const cv::Rect2f& box, const Pose& pose, float min_score, std::array<bool, 3>& brought_in) {
-  brought_in = {false, false, false};
+// side (where that arm hangs), the top to the face plus a head; `brought_in` records which edges (left,
+// top, right, bottom; the bottom never) were. Sides that no arm explains stay where the detector put them.
+cv::Rect2f bodyBoxOf(const cv::Rect2f& box, const Pose& pose, float min_score, std::array<bool, 4>& brought_in) {
+  brought_in = {false, false, false, false};
   double left = std::numeric_limits<double>::infinity(), right = -left, top = left;
   int body_points = 0;
   for (const Keypoint& k : pose.keypoints) {
@@ -83,20 +83,20 @@ cv::Rect2f bodyBoxOf(const cv::Rect2f& box, const Pose& pose, float min_score, s
     if (!points) continue;
     for (const cv::Point2f& p : *points) {
       brought_in[0] = brought_in[0] || p.x - arm_margin < left - default_margin;
-      brought_in[1] = brought_in[1] || p.x + arm_margin > right + default_margin;
-      brought_in[2] = brought_in[2] || p.y - arm_margin < head_top;
+      brought_in[1] = brought_in[1] || p.y - arm_margin < head_top;
+      brought_in[2] = brought_in[2] || p.x + arm_margin > right + default_margin;
     }
   }
   const double margin_left = left - box.x, margin_right = box.x + box.width - right;
   auto outline = [&](double other_side_margin, bool other_out) {
     return other_out ? default_margin : std::clamp(other_side_margin, 0.5 * default_margin, 2.0 * default_margin);
   };
-  const double new_left = brought_in[0] ? std::max<double>(box.x, left - outline(margin_right, brought_in[1])) : box.x;
+  const double new_left = brought_in[0] ? std::max<double>(box.x, left - outline(margin_right, brought_in[2])) : box.x;
   const double new_right =
-      brought_in[1] ? std::min<double>(box.x + box.width, right + outline(margin_left, brought_in[0])) : box.x + box.width;
-  const double new_top = brought_in[2] ? std::max<double>(box.y, head_top) : box.y;
+      brought_in[2] ? std::min<double>(box.x + box.width, right + outline(margin_left, brought_in[0])) : box.x + box.width;
+  const double new_top = brought_in[1] ? std::max<double>(box.y, head_top) : box.y;
   if (!(new_right - new_left > 0) || !(bottom - new_top > 0)) {
-    brought_in = {false, false, false};
+    brought_in = {false, false, false, false};
     return box;
   }
   return cv::Rect2f(static_cast<float>(new_left), static_cast<float>(new_top), static_cast<float>(new_right - new_left),
@@ -186,8 +186,8 @@ std::optional<std::pair<cv::Rect2f, cv::Rect2f>> UserFollower::followBodyAndArms
   }
   const double unit = height / anchor_box_.height;  // anchor pixels to pixels now
   // Per edge (left, top, right, bottom): whether it is the search's own, carried.
-  const std::array<bool, 4> searched_edge = {brought_in_[0] && !both_seen, brought_in_[2] && !both_seen,
-                                             brought_in_[1] && !both_seen, false};
+  std::array<bool, 4> searched_edge{};
+  for (int edge = 0; edge < 4; ++edge) searched_edge[edge] = brought_in_[edge] && !both_seen;
   if (searched_edge[0]) {
     const float left = static_cast<float>(box.x + (anchor_whole_.x - anchor_box_.x) * unit);
     box.width += box.x - left;
