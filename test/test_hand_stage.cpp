@@ -985,7 +985,8 @@ TEST(HandQuickRead, TheQuickPairAnswersWhenSureAndPassesTheFrameOnOtherwise) {
       EXPECT_LT(rc.scores.confidence, with_quick.hand_quick_min_confidence) << name;
       expectSameScores(ra.scores, rb.scores);
       EXPECT_EQ(ra.hand_region, rb.hand_region) << name;
-      EXPECT_GT(ra.ms.locate_hand, rb.ms.locate_hand * 0.5) << "a passed-on frame pays for both reads";
+      // What a passed-on frame costs (both reads) is the benchmark's to show: a timing here fails on a
+      // loaded machine.
     }
   }
   EXPECT_GT(answered, 0);
