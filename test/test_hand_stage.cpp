@@ -408,8 +408,16 @@ std::vector<float> valuesOf(const cv::Mat& tensor) {
   return std::vector<float>(tensor.ptr<float>(), tensor.ptr<float>() + tensor.total());
 }
 
-TEST(HandLocatorMirror, TheMirrorReadIsTheMeanOfTheCropAndItsMirrorImage) {
-  urgr::HandLocator locator(kLocator);
+// The CNN locator reads the pair as a batch of two; the GViT locator (sidecar input.max_batch 1: OpenCV
+// 4.6 cannot batch its transformer) as two passes. Either way the read is the mean of the two.
+class HandLocatorMirrorRead : public ::testing::TestWithParam<std::string> {};
+
+INSTANTIATE_TEST_SUITE_P(BothBatchModes, HandLocatorMirrorRead,
+                         ::testing::Values(kLocator, (kTestModels / "hand_locator_gvit.onnx").string()));
+
+TEST_P(HandLocatorMirrorRead, TheMirrorReadIsTheMeanOfTheCropAndItsMirrorImage) {
+  urgr::HandLocator locator(GetParam());
+  EXPECT_EQ(locator.sidecar().input.max_batch, GetParam() == kLocator ? 0 : 1);
   const int g = locator.grid();
   // At the input size, so that mirroring the crop is mirroring the blob (no resize in between).
   const cv::Mat crop = noiseFrame(locator.inputSize().width, locator.inputSize().height, 21);

@@ -85,6 +85,12 @@ TEST(ModelSidecar, BadDocumentsNameTheFileAndTheField) {
   EXPECT_NE(errorOf(replaced(kValid, "\"version\": 1", "\"version\": 2")).find("version"), std::string::npos);
   EXPECT_NE(errorOf(replaced(kValid, "\"width\": 4", "\"width\": -4")).find("input.width"), std::string::npos);
   EXPECT_NE(errorOf(replaced(kValid, "\"width\": 4", "\"width\": \"4\"")).find("input.width"), std::string::npos);
+  for (const std::string bad : {"0", "-1", "\"1\"", "1.5"}) {
+    EXPECT_NE(errorOf(replaced(kValid, "\"width\": 4", "\"max_batch\": " + bad + ", \"width\": 4")).find("input.max_batch"),
+              std::string::npos) << bad;
+  }
+  EXPECT_EQ(urgr::ModelSidecar::parse(replaced(kValid, "\"width\": 4", "\"max_batch\": 1, \"width\": 4"), "t").input.max_batch, 1);
+  EXPECT_EQ(urgr::ModelSidecar::parse(kValid, "t").input.max_batch, 0);
   EXPECT_NE(errorOf(replaced(kValid, "\"RGB\"", "\"RGBA\"")).find("color_order"), std::string::npos);
   EXPECT_NE(errorOf(replaced(kValid, "[0.5, 0.25, 2]", "[0.5, 0, 2]")).find("std"), std::string::npos);
   EXPECT_NE(errorOf(replaced(kValid, "[0.5, 0.25, 0]", "[0.5, 0.25]")).find("mean"), std::string::npos);

@@ -22,7 +22,8 @@ from training.urgr_train import GESTURES, engine
 from training.urgr_train.export import hand_crop_block
 from training.urgr_train.hand_dataset import HandLocatorDataset
 from training.urgr_train.hand_models import (DEFAULT_HAND_CLASSIFIER as DC, DEFAULT_HAND_LOCATOR as DL,
-                                    DEFAULT_HAND_SIDE, FUSIONS, POOLS, build_hand_classifier, build_hand_locator)
+                                    DEFAULT_GVIT_LOCATOR, DEFAULT_GVIT_TRUNK, DEFAULT_HAND_SIDE, FUSIONS, POOLS, TRUNKS,
+                                    build_hand_classifier, build_hand_locator)
 from training.urgr_train.hand_stage import (HIT_RADIUS, classifier_dataset, load_hand_checkpoint, locator_record,
                                    locator_scores, probe_difference)
 from training.urgr_train.onnx_import import calibrate_batchnorm
@@ -59,6 +60,19 @@ def parse_args(argv=None):
     h.add_argument("--hand-channels", type=engine.int_list, default=DC["channels"], help="classifier trunk")
     h.add_argument("--hand-pool", choices=POOLS, default="mean",
                    help="classifier: how the trunk's cells are pooled (attention: softmax-weighted by a 1x1 conv)")
+    h.add_argument("--locator-arch", choices=["cnn", "gvit"], default="cnn",
+                   help="locator: the CNN, or the paper's GViT (pixel graph, graph convs, a ViT) with the same outputs")
+    h.add_argument("--gvit-readout", choices=["mean", "heat"], default="mean",
+                   help="--locator-arch gvit: the features are the tokens' mean, or also their mean weighted by "
+                        "the heat map (the tokens at the hand)")
+    h.add_argument("--hand-trunk", choices=TRUNKS, default="cnn",
+                   help="classifier: what reads the hand crop (gvit: the paper's GViT front, pixel graph + ViT)")
+    h.add_argument("--gvit-dim", type=int, default=DEFAULT_GVIT_TRUNK["dim"],
+                   help="--locator-arch gvit or --hand-trunk gvit: ViT width")
+    h.add_argument("--gvit-depth", type=int, default=DEFAULT_GVIT_TRUNK["depth"], help="... its depth")
+    h.add_argument("--gvit-patch", type=int, default=DEFAULT_GVIT_TRUNK["patch"], help="... the conv into the ViT (kernel = stride)")
+    h.add_argument("--gvit-gcn-channels", type=engine.int_list, default=DEFAULT_GVIT_TRUNK["gcn_channels"],
+                   help="... the two graph-conv layers' widths")
     h.add_argument("--hidden", type=int, default=DC["hidden"], help="classifier head width")
     h.add_argument("--dropout", type=float, default=DC["dropout"], help="classifier head dropout")
     h.add_argument("--hand-side", type=float, default=DEFAULT_HAND_SIDE, help="hand crop side / person box height")
@@ -202,6 +216,10 @@ def load_teacher(path, cfg, device):
 def train_locator(args, ctx):
     cfg = {"image_size": args.locator_size, "stem_channels": list(args.stem_channels),
            "deep_channels": list(args.deep_channels)}
+    if args.locator_arch == "gvit":
+        cfg = {"arch": "gvit", "image_size": args.locator_size,
+               "gvit": dict(DEFAULT_GVIT_LOCATOR, dim=args.gvit_dim, depth=args.gvit_depth, patch=args.gvit_patch,
+                            gcn_channels=list(args.gvit_gcn_channels), readout=args.gvit_readout)}
     model = build_hand_locator(**cfg)
     start = warm_start(model, args.init_from, "hand_locator", cfg, args.init_member)
     sr_front = {"model": args.sr_model}
@@ -250,6 +268,9 @@ def train_classifier(args, ctx):
     cfg = {"image_size": args.hand_size, "channels": list(args.hand_channels), "features": locator.feature_size,
            "hidden": args.hidden, "dropout": args.dropout, "aux_head": args.aux_weight > 0, "fusion": args.fusion,
            "pool": args.hand_pool}
+    if args.hand_trunk != "cnn":
+        cfg.update(trunk=args.hand_trunk, gvit=dict(DEFAULT_GVIT_TRUNK, dim=args.gvit_dim, depth=args.gvit_depth,
+                                                     patch=args.gvit_patch, gcn_channels=list(args.gvit_gcn_channels)))
     model = build_hand_classifier(**cfg)
     start = warm_start(model, args.init_from, "hand_classifier", cfg)
     # A warm start keeps its person head only when it was trained on this locator's features; on

@@ -39,6 +39,10 @@ TINY_HQNET = {"width": 4, "edge_width": 4, "latent": [4, 8, 8], "attn_heads": 2,
 # Grid 8, 12 features; the classifier's 16-px input is smaller than most hand crops (area) and larger
 # than some (bilinear), so the tests see both resize paths.
 TINY_HAND_LOCATOR = {"image_size": 32, "stem_channels": [4, 8], "deep_channels": [8, 12]}
+# The locator as the paper's GViT (grid 8, 4 x 4 tokens): OpenCV runs it one image at a time.
+TINY_GVIT_HAND_LOCATOR = {"arch": "gvit", "image_size": 32, "gvit": {"gcn_channels": [4, 8], "patch": 8, "dim": 16,
+                                                                     "depth": 1, "heads": 2, "gcn_dropout": 0.0,
+                                                                     "vit_dropout": 0.0}}
 TINY_HAND_CLASSIFIER = {"image_size": 16, "channels": [4, 8, 8, 8], "hidden": 8, "dropout": 0.0}
 ATTENTION_GAIN = 64.0
 # The test hand classifier takes window-mean centres (as the shipped one may), so the whole-stage
@@ -227,6 +231,20 @@ def make_hand_stage(out_dir, fixture_dir, seed, size, default_architecture, desc
                       build_sidecar("hand_classifier", os.path.basename(onnx_path), onnx_path, "hand_classifier",
                                     config["image_size"], config, training={"description": description, "seed": seed},
                                     feature_size=model.feature_size, side_over_box_height=DEFAULT_HAND_SIDE))
+        written.append(onnx_path)
+        # A locator of max_batch 1 (its sidecar says so): the mirror read runs it twice.
+        torch.manual_seed(seed)
+        config = dict(TINY_GVIT_HAND_LOCATOR, image_size=size)
+        model = randomise(build_hand_locator(**config).eval(), seed)
+        sharpen_attention(model, ATTENTION_GAIN)
+        onnx_path = os.path.join(out_dir, "hand_locator_gvit.onnx")
+        report = export_and_verify(model, "hand_locator", "hand_locator_gvit", onnx_path, size)
+        write_sidecar(os.path.join(out_dir, "hand_locator_gvit.json"),
+                      build_sidecar("hand_locator", os.path.basename(onnx_path), onnx_path, "hand_locator", size, config,
+                                    training={"description": description, "seed": seed}, grid=model.grid,
+                                    feature_size=model.feature_size,
+                                    provenance={"exported_by": "test/tools/make_test_models.py",
+                                                "opencv_max_abs_diff": report["opencv_max_abs_diff"]}))
         written.append(onnx_path)
     write_hand_crop_cases(out_dir, seed)
     write_hand_stage_case(out_dir, models["hand_locator"], models["hand_classifier"], DEFAULT_HAND_SIDE, seed)

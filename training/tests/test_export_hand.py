@@ -99,6 +99,62 @@ class HandExportTest(unittest.TestCase):
         self.assertGreater(float(np.abs(without_features - got).max()), 1e-3)
         self.assertGreater(float(np.abs(without_hand - got).max()), 1e-3)
 
+    def test_a_gvit_locator_matches_in_opencv_one_image_at_a_time_and_its_sidecar_says_so(self):
+        for readout in ("mean", "heat"):
+            config = {"arch": "gvit", "image_size": 32,
+                      "gvit": {"gcn_channels": [4, 8], "patch": 8, "dim": 16, "depth": 1, "heads": 2, "readout": readout}}
+            model = build_hand_locator(**config).eval()
+            self.assertEqual((model.grid, model.feature_size), (8, 16 if readout == "mean" else 32))
+            path = os.path.join(self.dir, f"hand_locator_{readout}.onnx")
+            report = export_and_verify(model, "hand_locator", "hand_locator", path, 32, fixture_dir=self.dir, **QUIET)
+            self.assertLessEqual(report["opencv_max_abs_diff"], 1e-4)
+            sidecar = build_sidecar("hand_locator", os.path.basename(path), path, "hand_locator", 32, config,
+                                    grid=model.grid, feature_size=model.feature_size)
+            self.assertEqual(sidecar["input"]["max_batch"], 1)
+        # A flat heat map weighs every token alike: the tokens at the hand are then their plain mean.
+        with torch.no_grad():
+            for head in (model.token_heat, model.pixel_heat):
+                head.weight.zero_()
+                head.bias.zero_()
+            heat, _, features = model(torch.rand(2, 3, 32, 32) * 2 - 1)
+        self.assertEqual(float(heat.abs().max()), 0.0)
+        torch.testing.assert_close(features[:, 16:], features[:, :16])
+        # The CNN locator takes a batch: no max_batch in its sidecar.
+        cnn = build_hand_locator(**LOCATOR).eval()
+        path = os.path.join(self.dir, "hand_locator_cnn.onnx")
+        export_and_verify(cnn, "hand_locator", "hand_locator", path, 32, **QUIET)
+        self.assertNotIn("max_batch", build_sidecar("hand_locator", "hand_locator_cnn.onnx", path, "hand_locator", 32,
+                                                    LOCATOR, grid=cnn.grid, feature_size=cnn.feature_size)["input"])
+
+    def test_a_gvit_trunk_classifier_matches_in_opencv_and_uses_both_inputs(self):
+        gvit = {"gcn_channels": [4, 8], "patch": 4, "dim": 16, "depth": 1, "heads": 2}
+        model = build_hand_classifier(fusion="late", aux_head=True, trunk="gvit", gvit=gvit, **CLASSIFIER).eval()
+        self.assertEqual(model.trunk.n_tokens, 16)  # a 16-px crop, 4-px patches
+        with torch.no_grad():  # a random tiny trunk varies little with its input: make the hand term visible
+            model.hand_head.weight.mul_(100)
+        path = os.path.join(self.dir, "hand_classifier.onnx")
+        report = export_and_verify(model, "hand_classifier", "hand_classifier", path, 16, fixture_dir=self.dir, **QUIET)
+        self.assertLessEqual(report["opencv_max_abs_diff"], 1e-4)
+        fixture = read_json(report["fixture"])
+        features = np.asarray(fixture["person_features"], np.float32)[None]
+        hand = to_tensor(cv2.imread(os.path.join(self.dir, fixture["input_png"])))[None].numpy()
+        got = opencv_forward(path, {"hand": hand, "person_features": features}, ["logits"])[0]
+        self.assertLessEqual(float(np.abs(got[0] - fixture["output"]["logits"]).max()), 1e-4)
+        without_features = opencv_forward(path, {"hand": hand, "person_features": features * 0}, ["logits"])[0]
+        without_hand = opencv_forward(path, {"hand": hand * 0, "person_features": features}, ["logits"])[0]
+        self.assertGreater(float(np.abs(without_features - got).max()), 1e-3)
+        self.assertGreater(float(np.abs(without_hand - got).max()), 1e-3)
+        # Read back as a checkpoint it cannot be (the import maps convolutions and linear layers): said so.
+        sidecar = {"format": "urgr-model-sidecar", "version": 1, "model": "hand_classifier",
+                   "onnx_sha256": sha256_of(path),
+                   "architecture": dict(CLASSIFIER, fusion="late", aux_head=True, trunk="gvit", gvit=gvit)}
+        with open(path[:-len(".onnx")] + ".json", "w", encoding="utf-8") as f:
+            json.dump(sidecar, f)
+        from training.urgr_train.onnx_import import checkpoint_from_onnx
+        with self.assertRaises(SystemExit) as refused:
+            checkpoint_from_onnx(path, "hand_classifier")
+        self.assertIn("'gvit' trunk", str(refused.exception))
+
     def test_sidecars_carry_what_the_runtime_checks(self):
         locator = with_batchnorm_statistics(build_hand_locator(**LOCATOR))
         classifier = with_batchnorm_statistics(build_hand_classifier(**CLASSIFIER))

@@ -358,6 +358,27 @@ class TrainHandCommandTest(unittest.TestCase):
             torch.testing.assert_close(head("other", key), head("loc2", locator_key))
             self.assertFalse(torch.equal(head("loc2", locator_key), head("cls", key)))
 
+    def test_the_paper_gvit_trains_as_the_locator_and_as_the_classifier_trunk(self):
+        from training import train_hand
+        folder, data, runs, cache = tiny_hand_set(self, "urgr_train_hand_gvit_", seed=8)
+        common = ["--data", data, "--cache", cache, "--max-steps", "2", "--batch-size", "4", "--no-progress",
+                  "--threads", "1", "--warmup-steps", "1"]
+        gvit = ["--gvit-dim", "16", "--gvit-depth", "1", "--gvit-gcn-channels", "4,8"]
+        train_hand.main(["--stage", "locator", "--out", os.path.join(runs, "loc"), "--locator-size", "32",
+                         "--locator-arch", "gvit", "--gvit-readout", "heat"] + gvit + common)
+        locator, state = load_hand_checkpoint(os.path.join(runs, "loc", "best.pt"), "hand_locator")
+        self.assertEqual(state["config"]["arch"], "gvit")
+        self.assertEqual(state["config"]["gvit"]["readout"], "heat")
+        self.assertEqual((locator.grid, locator.feature_size), (8, 32))
+        train_hand.main(["--stage", "classifier", "--out", os.path.join(runs, "cls"), "--locator",
+                         os.path.join(runs, "loc", "best.pt"), "--hand-size", "16", "--hand-trunk", "gvit",
+                         "--gvit-patch", "4", "--fusion", "late", "--hand-side", "0.45"] + gvit + common)
+        classifier, state = load_hand_checkpoint(os.path.join(runs, "cls", "best.pt"), "hand_classifier")
+        self.assertEqual(state["config"]["trunk"], "gvit")
+        self.assertEqual(classifier.trunk.n_tokens, 16)
+        logits = classifier(torch.rand(3, 3, 16, 16) * 2 - 1, torch.rand(3, 32))
+        self.assertEqual(tuple(logits.shape), (3, 6))
+
     def _fine_tune_of_an_export_starts_where_the_export_is(self, folder, task, checkpoint, stage_args, inputs):
         """--init-from an exported .onnx (BatchNorms folded): at lr 0, the run's net still computes the
         export's function, because the imported BatchNorms took the training crops' statistics

@@ -68,7 +68,8 @@ def export_model(model, kind, size, path, inputs=None):
 
 def torch_forward(model, inputs):
     with torch.no_grad(), exported_form():
-        return model(*inputs).numpy()
+        out = model(*inputs)
+    return tuple(o.numpy() for o in out) if isinstance(out, tuple) else out.numpy()
 
 
 def graph_outputs(model, kind, inputs):
@@ -181,6 +182,8 @@ def build_sidecar(model_name, onnx_file, onnx_path, kind, size, config, training
         "crop": {"rule": "diag_over_a", "a": crop_a, "rounding": "outward (floor origin, ceil end), clamped"},
         "architecture": config,
     }
+    if kind == "hand_locator" and (config or {}).get("arch") == "gvit":
+        sidecar["input"]["max_batch"] = 1  # OpenCV 4.6 cannot batch its transformer: two passes to mirror
     if kind in ("hand_locator", "hand_classifier") and not (isinstance(feature_size, int) and feature_size > 0):
         raise ValueError(f"{model_name}: a {kind} sidecar needs the feature size, got {feature_size!r}")
     if kind == "hand_locator":
@@ -226,14 +229,14 @@ def build_sidecar(model_name, onnx_file, onnx_path, kind, size, config, training
     return sidecar
 
 
-def scale_sensitivity(model, inputs):
+def scale_sensitivity(model, inputs, kind=None):
     """Max abs change of the output when every attention drops its 1/sqrt(d) scale (what OpenCV's
     fusion bug does to a scale applied after q @ k^T). A parity fixture detects that bug only when
     this is well above the parity tolerance."""
     modules = model.attention_modules() if hasattr(model, "attention_modules") else []
     if not modules:
         return None
-    kind = "hqnet" if isinstance(model, HQNet) else "classifier"
+    kind = kind or ("hqnet" if isinstance(model, HQNet) else "classifier")
     reference = graph_outputs(model, kind, inputs)
     saved = [m.scale for m in modules]
     try:
@@ -389,14 +392,16 @@ def export_and_verify(model, kind, name, onnx_path, size, tolerance=1e-4, min_se
     crop_inputs = model_inputs_for_crop(kind, crop, features)
     diffs = [compare_with_opencv(model, kind, onnx_path, inputs)[0]
              for inputs in (dummy_inputs(kind, size, feature_size=feature_size), crop_inputs)]
-    if kind == "hand_locator":
+    if kind == "hand_locator" and getattr(model, "max_batch", 0) != 1:
         diffs.append(mirror_batch_difference(model, onnx_path, crop_inputs))
+    # A locator of max_batch 1 (a ViT's static token shapes) is run twice for the mirror read, each
+    # pass at batch 1: the checks above.
     diff = max(diffs)
     log(f"{name}: OpenCV vs PyTorch max abs diff {diff:.3g} (tolerance {tolerance:g})")
     if not diff <= tolerance:
         raise RuntimeError(f"{onnx_path}: OpenCV output differs from PyTorch by {diff:.3g} > {tolerance:g}")
     uniformity = attention_uniformity(model, crop_inputs)
-    sensitivity = scale_sensitivity(model, crop_inputs)
+    sensitivity = scale_sensitivity(model, crop_inputs, kind)
     if uniformity is not None:
         needed = min_sensitivity_factor * tolerance
         log(f"{name}: attention normalised entropy per module {uniformity['per_module']} (1 = uniform); "

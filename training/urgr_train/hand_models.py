@@ -8,8 +8,14 @@ classifiers of the whole person crop never found the hand (docs/EXPERIMENTS.md s
 Plain conv/BN/ReLU, global mean and linear layers only: OpenCV 4.6 DNN runs their ONNX exactly."""
 import torch
 import torch.nn as nn
+import torch.nn.functional as F
+
+from .models import GraphConv, StaticLayerNorm, TransformerBlock
 
 DEFAULT_HAND_LOCATOR = {"image_size": 96, "stem_channels": [32, 64], "deep_channels": [96, 128]}
+# The locator as the paper's GViT (`arch: gvit`, GViTHandLocator): its graph-conv and ViT sizes.
+DEFAULT_GVIT_LOCATOR = {"gcn_channels": [16, 32], "patch": 8, "dim": 96, "depth": 3, "heads": 2, "mlp_ratio": 2.0,
+                        "gcn_dropout": 0.1, "vit_dropout": 0.1, "readout": "mean"}
 DEFAULT_HAND_CLASSIFIER = {"image_size": 64, "channels": [32, 64, 128, 128], "features": 128, "hidden": 128,
                            "dropout": 0.2, "aux_head": True, "fusion": "concat", "pool": "mean"}
 # How the classifier pools its trunk's cells: mean (the default, and every shipped classifier) | attention.
@@ -23,6 +29,11 @@ POOLS = ("mean", "attention")
 #           hand head: a hand-only net's head (scaled by a weight chosen on val) and the locator's own
 #           guess, joined after training by fuse_hand.py; a product of the two experts' softmaxes.
 FUSIONS = ("concat", "sum", "late")
+# What reads the hand crop: cnn (the default, and every shipped classifier) | gvit (the paper's GViT
+# front: the crop as a pixel graph, two graph-conv layers with GLU, one conv into a ViT encoder).
+TRUNKS = ("cnn", "gvit")
+DEFAULT_GVIT_TRUNK = {"gcn_channels": [16, 32], "patch": 8, "dim": 96, "depth": 3, "heads": 2, "mlp_ratio": 2.0,
+                      "gcn_dropout": 0.2, "vit_dropout": 0.1}
 # Side of the hand crop / person box height: the hand's extent is 0.08-0.15 x the box height
 # (5th-95th percentile of the synthetic set), so 0.28 keeps the whole hand in view under locator error.
 DEFAULT_HAND_SIDE = 0.28
@@ -69,6 +80,36 @@ class HandLocator(nn.Module):
         return heatmap, self.cls(features), features
 
 
+class GViTTrunk(nn.Module):
+    """GViT without its classification head, on the hand crop: [B, 3, S, S] -> [B, dim, 1, 1], the
+    mean of the encoder's tokens (the paper's average-pooling head), so it takes the CNN trunk's place
+    in front of HandClassifier's heads."""
+
+    def __init__(self, image_size, gcn_channels=(16, 32), patch=8, dim=96, depth=3, heads=2, mlp_ratio=2.0,
+                 gcn_dropout=0.2, vit_dropout=0.1):
+        super().__init__()
+        if image_size % patch:
+            raise ValueError(f"hand classifier gvit trunk: image_size {image_size} is not a multiple of patch {patch}")
+        c1, c2 = gcn_channels
+        self.gc1 = GraphConv(3, c1)
+        self.gc_dropout = nn.Dropout(gcn_dropout)
+        self.gc2 = GraphConv(c1, c2)
+        self.to_vit = nn.Conv2d(c2, dim, kernel_size=patch, stride=patch)
+        self.dim, self.n_tokens = dim, (image_size // patch) ** 2
+        self.pos_embed = nn.Parameter(torch.randn(1, self.n_tokens, dim) * 0.02)
+        self.dropout = nn.Dropout(vit_dropout)
+        self.blocks = nn.ModuleList(TransformerBlock(self.n_tokens, dim, heads, mlp_ratio, vit_dropout)
+                                    for _ in range(depth))
+        self.norm = StaticLayerNorm(self.n_tokens, dim)
+
+    def forward(self, x):
+        x = self.to_vit(self.gc2(self.gc_dropout(self.gc1(x))))
+        x = self.dropout(x.reshape(-1, self.dim, self.n_tokens).transpose(1, 2) + self.pos_embed)
+        for block in self.blocks:
+            x = block(x)
+        return self.norm(x).mean(dim=1).reshape(-1, self.dim, 1, 1)
+
+
 class HandClassifier(nn.Module):
     """A small CNN on the hand crop (stride 1 first: the thumb is a few pixels wide), its pooled
     features concatenated with the locator's.
@@ -78,8 +119,10 @@ class HandClassifier(nn.Module):
     the hand branch learn the hand shape on its own."""
 
     def __init__(self, image_size=64, channels=(32, 64, 128, 128), features=128, hidden=128, dropout=0.2,
-                 aux_head=False, num_classes=6, fusion="concat", pool="mean"):
+                 aux_head=False, num_classes=6, fusion="concat", pool="mean", trunk="cnn", gvit=None):
         super().__init__()
+        if trunk not in TRUNKS:
+            raise ValueError(f"hand classifier: trunk must be one of {TRUNKS}, got {trunk!r}")
         if pool not in POOLS:
             raise ValueError(f"hand classifier: pool must be one of {POOLS}, got {pool!r}")
         if fusion not in FUSIONS:
@@ -87,9 +130,13 @@ class HandClassifier(nn.Module):
         c0, c1, c2, c3 = channels
         self.fusion = fusion
         self.image_size, self.feature_size = image_size, features
-        self.trunk = nn.Sequential(conv_bn_relu(3, c0, 1), conv_bn_relu(c0, c0, 2), conv_bn_relu(c0, c1, 1),
-                                   conv_bn_relu(c1, c1, 2), conv_bn_relu(c1, c2, 1), conv_bn_relu(c2, c2, 2),
-                                   conv_bn_relu(c2, c3, 2))
+        if trunk == "gvit":
+            self.trunk = GViTTrunk(image_size, **dict(DEFAULT_GVIT_TRUNK, **(gvit or {})))
+            c3 = self.trunk.dim  # the heads read the encoder's width
+        else:
+            self.trunk = nn.Sequential(conv_bn_relu(3, c0, 1), conv_bn_relu(c0, c0, 2), conv_bn_relu(c0, c1, 1),
+                                       conv_bn_relu(c1, c1, 2), conv_bn_relu(c1, c2, 1), conv_bn_relu(c2, c2, 2),
+                                       conv_bn_relu(c2, c3, 2))
         # attention: a 1x1 conv scores each cell and the trunk's features are averaged with the softmax
         # of those scores as weights, so the hand's cells can outweigh the background around it.
         self.pool_score = nn.Conv2d(c3, 1, 1) if pool == "attention" else None
@@ -138,6 +185,75 @@ class HandClassifier(nn.Module):
         with torch.no_grad():
             self.person_head.weight.copy_(locator.cls.weight)
             self.person_head.bias.copy_(locator.cls.bias)
+
+
+class GViTHandLocator(nn.Module):
+    """The paper's GViT read as a hand locator (the CNN HandLocator's outputs, so the runtime's hand
+    stage takes either): the person crop as a pixel graph, two graph-conv layers with GLU, one conv
+    into a ViT encoder. Its tokens give the 6-class guess and the features (their mean) and, each
+    through a transposed conv to the cells it covers, the heat map over the crop; the graph-conv
+    features pooled to the heat-map grid add the local detail of the pixels. The heat-map loss is
+    what a GViT of the whole person crop lacked: told where the hand is, the tokens must see it."""
+
+    def __init__(self, image_size=96, gcn_channels=(16, 32), patch=8, dim=96, depth=3, heads=2, mlp_ratio=2.0,
+                 gcn_dropout=0.1, vit_dropout=0.1, num_classes=6, readout="mean"):
+        super().__init__()
+        if readout not in ("mean", "heat"):
+            raise ValueError(f"gvit hand locator: readout must be 'mean' or 'heat', got {readout!r}")
+        if image_size % 16 or image_size % patch or patch % 4:
+            raise ValueError(f"gvit hand locator: image_size {image_size} must be a multiple of 16 and of patch "
+                             f"{patch}, and patch a multiple of 4 (the heat-map cell)")
+        c1, c2 = gcn_channels
+        # readout heat: the features are the tokens' mean and their mean weighted by the heat map (where
+        # the net puts the hand; its gradient stops there, so only the heat-map loss moves the map).
+        self.readout = readout
+        self.image_size, self.grid = image_size, image_size // 4
+        self.feature_size = dim * (2 if readout == "heat" else 1)
+        self.max_batch = 1  # OpenCV 4.6 runs its transformer one image at a time (the sidecar says so)
+        self.token_grid, self.dim = image_size // patch, dim
+        self.n_tokens = self.token_grid ** 2
+        self.gc1 = GraphConv(3, c1)
+        self.gc_dropout = nn.Dropout(gcn_dropout)
+        self.gc2 = GraphConv(c1, c2)
+        self.to_vit = nn.Conv2d(c2, dim, kernel_size=patch, stride=patch)
+        self.pos_embed = nn.Parameter(torch.randn(1, self.n_tokens, dim) * 0.02)
+        self.dropout = nn.Dropout(vit_dropout)
+        self.blocks = nn.ModuleList(TransformerBlock(self.n_tokens, dim, heads, mlp_ratio, vit_dropout)
+                                    for _ in range(depth))
+        self.norm = StaticLayerNorm(self.n_tokens, dim)
+        cells = patch // 4
+        self.token_heat = nn.ConvTranspose2d(dim, 1, kernel_size=cells, stride=cells)
+        self.pixel_pool = nn.AvgPool2d(4)
+        self.pixel_heat = nn.Conv2d(c2, 1, 1)
+        self.cls = nn.Linear(self.feature_size, num_classes)
+        self.cells = cells
+        # The full-resolution graph convs are memory-bound: channels-last weights and input train ~2x
+        # faster on the CPU (the values, the state dict and the export are unchanged).
+        self.to(memory_format=torch.channels_last)
+
+    def attention_modules(self):
+        return [b.attn for b in self.blocks]
+
+    def forward(self, x):
+        if not torch.jit.is_tracing() and not torch.onnx.is_in_onnx_export():
+            x = x.contiguous(memory_format=torch.channels_last)
+        pixels = self.gc2(self.gc_dropout(self.gc1(x)))
+        tokens = self.to_vit(pixels).reshape(-1, self.dim, self.n_tokens).transpose(1, 2)
+        tokens = self.dropout(tokens + self.pos_embed)
+        for block in self.blocks:
+            tokens = block(tokens)
+        tokens = self.norm(tokens)
+        features = tokens.mean(dim=1)
+        token_map = tokens.transpose(1, 2).reshape(-1, self.dim, self.token_grid, self.token_grid)
+        heat = self.token_heat(token_map) + self.pixel_heat(self.pixel_pool(pixels))
+        heat = torch.flatten(heat, 1)
+        if self.readout == "heat":
+            where = torch.softmax(heat.detach(), 1).reshape(-1, 1, self.grid, self.grid)
+            # each token's share: the sum over the cells it covers
+            share = F.avg_pool2d(where, self.cells) * float(self.cells * self.cells)
+            at_hand = (token_map * share).sum((2, 3))
+            features = torch.cat([features, at_hand], 1)
+        return heat, self.cls(features), features
 
 
 class LocatorEnsemble(nn.Module):
@@ -189,6 +305,9 @@ def build_hand_locator(**config):
     if "members" in config:  # an ensemble (LocatorEnsemble): its members' configs and heat-map weights
         members = [build_hand_locator(**member) for member in config["members"]]
         return LocatorEnsemble(members, config.get("heatmap_weights") or [1.0 / len(members)] * len(members))
+    if config.get("arch", "cnn") == "gvit":
+        gvit = dict(DEFAULT_GVIT_LOCATOR, **(config.get("gvit") or {}))
+        return GViTHandLocator(config.get("image_size", DEFAULT_HAND_LOCATOR["image_size"]), **gvit)
     cfg = dict(DEFAULT_HAND_LOCATOR, **config)
     return HandLocator(cfg["image_size"], tuple(cfg["stem_channels"]), tuple(cfg["deep_channels"]))
 
@@ -196,4 +315,5 @@ def build_hand_locator(**config):
 def build_hand_classifier(**config):
     cfg = dict(DEFAULT_HAND_CLASSIFIER, **config)
     return HandClassifier(cfg["image_size"], tuple(cfg["channels"]), cfg["features"], cfg["hidden"], cfg["dropout"],
-                          cfg.get("aux_head", False), fusion=cfg.get("fusion", "concat"), pool=cfg.get("pool", "mean"))
+                          cfg.get("aux_head", False), fusion=cfg.get("fusion", "concat"), pool=cfg.get("pool", "mean"),
+                          trunk=cfg.get("trunk", "cnn"), gvit=cfg.get("gvit"))

@@ -169,6 +169,10 @@ def checkpoint_from_onnx(onnx_path, task):
     config = dict(sidecar.get("architecture") or {})
     if not config:
         raise SystemExit(f"{sidecar_path(onnx_path)}: no 'architecture' block to rebuild the net from")
+    if config.get("trunk", "cnn") != "cnn":
+        raise SystemExit(f"{sidecar_path(onnx_path)}: a hand classifier with the {config['trunk']!r} trunk is read "
+                         "back from its train_hand.py checkpoint, not from ONNX (the import maps convolution and "
+                         "linear layers only)")
     build = build_hand_locator if task == "hand_locator" else build_hand_classifier
     try:
         net = build(**config)

@@ -92,6 +92,9 @@ class HandLocator {
 
  private:
   std::vector<cv::Mat> forwardBlob(const cv::Mat& blob);
+  /// The blob and its mirror image as one batch of two, or as two passes where the sidecar's
+  /// input.max_batch is 1; the outputs laid out as the batch's (sample 0, then sample 1).
+  std::vector<cv::Mat> forwardWithMirrorImage(const cv::Mat& blob);
   void readTrainedSrFront();
 
   ModelSidecar sidecar_;

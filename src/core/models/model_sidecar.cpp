@@ -119,6 +119,7 @@ ModelSidecar ModelSidecar::parse(const std::string& text, const std::string& ori
     if (!(sidecar.input.scale > 0.0)) fail(origin, "\"input.scale\" must be positive");
     sidecar.input.mean = readTriple(input, "mean", {0, 0, 0}, origin, false);
     sidecar.input.std = readTriple(input, "std", {1, 1, 1}, origin, true);
+    if (input.contains("max_batch")) sidecar.input.max_batch = requirePositiveInt(input, "max_batch", origin, "input.");
 
     if (doc.contains("output")) {
       const json& output = doc["output"];

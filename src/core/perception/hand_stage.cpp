@@ -161,6 +161,24 @@ std::vector<cv::Mat> HandLocator::forwardBlob(const cv::Mat& blob) {
   return outputs;
 }
 
+std::vector<cv::Mat> HandLocator::forwardWithMirrorImage(const cv::Mat& blob) {
+  if (sidecar_.input.max_batch != 1) return forwardBlob(withMirrorImage(blob));
+  // A graph that takes one image at a time: two passes, each output laid out as the batch's would be.
+  const std::vector<cv::Mat> crop = forwardBlob(blob), mirror = forwardBlob(mirrorImage(blob));
+  std::vector<cv::Mat> pair(crop.size());
+  for (std::size_t i = 0; i < crop.size(); ++i) {
+    if (crop[i].type() != CV_32F || mirror[i].type() != CV_32F || crop[i].total() != mirror[i].total()) {
+      throw Error("hand locator " + sidecar_.onnx_file + ": output \"" + output_names_[i] +
+                  "\" differs in type or size between the crop and its mirror image");
+    }
+    const auto row = [](const cv::Mat& m) {
+      return cv::Mat(1, static_cast<int>(m.total()), CV_32F, const_cast<float*>(m.ptr<float>()));
+    };
+    cv::vconcat(row(crop[i]), row(mirror[i]), pair[i]);
+  }
+  return pair;
+}
+
 namespace {
 
 // The frame point at grid coordinates (u, v) (cell (row, col)'s centre is (col + 0.5, row + 0.5)) of a
@@ -264,7 +282,7 @@ HandLocation HandLocator::locate(const cv::Mat& crop_bgr, const cv::Rect& crop_r
     person_logits = values(outputs[1]);
     features = values(outputs[2]);
   } else {
-    const std::vector<cv::Mat> outputs = forwardBlob(withMirrorImage(blob));
+    const std::vector<cv::Mat> outputs = forwardWithMirrorImage(blob);
     const std::size_t sizes[] = {static_cast<std::size_t>(grid_) * static_cast<std::size_t>(grid_),
                                  sidecar_.classes.size(), static_cast<std::size_t>(feature_size_)};
     for (std::size_t i = 0; i < 3; ++i) {
