@@ -83,10 +83,9 @@ class HandExportTest(unittest.TestCase):
         other = opencv_forward(path, {"hand": to_tensor(hand)[None].numpy(), "person_features": features * 0}, ["logits"])[0]
         self.assertGreater(float(np.abs(other - got).max()), 1e-3)
 
-    def test_a_sum_fusion_classifier_matches_in_opencv_and_uses_both_inputs(self):
-        model = with_batchnorm_statistics(build_hand_classifier(fusion="sum", **CLASSIFIER))
-        with torch.no_grad():  # a random tiny trunk varies little with its input: make the hand term visible
-            model.hand_head[-1].weight.mul_(100)
+    def assert_exported_and_uses_both_inputs(self, model):
+        """Exports the hand classifier `model` (16-px crop), checks its parity fixture in cv2.dnn and that
+        both inputs reach the logits (a graph that dropped one would still "match"); returns its path."""
         path = os.path.join(self.dir, "hand_classifier.onnx")
         report = export_and_verify(model, "hand_classifier", "hand_classifier", path, 16, fixture_dir=self.dir, **QUIET)
         self.assertLessEqual(report["opencv_max_abs_diff"], 1e-4)
@@ -94,10 +93,18 @@ class HandExportTest(unittest.TestCase):
         features = np.asarray(fixture["person_features"], np.float32)[None]
         hand = to_tensor(cv2.imread(os.path.join(self.dir, fixture["input_png"])))[None].numpy()
         got = opencv_forward(path, {"hand": hand, "person_features": features}, ["logits"])[0]
+        self.assertLessEqual(float(np.abs(got[0] - fixture["output"]["logits"]).max()), 1e-4)
         without_features = opencv_forward(path, {"hand": hand, "person_features": features * 0}, ["logits"])[0]
         without_hand = opencv_forward(path, {"hand": hand * 0, "person_features": features}, ["logits"])[0]
         self.assertGreater(float(np.abs(without_features - got).max()), 1e-3)
         self.assertGreater(float(np.abs(without_hand - got).max()), 1e-3)
+        return path
+
+    def test_a_sum_fusion_classifier_matches_in_opencv_and_uses_both_inputs(self):
+        model = with_batchnorm_statistics(build_hand_classifier(fusion="sum", **CLASSIFIER))
+        with torch.no_grad():  # a random tiny trunk varies little with its input: make the hand term visible
+            model.hand_head[-1].weight.mul_(100)
+        self.assert_exported_and_uses_both_inputs(model)
 
     def test_a_gvit_locator_matches_in_opencv_one_image_at_a_time_and_its_sidecar_says_so(self):
         for readout in ("mean", "heat"):
@@ -132,18 +139,7 @@ class HandExportTest(unittest.TestCase):
         self.assertEqual(model.trunk.n_tokens, 16)  # a 16-px crop, 4-px patches
         with torch.no_grad():  # a random tiny trunk varies little with its input: make the hand term visible
             model.hand_head.weight.mul_(100)
-        path = os.path.join(self.dir, "hand_classifier.onnx")
-        report = export_and_verify(model, "hand_classifier", "hand_classifier", path, 16, fixture_dir=self.dir, **QUIET)
-        self.assertLessEqual(report["opencv_max_abs_diff"], 1e-4)
-        fixture = read_json(report["fixture"])
-        features = np.asarray(fixture["person_features"], np.float32)[None]
-        hand = to_tensor(cv2.imread(os.path.join(self.dir, fixture["input_png"])))[None].numpy()
-        got = opencv_forward(path, {"hand": hand, "person_features": features}, ["logits"])[0]
-        self.assertLessEqual(float(np.abs(got[0] - fixture["output"]["logits"]).max()), 1e-4)
-        without_features = opencv_forward(path, {"hand": hand, "person_features": features * 0}, ["logits"])[0]
-        without_hand = opencv_forward(path, {"hand": hand * 0, "person_features": features}, ["logits"])[0]
-        self.assertGreater(float(np.abs(without_features - got).max()), 1e-3)
-        self.assertGreater(float(np.abs(without_hand - got).max()), 1e-3)
+        path = self.assert_exported_and_uses_both_inputs(model)
         # Read back as a checkpoint it cannot be (the import maps convolutions and linear layers): said so.
         sidecar = {"format": "urgr-model-sidecar", "version": 1, "model": "hand_classifier",
                    "onnx_sha256": sha256_of(path),

@@ -80,34 +80,56 @@ class HandLocator(nn.Module):
         return heatmap, self.cls(features), features
 
 
-class GViTTrunk(nn.Module):
-    """GViT without its classification head, on the hand crop: [B, 3, S, S] -> [B, dim, 1, 1], the
-    mean of the encoder's tokens (the paper's average-pooling head), so it takes the CNN trunk's place
-    in front of HandClassifier's heads."""
+class GViTFront(nn.Module):
+    """The paper's GViT up to its head, on a square crop: the crop as a pixel graph, two graph-conv
+    layers with GLU, one conv (kernel = stride = patch) into a ViT encoder. forward_front(x) ->
+    (the graph-conv features [B, c2, S, S], the normalised tokens [B, N, dim]). Its full-resolution
+    graph convs are memory-bound: channels-last weights and input train ~2x faster on the CPU (values,
+    state dict and export unchanged)."""
 
     def __init__(self, image_size, gcn_channels=(16, 32), patch=8, dim=96, depth=3, heads=2, mlp_ratio=2.0,
-                 gcn_dropout=0.2, vit_dropout=0.1):
+                 gcn_dropout=0.1, vit_dropout=0.1):
         super().__init__()
         if image_size % patch:
-            raise ValueError(f"hand classifier gvit trunk: image_size {image_size} is not a multiple of patch {patch}")
+            raise ValueError(f"gvit: image_size {image_size} is not a multiple of patch {patch}")
         c1, c2 = gcn_channels
         self.gc1 = GraphConv(3, c1)
         self.gc_dropout = nn.Dropout(gcn_dropout)
         self.gc2 = GraphConv(c1, c2)
         self.to_vit = nn.Conv2d(c2, dim, kernel_size=patch, stride=patch)
-        self.dim, self.n_tokens = dim, (image_size // patch) ** 2
+        self.token_grid, self.dim = image_size // patch, dim
+        self.n_tokens = self.token_grid ** 2
         self.pos_embed = nn.Parameter(torch.randn(1, self.n_tokens, dim) * 0.02)
         self.dropout = nn.Dropout(vit_dropout)
         self.blocks = nn.ModuleList(TransformerBlock(self.n_tokens, dim, heads, mlp_ratio, vit_dropout)
                                     for _ in range(depth))
         self.norm = StaticLayerNorm(self.n_tokens, dim)
 
-    def forward(self, x):
-        x = self.to_vit(self.gc2(self.gc_dropout(self.gc1(x))))
-        x = self.dropout(x.reshape(-1, self.dim, self.n_tokens).transpose(1, 2) + self.pos_embed)
+    def attention_modules(self):
+        return [b.attn for b in self.blocks]
+
+    def forward_front(self, x):
+        if not torch.jit.is_tracing() and not torch.onnx.is_in_onnx_export():
+            x = x.contiguous(memory_format=torch.channels_last)
+        pixels = self.gc2(self.gc_dropout(self.gc1(x)))
+        tokens = self.to_vit(pixels).reshape(-1, self.dim, self.n_tokens).transpose(1, 2)
+        tokens = self.dropout(tokens + self.pos_embed)
         for block in self.blocks:
-            x = block(x)
-        return self.norm(x).mean(dim=1).reshape(-1, self.dim, 1, 1)
+            tokens = block(tokens)
+        return pixels, self.norm(tokens)
+
+
+class GViTTrunk(GViTFront):
+    """GViT without its classification head, on the hand crop: [B, 3, S, S] -> [B, dim, 1, 1], the
+    mean of the encoder's tokens (the paper's average-pooling head), so it takes the CNN trunk's place
+    in front of HandClassifier's heads."""
+
+    def __init__(self, image_size, gcn_dropout=0.2, **front):
+        super().__init__(image_size, gcn_dropout=gcn_dropout, **front)
+        self.to(memory_format=torch.channels_last)
+
+    def forward(self, x):
+        return self.forward_front(x)[1].mean(dim=1).reshape(-1, self.dim, 1, 1)
 
 
 class HandClassifier(nn.Module):
@@ -187,72 +209,43 @@ class HandClassifier(nn.Module):
             self.person_head.bias.copy_(locator.cls.bias)
 
 
-class GViTHandLocator(nn.Module):
+class GViTHandLocator(GViTFront):
     """The paper's GViT read as a hand locator (the CNN HandLocator's outputs, so the runtime's hand
-    stage takes either): the person crop as a pixel graph, two graph-conv layers with GLU, one conv
-    into a ViT encoder. Its tokens give the 6-class guess and the features (their mean) and, each
+    stage takes either). Its tokens give the 6-class guess and the features (their mean) and, each
     through a transposed conv to the cells it covers, the heat map over the crop; the graph-conv
     features pooled to the heat-map grid add the local detail of the pixels. The heat-map loss is
-    what a GViT of the whole person crop lacked: told where the hand is, the tokens must see it."""
+    what a GViT of the whole person crop lacked: told where the hand is, the tokens must see it.
+    readout heat: the features are the tokens' mean and their mean weighted by the heat map (where the
+    net puts the hand; the gradient stops there, so only the heat-map loss moves the map)."""
 
-    def __init__(self, image_size=96, gcn_channels=(16, 32), patch=8, dim=96, depth=3, heads=2, mlp_ratio=2.0,
-                 gcn_dropout=0.1, vit_dropout=0.1, num_classes=6, readout="mean"):
-        super().__init__()
+    def __init__(self, image_size=96, gcn_channels=(16, 32), patch=8, dim=96, num_classes=6, readout="mean",
+                 **front):
         if readout not in ("mean", "heat"):
             raise ValueError(f"gvit hand locator: readout must be 'mean' or 'heat', got {readout!r}")
         if image_size % 16 or image_size % patch or patch % 4:
             raise ValueError(f"gvit hand locator: image_size {image_size} must be a multiple of 16 and of patch "
                              f"{patch}, and patch a multiple of 4 (the heat-map cell)")
-        c1, c2 = gcn_channels
-        # readout heat: the features are the tokens' mean and their mean weighted by the heat map (where
-        # the net puts the hand; its gradient stops there, so only the heat-map loss moves the map).
+        super().__init__(image_size, gcn_channels, patch, dim, **front)
         self.readout = readout
         self.image_size, self.grid = image_size, image_size // 4
         self.feature_size = dim * (2 if readout == "heat" else 1)
         self.max_batch = 1  # OpenCV 4.6 runs its transformer one image at a time (the sidecar says so)
-        self.token_grid, self.dim = image_size // patch, dim
-        self.n_tokens = self.token_grid ** 2
-        self.gc1 = GraphConv(3, c1)
-        self.gc_dropout = nn.Dropout(gcn_dropout)
-        self.gc2 = GraphConv(c1, c2)
-        self.to_vit = nn.Conv2d(c2, dim, kernel_size=patch, stride=patch)
-        self.pos_embed = nn.Parameter(torch.randn(1, self.n_tokens, dim) * 0.02)
-        self.dropout = nn.Dropout(vit_dropout)
-        self.blocks = nn.ModuleList(TransformerBlock(self.n_tokens, dim, heads, mlp_ratio, vit_dropout)
-                                    for _ in range(depth))
-        self.norm = StaticLayerNorm(self.n_tokens, dim)
-        cells = patch // 4
-        self.token_heat = nn.ConvTranspose2d(dim, 1, kernel_size=cells, stride=cells)
+        self.cells = patch // 4  # heat-map cells per token side
+        self.token_heat = nn.ConvTranspose2d(dim, 1, kernel_size=self.cells, stride=self.cells)
         self.pixel_pool = nn.AvgPool2d(4)
-        self.pixel_heat = nn.Conv2d(c2, 1, 1)
+        self.pixel_heat = nn.Conv2d(gcn_channels[1], 1, 1)
         self.cls = nn.Linear(self.feature_size, num_classes)
-        self.cells = cells
-        # The full-resolution graph convs are memory-bound: channels-last weights and input train ~2x
-        # faster on the CPU (the values, the state dict and the export are unchanged).
         self.to(memory_format=torch.channels_last)
 
-    def attention_modules(self):
-        return [b.attn for b in self.blocks]
-
     def forward(self, x):
-        if not torch.jit.is_tracing() and not torch.onnx.is_in_onnx_export():
-            x = x.contiguous(memory_format=torch.channels_last)
-        pixels = self.gc2(self.gc_dropout(self.gc1(x)))
-        tokens = self.to_vit(pixels).reshape(-1, self.dim, self.n_tokens).transpose(1, 2)
-        tokens = self.dropout(tokens + self.pos_embed)
-        for block in self.blocks:
-            tokens = block(tokens)
-        tokens = self.norm(tokens)
+        pixels, tokens = self.forward_front(x)
         features = tokens.mean(dim=1)
         token_map = tokens.transpose(1, 2).reshape(-1, self.dim, self.token_grid, self.token_grid)
-        heat = self.token_heat(token_map) + self.pixel_heat(self.pixel_pool(pixels))
-        heat = torch.flatten(heat, 1)
+        heat = torch.flatten(self.token_heat(token_map) + self.pixel_heat(self.pixel_pool(pixels)), 1)
         if self.readout == "heat":
             where = torch.softmax(heat.detach(), 1).reshape(-1, 1, self.grid, self.grid)
-            # each token's share: the sum over the cells it covers
-            share = F.avg_pool2d(where, self.cells) * float(self.cells * self.cells)
-            at_hand = (token_map * share).sum((2, 3))
-            features = torch.cat([features, at_hand], 1)
+            share = F.avg_pool2d(where, self.cells) * float(self.cells * self.cells)  # a token's cells, summed
+            features = torch.cat([features, (token_map * share).sum((2, 3))], 1)
         return heat, self.cls(features), features
 
 
