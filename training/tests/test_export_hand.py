@@ -14,7 +14,7 @@ import torch
 HERE = os.path.dirname(os.path.abspath(__file__))
 REPO = os.path.dirname(os.path.dirname(HERE))
 from training.urgr_train import GESTURES
-from training.urgr_train.export import build_sidecar, export_and_verify, model_inputs_for_crop
+from training.urgr_train.export import build_sidecar, export_and_verify, has_gvit_locator, model_inputs_for_crop
 from training.urgr_train.hand_models import build_hand_classifier, build_hand_locator
 from training.urgr_train.onnx_tools import opencv_forward, sha256_of
 from training.urgr_train.preprocess import to_tensor
@@ -118,6 +118,11 @@ class HandExportTest(unittest.TestCase):
             sidecar = build_sidecar("hand_locator", os.path.basename(path), path, "hand_locator", 32, config,
                                     grid=model.grid, feature_size=model.feature_size)
             self.assertEqual(sidecar["input"]["max_batch"], 1)
+        # So is an ensemble with a GViT member.
+        ensemble = build_hand_locator(members=[LOCATOR, config], heatmap_weights=[1, 0])
+        self.assertEqual(ensemble.max_batch, 1)
+        self.assertTrue(has_gvit_locator({"members": [LOCATOR, config]}))
+        self.assertFalse(has_gvit_locator(LOCATOR))
         # A flat heat map weighs every token alike: the tokens at the hand are then their plain mean.
         with torch.no_grad():
             for head in (model.token_heat, model.pixel_heat):

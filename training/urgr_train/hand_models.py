@@ -272,6 +272,8 @@ class LocatorEnsemble(nn.Module):
         self.heatmap_weights = [float(w) for w in heatmap_weights]
         self.image_size, self.grid = members[0].image_size, members[0].grid
         self.feature_size = sum(m.feature_size for m in members)
+        # One member OpenCV runs one image at a time makes the whole graph so (the sidecar says so).
+        self.max_batch = 1 if any(getattr(m, "max_batch", 0) == 1 for m in members) else 0
         self.cls = nn.Linear(self.feature_size, num_classes)
 
     def forward(self, x):

@@ -26,8 +26,9 @@ struct ModelInputSpec {
   double scale = 1.0;          // x = (pixel * scale - mean) / std, pixel in 0..255
   std::array<double, 3> mean{0, 0, 0};
   std::array<double, 3> std{1, 1, 1};
-  int max_batch = 0;           // "max_batch": the most images the graph takes in one pass (0: any; 1: a
-                               // transformer's static token shapes, which OpenCV 4.6 cannot batch)
+  int max_batch = 0;           // "max_batch": the most images the graph takes in one pass (0: not said,
+                               // any). 1: a transformer's static token shapes, which OpenCV 4.6 cannot
+                               // batch; the locator's mirror read is then two passes
 };
 
 struct ModelSidecar {
