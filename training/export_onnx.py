@@ -165,7 +165,7 @@ def main(argv=None):
     sidecar = build_sidecar(name, os.path.basename(onnx_path), onnx_path, kind, size, state["config"],
                             training=training, metrics=metrics, provenance=provenance,
                             crop_a=saved_args.get("crop_a", 6.5), grid=getattr(model, "grid", None),
-                            feature_size=getattr(model, "feature_size", None),
+                            feature_size=getattr(model, "feature_size", None), max_batch=getattr(model, "max_batch", 0),
                             side_over_box_height=side_over_box_height, centre_window_radius=centre_window_radius,
                             locator_mirror_average=locator_mirror_average, locator_probe=locator_probe)
     write_sidecar(sidecar_path, sidecar)

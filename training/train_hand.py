@@ -213,13 +213,18 @@ def load_teacher(path, cfg, device):
                                        "config": state["config"], "val": state.get("val")}
 
 
+def gvit_sizes(args):
+    """The GViT sizes the --gvit-* flags set (the locator's and the hand trunk's alike)."""
+    return {"dim": args.gvit_dim, "depth": args.gvit_depth, "patch": args.gvit_patch,
+            "gcn_channels": list(args.gvit_gcn_channels)}
+
+
 def train_locator(args, ctx):
     cfg = {"image_size": args.locator_size, "stem_channels": list(args.stem_channels),
            "deep_channels": list(args.deep_channels)}
     if args.locator_arch == "gvit":
         cfg = {"arch": "gvit", "image_size": args.locator_size,
-               "gvit": dict(DEFAULT_GVIT_LOCATOR, dim=args.gvit_dim, depth=args.gvit_depth, patch=args.gvit_patch,
-                            gcn_channels=list(args.gvit_gcn_channels), readout=args.gvit_readout)}
+               "gvit": dict(DEFAULT_GVIT_LOCATOR, **gvit_sizes(args), readout=args.gvit_readout)}
     model = build_hand_locator(**cfg)
     start = warm_start(model, args.init_from, "hand_locator", cfg, args.init_member)
     sr_front = {"model": args.sr_model}
@@ -269,8 +274,7 @@ def train_classifier(args, ctx):
            "hidden": args.hidden, "dropout": args.dropout, "aux_head": args.aux_weight > 0, "fusion": args.fusion,
            "pool": args.hand_pool}
     if args.hand_trunk != "cnn":
-        cfg.update(trunk=args.hand_trunk, gvit=dict(DEFAULT_GVIT_TRUNK, dim=args.gvit_dim, depth=args.gvit_depth,
-                                                     patch=args.gvit_patch, gcn_channels=list(args.gvit_gcn_channels)))
+        cfg.update(trunk=args.hand_trunk, gvit=dict(DEFAULT_GVIT_TRUNK, **gvit_sizes(args)))
     model = build_hand_classifier(**cfg)
     start = warm_start(model, args.init_from, "hand_classifier", cfg)
     # A warm start keeps its person head only when it was trained on this locator's features; on

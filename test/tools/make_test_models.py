@@ -242,7 +242,7 @@ def make_hand_stage(out_dir, fixture_dir, seed, size, default_architecture, desc
         write_sidecar(os.path.join(out_dir, "hand_locator_gvit.json"),
                       build_sidecar("hand_locator", os.path.basename(onnx_path), onnx_path, "hand_locator", size, config,
                                     training={"description": description, "seed": seed}, grid=model.grid,
-                                    feature_size=model.feature_size,
+                                    feature_size=model.feature_size, max_batch=model.max_batch,
                                     provenance={"exported_by": "test/tools/make_test_models.py",
                                                 "opencv_max_abs_diff": report["opencv_max_abs_diff"]}))
         written.append(onnx_path)

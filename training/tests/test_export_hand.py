@@ -14,7 +14,7 @@ import torch
 HERE = os.path.dirname(os.path.abspath(__file__))
 REPO = os.path.dirname(os.path.dirname(HERE))
 from training.urgr_train import GESTURES
-from training.urgr_train.export import build_sidecar, export_and_verify, has_gvit_locator, model_inputs_for_crop
+from training.urgr_train.export import build_sidecar, export_and_verify, model_inputs_for_crop
 from training.urgr_train.hand_models import build_hand_classifier, build_hand_locator
 from training.urgr_train.onnx_tools import opencv_forward, sha256_of
 from training.urgr_train.preprocess import to_tensor
@@ -116,13 +116,11 @@ class HandExportTest(unittest.TestCase):
             report = export_and_verify(model, "hand_locator", "hand_locator", path, 32, fixture_dir=self.dir, **QUIET)
             self.assertLessEqual(report["opencv_max_abs_diff"], 1e-4)
             sidecar = build_sidecar("hand_locator", os.path.basename(path), path, "hand_locator", 32, config,
-                                    grid=model.grid, feature_size=model.feature_size)
+                                    grid=model.grid, feature_size=model.feature_size, max_batch=model.max_batch)
             self.assertEqual(sidecar["input"]["max_batch"], 1)
         # So is an ensemble with a GViT member.
         ensemble = build_hand_locator(members=[LOCATOR, config], heatmap_weights=[1, 0])
         self.assertEqual(ensemble.max_batch, 1)
-        self.assertTrue(has_gvit_locator({"members": [LOCATOR, config]}))
-        self.assertFalse(has_gvit_locator(LOCATOR))
         # A flat heat map weighs every token alike: the tokens at the hand are then their plain mean.
         with torch.no_grad():
             for head in (model.token_heat, model.pixel_heat):
@@ -136,12 +134,13 @@ class HandExportTest(unittest.TestCase):
         path = os.path.join(self.dir, "hand_locator_cnn.onnx")
         export_and_verify(cnn, "hand_locator", "hand_locator", path, 32, **QUIET)
         self.assertNotIn("max_batch", build_sidecar("hand_locator", "hand_locator_cnn.onnx", path, "hand_locator", 32,
-                                                    LOCATOR, grid=cnn.grid, feature_size=cnn.feature_size)["input"])
+                                                    LOCATOR, grid=cnn.grid, feature_size=cnn.feature_size,
+                                                    max_batch=getattr(cnn, "max_batch", 0))["input"])
 
     def test_a_gvit_trunk_classifier_matches_in_opencv_and_uses_both_inputs(self):
         gvit = {"gcn_channels": [4, 8], "patch": 4, "dim": 16, "depth": 1, "heads": 2}
         model = build_hand_classifier(fusion="late", aux_head=True, trunk="gvit", gvit=gvit, **CLASSIFIER).eval()
-        self.assertEqual(model.trunk.n_tokens, 16)  # a 16-px crop, 4-px patches
+        self.assertEqual(model.trunk.vit.n_patches, 16)  # a 16-px crop, 4-px patches
         with torch.no_grad():  # a random tiny trunk varies little with its input: make the hand term visible
             model.hand_head.weight.mul_(100)
         path = self.assert_exported_and_uses_both_inputs(model)

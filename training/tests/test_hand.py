@@ -375,7 +375,7 @@ class TrainHandCommandTest(unittest.TestCase):
                          "--gvit-patch", "4", "--fusion", "late", "--hand-side", "0.45"] + gvit + common)
         classifier, state = load_hand_checkpoint(os.path.join(runs, "cls", "best.pt"), "hand_classifier")
         self.assertEqual(state["config"]["trunk"], "gvit")
-        self.assertEqual(classifier.trunk.n_tokens, 16)
+        self.assertEqual(classifier.trunk.vit.n_patches, 16)
         logits = classifier(torch.rand(3, 3, 16, 16) * 2 - 1, torch.rand(3, 32))
         self.assertEqual(tuple(logits.shape), (3, 6))
 

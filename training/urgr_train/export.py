@@ -161,14 +161,10 @@ def hand_crop_block(side_over_box_height, window_radius=0, mirror_average=False)
             "source": "the full-resolution frame, not the person crop; resized by the input block's interpolation"}
 
 
-def has_gvit_locator(config):
-    """Whether a hand locator's architecture block holds a GViT locator (itself or an ensemble member)."""
-    return config.get("arch") == "gvit" or any(has_gvit_locator(m) for m in config.get("members", []))
-
-
 def build_sidecar(model_name, onnx_file, onnx_path, kind, size, config, training=None, metrics=None,
                   provenance=None, crop_a=6.5, grid=None, feature_size=None, side_over_box_height=None,
-                  centre_window_radius=0, locator_mirror_average=False, locator_probe=None, mirror_average=False):
+                  centre_window_radius=0, locator_mirror_average=False, locator_probe=None, mirror_average=False,
+                  max_batch=0):
     """The urgr-model-sidecar (version 1) for an exported model; see training/README.md. A classifier
     with `mirror_average` is read as the mean of its outputs for the crop and its mirror image (the
     runtime's urgr::GestureClassifier runs the two one after the other). The hand
@@ -187,8 +183,8 @@ def build_sidecar(model_name, onnx_file, onnx_path, kind, size, config, training
         "crop": {"rule": "diag_over_a", "a": crop_a, "rounding": "outward (floor origin, ceil end), clamped"},
         "architecture": config,
     }
-    if kind == "hand_locator" and has_gvit_locator(config or {}):
-        sidecar["input"]["max_batch"] = 1  # OpenCV 4.6 cannot batch its transformer: two passes to mirror
+    if max_batch:  # the model's max_batch (1: OpenCV 4.6 cannot batch its transformer; two passes to mirror)
+        sidecar["input"]["max_batch"] = max_batch
     if kind in ("hand_locator", "hand_classifier") and not (isinstance(feature_size, int) and feature_size > 0):
         raise ValueError(f"{model_name}: a {kind} sidecar needs the feature size, got {feature_size!r}")
     if kind == "hand_locator":

@@ -10,12 +10,15 @@ import torch
 import torch.nn as nn
 import torch.nn.functional as F
 
-from .models import GraphConv, StaticLayerNorm, TransformerBlock
+from .models import GraphConv, ViTEncoder
 
 DEFAULT_HAND_LOCATOR = {"image_size": 96, "stem_channels": [32, 64], "deep_channels": [96, 128]}
-# The locator as the paper's GViT (`arch: gvit`, GViTHandLocator): its graph-conv and ViT sizes.
-DEFAULT_GVIT_LOCATOR = {"gcn_channels": [16, 32], "patch": 8, "dim": 96, "depth": 3, "heads": 2, "mlp_ratio": 2.0,
-                        "gcn_dropout": 0.1, "vit_dropout": 0.1, "readout": "mean"}
+# The paper's GViT as the locator (`arch: gvit`, GViTHandLocator) or the classifier's trunk (`trunk:
+# gvit`, GViTTrunk): graph-conv and ViT sizes (GViTFront), the trunk with more graph-conv dropout.
+DEFAULT_GVIT_FRONT = {"gcn_channels": [16, 32], "patch": 8, "dim": 96, "depth": 3, "heads": 2, "mlp_ratio": 2.0,
+                      "gcn_dropout": 0.1, "vit_dropout": 0.1}
+DEFAULT_GVIT_LOCATOR = dict(DEFAULT_GVIT_FRONT, readout="mean")
+DEFAULT_GVIT_TRUNK = dict(DEFAULT_GVIT_FRONT, gcn_dropout=0.2)
 DEFAULT_HAND_CLASSIFIER = {"image_size": 64, "channels": [32, 64, 128, 128], "features": 128, "hidden": 128,
                            "dropout": 0.2, "aux_head": True, "fusion": "concat", "pool": "mean"}
 # How the classifier pools its trunk's cells: mean (the default, and every shipped classifier) | attention.
@@ -29,11 +32,8 @@ POOLS = ("mean", "attention")
 #           hand head: a hand-only net's head (scaled by a weight chosen on val) and the locator's own
 #           guess, joined after training by fuse_hand.py; a product of the two experts' softmaxes.
 FUSIONS = ("concat", "sum", "late")
-# What reads the hand crop: cnn (the default, and every shipped classifier) | gvit (the paper's GViT
-# front: the crop as a pixel graph, two graph-conv layers with GLU, one conv into a ViT encoder).
+# What reads the hand crop: cnn (the default, and every shipped classifier) | gvit (GViTTrunk).
 TRUNKS = ("cnn", "gvit")
-DEFAULT_GVIT_TRUNK = {"gcn_channels": [16, 32], "patch": 8, "dim": 96, "depth": 3, "heads": 2, "mlp_ratio": 2.0,
-                      "gcn_dropout": 0.2, "vit_dropout": 0.1}
 # Side of the hand crop / person box height: the hand's extent is 0.08-0.15 x the box height
 # (5th-95th percentile of the synthetic set), so 0.28 keeps the whole hand in view under locator error.
 DEFAULT_HAND_SIDE = 0.28
@@ -82,13 +82,13 @@ class HandLocator(nn.Module):
 
 class GViTFront(nn.Module):
     """The paper's GViT up to its head, on a square crop: the crop as a pixel graph, two graph-conv
-    layers with GLU, one conv (kernel = stride = patch) into a ViT encoder. forward_front(x) ->
-    (the graph-conv features [B, c2, S, S], the normalised tokens [B, N, dim]). Its full-resolution
-    graph convs are memory-bound: channels-last weights and input train ~2x faster on the CPU (values,
-    state dict and export unchanged)."""
+    layers with GLU, one conv (kernel = stride = patch) into the ViT encoder GViT uses (models.ViTEncoder,
+    mean-pooled, no head). forward_front(x) -> (the graph-conv features [B, c2, S, S], the normalised
+    tokens [B, N, dim]). Its full-resolution graph convs are memory-bound: channels-last weights and
+    input train ~2x faster on the CPU (values, state dict and export unchanged); subclasses convert
+    once their heads are built."""
 
-    def __init__(self, image_size, gcn_channels=(16, 32), patch=8, dim=96, depth=3, heads=2, mlp_ratio=2.0,
-                 gcn_dropout=0.1, vit_dropout=0.1):
+    def __init__(self, image_size, gcn_channels, patch, dim, depth, heads, mlp_ratio, gcn_dropout, vit_dropout):
         super().__init__()
         if image_size % patch:
             raise ValueError(f"gvit: image_size {image_size} is not a multiple of patch {patch}")
@@ -98,25 +98,16 @@ class GViTFront(nn.Module):
         self.gc2 = GraphConv(c1, c2)
         self.to_vit = nn.Conv2d(c2, dim, kernel_size=patch, stride=patch)
         self.token_grid, self.dim = image_size // patch, dim
-        self.n_tokens = self.token_grid ** 2
-        self.pos_embed = nn.Parameter(torch.randn(1, self.n_tokens, dim) * 0.02)
-        self.dropout = nn.Dropout(vit_dropout)
-        self.blocks = nn.ModuleList(TransformerBlock(self.n_tokens, dim, heads, mlp_ratio, vit_dropout)
-                                    for _ in range(depth))
-        self.norm = StaticLayerNorm(self.n_tokens, dim)
+        self.vit = ViTEncoder(self.token_grid, self.token_grid, dim, depth, heads, mlp_ratio, vit_dropout, 0, "mean")
 
     def attention_modules(self):
-        return [b.attn for b in self.blocks]
+        return self.vit.attention_modules()
 
     def forward_front(self, x):
         if not torch.jit.is_tracing() and not torch.onnx.is_in_onnx_export():
             x = x.contiguous(memory_format=torch.channels_last)
         pixels = self.gc2(self.gc_dropout(self.gc1(x)))
-        tokens = self.to_vit(pixels).reshape(-1, self.dim, self.n_tokens).transpose(1, 2)
-        tokens = self.dropout(tokens + self.pos_embed)
-        for block in self.blocks:
-            tokens = block(tokens)
-        return pixels, self.norm(tokens)
+        return pixels, self.vit.encode(self.to_vit(pixels))
 
 
 class GViTTrunk(GViTFront):
@@ -124,8 +115,8 @@ class GViTTrunk(GViTFront):
     mean of the encoder's tokens (the paper's average-pooling head), so it takes the CNN trunk's place
     in front of HandClassifier's heads."""
 
-    def __init__(self, image_size, gcn_dropout=0.2, **front):
-        super().__init__(image_size, gcn_dropout=gcn_dropout, **front)
+    def __init__(self, image_size, **sizes):
+        super().__init__(image_size, **dict(DEFAULT_GVIT_TRUNK, **sizes))
         self.to(memory_format=torch.channels_last)
 
     def forward(self, x):
@@ -153,7 +144,7 @@ class HandClassifier(nn.Module):
         self.fusion = fusion
         self.image_size, self.feature_size = image_size, features
         if trunk == "gvit":
-            self.trunk = GViTTrunk(image_size, **dict(DEFAULT_GVIT_TRUNK, **(gvit or {})))
+            self.trunk = GViTTrunk(image_size, **(gvit or {}))
             c3 = self.trunk.dim  # the heads read the encoder's width
         else:
             self.trunk = nn.Sequential(conv_bn_relu(3, c0, 1), conv_bn_relu(c0, c0, 2), conv_bn_relu(c0, c1, 1),
@@ -218,14 +209,15 @@ class GViTHandLocator(GViTFront):
     readout heat: the features are the tokens' mean and their mean weighted by the heat map (where the
     net puts the hand; the gradient stops there, so only the heat-map loss moves the map)."""
 
-    def __init__(self, image_size=96, gcn_channels=(16, 32), patch=8, dim=96, num_classes=6, readout="mean",
-                 **front):
+    def __init__(self, image_size=96, num_classes=6, readout="mean", **sizes):
+        sizes = dict(DEFAULT_GVIT_FRONT, **sizes)
+        patch, dim = sizes["patch"], sizes["dim"]
         if readout not in ("mean", "heat"):
             raise ValueError(f"gvit hand locator: readout must be 'mean' or 'heat', got {readout!r}")
         if image_size % 16 or image_size % patch or patch % 4:
             raise ValueError(f"gvit hand locator: image_size {image_size} must be a multiple of 16 and of patch "
                              f"{patch}, and patch a multiple of 4 (the heat-map cell)")
-        super().__init__(image_size, gcn_channels, patch, dim, **front)
+        super().__init__(image_size, **sizes)
         self.readout = readout
         self.image_size, self.grid = image_size, image_size // 4
         self.feature_size = dim * (2 if readout == "heat" else 1)
@@ -233,7 +225,7 @@ class GViTHandLocator(GViTFront):
         self.cells = patch // 4  # heat-map cells per token side
         self.token_heat = nn.ConvTranspose2d(dim, 1, kernel_size=self.cells, stride=self.cells)
         self.pixel_pool = nn.AvgPool2d(4)
-        self.pixel_heat = nn.Conv2d(gcn_channels[1], 1, 1)
+        self.pixel_heat = nn.Conv2d(sizes["gcn_channels"][1], 1, 1)
         self.cls = nn.Linear(self.feature_size, num_classes)
         self.to(memory_format=torch.channels_last)
 
@@ -301,8 +293,7 @@ def build_hand_locator(**config):
         members = [build_hand_locator(**member) for member in config["members"]]
         return LocatorEnsemble(members, config.get("heatmap_weights") or [1.0 / len(members)] * len(members))
     if config.get("arch", "cnn") == "gvit":
-        gvit = dict(DEFAULT_GVIT_LOCATOR, **(config.get("gvit") or {}))
-        return GViTHandLocator(config.get("image_size", DEFAULT_HAND_LOCATOR["image_size"]), **gvit)
+        return GViTHandLocator(config.get("image_size", DEFAULT_HAND_LOCATOR["image_size"]), **(config.get("gvit") or {}))
     cfg = dict(DEFAULT_HAND_LOCATOR, **config)
     return HandLocator(cfg["image_size"], tuple(cfg["stem_channels"]), tuple(cfg["deep_channels"]))
 

@@ -236,7 +236,8 @@ class TransformerBlock(nn.Module):
 class ViTEncoder(nn.Module):
     """Transformer encoder over a [B, dim, gh, gw] embedding map (the GCN output in GViT, a patch
     conv in the ViT-only baseline) + classification head. pool='cls' reads a class token,
-    pool='mean' averages the tokens (the paper's 'global average pooling' head)."""
+    pool='mean' averages the tokens (the paper's 'global average pooling' head). num_classes 0: no
+    head; encode() gives the normalised tokens to a caller with heads of its own."""
 
     def __init__(self, grid_h, grid_w, dim, depth, heads, mlp_ratio, dropout, num_classes, pool):
         super().__init__()
@@ -251,12 +252,13 @@ class ViTEncoder(nn.Module):
         self.blocks = nn.ModuleList(TransformerBlock(n_tokens, dim, heads, mlp_ratio, dropout)
                                     for _ in range(depth))
         self.norm = StaticLayerNorm(n_tokens, dim)
-        self.head = nn.Linear(dim, num_classes)
+        self.head = nn.Linear(dim, num_classes) if num_classes else None
 
     def attention_modules(self):
         return [b.attn for b in self.blocks]
 
-    def forward(self, feature_map):
+    def encode(self, feature_map):
+        """[B, dim, gh, gw] -> the normalised tokens [B, N (+1 with the class token first), dim]."""
         tokens = feature_map.reshape(-1, self.dim, self.n_patches).transpose(1, 2)
         if self.cls_token is not None:
             batch = int(tokens.shape[0])  # a Python int: a constant 1 in the exported graph
@@ -264,7 +266,10 @@ class ViTEncoder(nn.Module):
         x = self.dropout(tokens + self.pos_embed)
         for block in self.blocks:
             x = block(x)
-        x = self.norm(x)
+        return self.norm(x)
+
+    def forward(self, feature_map):
+        x = self.encode(feature_map)
         pooled = x[:, 0] if self.cls_token is not None else x.mean(dim=1)
         return self.head(pooled)
 

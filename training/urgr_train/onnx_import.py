@@ -151,6 +151,12 @@ def _check_against_opencv(net, task, onnx_path, where):
     return worst
 
 
+def has_gvit(config):
+    """Whether a hand-stage architecture block holds the paper's GViT (a locator, an ensemble member or
+    the classifier's trunk)."""
+    return "gvit" in (config.get("arch"), config.get("trunk")) or any(has_gvit(m) for m in config.get("members", []))
+
+
 def checkpoint_from_onnx(onnx_path, task):
     """(eval-mode net, checkpoint dict) of an exported hand model, the dict in train_hand.py's format
     (task, config, model, val, hand_crop / locator / late_fusion / sr_front from the sidecar) plus
@@ -169,10 +175,9 @@ def checkpoint_from_onnx(onnx_path, task):
     config = dict(sidecar.get("architecture") or {})
     if not config:
         raise SystemExit(f"{sidecar_path(onnx_path)}: no 'architecture' block to rebuild the net from")
-    if config.get("trunk", "cnn") != "cnn":
-        raise SystemExit(f"{sidecar_path(onnx_path)}: a hand classifier with the {config['trunk']!r} trunk is read "
-                         "back from its train_hand.py checkpoint, not from ONNX (the import maps convolution and "
-                         "linear layers only)")
+    if has_gvit(config):
+        raise SystemExit(f"{sidecar_path(onnx_path)}: a net with the 'gvit' trunk or locator is read back from its "
+                         "train_hand.py checkpoint, not from ONNX (the import maps convolution and linear layers only)")
     build = build_hand_locator if task == "hand_locator" else build_hand_classifier
     try:
         net = build(**config)
