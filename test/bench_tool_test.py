@@ -70,6 +70,60 @@ class BenchToolTest(unittest.TestCase):
             self.assertGreater(line["latency_ms"], 0)
 
 
+def run_bench(*flags, frames):
+    """urgr_bench on the demo clip at the node's default schedule: (completed process, summary, frame lines)."""
+    with tempfile.TemporaryDirectory() as tmp:
+        frames_out = os.path.join(tmp, "frames.jsonl")
+        result = subprocess.run(
+            [os.path.join(BIN_DIR, "urgr_bench"), "--dataset", os.path.join(ROOT, "test", "fixtures", "demo"),
+             "--frames", str(frames), "--warmup", "2", "--threads", "1", "--pipelined", "--detect-every", "3",
+             "--tiles-tracked", "0", "--frames-out", frames_out, *flags],
+            capture_output=True, text=True, timeout=600)
+        if result.returncode != 0:
+            return result, None, []
+        with open(frames_out) as f:
+            lines = [json.loads(line) for line in f]
+    return result, json.loads(result.stdout.strip().splitlines()[-1]), lines
+
+
+class CameraRateTest(unittest.TestCase):
+    """--camera-rate: frames arrive at a camera's pace into a queue of one, as urgr_node takes them."""
+
+    def test_a_camera_faster_than_the_recognizer_has_its_late_frames_dropped_not_delayed(self):
+        arrived = 40
+        result, s, lines = run_bench("--camera-rate", "200", frames=arrived)
+        self.assertEqual(result.returncode, 0, result.stderr[-2000:])
+        camera = s["camera"]
+        self.assertEqual((camera["rate_hz"], camera["frames_arrived"]), (200, arrived))
+        self.assertGreater(camera["frames_dropped"], 0, "a frame every 5 ms outpaces the recognizer")
+        self.assertEqual(s["frames_delivered"] + camera["frames_dropped"], arrived)
+        delivered = [line["frame"] for line in lines]
+        self.assertEqual(len(delivered), s["frames_delivered"])
+        self.assertEqual(delivered[0], 0)
+        self.assertEqual(delivered, sorted(set(delivered)), "each frame once, in arrival order")
+        self.assertEqual(s["stages"]["latency"]["count"], s["frames_delivered"])
+        # A dropped frame is skipped, not queued: the newest arrived frame is the one taken, so the run
+        # lasts about as long as the camera takes to deliver the frames, and no frame waits long.
+        self.assertLessEqual(s["fps"], 200 * 1.05)
+        self.assertGreater(len(set(delivered) & set(range(arrived - 5, arrived))), 0, "the clip's last frames are read")
+
+    def test_a_camera_slower_than_the_recognizer_loses_no_frame(self):
+        arrived = 6
+        result, s, lines = run_bench("--camera-rate", "2", frames=arrived)
+        self.assertEqual(result.returncode, 0, result.stderr[-2000:])
+        self.assertEqual(s["camera"]["frames_dropped"], 0, "a frame every 500 ms")
+        self.assertEqual([line["frame"] for line in lines], list(range(arrived)))
+        # The last frame arrives (arrived - 1) / 2 s after the first: no faster than the camera.
+        self.assertLessEqual(s["fps"], arrived / ((arrived - 1) / 2), "frames are handed over at the camera's pace")
+
+    def test_a_bad_camera_rate_is_refused(self):
+        for rate in ("0", "-5", "abc"):
+            result = subprocess.run([os.path.join(BIN_DIR, "urgr_bench"), "--camera-rate", rate],
+                                    capture_output=True, text=True, timeout=60)
+            self.assertEqual(result.returncode, 2, rate)
+            self.assertIn("--camera-rate", result.stderr, rate)
+
+
 if __name__ == "__main__":
     if len(sys.argv) < 2:
         sys.exit(__doc__)

@@ -6,7 +6,11 @@
 // speed settings: the user found with IoU >= 0.5, per distance). --detect-every K runs the person
 // search on every Kth frame only (boxes predicted between); --async runs it on its own thread
 // (PipelinedRecognizer's asynchronous search) with the frames submitted at --rate Hz, as a camera
-// hands them over (without a rate the frames would race past the search).
+// hands them over (without a rate the frames would race past the search). --camera-rate HZ, in any
+// mode, is a camera and urgr_node's subscriber instead: a frame arrives every 1/HZ s, one that arrives
+// while the recognizer is still busy replaces the one waiting (a queue of one), so late frames are
+// dropped rather than delayed; latency is then from each frame's arrival, and frames/s, recall and the
+// stages count the frames delivered.
 //
 //   urgr_bench [--models DIR] [--classifier F | --hand-locator F --hand-classifier F] [--hand-mirror-read M]
 //              [--hand-quick-read on|off]
@@ -14,7 +18,7 @@
 //              [--tiles-tracked N] [--full-every N] [--plain] [--detect-every K] [--predict-motion] [--[no-]follow-pose]
 //              [--scene-cut-threshold T]
 //              [--user-policy P]
-//              [--async [--rate HZ] [--max-search-age S]] [--release-memory] [--reference CMD]
+//              [--async [--rate HZ] [--max-search-age S]] [--camera-rate HZ] [--release-memory] [--reference CMD]
 // --release-memory leaves glibc's default of giving freed memory back (urgr/heap_tuning.hpp).
 #include <sys/resource.h>
 
@@ -118,6 +122,8 @@ int usage(std::ostream& out, int code) {
          "                  [--scene-cut-threshold T (grey levels, 0 = off)]\n"
          "                  [--user-policy highest_score|largest_box|gesturing]\n"
          "                  [--async [--rate HZ (default 30)] [--max-search-age S] [--search-nice N]] [--release-memory]\n"
+         "                  [--camera-rate HZ  (frames arrive at HZ; one arriving while the recognizer is busy replaces\n"
+         "                                      the one waiting, as urgr_node's queue of one: late frames are dropped)]\n"
          "                  [--reference 'CMD'  (a reference pipeline printing a JSON line with \"fps\")]\n"
          "                  [--frames-out FILE  (one JSON line per timed frame: the user's box against the label)]\n";
   return code;
@@ -129,6 +135,7 @@ int main(int argc, char** argv) {
   std::string models_dir = URGR_MODELS_DIR, source, dataset_dir, reference, frames_out;
   int frames_wanted = 200, warmup = 10, threads = 2;
   double rate_hz = 30;
+  double camera_rate_hz = 0;  // 0: frames back to back (or paced at rate_hz for --async), none dropped
   bool pipelined = false, release_memory = false;
   urgr::RecognizerConfig config;
   urgr::tools::ModelFlags model_flags("urgr_bench");
@@ -179,6 +186,13 @@ int main(int argc, char** argv) {
     else if (arg == "--no-follow-pose") config.search.follow_pose = false;
     else if (arg == "--async") config.search.asynchronous = pipelined = true;
     else if (arg == "--rate") rate_hz = std::atof(value().c_str());
+    else if (arg == "--camera-rate") {
+      camera_rate_hz = std::atof(value().c_str());
+      if (!(camera_rate_hz > 0 && camera_rate_hz <= 1000)) {
+        std::cerr << "urgr_bench: --camera-rate needs a rate in (0, 1000] Hz\n";
+        return 2;
+      }
+    }
     else if (arg == "--max-search-age") config.search.max_age_s = std::atof(value().c_str());
     else if (arg == "--scene-cut-threshold") config.search.scene_cut_threshold = std::atof(value().c_str());
     else if (arg == "--search-nice") config.search.search_nice = integer();
@@ -237,6 +251,9 @@ int main(int argc, char** argv) {
     const urgr::CameraIntrinsics camera = urgr::CameraIntrinsics::fromFieldOfView(640, 480, 65.0 * M_PI / 180.0);
     std::map<std::string, std::vector<double>> ms;
     std::vector<double> decode_ms(static_cast<std::size_t>(frames_wanted));
+    // --camera-rate: how long each frame waited between its arrival and its submission (0 otherwise).
+    std::vector<double> queued_ms(static_cast<std::size_t>(frames_wanted));
+    int frames_delivered = 0;
     struct Score {
       int frames = 0, user_found = 0;
     };
@@ -258,7 +275,8 @@ int main(int argc, char** argv) {
       if (r.hand_located) ms["hand_loc"].push_back(r.ms.locate_hand);
       if (r.classified) ms[r.hand_located ? "hand_cls" : "gvit"].push_back(r.ms.classify);
       ms["total"].push_back(decode_ms[static_cast<std::size_t>(n)] + r.ms.total);
-      ms["latency"].push_back(decode_ms[static_cast<std::size_t>(n)] + latency);
+      ms["latency"].push_back(queued_ms[static_cast<std::size_t>(n)] + decode_ms[static_cast<std::size_t>(n)] + latency);
+      ++frames_delivered;
       // search: the frames the person search ran on, in the frame's own path (the asynchronous
       // search's own durations are added after the run); box_age: how old the user's box is.
       if (r.search_age_frames == 0 && !r.search_stale) ms["search"].push_back(r.ms.detect);
@@ -319,20 +337,27 @@ int main(int argc, char** argv) {
     }
     urgr::Recognizer& recognizer = pipelined ? *pipeline->recognizer() : *sequential;
     std::cout << "# mode: "
-              << (config.search.asynchronous ? "pipelined, asynchronous person search (frames at " + std::to_string(rate_hz) + " Hz)"
+              << (config.search.asynchronous ? "pipelined, asynchronous person search (frames at " +
+                                                   std::to_string(camera_rate_hz > 0 ? camera_rate_hz : rate_hz) + " Hz)"
                   : pipelined                ? std::string("pipelined (person search | HQ-Net + GViT on a second thread)")
                                              : std::string("sequential"))
               << ", person search every " << config.search.detect_every << " frame(s)"
               << ", " << threads << " OpenCV thread(s), tracked window input "
               << (config.finder.window_input_size > 0 ? std::to_string(config.finder.window_input_size) : "= detector's")
               << ", tiles per tracked frame " << config.finder.tiles_per_frame_tracked << ", full frame every "
-              << config.finder.full_frame_every << " tracked frames\n";
+              << config.finder.full_frame_every << " tracked frames"
+              << (camera_rate_hz > 0 ? ", a camera at " + std::to_string(camera_rate_hz) + " Hz into a queue of one" : std::string())
+              << "\n";
     for (const auto& line : recognizer.describeStages()) std::cout << "# " << line << "\n";
 
     // The asynchronous search needs frames at camera pace: submitted back to back they would all be
     // located with the first search's boxes.
     const auto pace = [&](Clock::time_point start, int n) {
-      if (config.search.asynchronous) std::this_thread::sleep_until(start + std::chrono::duration<double>(n / rate_hz));
+      if (camera_rate_hz > 0) {
+        std::this_thread::sleep_until(start + std::chrono::duration<double>(n / camera_rate_hz));
+      } else if (config.search.asynchronous) {
+        std::this_thread::sleep_until(start + std::chrono::duration<double>(n / rate_hz));
+      }
     };
     const auto warmup_start = Clock::now();
     for (int n = 0; n < warmup; ++n) {
@@ -346,8 +371,23 @@ int main(int argc, char** argv) {
     recording = true;
     const double cpu_start = cpuSeconds();
     const auto wall_start = Clock::now();
+    int frames_dropped = 0;
     for (int n = 0; n < frames_wanted; ++n) {
-      pace(wall_start, n);
+      if (camera_rate_hz > 0) {
+        // The newest frame that has arrived by now; those before it that arrived while the recognizer
+        // was busy were replaced in the queue of one. None new yet: wait for the next.
+        const double now_s = std::chrono::duration<double>(Clock::now() - wall_start).count();
+        const int newest = std::min(frames_wanted - 1, static_cast<int>(now_s * camera_rate_hz));
+        if (newest > n) {
+          frames_dropped += newest - n;
+          n = newest;
+        }
+        pace(wall_start, n);
+        const auto arrival = wall_start + std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(n / camera_rate_hz));
+        queued_ms[static_cast<std::size_t>(n)] = std::max(0.0, std::chrono::duration<double, std::milli>(Clock::now() - arrival).count());
+      } else {
+        pace(wall_start, n);
+      }
       const cv::Mat frame = decode(n, true);
       if (pipelined) {
         pipeline->submit(frame, &camera, static_cast<std::uint64_t>(n));
@@ -376,6 +416,11 @@ int main(int argc, char** argv) {
 
     json out;
     out["frames"] = frames_wanted;
+    out["frames_delivered"] = frames_delivered;
+    // null without --camera-rate: every frame was handed over (none dropped)
+    out["camera"] = camera_rate_hz > 0 ? json{{"rate_hz", camera_rate_hz}, {"frames_arrived", frames_wanted},
+                                              {"frames_dropped", frames_dropped}}
+                                       : json(nullptr);
     out["distinct_frames"] = encoded.size();
     out["threads"] = threads;
     out["mode"] = config.search.asynchronous ? "async" : pipelined ? "pipelined" : "sequential";
@@ -396,7 +441,7 @@ int main(int argc, char** argv) {
                      {"scene_cut_threshold", config.search.scene_cut_threshold},
                      {"search_nice", config.search.search_nice},
                      {"scene_cuts", scene_cuts},
-                     {"rate_hz", config.search.asynchronous ? json(rate_hz) : json(nullptr)},
+                     {"rate_hz", camera_rate_hz > 0 ? json(camera_rate_hz) : config.search.asynchronous ? json(rate_hz) : json(nullptr)},
                      {"searches", searches},
                      {"searches_per_s", searches / wall},
                      {"frames_with_user", frames_with_user},
@@ -412,9 +457,9 @@ int main(int argc, char** argv) {
       std::printf("%-10s %9.2f %9.2f %9.2f %7zu\n", stage, s.median, s.p95, s.mean, ms[stage].size());
       out["stages"][stage] = {{"median_ms", s.median}, {"p95_ms", s.p95}, {"mean_ms", s.mean}, {"count", ms[stage].size()}};
     }
-    out["fps"] = frames_wanted / wall;
+    out["fps"] = frames_delivered / wall;
     out["cpu_percent"] = 100.0 * cpu / wall;
-    out["cpu_ms_per_frame"] = 1000.0 * cpu / frames_wanted;
+    out["cpu_ms_per_frame"] = frames_delivered > 0 ? 1000.0 * cpu / frames_delivered : 0.0;
     out["peak_rss_mb"] = peakRssMb();
     out["loadavg_start"] = load_start;
     out["loadavg_end"] = loadAverage();
@@ -432,7 +477,11 @@ int main(int argc, char** argv) {
                   quick_answered + quick_passed_on, quick_passed_on);
     }
     std::printf("person search: %zu searches (%.1f/s), %d of %d frames with a user, %d with no usable search\n", searches,
-                searches / wall, frames_with_user, frames_wanted, stale_frames);
+                searches / wall, frames_with_user, frames_delivered, stale_frames);
+    if (camera_rate_hz > 0) {
+      std::printf("camera at %.1f Hz: %d frames arrived, %d delivered, %d dropped while the recognizer was busy\n",
+                  camera_rate_hz, frames_wanted, frames_delivered, frames_dropped);
+    }
     std::printf("sustained %.1f frames/s, CPU %.0f%% (%.1f ms per frame), peak RSS %.0f MB, load average %.2f -> %.2f\n",
                 out["fps"].get<double>(), out["cpu_percent"].get<double>(), out["cpu_ms_per_frame"].get<double>(),
                 out["peak_rss_mb"].get<double>(), load_start, out["loadavg_end"].get<double>());
