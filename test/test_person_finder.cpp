@@ -426,6 +426,29 @@ TEST(PersonFinder, UserGoneLongerThanMaxMissedHandsOverToTheNextPerson) {
   EXPECT_EQ(finder.find(blankFrame()).people_seen, 1);
 }
 
+// A search every 10th frame (the asynchronous search's schedule) counts the whole gap as missed: one
+// missed window must not drop the user (max_missed 8 < 10), a second one does.
+TEST(PersonFinder, TheUserOutlivesOneMissedSearchAfterAGapButNotTwo) {
+  FakeDetector fake({{{100, 100, 40, 100}, 0.9f}, {{400, 100, 40, 100}, 0.6f}});
+  urgr::PersonFinderOptions options;
+  options.max_missed = 8;
+  urgr::PersonFinder finder(wrap(fake), options);
+  ASSERT_EQ(finder.find(blankFrame()).user_id, 0);
+  fake.actors[0].visible = false;
+  const urgr::FoundPeople missed = finder.find(blankFrame(), 10);
+  EXPECT_EQ(missed.user, -1) << "not seen on this frame: no box";
+  EXPECT_EQ(missed.user_id, 0) << "one missed search after a 10-frame gap keeps the identity";
+  fake.actors[0].visible = true;
+  const urgr::FoundPeople back = finder.find(blankFrame(), 1);
+  ASSERT_GE(back.user, 0);
+  EXPECT_EQ(back.user_id, 0) << "found again as the same user";
+  EXPECT_EQ(back.persons[static_cast<std::size_t>(back.user)].box.x, 100);
+
+  fake.actors[0].visible = false;
+  EXPECT_EQ(finder.find(blankFrame(), 10).user_id, 0);
+  EXPECT_NE(finder.find(blankFrame(), 1).user_id, 0) << "a second missed search past max_missed frames drops them";
+}
+
 TEST(PersonFinder, TrackedUserIsFollowedThroughWeakerDetectionsInTheWindowOnly) {
   FakeDetector fake({{{300, 200, 30, 70}, 0.6f}, {{100, 200, 30, 70}, 0.3f}});  // the second: too weak to start
   urgr::PersonFinder finder(wrap(fake), {});

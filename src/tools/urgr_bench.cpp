@@ -15,7 +15,7 @@
 //   urgr_bench [--models DIR] [--classifier F | --hand-locator F --hand-classifier F] [--hand-mirror-read M]
 //              [--hand-quick-read on|off]
 //              [--source CLIP|FOLDER | --dataset DIR] [--frames N] [--warmup N] [--threads N] [--pipelined] [--window-input N] [--window-scale S] [--detector-input N]
-//              [--tiles-tracked N] [--full-every N] [--plain] [--detect-every K] [--predict-motion] [--[no-]follow-pose]
+//              [--tiles-tracked N] [--tiles-untracked N] [--full-every N] [--plain] [--detect-every K] [--predict-motion] [--[no-]follow-pose]
 //              [--scene-cut-threshold T]
 //              [--user-policy P]
 //              [--async [--rate HZ] [--max-search-age S]] [--camera-rate HZ] [--release-memory] [--reference CMD]
@@ -118,7 +118,8 @@ int usage(std::ostream& out, int code) {
          "                  [--hand-mirror-read model|on|off] [--hand-quick-read on|off]\n"
          "                  [--source CLIP|FOLDER | --dataset DIR] [--frames N] [--warmup N]\n"
          "                  [--threads N] [--pipelined] [--window-input N] [--window-scale S] [--detector-input N]\n"
-         "                  [--tiles-tracked N] [--full-every N] [--plain] [--detect-every K] [--predict-motion] [--[no-]follow-pose]\n"
+         "                  [--tiles-tracked N] [--tiles-untracked N] [--full-every N] [--plain] [--detect-every K] [--predict-motion]\n"
+         "                  [--[no-]follow-pose]\n"
          "                  [--scene-cut-threshold T (grey levels, 0 = off)]\n"
          "                  [--user-policy highest_score|largest_box|gesturing]\n"
          "                  [--async [--rate HZ (default 30)] [--max-search-age S] [--search-nice N]] [--release-memory]\n"
@@ -169,6 +170,7 @@ int main(int argc, char** argv) {
     else if (arg == "--detector-input") config.detector.input_size = integer();
     else if (arg == "--window-scale") config.finder.window_scale = std::atof(value().c_str());
     else if (arg == "--tiles-tracked") config.finder.tiles_per_frame_tracked = integer();
+    else if (arg == "--tiles-untracked") config.finder.tiles_per_frame = integer();
     else if (arg == "--user-policy") {
       const std::string name = value();
       try {
@@ -431,6 +433,7 @@ int main(int argc, char** argv) {
                      {"window_scale", config.finder.window_scale},
                      {"detector_input_size", config.detector.input_size},
                      {"tiles_per_frame_tracked", config.finder.tiles_per_frame_tracked},
+                     {"tiles_per_frame", config.finder.tiles_per_frame},
                      {"full_frame_every", config.finder.full_frame_every},
                      {"user_policy", urgr::userPolicyName(config.finder.policy)}};
     out["search"] = {{"detect_every", config.search.detect_every},

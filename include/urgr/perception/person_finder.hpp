@@ -60,7 +60,9 @@ struct PersonFinderOptions {
   double match_iou = 0.2;           // a box continues a track above this IoU with the track's prediction,
   double match_centre = 0.75;       // or with its centre within this x the track's height of it
   int max_missed = 8;               // frames a track survives unseen where it was searched for (frames, not
-                                    // searches: a search after unsearched frames counts them all)
+                                    // searches: a search after unsearched frames counts them all); a track
+                                    // always outlives its first missed search, which may come a whole
+                                    // search interval after the last sighting
   UserPolicy policy = UserPolicy::HighestScore;  // who becomes the user when nobody is tracked (gesturing:
                                                  // also who takes over from a tracked user)
   int gesture_candidates = 3;       // gesturing: at most this many people are read on a search with several
@@ -165,6 +167,7 @@ class PersonFinder {
     float best_score = score;  // the best box of this identity: user_start_score is checked against it
     int frames_seen = 1;
     int missed = 0;       // consecutive frames unseen although its predicted centre was searched
+    int missed_searches = 0;  // the searches those frames were counted on
     int unseen = 0;       // consecutive frames unseen at all
   };
 

@@ -360,7 +360,10 @@ FoundPeople PersonFinder::find(const cv::Mat& bgr, int frames_since_last_find) {
     // missed counts frames, so a lost user is handed over after as long whatever the search rate
     // (counted per search, a stale user track outlived a whole 24-frame scene of the demo at
     // detect_every 3: its window searched the wrong place and the new user could not take over).
-    if (searched) track.missed += frames_since_last_find;
+    if (searched) {
+      track.missed += frames_since_last_find;
+      ++track.missed_searches;
+    }
     ++track.unseen;
   }
   for (std::size_t d = 0; d < people.size(); ++d) {
@@ -372,7 +375,7 @@ FoundPeople PersonFinder::find(const cv::Mat& bgr, int frames_since_last_find) {
       track.score = people[d].score;
       track.best_score = std::max(track.best_score, track.score);
       ++track.frames_seen;
-      track.missed = track.unseen = 0;
+      track.missed = track.unseen = track.missed_searches = 0;
     } else {
       track_of[d] = static_cast<int>(tracks_.size());
       tracks_.push_back({next_id_++, people[d].box, {0, 0}, people[d].score});
@@ -380,10 +383,15 @@ FoundPeople PersonFinder::find(const cv::Mat& bgr, int frames_since_last_find) {
   }
   std::vector<int> id_of(people.size());  // by identity: the cull below moves tracks around
   for (std::size_t d = 0; d < people.size(); ++d) id_of[d] = tracks_[static_cast<std::size_t>(track_of[d])].id;
-  // A track dies when missed where we looked, or when unseen for long (outside every region).
+  // A track dies when missed where we looked, or when unseen for long (outside every region). Never on
+  // its first missed search: after a gap of unsearched frames the whole gap counts as missed, and with
+  // a search every 10th frame (the asynchronous search) one missed window dropped a 20 m user, who was
+  // then searched for again without a window, tile by tile, for ~20 frames.
   const int max_unseen = options_.max_missed * (options_.full_frame_every + 1);
   tracks_.erase(std::remove_if(tracks_.begin(), tracks_.end(),
-                               [&](const Track& t) { return t.missed > options_.max_missed || t.unseen > max_unseen; }),
+                               [&](const Track& t) {
+                                 return (t.missed > options_.max_missed && t.missed_searches > 1) || t.unseen > max_unseen;
+                               }),
                 tracks_.end());
 
   const bool user_alive = std::any_of(tracks_.begin(), tracks_.end(), [&](const Track& t) { return t.id == user_id_; });
