@@ -1,7 +1,8 @@
 #!/usr/bin/python3
 """urgr_bench with the shipped models (models/recognizer.json) on the first 60 frames of the demo clip,
 at the node's default schedule: its last line is the JSON summary, --frames-out has one line per timed
-frame, and the numbers in both agree with each other and with the clip (its scene cut at frame 48).
+frame, and the numbers in both agree with each other and with the clip (its scene cut at frame 48);
+--camera-rate drops the frames a busy recognizer cannot take, and only those.
 
   /usr/bin/python3 test/bench_tool_test.py BIN_DIR      (BIN_DIR holds urgr_bench)"""
 import json
@@ -16,26 +17,26 @@ ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 FRAMES = 60
 
 
+def run_bench(*flags, frames):
+    """urgr_bench on the demo clip at the node's default schedule: (completed process, summary, frame lines)."""
+    with tempfile.TemporaryDirectory() as tmp:
+        frames_out = os.path.join(tmp, "frames.jsonl")
+        result = subprocess.run(
+            [os.path.join(BIN_DIR, "urgr_bench"), "--dataset", os.path.join(ROOT, "test", "fixtures", "demo"),
+             "--frames", str(frames), "--warmup", "2", "--threads", "1", "--pipelined", "--detect-every", "3",
+             "--tiles-tracked", "0", "--frames-out", frames_out, *flags],
+            capture_output=True, text=True, timeout=600)
+        if result.returncode != 0:
+            return result, None, []
+        with open(frames_out) as f:
+            lines = [json.loads(line) for line in f]
+    return result, json.loads(result.stdout.strip().splitlines()[-1]), lines
+
+
 class BenchToolTest(unittest.TestCase):
     @classmethod
     def setUpClass(cls):
-        cls.tmp = tempfile.TemporaryDirectory()
-        cls.frames_out = os.path.join(cls.tmp.name, "frames.jsonl")
-        result = subprocess.run(
-            [os.path.join(BIN_DIR, "urgr_bench"), "--dataset", os.path.join(ROOT, "test", "fixtures", "demo"),
-             "--frames", str(FRAMES), "--warmup", "2", "--threads", "1", "--pipelined", "--detect-every", "3",
-             "--tiles-tracked", "0", "--frames-out", cls.frames_out],
-            capture_output=True, text=True, timeout=600)
-        cls.result = result
-        cls.summary = json.loads(result.stdout.strip().splitlines()[-1]) if result.returncode == 0 else None
-        cls.lines = []
-        if os.path.exists(cls.frames_out):
-            with open(cls.frames_out) as f:
-                cls.lines = [json.loads(line) for line in f]
-
-    @classmethod
-    def tearDownClass(cls):
-        cls.tmp.cleanup()
+        cls.result, cls.summary, cls.lines = run_bench(frames=FRAMES)
 
     def setUp(self):
         self.assertEqual(self.result.returncode, 0, self.result.stderr[-2000:])
@@ -68,22 +69,6 @@ class BenchToolTest(unittest.TestCase):
         self.assertNotEqual(cut["user_id"], self.lines[47]["user_id"], "the user after a cut is a new identity")
         for line in self.lines:
             self.assertGreater(line["latency_ms"], 0)
-
-
-def run_bench(*flags, frames):
-    """urgr_bench on the demo clip at the node's default schedule: (completed process, summary, frame lines)."""
-    with tempfile.TemporaryDirectory() as tmp:
-        frames_out = os.path.join(tmp, "frames.jsonl")
-        result = subprocess.run(
-            [os.path.join(BIN_DIR, "urgr_bench"), "--dataset", os.path.join(ROOT, "test", "fixtures", "demo"),
-             "--frames", str(frames), "--warmup", "2", "--threads", "1", "--pipelined", "--detect-every", "3",
-             "--tiles-tracked", "0", "--frames-out", frames_out, *flags],
-            capture_output=True, text=True, timeout=600)
-        if result.returncode != 0:
-            return result, None, []
-        with open(frames_out) as f:
-            lines = [json.loads(line) for line in f]
-    return result, json.loads(result.stdout.strip().splitlines()[-1]), lines
 
 
 class CameraRateTest(unittest.TestCase):

@@ -353,13 +353,13 @@ int main(int argc, char** argv) {
     for (const auto& line : recognizer.describeStages()) std::cout << "# " << line << "\n";
 
     // The asynchronous search needs frames at camera pace: submitted back to back they would all be
-    // located with the first search's boxes.
+    // located with the first search's boxes. 0: back to back.
+    const double pace_hz = camera_rate_hz > 0 ? camera_rate_hz : config.search.asynchronous ? rate_hz : 0.0;
+    const auto arrival = [&](Clock::time_point start, int n) {
+      return start + std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(n / pace_hz));
+    };
     const auto pace = [&](Clock::time_point start, int n) {
-      if (camera_rate_hz > 0) {
-        std::this_thread::sleep_until(start + std::chrono::duration<double>(n / camera_rate_hz));
-      } else if (config.search.asynchronous) {
-        std::this_thread::sleep_until(start + std::chrono::duration<double>(n / rate_hz));
-      }
+      if (pace_hz > 0) std::this_thread::sleep_until(arrival(start, n));
     };
     const auto warmup_start = Clock::now();
     for (int n = 0; n < warmup; ++n) {
@@ -384,11 +384,11 @@ int main(int argc, char** argv) {
           frames_dropped += newest - n;
           n = newest;
         }
-        pace(wall_start, n);
-        const auto arrival = wall_start + std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(n / camera_rate_hz));
-        queued_ms[static_cast<std::size_t>(n)] = std::max(0.0, std::chrono::duration<double, std::milli>(Clock::now() - arrival).count());
-      } else {
-        pace(wall_start, n);
+      }
+      pace(wall_start, n);
+      if (camera_rate_hz > 0) {
+        queued_ms[static_cast<std::size_t>(n)] =
+            std::max(0.0, std::chrono::duration<double, std::milli>(Clock::now() - arrival(wall_start, n)).count());
       }
       const cv::Mat frame = decode(n, true);
       if (pipelined) {
